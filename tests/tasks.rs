@@ -39,7 +39,7 @@ fn tasks_in_any_topological_order_equal_the_fused_kernel_bit_for_bit() {
             for (t, p) in preds.iter().enumerate() {
                 assert!(p.iter().all(|&q| q < t), "{} {}: table is not topological", built.name, graph.preset);
             }
-            let arena = graph.new_arena();
+            let mut arena = graph.new_arena();
             let mut r = rng(5);
             let (mut fused, mut tasked) = (LawOutput::zeros(robot.dof()), LawOutput::zeros(robot.dof()));
             for case in 0..200 {
@@ -48,7 +48,7 @@ fn tasks_in_any_topological_order_equal_the_fused_kernel_bit_for_bit() {
                 let order = if case == 0 { (0..preds.len()).collect() } else { random_order(&preds, &mut r) };
                 graph.scatter(&input, &arena);
                 for &t in &order {
-                    graph.tasks[t].call(&arena);
+                    graph.tasks[t].call(&mut arena);
                 }
                 graph.gather(&arena, &mut tasked);
                 let same = fused.as_slice().iter().zip(tasked.as_slice()).all(|(a, b)| a.to_bits() == b.to_bits());
@@ -88,7 +88,7 @@ fn every_arena_slot_has_at_most_one_writer() {
             let inputs: Vec<usize> = graph.io_slots(0..n_in).collect();
             let mut writer: Vec<Option<usize>> = vec![None; graph.arena_len];
             for (t, task) in graph.tasks.iter().enumerate() {
-                let arena = graph.new_arena();
+                let mut arena = graph.new_arena();
                 let poison = f64::from_bits(0x7ff8_dead_beef_0001);
                 for slot in arena.iter() {
                     arcgen_controller::taskgraph::store(slot, poison);
@@ -96,7 +96,7 @@ fn every_arena_slot_has_at_most_one_writer() {
                 for &s in &inputs {
                     arcgen_controller::taskgraph::store(&arena[s], 0.5);
                 }
-                task.call(&arena);
+                task.call(&mut arena);
                 for (i, slot) in arena.iter().enumerate() {
                     if arcgen_controller::taskgraph::load(slot).to_bits() != poison.to_bits() && !inputs.contains(&i) {
                         assert!(

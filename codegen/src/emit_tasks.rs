@@ -18,6 +18,10 @@
 //! A task loads what it reads from other tasks, computes its nodes exactly as the fused kernel
 //! does (same DAG, same evaluation order, the same multiply-adds over the same lane type, so
 //! the same bits as `step`), and stores what others read. Every slot has exactly one writer.
+//! A task reads and writes its slots as plain memory, through a `TaskSlots` view of the arena
+//! (see `arcgen_controller::taskgraph::TaskArena`): straight-line code with no access that
+//! depends on a value, which the graph promises (`StraightLine`) so that the executor's proof
+//! of the accesses covers them all.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 use std::fmt::Write as _;
@@ -234,7 +238,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             for r in printer.definition_operands(id) {
                 if reads.contains(&r) && loaded.insert(r) {
                     let (n, s) = (ident(&names[&r]), Literal::usize_unsuffixed(slots.of[&r]));
-                    body.extend(quote!(let #n = L::load(cpu, load(&a[#s]));));
+                    body.extend(quote!(let #n = L::load(cpu, a.read(#s));));
                 }
             }
             body.extend(printer.prelude(id, &mut paired));
@@ -242,7 +246,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             body.extend(quote!(let #n = #v;));
             for s in shared.contains(&id).then(|| slots.of[&id]).into_iter().chain(output_slot.get(&id).copied()) {
                 let s = Literal::usize_unsuffixed(s);
-                body.extend(quote!(store(&a[#s], #n.store());));
+                body.extend(quote!(a.write(#s, #n.store());));
             }
         }
         if after.is_empty() {
@@ -273,7 +277,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         };
         functions.extend(quote! {
             #[doc = #doc]
-            pub fn #f(a: &[AtomicU64; ARENA_LEN] #param) {
+            pub fn #f(a: TaskSlots<'_, ARENA_LEN> #param) {
                 #[cfg(target_arch = "x86_64")]
                 if arcgen_controller::lane::has_fma() {
                     return unsafe { #fma(a #arg) };
@@ -282,11 +286,11 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             }
             #[cfg(target_arch = "x86_64")]
             #[target_feature(enable = "avx2,fma")]
-            fn #fma(a: &[AtomicU64; ARENA_LEN] #param) {
+            fn #fma(a: TaskSlots<'_, ARENA_LEN> #param) {
                 #generic::<arcgen_controller::lane::Fused>((), a #arg)
             }
             #[inline(always)]
-            fn #generic<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN] #param) {
+            fn #generic<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN> #param) {
                 #body
             }
         });
@@ -303,7 +307,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
                 name: #name,
                 cost: #cost,
                 preds: &[#(#preds),*],
-                run: |a, #update_param| #f(a.try_into().expect("arena sized by GRAPH") #arg),
+                run: |a, #update_param| #f(a.sized().expect("arena sized by GRAPH") #arg),
                 updates: &[#(#updates),*],
             },
         });
@@ -328,7 +332,7 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
 
         use arcgen_controller::lane::Lane;
         use arcgen_controller::taskgraph::{
-            GeneratedGraph, IoCode, IoRun, TaskSpec, #update_import load, load_run, store, store_run,
+            GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, #update_import load_run, store_run,
         };
 
         /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
@@ -352,6 +356,10 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             tasks: &[#specs],
             constant_outputs: &[#(#constants),*],
             io_code: Some(IoCode { scatter_state, scatter_estimates, gather_tau, gather_a_dot }),
+            // SAFETY: every task above is straight-line code: it reads and writes the same
+            // slots on every run, through its `TaskSlots`, and each value it reads goes into a
+            // value it writes.
+            straight_line: unsafe { StraightLine::new() },
         };
     };
     format_file(&header(source), tokens)

@@ -115,10 +115,8 @@ fn tasks_load_each_value_just_before_its_first_use_and_store_it_when_known() {
                 check_order(
                     &format!("{name} {} task {t}", grain.name),
                     &body,
-                    |s| s.contains("= L::load(cpu, load(&a["),
-                    |s| {
-                        s.strip_prefix("store(&a[").map(|rest| rest.split_once(", ").map_or("", |(_, v)| v).to_string())
-                    },
+                    |s| s.contains("= L::load(cpu, a.read("),
+                    |s| s.strip_prefix("a.write(").map(|rest| rest.split_once(", ").map_or("", |(_, v)| v).to_string()),
                 );
             }
         }
@@ -214,13 +212,13 @@ fn a_host_task_updates_its_links_between_storing_their_rates_and_loading_their_e
                 assert!(links.windows(2).all(|w| w[0] < w[1]), "{name} task {t}: links {links:?}");
                 let slot = |s: &str, call: &str| -> Option<usize> {
                     let rest = &s[s.find(call)? + call.len()..];
-                    rest[..rest.find(']')?].parse().ok()
+                    rest[..rest.find([',', ')'])?].parse().ok()
                 };
                 // The update gets each `ȧ_k^i` as the task stored it (a constant as a literal).
                 for (k, args) in &calls {
                     assert_eq!(args.len(), 10, "{name} task {t}: link {k}'s rates {args:?}");
                     for (i, arg) in args.iter().enumerate() {
-                        let stored = format!("store(&a[{}], ", slot_of(nin + n + 10 * k + i).unwrap());
+                        let stored = format!("a.write({}, ", slot_of(nin + n + 10 * k + i).unwrap());
                         match body.iter().find(|s| s.starts_with(&stored)) {
                             Some(s) => assert_eq!(format!("{stored}{arg})"), *s, "{name} task {t}: ȧ argument {i}"),
                             None => assert!(arg.parse::<f64>().is_ok(), "{name} task {t}: `{arg}` is stored nowhere"),
@@ -230,10 +228,10 @@ fn a_host_task_updates_its_links_between_storing_their_rates_and_loading_their_e
                 for &k in &links {
                     let (rates, estimates) = (ten(nin + n + 10 * k), ten(17 * n + 10 * k));
                     for (i, s) in body.iter().enumerate() {
-                        if slot(s, "store(&a[").is_some_and(|x| rates.contains(&x)) {
+                        if slot(s, "a.write(").is_some_and(|x| rates.contains(&x)) {
                             assert!(i < at, "{name} {} task {t}: `{s}` after the update", grain.name);
                         }
-                        if slot(s, "load(&a[").is_some_and(|x| estimates.contains(&x)) {
+                        if slot(s, "a.read(").is_some_and(|x| estimates.contains(&x)) {
                             assert!(i > end, "{name} {} task {t}: `{s}` before the update", grain.name);
                         }
                     }

@@ -4,8 +4,15 @@
 //! A generated `tasks_<preset>.rs` defines one function per task and a [`GeneratedGraph`].
 //! Tasks communicate only through the arena, a slice of `AtomicU64` holding `f64` bits; a
 //! task reads slots written by its predecessors and writes its own, each slot by exactly one
-//! task. Relaxed loads and stores compile to plain moves; the executor orders them across
-//! threads with Release/Acquire on per-task completion flags. No `unsafe` is needed.
+//! task. The caller's copies in and out are Relaxed atomic loads and stores. The tasks
+//! themselves read and write their slots as plain `f64` memory, through a [`TaskArena`]:
+//! LLVM folds a plain load into the arithmetic that uses it and reloads it where it would
+//! otherwise spill, neither of which it does with an atomic load (arm12's one-worker resident
+//! cycle ran 8260 instructions so, 7421 now, and took 1.34× the fused kernel's time, 1.22×
+//! now). That is sound as long as no two threads race on a slot, which is what a
+//! [`TaskArena`] promises: built from a `&mut` borrow, or by the executor, whose schedule
+//! check proves it (one writer per slot, every reader after its writer through a
+//! Release/Acquire completion flag, the caller's copies only between cycles).
 //!
 //! The generator decides where each of the law's inputs and outputs sits in the arena
 //! ([`GeneratedGraph::io`]); the caller's copies in and out follow that map.
@@ -13,7 +20,7 @@
 use std::ops::Range;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use crate::control::{Adaptation, EstimateRun, Tick};
+use crate::control::{Adaptation, Tick};
 use crate::inertia::PARAMS_PER_LINK;
 use crate::law::{LawInput, LawOutput, Layout};
 use crate::schedule::{Edge, ScheduleError, Task, TaskGraph};
@@ -45,6 +52,63 @@ fn store_if_changed(slot: &AtomicU64, value: f64) {
 /// one thread writes on one, so no two threads write into the same pair of lines.
 pub const ARENA_ALIGN_SLOTS: usize = 16;
 
+/// The arena as the tasks that run on it see it: their slots read and written as plain `f64`
+/// memory (see the [module documentation](self)).
+#[derive(Clone, Copy, Debug)]
+pub struct TaskArena<'a>(&'a [AtomicU64]);
+
+impl<'a> TaskArena<'a> {
+    /// The tasks' view of `slots`, which other threads may use too.
+    ///
+    /// # Safety
+    /// While the view or a copy of it is in use, the tasks run on it must not race with any
+    /// other thread on a slot: no other thread writes a slot they read, or reads or writes a
+    /// slot they write, unless its access happens before or after theirs (a Release store and
+    /// an Acquire load that sees it, as the executor's completion flags are).
+    pub unsafe fn new(slots: &'a [AtomicU64]) -> TaskArena<'a> {
+        TaskArena(slots)
+    }
+
+    /// The tasks' view of `slots`, which nothing else can touch while it lives.
+    pub fn exclusive(slots: &'a mut [AtomicU64]) -> TaskArena<'a> {
+        TaskArena(slots)
+    }
+
+    /// The slots, for a task that reads and writes them atomically ([`load`], [`store`]).
+    pub fn slots(self) -> &'a [AtomicU64] {
+        self.0
+    }
+
+    /// The view as an arena of exactly `N` slots (a generated task's `ARENA_LEN`, whose
+    /// constant indices then need no bounds checks); `None` if it has another length.
+    #[inline(always)]
+    pub fn sized<const N: usize>(self) -> Option<TaskSlots<'a, N>> {
+        self.0.try_into().ok().map(TaskSlots)
+    }
+}
+
+/// A [`TaskArena`] of `N` slots, as a generated task reads and writes it.
+#[derive(Clone, Copy, Debug)]
+pub struct TaskSlots<'a, const N: usize>(&'a [AtomicU64; N]);
+
+impl<'a, const N: usize> TaskSlots<'a, N> {
+    /// Reads a slot.
+    #[inline(always)]
+    pub fn read(self, slot: usize) -> f64 {
+        // SAFETY: `AtomicU64` has the size and alignment of `f64` and holds its bits; no
+        // other thread writes the slot meanwhile (the contract of `TaskArena`).
+        unsafe { self.0[slot].as_ptr().cast::<f64>().read() }
+    }
+
+    /// Writes a slot.
+    #[inline(always)]
+    pub fn write(self, slot: usize, value: f64) {
+        // SAFETY: as in `read`; the cell allows writes through a shared reference, and no
+        // other thread reads or writes the slot meanwhile (the contract of `TaskArena`).
+        unsafe { self.0[slot].as_ptr().cast::<f64>().write(value) }
+    }
+}
+
 /// What a task that hosts a link's estimate update (see [`TaskSpec::updates`]) gets: `None`,
 /// use the estimates in the arena as they are; or the [`Updater`] to run once the task has
 /// stored the link's `ȧ_k` and before it reads `â_k`.
@@ -68,44 +132,43 @@ impl<'a> Updater<'a> {
     }
 
     /// Link `k`'s update with this cycle's `ȧ_k`: applies the rule to `â_k` in its ten input
-    /// slots (from `slot` on), in place ([`EstimateRun`]: each remedy's loop loads and stores
-    /// the slots itself, after the rule's one dispatch). A host task passes its `ȧ_k` as it
-    /// computed them (in registers), not through the arena. (Copied into an array first, the
-    /// ten estimates sat in integer registers across the dispatch: 160 instructions a link,
-    /// against about 110 now; out of line, the call cost more than it saved.)
+    /// slots (from `slot` on), in place and packed, as the serial controller applies it to
+    /// its slice of `â`. A host task passes its `ȧ_k` as it computed them (in registers),
+    /// not through the arena. (Through atomic loads and stores the rule ran scalar; copied
+    /// into an array first, the ten estimates sat in integer registers across the dispatch;
+    /// out of line, the call cost more than it saved.)
     #[inline(always)]
-    pub fn update(&mut self, arena: &[AtomicU64], slot: usize, k: usize, a_dot: [f64; PARAMS_PER_LINK]) {
-        let first = PARAMS_PER_LINK * k;
-        let slots: &[AtomicU64; PARAMS_PER_LINK] = arena[slot..slot + PARAMS_PER_LINK].try_into().expect("ten slots");
-        self.rule.update(self.tick, first, &mut Slots(slots), &mut self.rates[first..first + PARAMS_PER_LINK], &a_dot);
+    pub fn update<const N: usize>(
+        &mut self,
+        arena: TaskSlots<'_, N>,
+        slot: usize,
+        k: usize,
+        a_dot: [f64; PARAMS_PER_LINK],
+    ) {
+        self.update_slots(arena.0[slot..slot + PARAMS_PER_LINK].try_into().expect("ten slots"), k, &a_dot);
     }
 
     /// As [`Updater::update`] on `graph`'s arena, with `ȧ_k` read from its output slots (for
     /// a link no task hosts, after the cycle).
-    pub fn update_from_outputs(&mut self, graph: &GeneratedGraph, arena: &[AtomicU64], k: usize) {
+    pub fn update_from_outputs(&mut self, graph: &GeneratedGraph, arena: TaskArena<'_>, k: usize) {
         let mut a_dot = [0.0; PARAMS_PER_LINK];
-        for (r, slot) in a_dot.iter_mut().zip(&arena[graph.link_a_dot_slots(k)]) {
+        for (r, slot) in a_dot.iter_mut().zip(&arena.0[graph.link_a_dot_slots(k)]) {
             *r = load(slot);
         }
-        self.update(arena, graph.link_estimate_slots(k).start, k, a_dot);
+        let slots = &arena.0[graph.link_estimate_slots(k)];
+        self.update_slots(slots.try_into().expect("ten slots"), k, &a_dot);
     }
-}
 
-/// A link's estimates in their arena slots, for [`Adaptation::update`] to change in place.
-struct Slots<'a>(&'a [AtomicU64; PARAMS_PER_LINK]);
-
-impl EstimateRun for Slots<'_> {
+    /// The update of link `k`'s estimates in `slots`, slots of a [`TaskArena`].
     #[inline(always)]
-    fn len(&self) -> usize {
-        PARAMS_PER_LINK
-    }
-    #[inline(always)]
-    fn get(&self, j: usize) -> f64 {
-        load(&self.0[j])
-    }
-    #[inline(always)]
-    fn set(&mut self, j: usize, value: f64) {
-        store(&self.0[j], value);
+    fn update_slots(&mut self, slots: &[AtomicU64; PARAMS_PER_LINK], k: usize, a_dot: &[f64; PARAMS_PER_LINK]) {
+        let first = PARAMS_PER_LINK * k;
+        // SAFETY: `AtomicU64` has the size and alignment of `f64`, and its cell allows writes
+        // through a shared reference; the slots are a `TaskArena`'s, so no other thread
+        // touches them during the update, and this thread makes no other reference to them
+        // while this one lives (tasks read slots through pointers, not references).
+        let a = unsafe { &mut *slots.as_ptr().cast_mut().cast::<[f64; PARAMS_PER_LINK]>() };
+        self.rule.update(self.tick, first, a, &mut self.rates[first..first + PARAMS_PER_LINK], a_dot);
     }
 }
 
@@ -217,7 +280,7 @@ pub struct TaskSpec {
     /// `(predecessor, scalars it hands over)`; predecessors come earlier in the table.
     pub preds: &'static [(u32, u32)],
     /// Runs the task on an arena of [`GeneratedGraph::arena_len`] slots.
-    pub run: fn(&[AtomicU64], Update<'_, '_>),
+    pub run: fn(TaskArena<'_>, Update<'_, '_>),
     /// The links (0-based, ascending) whose estimates this task hosts: for each such `k` it
     /// computes every `ȧ_k` that is not a constant, every other task that reads `â_k`
     /// descends from it, and it runs its [`Update`] before it reads `â_k` itself. So the
@@ -229,8 +292,8 @@ pub struct TaskSpec {
 impl TaskSpec {
     /// Runs the task with the estimates the arena holds (no update hook).
     #[inline]
-    pub fn call(&self, arena: &[AtomicU64]) {
-        (self.run)(arena, None);
+    pub fn call(&self, arena: &mut [AtomicU64]) {
+        (self.run)(TaskArena::exclusive(arena), None);
     }
 }
 
@@ -259,6 +322,30 @@ pub struct GeneratedGraph {
     pub constant_outputs: &'static [(u32, f64)],
     /// The per-cycle copies as generated code (generated graphs); `None`: by the runs.
     pub io_code: Option<IoCode>,
+    /// The graph's author's word that its tasks' accesses are the same on every run, which
+    /// the executor's proof relies on.
+    pub straight_line: StraightLine,
+}
+
+/// The promise, given with `unsafe`, that every task of a [`GeneratedGraph`] reads and writes
+/// the same slots on every run whatever they hold (straight-line code, as the generator
+/// emits), only through its [`TaskArena`], and that a value it reads reaches what it writes.
+/// The executor proves a graph race-free by running each task on arenas with chosen slots
+/// poisoned (see [`TaskArena`]); this is what makes that proof cover every access a task will
+/// ever make, so that the tasks may read and write their slots as plain memory.
+#[derive(Clone, Copy, Debug)]
+pub struct StraightLine(());
+
+impl StraightLine {
+    /// The promise.
+    ///
+    /// # Safety
+    /// Every task of the graph that holds it accesses the arena as described above: a task
+    /// whose accesses depend on the values it reads could race with another worker, which
+    /// is undefined behaviour.
+    pub const unsafe fn new() -> StraightLine {
+        StraightLine(())
+    }
 }
 
 impl GeneratedGraph {
@@ -387,7 +474,7 @@ impl GeneratedGraph {
     }
 
     /// Runs every task in table order on one thread: one control cycle.
-    pub fn run_serial(&self, arena: &[AtomicU64], input: &LawInput, out: &mut LawOutput) {
+    pub fn run_serial(&self, arena: &mut [AtomicU64], input: &LawInput, out: &mut LawOutput) {
         self.scatter(input, arena);
         for task in self.tasks {
             task.call(arena);

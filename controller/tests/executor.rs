@@ -4,7 +4,6 @@
 //! tested bit for bit against the fused kernels in the workspace's `tests/executor.rs`.)
 //! Owns only these tests and their toy task tables.
 
-use std::sync::atomic::AtomicU64;
 use std::time::Duration;
 
 use arcgen_controller::executor::{
@@ -14,40 +13,48 @@ use arcgen_controller::executor::{
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
 use arcgen_controller::schedule::{CommModel, Edge, Schedule, Slot, Task, TaskGraph};
-use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, TaskSpec, Update, load, store};
+use arcgen_controller::taskgraph::{GeneratedGraph, IoRun, StraightLine, TaskArena, TaskSpec, Update, load, store};
 
 // A one-joint law: inputs are slots 0..27 (q at 0, q̇ at 1), outputs 27..38 (τ, then ȧ),
 // hand-over slots from 38.
-fn double_q(a: &[AtomicU64], _: Update<'_, '_>) {
+fn double_q(a: TaskArena<'_>, _: Update<'_, '_>) {
+    let a = a.slots();
     store(&a[38], 2.0 * load(&a[0]));
 }
-fn tau(a: &[AtomicU64], _: Update<'_, '_>) {
+fn tau(a: TaskArena<'_>, _: Update<'_, '_>) {
+    let a = a.slots();
     store(&a[27], load(&a[38]) + 1.0);
 }
-fn adot(a: &[AtomicU64], _: Update<'_, '_>) {
+fn adot(a: TaskArena<'_>, _: Update<'_, '_>) {
+    let a = a.slots();
     let (h, qd) = (load(&a[38]), load(&a[1]));
     for i in 0..10 {
         store(&a[28 + i], h * qd + i as f64);
     }
 }
-fn boom(a: &[AtomicU64], _: Update<'_, '_>) {
+fn boom(a: TaskArena<'_>, _: Update<'_, '_>) {
+    let a = a.slots();
     let qd = load(&a[1]);
     if qd > 100.0 {
         panic!("boom at q̇ = {qd}");
     }
     store(&a[39], qd.sin());
 }
-fn tau_twice(a: &[AtomicU64], _: Update<'_, '_>) {
+fn tau_twice(a: TaskArena<'_>, _: Update<'_, '_>) {
+    let a = a.slots();
     store(&a[27], load(&a[38]) + 1.0);
     store(&a[38], 0.0);
 }
-fn tau_from_boom(a: &[AtomicU64], _: Update<'_, '_>) {
+fn tau_from_boom(a: TaskArena<'_>, _: Update<'_, '_>) {
+    let a = a.slots();
     store(&a[27], load(&a[38]) + load(&a[39]));
 }
-fn double_lambda(a: &[AtomicU64], _: Update<'_, '_>) {
+fn double_lambda(a: TaskArena<'_>, _: Update<'_, '_>) {
+    let a = a.slots();
     store(&a[39], 2.0 * load(&a[5]));
 }
-fn writes_q(a: &[AtomicU64], _: Update<'_, '_>) {
+fn writes_q(a: TaskArena<'_>, _: Update<'_, '_>) {
+    let a = a.slots();
     store(&a[0], 1.0);
     store(&a[27], 1.0);
 }
@@ -67,7 +74,7 @@ const IO: &[IoRun] = &[
     IoRun::new(28, 28, 10),
 ];
 
-const fn spec(name: &'static str, preds: &'static [(u32, u32)], run: fn(&[AtomicU64], Update<'_, '_>)) -> TaskSpec {
+const fn spec(name: &'static str, preds: &'static [(u32, u32)], run: fn(TaskArena<'_>, Update<'_, '_>)) -> TaskSpec {
     TaskSpec { name, cost: 10, preds, run, updates: &[] }
 }
 
@@ -91,6 +98,9 @@ const fn toy_io(
         tasks,
         constant_outputs,
         io_code: None,
+        // SAFETY: each task reads and writes the same slots on every run (one that panics
+        // stops early), atomically.
+        straight_line: unsafe { StraightLine::new() },
     }
 }
 
@@ -216,6 +226,27 @@ fn a_panicking_helper_fails_the_step_and_every_later_one() {
     panics_then_stays_failed(&[&[0, 1], &[2, 3]], 1, Wait::SpinThenYield { spins: 64 });
     panics_then_stays_failed(&[&[0, 1], &[3, 2]], 1, Wait::Spin);
     panics_then_stays_failed(&[&[0], &[3, 1, 2]], 1, Wait::SpinThenPark { spins: 64 });
+}
+
+/// Once a task has panicked, the resident estimates are neither read nor written: a helper
+/// may still be inside a task that uses the arena (as plain memory), until the drop joins it.
+#[test]
+fn a_failed_executor_keeps_its_hands_off_the_resident_estimates() {
+    use arcgen_controller::control::{Adaptation, Remedy, Tick};
+    for lists in [&[&[0, 1][..], &[2, 3]][..], &[&[3, 0, 1], &[2]]] {
+        let rule = Adaptation::new(Remedy::None, 10).unwrap();
+        let mut ex = Executor::with_estimates(&GOOD, &schedule(lists), config(Wait::Spin), rule, &[0.5; 10]).unwrap();
+        let mut out = LawOutput::zeros(1);
+        let tick = Tick { dt: 1e-3, integrate: true, adapt: true };
+        ex.step_adapting(&input(1.0, 2.0), tick, &mut out).unwrap();
+        assert_eq!(ex.estimates().unwrap().len(), 10);
+        ex.set_estimates(&[0.25; 10]).unwrap();
+        assert!(ex.step_adapting(&input(1.0, 500.0), tick, &mut out).is_err());
+        let read = ex.estimates().unwrap_err();
+        assert!(matches!(read, ExecutorError::WorkerPanicked { task: 3, .. }), "{lists:?}: {read}");
+        let write = ex.set_estimates(&[0.25; 10]).unwrap_err();
+        assert!(matches!(write, ExecutorError::WorkerPanicked { task: 3, .. }), "{lists:?}: {write}");
+    }
 }
 
 #[test]
@@ -526,7 +557,7 @@ fn task_io_counts_what_each_task_reads_from_and_writes_for_the_caller() {
 
 #[test]
 fn calibrations_round_trip_and_are_checked_against_the_graph() {
-    let mut cal = Calibration::measure(&[&GOOD], &input(0.5, 0.5), |i, o| GOOD.run_serial(&GOOD.new_arena(), i, o));
+    let mut cal = Calibration::measure(&[&GOOD], &input(0.5, 0.5), |i, o| GOOD.run_serial(&mut GOOD.new_arena(), i, o));
     assert_eq!((cal.format.as_str(), cal.robot.as_str()), (CALIBRATION_FORMAT, "toy"));
     assert_eq!(cal.presets[0].tasks.len(), 4);
     assert!(cal.handoff.latency_ns > 0.0 && cal.handoff.round_trips.len() == 5, "{:?}", cal.handoff);
@@ -568,6 +599,9 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
         tasks: &[],
         constant_outputs: &[],
         io_code: None,
+        // SAFETY: each task reads and writes the same slots on every run (one that panics
+        // stops early), atomically.
+        straight_line: unsafe { StraightLine::new() },
     };
     let e = cal.task_costs_ps(&OTHER).unwrap_err().to_string();
     assert!(e.contains("has no preset `coarse` (it has: test)"), "{e}");

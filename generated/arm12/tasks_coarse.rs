@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1600;
 /// Task 0 `qdr_1..5+X_2..5+v_2..4+w_2..5+…`: 117 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a, update) };
@@ -19,105 +20,105 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[6]));
-    let q_d1 = L::load(cpu, load(&a[4]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
+    let qd_d1 = L::load(cpu, a.read(6));
+    let q_d1 = L::load(cpu, a.read(4));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[8]));
-    let qd1 = L::load(cpu, load(&a[2]));
+    let qdd_d1 = L::load(cpu, a.read(8));
+    let qd1 = L::load(cpu, a.read(2));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[672], qddr1.store());
+    a.write(672, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[673], s1.store());
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let q_d2 = L::load(cpu, load(&a[5]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let lambda2 = L::load(cpu, load(&a[97]));
+    a.write(673, s1.store());
+    let qd_d2 = L::load(cpu, a.read(7));
+    let q_d2 = L::load(cpu, a.read(5));
+    let q2 = L::load(cpu, a.read(1));
+    let lambda2 = L::load(cpu, a.read(97));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[674], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[22]));
-    let q_d3 = L::load(cpu, load(&a[20]));
-    let q3 = L::load(cpu, load(&a[16]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(674, qdr2.store());
+    let qd_d3 = L::load(cpu, a.read(22));
+    let q_d3 = L::load(cpu, a.read(20));
+    let q3 = L::load(cpu, a.read(16));
+    let lambda3 = L::load(cpu, a.read(128));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[675], qdr3.store());
-    let qd_d4 = L::load(cpu, load(&a[23]));
-    let q_d4 = L::load(cpu, load(&a[21]));
-    let q4 = L::load(cpu, load(&a[17]));
-    let lambda4 = L::load(cpu, load(&a[129]));
+    a.write(675, qdr3.store());
+    let qd_d4 = L::load(cpu, a.read(23));
+    let q_d4 = L::load(cpu, a.read(21));
+    let q4 = L::load(cpu, a.read(17));
+    let lambda4 = L::load(cpu, a.read(129));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[676], qdr4.store());
-    let qd_d5 = L::load(cpu, load(&a[38]));
-    let q_d5 = L::load(cpu, load(&a[36]));
-    let q5 = L::load(cpu, load(&a[32]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+    a.write(676, qdr4.store());
+    let qd_d5 = L::load(cpu, a.read(38));
+    let q_d5 = L::load(cpu, a.read(36));
+    let q5 = L::load(cpu, a.read(32));
+    let lambda5 = L::load(cpu, a.read(160));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[677], qdr5.store());
-    let p1_2 = L::load(cpu, load(&a[101]));
+    a.write(677, qdr5.store());
+    let p1_2 = L::load(cpu, a.read(101));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[483], adot1_2.store());
+    a.write(483, adot1_2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[678], X2_01.store());
+    a.write(678, X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[679], X2_00.store());
+    a.write(679, X2_00.store());
     let v2_0 = qd1 * X2_01;
-    store(&a[680], v2_0.store());
+    a.write(680, v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[681], v2_1.store());
+    a.write(681, v2_1.store());
     let w2_0 = qdr1 * X2_01;
-    store(&a[682], w2_0.store());
+    a.write(682, w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[683], w2_1.store());
+    a.write(683, w2_1.store());
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[684], X3_01.store());
+    a.write(684, X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[685], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[3]));
-    let qd3 = L::load(cpu, load(&a[18]));
+    a.write(685, X3_00.store());
+    let qd2 = L::load(cpu, a.read(3));
+    let qd3 = L::load(cpu, a.read(18));
     let v3_t1 = qd2 + qd3;
-    store(&a[686], v3_t1.store());
+    a.write(686, v3_t1.store());
     let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
-    store(&a[687], v3_0.store());
+    a.write(687, v3_0.store());
     let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
-    store(&a[688], v3_2.store());
+    a.write(688, v3_2.store());
     let w3_1_neg = qdr2 + qdr3;
-    store(&a[689], w3_1_neg.store());
+    a.write(689, w3_1_neg.store());
     let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
-    store(&a[690], w3_0.store());
+    a.write(690, w3_0.store());
     let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
-    store(&a[691], w3_2.store());
+    a.write(691, w3_2.store());
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[692], X4_01.store());
+    a.write(692, X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[693], X4_00.store());
+    a.write(693, X4_00.store());
     let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
-    store(&a[694], v4_0.store());
+    a.write(694, v4_0.store());
     let w4_1 = qdr4 + w3_2;
-    store(&a[695], w4_1.store());
+    a.write(695, w4_1.store());
     let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
-    store(&a[696], w4_0.store());
+    a.write(696, w4_0.store());
     let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
-    store(&a[697], w4_2.store());
+    a.write(697, w4_2.store());
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[698], X5_01.store());
+    a.write(698, X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[699], X5_00.store());
+    a.write(699, X5_00.store());
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[700], w5_0.store());
+    a.write(700, w5_0.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -128,7 +129,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 1 `qddr_2..4+v_2..4+wd_2..5+w_3..5+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -137,110 +138,110 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[9]));
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let qd2 = L::load(cpu, load(&a[3]));
-    let lambda2 = L::load(cpu, load(&a[97]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(9));
+    let qd_d2 = L::load(cpu, a.read(7));
+    let qd2 = L::load(cpu, a.read(3));
+    let lambda2 = L::load(cpu, a.read(97));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[704], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[24]));
-    let qd_d3 = L::load(cpu, load(&a[22]));
-    let qd3 = L::load(cpu, load(&a[18]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(704, qddr2.store());
+    let qdd_d3 = L::load(cpu, a.read(24));
+    let qd_d3 = L::load(cpu, a.read(22));
+    let qd3 = L::load(cpu, a.read(18));
+    let lambda3 = L::load(cpu, a.read(128));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qdd_d4 = L::load(cpu, load(&a[25]));
-    let qd_d4 = L::load(cpu, load(&a[23]));
-    let qd4 = L::load(cpu, load(&a[19]));
-    let lambda4 = L::load(cpu, load(&a[129]));
+    let qdd_d4 = L::load(cpu, a.read(25));
+    let qd_d4 = L::load(cpu, a.read(23));
+    let qd4 = L::load(cpu, a.read(19));
+    let lambda4 = L::load(cpu, a.read(129));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let v2_4 = L::c(cpu, 0.4318) * qd2;
-    store(&a[705], v2_4.store());
-    let qd1 = L::load(cpu, load(&a[2]));
-    let qdr2 = L::load(cpu, load(&a[674]));
+    a.write(705, v2_4.store());
+    let qd1 = L::load(cpu, a.read(2));
+    let qdr2 = L::load(cpu, a.read(674));
     let wd2_t1 = qd1 * qdr2;
-    let X2_00 = L::load(cpu, load(&a[679]));
-    let X2_01 = L::load(cpu, load(&a[678]));
-    let qddr1 = L::load(cpu, load(&a[672]));
+    let X2_00 = L::load(cpu, a.read(679));
+    let X2_01 = L::load(cpu, a.read(678));
+    let qddr1 = L::load(cpu, a.read(672));
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[706], wd2_0.store());
+    a.write(706, wd2_0.store());
     let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
-    store(&a[707], wd2_1.store());
+    a.write(707, wd2_1.store());
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[708], wd2_3.store());
+    a.write(708, wd2_3.store());
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[709], wd2_4.store());
+    a.write(709, wd2_4.store());
     let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
-    store(&a[710], f2_7_t1.store());
-    let v3_2 = L::load(cpu, load(&a[688]));
-    let X3_01 = L::load(cpu, load(&a[684]));
+    a.write(710, f2_7_t1.store());
+    let v3_2 = L::load(cpu, a.read(688));
+    let X3_01 = L::load(cpu, a.read(684));
     let v3_3 = L::c(cpu, 0.4318).madd(qd2 * X3_01, L::c(cpu, 0.15005) * v3_2);
-    store(&a[711], v3_3.store());
-    let v2_1 = L::load(cpu, load(&a[681]));
+    a.write(711, v3_3.store());
+    let v2_1 = L::load(cpu, a.read(681));
     let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
-    store(&a[712], v3_4.store());
-    let w3_2 = L::load(cpu, load(&a[691]));
+    a.write(712, v3_4.store());
+    let w3_2 = L::load(cpu, a.read(691));
     let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
-    store(&a[713], w3_3.store());
-    let w2_1 = L::load(cpu, load(&a[683]));
+    a.write(713, w3_3.store());
+    let w2_1 = L::load(cpu, a.read(683));
     let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
-    store(&a[714], w3_4.store());
+    a.write(714, w3_4.store());
     let wd3_1_neg = qddr2 + qddr3;
-    store(&a[715], wd3_1_neg.store());
-    let qdr3 = L::load(cpu, load(&a[675]));
+    a.write(715, wd3_1_neg.store());
+    let qdr3 = L::load(cpu, a.read(675));
     let wd3_t1 = qdr3.madd(v2_1, wd2_0);
-    let v2_0 = L::load(cpu, load(&a[680]));
+    let v2_0 = L::load(cpu, a.read(680));
     let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
     let wd3_t3 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    store(&a[716], wd3_t3.store());
-    let X3_00 = L::load(cpu, load(&a[685]));
+    a.write(716, wd3_t3.store());
+    let X3_00 = L::load(cpu, a.read(685));
     let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
-    store(&a[717], wd3_0.store());
+    a.write(717, wd3_0.store());
     let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
-    store(&a[718], wd3_2.store());
+    a.write(718, wd3_2.store());
     let n861 = (-X3_01)
         .madd(wd3_t3, (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg));
-    store(&a[719], n861.store());
-    let v4_0 = L::load(cpu, load(&a[694]));
-    let X4_01 = L::load(cpu, load(&a[692]));
+    a.write(719, n861.store());
+    let v4_0 = L::load(cpu, a.read(694));
+    let X4_01 = L::load(cpu, a.read(692));
     let n1205 = v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0);
-    store(&a[720], n1205.store());
-    let w4_2 = L::load(cpu, load(&a[697]));
-    let X4_00 = L::load(cpu, load(&a[693]));
+    a.write(720, n1205.store());
+    let w4_2 = L::load(cpu, a.read(697));
+    let X4_00 = L::load(cpu, a.read(693));
     let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
-    store(&a[721], w4_3.store());
-    let w4_0 = L::load(cpu, load(&a[696]));
+    a.write(721, w4_3.store());
+    let w4_0 = L::load(cpu, a.read(696));
     let n1231 = w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0);
-    store(&a[722], n1231.store());
+    a.write(722, n1231.store());
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[723], wd4_1.store());
-    let v3_t1 = L::load(cpu, load(&a[686]));
-    let qdr4 = L::load(cpu, load(&a[676]));
+    a.write(723, wd4_1.store());
+    let v3_t1 = L::load(cpu, a.read(686));
+    let qdr4 = L::load(cpu, a.read(676));
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    store(&a[724], wd4_t1.store());
-    let v3_0 = L::load(cpu, load(&a[687]));
+    a.write(724, wd4_t1.store());
+    let v3_0 = L::load(cpu, a.read(687));
     let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
-    store(&a[725], wd4_t2.store());
+    a.write(725, wd4_t2.store());
     let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[726], wd4_0.store());
+    a.write(726, wd4_0.store());
     let n1272 = L::c(cpu, 0.4318) * wd4_0;
-    store(&a[727], n1272.store());
+    a.write(727, n1272.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[728], ebar4_0.store());
-    let X5_01 = L::load(cpu, load(&a[698]));
-    let w5_0 = L::load(cpu, load(&a[700]));
+    a.write(728, ebar4_0.store());
+    let X5_01 = L::load(cpu, a.read(698));
+    let w5_0 = L::load(cpu, a.read(700));
     let n1643 = L::c(cpu, 0.1).madd(w5_0, w4_3 * X5_01);
-    store(&a[729], n1643.store());
-    let qdr5 = L::load(cpu, load(&a[677]));
+    a.write(729, n1643.store());
+    let qdr5 = L::load(cpu, a.read(677));
     let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
-    store(&a[730], wd5_t2.store());
+    a.write(730, wd5_t2.store());
 }
 /// Task 2 `f_2^1..9+adot_2^1..10+F_2+…`: 183 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a, update) };
@@ -249,30 +250,30 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd2 = L::load(cpu, load(&a[3]));
-    let qdr2 = L::load(cpu, load(&a[674]));
+    let qd2 = L::load(cpu, a.read(3));
+    let qdr2 = L::load(cpu, a.read(674));
     let s2 = qd2 - qdr2;
-    store(&a[736], s2.store());
-    let v2_1 = L::load(cpu, load(&a[681]));
+    a.write(736, s2.store());
+    let v2_1 = L::load(cpu, a.read(681));
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let w2_0 = L::load(cpu, load(&a[682]));
-    let v2_0 = L::load(cpu, load(&a[680]));
+    let w2_0 = L::load(cpu, a.read(682));
+    let v2_0 = L::load(cpu, a.read(680));
     let ebar2_0 = w2_0 - v2_0;
-    let w2_1 = L::load(cpu, load(&a[683]));
+    let w2_1 = L::load(cpu, a.read(683));
     let ebar2_1 = w2_1 - v2_1;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let v2_4 = L::load(cpu, load(&a[705]));
+    let v2_4 = L::load(cpu, a.read(705));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
     let f2_1_t6 = qdr2 * f2_1_t2;
@@ -285,70 +286,70 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t13 = qdr2 * f2_1_t3;
     let f2_1_1 = f2_1_t8 + f2_1_t9;
     let f2_2_2 = f2_1_t10 + f2_1_t11;
-    let wd2_0 = L::load(cpu, load(&a[706]));
+    let wd2_0 = L::load(cpu, a.read(706));
     let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
     let adot2_1_t1 = ebar2_1 * f2_1_1;
     let adot2_1_t2 = s2 * f2_2_2;
-    let p2_1 = L::load(cpu, load(&a[110]));
+    let p2_1 = L::load(cpu, a.read(110));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[492], adot2_1.store());
+    a.write(492, adot2_1.store());
     let f2_3_0 = f2_1_t6 + f2_1_t7;
-    let wd2_1 = L::load(cpu, load(&a[707]));
+    let wd2_1 = L::load(cpu, a.read(707));
     let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
     let adot2_2_t1 = ebar2_0 * f2_3_0;
-    let p2_2 = L::load(cpu, load(&a[111]));
+    let p2_2 = L::load(cpu, a.read(111));
     let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
-    store(&a[493], adot2_2.store());
-    let qddr2 = L::load(cpu, load(&a[704]));
+    a.write(493, adot2_2.store());
+    let qddr2 = L::load(cpu, a.read(704));
     let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
-    let p2_3 = L::load(cpu, load(&a[112]));
+    let p2_3 = L::load(cpu, a.read(112));
     let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
-    store(&a[494], adot2_3.store());
+    a.write(494, adot2_3.store());
     let f2_4_t1 = w2_0 * f2_1_t1;
     let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
     let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
     let adot2_4_t1 = ebar2_1 * f2_4_1;
-    let p2_4 = L::load(cpu, load(&a[113]));
+    let p2_4 = L::load(cpu, a.read(113));
     let adot2_4 = p2_4
         * ((-L::c(cpu, 2.0))
             .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
-    store(&a[495], adot2_4.store());
+    a.write(495, adot2_4.store());
     let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
     let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
     let adot2_5_t1 = s2 * f2_5_2;
-    let p2_5 = L::load(cpu, load(&a[114]));
+    let p2_5 = L::load(cpu, a.read(114));
     let adot2_5 = p2_5
         * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0)
             - adot2_5_t1);
-    store(&a[496], adot2_5.store());
+    a.write(496, adot2_5.store());
     let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[115]));
+    let p2_6 = L::load(cpu, a.read(115));
     let adot2_6 = p2_6
         * ((-s2)
             .madd(
                 f2_6_2,
                 ebar2_1.madd(f2_6_1, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)),
             ));
-    store(&a[497], adot2_6.store());
-    let f2_7_t1 = L::load(cpu, load(&a[710]));
+    a.write(497, adot2_6.store());
+    let f2_7_t1 = L::load(cpu, a.read(710));
     let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
-    let wd2_4 = L::load(cpu, load(&a[709]));
+    let wd2_4 = L::load(cpu, a.read(709));
     let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
     let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
-    let p2_7 = L::load(cpu, load(&a[116]));
+    let p2_7 = L::load(cpu, a.read(116));
     let adot2_7 = p2_7
         * (L::c(cpu, 0.4318)
             .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
-    store(&a[498], adot2_7.store());
+    a.write(498, adot2_7.store());
     let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
-    let wd2_3 = L::load(cpu, load(&a[708]));
+    let wd2_3 = L::load(cpu, a.read(708));
     let f2_8_2 = (-L::c(cpu, 2.0))
         .madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4)) - wd2_3;
-    let p2_8 = L::load(cpu, load(&a[117]));
+    let p2_8 = L::load(cpu, a.read(117));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 0.4318))
             .madd(
@@ -356,9 +357,9 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
                 L::c(cpu, 0.8636)
                     .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
             ));
-    store(&a[499], adot2_8.store());
+    a.write(499, adot2_8.store());
     let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
-    let p2_9 = L::load(cpu, load(&a[118]));
+    let p2_9 = L::load(cpu, a.read(118));
     let adot2_9 = p2_9
         * (L::c(cpu, 0.8636)
             .madd(
@@ -366,10 +367,10 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
                 L::c(cpu, 0.4318)
                     .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
             ));
-    store(&a[500], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[119]));
+    a.write(500, adot2_9.store());
+    let p2_10 = L::load(cpu, a.read(119));
     let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
-    store(&a[501], adot2_10.store());
+    a.write(501, adot2_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -389,14 +390,14 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[304]));
-    let a2_6 = L::load(cpu, load(&a[303]));
-    let a2_5 = L::load(cpu, load(&a[302]));
-    let a2_4 = L::load(cpu, load(&a[301]));
-    let a2_2 = L::load(cpu, load(&a[299]));
-    let a2_1 = L::load(cpu, load(&a[298]));
-    let a2_3 = L::load(cpu, load(&a[300]));
-    let a2_8 = L::load(cpu, load(&a[305]));
+    let a2_7 = L::load(cpu, a.read(304));
+    let a2_6 = L::load(cpu, a.read(303));
+    let a2_5 = L::load(cpu, a.read(302));
+    let a2_4 = L::load(cpu, a.read(301));
+    let a2_2 = L::load(cpu, a.read(299));
+    let a2_1 = L::load(cpu, a.read(298));
+    let a2_3 = L::load(cpu, a.read(300));
+    let a2_8 = L::load(cpu, a.read(305));
     let n6205 = a2_8
         .madd(
             f2_8_2,
@@ -418,8 +419,8 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[737], n6205.store());
-    let a2_9 = L::load(cpu, load(&a[306]));
+    a.write(737, n6205.store());
+    let a2_9 = L::load(cpu, a.read(306));
     let n6222 = (-a2_9)
         .madd(
             f2_7_2,
@@ -438,7 +439,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[738], n6222.store());
+    a.write(738, n6222.store());
     let n6223 = (-a2_9)
         .madd(
             f2_8_2,
@@ -456,8 +457,8 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[739], n6223.store());
-    let a2_10 = L::load(cpu, load(&a[307]));
+    a.write(739, n6223.store());
+    let a2_10 = L::load(cpu, a.read(307));
     let n6234 = a2_10
         .madd(
             f2_7_2,
@@ -467,17 +468,17 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0),
                 ),
         );
-    store(&a[740], n6234.store());
+    a.write(740, n6234.store());
     let n6235 = (-a2_10)
         .madd(
             f2_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
         );
-    store(&a[741], n6235.store());
+    a.write(741, n6235.store());
 }
 /// Task 3 `v_4..7+w_5..8+X_6..7+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -486,96 +487,96 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let q_d6 = L::load(cpu, load(&a[37]));
-    let q6 = L::load(cpu, load(&a[33]));
-    let lambda6 = L::load(cpu, load(&a[161]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(39));
+    let q_d6 = L::load(cpu, a.read(37));
+    let q6 = L::load(cpu, a.read(33));
+    let lambda6 = L::load(cpu, a.read(161));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[752], qdr6.store());
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let q_d8 = L::load(cpu, load(&a[53]));
-    let q8 = L::load(cpu, load(&a[49]));
-    let lambda8 = L::load(cpu, load(&a[193]));
+    a.write(752, qdr6.store());
+    let qd_d8 = L::load(cpu, a.read(55));
+    let q_d8 = L::load(cpu, a.read(53));
+    let q8 = L::load(cpu, a.read(49));
+    let lambda8 = L::load(cpu, a.read(193));
     let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    store(&a[753], qdr8.store());
-    let qd4 = L::load(cpu, load(&a[19]));
-    let v3_2 = L::load(cpu, load(&a[688]));
+    a.write(753, qdr8.store());
+    let qd4 = L::load(cpu, a.read(19));
+    let v3_2 = L::load(cpu, a.read(688));
     let v4_1 = qd4 + v3_2;
-    store(&a[754], v4_1.store());
-    let X4_01 = L::load(cpu, load(&a[692]));
-    let v3_0 = L::load(cpu, load(&a[687]));
-    let X4_00 = L::load(cpu, load(&a[693]));
-    let v3_t1 = L::load(cpu, load(&a[686]));
+    a.write(754, v4_1.store());
+    let X4_01 = L::load(cpu, a.read(692));
+    let v3_0 = L::load(cpu, a.read(687));
+    let X4_00 = L::load(cpu, a.read(693));
+    let v3_t1 = L::load(cpu, a.read(686));
     let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
-    store(&a[755], v4_2.store());
-    let qd5 = L::load(cpu, load(&a[34]));
+    a.write(755, v4_2.store());
+    let qd5 = L::load(cpu, a.read(34));
     let v5_t1 = qd5 + v4_2;
-    store(&a[756], v5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[699]));
-    let v4_0 = L::load(cpu, load(&a[694]));
-    let X5_01 = L::load(cpu, load(&a[698]));
+    a.write(756, v5_t1.store());
+    let X5_00 = L::load(cpu, a.read(699));
+    let v4_0 = L::load(cpu, a.read(694));
+    let X5_01 = L::load(cpu, a.read(698));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[757], v5_0.store());
+    a.write(757, v5_0.store());
     let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[758], v5_2.store());
-    let qdr5 = L::load(cpu, load(&a[677]));
-    let w4_2 = L::load(cpu, load(&a[697]));
+    a.write(758, v5_2.store());
+    let qdr5 = L::load(cpu, a.read(677));
+    let w4_2 = L::load(cpu, a.read(697));
     let w5_1_neg = qdr5 + w4_2;
-    store(&a[759], w5_1_neg.store());
-    let w4_1 = L::load(cpu, load(&a[695]));
-    let w4_0 = L::load(cpu, load(&a[696]));
+    a.write(759, w5_1_neg.store());
+    let w4_1 = L::load(cpu, a.read(695));
+    let w4_0 = L::load(cpu, a.read(696));
     let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[760], w5_2.store());
+    a.write(760, w5_2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[761], f5_1_t3.store());
+    a.write(761, f5_1_t3.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[762], f5_5_t1.store());
+    a.write(762, f5_5_t1.store());
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[763], X6_01.store());
+    a.write(763, X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[764], X6_00.store());
-    let qd6 = L::load(cpu, load(&a[35]));
+    a.write(764, X6_00.store());
+    let qd6 = L::load(cpu, a.read(35));
     let v6_1 = qd6 + v5_2;
-    store(&a[765], v6_1.store());
+    a.write(765, v6_1.store());
     let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[766], v6_0.store());
+    a.write(766, v6_0.store());
     let v6_2 = v5_t1.madd(X6_00, v5_0 * X6_01);
-    store(&a[767], v6_2.store());
+    a.write(767, v6_2.store());
     let w6_1 = qdr6 + w5_2;
-    store(&a[768], w6_1.store());
-    let w5_0 = L::load(cpu, load(&a[700]));
+    a.write(768, w6_1.store());
+    let w5_0 = L::load(cpu, a.read(700));
     let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
-    store(&a[769], w6_0.store());
+    a.write(769, w6_0.store());
     let n2040 = w5_0 * X6_01;
-    store(&a[770], n2040.store());
-    let q7 = L::load(cpu, load(&a[48]));
+    a.write(770, n2040.store());
+    let q7 = L::load(cpu, a.read(48));
     let sincos_q7 = q7.sin_cos();
     let X7_01 = sincos_q7.0;
-    store(&a[771], X7_01.store());
+    a.write(771, X7_01.store());
     let X7_00 = sincos_q7.1;
-    store(&a[772], X7_00.store());
-    let qd7 = L::load(cpu, load(&a[50]));
+    a.write(772, X7_00.store());
+    let qd7 = L::load(cpu, a.read(50));
     let v7_1 = qd7 + v6_2;
-    store(&a[773], v7_1.store());
+    a.write(773, v7_1.store());
     let v7_0 = v6_1.madd(X7_01, v6_0 * X7_00);
-    store(&a[774], v7_0.store());
+    a.write(774, v7_0.store());
     let v7_2 = (-v6_1).madd(X7_00, v6_0 * X7_01);
-    store(&a[775], v7_2.store());
+    a.write(775, v7_2.store());
     let w7_0 = w6_1.madd(X7_01, w6_0 * X7_00);
-    store(&a[776], w7_0.store());
+    a.write(776, w7_0.store());
     let w7_2 = (-w6_1).madd(X7_00, w6_0 * X7_01);
-    store(&a[777], w7_2.store());
+    a.write(777, w7_2.store());
     let w8_2 = qdr8 + w7_2;
-    store(&a[778], w8_2.store());
+    a.write(778, w8_2.store());
 }
 /// Task 4 `v_3..7+wd_3..6+…`: 91 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -584,129 +585,129 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[40]));
-    let qd_d5 = L::load(cpu, load(&a[38]));
-    let qd5 = L::load(cpu, load(&a[34]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d5 = L::load(cpu, a.read(40));
+    let qd_d5 = L::load(cpu, a.read(38));
+    let qd5 = L::load(cpu, a.read(34));
+    let lambda5 = L::load(cpu, a.read(160));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let v3_0 = L::load(cpu, load(&a[687]));
-    let v3_t1 = L::load(cpu, load(&a[686]));
-    let X3_00 = L::load(cpu, load(&a[685]));
-    let qd2 = L::load(cpu, load(&a[3]));
+    let v3_0 = L::load(cpu, a.read(687));
+    let v3_t1 = L::load(cpu, a.read(686));
+    let X3_00 = L::load(cpu, a.read(685));
+    let qd2 = L::load(cpu, a.read(3));
     let v3_5 = L::c(cpu, 0.4318)
         .madd(qd2 * X3_00, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
-    store(&a[784], v3_5.store());
-    let w3_1_neg = L::load(cpu, load(&a[689]));
-    let w3_0 = L::load(cpu, load(&a[690]));
+    a.write(784, v3_5.store());
+    let w3_1_neg = L::load(cpu, a.read(689));
+    let w3_0 = L::load(cpu, a.read(690));
     let n817 = (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg);
-    store(&a[785], n817.store());
-    let qdr2 = L::load(cpu, load(&a[674]));
+    a.write(785, n817.store());
+    let qdr2 = L::load(cpu, a.read(674));
     let n818 = qdr2 * X3_00;
-    store(&a[786], n818.store());
-    let wd3_t3 = L::load(cpu, load(&a[716]));
-    let wd3_2 = L::load(cpu, load(&a[718]));
-    let X3_01 = L::load(cpu, load(&a[684]));
-    let wd2_4 = L::load(cpu, load(&a[709]));
+    a.write(786, n818.store());
+    let wd3_t3 = L::load(cpu, a.read(716));
+    let wd3_2 = L::load(cpu, a.read(718));
+    let X3_01 = L::load(cpu, a.read(684));
+    let wd2_4 = L::load(cpu, a.read(709));
     let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
-    store(&a[787], wd3_3.store());
-    let f2_7_t1 = L::load(cpu, load(&a[710]));
+    a.write(787, wd3_3.store());
+    let f2_7_t1 = L::load(cpu, a.read(710));
     let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
-    store(&a[788], wd3_4.store());
-    let n861 = L::load(cpu, load(&a[719]));
+    a.write(788, wd3_4.store());
+    let n861 = L::load(cpu, a.read(719));
     let wd3_5 = wd2_4.madd(X3_00, n861);
-    store(&a[789], wd3_5.store());
+    a.write(789, wd3_5.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[790], f3_1_t1.store());
-    let v3_2 = L::load(cpu, load(&a[688]));
+    a.write(790, f3_1_t1.store());
+    let v3_2 = L::load(cpu, a.read(688));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[791], f3_1_t3.store());
-    let w3_2 = L::load(cpu, load(&a[691]));
+    a.write(791, f3_1_t3.store());
+    let w3_2 = L::load(cpu, a.read(691));
     let f3_1_t9 = w3_2 * f3_1_t1;
-    store(&a[792], f3_1_t9.store());
+    a.write(792, f3_1_t9.store());
     let f3_1_t10 = w3_0 * f3_1_t3;
-    store(&a[793], f3_1_t10.store());
-    let v4_2 = L::load(cpu, load(&a[755]));
-    let X4_00 = L::load(cpu, load(&a[693]));
-    let v3_3 = L::load(cpu, load(&a[711]));
-    let X4_01 = L::load(cpu, load(&a[692]));
-    let v3_4 = L::load(cpu, load(&a[712]));
+    a.write(793, f3_1_t10.store());
+    let v4_2 = L::load(cpu, a.read(755));
+    let X4_00 = L::load(cpu, a.read(693));
+    let v3_3 = L::load(cpu, a.read(711));
+    let X4_01 = L::load(cpu, a.read(692));
+    let v3_4 = L::load(cpu, a.read(712));
     let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
-    store(&a[794], v4_3.store());
-    let n1205 = L::load(cpu, load(&a[720]));
+    a.write(794, v4_3.store());
+    let n1205 = L::load(cpu, a.read(720));
     let v4_5 = (-v3_4).madd(X4_00, n1205);
-    store(&a[795], v4_5.store());
-    let qdr4 = L::load(cpu, load(&a[676]));
+    a.write(795, v4_5.store());
+    let qdr4 = L::load(cpu, a.read(676));
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    let wd4_t1 = L::load(cpu, load(&a[724]));
-    let wd4_t2 = L::load(cpu, load(&a[725]));
+    let wd4_t1 = L::load(cpu, a.read(724));
+    let wd4_t2 = L::load(cpu, a.read(725));
     let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    store(&a[796], wd4_2.store());
+    a.write(796, wd4_2.store());
     let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
-    store(&a[797], wd4_3.store());
-    let n1272 = L::load(cpu, load(&a[727]));
+    a.write(797, wd4_3.store());
+    let n1272 = L::load(cpu, a.read(727));
     let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, n1272));
-    store(&a[798], wd4_5.store());
-    let v5_t1 = L::load(cpu, load(&a[756]));
+    a.write(798, wd4_5.store());
+    let v5_t1 = L::load(cpu, a.read(756));
     let v5_1 = -v5_t1;
-    let X5_00 = L::load(cpu, load(&a[699]));
-    let v5_2 = L::load(cpu, load(&a[758]));
-    let X5_01 = L::load(cpu, load(&a[698]));
+    let X5_00 = L::load(cpu, a.read(699));
+    let v5_2 = L::load(cpu, a.read(758));
+    let X5_01 = L::load(cpu, a.read(698));
     let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, L::c(cpu, 0.1) * v5_2));
-    store(&a[799], v5_3.store());
+    a.write(799, v5_3.store());
     let v5_4 = -v4_5;
     let wd5_1_neg = qddr5 + wd4_2;
-    store(&a[800], wd5_1_neg.store());
-    let wd4_0 = L::load(cpu, load(&a[726]));
-    let v4_1 = L::load(cpu, load(&a[754]));
-    let qdr5 = L::load(cpu, load(&a[677]));
+    a.write(800, wd5_1_neg.store());
+    let wd4_0 = L::load(cpu, a.read(726));
+    let v4_1 = L::load(cpu, a.read(754));
+    let qdr5 = L::load(cpu, a.read(677));
     let wd5_t1 = qdr5.madd(v4_1, wd4_0);
-    store(&a[801], wd5_t1.store());
+    a.write(801, wd5_t1.store());
     let wd5_t3 = qdr5.madd(v3_5, wd4_3);
-    store(&a[802], wd5_t3.store());
+    a.write(802, wd5_t3.store());
     let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
-    store(&a[803], wd5_t4.store());
-    let wd5_t2 = L::load(cpu, load(&a[730]));
+    a.write(803, wd5_t4.store());
+    let wd5_t2 = L::load(cpu, a.read(730));
     let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[804], wd5_0.store());
+    a.write(804, wd5_0.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[805], f5_1_t2.store());
+    a.write(805, f5_1_t2.store());
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[806], f5_1_t5.store());
-    let v6_2 = L::load(cpu, load(&a[767]));
-    let X6_00 = L::load(cpu, load(&a[764]));
-    let X6_01 = L::load(cpu, load(&a[763]));
+    a.write(806, f5_1_t5.store());
+    let v6_2 = L::load(cpu, a.read(767));
+    let X6_00 = L::load(cpu, a.read(764));
+    let X6_01 = L::load(cpu, a.read(763));
     let v6_3 = (-v4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_2, v5_3 * X6_00));
-    store(&a[807], v6_3.store());
-    let v6_0 = L::load(cpu, load(&a[766]));
+    a.write(807, v6_3.store());
+    let v6_0 = L::load(cpu, a.read(766));
     let v6_5 = v4_5.madd(X6_00, v5_3.madd(X6_01, L::c(cpu, 0.1) * v6_0));
-    store(&a[808], v6_5.store());
-    let qdr6 = L::load(cpu, load(&a[752]));
+    a.write(808, v6_5.store());
+    let qdr6 = L::load(cpu, a.read(752));
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    let v5_0 = L::load(cpu, load(&a[757]));
+    let v5_0 = L::load(cpu, a.read(757));
     let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
-    store(&a[809], wd6_t2.store());
+    a.write(809, wd6_t2.store());
     let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[810], wd6_0.store());
+    a.write(810, wd6_0.store());
     let n2084 = X6_01 * wd6_t1;
-    store(&a[811], n2084.store());
+    a.write(811, n2084.store());
     let n2100 = L::c(cpu, 0.1) * wd6_0;
-    store(&a[812], n2100.store());
-    let X7_00 = L::load(cpu, load(&a[772]));
+    a.write(812, n2100.store());
+    let X7_00 = L::load(cpu, a.read(772));
     let n2431 = v6_3 * X7_00;
-    store(&a[813], n2431.store());
-    let v7_0 = L::load(cpu, load(&a[774]));
-    let X7_01 = L::load(cpu, load(&a[771]));
+    a.write(813, n2431.store());
+    let v7_0 = L::load(cpu, a.read(774));
+    let X7_01 = L::load(cpu, a.read(771));
     let n2440 = v6_3.madd(X7_01, L::c(cpu, 0.2) * v7_0);
-    store(&a[814], n2440.store());
+    a.write(814, n2440.store());
 }
 /// Task 5 `w_6..9+X_8..10+v_8..10+…`: 91 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -715,89 +716,89 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let q_d7 = L::load(cpu, load(&a[52]));
-    let q7 = L::load(cpu, load(&a[48]));
-    let lambda7 = L::load(cpu, load(&a[192]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d7 = L::load(cpu, a.read(54));
+    let q_d7 = L::load(cpu, a.read(52));
+    let q7 = L::load(cpu, a.read(48));
+    let lambda7 = L::load(cpu, a.read(192));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[816], qdr7.store());
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let q_d9 = L::load(cpu, load(&a[68]));
-    let q9 = L::load(cpu, load(&a[64]));
-    let lambda9 = L::load(cpu, load(&a[224]));
+    a.write(816, qdr7.store());
+    let qd_d9 = L::load(cpu, a.read(70));
+    let q_d9 = L::load(cpu, a.read(68));
+    let q9 = L::load(cpu, a.read(64));
+    let lambda9 = L::load(cpu, a.read(224));
     let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
-    store(&a[817], qdr9.store());
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let q_d10 = L::load(cpu, load(&a[69]));
-    let q10 = L::load(cpu, load(&a[65]));
-    let lambda10 = L::load(cpu, load(&a[225]));
+    a.write(817, qdr9.store());
+    let qd_d10 = L::load(cpu, a.read(71));
+    let q_d10 = L::load(cpu, a.read(69));
+    let q10 = L::load(cpu, a.read(65));
+    let lambda10 = L::load(cpu, a.read(225));
     let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    store(&a[818], qdr10.store());
-    let qd10 = L::load(cpu, load(&a[67]));
+    a.write(818, qdr10.store());
+    let qd10 = L::load(cpu, a.read(67));
     let s10 = qd10 - qdr10;
-    store(&a[819], s10.store());
-    let n2040 = L::load(cpu, load(&a[770]));
-    let X6_00 = L::load(cpu, load(&a[764]));
-    let w5_1_neg = L::load(cpu, load(&a[759]));
+    a.write(819, s10.store());
+    let n2040 = L::load(cpu, a.read(770));
+    let X6_00 = L::load(cpu, a.read(764));
+    let w5_1_neg = L::load(cpu, a.read(759));
     let w6_2 = w5_1_neg.madd(X6_00, n2040);
-    store(&a[820], w6_2.store());
+    a.write(820, w6_2.store());
     let w7_1 = qdr7 + w6_2;
-    store(&a[821], w7_1.store());
-    let q8 = L::load(cpu, load(&a[49]));
+    a.write(821, w7_1.store());
+    let q8 = L::load(cpu, a.read(49));
     let sincos_q8 = q8.sin_cos();
     let X8_01 = sincos_q8.0;
-    store(&a[822], X8_01.store());
+    a.write(822, X8_01.store());
     let X8_00 = sincos_q8.1;
-    store(&a[823], X8_00.store());
-    let qd8 = L::load(cpu, load(&a[51]));
-    let v7_2 = L::load(cpu, load(&a[775]));
+    a.write(823, X8_00.store());
+    let qd8 = L::load(cpu, a.read(51));
+    let v7_2 = L::load(cpu, a.read(775));
     let v8_2 = qd8 + v7_2;
-    store(&a[824], v8_2.store());
-    let v7_0 = L::load(cpu, load(&a[774]));
-    let v7_1 = L::load(cpu, load(&a[773]));
+    a.write(824, v8_2.store());
+    let v7_0 = L::load(cpu, a.read(774));
+    let v7_1 = L::load(cpu, a.read(773));
     let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    store(&a[825], v8_0.store());
+    a.write(825, v8_0.store());
     let v8_1 = (-v7_0).madd(X8_01, v7_1 * X8_00);
-    store(&a[826], v8_1.store());
-    let w7_0 = L::load(cpu, load(&a[776]));
+    a.write(826, v8_1.store());
+    let w7_0 = L::load(cpu, a.read(776));
     let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    store(&a[827], w8_0.store());
+    a.write(827, w8_0.store());
     let w8_1 = (-w7_0).madd(X8_01, w7_1 * X8_00);
-    store(&a[828], w8_1.store());
+    a.write(828, w8_1.store());
     let sincos_q9 = q9.sin_cos();
     let X9_01 = sincos_q9.0;
-    store(&a[829], X9_01.store());
+    a.write(829, X9_01.store());
     let X9_00 = sincos_q9.1;
-    store(&a[830], X9_00.store());
-    let qd9 = L::load(cpu, load(&a[66]));
+    a.write(830, X9_00.store());
+    let qd9 = L::load(cpu, a.read(66));
     let v9_t1 = qd9 + v8_2;
-    store(&a[831], v9_t1.store());
+    a.write(831, v9_t1.store());
     let v9_0 = v8_1.madd(X9_01, v8_0 * X9_00);
-    store(&a[832], v9_0.store());
+    a.write(832, v9_0.store());
     let v9_2 = (-v8_0).madd(X9_01, v8_1 * X9_00);
-    store(&a[833], v9_2.store());
-    let w8_2 = L::load(cpu, load(&a[778]));
+    a.write(833, v9_2.store());
+    let w8_2 = L::load(cpu, a.read(778));
     let w9_1_neg = qdr9 + w8_2;
-    store(&a[834], w9_1_neg.store());
+    a.write(834, w9_1_neg.store());
     let w9_0 = w8_1.madd(X9_01, w8_0 * X9_00);
-    store(&a[835], w9_0.store());
+    a.write(835, w9_0.store());
     let sincos_q10 = q10.sin_cos();
     let X10_01 = sincos_q10.0;
-    store(&a[836], X10_01.store());
+    a.write(836, X10_01.store());
     let X10_00 = sincos_q10.1;
-    store(&a[837], X10_00.store());
+    a.write(837, X10_00.store());
     let v10_0 = (-v9_t1).madd(X10_01, v9_0 * X10_00);
-    store(&a[838], v10_0.store());
+    a.write(838, v10_0.store());
     let v10_2 = v9_t1.madd(X10_00, v9_0 * X10_01);
-    store(&a[839], v10_2.store());
+    a.write(839, v10_2.store());
 }
 /// Task 6 `qddr_6..10+f_4^1..2,5,9^1,3+wd_5..10+…`: 91 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -806,159 +807,159 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[41]));
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let qd6 = L::load(cpu, load(&a[35]));
-    let lambda6 = L::load(cpu, load(&a[161]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d6 = L::load(cpu, a.read(41));
+    let qd_d6 = L::load(cpu, a.read(39));
+    let qd6 = L::load(cpu, a.read(35));
+    let lambda6 = L::load(cpu, a.read(161));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let qdd_d7 = L::load(cpu, load(&a[56]));
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let qd7 = L::load(cpu, load(&a[50]));
-    let lambda7 = L::load(cpu, load(&a[192]));
+    let qdd_d7 = L::load(cpu, a.read(56));
+    let qd_d7 = L::load(cpu, a.read(54));
+    let qd7 = L::load(cpu, a.read(50));
+    let lambda7 = L::load(cpu, a.read(192));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let qdd_d8 = L::load(cpu, load(&a[57]));
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let qd8 = L::load(cpu, load(&a[51]));
-    let lambda8 = L::load(cpu, load(&a[193]));
+    let qdd_d8 = L::load(cpu, a.read(57));
+    let qd_d8 = L::load(cpu, a.read(55));
+    let qd8 = L::load(cpu, a.read(51));
+    let lambda8 = L::load(cpu, a.read(193));
     let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
-    let qdd_d9 = L::load(cpu, load(&a[72]));
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let qd9 = L::load(cpu, load(&a[66]));
-    let lambda9 = L::load(cpu, load(&a[224]));
+    let qdd_d9 = L::load(cpu, a.read(72));
+    let qd_d9 = L::load(cpu, a.read(70));
+    let qd9 = L::load(cpu, a.read(66));
+    let lambda9 = L::load(cpu, a.read(224));
     let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
-    let qdd_d10 = L::load(cpu, load(&a[73]));
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let qd10 = L::load(cpu, load(&a[67]));
-    let lambda10 = L::load(cpu, load(&a[225]));
+    let qdd_d10 = L::load(cpu, a.read(73));
+    let qd_d10 = L::load(cpu, a.read(71));
+    let qd10 = L::load(cpu, a.read(67));
+    let lambda10 = L::load(cpu, a.read(225));
     let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
-    let w4_1 = L::load(cpu, load(&a[695]));
-    let v4_1 = L::load(cpu, load(&a[754]));
+    let w4_1 = L::load(cpu, a.read(695));
+    let v4_1 = L::load(cpu, a.read(754));
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[848], ebar4_1.store());
-    let w4_2 = L::load(cpu, load(&a[697]));
-    let v4_2 = L::load(cpu, load(&a[755]));
+    a.write(848, ebar4_1.store());
+    let w4_2 = L::load(cpu, a.read(697));
+    let v4_2 = L::load(cpu, a.read(755));
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[849], ebar4_2.store());
+    a.write(849, ebar4_2.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[850], f4_1_t2.store());
+    a.write(850, f4_1_t2.store());
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[851], f4_1_t3.store());
+    a.write(851, f4_1_t3.store());
     let f4_1_t6 = w4_2 * f4_1_t2;
-    store(&a[852], f4_1_t6.store());
+    a.write(852, f4_1_t6.store());
     let f4_1_t7 = w4_1 * f4_1_t3;
-    store(&a[853], f4_1_t7.store());
+    a.write(853, f4_1_t7.store());
     let f4_3_0 = f4_1_t6 + f4_1_t7;
-    store(&a[854], f4_3_0.store());
+    a.write(854, f4_3_0.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[855], f4_5_t1.store());
-    let wd5_t2 = L::load(cpu, load(&a[730]));
-    let X5_00 = L::load(cpu, load(&a[699]));
-    let wd5_t1 = L::load(cpu, load(&a[801]));
-    let X5_01 = L::load(cpu, load(&a[698]));
+    a.write(855, f4_5_t1.store());
+    let wd5_t2 = L::load(cpu, a.read(730));
+    let X5_00 = L::load(cpu, a.read(699));
+    let wd5_t1 = L::load(cpu, a.read(801));
+    let X5_01 = L::load(cpu, a.read(698));
     let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
-    store(&a[856], wd5_2.store());
-    let wd5_t3 = L::load(cpu, load(&a[802]));
-    let wd5_t4 = L::load(cpu, load(&a[803]));
+    a.write(856, wd5_2.store());
+    let wd5_t3 = L::load(cpu, a.read(802));
+    let wd5_t4 = L::load(cpu, a.read(803));
     let wd5_3 = X5_01.madd(wd5_t4, X5_00.madd(wd5_t3, L::c(cpu, 0.1) * wd5_2));
-    store(&a[857], wd5_3.store());
+    a.write(857, wd5_3.store());
     let wd6_1 = qddr6 + wd5_2;
-    store(&a[858], wd6_1.store());
-    let v4_5 = L::load(cpu, load(&a[795]));
-    let qdr6 = L::load(cpu, load(&a[752]));
+    a.write(858, wd6_1.store());
+    let v4_5 = L::load(cpu, a.read(795));
+    let qdr6 = L::load(cpu, a.read(752));
     let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
-    store(&a[859], wd6_t3.store());
-    let wd4_5 = L::load(cpu, load(&a[798]));
-    let v5_3 = L::load(cpu, load(&a[799]));
+    a.write(859, wd6_t3.store());
+    let wd4_5 = L::load(cpu, a.read(798));
+    let v5_3 = L::load(cpu, a.read(799));
     let wd6_t4 = qdr6.madd(v5_3, wd4_5);
-    store(&a[860], wd6_t4.store());
-    let n2084 = L::load(cpu, load(&a[811]));
-    let wd6_t2 = L::load(cpu, load(&a[809]));
-    let X6_00 = L::load(cpu, load(&a[764]));
+    a.write(860, wd6_t4.store());
+    let n2084 = L::load(cpu, a.read(811));
+    let wd6_t2 = L::load(cpu, a.read(809));
+    let X6_00 = L::load(cpu, a.read(764));
     let wd6_2 = X6_00.madd(wd6_t2, n2084);
-    store(&a[861], wd6_2.store());
+    a.write(861, wd6_2.store());
     let n2093 = (-L::c(cpu, 0.1)).madd(wd6_2, X6_00 * wd6_t3);
-    store(&a[862], n2093.store());
+    a.write(862, n2093.store());
     let wd7_1 = qddr7 + wd6_2;
-    store(&a[863], wd7_1.store());
-    let wd6_0 = L::load(cpu, load(&a[810]));
-    let v6_1 = L::load(cpu, load(&a[765]));
-    let qdr7 = L::load(cpu, load(&a[816]));
+    a.write(863, wd7_1.store());
+    let wd6_0 = L::load(cpu, a.read(810));
+    let v6_1 = L::load(cpu, a.read(765));
+    let qdr7 = L::load(cpu, a.read(816));
     let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    let v6_0 = L::load(cpu, load(&a[766]));
+    let v6_0 = L::load(cpu, a.read(766));
     let wd7_t2 = (-qdr7).madd(v6_0, wd6_1);
-    let X7_00 = L::load(cpu, load(&a[772]));
-    let X7_01 = L::load(cpu, load(&a[771]));
+    let X7_00 = L::load(cpu, a.read(772));
+    let X7_01 = L::load(cpu, a.read(771));
     let wd7_0 = X7_01.madd(wd7_t2, X7_00 * wd7_t1);
-    store(&a[864], wd7_0.store());
+    a.write(864, wd7_0.store());
     let wd7_2 = (-X7_00).madd(wd7_t2, X7_01 * wd7_t1);
-    store(&a[865], wd7_2.store());
+    a.write(865, wd7_2.store());
     let n2501 = L::c(cpu, 0.2) * wd7_0;
-    store(&a[866], n2501.store());
+    a.write(866, n2501.store());
     let wd8_2 = qddr8 + wd7_2;
-    store(&a[867], wd8_2.store());
-    let v7_1 = L::load(cpu, load(&a[773]));
-    let qdr8 = L::load(cpu, load(&a[753]));
+    a.write(867, wd8_2.store());
+    let v7_1 = L::load(cpu, a.read(773));
+    let qdr8 = L::load(cpu, a.read(753));
     let wd8_t1 = qdr8.madd(v7_1, wd7_0);
-    let v7_0 = L::load(cpu, load(&a[774]));
+    let v7_0 = L::load(cpu, a.read(774));
     let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
-    let X8_00 = L::load(cpu, load(&a[823]));
-    let X8_01 = L::load(cpu, load(&a[822]));
+    let X8_00 = L::load(cpu, a.read(823));
+    let X8_01 = L::load(cpu, a.read(822));
     let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    store(&a[868], wd8_0.store());
+    a.write(868, wd8_0.store());
     let wd8_1 = (-X8_01).madd(wd8_t1, X8_00 * wd8_t2);
-    store(&a[869], wd8_1.store());
+    a.write(869, wd8_1.store());
     let n2899 = L::c(cpu, 0.4318) * wd8_2;
-    store(&a[870], n2899.store());
-    let v9_t1 = L::load(cpu, load(&a[831]));
+    a.write(870, n2899.store());
+    let v9_t1 = L::load(cpu, a.read(831));
     let v9_1 = -v9_t1;
     let wd9_1_neg = qddr9 + wd8_2;
-    store(&a[871], wd9_1_neg.store());
-    let v8_1 = L::load(cpu, load(&a[826]));
-    let qdr9 = L::load(cpu, load(&a[817]));
+    a.write(871, wd9_1_neg.store());
+    let v8_1 = L::load(cpu, a.read(826));
+    let qdr9 = L::load(cpu, a.read(817));
     let wd9_t1 = qdr9.madd(v8_1, wd8_0);
-    let v8_0 = L::load(cpu, load(&a[825]));
+    let v8_0 = L::load(cpu, a.read(825));
     let wd9_t2 = (-qdr9).madd(v8_0, wd8_1);
-    let X9_00 = L::load(cpu, load(&a[830]));
-    let X9_01 = L::load(cpu, load(&a[829]));
+    let X9_00 = L::load(cpu, a.read(830));
+    let X9_01 = L::load(cpu, a.read(829));
     let wd9_0 = X9_01.madd(wd9_t2, X9_00 * wd9_t1);
-    store(&a[872], wd9_0.store());
+    a.write(872, wd9_0.store());
     let wd9_2 = (-X9_01).madd(wd9_t1, X9_00 * wd9_t2);
-    store(&a[873], wd9_2.store());
+    a.write(873, wd9_2.store());
     let n3330 = L::c(cpu, 0.15005) * wd9_2;
-    store(&a[874], n3330.store());
+    a.write(874, n3330.store());
     let n3342 = L::c(cpu, 0.0203) * wd9_1_neg;
-    store(&a[875], n3342.store());
-    let v9_0 = L::load(cpu, load(&a[832]));
+    a.write(875, n3342.store());
+    let v9_0 = L::load(cpu, a.read(832));
     let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    store(&a[876], f9_1_t1.store());
+    a.write(876, f9_1_t1.store());
     let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    store(&a[877], f9_1_t2.store());
-    let w9_1_neg = L::load(cpu, load(&a[834]));
+    a.write(877, f9_1_t2.store());
+    let w9_1_neg = L::load(cpu, a.read(834));
     let f9_1_t11 = w9_1_neg * f9_1_t1;
-    store(&a[878], f9_1_t11.store());
-    let w9_0 = L::load(cpu, load(&a[835]));
+    a.write(878, f9_1_t11.store());
+    let w9_0 = L::load(cpu, a.read(835));
     let f9_1_t12 = w9_0 * f9_1_t2;
-    store(&a[879], f9_1_t12.store());
+    a.write(879, f9_1_t12.store());
     let f9_3_2 = wd9_2 + (f9_1_t11 + f9_1_t12);
-    store(&a[880], f9_3_2.store());
+    a.write(880, f9_3_2.store());
     let wd10_1 = qddr10 + wd9_2;
-    store(&a[881], wd10_1.store());
-    let qdr10 = L::load(cpu, load(&a[818]));
+    a.write(881, wd10_1.store());
+    let qdr10 = L::load(cpu, a.read(818));
     let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
-    store(&a[882], wd10_t1.store());
+    a.write(882, wd10_t1.store());
     let wd10_t2 = qdr10.madd(v9_0, wd9_1_neg);
-    store(&a[883], wd10_t2.store());
-    let X10_00 = L::load(cpu, load(&a[837]));
+    a.write(883, wd10_t2.store());
+    let X10_00 = L::load(cpu, a.read(837));
     let n3739 = X10_00 * wd10_t1;
-    store(&a[884], n3739.store());
+    a.write(884, n3739.store());
 }
 /// Task 7 `w_9..12+v_10..12+X_11..12+f_11^1,4,9,12^1,4..8+…`: 104 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -967,137 +968,137 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let q_d11 = L::load(cpu, load(&a[84]));
-    let q11 = L::load(cpu, load(&a[80]));
-    let lambda11 = L::load(cpu, load(&a[256]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d11 = L::load(cpu, a.read(86));
+    let q_d11 = L::load(cpu, a.read(84));
+    let q11 = L::load(cpu, a.read(80));
+    let lambda11 = L::load(cpu, a.read(256));
     let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
-    store(&a[896], qdr11.store());
-    let qd11 = L::load(cpu, load(&a[82]));
+    a.write(896, qdr11.store());
+    let qd11 = L::load(cpu, a.read(82));
     let s11 = qd11 - qdr11;
-    store(&a[897], s11.store());
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let q_d12 = L::load(cpu, load(&a[85]));
-    let q12 = L::load(cpu, load(&a[81]));
-    let lambda12 = L::load(cpu, load(&a[257]));
+    a.write(897, s11.store());
+    let qd_d12 = L::load(cpu, a.read(87));
+    let q_d12 = L::load(cpu, a.read(85));
+    let q12 = L::load(cpu, a.read(81));
+    let lambda12 = L::load(cpu, a.read(257));
     let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
-    store(&a[898], qdr12.store());
-    let qd12 = L::load(cpu, load(&a[83]));
+    a.write(898, qdr12.store());
+    let qd12 = L::load(cpu, a.read(83));
     let s12 = qd12 - qdr12;
-    store(&a[899], s12.store());
-    let X9_00 = L::load(cpu, load(&a[830]));
-    let w8_1 = L::load(cpu, load(&a[828]));
-    let X9_01 = L::load(cpu, load(&a[829]));
-    let w8_0 = L::load(cpu, load(&a[827]));
+    a.write(899, s12.store());
+    let X9_00 = L::load(cpu, a.read(830));
+    let w8_1 = L::load(cpu, a.read(828));
+    let X9_01 = L::load(cpu, a.read(829));
+    let w8_0 = L::load(cpu, a.read(827));
     let w9_2 = (-w8_0).madd(X9_01, w8_1 * X9_00);
-    store(&a[900], w9_2.store());
-    let qd10 = L::load(cpu, load(&a[67]));
-    let v9_2 = L::load(cpu, load(&a[833]));
+    a.write(900, w9_2.store());
+    let qd10 = L::load(cpu, a.read(67));
+    let v9_2 = L::load(cpu, a.read(833));
     let v10_1 = qd10 + v9_2;
-    store(&a[901], v10_1.store());
-    let qdr10 = L::load(cpu, load(&a[818]));
+    a.write(901, v10_1.store());
+    let qdr10 = L::load(cpu, a.read(818));
     let w10_1 = qdr10 + w9_2;
-    store(&a[902], w10_1.store());
-    let X10_00 = L::load(cpu, load(&a[837]));
-    let w9_0 = L::load(cpu, load(&a[835]));
-    let X10_01 = L::load(cpu, load(&a[836]));
-    let w9_1_neg = L::load(cpu, load(&a[834]));
+    a.write(902, w10_1.store());
+    let X10_00 = L::load(cpu, a.read(837));
+    let w9_0 = L::load(cpu, a.read(835));
+    let X10_01 = L::load(cpu, a.read(836));
+    let w9_1_neg = L::load(cpu, a.read(834));
     let w10_0 = (-w9_1_neg).madd(X10_01, w9_0 * X10_00);
-    store(&a[903], w10_0.store());
+    a.write(903, w10_0.store());
     let w10_2 = w9_1_neg.madd(X10_00, w9_0 * X10_01);
-    store(&a[904], w10_2.store());
+    a.write(904, w10_2.store());
     let sincos_q11 = q11.sin_cos();
     let X11_01 = sincos_q11.0;
-    store(&a[905], X11_01.store());
+    a.write(905, X11_01.store());
     let X11_00 = sincos_q11.1;
-    store(&a[906], X11_00.store());
-    let v10_2 = L::load(cpu, load(&a[839]));
+    a.write(906, X11_00.store());
+    let v10_2 = L::load(cpu, a.read(839));
     let v11_t1 = qd11 + v10_2;
-    store(&a[907], v11_t1.store());
-    let v10_0 = L::load(cpu, load(&a[838]));
+    a.write(907, v11_t1.store());
+    let v10_0 = L::load(cpu, a.read(838));
     let v11_0 = v10_1.madd(X11_01, v10_0 * X11_00);
-    store(&a[908], v11_0.store());
+    a.write(908, v11_0.store());
     let v11_1 = -v11_t1;
     let v11_2 = (-v10_0).madd(X11_01, v10_1 * X11_00);
-    store(&a[909], v11_2.store());
+    a.write(909, v11_2.store());
     let n4089 = L::c(cpu, 0.1) * v11_2;
-    store(&a[910], n4089.store());
+    a.write(910, n4089.store());
     let w11_1_neg = qdr11 + w10_2;
-    store(&a[911], w11_1_neg.store());
+    a.write(911, w11_1_neg.store());
     let w11_0 = w10_1.madd(X11_01, w10_0 * X11_00);
-    store(&a[912], w11_0.store());
+    a.write(912, w11_0.store());
     let w11_2 = (-w10_0).madd(X11_01, w10_1 * X11_00);
-    store(&a[913], w11_2.store());
+    a.write(913, w11_2.store());
     let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    store(&a[914], f11_1_t1.store());
+    a.write(914, f11_1_t1.store());
     let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    store(&a[915], f11_1_t2.store());
+    a.write(915, f11_1_t2.store());
     let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    store(&a[916], f11_1_t3.store());
+    a.write(916, f11_1_t3.store());
     let f11_1_t9 = w11_2 * f11_1_t1;
-    store(&a[917], f11_1_t9.store());
+    a.write(917, f11_1_t9.store());
     let f11_1_t10 = w11_0 * f11_1_t3;
-    store(&a[918], f11_1_t10.store());
+    a.write(918, f11_1_t10.store());
     let f11_4_t1 = w11_1_neg * f11_1_t2;
-    store(&a[919], f11_4_t1.store());
+    a.write(919, f11_4_t1.store());
     let f11_4_t2 = w11_0 * f11_1_t1;
-    store(&a[920], f11_4_t2.store());
+    a.write(920, f11_4_t2.store());
     let f11_9_5_unscaled = f11_4_t1 - f11_4_t2;
-    store(&a[921], f11_9_5_unscaled.store());
+    a.write(921, f11_9_5_unscaled.store());
     let sincos_q12 = q12.sin_cos();
     let X12_01 = sincos_q12.0;
-    store(&a[922], X12_01.store());
+    a.write(922, X12_01.store());
     let X12_00 = sincos_q12.1;
-    store(&a[923], X12_00.store());
+    a.write(923, X12_00.store());
     let v12_2 = qd12 + v11_2;
-    store(&a[924], v12_2.store());
+    a.write(924, v12_2.store());
     let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
-    store(&a[925], v12_0.store());
+    a.write(925, v12_0.store());
     let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
-    store(&a[926], v12_t1.store());
+    a.write(926, v12_t1.store());
     let v12_1 = -v12_t1;
     let w12_2 = qdr12 + w11_2;
-    store(&a[927], w12_2.store());
+    a.write(927, w12_2.store());
     let w12_0 = (-w11_1_neg).madd(X12_01, w11_0 * X12_00);
-    store(&a[928], w12_0.store());
+    a.write(928, w12_0.store());
     let w12_1_neg = w11_1_neg.madd(X12_00, w11_0 * X12_01);
-    store(&a[929], w12_1_neg.store());
+    a.write(929, w12_1_neg.store());
     let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
-    store(&a[930], f12_1_t1.store());
+    a.write(930, f12_1_t1.store());
     let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
-    store(&a[931], f12_1_t2.store());
+    a.write(931, f12_1_t2.store());
     let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
-    store(&a[932], f12_1_t3.store());
+    a.write(932, f12_1_t3.store());
     let f12_1_t9 = w12_0 * f12_1_t3;
-    store(&a[933], f12_1_t9.store());
+    a.write(933, f12_1_t9.store());
     let f12_1_t11 = w12_0 * f12_1_t2;
-    store(&a[934], f12_1_t11.store());
+    a.write(934, f12_1_t11.store());
     let f12_4_t1 = w12_1_neg * f12_1_t2;
-    store(&a[935], f12_4_t1.store());
+    a.write(935, f12_4_t1.store());
     let f12_4_t2 = w12_0 * f12_1_t1;
-    store(&a[936], f12_4_t2.store());
+    a.write(936, f12_4_t2.store());
     let f12_4_2_unscaled = f12_4_t1 + f12_4_t2;
-    store(&a[937], f12_4_2_unscaled.store());
+    a.write(937, f12_4_2_unscaled.store());
     let f12_5_t1 = w12_2 * f12_1_t3;
     let f12_5_1_unscaled = f12_5_t1 - f12_4_t2;
-    store(&a[938], f12_5_1_unscaled.store());
+    a.write(938, f12_5_1_unscaled.store());
     let f12_6_0_unscaled = f12_4_t1 + f12_5_t1;
-    store(&a[939], f12_6_0_unscaled.store());
+    a.write(939, f12_6_0_unscaled.store());
     let f12_7_3_unscaled = f12_4_t1 - f12_5_t1;
-    store(&a[940], f12_7_3_unscaled.store());
+    a.write(940, f12_7_3_unscaled.store());
     let f12_8_4_unscaled = f12_4_t2 + f12_5_t1;
-    store(&a[941], f12_8_4_unscaled.store());
-    let a11_9 = L::load(cpu, load(&a[456]));
+    a.write(941, f12_8_4_unscaled.store());
+    let a11_9 = L::load(cpu, a.read(456));
     let n5059 = a11_9 * f11_9_5_unscaled;
-    store(&a[942], n5059.store());
+    a.write(942, n5059.store());
 }
 /// Task 8 `wd_9..11+f_10^1..2,4,11^4+F_10..11+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -1106,83 +1107,83 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d11 = L::load(cpu, load(&a[88]));
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let qd11 = L::load(cpu, load(&a[82]));
-    let lambda11 = L::load(cpu, load(&a[256]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d11 = L::load(cpu, a.read(88));
+    let qd_d11 = L::load(cpu, a.read(86));
+    let qd11 = L::load(cpu, a.read(82));
+    let lambda11 = L::load(cpu, a.read(256));
     let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
-    let n3342 = L::load(cpu, load(&a[875]));
-    let wd9_0 = L::load(cpu, load(&a[872]));
+    let n3342 = L::load(cpu, a.read(875));
+    let wd9_0 = L::load(cpu, a.read(872));
     let n3344 = (-L::c(cpu, 0.15005)).madd(wd9_0, n3342);
-    store(&a[944], n3344.store());
-    let n3739 = L::load(cpu, load(&a[884]));
-    let wd10_t2 = L::load(cpu, load(&a[883]));
-    let X10_01 = L::load(cpu, load(&a[836]));
+    a.write(944, n3344.store());
+    let n3739 = L::load(cpu, a.read(884));
+    let wd10_t2 = L::load(cpu, a.read(883));
+    let X10_01 = L::load(cpu, a.read(836));
     let wd10_0 = (-X10_01).madd(wd10_t2, n3739);
-    store(&a[945], wd10_0.store());
-    let wd10_t1 = L::load(cpu, load(&a[882]));
-    let X10_00 = L::load(cpu, load(&a[837]));
+    a.write(945, wd10_0.store());
+    let wd10_t1 = L::load(cpu, a.read(882));
+    let X10_00 = L::load(cpu, a.read(837));
     let wd10_2 = X10_00.madd(wd10_t2, X10_01 * wd10_t1);
-    store(&a[946], wd10_2.store());
+    a.write(946, wd10_2.store());
     let n3758 = L::c(cpu, 0.4318) * wd10_0;
-    store(&a[947], n3758.store());
-    let v10_0 = L::load(cpu, load(&a[838]));
+    a.write(947, n3758.store());
+    let v10_0 = L::load(cpu, a.read(838));
     let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    store(&a[948], f10_1_t1.store());
-    let v10_1 = L::load(cpu, load(&a[901]));
+    a.write(948, f10_1_t1.store());
+    let v10_1 = L::load(cpu, a.read(901));
     let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    store(&a[949], f10_1_t2.store());
-    let v10_2 = L::load(cpu, load(&a[839]));
+    a.write(949, f10_1_t2.store());
+    let v10_2 = L::load(cpu, a.read(839));
     let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
-    store(&a[950], f10_1_t3.store());
-    let w10_2 = L::load(cpu, load(&a[904]));
+    a.write(950, f10_1_t3.store());
+    let w10_2 = L::load(cpu, a.read(904));
     let f10_1_t6 = w10_2 * f10_1_t2;
-    store(&a[951], f10_1_t6.store());
-    let w10_1 = L::load(cpu, load(&a[902]));
+    a.write(951, f10_1_t6.store());
+    let w10_1 = L::load(cpu, a.read(902));
     let f10_1_t7 = w10_1 * f10_1_t3;
     let f10_1_t8 = w10_2 * f10_1_t1;
-    store(&a[952], f10_1_t8.store());
-    let w10_0 = L::load(cpu, load(&a[903]));
+    a.write(952, f10_1_t8.store());
+    let w10_0 = L::load(cpu, a.read(903));
     let f10_1_t9 = w10_0 * f10_1_t3;
     let f10_1_1 = f10_1_t8 + f10_1_t9;
-    store(&a[953], f10_1_1.store());
+    a.write(953, f10_1_1.store());
     let f10_1_0 = wd10_0 + (f10_1_t7 - f10_1_t6);
-    store(&a[954], f10_1_0.store());
+    a.write(954, f10_1_0.store());
     let f10_3_0 = f10_1_t6 + f10_1_t7;
-    store(&a[955], f10_3_0.store());
-    let wd10_1 = L::load(cpu, load(&a[881]));
+    a.write(955, f10_3_0.store());
+    let wd10_1 = L::load(cpu, a.read(881));
     let f10_2_1 = wd10_1 + (f10_1_t8 - f10_1_t9);
-    store(&a[956], f10_2_1.store());
+    a.write(956, f10_2_1.store());
     let f10_4_0 = (-L::c(cpu, 2.0)).madd(f10_1_t9, wd10_1);
-    store(&a[957], f10_4_0.store());
+    a.write(957, f10_4_0.store());
     let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t7, wd10_0);
-    store(&a[958], f10_4_1.store());
+    a.write(958, f10_4_1.store());
     let wd11_1_neg = qddr11 + wd10_2;
-    store(&a[959], wd11_1_neg.store());
-    let f11_1_t10 = L::load(cpu, load(&a[918]));
+    a.write(959, wd11_1_neg.store());
+    let f11_1_t10 = L::load(cpu, a.read(918));
     let f11_7_5 = L::c(cpu, 2.0).madd(f11_1_t10, wd11_1_neg);
-    store(&a[960], f11_7_5.store());
-    let a11_7 = L::load(cpu, load(&a[454]));
+    a.write(960, f11_7_5.store());
+    let a11_7 = L::load(cpu, a.read(454));
     let n5035 = a11_7 * f11_7_5;
-    store(&a[961], n5035.store());
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let a10_2 = L::load(cpu, load(&a[427]));
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_4 = L::load(cpu, load(&a[429]));
+    a.write(961, n5035.store());
+    let a10_3 = L::load(cpu, a.read(428));
+    let a10_2 = L::load(cpu, a.read(427));
+    let a10_1 = L::load(cpu, a.read(426));
+    let a10_4 = L::load(cpu, a.read(429));
     let n5140 = a10_4.madd(f10_4_0, (-f10_3_0).madd(a10_2 - a10_3, a10_1 * f10_1_0));
-    store(&a[962], n5140.store());
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let a10_7 = L::load(cpu, load(&a[432]));
+    a.write(962, n5140.store());
+    let a10_8 = L::load(cpu, a.read(433));
+    let a10_7 = L::load(cpu, a.read(432));
     let n5181 = (-a10_7).madd(f10_4_0, a10_8 * f10_4_1);
-    store(&a[963], n5181.store());
+    a.write(963, n5181.store());
 }
 /// Task 9 `wd_11..12+f_11^1,4,12^1..6+F_11..12+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -1191,97 +1192,97 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d12 = L::load(cpu, load(&a[89]));
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let qd12 = L::load(cpu, load(&a[83]));
-    let lambda12 = L::load(cpu, load(&a[257]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d12 = L::load(cpu, a.read(89));
+    let qd_d12 = L::load(cpu, a.read(87));
+    let qd12 = L::load(cpu, a.read(83));
+    let lambda12 = L::load(cpu, a.read(257));
     let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
-    let wd10_0 = L::load(cpu, load(&a[945]));
-    let v10_1 = L::load(cpu, load(&a[901]));
-    let qdr11 = L::load(cpu, load(&a[896]));
+    let wd10_0 = L::load(cpu, a.read(945));
+    let v10_1 = L::load(cpu, a.read(901));
+    let qdr11 = L::load(cpu, a.read(896));
     let wd11_t1 = qdr11.madd(v10_1, wd10_0);
-    let wd10_1 = L::load(cpu, load(&a[881]));
-    let v10_0 = L::load(cpu, load(&a[838]));
+    let wd10_1 = L::load(cpu, a.read(881));
+    let v10_0 = L::load(cpu, a.read(838));
     let wd11_t2 = (-qdr11).madd(v10_0, wd10_1);
-    let X11_00 = L::load(cpu, load(&a[906]));
-    let X11_01 = L::load(cpu, load(&a[905]));
+    let X11_00 = L::load(cpu, a.read(906));
+    let X11_01 = L::load(cpu, a.read(905));
     let wd11_0 = X11_01.madd(wd11_t2, X11_00 * wd11_t1);
-    store(&a[976], wd11_0.store());
+    a.write(976, wd11_0.store());
     let wd11_2 = (-X11_01).madd(wd11_t1, X11_00 * wd11_t2);
-    store(&a[977], wd11_2.store());
+    a.write(977, wd11_2.store());
     let n4156 = L::c(cpu, 0.1) * wd11_2;
-    store(&a[978], n4156.store());
-    let w11_1_neg = L::load(cpu, load(&a[911]));
-    let f11_1_t3 = L::load(cpu, load(&a[916]));
+    a.write(978, n4156.store());
+    let w11_1_neg = L::load(cpu, a.read(911));
+    let f11_1_t3 = L::load(cpu, a.read(916));
     let f11_1_t8 = w11_1_neg * f11_1_t3;
-    store(&a[979], f11_1_t8.store());
+    a.write(979, f11_1_t8.store());
     let f11_4_1 = (-L::c(cpu, 2.0)).madd(f11_1_t8, wd11_0);
-    store(&a[980], f11_4_1.store());
+    a.write(980, f11_4_1.store());
     let wd12_2 = qddr12 + wd11_2;
-    let v11_t1 = L::load(cpu, load(&a[907]));
-    let qdr12 = L::load(cpu, load(&a[898]));
+    let v11_t1 = L::load(cpu, a.read(907));
+    let qdr12 = L::load(cpu, a.read(898));
     let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    let wd11_1_neg = L::load(cpu, load(&a[959]));
-    let v11_0 = L::load(cpu, load(&a[908]));
+    let wd11_1_neg = L::load(cpu, a.read(959));
+    let v11_0 = L::load(cpu, a.read(908));
     let wd12_t2 = qdr12.madd(v11_0, wd11_1_neg);
-    let X12_00 = L::load(cpu, load(&a[923]));
-    let X12_01 = L::load(cpu, load(&a[922]));
+    let X12_00 = L::load(cpu, a.read(923));
+    let X12_01 = L::load(cpu, a.read(922));
     let wd12_0 = (-X12_01).madd(wd12_t2, X12_00 * wd12_t1);
     let wd12_1_neg = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    let w12_2 = L::load(cpu, load(&a[927]));
-    let f12_1_t2 = L::load(cpu, load(&a[931]));
+    let w12_2 = L::load(cpu, a.read(927));
+    let f12_1_t2 = L::load(cpu, a.read(931));
     let f12_1_t6 = w12_2 * f12_1_t2;
-    let w12_1_neg = L::load(cpu, load(&a[929]));
-    let f12_1_t3 = L::load(cpu, load(&a[932]));
+    let w12_1_neg = L::load(cpu, a.read(929));
+    let f12_1_t3 = L::load(cpu, a.read(932));
     let f12_1_t7 = w12_1_neg * f12_1_t3;
-    let f12_1_t1 = L::load(cpu, load(&a[930]));
+    let f12_1_t1 = L::load(cpu, a.read(930));
     let f12_1_t8 = w12_2 * f12_1_t1;
     let f12_1_t10 = w12_1_neg * f12_1_t1;
-    let f12_1_t9 = L::load(cpu, load(&a[933]));
+    let f12_1_t9 = L::load(cpu, a.read(933));
     let f12_1_1 = f12_1_t8 + f12_1_t9;
-    store(&a[981], f12_1_1.store());
-    let f12_1_t11 = L::load(cpu, load(&a[934]));
+    a.write(981, f12_1_1.store());
+    let f12_1_t11 = L::load(cpu, a.read(934));
     let f12_1_2 = f12_1_t10 - f12_1_t11;
-    store(&a[982], f12_1_2.store());
+    a.write(982, f12_1_2.store());
     let f12_1_0 = wd12_0 - (f12_1_t6 + f12_1_t7);
-    store(&a[983], f12_1_0.store());
+    a.write(983, f12_1_0.store());
     let f12_2_0 = f12_1_t7 - f12_1_t6;
-    store(&a[984], f12_2_0.store());
+    a.write(984, f12_2_0.store());
     let f12_2_1 = f12_1_t8 - f12_1_t9 - wd12_1_neg;
-    store(&a[985], f12_2_1.store());
+    a.write(985, f12_2_1.store());
     let f12_3_2 = wd12_2 + (f12_1_t10 + f12_1_t11);
-    store(&a[986], f12_3_2.store());
+    a.write(986, f12_3_2.store());
     let f12_7_5 = L::c(cpu, 2.0).madd(f12_1_t9, wd12_1_neg);
-    store(&a[987], f12_7_5.store());
+    a.write(987, f12_7_5.store());
     let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t7, wd12_0);
-    store(&a[988], f12_4_1.store());
+    a.write(988, f12_4_1.store());
     let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t11, wd12_2);
-    store(&a[989], f12_5_0.store());
+    a.write(989, f12_5_0.store());
     let f12_5_2 = (-L::c(cpu, 2.0)).madd(f12_1_t6, wd12_0);
-    store(&a[990], f12_5_2.store());
+    a.write(990, f12_5_2.store());
     let f12_6_1 = L::c(cpu, 2.0).madd(f12_1_t10, wd12_2);
-    store(&a[991], f12_6_1.store());
+    a.write(991, f12_6_1.store());
     let f12_6_2 = L::c(cpu, 2.0).madd(f12_1_t8, -wd12_1_neg);
-    store(&a[992], f12_6_2.store());
-    let a12_2 = L::load(cpu, load(&a[459]));
-    let a12_3 = L::load(cpu, load(&a[460]));
-    let a12_1 = L::load(cpu, load(&a[458]));
+    a.write(992, f12_6_2.store());
+    let a12_2 = L::load(cpu, a.read(459));
+    let a12_3 = L::load(cpu, a.read(460));
+    let a12_1 = L::load(cpu, a.read(458));
     let n4897 = f12_1_1.madd(a12_1 - a12_3, a12_2 * f12_2_1);
-    store(&a[993], n4897.store());
+    a.write(993, n4897.store());
     let n4898 = a12_3.madd(f12_3_2, f12_1_2 * (a12_1 - a12_2));
-    store(&a[994], n4898.store());
-    let n5035 = L::load(cpu, load(&a[961]));
-    let a11_8 = L::load(cpu, load(&a[455]));
+    a.write(994, n4898.store());
+    let n5035 = L::load(cpu, a.read(961));
+    let a11_8 = L::load(cpu, a.read(455));
     let n5051 = a11_8.madd(f11_4_1, n5035);
-    store(&a[995], n5051.store());
+    a.write(995, n5051.store());
 }
 /// Task 10 `w_3..8+v_5,7..8+f_5^1,6^1,5,7^1,4..5,8,8^1,4..9,9^1+…`: 91 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -1290,164 +1291,164 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n817 = L::load(cpu, load(&a[785]));
-    let n818 = L::load(cpu, load(&a[786]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n817 = L::load(cpu, a.read(785));
+    let n818 = L::load(cpu, a.read(786));
     let w3_5 = L::c(cpu, 0.4318).madd(n818, n817);
-    let v3_5 = L::load(cpu, load(&a[784]));
+    let v3_5 = L::load(cpu, a.read(784));
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[1008], ebar3_5.store());
-    let n1231 = L::load(cpu, load(&a[722]));
-    let X4_00 = L::load(cpu, load(&a[693]));
-    let w3_4 = L::load(cpu, load(&a[714]));
+    a.write(1008, ebar3_5.store());
+    let n1231 = L::load(cpu, a.read(722));
+    let X4_00 = L::load(cpu, a.read(693));
+    let w3_4 = L::load(cpu, a.read(714));
     let w4_5 = (-w3_4).madd(X4_00, n1231);
-    store(&a[1009], w4_5.store());
-    let X5_00 = L::load(cpu, load(&a[699]));
-    let v5_0 = L::load(cpu, load(&a[757]));
-    let X5_01 = L::load(cpu, load(&a[698]));
-    let v4_3 = L::load(cpu, load(&a[794]));
+    a.write(1009, w4_5.store());
+    let X5_00 = L::load(cpu, a.read(699));
+    let v5_0 = L::load(cpu, a.read(757));
+    let X5_01 = L::load(cpu, a.read(698));
+    let v4_3 = L::load(cpu, a.read(794));
     let v5_5 = v3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(v5_0, v4_3 * X5_01)));
-    store(&a[1010], v5_5.store());
-    let w4_3 = L::load(cpu, load(&a[721]));
-    let w5_2 = L::load(cpu, load(&a[760]));
+    a.write(1010, v5_5.store());
+    let w4_3 = L::load(cpu, a.read(721));
+    let w5_2 = L::load(cpu, a.read(760));
     let w5_3 = w3_5.madd(X5_01, w4_3.madd(X5_00, L::c(cpu, 0.1) * w5_2));
-    store(&a[1011], w5_3.store());
-    let n1643 = L::load(cpu, load(&a[729]));
+    a.write(1011, w5_3.store());
+    let n1643 = L::load(cpu, a.read(729));
     let w5_5 = w3_5.madd(X5_00, -n1643);
-    let wd5_t4 = L::load(cpu, load(&a[803]));
-    let wd5_0 = L::load(cpu, load(&a[804]));
-    let wd5_t3 = L::load(cpu, load(&a[802]));
+    let wd5_t4 = L::load(cpu, a.read(803));
+    let wd5_0 = L::load(cpu, a.read(804));
+    let wd5_t3 = L::load(cpu, a.read(802));
     let wd5_5 = X5_00.madd(wd5_t4, -(L::c(cpu, 0.1).madd(wd5_0, X5_01 * wd5_t3)));
-    store(&a[1012], wd5_5.store());
+    a.write(1012, wd5_5.store());
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[1013], ebar5_5.store());
+    a.write(1013, ebar5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[1014], f5_1_t6.store());
-    let w6_2 = L::load(cpu, load(&a[820]));
-    let X6_00 = L::load(cpu, load(&a[764]));
-    let X6_01 = L::load(cpu, load(&a[763]));
+    a.write(1014, f5_1_t6.store());
+    let w6_2 = L::load(cpu, a.read(820));
+    let X6_00 = L::load(cpu, a.read(764));
+    let X6_01 = L::load(cpu, a.read(763));
     let w6_3 = (-w4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_2, w5_3 * X6_00));
-    store(&a[1015], w6_3.store());
-    let w6_0 = L::load(cpu, load(&a[769]));
+    a.write(1015, w6_3.store());
+    let w6_0 = L::load(cpu, a.read(769));
     let w6_5 = w4_5.madd(X6_00, w5_3.madd(X6_01, L::c(cpu, 0.1) * w6_0));
-    store(&a[1016], w6_5.store());
-    let v6_0 = L::load(cpu, load(&a[766]));
+    a.write(1016, w6_5.store());
+    let v6_0 = L::load(cpu, a.read(766));
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[1017], ebar6_0.store());
-    let w6_1 = L::load(cpu, load(&a[768]));
-    let v6_1 = L::load(cpu, load(&a[765]));
+    a.write(1017, ebar6_0.store());
+    let w6_1 = L::load(cpu, a.read(768));
+    let v6_1 = L::load(cpu, a.read(765));
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[1018], ebar6_1.store());
-    let v6_2 = L::load(cpu, load(&a[767]));
+    a.write(1018, ebar6_1.store());
+    let v6_2 = L::load(cpu, a.read(767));
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[1019], ebar6_2.store());
+    a.write(1019, ebar6_2.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1020], f6_1_t1.store());
+    a.write(1020, f6_1_t1.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1021], f6_1_t2.store());
+    a.write(1021, f6_1_t2.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
     let f6_1_t6 = w6_2 * f6_1_t2;
-    store(&a[1022], f6_1_t6.store());
+    a.write(1022, f6_1_t6.store());
     let f6_1_t7 = w6_1 * f6_1_t3;
-    store(&a[1023], f6_1_t7.store());
+    a.write(1023, f6_1_t7.store());
     let f6_1_t8 = w6_2 * f6_1_t1;
-    store(&a[1024], f6_1_t8.store());
+    a.write(1024, f6_1_t8.store());
     let f6_1_t9 = w6_0 * f6_1_t3;
-    store(&a[1025], f6_1_t9.store());
+    a.write(1025, f6_1_t9.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[1026], f6_5_t1.store());
-    let v7_2 = L::load(cpu, load(&a[775]));
-    let n2431 = L::load(cpu, load(&a[813]));
-    let X7_01 = L::load(cpu, load(&a[771]));
+    a.write(1026, f6_5_t1.store());
+    let v7_2 = L::load(cpu, a.read(775));
+    let n2431 = L::load(cpu, a.read(813));
+    let X7_01 = L::load(cpu, a.read(771));
     let v7_3 = v5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(v7_2, n2431));
-    store(&a[1027], v7_3.store());
-    let n2440 = L::load(cpu, load(&a[814]));
-    let X7_00 = L::load(cpu, load(&a[772]));
+    a.write(1027, v7_3.store());
+    let n2440 = L::load(cpu, a.read(814));
+    let X7_00 = L::load(cpu, a.read(772));
     let v7_5 = (-v5_5).madd(X7_00, n2440);
-    store(&a[1028], v7_5.store());
-    let w7_2 = L::load(cpu, load(&a[777]));
+    a.write(1028, v7_5.store());
+    let w7_2 = L::load(cpu, a.read(777));
     let w7_3 = w5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(w7_2, w6_3 * X7_00));
-    store(&a[1029], w7_3.store());
-    let w7_0 = L::load(cpu, load(&a[776]));
+    a.write(1029, w7_3.store());
+    let w7_0 = L::load(cpu, a.read(776));
     let w7_5 = (-w5_5).madd(X7_00, w6_3.madd(X7_01, L::c(cpu, 0.2) * w7_0));
-    store(&a[1030], w7_5.store());
-    let v7_0 = L::load(cpu, load(&a[774]));
+    a.write(1030, w7_5.store());
+    let v7_0 = L::load(cpu, a.read(774));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1031], f7_1_t1.store());
-    let v7_1 = L::load(cpu, load(&a[773]));
+    a.write(1031, f7_1_t1.store());
+    let v7_1 = L::load(cpu, a.read(773));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1032], f7_1_t2.store());
+    a.write(1032, f7_1_t2.store());
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[1033], f7_1_t3.store());
+    a.write(1033, f7_1_t3.store());
     let f7_1_t6 = w7_2 * f7_1_t2;
-    store(&a[1034], f7_1_t6.store());
+    a.write(1034, f7_1_t6.store());
     let f7_4_t2 = w7_0 * f7_1_t1;
-    store(&a[1035], f7_4_t2.store());
+    a.write(1035, f7_4_t2.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
-    store(&a[1036], f7_5_t1.store());
+    a.write(1036, f7_5_t1.store());
     let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    store(&a[1037], f7_8_4_unscaled.store());
-    let v8_1 = L::load(cpu, load(&a[826]));
+    a.write(1037, f7_8_4_unscaled.store());
+    let v8_1 = L::load(cpu, a.read(826));
     let v8_5 = (-L::c(cpu, 0.4318)).madd(v8_1, v7_5);
-    store(&a[1038], v8_5.store());
-    let w8_2 = L::load(cpu, load(&a[778]));
+    a.write(1038, v8_5.store());
+    let w8_2 = L::load(cpu, a.read(778));
     let n2862 = L::c(cpu, 0.4318) * w8_2;
-    store(&a[1039], n2862.store());
-    let v8_0 = L::load(cpu, load(&a[825]));
+    a.write(1039, n2862.store());
+    let v8_0 = L::load(cpu, a.read(825));
     let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    store(&a[1040], f8_1_t1.store());
+    a.write(1040, f8_1_t1.store());
     let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    store(&a[1041], f8_1_t2.store());
-    let v8_2 = L::load(cpu, load(&a[824]));
+    a.write(1041, f8_1_t2.store());
+    let v8_2 = L::load(cpu, a.read(824));
     let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
-    store(&a[1042], f8_1_t3.store());
-    let w8_0 = L::load(cpu, load(&a[827]));
+    a.write(1042, f8_1_t3.store());
+    let w8_0 = L::load(cpu, a.read(827));
     let f8_1_t10 = w8_0 * f8_1_t3;
-    store(&a[1043], f8_1_t10.store());
-    let w8_1 = L::load(cpu, load(&a[828]));
+    a.write(1043, f8_1_t10.store());
+    let w8_1 = L::load(cpu, a.read(828));
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
     let f8_4_2_unscaled = f8_4_t2 - f8_4_t1;
-    store(&a[1044], f8_4_2_unscaled.store());
+    a.write(1044, f8_4_2_unscaled.store());
     let f8_5_t1 = w8_2 * f8_1_t3;
     let f8_5_1_unscaled = f8_5_t1 - f8_4_t2;
-    store(&a[1045], f8_5_1_unscaled.store());
+    a.write(1045, f8_5_1_unscaled.store());
     let f8_6_0_unscaled = f8_4_t1 - f8_5_t1;
-    store(&a[1046], f8_6_0_unscaled.store());
+    a.write(1046, f8_6_0_unscaled.store());
     let f8_7_3_unscaled = f8_4_t1 + f8_5_t1;
-    store(&a[1047], f8_7_3_unscaled.store());
+    a.write(1047, f8_7_3_unscaled.store());
     let f8_8_4_unscaled = f8_4_t2 + f8_5_t1;
-    store(&a[1048], f8_8_4_unscaled.store());
+    a.write(1048, f8_8_4_unscaled.store());
     let f8_9_5_unscaled = f8_4_t1 + f8_4_t2;
-    store(&a[1049], f8_9_5_unscaled.store());
-    let v9_2 = L::load(cpu, load(&a[833]));
+    a.write(1049, f8_9_5_unscaled.store());
+    let v9_2 = L::load(cpu, a.read(833));
     let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    store(&a[1050], f9_1_t3.store());
-    let w9_1_neg = L::load(cpu, load(&a[834]));
+    a.write(1050, f9_1_t3.store());
+    let w9_1_neg = L::load(cpu, a.read(834));
     let f9_1_t8 = w9_1_neg * f9_1_t3;
-    store(&a[1051], f9_1_t8.store());
-    let w9_0 = L::load(cpu, load(&a[835]));
+    a.write(1051, f9_1_t8.store());
+    let w9_0 = L::load(cpu, a.read(835));
     let f9_1_t10 = w9_0 * f9_1_t3;
-    store(&a[1052], f9_1_t10.store());
-    let a8_4 = L::load(cpu, load(&a[397]));
+    a.write(1052, f9_1_t10.store());
+    let a8_4 = L::load(cpu, a.read(397));
     let n5400 = a8_4 * f8_4_2_unscaled;
-    store(&a[1053], n5400.store());
-    let a8_5 = L::load(cpu, load(&a[398]));
+    a.write(1053, n5400.store());
+    let a8_5 = L::load(cpu, a.read(398));
     let n5406 = a8_5 * f8_5_1_unscaled;
-    store(&a[1054], n5406.store());
-    let a8_6 = L::load(cpu, load(&a[399]));
+    a.write(1054, n5406.store());
+    let a8_6 = L::load(cpu, a.read(399));
     let n5412 = a8_6 * f8_6_0_unscaled;
-    store(&a[1055], n5412.store());
-    let a7_8 = L::load(cpu, load(&a[391]));
+    a.write(1055, n5412.store());
+    let a7_8 = L::load(cpu, a.read(391));
     let n5559 = a7_8 * f7_8_4_unscaled;
-    store(&a[1056], n5559.store());
+    a.write(1056, n5559.store());
 }
 /// Task 11 `f_3^1,4^1,3..9,5^1,4,7,6^1,4,7+…`: 72 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -1456,127 +1457,127 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_5 = L::load(cpu, load(&a[784]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_5 = L::load(cpu, a.read(784));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[1072], f3_1_t6.store());
-    let w4_3 = L::load(cpu, load(&a[721]));
-    let v4_3 = L::load(cpu, load(&a[794]));
+    a.write(1072, f3_1_t6.store());
+    let w4_3 = L::load(cpu, a.read(721));
+    let v4_3 = L::load(cpu, a.read(794));
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[1073], ebar4_3.store());
-    let w4_5 = L::load(cpu, load(&a[1009]));
-    let v4_5 = L::load(cpu, load(&a[795]));
+    a.write(1073, ebar4_3.store());
+    let w4_5 = L::load(cpu, a.read(1009));
+    let v4_5 = L::load(cpu, a.read(795));
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[1074], ebar4_5.store());
-    let v4_0 = L::load(cpu, load(&a[694]));
+    a.write(1074, ebar4_5.store());
+    let v4_0 = L::load(cpu, a.read(694));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[1075], f4_1_t1.store());
+    a.write(1075, f4_1_t1.store());
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_0 = L::load(cpu, load(&a[696]));
-    let f4_1_t3 = L::load(cpu, load(&a[851]));
+    let w4_0 = L::load(cpu, a.read(696));
+    let f4_1_t3 = L::load(cpu, a.read(851));
     let f4_1_t9 = w4_0 * f4_1_t3;
-    store(&a[1076], f4_1_t9.store());
-    let w4_1 = L::load(cpu, load(&a[695]));
+    a.write(1076, f4_1_t9.store());
+    let w4_1 = L::load(cpu, a.read(695));
     let f4_1_t10 = w4_1 * f4_1_t1;
-    let f4_1_t2 = L::load(cpu, load(&a[850]));
+    let f4_1_t2 = L::load(cpu, a.read(850));
     let f4_1_t11 = w4_0 * f4_1_t2;
-    store(&a[1077], f4_1_t11.store());
+    a.write(1077, f4_1_t11.store());
     let n1325 = w4_0 * f4_1_t5;
-    store(&a[1078], n1325.store());
+    a.write(1078, n1325.store());
     let f4_2_2 = f4_1_t10 + f4_1_t11;
-    store(&a[1079], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[796]));
+    a.write(1079, f4_2_2.store());
+    let wd4_2 = L::load(cpu, a.read(796));
     let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
-    store(&a[1080], f4_3_2.store());
+    a.write(1080, f4_3_2.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[1081], f4_4_2_unscaled.store());
-    let f4_5_t1 = L::load(cpu, load(&a[855]));
+    a.write(1081, f4_4_2_unscaled.store());
+    let f4_5_t1 = L::load(cpu, a.read(855));
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[1082], f4_5_1_unscaled.store());
+    a.write(1082, f4_5_1_unscaled.store());
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[1083], f4_6_0_unscaled.store());
+    a.write(1083, f4_6_0_unscaled.store());
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
-    store(&a[1084], f4_6_1.store());
+    a.write(1084, f4_6_1.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[1085], f4_7_3_unscaled.store());
-    let w4_2 = L::load(cpu, load(&a[697]));
+    a.write(1085, f4_7_3_unscaled.store());
+    let w4_2 = L::load(cpu, a.read(697));
     let n1445 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    store(&a[1086], n1445.store());
-    let wd4_5 = L::load(cpu, load(&a[798]));
+    a.write(1086, n1445.store());
+    let wd4_5 = L::load(cpu, a.read(798));
     let f4_7_1 = (-L::c(cpu, 2.0))
         .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
-    store(&a[1087], f4_7_1.store());
+    a.write(1087, f4_7_1.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[1088], f4_8_4_unscaled.store());
+    a.write(1088, f4_8_4_unscaled.store());
     let n1492 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2));
-    store(&a[1089], n1492.store());
+    a.write(1089, n1492.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[1090], f4_9_5_unscaled.store());
-    let w5_3 = L::load(cpu, load(&a[1011]));
-    let v5_3 = L::load(cpu, load(&a[799]));
+    a.write(1090, f4_9_5_unscaled.store());
+    let w5_3 = L::load(cpu, a.read(1011));
+    let v5_3 = L::load(cpu, a.read(799));
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[1091], ebar5_3.store());
+    a.write(1091, ebar5_3.store());
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let w5_1_neg = L::load(cpu, load(&a[759]));
-    let f5_1_t2 = L::load(cpu, load(&a[805]));
+    let w5_1_neg = L::load(cpu, a.read(759));
+    let f5_1_t2 = L::load(cpu, a.read(805));
     let f5_4_t1 = w5_1_neg * f5_1_t2;
-    store(&a[1092], f5_4_t1.store());
-    let f5_1_t5 = L::load(cpu, load(&a[806]));
-    let w5_0 = L::load(cpu, load(&a[700]));
-    let wd5_5 = L::load(cpu, load(&a[1012]));
+    a.write(1092, f5_4_t1.store());
+    let f5_1_t5 = L::load(cpu, a.read(806));
+    let w5_0 = L::load(cpu, a.read(700));
+    let wd5_5 = L::load(cpu, a.read(1012));
     let f5_7_1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
-    store(&a[1093], f5_7_1.store());
-    let f5_1_t6 = L::load(cpu, load(&a[1014]));
-    let w5_2 = L::load(cpu, load(&a[760]));
+    a.write(1093, f5_7_1.store());
+    let f5_1_t6 = L::load(cpu, a.read(1014));
+    let w5_2 = L::load(cpu, a.read(760));
     let f5_7_2 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
-    store(&a[1094], f5_7_2.store());
-    let w6_3 = L::load(cpu, load(&a[1015]));
-    let v6_3 = L::load(cpu, load(&a[807]));
+    a.write(1094, f5_7_2.store());
+    let w6_3 = L::load(cpu, a.read(1015));
+    let v6_3 = L::load(cpu, a.read(807));
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[1095], ebar6_3.store());
-    let w6_5 = L::load(cpu, load(&a[1016]));
-    let v6_5 = L::load(cpu, load(&a[808]));
+    a.write(1095, ebar6_3.store());
+    let w6_5 = L::load(cpu, a.read(1016));
+    let v6_5 = L::load(cpu, a.read(808));
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[1096], ebar6_5.store());
+    a.write(1096, ebar6_5.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1097], f6_1_t5.store());
-    let w6_1 = L::load(cpu, load(&a[768]));
-    let f6_1_t1 = L::load(cpu, load(&a[1020]));
+    a.write(1097, f6_1_t5.store());
+    let w6_1 = L::load(cpu, a.read(768));
+    let f6_1_t1 = L::load(cpu, a.read(1020));
     let f6_1_t10 = w6_1 * f6_1_t1;
-    store(&a[1098], f6_1_t10.store());
-    let w6_0 = L::load(cpu, load(&a[769]));
-    let f6_1_t2 = L::load(cpu, load(&a[1021]));
+    a.write(1098, f6_1_t10.store());
+    let w6_0 = L::load(cpu, a.read(769));
+    let f6_1_t2 = L::load(cpu, a.read(1021));
     let f6_1_t11 = w6_0 * f6_1_t2;
-    store(&a[1099], f6_1_t11.store());
-    let w6_2 = L::load(cpu, load(&a[820]));
+    a.write(1099, f6_1_t11.store());
+    let w6_2 = L::load(cpu, a.read(820));
     let n2141 = f5_1_t6 * w6_2;
-    store(&a[1100], n2141.store());
+    a.write(1100, n2141.store());
     let n2144 = w6_1 * f6_1_t5;
-    store(&a[1101], n2144.store());
+    a.write(1101, n2144.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1102], f6_4_t1.store());
+    a.write(1102, f6_4_t1.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1103], f6_4_t2.store());
+    a.write(1103, f6_4_t2.store());
     let n2271 = (-L::c(cpu, 2.0))
         .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
-    store(&a[1104], n2271.store());
+    a.write(1104, n2271.store());
     let f6_7_2 = wd5_5
         + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
-    store(&a[1105], f6_7_2.store());
+    a.write(1105, f6_7_2.store());
 }
 /// Task 12 `f_3^1..9,4^7+adot_3^1..8,10,4^8+F_3..4+…`: 112 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -1585,107 +1586,107 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[686]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_t1 = L::load(cpu, a.read(686));
     let v3_1 = -v3_t1;
-    let w3_0 = L::load(cpu, load(&a[690]));
-    let v3_0 = L::load(cpu, load(&a[687]));
+    let w3_0 = L::load(cpu, a.read(690));
+    let v3_0 = L::load(cpu, a.read(687));
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[1120], ebar3_0.store());
-    let w3_1_neg = L::load(cpu, load(&a[689]));
+    a.write(1120, ebar3_0.store());
+    let w3_1_neg = L::load(cpu, a.read(689));
     let ebar3_1 = v3_t1 - w3_1_neg;
-    store(&a[1121], ebar3_1.store());
-    let w3_2 = L::load(cpu, load(&a[691]));
-    let v3_2 = L::load(cpu, load(&a[688]));
+    a.write(1121, ebar3_1.store());
+    let w3_2 = L::load(cpu, a.read(691));
+    let v3_2 = L::load(cpu, a.read(688));
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[1122], ebar3_2.store());
-    let w3_3 = L::load(cpu, load(&a[713]));
-    let v3_3 = L::load(cpu, load(&a[711]));
+    a.write(1122, ebar3_2.store());
+    let w3_3 = L::load(cpu, a.read(713));
+    let v3_3 = L::load(cpu, a.read(711));
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[1123], ebar3_3.store());
-    let w3_4 = L::load(cpu, load(&a[714]));
-    let v3_4 = L::load(cpu, load(&a[712]));
+    a.write(1123, ebar3_3.store());
+    let w3_4 = L::load(cpu, a.read(714));
+    let v3_4 = L::load(cpu, a.read(712));
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[1124], ebar3_4.store());
+    a.write(1124, ebar3_4.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
     let f3_1_t7 = w3_2 * f3_1_t2;
-    let f3_1_t3 = L::load(cpu, load(&a[791]));
+    let f3_1_t3 = L::load(cpu, a.read(791));
     let f3_1_t8 = w3_1_neg * f3_1_t3;
     let n891 = f3_1_t7 + f3_1_t8;
-    store(&a[1125], n891.store());
-    let f3_1_t1 = L::load(cpu, load(&a[790]));
+    a.write(1125, n891.store());
+    let f3_1_t1 = L::load(cpu, a.read(790));
     let f3_1_t11 = w3_1_neg * f3_1_t1;
     let f3_1_t12 = w3_0 * f3_1_t2;
-    let f3_1_t9 = L::load(cpu, load(&a[792]));
-    let f3_1_t10 = L::load(cpu, load(&a[793]));
+    let f3_1_t9 = L::load(cpu, a.read(792));
+    let f3_1_t10 = L::load(cpu, a.read(793));
     let f3_1_1 = f3_1_t9 + f3_1_t10;
     let f3_1_2 = f3_1_t11 - f3_1_t12;
-    store(&a[1126], f3_1_2.store());
+    a.write(1126, f3_1_2.store());
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    store(&a[1127], adot3_1_t1.store());
+    a.write(1127, adot3_1_t1.store());
     let f3_2_0 = f3_1_t8 - f3_1_t7;
-    store(&a[1128], f3_2_0.store());
-    let wd3_1_neg = L::load(cpu, load(&a[715]));
+    a.write(1128, f3_2_0.store());
+    let wd3_1_neg = L::load(cpu, a.read(715));
     let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
     let adot3_2_t1 = ebar3_0 * f3_2_0;
     let n943 = ebar3_1.madd(f3_2_1, adot3_2_t1);
-    store(&a[1129], n943.store());
-    let wd3_2 = L::load(cpu, load(&a[718]));
+    a.write(1129, n943.store());
+    let wd3_2 = L::load(cpu, a.read(718));
     let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
-    store(&a[1130], f3_3_2.store());
+    a.write(1130, f3_3_2.store());
     let n953 = adot3_1_t1 + adot3_2_t1;
-    store(&a[1131], n953.store());
+    a.write(1131, n953.store());
     let f3_4_t1 = w3_1_neg * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
     let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
-    store(&a[1132], f3_7_5.store());
-    let wd3_0 = L::load(cpu, load(&a[717]));
+    a.write(1132, f3_7_5.store());
+    let wd3_0 = L::load(cpu, a.read(717));
     let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
-    store(&a[1133], f3_4_1.store());
-    let p3_4 = L::load(cpu, load(&a[135]));
+    a.write(1133, f3_4_1.store());
+    let p3_4 = L::load(cpu, a.read(135));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
-    store(&a[517], adot3_4.store());
+    a.write(517, adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[1134], f3_5_0.store());
+    a.write(1134, f3_5_0.store());
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    store(&a[1135], f3_5_2.store());
+    a.write(1135, f3_5_2.store());
     let n987 = ebar3_1 * f3_5_1_unscaled;
-    store(&a[1136], n987.store());
+    a.write(1136, n987.store());
     let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
     let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
-    store(&a[1137], f3_6_1.store());
+    a.write(1137, f3_6_1.store());
     let n1002 = ebar3_0 * f3_6_0_unscaled;
-    store(&a[1138], n1002.store());
+    a.write(1138, n1002.store());
     let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
-    let wd3_5 = L::load(cpu, load(&a[789]));
+    let wd3_5 = L::load(cpu, a.read(789));
     let f3_7_1 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4)) - wd3_5;
-    store(&a[1139], f3_7_1.store());
-    let wd3_4 = L::load(cpu, load(&a[788]));
-    let f3_1_t6 = L::load(cpu, load(&a[1072]));
+    a.write(1139, f3_7_1.store());
+    let wd3_4 = L::load(cpu, a.read(788));
+    let f3_1_t6 = L::load(cpu, a.read(1072));
     let f3_7_2 = wd3_4
         + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
-    store(&a[1140], f3_7_2.store());
+    a.write(1140, f3_7_2.store());
     let n1051 = ebar3_3 * f3_7_3_unscaled;
-    store(&a[1141], n1051.store());
+    a.write(1141, n1051.store());
     let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    let wd3_3 = L::load(cpu, load(&a[787]));
+    let wd3_3 = L::load(cpu, a.read(787));
     let f3_8_2 = L::c(cpu, 2.0)
         .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
-    store(&a[1142], f3_8_2.store());
-    let p3_8 = L::load(cpu, load(&a[139]));
-    let ebar3_5 = L::load(cpu, load(&a[1008]));
+    a.write(1142, f3_8_2.store());
+    let p3_8 = L::load(cpu, a.read(139));
+    let ebar3_5 = L::load(cpu, a.read(1008));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
@@ -1697,43 +1698,43 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
-    store(&a[521], adot3_8.store());
+    a.write(521, adot3_8.store());
     let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
-    store(&a[1143], f3_9_5_unscaled.store());
-    let p3_10 = L::load(cpu, load(&a[141]));
+    a.write(1143, f3_9_5_unscaled.store());
+    let p3_10 = L::load(cpu, a.read(141));
     let adot3_10 = p3_10
         * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[523], adot3_10.store());
-    let n1325 = L::load(cpu, load(&a[1078]));
-    let n1445 = L::load(cpu, load(&a[1086]));
+    a.write(523, adot3_10.store());
+    let n1325 = L::load(cpu, a.read(1078));
+    let n1445 = L::load(cpu, a.read(1086));
     let f4_7_2 = wd3_5 + ((-L::c(cpu, 2.0)).madd(n1325, n1445));
-    store(&a[1144], f4_7_2.store());
-    let f4_8_4_unscaled = L::load(cpu, load(&a[1088]));
+    a.write(1144, f4_7_2.store());
+    let f4_8_4_unscaled = L::load(cpu, a.read(1088));
     let n1505 = ebar3_5 * f4_8_4_unscaled;
-    store(&a[1145], n1505.store());
-    let a4_8 = L::load(cpu, load(&a[337]));
+    a.write(1145, n1505.store());
+    let a4_8 = L::load(cpu, a.read(337));
     let n5939 = a4_8 * f4_8_4_unscaled;
-    store(&a[1146], n5939.store());
-    let a3_2 = L::load(cpu, load(&a[321]));
-    let a3_3 = L::load(cpu, load(&a[322]));
-    let a3_1 = L::load(cpu, load(&a[320]));
+    a.write(1146, n5939.store());
+    let a3_2 = L::load(cpu, a.read(321));
+    let a3_3 = L::load(cpu, a.read(322));
+    let a3_1 = L::load(cpu, a.read(320));
     let n6027 = f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1);
-    store(&a[1147], n6027.store());
-    let a3_4 = L::load(cpu, load(&a[323]));
+    a.write(1147, n6027.store());
+    let a3_4 = L::load(cpu, a.read(323));
     let n6032 = a3_4 * f3_4_2_unscaled;
-    store(&a[1148], n6032.store());
-    let a3_5 = L::load(cpu, load(&a[324]));
+    a.write(1148, n6032.store());
+    let a3_5 = L::load(cpu, a.read(324));
     let n6038 = a3_5 * f3_5_1_unscaled;
-    store(&a[1149], n6038.store());
-    let a3_6 = L::load(cpu, load(&a[325]));
+    a.write(1149, n6038.store());
+    let a3_6 = L::load(cpu, a.read(325));
     let n6044 = a3_6 * f3_6_0_unscaled;
-    store(&a[1150], n6044.store());
-    let a3_7 = L::load(cpu, load(&a[326]));
+    a.write(1150, n6044.store());
+    let a3_7 = L::load(cpu, a.read(326));
     let n6055 = L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled);
-    store(&a[1151], n6055.store());
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let a3_8 = L::load(cpu, load(&a[327]));
-    let a3_10 = L::load(cpu, load(&a[329]));
+    a.write(1151, n6055.store());
+    let a3_9 = L::load(cpu, a.read(328));
+    let a3_8 = L::load(cpu, a.read(327));
+    let a3_10 = L::load(cpu, a.read(329));
     let n6094 = a3_10
         .madd(
             f3_7_2,
@@ -1743,10 +1744,10 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
                 ),
         );
-    store(&a[1152], n6094.store());
+    a.write(1152, n6094.store());
 }
 /// Task 13 `adot_3^1..3,5..7,9+F_3+…`: 98 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -1755,55 +1756,55 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_0 = L::load(cpu, load(&a[717]));
-    let n891 = L::load(cpu, load(&a[1125]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd3_0 = L::load(cpu, a.read(717));
+    let n891 = L::load(cpu, a.read(1125));
     let f3_1_0 = wd3_0 - n891;
-    let ebar3_2 = L::load(cpu, load(&a[1122]));
-    let f3_1_2 = L::load(cpu, load(&a[1126]));
+    let ebar3_2 = L::load(cpu, a.read(1122));
+    let f3_1_2 = L::load(cpu, a.read(1126));
     let adot3_1_t2 = ebar3_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[132]));
-    let adot3_1_t1 = L::load(cpu, load(&a[1127]));
-    let ebar3_0 = L::load(cpu, load(&a[1120]));
+    let p3_1 = L::load(cpu, a.read(132));
+    let adot3_1_t1 = L::load(cpu, a.read(1127));
+    let ebar3_0 = L::load(cpu, a.read(1120));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
-    store(&a[514], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[133]));
-    let n943 = L::load(cpu, load(&a[1129]));
+    a.write(514, adot3_1.store());
+    let p3_2 = L::load(cpu, a.read(133));
+    let n943 = L::load(cpu, a.read(1129));
     let adot3_2 = p3_2 * (n943 - adot3_1_t2);
-    store(&a[515], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[134]));
-    let n953 = L::load(cpu, load(&a[1131]));
-    let f3_3_2 = L::load(cpu, load(&a[1130]));
+    a.write(515, adot3_2.store());
+    let p3_3 = L::load(cpu, a.read(134));
+    let n953 = L::load(cpu, a.read(1131));
+    let f3_3_2 = L::load(cpu, a.read(1130));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -n953));
-    store(&a[516], adot3_3.store());
-    let p3_5 = L::load(cpu, load(&a[136]));
-    let f3_5_2 = L::load(cpu, load(&a[1135]));
-    let n987 = L::load(cpu, load(&a[1136]));
-    let f3_5_0 = L::load(cpu, load(&a[1134]));
+    a.write(516, adot3_3.store());
+    let p3_5 = L::load(cpu, a.read(136));
+    let f3_5_2 = L::load(cpu, a.read(1135));
+    let n987 = L::load(cpu, a.read(1136));
+    let f3_5_0 = L::load(cpu, a.read(1134));
     let adot3_5 = p3_5
         * (ebar3_2.madd(f3_5_2, L::c(cpu, 2.0).madd(n987, ebar3_0 * f3_5_0)));
-    store(&a[518], adot3_5.store());
-    let f3_1_t9 = L::load(cpu, load(&a[792]));
-    let wd3_1_neg = L::load(cpu, load(&a[715]));
+    a.write(518, adot3_5.store());
+    let f3_1_t9 = L::load(cpu, a.read(792));
+    let wd3_1_neg = L::load(cpu, a.read(715));
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
-    let p3_6 = L::load(cpu, load(&a[137]));
-    let n1002 = L::load(cpu, load(&a[1138]));
-    let f3_6_1 = L::load(cpu, load(&a[1137]));
-    let ebar3_1 = L::load(cpu, load(&a[1121]));
+    let p3_6 = L::load(cpu, a.read(137));
+    let n1002 = L::load(cpu, a.read(1138));
+    let f3_6_1 = L::load(cpu, a.read(1137));
+    let ebar3_1 = L::load(cpu, a.read(1121));
     let adot3_6 = p3_6
         * (ebar3_2.madd(f3_6_2, (-L::c(cpu, 2.0)).madd(n1002, ebar3_1 * f3_6_1)));
-    store(&a[519], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[138]));
-    let f3_7_5 = L::load(cpu, load(&a[1132]));
-    let ebar3_5 = L::load(cpu, load(&a[1008]));
-    let ebar3_4 = L::load(cpu, load(&a[1124]));
-    let n1051 = L::load(cpu, load(&a[1141]));
-    let f3_7_2 = L::load(cpu, load(&a[1140]));
-    let f3_7_1 = L::load(cpu, load(&a[1139]));
+    a.write(519, adot3_6.store());
+    let p3_7 = L::load(cpu, a.read(138));
+    let f3_7_5 = L::load(cpu, a.read(1132));
+    let ebar3_5 = L::load(cpu, a.read(1008));
+    let ebar3_4 = L::load(cpu, a.read(1124));
+    let n1051 = L::load(cpu, a.read(1141));
+    let f3_7_2 = L::load(cpu, a.read(1140));
+    let f3_7_1 = L::load(cpu, a.read(1139));
     let adot3_7 = p3_7
         * (ebar3_5
             .madd(
@@ -1815,11 +1816,11 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(n1051, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
                     ),
             ));
-    store(&a[520], adot3_7.store());
-    let p3_9 = L::load(cpu, load(&a[140]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[1143]));
-    let f3_8_2 = L::load(cpu, load(&a[1142]));
-    let ebar3_3 = L::load(cpu, load(&a[1123]));
+    a.write(520, adot3_7.store());
+    let p3_9 = L::load(cpu, a.read(140));
+    let f3_9_5_unscaled = L::load(cpu, a.read(1143));
+    let f3_8_2 = L::load(cpu, a.read(1142));
+    let ebar3_3 = L::load(cpu, a.read(1123));
     let adot3_9 = p3_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -1830,15 +1831,15 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
-    store(&a[522], adot3_9.store());
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let a3_6 = L::load(cpu, load(&a[325]));
-    let a3_5 = L::load(cpu, load(&a[324]));
-    let n6032 = L::load(cpu, load(&a[1148]));
-    let a3_3 = L::load(cpu, load(&a[322]));
-    let a3_2 = L::load(cpu, load(&a[321]));
-    let a3_1 = L::load(cpu, load(&a[320]));
-    let a3_8 = L::load(cpu, load(&a[327]));
+    a.write(522, adot3_9.store());
+    let a3_7 = L::load(cpu, a.read(326));
+    let a3_6 = L::load(cpu, a.read(325));
+    let a3_5 = L::load(cpu, a.read(324));
+    let n6032 = L::load(cpu, a.read(1148));
+    let a3_3 = L::load(cpu, a.read(322));
+    let a3_2 = L::load(cpu, a.read(321));
+    let a3_1 = L::load(cpu, a.read(320));
+    let a3_8 = L::load(cpu, a.read(327));
     let n6069 = a3_8
         .madd(
             f3_8_2,
@@ -1857,11 +1858,11 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1168], n6069.store());
-    let n6044 = L::load(cpu, load(&a[1150]));
-    let a3_4 = L::load(cpu, load(&a[323]));
-    let f3_2_0 = L::load(cpu, load(&a[1128]));
-    let a3_9 = L::load(cpu, load(&a[328]));
+    a.write(1168, n6069.store());
+    let n6044 = L::load(cpu, a.read(1150));
+    let a3_4 = L::load(cpu, a.read(323));
+    let f3_2_0 = L::load(cpu, a.read(1128));
+    let a3_9 = L::load(cpu, a.read(328));
     let n6083 = (-a3_9)
         .madd(
             f3_7_2,
@@ -1880,10 +1881,10 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1169], n6083.store());
-    let n6038 = L::load(cpu, load(&a[1149]));
-    let f3_4_1 = L::load(cpu, load(&a[1133]));
-    let n6027 = L::load(cpu, load(&a[1147]));
+    a.write(1169, n6083.store());
+    let n6038 = L::load(cpu, a.read(1149));
+    let f3_4_1 = L::load(cpu, a.read(1133));
+    let n6027 = L::load(cpu, a.read(1147));
     let n6084 = (-a3_9)
         .madd(
             f3_8_2,
@@ -1897,20 +1898,20 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1170], n6084.store());
-    let n6055 = L::load(cpu, load(&a[1151]));
-    let a3_10 = L::load(cpu, load(&a[329]));
+    a.write(1170, n6084.store());
+    let n6055 = L::load(cpu, a.read(1151));
+    let a3_10 = L::load(cpu, a.read(329));
     let n6093 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, (-a3_8).madd(f3_6_1, n6055)));
-    store(&a[1171], n6093.store());
+    a.write(1171, n6093.store());
     let n6095 = (-a3_10)
         .madd(
             f3_7_1,
             L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5)),
         );
-    store(&a[1172], n6095.store());
+    a.write(1172, n6095.store());
 }
 /// Task 14 `f_4^1..2,4..6,8+adot_4^1..10+F_4`: 159 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -1919,79 +1920,79 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[697]));
-    let f4_1_t1 = L::load(cpu, load(&a[1075]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_2 = L::load(cpu, a.read(697));
+    let f4_1_t1 = L::load(cpu, a.read(1075));
     let f4_1_t8 = w4_2 * f4_1_t1;
-    let f4_1_t9 = L::load(cpu, load(&a[1076]));
+    let f4_1_t9 = L::load(cpu, a.read(1076));
     let f4_1_1 = f4_1_t8 + f4_1_t9;
-    let wd4_0 = L::load(cpu, load(&a[726]));
-    let f4_1_t6 = L::load(cpu, load(&a[852]));
-    let f4_1_t7 = L::load(cpu, load(&a[853]));
+    let wd4_0 = L::load(cpu, a.read(726));
+    let f4_1_t6 = L::load(cpu, a.read(852));
+    let f4_1_t7 = L::load(cpu, a.read(853));
     let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
-    let ebar4_1 = L::load(cpu, load(&a[848]));
+    let ebar4_1 = L::load(cpu, a.read(848));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[849]));
-    let f4_2_2 = L::load(cpu, load(&a[1079]));
+    let ebar4_2 = L::load(cpu, a.read(849));
+    let f4_2_2 = L::load(cpu, a.read(1079));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[142]));
-    let ebar4_0 = L::load(cpu, load(&a[728]));
+    let p4_1 = L::load(cpu, a.read(142));
+    let ebar4_0 = L::load(cpu, a.read(728));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[524], adot4_1.store());
-    let wd4_1 = L::load(cpu, load(&a[723]));
+    a.write(524, adot4_1.store());
+    let wd4_1 = L::load(cpu, a.read(723));
     let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
-    let f4_3_0 = L::load(cpu, load(&a[854]));
+    let f4_3_0 = L::load(cpu, a.read(854));
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[143]));
+    let p4_2 = L::load(cpu, a.read(143));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[525], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[144]));
-    let f4_3_2 = L::load(cpu, load(&a[1080]));
+    a.write(525, adot4_2.store());
+    let p4_3 = L::load(cpu, a.read(144));
+    let f4_3_2 = L::load(cpu, a.read(1080));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[526], adot4_3.store());
+    a.write(526, adot4_3.store());
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
-    let p4_4 = L::load(cpu, load(&a[145]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[1081]));
+    let p4_4 = L::load(cpu, a.read(145));
+    let f4_4_2_unscaled = L::load(cpu, a.read(1081));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[527], adot4_4.store());
-    let wd4_2 = L::load(cpu, load(&a[796]));
-    let f4_1_t11 = L::load(cpu, load(&a[1077]));
+    a.write(527, adot4_4.store());
+    let wd4_2 = L::load(cpu, a.read(796));
+    let f4_1_t11 = L::load(cpu, a.read(1077));
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
-    let p4_5 = L::load(cpu, load(&a[146]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[1082]));
+    let p4_5 = L::load(cpu, a.read(146));
+    let f4_5_1_unscaled = L::load(cpu, a.read(1082));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
                 f4_5_2,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[528], adot4_5.store());
+    a.write(528, adot4_5.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
-    let p4_6 = L::load(cpu, load(&a[147]));
-    let f4_6_1 = L::load(cpu, load(&a[1084]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[1083]));
+    let p4_6 = L::load(cpu, a.read(147));
+    let f4_6_1 = L::load(cpu, a.read(1084));
+    let f4_6_0_unscaled = L::load(cpu, a.read(1083));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[529], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[148]));
-    let ebar4_5 = L::load(cpu, load(&a[1074]));
-    let ebar3_5 = L::load(cpu, load(&a[1008]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[1085]));
-    let ebar4_3 = L::load(cpu, load(&a[1073]));
-    let f4_7_2 = L::load(cpu, load(&a[1144]));
-    let f4_7_1 = L::load(cpu, load(&a[1087]));
+    a.write(529, adot4_6.store());
+    let p4_7 = L::load(cpu, a.read(148));
+    let ebar4_5 = L::load(cpu, a.read(1074));
+    let ebar3_5 = L::load(cpu, a.read(1008));
+    let f4_7_3_unscaled = L::load(cpu, a.read(1085));
+    let ebar4_3 = L::load(cpu, a.read(1073));
+    let f4_7_2 = L::load(cpu, a.read(1144));
+    let f4_7_1 = L::load(cpu, a.read(1087));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -2006,12 +2007,12 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[530], adot4_7.store());
-    let n1492 = L::load(cpu, load(&a[1089]));
-    let wd4_3 = L::load(cpu, load(&a[797]));
+    a.write(530, adot4_7.store());
+    let n1492 = L::load(cpu, a.read(1089));
+    let wd4_3 = L::load(cpu, a.read(797));
     let f4_8_2 = n1492 - wd4_3;
-    let p4_8 = L::load(cpu, load(&a[149]));
-    let n1505 = L::load(cpu, load(&a[1145]));
+    let p4_8 = L::load(cpu, a.read(149));
+    let n1505 = L::load(cpu, a.read(1145));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -2023,9 +2024,9 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
-    store(&a[531], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[150]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[1090]));
+    a.write(531, adot4_8.store());
+    let p4_9 = L::load(cpu, a.read(150));
+    let f4_9_5_unscaled = L::load(cpu, a.read(1090));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2036,19 +2037,19 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[532], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[151]));
+    a.write(532, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(151));
     let adot4_10 = p4_10
         * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2)));
-    store(&a[533], adot4_10.store());
-    let a4_7 = L::load(cpu, load(&a[336]));
-    let a4_6 = L::load(cpu, load(&a[335]));
-    let a4_5 = L::load(cpu, load(&a[334]));
-    let a4_4 = L::load(cpu, load(&a[333]));
-    let a4_2 = L::load(cpu, load(&a[331]));
-    let a4_1 = L::load(cpu, load(&a[330]));
-    let a4_3 = L::load(cpu, load(&a[332]));
-    let a4_8 = L::load(cpu, load(&a[337]));
+    a.write(533, adot4_10.store());
+    let a4_7 = L::load(cpu, a.read(336));
+    let a4_6 = L::load(cpu, a.read(335));
+    let a4_5 = L::load(cpu, a.read(334));
+    let a4_4 = L::load(cpu, a.read(333));
+    let a4_2 = L::load(cpu, a.read(331));
+    let a4_1 = L::load(cpu, a.read(330));
+    let a4_3 = L::load(cpu, a.read(332));
+    let a4_8 = L::load(cpu, a.read(337));
     let n5943 = a4_8
         .madd(
             f4_8_2,
@@ -2070,8 +2071,8 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1184], n5943.store());
-    let a4_9 = L::load(cpu, load(&a[338]));
+    a.write(1184, n5943.store());
+    let a4_9 = L::load(cpu, a.read(338));
     let n5959 = (-a4_9)
         .madd(
             f4_7_2,
@@ -2090,7 +2091,7 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1185], n5959.store());
+    a.write(1185, n5959.store());
     let n5960 = (-a4_9)
         .madd(
             f4_8_2,
@@ -2108,8 +2109,8 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1186], n5960.store());
-    let a4_10 = L::load(cpu, load(&a[339]));
+    a.write(1186, n5960.store());
+    let a4_10 = L::load(cpu, a.read(339));
     let n5970 = (-a4_10)
         .madd(
             f4_8_2,
@@ -2119,24 +2120,24 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[1187], n5970.store());
-    let n5939 = L::load(cpu, load(&a[1146]));
+    a.write(1187, n5970.store());
+    let n5939 = L::load(cpu, a.read(1146));
     let n5971 = a4_10
         .madd(
             f4_7_2,
             (-a4_9).madd(f4_5_2, (-L::c(cpu, 2.0)).madd(n5939, a4_7 * f4_5_0)),
         );
-    store(&a[1188], n5971.store());
+    a.write(1188, n5971.store());
     let n5972 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[1189], n5972.store());
+    a.write(1189, n5972.store());
 }
 /// Task 15 `f_5^1..9+adot_5^1..10+F_5+…`: 183 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -2145,24 +2146,24 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_0 = L::load(cpu, load(&a[700]));
-    let v5_0 = L::load(cpu, load(&a[757]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_0 = L::load(cpu, a.read(700));
+    let v5_0 = L::load(cpu, a.read(757));
     let ebar5_0 = w5_0 - v5_0;
-    let v5_t1 = L::load(cpu, load(&a[756]));
-    let w5_1_neg = L::load(cpu, load(&a[759]));
+    let v5_t1 = L::load(cpu, a.read(756));
+    let w5_1_neg = L::load(cpu, a.read(759));
     let ebar5_1 = v5_t1 - w5_1_neg;
-    let w5_2 = L::load(cpu, load(&a[760]));
-    let v5_2 = L::load(cpu, load(&a[758]));
+    let w5_2 = L::load(cpu, a.read(760));
+    let v5_2 = L::load(cpu, a.read(758));
     let ebar5_2 = w5_2 - v5_2;
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let f5_1_t2 = L::load(cpu, load(&a[805]));
+    let f5_1_t2 = L::load(cpu, a.read(805));
     let f5_1_t7 = w5_2 * f5_1_t2;
-    let f5_1_t3 = L::load(cpu, load(&a[761]));
+    let f5_1_t3 = L::load(cpu, a.read(761));
     let f5_1_t8 = w5_1_neg * f5_1_t3;
     let f5_1_t9 = w5_2 * f5_1_t1;
     let f5_1_t10 = w5_0 * f5_1_t3;
@@ -2170,65 +2171,65 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let f5_1_t12 = w5_0 * f5_1_t2;
     let f5_1_1 = f5_1_t9 + f5_1_t10;
     let f5_1_2 = f5_1_t11 - f5_1_t12;
-    let wd5_0 = L::load(cpu, load(&a[804]));
+    let wd5_0 = L::load(cpu, a.read(804));
     let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
     let adot5_1_t1 = ebar5_1 * f5_1_1;
     let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[164]));
+    let p5_1 = L::load(cpu, a.read(164));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[546], adot5_1.store());
+    a.write(546, adot5_1.store());
     let f5_2_0 = f5_1_t8 - f5_1_t7;
-    let wd5_1_neg = L::load(cpu, load(&a[800]));
+    let wd5_1_neg = L::load(cpu, a.read(800));
     let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
     let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let p5_2 = L::load(cpu, load(&a[165]));
+    let p5_2 = L::load(cpu, a.read(165));
     let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
-    store(&a[547], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[856]));
+    a.write(547, adot5_2.store());
+    let wd5_2 = L::load(cpu, a.read(856));
     let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
-    let p5_3 = L::load(cpu, load(&a[166]));
+    let p5_3 = L::load(cpu, a.read(166));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[548], adot5_3.store());
+    a.write(548, adot5_3.store());
     let f5_4_t2 = w5_0 * f5_1_t1;
-    let f5_4_t1 = L::load(cpu, load(&a[1092]));
+    let f5_4_t1 = L::load(cpu, a.read(1092));
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
     let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    let p5_4 = L::load(cpu, load(&a[167]));
+    let p5_4 = L::load(cpu, a.read(167));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
-    store(&a[549], adot5_4.store());
-    let f5_5_t1 = L::load(cpu, load(&a[762]));
+    a.write(549, adot5_4.store());
+    let f5_5_t1 = L::load(cpu, a.read(762));
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    let p5_5 = L::load(cpu, load(&a[168]));
+    let p5_5 = L::load(cpu, a.read(168));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[550], adot5_5.store());
+    a.write(550, adot5_5.store());
     let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
     let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
-    let p5_6 = L::load(cpu, load(&a[169]));
+    let p5_6 = L::load(cpu, a.read(169));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
             ));
-    store(&a[551], adot5_6.store());
+    a.write(551, adot5_6.store());
     let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    let p5_7 = L::load(cpu, load(&a[170]));
-    let ebar5_5 = L::load(cpu, load(&a[1013]));
-    let ebar4_5 = L::load(cpu, load(&a[1074]));
-    let ebar5_3 = L::load(cpu, load(&a[1091]));
-    let f5_7_2 = L::load(cpu, load(&a[1094]));
-    let f5_7_1 = L::load(cpu, load(&a[1093]));
+    let p5_7 = L::load(cpu, a.read(170));
+    let ebar5_5 = L::load(cpu, a.read(1013));
+    let ebar4_5 = L::load(cpu, a.read(1074));
+    let ebar5_3 = L::load(cpu, a.read(1091));
+    let f5_7_2 = L::load(cpu, a.read(1094));
+    let f5_7_1 = L::load(cpu, a.read(1093));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
@@ -2243,15 +2244,15 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[552], adot5_7.store());
+    a.write(552, adot5_7.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let f5_1_t6 = L::load(cpu, load(&a[1014]));
-    let f5_1_t5 = L::load(cpu, load(&a[806]));
-    let wd5_3 = L::load(cpu, load(&a[857]));
+    let f5_1_t6 = L::load(cpu, a.read(1014));
+    let f5_1_t5 = L::load(cpu, a.read(806));
+    let wd5_3 = L::load(cpu, a.read(857));
     let f5_8_2 = L::c(cpu, 2.0)
         .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
-    store(&a[1200], f5_8_2.store());
-    let p5_8 = L::load(cpu, load(&a[171]));
+    a.write(1200, f5_8_2.store());
+    let p5_8 = L::load(cpu, a.read(171));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -2263,23 +2264,23 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
-    store(&a[553], adot5_8.store());
+    a.write(553, adot5_8.store());
     let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    store(&a[1201], f5_9_5_unscaled.store());
+    a.write(1201, f5_9_5_unscaled.store());
     let n1961 = ebar4_5
         .madd(f5_5_2, ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))));
-    store(&a[1202], n1961.store());
-    let p5_10 = L::load(cpu, load(&a[173]));
+    a.write(1202, n1961.store());
+    let p5_10 = L::load(cpu, a.read(173));
     let adot5_10 = -(p5_10
         * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
-    store(&a[555], adot5_10.store());
-    let a5_6 = L::load(cpu, load(&a[357]));
-    let a5_5 = L::load(cpu, load(&a[356]));
-    let a5_4 = L::load(cpu, load(&a[355]));
-    let a5_3 = L::load(cpu, load(&a[354]));
-    let a5_2 = L::load(cpu, load(&a[353]));
-    let a5_1 = L::load(cpu, load(&a[352]));
-    let a5_7 = L::load(cpu, load(&a[358]));
+    a.write(555, adot5_10.store());
+    let a5_6 = L::load(cpu, a.read(357));
+    let a5_5 = L::load(cpu, a.read(356));
+    let a5_4 = L::load(cpu, a.read(355));
+    let a5_3 = L::load(cpu, a.read(354));
+    let a5_2 = L::load(cpu, a.read(353));
+    let a5_1 = L::load(cpu, a.read(352));
+    let a5_7 = L::load(cpu, a.read(358));
     let n5805 = a5_7
         .madd(
             f5_7_2,
@@ -2297,9 +2298,9 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1203], n5805.store());
-    let a5_8 = L::load(cpu, load(&a[359]));
-    let a5_9 = L::load(cpu, load(&a[360]));
+    a.write(1203, n5805.store());
+    let a5_8 = L::load(cpu, a.read(359));
+    let a5_9 = L::load(cpu, a.read(360));
     let n5829 = (-a5_9)
         .madd(
             f5_7_2,
@@ -2318,7 +2319,7 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1204], n5829.store());
+    a.write(1204, n5829.store());
     let n5830 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2336,8 +2337,8 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1205], n5830.store());
-    let a5_10 = L::load(cpu, load(&a[361]));
+    a.write(1205, n5830.store());
+    let a5_10 = L::load(cpu, a.read(361));
     let n5839 = (-a5_10)
         .madd(
             f5_8_2,
@@ -2347,7 +2348,7 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[1206], n5839.store());
+    a.write(1206, n5839.store());
     let n5840 = a5_10
         .madd(
             f5_7_2,
@@ -2357,16 +2358,16 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[1207], n5840.store());
+    a.write(1207, n5840.store());
     let n5841 = (-a5_10)
         .madd(
             f5_7_1,
             L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
         );
-    store(&a[1208], n5841.store());
+    a.write(1208, n5841.store());
 }
 /// Task 16 `wd_6..9+v_8..10`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -2375,85 +2376,85 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2093 = L::load(cpu, load(&a[862]));
-    let wd6_t4 = L::load(cpu, load(&a[860]));
-    let X6_01 = L::load(cpu, load(&a[763]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2093 = L::load(cpu, a.read(862));
+    let wd6_t4 = L::load(cpu, a.read(860));
+    let X6_01 = L::load(cpu, a.read(763));
     let wd6_3 = (-X6_01).madd(wd6_t4, n2093);
-    store(&a[1216], wd6_3.store());
-    let wd6_t3 = L::load(cpu, load(&a[859]));
-    let n2100 = L::load(cpu, load(&a[812]));
-    let X6_00 = L::load(cpu, load(&a[764]));
+    a.write(1216, wd6_3.store());
+    let wd6_t3 = L::load(cpu, a.read(859));
+    let n2100 = L::load(cpu, a.read(812));
+    let X6_00 = L::load(cpu, a.read(764));
     let wd6_5 = X6_00.madd(wd6_t4, X6_01.madd(wd6_t3, n2100));
-    store(&a[1217], wd6_5.store());
-    let v5_5 = L::load(cpu, load(&a[1010]));
-    let qdr7 = L::load(cpu, load(&a[816]));
+    a.write(1217, wd6_5.store());
+    let v5_5 = L::load(cpu, a.read(1010));
+    let qdr7 = L::load(cpu, a.read(816));
     let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    let wd5_5 = L::load(cpu, load(&a[1012]));
-    let v6_3 = L::load(cpu, load(&a[807]));
+    let wd5_5 = L::load(cpu, a.read(1012));
+    let v6_3 = L::load(cpu, a.read(807));
     let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
-    let wd7_2 = L::load(cpu, load(&a[865]));
-    let X7_00 = L::load(cpu, load(&a[772]));
-    let X7_01 = L::load(cpu, load(&a[771]));
+    let wd7_2 = L::load(cpu, a.read(865));
+    let X7_00 = L::load(cpu, a.read(772));
+    let X7_01 = L::load(cpu, a.read(771));
     let wd7_3 = X7_01.madd(wd7_t4, (-L::c(cpu, 0.2)).madd(wd7_2, X7_00 * wd7_t3));
-    store(&a[1218], wd7_3.store());
-    let n2501 = L::load(cpu, load(&a[866]));
+    a.write(1218, wd7_3.store());
+    let n2501 = L::load(cpu, a.read(866));
     let wd7_5 = (-X7_00).madd(wd7_t4, X7_01.madd(wd7_t3, n2501));
-    store(&a[1219], wd7_5.store());
-    let X8_00 = L::load(cpu, load(&a[823]));
-    let v7_3 = L::load(cpu, load(&a[1027]));
-    let X8_01 = L::load(cpu, load(&a[822]));
-    let v6_5 = L::load(cpu, load(&a[808]));
+    a.write(1219, wd7_5.store());
+    let X8_00 = L::load(cpu, a.read(823));
+    let v7_3 = L::load(cpu, a.read(1027));
+    let X8_01 = L::load(cpu, a.read(822));
+    let v6_5 = L::load(cpu, a.read(808));
     let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    store(&a[1220], v8_3.store());
-    let v8_2 = L::load(cpu, load(&a[824]));
+    a.write(1220, v8_3.store());
+    let v8_2 = L::load(cpu, a.read(824));
     let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
-    store(&a[1221], v8_4.store());
-    let qdr8 = L::load(cpu, load(&a[753]));
+    a.write(1221, v8_4.store());
+    let qdr8 = L::load(cpu, a.read(753));
     let wd8_t3 = qdr8.madd(v6_5, wd7_3);
     let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
-    store(&a[1222], wd8_t4.store());
+    a.write(1222, wd8_t4.store());
     let n2896 = X8_00 * wd8_t3;
-    store(&a[1223], n2896.store());
-    let n2899 = L::load(cpu, load(&a[870]));
+    a.write(1223, n2896.store());
+    let n2899 = L::load(cpu, a.read(870));
     let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, n2899));
-    store(&a[1224], wd8_4.store());
-    let wd8_1 = L::load(cpu, load(&a[869]));
+    a.write(1224, wd8_4.store());
+    let wd8_1 = L::load(cpu, a.read(869));
     let wd8_5 = (-L::c(cpu, 0.4318)).madd(wd8_1, wd7_5);
-    store(&a[1225], wd8_5.store());
-    let X9_00 = L::load(cpu, load(&a[830]));
-    let v9_2 = L::load(cpu, load(&a[833]));
-    let X9_01 = L::load(cpu, load(&a[829]));
+    a.write(1225, wd8_5.store());
+    let X9_00 = L::load(cpu, a.read(830));
+    let v9_2 = L::load(cpu, a.read(833));
+    let X9_01 = L::load(cpu, a.read(829));
     let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, L::c(cpu, 0.15005) * v9_2));
-    store(&a[1226], v9_3.store());
-    let v8_5 = L::load(cpu, load(&a[1038]));
+    a.write(1226, v9_3.store());
+    let v8_5 = L::load(cpu, a.read(1038));
     let v9_4 = L::c(cpu, 0.0203).madd(v9_2, -v8_5);
-    store(&a[1227], v9_4.store());
-    let v9_0 = L::load(cpu, load(&a[832]));
-    let v9_t1 = L::load(cpu, load(&a[831]));
+    a.write(1227, v9_4.store());
+    let v9_0 = L::load(cpu, a.read(832));
+    let v9_t1 = L::load(cpu, a.read(831));
     let v9_5 = v8_4
         .madd(
             X9_00,
             (-v8_3)
                 .madd(X9_01, (-L::c(cpu, 0.15005)).madd(v9_0, L::c(cpu, 0.0203) * v9_t1)),
         );
-    store(&a[1228], v9_5.store());
-    let qdr9 = L::load(cpu, load(&a[817]));
+    a.write(1228, v9_5.store());
+    let qdr9 = L::load(cpu, a.read(817));
     let wd9_t4 = (-qdr9).madd(v8_3, wd8_4);
-    store(&a[1229], wd9_t4.store());
-    let wd9_2 = L::load(cpu, load(&a[873]));
+    a.write(1229, wd9_t4.store());
+    let wd9_2 = L::load(cpu, a.read(873));
     let wd9_4 = L::c(cpu, 0.0203).madd(wd9_2, -wd8_5);
-    store(&a[1230], wd9_4.store());
-    let X10_00 = L::load(cpu, load(&a[837]));
+    a.write(1230, wd9_4.store());
+    let X10_00 = L::load(cpu, a.read(837));
     let n3681 = v9_3 * X10_00;
-    store(&a[1231], n3681.store());
+    a.write(1231, n3681.store());
 }
 /// Task 17 `f_6^1..9+adot_6^1..10+F_6`: 172 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a, update) };
@@ -2462,87 +2463,87 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let f6_1_t8 = L::load(cpu, load(&a[1024]));
-    let f6_1_t9 = L::load(cpu, load(&a[1025]));
+    let f6_1_t8 = L::load(cpu, a.read(1024));
+    let f6_1_t9 = L::load(cpu, a.read(1025));
     let f6_1_1 = f6_1_t8 + f6_1_t9;
-    let f6_1_t10 = L::load(cpu, load(&a[1098]));
-    let f6_1_t11 = L::load(cpu, load(&a[1099]));
+    let f6_1_t10 = L::load(cpu, a.read(1098));
+    let f6_1_t11 = L::load(cpu, a.read(1099));
     let f6_2_2 = f6_1_t10 + f6_1_t11;
-    let wd6_0 = L::load(cpu, load(&a[810]));
-    let f6_1_t6 = L::load(cpu, load(&a[1022]));
-    let f6_1_t7 = L::load(cpu, load(&a[1023]));
+    let wd6_0 = L::load(cpu, a.read(810));
+    let f6_1_t6 = L::load(cpu, a.read(1022));
+    let f6_1_t7 = L::load(cpu, a.read(1023));
     let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
-    let ebar6_1 = L::load(cpu, load(&a[1018]));
+    let ebar6_1 = L::load(cpu, a.read(1018));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let ebar6_2 = L::load(cpu, load(&a[1019]));
+    let ebar6_2 = L::load(cpu, a.read(1019));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[174]));
-    let ebar6_0 = L::load(cpu, load(&a[1017]));
+    let p6_1 = L::load(cpu, a.read(174));
+    let ebar6_0 = L::load(cpu, a.read(1017));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[556], adot6_1.store());
+    a.write(556, adot6_1.store());
     let f6_3_0 = f6_1_t6 + f6_1_t7;
-    let wd6_1 = L::load(cpu, load(&a[858]));
+    let wd6_1 = L::load(cpu, a.read(858));
     let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[175]));
+    let p6_2 = L::load(cpu, a.read(175));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[557], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[861]));
+    a.write(557, adot6_2.store());
+    let wd6_2 = L::load(cpu, a.read(861));
     let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
-    let p6_3 = L::load(cpu, load(&a[176]));
+    let p6_3 = L::load(cpu, a.read(176));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[558], adot6_3.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1103]));
-    let f6_4_t1 = L::load(cpu, load(&a[1102]));
+    a.write(558, adot6_3.store());
+    let f6_4_t2 = L::load(cpu, a.read(1103));
+    let f6_4_t1 = L::load(cpu, a.read(1102));
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[177]));
+    let p6_4 = L::load(cpu, a.read(177));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[559], adot6_4.store());
-    let f6_5_t1 = L::load(cpu, load(&a[1026]));
+    a.write(559, adot6_4.store());
+    let f6_5_t1 = L::load(cpu, a.read(1026));
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    let p6_5 = L::load(cpu, load(&a[178]));
+    let p6_5 = L::load(cpu, a.read(178));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[560], adot6_5.store());
+    a.write(560, adot6_5.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
-    let p6_6 = L::load(cpu, load(&a[179]));
+    let p6_6 = L::load(cpu, a.read(179));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[561], adot6_6.store());
+    a.write(561, adot6_6.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    let n2271 = L::load(cpu, load(&a[1104]));
-    let wd6_5 = L::load(cpu, load(&a[1217]));
+    let n2271 = L::load(cpu, a.read(1104));
+    let wd6_5 = L::load(cpu, a.read(1217));
     let f6_7_1 = n2271 - wd6_5;
-    let p6_7 = L::load(cpu, load(&a[180]));
-    let ebar6_5 = L::load(cpu, load(&a[1096]));
-    let ebar5_5 = L::load(cpu, load(&a[1013]));
-    let ebar6_3 = L::load(cpu, load(&a[1095]));
-    let f6_7_2 = L::load(cpu, load(&a[1105]));
+    let p6_7 = L::load(cpu, a.read(180));
+    let ebar6_5 = L::load(cpu, a.read(1096));
+    let ebar5_5 = L::load(cpu, a.read(1013));
+    let ebar6_3 = L::load(cpu, a.read(1095));
+    let f6_7_2 = L::load(cpu, a.read(1105));
     let adot6_7 = p6_7
         * ((-ebar6_5)
             .madd(
@@ -2557,14 +2558,14 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[562], adot6_7.store());
+    a.write(562, adot6_7.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    let n2144 = L::load(cpu, load(&a[1101]));
-    let n2141 = L::load(cpu, load(&a[1100]));
-    let wd6_3 = L::load(cpu, load(&a[1216]));
+    let n2144 = L::load(cpu, a.read(1101));
+    let n2141 = L::load(cpu, a.read(1100));
+    let wd6_3 = L::load(cpu, a.read(1216));
     let f6_8_2 = (-L::c(cpu, 2.0)).madd(n2144, L::c(cpu, 2.0) * n2141) - wd6_3;
-    store(&a[1232], f6_8_2.store());
-    let p6_8 = L::load(cpu, load(&a[181]));
+    a.write(1232, f6_8_2.store());
+    let p6_8 = L::load(cpu, a.read(181));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
@@ -2576,9 +2577,9 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[563], adot6_8.store());
+    a.write(563, adot6_8.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    let p6_9 = L::load(cpu, load(&a[182]));
+    let p6_9 = L::load(cpu, a.read(182));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2589,11 +2590,11 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
-    store(&a[564], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[183]));
+    a.write(564, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(183));
     let adot6_10 = p6_10
         * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar5_5 * f6_7_2)));
-    store(&a[565], adot6_10.store());
+    a.write(565, adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -2613,13 +2614,13 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_6 = L::load(cpu, load(&a[367]));
-    let a6_5 = L::load(cpu, load(&a[366]));
-    let a6_4 = L::load(cpu, load(&a[365]));
-    let a6_2 = L::load(cpu, load(&a[363]));
-    let a6_1 = L::load(cpu, load(&a[362]));
-    let a6_3 = L::load(cpu, load(&a[364]));
-    let a6_7 = L::load(cpu, load(&a[368]));
+    let a6_6 = L::load(cpu, a.read(367));
+    let a6_5 = L::load(cpu, a.read(366));
+    let a6_4 = L::load(cpu, a.read(365));
+    let a6_2 = L::load(cpu, a.read(363));
+    let a6_1 = L::load(cpu, a.read(362));
+    let a6_3 = L::load(cpu, a.read(364));
+    let a6_7 = L::load(cpu, a.read(368));
     let n5679 = a6_7
         .madd(
             f6_7_2,
@@ -2637,9 +2638,9 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1233], n5679.store());
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let a6_9 = L::load(cpu, load(&a[370]));
+    a.write(1233, n5679.store());
+    let a6_8 = L::load(cpu, a.read(369));
+    let a6_9 = L::load(cpu, a.read(370));
     let n5705 = (-a6_9)
         .madd(
             f6_7_2,
@@ -2658,7 +2659,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1234], n5705.store());
+    a.write(1234, n5705.store());
     let n5706 = (-a6_9)
         .madd(
             f6_8_2,
@@ -2676,11 +2677,11 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1235], n5706.store());
+    a.write(1235, n5706.store());
     let n5707 = a6_9
         .madd(f6_6_2, -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)));
-    store(&a[1236], n5707.store());
-    let a6_10 = L::load(cpu, load(&a[371]));
+    a.write(1236, n5707.store());
+    let a6_10 = L::load(cpu, a.read(371));
     let n5717 = a6_10
         .madd(
             f6_7_2,
@@ -2690,17 +2691,17 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[1237], n5717.store());
+    a.write(1237, n5717.store());
     let n5718 = (-a6_10)
         .madd(
             f6_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    store(&a[1238], n5718.store());
+    a.write(1238, n5718.store());
 }
 /// Task 18 `f_7^1..9+adot_7^1..10+F_7+…`: 127 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -2709,123 +2710,123 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_0 = L::load(cpu, load(&a[776]));
-    let v7_0 = L::load(cpu, load(&a[774]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w7_0 = L::load(cpu, a.read(776));
+    let v7_0 = L::load(cpu, a.read(774));
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[1248], ebar7_0.store());
-    let w7_1 = L::load(cpu, load(&a[821]));
-    let v7_1 = L::load(cpu, load(&a[773]));
+    a.write(1248, ebar7_0.store());
+    let w7_1 = L::load(cpu, a.read(821));
+    let v7_1 = L::load(cpu, a.read(773));
     let ebar7_1 = w7_1 - v7_1;
-    let w7_2 = L::load(cpu, load(&a[777]));
-    let v7_2 = L::load(cpu, load(&a[775]));
+    let w7_2 = L::load(cpu, a.read(777));
+    let v7_2 = L::load(cpu, a.read(775));
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[1249], ebar7_2.store());
-    let w7_3 = L::load(cpu, load(&a[1029]));
-    let v7_3 = L::load(cpu, load(&a[1027]));
+    a.write(1249, ebar7_2.store());
+    let w7_3 = L::load(cpu, a.read(1029));
+    let v7_3 = L::load(cpu, a.read(1027));
     let ebar7_3 = w7_3 - v7_3;
-    let w7_5 = L::load(cpu, load(&a[1030]));
-    let v7_5 = L::load(cpu, load(&a[1028]));
+    let w7_5 = L::load(cpu, a.read(1030));
+    let v7_5 = L::load(cpu, a.read(1028));
     let ebar7_5 = w7_5 - v7_5;
-    store(&a[1250], ebar7_5.store());
+    a.write(1250, ebar7_5.store());
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
     let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    let f7_1_t3 = L::load(cpu, load(&a[1033]));
+    let f7_1_t3 = L::load(cpu, a.read(1033));
     let f7_1_t7 = w7_1 * f7_1_t3;
-    let f7_1_t1 = L::load(cpu, load(&a[1031]));
+    let f7_1_t1 = L::load(cpu, a.read(1031));
     let f7_1_t8 = w7_2 * f7_1_t1;
     let f7_1_t9 = w7_0 * f7_1_t3;
     let f7_1_t10 = w7_1 * f7_1_t1;
-    let f7_1_t2 = L::load(cpu, load(&a[1032]));
+    let f7_1_t2 = L::load(cpu, a.read(1032));
     let f7_1_t11 = w7_0 * f7_1_t2;
     let f7_1_1 = f7_1_t8 + f7_1_t9;
     let f7_2_2 = f7_1_t10 + f7_1_t11;
-    store(&a[1251], f7_2_2.store());
-    let wd7_0 = L::load(cpu, load(&a[864]));
-    let f7_1_t6 = L::load(cpu, load(&a[1034]));
+    a.write(1251, f7_2_2.store());
+    let wd7_0 = L::load(cpu, a.read(864));
+    let f7_1_t6 = L::load(cpu, a.read(1034));
     let f7_1_0 = wd7_0 + (f7_1_t7 - f7_1_t6);
     let adot7_1_t1 = ebar7_1 * f7_1_1;
     let n2573 = ebar7_0.madd(f7_1_0, adot7_1_t1);
-    store(&a[1252], n2573.store());
+    a.write(1252, n2573.store());
     let f7_3_0 = f7_1_t6 + f7_1_t7;
-    let wd7_1 = L::load(cpu, load(&a[863]));
+    let wd7_1 = L::load(cpu, a.read(863));
     let f7_2_1 = wd7_1 + (f7_1_t8 - f7_1_t9);
     let adot7_2_t1 = ebar7_0 * f7_3_0;
     let n2585 = ebar7_1.madd(f7_2_1, -adot7_2_t1);
-    store(&a[1253], n2585.store());
-    let wd7_2 = L::load(cpu, load(&a[865]));
+    a.write(1253, n2585.store());
+    let wd7_2 = L::load(cpu, a.read(865));
     let f7_3_2 = wd7_2 + (f7_1_t11 - f7_1_t10);
-    store(&a[1254], f7_3_2.store());
+    a.write(1254, f7_3_2.store());
     let n2592 = adot7_2_t1 - adot7_1_t1;
-    store(&a[1255], n2592.store());
+    a.write(1255, n2592.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
-    let f7_4_t2 = L::load(cpu, load(&a[1035]));
+    let f7_4_t2 = L::load(cpu, a.read(1035));
     let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
-    store(&a[1256], f7_4_2_unscaled.store());
+    a.write(1256, f7_4_2_unscaled.store());
     let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_1);
-    store(&a[1257], f7_4_0.store());
+    a.write(1257, f7_4_0.store());
     let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t7, wd7_0);
-    store(&a[1258], f7_4_1.store());
-    let p7_4 = L::load(cpu, load(&a[199]));
+    a.write(1258, f7_4_1.store());
+    let p7_4 = L::load(cpu, a.read(199));
     let adot7_4 = p7_4
         * (L::c(cpu, 2.0)
             .madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
-    store(&a[581], adot7_4.store());
-    let f7_5_t1 = L::load(cpu, load(&a[1036]));
+    a.write(581, adot7_4.store());
+    let f7_5_t1 = L::load(cpu, a.read(1036));
     let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_2);
-    store(&a[1259], f7_5_0.store());
+    a.write(1259, f7_5_0.store());
     let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t6, wd7_0);
-    store(&a[1260], f7_5_2.store());
+    a.write(1260, f7_5_2.store());
     let n2623 = ebar7_1 * f7_5_1_unscaled;
-    store(&a[1261], n2623.store());
+    a.write(1261, n2623.store());
     let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
     let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_2);
-    store(&a[1262], f7_6_1.store());
+    a.write(1262, f7_6_1.store());
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_1);
-    store(&a[1263], f7_6_2.store());
+    a.write(1263, f7_6_2.store());
     let n2640 = ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled));
-    store(&a[1264], n2640.store());
+    a.write(1264, n2640.store());
     let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
-    store(&a[1265], f7_7_3_unscaled.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1097]));
-    let wd7_5 = L::load(cpu, load(&a[1219]));
+    a.write(1265, f7_7_3_unscaled.store());
+    let f6_1_t5 = L::load(cpu, a.read(1097));
+    let wd7_5 = L::load(cpu, a.read(1219));
     let f7_7_1 = (-L::c(cpu, 2.0))
         .madd(f6_1_t5 * w7_0, L::c(cpu, 2.0) * (w7_1 * f7_1_t4)) - wd7_5;
-    store(&a[1266], f7_7_1.store());
-    let wd6_5 = L::load(cpu, load(&a[1217]));
+    a.write(1266, f7_7_1.store());
+    let wd6_5 = L::load(cpu, a.read(1217));
     let f7_7_2 = wd6_5
         + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_2 * f7_1_t4)));
-    store(&a[1267], f7_7_2.store());
+    a.write(1267, f7_7_2.store());
     let n2682 = ebar7_1 * f7_7_1;
-    store(&a[1268], n2682.store());
+    a.write(1268, n2682.store());
     let n2685 = ebar7_3 * f7_7_3_unscaled;
-    store(&a[1269], n2685.store());
-    let wd7_3 = L::load(cpu, load(&a[1218]));
+    a.write(1269, n2685.store());
+    let wd7_3 = L::load(cpu, a.read(1218));
     let f7_8_2 = (-L::c(cpu, 2.0))
         .madd(w7_1 * f7_1_t5, L::c(cpu, 2.0) * (f6_1_t5 * w7_2)) - wd7_3;
-    store(&a[1270], f7_8_2.store());
+    a.write(1270, f7_8_2.store());
     let n2733 = (-ebar7_3).madd(f7_6_1, (-ebar7_0).madd(f7_7_1, ebar7_2 * f7_8_2));
-    store(&a[1271], n2733.store());
+    a.write(1271, n2733.store());
     let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
-    store(&a[1272], f7_9_5_unscaled.store());
+    a.write(1272, f7_9_5_unscaled.store());
     let n2773 = ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2)));
-    store(&a[1273], n2773.store());
-    let p7_10 = L::load(cpu, load(&a[205]));
-    let ebar6_5 = L::load(cpu, load(&a[1096]));
+    a.write(1273, n2773.store());
+    let p7_10 = L::load(cpu, a.read(205));
+    let ebar6_5 = L::load(cpu, a.read(1096));
     let adot7_10 = p7_10
         * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar6_5 * f7_7_2)));
-    store(&a[587], adot7_10.store());
-    let a7_5 = L::load(cpu, load(&a[388]));
-    let a7_4 = L::load(cpu, load(&a[387]));
-    let a7_3 = L::load(cpu, load(&a[386]));
-    let a7_2 = L::load(cpu, load(&a[385]));
-    let a7_1 = L::load(cpu, load(&a[384]));
-    let a7_6 = L::load(cpu, load(&a[389]));
+    a.write(587, adot7_10.store());
+    let a7_5 = L::load(cpu, a.read(388));
+    let a7_4 = L::load(cpu, a.read(387));
+    let a7_3 = L::load(cpu, a.read(386));
+    let a7_2 = L::load(cpu, a.read(385));
+    let a7_1 = L::load(cpu, a.read(384));
+    let a7_6 = L::load(cpu, a.read(389));
     let n5542 = L::c(cpu, 2.0)
         .madd(
             a7_6 * f7_6_0_unscaled,
@@ -2835,9 +2836,9 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a7_4.madd(f7_4_0, (-f7_3_0).madd(a7_2 - a7_3, a7_1 * f7_1_0)),
                 ),
         );
-    store(&a[1274], n5542.store());
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let a7_9 = L::load(cpu, load(&a[392]));
+    a.write(1274, n5542.store());
+    let a7_7 = L::load(cpu, a.read(390));
+    let a7_9 = L::load(cpu, a.read(392));
     let n5580 = (-a7_9)
         .madd(
             f7_8_2,
@@ -2855,18 +2856,18 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1275], n5580.store());
-    let n5559 = L::load(cpu, load(&a[1056]));
-    let a7_10 = L::load(cpu, load(&a[393]));
+    a.write(1275, n5580.store());
+    let n5559 = L::load(cpu, a.read(1056));
+    let a7_10 = L::load(cpu, a.read(393));
     let n5591 = a7_10
         .madd(
             f7_7_2,
             (-a7_9).madd(f7_5_2, (-L::c(cpu, 2.0)).madd(n5559, a7_7 * f7_5_0)),
         );
-    store(&a[1276], n5591.store());
+    a.write(1276, n5591.store());
 }
 /// Task 19 `adot_7^1..3,5..9`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -2875,47 +2876,47 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar7_2 = L::load(cpu, load(&a[1249]));
-    let f7_2_2 = L::load(cpu, load(&a[1251]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar7_2 = L::load(cpu, a.read(1249));
+    let f7_2_2 = L::load(cpu, a.read(1251));
     let adot7_1_t2 = ebar7_2 * f7_2_2;
-    let p7_1 = L::load(cpu, load(&a[196]));
-    let n2573 = L::load(cpu, load(&a[1252]));
+    let p7_1 = L::load(cpu, a.read(196));
+    let n2573 = L::load(cpu, a.read(1252));
     let adot7_1 = p7_1 * (n2573 - adot7_1_t2);
-    store(&a[578], adot7_1.store());
-    let p7_2 = L::load(cpu, load(&a[197]));
-    let n2585 = L::load(cpu, load(&a[1253]));
+    a.write(578, adot7_1.store());
+    let p7_2 = L::load(cpu, a.read(197));
+    let n2585 = L::load(cpu, a.read(1253));
     let adot7_2 = p7_2 * (adot7_1_t2 + n2585);
-    store(&a[579], adot7_2.store());
-    let p7_3 = L::load(cpu, load(&a[198]));
-    let f7_3_2 = L::load(cpu, load(&a[1254]));
-    let n2592 = L::load(cpu, load(&a[1255]));
+    a.write(579, adot7_2.store());
+    let p7_3 = L::load(cpu, a.read(198));
+    let f7_3_2 = L::load(cpu, a.read(1254));
+    let n2592 = L::load(cpu, a.read(1255));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, n2592));
-    store(&a[580], adot7_3.store());
-    let p7_5 = L::load(cpu, load(&a[200]));
-    let f7_5_2 = L::load(cpu, load(&a[1260]));
-    let n2623 = L::load(cpu, load(&a[1261]));
-    let f7_5_0 = L::load(cpu, load(&a[1259]));
-    let ebar7_0 = L::load(cpu, load(&a[1248]));
+    a.write(580, adot7_3.store());
+    let p7_5 = L::load(cpu, a.read(200));
+    let f7_5_2 = L::load(cpu, a.read(1260));
+    let n2623 = L::load(cpu, a.read(1261));
+    let f7_5_0 = L::load(cpu, a.read(1259));
+    let ebar7_0 = L::load(cpu, a.read(1248));
     let adot7_5 = p7_5
         * (ebar7_2.madd(f7_5_2, L::c(cpu, 2.0).madd(n2623, ebar7_0 * f7_5_0)));
-    store(&a[582], adot7_5.store());
-    let p7_6 = L::load(cpu, load(&a[201]));
-    let f7_6_2 = L::load(cpu, load(&a[1263]));
-    let n2640 = L::load(cpu, load(&a[1264]));
+    a.write(582, adot7_5.store());
+    let p7_6 = L::load(cpu, a.read(201));
+    let f7_6_2 = L::load(cpu, a.read(1263));
+    let n2640 = L::load(cpu, a.read(1264));
     let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, n2640));
-    store(&a[583], adot7_6.store());
-    let p7_7 = L::load(cpu, load(&a[202]));
-    let f7_4_0 = L::load(cpu, load(&a[1257]));
-    let ebar7_5 = L::load(cpu, load(&a[1250]));
-    let ebar6_5 = L::load(cpu, load(&a[1096]));
-    let n2685 = L::load(cpu, load(&a[1269]));
-    let f7_7_2 = L::load(cpu, load(&a[1267]));
-    let n2682 = L::load(cpu, load(&a[1268]));
+    a.write(583, adot7_6.store());
+    let p7_7 = L::load(cpu, a.read(202));
+    let f7_4_0 = L::load(cpu, a.read(1257));
+    let ebar7_5 = L::load(cpu, a.read(1250));
+    let ebar6_5 = L::load(cpu, a.read(1096));
+    let n2685 = L::load(cpu, a.read(1269));
+    let f7_7_2 = L::load(cpu, a.read(1267));
+    let n2682 = L::load(cpu, a.read(1268));
     let adot7_7 = p7_7
         * ((-ebar7_5)
             .madd(
@@ -2926,25 +2927,25 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-L::c(cpu, 2.0)).madd(n2685, ebar7_2.madd(f7_7_2, n2682)),
                     ),
             ));
-    store(&a[584], adot7_7.store());
-    let p7_8 = L::load(cpu, load(&a[203]));
-    let f7_4_1 = L::load(cpu, load(&a[1258]));
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1037]));
-    let n2733 = L::load(cpu, load(&a[1271]));
+    a.write(584, adot7_7.store());
+    let p7_8 = L::load(cpu, a.read(203));
+    let f7_4_1 = L::load(cpu, a.read(1258));
+    let f7_8_4_unscaled = L::load(cpu, a.read(1037));
+    let n2733 = L::load(cpu, a.read(1271));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(f7_4_1, (-L::c(cpu, 2.0)).madd(ebar6_5 * f7_8_4_unscaled, n2733)));
-    store(&a[585], adot7_8.store());
-    let p7_9 = L::load(cpu, load(&a[204]));
-    let f7_9_5_unscaled = L::load(cpu, load(&a[1272]));
-    let n2773 = L::load(cpu, load(&a[1273]));
+    a.write(585, adot7_8.store());
+    let p7_9 = L::load(cpu, a.read(204));
+    let f7_9_5_unscaled = L::load(cpu, a.read(1272));
+    let n2773 = L::load(cpu, a.read(1273));
     let adot7_9 = p7_9
         * ((-L::c(cpu, 2.0))
             .madd(ebar7_5 * f7_9_5_unscaled, (-ebar6_5).madd(f7_5_2, n2773)));
-    store(&a[586], adot7_9.store());
+    a.write(586, adot7_9.store());
 }
 /// Task 20 `w_8..10+f_8^1,7,9^1..2,4..9,10^1+…`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -2953,45 +2954,45 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X8_00 = L::load(cpu, load(&a[823]));
-    let w7_3 = L::load(cpu, load(&a[1029]));
-    let X8_01 = L::load(cpu, load(&a[822]));
-    let w6_5 = L::load(cpu, load(&a[1016]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X8_00 = L::load(cpu, a.read(823));
+    let w7_3 = L::load(cpu, a.read(1029));
+    let X8_01 = L::load(cpu, a.read(822));
+    let w6_5 = L::load(cpu, a.read(1016));
     let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    let n2862 = L::load(cpu, load(&a[1039]));
+    let n2862 = L::load(cpu, a.read(1039));
     let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, n2862));
-    store(&a[1280], w8_4.store());
-    let w7_5 = L::load(cpu, load(&a[1030]));
-    let w8_1 = L::load(cpu, load(&a[828]));
+    a.write(1280, w8_4.store());
+    let w7_5 = L::load(cpu, a.read(1030));
+    let w8_1 = L::load(cpu, a.read(828));
     let w8_5 = (-L::c(cpu, 0.4318)).madd(w8_1, w7_5);
-    let v8_3 = L::load(cpu, load(&a[1220]));
+    let v8_3 = L::load(cpu, a.read(1220));
     let ebar8_3 = w8_3 - v8_3;
-    store(&a[1281], ebar8_3.store());
-    let v8_5 = L::load(cpu, load(&a[1038]));
+    a.write(1281, ebar8_3.store());
+    let v8_5 = L::load(cpu, a.read(1038));
     let ebar8_5 = w8_5 - v8_5;
-    store(&a[1282], ebar8_5.store());
+    a.write(1282, ebar8_5.store());
     let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    store(&a[1283], f8_1_t4.store());
+    a.write(1283, f8_1_t4.store());
     let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    store(&a[1284], f8_1_t6.store());
+    a.write(1284, f8_1_t6.store());
     let n2953 = w8_1 * f8_1_t6;
-    store(&a[1285], n2953.store());
+    a.write(1285, n2953.store());
     let n3078 = L::c(cpu, 2.0) * (w8_1 * f8_1_t4);
-    store(&a[1286], n3078.store());
-    let X9_00 = L::load(cpu, load(&a[830]));
-    let w9_2 = L::load(cpu, load(&a[900]));
-    let X9_01 = L::load(cpu, load(&a[829]));
+    a.write(1286, n3078.store());
+    let X9_00 = L::load(cpu, a.read(830));
+    let w9_2 = L::load(cpu, a.read(900));
+    let X9_01 = L::load(cpu, a.read(829));
     let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, L::c(cpu, 0.15005) * w9_2));
-    store(&a[1287], w9_3.store());
+    a.write(1287, w9_3.store());
     let w9_4 = L::c(cpu, 0.0203).madd(w9_2, -w8_5);
-    store(&a[1288], w9_4.store());
-    let w9_0 = L::load(cpu, load(&a[835]));
-    let w9_1_neg = L::load(cpu, load(&a[834]));
+    a.write(1288, w9_4.store());
+    let w9_0 = L::load(cpu, a.read(835));
+    let w9_1_neg = L::load(cpu, a.read(834));
     let w9_5 = w8_4
         .madd(
             X9_00,
@@ -3001,57 +3002,57 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005)).madd(w9_0, L::c(cpu, 0.0203) * w9_1_neg),
                 ),
         );
-    store(&a[1289], w9_5.store());
-    let v9_3 = L::load(cpu, load(&a[1226]));
+    a.write(1289, w9_5.store());
+    let v9_3 = L::load(cpu, a.read(1226));
     let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    store(&a[1290], f9_1_t4.store());
-    let v9_4 = L::load(cpu, load(&a[1227]));
+    a.write(1290, f9_1_t4.store());
+    let v9_4 = L::load(cpu, a.read(1227));
     let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    store(&a[1291], f9_1_t5.store());
-    let v9_5 = L::load(cpu, load(&a[1228]));
+    a.write(1291, f9_1_t5.store());
+    let v9_5 = L::load(cpu, a.read(1228));
     let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    store(&a[1292], f9_1_t6.store());
-    let f9_1_t1 = L::load(cpu, load(&a[876]));
+    a.write(1292, f9_1_t6.store());
+    let f9_1_t1 = L::load(cpu, a.read(876));
     let f9_1_t9 = w9_2 * f9_1_t1;
-    store(&a[1293], f9_1_t9.store());
-    let f9_1_t10 = L::load(cpu, load(&a[1052]));
-    let wd9_1_neg = L::load(cpu, load(&a[871]));
+    a.write(1293, f9_1_t9.store());
+    let f9_1_t10 = L::load(cpu, a.read(1052));
+    let wd9_1_neg = L::load(cpu, a.read(871));
     let f9_2_1 = f9_1_t9 - f9_1_t10 - wd9_1_neg;
-    store(&a[1294], f9_2_1.store());
-    let f9_1_t2 = L::load(cpu, load(&a[877]));
+    a.write(1294, f9_2_1.store());
+    let f9_1_t2 = L::load(cpu, a.read(877));
     let f9_4_t1 = w9_1_neg * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
     let f9_4_2_unscaled = f9_4_t1 + f9_4_t2;
-    store(&a[1295], f9_4_2_unscaled.store());
+    a.write(1295, f9_4_2_unscaled.store());
     let f9_7_5 = L::c(cpu, 2.0).madd(f9_1_t10, wd9_1_neg);
-    store(&a[1296], f9_7_5.store());
-    let f9_1_t3 = L::load(cpu, load(&a[1050]));
+    a.write(1296, f9_7_5.store());
+    let f9_1_t3 = L::load(cpu, a.read(1050));
     let f9_5_t1 = w9_2 * f9_1_t3;
     let f9_5_1_unscaled = f9_5_t1 - f9_4_t2;
-    store(&a[1297], f9_5_1_unscaled.store());
+    a.write(1297, f9_5_1_unscaled.store());
     let f9_6_0_unscaled = f9_4_t1 + f9_5_t1;
-    store(&a[1298], f9_6_0_unscaled.store());
+    a.write(1298, f9_6_0_unscaled.store());
     let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t9, -wd9_1_neg);
-    store(&a[1299], f9_6_2.store());
+    a.write(1299, f9_6_2.store());
     let f9_7_3_unscaled = f9_4_t1 - f9_5_t1;
-    store(&a[1300], f9_7_3_unscaled.store());
+    a.write(1300, f9_7_3_unscaled.store());
     let n3527 = (-L::c(cpu, 2.0))
         .madd(w9_0 * f9_1_t5, L::c(cpu, -2.0) * (w9_1_neg * f9_1_t4));
-    store(&a[1301], n3527.store());
+    a.write(1301, n3527.store());
     let f9_8_4_unscaled = f9_4_t2 + f9_5_t1;
-    store(&a[1302], f9_8_4_unscaled.store());
+    a.write(1302, f9_8_4_unscaled.store());
     let f9_9_5_unscaled = f9_4_t1 - f9_4_t2;
-    store(&a[1303], f9_9_5_unscaled.store());
-    let w10_2 = L::load(cpu, load(&a[904]));
-    let X10_00 = L::load(cpu, load(&a[837]));
-    let X10_01 = L::load(cpu, load(&a[836]));
+    a.write(1303, f9_9_5_unscaled.store());
+    let w10_2 = L::load(cpu, a.read(904));
+    let X10_00 = L::load(cpu, a.read(837));
+    let X10_01 = L::load(cpu, a.read(836));
     let w10_3 = w9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_2, w9_3 * X10_00));
-    store(&a[1304], w10_3.store());
+    a.write(1304, w10_3.store());
     let n3800 = f9_1_t6 * w10_2;
-    store(&a[1305], n3800.store());
+    a.write(1305, n3800.store());
 }
 /// Task 21 `wd_8..10+v_10..12+f_11^1,7,12^1,7..9+…`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -3060,101 +3061,101 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2896 = L::load(cpu, load(&a[1223]));
-    let wd8_t4 = L::load(cpu, load(&a[1222]));
-    let X8_01 = L::load(cpu, load(&a[822]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2896 = L::load(cpu, a.read(1223));
+    let wd8_t4 = L::load(cpu, a.read(1222));
+    let X8_01 = L::load(cpu, a.read(822));
     let wd8_3 = X8_01.madd(wd8_t4, n2896);
-    store(&a[1312], wd8_3.store());
-    let v8_4 = L::load(cpu, load(&a[1221]));
-    let qdr9 = L::load(cpu, load(&a[817]));
+    a.write(1312, wd8_3.store());
+    let v8_4 = L::load(cpu, a.read(1221));
+    let qdr9 = L::load(cpu, a.read(817));
     let wd9_t3 = qdr9.madd(v8_4, wd8_3);
-    let X9_00 = L::load(cpu, load(&a[830]));
-    let n3330 = L::load(cpu, load(&a[874]));
-    let wd9_t4 = L::load(cpu, load(&a[1229]));
-    let X9_01 = L::load(cpu, load(&a[829]));
+    let X9_00 = L::load(cpu, a.read(830));
+    let n3330 = L::load(cpu, a.read(874));
+    let wd9_t4 = L::load(cpu, a.read(1229));
+    let X9_01 = L::load(cpu, a.read(829));
     let wd9_3 = X9_01.madd(wd9_t4, X9_00.madd(wd9_t3, n3330));
-    store(&a[1313], wd9_3.store());
-    let n3344 = L::load(cpu, load(&a[944]));
+    a.write(1313, wd9_3.store());
+    let n3344 = L::load(cpu, a.read(944));
     let wd9_5 = X9_00.madd(wd9_t4, (-X9_01).madd(wd9_t3, n3344));
-    store(&a[1314], wd9_5.store());
-    let v10_2 = L::load(cpu, load(&a[839]));
-    let n3681 = L::load(cpu, load(&a[1231]));
-    let X10_01 = L::load(cpu, load(&a[836]));
-    let v9_4 = L::load(cpu, load(&a[1227]));
+    a.write(1314, wd9_5.store());
+    let v10_2 = L::load(cpu, a.read(839));
+    let n3681 = L::load(cpu, a.read(1231));
+    let X10_01 = L::load(cpu, a.read(836));
+    let v9_4 = L::load(cpu, a.read(1227));
     let v10_3 = v9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_2, n3681));
-    store(&a[1315], v10_3.store());
-    let v9_3 = L::load(cpu, load(&a[1226]));
-    let v10_0 = L::load(cpu, load(&a[838]));
-    let X10_00 = L::load(cpu, load(&a[837]));
+    a.write(1315, v10_3.store());
+    let v9_3 = L::load(cpu, a.read(1226));
+    let v10_0 = L::load(cpu, a.read(838));
+    let X10_00 = L::load(cpu, a.read(837));
     let v10_5 = (-v9_4).madd(X10_00, v9_3.madd(X10_01, L::c(cpu, 0.4318) * v10_0));
-    store(&a[1316], v10_5.store());
-    let qdr10 = L::load(cpu, load(&a[818]));
+    a.write(1316, v10_5.store());
+    let qdr10 = L::load(cpu, a.read(818));
     let wd10_t3 = qdr10.madd(v9_4, wd9_3);
-    store(&a[1317], wd10_t3.store());
-    let X11_00 = L::load(cpu, load(&a[906]));
-    let n4089 = L::load(cpu, load(&a[910]));
-    let X11_01 = L::load(cpu, load(&a[905]));
-    let v9_5 = L::load(cpu, load(&a[1228]));
+    a.write(1317, wd10_t3.store());
+    let X11_00 = L::load(cpu, a.read(906));
+    let n4089 = L::load(cpu, a.read(910));
+    let X11_01 = L::load(cpu, a.read(905));
+    let v9_5 = L::load(cpu, a.read(1228));
     let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, n4089));
-    store(&a[1318], v11_3.store());
+    a.write(1318, v11_3.store());
     let v11_4 = -v10_5;
-    let v11_0 = L::load(cpu, load(&a[908]));
+    let v11_0 = L::load(cpu, a.read(908));
     let v11_5 = v9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(v11_0, v10_3 * X11_01)));
-    store(&a[1319], v11_5.store());
+    a.write(1319, v11_5.store());
     let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    store(&a[1320], f11_1_t4.store());
+    a.write(1320, f11_1_t4.store());
     let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    store(&a[1321], f11_1_t5.store());
+    a.write(1321, f11_1_t5.store());
     let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    store(&a[1322], f11_1_t6.store());
-    let w11_0 = L::load(cpu, load(&a[912]));
+    a.write(1322, f11_1_t6.store());
+    let w11_0 = L::load(cpu, a.read(912));
     let n4234 = w11_0 * f11_1_t5;
-    store(&a[1323], n4234.store());
-    let w11_1_neg = L::load(cpu, load(&a[911]));
+    a.write(1323, n4234.store());
+    let w11_1_neg = L::load(cpu, a.read(911));
     let n4347 = L::c(cpu, -2.0) * (w11_1_neg * f11_1_t4);
-    store(&a[1324], n4347.store());
-    let X12_00 = L::load(cpu, load(&a[923]));
-    let X12_01 = L::load(cpu, load(&a[922]));
+    a.write(1324, n4347.store());
+    let X12_00 = L::load(cpu, a.read(923));
+    let X12_01 = L::load(cpu, a.read(922));
     let v12_3 = (-v10_5).madd(X12_01, v11_3 * X12_00);
-    store(&a[1325], v12_3.store());
+    a.write(1325, v12_3.store());
     let v12_t2 = v10_5.madd(X12_00, v11_3 * X12_01);
-    store(&a[1326], v12_t2.store());
+    a.write(1326, v12_t2.store());
     let v12_4 = -v12_t2;
     let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
     let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let w12_2 = L::load(cpu, load(&a[927]));
+    let w12_2 = L::load(cpu, a.read(927));
     let n4618 = w12_2 * f12_1_t4;
-    store(&a[1327], n4618.store());
-    let w12_1_neg = L::load(cpu, load(&a[929]));
-    let w12_0 = L::load(cpu, load(&a[928]));
+    a.write(1327, n4618.store());
+    let w12_1_neg = L::load(cpu, a.read(929));
+    let w12_0 = L::load(cpu, a.read(928));
     let n4743 = (-L::c(cpu, 2.0))
         .madd(w12_0 * f12_1_t5, L::c(cpu, -2.0) * (w12_1_neg * f12_1_t4));
-    store(&a[1328], n4743.store());
+    a.write(1328, n4743.store());
     let n4783 = L::c(cpu, 2.0) * (w12_2 * f12_1_t5);
-    store(&a[1329], n4783.store());
-    let f12_4_t1 = L::load(cpu, load(&a[935]));
-    let f12_4_t2 = L::load(cpu, load(&a[936]));
+    a.write(1329, n4783.store());
+    let f12_4_t1 = L::load(cpu, a.read(935));
+    let f12_4_t2 = L::load(cpu, a.read(936));
     let f12_9_5_unscaled = f12_4_t1 - f12_4_t2;
-    store(&a[1330], f12_9_5_unscaled.store());
-    let a12_5 = L::load(cpu, load(&a[462]));
-    let f12_5_1_unscaled = L::load(cpu, load(&a[938]));
+    a.write(1330, f12_9_5_unscaled.store());
+    let a12_5 = L::load(cpu, a.read(462));
+    let f12_5_1_unscaled = L::load(cpu, a.read(938));
     let n4908 = a12_5 * f12_5_1_unscaled;
-    store(&a[1331], n4908.store());
-    let a12_6 = L::load(cpu, load(&a[463]));
-    let f12_6_0_unscaled = L::load(cpu, load(&a[939]));
+    a.write(1331, n4908.store());
+    let a12_6 = L::load(cpu, a.read(463));
+    let f12_6_0_unscaled = L::load(cpu, a.read(939));
     let n4914 = a12_6 * f12_6_0_unscaled;
-    store(&a[1332], n4914.store());
-    let a12_9 = L::load(cpu, load(&a[466]));
+    a.write(1332, n4914.store());
+    let a12_9 = L::load(cpu, a.read(466));
     let n4951 = a12_9 * f12_9_5_unscaled;
-    store(&a[1333], n4951.store());
+    a.write(1333, n4951.store());
 }
 /// Task 22 `f_8^1..8+adot_8^1..10+F_8+…`: 183 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -3163,97 +3164,97 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w8_0 = L::load(cpu, load(&a[827]));
-    let v8_0 = L::load(cpu, load(&a[825]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w8_0 = L::load(cpu, a.read(827));
+    let v8_0 = L::load(cpu, a.read(825));
     let ebar8_0 = w8_0 - v8_0;
-    let w8_1 = L::load(cpu, load(&a[828]));
-    let v8_1 = L::load(cpu, load(&a[826]));
+    let w8_1 = L::load(cpu, a.read(828));
+    let v8_1 = L::load(cpu, a.read(826));
     let ebar8_1 = w8_1 - v8_1;
-    let w8_2 = L::load(cpu, load(&a[778]));
-    let v8_2 = L::load(cpu, load(&a[824]));
+    let w8_2 = L::load(cpu, a.read(778));
+    let v8_2 = L::load(cpu, a.read(824));
     let ebar8_2 = w8_2 - v8_2;
-    let w8_4 = L::load(cpu, load(&a[1280]));
-    let v8_4 = L::load(cpu, load(&a[1221]));
+    let w8_4 = L::load(cpu, a.read(1280));
+    let v8_4 = L::load(cpu, a.read(1221));
     let ebar8_4 = w8_4 - v8_4;
     let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    let f8_1_t2 = L::load(cpu, load(&a[1041]));
+    let f8_1_t2 = L::load(cpu, a.read(1041));
     let f8_1_t7 = w8_2 * f8_1_t2;
-    let f8_1_t3 = L::load(cpu, load(&a[1042]));
+    let f8_1_t3 = L::load(cpu, a.read(1042));
     let f8_1_t8 = w8_1 * f8_1_t3;
-    let f8_1_t1 = L::load(cpu, load(&a[1040]));
+    let f8_1_t1 = L::load(cpu, a.read(1040));
     let f8_1_t9 = w8_2 * f8_1_t1;
     let f8_1_t11 = w8_1 * f8_1_t1;
     let f8_1_t12 = w8_0 * f8_1_t2;
-    let f8_1_t10 = L::load(cpu, load(&a[1043]));
+    let f8_1_t10 = L::load(cpu, a.read(1043));
     let f8_1_1 = f8_1_t9 + f8_1_t10;
     let f8_2_2 = f8_1_t11 + f8_1_t12;
-    let wd8_0 = L::load(cpu, load(&a[868]));
+    let wd8_0 = L::load(cpu, a.read(868));
     let f8_1_0 = wd8_0 + (f8_1_t8 - f8_1_t7);
     let adot8_1_t1 = ebar8_1 * f8_1_1;
     let adot8_1_t2 = ebar8_2 * f8_2_2;
-    let p8_1 = L::load(cpu, load(&a[206]));
+    let p8_1 = L::load(cpu, a.read(206));
     let adot8_1 = p8_1 * (ebar8_0.madd(f8_1_0, adot8_1_t1) - adot8_1_t2);
-    store(&a[588], adot8_1.store());
+    a.write(588, adot8_1.store());
     let f8_3_0 = f8_1_t7 + f8_1_t8;
-    let wd8_1 = L::load(cpu, load(&a[869]));
+    let wd8_1 = L::load(cpu, a.read(869));
     let f8_2_1 = wd8_1 + (f8_1_t9 - f8_1_t10);
     let adot8_2_t1 = ebar8_0 * f8_3_0;
-    let p8_2 = L::load(cpu, load(&a[207]));
+    let p8_2 = L::load(cpu, a.read(207));
     let adot8_2 = p8_2 * (adot8_1_t2 + (ebar8_1.madd(f8_2_1, -adot8_2_t1)));
-    store(&a[589], adot8_2.store());
-    let wd8_2 = L::load(cpu, load(&a[867]));
+    a.write(589, adot8_2.store());
+    let wd8_2 = L::load(cpu, a.read(867));
     let f8_3_2 = wd8_2 + (f8_1_t12 - f8_1_t11);
-    let p8_3 = L::load(cpu, load(&a[208]));
+    let p8_3 = L::load(cpu, a.read(208));
     let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
-    store(&a[590], adot8_3.store());
+    a.write(590, adot8_3.store());
     let f8_4_0 = (-L::c(cpu, 2.0)).madd(f8_1_t10, wd8_1);
     let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t8, wd8_0);
-    let p8_4 = L::load(cpu, load(&a[209]));
-    let f8_4_2_unscaled = L::load(cpu, load(&a[1044]));
+    let p8_4 = L::load(cpu, a.read(209));
+    let f8_4_2_unscaled = L::load(cpu, a.read(1044));
     let adot8_4 = p8_4
         * (L::c(cpu, 2.0)
             .madd(ebar8_2 * f8_4_2_unscaled, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
-    store(&a[591], adot8_4.store());
+    a.write(591, adot8_4.store());
     let f8_5_0 = L::c(cpu, 2.0).madd(f8_1_t12, wd8_2);
     let f8_5_2 = (-L::c(cpu, 2.0)).madd(f8_1_t7, wd8_0);
-    let p8_5 = L::load(cpu, load(&a[210]));
-    let f8_5_1_unscaled = L::load(cpu, load(&a[1045]));
+    let p8_5 = L::load(cpu, a.read(210));
+    let f8_5_1_unscaled = L::load(cpu, a.read(1045));
     let adot8_5 = p8_5
         * (ebar8_2
             .madd(
                 f8_5_2,
                 L::c(cpu, 2.0).madd(ebar8_1 * f8_5_1_unscaled, ebar8_0 * f8_5_0),
             ));
-    store(&a[592], adot8_5.store());
+    a.write(592, adot8_5.store());
     let f8_6_1 = (-L::c(cpu, 2.0)).madd(f8_1_t11, wd8_2);
     let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_1);
-    let p8_6 = L::load(cpu, load(&a[211]));
-    let f8_6_0_unscaled = L::load(cpu, load(&a[1046]));
+    let p8_6 = L::load(cpu, a.read(211));
+    let f8_6_0_unscaled = L::load(cpu, a.read(1046));
     let adot8_6 = p8_6
         * (ebar8_2
             .madd(
                 f8_6_2,
                 ebar8_1.madd(f8_6_1, L::c(cpu, 2.0) * (ebar8_0 * f8_6_0_unscaled)),
             ));
-    store(&a[593], adot8_6.store());
-    let n3078 = L::load(cpu, load(&a[1286]));
-    let wd8_5 = L::load(cpu, load(&a[1225]));
+    a.write(593, adot8_6.store());
+    let n3078 = L::load(cpu, a.read(1286));
+    let wd8_5 = L::load(cpu, a.read(1225));
     let f8_7_1 = (-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t5, n3078) - wd8_5;
-    let wd8_4 = L::load(cpu, load(&a[1224]));
-    let f8_1_t6 = L::load(cpu, load(&a[1284]));
-    let f8_1_t4 = L::load(cpu, load(&a[1283]));
+    let wd8_4 = L::load(cpu, a.read(1224));
+    let f8_1_t6 = L::load(cpu, a.read(1284));
+    let f8_1_t4 = L::load(cpu, a.read(1283));
     let f8_7_2 = wd8_4
         + ((-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t4)));
-    store(&a[1344], f8_7_2.store());
-    let p8_7 = L::load(cpu, load(&a[212]));
-    let ebar8_5 = L::load(cpu, load(&a[1282]));
-    let f8_7_3_unscaled = L::load(cpu, load(&a[1047]));
-    let ebar8_3 = L::load(cpu, load(&a[1281]));
+    a.write(1344, f8_7_2.store());
+    let p8_7 = L::load(cpu, a.read(212));
+    let ebar8_5 = L::load(cpu, a.read(1282));
+    let f8_7_3_unscaled = L::load(cpu, a.read(1047));
+    let ebar8_3 = L::load(cpu, a.read(1281));
     let adot8_7 = p8_7
         * ((-ebar8_5)
             .madd(
@@ -3268,14 +3269,14 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[594], adot8_7.store());
-    let n2953 = L::load(cpu, load(&a[1285]));
-    let wd8_3 = L::load(cpu, load(&a[1312]));
+    a.write(594, adot8_7.store());
+    let n2953 = L::load(cpu, a.read(1285));
+    let wd8_3 = L::load(cpu, a.read(1312));
     let f8_8_2 = (-L::c(cpu, 2.0)).madd(n2953, L::c(cpu, 2.0) * (w8_2 * f8_1_t5))
         - wd8_3;
-    store(&a[1345], f8_8_2.store());
-    let p8_8 = L::load(cpu, load(&a[213]));
-    let f8_8_4_unscaled = L::load(cpu, load(&a[1048]));
+    a.write(1345, f8_8_2.store());
+    let p8_8 = L::load(cpu, a.read(213));
+    let f8_8_4_unscaled = L::load(cpu, a.read(1048));
     let adot8_8 = p8_8
         * (ebar8_5
             .madd(
@@ -3287,9 +3288,9 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f8_6_1, (-ebar8_0).madd(f8_7_1, ebar8_2 * f8_8_2)),
                     ),
             ));
-    store(&a[595], adot8_8.store());
-    let p8_9 = L::load(cpu, load(&a[214]));
-    let f8_9_5_unscaled = L::load(cpu, load(&a[1049]));
+    a.write(595, adot8_8.store());
+    let p8_9 = L::load(cpu, a.read(214));
+    let f8_9_5_unscaled = L::load(cpu, a.read(1049));
     let adot8_9 = p8_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -3300,19 +3301,19 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar8_3.madd(f8_6_2, -(ebar8_1.madd(f8_8_2, ebar8_0 * f8_7_2))),
                     ),
             ));
-    store(&a[596], adot8_9.store());
-    let p8_10 = L::load(cpu, load(&a[215]));
+    a.write(596, adot8_9.store());
+    let p8_10 = L::load(cpu, a.read(215));
     let adot8_10 = p8_10
         * ((-ebar8_5).madd(f8_7_1, (-ebar8_3).madd(f8_8_2, ebar8_4 * f8_7_2)));
-    store(&a[597], adot8_10.store());
-    let a8_7 = L::load(cpu, load(&a[400]));
-    let a8_6 = L::load(cpu, load(&a[399]));
-    let a8_5 = L::load(cpu, load(&a[398]));
-    let n5400 = L::load(cpu, load(&a[1053]));
-    let a8_2 = L::load(cpu, load(&a[395]));
-    let a8_1 = L::load(cpu, load(&a[394]));
-    let a8_3 = L::load(cpu, load(&a[396]));
-    let a8_8 = L::load(cpu, load(&a[401]));
+    a.write(597, adot8_10.store());
+    let a8_7 = L::load(cpu, a.read(400));
+    let a8_6 = L::load(cpu, a.read(399));
+    let a8_5 = L::load(cpu, a.read(398));
+    let n5400 = L::load(cpu, a.read(1053));
+    let a8_2 = L::load(cpu, a.read(395));
+    let a8_1 = L::load(cpu, a.read(394));
+    let a8_3 = L::load(cpu, a.read(396));
+    let a8_8 = L::load(cpu, a.read(401));
     let n5437 = a8_8
         .madd(
             f8_8_2,
@@ -3331,10 +3332,10 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1346], n5437.store());
-    let n5412 = L::load(cpu, load(&a[1055]));
-    let a8_4 = L::load(cpu, load(&a[397]));
-    let a8_9 = L::load(cpu, load(&a[402]));
+    a.write(1346, n5437.store());
+    let n5412 = L::load(cpu, a.read(1055));
+    let a8_4 = L::load(cpu, a.read(397));
+    let a8_9 = L::load(cpu, a.read(402));
     let n5453 = (-a8_9)
         .madd(
             f8_7_2,
@@ -3353,8 +3354,8 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1347], n5453.store());
-    let n5406 = L::load(cpu, load(&a[1054]));
+    a.write(1347, n5453.store());
+    let n5406 = L::load(cpu, a.read(1054));
     let n5454 = (-a8_9)
         .madd(
             f8_8_2,
@@ -3372,24 +3373,24 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1348], n5454.store());
+    a.write(1348, n5454.store());
     let n5455 = a8_9
         .madd(f8_6_2, -(L::c(cpu, 2.0).madd(a8_7 * f8_7_3_unscaled, a8_8 * f8_6_1)));
-    store(&a[1349], n5455.store());
+    a.write(1349, n5455.store());
     let n5456 = (-a8_9)
         .madd(f8_5_2, (-L::c(cpu, 2.0)).madd(a8_8 * f8_8_4_unscaled, a8_7 * f8_5_0));
-    store(&a[1350], n5456.store());
-    let a8_10 = L::load(cpu, load(&a[403]));
+    a.write(1350, n5456.store());
+    let a8_10 = L::load(cpu, a.read(403));
     let n5466 = (-a8_10)
         .madd(
             f8_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a8_9 * f8_9_5_unscaled, (-a8_7).madd(f8_4_0, a8_8 * f8_4_1)),
         );
-    store(&a[1351], n5466.store());
+    a.write(1351, n5466.store());
 }
 /// Task 23 `f_9^4,7,10^4+w_10+F_9+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -3398,51 +3399,51 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd9_0 = L::load(cpu, load(&a[872]));
-    let f9_1_t8 = L::load(cpu, load(&a[1051]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd9_0 = L::load(cpu, a.read(872));
+    let f9_1_t8 = L::load(cpu, a.read(1051));
     let f9_4_1 = (-L::c(cpu, 2.0)).madd(f9_1_t8, wd9_0);
-    store(&a[1360], f9_4_1.store());
-    let n3527 = L::load(cpu, load(&a[1301]));
-    let wd9_5 = L::load(cpu, load(&a[1314]));
+    a.write(1360, f9_4_1.store());
+    let n3527 = L::load(cpu, a.read(1301));
+    let wd9_5 = L::load(cpu, a.read(1314));
     let f9_7_1 = n3527 - wd9_5;
-    store(&a[1361], f9_7_1.store());
-    let X10_01 = L::load(cpu, load(&a[836]));
-    let w9_3 = L::load(cpu, load(&a[1287]));
-    let w10_0 = L::load(cpu, load(&a[903]));
-    let X10_00 = L::load(cpu, load(&a[837]));
-    let w9_4 = L::load(cpu, load(&a[1288]));
+    a.write(1361, f9_7_1.store());
+    let X10_01 = L::load(cpu, a.read(836));
+    let w9_3 = L::load(cpu, a.read(1287));
+    let w10_0 = L::load(cpu, a.read(903));
+    let X10_00 = L::load(cpu, a.read(837));
+    let w9_4 = L::load(cpu, a.read(1288));
     let w10_5 = (-w9_4).madd(X10_00, w9_3.madd(X10_01, L::c(cpu, 0.4318) * w10_0));
-    store(&a[1362], w10_5.store());
-    let v10_5 = L::load(cpu, load(&a[1316]));
+    a.write(1362, w10_5.store());
+    let v10_5 = L::load(cpu, a.read(1316));
     let ebar10_5 = w10_5 - v10_5;
-    store(&a[1363], ebar10_5.store());
-    let w10_1 = L::load(cpu, load(&a[902]));
-    let f10_1_t2 = L::load(cpu, load(&a[949]));
+    a.write(1363, ebar10_5.store());
+    let w10_1 = L::load(cpu, a.read(902));
+    let f10_1_t2 = L::load(cpu, a.read(949));
     let f10_4_t1 = w10_1 * f10_1_t2;
-    store(&a[1364], f10_4_t1.store());
-    let f10_1_t1 = L::load(cpu, load(&a[948]));
+    a.write(1364, f10_4_t1.store());
+    let f10_1_t1 = L::load(cpu, a.read(948));
     let f10_4_t2 = w10_0 * f10_1_t1;
-    store(&a[1365], f10_4_t2.store());
-    let f9_9_5_unscaled = L::load(cpu, load(&a[1303]));
-    let a9_9 = L::load(cpu, load(&a[424]));
-    let a9_8 = L::load(cpu, load(&a[423]));
-    let f9_7_5 = L::load(cpu, load(&a[1296]));
-    let a9_7 = L::load(cpu, load(&a[422]));
-    let a9_10 = L::load(cpu, load(&a[425]));
+    a.write(1365, f10_4_t2.store());
+    let f9_9_5_unscaled = L::load(cpu, a.read(1303));
+    let a9_9 = L::load(cpu, a.read(424));
+    let a9_8 = L::load(cpu, a.read(423));
+    let f9_7_5 = L::load(cpu, a.read(1296));
+    let a9_7 = L::load(cpu, a.read(422));
+    let a9_10 = L::load(cpu, a.read(425));
     let n5327 = (-a9_10)
         .madd(
             f9_7_1,
             L::c(cpu, 2.0).madd(a9_9 * f9_9_5_unscaled, a9_8.madd(f9_4_1, a9_7 * f9_7_5)),
         );
-    store(&a[1366], n5327.store());
+    a.write(1366, n5327.store());
 }
 /// Task 24 `f_9^1..2,5..8+adot_9^2,5..8+F_9+…`: 108 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -3451,95 +3452,95 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w9_0 = L::load(cpu, load(&a[835]));
-    let v9_0 = L::load(cpu, load(&a[832]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w9_0 = L::load(cpu, a.read(835));
+    let v9_0 = L::load(cpu, a.read(832));
     let ebar9_0 = w9_0 - v9_0;
-    store(&a[1376], ebar9_0.store());
-    let v9_t1 = L::load(cpu, load(&a[831]));
-    let w9_1_neg = L::load(cpu, load(&a[834]));
+    a.write(1376, ebar9_0.store());
+    let v9_t1 = L::load(cpu, a.read(831));
+    let w9_1_neg = L::load(cpu, a.read(834));
     let ebar9_1 = v9_t1 - w9_1_neg;
-    store(&a[1377], ebar9_1.store());
-    let w9_2 = L::load(cpu, load(&a[900]));
-    let v9_2 = L::load(cpu, load(&a[833]));
+    a.write(1377, ebar9_1.store());
+    let w9_2 = L::load(cpu, a.read(900));
+    let v9_2 = L::load(cpu, a.read(833));
     let ebar9_2 = w9_2 - v9_2;
-    store(&a[1378], ebar9_2.store());
-    let w9_3 = L::load(cpu, load(&a[1287]));
-    let v9_3 = L::load(cpu, load(&a[1226]));
+    a.write(1378, ebar9_2.store());
+    let w9_3 = L::load(cpu, a.read(1287));
+    let v9_3 = L::load(cpu, a.read(1226));
     let ebar9_3 = w9_3 - v9_3;
-    store(&a[1379], ebar9_3.store());
-    let f9_1_t2 = L::load(cpu, load(&a[877]));
+    a.write(1379, ebar9_3.store());
+    let f9_1_t2 = L::load(cpu, a.read(877));
     let f9_1_t7 = w9_2 * f9_1_t2;
-    let f9_1_t9 = L::load(cpu, load(&a[1293]));
-    let f9_1_t10 = L::load(cpu, load(&a[1052]));
+    let f9_1_t9 = L::load(cpu, a.read(1293));
+    let f9_1_t10 = L::load(cpu, a.read(1052));
     let f9_1_1 = f9_1_t9 + f9_1_t10;
-    store(&a[1380], f9_1_1.store());
-    let f9_1_t11 = L::load(cpu, load(&a[878]));
-    let f9_1_t12 = L::load(cpu, load(&a[879]));
+    a.write(1380, f9_1_1.store());
+    let f9_1_t11 = L::load(cpu, a.read(878));
+    let f9_1_t12 = L::load(cpu, a.read(879));
     let f9_1_2 = f9_1_t11 - f9_1_t12;
-    store(&a[1381], f9_1_2.store());
-    let wd9_0 = L::load(cpu, load(&a[872]));
-    let f9_1_t8 = L::load(cpu, load(&a[1051]));
+    a.write(1381, f9_1_2.store());
+    let wd9_0 = L::load(cpu, a.read(872));
+    let f9_1_t8 = L::load(cpu, a.read(1051));
     let f9_1_0 = wd9_0 - (f9_1_t7 + f9_1_t8);
-    store(&a[1382], f9_1_0.store());
+    a.write(1382, f9_1_0.store());
     let f9_2_0 = f9_1_t8 - f9_1_t7;
     let adot9_2_t1 = ebar9_0 * f9_2_0;
-    store(&a[1383], adot9_2_t1.store());
-    let wd9_2 = L::load(cpu, load(&a[873]));
+    a.write(1383, adot9_2_t1.store());
+    let wd9_2 = L::load(cpu, a.read(873));
     let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t12, wd9_2);
-    store(&a[1384], f9_5_0.store());
+    a.write(1384, f9_5_0.store());
     let f9_5_2 = (-L::c(cpu, 2.0)).madd(f9_1_t7, wd9_0);
-    store(&a[1385], f9_5_2.store());
-    let p9_5 = L::load(cpu, load(&a[232]));
-    let f9_5_1_unscaled = L::load(cpu, load(&a[1297]));
+    a.write(1385, f9_5_2.store());
+    let p9_5 = L::load(cpu, a.read(232));
+    let f9_5_1_unscaled = L::load(cpu, a.read(1297));
     let adot9_5 = p9_5
         * (ebar9_2
             .madd(
                 f9_5_2,
                 L::c(cpu, 2.0).madd(ebar9_1 * f9_5_1_unscaled, ebar9_0 * f9_5_0),
             ));
-    store(&a[614], adot9_5.store());
+    a.write(614, adot9_5.store());
     let f9_6_1 = L::c(cpu, 2.0).madd(f9_1_t11, wd9_2);
-    let p9_6 = L::load(cpu, load(&a[233]));
-    let f9_6_2 = L::load(cpu, load(&a[1299]));
-    let f9_6_0_unscaled = L::load(cpu, load(&a[1298]));
+    let p9_6 = L::load(cpu, a.read(233));
+    let f9_6_2 = L::load(cpu, a.read(1299));
+    let f9_6_0_unscaled = L::load(cpu, a.read(1298));
     let adot9_6 = p9_6
         * (ebar9_2
             .madd(
                 f9_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar9_0 * f9_6_0_unscaled, ebar9_1 * f9_6_1),
             ));
-    store(&a[615], adot9_6.store());
-    let wd9_4 = L::load(cpu, load(&a[1230]));
-    let f9_1_t6 = L::load(cpu, load(&a[1292]));
-    let f9_1_t4 = L::load(cpu, load(&a[1290]));
+    a.write(615, adot9_6.store());
+    let wd9_4 = L::load(cpu, a.read(1230));
+    let f9_1_t6 = L::load(cpu, a.read(1292));
+    let f9_1_t4 = L::load(cpu, a.read(1290));
     let f9_7_2 = wd9_4
         + ((-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t4)));
-    store(&a[1386], f9_7_2.store());
-    let f9_7_3_unscaled = L::load(cpu, load(&a[1300]));
+    a.write(1386, f9_7_2.store());
+    let f9_7_3_unscaled = L::load(cpu, a.read(1300));
     let n3537 = ebar9_3 * f9_7_3_unscaled;
-    store(&a[1387], n3537.store());
-    let f9_1_t5 = L::load(cpu, load(&a[1291]));
-    let wd9_3 = L::load(cpu, load(&a[1313]));
+    a.write(1387, n3537.store());
+    let f9_1_t5 = L::load(cpu, a.read(1291));
+    let wd9_3 = L::load(cpu, a.read(1313));
     let f9_8_2 = L::c(cpu, 2.0)
         .madd(w9_1_neg * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t5)) - wd9_3;
-    store(&a[1388], f9_8_2.store());
-    let f9_7_1 = L::load(cpu, load(&a[1361]));
+    a.write(1388, f9_8_2.store());
+    let f9_7_1 = L::load(cpu, a.read(1361));
     let n3582 = (-ebar9_3).madd(f9_6_1, (-ebar9_0).madd(f9_7_1, ebar9_2 * f9_8_2));
-    store(&a[1389], n3582.store());
-    let a9_6 = L::load(cpu, load(&a[421]));
-    let a9_5 = L::load(cpu, load(&a[420]));
-    let f9_4_1 = L::load(cpu, load(&a[1360]));
-    let a9_4 = L::load(cpu, load(&a[419]));
-    let a9_3 = L::load(cpu, load(&a[418]));
-    let a9_1 = L::load(cpu, load(&a[416]));
-    let f9_2_1 = L::load(cpu, load(&a[1294]));
-    let a9_2 = L::load(cpu, load(&a[417]));
-    let a9_7 = L::load(cpu, load(&a[422]));
+    a.write(1389, n3582.store());
+    let a9_6 = L::load(cpu, a.read(421));
+    let a9_5 = L::load(cpu, a.read(420));
+    let f9_4_1 = L::load(cpu, a.read(1360));
+    let a9_4 = L::load(cpu, a.read(419));
+    let a9_3 = L::load(cpu, a.read(418));
+    let a9_1 = L::load(cpu, a.read(416));
+    let f9_2_1 = L::load(cpu, a.read(1294));
+    let a9_2 = L::load(cpu, a.read(417));
+    let a9_7 = L::load(cpu, a.read(422));
     let n5290 = a9_7
         .madd(
             f9_7_1,
@@ -3553,10 +3554,10 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1390], n5290.store());
-    let f9_4_2_unscaled = L::load(cpu, load(&a[1295]));
-    let f9_3_2 = L::load(cpu, load(&a[880]));
-    let a9_8 = L::load(cpu, load(&a[423]));
+    a.write(1390, n5290.store());
+    let f9_4_2_unscaled = L::load(cpu, a.read(1295));
+    let f9_3_2 = L::load(cpu, a.read(880));
+    let a9_8 = L::load(cpu, a.read(423));
     let n5301 = a9_8
         .madd(
             f9_8_2,
@@ -3578,9 +3579,9 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1391], n5301.store());
-    let f9_7_5 = L::load(cpu, load(&a[1296]));
-    let a9_9 = L::load(cpu, load(&a[424]));
+    a.write(1391, n5301.store());
+    let f9_7_5 = L::load(cpu, a.read(1296));
+    let a9_9 = L::load(cpu, a.read(424));
     let n5315 = (-a9_9)
         .madd(
             f9_7_2,
@@ -3599,8 +3600,8 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1392], n5315.store());
-    let a9_10 = L::load(cpu, load(&a[425]));
+    a.write(1392, n5315.store());
+    let a9_10 = L::load(cpu, a.read(425));
     let n5325 = (-a9_10)
         .madd(
             f9_8_2,
@@ -3610,8 +3611,8 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a9_8).madd(f9_6_1, L::c(cpu, 2.0) * (a9_7 * f9_7_3_unscaled)),
                 ),
         );
-    store(&a[1393], n5325.store());
-    let f9_8_4_unscaled = L::load(cpu, load(&a[1302]));
+    a.write(1393, n5325.store());
+    let f9_8_4_unscaled = L::load(cpu, a.read(1302));
     let n5326 = a9_10
         .madd(
             f9_7_2,
@@ -3621,10 +3622,10 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a9_8 * f9_8_4_unscaled, a9_7 * f9_5_0),
                 ),
         );
-    store(&a[1394], n5326.store());
+    a.write(1394, n5326.store());
 }
 /// Task 25 `wd_10..11+f_11^7`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -3633,46 +3634,46 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd9_4 = L::load(cpu, load(&a[1230]));
-    let v9_3 = L::load(cpu, load(&a[1226]));
-    let qdr10 = L::load(cpu, load(&a[818]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd9_4 = L::load(cpu, a.read(1230));
+    let v9_3 = L::load(cpu, a.read(1226));
+    let qdr10 = L::load(cpu, a.read(818));
     let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
-    let wd10_2 = L::load(cpu, load(&a[946]));
-    let wd10_t3 = L::load(cpu, load(&a[1317]));
-    let X10_00 = L::load(cpu, load(&a[837]));
-    let X10_01 = L::load(cpu, load(&a[836]));
+    let wd10_2 = L::load(cpu, a.read(946));
+    let wd10_t3 = L::load(cpu, a.read(1317));
+    let X10_00 = L::load(cpu, a.read(837));
+    let X10_01 = L::load(cpu, a.read(836));
     let wd10_3 = X10_01
         .madd(wd10_t4, (-L::c(cpu, 0.4318)).madd(wd10_2, X10_00 * wd10_t3));
-    store(&a[1408], wd10_3.store());
-    let n3758 = L::load(cpu, load(&a[947]));
+    a.write(1408, wd10_3.store());
+    let n3758 = L::load(cpu, a.read(947));
     let wd10_5 = (-X10_00).madd(wd10_t4, X10_01.madd(wd10_t3, n3758));
-    store(&a[1409], wd10_5.store());
-    let v9_5 = L::load(cpu, load(&a[1228]));
-    let qdr11 = L::load(cpu, load(&a[896]));
+    a.write(1409, wd10_5.store());
+    let v9_5 = L::load(cpu, a.read(1228));
+    let qdr11 = L::load(cpu, a.read(896));
     let wd11_t3 = qdr11.madd(v9_5, wd10_3);
-    let wd9_5 = L::load(cpu, load(&a[1314]));
-    let v10_3 = L::load(cpu, load(&a[1315]));
+    let wd9_5 = L::load(cpu, a.read(1314));
+    let v10_3 = L::load(cpu, a.read(1315));
     let wd11_t4 = (-qdr11).madd(v10_3, wd9_5);
-    let X11_00 = L::load(cpu, load(&a[906]));
-    let n4156 = L::load(cpu, load(&a[978]));
-    let X11_01 = L::load(cpu, load(&a[905]));
+    let X11_00 = L::load(cpu, a.read(906));
+    let n4156 = L::load(cpu, a.read(978));
+    let X11_01 = L::load(cpu, a.read(905));
     let wd11_3 = X11_01.madd(wd11_t4, X11_00.madd(wd11_t3, n4156));
-    store(&a[1410], wd11_3.store());
-    let wd11_0 = L::load(cpu, load(&a[976]));
+    a.write(1410, wd11_3.store());
+    let wd11_0 = L::load(cpu, a.read(976));
     let wd11_5 = X11_00.madd(wd11_t4, -(L::c(cpu, 0.1).madd(wd11_0, X11_01 * wd11_t3)));
-    store(&a[1411], wd11_5.store());
-    let n4234 = L::load(cpu, load(&a[1323]));
-    let n4347 = L::load(cpu, load(&a[1324]));
+    a.write(1411, wd11_5.store());
+    let n4234 = L::load(cpu, a.read(1323));
+    let n4347 = L::load(cpu, a.read(1324));
     let f11_7_1 = (-L::c(cpu, 2.0)).madd(n4234, n4347) - wd11_5;
-    store(&a[1412], f11_7_1.store());
+    a.write(1412, f11_7_1.store());
 }
 /// Task 26 `f_10^1,3..9+F_10`: 99 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -3681,78 +3682,78 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v10_3 = L::load(cpu, load(&a[1315]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v10_3 = L::load(cpu, a.read(1315));
     let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    let v10_5 = L::load(cpu, load(&a[1316]));
+    let v10_5 = L::load(cpu, a.read(1316));
     let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    let w10_1 = L::load(cpu, load(&a[902]));
-    let f10_1_t1 = L::load(cpu, load(&a[948]));
+    let w10_1 = L::load(cpu, a.read(902));
+    let f10_1_t1 = L::load(cpu, a.read(948));
     let f10_1_t10 = w10_1 * f10_1_t1;
-    let w10_0 = L::load(cpu, load(&a[903]));
-    let f10_1_t2 = L::load(cpu, load(&a[949]));
+    let w10_0 = L::load(cpu, a.read(903));
+    let f10_1_t2 = L::load(cpu, a.read(949));
     let f10_1_t11 = w10_0 * f10_1_t2;
     let f10_2_2 = f10_1_t10 + f10_1_t11;
-    store(&a[1424], f10_2_2.store());
-    let wd10_2 = L::load(cpu, load(&a[946]));
+    a.write(1424, f10_2_2.store());
+    let wd10_2 = L::load(cpu, a.read(946));
     let f10_3_2 = wd10_2 + (f10_1_t11 - f10_1_t10);
-    store(&a[1425], f10_3_2.store());
-    let f10_4_t2 = L::load(cpu, load(&a[1365]));
-    let f10_4_t1 = L::load(cpu, load(&a[1364]));
+    a.write(1425, f10_3_2.store());
+    let f10_4_t2 = L::load(cpu, a.read(1365));
+    let f10_4_t1 = L::load(cpu, a.read(1364));
     let f10_4_2_unscaled = f10_4_t2 - f10_4_t1;
-    store(&a[1426], f10_4_2_unscaled.store());
-    let w10_2 = L::load(cpu, load(&a[904]));
-    let f10_1_t3 = L::load(cpu, load(&a[950]));
+    a.write(1426, f10_4_2_unscaled.store());
+    let w10_2 = L::load(cpu, a.read(904));
+    let f10_1_t3 = L::load(cpu, a.read(950));
     let f10_5_t1 = w10_2 * f10_1_t3;
     let f10_5_1_unscaled = f10_5_t1 - f10_4_t2;
-    store(&a[1427], f10_5_1_unscaled.store());
+    a.write(1427, f10_5_1_unscaled.store());
     let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t11, wd10_2);
-    store(&a[1428], f10_5_0.store());
-    let wd10_0 = L::load(cpu, load(&a[945]));
-    let f10_1_t6 = L::load(cpu, load(&a[951]));
+    a.write(1428, f10_5_0.store());
+    let wd10_0 = L::load(cpu, a.read(945));
+    let f10_1_t6 = L::load(cpu, a.read(951));
     let f10_5_2 = (-L::c(cpu, 2.0)).madd(f10_1_t6, wd10_0);
-    store(&a[1429], f10_5_2.store());
+    a.write(1429, f10_5_2.store());
     let f10_6_0_unscaled = f10_4_t1 - f10_5_t1;
-    store(&a[1430], f10_6_0_unscaled.store());
+    a.write(1430, f10_6_0_unscaled.store());
     let f10_6_1 = (-L::c(cpu, 2.0)).madd(f10_1_t10, wd10_2);
-    store(&a[1431], f10_6_1.store());
-    let wd10_1 = L::load(cpu, load(&a[881]));
-    let f10_1_t8 = L::load(cpu, load(&a[952]));
+    a.write(1431, f10_6_1.store());
+    let wd10_1 = L::load(cpu, a.read(881));
+    let f10_1_t8 = L::load(cpu, a.read(952));
     let f10_6_2 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_1);
-    store(&a[1432], f10_6_2.store());
+    a.write(1432, f10_6_2.store());
     let f10_7_3_unscaled = f10_4_t1 + f10_5_t1;
-    store(&a[1433], f10_7_3_unscaled.store());
-    let f9_1_t6 = L::load(cpu, load(&a[1292]));
-    let wd10_5 = L::load(cpu, load(&a[1409]));
+    a.write(1433, f10_7_3_unscaled.store());
+    let f9_1_t6 = L::load(cpu, a.read(1292));
+    let wd10_5 = L::load(cpu, a.read(1409));
     let f10_7_1 = (-L::c(cpu, 2.0))
         .madd(f9_1_t6 * w10_0, L::c(cpu, 2.0) * (w10_1 * f10_1_t4)) - wd10_5;
-    store(&a[1434], f10_7_1.store());
-    let wd9_5 = L::load(cpu, load(&a[1314]));
+    a.write(1434, f10_7_1.store());
+    let wd9_5 = L::load(cpu, a.read(1314));
     let f10_7_2 = wd9_5
         + ((-L::c(cpu, 2.0))
             .madd(w10_0 * f10_1_t5, L::c(cpu, 2.0) * (w10_2 * f10_1_t4)));
-    store(&a[1435], f10_7_2.store());
+    a.write(1435, f10_7_2.store());
     let f10_8_4_unscaled = f10_4_t2 + f10_5_t1;
-    store(&a[1436], f10_8_4_unscaled.store());
-    let n3800 = L::load(cpu, load(&a[1305]));
-    let wd10_3 = L::load(cpu, load(&a[1408]));
+    a.write(1436, f10_8_4_unscaled.store());
+    let n3800 = L::load(cpu, a.read(1305));
+    let wd10_3 = L::load(cpu, a.read(1408));
     let f10_8_2 = (-L::c(cpu, 2.0)).madd(w10_1 * f10_1_t5, L::c(cpu, 2.0) * n3800)
         - wd10_3;
-    store(&a[1437], f10_8_2.store());
+    a.write(1437, f10_8_2.store());
     let f10_9_5_unscaled = f10_4_t1 + f10_4_t2;
-    store(&a[1438], f10_9_5_unscaled.store());
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let a10_6 = L::load(cpu, load(&a[431]));
-    let a10_5 = L::load(cpu, load(&a[430]));
-    let a10_4 = L::load(cpu, load(&a[429]));
-    let a10_2 = L::load(cpu, load(&a[427]));
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let a10_8 = L::load(cpu, load(&a[433]));
+    a.write(1438, f10_9_5_unscaled.store());
+    let a10_7 = L::load(cpu, a.read(432));
+    let a10_6 = L::load(cpu, a.read(431));
+    let a10_5 = L::load(cpu, a.read(430));
+    let a10_4 = L::load(cpu, a.read(429));
+    let a10_2 = L::load(cpu, a.read(427));
+    let a10_1 = L::load(cpu, a.read(426));
+    let a10_3 = L::load(cpu, a.read(428));
+    let a10_8 = L::load(cpu, a.read(433));
     let n5175 = a10_8
         .madd(
             f10_8_2,
@@ -3774,9 +3775,9 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1439], n5175.store());
-    let n5140 = L::load(cpu, load(&a[962]));
-    let a10_9 = L::load(cpu, load(&a[434]));
+    a.write(1439, n5175.store());
+    let n5140 = L::load(cpu, a.read(962));
+    let a10_9 = L::load(cpu, a.read(434));
     let n5191 = (-a10_9)
         .madd(
             f10_7_2,
@@ -3787,10 +3788,10 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(a10_6 * f10_6_0_unscaled, a10_5.madd(f10_5_0, n5140)),
                 ),
         );
-    store(&a[1440], n5191.store());
-    let f10_4_1 = L::load(cpu, load(&a[958]));
-    let f10_1_1 = L::load(cpu, load(&a[953]));
-    let f10_2_1 = L::load(cpu, load(&a[956]));
+    a.write(1440, n5191.store());
+    let f10_4_1 = L::load(cpu, a.read(958));
+    let f10_1_1 = L::load(cpu, a.read(953));
+    let f10_2_1 = L::load(cpu, a.read(956));
     let n5192 = (-a10_9)
         .madd(
             f10_8_2,
@@ -3809,8 +3810,8 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1441], n5192.store());
-    let a10_10 = L::load(cpu, load(&a[435]));
+    a.write(1441, n5192.store());
+    let a10_10 = L::load(cpu, a.read(435));
     let n5202 = (-a10_10)
         .madd(
             f10_8_2,
@@ -3820,7 +3821,7 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a10_7 * f10_7_3_unscaled, a10_8 * f10_6_1)),
                 ),
         );
-    store(&a[1442], n5202.store());
+    a.write(1442, n5202.store());
     let n5203 = a10_10
         .madd(
             f10_7_2,
@@ -3830,14 +3831,14 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a10_8 * f10_8_4_unscaled, a10_7 * f10_5_0),
                 ),
         );
-    store(&a[1443], n5203.store());
-    let n5181 = L::load(cpu, load(&a[963]));
+    a.write(1443, n5203.store());
+    let n5181 = L::load(cpu, a.read(963));
     let n5204 = (-a10_10)
         .madd(f10_7_1, (-L::c(cpu, 2.0)).madd(a10_9 * f10_9_5_unscaled, n5181));
-    store(&a[1444], n5204.store());
+    a.write(1444, n5204.store());
 }
 /// Task 27 `adot_9^1..4,7..10,10^1..10+…`: 135 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -3846,50 +3847,50 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w9_4 = L::load(cpu, load(&a[1288]));
-    let v9_4 = L::load(cpu, load(&a[1227]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w9_4 = L::load(cpu, a.read(1288));
+    let v9_4 = L::load(cpu, a.read(1227));
     let ebar9_4 = w9_4 - v9_4;
-    let w9_5 = L::load(cpu, load(&a[1289]));
-    let v9_5 = L::load(cpu, load(&a[1228]));
+    let w9_5 = L::load(cpu, a.read(1289));
+    let v9_5 = L::load(cpu, a.read(1228));
     let ebar9_5 = w9_5 - v9_5;
-    let ebar9_1 = L::load(cpu, load(&a[1377]));
-    let f9_1_1 = L::load(cpu, load(&a[1380]));
+    let ebar9_1 = L::load(cpu, a.read(1377));
+    let f9_1_1 = L::load(cpu, a.read(1380));
     let adot9_1_t1 = ebar9_1 * f9_1_1;
-    let ebar9_2 = L::load(cpu, load(&a[1378]));
-    let f9_1_2 = L::load(cpu, load(&a[1381]));
+    let ebar9_2 = L::load(cpu, a.read(1378));
+    let f9_1_2 = L::load(cpu, a.read(1381));
     let adot9_1_t2 = ebar9_2 * f9_1_2;
-    let p9_1 = L::load(cpu, load(&a[228]));
-    let f9_1_0 = L::load(cpu, load(&a[1382]));
-    let ebar9_0 = L::load(cpu, load(&a[1376]));
+    let p9_1 = L::load(cpu, a.read(228));
+    let f9_1_0 = L::load(cpu, a.read(1382));
+    let ebar9_0 = L::load(cpu, a.read(1376));
     let adot9_1 = p9_1 * (ebar9_0.madd(f9_1_0, adot9_1_t1) + adot9_1_t2);
-    store(&a[610], adot9_1.store());
-    let p9_2 = L::load(cpu, load(&a[229]));
-    let f9_2_1 = L::load(cpu, load(&a[1294]));
-    let adot9_2_t1 = L::load(cpu, load(&a[1383]));
+    a.write(610, adot9_1.store());
+    let p9_2 = L::load(cpu, a.read(229));
+    let f9_2_1 = L::load(cpu, a.read(1294));
+    let adot9_2_t1 = L::load(cpu, a.read(1383));
     let adot9_2 = p9_2 * (ebar9_1.madd(f9_2_1, adot9_2_t1) - adot9_1_t2);
-    store(&a[611], adot9_2.store());
-    let p9_3 = L::load(cpu, load(&a[230]));
-    let f9_3_2 = L::load(cpu, load(&a[880]));
+    a.write(611, adot9_2.store());
+    let p9_3 = L::load(cpu, a.read(230));
+    let f9_3_2 = L::load(cpu, a.read(880));
     let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, -(adot9_1_t1 + adot9_2_t1)));
-    store(&a[612], adot9_3.store());
-    let p9_4 = L::load(cpu, load(&a[231]));
-    let f9_4_2_unscaled = L::load(cpu, load(&a[1295]));
-    let f9_7_5 = L::load(cpu, load(&a[1296]));
-    let f9_4_1 = L::load(cpu, load(&a[1360]));
+    a.write(612, adot9_3.store());
+    let p9_4 = L::load(cpu, a.read(231));
+    let f9_4_2_unscaled = L::load(cpu, a.read(1295));
+    let f9_7_5 = L::load(cpu, a.read(1296));
+    let f9_4_1 = L::load(cpu, a.read(1360));
     let adot9_4 = p9_4
         * (L::c(cpu, 2.0)
             .madd(ebar9_2 * f9_4_2_unscaled, (-ebar9_0).madd(f9_7_5, ebar9_1 * f9_4_1)));
-    store(&a[613], adot9_4.store());
-    let p9_7 = L::load(cpu, load(&a[234]));
-    let f9_5_0 = L::load(cpu, load(&a[1384]));
-    let n3537 = L::load(cpu, load(&a[1387]));
-    let f9_7_2 = L::load(cpu, load(&a[1386]));
-    let f9_7_1 = L::load(cpu, load(&a[1361]));
+    a.write(613, adot9_4.store());
+    let p9_7 = L::load(cpu, a.read(234));
+    let f9_5_0 = L::load(cpu, a.read(1384));
+    let n3537 = L::load(cpu, a.read(1387));
+    let f9_7_2 = L::load(cpu, a.read(1386));
+    let f9_7_1 = L::load(cpu, a.read(1361));
     let adot9_7 = p9_7
         * (ebar9_5
             .madd(
@@ -3901,20 +3902,20 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(n3537, ebar9_2.madd(f9_7_2, ebar9_1 * f9_7_1)),
                     ),
             ));
-    store(&a[616], adot9_7.store());
-    let p9_8 = L::load(cpu, load(&a[235]));
-    let f9_8_4_unscaled = L::load(cpu, load(&a[1302]));
-    let n3582 = L::load(cpu, load(&a[1389]));
+    a.write(616, adot9_7.store());
+    let p9_8 = L::load(cpu, a.read(235));
+    let f9_8_4_unscaled = L::load(cpu, a.read(1302));
+    let n3582 = L::load(cpu, a.read(1389));
     let adot9_8 = p9_8
         * (ebar9_5
             .madd(f9_4_1, (-L::c(cpu, 2.0)).madd(ebar9_4 * f9_8_4_unscaled, n3582)));
-    store(&a[617], adot9_8.store());
-    let p9_9 = L::load(cpu, load(&a[236]));
-    let f9_9_5_unscaled = L::load(cpu, load(&a[1303]));
-    let f9_5_2 = L::load(cpu, load(&a[1385]));
-    let f9_8_2 = L::load(cpu, load(&a[1388]));
-    let f9_6_2 = L::load(cpu, load(&a[1299]));
-    let ebar9_3 = L::load(cpu, load(&a[1379]));
+    a.write(617, adot9_8.store());
+    let p9_9 = L::load(cpu, a.read(236));
+    let f9_9_5_unscaled = L::load(cpu, a.read(1303));
+    let f9_5_2 = L::load(cpu, a.read(1385));
+    let f9_8_2 = L::load(cpu, a.read(1388));
+    let f9_6_2 = L::load(cpu, a.read(1299));
+    let ebar9_3 = L::load(cpu, a.read(1379));
     let adot9_9 = p9_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -3925,79 +3926,79 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar9_3.madd(f9_6_2, -(ebar9_1.madd(f9_8_2, ebar9_0 * f9_7_2))),
                     ),
             ));
-    store(&a[618], adot9_9.store());
-    let p9_10 = L::load(cpu, load(&a[237]));
+    a.write(618, adot9_9.store());
+    let p9_10 = L::load(cpu, a.read(237));
     let adot9_10 = p9_10
         * ((-ebar9_5).madd(f9_7_1, (-ebar9_3).madd(f9_8_2, ebar9_4 * f9_7_2)));
-    store(&a[619], adot9_10.store());
-    let w10_0 = L::load(cpu, load(&a[903]));
-    let v10_0 = L::load(cpu, load(&a[838]));
+    a.write(619, adot9_10.store());
+    let w10_0 = L::load(cpu, a.read(903));
+    let v10_0 = L::load(cpu, a.read(838));
     let ebar10_0 = w10_0 - v10_0;
-    let w10_1 = L::load(cpu, load(&a[902]));
-    let v10_1 = L::load(cpu, load(&a[901]));
+    let w10_1 = L::load(cpu, a.read(902));
+    let v10_1 = L::load(cpu, a.read(901));
     let ebar10_1 = w10_1 - v10_1;
-    let w10_2 = L::load(cpu, load(&a[904]));
-    let v10_2 = L::load(cpu, load(&a[839]));
+    let w10_2 = L::load(cpu, a.read(904));
+    let v10_2 = L::load(cpu, a.read(839));
     let ebar10_2 = w10_2 - v10_2;
-    let w10_3 = L::load(cpu, load(&a[1304]));
-    let v10_3 = L::load(cpu, load(&a[1315]));
+    let w10_3 = L::load(cpu, a.read(1304));
+    let v10_3 = L::load(cpu, a.read(1315));
     let ebar10_3 = w10_3 - v10_3;
-    let f10_1_1 = L::load(cpu, load(&a[953]));
+    let f10_1_1 = L::load(cpu, a.read(953));
     let adot10_1_t1 = ebar10_1 * f10_1_1;
-    let f10_2_2 = L::load(cpu, load(&a[1424]));
+    let f10_2_2 = L::load(cpu, a.read(1424));
     let adot10_1_t2 = ebar10_2 * f10_2_2;
-    let p10_1 = L::load(cpu, load(&a[238]));
-    let f10_1_0 = L::load(cpu, load(&a[954]));
+    let p10_1 = L::load(cpu, a.read(238));
+    let f10_1_0 = L::load(cpu, a.read(954));
     let adot10_1 = p10_1 * (ebar10_0.madd(f10_1_0, adot10_1_t1) - adot10_1_t2);
-    store(&a[620], adot10_1.store());
-    let f10_3_0 = L::load(cpu, load(&a[955]));
+    a.write(620, adot10_1.store());
+    let f10_3_0 = L::load(cpu, a.read(955));
     let adot10_2_t1 = ebar10_0 * f10_3_0;
-    let p10_2 = L::load(cpu, load(&a[239]));
-    let f10_2_1 = L::load(cpu, load(&a[956]));
+    let p10_2 = L::load(cpu, a.read(239));
+    let f10_2_1 = L::load(cpu, a.read(956));
     let adot10_2 = p10_2 * (adot10_1_t2 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
-    store(&a[621], adot10_2.store());
-    let p10_3 = L::load(cpu, load(&a[240]));
-    let f10_3_2 = L::load(cpu, load(&a[1425]));
+    a.write(621, adot10_2.store());
+    let p10_3 = L::load(cpu, a.read(240));
+    let f10_3_2 = L::load(cpu, a.read(1425));
     let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, adot10_2_t1 - adot10_1_t1));
-    store(&a[622], adot10_3.store());
-    let p10_4 = L::load(cpu, load(&a[241]));
-    let f10_4_2_unscaled = L::load(cpu, load(&a[1426]));
-    let f10_4_1 = L::load(cpu, load(&a[958]));
-    let f10_4_0 = L::load(cpu, load(&a[957]));
+    a.write(622, adot10_3.store());
+    let p10_4 = L::load(cpu, a.read(241));
+    let f10_4_2_unscaled = L::load(cpu, a.read(1426));
+    let f10_4_1 = L::load(cpu, a.read(958));
+    let f10_4_0 = L::load(cpu, a.read(957));
     let adot10_4 = p10_4
         * (L::c(cpu, 2.0)
             .madd(
                 ebar10_2 * f10_4_2_unscaled,
                 ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0),
             ));
-    store(&a[623], adot10_4.store());
-    let p10_5 = L::load(cpu, load(&a[242]));
-    let f10_5_2 = L::load(cpu, load(&a[1429]));
-    let f10_5_1_unscaled = L::load(cpu, load(&a[1427]));
-    let f10_5_0 = L::load(cpu, load(&a[1428]));
+    a.write(623, adot10_4.store());
+    let p10_5 = L::load(cpu, a.read(242));
+    let f10_5_2 = L::load(cpu, a.read(1429));
+    let f10_5_1_unscaled = L::load(cpu, a.read(1427));
+    let f10_5_0 = L::load(cpu, a.read(1428));
     let adot10_5 = p10_5
         * (ebar10_2
             .madd(
                 f10_5_2,
                 L::c(cpu, 2.0).madd(ebar10_1 * f10_5_1_unscaled, ebar10_0 * f10_5_0),
             ));
-    store(&a[624], adot10_5.store());
-    let p10_6 = L::load(cpu, load(&a[243]));
-    let f10_6_2 = L::load(cpu, load(&a[1432]));
-    let f10_6_1 = L::load(cpu, load(&a[1431]));
-    let f10_6_0_unscaled = L::load(cpu, load(&a[1430]));
+    a.write(624, adot10_5.store());
+    let p10_6 = L::load(cpu, a.read(243));
+    let f10_6_2 = L::load(cpu, a.read(1432));
+    let f10_6_1 = L::load(cpu, a.read(1431));
+    let f10_6_0_unscaled = L::load(cpu, a.read(1430));
     let adot10_6 = p10_6
         * (ebar10_2
             .madd(
                 f10_6_2,
                 ebar10_1.madd(f10_6_1, L::c(cpu, 2.0) * (ebar10_0 * f10_6_0_unscaled)),
             ));
-    store(&a[625], adot10_6.store());
-    let p10_7 = L::load(cpu, load(&a[244]));
-    let ebar10_5 = L::load(cpu, load(&a[1363]));
-    let f10_7_3_unscaled = L::load(cpu, load(&a[1433]));
-    let f10_7_2 = L::load(cpu, load(&a[1435]));
-    let f10_7_1 = L::load(cpu, load(&a[1434]));
+    a.write(625, adot10_6.store());
+    let p10_7 = L::load(cpu, a.read(244));
+    let ebar10_5 = L::load(cpu, a.read(1363));
+    let f10_7_3_unscaled = L::load(cpu, a.read(1433));
+    let f10_7_2 = L::load(cpu, a.read(1435));
+    let f10_7_1 = L::load(cpu, a.read(1434));
     let adot10_7 = p10_7
         * ((-ebar10_5)
             .madd(
@@ -4012,10 +4013,10 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[626], adot10_7.store());
-    let p10_8 = L::load(cpu, load(&a[245]));
-    let f10_8_4_unscaled = L::load(cpu, load(&a[1436]));
-    let f10_8_2 = L::load(cpu, load(&a[1437]));
+    a.write(626, adot10_7.store());
+    let p10_8 = L::load(cpu, a.read(245));
+    let f10_8_4_unscaled = L::load(cpu, a.read(1436));
+    let f10_8_2 = L::load(cpu, a.read(1437));
     let adot10_8 = p10_8
         * (ebar10_5
             .madd(
@@ -4027,9 +4028,9 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f10_6_1, (-ebar10_0).madd(f10_7_1, ebar10_2 * f10_8_2)),
                     ),
             ));
-    store(&a[627], adot10_8.store());
-    let p10_9 = L::load(cpu, load(&a[246]));
-    let f10_9_5_unscaled = L::load(cpu, load(&a[1438]));
+    a.write(627, adot10_8.store());
+    let p10_9 = L::load(cpu, a.read(246));
+    let f10_9_5_unscaled = L::load(cpu, a.read(1438));
     let adot10_9 = p10_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -4041,14 +4042,14 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f10_6_2, -(ebar10_1.madd(f10_8_2, ebar10_0 * f10_7_2))),
                     ),
             ));
-    store(&a[628], adot10_9.store());
-    let p10_10 = L::load(cpu, load(&a[247]));
+    a.write(628, adot10_9.store());
+    let p10_10 = L::load(cpu, a.read(247));
     let adot10_10 = p10_10
         * ((-ebar10_5).madd(f10_7_1, (-ebar10_3).madd(f10_8_2, ebar9_5 * f10_7_2)));
-    store(&a[629], adot10_10.store());
+    a.write(629, adot10_10.store());
 }
 /// Task 28 `f_11^1..8+F_11`: 99 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -4057,78 +4058,78 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w11_2 = L::load(cpu, load(&a[913]));
-    let f11_1_t2 = L::load(cpu, load(&a[915]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w11_2 = L::load(cpu, a.read(913));
+    let f11_1_t2 = L::load(cpu, a.read(915));
     let f11_1_t7 = w11_2 * f11_1_t2;
-    let w11_1_neg = L::load(cpu, load(&a[911]));
-    let f11_1_t1 = L::load(cpu, load(&a[914]));
+    let w11_1_neg = L::load(cpu, a.read(911));
+    let f11_1_t1 = L::load(cpu, a.read(914));
     let f11_1_t11 = w11_1_neg * f11_1_t1;
-    let w11_0 = L::load(cpu, load(&a[912]));
+    let w11_0 = L::load(cpu, a.read(912));
     let f11_1_t12 = w11_0 * f11_1_t2;
-    let f11_1_t9 = L::load(cpu, load(&a[917]));
-    let f11_1_t10 = L::load(cpu, load(&a[918]));
+    let f11_1_t9 = L::load(cpu, a.read(917));
+    let f11_1_t10 = L::load(cpu, a.read(918));
     let f11_1_1 = f11_1_t9 + f11_1_t10;
-    store(&a[1456], f11_1_1.store());
+    a.write(1456, f11_1_1.store());
     let f11_1_2 = f11_1_t11 - f11_1_t12;
-    store(&a[1457], f11_1_2.store());
-    let wd11_0 = L::load(cpu, load(&a[976]));
-    let f11_1_t8 = L::load(cpu, load(&a[979]));
+    a.write(1457, f11_1_2.store());
+    let wd11_0 = L::load(cpu, a.read(976));
+    let f11_1_t8 = L::load(cpu, a.read(979));
     let f11_1_0 = wd11_0 - (f11_1_t7 + f11_1_t8);
-    store(&a[1458], f11_1_0.store());
+    a.write(1458, f11_1_0.store());
     let f11_2_0 = f11_1_t8 - f11_1_t7;
-    store(&a[1459], f11_2_0.store());
-    let wd11_1_neg = L::load(cpu, load(&a[959]));
+    a.write(1459, f11_2_0.store());
+    let wd11_1_neg = L::load(cpu, a.read(959));
     let f11_2_1 = f11_1_t9 - f11_1_t10 - wd11_1_neg;
-    store(&a[1460], f11_2_1.store());
-    let wd11_2 = L::load(cpu, load(&a[977]));
+    a.write(1460, f11_2_1.store());
+    let wd11_2 = L::load(cpu, a.read(977));
     let f11_3_2 = wd11_2 + (f11_1_t11 + f11_1_t12);
-    store(&a[1461], f11_3_2.store());
-    let f11_4_t1 = L::load(cpu, load(&a[919]));
-    let f11_4_t2 = L::load(cpu, load(&a[920]));
+    a.write(1461, f11_3_2.store());
+    let f11_4_t1 = L::load(cpu, a.read(919));
+    let f11_4_t2 = L::load(cpu, a.read(920));
     let f11_4_2_unscaled = f11_4_t1 + f11_4_t2;
-    store(&a[1462], f11_4_2_unscaled.store());
-    let f11_1_t3 = L::load(cpu, load(&a[916]));
+    a.write(1462, f11_4_2_unscaled.store());
+    let f11_1_t3 = L::load(cpu, a.read(916));
     let f11_5_t1 = w11_2 * f11_1_t3;
     let f11_5_1_unscaled = f11_5_t1 - f11_4_t2;
-    store(&a[1463], f11_5_1_unscaled.store());
+    a.write(1463, f11_5_1_unscaled.store());
     let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t12, wd11_2);
-    store(&a[1464], f11_5_0.store());
+    a.write(1464, f11_5_0.store());
     let f11_5_2 = (-L::c(cpu, 2.0)).madd(f11_1_t7, wd11_0);
-    store(&a[1465], f11_5_2.store());
+    a.write(1465, f11_5_2.store());
     let f11_6_0_unscaled = f11_4_t1 + f11_5_t1;
-    store(&a[1466], f11_6_0_unscaled.store());
+    a.write(1466, f11_6_0_unscaled.store());
     let f11_6_1 = L::c(cpu, 2.0).madd(f11_1_t11, wd11_2);
-    store(&a[1467], f11_6_1.store());
+    a.write(1467, f11_6_1.store());
     let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t9, -wd11_1_neg);
-    store(&a[1468], f11_6_2.store());
+    a.write(1468, f11_6_2.store());
     let f11_7_3_unscaled = f11_4_t1 - f11_5_t1;
-    store(&a[1469], f11_7_3_unscaled.store());
-    let f11_1_t6 = L::load(cpu, load(&a[1322]));
-    let f11_1_t4 = L::load(cpu, load(&a[1320]));
-    let wd10_5 = L::load(cpu, load(&a[1409]));
+    a.write(1469, f11_7_3_unscaled.store());
+    let f11_1_t6 = L::load(cpu, a.read(1322));
+    let f11_1_t4 = L::load(cpu, a.read(1320));
+    let wd10_5 = L::load(cpu, a.read(1409));
     let f11_7_2 = (-L::c(cpu, 2.0))
         .madd(w11_0 * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t4)) - wd10_5;
-    store(&a[1470], f11_7_2.store());
+    a.write(1470, f11_7_2.store());
     let f11_8_4_unscaled = f11_4_t2 + f11_5_t1;
-    store(&a[1471], f11_8_4_unscaled.store());
-    let f11_1_t5 = L::load(cpu, load(&a[1321]));
-    let wd11_3 = L::load(cpu, load(&a[1410]));
+    a.write(1471, f11_8_4_unscaled.store());
+    let f11_1_t5 = L::load(cpu, a.read(1321));
+    let wd11_3 = L::load(cpu, a.read(1410));
     let f11_8_2 = L::c(cpu, 2.0)
         .madd(w11_1_neg * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t5)) - wd11_3;
-    store(&a[1472], f11_8_2.store());
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let a11_6 = L::load(cpu, load(&a[453]));
-    let a11_5 = L::load(cpu, load(&a[452]));
-    let a11_4 = L::load(cpu, load(&a[451]));
-    let a11_3 = L::load(cpu, load(&a[450]));
-    let a11_2 = L::load(cpu, load(&a[449]));
-    let a11_1 = L::load(cpu, load(&a[448]));
-    let a11_8 = L::load(cpu, load(&a[455]));
+    a.write(1472, f11_8_2.store());
+    let a11_7 = L::load(cpu, a.read(454));
+    let a11_6 = L::load(cpu, a.read(453));
+    let a11_5 = L::load(cpu, a.read(452));
+    let a11_4 = L::load(cpu, a.read(451));
+    let a11_3 = L::load(cpu, a.read(450));
+    let a11_2 = L::load(cpu, a.read(449));
+    let a11_1 = L::load(cpu, a.read(448));
+    let a11_8 = L::load(cpu, a.read(455));
     let n5047 = a11_8
         .madd(
             f11_8_2,
@@ -4150,10 +4151,10 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1473], n5047.store());
-    let f11_7_1 = L::load(cpu, load(&a[1412]));
-    let f11_7_5 = L::load(cpu, load(&a[960]));
-    let a11_9 = L::load(cpu, load(&a[456]));
+    a.write(1473, n5047.store());
+    let f11_7_1 = L::load(cpu, a.read(1412));
+    let f11_7_5 = L::load(cpu, a.read(960));
+    let a11_9 = L::load(cpu, a.read(456));
     let n5061 = (-a11_9)
         .madd(
             f11_7_2,
@@ -4172,8 +4173,8 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1474], n5061.store());
-    let f11_4_1 = L::load(cpu, load(&a[980]));
+    a.write(1474, n5061.store());
+    let f11_4_1 = L::load(cpu, a.read(980));
     let n5062 = (-a11_9)
         .madd(
             f11_8_2,
@@ -4192,8 +4193,8 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1475], n5062.store());
-    let a11_10 = L::load(cpu, load(&a[457]));
+    a.write(1475, n5062.store());
+    let a11_10 = L::load(cpu, a.read(457));
     let n5071 = (-a11_10)
         .madd(
             f11_8_2,
@@ -4203,7 +4204,7 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a11_8).madd(f11_6_1, L::c(cpu, 2.0) * (a11_7 * f11_7_3_unscaled)),
                 ),
         );
-    store(&a[1476], n5071.store());
+    a.write(1476, n5071.store());
     let n5072 = a11_10
         .madd(
             f11_7_2,
@@ -4213,10 +4214,10 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a11_8 * f11_8_4_unscaled, a11_7 * f11_5_0),
                 ),
         );
-    store(&a[1477], n5072.store());
+    a.write(1477, n5072.store());
 }
 /// Task 29 `wd_12+f_12^1,7..8+F_11..12+tau_11..12`: 99 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -4225,45 +4226,45 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd11_3 = L::load(cpu, load(&a[1410]));
-    let v10_5 = L::load(cpu, load(&a[1316]));
-    let qdr12 = L::load(cpu, load(&a[898]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd11_3 = L::load(cpu, a.read(1410));
+    let v10_5 = L::load(cpu, a.read(1316));
+    let qdr12 = L::load(cpu, a.read(898));
     let wd12_t3 = (-qdr12).madd(v10_5, wd11_3);
-    let wd10_5 = L::load(cpu, load(&a[1409]));
-    let v11_3 = L::load(cpu, load(&a[1318]));
+    let wd10_5 = L::load(cpu, a.read(1409));
+    let v11_3 = L::load(cpu, a.read(1318));
     let wd12_t4 = qdr12.madd(v11_3, wd10_5);
-    let X12_00 = L::load(cpu, load(&a[923]));
-    let X12_01 = L::load(cpu, load(&a[922]));
+    let X12_00 = L::load(cpu, a.read(923));
+    let X12_01 = L::load(cpu, a.read(922));
     let wd12_3 = (-X12_01).madd(wd12_t4, X12_00 * wd12_t3);
     let wd12_4_neg = X12_00.madd(wd12_t4, X12_01 * wd12_t3);
-    let n4743 = L::load(cpu, load(&a[1328]));
-    let wd11_5 = L::load(cpu, load(&a[1411]));
+    let n4743 = L::load(cpu, a.read(1328));
+    let wd11_5 = L::load(cpu, a.read(1411));
     let f12_7_1 = n4743 - wd11_5;
-    store(&a[1488], f12_7_1.store());
-    let w12_0 = L::load(cpu, load(&a[928]));
-    let f11_1_t6 = L::load(cpu, load(&a[1322]));
-    let n4618 = L::load(cpu, load(&a[1327]));
+    a.write(1488, f12_7_1.store());
+    let w12_0 = L::load(cpu, a.read(928));
+    let f11_1_t6 = L::load(cpu, a.read(1322));
+    let n4618 = L::load(cpu, a.read(1327));
     let f12_7_2 = (-L::c(cpu, 2.0)).madd(f11_1_t6 * w12_0, L::c(cpu, 2.0) * n4618)
         - wd12_4_neg;
-    store(&a[1489], f12_7_2.store());
-    let w12_1_neg = L::load(cpu, load(&a[929]));
-    let n4783 = L::load(cpu, load(&a[1329]));
+    a.write(1489, f12_7_2.store());
+    let w12_1_neg = L::load(cpu, a.read(929));
+    let n4783 = L::load(cpu, a.read(1329));
     let f12_8_2 = L::c(cpu, 2.0).madd(f11_1_t6 * w12_1_neg, n4783) - wd12_3;
-    store(&a[1490], f12_8_2.store());
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let f12_6_2 = L::load(cpu, load(&a[992]));
-    let a12_6 = L::load(cpu, load(&a[463]));
-    let f12_5_2 = L::load(cpu, load(&a[990]));
-    let a12_5 = L::load(cpu, load(&a[462]));
-    let f12_4_2_unscaled = L::load(cpu, load(&a[937]));
-    let a12_4 = L::load(cpu, load(&a[461]));
-    let n4898 = L::load(cpu, load(&a[994]));
-    let a12_8 = L::load(cpu, load(&a[465]));
+    a.write(1490, f12_8_2.store());
+    let a12_7 = L::load(cpu, a.read(464));
+    let f12_6_2 = L::load(cpu, a.read(992));
+    let a12_6 = L::load(cpu, a.read(463));
+    let f12_5_2 = L::load(cpu, a.read(990));
+    let a12_5 = L::load(cpu, a.read(462));
+    let f12_4_2_unscaled = L::load(cpu, a.read(937));
+    let a12_4 = L::load(cpu, a.read(461));
+    let n4898 = L::load(cpu, a.read(994));
+    let a12_8 = L::load(cpu, a.read(465));
     let F12_2 = a12_8
         .madd(
             f12_8_2,
@@ -4281,16 +4282,16 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1491], F12_2.store());
-    let n4914 = L::load(cpu, load(&a[1332]));
-    let f12_5_0 = L::load(cpu, load(&a[989]));
-    let f12_7_5 = L::load(cpu, load(&a[987]));
-    let a12_3 = L::load(cpu, load(&a[460]));
-    let a12_2 = L::load(cpu, load(&a[459]));
-    let f12_2_0 = L::load(cpu, load(&a[984]));
-    let f12_1_0 = L::load(cpu, load(&a[983]));
-    let a12_1 = L::load(cpu, load(&a[458]));
-    let a12_9 = L::load(cpu, load(&a[466]));
+    a.write(1491, F12_2.store());
+    let n4914 = L::load(cpu, a.read(1332));
+    let f12_5_0 = L::load(cpu, a.read(989));
+    let f12_7_5 = L::load(cpu, a.read(987));
+    let a12_3 = L::load(cpu, a.read(460));
+    let a12_2 = L::load(cpu, a.read(459));
+    let f12_2_0 = L::load(cpu, a.read(984));
+    let f12_1_0 = L::load(cpu, a.read(983));
+    let a12_1 = L::load(cpu, a.read(458));
+    let a12_9 = L::load(cpu, a.read(466));
     let F12_0 = (-a12_9)
         .madd(
             f12_7_2,
@@ -4309,10 +4310,10 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let f12_6_1 = L::load(cpu, load(&a[991]));
-    let n4908 = L::load(cpu, load(&a[1331]));
-    let f12_4_1 = L::load(cpu, load(&a[988]));
-    let n4897 = L::load(cpu, load(&a[993]));
+    let f12_6_1 = L::load(cpu, a.read(991));
+    let n4908 = L::load(cpu, a.read(1331));
+    let f12_4_1 = L::load(cpu, a.read(988));
+    let n4897 = L::load(cpu, a.read(993));
     let F12_1 = (-a12_9)
         .madd(
             f12_8_2,
@@ -4326,8 +4327,8 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let f12_7_3_unscaled = L::load(cpu, load(&a[940]));
-    let a12_10 = L::load(cpu, load(&a[467]));
+    let f12_7_3_unscaled = L::load(cpu, a.read(940));
+    let a12_10 = L::load(cpu, a.read(467));
     let F12_3 = (-a12_10)
         .madd(
             f12_8_2,
@@ -4337,7 +4338,7 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a12_8).madd(f12_6_1, L::c(cpu, 2.0) * (a12_7 * f12_7_3_unscaled)),
                 ),
         );
-    let f12_8_4_unscaled = L::load(cpu, load(&a[941]));
+    let f12_8_4_unscaled = L::load(cpu, a.read(941));
     let F12_4 = a12_10
         .madd(
             f12_7_2,
@@ -4347,35 +4348,35 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a12_8 * f12_8_4_unscaled, a12_7 * f12_5_0),
                 ),
         );
-    let n4951 = L::load(cpu, load(&a[1333]));
+    let n4951 = L::load(cpu, a.read(1333));
     let F12_5 = (-a12_10)
         .madd(f12_7_1, L::c(cpu, 2.0).madd(n4951, a12_8.madd(f12_4_1, a12_7 * f12_7_5)));
     let n4969 = (-X12_01).madd(F12_1, X12_00 * F12_0);
-    store(&a[1492], n4969.store());
+    a.write(1492, n4969.store());
     let n4972 = X12_00.madd(F12_1, X12_01 * F12_0);
-    store(&a[1493], n4972.store());
+    a.write(1493, n4972.store());
     let n4976 = (-X12_01).madd(F12_4, X12_00 * F12_3);
-    store(&a[1494], n4976.store());
+    a.write(1494, n4976.store());
     let n4979 = X12_00.madd(F12_4, X12_01 * F12_3);
-    store(&a[1495], n4979.store());
-    let s12 = L::load(cpu, load(&a[899]));
-    let kd12 = L::load(cpu, load(&a[259]));
+    a.write(1495, n4979.store());
+    let s12 = L::load(cpu, a.read(899));
+    let kd12 = L::load(cpu, a.read(259));
     let tau12 = (-kd12).madd(s12, F12_2);
-    store(&a[641], tau12.store());
-    let f11_7_1 = L::load(cpu, load(&a[1412]));
-    let a11_10 = L::load(cpu, load(&a[457]));
-    let n5059 = L::load(cpu, load(&a[942]));
-    let n5051 = L::load(cpu, load(&a[995]));
+    a.write(641, tau12.store());
+    let f11_7_1 = L::load(cpu, a.read(1412));
+    let a11_10 = L::load(cpu, a.read(457));
+    let n5059 = L::load(cpu, a.read(942));
+    let n5051 = L::load(cpu, a.read(995));
     let F11_5 = F12_5 + ((-a11_10).madd(f11_7_1, L::c(cpu, 2.0).madd(n5059, n5051)));
-    let X11_00 = L::load(cpu, load(&a[906]));
+    let X11_00 = L::load(cpu, a.read(906));
     let tau11_t2 = X11_00 * F11_5;
-    store(&a[1496], tau11_t2.store());
-    let X11_01 = L::load(cpu, load(&a[905]));
+    a.write(1496, tau11_t2.store());
+    let X11_01 = L::load(cpu, a.read(905));
     let tau11_t4 = X11_01 * F11_5;
-    store(&a[1497], tau11_t4.store());
+    a.write(1497, tau11_t4.store());
 }
 /// Task 30 `adot_11^1..10,12^1..10+…`: 177 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -4384,86 +4385,86 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X11_00 = L::load(cpu, load(&a[906]));
-    let w10_3 = L::load(cpu, load(&a[1304]));
-    let w11_2 = L::load(cpu, load(&a[913]));
-    let X11_01 = L::load(cpu, load(&a[905]));
-    let w9_5 = L::load(cpu, load(&a[1289]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X11_00 = L::load(cpu, a.read(906));
+    let w10_3 = L::load(cpu, a.read(1304));
+    let w11_2 = L::load(cpu, a.read(913));
+    let X11_01 = L::load(cpu, a.read(905));
+    let w9_5 = L::load(cpu, a.read(1289));
     let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, L::c(cpu, 0.1) * w11_2));
-    let w11_0 = L::load(cpu, load(&a[912]));
+    let w11_0 = L::load(cpu, a.read(912));
     let w11_5 = w9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(w11_0, w10_3 * X11_01)));
-    let v11_0 = L::load(cpu, load(&a[908]));
+    let v11_0 = L::load(cpu, a.read(908));
     let ebar11_0 = w11_0 - v11_0;
-    let v11_t1 = L::load(cpu, load(&a[907]));
-    let w11_1_neg = L::load(cpu, load(&a[911]));
+    let v11_t1 = L::load(cpu, a.read(907));
+    let w11_1_neg = L::load(cpu, a.read(911));
     let ebar11_1 = v11_t1 - w11_1_neg;
-    let v11_2 = L::load(cpu, load(&a[909]));
+    let v11_2 = L::load(cpu, a.read(909));
     let ebar11_2 = w11_2 - v11_2;
-    let v11_3 = L::load(cpu, load(&a[1318]));
+    let v11_3 = L::load(cpu, a.read(1318));
     let ebar11_3 = w11_3 - v11_3;
-    let v11_5 = L::load(cpu, load(&a[1319]));
+    let v11_5 = L::load(cpu, a.read(1319));
     let ebar11_5 = w11_5 - v11_5;
-    let f11_1_1 = L::load(cpu, load(&a[1456]));
+    let f11_1_1 = L::load(cpu, a.read(1456));
     let adot11_1_t1 = ebar11_1 * f11_1_1;
-    let f11_1_2 = L::load(cpu, load(&a[1457]));
+    let f11_1_2 = L::load(cpu, a.read(1457));
     let adot11_1_t2 = ebar11_2 * f11_1_2;
-    let p11_1 = L::load(cpu, load(&a[260]));
-    let f11_1_0 = L::load(cpu, load(&a[1458]));
+    let p11_1 = L::load(cpu, a.read(260));
+    let f11_1_0 = L::load(cpu, a.read(1458));
     let adot11_1 = p11_1 * (ebar11_0.madd(f11_1_0, adot11_1_t1) + adot11_1_t2);
-    store(&a[642], adot11_1.store());
-    let f11_2_0 = L::load(cpu, load(&a[1459]));
+    a.write(642, adot11_1.store());
+    let f11_2_0 = L::load(cpu, a.read(1459));
     let adot11_2_t1 = ebar11_0 * f11_2_0;
-    let p11_2 = L::load(cpu, load(&a[261]));
-    let f11_2_1 = L::load(cpu, load(&a[1460]));
+    let p11_2 = L::load(cpu, a.read(261));
+    let f11_2_1 = L::load(cpu, a.read(1460));
     let adot11_2 = p11_2 * (ebar11_1.madd(f11_2_1, adot11_2_t1) - adot11_1_t2);
-    store(&a[643], adot11_2.store());
-    let p11_3 = L::load(cpu, load(&a[262]));
-    let f11_3_2 = L::load(cpu, load(&a[1461]));
+    a.write(643, adot11_2.store());
+    let p11_3 = L::load(cpu, a.read(262));
+    let f11_3_2 = L::load(cpu, a.read(1461));
     let adot11_3 = p11_3 * (ebar11_2.madd(f11_3_2, -(adot11_1_t1 + adot11_2_t1)));
-    store(&a[644], adot11_3.store());
-    let p11_4 = L::load(cpu, load(&a[263]));
-    let f11_4_2_unscaled = L::load(cpu, load(&a[1462]));
-    let f11_7_5 = L::load(cpu, load(&a[960]));
-    let f11_4_1 = L::load(cpu, load(&a[980]));
+    a.write(644, adot11_3.store());
+    let p11_4 = L::load(cpu, a.read(263));
+    let f11_4_2_unscaled = L::load(cpu, a.read(1462));
+    let f11_7_5 = L::load(cpu, a.read(960));
+    let f11_4_1 = L::load(cpu, a.read(980));
     let adot11_4 = p11_4
         * (L::c(cpu, 2.0)
             .madd(
                 ebar11_2 * f11_4_2_unscaled,
                 (-ebar11_0).madd(f11_7_5, ebar11_1 * f11_4_1),
             ));
-    store(&a[645], adot11_4.store());
-    let p11_5 = L::load(cpu, load(&a[264]));
-    let f11_5_2 = L::load(cpu, load(&a[1465]));
-    let f11_5_1_unscaled = L::load(cpu, load(&a[1463]));
-    let f11_5_0 = L::load(cpu, load(&a[1464]));
+    a.write(645, adot11_4.store());
+    let p11_5 = L::load(cpu, a.read(264));
+    let f11_5_2 = L::load(cpu, a.read(1465));
+    let f11_5_1_unscaled = L::load(cpu, a.read(1463));
+    let f11_5_0 = L::load(cpu, a.read(1464));
     let adot11_5 = p11_5
         * (ebar11_2
             .madd(
                 f11_5_2,
                 L::c(cpu, 2.0).madd(ebar11_1 * f11_5_1_unscaled, ebar11_0 * f11_5_0),
             ));
-    store(&a[646], adot11_5.store());
-    let p11_6 = L::load(cpu, load(&a[265]));
-    let f11_6_2 = L::load(cpu, load(&a[1468]));
-    let f11_6_0_unscaled = L::load(cpu, load(&a[1466]));
-    let f11_6_1 = L::load(cpu, load(&a[1467]));
+    a.write(646, adot11_5.store());
+    let p11_6 = L::load(cpu, a.read(265));
+    let f11_6_2 = L::load(cpu, a.read(1468));
+    let f11_6_0_unscaled = L::load(cpu, a.read(1466));
+    let f11_6_1 = L::load(cpu, a.read(1467));
     let adot11_6 = p11_6
         * (ebar11_2
             .madd(
                 f11_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar11_0 * f11_6_0_unscaled, ebar11_1 * f11_6_1),
             ));
-    store(&a[647], adot11_6.store());
-    let p11_7 = L::load(cpu, load(&a[266]));
-    let ebar10_5 = L::load(cpu, load(&a[1363]));
-    let f11_7_3_unscaled = L::load(cpu, load(&a[1469]));
-    let f11_7_2 = L::load(cpu, load(&a[1470]));
-    let f11_7_1 = L::load(cpu, load(&a[1412]));
+    a.write(647, adot11_6.store());
+    let p11_7 = L::load(cpu, a.read(266));
+    let ebar10_5 = L::load(cpu, a.read(1363));
+    let f11_7_3_unscaled = L::load(cpu, a.read(1469));
+    let f11_7_2 = L::load(cpu, a.read(1470));
+    let f11_7_1 = L::load(cpu, a.read(1412));
     let adot11_7 = p11_7
         * (ebar11_5
             .madd(
@@ -4478,10 +4479,10 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[648], adot11_7.store());
-    let p11_8 = L::load(cpu, load(&a[267]));
-    let f11_8_4_unscaled = L::load(cpu, load(&a[1471]));
-    let f11_8_2 = L::load(cpu, load(&a[1472]));
+    a.write(648, adot11_7.store());
+    let p11_8 = L::load(cpu, a.read(267));
+    let f11_8_4_unscaled = L::load(cpu, a.read(1471));
+    let f11_8_2 = L::load(cpu, a.read(1472));
     let adot11_8 = p11_8
         * (ebar11_5
             .madd(
@@ -4493,9 +4494,9 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f11_6_1, (-ebar11_0).madd(f11_7_1, ebar11_2 * f11_8_2)),
                     ),
             ));
-    store(&a[649], adot11_8.store());
-    let p11_9 = L::load(cpu, load(&a[268]));
-    let f11_9_5_unscaled = L::load(cpu, load(&a[921]));
+    a.write(649, adot11_8.store());
+    let p11_9 = L::load(cpu, a.read(268));
+    let f11_9_5_unscaled = L::load(cpu, a.read(921));
     let adot11_9 = p11_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -4507,84 +4508,84 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f11_6_2, -(ebar11_1.madd(f11_8_2, ebar11_0 * f11_7_2))),
                     ),
             ));
-    store(&a[650], adot11_9.store());
-    let p11_10 = L::load(cpu, load(&a[269]));
+    a.write(650, adot11_9.store());
+    let p11_10 = L::load(cpu, a.read(269));
     let adot11_10 = -(p11_10
         * (ebar11_5.madd(f11_7_1, ebar10_5.madd(f11_7_2, ebar11_3 * f11_8_2))));
-    store(&a[651], adot11_10.store());
-    let X12_00 = L::load(cpu, load(&a[923]));
-    let X12_01 = L::load(cpu, load(&a[922]));
-    let w10_5 = L::load(cpu, load(&a[1362]));
+    a.write(651, adot11_10.store());
+    let X12_00 = L::load(cpu, a.read(923));
+    let X12_01 = L::load(cpu, a.read(922));
+    let w10_5 = L::load(cpu, a.read(1362));
     let w12_3 = (-w10_5).madd(X12_01, w11_3 * X12_00);
     let w12_4_neg = w10_5.madd(X12_00, w11_3 * X12_01);
-    let w12_0 = L::load(cpu, load(&a[928]));
-    let v12_0 = L::load(cpu, load(&a[925]));
+    let w12_0 = L::load(cpu, a.read(928));
+    let v12_0 = L::load(cpu, a.read(925));
     let ebar12_0 = w12_0 - v12_0;
-    let v12_t1 = L::load(cpu, load(&a[926]));
-    let w12_1_neg = L::load(cpu, load(&a[929]));
+    let v12_t1 = L::load(cpu, a.read(926));
+    let w12_1_neg = L::load(cpu, a.read(929));
     let ebar12_1 = v12_t1 - w12_1_neg;
-    let w12_2 = L::load(cpu, load(&a[927]));
-    let v12_2 = L::load(cpu, load(&a[924]));
+    let w12_2 = L::load(cpu, a.read(927));
+    let v12_2 = L::load(cpu, a.read(924));
     let ebar12_2 = w12_2 - v12_2;
-    let v12_3 = L::load(cpu, load(&a[1325]));
+    let v12_3 = L::load(cpu, a.read(1325));
     let ebar12_3 = w12_3 - v12_3;
-    let v12_t2 = L::load(cpu, load(&a[1326]));
+    let v12_t2 = L::load(cpu, a.read(1326));
     let ebar12_4 = v12_t2 - w12_4_neg;
-    let f12_1_1 = L::load(cpu, load(&a[981]));
+    let f12_1_1 = L::load(cpu, a.read(981));
     let adot12_1_t1 = ebar12_1 * f12_1_1;
-    let f12_1_2 = L::load(cpu, load(&a[982]));
+    let f12_1_2 = L::load(cpu, a.read(982));
     let adot12_1_t2 = ebar12_2 * f12_1_2;
-    let p12_1 = L::load(cpu, load(&a[270]));
-    let f12_1_0 = L::load(cpu, load(&a[983]));
+    let p12_1 = L::load(cpu, a.read(270));
+    let f12_1_0 = L::load(cpu, a.read(983));
     let adot12_1 = p12_1 * (ebar12_0.madd(f12_1_0, adot12_1_t1) + adot12_1_t2);
-    store(&a[652], adot12_1.store());
-    let f12_2_0 = L::load(cpu, load(&a[984]));
+    a.write(652, adot12_1.store());
+    let f12_2_0 = L::load(cpu, a.read(984));
     let adot12_2_t1 = ebar12_0 * f12_2_0;
-    let p12_2 = L::load(cpu, load(&a[271]));
-    let f12_2_1 = L::load(cpu, load(&a[985]));
+    let p12_2 = L::load(cpu, a.read(271));
+    let f12_2_1 = L::load(cpu, a.read(985));
     let adot12_2 = p12_2 * (ebar12_1.madd(f12_2_1, adot12_2_t1) - adot12_1_t2);
-    store(&a[653], adot12_2.store());
-    let p12_3 = L::load(cpu, load(&a[272]));
-    let f12_3_2 = L::load(cpu, load(&a[986]));
+    a.write(653, adot12_2.store());
+    let p12_3 = L::load(cpu, a.read(272));
+    let f12_3_2 = L::load(cpu, a.read(986));
     let adot12_3 = p12_3 * (ebar12_2.madd(f12_3_2, -(adot12_1_t1 + adot12_2_t1)));
-    store(&a[654], adot12_3.store());
-    let p12_4 = L::load(cpu, load(&a[273]));
-    let f12_4_2_unscaled = L::load(cpu, load(&a[937]));
-    let f12_7_5 = L::load(cpu, load(&a[987]));
-    let f12_4_1 = L::load(cpu, load(&a[988]));
+    a.write(654, adot12_3.store());
+    let p12_4 = L::load(cpu, a.read(273));
+    let f12_4_2_unscaled = L::load(cpu, a.read(937));
+    let f12_7_5 = L::load(cpu, a.read(987));
+    let f12_4_1 = L::load(cpu, a.read(988));
     let adot12_4 = p12_4
         * (L::c(cpu, 2.0)
             .madd(
                 ebar12_2 * f12_4_2_unscaled,
                 (-ebar12_0).madd(f12_7_5, ebar12_1 * f12_4_1),
             ));
-    store(&a[655], adot12_4.store());
-    let p12_5 = L::load(cpu, load(&a[274]));
-    let f12_5_2 = L::load(cpu, load(&a[990]));
-    let f12_5_1_unscaled = L::load(cpu, load(&a[938]));
-    let f12_5_0 = L::load(cpu, load(&a[989]));
+    a.write(655, adot12_4.store());
+    let p12_5 = L::load(cpu, a.read(274));
+    let f12_5_2 = L::load(cpu, a.read(990));
+    let f12_5_1_unscaled = L::load(cpu, a.read(938));
+    let f12_5_0 = L::load(cpu, a.read(989));
     let adot12_5 = p12_5
         * (ebar12_2
             .madd(
                 f12_5_2,
                 L::c(cpu, 2.0).madd(ebar12_1 * f12_5_1_unscaled, ebar12_0 * f12_5_0),
             ));
-    store(&a[656], adot12_5.store());
-    let p12_6 = L::load(cpu, load(&a[275]));
-    let f12_6_2 = L::load(cpu, load(&a[992]));
-    let f12_6_0_unscaled = L::load(cpu, load(&a[939]));
-    let f12_6_1 = L::load(cpu, load(&a[991]));
+    a.write(656, adot12_5.store());
+    let p12_6 = L::load(cpu, a.read(275));
+    let f12_6_2 = L::load(cpu, a.read(992));
+    let f12_6_0_unscaled = L::load(cpu, a.read(939));
+    let f12_6_1 = L::load(cpu, a.read(991));
     let adot12_6 = p12_6
         * (ebar12_2
             .madd(
                 f12_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar12_0 * f12_6_0_unscaled, ebar12_1 * f12_6_1),
             ));
-    store(&a[657], adot12_6.store());
-    let p12_7 = L::load(cpu, load(&a[276]));
-    let f12_7_3_unscaled = L::load(cpu, load(&a[940]));
-    let f12_7_2 = L::load(cpu, load(&a[1489]));
-    let f12_7_1 = L::load(cpu, load(&a[1488]));
+    a.write(657, adot12_6.store());
+    let p12_7 = L::load(cpu, a.read(276));
+    let f12_7_3_unscaled = L::load(cpu, a.read(940));
+    let f12_7_2 = L::load(cpu, a.read(1489));
+    let f12_7_1 = L::load(cpu, a.read(1488));
     let adot12_7 = p12_7
         * (ebar11_5
             .madd(
@@ -4599,10 +4600,10 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[658], adot12_7.store());
-    let p12_8 = L::load(cpu, load(&a[277]));
-    let f12_8_4_unscaled = L::load(cpu, load(&a[941]));
-    let f12_8_2 = L::load(cpu, load(&a[1490]));
+    a.write(658, adot12_7.store());
+    let p12_8 = L::load(cpu, a.read(277));
+    let f12_8_4_unscaled = L::load(cpu, a.read(941));
+    let f12_8_2 = L::load(cpu, a.read(1490));
     let adot12_8 = p12_8
         * (ebar11_5
             .madd(
@@ -4614,9 +4615,9 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f12_6_1, (-ebar12_0).madd(f12_7_1, ebar12_2 * f12_8_2)),
                     ),
             ));
-    store(&a[659], adot12_8.store());
-    let p12_9 = L::load(cpu, load(&a[278]));
-    let f12_9_5_unscaled = L::load(cpu, load(&a[1330]));
+    a.write(659, adot12_8.store());
+    let p12_9 = L::load(cpu, a.read(278));
+    let f12_9_5_unscaled = L::load(cpu, a.read(1330));
     let adot12_9 = p12_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -4628,14 +4629,14 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f12_6_2, -(ebar12_1.madd(f12_8_2, ebar12_0 * f12_7_2))),
                     ),
             ));
-    store(&a[660], adot12_9.store());
-    let p12_10 = L::load(cpu, load(&a[279]));
+    a.write(660, adot12_9.store());
+    let p12_10 = L::load(cpu, a.read(279));
     let adot12_10 = p12_10
         * ((-ebar11_5).madd(f12_7_1, (-ebar12_3).madd(f12_8_2, ebar12_4 * f12_7_2)));
-    store(&a[661], adot12_10.store());
+    a.write(661, adot12_10.store());
 }
 /// Task 31 `F_9..11+tau_9..11`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -4644,88 +4645,88 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4969 = L::load(cpu, load(&a[1492]));
-    let n5061 = L::load(cpu, load(&a[1474]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n4969 = L::load(cpu, a.read(1492));
+    let n5061 = L::load(cpu, a.read(1474));
     let F11_0 = n4969 + n5061;
-    let n4972 = L::load(cpu, load(&a[1493]));
-    let n5062 = L::load(cpu, load(&a[1475]));
+    let n4972 = L::load(cpu, a.read(1493));
+    let n5062 = L::load(cpu, a.read(1475));
     let F11_1 = n4972 + n5062;
-    let F12_2 = L::load(cpu, load(&a[1491]));
-    let n5047 = L::load(cpu, load(&a[1473]));
+    let F12_2 = L::load(cpu, a.read(1491));
+    let n5047 = L::load(cpu, a.read(1473));
     let F11_2 = F12_2 + n5047;
-    let n4976 = L::load(cpu, load(&a[1494]));
-    let n5071 = L::load(cpu, load(&a[1476]));
+    let n4976 = L::load(cpu, a.read(1494));
+    let n5071 = L::load(cpu, a.read(1476));
     let F11_3 = n4976 + n5071;
-    let n4979 = L::load(cpu, load(&a[1495]));
-    let n5072 = L::load(cpu, load(&a[1477]));
+    let n4979 = L::load(cpu, a.read(1495));
+    let n5072 = L::load(cpu, a.read(1477));
     let F11_4 = n4979 + n5072;
-    let X11_01 = L::load(cpu, load(&a[905]));
+    let X11_01 = L::load(cpu, a.read(905));
     let tau11_t1 = X11_01 * F11_3;
-    let X11_00 = L::load(cpu, load(&a[906]));
+    let X11_00 = L::load(cpu, a.read(906));
     let tau11_t3 = X11_00 * F11_3;
-    let s11 = L::load(cpu, load(&a[897]));
-    let kd11 = L::load(cpu, load(&a[258]));
+    let s11 = L::load(cpu, a.read(897));
+    let kd11 = L::load(cpu, a.read(258));
     let tau11 = -(kd11.madd(s11, F11_1));
-    store(&a[640], tau11.store());
-    let tau11_t2 = L::load(cpu, load(&a[1496]));
-    let n5191 = L::load(cpu, load(&a[1440]));
+    a.write(640, tau11.store());
+    let tau11_t2 = L::load(cpu, a.read(1496));
+    let n5191 = L::load(cpu, a.read(1440));
     let F10_0 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t2,
             (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
         ) + n5191;
-    let tau11_t4 = L::load(cpu, load(&a[1497]));
-    let n5192 = L::load(cpu, load(&a[1441]));
+    let tau11_t4 = L::load(cpu, a.read(1497));
+    let n5192 = L::load(cpu, a.read(1441));
     let F10_1 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t4,
             L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
         ) + n5192;
-    store(&a[1504], F10_1.store());
-    let n5175 = L::load(cpu, load(&a[1439]));
+    a.write(1504, F10_1.store());
+    let n5175 = L::load(cpu, a.read(1439));
     let F10_2 = n5175 - F11_1;
-    let n5202 = L::load(cpu, load(&a[1442]));
+    let n5202 = L::load(cpu, a.read(1442));
     let F10_3 = tau11_t3 - tau11_t4 + n5202;
-    let n5203 = L::load(cpu, load(&a[1443]));
+    let n5203 = L::load(cpu, a.read(1443));
     let F10_4 = tau11_t1 + tau11_t2 + n5203;
-    let n5204 = L::load(cpu, load(&a[1444]));
+    let n5204 = L::load(cpu, a.read(1444));
     let F10_5 = n5204 - F11_4;
-    let X10_01 = L::load(cpu, load(&a[836]));
+    let X10_01 = L::load(cpu, a.read(836));
     let tau10_t1 = X10_01 * F10_3;
-    store(&a[1505], tau10_t1.store());
-    let X10_00 = L::load(cpu, load(&a[837]));
+    a.write(1505, tau10_t1.store());
+    let X10_00 = L::load(cpu, a.read(837));
     let n5217 = (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0));
-    store(&a[1506], n5217.store());
+    a.write(1506, n5217.store());
     let tau10_t2 = X10_00 * F10_5;
-    store(&a[1507], tau10_t2.store());
+    a.write(1507, tau10_t2.store());
     let tau10_t3 = X10_00 * F10_3;
     let n5227 = L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0));
-    store(&a[1508], n5227.store());
+    a.write(1508, n5227.store());
     let tau10_t4 = X10_01 * F10_5;
-    store(&a[1509], tau10_t4.store());
+    a.write(1509, tau10_t4.store());
     let n5231 = tau10_t3 + tau10_t4;
-    store(&a[1510], n5231.store());
-    let s10 = L::load(cpu, load(&a[819]));
-    let kd10 = L::load(cpu, load(&a[227]));
+    a.write(1510, n5231.store());
+    let s10 = L::load(cpu, a.read(819));
+    let kd10 = L::load(cpu, a.read(227));
     let tau10 = (-kd10).madd(s10, F10_1);
-    store(&a[609], tau10.store());
-    let n5327 = L::load(cpu, load(&a[1366]));
+    a.write(609, tau10.store());
+    let n5327 = L::load(cpu, a.read(1366));
     let F9_5 = F10_4 + n5327;
-    store(&a[1511], F9_5.store());
-    let X9_00 = L::load(cpu, load(&a[830]));
+    a.write(1511, F9_5.store());
+    let X9_00 = L::load(cpu, a.read(830));
     let tau9_t2 = X9_00 * F9_5;
-    store(&a[1512], tau9_t2.store());
-    let X9_01 = L::load(cpu, load(&a[829]));
+    a.write(1512, tau9_t2.store());
+    let X9_01 = L::load(cpu, a.read(829));
     let tau9_t4 = X9_01 * F9_5;
-    store(&a[1513], tau9_t4.store());
+    a.write(1513, tau9_t4.store());
 }
 /// Task 32 `F_9+tau_9`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -4734,23 +4735,23 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n5231 = L::load(cpu, load(&a[1510]));
-    let n5325 = L::load(cpu, load(&a[1393]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n5231 = L::load(cpu, a.read(1510));
+    let n5325 = L::load(cpu, a.read(1393));
     let F9_3 = n5231 + n5325;
-    let X9_01 = L::load(cpu, load(&a[829]));
+    let X9_01 = L::load(cpu, a.read(829));
     let tau9_t1 = X9_01 * F9_3;
-    store(&a[1520], tau9_t1.store());
-    let X9_00 = L::load(cpu, load(&a[830]));
+    a.write(1520, tau9_t1.store());
+    let X9_00 = L::load(cpu, a.read(830));
     let tau9_t3 = X9_00 * F9_3;
-    store(&a[1521], tau9_t3.store());
+    a.write(1521, tau9_t3.store());
 }
 /// Task 33 `tau_7..10+F_7..9+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -4759,64 +4760,64 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd8 = L::load(cpu, load(&a[51]));
-    let qdr8 = L::load(cpu, load(&a[753]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd8 = L::load(cpu, a.read(51));
+    let qdr8 = L::load(cpu, a.read(753));
     let s8 = qd8 - qdr8;
-    let qd9 = L::load(cpu, load(&a[66]));
-    let qdr9 = L::load(cpu, load(&a[817]));
+    let qd9 = L::load(cpu, a.read(66));
+    let qdr9 = L::load(cpu, a.read(817));
     let s9 = qd9 - qdr9;
-    let tau10_t4 = L::load(cpu, load(&a[1509]));
-    let n5227 = L::load(cpu, load(&a[1508]));
-    let f9_8_2 = L::load(cpu, load(&a[1388]));
-    let a9_9 = L::load(cpu, load(&a[424]));
-    let n5290 = L::load(cpu, load(&a[1390]));
+    let tau10_t4 = L::load(cpu, a.read(1509));
+    let n5227 = L::load(cpu, a.read(1508));
+    let f9_8_2 = L::load(cpu, a.read(1388));
+    let a9_9 = L::load(cpu, a.read(424));
+    let n5290 = L::load(cpu, a.read(1390));
     let F9_1 = L::c(cpu, 0.4318).madd(tau10_t4, n5227) + ((-a9_9).madd(f9_8_2, n5290));
-    let F9_5 = L::load(cpu, load(&a[1511]));
+    let F9_5 = L::load(cpu, a.read(1511));
     let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    let kd9 = L::load(cpu, load(&a[226]));
+    let kd9 = L::load(cpu, a.read(226));
     let tau9 = (-kd9).madd(s9, tau9_t5);
-    store(&a[608], tau9.store());
-    let n5437 = L::load(cpu, load(&a[1346]));
+    a.write(608, tau9.store());
+    let n5437 = L::load(cpu, a.read(1346));
     let F8_2 = tau9_t5 + n5437;
-    let tau9_t4 = L::load(cpu, load(&a[1513]));
-    let tau9_t3 = L::load(cpu, load(&a[1521]));
-    let f8_8_2 = L::load(cpu, load(&a[1345]));
-    let a8_10 = L::load(cpu, load(&a[403]));
-    let n5455 = L::load(cpu, load(&a[1349]));
+    let tau9_t4 = L::load(cpu, a.read(1513));
+    let tau9_t3 = L::load(cpu, a.read(1521));
+    let f8_8_2 = L::load(cpu, a.read(1345));
+    let a8_10 = L::load(cpu, a.read(403));
+    let n5455 = L::load(cpu, a.read(1349));
     let F8_3 = tau9_t3 - tau9_t4 + ((-a8_10).madd(f8_8_2, n5455));
-    let tau9_t2 = L::load(cpu, load(&a[1512]));
-    let tau9_t1 = L::load(cpu, load(&a[1520]));
-    let f8_7_2 = L::load(cpu, load(&a[1344]));
-    let n5456 = L::load(cpu, load(&a[1350]));
+    let tau9_t2 = L::load(cpu, a.read(1512));
+    let tau9_t1 = L::load(cpu, a.read(1520));
+    let f8_7_2 = L::load(cpu, a.read(1344));
+    let n5456 = L::load(cpu, a.read(1350));
     let F8_4 = tau9_t1 + tau9_t2 + (a8_10.madd(f8_7_2, n5456));
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    let X8_01 = L::load(cpu, load(&a[822]));
-    let X8_00 = L::load(cpu, load(&a[823]));
+    let X8_01 = L::load(cpu, a.read(822));
+    let X8_00 = L::load(cpu, a.read(823));
     let n5495 = X8_00.madd(F8_4, X8_01 * F8_3);
-    store(&a[1536], n5495.store());
-    let kd8 = L::load(cpu, load(&a[195]));
+    a.write(1536, n5495.store());
+    let kd8 = L::load(cpu, a.read(195));
     let tau8 = (-kd8).madd(s8, tau8_t1);
-    store(&a[577], tau8.store());
-    let f7_8_2 = L::load(cpu, load(&a[1270]));
-    let a7_8 = L::load(cpu, load(&a[391]));
-    let f7_7_2 = L::load(cpu, load(&a[1267]));
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let f7_6_2 = L::load(cpu, load(&a[1263]));
-    let a7_6 = L::load(cpu, load(&a[389]));
-    let f7_5_2 = L::load(cpu, load(&a[1260]));
-    let a7_5 = L::load(cpu, load(&a[388]));
-    let f7_4_2_unscaled = L::load(cpu, load(&a[1256]));
-    let a7_4 = L::load(cpu, load(&a[387]));
-    let a7_2 = L::load(cpu, load(&a[385]));
-    let a7_1 = L::load(cpu, load(&a[384]));
-    let f7_2_2 = L::load(cpu, load(&a[1251]));
-    let f7_3_2 = L::load(cpu, load(&a[1254]));
-    let a7_3 = L::load(cpu, load(&a[386]));
+    a.write(577, tau8.store());
+    let f7_8_2 = L::load(cpu, a.read(1270));
+    let a7_8 = L::load(cpu, a.read(391));
+    let f7_7_2 = L::load(cpu, a.read(1267));
+    let a7_7 = L::load(cpu, a.read(390));
+    let f7_6_2 = L::load(cpu, a.read(1263));
+    let a7_6 = L::load(cpu, a.read(389));
+    let f7_5_2 = L::load(cpu, a.read(1260));
+    let a7_5 = L::load(cpu, a.read(388));
+    let f7_4_2_unscaled = L::load(cpu, a.read(1256));
+    let a7_4 = L::load(cpu, a.read(387));
+    let a7_2 = L::load(cpu, a.read(385));
+    let a7_1 = L::load(cpu, a.read(384));
+    let f7_2_2 = L::load(cpu, a.read(1251));
+    let f7_3_2 = L::load(cpu, a.read(1254));
+    let a7_3 = L::load(cpu, a.read(386));
     let F7_2 = tau8_t1
         + (a7_8
             .madd(
@@ -4839,11 +4840,11 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1537], F7_2.store());
-    let a7_10 = L::load(cpu, load(&a[393]));
-    let f7_7_3_unscaled = L::load(cpu, load(&a[1265]));
-    let f7_6_1 = L::load(cpu, load(&a[1262]));
-    let a7_9 = L::load(cpu, load(&a[392]));
+    a.write(1537, F7_2.store());
+    let a7_10 = L::load(cpu, a.read(393));
+    let f7_7_3_unscaled = L::load(cpu, a.read(1265));
+    let f7_6_1 = L::load(cpu, a.read(1262));
+    let a7_9 = L::load(cpu, a.read(392));
     let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3)
         + ((-a7_10)
             .madd(
@@ -4854,15 +4855,15 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)),
                     ),
             ));
-    let X7_01 = L::load(cpu, load(&a[771]));
+    let X7_01 = L::load(cpu, a.read(771));
     let tau7_t1 = X7_01 * F7_3;
-    store(&a[1538], tau7_t1.store());
-    let X7_00 = L::load(cpu, load(&a[772]));
+    a.write(1538, tau7_t1.store());
+    let X7_00 = L::load(cpu, a.read(772));
     let tau7_t3 = X7_00 * F7_3;
-    store(&a[1539], tau7_t3.store());
+    a.write(1539, tau7_t3.store());
 }
 /// Task 34 `tau_7..10+F_7..9`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -4871,26 +4872,26 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau10_t2 = L::load(cpu, load(&a[1507]));
-    let n5217 = L::load(cpu, load(&a[1506]));
-    let n5315 = L::load(cpu, load(&a[1392]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let tau10_t2 = L::load(cpu, a.read(1507));
+    let n5217 = L::load(cpu, a.read(1506));
+    let n5315 = L::load(cpu, a.read(1392));
     let F9_0 = L::c(cpu, 0.4318).madd(tau10_t2, n5217) + n5315;
-    let F10_1 = L::load(cpu, load(&a[1504]));
-    let n5301 = L::load(cpu, load(&a[1391]));
+    let F10_1 = L::load(cpu, a.read(1504));
+    let n5301 = L::load(cpu, a.read(1391));
     let F9_2 = F10_1 + n5301;
-    let tau10_t1 = L::load(cpu, load(&a[1505]));
-    let n5326 = L::load(cpu, load(&a[1394]));
+    let tau10_t1 = L::load(cpu, a.read(1505));
+    let n5326 = L::load(cpu, a.read(1394));
     let F9_4 = tau10_t1 - tau10_t2 + n5326;
-    let tau9_t2 = L::load(cpu, load(&a[1512]));
-    let X9_01 = L::load(cpu, load(&a[829]));
-    let tau9_t1 = L::load(cpu, load(&a[1520]));
-    let X9_00 = L::load(cpu, load(&a[830]));
-    let n5453 = L::load(cpu, load(&a[1347]));
+    let tau9_t2 = L::load(cpu, a.read(1512));
+    let X9_01 = L::load(cpu, a.read(829));
+    let tau9_t1 = L::load(cpu, a.read(1520));
+    let X9_00 = L::load(cpu, a.read(830));
+    let n5453 = L::load(cpu, a.read(1347));
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -4901,9 +4902,9 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
         ) + n5453;
-    let tau9_t4 = L::load(cpu, load(&a[1513]));
-    let tau9_t3 = L::load(cpu, load(&a[1521]));
-    let n5454 = L::load(cpu, load(&a[1348]));
+    let tau9_t4 = L::load(cpu, a.read(1513));
+    let tau9_t3 = L::load(cpu, a.read(1521));
+    let n5454 = L::load(cpu, a.read(1348));
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -4913,26 +4914,26 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
         ) + n5454;
-    let n5466 = L::load(cpu, load(&a[1351]));
+    let n5466 = L::load(cpu, a.read(1351));
     let F8_5 = n5466 - F9_4;
-    let X8_01 = L::load(cpu, load(&a[822]));
-    let X8_00 = L::load(cpu, load(&a[823]));
+    let X8_01 = L::load(cpu, a.read(822));
+    let X8_00 = L::load(cpu, a.read(823));
     let n5482 = X8_00.madd(F8_1, X8_01 * F8_0);
-    store(&a[1552], n5482.store());
+    a.write(1552, n5482.store());
     let n5483 = X8_00 * F8_5;
-    store(&a[1553], n5483.store());
-    let f7_7_2 = L::load(cpu, load(&a[1267]));
-    let a7_9 = L::load(cpu, load(&a[392]));
-    let f7_7_1 = L::load(cpu, load(&a[1266]));
-    let a7_8 = L::load(cpu, load(&a[391]));
-    let n5542 = L::load(cpu, load(&a[1274]));
+    a.write(1553, n5483.store());
+    let f7_7_2 = L::load(cpu, a.read(1267));
+    let a7_9 = L::load(cpu, a.read(392));
+    let f7_7_1 = L::load(cpu, a.read(1266));
+    let a7_8 = L::load(cpu, a.read(391));
+    let n5542 = L::load(cpu, a.read(1274));
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
         + ((-a7_9).madd(f7_7_2, (-a7_8).madd(f7_7_1, n5542)));
-    let a7_10 = L::load(cpu, load(&a[393]));
-    let f7_9_5_unscaled = L::load(cpu, load(&a[1272]));
-    let f7_4_0 = L::load(cpu, load(&a[1257]));
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let f7_4_1 = L::load(cpu, load(&a[1258]));
+    let a7_10 = L::load(cpu, a.read(393));
+    let f7_9_5_unscaled = L::load(cpu, a.read(1272));
+    let f7_4_0 = L::load(cpu, a.read(1257));
+    let a7_7 = L::load(cpu, a.read(390));
+    let f7_4_1 = L::load(cpu, a.read(1258));
     let F7_5 = F8_5
         + ((-a7_10)
             .madd(
@@ -4940,19 +4941,19 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 2.0))
                     .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, a7_8 * f7_4_1)),
             ));
-    let X7_00 = L::load(cpu, load(&a[772]));
+    let X7_00 = L::load(cpu, a.read(772));
     let n5599 = X7_00 * F7_0;
-    store(&a[1554], n5599.store());
+    a.write(1554, n5599.store());
     let tau7_t2 = X7_00 * F7_5;
-    store(&a[1555], tau7_t2.store());
-    let X7_01 = L::load(cpu, load(&a[771]));
+    a.write(1555, tau7_t2.store());
+    let X7_01 = L::load(cpu, a.read(771));
     let n5609 = X7_01 * F7_0;
-    store(&a[1556], n5609.store());
+    a.write(1556, n5609.store());
     let tau7_t4 = X7_01 * F7_5;
-    store(&a[1557], tau7_t4.store());
+    a.write(1557, tau7_t4.store());
 }
 /// Task 35 `adot_5^9+tau_5..7+F_5..6+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -4961,62 +4962,62 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[35]));
-    let qdr6 = L::load(cpu, load(&a[752]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd6 = L::load(cpu, a.read(35));
+    let qdr6 = L::load(cpu, a.read(752));
     let s6 = qd6 - qdr6;
-    let p5_9 = L::load(cpu, load(&a[172]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[1201]));
-    let ebar5_5 = L::load(cpu, load(&a[1013]));
-    let n1961 = L::load(cpu, load(&a[1202]));
+    let p5_9 = L::load(cpu, a.read(172));
+    let f5_9_5_unscaled = L::load(cpu, a.read(1201));
+    let ebar5_5 = L::load(cpu, a.read(1013));
+    let n1961 = L::load(cpu, a.read(1202));
     let adot5_9 = p5_9 * (L::c(cpu, 2.0).madd(ebar5_5 * f5_9_5_unscaled, n1961));
-    store(&a[554], adot5_9.store());
-    let tau7_t2 = L::load(cpu, load(&a[1555]));
-    let tau7_t1 = L::load(cpu, load(&a[1538]));
-    let F7_2 = L::load(cpu, load(&a[1537]));
-    let X7_01 = L::load(cpu, load(&a[771]));
-    let n5599 = L::load(cpu, load(&a[1554]));
-    let n5705 = L::load(cpu, load(&a[1234]));
+    a.write(554, adot5_9.store());
+    let tau7_t2 = L::load(cpu, a.read(1555));
+    let tau7_t1 = L::load(cpu, a.read(1538));
+    let F7_2 = L::load(cpu, a.read(1537));
+    let X7_01 = L::load(cpu, a.read(771));
+    let n5599 = L::load(cpu, a.read(1554));
+    let n5705 = L::load(cpu, a.read(1234));
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, n5599))) + n5705;
-    let tau7_t4 = L::load(cpu, load(&a[1557]));
-    let tau7_t3 = L::load(cpu, load(&a[1539]));
-    let X7_00 = L::load(cpu, load(&a[772]));
-    let n5609 = L::load(cpu, load(&a[1556]));
-    let n5706 = L::load(cpu, load(&a[1235]));
+    let tau7_t4 = L::load(cpu, a.read(1557));
+    let tau7_t3 = L::load(cpu, a.read(1539));
+    let X7_00 = L::load(cpu, a.read(772));
+    let n5609 = L::load(cpu, a.read(1556));
+    let n5706 = L::load(cpu, a.read(1235));
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, n5609))) + n5706;
-    let n5717 = L::load(cpu, load(&a[1237]));
+    let n5717 = L::load(cpu, a.read(1237));
     let F6_4 = tau7_t1 - tau7_t2 + n5717;
-    let X6_00 = L::load(cpu, load(&a[764]));
+    let X6_00 = L::load(cpu, a.read(764));
     let n5725 = X6_00 * F6_0;
-    store(&a[1568], n5725.store());
-    let X6_01 = L::load(cpu, load(&a[763]));
+    a.write(1568, n5725.store());
+    let X6_01 = L::load(cpu, a.read(763));
     let n5735 = X6_01 * F6_0;
-    store(&a[1569], n5735.store());
-    let kd6 = L::load(cpu, load(&a[163]));
+    a.write(1569, n5735.store());
+    let kd6 = L::load(cpu, a.read(163));
     let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[545], tau6.store());
-    let f5_8_2 = L::load(cpu, load(&a[1200]));
-    let a5_8 = L::load(cpu, load(&a[359]));
-    let n5805 = L::load(cpu, load(&a[1203]));
+    a.write(545, tau6.store());
+    let f5_8_2 = L::load(cpu, a.read(1200));
+    let a5_8 = L::load(cpu, a.read(359));
+    let n5805 = L::load(cpu, a.read(1203));
     let F5_2 = F6_1 + (a5_8.madd(f5_8_2, n5805));
-    store(&a[1570], F5_2.store());
-    let n5841 = L::load(cpu, load(&a[1208]));
+    a.write(1570, F5_2.store());
+    let n5841 = L::load(cpu, a.read(1208));
     let F5_5 = F6_4 + n5841;
-    let X5_00 = L::load(cpu, load(&a[699]));
+    let X5_00 = L::load(cpu, a.read(699));
     let tau5_t2 = X5_00 * F5_5;
-    store(&a[1571], tau5_t2.store());
-    let X5_01 = L::load(cpu, load(&a[698]));
+    a.write(1571, tau5_t2.store());
+    let X5_01 = L::load(cpu, a.read(698));
     let tau5_t4 = X5_01 * F5_5;
-    store(&a[1572], tau5_t4.store());
+    a.write(1572, tau5_t4.store());
 }
 /// Task 36 `tau_4..8+F_4..7+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -5025,67 +5026,67 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = L::load(cpu, load(&a[50]));
-    let qdr7 = L::load(cpu, load(&a[816]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd7 = L::load(cpu, a.read(50));
+    let qdr7 = L::load(cpu, a.read(816));
     let s7 = qd7 - qdr7;
-    let n5483 = L::load(cpu, load(&a[1553]));
-    let n5482 = L::load(cpu, load(&a[1552]));
-    let n5580 = L::load(cpu, load(&a[1275]));
+    let n5483 = L::load(cpu, a.read(1553));
+    let n5482 = L::load(cpu, a.read(1552));
+    let n5580 = L::load(cpu, a.read(1275));
     let F7_1 = (-L::c(cpu, 0.4318)).madd(n5483, n5482) + n5580;
-    let n5495 = L::load(cpu, load(&a[1536]));
-    let n5591 = L::load(cpu, load(&a[1276]));
+    let n5495 = L::load(cpu, a.read(1536));
+    let n5591 = L::load(cpu, a.read(1276));
     let F7_4 = n5495 + n5591;
-    let kd7 = L::load(cpu, load(&a[194]));
+    let kd7 = L::load(cpu, a.read(194));
     let tau7 = (-kd7).madd(s7, F7_1);
-    store(&a[576], tau7.store());
-    let f6_8_2 = L::load(cpu, load(&a[1232]));
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let n5679 = L::load(cpu, load(&a[1233]));
+    a.write(576, tau7.store());
+    let f6_8_2 = L::load(cpu, a.read(1232));
+    let a6_8 = L::load(cpu, a.read(369));
+    let n5679 = L::load(cpu, a.read(1233));
     let F6_2 = F7_1 + (a6_8.madd(f6_8_2, n5679));
-    store(&a[1584], F6_2.store());
-    let tau7_t4 = L::load(cpu, load(&a[1557]));
-    let tau7_t3 = L::load(cpu, load(&a[1539]));
-    let a6_10 = L::load(cpu, load(&a[371]));
-    let n5707 = L::load(cpu, load(&a[1236]));
+    a.write(1584, F6_2.store());
+    let tau7_t4 = L::load(cpu, a.read(1557));
+    let tau7_t3 = L::load(cpu, a.read(1539));
+    let a6_10 = L::load(cpu, a.read(371));
+    let n5707 = L::load(cpu, a.read(1236));
     let F6_3 = tau7_t3 + tau7_t4 + ((-a6_10).madd(f6_8_2, n5707));
-    let n5718 = L::load(cpu, load(&a[1238]));
+    let n5718 = L::load(cpu, a.read(1238));
     let F6_5 = F7_4 + n5718;
-    let X6_01 = L::load(cpu, load(&a[763]));
+    let X6_01 = L::load(cpu, a.read(763));
     let tau6_t1 = X6_01 * F6_3;
-    store(&a[1585], tau6_t1.store());
-    let X6_00 = L::load(cpu, load(&a[764]));
+    a.write(1585, tau6_t1.store());
+    let X6_00 = L::load(cpu, a.read(764));
     let tau6_t2 = X6_00 * F6_5;
-    store(&a[1586], tau6_t2.store());
+    a.write(1586, tau6_t2.store());
     let tau6_t3 = X6_00 * F6_3;
-    store(&a[1587], tau6_t3.store());
+    a.write(1587, tau6_t3.store());
     let tau6_t4 = X6_01 * F6_5;
-    store(&a[1588], tau6_t4.store());
-    let n5839 = L::load(cpu, load(&a[1206]));
+    a.write(1588, tau6_t4.store());
+    let n5839 = L::load(cpu, a.read(1206));
     let F5_3 = tau6_t3 + tau6_t4 + n5839;
-    let n5840 = L::load(cpu, load(&a[1207]));
+    let n5840 = L::load(cpu, a.read(1207));
     let F5_4 = tau6_t1 - tau6_t2 + n5840;
-    let X5_01 = L::load(cpu, load(&a[698]));
+    let X5_01 = L::load(cpu, a.read(698));
     let tau5_t1 = X5_01 * F5_3;
-    store(&a[1589], tau5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[699]));
+    a.write(1589, tau5_t1.store());
+    let X5_00 = L::load(cpu, a.read(699));
     let tau5_t3 = X5_00 * F5_3;
-    store(&a[1590], tau5_t3.store());
-    let n5972 = L::load(cpu, load(&a[1189]));
+    a.write(1590, tau5_t3.store());
+    let n5972 = L::load(cpu, a.read(1189));
     let F4_5 = n5972 - F5_4;
-    let X4_00 = L::load(cpu, load(&a[693]));
+    let X4_00 = L::load(cpu, a.read(693));
     let tau4_t2 = X4_00 * F4_5;
-    store(&a[1591], tau4_t2.store());
-    let X4_01 = L::load(cpu, load(&a[692]));
+    a.write(1591, tau4_t2.store());
+    let X4_01 = L::load(cpu, a.read(692));
     let tau4_t4 = X4_01 * F4_5;
-    store(&a[1592], tau4_t4.store());
+    a.write(1592, tau4_t4.store());
 }
 /// Task 37 `tau_1..6+F_1..5+…`: 115 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -5094,99 +5095,99 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[18]));
-    let qdr3 = L::load(cpu, load(&a[675]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd3 = L::load(cpu, a.read(18));
+    let qdr3 = L::load(cpu, a.read(675));
     let s3 = qd3 - qdr3;
-    let qd4 = L::load(cpu, load(&a[19]));
-    let qdr4 = L::load(cpu, load(&a[676]));
+    let qd4 = L::load(cpu, a.read(19));
+    let qdr4 = L::load(cpu, a.read(676));
     let s4 = qd4 - qdr4;
-    let qd5 = L::load(cpu, load(&a[34]));
-    let qdr5 = L::load(cpu, load(&a[677]));
+    let qd5 = L::load(cpu, a.read(34));
+    let qdr5 = L::load(cpu, a.read(677));
     let s5 = qd5 - qdr5;
-    let tau6_t2 = L::load(cpu, load(&a[1586]));
-    let tau6_t1 = L::load(cpu, load(&a[1585]));
-    let F6_2 = L::load(cpu, load(&a[1584]));
-    let X6_01 = L::load(cpu, load(&a[763]));
-    let n5725 = L::load(cpu, load(&a[1568]));
-    let n5829 = L::load(cpu, load(&a[1204]));
+    let tau6_t2 = L::load(cpu, a.read(1586));
+    let tau6_t1 = L::load(cpu, a.read(1585));
+    let F6_2 = L::load(cpu, a.read(1584));
+    let X6_01 = L::load(cpu, a.read(763));
+    let n5725 = L::load(cpu, a.read(1568));
+    let n5829 = L::load(cpu, a.read(1204));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, n5725))) + n5829;
-    let tau6_t4 = L::load(cpu, load(&a[1588]));
-    let tau6_t3 = L::load(cpu, load(&a[1587]));
-    let X6_00 = L::load(cpu, load(&a[764]));
-    let n5735 = L::load(cpu, load(&a[1569]));
-    let n5830 = L::load(cpu, load(&a[1205]));
+    let tau6_t4 = L::load(cpu, a.read(1588));
+    let tau6_t3 = L::load(cpu, a.read(1587));
+    let X6_00 = L::load(cpu, a.read(764));
+    let n5735 = L::load(cpu, a.read(1569));
+    let n5830 = L::load(cpu, a.read(1205));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, n5735))) + n5830;
-    let kd5 = L::load(cpu, load(&a[162]));
+    let kd5 = L::load(cpu, a.read(162));
     let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[544], tau5.store());
-    let tau5_t2 = L::load(cpu, load(&a[1571]));
-    let tau5_t1 = L::load(cpu, load(&a[1589]));
-    let F5_2 = L::load(cpu, load(&a[1570]));
-    let X5_01 = L::load(cpu, load(&a[698]));
-    let X5_00 = L::load(cpu, load(&a[699]));
-    let n5959 = L::load(cpu, load(&a[1185]));
+    a.write(544, tau5.store());
+    let tau5_t2 = L::load(cpu, a.read(1571));
+    let tau5_t1 = L::load(cpu, a.read(1589));
+    let F5_2 = L::load(cpu, a.read(1570));
+    let X5_01 = L::load(cpu, a.read(698));
+    let X5_00 = L::load(cpu, a.read(699));
+    let n5959 = L::load(cpu, a.read(1185));
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
         ) + n5959;
-    let tau5_t4 = L::load(cpu, load(&a[1572]));
-    let tau5_t3 = L::load(cpu, load(&a[1590]));
-    let n5960 = L::load(cpu, load(&a[1186]));
+    let tau5_t4 = L::load(cpu, a.read(1572));
+    let tau5_t3 = L::load(cpu, a.read(1590));
+    let n5960 = L::load(cpu, a.read(1186));
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
         + n5960;
-    let n5943 = L::load(cpu, load(&a[1184]));
+    let n5943 = L::load(cpu, a.read(1184));
     let F4_2 = n5943 - F5_1;
-    let n5970 = L::load(cpu, load(&a[1187]));
+    let n5970 = L::load(cpu, a.read(1187));
     let F4_3 = tau5_t3 - tau5_t4 + n5970;
-    let n5971 = L::load(cpu, load(&a[1188]));
+    let n5971 = L::load(cpu, a.read(1188));
     let F4_4 = tau5_t1 + tau5_t2 + n5971;
-    let X4_01 = L::load(cpu, load(&a[692]));
+    let X4_01 = L::load(cpu, a.read(692));
     let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, load(&a[693]));
+    let X4_00 = L::load(cpu, a.read(693));
     let tau4_t3 = X4_00 * F4_3;
-    let kd4 = L::load(cpu, load(&a[131]));
+    let kd4 = L::load(cpu, a.read(131));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[513], tau4.store());
-    let tau4_t2 = L::load(cpu, load(&a[1591]));
-    let n6083 = L::load(cpu, load(&a[1169]));
+    a.write(513, tau4.store());
+    let tau4_t2 = L::load(cpu, a.read(1591));
+    let n6083 = L::load(cpu, a.read(1169));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
         ) + n6083;
-    let tau4_t4 = L::load(cpu, load(&a[1592]));
-    let n6084 = L::load(cpu, load(&a[1170]));
+    let tau4_t4 = L::load(cpu, a.read(1592));
+    let n6084 = L::load(cpu, a.read(1170));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         ) + n6084;
-    let n6069 = L::load(cpu, load(&a[1168]));
+    let n6069 = L::load(cpu, a.read(1168));
     let F3_2 = F4_1 + n6069;
-    let n6093 = L::load(cpu, load(&a[1171]));
+    let n6093 = L::load(cpu, a.read(1171));
     let F3_3 = tau4_t3 + tau4_t4 + n6093;
-    let n6094 = L::load(cpu, load(&a[1152]));
+    let n6094 = L::load(cpu, a.read(1152));
     let F3_4 = tau4_t1 - tau4_t2 + n6094;
-    let n6095 = L::load(cpu, load(&a[1172]));
+    let n6095 = L::load(cpu, a.read(1172));
     let F3_5 = F4_4 + n6095;
-    let X3_01 = L::load(cpu, load(&a[684]));
+    let X3_01 = L::load(cpu, a.read(684));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[685]));
+    let X3_00 = L::load(cpu, a.read(685));
     let tau3_t2 = X3_00 * F3_5;
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let kd3 = L::load(cpu, load(&a[130]));
+    let kd3 = L::load(cpu, a.read(130));
     let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[512], tau3.store());
-    let n6222 = L::load(cpu, load(&a[738]));
+    a.write(512, tau3.store());
+    let n6222 = L::load(cpu, a.read(738));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -5197,7 +5198,7 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         ) + n6222;
-    let n6223 = L::load(cpu, load(&a[739]));
+    let n6223 = L::load(cpu, a.read(739));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -5207,29 +5208,29 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         ) + n6223;
-    let n6205 = L::load(cpu, load(&a[737]));
+    let n6205 = L::load(cpu, a.read(737));
     let F2_2 = tau3_t3 + n6205;
-    let n6234 = L::load(cpu, load(&a[740]));
+    let n6234 = L::load(cpu, a.read(740));
     let F2_4 = tau3_t1 + tau3_t2 + n6234;
-    let n6235 = L::load(cpu, load(&a[741]));
+    let n6235 = L::load(cpu, a.read(741));
     let F2_5 = n6235 - F3_4;
-    let s2 = L::load(cpu, load(&a[736]));
-    let kd2 = L::load(cpu, load(&a[99]));
+    let s2 = L::load(cpu, a.read(736));
+    let kd2 = L::load(cpu, a.read(99));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[481], tau2.store());
-    let X2_00 = L::load(cpu, load(&a[679]));
-    let X2_01 = L::load(cpu, load(&a[678]));
-    let qddr1 = L::load(cpu, load(&a[672]));
-    let a1_2 = L::load(cpu, load(&a[289]));
+    a.write(481, tau2.store());
+    let X2_00 = L::load(cpu, a.read(679));
+    let X2_01 = L::load(cpu, a.read(678));
+    let qddr1 = L::load(cpu, a.read(672));
+    let a1_2 = L::load(cpu, a.read(289));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, load(&a[673]));
-    let kd1 = L::load(cpu, load(&a[98]));
+    let s1 = L::load(cpu, a.read(673));
+    let kd1 = L::load(cpu, a.read(98));
     let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[480], tau1.store());
+    a.write(480, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 60 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -5383,171 +5384,168 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_1..5+X_2..5+v_2..4+w_2..5+…",
             cost: 117,
             preds: &[],
-            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_0(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "qddr_2..4+v_2..4+wd_2..5+w_3..5+…",
             cost: 81,
             preds: &[(0, 23)],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..9+adot_2^1..10+F_2+…",
             cost: 183,
             preds: &[(0, 5), (1, 7)],
-            run: |a, update| task_2(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_2(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "v_4..7+w_5..8+X_6..7+…",
             cost: 81,
             preds: &[(0, 13)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..7+wd_3..6+…",
             cost: 91,
             preds: &[(0, 15), (1, 13), (3, 13)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_6..9+X_8..10+v_8..10+…",
             cost: 91,
             preds: &[(3, 8)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_6..10+f_4^1..2,5,9^1,3+wd_5..10+…",
             cost: 91,
             preds: &[(0, 4), (1, 1), (3, 11), (4, 9), (5, 14)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_9..12+v_10..12+X_11..12+f_11^1,4,9,12^1,4..8+…",
             cost: 104,
             preds: &[(5, 12)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_9..11+f_10^1..2,4,11^4+F_10..11+…",
             cost: 41,
             preds: &[(5, 4), (6, 6), (7, 5)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_11..12+f_11^1,4,12^1..6+F_11..12+…",
             cost: 63,
             preds: &[(5, 1), (6, 1), (7, 18), (8, 3)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_3..8+v_5,7..8+f_5^1,6^1,5,7^1,4..5,8,8^1,4..9,9^1+…",
             cost: 91,
             preds: &[(0, 3), (1, 4), (3, 17), (4, 9), (5, 9)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1,4^1,3..9,5^1,4,7,6^1,4,7+…",
             cost: 72,
             preds: &[(0, 5), (1, 1), (3, 4), (4, 10), (5, 1), (6, 3), (10, 8)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1..9,4^7+adot_3^1..8,10,4^8+F_3..4+…",
             cost: 112,
             preds: &[(0, 6), (1, 7), (4, 7), (10, 1), (11, 4)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^1..3,5..7,9+F_3+…",
             cost: 98,
             preds: &[(1, 2), (4, 1), (10, 1), (12, 29)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..2,4..6,8+adot_4^1..10+F_4",
             cost: 159,
             preds: &[(0, 1), (1, 3), (4, 2), (6, 5), (10, 1), (11, 15), (12, 3)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1..9+adot_5^1..10+F_5+…",
             cost: 183,
             preds: &[(0, 1), (3, 7), (4, 4), (6, 2), (10, 2), (11, 5)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6..9+v_8..10",
             cost: 57,
             preds: &[(3, 5), (4, 3), (5, 11), (6, 8), (10, 4)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..9+adot_6^1..10+F_6",
             cost: 172,
             preds: &[(4, 1), (6, 2), (10, 9), (11, 10), (16, 2)],
-            run: |a, update| task_17(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_17(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[5],
         },
         TaskSpec {
             name: "f_7^1..9+adot_7^1..10+F_7+…",
             cost: 127,
             preds: &[(3, 5), (5, 1), (6, 3), (10, 11), (11, 2), (16, 3)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_7^1..3,5..9",
             cost: 38,
             preds: &[(10, 1), (11, 1), (18, 21)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_8..10+f_8^1,7,9^1..2,4..9,10^1+…",
             cost: 60,
             preds: &[(5, 9), (6, 3), (7, 2), (10, 7), (16, 4)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_8..10+v_10..12+f_11^1,7,12^1,7..9+…",
             cost: 60,
             preds: &[(5, 9), (6, 1), (7, 15), (8, 1), (16, 8)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_8^1..8+adot_8^1..10+F_8+…",
             cost: 183,
             preds: &[(3, 1), (5, 5), (6, 3), (10, 13), (16, 3), (20, 7), (21, 1)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_9^4,7,10^4+w_10+F_9+…",
             cost: 19,
             preds: &[(5, 2), (6, 1), (7, 2), (8, 2), (10, 1), (20, 5), (21, 2)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5563,21 +5561,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (21, 1),
                 (23, 2),
             ],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_10..11+f_11^7",
             cost: 27,
             preds: &[(5, 3), (7, 3), (8, 2), (9, 2), (16, 3), (21, 5)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_10^1,3..9+F_10",
             cost: 99,
             preds: &[(6, 1), (7, 3), (8, 12), (20, 2), (21, 3), (23, 2), (25, 2)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5595,21 +5593,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (24, 14),
                 (26, 15),
             ],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_11^1..8+F_11",
             cost: 99,
             preds: &[(7, 10), (8, 2), (9, 4), (21, 3), (25, 3)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_12+f_12^1,7..8+F_11..12+tau_11..12",
             cost: 99,
             preds: &[(7, 12), (9, 11), (21, 9), (25, 4)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5626,42 +5624,42 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (28, 17),
                 (29, 3),
             ],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_9..11+tau_9..11",
             cost: 52,
             preds: &[(5, 5), (7, 3), (23, 1), (26, 6), (28, 5), (29, 7)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_9+tau_9",
             cost: 3,
             preds: &[(5, 2), (24, 1), (31, 1)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_7..10+F_7..9+…",
             cost: 57,
             preds: &[(3, 3), (5, 3), (18, 9), (22, 5), (24, 2), (31, 5), (32, 2)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_7..10+F_7..9",
             cost: 57,
             preds: &[(3, 2), (5, 4), (18, 6), (22, 3), (24, 3), (31, 6), (32, 2)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^9+tau_5..7+F_5..6+…",
             cost: 31,
             preds: &[(0, 2), (3, 5), (10, 1), (15, 5), (17, 3), (33, 3), (34, 4)],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5678,7 +5676,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (33, 2),
                 (34, 3),
             ],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5695,7 +5693,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (35, 5),
                 (36, 9),
             ],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -5716,4 +5714,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

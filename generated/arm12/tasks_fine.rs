@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1952;
 /// Task 0 `qdr_2..3+s_2..3+wd_2..3+v_3+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,47 +20,47 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let q_d2 = L::load(cpu, load(&a[5]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let lambda2 = L::load(cpu, load(&a[97]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(7));
+    let q_d2 = L::load(cpu, a.read(5));
+    let q2 = L::load(cpu, a.read(1));
+    let lambda2 = L::load(cpu, a.read(97));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[672], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[3]));
+    a.write(672, qdr2.store());
+    let qd2 = L::load(cpu, a.read(3));
     let s2 = qd2 - qdr2;
-    store(&a[673], s2.store());
-    let qd_d3 = L::load(cpu, load(&a[22]));
-    let q_d3 = L::load(cpu, load(&a[20]));
-    let q3 = L::load(cpu, load(&a[16]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(673, s2.store());
+    let qd_d3 = L::load(cpu, a.read(22));
+    let q_d3 = L::load(cpu, a.read(20));
+    let q3 = L::load(cpu, a.read(16));
+    let lambda3 = L::load(cpu, a.read(128));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[674], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[18]));
+    a.write(674, qdr3.store());
+    let qd3 = L::load(cpu, a.read(18));
     let s3 = qd3 - qdr3;
-    store(&a[675], s3.store());
-    let qd1 = L::load(cpu, load(&a[2]));
+    a.write(675, s3.store());
+    let qd1 = L::load(cpu, a.read(2));
     let wd2_t1 = qd1 * qdr2;
-    store(&a[676], wd2_t1.store());
+    a.write(676, wd2_t1.store());
     let v3_t1 = qd2 + qd3;
-    store(&a[677], v3_t1.store());
+    a.write(677, v3_t1.store());
     let v3_1 = -v3_t1;
-    store(&a[678], v3_1.store());
+    a.write(678, v3_1.store());
     let n787 = L::c(cpu, 0.0203) * v3_t1;
-    store(&a[679], n787.store());
+    a.write(679, n787.store());
     let w3_1_neg = qdr2 + qdr3;
-    store(&a[680], w3_1_neg.store());
+    a.write(680, w3_1_neg.store());
     let n828 = qd2 * qdr3;
-    store(&a[681], n828.store());
+    a.write(681, n828.store());
     let ebar3_1 = v3_t1 - w3_1_neg;
-    store(&a[682], ebar3_1.store());
+    a.write(682, ebar3_1.store());
 }
 /// Task 1 `qdr_5+s_5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -68,23 +69,23 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[38]));
-    let q_d5 = L::load(cpu, load(&a[36]));
-    let q5 = L::load(cpu, load(&a[32]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(38));
+    let q_d5 = L::load(cpu, a.read(36));
+    let q5 = L::load(cpu, a.read(32));
+    let lambda5 = L::load(cpu, a.read(160));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[688], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[34]));
+    a.write(688, qdr5.store());
+    let qd5 = L::load(cpu, a.read(34));
     let s5 = qd5 - qdr5;
-    store(&a[689], s5.store());
+    a.write(689, s5.store());
 }
 /// Task 2 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -93,25 +94,25 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[1]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q2 = L::load(cpu, a.read(1));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[704], X2_01.store());
+    a.write(704, X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[705], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[2]));
+    a.write(705, X2_00.store());
+    let qd1 = L::load(cpu, a.read(2));
     let v2_0 = qd1 * X2_01;
-    store(&a[706], v2_0.store());
+    a.write(706, v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[707], v2_1.store());
+    a.write(707, v2_1.store());
 }
 /// Task 3 `X_3+v_3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -120,25 +121,25 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[16]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q3 = L::load(cpu, a.read(16));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[720], X3_01.store());
+    a.write(720, X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[721], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[3]));
+    a.write(721, X3_00.store());
+    let qd2 = L::load(cpu, a.read(3));
     let n776 = qd2 * X3_01;
-    store(&a[722], n776.store());
+    a.write(722, n776.store());
     let n790 = qd2 * X3_00;
-    store(&a[723], n790.store());
+    a.write(723, n790.store());
 }
 /// Task 4 `qdr_1,4+qddr_1..3+w_2..3+wd_2..4+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a, update) };
@@ -147,88 +148,88 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[6]));
-    let q_d1 = L::load(cpu, load(&a[4]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
+    let qd_d1 = L::load(cpu, a.read(6));
+    let q_d1 = L::load(cpu, a.read(4));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[8]));
-    let qd1 = L::load(cpu, load(&a[2]));
+    let qdd_d1 = L::load(cpu, a.read(8));
+    let qd1 = L::load(cpu, a.read(2));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[736], qddr1.store());
+    a.write(736, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[737], s1.store());
-    let qdd_d2 = L::load(cpu, load(&a[9]));
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let qd2 = L::load(cpu, load(&a[3]));
-    let lambda2 = L::load(cpu, load(&a[97]));
+    a.write(737, s1.store());
+    let qdd_d2 = L::load(cpu, a.read(9));
+    let qd_d2 = L::load(cpu, a.read(7));
+    let qd2 = L::load(cpu, a.read(3));
+    let lambda2 = L::load(cpu, a.read(97));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[738], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[24]));
-    let qd_d3 = L::load(cpu, load(&a[22]));
-    let qd3 = L::load(cpu, load(&a[18]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(738, qddr2.store());
+    let qdd_d3 = L::load(cpu, a.read(24));
+    let qd_d3 = L::load(cpu, a.read(22));
+    let qd3 = L::load(cpu, a.read(18));
+    let lambda3 = L::load(cpu, a.read(128));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qd_d4 = L::load(cpu, load(&a[23]));
-    let q_d4 = L::load(cpu, load(&a[21]));
-    let q4 = L::load(cpu, load(&a[17]));
-    let lambda4 = L::load(cpu, load(&a[129]));
+    let qd_d4 = L::load(cpu, a.read(23));
+    let q_d4 = L::load(cpu, a.read(21));
+    let q4 = L::load(cpu, a.read(17));
+    let lambda4 = L::load(cpu, a.read(129));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[739], qdr4.store());
-    let p1_2 = L::load(cpu, load(&a[101]));
+    a.write(739, qdr4.store());
+    let p1_2 = L::load(cpu, a.read(101));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[483], adot1_2.store());
-    let X2_01 = L::load(cpu, load(&a[704]));
+    a.write(483, adot1_2.store());
+    let X2_01 = L::load(cpu, a.read(704));
     let w2_0 = qdr1 * X2_01;
-    store(&a[740], w2_0.store());
-    let X2_00 = L::load(cpu, load(&a[705]));
+    a.write(740, w2_0.store());
+    let X2_00 = L::load(cpu, a.read(705));
     let w2_1 = qdr1 * X2_00;
-    store(&a[741], w2_1.store());
-    let wd2_t1 = L::load(cpu, load(&a[676]));
+    a.write(741, w2_1.store());
+    let wd2_t1 = L::load(cpu, a.read(676));
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[742], wd2_0.store());
+    a.write(742, wd2_0.store());
     let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
-    store(&a[743], wd2_1.store());
+    a.write(743, wd2_1.store());
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[744], wd2_3.store());
+    a.write(744, wd2_3.store());
     let n474 = L::c(cpu, 0.4318) * qddr2;
-    store(&a[745], n474.store());
-    let X3_00 = L::load(cpu, load(&a[721]));
-    let X3_01 = L::load(cpu, load(&a[720]));
+    a.write(745, n474.store());
+    let X3_00 = L::load(cpu, a.read(721));
+    let X3_01 = L::load(cpu, a.read(720));
     let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
-    store(&a[746], w3_0.store());
+    a.write(746, w3_0.store());
     let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
-    store(&a[747], w3_2.store());
+    a.write(747, w3_2.store());
     let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
-    store(&a[748], w3_4.store());
+    a.write(748, w3_4.store());
     let wd3_1_neg = qddr2 + qddr3;
-    store(&a[749], wd3_1_neg.store());
-    let v2_1 = L::load(cpu, load(&a[707]));
-    let qdr3 = L::load(cpu, load(&a[674]));
+    a.write(749, wd3_1_neg.store());
+    let v2_1 = L::load(cpu, a.read(707));
+    let qdr3 = L::load(cpu, a.read(674));
     let wd3_t1 = qdr3.madd(v2_1, wd2_0);
-    let v2_0 = L::load(cpu, load(&a[706]));
+    let v2_0 = L::load(cpu, a.read(706));
     let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
-    let n828 = L::load(cpu, load(&a[681]));
+    let n828 = L::load(cpu, a.read(681));
     let wd3_t3 = L::c(cpu, 0.4318).madd(n828, wd2_3);
-    store(&a[750], wd3_t3.store());
+    a.write(750, wd3_t3.store());
     let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
-    store(&a[751], wd3_0.store());
+    a.write(751, wd3_0.store());
     let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
-    store(&a[752], wd3_2.store());
+    a.write(752, wd3_2.store());
     let n844 = L::c(cpu, 0.15005) * wd3_2;
-    store(&a[753], n844.store());
-    let v3_t1 = L::load(cpu, load(&a[677]));
+    a.write(753, n844.store());
+    let v3_t1 = L::load(cpu, a.read(677));
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    store(&a[754], wd4_t1.store());
+    a.write(754, wd4_t1.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -239,7 +240,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 5 `v_3..6+X_4..5`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -248,54 +249,54 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_00 = L::load(cpu, load(&a[721]));
-    let v2_0 = L::load(cpu, load(&a[706]));
-    let X3_01 = L::load(cpu, load(&a[720]));
-    let v2_1 = L::load(cpu, load(&a[707]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X3_00 = L::load(cpu, a.read(721));
+    let v2_0 = L::load(cpu, a.read(706));
+    let X3_01 = L::load(cpu, a.read(720));
+    let v2_1 = L::load(cpu, a.read(707));
     let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
-    store(&a[768], v3_0.store());
+    a.write(768, v3_0.store());
     let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
-    store(&a[769], v3_2.store());
-    let q4 = L::load(cpu, load(&a[17]));
+    a.write(769, v3_2.store());
+    let q4 = L::load(cpu, a.read(17));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[770], X4_01.store());
+    a.write(770, X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[771], X4_00.store());
-    let qd4 = L::load(cpu, load(&a[19]));
+    a.write(771, X4_00.store());
+    let qd4 = L::load(cpu, a.read(19));
     let v4_1 = qd4 + v3_2;
-    store(&a[772], v4_1.store());
-    let v3_t1 = L::load(cpu, load(&a[677]));
+    a.write(772, v4_1.store());
+    let v3_t1 = L::load(cpu, a.read(677));
     let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
-    store(&a[773], v4_0.store());
+    a.write(773, v4_0.store());
     let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
-    store(&a[774], v4_2.store());
-    let q5 = L::load(cpu, load(&a[32]));
+    a.write(774, v4_2.store());
+    let q5 = L::load(cpu, a.read(32));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[775], X5_01.store());
+    a.write(775, X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[776], X5_00.store());
-    let qd5 = L::load(cpu, load(&a[34]));
+    a.write(776, X5_00.store());
+    let qd5 = L::load(cpu, a.read(34));
     let v5_t1 = qd5 + v4_2;
-    store(&a[777], v5_t1.store());
+    a.write(777, v5_t1.store());
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[778], v5_0.store());
+    a.write(778, v5_0.store());
     let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[779], v5_2.store());
+    a.write(779, v5_2.store());
     let n1605 = L::c(cpu, 0.1) * v5_2;
-    store(&a[780], n1605.store());
-    let qd6 = L::load(cpu, load(&a[35]));
+    a.write(780, n1605.store());
+    let qd6 = L::load(cpu, a.read(35));
     let v6_1 = qd6 + v5_2;
-    store(&a[781], v6_1.store());
+    a.write(781, v6_1.store());
 }
 /// Task 6 `f_2^1,4,3^1,5^1+v_3..5+wd_3..5+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -304,96 +305,96 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[25]));
-    let qd_d4 = L::load(cpu, load(&a[23]));
-    let qd4 = L::load(cpu, load(&a[19]));
-    let lambda4 = L::load(cpu, load(&a[129]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d4 = L::load(cpu, a.read(25));
+    let qd_d4 = L::load(cpu, a.read(23));
+    let qd4 = L::load(cpu, a.read(19));
+    let lambda4 = L::load(cpu, a.read(129));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let w2_0 = L::load(cpu, load(&a[740]));
-    let v2_0 = L::load(cpu, load(&a[706]));
+    let w2_0 = L::load(cpu, a.read(740));
+    let v2_0 = L::load(cpu, a.read(706));
     let ebar2_0 = w2_0 - v2_0;
-    store(&a[784], ebar2_0.store());
+    a.write(784, ebar2_0.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let qd2 = L::load(cpu, load(&a[3]));
+    let qd2 = L::load(cpu, a.read(3));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    store(&a[785], f2_1_t3.store());
-    let w2_1 = L::load(cpu, load(&a[741]));
+    a.write(785, f2_1_t3.store());
+    let w2_1 = L::load(cpu, a.read(741));
     let f2_1_t7 = w2_1 * f2_1_t3;
-    store(&a[786], f2_1_t7.store());
-    let qdr2 = L::load(cpu, load(&a[672]));
+    a.write(786, f2_1_t7.store());
+    let qdr2 = L::load(cpu, a.read(672));
     let f2_1_t8 = qdr2 * f2_1_t1;
-    store(&a[787], f2_1_t8.store());
+    a.write(787, f2_1_t8.store());
     let f2_1_t10 = w2_1 * f2_1_t1;
-    store(&a[788], f2_1_t10.store());
+    a.write(788, f2_1_t10.store());
     let f2_1_t13 = qdr2 * f2_1_t3;
-    store(&a[789], f2_1_t13.store());
+    a.write(789, f2_1_t13.store());
     let f2_4_t1 = w2_0 * f2_1_t1;
-    store(&a[790], f2_4_t1.store());
-    let wd2_0 = L::load(cpu, load(&a[742]));
+    a.write(790, f2_4_t1.store());
+    let wd2_0 = L::load(cpu, a.read(742));
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[791], f2_4_1.store());
-    let v3_2 = L::load(cpu, load(&a[769]));
-    let n776 = L::load(cpu, load(&a[722]));
+    a.write(791, f2_4_1.store());
+    let v3_2 = L::load(cpu, a.read(769));
+    let n776 = L::load(cpu, a.read(722));
     let v3_3 = L::c(cpu, 0.4318).madd(n776, L::c(cpu, 0.15005) * v3_2);
-    store(&a[792], v3_3.store());
-    let v2_1 = L::load(cpu, load(&a[707]));
+    a.write(792, v3_3.store());
+    let v2_1 = L::load(cpu, a.read(707));
     let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
-    store(&a[793], v3_4.store());
-    let n844 = L::load(cpu, load(&a[753]));
-    let wd3_t3 = L::load(cpu, load(&a[750]));
-    let X3_00 = L::load(cpu, load(&a[721]));
+    a.write(793, v3_4.store());
+    let n844 = L::load(cpu, a.read(753));
+    let wd3_t3 = L::load(cpu, a.read(750));
+    let X3_00 = L::load(cpu, a.read(721));
     let n846 = X3_00.madd(wd3_t3, n844);
-    store(&a[794], n846.store());
-    let w3_4 = L::load(cpu, load(&a[748]));
+    a.write(794, n846.store());
+    let w3_4 = L::load(cpu, a.read(748));
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[795], ebar3_4.store());
-    let v3_0 = L::load(cpu, load(&a[768]));
+    a.write(795, ebar3_4.store());
+    let v3_0 = L::load(cpu, a.read(768));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[796], f3_1_t1.store());
+    a.write(796, f3_1_t1.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[797], f3_1_t5.store());
-    let w3_2 = L::load(cpu, load(&a[747]));
+    a.write(797, f3_1_t5.store());
+    let w3_2 = L::load(cpu, a.read(747));
     let f3_1_t9 = w3_2 * f3_1_t1;
-    store(&a[798], f3_1_t9.store());
-    let v4_2 = L::load(cpu, load(&a[774]));
-    let X4_00 = L::load(cpu, load(&a[771]));
-    let X4_01 = L::load(cpu, load(&a[770]));
+    a.write(798, f3_1_t9.store());
+    let v4_2 = L::load(cpu, a.read(774));
+    let X4_00 = L::load(cpu, a.read(771));
+    let X4_01 = L::load(cpu, a.read(770));
     let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
-    store(&a[799], v4_3.store());
-    let v4_0 = L::load(cpu, load(&a[773]));
+    a.write(799, v4_3.store());
+    let v4_0 = L::load(cpu, a.read(773));
     let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
-    store(&a[800], v4_5.store());
-    let wd3_2 = L::load(cpu, load(&a[752]));
+    a.write(800, v4_5.store());
+    let wd3_2 = L::load(cpu, a.read(752));
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[801], wd4_1.store());
-    let wd3_1_neg = L::load(cpu, load(&a[749]));
-    let qdr4 = L::load(cpu, load(&a[739]));
+    a.write(801, wd4_1.store());
+    let wd3_1_neg = L::load(cpu, a.read(749));
+    let qdr4 = L::load(cpu, a.read(739));
     let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
-    let wd4_t1 = L::load(cpu, load(&a[754]));
+    let wd4_t1 = L::load(cpu, a.read(754));
     let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[802], wd4_0.store());
+    a.write(802, wd4_0.store());
     let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    store(&a[803], wd4_2.store());
+    a.write(803, wd4_2.store());
     let v5_4 = -v4_5;
-    let v4_1 = L::load(cpu, load(&a[772]));
-    let qdr5 = L::load(cpu, load(&a[688]));
+    let v4_1 = L::load(cpu, a.read(772));
+    let qdr5 = L::load(cpu, a.read(688));
     let wd5_t1 = qdr5.madd(v4_1, wd4_0);
-    store(&a[804], wd5_t1.store());
+    a.write(804, wd5_t1.store());
     let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
-    store(&a[805], wd5_t2.store());
+    a.write(805, wd5_t2.store());
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[806], f5_1_t5.store());
-    let a2_8 = L::load(cpu, load(&a[305]));
+    a.write(806, f5_1_t5.store());
+    let a2_8 = L::load(cpu, a.read(305));
     let n6203 = a2_8 * f2_4_1;
-    store(&a[807], n6203.store());
+    a.write(807, n6203.store());
 }
 /// Task 7 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -402,20 +403,20 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[33]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q6 = L::load(cpu, a.read(33));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[816], X6_01.store());
+    a.write(816, X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[817], X6_00.store());
+    a.write(817, X6_00.store());
 }
 /// Task 8 `X_7`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -424,20 +425,20 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = L::load(cpu, load(&a[48]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q7 = L::load(cpu, a.read(48));
     let sincos_q7 = q7.sin_cos();
     let X7_01 = sincos_q7.0;
-    store(&a[832], X7_01.store());
+    a.write(832, X7_01.store());
     let X7_00 = sincos_q7.1;
-    store(&a[833], X7_00.store());
+    a.write(833, X7_00.store());
 }
 /// Task 9 `w_3..7+f_3^1,5,4^1+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -446,98 +447,98 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = L::load(cpu, load(&a[19]));
-    let qdr4 = L::load(cpu, load(&a[739]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd4 = L::load(cpu, a.read(19));
+    let qdr4 = L::load(cpu, a.read(739));
     let s4 = qd4 - qdr4;
-    store(&a[848], s4.store());
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let q_d6 = L::load(cpu, load(&a[37]));
-    let q6 = L::load(cpu, load(&a[33]));
-    let lambda6 = L::load(cpu, load(&a[161]));
+    a.write(848, s4.store());
+    let qd_d6 = L::load(cpu, a.read(39));
+    let q_d6 = L::load(cpu, a.read(37));
+    let q6 = L::load(cpu, a.read(33));
+    let lambda6 = L::load(cpu, a.read(161));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[849], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[35]));
+    a.write(849, qdr6.store());
+    let qd6 = L::load(cpu, a.read(35));
     let s6 = qd6 - qdr6;
-    store(&a[850], s6.store());
-    let v3_0 = L::load(cpu, load(&a[768]));
-    let n787 = L::load(cpu, load(&a[679]));
-    let n790 = L::load(cpu, load(&a[723]));
+    a.write(850, s6.store());
+    let v3_0 = L::load(cpu, a.read(768));
+    let n787 = L::load(cpu, a.read(679));
+    let n790 = L::load(cpu, a.read(723));
     let v3_5 = L::c(cpu, 0.4318).madd(n790, (-L::c(cpu, 0.15005)).madd(v3_0, n787));
-    store(&a[851], v3_5.store());
-    let w3_0 = L::load(cpu, load(&a[746]));
-    let w3_1_neg = L::load(cpu, load(&a[680]));
-    let X3_00 = L::load(cpu, load(&a[721]));
-    let qdr2 = L::load(cpu, load(&a[672]));
+    a.write(851, v3_5.store());
+    let w3_0 = L::load(cpu, a.read(746));
+    let w3_1_neg = L::load(cpu, a.read(680));
+    let X3_00 = L::load(cpu, a.read(721));
+    let qdr2 = L::load(cpu, a.read(672));
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
             (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
         );
-    store(&a[852], w3_5.store());
+    a.write(852, w3_5.store());
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[853], ebar3_5.store());
-    let v3_2 = L::load(cpu, load(&a[769]));
+    a.write(853, ebar3_5.store());
+    let v3_2 = L::load(cpu, a.read(769));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[854], f3_1_t6.store());
+    a.write(854, f3_1_t6.store());
     let f3_1_t8 = w3_1_neg * f3_1_t3;
-    store(&a[855], f3_1_t8.store());
+    a.write(855, f3_1_t8.store());
     let f3_1_t10 = w3_0 * f3_1_t3;
-    store(&a[856], f3_1_t10.store());
-    let w3_2 = L::load(cpu, load(&a[747]));
+    a.write(856, f3_1_t10.store());
+    let w3_2 = L::load(cpu, a.read(747));
     let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[857], f3_5_t1.store());
+    a.write(857, f3_5_t1.store());
     let w4_1 = qdr4 + w3_2;
-    store(&a[858], w4_1.store());
-    let X4_00 = L::load(cpu, load(&a[771]));
-    let X4_01 = L::load(cpu, load(&a[770]));
+    a.write(858, w4_1.store());
+    let X4_00 = L::load(cpu, a.read(771));
+    let X4_01 = L::load(cpu, a.read(770));
     let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
-    store(&a[859], w4_0.store());
+    a.write(859, w4_0.store());
     let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
-    store(&a[860], w4_2.store());
-    let v4_0 = L::load(cpu, load(&a[773]));
+    a.write(860, w4_2.store());
+    let v4_0 = L::load(cpu, a.read(773));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[861], f4_1_t1.store());
-    let v4_1 = L::load(cpu, load(&a[772]));
+    a.write(861, f4_1_t1.store());
+    let v4_1 = L::load(cpu, a.read(772));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[862], f4_1_t2.store());
+    a.write(862, f4_1_t2.store());
     let f4_1_t6 = w4_2 * f4_1_t2;
-    store(&a[863], f4_1_t6.store());
+    a.write(863, f4_1_t6.store());
     let f4_1_t8 = w4_2 * f4_1_t1;
-    store(&a[864], f4_1_t8.store());
+    a.write(864, f4_1_t8.store());
     let f4_1_t11 = w4_0 * f4_1_t2;
-    store(&a[865], f4_1_t11.store());
-    let qdr5 = L::load(cpu, load(&a[688]));
+    a.write(865, f4_1_t11.store());
+    let qdr5 = L::load(cpu, a.read(688));
     let w5_1_neg = qdr5 + w4_2;
-    store(&a[866], w5_1_neg.store());
-    let X5_00 = L::load(cpu, load(&a[776]));
-    let X5_01 = L::load(cpu, load(&a[775]));
+    a.write(866, w5_1_neg.store());
+    let X5_00 = L::load(cpu, a.read(776));
+    let X5_01 = L::load(cpu, a.read(775));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[867], w5_0.store());
+    a.write(867, w5_0.store());
     let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[868], w5_2.store());
+    a.write(868, w5_2.store());
     let w6_1 = qdr6 + w5_2;
-    store(&a[869], w6_1.store());
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let X6_01 = L::load(cpu, load(&a[816]));
+    a.write(869, w6_1.store());
+    let X6_00 = L::load(cpu, a.read(817));
+    let X6_01 = L::load(cpu, a.read(816));
     let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
-    store(&a[870], w6_0.store());
+    a.write(870, w6_0.store());
     let w6_2 = w5_1_neg.madd(X6_00, w5_0 * X6_01);
-    store(&a[871], w6_2.store());
-    let X7_00 = L::load(cpu, load(&a[833]));
-    let X7_01 = L::load(cpu, load(&a[832]));
+    a.write(871, w6_2.store());
+    let X7_00 = L::load(cpu, a.read(833));
+    let X7_01 = L::load(cpu, a.read(832));
     let w7_0 = w6_1.madd(X7_01, w6_0 * X7_00);
-    store(&a[872], w7_0.store());
+    a.write(872, w7_0.store());
     let n2448 = w6_0 * X7_01;
-    store(&a[873], n2448.store());
+    a.write(873, n2448.store());
 }
 /// Task 10 `qddr_5..7+v_5+wd_5..7+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -546,64 +547,64 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[40]));
-    let qd_d5 = L::load(cpu, load(&a[38]));
-    let qd5 = L::load(cpu, load(&a[34]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d5 = L::load(cpu, a.read(40));
+    let qd_d5 = L::load(cpu, a.read(38));
+    let qd5 = L::load(cpu, a.read(34));
+    let lambda5 = L::load(cpu, a.read(160));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdd_d6 = L::load(cpu, load(&a[41]));
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let qd6 = L::load(cpu, load(&a[35]));
-    let lambda6 = L::load(cpu, load(&a[161]));
+    let qdd_d6 = L::load(cpu, a.read(41));
+    let qd_d6 = L::load(cpu, a.read(39));
+    let qd6 = L::load(cpu, a.read(35));
+    let lambda6 = L::load(cpu, a.read(161));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let qdd_d7 = L::load(cpu, load(&a[56]));
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let qd7 = L::load(cpu, load(&a[50]));
-    let lambda7 = L::load(cpu, load(&a[192]));
+    let qdd_d7 = L::load(cpu, a.read(56));
+    let qd_d7 = L::load(cpu, a.read(54));
+    let qd7 = L::load(cpu, a.read(50));
+    let lambda7 = L::load(cpu, a.read(192));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let X5_00 = L::load(cpu, load(&a[776]));
-    let v4_3 = L::load(cpu, load(&a[799]));
-    let n1605 = L::load(cpu, load(&a[780]));
-    let X5_01 = L::load(cpu, load(&a[775]));
-    let v3_5 = L::load(cpu, load(&a[851]));
+    let X5_00 = L::load(cpu, a.read(776));
+    let v4_3 = L::load(cpu, a.read(799));
+    let n1605 = L::load(cpu, a.read(780));
+    let X5_01 = L::load(cpu, a.read(775));
+    let v3_5 = L::load(cpu, a.read(851));
     let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, n1605));
-    store(&a[880], v5_3.store());
-    let v5_0 = L::load(cpu, load(&a[778]));
+    a.write(880, v5_3.store());
+    let v5_0 = L::load(cpu, a.read(778));
     let v5_5 = v3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(v5_0, v4_3 * X5_01)));
-    store(&a[881], v5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[803]));
+    a.write(881, v5_5.store());
+    let wd4_2 = L::load(cpu, a.read(803));
     let wd5_1_neg = qddr5 + wd4_2;
-    store(&a[882], wd5_1_neg.store());
-    let wd5_t1 = L::load(cpu, load(&a[804]));
-    let wd5_t2 = L::load(cpu, load(&a[805]));
+    a.write(882, wd5_1_neg.store());
+    let wd5_t1 = L::load(cpu, a.read(804));
+    let wd5_t2 = L::load(cpu, a.read(805));
     let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[883], wd5_0.store());
+    a.write(883, wd5_0.store());
     let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
-    store(&a[884], wd5_2.store());
+    a.write(884, wd5_2.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[885], f5_1_t6.store());
+    a.write(885, f5_1_t6.store());
     let wd6_1 = qddr6 + wd5_2;
-    store(&a[886], wd6_1.store());
-    let v5_t1 = L::load(cpu, load(&a[777]));
-    let qdr6 = L::load(cpu, load(&a[849]));
+    a.write(886, wd6_1.store());
+    let v5_t1 = L::load(cpu, a.read(777));
+    let qdr6 = L::load(cpu, a.read(849));
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
     let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let X6_01 = L::load(cpu, load(&a[816]));
+    let X6_00 = L::load(cpu, a.read(817));
+    let X6_01 = L::load(cpu, a.read(816));
     let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[887], wd6_0.store());
+    a.write(887, wd6_0.store());
     let wd6_2 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
-    store(&a[888], wd6_2.store());
+    a.write(888, wd6_2.store());
     let wd7_1 = qddr7 + wd6_2;
-    store(&a[889], wd7_1.store());
+    a.write(889, wd7_1.store());
 }
 /// Task 11 `wd_2..5+f_2^1,7..8,3^1..2+w_3..5+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -612,49 +613,49 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[3]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(3));
     let v2_4 = L::c(cpu, 0.4318) * qd2;
-    let v2_1 = L::load(cpu, load(&a[707]));
+    let v2_1 = L::load(cpu, a.read(707));
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let n474 = L::load(cpu, load(&a[745]));
-    let X2_00 = L::load(cpu, load(&a[705]));
+    let n474 = L::load(cpu, a.read(745));
+    let X2_00 = L::load(cpu, a.read(705));
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, n474);
-    store(&a[896], wd2_4.store());
-    let w2_1 = L::load(cpu, load(&a[741]));
+    a.write(896, wd2_4.store());
+    let w2_1 = L::load(cpu, a.read(741));
     let ebar2_1 = w2_1 - v2_1;
-    store(&a[897], ebar2_1.store());
+    a.write(897, ebar2_1.store());
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    store(&a[898], f2_1_t5.store());
-    let wd2_1 = L::load(cpu, load(&a[743]));
+    a.write(898, f2_1_t5.store());
+    let wd2_1 = L::load(cpu, a.read(743));
     let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
-    let w2_0 = L::load(cpu, load(&a[740]));
+    let w2_0 = L::load(cpu, a.read(740));
     let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
-    store(&a[899], f2_7_1.store());
-    let qdr2 = L::load(cpu, load(&a[672]));
-    let wd2_3 = L::load(cpu, load(&a[744]));
+    a.write(899, f2_7_1.store());
+    let qdr2 = L::load(cpu, a.read(672));
+    let wd2_3 = L::load(cpu, a.read(744));
     let f2_8_2 = (-L::c(cpu, 2.0))
         .madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4)) - wd2_3;
-    store(&a[900], f2_8_2.store());
-    let w3_2 = L::load(cpu, load(&a[747]));
-    let X3_01 = L::load(cpu, load(&a[720]));
+    a.write(900, f2_8_2.store());
+    let w3_2 = L::load(cpu, a.read(747));
+    let X3_01 = L::load(cpu, a.read(720));
     let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
-    store(&a[901], w3_3.store());
-    let n846 = L::load(cpu, load(&a[794]));
+    a.write(901, w3_3.store());
+    let n846 = L::load(cpu, a.read(794));
     let wd3_3 = wd2_4.madd(X3_01, n846);
-    store(&a[902], wd3_3.store());
-    let wd3_2 = L::load(cpu, load(&a[752]));
+    a.write(902, wd3_3.store());
+    let wd3_2 = L::load(cpu, a.read(752));
     let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
-    store(&a[903], wd3_4.store());
-    let wd3_t3 = L::load(cpu, load(&a[750]));
-    let wd3_0 = L::load(cpu, load(&a[751]));
-    let wd3_1_neg = L::load(cpu, load(&a[749]));
-    let X3_00 = L::load(cpu, load(&a[721]));
+    a.write(903, wd3_4.store());
+    let wd3_t3 = L::load(cpu, a.read(750));
+    let wd3_0 = L::load(cpu, a.read(751));
+    let wd3_1_neg = L::load(cpu, a.read(749));
+    let X3_00 = L::load(cpu, a.read(721));
     let wd3_5 = wd2_4
         .madd(
             X3_00,
@@ -664,47 +665,47 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
                 ),
         );
-    store(&a[904], wd3_5.store());
-    let f3_1_t10 = L::load(cpu, load(&a[856]));
-    let f3_1_t9 = L::load(cpu, load(&a[798]));
+    a.write(904, wd3_5.store());
+    let f3_1_t10 = L::load(cpu, a.read(856));
+    let f3_1_t9 = L::load(cpu, a.read(798));
     let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
-    store(&a[905], f3_2_1.store());
-    let w4_2 = L::load(cpu, load(&a[860]));
-    let X4_00 = L::load(cpu, load(&a[771]));
-    let X4_01 = L::load(cpu, load(&a[770]));
-    let w3_4 = L::load(cpu, load(&a[748]));
+    a.write(905, f3_2_1.store());
+    let w4_2 = L::load(cpu, a.read(860));
+    let X4_00 = L::load(cpu, a.read(771));
+    let X4_01 = L::load(cpu, a.read(770));
+    let w3_4 = L::load(cpu, a.read(748));
     let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
-    store(&a[906], w4_3.store());
-    let v3_4 = L::load(cpu, load(&a[793]));
-    let qdr4 = L::load(cpu, load(&a[739]));
+    a.write(906, w4_3.store());
+    let v3_4 = L::load(cpu, a.read(793));
+    let qdr4 = L::load(cpu, a.read(739));
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    store(&a[907], wd4_t3.store());
-    let v3_3 = L::load(cpu, load(&a[792]));
+    a.write(907, wd4_t3.store());
+    let v3_3 = L::load(cpu, a.read(792));
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    store(&a[908], wd4_t4.store());
-    let wd4_2 = L::load(cpu, load(&a[803]));
+    a.write(908, wd4_t4.store());
+    let wd4_2 = L::load(cpu, a.read(803));
     let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
-    store(&a[909], wd4_3.store());
-    let v4_3 = L::load(cpu, load(&a[799]));
+    a.write(909, wd4_3.store());
+    let v4_3 = L::load(cpu, a.read(799));
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[910], ebar4_3.store());
-    let X5_00 = L::load(cpu, load(&a[776]));
-    let w3_5 = L::load(cpu, load(&a[852]));
-    let w5_0 = L::load(cpu, load(&a[867]));
-    let X5_01 = L::load(cpu, load(&a[775]));
+    a.write(910, ebar4_3.store());
+    let X5_00 = L::load(cpu, a.read(776));
+    let w3_5 = L::load(cpu, a.read(852));
+    let w5_0 = L::load(cpu, a.read(867));
+    let X5_01 = L::load(cpu, a.read(775));
     let w5_5 = w3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(w5_0, w4_3 * X5_01)));
-    store(&a[911], w5_5.store());
-    let v3_5 = L::load(cpu, load(&a[851]));
-    let qdr5 = L::load(cpu, load(&a[688]));
+    a.write(911, w5_5.store());
+    let v3_5 = L::load(cpu, a.read(851));
+    let qdr5 = L::load(cpu, a.read(688));
     let wd5_t3 = qdr5.madd(v3_5, wd4_3);
-    store(&a[912], wd5_t3.store());
+    a.write(912, wd5_t3.store());
     let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
-    store(&a[913], wd5_t4.store());
+    a.write(913, wd5_t4.store());
     let n1680 = X5_01 * wd5_t3;
-    store(&a[914], n1680.store());
+    a.write(914, n1680.store());
 }
 /// Task 12 `f_2^1..9+adot_2^1..9+F_2`: 107 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -713,94 +714,94 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_1 = L::load(cpu, load(&a[707]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_1 = L::load(cpu, a.read(707));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let qdr2 = L::load(cpu, load(&a[672]));
+    let qdr2 = L::load(cpu, a.read(672));
     let f2_1_t6 = qdr2 * f2_1_t2;
-    store(&a[928], f2_1_t6.store());
-    let w2_0 = L::load(cpu, load(&a[740]));
-    let f2_1_t3 = L::load(cpu, load(&a[785]));
+    a.write(928, f2_1_t6.store());
+    let w2_0 = L::load(cpu, a.read(740));
+    let f2_1_t3 = L::load(cpu, a.read(785));
     let f2_1_t9 = w2_0 * f2_1_t3;
     let f2_1_t11 = w2_0 * f2_1_t2;
-    let w2_1 = L::load(cpu, load(&a[741]));
+    let w2_1 = L::load(cpu, a.read(741));
     let f2_1_t12 = w2_1 * f2_1_t2;
-    let f2_1_t8 = L::load(cpu, load(&a[787]));
+    let f2_1_t8 = L::load(cpu, a.read(787));
     let f2_1_1 = f2_1_t8 + f2_1_t9;
-    let f2_1_t10 = L::load(cpu, load(&a[788]));
+    let f2_1_t10 = L::load(cpu, a.read(788));
     let f2_2_2 = f2_1_t10 + f2_1_t11;
-    let wd2_0 = L::load(cpu, load(&a[742]));
-    let f2_1_t7 = L::load(cpu, load(&a[786]));
+    let wd2_0 = L::load(cpu, a.read(742));
+    let f2_1_t7 = L::load(cpu, a.read(786));
     let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
-    let ebar2_1 = L::load(cpu, load(&a[897]));
+    let ebar2_1 = L::load(cpu, a.read(897));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let s2 = L::load(cpu, load(&a[673]));
+    let s2 = L::load(cpu, a.read(673));
     let adot2_1_t2 = s2 * f2_2_2;
-    store(&a[929], adot2_1_t2.store());
-    let p2_1 = L::load(cpu, load(&a[110]));
-    let ebar2_0 = L::load(cpu, load(&a[784]));
+    a.write(929, adot2_1_t2.store());
+    let p2_1 = L::load(cpu, a.read(110));
+    let ebar2_0 = L::load(cpu, a.read(784));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[492], adot2_1.store());
+    a.write(492, adot2_1.store());
     let f2_3_0 = f2_1_t6 + f2_1_t7;
-    store(&a[930], f2_3_0.store());
-    let wd2_1 = L::load(cpu, load(&a[743]));
+    a.write(930, f2_3_0.store());
+    let wd2_1 = L::load(cpu, a.read(743));
     let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
     let adot2_2_t1 = ebar2_0 * f2_3_0;
     let n550 = ebar2_1.madd(f2_2_1, -adot2_2_t1);
-    store(&a[931], n550.store());
-    let qddr2 = L::load(cpu, load(&a[738]));
+    a.write(931, n550.store());
+    let qddr2 = L::load(cpu, a.read(738));
     let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
-    let p2_3 = L::load(cpu, load(&a[112]));
+    let p2_3 = L::load(cpu, a.read(112));
     let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
-    store(&a[494], adot2_3.store());
-    let f2_4_t1 = L::load(cpu, load(&a[790]));
+    a.write(494, adot2_3.store());
+    let f2_4_t1 = L::load(cpu, a.read(790));
     let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
-    store(&a[932], f2_4_2_unscaled.store());
+    a.write(932, f2_4_2_unscaled.store());
     let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
-    store(&a[933], f2_4_0.store());
-    let f2_4_1 = L::load(cpu, load(&a[791]));
+    a.write(933, f2_4_0.store());
+    let f2_4_1 = L::load(cpu, a.read(791));
     let adot2_4_t1 = ebar2_1 * f2_4_1;
     let n574 = ebar2_0.madd(f2_4_0, adot2_4_t1);
-    store(&a[934], n574.store());
-    let f2_1_t13 = L::load(cpu, load(&a[789]));
+    a.write(934, n574.store());
+    let f2_1_t13 = L::load(cpu, a.read(789));
     let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
-    store(&a[935], f2_5_0.store());
+    a.write(935, f2_5_0.store());
     let n588 = ebar2_0 * f2_5_0;
-    store(&a[936], n588.store());
+    a.write(936, n588.store());
     let n589 = ebar2_1 * f2_5_1_unscaled;
-    store(&a[937], n589.store());
+    a.write(937, n589.store());
     let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[938], f2_6_2.store());
-    let p2_6 = L::load(cpu, load(&a[115]));
+    a.write(938, f2_6_2.store());
+    let p2_6 = L::load(cpu, a.read(115));
     let adot2_6 = p2_6
         * ((-s2)
             .madd(
                 f2_6_2,
                 ebar2_1.madd(f2_6_1, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)),
             ));
-    store(&a[497], adot2_6.store());
-    let wd2_4 = L::load(cpu, load(&a[896]));
-    let f2_1_t5 = L::load(cpu, load(&a[898]));
+    a.write(497, adot2_6.store());
+    let wd2_4 = L::load(cpu, a.read(896));
+    let f2_1_t5 = L::load(cpu, a.read(898));
     let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
-    store(&a[939], f2_7_2.store());
-    let f2_7_1 = L::load(cpu, load(&a[899]));
+    a.write(939, f2_7_2.store());
+    let f2_7_1 = L::load(cpu, a.read(899));
     let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
-    store(&a[940], adot2_7_t1.store());
-    let p2_7 = L::load(cpu, load(&a[116]));
+    a.write(940, adot2_7_t1.store());
+    let p2_7 = L::load(cpu, a.read(116));
     let adot2_7 = p2_7
         * (L::c(cpu, 0.4318)
             .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
-    store(&a[498], adot2_7.store());
+    a.write(498, adot2_7.store());
     let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
-    let p2_8 = L::load(cpu, load(&a[117]));
-    let f2_8_2 = L::load(cpu, load(&a[900]));
+    let p2_8 = L::load(cpu, a.read(117));
+    let f2_8_2 = L::load(cpu, a.read(900));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 0.4318))
             .madd(
@@ -808,32 +809,32 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.8636)
                     .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
             ));
-    store(&a[499], adot2_8.store());
+    a.write(499, adot2_8.store());
     let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
     let n716 = ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2);
-    store(&a[941], n716.store());
+    a.write(941, n716.store());
     let n721 = ebar2_1 * f2_9_5_unscaled;
-    store(&a[942], n721.store());
-    let a2_1 = L::load(cpu, load(&a[298]));
+    a.write(942, n721.store());
+    let a2_1 = L::load(cpu, a.read(298));
     let n6140 = a2_1 * f2_1_0;
-    store(&a[943], n6140.store());
-    let a2_2 = L::load(cpu, load(&a[299]));
-    let a2_3 = L::load(cpu, load(&a[300]));
-    let a2_4 = L::load(cpu, load(&a[301]));
+    a.write(943, n6140.store());
+    let a2_2 = L::load(cpu, a.read(299));
+    let a2_3 = L::load(cpu, a.read(300));
+    let a2_4 = L::load(cpu, a.read(301));
     let n6172 = L::c(cpu, 2.0)
         .madd(a2_4 * f2_4_2_unscaled, (-f2_2_2).madd(a2_1 - a2_2, a2_3 * f2_3_2));
-    store(&a[944], n6172.store());
-    let a2_6 = L::load(cpu, load(&a[303]));
+    a.write(944, n6172.store());
+    let a2_6 = L::load(cpu, a.read(303));
     let n6180 = a2_6 * f2_6_0_unscaled;
-    store(&a[945], n6180.store());
-    let a2_7 = L::load(cpu, load(&a[304]));
-    let a2_8 = L::load(cpu, load(&a[305]));
+    a.write(945, n6180.store());
+    let a2_7 = L::load(cpu, a.read(304));
+    let a2_8 = L::load(cpu, a.read(305));
     let n6211 = (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0);
-    store(&a[946], n6211.store());
-    let a2_9 = L::load(cpu, load(&a[306]));
+    a.write(946, n6211.store());
+    let a2_9 = L::load(cpu, a.read(306));
     let n6220 = a2_9 * f2_9_5_unscaled;
-    store(&a[947], n6220.store());
-    let a2_5 = L::load(cpu, load(&a[302]));
+    a.write(947, n6220.store());
+    let a2_5 = L::load(cpu, a.read(302));
     let n6223 = (-a2_9)
         .madd(
             f2_8_2,
@@ -851,10 +852,10 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[948], n6223.store());
+    a.write(948, n6223.store());
 }
 /// Task 13 `adot_2^2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -863,19 +864,19 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_2 = L::load(cpu, load(&a[111]));
-    let adot2_1_t2 = L::load(cpu, load(&a[929]));
-    let n550 = L::load(cpu, load(&a[931]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_2 = L::load(cpu, a.read(111));
+    let adot2_1_t2 = L::load(cpu, a.read(929));
+    let n550 = L::load(cpu, a.read(931));
     let adot2_2 = p2_2 * (n550 - adot2_1_t2);
-    store(&a[493], adot2_2.store());
+    a.write(493, adot2_2.store());
 }
 /// Task 14 `adot_2^4..5,9+F_2+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -884,53 +885,53 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_4 = L::load(cpu, load(&a[113]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[932]));
-    let s2 = L::load(cpu, load(&a[673]));
-    let n574 = L::load(cpu, load(&a[934]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_4 = L::load(cpu, a.read(113));
+    let f2_4_2_unscaled = L::load(cpu, a.read(932));
+    let s2 = L::load(cpu, a.read(673));
+    let n574 = L::load(cpu, a.read(934));
     let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(s2 * f2_4_2_unscaled, n574));
-    store(&a[495], adot2_4.store());
-    let wd2_0 = L::load(cpu, load(&a[742]));
-    let f2_1_t6 = L::load(cpu, load(&a[928]));
+    a.write(495, adot2_4.store());
+    let wd2_0 = L::load(cpu, a.read(742));
+    let f2_1_t6 = L::load(cpu, a.read(928));
     let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
     let adot2_5_t1 = s2 * f2_5_2;
-    let p2_5 = L::load(cpu, load(&a[114]));
-    let n589 = L::load(cpu, load(&a[937]));
-    let n588 = L::load(cpu, load(&a[936]));
+    let p2_5 = L::load(cpu, a.read(114));
+    let n589 = L::load(cpu, a.read(937));
+    let n588 = L::load(cpu, a.read(936));
     let adot2_5 = p2_5 * (L::c(cpu, 2.0).madd(n589, n588) - adot2_5_t1);
-    store(&a[496], adot2_5.store());
-    let p2_9 = L::load(cpu, load(&a[118]));
-    let n721 = L::load(cpu, load(&a[942]));
-    let n716 = L::load(cpu, load(&a[941]));
+    a.write(496, adot2_5.store());
+    let p2_9 = L::load(cpu, a.read(118));
+    let n721 = L::load(cpu, a.read(942));
+    let n716 = L::load(cpu, a.read(941));
     let adot2_9 = p2_9
         * (L::c(cpu, 0.8636).madd(n721, L::c(cpu, 0.4318).madd(adot2_5_t1, -n716)));
-    store(&a[500], adot2_9.store());
-    let f2_7_2 = L::load(cpu, load(&a[939]));
-    let a2_7 = L::load(cpu, load(&a[304]));
-    let f2_6_2 = L::load(cpu, load(&a[938]));
-    let a2_6 = L::load(cpu, load(&a[303]));
-    let a2_5 = L::load(cpu, load(&a[302]));
-    let n6172 = L::load(cpu, load(&a[944]));
-    let f2_8_2 = L::load(cpu, load(&a[900]));
-    let a2_8 = L::load(cpu, load(&a[305]));
+    a.write(500, adot2_9.store());
+    let f2_7_2 = L::load(cpu, a.read(939));
+    let a2_7 = L::load(cpu, a.read(304));
+    let f2_6_2 = L::load(cpu, a.read(938));
+    let a2_6 = L::load(cpu, a.read(303));
+    let a2_5 = L::load(cpu, a.read(302));
+    let n6172 = L::load(cpu, a.read(944));
+    let f2_8_2 = L::load(cpu, a.read(900));
+    let a2_8 = L::load(cpu, a.read(305));
     let n6205 = a2_8
         .madd(f2_8_2, a2_7.madd(f2_7_2, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n6172))));
-    store(&a[960], n6205.store());
-    let f2_7_1 = L::load(cpu, load(&a[899]));
-    let n6180 = L::load(cpu, load(&a[945]));
-    let f2_5_0 = L::load(cpu, load(&a[935]));
-    let f2_4_0 = L::load(cpu, load(&a[933]));
-    let a2_4 = L::load(cpu, load(&a[301]));
-    let a2_3 = L::load(cpu, load(&a[300]));
-    let a2_2 = L::load(cpu, load(&a[299]));
-    let f2_3_0 = L::load(cpu, load(&a[930]));
-    let n6140 = L::load(cpu, load(&a[943]));
-    let a2_9 = L::load(cpu, load(&a[306]));
+    a.write(960, n6205.store());
+    let f2_7_1 = L::load(cpu, a.read(899));
+    let n6180 = L::load(cpu, a.read(945));
+    let f2_5_0 = L::load(cpu, a.read(935));
+    let f2_4_0 = L::load(cpu, a.read(933));
+    let a2_4 = L::load(cpu, a.read(301));
+    let a2_3 = L::load(cpu, a.read(300));
+    let a2_2 = L::load(cpu, a.read(299));
+    let f2_3_0 = L::load(cpu, a.read(930));
+    let n6140 = L::load(cpu, a.read(943));
+    let a2_9 = L::load(cpu, a.read(306));
     let n6222 = (-a2_9)
         .madd(
             f2_7_2,
@@ -948,19 +949,19 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[961], n6222.store());
-    let n6211 = L::load(cpu, load(&a[946]));
-    let a2_10 = L::load(cpu, load(&a[307]));
+    a.write(961, n6222.store());
+    let n6211 = L::load(cpu, a.read(946));
+    let a2_10 = L::load(cpu, a.read(307));
     let n6234 = a2_10.madd(f2_7_2, (-a2_9).madd(f2_5_2, n6211));
-    store(&a[962], n6234.store());
-    let n6220 = L::load(cpu, load(&a[947]));
-    let n6203 = L::load(cpu, load(&a[807]));
+    a.write(962, n6234.store());
+    let n6220 = L::load(cpu, a.read(947));
+    let n6203 = L::load(cpu, a.read(807));
     let n6235 = (-a2_10)
         .madd(f2_7_1, (-L::c(cpu, 2.0)).madd(n6220, (-a2_7).madd(f2_4_0, n6203)));
-    store(&a[963], n6235.store());
+    a.write(963, n6235.store());
 }
 /// Task 15 `adot_2^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -969,18 +970,18 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let adot2_7_t1 = L::load(cpu, load(&a[940]));
-    let p2_10 = L::load(cpu, load(&a[119]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let adot2_7_t1 = L::load(cpu, a.read(940));
+    let p2_10 = L::load(cpu, a.read(119));
     let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
-    store(&a[501], adot2_10.store());
+    a.write(501, adot2_10.store());
 }
 /// Task 16 `f_5^1..6,8+adot_5^1..5+F_5+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -989,27 +990,27 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t1 = L::load(cpu, load(&a[777]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_t1 = L::load(cpu, a.read(777));
     let v5_1 = -v5_t1;
-    let w5_0 = L::load(cpu, load(&a[867]));
-    let v5_0 = L::load(cpu, load(&a[778]));
+    let w5_0 = L::load(cpu, a.read(867));
+    let v5_0 = L::load(cpu, a.read(778));
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[976], ebar5_0.store());
-    let w5_1_neg = L::load(cpu, load(&a[866]));
+    a.write(976, ebar5_0.store());
+    let w5_1_neg = L::load(cpu, a.read(866));
     let ebar5_1 = v5_t1 - w5_1_neg;
-    store(&a[977], ebar5_1.store());
-    let w5_2 = L::load(cpu, load(&a[868]));
-    let v5_2 = L::load(cpu, load(&a[779]));
+    a.write(977, ebar5_1.store());
+    let w5_2 = L::load(cpu, a.read(868));
+    let v5_2 = L::load(cpu, a.read(779));
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[978], ebar5_2.store());
+    a.write(978, ebar5_2.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[979], f5_1_t2.store());
+    a.write(979, f5_1_t2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
     let f5_1_t7 = w5_2 * f5_1_t2;
     let f5_1_t8 = w5_1_neg * f5_1_t3;
@@ -1019,65 +1020,65 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
     let f5_1_t12 = w5_0 * f5_1_t2;
     let f5_1_1 = f5_1_t9 + f5_1_t10;
     let f5_1_2 = f5_1_t11 - f5_1_t12;
-    let wd5_0 = L::load(cpu, load(&a[883]));
+    let wd5_0 = L::load(cpu, a.read(883));
     let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
     let adot5_1_t1 = ebar5_1 * f5_1_1;
     let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[164]));
+    let p5_1 = L::load(cpu, a.read(164));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[546], adot5_1.store());
+    a.write(546, adot5_1.store());
     let f5_2_0 = f5_1_t8 - f5_1_t7;
-    let wd5_1_neg = L::load(cpu, load(&a[882]));
+    let wd5_1_neg = L::load(cpu, a.read(882));
     let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
     let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let p5_2 = L::load(cpu, load(&a[165]));
+    let p5_2 = L::load(cpu, a.read(165));
     let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
-    store(&a[547], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[884]));
+    a.write(547, adot5_2.store());
+    let wd5_2 = L::load(cpu, a.read(884));
     let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
-    let p5_3 = L::load(cpu, load(&a[166]));
+    let p5_3 = L::load(cpu, a.read(166));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[548], adot5_3.store());
+    a.write(548, adot5_3.store());
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[980], f5_4_t2.store());
+    a.write(980, f5_4_t2.store());
     let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
-    store(&a[981], f5_7_5.store());
+    a.write(981, f5_7_5.store());
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    store(&a[982], f5_4_1.store());
+    a.write(982, f5_4_1.store());
     let n1796 = ebar5_1 * f5_4_1;
-    store(&a[983], n1796.store());
+    a.write(983, n1796.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[984], f5_5_t1.store());
+    a.write(984, f5_5_t1.store());
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[985], f5_5_0.store());
+    a.write(985, f5_5_0.store());
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[986], f5_5_2.store());
-    let p5_5 = L::load(cpu, load(&a[168]));
+    a.write(986, f5_5_2.store());
+    let p5_5 = L::load(cpu, a.read(168));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[550], adot5_5.store());
+    a.write(550, adot5_5.store());
     let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
-    store(&a[987], f5_6_1.store());
+    a.write(987, f5_6_1.store());
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
-    store(&a[988], f5_6_2.store());
+    a.write(988, f5_6_2.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    store(&a[989], f5_8_4_unscaled.store());
-    let a5_2 = L::load(cpu, load(&a[353]));
-    let a5_1 = L::load(cpu, load(&a[352]));
-    let a5_3 = L::load(cpu, load(&a[354]));
+    a.write(989, f5_8_4_unscaled.store());
+    let a5_2 = L::load(cpu, a.read(353));
+    let a5_1 = L::load(cpu, a.read(352));
+    let a5_3 = L::load(cpu, a.read(354));
     let n5774 = a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2));
-    store(&a[990], n5774.store());
-    let a5_4 = L::load(cpu, load(&a[355]));
-    let a5_5 = L::load(cpu, load(&a[356]));
+    a.write(990, n5774.store());
+    let a5_4 = L::load(cpu, a.read(355));
+    let a5_5 = L::load(cpu, a.read(356));
     let n5787 = a5_5
         .madd(f5_5_0, (-a5_4).madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)));
-    store(&a[991], n5787.store());
-    let a5_6 = L::load(cpu, load(&a[357]));
+    a.write(991, n5787.store());
+    let a5_6 = L::load(cpu, a.read(357));
     let n5796 = a5_6
         .madd(
             f5_6_1,
@@ -1087,18 +1088,18 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a5_4.madd(f5_4_1, f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1)),
                 ),
         );
-    store(&a[992], n5796.store());
-    let a5_7 = L::load(cpu, load(&a[358]));
-    let a5_8 = L::load(cpu, load(&a[359]));
+    a.write(992, n5796.store());
+    let a5_7 = L::load(cpu, a.read(358));
+    let a5_8 = L::load(cpu, a.read(359));
     let n5819 = a5_8.madd(f5_4_1, a5_7 * f5_7_5);
-    store(&a[993], n5819.store());
-    let a5_9 = L::load(cpu, load(&a[360]));
+    a.write(993, n5819.store());
+    let a5_9 = L::load(cpu, a.read(360));
     let n5832 = (-a5_9)
         .madd(f5_5_2, (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0));
-    store(&a[994], n5832.store());
+    a.write(994, n5832.store());
 }
 /// Task 17 `v_6..9+X_8..9+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -1107,50 +1108,50 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let v5_0 = L::load(cpu, load(&a[778]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let v5_t1 = L::load(cpu, load(&a[777]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_00 = L::load(cpu, a.read(817));
+    let v5_0 = L::load(cpu, a.read(778));
+    let X6_01 = L::load(cpu, a.read(816));
+    let v5_t1 = L::load(cpu, a.read(777));
     let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[1008], v6_0.store());
+    a.write(1008, v6_0.store());
     let v6_2 = v5_t1.madd(X6_00, v5_0 * X6_01);
-    store(&a[1009], v6_2.store());
-    let qd7 = L::load(cpu, load(&a[50]));
+    a.write(1009, v6_2.store());
+    let qd7 = L::load(cpu, a.read(50));
     let v7_1 = qd7 + v6_2;
-    store(&a[1010], v7_1.store());
-    let X7_00 = L::load(cpu, load(&a[833]));
-    let X7_01 = L::load(cpu, load(&a[832]));
-    let v6_1 = L::load(cpu, load(&a[781]));
+    a.write(1010, v7_1.store());
+    let X7_00 = L::load(cpu, a.read(833));
+    let X7_01 = L::load(cpu, a.read(832));
+    let v6_1 = L::load(cpu, a.read(781));
     let v7_0 = v6_1.madd(X7_01, v6_0 * X7_00);
-    store(&a[1011], v7_0.store());
+    a.write(1011, v7_0.store());
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1012], f7_1_t1.store());
-    let q8 = L::load(cpu, load(&a[49]));
+    a.write(1012, f7_1_t1.store());
+    let q8 = L::load(cpu, a.read(49));
     let sincos_q8 = q8.sin_cos();
     let X8_01 = sincos_q8.0;
-    store(&a[1013], X8_01.store());
+    a.write(1013, X8_01.store());
     let X8_00 = sincos_q8.1;
-    store(&a[1014], X8_00.store());
+    a.write(1014, X8_00.store());
     let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    store(&a[1015], v8_0.store());
+    a.write(1015, v8_0.store());
     let v8_1 = (-v7_0).madd(X8_01, v7_1 * X8_00);
-    store(&a[1016], v8_1.store());
-    let q9 = L::load(cpu, load(&a[64]));
+    a.write(1016, v8_1.store());
+    let q9 = L::load(cpu, a.read(64));
     let sincos_q9 = q9.sin_cos();
     let X9_01 = sincos_q9.0;
-    store(&a[1017], X9_01.store());
+    a.write(1017, X9_01.store());
     let X9_00 = sincos_q9.1;
-    store(&a[1018], X9_00.store());
+    a.write(1018, X9_00.store());
     let v9_0 = v8_1.madd(X9_01, v8_0 * X9_00);
-    store(&a[1019], v9_0.store());
+    a.write(1019, v9_0.store());
 }
 /// Task 18 `qdr_7,10+w_7..10+v_9..10+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -1159,68 +1160,68 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let q_d7 = L::load(cpu, load(&a[52]));
-    let q7 = L::load(cpu, load(&a[48]));
-    let lambda7 = L::load(cpu, load(&a[192]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d7 = L::load(cpu, a.read(54));
+    let q_d7 = L::load(cpu, a.read(52));
+    let q7 = L::load(cpu, a.read(48));
+    let lambda7 = L::load(cpu, a.read(192));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[1024], qdr7.store());
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let q_d10 = L::load(cpu, load(&a[69]));
-    let q10 = L::load(cpu, load(&a[65]));
-    let lambda10 = L::load(cpu, load(&a[225]));
+    a.write(1024, qdr7.store());
+    let qd_d10 = L::load(cpu, a.read(71));
+    let q_d10 = L::load(cpu, a.read(69));
+    let q10 = L::load(cpu, a.read(65));
+    let lambda10 = L::load(cpu, a.read(225));
     let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    store(&a[1025], qdr10.store());
-    let qd10 = L::load(cpu, load(&a[67]));
+    a.write(1025, qdr10.store());
+    let qd10 = L::load(cpu, a.read(67));
     let s10 = qd10 - qdr10;
-    store(&a[1026], s10.store());
-    let w6_2 = L::load(cpu, load(&a[871]));
+    a.write(1026, s10.store());
+    let w6_2 = L::load(cpu, a.read(871));
     let w7_1 = qdr7 + w6_2;
-    store(&a[1027], w7_1.store());
-    let X8_00 = L::load(cpu, load(&a[1014]));
-    let w7_0 = L::load(cpu, load(&a[872]));
-    let X8_01 = L::load(cpu, load(&a[1013]));
+    a.write(1027, w7_1.store());
+    let X8_00 = L::load(cpu, a.read(1014));
+    let w7_0 = L::load(cpu, a.read(872));
+    let X8_01 = L::load(cpu, a.read(1013));
     let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    store(&a[1028], w8_0.store());
+    a.write(1028, w8_0.store());
     let w8_1 = (-w7_0).madd(X8_01, w7_1 * X8_00);
-    store(&a[1029], w8_1.store());
-    let X9_00 = L::load(cpu, load(&a[1018]));
-    let v8_1 = L::load(cpu, load(&a[1016]));
-    let X9_01 = L::load(cpu, load(&a[1017]));
-    let v8_0 = L::load(cpu, load(&a[1015]));
+    a.write(1029, w8_1.store());
+    let X9_00 = L::load(cpu, a.read(1018));
+    let v8_1 = L::load(cpu, a.read(1016));
+    let X9_01 = L::load(cpu, a.read(1017));
+    let v8_0 = L::load(cpu, a.read(1015));
     let v9_2 = (-v8_0).madd(X9_01, v8_1 * X9_00);
-    store(&a[1030], v9_2.store());
+    a.write(1030, v9_2.store());
     let n3252 = L::c(cpu, 0.15005) * v9_2;
-    store(&a[1031], n3252.store());
+    a.write(1031, n3252.store());
     let w9_0 = w8_1.madd(X9_01, w8_0 * X9_00);
-    store(&a[1032], w9_0.store());
+    a.write(1032, w9_0.store());
     let w9_2 = (-w8_0).madd(X9_01, w8_1 * X9_00);
-    store(&a[1033], w9_2.store());
-    let v9_0 = L::load(cpu, load(&a[1019]));
+    a.write(1033, w9_2.store());
+    let v9_0 = L::load(cpu, a.read(1019));
     let ebar9_0 = w9_0 - v9_0;
-    store(&a[1034], ebar9_0.store());
+    a.write(1034, ebar9_0.store());
     let ebar9_2 = w9_2 - v9_2;
-    store(&a[1035], ebar9_2.store());
+    a.write(1035, ebar9_2.store());
     let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    store(&a[1036], f9_1_t3.store());
+    a.write(1036, f9_1_t3.store());
     let v10_1 = qd10 + v9_2;
-    store(&a[1037], v10_1.store());
+    a.write(1037, v10_1.store());
     let w10_1 = qdr10 + w9_2;
-    store(&a[1038], w10_1.store());
+    a.write(1038, w10_1.store());
     let ebar10_1 = w10_1 - v10_1;
-    store(&a[1039], ebar10_1.store());
+    a.write(1039, ebar10_1.store());
     let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    store(&a[1040], f10_1_t2.store());
+    a.write(1040, f10_1_t2.store());
     let f10_4_t1 = w10_1 * f10_1_t2;
-    store(&a[1041], f10_4_t1.store());
+    a.write(1041, f10_4_t1.store());
 }
 /// Task 19 `qdr_8..9+v_7..9+w_7..9+f_7^1,5,9^1+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -1229,69 +1230,69 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let q_d8 = L::load(cpu, load(&a[53]));
-    let q8 = L::load(cpu, load(&a[49]));
-    let lambda8 = L::load(cpu, load(&a[193]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d8 = L::load(cpu, a.read(55));
+    let q_d8 = L::load(cpu, a.read(53));
+    let q8 = L::load(cpu, a.read(49));
+    let lambda8 = L::load(cpu, a.read(193));
     let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    store(&a[1056], qdr8.store());
-    let qd8 = L::load(cpu, load(&a[51]));
+    a.write(1056, qdr8.store());
+    let qd8 = L::load(cpu, a.read(51));
     let s8 = qd8 - qdr8;
-    store(&a[1057], s8.store());
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let q_d9 = L::load(cpu, load(&a[68]));
-    let q9 = L::load(cpu, load(&a[64]));
-    let lambda9 = L::load(cpu, load(&a[224]));
+    a.write(1057, s8.store());
+    let qd_d9 = L::load(cpu, a.read(70));
+    let q_d9 = L::load(cpu, a.read(68));
+    let q9 = L::load(cpu, a.read(64));
+    let lambda9 = L::load(cpu, a.read(224));
     let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
-    store(&a[1058], qdr9.store());
-    let qd9 = L::load(cpu, load(&a[66]));
+    a.write(1058, qdr9.store());
+    let qd9 = L::load(cpu, a.read(66));
     let s9 = qd9 - qdr9;
-    store(&a[1059], s9.store());
-    let X7_01 = L::load(cpu, load(&a[832]));
-    let v6_0 = L::load(cpu, load(&a[1008]));
-    let X7_00 = L::load(cpu, load(&a[833]));
-    let v6_1 = L::load(cpu, load(&a[781]));
+    a.write(1059, s9.store());
+    let X7_01 = L::load(cpu, a.read(832));
+    let v6_0 = L::load(cpu, a.read(1008));
+    let X7_00 = L::load(cpu, a.read(833));
+    let v6_1 = L::load(cpu, a.read(781));
     let v7_2 = (-v6_1).madd(X7_00, v6_0 * X7_01);
-    store(&a[1060], v7_2.store());
-    let n2448 = L::load(cpu, load(&a[873]));
-    let w6_1 = L::load(cpu, load(&a[869]));
+    a.write(1060, v7_2.store());
+    let n2448 = L::load(cpu, a.read(873));
+    let w6_1 = L::load(cpu, a.read(869));
     let w7_2 = (-w6_1).madd(X7_00, n2448);
-    store(&a[1061], w7_2.store());
-    let v7_1 = L::load(cpu, load(&a[1010]));
+    a.write(1061, w7_2.store());
+    let v7_1 = L::load(cpu, a.read(1010));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1062], f7_1_t2.store());
+    a.write(1062, f7_1_t2.store());
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[1063], f7_1_t3.store());
+    a.write(1063, f7_1_t3.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
-    store(&a[1064], f7_5_t1.store());
+    a.write(1064, f7_5_t1.store());
     let v8_2 = qd8 + v7_2;
-    store(&a[1065], v8_2.store());
+    a.write(1065, v8_2.store());
     let n2840 = L::c(cpu, 0.4318) * v8_2;
-    store(&a[1066], n2840.store());
+    a.write(1066, n2840.store());
     let w8_2 = qdr8 + w7_2;
-    store(&a[1067], w8_2.store());
+    a.write(1067, w8_2.store());
     let n2862 = L::c(cpu, 0.4318) * w8_2;
-    store(&a[1068], n2862.store());
+    a.write(1068, n2862.store());
     let v9_t1 = qd9 + v8_2;
-    store(&a[1069], v9_t1.store());
+    a.write(1069, v9_t1.store());
     let v9_1 = -v9_t1;
     let w9_1_neg = qdr9 + w8_2;
-    store(&a[1070], w9_1_neg.store());
-    let v9_0 = L::load(cpu, load(&a[1019]));
+    a.write(1070, w9_1_neg.store());
+    let v9_0 = L::load(cpu, a.read(1019));
     let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    store(&a[1071], f9_1_t1.store());
+    a.write(1071, f9_1_t1.store());
     let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    store(&a[1072], f9_1_t2.store());
+    a.write(1072, f9_1_t2.store());
     let f9_1_t11 = w9_1_neg * f9_1_t1;
-    store(&a[1073], f9_1_t11.store());
+    a.write(1073, f9_1_t11.store());
 }
 /// Task 20 `w_4..6+wd_4..7+f_4^1,5,6^1..5+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -1300,124 +1301,124 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_01 = L::load(cpu, load(&a[770]));
-    let w3_3 = L::load(cpu, load(&a[901]));
-    let w4_0 = L::load(cpu, load(&a[859]));
-    let X4_00 = L::load(cpu, load(&a[771]));
-    let w3_4 = L::load(cpu, load(&a[748]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X4_01 = L::load(cpu, a.read(770));
+    let w3_3 = L::load(cpu, a.read(901));
+    let w4_0 = L::load(cpu, a.read(859));
+    let X4_00 = L::load(cpu, a.read(771));
+    let w3_4 = L::load(cpu, a.read(748));
     let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
-    let wd4_t3 = L::load(cpu, load(&a[907]));
-    let wd4_0 = L::load(cpu, load(&a[802]));
-    let wd4_t4 = L::load(cpu, load(&a[908]));
+    let wd4_t3 = L::load(cpu, a.read(907));
+    let wd4_0 = L::load(cpu, a.read(802));
+    let wd4_t4 = L::load(cpu, a.read(908));
     let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
-    store(&a[1088], wd4_5.store());
-    let w4_1 = L::load(cpu, load(&a[858]));
-    let v4_1 = L::load(cpu, load(&a[772]));
+    a.write(1088, wd4_5.store());
+    let w4_1 = L::load(cpu, a.read(858));
+    let v4_1 = L::load(cpu, a.read(772));
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[1089], ebar4_1.store());
-    let w4_2 = L::load(cpu, load(&a[860]));
-    let v4_2 = L::load(cpu, load(&a[774]));
+    a.write(1089, ebar4_1.store());
+    let w4_2 = L::load(cpu, a.read(860));
+    let v4_2 = L::load(cpu, a.read(774));
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[1090], ebar4_2.store());
-    let v4_5 = L::load(cpu, load(&a[800]));
+    a.write(1090, ebar4_2.store());
+    let v4_5 = L::load(cpu, a.read(800));
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[1091], ebar4_5.store());
+    a.write(1091, ebar4_5.store());
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[1092], f4_1_t3.store());
+    a.write(1092, f4_1_t3.store());
     let f4_1_t7 = w4_1 * f4_1_t3;
-    store(&a[1093], f4_1_t7.store());
+    a.write(1093, f4_1_t7.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[1094], f4_5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[776]));
-    let w4_3 = L::load(cpu, load(&a[906]));
-    let w5_2 = L::load(cpu, load(&a[868]));
-    let X5_01 = L::load(cpu, load(&a[775]));
-    let w3_5 = L::load(cpu, load(&a[852]));
+    a.write(1094, f4_5_t1.store());
+    let X5_00 = L::load(cpu, a.read(776));
+    let w4_3 = L::load(cpu, a.read(906));
+    let w5_2 = L::load(cpu, a.read(868));
+    let X5_01 = L::load(cpu, a.read(775));
+    let w3_5 = L::load(cpu, a.read(852));
     let w5_3 = w3_5.madd(X5_01, w4_3.madd(X5_00, L::c(cpu, 0.1) * w5_2));
-    let wd5_t3 = L::load(cpu, load(&a[912]));
-    let wd5_2 = L::load(cpu, load(&a[884]));
-    let wd5_t4 = L::load(cpu, load(&a[913]));
+    let wd5_t3 = L::load(cpu, a.read(912));
+    let wd5_2 = L::load(cpu, a.read(884));
+    let wd5_t4 = L::load(cpu, a.read(913));
     let wd5_3 = X5_01.madd(wd5_t4, X5_00.madd(wd5_t3, L::c(cpu, 0.1) * wd5_2));
-    store(&a[1095], wd5_3.store());
-    let v5_3 = L::load(cpu, load(&a[880]));
+    a.write(1095, wd5_3.store());
+    let v5_3 = L::load(cpu, a.read(880));
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[1096], ebar5_3.store());
-    let w6_2 = L::load(cpu, load(&a[871]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let X6_01 = L::load(cpu, load(&a[816]));
+    a.write(1096, ebar5_3.store());
+    let w6_2 = L::load(cpu, a.read(871));
+    let X6_00 = L::load(cpu, a.read(817));
+    let X6_01 = L::load(cpu, a.read(816));
     let w6_3 = (-w4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_2, w5_3 * X6_00));
-    store(&a[1097], w6_3.store());
-    let w6_0 = L::load(cpu, load(&a[870]));
+    a.write(1097, w6_3.store());
+    let w6_0 = L::load(cpu, a.read(870));
     let w6_5 = w4_5.madd(X6_00, w5_3.madd(X6_01, L::c(cpu, 0.1) * w6_0));
-    store(&a[1098], w6_5.store());
-    let qdr6 = L::load(cpu, load(&a[849]));
+    a.write(1098, w6_5.store());
+    let qdr6 = L::load(cpu, a.read(849));
     let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
     let wd6_t4 = qdr6.madd(v5_3, wd4_5);
-    let wd6_2 = L::load(cpu, load(&a[888]));
+    let wd6_2 = L::load(cpu, a.read(888));
     let wd6_3 = (-X6_01).madd(wd6_t4, (-L::c(cpu, 0.1)).madd(wd6_2, X6_00 * wd6_t3));
-    store(&a[1099], wd6_3.store());
-    let wd6_0 = L::load(cpu, load(&a[887]));
+    a.write(1099, wd6_3.store());
+    let wd6_0 = L::load(cpu, a.read(887));
     let wd6_5 = X6_00.madd(wd6_t4, X6_01.madd(wd6_t3, L::c(cpu, 0.1) * wd6_0));
-    store(&a[1100], wd6_5.store());
-    let v6_0 = L::load(cpu, load(&a[1008]));
+    a.write(1100, wd6_5.store());
+    let v6_0 = L::load(cpu, a.read(1008));
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[1101], ebar6_0.store());
-    let w6_1 = L::load(cpu, load(&a[869]));
-    let v6_1 = L::load(cpu, load(&a[781]));
+    a.write(1101, ebar6_0.store());
+    let w6_1 = L::load(cpu, a.read(869));
+    let v6_1 = L::load(cpu, a.read(781));
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[1102], ebar6_1.store());
-    let v6_2 = L::load(cpu, load(&a[1009]));
+    a.write(1102, ebar6_1.store());
+    let v6_2 = L::load(cpu, a.read(1009));
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[1103], ebar6_2.store());
+    a.write(1103, ebar6_2.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
     let f6_1_t6 = w6_2 * f6_1_t2;
     let f6_1_t7 = w6_1 * f6_1_t3;
     let f6_1_t8 = w6_2 * f6_1_t1;
-    store(&a[1104], f6_1_t8.store());
+    a.write(1104, f6_1_t8.store());
     let f6_1_t9 = w6_0 * f6_1_t3;
-    store(&a[1105], f6_1_t9.store());
+    a.write(1105, f6_1_t9.store());
     let f6_1_t10 = w6_1 * f6_1_t1;
-    store(&a[1106], f6_1_t10.store());
+    a.write(1106, f6_1_t10.store());
     let f6_1_t11 = w6_0 * f6_1_t2;
-    store(&a[1107], f6_1_t11.store());
+    a.write(1107, f6_1_t11.store());
     let f6_2_2 = f6_1_t10 + f6_1_t11;
-    store(&a[1108], f6_2_2.store());
+    a.write(1108, f6_2_2.store());
     let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
-    store(&a[1109], f6_1_0.store());
+    a.write(1109, f6_1_0.store());
     let f6_3_0 = f6_1_t6 + f6_1_t7;
-    store(&a[1110], f6_3_0.store());
+    a.write(1110, f6_3_0.store());
     let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
-    store(&a[1111], f6_3_2.store());
+    a.write(1111, f6_3_2.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1112], f6_4_t1.store());
+    a.write(1112, f6_4_t1.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1113], f6_4_t2.store());
+    a.write(1113, f6_4_t2.store());
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
-    store(&a[1114], f6_4_1.store());
+    a.write(1114, f6_4_1.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[1115], f6_5_t1.store());
+    a.write(1115, f6_5_t1.store());
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    store(&a[1116], f6_5_2.store());
-    let v5_5 = L::load(cpu, load(&a[881]));
-    let qdr7 = L::load(cpu, load(&a[1024]));
+    a.write(1116, f6_5_2.store());
+    let v5_5 = L::load(cpu, a.read(881));
+    let qdr7 = L::load(cpu, a.read(1024));
     let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    store(&a[1117], wd7_t3.store());
-    let X7_00 = L::load(cpu, load(&a[833]));
+    a.write(1117, wd7_t3.store());
+    let X7_00 = L::load(cpu, a.read(833));
     let n2494 = X7_00 * wd7_t3;
-    store(&a[1118], n2494.store());
-    let a6_8 = L::load(cpu, load(&a[369]));
+    a.write(1118, n2494.store());
+    let a6_8 = L::load(cpu, a.read(369));
     let n5687 = a6_8 * f6_4_1;
-    store(&a[1119], n5687.store());
+    a.write(1119, n5687.store());
 }
 /// Task 21 `wd_7..9+f_7^4..5,8+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -1426,55 +1427,55 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_0 = L::load(cpu, load(&a[887]));
-    let v6_1 = L::load(cpu, load(&a[781]));
-    let qdr7 = L::load(cpu, load(&a[1024]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd6_0 = L::load(cpu, a.read(887));
+    let v6_1 = L::load(cpu, a.read(781));
+    let qdr7 = L::load(cpu, a.read(1024));
     let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    store(&a[1120], wd7_t1.store());
-    let wd6_1 = L::load(cpu, load(&a[886]));
-    let v6_0 = L::load(cpu, load(&a[1008]));
+    a.write(1120, wd7_t1.store());
+    let wd6_1 = L::load(cpu, a.read(886));
+    let v6_0 = L::load(cpu, a.read(1008));
     let wd7_t2 = (-qdr7).madd(v6_0, wd6_1);
-    store(&a[1121], wd7_t2.store());
-    let X7_00 = L::load(cpu, load(&a[833]));
-    let X7_01 = L::load(cpu, load(&a[832]));
+    a.write(1121, wd7_t2.store());
+    let X7_00 = L::load(cpu, a.read(833));
+    let X7_01 = L::load(cpu, a.read(832));
     let wd7_0 = X7_01.madd(wd7_t2, X7_00 * wd7_t1);
-    store(&a[1122], wd7_0.store());
-    let w7_0 = L::load(cpu, load(&a[872]));
-    let f7_1_t1 = L::load(cpu, load(&a[1012]));
+    a.write(1122, wd7_0.store());
+    let w7_0 = L::load(cpu, a.read(872));
+    let f7_1_t1 = L::load(cpu, a.read(1012));
     let f7_4_t2 = w7_0 * f7_1_t1;
-    store(&a[1123], f7_4_t2.store());
-    let f7_5_t1 = L::load(cpu, load(&a[1064]));
+    a.write(1123, f7_4_t2.store());
+    let f7_5_t1 = L::load(cpu, a.read(1064));
     let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
-    store(&a[1124], f7_5_1_unscaled.store());
+    a.write(1124, f7_5_1_unscaled.store());
     let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    store(&a[1125], f7_8_4_unscaled.store());
-    let v7_1 = L::load(cpu, load(&a[1010]));
-    let qdr8 = L::load(cpu, load(&a[1056]));
+    a.write(1125, f7_8_4_unscaled.store());
+    let v7_1 = L::load(cpu, a.read(1010));
+    let qdr8 = L::load(cpu, a.read(1056));
     let wd8_t1 = qdr8.madd(v7_1, wd7_0);
-    let wd7_1 = L::load(cpu, load(&a[889]));
-    let v7_0 = L::load(cpu, load(&a[1011]));
+    let wd7_1 = L::load(cpu, a.read(889));
+    let v7_0 = L::load(cpu, a.read(1011));
     let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
-    let X8_00 = L::load(cpu, load(&a[1014]));
-    let X8_01 = L::load(cpu, load(&a[1013]));
+    let X8_00 = L::load(cpu, a.read(1014));
+    let X8_01 = L::load(cpu, a.read(1013));
     let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    store(&a[1126], wd8_0.store());
+    a.write(1126, wd8_0.store());
     let wd8_1 = (-X8_01).madd(wd8_t1, X8_00 * wd8_t2);
-    store(&a[1127], wd8_1.store());
-    let v8_0 = L::load(cpu, load(&a[1015]));
-    let qdr9 = L::load(cpu, load(&a[1058]));
+    a.write(1127, wd8_1.store());
+    let v8_0 = L::load(cpu, a.read(1015));
+    let qdr9 = L::load(cpu, a.read(1058));
     let wd9_t2 = (-qdr9).madd(v8_0, wd8_1);
-    store(&a[1128], wd9_t2.store());
-    let a7_5 = L::load(cpu, load(&a[388]));
+    a.write(1128, wd9_t2.store());
+    let a7_5 = L::load(cpu, a.read(388));
     let n5532 = a7_5 * f7_5_1_unscaled;
-    store(&a[1129], n5532.store());
+    a.write(1129, n5532.store());
 }
 /// Task 22 `f_8^1..2,4..6+adot_8^1..4+F_8+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -1483,70 +1484,70 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w8_0 = L::load(cpu, load(&a[1028]));
-    let v8_0 = L::load(cpu, load(&a[1015]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w8_0 = L::load(cpu, a.read(1028));
+    let v8_0 = L::load(cpu, a.read(1015));
     let ebar8_0 = w8_0 - v8_0;
-    store(&a[1136], ebar8_0.store());
-    let w8_1 = L::load(cpu, load(&a[1029]));
-    let v8_1 = L::load(cpu, load(&a[1016]));
+    a.write(1136, ebar8_0.store());
+    let w8_1 = L::load(cpu, a.read(1029));
+    let v8_1 = L::load(cpu, a.read(1016));
     let ebar8_1 = w8_1 - v8_1;
-    store(&a[1137], ebar8_1.store());
+    a.write(1137, ebar8_1.store());
     let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    store(&a[1138], f8_1_t1.store());
+    a.write(1138, f8_1_t1.store());
     let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    store(&a[1139], f8_1_t2.store());
-    let v8_2 = L::load(cpu, load(&a[1065]));
+    a.write(1139, f8_1_t2.store());
+    let v8_2 = L::load(cpu, a.read(1065));
     let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
-    store(&a[1140], f8_1_t3.store());
-    let w8_2 = L::load(cpu, load(&a[1067]));
+    a.write(1140, f8_1_t3.store());
+    let w8_2 = L::load(cpu, a.read(1067));
     let f8_1_t7 = w8_2 * f8_1_t2;
     let f8_1_t8 = w8_1 * f8_1_t3;
     let f8_1_t9 = w8_2 * f8_1_t1;
     let f8_1_t10 = w8_0 * f8_1_t3;
     let f8_1_1 = f8_1_t9 + f8_1_t10;
-    let wd8_0 = L::load(cpu, load(&a[1126]));
+    let wd8_0 = L::load(cpu, a.read(1126));
     let f8_1_0 = wd8_0 + (f8_1_t8 - f8_1_t7);
     let adot8_1_t1 = ebar8_1 * f8_1_1;
     let n2980 = ebar8_0.madd(f8_1_0, adot8_1_t1);
-    store(&a[1141], n2980.store());
+    a.write(1141, n2980.store());
     let f8_3_0 = f8_1_t7 + f8_1_t8;
-    let wd8_1 = L::load(cpu, load(&a[1127]));
+    let wd8_1 = L::load(cpu, a.read(1127));
     let f8_2_1 = wd8_1 + (f8_1_t9 - f8_1_t10);
     let adot8_2_t1 = ebar8_0 * f8_3_0;
     let n2992 = ebar8_1.madd(f8_2_1, -adot8_2_t1);
-    store(&a[1142], n2992.store());
+    a.write(1142, n2992.store());
     let n2999 = adot8_2_t1 - adot8_1_t1;
-    store(&a[1143], n2999.store());
+    a.write(1143, n2999.store());
     let f8_4_0 = (-L::c(cpu, 2.0)).madd(f8_1_t10, wd8_1);
-    store(&a[1144], f8_4_0.store());
+    a.write(1144, f8_4_0.store());
     let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t8, wd8_0);
-    store(&a[1145], f8_4_1.store());
+    a.write(1145, f8_4_1.store());
     let n3015 = ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0);
-    store(&a[1146], n3015.store());
+    a.write(1146, n3015.store());
     let f8_5_2 = (-L::c(cpu, 2.0)).madd(f8_1_t7, wd8_0);
-    store(&a[1147], f8_5_2.store());
+    a.write(1147, f8_5_2.store());
     let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_1);
-    store(&a[1148], f8_6_2.store());
-    let a8_3 = L::load(cpu, load(&a[396]));
-    let a8_2 = L::load(cpu, load(&a[395]));
-    let a8_1 = L::load(cpu, load(&a[394]));
-    let a8_4 = L::load(cpu, load(&a[397]));
+    a.write(1148, f8_6_2.store());
+    let a8_3 = L::load(cpu, a.read(396));
+    let a8_2 = L::load(cpu, a.read(395));
+    let a8_1 = L::load(cpu, a.read(394));
+    let a8_4 = L::load(cpu, a.read(397));
     let n5402 = a8_4.madd(f8_4_0, (-f8_3_0).madd(a8_2 - a8_3, a8_1 * f8_1_0));
-    store(&a[1149], n5402.store());
+    a.write(1149, n5402.store());
     let n5403 = a8_4.madd(f8_4_1, f8_1_1.madd(a8_1 - a8_3, a8_2 * f8_2_1));
-    store(&a[1150], n5403.store());
-    let a8_8 = L::load(cpu, load(&a[401]));
-    let a8_7 = L::load(cpu, load(&a[400]));
+    a.write(1150, n5403.store());
+    let a8_8 = L::load(cpu, a.read(401));
+    let a8_7 = L::load(cpu, a.read(400));
     let n5443 = (-a8_7).madd(f8_4_0, a8_8 * f8_4_1);
-    store(&a[1151], n5443.store());
+    a.write(1151, n5443.store());
 }
 /// Task 23 `v_9..10+X_10`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -1555,28 +1556,28 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v9_t1 = L::load(cpu, load(&a[1069]));
-    let v9_0 = L::load(cpu, load(&a[1019]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v9_t1 = L::load(cpu, a.read(1069));
+    let v9_0 = L::load(cpu, a.read(1019));
     let n3267 = (-L::c(cpu, 0.15005)).madd(v9_0, L::c(cpu, 0.0203) * v9_t1);
-    store(&a[1152], n3267.store());
-    let q10 = L::load(cpu, load(&a[65]));
+    a.write(1152, n3267.store());
+    let q10 = L::load(cpu, a.read(65));
     let sincos_q10 = q10.sin_cos();
     let X10_01 = sincos_q10.0;
-    store(&a[1153], X10_01.store());
+    a.write(1153, X10_01.store());
     let X10_00 = sincos_q10.1;
-    store(&a[1154], X10_00.store());
+    a.write(1154, X10_00.store());
     let v10_0 = (-v9_t1).madd(X10_01, v9_0 * X10_00);
-    store(&a[1155], v10_0.store());
+    a.write(1155, v10_0.store());
     let v10_2 = v9_t1.madd(X10_00, v9_0 * X10_01);
-    store(&a[1156], v10_2.store());
+    a.write(1156, v10_2.store());
 }
 /// Task 24 `qddr_8..9+qdr_11+wd_7..10+w_10..11+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -1585,66 +1586,66 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d8 = L::load(cpu, load(&a[57]));
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let qd8 = L::load(cpu, load(&a[51]));
-    let lambda8 = L::load(cpu, load(&a[193]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d8 = L::load(cpu, a.read(57));
+    let qd_d8 = L::load(cpu, a.read(55));
+    let qd8 = L::load(cpu, a.read(51));
+    let lambda8 = L::load(cpu, a.read(193));
     let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
-    let qdd_d9 = L::load(cpu, load(&a[72]));
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let qd9 = L::load(cpu, load(&a[66]));
-    let lambda9 = L::load(cpu, load(&a[224]));
+    let qdd_d9 = L::load(cpu, a.read(72));
+    let qd_d9 = L::load(cpu, a.read(70));
+    let qd9 = L::load(cpu, a.read(66));
+    let lambda9 = L::load(cpu, a.read(224));
     let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let q_d11 = L::load(cpu, load(&a[84]));
-    let q11 = L::load(cpu, load(&a[80]));
-    let lambda11 = L::load(cpu, load(&a[256]));
+    let qd_d11 = L::load(cpu, a.read(86));
+    let q_d11 = L::load(cpu, a.read(84));
+    let q11 = L::load(cpu, a.read(80));
+    let lambda11 = L::load(cpu, a.read(256));
     let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
-    store(&a[1168], qdr11.store());
-    let wd7_t1 = L::load(cpu, load(&a[1120]));
-    let X7_01 = L::load(cpu, load(&a[832]));
-    let wd7_t2 = L::load(cpu, load(&a[1121]));
-    let X7_00 = L::load(cpu, load(&a[833]));
+    a.write(1168, qdr11.store());
+    let wd7_t1 = L::load(cpu, a.read(1120));
+    let X7_01 = L::load(cpu, a.read(832));
+    let wd7_t2 = L::load(cpu, a.read(1121));
+    let X7_00 = L::load(cpu, a.read(833));
     let wd7_2 = (-X7_00).madd(wd7_t2, X7_01 * wd7_t1);
-    store(&a[1169], wd7_2.store());
+    a.write(1169, wd7_2.store());
     let wd8_2 = qddr8 + wd7_2;
-    store(&a[1170], wd8_2.store());
+    a.write(1170, wd8_2.store());
     let wd9_1_neg = qddr9 + wd8_2;
-    store(&a[1171], wd9_1_neg.store());
-    let w9_0 = L::load(cpu, load(&a[1032]));
-    let f9_1_t2 = L::load(cpu, load(&a[1072]));
+    a.write(1171, wd9_1_neg.store());
+    let w9_0 = L::load(cpu, a.read(1032));
+    let f9_1_t2 = L::load(cpu, a.read(1072));
     let f9_1_t12 = w9_0 * f9_1_t2;
-    store(&a[1172], f9_1_t12.store());
-    let f9_1_t11 = L::load(cpu, load(&a[1073]));
+    a.write(1172, f9_1_t12.store());
+    let f9_1_t11 = L::load(cpu, a.read(1073));
     let n3385 = f9_1_t11 + f9_1_t12;
-    store(&a[1173], n3385.store());
+    a.write(1173, n3385.store());
     let f9_1_2 = f9_1_t11 - f9_1_t12;
-    store(&a[1174], f9_1_2.store());
-    let X10_01 = L::load(cpu, load(&a[1153]));
-    let X10_00 = L::load(cpu, load(&a[1154]));
-    let w9_1_neg = L::load(cpu, load(&a[1070]));
+    a.write(1174, f9_1_2.store());
+    let X10_01 = L::load(cpu, a.read(1153));
+    let X10_00 = L::load(cpu, a.read(1154));
+    let w9_1_neg = L::load(cpu, a.read(1070));
     let w10_2 = w9_1_neg.madd(X10_00, w9_0 * X10_01);
-    store(&a[1175], w10_2.store());
-    let v9_0 = L::load(cpu, load(&a[1019]));
-    let qdr10 = L::load(cpu, load(&a[1025]));
+    a.write(1175, w10_2.store());
+    let v9_0 = L::load(cpu, a.read(1019));
+    let qdr10 = L::load(cpu, a.read(1025));
     let wd10_t2 = qdr10.madd(v9_0, wd9_1_neg);
-    store(&a[1176], wd10_t2.store());
-    let qd11 = L::load(cpu, load(&a[82]));
-    let v10_2 = L::load(cpu, load(&a[1156]));
+    a.write(1176, wd10_t2.store());
+    let qd11 = L::load(cpu, a.read(82));
+    let v10_2 = L::load(cpu, a.read(1156));
     let v11_t1 = qd11 + v10_2;
-    store(&a[1177], v11_t1.store());
+    a.write(1177, v11_t1.store());
     let v11_1 = -v11_t1;
-    store(&a[1178], v11_1.store());
+    a.write(1178, v11_1.store());
     let w11_1_neg = qdr11 + w10_2;
-    store(&a[1179], w11_1_neg.store());
+    a.write(1179, w11_1_neg.store());
 }
 /// Task 25 `w_10..11+X_11+v_11+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -1653,48 +1654,48 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let q_d12 = L::load(cpu, load(&a[85]));
-    let q12 = L::load(cpu, load(&a[81]));
-    let lambda12 = L::load(cpu, load(&a[257]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d12 = L::load(cpu, a.read(87));
+    let q_d12 = L::load(cpu, a.read(85));
+    let q12 = L::load(cpu, a.read(81));
+    let lambda12 = L::load(cpu, a.read(257));
     let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
-    store(&a[1184], qdr12.store());
-    let qd12 = L::load(cpu, load(&a[83]));
+    a.write(1184, qdr12.store());
+    let qd12 = L::load(cpu, a.read(83));
     let s12 = qd12 - qdr12;
-    store(&a[1185], s12.store());
-    let X10_00 = L::load(cpu, load(&a[1154]));
-    let w9_0 = L::load(cpu, load(&a[1032]));
-    let X10_01 = L::load(cpu, load(&a[1153]));
-    let w9_1_neg = L::load(cpu, load(&a[1070]));
+    a.write(1185, s12.store());
+    let X10_00 = L::load(cpu, a.read(1154));
+    let w9_0 = L::load(cpu, a.read(1032));
+    let X10_01 = L::load(cpu, a.read(1153));
+    let w9_1_neg = L::load(cpu, a.read(1070));
     let w10_0 = (-w9_1_neg).madd(X10_01, w9_0 * X10_00);
-    store(&a[1186], w10_0.store());
-    let q11 = L::load(cpu, load(&a[80]));
+    a.write(1186, w10_0.store());
+    let q11 = L::load(cpu, a.read(80));
     let sincos_q11 = q11.sin_cos();
     let X11_01 = sincos_q11.0;
-    store(&a[1187], X11_01.store());
+    a.write(1187, X11_01.store());
     let X11_00 = sincos_q11.1;
-    store(&a[1188], X11_00.store());
-    let v10_0 = L::load(cpu, load(&a[1155]));
+    a.write(1188, X11_00.store());
+    let v10_0 = L::load(cpu, a.read(1155));
     let n4079 = v10_0 * X11_00;
-    store(&a[1189], n4079.store());
-    let v10_1 = L::load(cpu, load(&a[1037]));
+    a.write(1189, n4079.store());
+    let v10_1 = L::load(cpu, a.read(1037));
     let v11_2 = (-v10_0).madd(X11_01, v10_1 * X11_00);
-    store(&a[1190], v11_2.store());
+    a.write(1190, v11_2.store());
     let n4089 = L::c(cpu, 0.1) * v11_2;
-    store(&a[1191], n4089.store());
-    let w10_1 = L::load(cpu, load(&a[1038]));
+    a.write(1191, n4089.store());
+    let w10_1 = L::load(cpu, a.read(1038));
     let w11_0 = w10_1.madd(X11_01, w10_0 * X11_00);
-    store(&a[1192], w11_0.store());
+    a.write(1192, w11_0.store());
     let w11_2 = (-w10_0).madd(X11_01, w10_1 * X11_00);
-    store(&a[1193], w11_2.store());
+    a.write(1193, w11_2.store());
 }
 /// Task 26 `qddr_10..11+wd_9..11+f_9^3,11^1,4..5,8+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -1703,111 +1704,111 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d10 = L::load(cpu, load(&a[73]));
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let qd10 = L::load(cpu, load(&a[67]));
-    let lambda10 = L::load(cpu, load(&a[225]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d10 = L::load(cpu, a.read(73));
+    let qd_d10 = L::load(cpu, a.read(71));
+    let qd10 = L::load(cpu, a.read(67));
+    let lambda10 = L::load(cpu, a.read(225));
     let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
-    let qdd_d11 = L::load(cpu, load(&a[88]));
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let qd11 = L::load(cpu, load(&a[82]));
-    let lambda11 = L::load(cpu, load(&a[256]));
+    let qdd_d11 = L::load(cpu, a.read(88));
+    let qd_d11 = L::load(cpu, a.read(86));
+    let qd11 = L::load(cpu, a.read(82));
+    let lambda11 = L::load(cpu, a.read(256));
     let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
-    let wd8_0 = L::load(cpu, load(&a[1126]));
-    let v8_1 = L::load(cpu, load(&a[1016]));
-    let qdr9 = L::load(cpu, load(&a[1058]));
+    let wd8_0 = L::load(cpu, a.read(1126));
+    let v8_1 = L::load(cpu, a.read(1016));
+    let qdr9 = L::load(cpu, a.read(1058));
     let wd9_t1 = qdr9.madd(v8_1, wd8_0);
-    let X9_00 = L::load(cpu, load(&a[1018]));
-    let wd9_t2 = L::load(cpu, load(&a[1128]));
-    let X9_01 = L::load(cpu, load(&a[1017]));
+    let X9_00 = L::load(cpu, a.read(1018));
+    let wd9_t2 = L::load(cpu, a.read(1128));
+    let X9_01 = L::load(cpu, a.read(1017));
     let wd9_0 = X9_01.madd(wd9_t2, X9_00 * wd9_t1);
-    store(&a[1200], wd9_0.store());
+    a.write(1200, wd9_0.store());
     let wd9_2 = (-X9_01).madd(wd9_t1, X9_00 * wd9_t2);
-    store(&a[1201], wd9_2.store());
-    let wd9_1_neg = L::load(cpu, load(&a[1171]));
+    a.write(1201, wd9_2.store());
+    let wd9_1_neg = L::load(cpu, a.read(1171));
     let n3344 = (-L::c(cpu, 0.15005)).madd(wd9_0, L::c(cpu, 0.0203) * wd9_1_neg);
-    store(&a[1202], n3344.store());
-    let n3385 = L::load(cpu, load(&a[1173]));
+    a.write(1202, n3344.store());
+    let n3385 = L::load(cpu, a.read(1173));
     let f9_3_2 = wd9_2 + n3385;
-    store(&a[1203], f9_3_2.store());
+    a.write(1203, f9_3_2.store());
     let wd10_1 = qddr10 + wd9_2;
-    store(&a[1204], wd10_1.store());
-    let v9_t1 = L::load(cpu, load(&a[1069]));
-    let qdr10 = L::load(cpu, load(&a[1025]));
+    a.write(1204, wd10_1.store());
+    let v9_t1 = L::load(cpu, a.read(1069));
+    let qdr10 = L::load(cpu, a.read(1025));
     let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
-    let X10_00 = L::load(cpu, load(&a[1154]));
-    let wd10_t2 = L::load(cpu, load(&a[1176]));
-    let X10_01 = L::load(cpu, load(&a[1153]));
+    let X10_00 = L::load(cpu, a.read(1154));
+    let wd10_t2 = L::load(cpu, a.read(1176));
+    let X10_01 = L::load(cpu, a.read(1153));
     let wd10_0 = (-X10_01).madd(wd10_t2, X10_00 * wd10_t1);
-    store(&a[1205], wd10_0.store());
+    a.write(1205, wd10_0.store());
     let wd10_2 = X10_00.madd(wd10_t2, X10_01 * wd10_t1);
-    store(&a[1206], wd10_2.store());
+    a.write(1206, wd10_2.store());
     let n3758 = L::c(cpu, 0.4318) * wd10_0;
-    store(&a[1207], n3758.store());
-    let n4079 = L::load(cpu, load(&a[1189]));
-    let X11_01 = L::load(cpu, load(&a[1187]));
-    let v10_1 = L::load(cpu, load(&a[1037]));
+    a.write(1207, n3758.store());
+    let n4079 = L::load(cpu, a.read(1189));
+    let X11_01 = L::load(cpu, a.read(1187));
+    let v10_1 = L::load(cpu, a.read(1037));
     let v11_0 = v10_1.madd(X11_01, n4079);
-    store(&a[1208], v11_0.store());
+    a.write(1208, v11_0.store());
     let wd11_1_neg = qddr11 + wd10_2;
-    store(&a[1209], wd11_1_neg.store());
-    let qdr11 = L::load(cpu, load(&a[1168]));
+    a.write(1209, wd11_1_neg.store());
+    let qdr11 = L::load(cpu, a.read(1168));
     let wd11_t1 = qdr11.madd(v10_1, wd10_0);
-    store(&a[1210], wd11_t1.store());
-    let v10_0 = L::load(cpu, load(&a[1155]));
+    a.write(1210, wd11_t1.store());
+    let v10_0 = L::load(cpu, a.read(1155));
     let wd11_t2 = (-qdr11).madd(v10_0, wd10_1);
-    store(&a[1211], wd11_t2.store());
-    let X11_00 = L::load(cpu, load(&a[1188]));
+    a.write(1211, wd11_t2.store());
+    let X11_00 = L::load(cpu, a.read(1188));
     let wd11_0 = X11_01.madd(wd11_t2, X11_00 * wd11_t1);
-    store(&a[1212], wd11_0.store());
+    a.write(1212, wd11_0.store());
     let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    let v11_1 = L::load(cpu, load(&a[1178]));
+    let v11_1 = L::load(cpu, a.read(1178));
     let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    store(&a[1213], f11_1_t2.store());
-    let v11_2 = L::load(cpu, load(&a[1190]));
+    a.write(1213, f11_1_t2.store());
+    let v11_2 = L::load(cpu, a.read(1190));
     let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    let w11_2 = L::load(cpu, load(&a[1193]));
+    let w11_2 = L::load(cpu, a.read(1193));
     let f11_1_t7 = w11_2 * f11_1_t2;
-    store(&a[1214], f11_1_t7.store());
-    let w11_1_neg = L::load(cpu, load(&a[1179]));
+    a.write(1214, f11_1_t7.store());
+    let w11_1_neg = L::load(cpu, a.read(1179));
     let f11_1_t8 = w11_1_neg * f11_1_t3;
-    store(&a[1215], f11_1_t8.store());
+    a.write(1215, f11_1_t8.store());
     let n4197 = f11_1_t7 + f11_1_t8;
-    store(&a[1216], n4197.store());
+    a.write(1216, n4197.store());
     let f11_1_t9 = w11_2 * f11_1_t1;
-    store(&a[1217], f11_1_t9.store());
-    let w11_0 = L::load(cpu, load(&a[1192]));
+    a.write(1217, f11_1_t9.store());
+    let w11_0 = L::load(cpu, a.read(1192));
     let f11_1_t10 = w11_0 * f11_1_t3;
-    store(&a[1218], f11_1_t10.store());
+    a.write(1218, f11_1_t10.store());
     let f11_1_t11 = w11_1_neg * f11_1_t1;
-    store(&a[1219], f11_1_t11.store());
+    a.write(1219, f11_1_t11.store());
     let f11_1_t12 = w11_0 * f11_1_t2;
-    store(&a[1220], f11_1_t12.store());
+    a.write(1220, f11_1_t12.store());
     let f11_4_t2 = w11_0 * f11_1_t1;
-    store(&a[1221], f11_4_t2.store());
+    a.write(1221, f11_4_t2.store());
     let f11_5_t1 = w11_2 * f11_1_t3;
-    store(&a[1222], f11_5_t1.store());
+    a.write(1222, f11_5_t1.store());
     let f11_5_1_unscaled = f11_5_t1 - f11_4_t2;
-    store(&a[1223], f11_5_1_unscaled.store());
+    a.write(1223, f11_5_1_unscaled.store());
     let f11_8_4_unscaled = f11_4_t2 + f11_5_t1;
-    store(&a[1224], f11_8_4_unscaled.store());
-    let a11_8 = L::load(cpu, load(&a[455]));
+    a.write(1224, f11_8_4_unscaled.store());
+    let a11_8 = L::load(cpu, a.read(455));
     let n5043 = a11_8 * f11_8_4_unscaled;
-    store(&a[1225], n5043.store());
-    let a9_2 = L::load(cpu, load(&a[417]));
-    let a9_1 = L::load(cpu, load(&a[416]));
-    let f9_1_2 = L::load(cpu, load(&a[1174]));
-    let a9_3 = L::load(cpu, load(&a[418]));
+    a.write(1225, n5043.store());
+    let a9_2 = L::load(cpu, a.read(417));
+    let a9_1 = L::load(cpu, a.read(416));
+    let f9_1_2 = L::load(cpu, a.read(1174));
+    let a9_3 = L::load(cpu, a.read(418));
     let n5260 = a9_3.madd(f9_3_2, f9_1_2 * (a9_1 - a9_2));
-    store(&a[1226], n5260.store());
+    a.write(1226, n5260.store());
 }
 /// Task 27 `v_6..10+f_10^1,5+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -1816,92 +1817,92 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_t4 = L::load(cpu, load(&a[913]));
-    let X5_00 = L::load(cpu, load(&a[776]));
-    let wd5_0 = L::load(cpu, load(&a[883]));
-    let n1680 = L::load(cpu, load(&a[914]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd5_t4 = L::load(cpu, a.read(913));
+    let X5_00 = L::load(cpu, a.read(776));
+    let wd5_0 = L::load(cpu, a.read(883));
+    let n1680 = L::load(cpu, a.read(914));
     let wd5_5 = X5_00.madd(wd5_t4, -(L::c(cpu, 0.1).madd(wd5_0, n1680)));
-    store(&a[1232], wd5_5.store());
-    let v6_2 = L::load(cpu, load(&a[1009]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let v5_3 = L::load(cpu, load(&a[880]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let v4_5 = L::load(cpu, load(&a[800]));
+    a.write(1232, wd5_5.store());
+    let v6_2 = L::load(cpu, a.read(1009));
+    let X6_00 = L::load(cpu, a.read(817));
+    let v5_3 = L::load(cpu, a.read(880));
+    let X6_01 = L::load(cpu, a.read(816));
+    let v4_5 = L::load(cpu, a.read(800));
     let v6_3 = (-v4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_2, v5_3 * X6_00));
-    store(&a[1233], v6_3.store());
-    let v6_0 = L::load(cpu, load(&a[1008]));
+    a.write(1233, v6_3.store());
+    let v6_0 = L::load(cpu, a.read(1008));
     let v6_5 = v4_5.madd(X6_00, v5_3.madd(X6_01, L::c(cpu, 0.1) * v6_0));
-    store(&a[1234], v6_5.store());
-    let v7_2 = L::load(cpu, load(&a[1060]));
-    let X7_00 = L::load(cpu, load(&a[833]));
-    let X7_01 = L::load(cpu, load(&a[832]));
-    let v5_5 = L::load(cpu, load(&a[881]));
+    a.write(1234, v6_5.store());
+    let v7_2 = L::load(cpu, a.read(1060));
+    let X7_00 = L::load(cpu, a.read(833));
+    let X7_01 = L::load(cpu, a.read(832));
+    let v5_5 = L::load(cpu, a.read(881));
     let v7_3 = v5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(v7_2, v6_3 * X7_00));
-    store(&a[1235], v7_3.store());
-    let v7_0 = L::load(cpu, load(&a[1011]));
+    a.write(1235, v7_3.store());
+    let v7_0 = L::load(cpu, a.read(1011));
     let v7_5 = (-v5_5).madd(X7_00, v6_3.madd(X7_01, L::c(cpu, 0.2) * v7_0));
-    store(&a[1236], v7_5.store());
-    let X8_00 = L::load(cpu, load(&a[1014]));
-    let X8_01 = L::load(cpu, load(&a[1013]));
+    a.write(1236, v7_5.store());
+    let X8_00 = L::load(cpu, a.read(1014));
+    let X8_01 = L::load(cpu, a.read(1013));
     let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    store(&a[1237], v8_3.store());
-    let n2840 = L::load(cpu, load(&a[1066]));
+    a.write(1237, v8_3.store());
+    let n2840 = L::load(cpu, a.read(1066));
     let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, n2840));
-    store(&a[1238], v8_4.store());
-    let v8_1 = L::load(cpu, load(&a[1016]));
+    a.write(1238, v8_4.store());
+    let v8_1 = L::load(cpu, a.read(1016));
     let v8_5 = (-L::c(cpu, 0.4318)).madd(v8_1, v7_5);
-    store(&a[1239], v8_5.store());
-    let X9_00 = L::load(cpu, load(&a[1018]));
-    let n3252 = L::load(cpu, load(&a[1031]));
-    let X9_01 = L::load(cpu, load(&a[1017]));
+    a.write(1239, v8_5.store());
+    let X9_00 = L::load(cpu, a.read(1018));
+    let n3252 = L::load(cpu, a.read(1031));
+    let X9_01 = L::load(cpu, a.read(1017));
     let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, n3252));
-    store(&a[1240], v9_3.store());
-    let v9_2 = L::load(cpu, load(&a[1030]));
+    a.write(1240, v9_3.store());
+    let v9_2 = L::load(cpu, a.read(1030));
     let v9_4 = L::c(cpu, 0.0203).madd(v9_2, -v8_5);
-    store(&a[1241], v9_4.store());
-    let v10_2 = L::load(cpu, load(&a[1156]));
-    let X10_00 = L::load(cpu, load(&a[1154]));
-    let X10_01 = L::load(cpu, load(&a[1153]));
+    a.write(1241, v9_4.store());
+    let v10_2 = L::load(cpu, a.read(1156));
+    let X10_00 = L::load(cpu, a.read(1154));
+    let X10_01 = L::load(cpu, a.read(1153));
     let v10_3 = v9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_2, v9_3 * X10_00));
-    store(&a[1242], v10_3.store());
-    let v10_0 = L::load(cpu, load(&a[1155]));
+    a.write(1242, v10_3.store());
+    let v10_0 = L::load(cpu, a.read(1155));
     let n3689 = L::c(cpu, 0.4318) * v10_0;
-    store(&a[1243], n3689.store());
-    let w10_2 = L::load(cpu, load(&a[1175]));
+    a.write(1243, n3689.store());
+    let w10_2 = L::load(cpu, a.read(1175));
     let ebar10_2 = w10_2 - v10_2;
-    store(&a[1244], ebar10_2.store());
+    a.write(1244, ebar10_2.store());
     let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    store(&a[1245], f10_1_t1.store());
+    a.write(1245, f10_1_t1.store());
     let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
     let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    store(&a[1246], f10_1_t4.store());
-    let w10_1 = L::load(cpu, load(&a[1038]));
+    a.write(1246, f10_1_t4.store());
+    let w10_1 = L::load(cpu, a.read(1038));
     let f10_1_t7 = w10_1 * f10_1_t3;
-    store(&a[1247], f10_1_t7.store());
+    a.write(1247, f10_1_t7.store());
     let f10_1_t8 = w10_2 * f10_1_t1;
-    store(&a[1248], f10_1_t8.store());
-    let w10_0 = L::load(cpu, load(&a[1186]));
+    a.write(1248, f10_1_t8.store());
+    let w10_0 = L::load(cpu, a.read(1186));
     let f10_1_t9 = w10_0 * f10_1_t3;
-    store(&a[1249], f10_1_t9.store());
+    a.write(1249, f10_1_t9.store());
     let f10_1_t10 = w10_1 * f10_1_t1;
-    store(&a[1250], f10_1_t10.store());
-    let f10_1_t2 = L::load(cpu, load(&a[1040]));
+    a.write(1250, f10_1_t10.store());
+    let f10_1_t2 = L::load(cpu, a.read(1040));
     let f10_1_t11 = w10_0 * f10_1_t2;
-    store(&a[1251], f10_1_t11.store());
+    a.write(1251, f10_1_t11.store());
     let n3795 = f10_1_t11 - f10_1_t10;
-    store(&a[1252], n3795.store());
+    a.write(1252, n3795.store());
     let n3809 = w10_2 * f10_1_t4;
-    store(&a[1253], n3809.store());
+    a.write(1253, n3809.store());
     let f10_5_t1 = w10_2 * f10_1_t3;
-    store(&a[1254], f10_5_t1.store());
+    a.write(1254, f10_5_t1.store());
 }
 /// Task 28 `f_6^1,7,8^1,9^1..2,4..6+w_7..9+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -1910,64 +1911,64 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_3 = L::load(cpu, load(&a[1097]));
-    let v6_3 = L::load(cpu, load(&a[1233]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_3 = L::load(cpu, a.read(1097));
+    let v6_3 = L::load(cpu, a.read(1233));
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[1264], ebar6_3.store());
+    a.write(1264, ebar6_3.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let f5_1_t6 = L::load(cpu, load(&a[885]));
-    let w6_2 = L::load(cpu, load(&a[871]));
+    let f5_1_t6 = L::load(cpu, a.read(885));
+    let w6_2 = L::load(cpu, a.read(871));
     let n2141 = f5_1_t6 * w6_2;
-    store(&a[1265], n2141.store());
-    let w6_1 = L::load(cpu, load(&a[869]));
-    let w6_0 = L::load(cpu, load(&a[870]));
+    a.write(1265, n2141.store());
+    let w6_1 = L::load(cpu, a.read(869));
+    let w6_0 = L::load(cpu, a.read(870));
     let n2271 = (-L::c(cpu, 2.0))
         .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
-    store(&a[1266], n2271.store());
+    a.write(1266, n2271.store());
     let n2272 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[1267], n2272.store());
-    let w7_2 = L::load(cpu, load(&a[1061]));
-    let X7_00 = L::load(cpu, load(&a[833]));
-    let X7_01 = L::load(cpu, load(&a[832]));
-    let w5_5 = L::load(cpu, load(&a[911]));
+    a.write(1267, n2272.store());
+    let w7_2 = L::load(cpu, a.read(1061));
+    let X7_00 = L::load(cpu, a.read(833));
+    let X7_01 = L::load(cpu, a.read(832));
+    let w5_5 = L::load(cpu, a.read(911));
     let w7_3 = w5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(w7_2, w6_3 * X7_00));
-    store(&a[1268], w7_3.store());
-    let w7_0 = L::load(cpu, load(&a[872]));
+    a.write(1268, w7_3.store());
+    let w7_0 = L::load(cpu, a.read(872));
     let w7_5 = (-w5_5).madd(X7_00, w6_3.madd(X7_01, L::c(cpu, 0.2) * w7_0));
-    store(&a[1269], w7_5.store());
-    let X8_00 = L::load(cpu, load(&a[1014]));
-    let X8_01 = L::load(cpu, load(&a[1013]));
-    let w6_5 = L::load(cpu, load(&a[1098]));
+    a.write(1269, w7_5.store());
+    let X8_00 = L::load(cpu, a.read(1014));
+    let X8_01 = L::load(cpu, a.read(1013));
+    let w6_5 = L::load(cpu, a.read(1098));
     let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    let n2862 = L::load(cpu, load(&a[1068]));
+    let n2862 = L::load(cpu, a.read(1068));
     let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, n2862));
-    store(&a[1270], w8_4.store());
-    let w8_1 = L::load(cpu, load(&a[1029]));
+    a.write(1270, w8_4.store());
+    let w8_1 = L::load(cpu, a.read(1029));
     let w8_5 = (-L::c(cpu, 0.4318)).madd(w8_1, w7_5);
-    let v8_3 = L::load(cpu, load(&a[1237]));
+    let v8_3 = L::load(cpu, a.read(1237));
     let ebar8_3 = w8_3 - v8_3;
-    store(&a[1271], ebar8_3.store());
-    let v8_5 = L::load(cpu, load(&a[1239]));
+    a.write(1271, ebar8_3.store());
+    let v8_5 = L::load(cpu, a.read(1239));
     let ebar8_5 = w8_5 - v8_5;
-    store(&a[1272], ebar8_5.store());
+    a.write(1272, ebar8_5.store());
     let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    store(&a[1273], f8_1_t4.store());
+    a.write(1273, f8_1_t4.store());
     let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    store(&a[1274], f8_1_t6.store());
-    let X9_00 = L::load(cpu, load(&a[1018]));
-    let w9_2 = L::load(cpu, load(&a[1033]));
-    let X9_01 = L::load(cpu, load(&a[1017]));
+    a.write(1274, f8_1_t6.store());
+    let X9_00 = L::load(cpu, a.read(1018));
+    let w9_2 = L::load(cpu, a.read(1033));
+    let X9_01 = L::load(cpu, a.read(1017));
     let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, L::c(cpu, 0.15005) * w9_2));
-    store(&a[1275], w9_3.store());
+    a.write(1275, w9_3.store());
     let w9_4 = L::c(cpu, 0.0203).madd(w9_2, -w8_5);
-    store(&a[1276], w9_4.store());
-    let w9_0 = L::load(cpu, load(&a[1032]));
-    let w9_1_neg = L::load(cpu, load(&a[1070]));
+    a.write(1276, w9_4.store());
+    let w9_0 = L::load(cpu, a.read(1032));
+    let w9_1_neg = L::load(cpu, a.read(1070));
     let w9_5 = w8_4
         .madd(
             X9_00,
@@ -1977,54 +1978,54 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005)).madd(w9_0, L::c(cpu, 0.0203) * w9_1_neg),
                 ),
         );
-    store(&a[1277], w9_5.store());
-    let v9_3 = L::load(cpu, load(&a[1240]));
+    a.write(1277, w9_5.store());
+    let v9_3 = L::load(cpu, a.read(1240));
     let ebar9_3 = w9_3 - v9_3;
-    store(&a[1278], ebar9_3.store());
-    let v9_4 = L::load(cpu, load(&a[1241]));
+    a.write(1278, ebar9_3.store());
+    let v9_4 = L::load(cpu, a.read(1241));
     let ebar9_4 = w9_4 - v9_4;
-    store(&a[1279], ebar9_4.store());
+    a.write(1279, ebar9_4.store());
     let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    store(&a[1280], f9_1_t5.store());
-    let f9_1_t2 = L::load(cpu, load(&a[1072]));
+    a.write(1280, f9_1_t5.store());
+    let f9_1_t2 = L::load(cpu, a.read(1072));
     let f9_1_t7 = w9_2 * f9_1_t2;
-    let f9_1_t3 = L::load(cpu, load(&a[1036]));
+    let f9_1_t3 = L::load(cpu, a.read(1036));
     let f9_1_t8 = w9_1_neg * f9_1_t3;
-    let f9_1_t1 = L::load(cpu, load(&a[1071]));
+    let f9_1_t1 = L::load(cpu, a.read(1071));
     let f9_1_t9 = w9_2 * f9_1_t1;
     let f9_1_t10 = w9_0 * f9_1_t3;
     let n3411 = w9_0 * f9_1_t5;
-    store(&a[1281], n3411.store());
+    a.write(1281, n3411.store());
     let f9_1_1 = f9_1_t9 + f9_1_t10;
-    store(&a[1282], f9_1_1.store());
-    let wd9_0 = L::load(cpu, load(&a[1200]));
+    a.write(1282, f9_1_1.store());
+    let wd9_0 = L::load(cpu, a.read(1200));
     let f9_1_0 = wd9_0 - (f9_1_t7 + f9_1_t8);
-    store(&a[1283], f9_1_0.store());
+    a.write(1283, f9_1_0.store());
     let f9_2_0 = f9_1_t8 - f9_1_t7;
-    store(&a[1284], f9_2_0.store());
-    let wd9_1_neg = L::load(cpu, load(&a[1171]));
+    a.write(1284, f9_2_0.store());
+    let wd9_1_neg = L::load(cpu, a.read(1171));
     let f9_2_1 = f9_1_t9 - f9_1_t10 - wd9_1_neg;
-    store(&a[1285], f9_2_1.store());
+    a.write(1285, f9_2_1.store());
     let f9_4_t2 = w9_0 * f9_1_t1;
-    store(&a[1286], f9_4_t2.store());
+    a.write(1286, f9_4_t2.store());
     let f9_7_5 = L::c(cpu, 2.0).madd(f9_1_t10, wd9_1_neg);
-    store(&a[1287], f9_7_5.store());
+    a.write(1287, f9_7_5.store());
     let f9_4_1 = (-L::c(cpu, 2.0)).madd(f9_1_t8, wd9_0);
-    store(&a[1288], f9_4_1.store());
+    a.write(1288, f9_4_1.store());
     let f9_5_t1 = w9_2 * f9_1_t3;
-    store(&a[1289], f9_5_t1.store());
+    a.write(1289, f9_5_t1.store());
     let f9_5_2 = (-L::c(cpu, 2.0)).madd(f9_1_t7, wd9_0);
-    store(&a[1290], f9_5_2.store());
+    a.write(1290, f9_5_2.store());
     let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t9, -wd9_1_neg);
-    store(&a[1291], f9_6_2.store());
-    let a9_2 = L::load(cpu, load(&a[417]));
-    let a9_3 = L::load(cpu, load(&a[418]));
-    let a9_1 = L::load(cpu, load(&a[416]));
+    a.write(1291, f9_6_2.store());
+    let a9_2 = L::load(cpu, a.read(417));
+    let a9_3 = L::load(cpu, a.read(418));
+    let a9_1 = L::load(cpu, a.read(416));
     let n5259 = f9_1_1.madd(a9_1 - a9_3, a9_2 * f9_2_1);
-    store(&a[1292], n5259.store());
+    a.write(1292, n5259.store());
 }
 /// Task 29 `f_6^1,10^1,3..6,9,11^1,8+wd_7..11+F_6,10+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -2033,129 +2034,129 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_5 = L::load(cpu, load(&a[1234]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v6_5 = L::load(cpu, a.read(1234));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    store(&a[1296], f6_1_t5.store());
-    let w6_0 = L::load(cpu, load(&a[870]));
+    a.write(1296, f6_1_t5.store());
+    let w6_0 = L::load(cpu, a.read(870));
     let n2152 = w6_0 * f6_1_t5;
-    store(&a[1297], n2152.store());
-    let wd5_5 = L::load(cpu, load(&a[1232]));
-    let v6_3 = L::load(cpu, load(&a[1233]));
-    let qdr7 = L::load(cpu, load(&a[1024]));
+    a.write(1297, n2152.store());
+    let wd5_5 = L::load(cpu, a.read(1232));
+    let v6_3 = L::load(cpu, a.read(1233));
+    let qdr7 = L::load(cpu, a.read(1024));
     let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
-    let wd7_2 = L::load(cpu, load(&a[1169]));
-    let n2494 = L::load(cpu, load(&a[1118]));
-    let X7_01 = L::load(cpu, load(&a[832]));
+    let wd7_2 = L::load(cpu, a.read(1169));
+    let n2494 = L::load(cpu, a.read(1118));
+    let X7_01 = L::load(cpu, a.read(832));
     let wd7_3 = X7_01.madd(wd7_t4, (-L::c(cpu, 0.2)).madd(wd7_2, n2494));
-    store(&a[1298], wd7_3.store());
-    let wd7_t3 = L::load(cpu, load(&a[1117]));
-    let wd7_0 = L::load(cpu, load(&a[1122]));
-    let X7_00 = L::load(cpu, load(&a[833]));
+    a.write(1298, wd7_3.store());
+    let wd7_t3 = L::load(cpu, a.read(1117));
+    let wd7_0 = L::load(cpu, a.read(1122));
+    let X7_00 = L::load(cpu, a.read(833));
     let wd7_5 = (-X7_00).madd(wd7_t4, X7_01.madd(wd7_t3, L::c(cpu, 0.2) * wd7_0));
-    store(&a[1299], wd7_5.store());
-    let qdr8 = L::load(cpu, load(&a[1056]));
+    a.write(1299, wd7_5.store());
+    let qdr8 = L::load(cpu, a.read(1056));
     let wd8_t3 = qdr8.madd(v6_5, wd7_3);
-    let wd6_5 = L::load(cpu, load(&a[1100]));
-    let v7_3 = L::load(cpu, load(&a[1235]));
+    let wd6_5 = L::load(cpu, a.read(1100));
+    let v7_3 = L::load(cpu, a.read(1235));
     let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
-    let X8_00 = L::load(cpu, load(&a[1014]));
-    let X8_01 = L::load(cpu, load(&a[1013]));
+    let X8_00 = L::load(cpu, a.read(1014));
+    let X8_01 = L::load(cpu, a.read(1013));
     let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    store(&a[1300], wd8_3.store());
-    let wd8_2 = L::load(cpu, load(&a[1170]));
+    a.write(1300, wd8_3.store());
+    let wd8_2 = L::load(cpu, a.read(1170));
     let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
-    store(&a[1301], wd8_4.store());
-    let wd8_1 = L::load(cpu, load(&a[1127]));
+    a.write(1301, wd8_4.store());
+    let wd8_1 = L::load(cpu, a.read(1127));
     let wd8_5 = (-L::c(cpu, 0.4318)).madd(wd8_1, wd7_5);
-    store(&a[1302], wd8_5.store());
-    let v8_4 = L::load(cpu, load(&a[1238]));
-    let qdr9 = L::load(cpu, load(&a[1058]));
+    a.write(1302, wd8_5.store());
+    let v8_4 = L::load(cpu, a.read(1238));
+    let qdr9 = L::load(cpu, a.read(1058));
     let wd9_t3 = qdr9.madd(v8_4, wd8_3);
-    let v8_3 = L::load(cpu, load(&a[1237]));
+    let v8_3 = L::load(cpu, a.read(1237));
     let wd9_t4 = (-qdr9).madd(v8_3, wd8_4);
-    let X9_00 = L::load(cpu, load(&a[1018]));
-    let wd9_2 = L::load(cpu, load(&a[1201]));
-    let X9_01 = L::load(cpu, load(&a[1017]));
+    let X9_00 = L::load(cpu, a.read(1018));
+    let wd9_2 = L::load(cpu, a.read(1201));
+    let X9_01 = L::load(cpu, a.read(1017));
     let wd9_3 = X9_01.madd(wd9_t4, X9_00.madd(wd9_t3, L::c(cpu, 0.15005) * wd9_2));
-    store(&a[1303], wd9_3.store());
+    a.write(1303, wd9_3.store());
     let wd9_4 = L::c(cpu, 0.0203).madd(wd9_2, -wd8_5);
-    store(&a[1304], wd9_4.store());
-    let n3344 = L::load(cpu, load(&a[1202]));
+    a.write(1304, wd9_4.store());
+    let n3344 = L::load(cpu, a.read(1202));
     let wd9_5 = X9_00.madd(wd9_t4, (-X9_01).madd(wd9_t3, n3344));
-    store(&a[1305], wd9_5.store());
-    let X10_01 = L::load(cpu, load(&a[1153]));
-    let v9_3 = L::load(cpu, load(&a[1240]));
-    let n3689 = L::load(cpu, load(&a[1243]));
-    let X10_00 = L::load(cpu, load(&a[1154]));
-    let v9_4 = L::load(cpu, load(&a[1241]));
+    a.write(1305, wd9_5.store());
+    let X10_01 = L::load(cpu, a.read(1153));
+    let v9_3 = L::load(cpu, a.read(1240));
+    let n3689 = L::load(cpu, a.read(1243));
+    let X10_00 = L::load(cpu, a.read(1154));
+    let v9_4 = L::load(cpu, a.read(1241));
     let v10_5 = (-v9_4).madd(X10_00, v9_3.madd(X10_01, n3689));
-    store(&a[1306], v10_5.store());
-    let qdr10 = L::load(cpu, load(&a[1025]));
+    a.write(1306, v10_5.store());
+    let qdr10 = L::load(cpu, a.read(1025));
     let wd10_t3 = qdr10.madd(v9_4, wd9_3);
-    store(&a[1307], wd10_t3.store());
+    a.write(1307, wd10_t3.store());
     let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
-    store(&a[1308], wd10_t4.store());
+    a.write(1308, wd10_t4.store());
     let n3750 = X10_00 * wd10_t3;
-    store(&a[1309], n3750.store());
-    let f10_1_t10 = L::load(cpu, load(&a[1250]));
-    let f10_1_t11 = L::load(cpu, load(&a[1251]));
+    a.write(1309, n3750.store());
+    let f10_1_t10 = L::load(cpu, a.read(1250));
+    let f10_1_t11 = L::load(cpu, a.read(1251));
     let f10_2_2 = f10_1_t10 + f10_1_t11;
-    store(&a[1310], f10_2_2.store());
-    let wd10_2 = L::load(cpu, load(&a[1206]));
-    let n3795 = L::load(cpu, load(&a[1252]));
+    a.write(1310, f10_2_2.store());
+    let wd10_2 = L::load(cpu, a.read(1206));
+    let n3795 = L::load(cpu, a.read(1252));
     let f10_3_2 = wd10_2 + n3795;
-    store(&a[1311], f10_3_2.store());
-    let w10_0 = L::load(cpu, load(&a[1186]));
-    let f10_1_t1 = L::load(cpu, load(&a[1245]));
+    a.write(1311, f10_3_2.store());
+    let w10_0 = L::load(cpu, a.read(1186));
+    let f10_1_t1 = L::load(cpu, a.read(1245));
     let f10_4_t2 = w10_0 * f10_1_t1;
-    store(&a[1312], f10_4_t2.store());
-    let f10_4_t1 = L::load(cpu, load(&a[1041]));
+    a.write(1312, f10_4_t2.store());
+    let f10_4_t1 = L::load(cpu, a.read(1041));
     let f10_4_2_unscaled = f10_4_t2 - f10_4_t1;
-    store(&a[1313], f10_4_2_unscaled.store());
-    let f10_5_t1 = L::load(cpu, load(&a[1254]));
+    a.write(1313, f10_4_2_unscaled.store());
+    let f10_5_t1 = L::load(cpu, a.read(1254));
     let f10_5_1_unscaled = f10_5_t1 - f10_4_t2;
-    store(&a[1314], f10_5_1_unscaled.store());
+    a.write(1314, f10_5_1_unscaled.store());
     let f10_6_0_unscaled = f10_4_t1 - f10_5_t1;
-    store(&a[1315], f10_6_0_unscaled.store());
+    a.write(1315, f10_6_0_unscaled.store());
     let f10_9_5_unscaled = f10_4_t1 + f10_4_t2;
-    store(&a[1316], f10_9_5_unscaled.store());
+    a.write(1316, f10_9_5_unscaled.store());
     let v11_4 = -v10_5;
-    let v10_3 = L::load(cpu, load(&a[1242]));
-    let qdr11 = L::load(cpu, load(&a[1168]));
+    let v10_3 = L::load(cpu, a.read(1242));
+    let qdr11 = L::load(cpu, a.read(1168));
     let wd11_t4 = (-qdr11).madd(v10_3, wd9_5);
-    store(&a[1317], wd11_t4.store());
+    a.write(1317, wd11_t4.store());
     let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    let w11_0 = L::load(cpu, load(&a[1192]));
+    let w11_0 = L::load(cpu, a.read(1192));
     let n4234 = w11_0 * f11_1_t5;
-    store(&a[1318], n4234.store());
-    let w11_2 = L::load(cpu, load(&a[1193]));
+    a.write(1318, n4234.store());
+    let w11_2 = L::load(cpu, a.read(1193));
     let n4391 = L::c(cpu, 2.0) * (w11_2 * f11_1_t5);
-    store(&a[1319], n4391.store());
-    let a10_2 = L::load(cpu, load(&a[427]));
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let a10_4 = L::load(cpu, load(&a[429]));
+    a.write(1319, n4391.store());
+    let a10_2 = L::load(cpu, a.read(427));
+    let a10_1 = L::load(cpu, a.read(426));
+    let a10_3 = L::load(cpu, a.read(428));
+    let a10_4 = L::load(cpu, a.read(429));
     let n5142 = L::c(cpu, 2.0)
         .madd(a10_4 * f10_4_2_unscaled, (-f10_2_2).madd(a10_1 - a10_2, a10_3 * f10_3_2));
-    store(&a[1320], n5142.store());
-    let a10_5 = L::load(cpu, load(&a[430]));
+    a.write(1320, n5142.store());
+    let a10_5 = L::load(cpu, a.read(430));
     let n5144 = a10_5 * f10_5_1_unscaled;
-    store(&a[1321], n5144.store());
-    let a10_6 = L::load(cpu, load(&a[431]));
+    a.write(1321, n5144.store());
+    let a10_6 = L::load(cpu, a.read(431));
     let n5150 = a10_6 * f10_6_0_unscaled;
-    store(&a[1322], n5150.store());
-    let a6_1 = L::load(cpu, load(&a[362]));
-    let f6_1_0 = L::load(cpu, load(&a[1109]));
+    a.write(1322, n5150.store());
+    let a6_1 = L::load(cpu, a.read(362));
+    let f6_1_0 = L::load(cpu, a.read(1109));
     let n5624 = a6_1 * f6_1_0;
-    store(&a[1323], n5624.store());
+    a.write(1323, n5624.store());
 }
 /// Task 30 `f_4^1,3..9,5^1,7,6^7`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -2164,79 +2165,79 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_3 = L::load(cpu, load(&a[799]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v4_3 = L::load(cpu, a.read(799));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_5 = L::load(cpu, load(&a[800]));
+    let v4_5 = L::load(cpu, a.read(800));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_1 = L::load(cpu, load(&a[858]));
-    let f4_1_t1 = L::load(cpu, load(&a[861]));
+    let w4_1 = L::load(cpu, a.read(858));
+    let f4_1_t1 = L::load(cpu, a.read(861));
     let f4_1_t10 = w4_1 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[859]));
+    let w4_0 = L::load(cpu, a.read(859));
     let n1325 = w4_0 * f4_1_t5;
-    store(&a[1328], n1325.store());
-    let f4_1_t11 = L::load(cpu, load(&a[865]));
+    a.write(1328, n1325.store());
+    let f4_1_t11 = L::load(cpu, a.read(865));
     let f4_2_2 = f4_1_t10 + f4_1_t11;
-    store(&a[1329], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[803]));
+    a.write(1329, f4_2_2.store());
+    let wd4_2 = L::load(cpu, a.read(803));
     let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
-    store(&a[1330], f4_3_2.store());
-    let f4_1_t2 = L::load(cpu, load(&a[862]));
+    a.write(1330, f4_3_2.store());
+    let f4_1_t2 = L::load(cpu, a.read(862));
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[1331], f4_4_2_unscaled.store());
-    let f4_5_t1 = L::load(cpu, load(&a[1094]));
+    a.write(1331, f4_4_2_unscaled.store());
+    let f4_5_t1 = L::load(cpu, a.read(1094));
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[1332], f4_5_1_unscaled.store());
+    a.write(1332, f4_5_1_unscaled.store());
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[1333], f4_6_0_unscaled.store());
+    a.write(1333, f4_6_0_unscaled.store());
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
-    store(&a[1334], f4_6_1.store());
+    a.write(1334, f4_6_1.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[1335], f4_7_3_unscaled.store());
-    let w4_2 = L::load(cpu, load(&a[860]));
+    a.write(1335, f4_7_3_unscaled.store());
+    let w4_2 = L::load(cpu, a.read(860));
     let n1445 = L::c(cpu, 2.0) * (w4_2 * f4_1_t4);
-    store(&a[1336], n1445.store());
-    let f3_1_t6 = L::load(cpu, load(&a[854]));
-    let wd4_5 = L::load(cpu, load(&a[1088]));
+    a.write(1336, n1445.store());
+    let f3_1_t6 = L::load(cpu, a.read(854));
+    let wd4_5 = L::load(cpu, a.read(1088));
     let f4_7_1 = (-L::c(cpu, 2.0))
         .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
-    store(&a[1337], f4_7_1.store());
+    a.write(1337, f4_7_1.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[1338], f4_8_4_unscaled.store());
+    a.write(1338, f4_8_4_unscaled.store());
     let n1492 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2));
-    store(&a[1339], n1492.store());
+    a.write(1339, n1492.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[1340], f4_9_5_unscaled.store());
-    let v5_3 = L::load(cpu, load(&a[880]));
+    a.write(1340, f4_9_5_unscaled.store());
+    let v5_3 = L::load(cpu, a.read(880));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let w5_2 = L::load(cpu, load(&a[868]));
-    let f5_1_t5 = L::load(cpu, load(&a[806]));
+    let w5_2 = L::load(cpu, a.read(868));
+    let f5_1_t5 = L::load(cpu, a.read(806));
     let n1728 = w5_2 * f5_1_t5;
-    store(&a[1341], n1728.store());
-    let w5_0 = L::load(cpu, load(&a[867]));
-    let w5_1_neg = L::load(cpu, load(&a[866]));
-    let wd5_5 = L::load(cpu, load(&a[1232]));
+    a.write(1341, n1728.store());
+    let w5_0 = L::load(cpu, a.read(867));
+    let w5_1_neg = L::load(cpu, a.read(866));
+    let wd5_5 = L::load(cpu, a.read(1232));
     let f5_7_1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
-    store(&a[1342], f5_7_1.store());
-    let f5_1_t6 = L::load(cpu, load(&a[885]));
+    a.write(1342, f5_7_1.store());
+    let f5_1_t6 = L::load(cpu, a.read(885));
     let f5_7_2 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
-    store(&a[1343], f5_7_2.store());
-    let n2152 = L::load(cpu, load(&a[1297]));
-    let n2272 = L::load(cpu, load(&a[1267]));
+    a.write(1343, f5_7_2.store());
+    let n2152 = L::load(cpu, a.read(1297));
+    let n2272 = L::load(cpu, a.read(1267));
     let f6_7_2 = wd5_5 + ((-L::c(cpu, 2.0)).madd(n2152, n2272));
-    store(&a[1344], f6_7_2.store());
+    a.write(1344, f6_7_2.store());
 }
 /// Task 31 `f_3^1..9,4^7+adot_3^4..8,10,4^8+F_3..4+…`: 95 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -2245,91 +2246,91 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[746]));
-    let v3_0 = L::load(cpu, load(&a[768]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_0 = L::load(cpu, a.read(746));
+    let v3_0 = L::load(cpu, a.read(768));
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[1360], ebar3_0.store());
-    let w3_2 = L::load(cpu, load(&a[747]));
-    let v3_2 = L::load(cpu, load(&a[769]));
+    a.write(1360, ebar3_0.store());
+    let w3_2 = L::load(cpu, a.read(747));
+    let v3_2 = L::load(cpu, a.read(769));
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[1361], ebar3_2.store());
-    let w3_3 = L::load(cpu, load(&a[901]));
-    let v3_3 = L::load(cpu, load(&a[792]));
+    a.write(1361, ebar3_2.store());
+    let w3_3 = L::load(cpu, a.read(901));
+    let v3_3 = L::load(cpu, a.read(792));
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[1362], ebar3_3.store());
-    let v3_1 = L::load(cpu, load(&a[678]));
+    a.write(1362, ebar3_3.store());
+    let v3_1 = L::load(cpu, a.read(678));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
     let f3_1_t7 = w3_2 * f3_1_t2;
-    let w3_1_neg = L::load(cpu, load(&a[680]));
-    let f3_1_t1 = L::load(cpu, load(&a[796]));
+    let w3_1_neg = L::load(cpu, a.read(680));
+    let f3_1_t1 = L::load(cpu, a.read(796));
     let f3_1_t11 = w3_1_neg * f3_1_t1;
     let f3_1_t12 = w3_0 * f3_1_t2;
     let f3_1_2 = f3_1_t11 - f3_1_t12;
-    store(&a[1363], f3_1_2.store());
-    let wd3_0 = L::load(cpu, load(&a[751]));
-    let f3_1_t8 = L::load(cpu, load(&a[855]));
+    a.write(1363, f3_1_2.store());
+    let wd3_0 = L::load(cpu, a.read(751));
+    let f3_1_t8 = L::load(cpu, a.read(855));
     let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
-    store(&a[1364], f3_1_0.store());
+    a.write(1364, f3_1_0.store());
     let f3_2_0 = f3_1_t8 - f3_1_t7;
-    store(&a[1365], f3_2_0.store());
-    let wd3_2 = L::load(cpu, load(&a[752]));
+    a.write(1365, f3_2_0.store());
+    let wd3_2 = L::load(cpu, a.read(752));
     let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
-    store(&a[1366], f3_3_2.store());
+    a.write(1366, f3_3_2.store());
     let f3_4_t1 = w3_1_neg * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
-    let wd3_1_neg = L::load(cpu, load(&a[749]));
-    let f3_1_t10 = L::load(cpu, load(&a[856]));
+    let wd3_1_neg = L::load(cpu, a.read(749));
+    let f3_1_t10 = L::load(cpu, a.read(856));
     let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
-    store(&a[1367], f3_7_5.store());
+    a.write(1367, f3_7_5.store());
     let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
-    store(&a[1368], f3_4_1.store());
-    let p3_4 = L::load(cpu, load(&a[135]));
-    let ebar3_1 = L::load(cpu, load(&a[682]));
+    a.write(1368, f3_4_1.store());
+    let p3_4 = L::load(cpu, a.read(135));
+    let ebar3_1 = L::load(cpu, a.read(682));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
-    store(&a[517], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[857]));
+    a.write(517, adot3_4.store());
+    let f3_5_t1 = L::load(cpu, a.read(857));
     let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[1369], f3_5_0.store());
+    a.write(1369, f3_5_0.store());
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    store(&a[1370], f3_5_2.store());
+    a.write(1370, f3_5_2.store());
     let n987 = ebar3_1 * f3_5_1_unscaled;
-    store(&a[1371], n987.store());
+    a.write(1371, n987.store());
     let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
     let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
-    store(&a[1372], f3_6_1.store());
+    a.write(1372, f3_6_1.store());
     let n1002 = ebar3_0 * f3_6_0_unscaled;
-    store(&a[1373], n1002.store());
+    a.write(1373, n1002.store());
     let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
-    let f3_1_t5 = L::load(cpu, load(&a[797]));
-    let wd3_5 = L::load(cpu, load(&a[904]));
+    let f3_1_t5 = L::load(cpu, a.read(797));
+    let wd3_5 = L::load(cpu, a.read(904));
     let f3_7_1 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4)) - wd3_5;
-    store(&a[1374], f3_7_1.store());
-    let wd3_4 = L::load(cpu, load(&a[903]));
-    let f3_1_t6 = L::load(cpu, load(&a[854]));
+    a.write(1374, f3_7_1.store());
+    let wd3_4 = L::load(cpu, a.read(903));
+    let f3_1_t6 = L::load(cpu, a.read(854));
     let f3_7_2 = wd3_4
         + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
-    store(&a[1375], f3_7_2.store());
+    a.write(1375, f3_7_2.store());
     let n1051 = ebar3_3 * f3_7_3_unscaled;
-    store(&a[1376], n1051.store());
+    a.write(1376, n1051.store());
     let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    let wd3_3 = L::load(cpu, load(&a[902]));
+    let wd3_3 = L::load(cpu, a.read(902));
     let f3_8_2 = L::c(cpu, 2.0)
         .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
-    store(&a[1377], f3_8_2.store());
-    let p3_8 = L::load(cpu, load(&a[139]));
-    let ebar3_5 = L::load(cpu, load(&a[853]));
-    let ebar3_4 = L::load(cpu, load(&a[795]));
+    a.write(1377, f3_8_2.store());
+    let p3_8 = L::load(cpu, a.read(139));
+    let ebar3_5 = L::load(cpu, a.read(853));
+    let ebar3_4 = L::load(cpu, a.read(795));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
@@ -2341,38 +2342,38 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
-    store(&a[521], adot3_8.store());
+    a.write(521, adot3_8.store());
     let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
-    store(&a[1378], f3_9_5_unscaled.store());
-    let p3_10 = L::load(cpu, load(&a[141]));
+    a.write(1378, f3_9_5_unscaled.store());
+    let p3_10 = L::load(cpu, a.read(141));
     let adot3_10 = p3_10
         * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[523], adot3_10.store());
-    let n1325 = L::load(cpu, load(&a[1328]));
-    let n1445 = L::load(cpu, load(&a[1336]));
+    a.write(523, adot3_10.store());
+    let n1325 = L::load(cpu, a.read(1328));
+    let n1445 = L::load(cpu, a.read(1336));
     let f4_7_2 = wd3_5 + ((-L::c(cpu, 2.0)).madd(n1325, n1445));
-    store(&a[1379], f4_7_2.store());
-    let f4_8_4_unscaled = L::load(cpu, load(&a[1338]));
+    a.write(1379, f4_7_2.store());
+    let f4_8_4_unscaled = L::load(cpu, a.read(1338));
     let n1505 = ebar3_5 * f4_8_4_unscaled;
-    store(&a[1380], n1505.store());
-    let a4_8 = L::load(cpu, load(&a[337]));
+    a.write(1380, n1505.store());
+    let a4_8 = L::load(cpu, a.read(337));
     let n5939 = a4_8 * f4_8_4_unscaled;
-    store(&a[1381], n5939.store());
-    let a3_4 = L::load(cpu, load(&a[323]));
+    a.write(1381, n5939.store());
+    let a3_4 = L::load(cpu, a.read(323));
     let n6032 = a3_4 * f3_4_2_unscaled;
-    store(&a[1382], n6032.store());
-    let a3_5 = L::load(cpu, load(&a[324]));
+    a.write(1382, n6032.store());
+    let a3_5 = L::load(cpu, a.read(324));
     let n6038 = a3_5 * f3_5_1_unscaled;
-    store(&a[1383], n6038.store());
-    let a3_6 = L::load(cpu, load(&a[325]));
+    a.write(1383, n6038.store());
+    let a3_6 = L::load(cpu, a.read(325));
     let n6044 = a3_6 * f3_6_0_unscaled;
-    store(&a[1384], n6044.store());
-    let a3_7 = L::load(cpu, load(&a[326]));
+    a.write(1384, n6044.store());
+    let a3_7 = L::load(cpu, a.read(326));
     let n6055 = L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled);
-    store(&a[1385], n6055.store());
-    let a3_9 = L::load(cpu, load(&a[328]));
-    let a3_8 = L::load(cpu, load(&a[327]));
-    let a3_10 = L::load(cpu, load(&a[329]));
+    a.write(1385, n6055.store());
+    let a3_9 = L::load(cpu, a.read(328));
+    let a3_8 = L::load(cpu, a.read(327));
+    let a3_10 = L::load(cpu, a.read(329));
     let n6094 = a3_10
         .madd(
             f3_7_2,
@@ -2382,10 +2383,10 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
                 ),
         );
-    store(&a[1386], n6094.store());
+    a.write(1386, n6094.store());
 }
 /// Task 32 `adot_3^1..3,5..7,9+F_3+…`: 107 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -2394,56 +2395,56 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t9 = L::load(cpu, load(&a[798]));
-    let f3_1_t10 = L::load(cpu, load(&a[856]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f3_1_t9 = L::load(cpu, a.read(798));
+    let f3_1_t10 = L::load(cpu, a.read(856));
     let f3_1_1 = f3_1_t9 + f3_1_t10;
-    let ebar3_1 = L::load(cpu, load(&a[682]));
+    let ebar3_1 = L::load(cpu, a.read(682));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_2 = L::load(cpu, load(&a[1361]));
-    let f3_1_2 = L::load(cpu, load(&a[1363]));
+    let ebar3_2 = L::load(cpu, a.read(1361));
+    let f3_1_2 = L::load(cpu, a.read(1363));
     let adot3_1_t2 = ebar3_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[132]));
-    let f3_1_0 = L::load(cpu, load(&a[1364]));
-    let ebar3_0 = L::load(cpu, load(&a[1360]));
+    let p3_1 = L::load(cpu, a.read(132));
+    let f3_1_0 = L::load(cpu, a.read(1364));
+    let ebar3_0 = L::load(cpu, a.read(1360));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
-    store(&a[514], adot3_1.store());
-    let f3_2_0 = L::load(cpu, load(&a[1365]));
+    a.write(514, adot3_1.store());
+    let f3_2_0 = L::load(cpu, a.read(1365));
     let adot3_2_t1 = ebar3_0 * f3_2_0;
-    let p3_2 = L::load(cpu, load(&a[133]));
-    let f3_2_1 = L::load(cpu, load(&a[905]));
+    let p3_2 = L::load(cpu, a.read(133));
+    let f3_2_1 = L::load(cpu, a.read(905));
     let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
-    store(&a[515], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[134]));
-    let f3_3_2 = L::load(cpu, load(&a[1366]));
+    a.write(515, adot3_2.store());
+    let p3_3 = L::load(cpu, a.read(134));
+    let f3_3_2 = L::load(cpu, a.read(1366));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
-    store(&a[516], adot3_3.store());
-    let p3_5 = L::load(cpu, load(&a[136]));
-    let f3_5_2 = L::load(cpu, load(&a[1370]));
-    let n987 = L::load(cpu, load(&a[1371]));
-    let f3_5_0 = L::load(cpu, load(&a[1369]));
+    a.write(516, adot3_3.store());
+    let p3_5 = L::load(cpu, a.read(136));
+    let f3_5_2 = L::load(cpu, a.read(1370));
+    let n987 = L::load(cpu, a.read(1371));
+    let f3_5_0 = L::load(cpu, a.read(1369));
     let adot3_5 = p3_5
         * (ebar3_2.madd(f3_5_2, L::c(cpu, 2.0).madd(n987, ebar3_0 * f3_5_0)));
-    store(&a[518], adot3_5.store());
-    let wd3_1_neg = L::load(cpu, load(&a[749]));
+    a.write(518, adot3_5.store());
+    let wd3_1_neg = L::load(cpu, a.read(749));
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
-    let p3_6 = L::load(cpu, load(&a[137]));
-    let n1002 = L::load(cpu, load(&a[1373]));
-    let f3_6_1 = L::load(cpu, load(&a[1372]));
+    let p3_6 = L::load(cpu, a.read(137));
+    let n1002 = L::load(cpu, a.read(1373));
+    let f3_6_1 = L::load(cpu, a.read(1372));
     let adot3_6 = p3_6
         * (ebar3_2.madd(f3_6_2, (-L::c(cpu, 2.0)).madd(n1002, ebar3_1 * f3_6_1)));
-    store(&a[519], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[138]));
-    let f3_7_5 = L::load(cpu, load(&a[1367]));
-    let ebar3_5 = L::load(cpu, load(&a[853]));
-    let ebar3_4 = L::load(cpu, load(&a[795]));
-    let n1051 = L::load(cpu, load(&a[1376]));
-    let f3_7_2 = L::load(cpu, load(&a[1375]));
-    let f3_7_1 = L::load(cpu, load(&a[1374]));
+    a.write(519, adot3_6.store());
+    let p3_7 = L::load(cpu, a.read(138));
+    let f3_7_5 = L::load(cpu, a.read(1367));
+    let ebar3_5 = L::load(cpu, a.read(853));
+    let ebar3_4 = L::load(cpu, a.read(795));
+    let n1051 = L::load(cpu, a.read(1376));
+    let f3_7_2 = L::load(cpu, a.read(1375));
+    let f3_7_1 = L::load(cpu, a.read(1374));
     let adot3_7 = p3_7
         * (ebar3_5
             .madd(
@@ -2455,11 +2456,11 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(n1051, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
                     ),
             ));
-    store(&a[520], adot3_7.store());
-    let p3_9 = L::load(cpu, load(&a[140]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[1378]));
-    let f3_8_2 = L::load(cpu, load(&a[1377]));
-    let ebar3_3 = L::load(cpu, load(&a[1362]));
+    a.write(520, adot3_7.store());
+    let p3_9 = L::load(cpu, a.read(140));
+    let f3_9_5_unscaled = L::load(cpu, a.read(1378));
+    let f3_8_2 = L::load(cpu, a.read(1377));
+    let ebar3_3 = L::load(cpu, a.read(1362));
     let adot3_9 = p3_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -2470,15 +2471,15 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
-    store(&a[522], adot3_9.store());
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let a3_6 = L::load(cpu, load(&a[325]));
-    let a3_5 = L::load(cpu, load(&a[324]));
-    let n6032 = L::load(cpu, load(&a[1382]));
-    let a3_3 = L::load(cpu, load(&a[322]));
-    let a3_2 = L::load(cpu, load(&a[321]));
-    let a3_1 = L::load(cpu, load(&a[320]));
-    let a3_8 = L::load(cpu, load(&a[327]));
+    a.write(522, adot3_9.store());
+    let a3_7 = L::load(cpu, a.read(326));
+    let a3_6 = L::load(cpu, a.read(325));
+    let a3_5 = L::load(cpu, a.read(324));
+    let n6032 = L::load(cpu, a.read(1382));
+    let a3_3 = L::load(cpu, a.read(322));
+    let a3_2 = L::load(cpu, a.read(321));
+    let a3_1 = L::load(cpu, a.read(320));
+    let a3_8 = L::load(cpu, a.read(327));
     let n6069 = a3_8
         .madd(
             f3_8_2,
@@ -2497,10 +2498,10 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1392], n6069.store());
-    let n6044 = L::load(cpu, load(&a[1384]));
-    let a3_4 = L::load(cpu, load(&a[323]));
-    let a3_9 = L::load(cpu, load(&a[328]));
+    a.write(1392, n6069.store());
+    let n6044 = L::load(cpu, a.read(1384));
+    let a3_4 = L::load(cpu, a.read(323));
+    let a3_9 = L::load(cpu, a.read(328));
     let n6083 = (-a3_9)
         .madd(
             f3_7_2,
@@ -2519,9 +2520,9 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1393], n6083.store());
-    let n6038 = L::load(cpu, load(&a[1383]));
-    let f3_4_1 = L::load(cpu, load(&a[1368]));
+    a.write(1393, n6083.store());
+    let n6038 = L::load(cpu, a.read(1383));
+    let f3_4_1 = L::load(cpu, a.read(1368));
     let n6084 = (-a3_9)
         .madd(
             f3_8_2,
@@ -2539,20 +2540,20 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1394], n6084.store());
-    let n6055 = L::load(cpu, load(&a[1385]));
-    let a3_10 = L::load(cpu, load(&a[329]));
+    a.write(1394, n6084.store());
+    let n6055 = L::load(cpu, a.read(1385));
+    let a3_10 = L::load(cpu, a.read(329));
     let n6093 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, (-a3_8).madd(f3_6_1, n6055)));
-    store(&a[1395], n6093.store());
+    a.write(1395, n6093.store());
     let n6095 = (-a3_10)
         .madd(
             f3_7_1,
             L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5)),
         );
-    store(&a[1396], n6095.store());
+    a.write(1396, n6095.store());
 }
 /// Task 33 `f_4^1..2,4..6,8+adot_4^1..8+F_4+…`: 92 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -2561,88 +2562,88 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[859]));
-    let v4_0 = L::load(cpu, load(&a[773]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_0 = L::load(cpu, a.read(859));
+    let v4_0 = L::load(cpu, a.read(773));
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[1408], ebar4_0.store());
-    let f4_1_t3 = L::load(cpu, load(&a[1092]));
+    a.write(1408, ebar4_0.store());
+    let f4_1_t3 = L::load(cpu, a.read(1092));
     let f4_1_t9 = w4_0 * f4_1_t3;
-    let f4_1_t8 = L::load(cpu, load(&a[864]));
+    let f4_1_t8 = L::load(cpu, a.read(864));
     let f4_1_1 = f4_1_t8 + f4_1_t9;
-    let wd4_0 = L::load(cpu, load(&a[802]));
-    let f4_1_t6 = L::load(cpu, load(&a[863]));
-    let f4_1_t7 = L::load(cpu, load(&a[1093]));
+    let wd4_0 = L::load(cpu, a.read(802));
+    let f4_1_t6 = L::load(cpu, a.read(863));
+    let f4_1_t7 = L::load(cpu, a.read(1093));
     let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
-    let ebar4_1 = L::load(cpu, load(&a[1089]));
+    let ebar4_1 = L::load(cpu, a.read(1089));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[1090]));
-    let f4_2_2 = L::load(cpu, load(&a[1329]));
+    let ebar4_2 = L::load(cpu, a.read(1090));
+    let f4_2_2 = L::load(cpu, a.read(1329));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[142]));
+    let p4_1 = L::load(cpu, a.read(142));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[524], adot4_1.store());
+    a.write(524, adot4_1.store());
     let f4_3_0 = f4_1_t6 + f4_1_t7;
-    let wd4_1 = L::load(cpu, load(&a[801]));
+    let wd4_1 = L::load(cpu, a.read(801));
     let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[143]));
+    let p4_2 = L::load(cpu, a.read(143));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[525], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[144]));
-    let f4_3_2 = L::load(cpu, load(&a[1330]));
+    a.write(525, adot4_2.store());
+    let p4_3 = L::load(cpu, a.read(144));
+    let f4_3_2 = L::load(cpu, a.read(1330));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[526], adot4_3.store());
+    a.write(526, adot4_3.store());
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
-    store(&a[1409], f4_4_0.store());
+    a.write(1409, f4_4_0.store());
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
-    store(&a[1410], f4_4_1.store());
-    let p4_4 = L::load(cpu, load(&a[145]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[1331]));
+    a.write(1410, f4_4_1.store());
+    let p4_4 = L::load(cpu, a.read(145));
+    let f4_4_2_unscaled = L::load(cpu, a.read(1331));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[527], adot4_4.store());
-    let wd4_2 = L::load(cpu, load(&a[803]));
-    let f4_1_t11 = L::load(cpu, load(&a[865]));
+    a.write(527, adot4_4.store());
+    let wd4_2 = L::load(cpu, a.read(803));
+    let f4_1_t11 = L::load(cpu, a.read(865));
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
-    store(&a[1411], f4_5_0.store());
-    let f4_5_1_unscaled = L::load(cpu, load(&a[1332]));
+    a.write(1411, f4_5_0.store());
+    let f4_5_1_unscaled = L::load(cpu, a.read(1332));
     let n1396 = L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0);
-    store(&a[1412], n1396.store());
+    a.write(1412, n1396.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
-    store(&a[1413], f4_6_2.store());
-    let p4_6 = L::load(cpu, load(&a[147]));
-    let f4_6_1 = L::load(cpu, load(&a[1334]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[1333]));
+    a.write(1413, f4_6_2.store());
+    let p4_6 = L::load(cpu, a.read(147));
+    let f4_6_1 = L::load(cpu, a.read(1334));
+    let f4_6_0_unscaled = L::load(cpu, a.read(1333));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[529], adot4_6.store());
-    let f4_7_1 = L::load(cpu, load(&a[1337]));
+    a.write(529, adot4_6.store());
+    let f4_7_1 = L::load(cpu, a.read(1337));
     let n1453 = ebar4_1 * f4_7_1;
-    store(&a[1414], n1453.store());
-    let n1492 = L::load(cpu, load(&a[1339]));
-    let wd4_3 = L::load(cpu, load(&a[909]));
+    a.write(1414, n1453.store());
+    let n1492 = L::load(cpu, a.read(1339));
+    let wd4_3 = L::load(cpu, a.read(909));
     let f4_8_2 = n1492 - wd4_3;
-    store(&a[1415], f4_8_2.store());
-    let ebar4_3 = L::load(cpu, load(&a[910]));
+    a.write(1415, f4_8_2.store());
+    let ebar4_3 = L::load(cpu, a.read(910));
     let n1504 = (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2));
-    store(&a[1416], n1504.store());
-    let a4_6 = L::load(cpu, load(&a[335]));
-    let a4_5 = L::load(cpu, load(&a[334]));
-    let a4_4 = L::load(cpu, load(&a[333]));
-    let a4_3 = L::load(cpu, load(&a[332]));
-    let a4_2 = L::load(cpu, load(&a[331]));
-    let a4_1 = L::load(cpu, load(&a[330]));
-    let a4_8 = L::load(cpu, load(&a[337]));
+    a.write(1416, n1504.store());
+    let a4_6 = L::load(cpu, a.read(335));
+    let a4_5 = L::load(cpu, a.read(334));
+    let a4_4 = L::load(cpu, a.read(333));
+    let a4_3 = L::load(cpu, a.read(332));
+    let a4_2 = L::load(cpu, a.read(331));
+    let a4_1 = L::load(cpu, a.read(330));
+    let a4_8 = L::load(cpu, a.read(337));
     let n5942 = (-a4_8)
         .madd(
             f4_7_1,
@@ -2656,9 +2657,9 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1417], n5942.store());
-    let a4_7 = L::load(cpu, load(&a[336]));
-    let a4_9 = L::load(cpu, load(&a[338]));
+    a.write(1417, n5942.store());
+    let a4_7 = L::load(cpu, a.read(336));
+    let a4_9 = L::load(cpu, a.read(338));
     let n5960 = (-a4_9)
         .madd(
             f4_8_2,
@@ -2676,19 +2677,19 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1418], n5960.store());
-    let f4_9_5_unscaled = L::load(cpu, load(&a[1340]));
-    let a4_10 = L::load(cpu, load(&a[339]));
+    a.write(1418, n5960.store());
+    let f4_9_5_unscaled = L::load(cpu, a.read(1340));
+    let a4_10 = L::load(cpu, a.read(339));
     let n5972 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[1419], n5972.store());
+    a.write(1419, n5972.store());
 }
 /// Task 34 `adot_4^5,7,9..10+F_4+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -2697,28 +2698,28 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_0 = L::load(cpu, load(&a[802]));
-    let f4_1_t6 = L::load(cpu, load(&a[863]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd4_0 = L::load(cpu, a.read(802));
+    let f4_1_t6 = L::load(cpu, a.read(863));
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
-    let p4_5 = L::load(cpu, load(&a[146]));
-    let ebar4_2 = L::load(cpu, load(&a[1090]));
-    let n1396 = L::load(cpu, load(&a[1412]));
+    let p4_5 = L::load(cpu, a.read(146));
+    let ebar4_2 = L::load(cpu, a.read(1090));
+    let n1396 = L::load(cpu, a.read(1412));
     let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, n1396));
-    store(&a[528], adot4_5.store());
-    let p4_7 = L::load(cpu, load(&a[148]));
-    let f4_4_0 = L::load(cpu, load(&a[1409]));
-    let ebar4_5 = L::load(cpu, load(&a[1091]));
-    let f4_5_0 = L::load(cpu, load(&a[1411]));
-    let ebar3_5 = L::load(cpu, load(&a[853]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[1335]));
-    let ebar4_3 = L::load(cpu, load(&a[910]));
-    let f4_7_2 = L::load(cpu, load(&a[1379]));
-    let n1453 = L::load(cpu, load(&a[1414]));
+    a.write(528, adot4_5.store());
+    let p4_7 = L::load(cpu, a.read(148));
+    let f4_4_0 = L::load(cpu, a.read(1409));
+    let ebar4_5 = L::load(cpu, a.read(1091));
+    let f4_5_0 = L::load(cpu, a.read(1411));
+    let ebar3_5 = L::load(cpu, a.read(853));
+    let f4_7_3_unscaled = L::load(cpu, a.read(1335));
+    let ebar4_3 = L::load(cpu, a.read(910));
+    let f4_7_2 = L::load(cpu, a.read(1379));
+    let n1453 = L::load(cpu, a.read(1414));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -2730,13 +2731,13 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(ebar4_3 * f4_7_3_unscaled, ebar4_2.madd(f4_7_2, n1453)),
                     ),
             ));
-    store(&a[530], adot4_7.store());
-    let p4_9 = L::load(cpu, load(&a[150]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[1340]));
-    let f4_8_2 = L::load(cpu, load(&a[1415]));
-    let ebar4_1 = L::load(cpu, load(&a[1089]));
-    let ebar4_0 = L::load(cpu, load(&a[1408]));
-    let f4_6_2 = L::load(cpu, load(&a[1413]));
+    a.write(530, adot4_7.store());
+    let p4_9 = L::load(cpu, a.read(150));
+    let f4_9_5_unscaled = L::load(cpu, a.read(1340));
+    let f4_8_2 = L::load(cpu, a.read(1415));
+    let ebar4_1 = L::load(cpu, a.read(1089));
+    let ebar4_0 = L::load(cpu, a.read(1408));
+    let f4_6_2 = L::load(cpu, a.read(1413));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2747,21 +2748,21 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[532], adot4_9.store());
-    let f4_7_1 = L::load(cpu, load(&a[1337]));
+    a.write(532, adot4_9.store());
+    let f4_7_1 = L::load(cpu, a.read(1337));
     let n1583 = (-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2));
-    store(&a[1424], n1583.store());
-    let a4_7 = L::load(cpu, load(&a[336]));
-    let a4_6 = L::load(cpu, load(&a[335]));
-    let a4_5 = L::load(cpu, load(&a[334]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[1331]));
-    let a4_4 = L::load(cpu, load(&a[333]));
-    let a4_2 = L::load(cpu, load(&a[331]));
-    let a4_1 = L::load(cpu, load(&a[330]));
-    let f4_2_2 = L::load(cpu, load(&a[1329]));
-    let f4_3_2 = L::load(cpu, load(&a[1330]));
-    let a4_3 = L::load(cpu, load(&a[332]));
-    let a4_8 = L::load(cpu, load(&a[337]));
+    a.write(1424, n1583.store());
+    let a4_7 = L::load(cpu, a.read(336));
+    let a4_6 = L::load(cpu, a.read(335));
+    let a4_5 = L::load(cpu, a.read(334));
+    let f4_4_2_unscaled = L::load(cpu, a.read(1331));
+    let a4_4 = L::load(cpu, a.read(333));
+    let a4_2 = L::load(cpu, a.read(331));
+    let a4_1 = L::load(cpu, a.read(330));
+    let f4_2_2 = L::load(cpu, a.read(1329));
+    let f4_3_2 = L::load(cpu, a.read(1330));
+    let a4_3 = L::load(cpu, a.read(332));
+    let a4_8 = L::load(cpu, a.read(337));
     let n5943 = a4_8
         .madd(
             f4_8_2,
@@ -2783,13 +2784,13 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1425], n5943.store());
-    let n5942 = L::load(cpu, load(&a[1417]));
-    let a4_9 = L::load(cpu, load(&a[338]));
+    a.write(1425, n5943.store());
+    let n5942 = L::load(cpu, a.read(1417));
+    let a4_9 = L::load(cpu, a.read(338));
     let n5959 = (-a4_9).madd(f4_7_2, n5942);
-    store(&a[1426], n5959.store());
-    let f4_6_1 = L::load(cpu, load(&a[1334]));
-    let a4_10 = L::load(cpu, load(&a[339]));
+    a.write(1426, n5959.store());
+    let f4_6_1 = L::load(cpu, a.read(1334));
+    let a4_10 = L::load(cpu, a.read(339));
     let n5970 = (-a4_10)
         .madd(
             f4_8_2,
@@ -2799,17 +2800,17 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[1427], n5970.store());
-    let n5939 = L::load(cpu, load(&a[1381]));
+    a.write(1427, n5970.store());
+    let n5939 = L::load(cpu, a.read(1381));
     let n5971 = a4_10
         .madd(
             f4_7_2,
             (-a4_9).madd(f4_5_2, (-L::c(cpu, 2.0)).madd(n5939, a4_7 * f4_5_0)),
         );
-    store(&a[1428], n5971.store());
+    a.write(1428, n5971.store());
 }
 /// Task 35 `f_6^7,7^1,4,7..9+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -2818,72 +2819,72 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2271 = L::load(cpu, load(&a[1266]));
-    let wd6_5 = L::load(cpu, load(&a[1100]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2271 = L::load(cpu, a.read(1266));
+    let wd6_5 = L::load(cpu, a.read(1100));
     let f6_7_1 = n2271 - wd6_5;
-    store(&a[1440], f6_7_1.store());
-    let w7_2 = L::load(cpu, load(&a[1061]));
-    let v7_2 = L::load(cpu, load(&a[1060]));
+    a.write(1440, f6_7_1.store());
+    let w7_2 = L::load(cpu, a.read(1061));
+    let v7_2 = L::load(cpu, a.read(1060));
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[1441], ebar7_2.store());
-    let w7_3 = L::load(cpu, load(&a[1268]));
-    let v7_3 = L::load(cpu, load(&a[1235]));
+    a.write(1441, ebar7_2.store());
+    let w7_3 = L::load(cpu, a.read(1268));
+    let v7_3 = L::load(cpu, a.read(1235));
     let ebar7_3 = w7_3 - v7_3;
-    store(&a[1442], ebar7_3.store());
-    let w7_5 = L::load(cpu, load(&a[1269]));
-    let v7_5 = L::load(cpu, load(&a[1236]));
+    a.write(1442, ebar7_3.store());
+    let w7_5 = L::load(cpu, a.read(1269));
+    let v7_5 = L::load(cpu, a.read(1236));
     let ebar7_5 = w7_5 - v7_5;
-    store(&a[1443], ebar7_5.store());
+    a.write(1443, ebar7_5.store());
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
     let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    let w7_1 = L::load(cpu, load(&a[1027]));
-    let f7_1_t1 = L::load(cpu, load(&a[1012]));
+    let w7_1 = L::load(cpu, a.read(1027));
+    let f7_1_t1 = L::load(cpu, a.read(1012));
     let f7_1_t10 = w7_1 * f7_1_t1;
-    store(&a[1444], f7_1_t10.store());
-    let w7_0 = L::load(cpu, load(&a[872]));
-    let f7_1_t2 = L::load(cpu, load(&a[1062]));
+    a.write(1444, f7_1_t10.store());
+    let w7_0 = L::load(cpu, a.read(872));
+    let f7_1_t2 = L::load(cpu, a.read(1062));
     let f7_1_t11 = w7_0 * f7_1_t2;
-    store(&a[1445], f7_1_t11.store());
+    a.write(1445, f7_1_t11.store());
     let n2538 = f7_1_t11 - f7_1_t10;
-    store(&a[1446], n2538.store());
+    a.write(1446, n2538.store());
     let f7_2_2 = f7_1_t10 + f7_1_t11;
-    store(&a[1447], f7_2_2.store());
+    a.write(1447, f7_2_2.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
-    store(&a[1448], f7_4_t1.store());
-    let f7_4_t2 = L::load(cpu, load(&a[1123]));
+    a.write(1448, f7_4_t1.store());
+    let f7_4_t2 = L::load(cpu, a.read(1123));
     let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
     let n2609 = ebar7_2 * f7_4_2_unscaled;
-    store(&a[1449], n2609.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1296]));
+    a.write(1449, n2609.store());
+    let f6_1_t5 = L::load(cpu, a.read(1296));
     let n2673 = (-L::c(cpu, 2.0))
         .madd(f6_1_t5 * w7_0, L::c(cpu, 2.0) * (w7_1 * f7_1_t4));
-    store(&a[1450], n2673.store());
+    a.write(1450, n2673.store());
     let f7_7_2 = wd6_5
         + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_2 * f7_1_t4)));
-    store(&a[1451], f7_7_2.store());
-    let wd7_3 = L::load(cpu, load(&a[1298]));
+    a.write(1451, f7_7_2.store());
+    let wd7_3 = L::load(cpu, a.read(1298));
     let f7_8_2 = (-L::c(cpu, 2.0))
         .madd(w7_1 * f7_1_t5, L::c(cpu, 2.0) * (f6_1_t5 * w7_2)) - wd7_3;
-    store(&a[1452], f7_8_2.store());
+    a.write(1452, f7_8_2.store());
     let n2729 = ebar7_2 * f7_8_2;
-    store(&a[1453], n2729.store());
+    a.write(1453, n2729.store());
     let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
     let n2777 = ebar7_5 * f7_9_5_unscaled;
-    store(&a[1454], n2777.store());
-    let a7_4 = L::load(cpu, load(&a[387]));
+    a.write(1454, n2777.store());
+    let a7_4 = L::load(cpu, a.read(387));
     let n5526 = a7_4 * f7_4_2_unscaled;
-    store(&a[1455], n5526.store());
-    let a7_9 = L::load(cpu, load(&a[392]));
+    a.write(1455, n5526.store());
+    let a7_9 = L::load(cpu, a.read(392));
     let n5577 = a7_9 * f7_9_5_unscaled;
-    store(&a[1456], n5577.store());
+    a.write(1456, n5577.store());
 }
 /// Task 36 `f_6^1..2,4..9+adot_6^1..10+F_6+…`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -2892,94 +2893,94 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = L::load(cpu, load(&a[911]));
-    let v5_5 = L::load(cpu, load(&a[881]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_5 = L::load(cpu, a.read(911));
+    let v5_5 = L::load(cpu, a.read(881));
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[1472], ebar5_5.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1104]));
-    let f6_1_t9 = L::load(cpu, load(&a[1105]));
+    a.write(1472, ebar5_5.store());
+    let f6_1_t8 = L::load(cpu, a.read(1104));
+    let f6_1_t9 = L::load(cpu, a.read(1105));
     let f6_1_1 = f6_1_t8 + f6_1_t9;
-    let ebar6_1 = L::load(cpu, load(&a[1102]));
+    let ebar6_1 = L::load(cpu, a.read(1102));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let f6_1_0 = L::load(cpu, load(&a[1109]));
-    let ebar6_0 = L::load(cpu, load(&a[1101]));
+    let f6_1_0 = L::load(cpu, a.read(1109));
+    let ebar6_0 = L::load(cpu, a.read(1101));
     let n2171 = ebar6_0.madd(f6_1_0, adot6_1_t1);
-    store(&a[1473], n2171.store());
-    let wd6_1 = L::load(cpu, load(&a[886]));
+    a.write(1473, n2171.store());
+    let wd6_1 = L::load(cpu, a.read(886));
     let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
-    let f6_3_0 = L::load(cpu, load(&a[1110]));
+    let f6_3_0 = L::load(cpu, a.read(1110));
     let adot6_2_t1 = ebar6_0 * f6_3_0;
     let n2183 = ebar6_1.madd(f6_2_1, -adot6_2_t1);
-    store(&a[1474], n2183.store());
+    a.write(1474, n2183.store());
     let n2190 = adot6_2_t1 - adot6_1_t1;
-    store(&a[1475], n2190.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1113]));
-    let f6_4_t1 = L::load(cpu, load(&a[1112]));
+    a.write(1475, n2190.store());
+    let f6_4_t2 = L::load(cpu, a.read(1113));
+    let f6_4_t1 = L::load(cpu, a.read(1112));
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[1476], f6_4_2_unscaled.store());
+    a.write(1476, f6_4_2_unscaled.store());
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
-    store(&a[1477], f6_4_0.store());
-    let p6_4 = L::load(cpu, load(&a[177]));
-    let ebar6_2 = L::load(cpu, load(&a[1103]));
-    let f6_4_1 = L::load(cpu, load(&a[1114]));
+    a.write(1477, f6_4_0.store());
+    let p6_4 = L::load(cpu, a.read(177));
+    let ebar6_2 = L::load(cpu, a.read(1103));
+    let f6_4_1 = L::load(cpu, a.read(1114));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[559], adot6_4.store());
-    let f6_5_t1 = L::load(cpu, load(&a[1115]));
+    a.write(559, adot6_4.store());
+    let f6_5_t1 = L::load(cpu, a.read(1115));
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    let wd6_2 = L::load(cpu, load(&a[888]));
-    let f6_1_t11 = L::load(cpu, load(&a[1107]));
+    let wd6_2 = L::load(cpu, a.read(888));
+    let f6_1_t11 = L::load(cpu, a.read(1107));
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
-    store(&a[1478], f6_5_0.store());
+    a.write(1478, f6_5_0.store());
     let n2223 = L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0);
-    store(&a[1479], n2223.store());
+    a.write(1479, n2223.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    let f6_1_t10 = L::load(cpu, load(&a[1106]));
+    let f6_1_t10 = L::load(cpu, a.read(1106));
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
-    store(&a[1480], f6_6_2.store());
+    a.write(1480, f6_6_2.store());
     let n2238 = ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled));
-    store(&a[1481], n2238.store());
+    a.write(1481, n2238.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    let f6_7_2 = L::load(cpu, load(&a[1344]));
-    let f6_7_1 = L::load(cpu, load(&a[1440]));
-    let ebar6_3 = L::load(cpu, load(&a[1264]));
+    let f6_7_2 = L::load(cpu, a.read(1344));
+    let f6_7_1 = L::load(cpu, a.read(1440));
+    let ebar6_3 = L::load(cpu, a.read(1264));
     let n2286 = (-L::c(cpu, 2.0))
         .madd(ebar6_3 * f6_7_3_unscaled, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1));
-    store(&a[1482], n2286.store());
+    a.write(1482, n2286.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1483], f6_8_4_unscaled.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1296]));
-    let w6_1 = L::load(cpu, load(&a[869]));
-    let n2141 = L::load(cpu, load(&a[1265]));
-    let wd6_3 = L::load(cpu, load(&a[1099]));
+    a.write(1483, f6_8_4_unscaled.store());
+    let f6_1_t5 = L::load(cpu, a.read(1296));
+    let w6_1 = L::load(cpu, a.read(869));
+    let n2141 = L::load(cpu, a.read(1265));
+    let wd6_3 = L::load(cpu, a.read(1099));
     let f6_8_2 = (-L::c(cpu, 2.0)).madd(w6_1 * f6_1_t5, L::c(cpu, 2.0) * n2141) - wd6_3;
-    store(&a[1484], f6_8_2.store());
+    a.write(1484, f6_8_2.store());
     let n2331 = (-ebar6_3).madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2));
-    store(&a[1485], n2331.store());
+    a.write(1485, n2331.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[1486], f6_9_5_unscaled.store());
+    a.write(1486, f6_9_5_unscaled.store());
     let n2371 = ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2)));
-    store(&a[1487], n2371.store());
+    a.write(1487, n2371.store());
     let n2407 = (-ebar6_3).madd(f6_8_2, ebar5_5 * f6_7_2);
-    store(&a[1488], n2407.store());
-    let a6_7 = L::load(cpu, load(&a[368]));
+    a.write(1488, n2407.store());
+    let a6_7 = L::load(cpu, a.read(368));
     let n5675 = a6_7 * f6_5_0;
-    store(&a[1489], n5675.store());
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let a6_6 = L::load(cpu, load(&a[367]));
-    let a6_5 = L::load(cpu, load(&a[366]));
-    let a6_4 = L::load(cpu, load(&a[365]));
-    let a6_3 = L::load(cpu, load(&a[364]));
-    let a6_2 = L::load(cpu, load(&a[363]));
-    let n5624 = L::load(cpu, load(&a[1323]));
-    let a6_9 = L::load(cpu, load(&a[370]));
+    a.write(1489, n5675.store());
+    let a6_8 = L::load(cpu, a.read(369));
+    let a6_6 = L::load(cpu, a.read(367));
+    let a6_5 = L::load(cpu, a.read(366));
+    let a6_4 = L::load(cpu, a.read(365));
+    let a6_3 = L::load(cpu, a.read(364));
+    let a6_2 = L::load(cpu, a.read(363));
+    let n5624 = L::load(cpu, a.read(1323));
+    let a6_9 = L::load(cpu, a.read(370));
     let n5705 = (-a6_9)
         .madd(
             f6_7_2,
@@ -2997,8 +2998,8 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1490], n5705.store());
-    let a6_1 = L::load(cpu, load(&a[362]));
+    a.write(1490, n5705.store());
+    let a6_1 = L::load(cpu, a.read(362));
     let n5706 = (-a6_9)
         .madd(
             f6_8_2,
@@ -3016,17 +3017,17 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1491], n5706.store());
+    a.write(1491, n5706.store());
     let n5707 = a6_9
         .madd(f6_6_2, -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)));
-    store(&a[1492], n5707.store());
-    let n5687 = L::load(cpu, load(&a[1119]));
+    a.write(1492, n5707.store());
+    let n5687 = L::load(cpu, a.read(1119));
     let n5710 = (-L::c(cpu, 2.0))
         .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, n5687));
-    store(&a[1493], n5710.store());
+    a.write(1493, n5710.store());
 }
 /// Task 37 `f_5^1,4,6..9+adot_5^4,6..10+F_5`: 98 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -3035,46 +3036,46 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_1_neg = L::load(cpu, load(&a[866]));
-    let f5_1_t2 = L::load(cpu, load(&a[979]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_1_neg = L::load(cpu, a.read(866));
+    let f5_1_t2 = L::load(cpu, a.read(979));
     let f5_4_t1 = w5_1_neg * f5_1_t2;
-    let f5_4_t2 = L::load(cpu, load(&a[980]));
+    let f5_4_t2 = L::load(cpu, a.read(980));
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
-    let p5_4 = L::load(cpu, load(&a[167]));
-    let ebar5_2 = L::load(cpu, load(&a[978]));
-    let f5_7_5 = L::load(cpu, load(&a[981]));
-    let ebar5_0 = L::load(cpu, load(&a[976]));
-    let n1796 = L::load(cpu, load(&a[983]));
+    let p5_4 = L::load(cpu, a.read(167));
+    let ebar5_2 = L::load(cpu, a.read(978));
+    let f5_7_5 = L::load(cpu, a.read(981));
+    let ebar5_0 = L::load(cpu, a.read(976));
+    let n1796 = L::load(cpu, a.read(983));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, n1796)));
-    store(&a[549], adot5_4.store());
-    let f5_5_t1 = L::load(cpu, load(&a[984]));
+    a.write(549, adot5_4.store());
+    let f5_5_t1 = L::load(cpu, a.read(984));
     let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
-    let p5_6 = L::load(cpu, load(&a[169]));
-    let f5_6_2 = L::load(cpu, load(&a[988]));
-    let f5_6_1 = L::load(cpu, load(&a[987]));
-    let ebar5_1 = L::load(cpu, load(&a[977]));
+    let p5_6 = L::load(cpu, a.read(169));
+    let f5_6_2 = L::load(cpu, a.read(988));
+    let f5_6_1 = L::load(cpu, a.read(987));
+    let ebar5_1 = L::load(cpu, a.read(977));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
             ));
-    store(&a[551], adot5_6.store());
+    a.write(551, adot5_6.store());
     let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    let p5_7 = L::load(cpu, load(&a[170]));
-    let ebar5_5 = L::load(cpu, load(&a[1472]));
-    let f5_5_0 = L::load(cpu, load(&a[985]));
-    let ebar4_5 = L::load(cpu, load(&a[1091]));
-    let ebar5_3 = L::load(cpu, load(&a[1096]));
-    let f5_7_2 = L::load(cpu, load(&a[1343]));
-    let f5_7_1 = L::load(cpu, load(&a[1342]));
+    let p5_7 = L::load(cpu, a.read(170));
+    let ebar5_5 = L::load(cpu, a.read(1472));
+    let f5_5_0 = L::load(cpu, a.read(985));
+    let ebar4_5 = L::load(cpu, a.read(1091));
+    let ebar5_3 = L::load(cpu, a.read(1096));
+    let f5_7_2 = L::load(cpu, a.read(1343));
+    let f5_7_1 = L::load(cpu, a.read(1342));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
@@ -3089,15 +3090,15 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[552], adot5_7.store());
-    let f5_1_t6 = L::load(cpu, load(&a[885]));
-    let n1728 = L::load(cpu, load(&a[1341]));
-    let wd5_3 = L::load(cpu, load(&a[1095]));
+    a.write(552, adot5_7.store());
+    let f5_1_t6 = L::load(cpu, a.read(885));
+    let n1728 = L::load(cpu, a.read(1341));
+    let wd5_3 = L::load(cpu, a.read(1095));
     let f5_8_2 = L::c(cpu, 2.0).madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * n1728) - wd5_3;
-    store(&a[1504], f5_8_2.store());
-    let p5_8 = L::load(cpu, load(&a[171]));
-    let f5_4_1 = L::load(cpu, load(&a[982]));
-    let f5_8_4_unscaled = L::load(cpu, load(&a[989]));
+    a.write(1504, f5_8_2.store());
+    let p5_8 = L::load(cpu, a.read(171));
+    let f5_4_1 = L::load(cpu, a.read(982));
+    let f5_8_4_unscaled = L::load(cpu, a.read(989));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -3109,10 +3110,10 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
-    store(&a[553], adot5_8.store());
+    a.write(553, adot5_8.store());
     let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    let p5_9 = L::load(cpu, load(&a[172]));
-    let f5_5_2 = L::load(cpu, load(&a[986]));
+    let p5_9 = L::load(cpu, a.read(172));
+    let f5_5_2 = L::load(cpu, a.read(986));
     let adot5_9 = p5_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -3123,16 +3124,16 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
-    store(&a[554], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[173]));
+    a.write(554, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(173));
     let adot5_10 = -(p5_10
         * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
-    store(&a[555], adot5_10.store());
-    let a5_6 = L::load(cpu, load(&a[357]));
-    let a5_5 = L::load(cpu, load(&a[356]));
-    let a5_4 = L::load(cpu, load(&a[355]));
-    let n5774 = L::load(cpu, load(&a[990]));
-    let a5_7 = L::load(cpu, load(&a[358]));
+    a.write(555, adot5_10.store());
+    let a5_6 = L::load(cpu, a.read(357));
+    let a5_5 = L::load(cpu, a.read(356));
+    let a5_4 = L::load(cpu, a.read(355));
+    let n5774 = L::load(cpu, a.read(990));
+    let a5_7 = L::load(cpu, a.read(358));
     let n5805 = a5_7
         .madd(
             f5_7_2,
@@ -3142,20 +3143,20 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a5_5.madd(f5_5_2, L::c(cpu, 2.0).madd(a5_4 * f5_4_2_unscaled, n5774)),
                 ),
         );
-    store(&a[1505], n5805.store());
-    let a5_8 = L::load(cpu, load(&a[359]));
-    let n5787 = L::load(cpu, load(&a[991]));
-    let a5_9 = L::load(cpu, load(&a[360]));
+    a.write(1505, n5805.store());
+    let a5_8 = L::load(cpu, a.read(359));
+    let n5787 = L::load(cpu, a.read(991));
+    let a5_9 = L::load(cpu, a.read(360));
     let n5829 = (-a5_9)
         .madd(
             f5_7_2,
             (-a5_8).madd(f5_7_1, (-L::c(cpu, 2.0)).madd(a5_6 * f5_6_0_unscaled, n5787)),
         );
-    store(&a[1506], n5829.store());
-    let n5796 = L::load(cpu, load(&a[992]));
+    a.write(1506, n5829.store());
+    let n5796 = L::load(cpu, a.read(992));
     let n5830 = (-a5_9).madd(f5_8_2, a5_7.madd(f5_7_1, n5796));
-    store(&a[1507], n5830.store());
-    let a5_10 = L::load(cpu, load(&a[361]));
+    a.write(1507, n5830.store());
+    let a5_10 = L::load(cpu, a.read(361));
     let n5839 = (-a5_10)
         .madd(
             f5_8_2,
@@ -3165,17 +3166,17 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[1508], n5839.store());
-    let n5832 = L::load(cpu, load(&a[994]));
+    a.write(1508, n5839.store());
+    let n5832 = L::load(cpu, a.read(994));
     let n5840 = a5_10.madd(f5_7_2, n5832);
-    store(&a[1509], n5840.store());
-    let n5819 = L::load(cpu, load(&a[993]));
+    a.write(1509, n5840.store());
+    let n5819 = L::load(cpu, a.read(993));
     let n5841 = (-a5_10)
         .madd(f5_7_1, L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, n5819));
-    store(&a[1510], n5841.store());
+    a.write(1510, n5841.store());
 }
 /// Task 38 `f_8^1,3..9+adot_8^4..6,8..9+F_8+…`: 106 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_38(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_38_fma(a) };
@@ -3184,87 +3185,87 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_38_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_38_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w8_2 = L::load(cpu, load(&a[1067]));
-    let v8_2 = L::load(cpu, load(&a[1065]));
+fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w8_2 = L::load(cpu, a.read(1067));
+    let v8_2 = L::load(cpu, a.read(1065));
     let ebar8_2 = w8_2 - v8_2;
-    store(&a[1520], ebar8_2.store());
-    let w8_4 = L::load(cpu, load(&a[1270]));
-    let v8_4 = L::load(cpu, load(&a[1238]));
+    a.write(1520, ebar8_2.store());
+    let w8_4 = L::load(cpu, a.read(1270));
+    let v8_4 = L::load(cpu, a.read(1238));
     let ebar8_4 = w8_4 - v8_4;
-    store(&a[1521], ebar8_4.store());
+    a.write(1521, ebar8_4.store());
     let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    let w8_1 = L::load(cpu, load(&a[1029]));
-    let f8_1_t1 = L::load(cpu, load(&a[1138]));
+    let w8_1 = L::load(cpu, a.read(1029));
+    let f8_1_t1 = L::load(cpu, a.read(1138));
     let f8_1_t11 = w8_1 * f8_1_t1;
-    let w8_0 = L::load(cpu, load(&a[1028]));
-    let f8_1_t2 = L::load(cpu, load(&a[1139]));
+    let w8_0 = L::load(cpu, a.read(1028));
+    let f8_1_t2 = L::load(cpu, a.read(1139));
     let f8_1_t12 = w8_0 * f8_1_t2;
     let f8_2_2 = f8_1_t11 + f8_1_t12;
-    store(&a[1522], f8_2_2.store());
-    let wd8_2 = L::load(cpu, load(&a[1170]));
+    a.write(1522, f8_2_2.store());
+    let wd8_2 = L::load(cpu, a.read(1170));
     let f8_3_2 = wd8_2 + (f8_1_t12 - f8_1_t11);
-    store(&a[1523], f8_3_2.store());
+    a.write(1523, f8_3_2.store());
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
     let f8_4_2_unscaled = f8_4_t2 - f8_4_t1;
-    let p8_4 = L::load(cpu, load(&a[209]));
-    let n3015 = L::load(cpu, load(&a[1146]));
+    let p8_4 = L::load(cpu, a.read(209));
+    let n3015 = L::load(cpu, a.read(1146));
     let adot8_4 = p8_4 * (L::c(cpu, 2.0).madd(ebar8_2 * f8_4_2_unscaled, n3015));
-    store(&a[591], adot8_4.store());
-    let f8_1_t3 = L::load(cpu, load(&a[1140]));
+    a.write(591, adot8_4.store());
+    let f8_1_t3 = L::load(cpu, a.read(1140));
     let f8_5_t1 = w8_2 * f8_1_t3;
     let f8_5_1_unscaled = f8_5_t1 - f8_4_t2;
     let f8_5_0 = L::c(cpu, 2.0).madd(f8_1_t12, wd8_2);
-    store(&a[1524], f8_5_0.store());
-    let ebar8_0 = L::load(cpu, load(&a[1136]));
-    let ebar8_1 = L::load(cpu, load(&a[1137]));
+    a.write(1524, f8_5_0.store());
+    let ebar8_0 = L::load(cpu, a.read(1136));
+    let ebar8_1 = L::load(cpu, a.read(1137));
     let n3032 = L::c(cpu, 2.0).madd(ebar8_1 * f8_5_1_unscaled, ebar8_0 * f8_5_0);
-    store(&a[1525], n3032.store());
+    a.write(1525, n3032.store());
     let f8_6_0_unscaled = f8_4_t1 - f8_5_t1;
     let f8_6_1 = (-L::c(cpu, 2.0)).madd(f8_1_t11, wd8_2);
-    store(&a[1526], f8_6_1.store());
+    a.write(1526, f8_6_1.store());
     let n3045 = L::c(cpu, 2.0) * (ebar8_0 * f8_6_0_unscaled);
-    store(&a[1527], n3045.store());
+    a.write(1527, n3045.store());
     let f8_7_3_unscaled = f8_4_t1 + f8_5_t1;
-    store(&a[1528], f8_7_3_unscaled.store());
-    let f8_1_t4 = L::load(cpu, load(&a[1273]));
-    let wd8_5 = L::load(cpu, load(&a[1302]));
+    a.write(1528, f8_7_3_unscaled.store());
+    let f8_1_t4 = L::load(cpu, a.read(1273));
+    let wd8_5 = L::load(cpu, a.read(1302));
     let f8_7_1 = (-L::c(cpu, 2.0))
         .madd(w8_0 * f8_1_t5, L::c(cpu, 2.0) * (w8_1 * f8_1_t4)) - wd8_5;
-    store(&a[1529], f8_7_1.store());
-    let wd8_4 = L::load(cpu, load(&a[1301]));
-    let f8_1_t6 = L::load(cpu, load(&a[1274]));
+    a.write(1529, f8_7_1.store());
+    let wd8_4 = L::load(cpu, a.read(1301));
+    let f8_1_t6 = L::load(cpu, a.read(1274));
     let f8_7_2 = wd8_4
         + ((-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t4)));
-    store(&a[1530], f8_7_2.store());
+    a.write(1530, f8_7_2.store());
     let f8_8_4_unscaled = f8_4_t2 + f8_5_t1;
-    let wd8_3 = L::load(cpu, load(&a[1300]));
+    let wd8_3 = L::load(cpu, a.read(1300));
     let f8_8_2 = (-L::c(cpu, 2.0))
         .madd(w8_1 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t5)) - wd8_3;
-    store(&a[1531], f8_8_2.store());
+    a.write(1531, f8_8_2.store());
     let n3137 = (-ebar8_0).madd(f8_7_1, ebar8_2 * f8_8_2);
-    store(&a[1532], n3137.store());
+    a.write(1532, n3137.store());
     let n3141 = ebar8_4 * f8_8_4_unscaled;
-    store(&a[1533], n3141.store());
+    a.write(1533, n3141.store());
     let f8_9_5_unscaled = f8_4_t1 + f8_4_t2;
-    store(&a[1534], f8_9_5_unscaled.store());
+    a.write(1534, f8_9_5_unscaled.store());
     let n3174 = ebar8_0 * f8_7_2;
-    store(&a[1535], n3174.store());
-    let a8_7 = L::load(cpu, load(&a[400]));
-    let f8_6_2 = L::load(cpu, load(&a[1148]));
-    let a8_6 = L::load(cpu, load(&a[399]));
-    let f8_5_2 = L::load(cpu, load(&a[1147]));
-    let a8_5 = L::load(cpu, load(&a[398]));
-    let a8_4 = L::load(cpu, load(&a[397]));
-    let a8_2 = L::load(cpu, load(&a[395]));
-    let a8_1 = L::load(cpu, load(&a[394]));
-    let a8_3 = L::load(cpu, load(&a[396]));
-    let a8_8 = L::load(cpu, load(&a[401]));
+    a.write(1535, n3174.store());
+    let a8_7 = L::load(cpu, a.read(400));
+    let f8_6_2 = L::load(cpu, a.read(1148));
+    let a8_6 = L::load(cpu, a.read(399));
+    let f8_5_2 = L::load(cpu, a.read(1147));
+    let a8_5 = L::load(cpu, a.read(398));
+    let a8_4 = L::load(cpu, a.read(397));
+    let a8_2 = L::load(cpu, a.read(395));
+    let a8_1 = L::load(cpu, a.read(394));
+    let a8_3 = L::load(cpu, a.read(396));
+    let a8_8 = L::load(cpu, a.read(401));
     let n5437 = a8_8
         .madd(
             f8_8_2,
@@ -3286,9 +3287,9 @@ fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1536], n5437.store());
-    let n5402 = L::load(cpu, load(&a[1149]));
-    let a8_9 = L::load(cpu, load(&a[402]));
+    a.write(1536, n5437.store());
+    let n5402 = L::load(cpu, a.read(1149));
+    let a8_9 = L::load(cpu, a.read(402));
     let n5453 = (-a8_9)
         .madd(
             f8_7_2,
@@ -3298,8 +3299,8 @@ fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 2.0).madd(a8_6 * f8_6_0_unscaled, a8_5.madd(f8_5_0, n5402)),
                 ),
         );
-    store(&a[1537], n5453.store());
-    let n5403 = L::load(cpu, load(&a[1150]));
+    a.write(1537, n5453.store());
+    let n5403 = L::load(cpu, a.read(1150));
     let n5454 = (-a8_9)
         .madd(
             f8_8_2,
@@ -3309,11 +3310,11 @@ fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a8_6.madd(f8_6_1, L::c(cpu, 2.0).madd(a8_5 * f8_5_1_unscaled, n5403)),
                 ),
         );
-    store(&a[1538], n5454.store());
+    a.write(1538, n5454.store());
     let n5455 = a8_9
         .madd(f8_6_2, -(L::c(cpu, 2.0).madd(a8_7 * f8_7_3_unscaled, a8_8 * f8_6_1)));
-    store(&a[1539], n5455.store());
-    let a8_10 = L::load(cpu, load(&a[403]));
+    a.write(1539, n5455.store());
+    let a8_10 = L::load(cpu, a.read(403));
     let n5465 = a8_10
         .madd(
             f8_7_2,
@@ -3323,14 +3324,14 @@ fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a8_8 * f8_8_4_unscaled, a8_7 * f8_5_0),
                 ),
         );
-    store(&a[1540], n5465.store());
-    let n5443 = L::load(cpu, load(&a[1151]));
+    a.write(1540, n5465.store());
+    let n5443 = L::load(cpu, a.read(1151));
     let n5466 = (-a8_10)
         .madd(f8_7_1, (-L::c(cpu, 2.0)).madd(a8_9 * f8_9_5_unscaled, n5443));
-    store(&a[1541], n5466.store());
+    a.write(1541, n5466.store());
 }
 /// Task 39 `adot_8^1..3,5..10`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_39(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_39_fma(a) };
@@ -3339,48 +3340,48 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_39_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_39_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar8_2 = L::load(cpu, load(&a[1520]));
-    let f8_2_2 = L::load(cpu, load(&a[1522]));
+fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar8_2 = L::load(cpu, a.read(1520));
+    let f8_2_2 = L::load(cpu, a.read(1522));
     let adot8_1_t2 = ebar8_2 * f8_2_2;
-    let p8_1 = L::load(cpu, load(&a[206]));
-    let n2980 = L::load(cpu, load(&a[1141]));
+    let p8_1 = L::load(cpu, a.read(206));
+    let n2980 = L::load(cpu, a.read(1141));
     let adot8_1 = p8_1 * (n2980 - adot8_1_t2);
-    store(&a[588], adot8_1.store());
-    let p8_2 = L::load(cpu, load(&a[207]));
-    let n2992 = L::load(cpu, load(&a[1142]));
+    a.write(588, adot8_1.store());
+    let p8_2 = L::load(cpu, a.read(207));
+    let n2992 = L::load(cpu, a.read(1142));
     let adot8_2 = p8_2 * (adot8_1_t2 + n2992);
-    store(&a[589], adot8_2.store());
-    let p8_3 = L::load(cpu, load(&a[208]));
-    let f8_3_2 = L::load(cpu, load(&a[1523]));
-    let n2999 = L::load(cpu, load(&a[1143]));
+    a.write(589, adot8_2.store());
+    let p8_3 = L::load(cpu, a.read(208));
+    let f8_3_2 = L::load(cpu, a.read(1523));
+    let n2999 = L::load(cpu, a.read(1143));
     let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, n2999));
-    store(&a[590], adot8_3.store());
-    let p8_5 = L::load(cpu, load(&a[210]));
-    let f8_5_2 = L::load(cpu, load(&a[1147]));
-    let n3032 = L::load(cpu, load(&a[1525]));
+    a.write(590, adot8_3.store());
+    let p8_5 = L::load(cpu, a.read(210));
+    let f8_5_2 = L::load(cpu, a.read(1147));
+    let n3032 = L::load(cpu, a.read(1525));
     let adot8_5 = p8_5 * (ebar8_2.madd(f8_5_2, n3032));
-    store(&a[592], adot8_5.store());
-    let p8_6 = L::load(cpu, load(&a[211]));
-    let f8_6_2 = L::load(cpu, load(&a[1148]));
-    let f8_6_1 = L::load(cpu, load(&a[1526]));
-    let ebar8_1 = L::load(cpu, load(&a[1137]));
-    let n3045 = L::load(cpu, load(&a[1527]));
+    a.write(592, adot8_5.store());
+    let p8_6 = L::load(cpu, a.read(211));
+    let f8_6_2 = L::load(cpu, a.read(1148));
+    let f8_6_1 = L::load(cpu, a.read(1526));
+    let ebar8_1 = L::load(cpu, a.read(1137));
+    let n3045 = L::load(cpu, a.read(1527));
     let adot8_6 = p8_6 * (ebar8_2.madd(f8_6_2, ebar8_1.madd(f8_6_1, n3045)));
-    store(&a[593], adot8_6.store());
-    let p8_7 = L::load(cpu, load(&a[212]));
-    let f8_4_0 = L::load(cpu, load(&a[1144]));
-    let ebar8_5 = L::load(cpu, load(&a[1272]));
-    let f8_5_0 = L::load(cpu, load(&a[1524]));
-    let ebar8_4 = L::load(cpu, load(&a[1521]));
-    let f8_7_3_unscaled = L::load(cpu, load(&a[1528]));
-    let ebar8_3 = L::load(cpu, load(&a[1271]));
-    let f8_7_2 = L::load(cpu, load(&a[1530]));
-    let f8_7_1 = L::load(cpu, load(&a[1529]));
+    a.write(593, adot8_6.store());
+    let p8_7 = L::load(cpu, a.read(212));
+    let f8_4_0 = L::load(cpu, a.read(1144));
+    let ebar8_5 = L::load(cpu, a.read(1272));
+    let f8_5_0 = L::load(cpu, a.read(1524));
+    let ebar8_4 = L::load(cpu, a.read(1521));
+    let f8_7_3_unscaled = L::load(cpu, a.read(1528));
+    let ebar8_3 = L::load(cpu, a.read(1271));
+    let f8_7_2 = L::load(cpu, a.read(1530));
+    let f8_7_1 = L::load(cpu, a.read(1529));
     let adot8_7 = p8_7
         * ((-ebar8_5)
             .madd(
@@ -3395,22 +3396,22 @@ fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[594], adot8_7.store());
-    let p8_8 = L::load(cpu, load(&a[213]));
-    let f8_4_1 = L::load(cpu, load(&a[1145]));
-    let n3141 = L::load(cpu, load(&a[1533]));
-    let n3137 = L::load(cpu, load(&a[1532]));
+    a.write(594, adot8_7.store());
+    let p8_8 = L::load(cpu, a.read(213));
+    let f8_4_1 = L::load(cpu, a.read(1145));
+    let n3141 = L::load(cpu, a.read(1533));
+    let n3137 = L::load(cpu, a.read(1532));
     let adot8_8 = p8_8
         * (ebar8_5
             .madd(
                 f8_4_1,
                 (-L::c(cpu, 2.0)).madd(n3141, (-ebar8_3).madd(f8_6_1, n3137)),
             ));
-    store(&a[595], adot8_8.store());
-    let p8_9 = L::load(cpu, load(&a[214]));
-    let f8_9_5_unscaled = L::load(cpu, load(&a[1534]));
-    let f8_8_2 = L::load(cpu, load(&a[1531]));
-    let n3174 = L::load(cpu, load(&a[1535]));
+    a.write(595, adot8_8.store());
+    let p8_9 = L::load(cpu, a.read(214));
+    let f8_9_5_unscaled = L::load(cpu, a.read(1534));
+    let f8_8_2 = L::load(cpu, a.read(1531));
+    let n3174 = L::load(cpu, a.read(1535));
     let adot8_9 = p8_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -3418,14 +3419,14 @@ fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-ebar8_4)
                     .madd(f8_5_2, ebar8_3.madd(f8_6_2, -(ebar8_1.madd(f8_8_2, n3174)))),
             ));
-    store(&a[596], adot8_9.store());
-    let p8_10 = L::load(cpu, load(&a[215]));
+    a.write(596, adot8_9.store());
+    let p8_10 = L::load(cpu, a.read(215));
     let adot8_10 = p8_10
         * ((-ebar8_5).madd(f8_7_1, (-ebar8_3).madd(f8_8_2, ebar8_4 * f8_7_2)));
-    store(&a[597], adot8_10.store());
+    a.write(597, adot8_10.store());
 }
 /// Task 40 `v_9,11+f_9^1,11^1..7,9+F_11+…`: 77 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_40(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_40_fma(a) };
@@ -3434,95 +3435,95 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_40_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_40_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X9_01 = L::load(cpu, load(&a[1017]));
-    let v8_3 = L::load(cpu, load(&a[1237]));
-    let n3267 = L::load(cpu, load(&a[1152]));
-    let X9_00 = L::load(cpu, load(&a[1018]));
-    let v8_4 = L::load(cpu, load(&a[1238]));
+fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X9_01 = L::load(cpu, a.read(1017));
+    let v8_3 = L::load(cpu, a.read(1237));
+    let n3267 = L::load(cpu, a.read(1152));
+    let X9_00 = L::load(cpu, a.read(1018));
+    let v8_4 = L::load(cpu, a.read(1238));
     let v9_5 = v8_4.madd(X9_00, (-v8_3).madd(X9_01, n3267));
-    store(&a[1552], v9_5.store());
+    a.write(1552, v9_5.store());
     let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    store(&a[1553], f9_1_t6.store());
-    let X11_00 = L::load(cpu, load(&a[1188]));
-    let v10_3 = L::load(cpu, load(&a[1242]));
-    let n4089 = L::load(cpu, load(&a[1191]));
-    let X11_01 = L::load(cpu, load(&a[1187]));
+    a.write(1553, f9_1_t6.store());
+    let X11_00 = L::load(cpu, a.read(1188));
+    let v10_3 = L::load(cpu, a.read(1242));
+    let n4089 = L::load(cpu, a.read(1191));
+    let X11_01 = L::load(cpu, a.read(1187));
     let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, n4089));
-    store(&a[1554], v11_3.store());
-    let v11_0 = L::load(cpu, load(&a[1208]));
+    a.write(1554, v11_3.store());
+    let v11_0 = L::load(cpu, a.read(1208));
     let n4101 = L::c(cpu, 0.1).madd(v11_0, v10_3 * X11_01);
-    store(&a[1555], n4101.store());
-    let wd11_t2 = L::load(cpu, load(&a[1211]));
-    let wd11_t1 = L::load(cpu, load(&a[1210]));
+    a.write(1555, n4101.store());
+    let wd11_t2 = L::load(cpu, a.read(1211));
+    let wd11_t1 = L::load(cpu, a.read(1210));
     let wd11_2 = (-X11_01).madd(wd11_t1, X11_00 * wd11_t2);
-    store(&a[1556], wd11_2.store());
+    a.write(1556, wd11_2.store());
     let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    store(&a[1557], f11_1_t4.store());
-    let f11_1_t9 = L::load(cpu, load(&a[1217]));
-    let f11_1_t10 = L::load(cpu, load(&a[1218]));
+    a.write(1557, f11_1_t4.store());
+    let f11_1_t9 = L::load(cpu, a.read(1217));
+    let f11_1_t10 = L::load(cpu, a.read(1218));
     let f11_1_1 = f11_1_t9 + f11_1_t10;
-    store(&a[1558], f11_1_1.store());
-    let f11_1_t11 = L::load(cpu, load(&a[1219]));
-    let f11_1_t12 = L::load(cpu, load(&a[1220]));
+    a.write(1558, f11_1_1.store());
+    let f11_1_t11 = L::load(cpu, a.read(1219));
+    let f11_1_t12 = L::load(cpu, a.read(1220));
     let f11_1_2 = f11_1_t11 - f11_1_t12;
-    store(&a[1559], f11_1_2.store());
-    let wd11_0 = L::load(cpu, load(&a[1212]));
-    let n4197 = L::load(cpu, load(&a[1216]));
+    a.write(1559, f11_1_2.store());
+    let wd11_0 = L::load(cpu, a.read(1212));
+    let n4197 = L::load(cpu, a.read(1216));
     let f11_1_0 = wd11_0 - n4197;
-    store(&a[1560], f11_1_0.store());
-    let f11_1_t8 = L::load(cpu, load(&a[1215]));
-    let f11_1_t7 = L::load(cpu, load(&a[1214]));
+    a.write(1560, f11_1_0.store());
+    let f11_1_t8 = L::load(cpu, a.read(1215));
+    let f11_1_t7 = L::load(cpu, a.read(1214));
     let f11_2_0 = f11_1_t8 - f11_1_t7;
-    store(&a[1561], f11_2_0.store());
-    let wd11_1_neg = L::load(cpu, load(&a[1209]));
+    a.write(1561, f11_2_0.store());
+    let wd11_1_neg = L::load(cpu, a.read(1209));
     let f11_2_1 = f11_1_t9 - f11_1_t10 - wd11_1_neg;
-    store(&a[1562], f11_2_1.store());
+    a.write(1562, f11_2_1.store());
     let f11_3_2 = wd11_2 + (f11_1_t11 + f11_1_t12);
-    store(&a[1563], f11_3_2.store());
-    let w11_1_neg = L::load(cpu, load(&a[1179]));
-    let f11_1_t2 = L::load(cpu, load(&a[1213]));
+    a.write(1563, f11_3_2.store());
+    let w11_1_neg = L::load(cpu, a.read(1179));
+    let f11_1_t2 = L::load(cpu, a.read(1213));
     let f11_4_t1 = w11_1_neg * f11_1_t2;
-    store(&a[1564], f11_4_t1.store());
-    let f11_4_t2 = L::load(cpu, load(&a[1221]));
+    a.write(1564, f11_4_t1.store());
+    let f11_4_t2 = L::load(cpu, a.read(1221));
     let f11_4_2_unscaled = f11_4_t1 + f11_4_t2;
-    store(&a[1565], f11_4_2_unscaled.store());
+    a.write(1565, f11_4_2_unscaled.store());
     let f11_7_5 = L::c(cpu, 2.0).madd(f11_1_t10, wd11_1_neg);
-    store(&a[1566], f11_7_5.store());
+    a.write(1566, f11_7_5.store());
     let f11_4_1 = (-L::c(cpu, 2.0)).madd(f11_1_t8, wd11_0);
-    store(&a[1567], f11_4_1.store());
+    a.write(1567, f11_4_1.store());
     let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t12, wd11_2);
-    store(&a[1568], f11_5_0.store());
+    a.write(1568, f11_5_0.store());
     let f11_5_2 = (-L::c(cpu, 2.0)).madd(f11_1_t7, wd11_0);
-    store(&a[1569], f11_5_2.store());
-    let f11_5_t1 = L::load(cpu, load(&a[1222]));
+    a.write(1569, f11_5_2.store());
+    let f11_5_t1 = L::load(cpu, a.read(1222));
     let f11_6_0_unscaled = f11_4_t1 + f11_5_t1;
-    store(&a[1570], f11_6_0_unscaled.store());
+    a.write(1570, f11_6_0_unscaled.store());
     let f11_6_1 = L::c(cpu, 2.0).madd(f11_1_t11, wd11_2);
-    store(&a[1571], f11_6_1.store());
+    a.write(1571, f11_6_1.store());
     let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t9, -wd11_1_neg);
-    store(&a[1572], f11_6_2.store());
-    let w11_2 = L::load(cpu, load(&a[1193]));
+    a.write(1572, f11_6_2.store());
+    let w11_2 = L::load(cpu, a.read(1193));
     let n4350 = L::c(cpu, 2.0) * (w11_2 * f11_1_t4);
-    store(&a[1573], n4350.store());
+    a.write(1573, n4350.store());
     let f11_9_5_unscaled = f11_4_t1 - f11_4_t2;
-    store(&a[1574], f11_9_5_unscaled.store());
-    let a11_4 = L::load(cpu, load(&a[451]));
-    let a11_3 = L::load(cpu, load(&a[450]));
-    let a11_1 = L::load(cpu, load(&a[448]));
-    let a11_2 = L::load(cpu, load(&a[449]));
-    let f11_5_1_unscaled = L::load(cpu, load(&a[1223]));
-    let a11_5 = L::load(cpu, load(&a[452]));
+    a.write(1574, f11_9_5_unscaled.store());
+    let a11_4 = L::load(cpu, a.read(451));
+    let a11_3 = L::load(cpu, a.read(450));
+    let a11_1 = L::load(cpu, a.read(448));
+    let a11_2 = L::load(cpu, a.read(449));
+    let f11_5_1_unscaled = L::load(cpu, a.read(1223));
+    let a11_5 = L::load(cpu, a.read(452));
     let n5020 = L::c(cpu, 2.0)
         .madd(
             a11_5 * f11_5_1_unscaled,
             a11_4.madd(f11_4_1, f11_1_1.madd(a11_1 - a11_3, a11_2 * f11_2_1)),
         );
-    store(&a[1575], n5020.store());
+    a.write(1575, n5020.store());
     let n5021 = a11_5
         .madd(
             f11_5_2,
@@ -3532,8 +3533,8 @@ fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a11_3.madd(f11_3_2, f11_1_2 * (a11_1 - a11_2)),
                 ),
         );
-    store(&a[1576], n5021.store());
-    let a11_6 = L::load(cpu, load(&a[453]));
+    a.write(1576, n5021.store());
+    let a11_6 = L::load(cpu, a.read(453));
     let n5027 = (-L::c(cpu, 2.0))
         .madd(
             a11_6 * f11_6_0_unscaled,
@@ -3543,16 +3544,16 @@ fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a11_4).madd(f11_7_5, f11_2_0.madd(a11_2 - a11_3, a11_1 * f11_1_0)),
                 ),
         );
-    store(&a[1577], n5027.store());
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let a11_9 = L::load(cpu, load(&a[456]));
+    a.write(1577, n5027.store());
+    let a11_8 = L::load(cpu, a.read(455));
+    let a11_7 = L::load(cpu, a.read(454));
+    let a11_9 = L::load(cpu, a.read(456));
     let n5065 = L::c(cpu, 2.0)
         .madd(a11_9 * f11_9_5_unscaled, a11_8.madd(f11_4_1, a11_7 * f11_7_5));
-    store(&a[1578], n5065.store());
+    a.write(1578, n5065.store());
 }
 /// Task 41 `f_7^1,11^1,7+wd_10..11+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_41(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_41_fma(a) };
@@ -3561,50 +3562,50 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_41_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_41_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_2 = L::load(cpu, load(&a[1061]));
-    let f7_1_t2 = L::load(cpu, load(&a[1062]));
+fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w7_2 = L::load(cpu, a.read(1061));
+    let f7_1_t2 = L::load(cpu, a.read(1062));
     let f7_1_t6 = w7_2 * f7_1_t2;
-    store(&a[1584], f7_1_t6.store());
-    let w7_1 = L::load(cpu, load(&a[1027]));
-    let f7_1_t3 = L::load(cpu, load(&a[1063]));
+    a.write(1584, f7_1_t6.store());
+    let w7_1 = L::load(cpu, a.read(1027));
+    let f7_1_t3 = L::load(cpu, a.read(1063));
     let f7_1_t7 = w7_1 * f7_1_t3;
-    store(&a[1585], f7_1_t7.store());
-    let wd7_0 = L::load(cpu, load(&a[1122]));
+    a.write(1585, f7_1_t7.store());
+    let wd7_0 = L::load(cpu, a.read(1122));
     let f7_1_0 = wd7_0 + (f7_1_t7 - f7_1_t6);
-    store(&a[1586], f7_1_0.store());
-    let wd10_2 = L::load(cpu, load(&a[1206]));
-    let n3750 = L::load(cpu, load(&a[1309]));
-    let wd10_t4 = L::load(cpu, load(&a[1308]));
-    let X10_01 = L::load(cpu, load(&a[1153]));
+    a.write(1586, f7_1_0.store());
+    let wd10_2 = L::load(cpu, a.read(1206));
+    let n3750 = L::load(cpu, a.read(1309));
+    let wd10_t4 = L::load(cpu, a.read(1308));
+    let X10_01 = L::load(cpu, a.read(1153));
     let wd10_3 = X10_01.madd(wd10_t4, (-L::c(cpu, 0.4318)).madd(wd10_2, n3750));
-    store(&a[1587], wd10_3.store());
-    let wd10_t3 = L::load(cpu, load(&a[1307]));
-    let n3758 = L::load(cpu, load(&a[1207]));
-    let X10_00 = L::load(cpu, load(&a[1154]));
+    a.write(1587, wd10_3.store());
+    let wd10_t3 = L::load(cpu, a.read(1307));
+    let n3758 = L::load(cpu, a.read(1207));
+    let X10_00 = L::load(cpu, a.read(1154));
     let wd10_5 = (-X10_00).madd(wd10_t4, X10_01.madd(wd10_t3, n3758));
-    store(&a[1588], wd10_5.store());
-    let X11_00 = L::load(cpu, load(&a[1188]));
-    let v9_5 = L::load(cpu, load(&a[1552]));
-    let n4101 = L::load(cpu, load(&a[1555]));
+    a.write(1588, wd10_5.store());
+    let X11_00 = L::load(cpu, a.read(1188));
+    let v9_5 = L::load(cpu, a.read(1552));
+    let n4101 = L::load(cpu, a.read(1555));
     let v11_5 = v9_5.madd(X11_00, -n4101);
-    store(&a[1589], v11_5.store());
-    let qdr11 = L::load(cpu, load(&a[1168]));
+    a.write(1589, v11_5.store());
+    let qdr11 = L::load(cpu, a.read(1168));
     let wd11_t3 = qdr11.madd(v9_5, wd10_3);
-    store(&a[1590], wd11_t3.store());
+    a.write(1590, wd11_t3.store());
     let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    store(&a[1591], f11_1_t6.store());
-    let w11_0 = L::load(cpu, load(&a[1192]));
-    let n4350 = L::load(cpu, load(&a[1573]));
+    a.write(1591, f11_1_t6.store());
+    let w11_0 = L::load(cpu, a.read(1192));
+    let n4350 = L::load(cpu, a.read(1573));
     let f11_7_2 = (-L::c(cpu, 2.0)).madd(w11_0 * f11_1_t6, n4350) - wd10_5;
-    store(&a[1592], f11_7_2.store());
+    a.write(1592, f11_7_2.store());
 }
 /// Task 42 `f_7^1..7+adot_7^1..10+F_7+…`: 107 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_42(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_42_fma(a) };
@@ -3613,108 +3614,108 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_42_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_42_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_5 = L::load(cpu, load(&a[1098]));
-    let v6_5 = L::load(cpu, load(&a[1234]));
+fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_5 = L::load(cpu, a.read(1098));
+    let v6_5 = L::load(cpu, a.read(1234));
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[1600], ebar6_5.store());
-    let w7_0 = L::load(cpu, load(&a[872]));
-    let v7_0 = L::load(cpu, load(&a[1011]));
+    a.write(1600, ebar6_5.store());
+    let w7_0 = L::load(cpu, a.read(872));
+    let v7_0 = L::load(cpu, a.read(1011));
     let ebar7_0 = w7_0 - v7_0;
-    let w7_1 = L::load(cpu, load(&a[1027]));
-    let v7_1 = L::load(cpu, load(&a[1010]));
+    let w7_1 = L::load(cpu, a.read(1027));
+    let v7_1 = L::load(cpu, a.read(1010));
     let ebar7_1 = w7_1 - v7_1;
-    store(&a[1601], ebar7_1.store());
-    let w7_2 = L::load(cpu, load(&a[1061]));
-    let f7_1_t1 = L::load(cpu, load(&a[1012]));
+    a.write(1601, ebar7_1.store());
+    let w7_2 = L::load(cpu, a.read(1061));
+    let f7_1_t1 = L::load(cpu, a.read(1012));
     let f7_1_t8 = w7_2 * f7_1_t1;
-    let f7_1_t3 = L::load(cpu, load(&a[1063]));
+    let f7_1_t3 = L::load(cpu, a.read(1063));
     let f7_1_t9 = w7_0 * f7_1_t3;
     let f7_1_1 = f7_1_t8 + f7_1_t9;
     let adot7_1_t1 = ebar7_1 * f7_1_1;
-    let f7_1_0 = L::load(cpu, load(&a[1586]));
+    let f7_1_0 = L::load(cpu, a.read(1586));
     let n2573 = ebar7_0.madd(f7_1_0, adot7_1_t1);
-    store(&a[1602], n2573.store());
-    let f7_1_t6 = L::load(cpu, load(&a[1584]));
-    let f7_1_t7 = L::load(cpu, load(&a[1585]));
+    a.write(1602, n2573.store());
+    let f7_1_t6 = L::load(cpu, a.read(1584));
+    let f7_1_t7 = L::load(cpu, a.read(1585));
     let f7_3_0 = f7_1_t6 + f7_1_t7;
-    let wd7_1 = L::load(cpu, load(&a[889]));
+    let wd7_1 = L::load(cpu, a.read(889));
     let f7_2_1 = wd7_1 + (f7_1_t8 - f7_1_t9);
     let adot7_2_t1 = ebar7_0 * f7_3_0;
     let n2585 = ebar7_1.madd(f7_2_1, -adot7_2_t1);
-    store(&a[1603], n2585.store());
-    let wd7_2 = L::load(cpu, load(&a[1169]));
-    let n2538 = L::load(cpu, load(&a[1446]));
+    a.write(1603, n2585.store());
+    let wd7_2 = L::load(cpu, a.read(1169));
+    let n2538 = L::load(cpu, a.read(1446));
     let f7_3_2 = wd7_2 + n2538;
-    store(&a[1604], f7_3_2.store());
+    a.write(1604, f7_3_2.store());
     let n2592 = adot7_2_t1 - adot7_1_t1;
-    store(&a[1605], n2592.store());
+    a.write(1605, n2592.store());
     let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_1);
-    store(&a[1606], f7_4_0.store());
-    let wd7_0 = L::load(cpu, load(&a[1122]));
+    a.write(1606, f7_4_0.store());
+    let wd7_0 = L::load(cpu, a.read(1122));
     let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t7, wd7_0);
-    store(&a[1607], f7_4_1.store());
-    let p7_4 = L::load(cpu, load(&a[199]));
-    let n2609 = L::load(cpu, load(&a[1449]));
+    a.write(1607, f7_4_1.store());
+    let p7_4 = L::load(cpu, a.read(199));
+    let n2609 = L::load(cpu, a.read(1449));
     let adot7_4 = p7_4
         * (L::c(cpu, 2.0).madd(n2609, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
-    store(&a[581], adot7_4.store());
-    let f7_1_t11 = L::load(cpu, load(&a[1445]));
+    a.write(581, adot7_4.store());
+    let f7_1_t11 = L::load(cpu, a.read(1445));
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_2);
-    store(&a[1608], f7_5_0.store());
+    a.write(1608, f7_5_0.store());
     let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t6, wd7_0);
-    store(&a[1609], f7_5_2.store());
+    a.write(1609, f7_5_2.store());
     let n2622 = ebar7_0 * f7_5_0;
-    store(&a[1610], n2622.store());
-    let f7_4_t1 = L::load(cpu, load(&a[1448]));
-    let f7_5_t1 = L::load(cpu, load(&a[1064]));
+    a.write(1610, n2622.store());
+    let f7_4_t1 = L::load(cpu, a.read(1448));
+    let f7_5_t1 = L::load(cpu, a.read(1064));
     let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
-    let f7_1_t10 = L::load(cpu, load(&a[1444]));
+    let f7_1_t10 = L::load(cpu, a.read(1444));
     let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_2);
-    store(&a[1611], f7_6_1.store());
+    a.write(1611, f7_6_1.store());
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_1);
-    store(&a[1612], f7_6_2.store());
+    a.write(1612, f7_6_2.store());
     let n2638 = L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled);
-    store(&a[1613], n2638.store());
+    a.write(1613, n2638.store());
     let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
-    let n2673 = L::load(cpu, load(&a[1450]));
-    let wd7_5 = L::load(cpu, load(&a[1299]));
+    let n2673 = L::load(cpu, a.read(1450));
+    let wd7_5 = L::load(cpu, a.read(1299));
     let f7_7_1 = n2673 - wd7_5;
-    store(&a[1614], f7_7_1.store());
+    a.write(1614, f7_7_1.store());
     let n2682 = ebar7_1 * f7_7_1;
-    store(&a[1615], n2682.store());
-    let ebar7_3 = L::load(cpu, load(&a[1442]));
+    a.write(1615, n2682.store());
+    let ebar7_3 = L::load(cpu, a.read(1442));
     let n2685 = ebar7_3 * f7_7_3_unscaled;
-    store(&a[1616], n2685.store());
-    let n2729 = L::load(cpu, load(&a[1453]));
+    a.write(1616, n2685.store());
+    let n2729 = L::load(cpu, a.read(1453));
     let n2730 = (-ebar7_0).madd(f7_7_1, n2729);
-    store(&a[1617], n2730.store());
-    let f7_8_2 = L::load(cpu, load(&a[1452]));
-    let f7_7_2 = L::load(cpu, load(&a[1451]));
+    a.write(1617, n2730.store());
+    let f7_8_2 = L::load(cpu, a.read(1452));
+    let f7_7_2 = L::load(cpu, a.read(1451));
     let n2773 = ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2)));
-    store(&a[1618], n2773.store());
-    let p7_10 = L::load(cpu, load(&a[205]));
-    let ebar7_5 = L::load(cpu, load(&a[1443]));
+    a.write(1618, n2773.store());
+    let p7_10 = L::load(cpu, a.read(205));
+    let ebar7_5 = L::load(cpu, a.read(1443));
     let adot7_10 = p7_10
         * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar6_5 * f7_7_2)));
-    store(&a[587], adot7_10.store());
-    let a7_7 = L::load(cpu, load(&a[390]));
+    a.write(587, adot7_10.store());
+    let a7_7 = L::load(cpu, a.read(390));
     let n5549 = a7_7 * f7_5_0;
-    store(&a[1619], n5549.store());
-    let a7_8 = L::load(cpu, load(&a[391]));
+    a.write(1619, n5549.store());
+    let a7_8 = L::load(cpu, a.read(391));
     let n5561 = a7_8 * f7_4_1;
-    store(&a[1620], n5561.store());
-    let a7_6 = L::load(cpu, load(&a[389]));
-    let a7_5 = L::load(cpu, load(&a[388]));
-    let n5526 = L::load(cpu, load(&a[1455]));
-    let a7_2 = L::load(cpu, load(&a[385]));
-    let a7_1 = L::load(cpu, load(&a[384]));
-    let f7_2_2 = L::load(cpu, load(&a[1447]));
-    let a7_3 = L::load(cpu, load(&a[386]));
+    a.write(1620, n5561.store());
+    let a7_6 = L::load(cpu, a.read(389));
+    let a7_5 = L::load(cpu, a.read(388));
+    let n5526 = L::load(cpu, a.read(1455));
+    let a7_2 = L::load(cpu, a.read(385));
+    let a7_1 = L::load(cpu, a.read(384));
+    let f7_2_2 = L::load(cpu, a.read(1447));
+    let a7_3 = L::load(cpu, a.read(386));
     let n5563 = a7_8
         .madd(
             f7_8_2,
@@ -3733,9 +3734,9 @@ fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1621], n5563.store());
-    let a7_4 = L::load(cpu, load(&a[387]));
-    let a7_9 = L::load(cpu, load(&a[392]));
+    a.write(1621, n5563.store());
+    let a7_4 = L::load(cpu, a.read(387));
+    let a7_9 = L::load(cpu, a.read(392));
     let n5579 = (-a7_9)
         .madd(
             f7_7_2,
@@ -3754,8 +3755,8 @@ fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1622], n5579.store());
-    let n5532 = L::load(cpu, load(&a[1129]));
+    a.write(1622, n5579.store());
+    let n5532 = L::load(cpu, a.read(1129));
     let n5580 = (-a7_9)
         .madd(
             f7_8_2,
@@ -3773,13 +3774,13 @@ fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1623], n5580.store());
+    a.write(1623, n5580.store());
     let n5581 = a7_9
         .madd(f7_6_2, -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)));
-    store(&a[1624], n5581.store());
+    a.write(1624, n5581.store());
 }
 /// Task 43 `adot_6^1..3,5..6,9+F_6..7`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_43(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_43_fma(a) };
@@ -3788,61 +3789,61 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_43_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_43_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar6_2 = L::load(cpu, load(&a[1103]));
-    let f6_2_2 = L::load(cpu, load(&a[1108]));
+fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar6_2 = L::load(cpu, a.read(1103));
+    let f6_2_2 = L::load(cpu, a.read(1108));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[174]));
-    let n2171 = L::load(cpu, load(&a[1473]));
+    let p6_1 = L::load(cpu, a.read(174));
+    let n2171 = L::load(cpu, a.read(1473));
     let adot6_1 = p6_1 * (n2171 - adot6_1_t2);
-    store(&a[556], adot6_1.store());
-    let p6_2 = L::load(cpu, load(&a[175]));
-    let n2183 = L::load(cpu, load(&a[1474]));
+    a.write(556, adot6_1.store());
+    let p6_2 = L::load(cpu, a.read(175));
+    let n2183 = L::load(cpu, a.read(1474));
     let adot6_2 = p6_2 * (adot6_1_t2 + n2183);
-    store(&a[557], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[176]));
-    let f6_3_2 = L::load(cpu, load(&a[1111]));
-    let n2190 = L::load(cpu, load(&a[1475]));
+    a.write(557, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(176));
+    let f6_3_2 = L::load(cpu, a.read(1111));
+    let n2190 = L::load(cpu, a.read(1475));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, n2190));
-    store(&a[558], adot6_3.store());
-    let p6_5 = L::load(cpu, load(&a[178]));
-    let f6_5_2 = L::load(cpu, load(&a[1116]));
-    let n2223 = L::load(cpu, load(&a[1479]));
+    a.write(558, adot6_3.store());
+    let p6_5 = L::load(cpu, a.read(178));
+    let f6_5_2 = L::load(cpu, a.read(1116));
+    let n2223 = L::load(cpu, a.read(1479));
     let adot6_5 = p6_5 * (ebar6_2.madd(f6_5_2, n2223));
-    store(&a[560], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[179]));
-    let f6_6_2 = L::load(cpu, load(&a[1480]));
-    let n2238 = L::load(cpu, load(&a[1481]));
+    a.write(560, adot6_5.store());
+    let p6_6 = L::load(cpu, a.read(179));
+    let f6_6_2 = L::load(cpu, a.read(1480));
+    let n2238 = L::load(cpu, a.read(1481));
     let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, n2238));
-    store(&a[561], adot6_6.store());
-    let p6_9 = L::load(cpu, load(&a[182]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[1486]));
-    let ebar6_5 = L::load(cpu, load(&a[1600]));
-    let ebar5_5 = L::load(cpu, load(&a[1472]));
-    let n2371 = L::load(cpu, load(&a[1487]));
+    a.write(561, adot6_6.store());
+    let p6_9 = L::load(cpu, a.read(182));
+    let f6_9_5_unscaled = L::load(cpu, a.read(1486));
+    let ebar6_5 = L::load(cpu, a.read(1600));
+    let ebar5_5 = L::load(cpu, a.read(1472));
+    let n2371 = L::load(cpu, a.read(1487));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(ebar6_5 * f6_9_5_unscaled, (-ebar5_5).madd(f6_5_2, n2371)));
-    store(&a[564], adot6_9.store());
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1125]));
-    let a7_8 = L::load(cpu, load(&a[391]));
-    let n5549 = L::load(cpu, load(&a[1619]));
-    let f7_5_2 = L::load(cpu, load(&a[1609]));
-    let a7_9 = L::load(cpu, load(&a[392]));
+    a.write(564, adot6_9.store());
+    let f7_8_4_unscaled = L::load(cpu, a.read(1125));
+    let a7_8 = L::load(cpu, a.read(391));
+    let n5549 = L::load(cpu, a.read(1619));
+    let f7_5_2 = L::load(cpu, a.read(1609));
+    let a7_9 = L::load(cpu, a.read(392));
     let n5582 = (-a7_9)
         .madd(f7_5_2, (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, n5549));
-    store(&a[1632], n5582.store());
-    let a6_5 = L::load(cpu, load(&a[366]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1476]));
-    let a6_4 = L::load(cpu, load(&a[365]));
-    let a6_2 = L::load(cpu, load(&a[363]));
-    let a6_1 = L::load(cpu, load(&a[362]));
-    let a6_3 = L::load(cpu, load(&a[364]));
-    let a6_6 = L::load(cpu, load(&a[367]));
+    a.write(1632, n5582.store());
+    let a6_5 = L::load(cpu, a.read(366));
+    let f6_4_2_unscaled = L::load(cpu, a.read(1476));
+    let a6_4 = L::load(cpu, a.read(365));
+    let a6_2 = L::load(cpu, a.read(363));
+    let a6_1 = L::load(cpu, a.read(362));
+    let a6_3 = L::load(cpu, a.read(364));
+    let a6_6 = L::load(cpu, a.read(367));
     let n5670 = a6_6
         .madd(
             f6_6_2,
@@ -3856,10 +3857,10 @@ fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1633], n5670.store());
+    a.write(1633, n5670.store());
 }
 /// Task 44 `adot_6^7..8,10,7^1..3,5..9`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_44(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_44_fma(a) };
@@ -3868,69 +3869,69 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_44_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_44_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p6_7 = L::load(cpu, load(&a[180]));
-    let f6_4_0 = L::load(cpu, load(&a[1477]));
-    let ebar6_5 = L::load(cpu, load(&a[1600]));
-    let f6_5_0 = L::load(cpu, load(&a[1478]));
-    let ebar5_5 = L::load(cpu, load(&a[1472]));
-    let n2286 = L::load(cpu, load(&a[1482]));
+fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p6_7 = L::load(cpu, a.read(180));
+    let f6_4_0 = L::load(cpu, a.read(1477));
+    let ebar6_5 = L::load(cpu, a.read(1600));
+    let f6_5_0 = L::load(cpu, a.read(1478));
+    let ebar5_5 = L::load(cpu, a.read(1472));
+    let n2286 = L::load(cpu, a.read(1482));
     let adot6_7 = p6_7 * ((-ebar6_5).madd(f6_4_0, ebar5_5.madd(f6_5_0, n2286)));
-    store(&a[562], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[181]));
-    let f6_4_1 = L::load(cpu, load(&a[1114]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1483]));
-    let n2331 = L::load(cpu, load(&a[1485]));
+    a.write(562, adot6_7.store());
+    let p6_8 = L::load(cpu, a.read(181));
+    let f6_4_1 = L::load(cpu, a.read(1114));
+    let f6_8_4_unscaled = L::load(cpu, a.read(1483));
+    let n2331 = L::load(cpu, a.read(1485));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(f6_4_1, (-L::c(cpu, 2.0)).madd(ebar5_5 * f6_8_4_unscaled, n2331)));
-    store(&a[563], adot6_8.store());
-    let p6_10 = L::load(cpu, load(&a[183]));
-    let f6_7_1 = L::load(cpu, load(&a[1440]));
-    let n2407 = L::load(cpu, load(&a[1488]));
+    a.write(563, adot6_8.store());
+    let p6_10 = L::load(cpu, a.read(183));
+    let f6_7_1 = L::load(cpu, a.read(1440));
+    let n2407 = L::load(cpu, a.read(1488));
     let adot6_10 = p6_10 * ((-ebar6_5).madd(f6_7_1, n2407));
-    store(&a[565], adot6_10.store());
-    let ebar7_2 = L::load(cpu, load(&a[1441]));
-    let f7_2_2 = L::load(cpu, load(&a[1447]));
+    a.write(565, adot6_10.store());
+    let ebar7_2 = L::load(cpu, a.read(1441));
+    let f7_2_2 = L::load(cpu, a.read(1447));
     let adot7_1_t2 = ebar7_2 * f7_2_2;
-    let p7_1 = L::load(cpu, load(&a[196]));
-    let n2573 = L::load(cpu, load(&a[1602]));
+    let p7_1 = L::load(cpu, a.read(196));
+    let n2573 = L::load(cpu, a.read(1602));
     let adot7_1 = p7_1 * (n2573 - adot7_1_t2);
-    store(&a[578], adot7_1.store());
-    let p7_2 = L::load(cpu, load(&a[197]));
-    let n2585 = L::load(cpu, load(&a[1603]));
+    a.write(578, adot7_1.store());
+    let p7_2 = L::load(cpu, a.read(197));
+    let n2585 = L::load(cpu, a.read(1603));
     let adot7_2 = p7_2 * (adot7_1_t2 + n2585);
-    store(&a[579], adot7_2.store());
-    let p7_3 = L::load(cpu, load(&a[198]));
-    let f7_3_2 = L::load(cpu, load(&a[1604]));
-    let n2592 = L::load(cpu, load(&a[1605]));
+    a.write(579, adot7_2.store());
+    let p7_3 = L::load(cpu, a.read(198));
+    let f7_3_2 = L::load(cpu, a.read(1604));
+    let n2592 = L::load(cpu, a.read(1605));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, n2592));
-    store(&a[580], adot7_3.store());
-    let p7_5 = L::load(cpu, load(&a[200]));
-    let f7_5_2 = L::load(cpu, load(&a[1609]));
-    let f7_5_1_unscaled = L::load(cpu, load(&a[1124]));
-    let ebar7_1 = L::load(cpu, load(&a[1601]));
-    let n2622 = L::load(cpu, load(&a[1610]));
+    a.write(580, adot7_3.store());
+    let p7_5 = L::load(cpu, a.read(200));
+    let f7_5_2 = L::load(cpu, a.read(1609));
+    let f7_5_1_unscaled = L::load(cpu, a.read(1124));
+    let ebar7_1 = L::load(cpu, a.read(1601));
+    let n2622 = L::load(cpu, a.read(1610));
     let adot7_5 = p7_5
         * (ebar7_2.madd(f7_5_2, L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, n2622)));
-    store(&a[582], adot7_5.store());
-    let p7_6 = L::load(cpu, load(&a[201]));
-    let f7_6_2 = L::load(cpu, load(&a[1612]));
-    let f7_6_1 = L::load(cpu, load(&a[1611]));
-    let n2638 = L::load(cpu, load(&a[1613]));
+    a.write(582, adot7_5.store());
+    let p7_6 = L::load(cpu, a.read(201));
+    let f7_6_2 = L::load(cpu, a.read(1612));
+    let f7_6_1 = L::load(cpu, a.read(1611));
+    let n2638 = L::load(cpu, a.read(1613));
     let adot7_6 = p7_6 * (ebar7_2.madd(f7_6_2, ebar7_1.madd(f7_6_1, n2638)));
-    store(&a[583], adot7_6.store());
-    let p7_7 = L::load(cpu, load(&a[202]));
-    let f7_4_0 = L::load(cpu, load(&a[1606]));
-    let ebar7_5 = L::load(cpu, load(&a[1443]));
-    let f7_5_0 = L::load(cpu, load(&a[1608]));
-    let n2685 = L::load(cpu, load(&a[1616]));
-    let f7_7_2 = L::load(cpu, load(&a[1451]));
-    let n2682 = L::load(cpu, load(&a[1615]));
+    a.write(583, adot7_6.store());
+    let p7_7 = L::load(cpu, a.read(202));
+    let f7_4_0 = L::load(cpu, a.read(1606));
+    let ebar7_5 = L::load(cpu, a.read(1443));
+    let f7_5_0 = L::load(cpu, a.read(1608));
+    let n2685 = L::load(cpu, a.read(1616));
+    let f7_7_2 = L::load(cpu, a.read(1451));
+    let n2682 = L::load(cpu, a.read(1615));
     let adot7_7 = p7_7
         * ((-ebar7_5)
             .madd(
@@ -3941,12 +3942,12 @@ fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-L::c(cpu, 2.0)).madd(n2685, ebar7_2.madd(f7_7_2, n2682)),
                     ),
             ));
-    store(&a[584], adot7_7.store());
-    let p7_8 = L::load(cpu, load(&a[203]));
-    let f7_4_1 = L::load(cpu, load(&a[1607]));
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1125]));
-    let ebar7_3 = L::load(cpu, load(&a[1442]));
-    let n2730 = L::load(cpu, load(&a[1617]));
+    a.write(584, adot7_7.store());
+    let p7_8 = L::load(cpu, a.read(203));
+    let f7_4_1 = L::load(cpu, a.read(1607));
+    let f7_8_4_unscaled = L::load(cpu, a.read(1125));
+    let ebar7_3 = L::load(cpu, a.read(1442));
+    let n2730 = L::load(cpu, a.read(1617));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
@@ -3954,15 +3955,15 @@ fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 2.0))
                     .madd(ebar6_5 * f7_8_4_unscaled, (-ebar7_3).madd(f7_6_1, n2730)),
             ));
-    store(&a[585], adot7_8.store());
-    let p7_9 = L::load(cpu, load(&a[204]));
-    let n2777 = L::load(cpu, load(&a[1454]));
-    let n2773 = L::load(cpu, load(&a[1618]));
+    a.write(585, adot7_8.store());
+    let p7_9 = L::load(cpu, a.read(204));
+    let n2777 = L::load(cpu, a.read(1454));
+    let n2773 = L::load(cpu, a.read(1618));
     let adot7_9 = p7_9 * ((-L::c(cpu, 2.0)).madd(n2777, (-ebar6_5).madd(f7_5_2, n2773)));
-    store(&a[586], adot7_9.store());
+    a.write(586, adot7_9.store());
 }
 /// Task 45 `f_9^1,7,10^1..2,4..6+w_10..11+F_10+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_45(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_45_fma(a) };
@@ -3971,83 +3972,83 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_45_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_45_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v9_3 = L::load(cpu, load(&a[1240]));
+fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v9_3 = L::load(cpu, a.read(1240));
     let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    store(&a[1648], f9_1_t4.store());
-    let n3411 = L::load(cpu, load(&a[1281]));
-    let w9_1_neg = L::load(cpu, load(&a[1070]));
-    let wd9_5 = L::load(cpu, load(&a[1305]));
+    a.write(1648, f9_1_t4.store());
+    let n3411 = L::load(cpu, a.read(1281));
+    let w9_1_neg = L::load(cpu, a.read(1070));
+    let wd9_5 = L::load(cpu, a.read(1305));
     let f9_7_1 = (-L::c(cpu, 2.0)).madd(n3411, L::c(cpu, -2.0) * (w9_1_neg * f9_1_t4))
         - wd9_5;
-    store(&a[1649], f9_7_1.store());
-    let w10_2 = L::load(cpu, load(&a[1175]));
-    let X10_00 = L::load(cpu, load(&a[1154]));
-    let w9_3 = L::load(cpu, load(&a[1275]));
-    let X10_01 = L::load(cpu, load(&a[1153]));
-    let w9_4 = L::load(cpu, load(&a[1276]));
+    a.write(1649, f9_7_1.store());
+    let w10_2 = L::load(cpu, a.read(1175));
+    let X10_00 = L::load(cpu, a.read(1154));
+    let w9_3 = L::load(cpu, a.read(1275));
+    let X10_01 = L::load(cpu, a.read(1153));
+    let w9_4 = L::load(cpu, a.read(1276));
     let w10_3 = w9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_2, w9_3 * X10_00));
-    store(&a[1650], w10_3.store());
-    let w10_0 = L::load(cpu, load(&a[1186]));
+    a.write(1650, w10_3.store());
+    let w10_0 = L::load(cpu, a.read(1186));
     let w10_5 = (-w9_4).madd(X10_00, w9_3.madd(X10_01, L::c(cpu, 0.4318) * w10_0));
-    store(&a[1651], w10_5.store());
-    let v10_5 = L::load(cpu, load(&a[1306]));
+    a.write(1651, w10_5.store());
+    let v10_5 = L::load(cpu, a.read(1306));
     let ebar10_5 = w10_5 - v10_5;
-    store(&a[1652], ebar10_5.store());
-    let f10_1_t2 = L::load(cpu, load(&a[1040]));
+    a.write(1652, ebar10_5.store());
+    let f10_1_t2 = L::load(cpu, a.read(1040));
     let f10_1_t6 = w10_2 * f10_1_t2;
-    let f10_1_t8 = L::load(cpu, load(&a[1248]));
-    let f10_1_t9 = L::load(cpu, load(&a[1249]));
+    let f10_1_t8 = L::load(cpu, a.read(1248));
+    let f10_1_t9 = L::load(cpu, a.read(1249));
     let f10_1_1 = f10_1_t8 + f10_1_t9;
-    store(&a[1653], f10_1_1.store());
-    let wd10_0 = L::load(cpu, load(&a[1205]));
-    let f10_1_t7 = L::load(cpu, load(&a[1247]));
+    a.write(1653, f10_1_1.store());
+    let wd10_0 = L::load(cpu, a.read(1205));
+    let f10_1_t7 = L::load(cpu, a.read(1247));
     let f10_1_0 = wd10_0 + (f10_1_t7 - f10_1_t6);
-    store(&a[1654], f10_1_0.store());
+    a.write(1654, f10_1_0.store());
     let f10_3_0 = f10_1_t6 + f10_1_t7;
-    store(&a[1655], f10_3_0.store());
-    let wd10_1 = L::load(cpu, load(&a[1204]));
+    a.write(1655, f10_3_0.store());
+    let wd10_1 = L::load(cpu, a.read(1204));
     let f10_2_1 = wd10_1 + (f10_1_t8 - f10_1_t9);
-    store(&a[1656], f10_2_1.store());
+    a.write(1656, f10_2_1.store());
     let f10_4_0 = (-L::c(cpu, 2.0)).madd(f10_1_t9, wd10_1);
-    store(&a[1657], f10_4_0.store());
+    a.write(1657, f10_4_0.store());
     let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t7, wd10_0);
-    store(&a[1658], f10_4_1.store());
+    a.write(1658, f10_4_1.store());
     let f10_5_2 = (-L::c(cpu, 2.0)).madd(f10_1_t6, wd10_0);
-    store(&a[1659], f10_5_2.store());
+    a.write(1659, f10_5_2.store());
     let f10_6_2 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_1);
-    store(&a[1660], f10_6_2.store());
-    let X11_00 = L::load(cpu, load(&a[1188]));
-    let w11_2 = L::load(cpu, load(&a[1193]));
-    let X11_01 = L::load(cpu, load(&a[1187]));
-    let w9_5 = L::load(cpu, load(&a[1277]));
+    a.write(1660, f10_6_2.store());
+    let X11_00 = L::load(cpu, a.read(1188));
+    let w11_2 = L::load(cpu, a.read(1193));
+    let X11_01 = L::load(cpu, a.read(1187));
+    let w9_5 = L::load(cpu, a.read(1277));
     let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, L::c(cpu, 0.1) * w11_2));
-    store(&a[1661], w11_3.store());
-    let w11_0 = L::load(cpu, load(&a[1192]));
+    a.write(1661, w11_3.store());
+    let w11_0 = L::load(cpu, a.read(1192));
     let w11_5 = w9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(w11_0, w10_3 * X11_01)));
-    store(&a[1662], w11_5.store());
-    let a10_2 = L::load(cpu, load(&a[427]));
+    a.write(1662, w11_5.store());
+    let a10_2 = L::load(cpu, a.read(427));
     let n5116 = a10_2 * f10_2_1;
-    store(&a[1663], n5116.store());
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_4 = L::load(cpu, load(&a[429]));
+    a.write(1663, n5116.store());
+    let a10_3 = L::load(cpu, a.read(428));
+    let a10_1 = L::load(cpu, a.read(426));
+    let a10_4 = L::load(cpu, a.read(429));
     let n5140 = a10_4.madd(f10_4_0, (-f10_3_0).madd(a10_2 - a10_3, a10_1 * f10_1_0));
-    store(&a[1664], n5140.store());
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let a10_8 = L::load(cpu, load(&a[433]));
-    let f10_9_5_unscaled = L::load(cpu, load(&a[1316]));
-    let a10_9 = L::load(cpu, load(&a[434]));
+    a.write(1664, n5140.store());
+    let a10_7 = L::load(cpu, a.read(432));
+    let a10_8 = L::load(cpu, a.read(433));
+    let f10_9_5_unscaled = L::load(cpu, a.read(1316));
+    let a10_9 = L::load(cpu, a.read(434));
     let n5196 = (-L::c(cpu, 2.0))
         .madd(a10_9 * f10_9_5_unscaled, (-a10_7).madd(f10_4_0, a10_8 * f10_4_1));
-    store(&a[1665], n5196.store());
+    a.write(1665, n5196.store());
 }
 /// Task 46 `f_9^1,4..9+adot_9^2,4..8+F_9+…`: 105 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_46(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_46_fma(a) };
@@ -4056,88 +4057,88 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_46_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_46_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v9_t1 = L::load(cpu, load(&a[1069]));
-    let w9_1_neg = L::load(cpu, load(&a[1070]));
+fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v9_t1 = L::load(cpu, a.read(1069));
+    let w9_1_neg = L::load(cpu, a.read(1070));
     let ebar9_1 = v9_t1 - w9_1_neg;
-    store(&a[1680], ebar9_1.store());
-    let ebar9_0 = L::load(cpu, load(&a[1034]));
-    let f9_2_0 = L::load(cpu, load(&a[1284]));
+    a.write(1680, ebar9_1.store());
+    let ebar9_0 = L::load(cpu, a.read(1034));
+    let f9_2_0 = L::load(cpu, a.read(1284));
     let adot9_2_t1 = ebar9_0 * f9_2_0;
-    store(&a[1681], adot9_2_t1.store());
-    let f9_1_t2 = L::load(cpu, load(&a[1072]));
+    a.write(1681, adot9_2_t1.store());
+    let f9_1_t2 = L::load(cpu, a.read(1072));
     let f9_4_t1 = w9_1_neg * f9_1_t2;
-    let f9_4_t2 = L::load(cpu, load(&a[1286]));
+    let f9_4_t2 = L::load(cpu, a.read(1286));
     let f9_4_2_unscaled = f9_4_t1 + f9_4_t2;
-    let p9_4 = L::load(cpu, load(&a[231]));
-    let ebar9_2 = L::load(cpu, load(&a[1035]));
-    let f9_7_5 = L::load(cpu, load(&a[1287]));
-    let f9_4_1 = L::load(cpu, load(&a[1288]));
+    let p9_4 = L::load(cpu, a.read(231));
+    let ebar9_2 = L::load(cpu, a.read(1035));
+    let f9_7_5 = L::load(cpu, a.read(1287));
+    let f9_4_1 = L::load(cpu, a.read(1288));
     let adot9_4 = p9_4
         * (L::c(cpu, 2.0)
             .madd(ebar9_2 * f9_4_2_unscaled, (-ebar9_0).madd(f9_7_5, ebar9_1 * f9_4_1)));
-    store(&a[613], adot9_4.store());
-    let f9_5_t1 = L::load(cpu, load(&a[1289]));
+    a.write(613, adot9_4.store());
+    let f9_5_t1 = L::load(cpu, a.read(1289));
     let f9_5_1_unscaled = f9_5_t1 - f9_4_t2;
-    let wd9_2 = L::load(cpu, load(&a[1201]));
-    let f9_1_t12 = L::load(cpu, load(&a[1172]));
+    let wd9_2 = L::load(cpu, a.read(1201));
+    let f9_1_t12 = L::load(cpu, a.read(1172));
     let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t12, wd9_2);
-    store(&a[1682], f9_5_0.store());
-    let p9_5 = L::load(cpu, load(&a[232]));
-    let f9_5_2 = L::load(cpu, load(&a[1290]));
+    a.write(1682, f9_5_0.store());
+    let p9_5 = L::load(cpu, a.read(232));
+    let f9_5_2 = L::load(cpu, a.read(1290));
     let adot9_5 = p9_5
         * (ebar9_2
             .madd(
                 f9_5_2,
                 L::c(cpu, 2.0).madd(ebar9_1 * f9_5_1_unscaled, ebar9_0 * f9_5_0),
             ));
-    store(&a[614], adot9_5.store());
+    a.write(614, adot9_5.store());
     let f9_6_0_unscaled = f9_4_t1 + f9_5_t1;
-    let f9_1_t11 = L::load(cpu, load(&a[1073]));
+    let f9_1_t11 = L::load(cpu, a.read(1073));
     let f9_6_1 = L::c(cpu, 2.0).madd(f9_1_t11, wd9_2);
-    let p9_6 = L::load(cpu, load(&a[233]));
-    let f9_6_2 = L::load(cpu, load(&a[1291]));
+    let p9_6 = L::load(cpu, a.read(233));
+    let f9_6_2 = L::load(cpu, a.read(1291));
     let adot9_6 = p9_6
         * (ebar9_2
             .madd(
                 f9_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar9_0 * f9_6_0_unscaled, ebar9_1 * f9_6_1),
             ));
-    store(&a[615], adot9_6.store());
+    a.write(615, adot9_6.store());
     let f9_7_3_unscaled = f9_4_t1 - f9_5_t1;
-    let wd9_4 = L::load(cpu, load(&a[1304]));
-    let f9_1_t6 = L::load(cpu, load(&a[1553]));
-    let w9_0 = L::load(cpu, load(&a[1032]));
-    let f9_1_t4 = L::load(cpu, load(&a[1648]));
-    let w9_2 = L::load(cpu, load(&a[1033]));
+    let wd9_4 = L::load(cpu, a.read(1304));
+    let f9_1_t6 = L::load(cpu, a.read(1553));
+    let w9_0 = L::load(cpu, a.read(1032));
+    let f9_1_t4 = L::load(cpu, a.read(1648));
+    let w9_2 = L::load(cpu, a.read(1033));
     let f9_7_2 = wd9_4
         + ((-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t4)));
-    store(&a[1683], f9_7_2.store());
-    let ebar9_3 = L::load(cpu, load(&a[1278]));
+    a.write(1683, f9_7_2.store());
+    let ebar9_3 = L::load(cpu, a.read(1278));
     let n3537 = ebar9_3 * f9_7_3_unscaled;
-    store(&a[1684], n3537.store());
+    a.write(1684, n3537.store());
     let f9_8_4_unscaled = f9_4_t2 + f9_5_t1;
-    store(&a[1685], f9_8_4_unscaled.store());
-    let f9_1_t5 = L::load(cpu, load(&a[1280]));
-    let wd9_3 = L::load(cpu, load(&a[1303]));
+    a.write(1685, f9_8_4_unscaled.store());
+    let f9_1_t5 = L::load(cpu, a.read(1280));
+    let wd9_3 = L::load(cpu, a.read(1303));
     let f9_8_2 = L::c(cpu, 2.0)
         .madd(w9_1_neg * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t5)) - wd9_3;
-    store(&a[1686], f9_8_2.store());
-    let f9_7_1 = L::load(cpu, load(&a[1649]));
+    a.write(1686, f9_8_2.store());
+    let f9_7_1 = L::load(cpu, a.read(1649));
     let n3582 = (-ebar9_3).madd(f9_6_1, (-ebar9_0).madd(f9_7_1, ebar9_2 * f9_8_2));
-    store(&a[1687], n3582.store());
+    a.write(1687, n3582.store());
     let f9_9_5_unscaled = f9_4_t1 - f9_4_t2;
-    store(&a[1688], f9_9_5_unscaled.store());
-    let a9_7 = L::load(cpu, load(&a[422]));
-    let a9_6 = L::load(cpu, load(&a[421]));
-    let a9_5 = L::load(cpu, load(&a[420]));
-    let a9_4 = L::load(cpu, load(&a[419]));
-    let n5260 = L::load(cpu, load(&a[1226]));
-    let a9_8 = L::load(cpu, load(&a[423]));
+    a.write(1688, f9_9_5_unscaled.store());
+    let a9_7 = L::load(cpu, a.read(422));
+    let a9_6 = L::load(cpu, a.read(421));
+    let a9_5 = L::load(cpu, a.read(420));
+    let a9_4 = L::load(cpu, a.read(419));
+    let n5260 = L::load(cpu, a.read(1226));
+    let a9_8 = L::load(cpu, a.read(423));
     let n5301 = a9_8
         .madd(
             f9_8_2,
@@ -4155,12 +4156,12 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1689], n5301.store());
-    let a9_3 = L::load(cpu, load(&a[418]));
-    let a9_2 = L::load(cpu, load(&a[417]));
-    let f9_1_0 = L::load(cpu, load(&a[1283]));
-    let a9_1 = L::load(cpu, load(&a[416]));
-    let a9_9 = L::load(cpu, load(&a[424]));
+    a.write(1689, n5301.store());
+    let a9_3 = L::load(cpu, a.read(418));
+    let a9_2 = L::load(cpu, a.read(417));
+    let f9_1_0 = L::load(cpu, a.read(1283));
+    let a9_1 = L::load(cpu, a.read(416));
+    let a9_9 = L::load(cpu, a.read(424));
     let n5315 = (-a9_9)
         .madd(
             f9_7_2,
@@ -4179,8 +4180,8 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1690], n5315.store());
-    let n5259 = L::load(cpu, load(&a[1292]));
+    a.write(1690, n5315.store());
+    let n5259 = L::load(cpu, a.read(1292));
     let n5316 = (-a9_9)
         .madd(
             f9_8_2,
@@ -4195,8 +4196,8 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1691], n5316.store());
-    let a9_10 = L::load(cpu, load(&a[425]));
+    a.write(1691, n5316.store());
+    let a9_10 = L::load(cpu, a.read(425));
     let n5325 = (-a9_10)
         .madd(
             f9_8_2,
@@ -4206,7 +4207,7 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a9_8).madd(f9_6_1, L::c(cpu, 2.0) * (a9_7 * f9_7_3_unscaled)),
                 ),
         );
-    store(&a[1692], n5325.store());
+    a.write(1692, n5325.store());
     let n5326 = a9_10
         .madd(
             f9_7_2,
@@ -4216,10 +4217,10 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a9_8 * f9_8_4_unscaled, a9_7 * f9_5_0),
                 ),
         );
-    store(&a[1693], n5326.store());
+    a.write(1693, n5326.store());
 }
 /// Task 47 `f_10^1,5..8+F_10`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_47(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_47_fma(a) };
@@ -4228,75 +4229,75 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_47_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_47_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v10_5 = L::load(cpu, load(&a[1306]));
+fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v10_5 = L::load(cpu, a.read(1306));
     let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    let wd10_2 = L::load(cpu, load(&a[1206]));
-    let f10_1_t11 = L::load(cpu, load(&a[1251]));
+    let wd10_2 = L::load(cpu, a.read(1206));
+    let f10_1_t11 = L::load(cpu, a.read(1251));
     let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t11, wd10_2);
-    store(&a[1696], f10_5_0.store());
-    let f10_1_t10 = L::load(cpu, load(&a[1250]));
+    a.write(1696, f10_5_0.store());
+    let f10_1_t10 = L::load(cpu, a.read(1250));
     let f10_6_1 = (-L::c(cpu, 2.0)).madd(f10_1_t10, wd10_2);
-    store(&a[1697], f10_6_1.store());
-    let f10_4_t1 = L::load(cpu, load(&a[1041]));
-    let f10_5_t1 = L::load(cpu, load(&a[1254]));
+    a.write(1697, f10_6_1.store());
+    let f10_4_t1 = L::load(cpu, a.read(1041));
+    let f10_5_t1 = L::load(cpu, a.read(1254));
     let f10_7_3_unscaled = f10_4_t1 + f10_5_t1;
-    store(&a[1698], f10_7_3_unscaled.store());
-    let w10_0 = L::load(cpu, load(&a[1186]));
-    let f9_1_t6 = L::load(cpu, load(&a[1553]));
-    let f10_1_t4 = L::load(cpu, load(&a[1246]));
-    let w10_1 = L::load(cpu, load(&a[1038]));
-    let wd10_5 = L::load(cpu, load(&a[1588]));
+    a.write(1698, f10_7_3_unscaled.store());
+    let w10_0 = L::load(cpu, a.read(1186));
+    let f9_1_t6 = L::load(cpu, a.read(1553));
+    let f10_1_t4 = L::load(cpu, a.read(1246));
+    let w10_1 = L::load(cpu, a.read(1038));
+    let wd10_5 = L::load(cpu, a.read(1588));
     let f10_7_1 = (-L::c(cpu, 2.0))
         .madd(f9_1_t6 * w10_0, L::c(cpu, 2.0) * (w10_1 * f10_1_t4)) - wd10_5;
-    store(&a[1699], f10_7_1.store());
-    let wd9_5 = L::load(cpu, load(&a[1305]));
-    let n3809 = L::load(cpu, load(&a[1253]));
+    a.write(1699, f10_7_1.store());
+    let wd9_5 = L::load(cpu, a.read(1305));
+    let n3809 = L::load(cpu, a.read(1253));
     let f10_7_2 = wd9_5
         + ((-L::c(cpu, 2.0)).madd(w10_0 * f10_1_t5, L::c(cpu, 2.0) * n3809));
-    store(&a[1700], f10_7_2.store());
-    let f10_4_t2 = L::load(cpu, load(&a[1312]));
+    a.write(1700, f10_7_2.store());
+    let f10_4_t2 = L::load(cpu, a.read(1312));
     let f10_8_4_unscaled = f10_4_t2 + f10_5_t1;
-    store(&a[1701], f10_8_4_unscaled.store());
-    let w10_2 = L::load(cpu, load(&a[1175]));
-    let wd10_3 = L::load(cpu, load(&a[1587]));
+    a.write(1701, f10_8_4_unscaled.store());
+    let w10_2 = L::load(cpu, a.read(1175));
+    let wd10_3 = L::load(cpu, a.read(1587));
     let f10_8_2 = (-L::c(cpu, 2.0))
         .madd(w10_1 * f10_1_t5, L::c(cpu, 2.0) * (f9_1_t6 * w10_2)) - wd10_3;
-    store(&a[1702], f10_8_2.store());
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let f10_6_2 = L::load(cpu, load(&a[1660]));
-    let a10_6 = L::load(cpu, load(&a[431]));
-    let f10_5_2 = L::load(cpu, load(&a[1659]));
-    let a10_5 = L::load(cpu, load(&a[430]));
-    let n5142 = L::load(cpu, load(&a[1320]));
-    let a10_8 = L::load(cpu, load(&a[433]));
+    a.write(1702, f10_8_2.store());
+    let a10_7 = L::load(cpu, a.read(432));
+    let f10_6_2 = L::load(cpu, a.read(1660));
+    let a10_6 = L::load(cpu, a.read(431));
+    let f10_5_2 = L::load(cpu, a.read(1659));
+    let a10_5 = L::load(cpu, a.read(430));
+    let n5142 = L::load(cpu, a.read(1320));
+    let a10_8 = L::load(cpu, a.read(433));
     let n5175 = a10_8
         .madd(
             f10_8_2,
             a10_7.madd(f10_7_2, a10_6.madd(f10_6_2, a10_5.madd(f10_5_2, n5142))),
         );
-    store(&a[1703], n5175.store());
-    let n5150 = L::load(cpu, load(&a[1322]));
-    let n5140 = L::load(cpu, load(&a[1664]));
-    let a10_9 = L::load(cpu, load(&a[434]));
+    a.write(1703, n5175.store());
+    let n5150 = L::load(cpu, a.read(1322));
+    let n5140 = L::load(cpu, a.read(1664));
+    let a10_9 = L::load(cpu, a.read(434));
     let n5191 = (-a10_9)
         .madd(
             f10_7_2,
             (-a10_8)
                 .madd(f10_7_1, L::c(cpu, 2.0).madd(n5150, a10_5.madd(f10_5_0, n5140))),
         );
-    store(&a[1704], n5191.store());
-    let n5144 = L::load(cpu, load(&a[1321]));
-    let f10_4_1 = L::load(cpu, load(&a[1658]));
-    let a10_4 = L::load(cpu, load(&a[429]));
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let f10_1_1 = L::load(cpu, load(&a[1653]));
-    let n5116 = L::load(cpu, load(&a[1663]));
+    a.write(1704, n5191.store());
+    let n5144 = L::load(cpu, a.read(1321));
+    let f10_4_1 = L::load(cpu, a.read(1658));
+    let a10_4 = L::load(cpu, a.read(429));
+    let a10_3 = L::load(cpu, a.read(428));
+    let a10_1 = L::load(cpu, a.read(426));
+    let f10_1_1 = L::load(cpu, a.read(1653));
+    let n5116 = L::load(cpu, a.read(1663));
     let n5192 = (-a10_9)
         .madd(
             f10_8_2,
@@ -4314,14 +4315,14 @@ fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1705], n5192.store());
+    a.write(1705, n5192.store());
     let n5194 = (-a10_9)
         .madd(
             f10_5_2,
             (-L::c(cpu, 2.0)).madd(a10_8 * f10_8_4_unscaled, a10_7 * f10_5_0),
         );
-    store(&a[1706], n5194.store());
-    let a10_10 = L::load(cpu, load(&a[435]));
+    a.write(1706, n5194.store());
+    let a10_10 = L::load(cpu, a.read(435));
     let n5202 = (-a10_10)
         .madd(
             f10_8_2,
@@ -4331,13 +4332,13 @@ fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a10_7 * f10_7_3_unscaled, a10_8 * f10_6_1)),
                 ),
         );
-    store(&a[1707], n5202.store());
-    let n5196 = L::load(cpu, load(&a[1665]));
+    a.write(1707, n5202.store());
+    let n5196 = L::load(cpu, a.read(1665));
     let n5204 = (-a10_10).madd(f10_7_1, n5196);
-    store(&a[1708], n5204.store());
+    a.write(1708, n5204.store());
 }
 /// Task 48 `adot_10^1..10+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_48(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_48_fma(a) };
@@ -4346,79 +4347,79 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_48_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_48_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w9_5 = L::load(cpu, load(&a[1277]));
-    let v9_5 = L::load(cpu, load(&a[1552]));
+fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w9_5 = L::load(cpu, a.read(1277));
+    let v9_5 = L::load(cpu, a.read(1552));
     let ebar9_5 = w9_5 - v9_5;
-    store(&a[1712], ebar9_5.store());
-    let w10_0 = L::load(cpu, load(&a[1186]));
-    let v10_0 = L::load(cpu, load(&a[1155]));
+    a.write(1712, ebar9_5.store());
+    let w10_0 = L::load(cpu, a.read(1186));
+    let v10_0 = L::load(cpu, a.read(1155));
     let ebar10_0 = w10_0 - v10_0;
-    let w10_3 = L::load(cpu, load(&a[1650]));
-    let v10_3 = L::load(cpu, load(&a[1242]));
+    let w10_3 = L::load(cpu, a.read(1650));
+    let v10_3 = L::load(cpu, a.read(1242));
     let ebar10_3 = w10_3 - v10_3;
-    let ebar10_1 = L::load(cpu, load(&a[1039]));
-    let f10_1_1 = L::load(cpu, load(&a[1653]));
+    let ebar10_1 = L::load(cpu, a.read(1039));
+    let f10_1_1 = L::load(cpu, a.read(1653));
     let adot10_1_t1 = ebar10_1 * f10_1_1;
-    let ebar10_2 = L::load(cpu, load(&a[1244]));
-    let f10_2_2 = L::load(cpu, load(&a[1310]));
+    let ebar10_2 = L::load(cpu, a.read(1244));
+    let f10_2_2 = L::load(cpu, a.read(1310));
     let adot10_1_t2 = ebar10_2 * f10_2_2;
-    let p10_1 = L::load(cpu, load(&a[238]));
-    let f10_1_0 = L::load(cpu, load(&a[1654]));
+    let p10_1 = L::load(cpu, a.read(238));
+    let f10_1_0 = L::load(cpu, a.read(1654));
     let adot10_1 = p10_1 * (ebar10_0.madd(f10_1_0, adot10_1_t1) - adot10_1_t2);
-    store(&a[620], adot10_1.store());
-    let f10_3_0 = L::load(cpu, load(&a[1655]));
+    a.write(620, adot10_1.store());
+    let f10_3_0 = L::load(cpu, a.read(1655));
     let adot10_2_t1 = ebar10_0 * f10_3_0;
-    let p10_2 = L::load(cpu, load(&a[239]));
-    let f10_2_1 = L::load(cpu, load(&a[1656]));
+    let p10_2 = L::load(cpu, a.read(239));
+    let f10_2_1 = L::load(cpu, a.read(1656));
     let adot10_2 = p10_2 * (adot10_1_t2 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
-    store(&a[621], adot10_2.store());
-    let p10_3 = L::load(cpu, load(&a[240]));
-    let f10_3_2 = L::load(cpu, load(&a[1311]));
+    a.write(621, adot10_2.store());
+    let p10_3 = L::load(cpu, a.read(240));
+    let f10_3_2 = L::load(cpu, a.read(1311));
     let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, adot10_2_t1 - adot10_1_t1));
-    store(&a[622], adot10_3.store());
-    let p10_4 = L::load(cpu, load(&a[241]));
-    let f10_4_2_unscaled = L::load(cpu, load(&a[1313]));
-    let f10_4_1 = L::load(cpu, load(&a[1658]));
-    let f10_4_0 = L::load(cpu, load(&a[1657]));
+    a.write(622, adot10_3.store());
+    let p10_4 = L::load(cpu, a.read(241));
+    let f10_4_2_unscaled = L::load(cpu, a.read(1313));
+    let f10_4_1 = L::load(cpu, a.read(1658));
+    let f10_4_0 = L::load(cpu, a.read(1657));
     let adot10_4 = p10_4
         * (L::c(cpu, 2.0)
             .madd(
                 ebar10_2 * f10_4_2_unscaled,
                 ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0),
             ));
-    store(&a[623], adot10_4.store());
-    let p10_5 = L::load(cpu, load(&a[242]));
-    let f10_5_2 = L::load(cpu, load(&a[1659]));
-    let f10_5_1_unscaled = L::load(cpu, load(&a[1314]));
-    let f10_5_0 = L::load(cpu, load(&a[1696]));
+    a.write(623, adot10_4.store());
+    let p10_5 = L::load(cpu, a.read(242));
+    let f10_5_2 = L::load(cpu, a.read(1659));
+    let f10_5_1_unscaled = L::load(cpu, a.read(1314));
+    let f10_5_0 = L::load(cpu, a.read(1696));
     let adot10_5 = p10_5
         * (ebar10_2
             .madd(
                 f10_5_2,
                 L::c(cpu, 2.0).madd(ebar10_1 * f10_5_1_unscaled, ebar10_0 * f10_5_0),
             ));
-    store(&a[624], adot10_5.store());
-    let p10_6 = L::load(cpu, load(&a[243]));
-    let f10_6_2 = L::load(cpu, load(&a[1660]));
-    let f10_6_1 = L::load(cpu, load(&a[1697]));
-    let f10_6_0_unscaled = L::load(cpu, load(&a[1315]));
+    a.write(624, adot10_5.store());
+    let p10_6 = L::load(cpu, a.read(243));
+    let f10_6_2 = L::load(cpu, a.read(1660));
+    let f10_6_1 = L::load(cpu, a.read(1697));
+    let f10_6_0_unscaled = L::load(cpu, a.read(1315));
     let adot10_6 = p10_6
         * (ebar10_2
             .madd(
                 f10_6_2,
                 ebar10_1.madd(f10_6_1, L::c(cpu, 2.0) * (ebar10_0 * f10_6_0_unscaled)),
             ));
-    store(&a[625], adot10_6.store());
-    let p10_7 = L::load(cpu, load(&a[244]));
-    let ebar10_5 = L::load(cpu, load(&a[1652]));
-    let f10_7_3_unscaled = L::load(cpu, load(&a[1698]));
-    let f10_7_2 = L::load(cpu, load(&a[1700]));
-    let f10_7_1 = L::load(cpu, load(&a[1699]));
+    a.write(625, adot10_6.store());
+    let p10_7 = L::load(cpu, a.read(244));
+    let ebar10_5 = L::load(cpu, a.read(1652));
+    let f10_7_3_unscaled = L::load(cpu, a.read(1698));
+    let f10_7_2 = L::load(cpu, a.read(1700));
+    let f10_7_1 = L::load(cpu, a.read(1699));
     let adot10_7 = p10_7
         * ((-ebar10_5)
             .madd(
@@ -4433,10 +4434,10 @@ fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[626], adot10_7.store());
-    let p10_8 = L::load(cpu, load(&a[245]));
-    let f10_8_4_unscaled = L::load(cpu, load(&a[1701]));
-    let f10_8_2 = L::load(cpu, load(&a[1702]));
+    a.write(626, adot10_7.store());
+    let p10_8 = L::load(cpu, a.read(245));
+    let f10_8_4_unscaled = L::load(cpu, a.read(1701));
+    let f10_8_2 = L::load(cpu, a.read(1702));
     let adot10_8 = p10_8
         * (ebar10_5
             .madd(
@@ -4448,9 +4449,9 @@ fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f10_6_1, (-ebar10_0).madd(f10_7_1, ebar10_2 * f10_8_2)),
                     ),
             ));
-    store(&a[627], adot10_8.store());
-    let p10_9 = L::load(cpu, load(&a[246]));
-    let f10_9_5_unscaled = L::load(cpu, load(&a[1316]));
+    a.write(627, adot10_8.store());
+    let p10_9 = L::load(cpu, a.read(246));
+    let f10_9_5_unscaled = L::load(cpu, a.read(1316));
     let adot10_9 = p10_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -4462,14 +4463,14 @@ fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f10_6_2, -(ebar10_1.madd(f10_8_2, ebar10_0 * f10_7_2))),
                     ),
             ));
-    store(&a[628], adot10_9.store());
-    let p10_10 = L::load(cpu, load(&a[247]));
+    a.write(628, adot10_9.store());
+    let p10_10 = L::load(cpu, a.read(247));
     let adot10_10 = p10_10
         * ((-ebar10_5).madd(f10_7_1, (-ebar10_3).madd(f10_8_2, ebar9_5 * f10_7_2)));
-    store(&a[629], adot10_10.store());
+    a.write(629, adot10_10.store());
 }
 /// Task 49 `adot_9^1..3,7..10`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_49(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_49_fma(a) };
@@ -4478,39 +4479,39 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_49_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_49_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar9_1 = L::load(cpu, load(&a[1680]));
-    let f9_1_1 = L::load(cpu, load(&a[1282]));
+fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar9_1 = L::load(cpu, a.read(1680));
+    let f9_1_1 = L::load(cpu, a.read(1282));
     let adot9_1_t1 = ebar9_1 * f9_1_1;
-    let ebar9_2 = L::load(cpu, load(&a[1035]));
-    let f9_1_2 = L::load(cpu, load(&a[1174]));
+    let ebar9_2 = L::load(cpu, a.read(1035));
+    let f9_1_2 = L::load(cpu, a.read(1174));
     let adot9_1_t2 = ebar9_2 * f9_1_2;
-    let p9_1 = L::load(cpu, load(&a[228]));
-    let f9_1_0 = L::load(cpu, load(&a[1283]));
-    let ebar9_0 = L::load(cpu, load(&a[1034]));
+    let p9_1 = L::load(cpu, a.read(228));
+    let f9_1_0 = L::load(cpu, a.read(1283));
+    let ebar9_0 = L::load(cpu, a.read(1034));
     let adot9_1 = p9_1 * (ebar9_0.madd(f9_1_0, adot9_1_t1) + adot9_1_t2);
-    store(&a[610], adot9_1.store());
-    let p9_2 = L::load(cpu, load(&a[229]));
-    let f9_2_1 = L::load(cpu, load(&a[1285]));
-    let adot9_2_t1 = L::load(cpu, load(&a[1681]));
+    a.write(610, adot9_1.store());
+    let p9_2 = L::load(cpu, a.read(229));
+    let f9_2_1 = L::load(cpu, a.read(1285));
+    let adot9_2_t1 = L::load(cpu, a.read(1681));
     let adot9_2 = p9_2 * (ebar9_1.madd(f9_2_1, adot9_2_t1) - adot9_1_t2);
-    store(&a[611], adot9_2.store());
-    let p9_3 = L::load(cpu, load(&a[230]));
-    let f9_3_2 = L::load(cpu, load(&a[1203]));
+    a.write(611, adot9_2.store());
+    let p9_3 = L::load(cpu, a.read(230));
+    let f9_3_2 = L::load(cpu, a.read(1203));
     let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, -(adot9_1_t1 + adot9_2_t1)));
-    store(&a[612], adot9_3.store());
-    let p9_7 = L::load(cpu, load(&a[234]));
-    let f9_7_5 = L::load(cpu, load(&a[1287]));
-    let ebar9_5 = L::load(cpu, load(&a[1712]));
-    let f9_5_0 = L::load(cpu, load(&a[1682]));
-    let ebar9_4 = L::load(cpu, load(&a[1279]));
-    let n3537 = L::load(cpu, load(&a[1684]));
-    let f9_7_2 = L::load(cpu, load(&a[1683]));
-    let f9_7_1 = L::load(cpu, load(&a[1649]));
+    a.write(612, adot9_3.store());
+    let p9_7 = L::load(cpu, a.read(234));
+    let f9_7_5 = L::load(cpu, a.read(1287));
+    let ebar9_5 = L::load(cpu, a.read(1712));
+    let f9_5_0 = L::load(cpu, a.read(1682));
+    let ebar9_4 = L::load(cpu, a.read(1279));
+    let n3537 = L::load(cpu, a.read(1684));
+    let f9_7_2 = L::load(cpu, a.read(1683));
+    let f9_7_1 = L::load(cpu, a.read(1649));
     let adot9_7 = p9_7
         * (ebar9_5
             .madd(
@@ -4522,21 +4523,21 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(n3537, ebar9_2.madd(f9_7_2, ebar9_1 * f9_7_1)),
                     ),
             ));
-    store(&a[616], adot9_7.store());
-    let p9_8 = L::load(cpu, load(&a[235]));
-    let f9_4_1 = L::load(cpu, load(&a[1288]));
-    let f9_8_4_unscaled = L::load(cpu, load(&a[1685]));
-    let n3582 = L::load(cpu, load(&a[1687]));
+    a.write(616, adot9_7.store());
+    let p9_8 = L::load(cpu, a.read(235));
+    let f9_4_1 = L::load(cpu, a.read(1288));
+    let f9_8_4_unscaled = L::load(cpu, a.read(1685));
+    let n3582 = L::load(cpu, a.read(1687));
     let adot9_8 = p9_8
         * (ebar9_5
             .madd(f9_4_1, (-L::c(cpu, 2.0)).madd(ebar9_4 * f9_8_4_unscaled, n3582)));
-    store(&a[617], adot9_8.store());
-    let p9_9 = L::load(cpu, load(&a[236]));
-    let f9_9_5_unscaled = L::load(cpu, load(&a[1688]));
-    let f9_5_2 = L::load(cpu, load(&a[1290]));
-    let f9_8_2 = L::load(cpu, load(&a[1686]));
-    let f9_6_2 = L::load(cpu, load(&a[1291]));
-    let ebar9_3 = L::load(cpu, load(&a[1278]));
+    a.write(617, adot9_8.store());
+    let p9_9 = L::load(cpu, a.read(236));
+    let f9_9_5_unscaled = L::load(cpu, a.read(1688));
+    let f9_5_2 = L::load(cpu, a.read(1290));
+    let f9_8_2 = L::load(cpu, a.read(1686));
+    let f9_6_2 = L::load(cpu, a.read(1291));
+    let ebar9_3 = L::load(cpu, a.read(1278));
     let adot9_9 = p9_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -4547,14 +4548,14 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar9_3.madd(f9_6_2, -(ebar9_1.madd(f9_8_2, ebar9_0 * f9_7_2))),
                     ),
             ));
-    store(&a[618], adot9_9.store());
-    let p9_10 = L::load(cpu, load(&a[237]));
+    a.write(618, adot9_9.store());
+    let p9_10 = L::load(cpu, a.read(237));
     let adot9_10 = p9_10
         * ((-ebar9_5).madd(f9_7_1, (-ebar9_3).madd(f9_8_2, ebar9_4 * f9_7_2)));
-    store(&a[619], adot9_10.store());
+    a.write(619, adot9_10.store());
 }
 /// Task 50 `X_12+v_12+w_12+f_12^1..2,4..9+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_50(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_50_fma(a) };
@@ -4563,85 +4564,85 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_50_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_50_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q12 = L::load(cpu, load(&a[81]));
+fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q12 = L::load(cpu, a.read(81));
     let sincos_q12 = q12.sin_cos();
     let X12_01 = sincos_q12.0;
-    store(&a[1728], X12_01.store());
+    a.write(1728, X12_01.store());
     let X12_00 = sincos_q12.1;
-    store(&a[1729], X12_00.store());
-    let qd12 = L::load(cpu, load(&a[83]));
-    let v11_2 = L::load(cpu, load(&a[1190]));
+    a.write(1729, X12_00.store());
+    let qd12 = L::load(cpu, a.read(83));
+    let v11_2 = L::load(cpu, a.read(1190));
     let v12_2 = qd12 + v11_2;
-    let v11_0 = L::load(cpu, load(&a[1208]));
-    let v11_t1 = L::load(cpu, load(&a[1177]));
+    let v11_0 = L::load(cpu, a.read(1208));
+    let v11_t1 = L::load(cpu, a.read(1177));
     let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
     let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
     let v12_1 = -v12_t1;
-    let qdr12 = L::load(cpu, load(&a[1184]));
-    let w11_2 = L::load(cpu, load(&a[1193]));
+    let qdr12 = L::load(cpu, a.read(1184));
+    let w11_2 = L::load(cpu, a.read(1193));
     let w12_2 = qdr12 + w11_2;
-    store(&a[1730], w12_2.store());
-    let w11_0 = L::load(cpu, load(&a[1192]));
-    let w11_1_neg = L::load(cpu, load(&a[1179]));
+    a.write(1730, w12_2.store());
+    let w11_0 = L::load(cpu, a.read(1192));
+    let w11_1_neg = L::load(cpu, a.read(1179));
     let w12_0 = (-w11_1_neg).madd(X12_01, w11_0 * X12_00);
-    store(&a[1731], w12_0.store());
+    a.write(1731, w12_0.store());
     let w12_1_neg = w11_1_neg.madd(X12_00, w11_0 * X12_01);
-    store(&a[1732], w12_1_neg.store());
+    a.write(1732, w12_1_neg.store());
     let ebar12_0 = w12_0 - v12_0;
-    store(&a[1733], ebar12_0.store());
+    a.write(1733, ebar12_0.store());
     let ebar12_1 = v12_t1 - w12_1_neg;
-    store(&a[1734], ebar12_1.store());
+    a.write(1734, ebar12_1.store());
     let ebar12_2 = w12_2 - v12_2;
-    store(&a[1735], ebar12_2.store());
+    a.write(1735, ebar12_2.store());
     let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
     let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
     let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
     let f12_1_t6 = w12_2 * f12_1_t2;
-    store(&a[1736], f12_1_t6.store());
+    a.write(1736, f12_1_t6.store());
     let f12_1_t7 = w12_1_neg * f12_1_t3;
-    store(&a[1737], f12_1_t7.store());
+    a.write(1737, f12_1_t7.store());
     let f12_1_t8 = w12_2 * f12_1_t1;
-    store(&a[1738], f12_1_t8.store());
+    a.write(1738, f12_1_t8.store());
     let f12_1_t9 = w12_0 * f12_1_t3;
-    store(&a[1739], f12_1_t9.store());
+    a.write(1739, f12_1_t9.store());
     let f12_1_t10 = w12_1_neg * f12_1_t1;
-    store(&a[1740], f12_1_t10.store());
+    a.write(1740, f12_1_t10.store());
     let f12_1_t11 = w12_0 * f12_1_t2;
-    store(&a[1741], f12_1_t11.store());
+    a.write(1741, f12_1_t11.store());
     let f12_1_2 = f12_1_t10 - f12_1_t11;
-    store(&a[1742], f12_1_2.store());
+    a.write(1742, f12_1_2.store());
     let f12_2_0 = f12_1_t7 - f12_1_t6;
-    store(&a[1743], f12_2_0.store());
+    a.write(1743, f12_2_0.store());
     let f12_4_t1 = w12_1_neg * f12_1_t2;
     let f12_4_t2 = w12_0 * f12_1_t1;
     let f12_4_2_unscaled = f12_4_t1 + f12_4_t2;
-    store(&a[1744], f12_4_2_unscaled.store());
+    a.write(1744, f12_4_2_unscaled.store());
     let f12_5_t1 = w12_2 * f12_1_t3;
     let f12_5_1_unscaled = f12_5_t1 - f12_4_t2;
-    store(&a[1745], f12_5_1_unscaled.store());
+    a.write(1745, f12_5_1_unscaled.store());
     let f12_6_0_unscaled = f12_4_t1 + f12_5_t1;
-    store(&a[1746], f12_6_0_unscaled.store());
+    a.write(1746, f12_6_0_unscaled.store());
     let f12_7_3_unscaled = f12_4_t1 - f12_5_t1;
-    store(&a[1747], f12_7_3_unscaled.store());
+    a.write(1747, f12_7_3_unscaled.store());
     let f12_8_4_unscaled = f12_4_t2 + f12_5_t1;
-    store(&a[1748], f12_8_4_unscaled.store());
+    a.write(1748, f12_8_4_unscaled.store());
     let f12_9_5_unscaled = f12_4_t1 - f12_4_t2;
-    store(&a[1749], f12_9_5_unscaled.store());
-    let a12_2 = L::load(cpu, load(&a[459]));
-    let a12_1 = L::load(cpu, load(&a[458]));
+    a.write(1749, f12_9_5_unscaled.store());
+    let a12_2 = L::load(cpu, a.read(459));
+    let a12_1 = L::load(cpu, a.read(458));
     let n4885 = f12_1_2 * (a12_1 - a12_2);
-    store(&a[1750], n4885.store());
-    let a12_6 = L::load(cpu, load(&a[463]));
+    a.write(1750, n4885.store());
+    let a12_6 = L::load(cpu, a.read(463));
     let n4914 = a12_6 * f12_6_0_unscaled;
-    store(&a[1751], n4914.store());
+    a.write(1751, n4914.store());
 }
 /// Task 51 `wd_12+f_12^1..6+F_12+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_51(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_51_fma(a) };
@@ -4650,62 +4651,62 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_51_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_51_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d12 = L::load(cpu, load(&a[89]));
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let qd12 = L::load(cpu, load(&a[83]));
-    let lambda12 = L::load(cpu, load(&a[257]));
+fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d12 = L::load(cpu, a.read(89));
+    let qd_d12 = L::load(cpu, a.read(87));
+    let qd12 = L::load(cpu, a.read(83));
+    let lambda12 = L::load(cpu, a.read(257));
     let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
-    let wd11_2 = L::load(cpu, load(&a[1556]));
+    let wd11_2 = L::load(cpu, a.read(1556));
     let wd12_2 = qddr12 + wd11_2;
-    let wd11_0 = L::load(cpu, load(&a[1212]));
-    let v11_t1 = L::load(cpu, load(&a[1177]));
-    let qdr12 = L::load(cpu, load(&a[1184]));
+    let wd11_0 = L::load(cpu, a.read(1212));
+    let v11_t1 = L::load(cpu, a.read(1177));
+    let qdr12 = L::load(cpu, a.read(1184));
     let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    let wd11_1_neg = L::load(cpu, load(&a[1209]));
-    let v11_0 = L::load(cpu, load(&a[1208]));
+    let wd11_1_neg = L::load(cpu, a.read(1209));
+    let v11_0 = L::load(cpu, a.read(1208));
     let wd12_t2 = qdr12.madd(v11_0, wd11_1_neg);
-    let X12_00 = L::load(cpu, load(&a[1729]));
-    let X12_01 = L::load(cpu, load(&a[1728]));
+    let X12_00 = L::load(cpu, a.read(1729));
+    let X12_01 = L::load(cpu, a.read(1728));
     let wd12_0 = (-X12_01).madd(wd12_t2, X12_00 * wd12_t1);
     let wd12_1_neg = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    let f12_1_t8 = L::load(cpu, load(&a[1738]));
-    let f12_1_t9 = L::load(cpu, load(&a[1739]));
+    let f12_1_t8 = L::load(cpu, a.read(1738));
+    let f12_1_t9 = L::load(cpu, a.read(1739));
     let f12_1_1 = f12_1_t8 + f12_1_t9;
-    store(&a[1760], f12_1_1.store());
-    let f12_1_t7 = L::load(cpu, load(&a[1737]));
-    let f12_1_t6 = L::load(cpu, load(&a[1736]));
+    a.write(1760, f12_1_1.store());
+    let f12_1_t7 = L::load(cpu, a.read(1737));
+    let f12_1_t6 = L::load(cpu, a.read(1736));
     let f12_1_0 = wd12_0 - (f12_1_t6 + f12_1_t7);
-    store(&a[1761], f12_1_0.store());
+    a.write(1761, f12_1_0.store());
     let f12_2_1 = f12_1_t8 - f12_1_t9 - wd12_1_neg;
-    store(&a[1762], f12_2_1.store());
-    let f12_1_t11 = L::load(cpu, load(&a[1741]));
-    let f12_1_t10 = L::load(cpu, load(&a[1740]));
+    a.write(1762, f12_2_1.store());
+    let f12_1_t11 = L::load(cpu, a.read(1741));
+    let f12_1_t10 = L::load(cpu, a.read(1740));
     let f12_3_2 = wd12_2 + (f12_1_t10 + f12_1_t11);
-    store(&a[1763], f12_3_2.store());
+    a.write(1763, f12_3_2.store());
     let f12_7_5 = L::c(cpu, 2.0).madd(f12_1_t9, wd12_1_neg);
-    store(&a[1764], f12_7_5.store());
+    a.write(1764, f12_7_5.store());
     let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t7, wd12_0);
-    store(&a[1765], f12_4_1.store());
+    a.write(1765, f12_4_1.store());
     let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t11, wd12_2);
-    store(&a[1766], f12_5_0.store());
+    a.write(1766, f12_5_0.store());
     let f12_5_2 = (-L::c(cpu, 2.0)).madd(f12_1_t6, wd12_0);
-    store(&a[1767], f12_5_2.store());
+    a.write(1767, f12_5_2.store());
     let f12_6_1 = L::c(cpu, 2.0).madd(f12_1_t10, wd12_2);
-    store(&a[1768], f12_6_1.store());
+    a.write(1768, f12_6_1.store());
     let f12_6_2 = L::c(cpu, 2.0).madd(f12_1_t8, -wd12_1_neg);
-    store(&a[1769], f12_6_2.store());
-    let a12_5 = L::load(cpu, load(&a[462]));
-    let a12_4 = L::load(cpu, load(&a[461]));
-    let a12_3 = L::load(cpu, load(&a[460]));
-    let a12_2 = L::load(cpu, load(&a[459]));
-    let f12_2_0 = L::load(cpu, load(&a[1743]));
-    let a12_1 = L::load(cpu, load(&a[458]));
-    let n4914 = L::load(cpu, load(&a[1751]));
+    a.write(1769, f12_6_2.store());
+    let a12_5 = L::load(cpu, a.read(462));
+    let a12_4 = L::load(cpu, a.read(461));
+    let a12_3 = L::load(cpu, a.read(460));
+    let a12_2 = L::load(cpu, a.read(459));
+    let f12_2_0 = L::load(cpu, a.read(1743));
+    let a12_1 = L::load(cpu, a.read(458));
+    let n4914 = L::load(cpu, a.read(1751));
     let n4919 = (-L::c(cpu, 2.0))
         .madd(
             n4914,
@@ -4715,9 +4716,9 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a12_4).madd(f12_7_5, f12_2_0.madd(a12_2 - a12_3, a12_1 * f12_1_0)),
                 ),
         );
-    store(&a[1770], n4919.store());
-    let f12_5_1_unscaled = L::load(cpu, load(&a[1745]));
-    let a12_6 = L::load(cpu, load(&a[463]));
+    a.write(1770, n4919.store());
+    let f12_5_1_unscaled = L::load(cpu, a.read(1745));
+    let a12_6 = L::load(cpu, a.read(463));
     let n4920 = a12_6
         .madd(
             f12_6_1,
@@ -4727,9 +4728,9 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a12_4.madd(f12_4_1, f12_1_1.madd(a12_1 - a12_3, a12_2 * f12_2_1)),
                 ),
         );
-    store(&a[1771], n4920.store());
-    let f12_4_2_unscaled = L::load(cpu, load(&a[1744]));
-    let n4885 = L::load(cpu, load(&a[1750]));
+    a.write(1771, n4920.store());
+    let f12_4_2_unscaled = L::load(cpu, a.read(1744));
+    let n4885 = L::load(cpu, a.read(1750));
     let n4921 = a12_6
         .madd(
             f12_6_2,
@@ -4740,31 +4741,31 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(a12_4 * f12_4_2_unscaled, a12_3.madd(f12_3_2, n4885)),
                 ),
         );
-    store(&a[1772], n4921.store());
-    let a12_8 = L::load(cpu, load(&a[465]));
-    let f12_7_3_unscaled = L::load(cpu, load(&a[1747]));
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let a12_9 = L::load(cpu, load(&a[466]));
+    a.write(1772, n4921.store());
+    let a12_8 = L::load(cpu, a.read(465));
+    let f12_7_3_unscaled = L::load(cpu, a.read(1747));
+    let a12_7 = L::load(cpu, a.read(464));
+    let a12_9 = L::load(cpu, a.read(466));
     let n4955 = a12_9
         .madd(
             f12_6_2,
             (-a12_8).madd(f12_6_1, L::c(cpu, 2.0) * (a12_7 * f12_7_3_unscaled)),
         );
-    store(&a[1773], n4955.store());
-    let f12_8_4_unscaled = L::load(cpu, load(&a[1748]));
+    a.write(1773, n4955.store());
+    let f12_8_4_unscaled = L::load(cpu, a.read(1748));
     let n4956 = (-a12_9)
         .madd(
             f12_5_2,
             (-L::c(cpu, 2.0)).madd(a12_8 * f12_8_4_unscaled, a12_7 * f12_5_0),
         );
-    store(&a[1774], n4956.store());
-    let f12_9_5_unscaled = L::load(cpu, load(&a[1749]));
+    a.write(1774, n4956.store());
+    let f12_9_5_unscaled = L::load(cpu, a.read(1749));
     let n4957 = L::c(cpu, 2.0)
         .madd(a12_9 * f12_9_5_unscaled, a12_8.madd(f12_4_1, a12_7 * f12_7_5));
-    store(&a[1775], n4957.store());
+    a.write(1775, n4957.store());
 }
 /// Task 52 `wd_11..12+f_11^1,7..8,12^1,7..8+v_12+F_11`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_52(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_52_fma(a) };
@@ -4773,73 +4774,73 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_52_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_52_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd11_t3 = L::load(cpu, load(&a[1590]));
-    let X11_00 = L::load(cpu, load(&a[1188]));
-    let wd11_2 = L::load(cpu, load(&a[1556]));
-    let wd11_t4 = L::load(cpu, load(&a[1317]));
-    let X11_01 = L::load(cpu, load(&a[1187]));
+fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd11_t3 = L::load(cpu, a.read(1590));
+    let X11_00 = L::load(cpu, a.read(1188));
+    let wd11_2 = L::load(cpu, a.read(1556));
+    let wd11_t4 = L::load(cpu, a.read(1317));
+    let X11_01 = L::load(cpu, a.read(1187));
     let wd11_3 = X11_01.madd(wd11_t4, X11_00.madd(wd11_t3, L::c(cpu, 0.1) * wd11_2));
-    let wd11_0 = L::load(cpu, load(&a[1212]));
+    let wd11_0 = L::load(cpu, a.read(1212));
     let wd11_5 = X11_00.madd(wd11_t4, -(L::c(cpu, 0.1).madd(wd11_0, X11_01 * wd11_t3)));
-    let f11_4_t1 = L::load(cpu, load(&a[1564]));
-    let f11_5_t1 = L::load(cpu, load(&a[1222]));
+    let f11_4_t1 = L::load(cpu, a.read(1564));
+    let f11_5_t1 = L::load(cpu, a.read(1222));
     let f11_7_3_unscaled = f11_4_t1 - f11_5_t1;
-    store(&a[1776], f11_7_3_unscaled.store());
-    let n4234 = L::load(cpu, load(&a[1318]));
-    let f11_1_t4 = L::load(cpu, load(&a[1557]));
-    let w11_1_neg = L::load(cpu, load(&a[1179]));
+    a.write(1776, f11_7_3_unscaled.store());
+    let n4234 = L::load(cpu, a.read(1318));
+    let f11_1_t4 = L::load(cpu, a.read(1557));
+    let w11_1_neg = L::load(cpu, a.read(1179));
     let f11_7_1 = (-L::c(cpu, 2.0)).madd(n4234, L::c(cpu, -2.0) * (w11_1_neg * f11_1_t4))
         - wd11_5;
-    store(&a[1777], f11_7_1.store());
-    let f11_1_t6 = L::load(cpu, load(&a[1591]));
-    let n4391 = L::load(cpu, load(&a[1319]));
+    a.write(1777, f11_7_1.store());
+    let f11_1_t6 = L::load(cpu, a.read(1591));
+    let n4391 = L::load(cpu, a.read(1319));
     let f11_8_2 = L::c(cpu, 2.0).madd(w11_1_neg * f11_1_t6, n4391) - wd11_3;
-    store(&a[1778], f11_8_2.store());
-    let X12_00 = L::load(cpu, load(&a[1729]));
-    let v11_3 = L::load(cpu, load(&a[1554]));
-    let X12_01 = L::load(cpu, load(&a[1728]));
-    let v10_5 = L::load(cpu, load(&a[1306]));
+    a.write(1778, f11_8_2.store());
+    let X12_00 = L::load(cpu, a.read(1729));
+    let v11_3 = L::load(cpu, a.read(1554));
+    let X12_01 = L::load(cpu, a.read(1728));
+    let v10_5 = L::load(cpu, a.read(1306));
     let v12_3 = (-v10_5).madd(X12_01, v11_3 * X12_00);
-    store(&a[1779], v12_3.store());
+    a.write(1779, v12_3.store());
     let v12_t2 = v10_5.madd(X12_00, v11_3 * X12_01);
-    store(&a[1780], v12_t2.store());
+    a.write(1780, v12_t2.store());
     let v12_4 = -v12_t2;
-    let qdr12 = L::load(cpu, load(&a[1184]));
+    let qdr12 = L::load(cpu, a.read(1184));
     let wd12_t3 = (-qdr12).madd(v10_5, wd11_3);
-    store(&a[1781], wd12_t3.store());
+    a.write(1781, wd12_t3.store());
     let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
     let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let w12_2 = L::load(cpu, load(&a[1730]));
-    let w12_0 = L::load(cpu, load(&a[1731]));
+    let w12_2 = L::load(cpu, a.read(1730));
+    let w12_0 = L::load(cpu, a.read(1731));
     let n4746 = (-L::c(cpu, 2.0))
         .madd(f11_1_t6 * w12_0, L::c(cpu, 2.0) * (w12_2 * f12_1_t4));
-    store(&a[1782], n4746.store());
-    let w12_1_neg = L::load(cpu, load(&a[1732]));
+    a.write(1782, n4746.store());
+    let w12_1_neg = L::load(cpu, a.read(1732));
     let f12_7_1 = (-L::c(cpu, 2.0))
         .madd(w12_0 * f12_1_t5, L::c(cpu, -2.0) * (w12_1_neg * f12_1_t4)) - wd11_5;
-    store(&a[1783], f12_7_1.store());
+    a.write(1783, f12_7_1.store());
     let n4785 = L::c(cpu, 2.0)
         .madd(f11_1_t6 * w12_1_neg, L::c(cpu, 2.0) * (w12_2 * f12_1_t5));
-    store(&a[1784], n4785.store());
-    let f11_7_2 = L::load(cpu, load(&a[1592]));
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let f11_6_2 = L::load(cpu, load(&a[1572]));
-    let a11_6 = L::load(cpu, load(&a[453]));
-    let n5021 = L::load(cpu, load(&a[1576]));
-    let a11_8 = L::load(cpu, load(&a[455]));
+    a.write(1784, n4785.store());
+    let f11_7_2 = L::load(cpu, a.read(1592));
+    let a11_7 = L::load(cpu, a.read(454));
+    let f11_6_2 = L::load(cpu, a.read(1572));
+    let a11_6 = L::load(cpu, a.read(453));
+    let n5021 = L::load(cpu, a.read(1576));
+    let a11_8 = L::load(cpu, a.read(455));
     let n5047 = a11_8.madd(f11_8_2, a11_7.madd(f11_7_2, a11_6.madd(f11_6_2, n5021)));
-    store(&a[1785], n5047.store());
-    let f11_6_1 = L::load(cpu, load(&a[1571]));
-    let n5020 = L::load(cpu, load(&a[1575]));
-    let a11_9 = L::load(cpu, load(&a[456]));
+    a.write(1785, n5047.store());
+    let f11_6_1 = L::load(cpu, a.read(1571));
+    let n5020 = L::load(cpu, a.read(1575));
+    let a11_9 = L::load(cpu, a.read(456));
     let n5062 = (-a11_9).madd(f11_8_2, a11_7.madd(f11_7_1, a11_6.madd(f11_6_1, n5020)));
-    store(&a[1786], n5062.store());
-    let a11_10 = L::load(cpu, load(&a[457]));
+    a.write(1786, n5062.store());
+    let a11_10 = L::load(cpu, a.read(457));
     let n5071 = (-a11_10)
         .madd(
             f11_8_2,
@@ -4849,10 +4850,10 @@ fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a11_8).madd(f11_6_1, L::c(cpu, 2.0) * (a11_7 * f11_7_3_unscaled)),
                 ),
         );
-    store(&a[1787], n5071.store());
+    a.write(1787, n5071.store());
 }
 /// Task 53 `wd_12+F_11..12+tau_11..12+…`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_53(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_53_fma(a) };
@@ -4861,100 +4862,100 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_53_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_53_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd11 = L::load(cpu, load(&a[82]));
-    let qdr11 = L::load(cpu, load(&a[1168]));
+fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd11 = L::load(cpu, a.read(82));
+    let qdr11 = L::load(cpu, a.read(1168));
     let s11 = qd11 - qdr11;
-    let wd10_5 = L::load(cpu, load(&a[1588]));
-    let v11_3 = L::load(cpu, load(&a[1554]));
-    let qdr12 = L::load(cpu, load(&a[1184]));
+    let wd10_5 = L::load(cpu, a.read(1588));
+    let v11_3 = L::load(cpu, a.read(1554));
+    let qdr12 = L::load(cpu, a.read(1184));
     let wd12_t4 = qdr12.madd(v11_3, wd10_5);
-    let wd12_t3 = L::load(cpu, load(&a[1781]));
-    let X12_00 = L::load(cpu, load(&a[1729]));
-    let X12_01 = L::load(cpu, load(&a[1728]));
+    let wd12_t3 = L::load(cpu, a.read(1781));
+    let X12_00 = L::load(cpu, a.read(1729));
+    let X12_01 = L::load(cpu, a.read(1728));
     let wd12_3 = (-X12_01).madd(wd12_t4, X12_00 * wd12_t3);
     let wd12_4_neg = X12_00.madd(wd12_t4, X12_01 * wd12_t3);
-    let n4746 = L::load(cpu, load(&a[1782]));
+    let n4746 = L::load(cpu, a.read(1782));
     let f12_7_2 = n4746 - wd12_4_neg;
-    store(&a[1792], f12_7_2.store());
-    let n4785 = L::load(cpu, load(&a[1784]));
+    a.write(1792, f12_7_2.store());
+    let n4785 = L::load(cpu, a.read(1784));
     let f12_8_2 = n4785 - wd12_3;
-    store(&a[1793], f12_8_2.store());
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let n4921 = L::load(cpu, load(&a[1772]));
-    let a12_8 = L::load(cpu, load(&a[465]));
+    a.write(1793, f12_8_2.store());
+    let a12_7 = L::load(cpu, a.read(464));
+    let n4921 = L::load(cpu, a.read(1772));
+    let a12_8 = L::load(cpu, a.read(465));
     let F12_2 = a12_8.madd(f12_8_2, a12_7.madd(f12_7_2, n4921));
-    let f12_7_1 = L::load(cpu, load(&a[1783]));
-    let n4919 = L::load(cpu, load(&a[1770]));
-    let a12_9 = L::load(cpu, load(&a[466]));
+    let f12_7_1 = L::load(cpu, a.read(1783));
+    let n4919 = L::load(cpu, a.read(1770));
+    let a12_9 = L::load(cpu, a.read(466));
     let F12_0 = (-a12_9).madd(f12_7_2, (-a12_8).madd(f12_7_1, n4919));
-    let n4920 = L::load(cpu, load(&a[1771]));
+    let n4920 = L::load(cpu, a.read(1771));
     let F12_1 = (-a12_9).madd(f12_8_2, a12_7.madd(f12_7_1, n4920));
-    let n4955 = L::load(cpu, load(&a[1773]));
-    let a12_10 = L::load(cpu, load(&a[467]));
+    let n4955 = L::load(cpu, a.read(1773));
+    let a12_10 = L::load(cpu, a.read(467));
     let F12_3 = (-a12_10).madd(f12_8_2, n4955);
-    let n4956 = L::load(cpu, load(&a[1774]));
+    let n4956 = L::load(cpu, a.read(1774));
     let F12_4 = a12_10.madd(f12_7_2, n4956);
-    let n4957 = L::load(cpu, load(&a[1775]));
+    let n4957 = L::load(cpu, a.read(1775));
     let F12_5 = (-a12_10).madd(f12_7_1, n4957);
-    let s12 = L::load(cpu, load(&a[1185]));
-    let kd12 = L::load(cpu, load(&a[259]));
+    let s12 = L::load(cpu, a.read(1185));
+    let kd12 = L::load(cpu, a.read(259));
     let tau12 = (-kd12).madd(s12, F12_2);
-    store(&a[641], tau12.store());
-    let f11_7_2 = L::load(cpu, load(&a[1592]));
-    let a11_9 = L::load(cpu, load(&a[456]));
-    let f11_7_1 = L::load(cpu, load(&a[1777]));
-    let a11_8 = L::load(cpu, load(&a[455]));
-    let n5027 = L::load(cpu, load(&a[1577]));
+    a.write(641, tau12.store());
+    let f11_7_2 = L::load(cpu, a.read(1592));
+    let a11_9 = L::load(cpu, a.read(456));
+    let f11_7_1 = L::load(cpu, a.read(1777));
+    let a11_8 = L::load(cpu, a.read(455));
+    let n5027 = L::load(cpu, a.read(1577));
     let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0)
         + ((-a11_9).madd(f11_7_2, (-a11_8).madd(f11_7_1, n5027)));
-    store(&a[1794], F11_0.store());
-    let n5062 = L::load(cpu, load(&a[1786]));
+    a.write(1794, F11_0.store());
+    let n5062 = L::load(cpu, a.read(1786));
     let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5062;
-    store(&a[1795], F11_1.store());
-    let n5047 = L::load(cpu, load(&a[1785]));
+    a.write(1795, F11_1.store());
+    let n5047 = L::load(cpu, a.read(1785));
     let F11_2 = F12_2 + n5047;
-    store(&a[1796], F11_2.store());
-    let n5071 = L::load(cpu, load(&a[1787]));
+    a.write(1796, F11_2.store());
+    let n5071 = L::load(cpu, a.read(1787));
     let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5071;
-    store(&a[1797], F11_3.store());
-    let a11_10 = L::load(cpu, load(&a[457]));
-    let f11_5_2 = L::load(cpu, load(&a[1569]));
-    let n5043 = L::load(cpu, load(&a[1225]));
-    let f11_5_0 = L::load(cpu, load(&a[1568]));
-    let a11_7 = L::load(cpu, load(&a[454]));
+    a.write(1797, F11_3.store());
+    let a11_10 = L::load(cpu, a.read(457));
+    let f11_5_2 = L::load(cpu, a.read(1569));
+    let n5043 = L::load(cpu, a.read(1225));
+    let f11_5_0 = L::load(cpu, a.read(1568));
+    let a11_7 = L::load(cpu, a.read(454));
     let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3)
         + (a11_10
             .madd(
                 f11_7_2,
                 (-a11_9).madd(f11_5_2, (-L::c(cpu, 2.0)).madd(n5043, a11_7 * f11_5_0)),
             ));
-    store(&a[1798], F11_4.store());
-    let n5065 = L::load(cpu, load(&a[1578]));
+    a.write(1798, F11_4.store());
+    let n5065 = L::load(cpu, a.read(1578));
     let F11_5 = F12_5 + ((-a11_10).madd(f11_7_1, n5065));
-    store(&a[1799], F11_5.store());
-    let X11_00 = L::load(cpu, load(&a[1188]));
+    a.write(1799, F11_5.store());
+    let X11_00 = L::load(cpu, a.read(1188));
     let tau11_t3 = X11_00 * F11_3;
-    let X11_01 = L::load(cpu, load(&a[1187]));
+    let X11_01 = L::load(cpu, a.read(1187));
     let tau11_t4 = X11_01 * F11_5;
     let n5101 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t4,
             L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
         );
-    store(&a[1800], n5101.store());
+    a.write(1800, n5101.store());
     let n5104 = tau11_t3 - tau11_t4;
-    store(&a[1801], n5104.store());
-    let kd11 = L::load(cpu, load(&a[258]));
+    a.write(1801, n5104.store());
+    let kd11 = L::load(cpu, a.read(258));
     let tau11 = -(kd11.madd(s11, F11_1));
-    store(&a[640], tau11.store());
+    a.write(640, tau11.store());
 }
 /// Task 54 `adot_11^1..10+…`: 81 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_54(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_54_fma(a) };
@@ -4963,83 +4964,83 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_54_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_54_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w11_0 = L::load(cpu, load(&a[1192]));
-    let v11_0 = L::load(cpu, load(&a[1208]));
+fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w11_0 = L::load(cpu, a.read(1192));
+    let v11_0 = L::load(cpu, a.read(1208));
     let ebar11_0 = w11_0 - v11_0;
-    let v11_t1 = L::load(cpu, load(&a[1177]));
-    let w11_1_neg = L::load(cpu, load(&a[1179]));
+    let v11_t1 = L::load(cpu, a.read(1177));
+    let w11_1_neg = L::load(cpu, a.read(1179));
     let ebar11_1 = v11_t1 - w11_1_neg;
-    let w11_2 = L::load(cpu, load(&a[1193]));
-    let v11_2 = L::load(cpu, load(&a[1190]));
+    let w11_2 = L::load(cpu, a.read(1193));
+    let v11_2 = L::load(cpu, a.read(1190));
     let ebar11_2 = w11_2 - v11_2;
-    let w11_3 = L::load(cpu, load(&a[1661]));
-    let v11_3 = L::load(cpu, load(&a[1554]));
+    let w11_3 = L::load(cpu, a.read(1661));
+    let v11_3 = L::load(cpu, a.read(1554));
     let ebar11_3 = w11_3 - v11_3;
-    let w11_5 = L::load(cpu, load(&a[1662]));
-    let v11_5 = L::load(cpu, load(&a[1589]));
+    let w11_5 = L::load(cpu, a.read(1662));
+    let v11_5 = L::load(cpu, a.read(1589));
     let ebar11_5 = w11_5 - v11_5;
-    store(&a[1808], ebar11_5.store());
-    let f11_1_1 = L::load(cpu, load(&a[1558]));
+    a.write(1808, ebar11_5.store());
+    let f11_1_1 = L::load(cpu, a.read(1558));
     let adot11_1_t1 = ebar11_1 * f11_1_1;
-    let f11_1_2 = L::load(cpu, load(&a[1559]));
+    let f11_1_2 = L::load(cpu, a.read(1559));
     let adot11_1_t2 = ebar11_2 * f11_1_2;
-    let p11_1 = L::load(cpu, load(&a[260]));
-    let f11_1_0 = L::load(cpu, load(&a[1560]));
+    let p11_1 = L::load(cpu, a.read(260));
+    let f11_1_0 = L::load(cpu, a.read(1560));
     let adot11_1 = p11_1 * (ebar11_0.madd(f11_1_0, adot11_1_t1) + adot11_1_t2);
-    store(&a[642], adot11_1.store());
-    let f11_2_0 = L::load(cpu, load(&a[1561]));
+    a.write(642, adot11_1.store());
+    let f11_2_0 = L::load(cpu, a.read(1561));
     let adot11_2_t1 = ebar11_0 * f11_2_0;
-    let p11_2 = L::load(cpu, load(&a[261]));
-    let f11_2_1 = L::load(cpu, load(&a[1562]));
+    let p11_2 = L::load(cpu, a.read(261));
+    let f11_2_1 = L::load(cpu, a.read(1562));
     let adot11_2 = p11_2 * (ebar11_1.madd(f11_2_1, adot11_2_t1) - adot11_1_t2);
-    store(&a[643], adot11_2.store());
-    let p11_3 = L::load(cpu, load(&a[262]));
-    let f11_3_2 = L::load(cpu, load(&a[1563]));
+    a.write(643, adot11_2.store());
+    let p11_3 = L::load(cpu, a.read(262));
+    let f11_3_2 = L::load(cpu, a.read(1563));
     let adot11_3 = p11_3 * (ebar11_2.madd(f11_3_2, -(adot11_1_t1 + adot11_2_t1)));
-    store(&a[644], adot11_3.store());
-    let p11_4 = L::load(cpu, load(&a[263]));
-    let f11_4_2_unscaled = L::load(cpu, load(&a[1565]));
-    let f11_7_5 = L::load(cpu, load(&a[1566]));
-    let f11_4_1 = L::load(cpu, load(&a[1567]));
+    a.write(644, adot11_3.store());
+    let p11_4 = L::load(cpu, a.read(263));
+    let f11_4_2_unscaled = L::load(cpu, a.read(1565));
+    let f11_7_5 = L::load(cpu, a.read(1566));
+    let f11_4_1 = L::load(cpu, a.read(1567));
     let adot11_4 = p11_4
         * (L::c(cpu, 2.0)
             .madd(
                 ebar11_2 * f11_4_2_unscaled,
                 (-ebar11_0).madd(f11_7_5, ebar11_1 * f11_4_1),
             ));
-    store(&a[645], adot11_4.store());
-    let p11_5 = L::load(cpu, load(&a[264]));
-    let f11_5_2 = L::load(cpu, load(&a[1569]));
-    let f11_5_1_unscaled = L::load(cpu, load(&a[1223]));
-    let f11_5_0 = L::load(cpu, load(&a[1568]));
+    a.write(645, adot11_4.store());
+    let p11_5 = L::load(cpu, a.read(264));
+    let f11_5_2 = L::load(cpu, a.read(1569));
+    let f11_5_1_unscaled = L::load(cpu, a.read(1223));
+    let f11_5_0 = L::load(cpu, a.read(1568));
     let adot11_5 = p11_5
         * (ebar11_2
             .madd(
                 f11_5_2,
                 L::c(cpu, 2.0).madd(ebar11_1 * f11_5_1_unscaled, ebar11_0 * f11_5_0),
             ));
-    store(&a[646], adot11_5.store());
-    let p11_6 = L::load(cpu, load(&a[265]));
-    let f11_6_2 = L::load(cpu, load(&a[1572]));
-    let f11_6_0_unscaled = L::load(cpu, load(&a[1570]));
-    let f11_6_1 = L::load(cpu, load(&a[1571]));
+    a.write(646, adot11_5.store());
+    let p11_6 = L::load(cpu, a.read(265));
+    let f11_6_2 = L::load(cpu, a.read(1572));
+    let f11_6_0_unscaled = L::load(cpu, a.read(1570));
+    let f11_6_1 = L::load(cpu, a.read(1571));
     let adot11_6 = p11_6
         * (ebar11_2
             .madd(
                 f11_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar11_0 * f11_6_0_unscaled, ebar11_1 * f11_6_1),
             ));
-    store(&a[647], adot11_6.store());
-    let p11_7 = L::load(cpu, load(&a[266]));
-    let ebar10_5 = L::load(cpu, load(&a[1652]));
-    let f11_7_3_unscaled = L::load(cpu, load(&a[1776]));
-    let f11_7_2 = L::load(cpu, load(&a[1592]));
-    let f11_7_1 = L::load(cpu, load(&a[1777]));
+    a.write(647, adot11_6.store());
+    let p11_7 = L::load(cpu, a.read(266));
+    let ebar10_5 = L::load(cpu, a.read(1652));
+    let f11_7_3_unscaled = L::load(cpu, a.read(1776));
+    let f11_7_2 = L::load(cpu, a.read(1592));
+    let f11_7_1 = L::load(cpu, a.read(1777));
     let adot11_7 = p11_7
         * (ebar11_5
             .madd(
@@ -5054,10 +5055,10 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[648], adot11_7.store());
-    let p11_8 = L::load(cpu, load(&a[267]));
-    let f11_8_4_unscaled = L::load(cpu, load(&a[1224]));
-    let f11_8_2 = L::load(cpu, load(&a[1778]));
+    a.write(648, adot11_7.store());
+    let p11_8 = L::load(cpu, a.read(267));
+    let f11_8_4_unscaled = L::load(cpu, a.read(1224));
+    let f11_8_2 = L::load(cpu, a.read(1778));
     let adot11_8 = p11_8
         * (ebar11_5
             .madd(
@@ -5069,9 +5070,9 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f11_6_1, (-ebar11_0).madd(f11_7_1, ebar11_2 * f11_8_2)),
                     ),
             ));
-    store(&a[649], adot11_8.store());
-    let p11_9 = L::load(cpu, load(&a[268]));
-    let f11_9_5_unscaled = L::load(cpu, load(&a[1574]));
+    a.write(649, adot11_8.store());
+    let p11_9 = L::load(cpu, a.read(268));
+    let f11_9_5_unscaled = L::load(cpu, a.read(1574));
     let adot11_9 = p11_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -5083,14 +5084,14 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f11_6_2, -(ebar11_1.madd(f11_8_2, ebar11_0 * f11_7_2))),
                     ),
             ));
-    store(&a[650], adot11_9.store());
-    let p11_10 = L::load(cpu, load(&a[269]));
+    a.write(650, adot11_9.store());
+    let p11_10 = L::load(cpu, a.read(269));
     let adot11_10 = -(p11_10
         * (ebar11_5.madd(f11_7_1, ebar10_5.madd(f11_7_2, ebar11_3 * f11_8_2))));
-    store(&a[651], adot11_10.store());
+    a.write(651, adot11_10.store());
 }
 /// Task 55 `adot_12^1..10+…`: 83 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_55(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_55_fma(a) };
@@ -5099,80 +5100,80 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_55_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_55_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X12_00 = L::load(cpu, load(&a[1729]));
-    let w11_3 = L::load(cpu, load(&a[1661]));
-    let X12_01 = L::load(cpu, load(&a[1728]));
-    let w10_5 = L::load(cpu, load(&a[1651]));
+fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X12_00 = L::load(cpu, a.read(1729));
+    let w11_3 = L::load(cpu, a.read(1661));
+    let X12_01 = L::load(cpu, a.read(1728));
+    let w10_5 = L::load(cpu, a.read(1651));
     let w12_3 = (-w10_5).madd(X12_01, w11_3 * X12_00);
     let w12_4_neg = w10_5.madd(X12_00, w11_3 * X12_01);
-    let v12_3 = L::load(cpu, load(&a[1779]));
+    let v12_3 = L::load(cpu, a.read(1779));
     let ebar12_3 = w12_3 - v12_3;
-    let v12_t2 = L::load(cpu, load(&a[1780]));
+    let v12_t2 = L::load(cpu, a.read(1780));
     let ebar12_4 = v12_t2 - w12_4_neg;
-    let ebar12_1 = L::load(cpu, load(&a[1734]));
-    let f12_1_1 = L::load(cpu, load(&a[1760]));
+    let ebar12_1 = L::load(cpu, a.read(1734));
+    let f12_1_1 = L::load(cpu, a.read(1760));
     let adot12_1_t1 = ebar12_1 * f12_1_1;
-    let ebar12_2 = L::load(cpu, load(&a[1735]));
-    let f12_1_2 = L::load(cpu, load(&a[1742]));
+    let ebar12_2 = L::load(cpu, a.read(1735));
+    let f12_1_2 = L::load(cpu, a.read(1742));
     let adot12_1_t2 = ebar12_2 * f12_1_2;
-    let p12_1 = L::load(cpu, load(&a[270]));
-    let f12_1_0 = L::load(cpu, load(&a[1761]));
-    let ebar12_0 = L::load(cpu, load(&a[1733]));
+    let p12_1 = L::load(cpu, a.read(270));
+    let f12_1_0 = L::load(cpu, a.read(1761));
+    let ebar12_0 = L::load(cpu, a.read(1733));
     let adot12_1 = p12_1 * (ebar12_0.madd(f12_1_0, adot12_1_t1) + adot12_1_t2);
-    store(&a[652], adot12_1.store());
-    let f12_2_0 = L::load(cpu, load(&a[1743]));
+    a.write(652, adot12_1.store());
+    let f12_2_0 = L::load(cpu, a.read(1743));
     let adot12_2_t1 = ebar12_0 * f12_2_0;
-    let p12_2 = L::load(cpu, load(&a[271]));
-    let f12_2_1 = L::load(cpu, load(&a[1762]));
+    let p12_2 = L::load(cpu, a.read(271));
+    let f12_2_1 = L::load(cpu, a.read(1762));
     let adot12_2 = p12_2 * (ebar12_1.madd(f12_2_1, adot12_2_t1) - adot12_1_t2);
-    store(&a[653], adot12_2.store());
-    let p12_3 = L::load(cpu, load(&a[272]));
-    let f12_3_2 = L::load(cpu, load(&a[1763]));
+    a.write(653, adot12_2.store());
+    let p12_3 = L::load(cpu, a.read(272));
+    let f12_3_2 = L::load(cpu, a.read(1763));
     let adot12_3 = p12_3 * (ebar12_2.madd(f12_3_2, -(adot12_1_t1 + adot12_2_t1)));
-    store(&a[654], adot12_3.store());
-    let p12_4 = L::load(cpu, load(&a[273]));
-    let f12_4_2_unscaled = L::load(cpu, load(&a[1744]));
-    let f12_7_5 = L::load(cpu, load(&a[1764]));
-    let f12_4_1 = L::load(cpu, load(&a[1765]));
+    a.write(654, adot12_3.store());
+    let p12_4 = L::load(cpu, a.read(273));
+    let f12_4_2_unscaled = L::load(cpu, a.read(1744));
+    let f12_7_5 = L::load(cpu, a.read(1764));
+    let f12_4_1 = L::load(cpu, a.read(1765));
     let adot12_4 = p12_4
         * (L::c(cpu, 2.0)
             .madd(
                 ebar12_2 * f12_4_2_unscaled,
                 (-ebar12_0).madd(f12_7_5, ebar12_1 * f12_4_1),
             ));
-    store(&a[655], adot12_4.store());
-    let p12_5 = L::load(cpu, load(&a[274]));
-    let f12_5_2 = L::load(cpu, load(&a[1767]));
-    let f12_5_1_unscaled = L::load(cpu, load(&a[1745]));
-    let f12_5_0 = L::load(cpu, load(&a[1766]));
+    a.write(655, adot12_4.store());
+    let p12_5 = L::load(cpu, a.read(274));
+    let f12_5_2 = L::load(cpu, a.read(1767));
+    let f12_5_1_unscaled = L::load(cpu, a.read(1745));
+    let f12_5_0 = L::load(cpu, a.read(1766));
     let adot12_5 = p12_5
         * (ebar12_2
             .madd(
                 f12_5_2,
                 L::c(cpu, 2.0).madd(ebar12_1 * f12_5_1_unscaled, ebar12_0 * f12_5_0),
             ));
-    store(&a[656], adot12_5.store());
-    let p12_6 = L::load(cpu, load(&a[275]));
-    let f12_6_2 = L::load(cpu, load(&a[1769]));
-    let f12_6_0_unscaled = L::load(cpu, load(&a[1746]));
-    let f12_6_1 = L::load(cpu, load(&a[1768]));
+    a.write(656, adot12_5.store());
+    let p12_6 = L::load(cpu, a.read(275));
+    let f12_6_2 = L::load(cpu, a.read(1769));
+    let f12_6_0_unscaled = L::load(cpu, a.read(1746));
+    let f12_6_1 = L::load(cpu, a.read(1768));
     let adot12_6 = p12_6
         * (ebar12_2
             .madd(
                 f12_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar12_0 * f12_6_0_unscaled, ebar12_1 * f12_6_1),
             ));
-    store(&a[657], adot12_6.store());
-    let p12_7 = L::load(cpu, load(&a[276]));
-    let ebar11_5 = L::load(cpu, load(&a[1808]));
-    let f12_7_3_unscaled = L::load(cpu, load(&a[1747]));
-    let f12_7_2 = L::load(cpu, load(&a[1792]));
-    let f12_7_1 = L::load(cpu, load(&a[1783]));
+    a.write(657, adot12_6.store());
+    let p12_7 = L::load(cpu, a.read(276));
+    let ebar11_5 = L::load(cpu, a.read(1808));
+    let f12_7_3_unscaled = L::load(cpu, a.read(1747));
+    let f12_7_2 = L::load(cpu, a.read(1792));
+    let f12_7_1 = L::load(cpu, a.read(1783));
     let adot12_7 = p12_7
         * (ebar11_5
             .madd(
@@ -5187,10 +5188,10 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[658], adot12_7.store());
-    let p12_8 = L::load(cpu, load(&a[277]));
-    let f12_8_4_unscaled = L::load(cpu, load(&a[1748]));
-    let f12_8_2 = L::load(cpu, load(&a[1793]));
+    a.write(658, adot12_7.store());
+    let p12_8 = L::load(cpu, a.read(277));
+    let f12_8_4_unscaled = L::load(cpu, a.read(1748));
+    let f12_8_2 = L::load(cpu, a.read(1793));
     let adot12_8 = p12_8
         * (ebar11_5
             .madd(
@@ -5202,9 +5203,9 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f12_6_1, (-ebar12_0).madd(f12_7_1, ebar12_2 * f12_8_2)),
                     ),
             ));
-    store(&a[659], adot12_8.store());
-    let p12_9 = L::load(cpu, load(&a[278]));
-    let f12_9_5_unscaled = L::load(cpu, load(&a[1749]));
+    a.write(659, adot12_8.store());
+    let p12_9 = L::load(cpu, a.read(278));
+    let f12_9_5_unscaled = L::load(cpu, a.read(1749));
     let adot12_9 = p12_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -5216,14 +5217,14 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f12_6_2, -(ebar12_1.madd(f12_8_2, ebar12_0 * f12_7_2))),
                     ),
             ));
-    store(&a[660], adot12_9.store());
-    let p12_10 = L::load(cpu, load(&a[279]));
+    a.write(660, adot12_9.store());
+    let p12_10 = L::load(cpu, a.read(279));
     let adot12_10 = p12_10
         * ((-ebar11_5).madd(f12_7_1, (-ebar12_3).madd(f12_8_2, ebar12_4 * f12_7_2)));
-    store(&a[661], adot12_10.store());
+    a.write(661, adot12_10.store());
 }
 /// Task 56 `tau_9..11+F_9..10`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_56(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_56_fma(a) };
@@ -5232,43 +5233,43 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_56_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_56_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X11_01 = L::load(cpu, load(&a[1187]));
-    let F11_3 = L::load(cpu, load(&a[1797]));
+fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X11_01 = L::load(cpu, a.read(1187));
+    let F11_3 = L::load(cpu, a.read(1797));
     let tau11_t1 = X11_01 * F11_3;
-    let X11_00 = L::load(cpu, load(&a[1188]));
-    let F11_5 = L::load(cpu, load(&a[1799]));
+    let X11_00 = L::load(cpu, a.read(1188));
+    let F11_5 = L::load(cpu, a.read(1799));
     let tau11_t2 = X11_00 * F11_5;
-    let F11_2 = L::load(cpu, load(&a[1796]));
-    let F11_0 = L::load(cpu, load(&a[1794]));
-    let n5191 = L::load(cpu, load(&a[1704]));
+    let F11_2 = L::load(cpu, a.read(1796));
+    let F11_0 = L::load(cpu, a.read(1794));
+    let n5191 = L::load(cpu, a.read(1704));
     let F10_0 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t2,
             (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
         ) + n5191;
-    let f10_7_2 = L::load(cpu, load(&a[1700]));
-    let a10_10 = L::load(cpu, load(&a[435]));
-    let n5194 = L::load(cpu, load(&a[1706]));
+    let f10_7_2 = L::load(cpu, a.read(1700));
+    let a10_10 = L::load(cpu, a.read(435));
+    let n5194 = L::load(cpu, a.read(1706));
     let F10_4 = tau11_t1 + tau11_t2 + (a10_10.madd(f10_7_2, n5194));
-    let X10_00 = L::load(cpu, load(&a[1154]));
+    let X10_00 = L::load(cpu, a.read(1154));
     let n5211 = X10_00 * F10_0;
-    store(&a[1824], n5211.store());
-    let X10_01 = L::load(cpu, load(&a[1153]));
+    a.write(1824, n5211.store());
+    let X10_01 = L::load(cpu, a.read(1153));
     let n5221 = X10_01 * F10_0;
-    store(&a[1825], n5221.store());
-    let f9_7_1 = L::load(cpu, load(&a[1649]));
-    let a9_10 = L::load(cpu, load(&a[425]));
-    let f9_9_5_unscaled = L::load(cpu, load(&a[1688]));
-    let a9_9 = L::load(cpu, load(&a[424]));
-    let f9_4_1 = L::load(cpu, load(&a[1288]));
-    let a9_8 = L::load(cpu, load(&a[423]));
-    let f9_7_5 = L::load(cpu, load(&a[1287]));
-    let a9_7 = L::load(cpu, load(&a[422]));
+    a.write(1825, n5221.store());
+    let f9_7_1 = L::load(cpu, a.read(1649));
+    let a9_10 = L::load(cpu, a.read(425));
+    let f9_9_5_unscaled = L::load(cpu, a.read(1688));
+    let a9_9 = L::load(cpu, a.read(424));
+    let f9_4_1 = L::load(cpu, a.read(1288));
+    let a9_8 = L::load(cpu, a.read(423));
+    let f9_7_5 = L::load(cpu, a.read(1287));
+    let a9_7 = L::load(cpu, a.read(422));
     let F9_5 = F10_4
         + ((-a9_10)
             .madd(
@@ -5276,16 +5277,16 @@ fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 2.0)
                     .madd(a9_9 * f9_9_5_unscaled, a9_8.madd(f9_4_1, a9_7 * f9_7_5)),
             ));
-    store(&a[1826], F9_5.store());
-    let X9_00 = L::load(cpu, load(&a[1018]));
+    a.write(1826, F9_5.store());
+    let X9_00 = L::load(cpu, a.read(1018));
     let tau9_t2 = X9_00 * F9_5;
-    store(&a[1827], tau9_t2.store());
-    let X9_01 = L::load(cpu, load(&a[1017]));
+    a.write(1827, tau9_t2.store());
+    let X9_01 = L::load(cpu, a.read(1017));
     let tau9_t4 = X9_01 * F9_5;
-    store(&a[1828], tau9_t4.store());
+    a.write(1828, tau9_t4.store());
 }
 /// Task 57 `F_9..10+tau_9..10`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_57(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_57_fma(a) };
@@ -5294,59 +5295,59 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_57_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_57_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n5101 = L::load(cpu, load(&a[1800]));
-    let n5192 = L::load(cpu, load(&a[1705]));
+fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n5101 = L::load(cpu, a.read(1800));
+    let n5192 = L::load(cpu, a.read(1705));
     let F10_1 = n5101 + n5192;
-    let n5175 = L::load(cpu, load(&a[1703]));
-    let F11_1 = L::load(cpu, load(&a[1795]));
+    let n5175 = L::load(cpu, a.read(1703));
+    let F11_1 = L::load(cpu, a.read(1795));
     let F10_2 = n5175 - F11_1;
-    store(&a[1840], F10_2.store());
-    let n5104 = L::load(cpu, load(&a[1801]));
-    let n5202 = L::load(cpu, load(&a[1707]));
+    a.write(1840, F10_2.store());
+    let n5104 = L::load(cpu, a.read(1801));
+    let n5202 = L::load(cpu, a.read(1707));
     let F10_3 = n5104 + n5202;
-    let n5204 = L::load(cpu, load(&a[1708]));
-    let F11_4 = L::load(cpu, load(&a[1798]));
+    let n5204 = L::load(cpu, a.read(1708));
+    let F11_4 = L::load(cpu, a.read(1798));
     let F10_5 = n5204 - F11_4;
-    let X10_01 = L::load(cpu, load(&a[1153]));
+    let X10_01 = L::load(cpu, a.read(1153));
     let tau10_t1 = X10_01 * F10_3;
-    store(&a[1841], tau10_t1.store());
-    let X10_00 = L::load(cpu, load(&a[1154]));
+    a.write(1841, tau10_t1.store());
+    let X10_00 = L::load(cpu, a.read(1154));
     let tau10_t2 = X10_00 * F10_5;
-    store(&a[1842], tau10_t2.store());
+    a.write(1842, tau10_t2.store());
     let tau10_t3 = X10_00 * F10_3;
-    store(&a[1843], tau10_t3.store());
+    a.write(1843, tau10_t3.store());
     let tau10_t4 = X10_01 * F10_5;
-    store(&a[1844], tau10_t4.store());
-    let s10 = L::load(cpu, load(&a[1026]));
-    let kd10 = L::load(cpu, load(&a[227]));
+    a.write(1844, tau10_t4.store());
+    let s10 = L::load(cpu, a.read(1026));
+    let kd10 = L::load(cpu, a.read(227));
     let tau10 = (-kd10).madd(s10, F10_1);
-    store(&a[609], tau10.store());
-    let n5301 = L::load(cpu, load(&a[1689]));
+    a.write(609, tau10.store());
+    let n5301 = L::load(cpu, a.read(1689));
     let F9_2 = F10_1 + n5301;
-    store(&a[1845], F9_2.store());
-    let n5325 = L::load(cpu, load(&a[1692]));
+    a.write(1845, F9_2.store());
+    let n5325 = L::load(cpu, a.read(1692));
     let F9_3 = tau10_t3 + tau10_t4 + n5325;
-    let n5326 = L::load(cpu, load(&a[1693]));
+    let n5326 = L::load(cpu, a.read(1693));
     let F9_4 = tau10_t1 - tau10_t2 + n5326;
-    store(&a[1846], F9_4.store());
-    let X9_01 = L::load(cpu, load(&a[1017]));
+    a.write(1846, F9_4.store());
+    let X9_01 = L::load(cpu, a.read(1017));
     let tau9_t1 = X9_01 * F9_3;
-    store(&a[1847], tau9_t1.store());
+    a.write(1847, tau9_t1.store());
     let n5342 = X9_01 * F9_4;
-    store(&a[1848], n5342.store());
-    let X9_00 = L::load(cpu, load(&a[1018]));
+    a.write(1848, n5342.store());
+    let X9_00 = L::load(cpu, a.read(1018));
     let tau9_t3 = X9_00 * F9_3;
-    store(&a[1849], tau9_t3.store());
+    a.write(1849, tau9_t3.store());
     let n5356 = X9_00 * F9_4;
-    store(&a[1850], n5356.store());
+    a.write(1850, n5356.store());
 }
 /// Task 58 `F_7..8+tau_7..8`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_58(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_58_fma(a) };
@@ -5355,34 +5356,34 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_58_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_58_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n5466 = L::load(cpu, load(&a[1541]));
-    let F9_4 = L::load(cpu, load(&a[1846]));
+fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n5466 = L::load(cpu, a.read(1541));
+    let F9_4 = L::load(cpu, a.read(1846));
     let F8_5 = n5466 - F9_4;
-    store(&a[1856], F8_5.store());
-    let X8_00 = L::load(cpu, load(&a[1014]));
+    a.write(1856, F8_5.store());
+    let X8_00 = L::load(cpu, a.read(1014));
     let n5483 = X8_00 * F8_5;
-    store(&a[1857], n5483.store());
-    let f7_7_1 = L::load(cpu, load(&a[1614]));
-    let a7_10 = L::load(cpu, load(&a[393]));
-    let n5577 = L::load(cpu, load(&a[1456]));
-    let f7_4_0 = L::load(cpu, load(&a[1606]));
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let n5561 = L::load(cpu, load(&a[1620]));
+    a.write(1857, n5483.store());
+    let f7_7_1 = L::load(cpu, a.read(1614));
+    let a7_10 = L::load(cpu, a.read(393));
+    let n5577 = L::load(cpu, a.read(1456));
+    let f7_4_0 = L::load(cpu, a.read(1606));
+    let a7_7 = L::load(cpu, a.read(390));
+    let n5561 = L::load(cpu, a.read(1620));
     let F7_5 = F8_5
         + ((-a7_10)
             .madd(f7_7_1, (-L::c(cpu, 2.0)).madd(n5577, (-a7_7).madd(f7_4_0, n5561))));
-    store(&a[1858], F7_5.store());
-    let X7_00 = L::load(cpu, load(&a[833]));
+    a.write(1858, F7_5.store());
+    let X7_00 = L::load(cpu, a.read(833));
     let tau7_t2 = X7_00 * F7_5;
-    store(&a[1859], tau7_t2.store());
+    a.write(1859, tau7_t2.store());
 }
 /// Task 59 `tau_7..10+F_6..9+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_59(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_59_fma(a) };
@@ -5391,30 +5392,30 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_59_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_59_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = L::load(cpu, load(&a[50]));
-    let qdr7 = L::load(cpu, load(&a[1024]));
+fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd7 = L::load(cpu, a.read(50));
+    let qdr7 = L::load(cpu, a.read(1024));
     let s7 = qd7 - qdr7;
-    let tau10_t2 = L::load(cpu, load(&a[1842]));
-    let tau10_t1 = L::load(cpu, load(&a[1841]));
-    let F10_2 = L::load(cpu, load(&a[1840]));
-    let X10_01 = L::load(cpu, load(&a[1153]));
-    let n5211 = L::load(cpu, load(&a[1824]));
-    let n5315 = L::load(cpu, load(&a[1690]));
+    let tau10_t2 = L::load(cpu, a.read(1842));
+    let tau10_t1 = L::load(cpu, a.read(1841));
+    let F10_2 = L::load(cpu, a.read(1840));
+    let X10_01 = L::load(cpu, a.read(1153));
+    let n5211 = L::load(cpu, a.read(1824));
+    let n5315 = L::load(cpu, a.read(1690));
     let F9_0 = L::c(cpu, 0.4318)
         .madd(tau10_t2, (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, n5211)))
         + n5315;
-    let tau9_t2 = L::load(cpu, load(&a[1827]));
-    let n5342 = L::load(cpu, load(&a[1848]));
-    let tau9_t1 = L::load(cpu, load(&a[1847]));
-    let F9_2 = L::load(cpu, load(&a[1845]));
-    let X9_01 = L::load(cpu, load(&a[1017]));
-    let X9_00 = L::load(cpu, load(&a[1018]));
-    let n5453 = L::load(cpu, load(&a[1537]));
+    let tau9_t2 = L::load(cpu, a.read(1827));
+    let n5342 = L::load(cpu, a.read(1848));
+    let tau9_t1 = L::load(cpu, a.read(1847));
+    let F9_2 = L::load(cpu, a.read(1845));
+    let X9_01 = L::load(cpu, a.read(1017));
+    let X9_00 = L::load(cpu, a.read(1018));
+    let n5453 = L::load(cpu, a.read(1537));
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -5425,10 +5426,10 @@ fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
         ) + n5453;
-    let tau9_t4 = L::load(cpu, load(&a[1828]));
-    let n5356 = L::load(cpu, load(&a[1850]));
-    let tau9_t3 = L::load(cpu, load(&a[1849]));
-    let n5454 = L::load(cpu, load(&a[1538]));
+    let tau9_t4 = L::load(cpu, a.read(1828));
+    let n5356 = L::load(cpu, a.read(1850));
+    let tau9_t3 = L::load(cpu, a.read(1849));
+    let n5454 = L::load(cpu, a.read(1538));
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -5438,34 +5439,34 @@ fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
         ) + n5454;
-    let F8_5 = L::load(cpu, load(&a[1856]));
-    let X8_01 = L::load(cpu, load(&a[1013]));
-    let X8_00 = L::load(cpu, load(&a[1014]));
-    let n5579 = L::load(cpu, load(&a[1622]));
+    let F8_5 = L::load(cpu, a.read(1856));
+    let X8_01 = L::load(cpu, a.read(1013));
+    let X8_00 = L::load(cpu, a.read(1014));
+    let n5579 = L::load(cpu, a.read(1622));
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
         + n5579;
-    let n5483 = L::load(cpu, load(&a[1857]));
-    let n5580 = L::load(cpu, load(&a[1623]));
+    let n5483 = L::load(cpu, a.read(1857));
+    let n5580 = L::load(cpu, a.read(1623));
     let F7_1 = (-L::c(cpu, 0.4318)).madd(n5483, X8_00.madd(F8_1, X8_01 * F8_0)) + n5580;
-    let X7_00 = L::load(cpu, load(&a[833]));
+    let X7_00 = L::load(cpu, a.read(833));
     let n5599 = X7_00 * F7_0;
-    store(&a[1872], n5599.store());
-    let X7_01 = L::load(cpu, load(&a[832]));
+    a.write(1872, n5599.store());
+    let X7_01 = L::load(cpu, a.read(832));
     let n5609 = X7_01 * F7_0;
-    store(&a[1873], n5609.store());
-    let kd7 = L::load(cpu, load(&a[194]));
+    a.write(1873, n5609.store());
+    let kd7 = L::load(cpu, a.read(194));
     let tau7 = (-kd7).madd(s7, F7_1);
-    store(&a[576], tau7.store());
-    let f6_8_2 = L::load(cpu, load(&a[1484]));
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let f6_7_2 = L::load(cpu, load(&a[1344]));
-    let a6_7 = L::load(cpu, load(&a[368]));
-    let n5670 = L::load(cpu, load(&a[1633]));
+    a.write(576, tau7.store());
+    let f6_8_2 = L::load(cpu, a.read(1484));
+    let a6_8 = L::load(cpu, a.read(369));
+    let f6_7_2 = L::load(cpu, a.read(1344));
+    let a6_7 = L::load(cpu, a.read(368));
+    let n5670 = L::load(cpu, a.read(1633));
     let F6_2 = F7_1 + (a6_8.madd(f6_8_2, a6_7.madd(f6_7_2, n5670)));
-    store(&a[1874], F6_2.store());
+    a.write(1874, F6_2.store());
 }
 /// Task 60 `tau_6..10+F_6..9`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_60(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_60_fma(a) };
@@ -5474,87 +5475,87 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_60_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_60_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau10_t4 = L::load(cpu, load(&a[1844]));
-    let tau10_t3 = L::load(cpu, load(&a[1843]));
-    let F10_2 = L::load(cpu, load(&a[1840]));
-    let X10_00 = L::load(cpu, load(&a[1154]));
-    let n5221 = L::load(cpu, load(&a[1825]));
-    let n5316 = L::load(cpu, load(&a[1691]));
+fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let tau10_t4 = L::load(cpu, a.read(1844));
+    let tau10_t3 = L::load(cpu, a.read(1843));
+    let F10_2 = L::load(cpu, a.read(1840));
+    let X10_00 = L::load(cpu, a.read(1154));
+    let n5221 = L::load(cpu, a.read(1825));
+    let n5316 = L::load(cpu, a.read(1691));
     let F9_1 = L::c(cpu, 0.4318)
         .madd(tau10_t4, L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, n5221)))
         + n5316;
-    let F9_5 = L::load(cpu, load(&a[1826]));
+    let F9_5 = L::load(cpu, a.read(1826));
     let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    let s9 = L::load(cpu, load(&a[1059]));
-    let kd9 = L::load(cpu, load(&a[226]));
+    let s9 = L::load(cpu, a.read(1059));
+    let kd9 = L::load(cpu, a.read(226));
     let tau9 = (-kd9).madd(s9, tau9_t5);
-    store(&a[608], tau9.store());
-    let n5437 = L::load(cpu, load(&a[1536]));
+    a.write(608, tau9.store());
+    let n5437 = L::load(cpu, a.read(1536));
     let F8_2 = tau9_t5 + n5437;
-    let tau9_t4 = L::load(cpu, load(&a[1828]));
-    let tau9_t3 = L::load(cpu, load(&a[1849]));
-    let f8_8_2 = L::load(cpu, load(&a[1531]));
-    let a8_10 = L::load(cpu, load(&a[403]));
-    let n5455 = L::load(cpu, load(&a[1539]));
+    let tau9_t4 = L::load(cpu, a.read(1828));
+    let tau9_t3 = L::load(cpu, a.read(1849));
+    let f8_8_2 = L::load(cpu, a.read(1531));
+    let a8_10 = L::load(cpu, a.read(403));
+    let n5455 = L::load(cpu, a.read(1539));
     let F8_3 = tau9_t3 - tau9_t4 + ((-a8_10).madd(f8_8_2, n5455));
-    let tau9_t2 = L::load(cpu, load(&a[1827]));
-    let tau9_t1 = L::load(cpu, load(&a[1847]));
-    let n5465 = L::load(cpu, load(&a[1540]));
+    let tau9_t2 = L::load(cpu, a.read(1827));
+    let tau9_t1 = L::load(cpu, a.read(1847));
+    let n5465 = L::load(cpu, a.read(1540));
     let F8_4 = tau9_t1 + tau9_t2 + n5465;
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    let s8 = L::load(cpu, load(&a[1057]));
-    let kd8 = L::load(cpu, load(&a[195]));
+    let s8 = L::load(cpu, a.read(1057));
+    let kd8 = L::load(cpu, a.read(195));
     let tau8 = (-kd8).madd(s8, tau8_t1);
-    store(&a[577], tau8.store());
-    let n5563 = L::load(cpu, load(&a[1621]));
+    a.write(577, tau8.store());
+    let n5563 = L::load(cpu, a.read(1621));
     let F7_2 = tau8_t1 + n5563;
-    store(&a[1888], F7_2.store());
-    let X8_01 = L::load(cpu, load(&a[1013]));
-    let X8_00 = L::load(cpu, load(&a[1014]));
-    let f7_8_2 = L::load(cpu, load(&a[1452]));
-    let a7_10 = L::load(cpu, load(&a[393]));
-    let n5581 = L::load(cpu, load(&a[1624]));
+    a.write(1888, F7_2.store());
+    let X8_01 = L::load(cpu, a.read(1013));
+    let X8_00 = L::load(cpu, a.read(1014));
+    let f7_8_2 = L::load(cpu, a.read(1452));
+    let a7_10 = L::load(cpu, a.read(393));
+    let n5581 = L::load(cpu, a.read(1624));
     let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + ((-a7_10).madd(f7_8_2, n5581));
-    let f7_7_2 = L::load(cpu, load(&a[1451]));
-    let n5582 = L::load(cpu, load(&a[1632]));
+    let f7_7_2 = L::load(cpu, a.read(1451));
+    let n5582 = L::load(cpu, a.read(1632));
     let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + (a7_10.madd(f7_7_2, n5582));
-    let X7_01 = L::load(cpu, load(&a[832]));
+    let X7_01 = L::load(cpu, a.read(832));
     let tau7_t1 = X7_01 * F7_3;
-    store(&a[1889], tau7_t1.store());
-    let X7_00 = L::load(cpu, load(&a[833]));
+    a.write(1889, tau7_t1.store());
+    let X7_00 = L::load(cpu, a.read(833));
     let tau7_t3 = X7_00 * F7_3;
-    store(&a[1890], tau7_t3.store());
-    let F7_5 = L::load(cpu, load(&a[1858]));
+    a.write(1890, tau7_t3.store());
+    let F7_5 = L::load(cpu, a.read(1858));
     let tau7_t4 = X7_01 * F7_5;
-    store(&a[1891], tau7_t4.store());
-    let tau7_t2 = L::load(cpu, load(&a[1859]));
+    a.write(1891, tau7_t4.store());
+    let tau7_t2 = L::load(cpu, a.read(1859));
     let n5621 = tau7_t1 - tau7_t2;
-    store(&a[1892], n5621.store());
-    let f6_8_2 = L::load(cpu, load(&a[1484]));
-    let a6_10 = L::load(cpu, load(&a[371]));
-    let n5707 = L::load(cpu, load(&a[1492]));
+    a.write(1892, n5621.store());
+    let f6_8_2 = L::load(cpu, a.read(1484));
+    let a6_10 = L::load(cpu, a.read(371));
+    let n5707 = L::load(cpu, a.read(1492));
     let F6_3 = tau7_t3 + tau7_t4 + ((-a6_10).madd(f6_8_2, n5707));
-    let f6_7_1 = L::load(cpu, load(&a[1440]));
-    let n5710 = L::load(cpu, load(&a[1493]));
+    let f6_7_1 = L::load(cpu, a.read(1440));
+    let n5710 = L::load(cpu, a.read(1493));
     let F6_5 = F7_4 + ((-a6_10).madd(f6_7_1, n5710));
-    let X6_01 = L::load(cpu, load(&a[816]));
+    let X6_01 = L::load(cpu, a.read(816));
     let tau6_t1 = X6_01 * F6_3;
-    store(&a[1893], tau6_t1.store());
-    let X6_00 = L::load(cpu, load(&a[817]));
+    a.write(1893, tau6_t1.store());
+    let X6_00 = L::load(cpu, a.read(817));
     let tau6_t2 = X6_00 * F6_5;
-    store(&a[1894], tau6_t2.store());
+    a.write(1894, tau6_t2.store());
     let tau6_t3 = X6_00 * F6_3;
-    store(&a[1895], tau6_t3.store());
+    a.write(1895, tau6_t3.store());
     let tau6_t4 = X6_01 * F6_5;
-    store(&a[1896], tau6_t4.store());
+    a.write(1896, tau6_t4.store());
 }
 /// Task 61 `tau_6..7+F_6`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_61(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_61_fma(a) };
@@ -5563,26 +5564,26 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_61_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_61_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau7_t2 = L::load(cpu, load(&a[1859]));
-    let tau7_t1 = L::load(cpu, load(&a[1889]));
-    let F7_2 = L::load(cpu, load(&a[1888]));
-    let X7_01 = L::load(cpu, load(&a[832]));
-    let n5599 = L::load(cpu, load(&a[1872]));
-    let n5705 = L::load(cpu, load(&a[1490]));
+fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let tau7_t2 = L::load(cpu, a.read(1859));
+    let tau7_t1 = L::load(cpu, a.read(1889));
+    let F7_2 = L::load(cpu, a.read(1888));
+    let X7_01 = L::load(cpu, a.read(832));
+    let n5599 = L::load(cpu, a.read(1872));
+    let n5705 = L::load(cpu, a.read(1490));
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, n5599))) + n5705;
-    store(&a[1904], F6_0.store());
-    let X6_00 = L::load(cpu, load(&a[817]));
+    a.write(1904, F6_0.store());
+    let X6_00 = L::load(cpu, a.read(817));
     let n5725 = X6_00 * F6_0;
-    store(&a[1905], n5725.store());
+    a.write(1905, n5725.store());
 }
 /// Task 62 `adot_4^8,10+tau_4..7+F_4..6`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_62(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_62_fma(a) };
@@ -5591,65 +5592,65 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_62_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_62_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_8 = L::load(cpu, load(&a[149]));
-    let f4_4_1 = L::load(cpu, load(&a[1410]));
-    let ebar4_5 = L::load(cpu, load(&a[1091]));
-    let n1505 = L::load(cpu, load(&a[1380]));
-    let n1504 = L::load(cpu, load(&a[1416]));
+fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p4_8 = L::load(cpu, a.read(149));
+    let f4_4_1 = L::load(cpu, a.read(1410));
+    let ebar4_5 = L::load(cpu, a.read(1091));
+    let n1505 = L::load(cpu, a.read(1380));
+    let n1504 = L::load(cpu, a.read(1416));
     let adot4_8 = p4_8 * (ebar4_5.madd(f4_4_1, (-L::c(cpu, 2.0)).madd(n1505, n1504)));
-    store(&a[531], adot4_8.store());
-    let p4_10 = L::load(cpu, load(&a[151]));
-    let n1583 = L::load(cpu, load(&a[1424]));
+    a.write(531, adot4_8.store());
+    let p4_10 = L::load(cpu, a.read(151));
+    let n1583 = L::load(cpu, a.read(1424));
     let adot4_10 = p4_10 * n1583;
-    store(&a[533], adot4_10.store());
-    let tau7_t4 = L::load(cpu, load(&a[1891]));
-    let tau7_t3 = L::load(cpu, load(&a[1890]));
-    let F7_2 = L::load(cpu, load(&a[1888]));
-    let X7_00 = L::load(cpu, load(&a[833]));
-    let n5609 = L::load(cpu, load(&a[1873]));
-    let n5706 = L::load(cpu, load(&a[1491]));
+    a.write(533, adot4_10.store());
+    let tau7_t4 = L::load(cpu, a.read(1891));
+    let tau7_t3 = L::load(cpu, a.read(1890));
+    let F7_2 = L::load(cpu, a.read(1888));
+    let X7_00 = L::load(cpu, a.read(833));
+    let n5609 = L::load(cpu, a.read(1873));
+    let n5706 = L::load(cpu, a.read(1491));
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, n5609))) + n5706;
-    let s6 = L::load(cpu, load(&a[850]));
-    let kd6 = L::load(cpu, load(&a[163]));
+    let s6 = L::load(cpu, a.read(850));
+    let kd6 = L::load(cpu, a.read(163));
     let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[545], tau6.store());
-    let tau6_t2 = L::load(cpu, load(&a[1894]));
-    let tau6_t1 = L::load(cpu, load(&a[1893]));
-    let F6_2 = L::load(cpu, load(&a[1874]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let n5725 = L::load(cpu, load(&a[1905]));
-    let n5829 = L::load(cpu, load(&a[1506]));
+    a.write(545, tau6.store());
+    let tau6_t2 = L::load(cpu, a.read(1894));
+    let tau6_t1 = L::load(cpu, a.read(1893));
+    let F6_2 = L::load(cpu, a.read(1874));
+    let X6_01 = L::load(cpu, a.read(816));
+    let n5725 = L::load(cpu, a.read(1905));
+    let n5829 = L::load(cpu, a.read(1506));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, n5725))) + n5829;
-    let f5_8_2 = L::load(cpu, load(&a[1504]));
-    let a5_8 = L::load(cpu, load(&a[359]));
-    let n5805 = L::load(cpu, load(&a[1505]));
+    let f5_8_2 = L::load(cpu, a.read(1504));
+    let a5_8 = L::load(cpu, a.read(359));
+    let n5805 = L::load(cpu, a.read(1505));
     let F5_2 = F6_1 + (a5_8.madd(f5_8_2, n5805));
-    let n5840 = L::load(cpu, load(&a[1509]));
+    let n5840 = L::load(cpu, a.read(1509));
     let F5_4 = tau6_t1 - tau6_t2 + n5840;
-    let X5_00 = L::load(cpu, load(&a[776]));
-    let X5_01 = L::load(cpu, load(&a[775]));
+    let X5_00 = L::load(cpu, a.read(776));
+    let X5_01 = L::load(cpu, a.read(775));
     let n5851 = (-X5_01).madd(F5_2, X5_00 * F5_0);
-    store(&a[1920], n5851.store());
+    a.write(1920, n5851.store());
     let n5862 = X5_00.madd(F5_2, X5_01 * F5_0);
-    store(&a[1921], n5862.store());
-    let n5972 = L::load(cpu, load(&a[1419]));
+    a.write(1921, n5862.store());
+    let n5972 = L::load(cpu, a.read(1419));
     let F4_5 = n5972 - F5_4;
-    let X4_00 = L::load(cpu, load(&a[771]));
+    let X4_00 = L::load(cpu, a.read(771));
     let tau4_t2 = X4_00 * F4_5;
-    store(&a[1922], tau4_t2.store());
-    let X4_01 = L::load(cpu, load(&a[770]));
+    a.write(1922, tau4_t2.store());
+    let X4_01 = L::load(cpu, a.read(770));
     let tau4_t4 = X4_01 * F4_5;
-    store(&a[1923], tau4_t4.store());
+    a.write(1923, tau4_t4.store());
 }
 /// Task 63 `F_3..6+tau_3..6`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_63(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_63_fma(a) };
@@ -5658,19 +5659,19 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_63_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_63_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n5621 = L::load(cpu, load(&a[1892]));
-    let f6_7_2 = L::load(cpu, load(&a[1344]));
-    let a6_10 = L::load(cpu, load(&a[371]));
-    let f6_5_2 = L::load(cpu, load(&a[1116]));
-    let a6_9 = L::load(cpu, load(&a[370]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1483]));
-    let a6_8 = L::load(cpu, load(&a[369]));
-    let n5675 = L::load(cpu, load(&a[1489]));
+fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n5621 = L::load(cpu, a.read(1892));
+    let f6_7_2 = L::load(cpu, a.read(1344));
+    let a6_10 = L::load(cpu, a.read(371));
+    let f6_5_2 = L::load(cpu, a.read(1116));
+    let a6_9 = L::load(cpu, a.read(370));
+    let f6_8_4_unscaled = L::load(cpu, a.read(1483));
+    let a6_8 = L::load(cpu, a.read(369));
+    let n5675 = L::load(cpu, a.read(1489));
     let F6_4 = n5621
         + (a6_10
             .madd(
@@ -5678,59 +5679,59 @@ fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-a6_9)
                     .madd(f6_5_2, (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, n5675)),
             ));
-    let tau6_t4 = L::load(cpu, load(&a[1896]));
-    let tau6_t3 = L::load(cpu, load(&a[1895]));
-    let F6_2 = L::load(cpu, load(&a[1874]));
-    let X6_00 = L::load(cpu, load(&a[817]));
-    let F6_0 = L::load(cpu, load(&a[1904]));
-    let X6_01 = L::load(cpu, load(&a[816]));
-    let n5830 = L::load(cpu, load(&a[1507]));
+    let tau6_t4 = L::load(cpu, a.read(1896));
+    let tau6_t3 = L::load(cpu, a.read(1895));
+    let F6_2 = L::load(cpu, a.read(1874));
+    let X6_00 = L::load(cpu, a.read(817));
+    let F6_0 = L::load(cpu, a.read(1904));
+    let X6_01 = L::load(cpu, a.read(816));
+    let n5830 = L::load(cpu, a.read(1507));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
         + n5830;
-    let n5839 = L::load(cpu, load(&a[1508]));
+    let n5839 = L::load(cpu, a.read(1508));
     let F5_3 = tau6_t3 + tau6_t4 + n5839;
-    let n5841 = L::load(cpu, load(&a[1510]));
+    let n5841 = L::load(cpu, a.read(1510));
     let F5_5 = F6_4 + n5841;
-    let X5_01 = L::load(cpu, load(&a[775]));
+    let X5_01 = L::load(cpu, a.read(775));
     let tau5_t1 = X5_01 * F5_3;
-    store(&a[1936], tau5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[776]));
+    a.write(1936, tau5_t1.store());
+    let X5_00 = L::load(cpu, a.read(776));
     let tau5_t2 = X5_00 * F5_5;
-    store(&a[1937], tau5_t2.store());
+    a.write(1937, tau5_t2.store());
     let tau5_t3 = X5_00 * F5_3;
-    store(&a[1938], tau5_t3.store());
+    a.write(1938, tau5_t3.store());
     let tau5_t4 = X5_01 * F5_5;
-    store(&a[1939], tau5_t4.store());
-    let s5 = L::load(cpu, load(&a[689]));
-    let kd5 = L::load(cpu, load(&a[162]));
+    a.write(1939, tau5_t4.store());
+    let s5 = L::load(cpu, a.read(689));
+    let kd5 = L::load(cpu, a.read(162));
     let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[544], tau5.store());
-    let n5943 = L::load(cpu, load(&a[1425]));
+    a.write(544, tau5.store());
+    let n5943 = L::load(cpu, a.read(1425));
     let F4_2 = n5943 - F5_1;
-    store(&a[1940], F4_2.store());
-    let n5970 = L::load(cpu, load(&a[1427]));
+    a.write(1940, F4_2.store());
+    let n5970 = L::load(cpu, a.read(1427));
     let F4_3 = tau5_t3 - tau5_t4 + n5970;
-    let n5971 = L::load(cpu, load(&a[1428]));
+    let n5971 = L::load(cpu, a.read(1428));
     let F4_4 = tau5_t1 + tau5_t2 + n5971;
-    let X4_01 = L::load(cpu, load(&a[770]));
+    let X4_01 = L::load(cpu, a.read(770));
     let tau4_t1 = X4_01 * F4_3;
-    store(&a[1941], tau4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[771]));
+    a.write(1941, tau4_t1.store());
+    let X4_00 = L::load(cpu, a.read(771));
     let tau4_t3 = X4_00 * F4_3;
-    store(&a[1942], tau4_t3.store());
-    let n6095 = L::load(cpu, load(&a[1396]));
+    a.write(1942, tau4_t3.store());
+    let n6095 = L::load(cpu, a.read(1396));
     let F3_5 = F4_4 + n6095;
-    store(&a[1943], F3_5.store());
-    let X3_00 = L::load(cpu, load(&a[721]));
+    a.write(1943, F3_5.store());
+    let X3_00 = L::load(cpu, a.read(721));
     let tau3_t2 = X3_00 * F3_5;
-    store(&a[1944], tau3_t2.store());
-    let X3_01 = L::load(cpu, load(&a[720]));
+    a.write(1944, tau3_t2.store());
+    let X3_01 = L::load(cpu, a.read(720));
     let n6127 = X3_01 * F3_5;
-    store(&a[1945], n6127.store());
+    a.write(1945, n6127.store());
 }
 /// Task 64 `tau_1..5+F_1..4`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_64(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_64_fma(a) };
@@ -5739,63 +5740,63 @@ pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_64_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_64_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau5_t2 = L::load(cpu, load(&a[1937]));
-    let tau5_t1 = L::load(cpu, load(&a[1936]));
-    let n5851 = L::load(cpu, load(&a[1920]));
-    let n5959 = L::load(cpu, load(&a[1426]));
+fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let tau5_t2 = L::load(cpu, a.read(1937));
+    let tau5_t1 = L::load(cpu, a.read(1936));
+    let n5851 = L::load(cpu, a.read(1920));
+    let n5959 = L::load(cpu, a.read(1426));
     let F4_0 = (-L::c(cpu, 0.1)).madd(tau5_t2, (-L::c(cpu, 0.1)).madd(tau5_t1, n5851))
         + n5959;
-    let tau5_t4 = L::load(cpu, load(&a[1939]));
-    let tau5_t3 = L::load(cpu, load(&a[1938]));
-    let n5862 = L::load(cpu, load(&a[1921]));
-    let n5960 = L::load(cpu, load(&a[1418]));
+    let tau5_t4 = L::load(cpu, a.read(1939));
+    let tau5_t3 = L::load(cpu, a.read(1938));
+    let n5862 = L::load(cpu, a.read(1921));
+    let n5960 = L::load(cpu, a.read(1418));
     let F4_1 = (-L::c(cpu, 0.1)).madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, n5862))
         + n5960;
-    let s4 = L::load(cpu, load(&a[848]));
-    let kd4 = L::load(cpu, load(&a[131]));
+    let s4 = L::load(cpu, a.read(848));
+    let kd4 = L::load(cpu, a.read(131));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[513], tau4.store());
-    let tau4_t2 = L::load(cpu, load(&a[1922]));
-    let tau4_t1 = L::load(cpu, load(&a[1941]));
-    let F4_2 = L::load(cpu, load(&a[1940]));
-    let X4_01 = L::load(cpu, load(&a[770]));
-    let X4_00 = L::load(cpu, load(&a[771]));
-    let n6083 = L::load(cpu, load(&a[1393]));
+    a.write(513, tau4.store());
+    let tau4_t2 = L::load(cpu, a.read(1922));
+    let tau4_t1 = L::load(cpu, a.read(1941));
+    let F4_2 = L::load(cpu, a.read(1940));
+    let X4_01 = L::load(cpu, a.read(770));
+    let X4_00 = L::load(cpu, a.read(771));
+    let n6083 = L::load(cpu, a.read(1393));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
         ) + n6083;
-    let tau4_t4 = L::load(cpu, load(&a[1923]));
-    let tau4_t3 = L::load(cpu, load(&a[1942]));
-    let n6084 = L::load(cpu, load(&a[1394]));
+    let tau4_t4 = L::load(cpu, a.read(1923));
+    let tau4_t3 = L::load(cpu, a.read(1942));
+    let n6084 = L::load(cpu, a.read(1394));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         ) + n6084;
-    let n6069 = L::load(cpu, load(&a[1392]));
+    let n6069 = L::load(cpu, a.read(1392));
     let F3_2 = F4_1 + n6069;
-    let n6093 = L::load(cpu, load(&a[1395]));
+    let n6093 = L::load(cpu, a.read(1395));
     let F3_3 = tau4_t3 + tau4_t4 + n6093;
-    let n6094 = L::load(cpu, load(&a[1386]));
+    let n6094 = L::load(cpu, a.read(1386));
     let F3_4 = tau4_t1 - tau4_t2 + n6094;
-    let X3_01 = L::load(cpu, load(&a[720]));
+    let X3_01 = L::load(cpu, a.read(720));
     let tau3_t1 = X3_01 * F3_3;
-    let F3_5 = L::load(cpu, load(&a[1943]));
+    let F3_5 = L::load(cpu, a.read(1943));
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let s3 = L::load(cpu, load(&a[675]));
-    let kd3 = L::load(cpu, load(&a[130]));
+    let s3 = L::load(cpu, a.read(675));
+    let kd3 = L::load(cpu, a.read(130));
     let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[512], tau3.store());
-    let tau3_t2 = L::load(cpu, load(&a[1944]));
-    let X3_00 = L::load(cpu, load(&a[721]));
-    let n6222 = L::load(cpu, load(&a[961]));
+    a.write(512, tau3.store());
+    let tau3_t2 = L::load(cpu, a.read(1944));
+    let X3_00 = L::load(cpu, a.read(721));
+    let n6222 = L::load(cpu, a.read(961));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -5806,8 +5807,8 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         ) + n6222;
-    let n6127 = L::load(cpu, load(&a[1945]));
-    let n6223 = L::load(cpu, load(&a[948]));
+    let n6127 = L::load(cpu, a.read(1945));
+    let n6223 = L::load(cpu, a.read(948));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             n6127,
@@ -5817,29 +5818,29 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         ) + n6223;
-    let n6205 = L::load(cpu, load(&a[960]));
+    let n6205 = L::load(cpu, a.read(960));
     let F2_2 = tau3_t3 + n6205;
-    let n6234 = L::load(cpu, load(&a[962]));
+    let n6234 = L::load(cpu, a.read(962));
     let F2_4 = tau3_t1 + tau3_t2 + n6234;
-    let n6235 = L::load(cpu, load(&a[963]));
+    let n6235 = L::load(cpu, a.read(963));
     let F2_5 = n6235 - F3_4;
-    let s2 = L::load(cpu, load(&a[673]));
-    let kd2 = L::load(cpu, load(&a[99]));
+    let s2 = L::load(cpu, a.read(673));
+    let kd2 = L::load(cpu, a.read(99));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[481], tau2.store());
-    let X2_00 = L::load(cpu, load(&a[705]));
-    let X2_01 = L::load(cpu, load(&a[704]));
-    let qddr1 = L::load(cpu, load(&a[736]));
-    let a1_2 = L::load(cpu, load(&a[289]));
+    a.write(481, tau2.store());
+    let X2_00 = L::load(cpu, a.read(705));
+    let X2_01 = L::load(cpu, a.read(704));
+    let qddr1 = L::load(cpu, a.read(736));
+    let a1_2 = L::load(cpu, a.read(289));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, load(&a[737]));
-    let kd1 = L::load(cpu, load(&a[98]));
+    let s1 = L::load(cpu, a.read(737));
+    let kd1 = L::load(cpu, a.read(98));
     let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[480], tau1.store());
+    a.write(480, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 60 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -5993,140 +5994,140 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_2..3+s_2..3+wd_2..3+v_3+…",
             cost: 15,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_5+s_5",
             cost: 4,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2+v_2",
             cost: 18,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_3+v_3",
             cost: 18,
             preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_1,4+qddr_1..3+w_2..3+wd_2..4+…",
             cost: 54,
             preds: &[(0, 4), (2, 4), (3, 2)],
-            run: |a, update| task_4(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_4(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "v_3..6+X_4..5",
             cost: 54,
             preds: &[(0, 1), (2, 2), (3, 2)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1,4,3^1,5^1+v_3..5+wd_3..5+…",
             cost: 51,
             preds: &[(0, 1), (1, 1), (2, 2), (3, 2), (4, 11), (5, 7)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_7",
             cost: 16,
             preds: &[],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_3..7+f_3^1,5,4^1+…",
             cost: 51,
             preds: &[(0, 3), (1, 1), (3, 2), (4, 3), (5, 8), (7, 2), (8, 2)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_5..7+v_5+wd_5..7+…",
             cost: 38,
             preds: &[(5, 5), (6, 4), (7, 2), (9, 2)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2..5+f_2^1,7..8,3^1..2+w_3..5+…",
             cost: 59,
             preds: &[(0, 1), (1, 1), (2, 2), (3, 2), (4, 12), (5, 4), (6, 6), (9, 5)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..9+adot_2^1..9+F_2",
             cost: 107,
             preds: &[(0, 2), (2, 1), (4, 5), (6, 8), (11, 5)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^2",
             cost: 2,
             preds: &[(12, 2)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^4..5,9+F_2+…",
             cost: 47,
             preds: &[(0, 1), (4, 1), (6, 1), (11, 2), (12, 17)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^10",
             cost: 2,
             preds: &[(12, 1)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1..6,8+adot_5^1..5+F_5+…",
             cost: 93,
             preds: &[(5, 3), (9, 3), (10, 3)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_6..9+X_8..9+…",
             cost: 52,
             preds: &[(5, 3), (7, 2), (8, 2)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_7,10+w_7..10+v_9..10+…",
             cost: 32,
             preds: &[(9, 2), (17, 7)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_8..9+v_7..9+w_7..9+f_7^1,5,9^1+…",
             cost: 26,
             preds: &[(5, 1), (8, 2), (9, 2), (17, 3)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6144,49 +6145,49 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (17, 2),
                 (18, 1),
             ],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_7..9+f_7^4..5,8+…",
             cost: 23,
             preds: &[(5, 1), (8, 2), (9, 1), (10, 3), (17, 7), (18, 1), (19, 3)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_8^1..2,4..6+adot_8^1..4+F_8+…",
             cost: 48,
             preds: &[(17, 2), (18, 2), (19, 2), (21, 2)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_9..10+X_10",
             cost: 25,
             preds: &[(17, 1), (19, 1)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_8..9+qdr_11+wd_7..10+w_10..11+…",
             cost: 25,
             preds: &[(8, 2), (17, 1), (18, 2), (19, 3), (21, 2), (23, 3)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_10..11+X_11+v_11+…",
             cost: 34,
             preds: &[(18, 3), (19, 1), (23, 3)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_10..11+wd_9..11+f_9^3,11^1,4..5,8+…",
             cost: 57,
             preds: &[(17, 3), (18, 2), (19, 2), (21, 2), (23, 3), (24, 7), (25, 6)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6206,7 +6207,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (24, 1),
                 (25, 1),
             ],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6225,7 +6226,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (26, 1),
                 (27, 5),
             ],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6245,42 +6246,42 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (26, 3),
                 (27, 15),
             ],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1,3..9,5^1,7,6^7",
             cost: 47,
             preds: &[(6, 4), (9, 10), (10, 2), (20, 2), (27, 1), (28, 1), (29, 1)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1..9,4^7+adot_3^4..8,10,4^8+F_3..4+…",
             cost: 95,
             preds: &[(0, 3), (4, 5), (5, 2), (6, 4), (9, 5), (11, 4), (30, 3)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^1..3,5..7,9+F_3+…",
             cost: 107,
             preds: &[(0, 1), (4, 1), (6, 2), (9, 2), (11, 1), (31, 23)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..2,4..6,8+adot_4^1..8+F_4+…",
             cost: 92,
             preds: &[(5, 1), (6, 3), (9, 4), (11, 2), (20, 4), (30, 9)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^5,7,9..10+F_4+…",
             cost: 63,
             preds: &[(6, 1), (9, 2), (11, 1), (20, 3), (30, 7), (31, 2), (33, 8)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6297,7 +6298,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (28, 3),
                 (29, 2),
             ],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6313,35 +6314,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (30, 1),
                 (35, 1),
             ],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,4,6..9+adot_5^4,6..10+F_5",
             cost: 98,
             preds: &[(9, 1), (10, 1), (16, 19), (20, 3), (30, 3), (36, 1)],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_8^1,3..9+adot_8^4..6,8..9+F_8+…",
             cost: 106,
             preds: &[(18, 2), (19, 2), (22, 11), (24, 1), (27, 1), (28, 3), (29, 3)],
-            run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_38(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_8^1..3,5..10",
             cost: 50,
             preds: &[(22, 8), (28, 2), (38, 16)],
-            run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_39(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_9,11+f_9^1,11^1..7,9+F_11+…",
             cost: 77,
             preds: &[(17, 2), (23, 1), (24, 1), (25, 4), (26, 16), (27, 3)],
-            run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_40(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6358,7 +6359,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (29, 3),
                 (40, 3),
             ],
-            run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_41(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6378,21 +6379,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (35, 13),
                 (41, 3),
             ],
-            run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_42(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_6^1..3,5..6,9+F_6..7",
             cost: 36,
             preds: &[(20, 4), (21, 1), (36, 10), (42, 3)],
-            run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_43(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_6^7..8,10,7^1..3,5..9",
             cost: 55,
             preds: &[(20, 1), (21, 2), (35, 7), (36, 7), (42, 18)],
-            run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_44(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6409,7 +6410,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (28, 4),
                 (29, 3),
             ],
-            run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_45(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6425,7 +6426,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (40, 1),
                 (45, 2),
             ],
-            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_46(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6442,7 +6443,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (41, 2),
                 (45, 7),
             ],
-            run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_47(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6459,35 +6460,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (45, 10),
                 (47, 7),
             ],
-            run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_48(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_9^1..3,7..10",
             cost: 47,
             preds: &[(18, 2), (24, 1), (26, 1), (28, 9), (45, 1), (46, 9), (48, 1)],
-            run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_49(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_12+v_12+w_12+f_12^1..2,4..9+…",
             cost: 57,
             preds: &[(24, 2), (25, 4), (26, 1)],
-            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_50(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_12+f_12^1..6+F_12+…",
             cost: 81,
             preds: &[(24, 1), (25, 1), (26, 3), (40, 1), (50, 16)],
-            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_51(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_11..12+f_11^1,7..8,12^1,7..8+v_12+F_11",
             cost: 67,
             preds: &[(24, 1), (25, 3), (26, 2), (29, 4), (40, 8), (41, 3), (50, 5)],
-            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_52(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6503,21 +6504,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (51, 6),
                 (52, 8),
             ],
-            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_53(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_11^1..10+…",
             cost: 81,
             preds: &[(24, 2), (25, 3), (26, 3), (40, 16), (41, 2), (45, 3), (52, 3)],
-            run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_54(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_12^1..10+…",
             cost: 83,
             preds: &[(45, 2), (50, 13), (51, 10), (52, 3), (53, 2), (54, 1)],
-            run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_55(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6533,21 +6534,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (47, 3),
                 (53, 4),
             ],
-            run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_56(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_9..10+tau_9..10",
             cost: 19,
             preds: &[(17, 2), (18, 1), (23, 2), (46, 3), (47, 4), (53, 4)],
-            run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_57(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_7..8+tau_7..8",
             cost: 10,
             preds: &[(8, 1), (17, 1), (35, 1), (38, 1), (42, 3), (57, 1)],
-            run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_58(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6568,7 +6569,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (57, 8),
                 (58, 2),
             ],
-            run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_59(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6590,14 +6591,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (57, 5),
                 (58, 2),
             ],
-            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_60(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_6..7+F_6",
             cost: 8,
             preds: &[(7, 1), (8, 1), (36, 1), (58, 1), (59, 1), (60, 2)],
-            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_61(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6618,7 +6619,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (60, 5),
                 (61, 1),
             ],
-            run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_62(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6639,7 +6640,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (60, 3),
                 (61, 1),
             ],
-            run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_63(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -6661,7 +6662,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (62, 4),
                 (63, 10),
             ],
-            run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_64(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -6682,4 +6683,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

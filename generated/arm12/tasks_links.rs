@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1152;
 /// Task 0 `up_1-2`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,75 +20,75 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[6]));
-    let q_d1 = L::load(cpu, load(&a[4]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d1 = L::load(cpu, a.read(6));
+    let q_d1 = L::load(cpu, a.read(4));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[8]));
-    let qd1 = L::load(cpu, load(&a[2]));
+    let qdd_d1 = L::load(cpu, a.read(8));
+    let qd1 = L::load(cpu, a.read(2));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[672], qddr1.store());
+    a.write(672, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[673], s1.store());
-    let qd_d2 = L::load(cpu, load(&a[7]));
-    let q_d2 = L::load(cpu, load(&a[5]));
-    let q2 = L::load(cpu, load(&a[1]));
-    let lambda2 = L::load(cpu, load(&a[97]));
+    a.write(673, s1.store());
+    let qd_d2 = L::load(cpu, a.read(7));
+    let q_d2 = L::load(cpu, a.read(5));
+    let q2 = L::load(cpu, a.read(1));
+    let lambda2 = L::load(cpu, a.read(97));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[674], qdr2.store());
-    let qdd_d2 = L::load(cpu, load(&a[9]));
-    let qd2 = L::load(cpu, load(&a[3]));
+    a.write(674, qdr2.store());
+    let qdd_d2 = L::load(cpu, a.read(9));
+    let qd2 = L::load(cpu, a.read(3));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[675], qddr2.store());
+    a.write(675, qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[676], s2.store());
+    a.write(676, s2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[677], X2_01.store());
+    a.write(677, X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[678], X2_00.store());
+    a.write(678, X2_00.store());
     let v2_0 = qd1 * X2_01;
-    store(&a[679], v2_0.store());
+    a.write(679, v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[680], v2_1.store());
+    a.write(680, v2_1.store());
     let v2_4 = L::c(cpu, 0.4318) * qd2;
-    store(&a[681], v2_4.store());
+    a.write(681, v2_4.store());
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    store(&a[682], v2_5.store());
+    a.write(682, v2_5.store());
     let w2_0 = qdr1 * X2_01;
-    store(&a[683], w2_0.store());
+    a.write(683, w2_0.store());
     let w2_1 = qdr1 * X2_00;
-    store(&a[684], w2_1.store());
+    a.write(684, w2_1.store());
     let wd2_t1 = qd1 * qdr2;
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[685], wd2_0.store());
+    a.write(685, wd2_0.store());
     let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
-    store(&a[686], wd2_1.store());
+    a.write(686, wd2_1.store());
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[687], wd2_3.store());
+    a.write(687, wd2_3.store());
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[688], wd2_4.store());
+    a.write(688, wd2_4.store());
     let ebar2_0 = w2_0 - v2_0;
-    store(&a[689], ebar2_0.store());
+    a.write(689, ebar2_0.store());
     let ebar2_1 = w2_1 - v2_1;
-    store(&a[690], ebar2_1.store());
+    a.write(690, ebar2_1.store());
     let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
-    store(&a[691], f2_7_t1.store());
-    let q3 = L::load(cpu, load(&a[16]));
+    a.write(691, f2_7_t1.store());
+    let q3 = L::load(cpu, a.read(16));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[692], X3_01.store());
+    a.write(692, X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[693], X3_00.store());
+    a.write(693, X3_00.store());
 }
 /// Task 1 `up_3-4`: 186 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -96,59 +97,59 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[22]));
-    let q_d3 = L::load(cpu, load(&a[20]));
-    let q3 = L::load(cpu, load(&a[16]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d3 = L::load(cpu, a.read(22));
+    let q_d3 = L::load(cpu, a.read(20));
+    let q3 = L::load(cpu, a.read(16));
+    let lambda3 = L::load(cpu, a.read(128));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, load(&a[24]));
-    let qd3 = L::load(cpu, load(&a[18]));
+    let qdd_d3 = L::load(cpu, a.read(24));
+    let qd3 = L::load(cpu, a.read(18));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[704], s3.store());
-    let qd_d4 = L::load(cpu, load(&a[23]));
-    let q_d4 = L::load(cpu, load(&a[21]));
-    let q4 = L::load(cpu, load(&a[17]));
-    let lambda4 = L::load(cpu, load(&a[129]));
+    a.write(704, s3.store());
+    let qd_d4 = L::load(cpu, a.read(23));
+    let q_d4 = L::load(cpu, a.read(21));
+    let q4 = L::load(cpu, a.read(17));
+    let lambda4 = L::load(cpu, a.read(129));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(cpu, load(&a[25]));
-    let qd4 = L::load(cpu, load(&a[19]));
+    let qdd_d4 = L::load(cpu, a.read(25));
+    let qd4 = L::load(cpu, a.read(19));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    store(&a[705], s4.store());
-    let qd2 = L::load(cpu, load(&a[3]));
+    a.write(705, s4.store());
+    let qd2 = L::load(cpu, a.read(3));
     let v3_t1 = qd2 + qd3;
-    let X3_00 = L::load(cpu, load(&a[693]));
-    let v2_0 = L::load(cpu, load(&a[679]));
-    let X3_01 = L::load(cpu, load(&a[692]));
-    let v2_1 = L::load(cpu, load(&a[680]));
+    let X3_00 = L::load(cpu, a.read(693));
+    let v2_0 = L::load(cpu, a.read(679));
+    let X3_01 = L::load(cpu, a.read(692));
+    let v2_1 = L::load(cpu, a.read(680));
     let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
-    store(&a[706], v3_0.store());
+    a.write(706, v3_0.store());
     let v3_1 = -v3_t1;
-    store(&a[707], v3_1.store());
+    a.write(707, v3_1.store());
     let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
-    store(&a[708], v3_2.store());
+    a.write(708, v3_2.store());
     let v3_3 = L::c(cpu, 0.4318).madd(qd2 * X3_01, L::c(cpu, 0.15005) * v3_2);
-    store(&a[709], v3_3.store());
+    a.write(709, v3_3.store());
     let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
-    store(&a[710], v3_4.store());
+    a.write(710, v3_4.store());
     let v3_5 = L::c(cpu, 0.4318)
         .madd(qd2 * X3_00, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
-    store(&a[711], v3_5.store());
-    let qdr2 = L::load(cpu, load(&a[674]));
+    a.write(711, v3_5.store());
+    let qdr2 = L::load(cpu, a.read(674));
     let w3_1_neg = qdr2 + qdr3;
-    store(&a[712], w3_1_neg.store());
-    let w2_0 = L::load(cpu, load(&a[683]));
-    let w2_1 = L::load(cpu, load(&a[684]));
+    a.write(712, w3_1_neg.store());
+    let w2_0 = L::load(cpu, a.read(683));
+    let w2_1 = L::load(cpu, a.read(684));
     let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
-    store(&a[713], w3_0.store());
+    a.write(713, w3_0.store());
     let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
-    store(&a[714], w3_2.store());
+    a.write(714, w3_2.store());
     let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
     let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
     let w3_5 = L::c(cpu, 0.4318)
@@ -156,26 +157,26 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             qdr2 * X3_00,
             (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
         );
-    store(&a[715], w3_5.store());
-    let qddr2 = L::load(cpu, load(&a[675]));
+    a.write(715, w3_5.store());
+    let qddr2 = L::load(cpu, a.read(675));
     let wd3_1_neg = qddr2 + qddr3;
-    store(&a[716], wd3_1_neg.store());
-    let wd2_0 = L::load(cpu, load(&a[685]));
+    a.write(716, wd3_1_neg.store());
+    let wd2_0 = L::load(cpu, a.read(685));
     let wd3_t1 = qdr3.madd(v2_1, wd2_0);
-    let wd2_1 = L::load(cpu, load(&a[686]));
+    let wd2_1 = L::load(cpu, a.read(686));
     let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
-    let wd2_3 = L::load(cpu, load(&a[687]));
+    let wd2_3 = L::load(cpu, a.read(687));
     let wd3_t3 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
     let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
-    store(&a[717], wd3_0.store());
+    a.write(717, wd3_0.store());
     let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
-    store(&a[718], wd3_2.store());
-    let wd2_4 = L::load(cpu, load(&a[688]));
+    a.write(718, wd3_2.store());
+    let wd2_4 = L::load(cpu, a.read(688));
     let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
-    store(&a[719], wd3_3.store());
-    let f2_7_t1 = L::load(cpu, load(&a[691]));
+    a.write(719, wd3_3.store());
+    let f2_7_t1 = L::load(cpu, a.read(691));
     let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
-    store(&a[720], wd3_4.store());
+    a.write(720, wd3_4.store());
     let wd3_5 = wd2_4
         .madd(
             X3_00,
@@ -185,79 +186,79 @@ fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
                 ),
         );
-    store(&a[721], wd3_5.store());
+    a.write(721, wd3_5.store());
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[722], ebar3_0.store());
+    a.write(722, ebar3_0.store());
     let ebar3_1 = v3_t1 - w3_1_neg;
-    store(&a[723], ebar3_1.store());
+    a.write(723, ebar3_1.store());
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[724], ebar3_2.store());
+    a.write(724, ebar3_2.store());
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[725], ebar3_3.store());
+    a.write(725, ebar3_3.store());
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[726], ebar3_4.store());
+    a.write(726, ebar3_4.store());
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[727], ebar3_5.store());
+    a.write(727, ebar3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[728], f3_1_t6.store());
+    a.write(728, f3_1_t6.store());
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[729], X4_01.store());
+    a.write(729, X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[730], X4_00.store());
+    a.write(730, X4_00.store());
     let v4_1 = qd4 + v3_2;
-    store(&a[731], v4_1.store());
+    a.write(731, v4_1.store());
     let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
-    store(&a[732], v4_0.store());
+    a.write(732, v4_0.store());
     let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
-    store(&a[733], v4_2.store());
+    a.write(733, v4_2.store());
     let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
-    store(&a[734], v4_3.store());
+    a.write(734, v4_3.store());
     let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
-    store(&a[735], v4_5.store());
+    a.write(735, v4_5.store());
     let w4_1 = qdr4 + w3_2;
-    store(&a[736], w4_1.store());
+    a.write(736, w4_1.store());
     let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
-    store(&a[737], w4_0.store());
+    a.write(737, w4_0.store());
     let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
-    store(&a[738], w4_2.store());
+    a.write(738, w4_2.store());
     let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
-    store(&a[739], w4_3.store());
+    a.write(739, w4_3.store());
     let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
-    store(&a[740], w4_5.store());
+    a.write(740, w4_5.store());
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[741], wd4_1.store());
+    a.write(741, wd4_1.store());
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
     let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
     let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[742], wd4_0.store());
+    a.write(742, wd4_0.store());
     let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    store(&a[743], wd4_2.store());
+    a.write(743, wd4_2.store());
     let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
-    store(&a[744], wd4_3.store());
+    a.write(744, wd4_3.store());
     let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
-    store(&a[745], wd4_5.store());
+    a.write(745, wd4_5.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[746], ebar4_0.store());
+    a.write(746, ebar4_0.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[747], ebar4_1.store());
+    a.write(747, ebar4_1.store());
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[748], ebar4_2.store());
+    a.write(748, ebar4_2.store());
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[749], ebar4_3.store());
+    a.write(749, ebar4_3.store());
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[750], ebar4_5.store());
-    let q5 = L::load(cpu, load(&a[32]));
+    a.write(750, ebar4_5.store());
+    let q5 = L::load(cpu, a.read(32));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[751], X5_01.store());
+    a.write(751, X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[752], X5_00.store());
+    a.write(752, X5_00.store());
 }
 /// Task 2 `up_5-6`: 178 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -266,159 +267,159 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[38]));
-    let q_d5 = L::load(cpu, load(&a[36]));
-    let q5 = L::load(cpu, load(&a[32]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(38));
+    let q_d5 = L::load(cpu, a.read(36));
+    let q5 = L::load(cpu, a.read(32));
+    let lambda5 = L::load(cpu, a.read(160));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[40]));
-    let qd5 = L::load(cpu, load(&a[34]));
+    let qdd_d5 = L::load(cpu, a.read(40));
+    let qd5 = L::load(cpu, a.read(34));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[768], s5.store());
-    let qd_d6 = L::load(cpu, load(&a[39]));
-    let q_d6 = L::load(cpu, load(&a[37]));
-    let q6 = L::load(cpu, load(&a[33]));
-    let lambda6 = L::load(cpu, load(&a[161]));
+    a.write(768, s5.store());
+    let qd_d6 = L::load(cpu, a.read(39));
+    let q_d6 = L::load(cpu, a.read(37));
+    let q6 = L::load(cpu, a.read(33));
+    let lambda6 = L::load(cpu, a.read(161));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[41]));
-    let qd6 = L::load(cpu, load(&a[35]));
+    let qdd_d6 = L::load(cpu, a.read(41));
+    let qd6 = L::load(cpu, a.read(35));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[769], s6.store());
-    let v4_2 = L::load(cpu, load(&a[733]));
+    a.write(769, s6.store());
+    let v4_2 = L::load(cpu, a.read(733));
     let v5_t1 = qd5 + v4_2;
-    let X5_00 = L::load(cpu, load(&a[752]));
-    let v4_0 = L::load(cpu, load(&a[732]));
-    let X5_01 = L::load(cpu, load(&a[751]));
-    let v4_1 = L::load(cpu, load(&a[731]));
+    let X5_00 = L::load(cpu, a.read(752));
+    let v4_0 = L::load(cpu, a.read(732));
+    let X5_01 = L::load(cpu, a.read(751));
+    let v4_1 = L::load(cpu, a.read(731));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[770], v5_0.store());
+    a.write(770, v5_0.store());
     let v5_1 = -v5_t1;
-    store(&a[771], v5_1.store());
+    a.write(771, v5_1.store());
     let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[772], v5_2.store());
-    let v4_3 = L::load(cpu, load(&a[734]));
-    let v3_5 = L::load(cpu, load(&a[711]));
+    a.write(772, v5_2.store());
+    let v4_3 = L::load(cpu, a.read(734));
+    let v3_5 = L::load(cpu, a.read(711));
     let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, L::c(cpu, 0.1) * v5_2));
-    store(&a[773], v5_3.store());
-    let v4_5 = L::load(cpu, load(&a[735]));
+    a.write(773, v5_3.store());
+    let v4_5 = L::load(cpu, a.read(735));
     let v5_4 = -v4_5;
-    store(&a[774], v5_4.store());
+    a.write(774, v5_4.store());
     let v5_5 = v3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(v5_0, v4_3 * X5_01)));
-    store(&a[775], v5_5.store());
-    let w4_2 = L::load(cpu, load(&a[738]));
+    a.write(775, v5_5.store());
+    let w4_2 = L::load(cpu, a.read(738));
     let w5_1_neg = qdr5 + w4_2;
-    store(&a[776], w5_1_neg.store());
-    let w4_0 = L::load(cpu, load(&a[737]));
-    let w4_1 = L::load(cpu, load(&a[736]));
+    a.write(776, w5_1_neg.store());
+    let w4_0 = L::load(cpu, a.read(737));
+    let w4_1 = L::load(cpu, a.read(736));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[777], w5_0.store());
+    a.write(777, w5_0.store());
     let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[778], w5_2.store());
-    let w4_3 = L::load(cpu, load(&a[739]));
-    let w3_5 = L::load(cpu, load(&a[715]));
+    a.write(778, w5_2.store());
+    let w4_3 = L::load(cpu, a.read(739));
+    let w3_5 = L::load(cpu, a.read(715));
     let w5_3 = w3_5.madd(X5_01, w4_3.madd(X5_00, L::c(cpu, 0.1) * w5_2));
     let w5_5 = w3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(w5_0, w4_3 * X5_01)));
-    store(&a[779], w5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[743]));
+    a.write(779, w5_5.store());
+    let wd4_2 = L::load(cpu, a.read(743));
     let wd5_1_neg = qddr5 + wd4_2;
-    store(&a[780], wd5_1_neg.store());
-    let wd4_0 = L::load(cpu, load(&a[742]));
+    a.write(780, wd5_1_neg.store());
+    let wd4_0 = L::load(cpu, a.read(742));
     let wd5_t1 = qdr5.madd(v4_1, wd4_0);
-    let wd4_1 = L::load(cpu, load(&a[741]));
+    let wd4_1 = L::load(cpu, a.read(741));
     let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
-    let wd4_3 = L::load(cpu, load(&a[744]));
+    let wd4_3 = L::load(cpu, a.read(744));
     let wd5_t3 = qdr5.madd(v3_5, wd4_3);
-    let wd3_5 = L::load(cpu, load(&a[721]));
+    let wd3_5 = L::load(cpu, a.read(721));
     let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
     let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[781], wd5_0.store());
+    a.write(781, wd5_0.store());
     let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
-    store(&a[782], wd5_2.store());
+    a.write(782, wd5_2.store());
     let wd5_3 = X5_01.madd(wd5_t4, X5_00.madd(wd5_t3, L::c(cpu, 0.1) * wd5_2));
-    store(&a[783], wd5_3.store());
+    a.write(783, wd5_3.store());
     let wd5_5 = X5_00.madd(wd5_t4, -(L::c(cpu, 0.1).madd(wd5_0, X5_01 * wd5_t3)));
-    store(&a[784], wd5_5.store());
+    a.write(784, wd5_5.store());
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[785], ebar5_0.store());
+    a.write(785, ebar5_0.store());
     let ebar5_1 = v5_t1 - w5_1_neg;
-    store(&a[786], ebar5_1.store());
+    a.write(786, ebar5_1.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[787], ebar5_2.store());
+    a.write(787, ebar5_2.store());
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[788], ebar5_3.store());
+    a.write(788, ebar5_3.store());
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[789], ebar5_5.store());
+    a.write(789, ebar5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[790], f5_1_t6.store());
+    a.write(790, f5_1_t6.store());
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[791], X6_01.store());
+    a.write(791, X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[792], X6_00.store());
+    a.write(792, X6_00.store());
     let v6_1 = qd6 + v5_2;
-    store(&a[793], v6_1.store());
+    a.write(793, v6_1.store());
     let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[794], v6_0.store());
+    a.write(794, v6_0.store());
     let v6_2 = v5_t1.madd(X6_00, v5_0 * X6_01);
-    store(&a[795], v6_2.store());
+    a.write(795, v6_2.store());
     let v6_3 = (-v4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_2, v5_3 * X6_00));
-    store(&a[796], v6_3.store());
+    a.write(796, v6_3.store());
     let v6_5 = v4_5.madd(X6_00, v5_3.madd(X6_01, L::c(cpu, 0.1) * v6_0));
-    store(&a[797], v6_5.store());
+    a.write(797, v6_5.store());
     let w6_1 = qdr6 + w5_2;
-    store(&a[798], w6_1.store());
+    a.write(798, w6_1.store());
     let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
-    store(&a[799], w6_0.store());
+    a.write(799, w6_0.store());
     let w6_2 = w5_1_neg.madd(X6_00, w5_0 * X6_01);
-    store(&a[800], w6_2.store());
-    let w4_5 = L::load(cpu, load(&a[740]));
+    a.write(800, w6_2.store());
+    let w4_5 = L::load(cpu, a.read(740));
     let w6_3 = (-w4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_2, w5_3 * X6_00));
-    store(&a[801], w6_3.store());
+    a.write(801, w6_3.store());
     let w6_5 = w4_5.madd(X6_00, w5_3.madd(X6_01, L::c(cpu, 0.1) * w6_0));
-    store(&a[802], w6_5.store());
+    a.write(802, w6_5.store());
     let wd6_1 = qddr6 + wd5_2;
-    store(&a[803], wd6_1.store());
+    a.write(803, wd6_1.store());
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
     let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
     let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
-    let wd4_5 = L::load(cpu, load(&a[745]));
+    let wd4_5 = L::load(cpu, a.read(745));
     let wd6_t4 = qdr6.madd(v5_3, wd4_5);
     let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[804], wd6_0.store());
+    a.write(804, wd6_0.store());
     let wd6_2 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
-    store(&a[805], wd6_2.store());
+    a.write(805, wd6_2.store());
     let wd6_3 = (-X6_01).madd(wd6_t4, (-L::c(cpu, 0.1)).madd(wd6_2, X6_00 * wd6_t3));
-    store(&a[806], wd6_3.store());
+    a.write(806, wd6_3.store());
     let wd6_5 = X6_00.madd(wd6_t4, X6_01.madd(wd6_t3, L::c(cpu, 0.1) * wd6_0));
-    store(&a[807], wd6_5.store());
+    a.write(807, wd6_5.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[808], ebar6_0.store());
+    a.write(808, ebar6_0.store());
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[809], ebar6_1.store());
+    a.write(809, ebar6_1.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[810], ebar6_2.store());
+    a.write(810, ebar6_2.store());
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[811], ebar6_3.store());
+    a.write(811, ebar6_3.store());
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[812], ebar6_5.store());
+    a.write(812, ebar6_5.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    store(&a[813], f6_1_t5.store());
-    let q7 = L::load(cpu, load(&a[48]));
+    a.write(813, f6_1_t5.store());
+    let q7 = L::load(cpu, a.read(48));
     let sincos_q7 = q7.sin_cos();
     let X7_01 = sincos_q7.0;
-    store(&a[814], X7_01.store());
+    a.write(814, X7_01.store());
     let X7_00 = sincos_q7.1;
-    store(&a[815], X7_00.store());
+    a.write(815, X7_00.store());
 }
 /// Task 3 `up_7-8`: 175 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -427,159 +428,159 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[54]));
-    let q_d7 = L::load(cpu, load(&a[52]));
-    let q7 = L::load(cpu, load(&a[48]));
-    let lambda7 = L::load(cpu, load(&a[192]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d7 = L::load(cpu, a.read(54));
+    let q_d7 = L::load(cpu, a.read(52));
+    let q7 = L::load(cpu, a.read(48));
+    let lambda7 = L::load(cpu, a.read(192));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    let qdd_d7 = L::load(cpu, load(&a[56]));
-    let qd7 = L::load(cpu, load(&a[50]));
+    let qdd_d7 = L::load(cpu, a.read(56));
+    let qd7 = L::load(cpu, a.read(50));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    store(&a[816], s7.store());
-    let qd_d8 = L::load(cpu, load(&a[55]));
-    let q_d8 = L::load(cpu, load(&a[53]));
-    let q8 = L::load(cpu, load(&a[49]));
-    let lambda8 = L::load(cpu, load(&a[193]));
+    a.write(816, s7.store());
+    let qd_d8 = L::load(cpu, a.read(55));
+    let q_d8 = L::load(cpu, a.read(53));
+    let q8 = L::load(cpu, a.read(49));
+    let lambda8 = L::load(cpu, a.read(193));
     let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    let qdd_d8 = L::load(cpu, load(&a[57]));
-    let qd8 = L::load(cpu, load(&a[51]));
+    let qdd_d8 = L::load(cpu, a.read(57));
+    let qd8 = L::load(cpu, a.read(51));
     let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
     let s8 = qd8 - qdr8;
-    store(&a[817], s8.store());
-    let v6_2 = L::load(cpu, load(&a[795]));
+    a.write(817, s8.store());
+    let v6_2 = L::load(cpu, a.read(795));
     let v7_1 = qd7 + v6_2;
-    store(&a[818], v7_1.store());
-    let X7_00 = L::load(cpu, load(&a[815]));
-    let v6_0 = L::load(cpu, load(&a[794]));
-    let X7_01 = L::load(cpu, load(&a[814]));
-    let v6_1 = L::load(cpu, load(&a[793]));
+    a.write(818, v7_1.store());
+    let X7_00 = L::load(cpu, a.read(815));
+    let v6_0 = L::load(cpu, a.read(794));
+    let X7_01 = L::load(cpu, a.read(814));
+    let v6_1 = L::load(cpu, a.read(793));
     let v7_0 = v6_1.madd(X7_01, v6_0 * X7_00);
-    store(&a[819], v7_0.store());
+    a.write(819, v7_0.store());
     let v7_2 = (-v6_1).madd(X7_00, v6_0 * X7_01);
-    store(&a[820], v7_2.store());
-    let v6_3 = L::load(cpu, load(&a[796]));
-    let v5_5 = L::load(cpu, load(&a[775]));
+    a.write(820, v7_2.store());
+    let v6_3 = L::load(cpu, a.read(796));
+    let v5_5 = L::load(cpu, a.read(775));
     let v7_3 = v5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(v7_2, v6_3 * X7_00));
-    store(&a[821], v7_3.store());
+    a.write(821, v7_3.store());
     let v7_5 = (-v5_5).madd(X7_00, v6_3.madd(X7_01, L::c(cpu, 0.2) * v7_0));
-    store(&a[822], v7_5.store());
-    let w6_2 = L::load(cpu, load(&a[800]));
+    a.write(822, v7_5.store());
+    let w6_2 = L::load(cpu, a.read(800));
     let w7_1 = qdr7 + w6_2;
-    store(&a[823], w7_1.store());
-    let w6_0 = L::load(cpu, load(&a[799]));
-    let w6_1 = L::load(cpu, load(&a[798]));
+    a.write(823, w7_1.store());
+    let w6_0 = L::load(cpu, a.read(799));
+    let w6_1 = L::load(cpu, a.read(798));
     let w7_0 = w6_1.madd(X7_01, w6_0 * X7_00);
-    store(&a[824], w7_0.store());
+    a.write(824, w7_0.store());
     let w7_2 = (-w6_1).madd(X7_00, w6_0 * X7_01);
-    store(&a[825], w7_2.store());
-    let w6_3 = L::load(cpu, load(&a[801]));
-    let w5_5 = L::load(cpu, load(&a[779]));
+    a.write(825, w7_2.store());
+    let w6_3 = L::load(cpu, a.read(801));
+    let w5_5 = L::load(cpu, a.read(779));
     let w7_3 = w5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(w7_2, w6_3 * X7_00));
     let w7_5 = (-w5_5).madd(X7_00, w6_3.madd(X7_01, L::c(cpu, 0.2) * w7_0));
-    let wd6_2 = L::load(cpu, load(&a[805]));
+    let wd6_2 = L::load(cpu, a.read(805));
     let wd7_1 = qddr7 + wd6_2;
-    store(&a[826], wd7_1.store());
-    let wd6_0 = L::load(cpu, load(&a[804]));
+    a.write(826, wd7_1.store());
+    let wd6_0 = L::load(cpu, a.read(804));
     let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    let wd6_1 = L::load(cpu, load(&a[803]));
+    let wd6_1 = L::load(cpu, a.read(803));
     let wd7_t2 = (-qdr7).madd(v6_0, wd6_1);
-    let wd6_3 = L::load(cpu, load(&a[806]));
+    let wd6_3 = L::load(cpu, a.read(806));
     let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    let wd5_5 = L::load(cpu, load(&a[784]));
+    let wd5_5 = L::load(cpu, a.read(784));
     let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
     let wd7_0 = X7_01.madd(wd7_t2, X7_00 * wd7_t1);
-    store(&a[827], wd7_0.store());
+    a.write(827, wd7_0.store());
     let wd7_2 = (-X7_00).madd(wd7_t2, X7_01 * wd7_t1);
-    store(&a[828], wd7_2.store());
+    a.write(828, wd7_2.store());
     let wd7_3 = X7_01.madd(wd7_t4, (-L::c(cpu, 0.2)).madd(wd7_2, X7_00 * wd7_t3));
-    store(&a[829], wd7_3.store());
+    a.write(829, wd7_3.store());
     let wd7_5 = (-X7_00).madd(wd7_t4, X7_01.madd(wd7_t3, L::c(cpu, 0.2) * wd7_0));
-    store(&a[830], wd7_5.store());
+    a.write(830, wd7_5.store());
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[831], ebar7_0.store());
+    a.write(831, ebar7_0.store());
     let ebar7_1 = w7_1 - v7_1;
-    store(&a[832], ebar7_1.store());
+    a.write(832, ebar7_1.store());
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[833], ebar7_2.store());
+    a.write(833, ebar7_2.store());
     let ebar7_3 = w7_3 - v7_3;
-    store(&a[834], ebar7_3.store());
+    a.write(834, ebar7_3.store());
     let ebar7_5 = w7_5 - v7_5;
-    store(&a[835], ebar7_5.store());
+    a.write(835, ebar7_5.store());
     let sincos_q8 = q8.sin_cos();
     let X8_01 = sincos_q8.0;
-    store(&a[836], X8_01.store());
+    a.write(836, X8_01.store());
     let X8_00 = sincos_q8.1;
-    store(&a[837], X8_00.store());
+    a.write(837, X8_00.store());
     let v8_2 = qd8 + v7_2;
-    store(&a[838], v8_2.store());
+    a.write(838, v8_2.store());
     let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    store(&a[839], v8_0.store());
+    a.write(839, v8_0.store());
     let v8_1 = (-v7_0).madd(X8_01, v7_1 * X8_00);
-    store(&a[840], v8_1.store());
-    let v6_5 = L::load(cpu, load(&a[797]));
+    a.write(840, v8_1.store());
+    let v6_5 = L::load(cpu, a.read(797));
     let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    store(&a[841], v8_3.store());
+    a.write(841, v8_3.store());
     let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
-    store(&a[842], v8_4.store());
+    a.write(842, v8_4.store());
     let v8_5 = (-L::c(cpu, 0.4318)).madd(v8_1, v7_5);
-    store(&a[843], v8_5.store());
+    a.write(843, v8_5.store());
     let w8_2 = qdr8 + w7_2;
-    store(&a[844], w8_2.store());
+    a.write(844, w8_2.store());
     let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    store(&a[845], w8_0.store());
+    a.write(845, w8_0.store());
     let w8_1 = (-w7_0).madd(X8_01, w7_1 * X8_00);
-    store(&a[846], w8_1.store());
-    let w6_5 = L::load(cpu, load(&a[802]));
+    a.write(846, w8_1.store());
+    let w6_5 = L::load(cpu, a.read(802));
     let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    store(&a[847], w8_3.store());
+    a.write(847, w8_3.store());
     let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
-    store(&a[848], w8_4.store());
+    a.write(848, w8_4.store());
     let w8_5 = (-L::c(cpu, 0.4318)).madd(w8_1, w7_5);
-    store(&a[849], w8_5.store());
+    a.write(849, w8_5.store());
     let wd8_2 = qddr8 + wd7_2;
-    store(&a[850], wd8_2.store());
+    a.write(850, wd8_2.store());
     let wd8_t1 = qdr8.madd(v7_1, wd7_0);
     let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
     let wd8_t3 = qdr8.madd(v6_5, wd7_3);
-    let wd6_5 = L::load(cpu, load(&a[807]));
+    let wd6_5 = L::load(cpu, a.read(807));
     let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
     let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    store(&a[851], wd8_0.store());
+    a.write(851, wd8_0.store());
     let wd8_1 = (-X8_01).madd(wd8_t1, X8_00 * wd8_t2);
-    store(&a[852], wd8_1.store());
+    a.write(852, wd8_1.store());
     let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    store(&a[853], wd8_3.store());
+    a.write(853, wd8_3.store());
     let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
-    store(&a[854], wd8_4.store());
+    a.write(854, wd8_4.store());
     let wd8_5 = (-L::c(cpu, 0.4318)).madd(wd8_1, wd7_5);
-    store(&a[855], wd8_5.store());
+    a.write(855, wd8_5.store());
     let ebar8_0 = w8_0 - v8_0;
-    store(&a[856], ebar8_0.store());
+    a.write(856, ebar8_0.store());
     let ebar8_1 = w8_1 - v8_1;
-    store(&a[857], ebar8_1.store());
+    a.write(857, ebar8_1.store());
     let ebar8_2 = w8_2 - v8_2;
-    store(&a[858], ebar8_2.store());
+    a.write(858, ebar8_2.store());
     let ebar8_3 = w8_3 - v8_3;
-    store(&a[859], ebar8_3.store());
+    a.write(859, ebar8_3.store());
     let ebar8_4 = w8_4 - v8_4;
-    store(&a[860], ebar8_4.store());
+    a.write(860, ebar8_4.store());
     let ebar8_5 = w8_5 - v8_5;
-    store(&a[861], ebar8_5.store());
-    let q9 = L::load(cpu, load(&a[64]));
+    a.write(861, ebar8_5.store());
+    let q9 = L::load(cpu, a.read(64));
     let sincos_q9 = q9.sin_cos();
     let X9_01 = sincos_q9.0;
-    store(&a[862], X9_01.store());
+    a.write(862, X9_01.store());
     let X9_00 = sincos_q9.1;
-    store(&a[863], X9_00.store());
+    a.write(863, X9_00.store());
 }
 /// Task 4 `up_9-10`: 189 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -588,70 +589,70 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d9 = L::load(cpu, load(&a[70]));
-    let q_d9 = L::load(cpu, load(&a[68]));
-    let q9 = L::load(cpu, load(&a[64]));
-    let lambda9 = L::load(cpu, load(&a[224]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d9 = L::load(cpu, a.read(70));
+    let q_d9 = L::load(cpu, a.read(68));
+    let q9 = L::load(cpu, a.read(64));
+    let lambda9 = L::load(cpu, a.read(224));
     let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
-    let qdd_d9 = L::load(cpu, load(&a[72]));
-    let qd9 = L::load(cpu, load(&a[66]));
+    let qdd_d9 = L::load(cpu, a.read(72));
+    let qd9 = L::load(cpu, a.read(66));
     let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
     let s9 = qd9 - qdr9;
-    store(&a[864], s9.store());
-    let qd_d10 = L::load(cpu, load(&a[71]));
-    let q_d10 = L::load(cpu, load(&a[69]));
-    let q10 = L::load(cpu, load(&a[65]));
-    let lambda10 = L::load(cpu, load(&a[225]));
+    a.write(864, s9.store());
+    let qd_d10 = L::load(cpu, a.read(71));
+    let q_d10 = L::load(cpu, a.read(69));
+    let q10 = L::load(cpu, a.read(65));
+    let lambda10 = L::load(cpu, a.read(225));
     let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    let qdd_d10 = L::load(cpu, load(&a[73]));
-    let qd10 = L::load(cpu, load(&a[67]));
+    let qdd_d10 = L::load(cpu, a.read(73));
+    let qd10 = L::load(cpu, a.read(67));
     let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
     let s10 = qd10 - qdr10;
-    store(&a[865], s10.store());
-    let v8_2 = L::load(cpu, load(&a[838]));
+    a.write(865, s10.store());
+    let v8_2 = L::load(cpu, a.read(838));
     let v9_t1 = qd9 + v8_2;
-    let X9_00 = L::load(cpu, load(&a[863]));
-    let v8_0 = L::load(cpu, load(&a[839]));
-    let X9_01 = L::load(cpu, load(&a[862]));
-    let v8_1 = L::load(cpu, load(&a[840]));
+    let X9_00 = L::load(cpu, a.read(863));
+    let v8_0 = L::load(cpu, a.read(839));
+    let X9_01 = L::load(cpu, a.read(862));
+    let v8_1 = L::load(cpu, a.read(840));
     let v9_0 = v8_1.madd(X9_01, v8_0 * X9_00);
-    store(&a[866], v9_0.store());
+    a.write(866, v9_0.store());
     let v9_1 = -v9_t1;
-    store(&a[867], v9_1.store());
+    a.write(867, v9_1.store());
     let v9_2 = (-v8_0).madd(X9_01, v8_1 * X9_00);
-    store(&a[868], v9_2.store());
-    let v8_3 = L::load(cpu, load(&a[841]));
-    let v8_4 = L::load(cpu, load(&a[842]));
+    a.write(868, v9_2.store());
+    let v8_3 = L::load(cpu, a.read(841));
+    let v8_4 = L::load(cpu, a.read(842));
     let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, L::c(cpu, 0.15005) * v9_2));
-    store(&a[869], v9_3.store());
-    let v8_5 = L::load(cpu, load(&a[843]));
+    a.write(869, v9_3.store());
+    let v8_5 = L::load(cpu, a.read(843));
     let v9_4 = L::c(cpu, 0.0203).madd(v9_2, -v8_5);
-    store(&a[870], v9_4.store());
+    a.write(870, v9_4.store());
     let v9_5 = v8_4
         .madd(
             X9_00,
             (-v8_3)
                 .madd(X9_01, (-L::c(cpu, 0.15005)).madd(v9_0, L::c(cpu, 0.0203) * v9_t1)),
         );
-    store(&a[871], v9_5.store());
-    let w8_2 = L::load(cpu, load(&a[844]));
+    a.write(871, v9_5.store());
+    let w8_2 = L::load(cpu, a.read(844));
     let w9_1_neg = qdr9 + w8_2;
-    store(&a[872], w9_1_neg.store());
-    let w8_0 = L::load(cpu, load(&a[845]));
-    let w8_1 = L::load(cpu, load(&a[846]));
+    a.write(872, w9_1_neg.store());
+    let w8_0 = L::load(cpu, a.read(845));
+    let w8_1 = L::load(cpu, a.read(846));
     let w9_0 = w8_1.madd(X9_01, w8_0 * X9_00);
-    store(&a[873], w9_0.store());
+    a.write(873, w9_0.store());
     let w9_2 = (-w8_0).madd(X9_01, w8_1 * X9_00);
-    store(&a[874], w9_2.store());
-    let w8_3 = L::load(cpu, load(&a[847]));
-    let w8_4 = L::load(cpu, load(&a[848]));
+    a.write(874, w9_2.store());
+    let w8_3 = L::load(cpu, a.read(847));
+    let w8_4 = L::load(cpu, a.read(848));
     let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, L::c(cpu, 0.15005) * w9_2));
-    let w8_5 = L::load(cpu, load(&a[849]));
+    let w8_5 = L::load(cpu, a.read(849));
     let w9_4 = L::c(cpu, 0.0203).madd(w9_2, -w8_5);
     let w9_5 = w8_4
         .madd(
@@ -662,27 +663,27 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(w9_0, L::c(cpu, 0.0203) * w9_1_neg),
                 ),
         );
-    store(&a[875], w9_5.store());
-    let wd8_2 = L::load(cpu, load(&a[850]));
+    a.write(875, w9_5.store());
+    let wd8_2 = L::load(cpu, a.read(850));
     let wd9_1_neg = qddr9 + wd8_2;
-    store(&a[876], wd9_1_neg.store());
-    let wd8_0 = L::load(cpu, load(&a[851]));
+    a.write(876, wd9_1_neg.store());
+    let wd8_0 = L::load(cpu, a.read(851));
     let wd9_t1 = qdr9.madd(v8_1, wd8_0);
-    let wd8_1 = L::load(cpu, load(&a[852]));
+    let wd8_1 = L::load(cpu, a.read(852));
     let wd9_t2 = (-qdr9).madd(v8_0, wd8_1);
-    let wd8_3 = L::load(cpu, load(&a[853]));
+    let wd8_3 = L::load(cpu, a.read(853));
     let wd9_t3 = qdr9.madd(v8_4, wd8_3);
-    let wd8_4 = L::load(cpu, load(&a[854]));
+    let wd8_4 = L::load(cpu, a.read(854));
     let wd9_t4 = (-qdr9).madd(v8_3, wd8_4);
     let wd9_0 = X9_01.madd(wd9_t2, X9_00 * wd9_t1);
-    store(&a[877], wd9_0.store());
+    a.write(877, wd9_0.store());
     let wd9_2 = (-X9_01).madd(wd9_t1, X9_00 * wd9_t2);
-    store(&a[878], wd9_2.store());
+    a.write(878, wd9_2.store());
     let wd9_3 = X9_01.madd(wd9_t4, X9_00.madd(wd9_t3, L::c(cpu, 0.15005) * wd9_2));
-    store(&a[879], wd9_3.store());
-    let wd8_5 = L::load(cpu, load(&a[855]));
+    a.write(879, wd9_3.store());
+    let wd8_5 = L::load(cpu, a.read(855));
     let wd9_4 = L::c(cpu, 0.0203).madd(wd9_2, -wd8_5);
-    store(&a[880], wd9_4.store());
+    a.write(880, wd9_4.store());
     let wd9_5 = X9_00
         .madd(
             wd9_t4,
@@ -692,81 +693,81 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.15005)).madd(wd9_0, L::c(cpu, 0.0203) * wd9_1_neg),
                 ),
         );
-    store(&a[881], wd9_5.store());
+    a.write(881, wd9_5.store());
     let ebar9_0 = w9_0 - v9_0;
-    store(&a[882], ebar9_0.store());
+    a.write(882, ebar9_0.store());
     let ebar9_1 = v9_t1 - w9_1_neg;
-    store(&a[883], ebar9_1.store());
+    a.write(883, ebar9_1.store());
     let ebar9_2 = w9_2 - v9_2;
-    store(&a[884], ebar9_2.store());
+    a.write(884, ebar9_2.store());
     let ebar9_3 = w9_3 - v9_3;
-    store(&a[885], ebar9_3.store());
+    a.write(885, ebar9_3.store());
     let ebar9_4 = w9_4 - v9_4;
-    store(&a[886], ebar9_4.store());
+    a.write(886, ebar9_4.store());
     let ebar9_5 = w9_5 - v9_5;
-    store(&a[887], ebar9_5.store());
+    a.write(887, ebar9_5.store());
     let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    store(&a[888], f9_1_t6.store());
+    a.write(888, f9_1_t6.store());
     let sincos_q10 = q10.sin_cos();
     let X10_01 = sincos_q10.0;
-    store(&a[889], X10_01.store());
+    a.write(889, X10_01.store());
     let X10_00 = sincos_q10.1;
-    store(&a[890], X10_00.store());
+    a.write(890, X10_00.store());
     let v10_1 = qd10 + v9_2;
-    store(&a[891], v10_1.store());
+    a.write(891, v10_1.store());
     let v10_0 = (-v9_t1).madd(X10_01, v9_0 * X10_00);
-    store(&a[892], v10_0.store());
+    a.write(892, v10_0.store());
     let v10_2 = v9_t1.madd(X10_00, v9_0 * X10_01);
-    store(&a[893], v10_2.store());
+    a.write(893, v10_2.store());
     let v10_3 = v9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_2, v9_3 * X10_00));
-    store(&a[894], v10_3.store());
+    a.write(894, v10_3.store());
     let v10_5 = (-v9_4).madd(X10_00, v9_3.madd(X10_01, L::c(cpu, 0.4318) * v10_0));
-    store(&a[895], v10_5.store());
+    a.write(895, v10_5.store());
     let w10_1 = qdr10 + w9_2;
-    store(&a[896], w10_1.store());
+    a.write(896, w10_1.store());
     let w10_0 = (-w9_1_neg).madd(X10_01, w9_0 * X10_00);
-    store(&a[897], w10_0.store());
+    a.write(897, w10_0.store());
     let w10_2 = w9_1_neg.madd(X10_00, w9_0 * X10_01);
-    store(&a[898], w10_2.store());
+    a.write(898, w10_2.store());
     let w10_3 = w9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_2, w9_3 * X10_00));
-    store(&a[899], w10_3.store());
+    a.write(899, w10_3.store());
     let w10_5 = (-w9_4).madd(X10_00, w9_3.madd(X10_01, L::c(cpu, 0.4318) * w10_0));
-    store(&a[900], w10_5.store());
+    a.write(900, w10_5.store());
     let wd10_1 = qddr10 + wd9_2;
-    store(&a[901], wd10_1.store());
+    a.write(901, wd10_1.store());
     let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
     let wd10_t2 = qdr10.madd(v9_0, wd9_1_neg);
     let wd10_t3 = qdr10.madd(v9_4, wd9_3);
     let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
     let wd10_0 = (-X10_01).madd(wd10_t2, X10_00 * wd10_t1);
-    store(&a[902], wd10_0.store());
+    a.write(902, wd10_0.store());
     let wd10_2 = X10_00.madd(wd10_t2, X10_01 * wd10_t1);
-    store(&a[903], wd10_2.store());
+    a.write(903, wd10_2.store());
     let wd10_3 = X10_01
         .madd(wd10_t4, (-L::c(cpu, 0.4318)).madd(wd10_2, X10_00 * wd10_t3));
-    store(&a[904], wd10_3.store());
+    a.write(904, wd10_3.store());
     let wd10_5 = (-X10_00)
         .madd(wd10_t4, X10_01.madd(wd10_t3, L::c(cpu, 0.4318) * wd10_0));
-    store(&a[905], wd10_5.store());
+    a.write(905, wd10_5.store());
     let ebar10_0 = w10_0 - v10_0;
-    store(&a[906], ebar10_0.store());
+    a.write(906, ebar10_0.store());
     let ebar10_1 = w10_1 - v10_1;
-    store(&a[907], ebar10_1.store());
+    a.write(907, ebar10_1.store());
     let ebar10_2 = w10_2 - v10_2;
-    store(&a[908], ebar10_2.store());
+    a.write(908, ebar10_2.store());
     let ebar10_3 = w10_3 - v10_3;
-    store(&a[909], ebar10_3.store());
+    a.write(909, ebar10_3.store());
     let ebar10_5 = w10_5 - v10_5;
-    store(&a[910], ebar10_5.store());
-    let q11 = L::load(cpu, load(&a[80]));
+    a.write(910, ebar10_5.store());
+    let q11 = L::load(cpu, a.read(80));
     let sincos_q11 = q11.sin_cos();
     let X11_01 = sincos_q11.0;
-    store(&a[911], X11_01.store());
+    a.write(911, X11_01.store());
     let X11_00 = sincos_q11.1;
-    store(&a[912], X11_00.store());
+    a.write(912, X11_00.store());
 }
 /// Task 5 `up_11-12`: 151 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -775,149 +776,149 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d11 = L::load(cpu, load(&a[86]));
-    let q_d11 = L::load(cpu, load(&a[84]));
-    let q11 = L::load(cpu, load(&a[80]));
-    let lambda11 = L::load(cpu, load(&a[256]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d11 = L::load(cpu, a.read(86));
+    let q_d11 = L::load(cpu, a.read(84));
+    let q11 = L::load(cpu, a.read(80));
+    let lambda11 = L::load(cpu, a.read(256));
     let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
-    let qdd_d11 = L::load(cpu, load(&a[88]));
-    let qd11 = L::load(cpu, load(&a[82]));
+    let qdd_d11 = L::load(cpu, a.read(88));
+    let qd11 = L::load(cpu, a.read(82));
     let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
     let s11 = qd11 - qdr11;
-    store(&a[928], s11.store());
-    let qd_d12 = L::load(cpu, load(&a[87]));
-    let q_d12 = L::load(cpu, load(&a[85]));
-    let q12 = L::load(cpu, load(&a[81]));
-    let lambda12 = L::load(cpu, load(&a[257]));
+    a.write(928, s11.store());
+    let qd_d12 = L::load(cpu, a.read(87));
+    let q_d12 = L::load(cpu, a.read(85));
+    let q12 = L::load(cpu, a.read(81));
+    let lambda12 = L::load(cpu, a.read(257));
     let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
-    let qdd_d12 = L::load(cpu, load(&a[89]));
-    let qd12 = L::load(cpu, load(&a[83]));
+    let qdd_d12 = L::load(cpu, a.read(89));
+    let qd12 = L::load(cpu, a.read(83));
     let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
     let s12 = qd12 - qdr12;
-    store(&a[929], s12.store());
-    let v10_2 = L::load(cpu, load(&a[893]));
+    a.write(929, s12.store());
+    let v10_2 = L::load(cpu, a.read(893));
     let v11_t1 = qd11 + v10_2;
-    let X11_00 = L::load(cpu, load(&a[912]));
-    let v10_0 = L::load(cpu, load(&a[892]));
-    let X11_01 = L::load(cpu, load(&a[911]));
-    let v10_1 = L::load(cpu, load(&a[891]));
+    let X11_00 = L::load(cpu, a.read(912));
+    let v10_0 = L::load(cpu, a.read(892));
+    let X11_01 = L::load(cpu, a.read(911));
+    let v10_1 = L::load(cpu, a.read(891));
     let v11_0 = v10_1.madd(X11_01, v10_0 * X11_00);
-    store(&a[930], v11_0.store());
+    a.write(930, v11_0.store());
     let v11_1 = -v11_t1;
-    store(&a[931], v11_1.store());
+    a.write(931, v11_1.store());
     let v11_2 = (-v10_0).madd(X11_01, v10_1 * X11_00);
-    store(&a[932], v11_2.store());
-    let v10_3 = L::load(cpu, load(&a[894]));
-    let v9_5 = L::load(cpu, load(&a[871]));
+    a.write(932, v11_2.store());
+    let v10_3 = L::load(cpu, a.read(894));
+    let v9_5 = L::load(cpu, a.read(871));
     let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, L::c(cpu, 0.1) * v11_2));
-    store(&a[933], v11_3.store());
-    let v10_5 = L::load(cpu, load(&a[895]));
+    a.write(933, v11_3.store());
+    let v10_5 = L::load(cpu, a.read(895));
     let v11_4 = -v10_5;
-    store(&a[934], v11_4.store());
+    a.write(934, v11_4.store());
     let v11_5 = v9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(v11_0, v10_3 * X11_01)));
-    let w10_2 = L::load(cpu, load(&a[898]));
+    let w10_2 = L::load(cpu, a.read(898));
     let w11_1_neg = qdr11 + w10_2;
-    store(&a[935], w11_1_neg.store());
-    let w10_0 = L::load(cpu, load(&a[897]));
-    let w10_1 = L::load(cpu, load(&a[896]));
+    a.write(935, w11_1_neg.store());
+    let w10_0 = L::load(cpu, a.read(897));
+    let w10_1 = L::load(cpu, a.read(896));
     let w11_0 = w10_1.madd(X11_01, w10_0 * X11_00);
-    store(&a[936], w11_0.store());
+    a.write(936, w11_0.store());
     let w11_2 = (-w10_0).madd(X11_01, w10_1 * X11_00);
-    store(&a[937], w11_2.store());
-    let w10_3 = L::load(cpu, load(&a[899]));
-    let w9_5 = L::load(cpu, load(&a[875]));
+    a.write(937, w11_2.store());
+    let w10_3 = L::load(cpu, a.read(899));
+    let w9_5 = L::load(cpu, a.read(875));
     let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, L::c(cpu, 0.1) * w11_2));
     let w11_5 = w9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(w11_0, w10_3 * X11_01)));
-    let wd10_2 = L::load(cpu, load(&a[903]));
+    let wd10_2 = L::load(cpu, a.read(903));
     let wd11_1_neg = qddr11 + wd10_2;
-    store(&a[938], wd11_1_neg.store());
-    let wd10_0 = L::load(cpu, load(&a[902]));
+    a.write(938, wd11_1_neg.store());
+    let wd10_0 = L::load(cpu, a.read(902));
     let wd11_t1 = qdr11.madd(v10_1, wd10_0);
-    let wd10_1 = L::load(cpu, load(&a[901]));
+    let wd10_1 = L::load(cpu, a.read(901));
     let wd11_t2 = (-qdr11).madd(v10_0, wd10_1);
-    let wd10_3 = L::load(cpu, load(&a[904]));
+    let wd10_3 = L::load(cpu, a.read(904));
     let wd11_t3 = qdr11.madd(v9_5, wd10_3);
-    let wd9_5 = L::load(cpu, load(&a[881]));
+    let wd9_5 = L::load(cpu, a.read(881));
     let wd11_t4 = (-qdr11).madd(v10_3, wd9_5);
     let wd11_0 = X11_01.madd(wd11_t2, X11_00 * wd11_t1);
-    store(&a[939], wd11_0.store());
+    a.write(939, wd11_0.store());
     let wd11_2 = (-X11_01).madd(wd11_t1, X11_00 * wd11_t2);
-    store(&a[940], wd11_2.store());
+    a.write(940, wd11_2.store());
     let wd11_3 = X11_01.madd(wd11_t4, X11_00.madd(wd11_t3, L::c(cpu, 0.1) * wd11_2));
-    store(&a[941], wd11_3.store());
+    a.write(941, wd11_3.store());
     let wd11_5 = X11_00.madd(wd11_t4, -(L::c(cpu, 0.1).madd(wd11_0, X11_01 * wd11_t3)));
-    store(&a[942], wd11_5.store());
+    a.write(942, wd11_5.store());
     let ebar11_0 = w11_0 - v11_0;
-    store(&a[943], ebar11_0.store());
+    a.write(943, ebar11_0.store());
     let ebar11_1 = v11_t1 - w11_1_neg;
-    store(&a[944], ebar11_1.store());
+    a.write(944, ebar11_1.store());
     let ebar11_2 = w11_2 - v11_2;
-    store(&a[945], ebar11_2.store());
+    a.write(945, ebar11_2.store());
     let ebar11_3 = w11_3 - v11_3;
-    store(&a[946], ebar11_3.store());
+    a.write(946, ebar11_3.store());
     let ebar11_5 = w11_5 - v11_5;
-    store(&a[947], ebar11_5.store());
+    a.write(947, ebar11_5.store());
     let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    store(&a[948], f11_1_t6.store());
+    a.write(948, f11_1_t6.store());
     let sincos_q12 = q12.sin_cos();
     let X12_01 = sincos_q12.0;
-    store(&a[949], X12_01.store());
+    a.write(949, X12_01.store());
     let X12_00 = sincos_q12.1;
-    store(&a[950], X12_00.store());
+    a.write(950, X12_00.store());
     let v12_2 = qd12 + v11_2;
-    store(&a[951], v12_2.store());
+    a.write(951, v12_2.store());
     let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
-    store(&a[952], v12_0.store());
+    a.write(952, v12_0.store());
     let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
     let v12_1 = -v12_t1;
-    store(&a[953], v12_1.store());
+    a.write(953, v12_1.store());
     let v12_3 = (-v10_5).madd(X12_01, v11_3 * X12_00);
-    store(&a[954], v12_3.store());
+    a.write(954, v12_3.store());
     let v12_t2 = v10_5.madd(X12_00, v11_3 * X12_01);
     let v12_4 = -v12_t2;
-    store(&a[955], v12_4.store());
+    a.write(955, v12_4.store());
     let w12_2 = qdr12 + w11_2;
-    store(&a[956], w12_2.store());
+    a.write(956, w12_2.store());
     let w12_0 = (-w11_1_neg).madd(X12_01, w11_0 * X12_00);
-    store(&a[957], w12_0.store());
+    a.write(957, w12_0.store());
     let w12_1_neg = w11_1_neg.madd(X12_00, w11_0 * X12_01);
-    store(&a[958], w12_1_neg.store());
-    let w10_5 = L::load(cpu, load(&a[900]));
+    a.write(958, w12_1_neg.store());
+    let w10_5 = L::load(cpu, a.read(900));
     let w12_3 = (-w10_5).madd(X12_01, w11_3 * X12_00);
     let w12_4_neg = w10_5.madd(X12_00, w11_3 * X12_01);
     let wd12_2 = qddr12 + wd11_2;
-    store(&a[959], wd12_2.store());
+    a.write(959, wd12_2.store());
     let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
     let wd12_t2 = qdr12.madd(v11_0, wd11_1_neg);
     let wd12_t3 = (-qdr12).madd(v10_5, wd11_3);
-    let wd10_5 = L::load(cpu, load(&a[905]));
+    let wd10_5 = L::load(cpu, a.read(905));
     let wd12_t4 = qdr12.madd(v11_3, wd10_5);
     let wd12_0 = (-X12_01).madd(wd12_t2, X12_00 * wd12_t1);
-    store(&a[960], wd12_0.store());
+    a.write(960, wd12_0.store());
     let wd12_1_neg = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    store(&a[961], wd12_1_neg.store());
+    a.write(961, wd12_1_neg.store());
     let wd12_3 = (-X12_01).madd(wd12_t4, X12_00 * wd12_t3);
-    store(&a[962], wd12_3.store());
+    a.write(962, wd12_3.store());
     let wd12_4_neg = X12_00.madd(wd12_t4, X12_01 * wd12_t3);
-    store(&a[963], wd12_4_neg.store());
+    a.write(963, wd12_4_neg.store());
     let ebar12_0 = w12_0 - v12_0;
-    store(&a[964], ebar12_0.store());
+    a.write(964, ebar12_0.store());
     let ebar12_1 = v12_t1 - w12_1_neg;
-    store(&a[965], ebar12_1.store());
+    a.write(965, ebar12_1.store());
     let ebar12_2 = w12_2 - v12_2;
-    store(&a[966], ebar12_2.store());
+    a.write(966, ebar12_2.store());
     let ebar12_3 = w12_3 - v12_3;
-    store(&a[967], ebar12_3.store());
+    a.write(967, ebar12_3.store());
     let ebar12_4 = v12_t2 - w12_4_neg;
-    store(&a[968], ebar12_4.store());
+    a.write(968, ebar12_4.store());
 }
 /// Task 6 `cols_1-2`: 182 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a, update) };
@@ -926,36 +927,36 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[673]));
-    let qddr1 = L::load(cpu, load(&a[672]));
-    let p1_2 = L::load(cpu, load(&a[101]));
+    let s1 = L::load(cpu, a.read(673));
+    let qddr1 = L::load(cpu, a.read(672));
+    let p1_2 = L::load(cpu, a.read(101));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[483], adot1_2.store());
-    let v2_0 = L::load(cpu, load(&a[679]));
+    a.write(483, adot1_2.store());
+    let v2_0 = L::load(cpu, a.read(679));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[680]));
+    let v2_1 = L::load(cpu, a.read(680));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let qd2 = L::load(cpu, load(&a[3]));
+    let qd2 = L::load(cpu, a.read(3));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let v2_4 = L::load(cpu, load(&a[681]));
+    let v2_4 = L::load(cpu, a.read(681));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let v2_5 = L::load(cpu, load(&a[682]));
+    let v2_5 = L::load(cpu, a.read(682));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2 = L::load(cpu, load(&a[674]));
+    let qdr2 = L::load(cpu, a.read(674));
     let f2_1_t6 = qdr2 * f2_1_t2;
-    let w2_1 = L::load(cpu, load(&a[684]));
+    let w2_1 = L::load(cpu, a.read(684));
     let f2_1_t7 = w2_1 * f2_1_t3;
     let f2_1_t8 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[683]));
+    let w2_0 = L::load(cpu, a.read(683));
     let f2_1_t9 = w2_0 * f2_1_t3;
     let f2_1_t10 = w2_1 * f2_1_t1;
     let f2_1_t11 = w2_0 * f2_1_t2;
@@ -963,73 +964,73 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t13 = qdr2 * f2_1_t3;
     let f2_1_1 = f2_1_t8 + f2_1_t9;
     let f2_2_2 = f2_1_t10 + f2_1_t11;
-    let wd2_0 = L::load(cpu, load(&a[685]));
+    let wd2_0 = L::load(cpu, a.read(685));
     let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
-    let ebar2_1 = L::load(cpu, load(&a[690]));
+    let ebar2_1 = L::load(cpu, a.read(690));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let s2 = L::load(cpu, load(&a[676]));
+    let s2 = L::load(cpu, a.read(676));
     let adot2_1_t2 = s2 * f2_2_2;
-    let p2_1 = L::load(cpu, load(&a[110]));
-    let ebar2_0 = L::load(cpu, load(&a[689]));
+    let p2_1 = L::load(cpu, a.read(110));
+    let ebar2_0 = L::load(cpu, a.read(689));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[492], adot2_1.store());
+    a.write(492, adot2_1.store());
     let f2_3_0 = f2_1_t6 + f2_1_t7;
-    let wd2_1 = L::load(cpu, load(&a[686]));
+    let wd2_1 = L::load(cpu, a.read(686));
     let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
     let adot2_2_t1 = ebar2_0 * f2_3_0;
-    let p2_2 = L::load(cpu, load(&a[111]));
+    let p2_2 = L::load(cpu, a.read(111));
     let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
-    store(&a[493], adot2_2.store());
-    let qddr2 = L::load(cpu, load(&a[675]));
+    a.write(493, adot2_2.store());
+    let qddr2 = L::load(cpu, a.read(675));
     let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
-    let p2_3 = L::load(cpu, load(&a[112]));
+    let p2_3 = L::load(cpu, a.read(112));
     let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
-    store(&a[494], adot2_3.store());
+    a.write(494, adot2_3.store());
     let f2_4_t1 = w2_0 * f2_1_t1;
     let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
     let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
     let adot2_4_t1 = ebar2_1 * f2_4_1;
-    let p2_4 = L::load(cpu, load(&a[113]));
+    let p2_4 = L::load(cpu, a.read(113));
     let adot2_4 = p2_4
         * ((-L::c(cpu, 2.0))
             .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
-    store(&a[495], adot2_4.store());
+    a.write(495, adot2_4.store());
     let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
     let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
     let adot2_5_t1 = s2 * f2_5_2;
-    let p2_5 = L::load(cpu, load(&a[114]));
+    let p2_5 = L::load(cpu, a.read(114));
     let adot2_5 = p2_5
         * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0)
             - adot2_5_t1);
-    store(&a[496], adot2_5.store());
+    a.write(496, adot2_5.store());
     let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[115]));
+    let p2_6 = L::load(cpu, a.read(115));
     let adot2_6 = p2_6
         * ((-s2)
             .madd(
                 f2_6_2,
                 ebar2_1.madd(f2_6_1, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)),
             ));
-    store(&a[497], adot2_6.store());
-    let f2_7_t1 = L::load(cpu, load(&a[691]));
+    a.write(497, adot2_6.store());
+    let f2_7_t1 = L::load(cpu, a.read(691));
     let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
-    let wd2_4 = L::load(cpu, load(&a[688]));
+    let wd2_4 = L::load(cpu, a.read(688));
     let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
     let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
-    let p2_7 = L::load(cpu, load(&a[116]));
+    let p2_7 = L::load(cpu, a.read(116));
     let adot2_7 = p2_7
         * (L::c(cpu, 0.4318)
             .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
-    store(&a[498], adot2_7.store());
+    a.write(498, adot2_7.store());
     let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
-    let wd2_3 = L::load(cpu, load(&a[687]));
+    let wd2_3 = L::load(cpu, a.read(687));
     let f2_8_2 = (-L::c(cpu, 2.0))
         .madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4)) - wd2_3;
-    let p2_8 = L::load(cpu, load(&a[117]));
+    let p2_8 = L::load(cpu, a.read(117));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 0.4318))
             .madd(
@@ -1037,9 +1038,9 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                 L::c(cpu, 0.8636)
                     .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
             ));
-    store(&a[499], adot2_8.store());
+    a.write(499, adot2_8.store());
     let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
-    let p2_9 = L::load(cpu, load(&a[118]));
+    let p2_9 = L::load(cpu, a.read(118));
     let adot2_9 = p2_9
         * (L::c(cpu, 0.8636)
             .madd(
@@ -1047,10 +1048,10 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                 L::c(cpu, 0.4318)
                     .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
             ));
-    store(&a[500], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[119]));
+    a.write(500, adot2_9.store());
+    let p2_10 = L::load(cpu, a.read(119));
     let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
-    store(&a[501], adot2_10.store());
+    a.write(501, adot2_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1076,14 +1077,14 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[304]));
-    let a2_6 = L::load(cpu, load(&a[303]));
-    let a2_5 = L::load(cpu, load(&a[302]));
-    let a2_4 = L::load(cpu, load(&a[301]));
-    let a2_2 = L::load(cpu, load(&a[299]));
-    let a2_1 = L::load(cpu, load(&a[298]));
-    let a2_3 = L::load(cpu, load(&a[300]));
-    let a2_8 = L::load(cpu, load(&a[305]));
+    let a2_7 = L::load(cpu, a.read(304));
+    let a2_6 = L::load(cpu, a.read(303));
+    let a2_5 = L::load(cpu, a.read(302));
+    let a2_4 = L::load(cpu, a.read(301));
+    let a2_2 = L::load(cpu, a.read(299));
+    let a2_1 = L::load(cpu, a.read(298));
+    let a2_3 = L::load(cpu, a.read(300));
+    let a2_8 = L::load(cpu, a.read(305));
     let n6205 = a2_8
         .madd(
             f2_8_2,
@@ -1105,8 +1106,8 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[976], n6205.store());
-    let a2_9 = L::load(cpu, load(&a[306]));
+    a.write(976, n6205.store());
+    let a2_9 = L::load(cpu, a.read(306));
     let n6222 = (-a2_9)
         .madd(
             f2_7_2,
@@ -1125,7 +1126,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[977], n6222.store());
+    a.write(977, n6222.store());
     let n6223 = (-a2_9)
         .madd(
             f2_8_2,
@@ -1143,8 +1144,8 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[978], n6223.store());
-    let a2_10 = L::load(cpu, load(&a[307]));
+    a.write(978, n6223.store());
+    let a2_10 = L::load(cpu, a.read(307));
     let n6234 = a2_10
         .madd(
             f2_7_2,
@@ -1154,17 +1155,17 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0),
                 ),
         );
-    store(&a[979], n6234.store());
+    a.write(979, n6234.store());
     let n6235 = (-a2_10)
         .madd(
             f2_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
         );
-    store(&a[980], n6235.store());
+    a.write(980, n6235.store());
 }
 /// Task 7 `cols_3-4`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a, update) };
@@ -1173,103 +1174,103 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[706]));
+    let v3_0 = L::load(cpu, a.read(706));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[707]));
+    let v3_1 = L::load(cpu, a.read(707));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[708]));
+    let v3_2 = L::load(cpu, a.read(708));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[709]));
+    let v3_3 = L::load(cpu, a.read(709));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[710]));
+    let v3_4 = L::load(cpu, a.read(710));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_2 = L::load(cpu, load(&a[714]));
+    let w3_2 = L::load(cpu, a.read(714));
     let f3_1_t7 = w3_2 * f3_1_t2;
-    let w3_1_neg = L::load(cpu, load(&a[712]));
+    let w3_1_neg = L::load(cpu, a.read(712));
     let f3_1_t8 = w3_1_neg * f3_1_t3;
     let f3_1_t9 = w3_2 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[713]));
+    let w3_0 = L::load(cpu, a.read(713));
     let f3_1_t10 = w3_0 * f3_1_t3;
     let f3_1_t11 = w3_1_neg * f3_1_t1;
     let f3_1_t12 = w3_0 * f3_1_t2;
     let f3_1_1 = f3_1_t9 + f3_1_t10;
     let f3_1_2 = f3_1_t11 - f3_1_t12;
-    let wd3_0 = L::load(cpu, load(&a[717]));
+    let wd3_0 = L::load(cpu, a.read(717));
     let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
-    let ebar3_1 = L::load(cpu, load(&a[723]));
+    let ebar3_1 = L::load(cpu, a.read(723));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_2 = L::load(cpu, load(&a[724]));
+    let ebar3_2 = L::load(cpu, a.read(724));
     let adot3_1_t2 = ebar3_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[132]));
-    let ebar3_0 = L::load(cpu, load(&a[722]));
+    let p3_1 = L::load(cpu, a.read(132));
+    let ebar3_0 = L::load(cpu, a.read(722));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
-    store(&a[514], adot3_1.store());
+    a.write(514, adot3_1.store());
     let f3_2_0 = f3_1_t8 - f3_1_t7;
-    let wd3_1_neg = L::load(cpu, load(&a[716]));
+    let wd3_1_neg = L::load(cpu, a.read(716));
     let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
     let adot3_2_t1 = ebar3_0 * f3_2_0;
-    let p3_2 = L::load(cpu, load(&a[133]));
+    let p3_2 = L::load(cpu, a.read(133));
     let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
-    store(&a[515], adot3_2.store());
-    let wd3_2 = L::load(cpu, load(&a[718]));
+    a.write(515, adot3_2.store());
+    let wd3_2 = L::load(cpu, a.read(718));
     let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
-    let p3_3 = L::load(cpu, load(&a[134]));
+    let p3_3 = L::load(cpu, a.read(134));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
-    store(&a[516], adot3_3.store());
+    a.write(516, adot3_3.store());
     let f3_4_t1 = w3_1_neg * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
     let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
     let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
-    let p3_4 = L::load(cpu, load(&a[135]));
+    let p3_4 = L::load(cpu, a.read(135));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
-    store(&a[517], adot3_4.store());
+    a.write(517, adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    let p3_5 = L::load(cpu, load(&a[136]));
+    let p3_5 = L::load(cpu, a.read(136));
     let adot3_5 = p3_5
         * (ebar3_2
             .madd(
                 f3_5_2,
                 L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
             ));
-    store(&a[518], adot3_5.store());
+    a.write(518, adot3_5.store());
     let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
     let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
-    let p3_6 = L::load(cpu, load(&a[137]));
+    let p3_6 = L::load(cpu, a.read(137));
     let adot3_6 = p3_6
         * (ebar3_2
             .madd(
                 f3_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
             ));
-    store(&a[519], adot3_6.store());
+    a.write(519, adot3_6.store());
     let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
-    let wd3_5 = L::load(cpu, load(&a[721]));
+    let wd3_5 = L::load(cpu, a.read(721));
     let f3_7_1 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4)) - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[720]));
-    let f3_1_t6 = L::load(cpu, load(&a[728]));
+    let wd3_4 = L::load(cpu, a.read(720));
+    let f3_1_t6 = L::load(cpu, a.read(728));
     let f3_7_2 = wd3_4
         + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
-    let p3_7 = L::load(cpu, load(&a[138]));
-    let ebar3_5 = L::load(cpu, load(&a[727]));
-    let ebar3_4 = L::load(cpu, load(&a[726]));
-    let ebar3_3 = L::load(cpu, load(&a[725]));
+    let p3_7 = L::load(cpu, a.read(138));
+    let ebar3_5 = L::load(cpu, a.read(727));
+    let ebar3_4 = L::load(cpu, a.read(726));
+    let ebar3_3 = L::load(cpu, a.read(725));
     let adot3_7 = p3_7
         * (ebar3_5
             .madd(
@@ -1284,12 +1285,12 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[520], adot3_7.store());
+    a.write(520, adot3_7.store());
     let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    let wd3_3 = L::load(cpu, load(&a[719]));
+    let wd3_3 = L::load(cpu, a.read(719));
     let f3_8_2 = L::c(cpu, 2.0)
         .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
-    let p3_8 = L::load(cpu, load(&a[139]));
+    let p3_8 = L::load(cpu, a.read(139));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
@@ -1301,9 +1302,9 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
-    store(&a[521], adot3_8.store());
+    a.write(521, adot3_8.store());
     let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
-    let p3_9 = L::load(cpu, load(&a[140]));
+    let p3_9 = L::load(cpu, a.read(140));
     let adot3_9 = p3_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -1314,96 +1315,96 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
-    store(&a[522], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[141]));
+    a.write(522, adot3_9.store());
+    let p3_10 = L::load(cpu, a.read(141));
     let adot3_10 = p3_10
         * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[523], adot3_10.store());
-    let v4_0 = L::load(cpu, load(&a[732]));
+    a.write(523, adot3_10.store());
+    let v4_0 = L::load(cpu, a.read(732));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[731]));
+    let v4_1 = L::load(cpu, a.read(731));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[733]));
+    let v4_2 = L::load(cpu, a.read(733));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[734]));
+    let v4_3 = L::load(cpu, a.read(734));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_5 = L::load(cpu, load(&a[735]));
+    let v4_5 = L::load(cpu, a.read(735));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_2 = L::load(cpu, load(&a[738]));
+    let w4_2 = L::load(cpu, a.read(738));
     let f4_1_t6 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[736]));
+    let w4_1 = L::load(cpu, a.read(736));
     let f4_1_t7 = w4_1 * f4_1_t3;
     let f4_1_t8 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[737]));
+    let w4_0 = L::load(cpu, a.read(737));
     let f4_1_t9 = w4_0 * f4_1_t3;
     let f4_1_t10 = w4_1 * f4_1_t1;
     let f4_1_t11 = w4_0 * f4_1_t2;
     let f4_1_1 = f4_1_t8 + f4_1_t9;
     let f4_2_2 = f4_1_t10 + f4_1_t11;
-    let wd4_0 = L::load(cpu, load(&a[742]));
+    let wd4_0 = L::load(cpu, a.read(742));
     let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
-    let ebar4_1 = L::load(cpu, load(&a[747]));
+    let ebar4_1 = L::load(cpu, a.read(747));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[748]));
+    let ebar4_2 = L::load(cpu, a.read(748));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[142]));
-    let ebar4_0 = L::load(cpu, load(&a[746]));
+    let p4_1 = L::load(cpu, a.read(142));
+    let ebar4_0 = L::load(cpu, a.read(746));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[524], adot4_1.store());
+    a.write(524, adot4_1.store());
     let f4_3_0 = f4_1_t6 + f4_1_t7;
-    let wd4_1 = L::load(cpu, load(&a[741]));
+    let wd4_1 = L::load(cpu, a.read(741));
     let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[143]));
+    let p4_2 = L::load(cpu, a.read(143));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[525], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[743]));
+    a.write(525, adot4_2.store());
+    let wd4_2 = L::load(cpu, a.read(743));
     let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
-    let p4_3 = L::load(cpu, load(&a[144]));
+    let p4_3 = L::load(cpu, a.read(144));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[526], adot4_3.store());
+    a.write(526, adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
-    let p4_4 = L::load(cpu, load(&a[145]));
+    let p4_4 = L::load(cpu, a.read(145));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[527], adot4_4.store());
+    a.write(527, adot4_4.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
-    let p4_5 = L::load(cpu, load(&a[146]));
+    let p4_5 = L::load(cpu, a.read(146));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
                 f4_5_2,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[528], adot4_5.store());
+    a.write(528, adot4_5.store());
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
-    let p4_6 = L::load(cpu, load(&a[147]));
+    let p4_6 = L::load(cpu, a.read(147));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[529], adot4_6.store());
+    a.write(529, adot4_6.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    let wd4_5 = L::load(cpu, load(&a[745]));
+    let wd4_5 = L::load(cpu, a.read(745));
     let f4_7_1 = (-L::c(cpu, 2.0))
         .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
     let f4_7_2 = wd3_5
         + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
-    let p4_7 = L::load(cpu, load(&a[148]));
-    let ebar4_5 = L::load(cpu, load(&a[750]));
-    let ebar4_3 = L::load(cpu, load(&a[749]));
+    let p4_7 = L::load(cpu, a.read(148));
+    let ebar4_5 = L::load(cpu, a.read(750));
+    let ebar4_3 = L::load(cpu, a.read(749));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1418,12 +1419,12 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[530], adot4_7.store());
+    a.write(530, adot4_7.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    let wd4_3 = L::load(cpu, load(&a[744]));
+    let wd4_3 = L::load(cpu, a.read(744));
     let f4_8_2 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2)) - wd4_3;
-    let p4_8 = L::load(cpu, load(&a[149]));
+    let p4_8 = L::load(cpu, a.read(149));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -1435,9 +1436,9 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
-    store(&a[531], adot4_8.store());
+    a.write(531, adot4_8.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    let p4_9 = L::load(cpu, load(&a[150]));
+    let p4_9 = L::load(cpu, a.read(150));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1448,11 +1449,11 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[532], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[151]));
+    a.write(532, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(151));
     let adot4_10 = p4_10
         * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2)));
-    store(&a[533], adot4_10.store());
+    a.write(533, adot4_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1489,14 +1490,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_7 = L::load(cpu, load(&a[336]));
-    let a4_6 = L::load(cpu, load(&a[335]));
-    let a4_5 = L::load(cpu, load(&a[334]));
-    let a4_4 = L::load(cpu, load(&a[333]));
-    let a4_2 = L::load(cpu, load(&a[331]));
-    let a4_1 = L::load(cpu, load(&a[330]));
-    let a4_3 = L::load(cpu, load(&a[332]));
-    let a4_8 = L::load(cpu, load(&a[337]));
+    let a4_7 = L::load(cpu, a.read(336));
+    let a4_6 = L::load(cpu, a.read(335));
+    let a4_5 = L::load(cpu, a.read(334));
+    let a4_4 = L::load(cpu, a.read(333));
+    let a4_2 = L::load(cpu, a.read(331));
+    let a4_1 = L::load(cpu, a.read(330));
+    let a4_3 = L::load(cpu, a.read(332));
+    let a4_8 = L::load(cpu, a.read(337));
     let n5943 = a4_8
         .madd(
             f4_8_2,
@@ -1518,8 +1519,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[992], n5943.store());
-    let a4_9 = L::load(cpu, load(&a[338]));
+    a.write(992, n5943.store());
+    let a4_9 = L::load(cpu, a.read(338));
     let n5959 = (-a4_9)
         .madd(
             f4_7_2,
@@ -1538,7 +1539,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[993], n5959.store());
+    a.write(993, n5959.store());
     let n5960 = (-a4_9)
         .madd(
             f4_8_2,
@@ -1556,8 +1557,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[994], n5960.store());
-    let a4_10 = L::load(cpu, load(&a[339]));
+    a.write(994, n5960.store());
+    let a4_10 = L::load(cpu, a.read(339));
     let n5970 = (-a4_10)
         .madd(
             f4_8_2,
@@ -1567,7 +1568,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[995], n5970.store());
+    a.write(995, n5970.store());
     let n5971 = a4_10
         .madd(
             f4_7_2,
@@ -1577,22 +1578,22 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[996], n5971.store());
+    a.write(996, n5971.store());
     let n5972 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[997], n5972.store());
-    let a3_7 = L::load(cpu, load(&a[326]));
-    let a3_6 = L::load(cpu, load(&a[325]));
-    let a3_5 = L::load(cpu, load(&a[324]));
-    let a3_4 = L::load(cpu, load(&a[323]));
-    let a3_3 = L::load(cpu, load(&a[322]));
-    let a3_2 = L::load(cpu, load(&a[321]));
-    let a3_1 = L::load(cpu, load(&a[320]));
-    let a3_8 = L::load(cpu, load(&a[327]));
+    a.write(997, n5972.store());
+    let a3_7 = L::load(cpu, a.read(326));
+    let a3_6 = L::load(cpu, a.read(325));
+    let a3_5 = L::load(cpu, a.read(324));
+    let a3_4 = L::load(cpu, a.read(323));
+    let a3_3 = L::load(cpu, a.read(322));
+    let a3_2 = L::load(cpu, a.read(321));
+    let a3_1 = L::load(cpu, a.read(320));
+    let a3_8 = L::load(cpu, a.read(327));
     let n6069 = a3_8
         .madd(
             f3_8_2,
@@ -1614,8 +1615,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[998], n6069.store());
-    let a3_9 = L::load(cpu, load(&a[328]));
+    a.write(998, n6069.store());
+    let a3_9 = L::load(cpu, a.read(328));
     let n6083 = (-a3_9)
         .madd(
             f3_7_2,
@@ -1634,7 +1635,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[999], n6083.store());
+    a.write(999, n6083.store());
     let n6084 = (-a3_9)
         .madd(
             f3_8_2,
@@ -1652,8 +1653,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1000], n6084.store());
-    let a3_10 = L::load(cpu, load(&a[329]));
+    a.write(1000, n6084.store());
+    let a3_10 = L::load(cpu, a.read(329));
     let n6093 = (-a3_10)
         .madd(
             f3_8_2,
@@ -1663,7 +1664,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
                 ),
         );
-    store(&a[1001], n6093.store());
+    a.write(1001, n6093.store());
     let n6094 = a3_10
         .madd(
             f3_7_2,
@@ -1673,16 +1674,16 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
                 ),
         );
-    store(&a[1002], n6094.store());
+    a.write(1002, n6094.store());
     let n6095 = (-a3_10)
         .madd(
             f3_7_1,
             L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5)),
         );
-    store(&a[1003], n6095.store());
+    a.write(1003, n6095.store());
 }
 /// Task 8 `cols_5-6`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 5 to 6: runs `update` once their `ȧ` are stored.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a, update) };
@@ -1691,103 +1692,103 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[770]));
+    let v5_0 = L::load(cpu, a.read(770));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[771]));
+    let v5_1 = L::load(cpu, a.read(771));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[772]));
+    let v5_2 = L::load(cpu, a.read(772));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[773]));
+    let v5_3 = L::load(cpu, a.read(773));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[774]));
+    let v5_4 = L::load(cpu, a.read(774));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let w5_2 = L::load(cpu, load(&a[778]));
+    let w5_2 = L::load(cpu, a.read(778));
     let f5_1_t7 = w5_2 * f5_1_t2;
-    let w5_1_neg = L::load(cpu, load(&a[776]));
+    let w5_1_neg = L::load(cpu, a.read(776));
     let f5_1_t8 = w5_1_neg * f5_1_t3;
     let f5_1_t9 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[777]));
+    let w5_0 = L::load(cpu, a.read(777));
     let f5_1_t10 = w5_0 * f5_1_t3;
     let f5_1_t11 = w5_1_neg * f5_1_t1;
     let f5_1_t12 = w5_0 * f5_1_t2;
     let f5_1_1 = f5_1_t9 + f5_1_t10;
     let f5_1_2 = f5_1_t11 - f5_1_t12;
-    let wd5_0 = L::load(cpu, load(&a[781]));
+    let wd5_0 = L::load(cpu, a.read(781));
     let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
-    let ebar5_1 = L::load(cpu, load(&a[786]));
+    let ebar5_1 = L::load(cpu, a.read(786));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[787]));
+    let ebar5_2 = L::load(cpu, a.read(787));
     let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[164]));
-    let ebar5_0 = L::load(cpu, load(&a[785]));
+    let p5_1 = L::load(cpu, a.read(164));
+    let ebar5_0 = L::load(cpu, a.read(785));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[546], adot5_1.store());
+    a.write(546, adot5_1.store());
     let f5_2_0 = f5_1_t8 - f5_1_t7;
-    let wd5_1_neg = L::load(cpu, load(&a[780]));
+    let wd5_1_neg = L::load(cpu, a.read(780));
     let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
     let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let p5_2 = L::load(cpu, load(&a[165]));
+    let p5_2 = L::load(cpu, a.read(165));
     let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
-    store(&a[547], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[782]));
+    a.write(547, adot5_2.store());
+    let wd5_2 = L::load(cpu, a.read(782));
     let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
-    let p5_3 = L::load(cpu, load(&a[166]));
+    let p5_3 = L::load(cpu, a.read(166));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[548], adot5_3.store());
+    a.write(548, adot5_3.store());
     let f5_4_t1 = w5_1_neg * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
     let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    let p5_4 = L::load(cpu, load(&a[167]));
+    let p5_4 = L::load(cpu, a.read(167));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
-    store(&a[549], adot5_4.store());
+    a.write(549, adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    let p5_5 = L::load(cpu, load(&a[168]));
+    let p5_5 = L::load(cpu, a.read(168));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[550], adot5_5.store());
+    a.write(550, adot5_5.store());
     let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
     let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
-    let p5_6 = L::load(cpu, load(&a[169]));
+    let p5_6 = L::load(cpu, a.read(169));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
             ));
-    store(&a[551], adot5_6.store());
+    a.write(551, adot5_6.store());
     let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    let wd5_5 = L::load(cpu, load(&a[784]));
+    let wd5_5 = L::load(cpu, a.read(784));
     let f5_7_1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
-    let f5_1_t6 = L::load(cpu, load(&a[790]));
-    let wd4_5 = L::load(cpu, load(&a[745]));
+    let f5_1_t6 = L::load(cpu, a.read(790));
+    let wd4_5 = L::load(cpu, a.read(745));
     let f5_7_2 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
-    let p5_7 = L::load(cpu, load(&a[170]));
-    let ebar5_5 = L::load(cpu, load(&a[789]));
-    let ebar4_5 = L::load(cpu, load(&a[750]));
-    let ebar5_3 = L::load(cpu, load(&a[788]));
+    let p5_7 = L::load(cpu, a.read(170));
+    let ebar5_5 = L::load(cpu, a.read(789));
+    let ebar4_5 = L::load(cpu, a.read(750));
+    let ebar5_3 = L::load(cpu, a.read(788));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
@@ -1802,12 +1803,12 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[552], adot5_7.store());
+    a.write(552, adot5_7.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let wd5_3 = L::load(cpu, load(&a[783]));
+    let wd5_3 = L::load(cpu, a.read(783));
     let f5_8_2 = L::c(cpu, 2.0)
         .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
-    let p5_8 = L::load(cpu, load(&a[171]));
+    let p5_8 = L::load(cpu, a.read(171));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -1819,9 +1820,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
-    store(&a[553], adot5_8.store());
+    a.write(553, adot5_8.store());
     let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    let p5_9 = L::load(cpu, load(&a[172]));
+    let p5_9 = L::load(cpu, a.read(172));
     let adot5_9 = p5_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -1832,95 +1833,95 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
-    store(&a[554], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[173]));
+    a.write(554, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(173));
     let adot5_10 = -(p5_10
         * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
-    store(&a[555], adot5_10.store());
-    let v6_0 = L::load(cpu, load(&a[794]));
+    a.write(555, adot5_10.store());
+    let v6_0 = L::load(cpu, a.read(794));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[793]));
+    let v6_1 = L::load(cpu, a.read(793));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[795]));
+    let v6_2 = L::load(cpu, a.read(795));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[796]));
+    let v6_3 = L::load(cpu, a.read(796));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let w6_2 = L::load(cpu, load(&a[800]));
+    let w6_2 = L::load(cpu, a.read(800));
     let f6_1_t6 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[798]));
+    let w6_1 = L::load(cpu, a.read(798));
     let f6_1_t7 = w6_1 * f6_1_t3;
     let f6_1_t8 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[799]));
+    let w6_0 = L::load(cpu, a.read(799));
     let f6_1_t9 = w6_0 * f6_1_t3;
     let f6_1_t10 = w6_1 * f6_1_t1;
     let f6_1_t11 = w6_0 * f6_1_t2;
     let f6_1_1 = f6_1_t8 + f6_1_t9;
     let f6_2_2 = f6_1_t10 + f6_1_t11;
-    let wd6_0 = L::load(cpu, load(&a[804]));
+    let wd6_0 = L::load(cpu, a.read(804));
     let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
-    let ebar6_1 = L::load(cpu, load(&a[809]));
+    let ebar6_1 = L::load(cpu, a.read(809));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let ebar6_2 = L::load(cpu, load(&a[810]));
+    let ebar6_2 = L::load(cpu, a.read(810));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[174]));
-    let ebar6_0 = L::load(cpu, load(&a[808]));
+    let p6_1 = L::load(cpu, a.read(174));
+    let ebar6_0 = L::load(cpu, a.read(808));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[556], adot6_1.store());
+    a.write(556, adot6_1.store());
     let f6_3_0 = f6_1_t6 + f6_1_t7;
-    let wd6_1 = L::load(cpu, load(&a[803]));
+    let wd6_1 = L::load(cpu, a.read(803));
     let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[175]));
+    let p6_2 = L::load(cpu, a.read(175));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[557], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[805]));
+    a.write(557, adot6_2.store());
+    let wd6_2 = L::load(cpu, a.read(805));
     let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
-    let p6_3 = L::load(cpu, load(&a[176]));
+    let p6_3 = L::load(cpu, a.read(176));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[558], adot6_3.store());
+    a.write(558, adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[177]));
+    let p6_4 = L::load(cpu, a.read(177));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[559], adot6_4.store());
+    a.write(559, adot6_4.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    let p6_5 = L::load(cpu, load(&a[178]));
+    let p6_5 = L::load(cpu, a.read(178));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[560], adot6_5.store());
+    a.write(560, adot6_5.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
-    let p6_6 = L::load(cpu, load(&a[179]));
+    let p6_6 = L::load(cpu, a.read(179));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[561], adot6_6.store());
+    a.write(561, adot6_6.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    let wd6_5 = L::load(cpu, load(&a[807]));
+    let wd6_5 = L::load(cpu, a.read(807));
     let f6_7_1 = (-L::c(cpu, 2.0))
         .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd6_5;
-    let f6_1_t5 = L::load(cpu, load(&a[813]));
+    let f6_1_t5 = L::load(cpu, a.read(813));
     let f6_7_2 = wd5_5
         + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
-    let p6_7 = L::load(cpu, load(&a[180]));
-    let ebar6_5 = L::load(cpu, load(&a[812]));
-    let ebar6_3 = L::load(cpu, load(&a[811]));
+    let p6_7 = L::load(cpu, a.read(180));
+    let ebar6_5 = L::load(cpu, a.read(812));
+    let ebar6_3 = L::load(cpu, a.read(811));
     let adot6_7 = p6_7
         * ((-ebar6_5)
             .madd(
@@ -1935,12 +1936,12 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[562], adot6_7.store());
+    a.write(562, adot6_7.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    let wd6_3 = L::load(cpu, load(&a[806]));
+    let wd6_3 = L::load(cpu, a.read(806));
     let f6_8_2 = (-L::c(cpu, 2.0))
         .madd(w6_1 * f6_1_t5, L::c(cpu, 2.0) * (f5_1_t6 * w6_2)) - wd6_3;
-    let p6_8 = L::load(cpu, load(&a[181]));
+    let p6_8 = L::load(cpu, a.read(181));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
@@ -1952,9 +1953,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[563], adot6_8.store());
+    a.write(563, adot6_8.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    let p6_9 = L::load(cpu, load(&a[182]));
+    let p6_9 = L::load(cpu, a.read(182));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1965,11 +1966,11 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
-    store(&a[564], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[183]));
+    a.write(564, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(183));
     let adot6_10 = p6_10
         * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar5_5 * f6_7_2)));
-    store(&a[565], adot6_10.store());
+    a.write(565, adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -2006,14 +2007,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_7 = L::load(cpu, load(&a[368]));
-    let a6_6 = L::load(cpu, load(&a[367]));
-    let a6_5 = L::load(cpu, load(&a[366]));
-    let a6_4 = L::load(cpu, load(&a[365]));
-    let a6_2 = L::load(cpu, load(&a[363]));
-    let a6_1 = L::load(cpu, load(&a[362]));
-    let a6_3 = L::load(cpu, load(&a[364]));
-    let a6_8 = L::load(cpu, load(&a[369]));
+    let a6_7 = L::load(cpu, a.read(368));
+    let a6_6 = L::load(cpu, a.read(367));
+    let a6_5 = L::load(cpu, a.read(366));
+    let a6_4 = L::load(cpu, a.read(365));
+    let a6_2 = L::load(cpu, a.read(363));
+    let a6_1 = L::load(cpu, a.read(362));
+    let a6_3 = L::load(cpu, a.read(364));
+    let a6_8 = L::load(cpu, a.read(369));
     let n5689 = a6_8
         .madd(
             f6_8_2,
@@ -2035,8 +2036,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1008], n5689.store());
-    let a6_9 = L::load(cpu, load(&a[370]));
+    a.write(1008, n5689.store());
+    let a6_9 = L::load(cpu, a.read(370));
     let n5705 = (-a6_9)
         .madd(
             f6_7_2,
@@ -2055,7 +2056,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1009], n5705.store());
+    a.write(1009, n5705.store());
     let n5706 = (-a6_9)
         .madd(
             f6_8_2,
@@ -2073,8 +2074,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1010], n5706.store());
-    let a6_10 = L::load(cpu, load(&a[371]));
+    a.write(1010, n5706.store());
+    let a6_10 = L::load(cpu, a.read(371));
     let n5716 = (-a6_10)
         .madd(
             f6_8_2,
@@ -2084,7 +2085,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
                 ),
         );
-    store(&a[1011], n5716.store());
+    a.write(1011, n5716.store());
     let n5717 = a6_10
         .madd(
             f6_7_2,
@@ -2094,22 +2095,22 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[1012], n5717.store());
+    a.write(1012, n5717.store());
     let n5718 = (-a6_10)
         .madd(
             f6_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    store(&a[1013], n5718.store());
-    let a5_7 = L::load(cpu, load(&a[358]));
-    let a5_6 = L::load(cpu, load(&a[357]));
-    let a5_5 = L::load(cpu, load(&a[356]));
-    let a5_4 = L::load(cpu, load(&a[355]));
-    let a5_3 = L::load(cpu, load(&a[354]));
-    let a5_2 = L::load(cpu, load(&a[353]));
-    let a5_1 = L::load(cpu, load(&a[352]));
-    let a5_8 = L::load(cpu, load(&a[359]));
+    a.write(1013, n5718.store());
+    let a5_7 = L::load(cpu, a.read(358));
+    let a5_6 = L::load(cpu, a.read(357));
+    let a5_5 = L::load(cpu, a.read(356));
+    let a5_4 = L::load(cpu, a.read(355));
+    let a5_3 = L::load(cpu, a.read(354));
+    let a5_2 = L::load(cpu, a.read(353));
+    let a5_1 = L::load(cpu, a.read(352));
+    let a5_8 = L::load(cpu, a.read(359));
     let n5815 = a5_8
         .madd(
             f5_8_2,
@@ -2131,8 +2132,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1014], n5815.store());
-    let a5_9 = L::load(cpu, load(&a[360]));
+    a.write(1014, n5815.store());
+    let a5_9 = L::load(cpu, a.read(360));
     let n5829 = (-a5_9)
         .madd(
             f5_7_2,
@@ -2151,7 +2152,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1015], n5829.store());
+    a.write(1015, n5829.store());
     let n5830 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2169,8 +2170,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1016], n5830.store());
-    let a5_10 = L::load(cpu, load(&a[361]));
+    a.write(1016, n5830.store());
+    let a5_10 = L::load(cpu, a.read(361));
     let n5839 = (-a5_10)
         .madd(
             f5_8_2,
@@ -2180,7 +2181,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[1017], n5839.store());
+    a.write(1017, n5839.store());
     let n5840 = a5_10
         .madd(
             f5_7_2,
@@ -2190,16 +2191,16 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[1018], n5840.store());
+    a.write(1018, n5840.store());
     let n5841 = (-a5_10)
         .madd(
             f5_7_1,
             L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
         );
-    store(&a[1019], n5841.store());
+    a.write(1019, n5841.store());
 }
 /// Task 9 `cols_7-8`: 407 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a, update) };
@@ -2208,103 +2209,103 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v7_0 = L::load(cpu, load(&a[819]));
+    let v7_0 = L::load(cpu, a.read(819));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, load(&a[818]));
+    let v7_1 = L::load(cpu, a.read(818));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[820]));
+    let v7_2 = L::load(cpu, a.read(820));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let v7_3 = L::load(cpu, load(&a[821]));
+    let v7_3 = L::load(cpu, a.read(821));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_5 = L::load(cpu, load(&a[822]));
+    let v7_5 = L::load(cpu, a.read(822));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    let w7_2 = L::load(cpu, load(&a[825]));
+    let w7_2 = L::load(cpu, a.read(825));
     let f7_1_t6 = w7_2 * f7_1_t2;
-    let w7_1 = L::load(cpu, load(&a[823]));
+    let w7_1 = L::load(cpu, a.read(823));
     let f7_1_t7 = w7_1 * f7_1_t3;
     let f7_1_t8 = w7_2 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[824]));
+    let w7_0 = L::load(cpu, a.read(824));
     let f7_1_t9 = w7_0 * f7_1_t3;
     let f7_1_t10 = w7_1 * f7_1_t1;
     let f7_1_t11 = w7_0 * f7_1_t2;
     let f7_1_1 = f7_1_t8 + f7_1_t9;
     let f7_2_2 = f7_1_t10 + f7_1_t11;
-    let wd7_0 = L::load(cpu, load(&a[827]));
+    let wd7_0 = L::load(cpu, a.read(827));
     let f7_1_0 = wd7_0 + (f7_1_t7 - f7_1_t6);
-    let ebar7_1 = L::load(cpu, load(&a[832]));
+    let ebar7_1 = L::load(cpu, a.read(832));
     let adot7_1_t1 = ebar7_1 * f7_1_1;
-    let ebar7_2 = L::load(cpu, load(&a[833]));
+    let ebar7_2 = L::load(cpu, a.read(833));
     let adot7_1_t2 = ebar7_2 * f7_2_2;
-    let p7_1 = L::load(cpu, load(&a[196]));
-    let ebar7_0 = L::load(cpu, load(&a[831]));
+    let p7_1 = L::load(cpu, a.read(196));
+    let ebar7_0 = L::load(cpu, a.read(831));
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
-    store(&a[578], adot7_1.store());
+    a.write(578, adot7_1.store());
     let f7_3_0 = f7_1_t6 + f7_1_t7;
-    let wd7_1 = L::load(cpu, load(&a[826]));
+    let wd7_1 = L::load(cpu, a.read(826));
     let f7_2_1 = wd7_1 + (f7_1_t8 - f7_1_t9);
     let adot7_2_t1 = ebar7_0 * f7_3_0;
-    let p7_2 = L::load(cpu, load(&a[197]));
+    let p7_2 = L::load(cpu, a.read(197));
     let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, -adot7_2_t1)));
-    store(&a[579], adot7_2.store());
-    let wd7_2 = L::load(cpu, load(&a[828]));
+    a.write(579, adot7_2.store());
+    let wd7_2 = L::load(cpu, a.read(828));
     let f7_3_2 = wd7_2 + (f7_1_t11 - f7_1_t10);
-    let p7_3 = L::load(cpu, load(&a[198]));
+    let p7_3 = L::load(cpu, a.read(198));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
-    store(&a[580], adot7_3.store());
+    a.write(580, adot7_3.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
     let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_1);
     let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t7, wd7_0);
-    let p7_4 = L::load(cpu, load(&a[199]));
+    let p7_4 = L::load(cpu, a.read(199));
     let adot7_4 = p7_4
         * (L::c(cpu, 2.0)
             .madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
-    store(&a[581], adot7_4.store());
+    a.write(581, adot7_4.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
     let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_2);
     let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t6, wd7_0);
-    let p7_5 = L::load(cpu, load(&a[200]));
+    let p7_5 = L::load(cpu, a.read(200));
     let adot7_5 = p7_5
         * (ebar7_2
             .madd(
                 f7_5_2,
                 L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
             ));
-    store(&a[582], adot7_5.store());
+    a.write(582, adot7_5.store());
     let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
     let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_2);
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_1);
-    let p7_6 = L::load(cpu, load(&a[201]));
+    let p7_6 = L::load(cpu, a.read(201));
     let adot7_6 = p7_6
         * (ebar7_2
             .madd(
                 f7_6_2,
                 ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
             ));
-    store(&a[583], adot7_6.store());
+    a.write(583, adot7_6.store());
     let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
-    let f6_1_t5 = L::load(cpu, load(&a[813]));
-    let wd7_5 = L::load(cpu, load(&a[830]));
+    let f6_1_t5 = L::load(cpu, a.read(813));
+    let wd7_5 = L::load(cpu, a.read(830));
     let f7_7_1 = (-L::c(cpu, 2.0))
         .madd(f6_1_t5 * w7_0, L::c(cpu, 2.0) * (w7_1 * f7_1_t4)) - wd7_5;
-    let wd6_5 = L::load(cpu, load(&a[807]));
+    let wd6_5 = L::load(cpu, a.read(807));
     let f7_7_2 = wd6_5
         + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_2 * f7_1_t4)));
-    let p7_7 = L::load(cpu, load(&a[202]));
-    let ebar7_5 = L::load(cpu, load(&a[835]));
-    let ebar6_5 = L::load(cpu, load(&a[812]));
-    let ebar7_3 = L::load(cpu, load(&a[834]));
+    let p7_7 = L::load(cpu, a.read(202));
+    let ebar7_5 = L::load(cpu, a.read(835));
+    let ebar6_5 = L::load(cpu, a.read(812));
+    let ebar7_3 = L::load(cpu, a.read(834));
     let adot7_7 = p7_7
         * ((-ebar7_5)
             .madd(
@@ -2319,12 +2320,12 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[584], adot7_7.store());
+    a.write(584, adot7_7.store());
     let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    let wd7_3 = L::load(cpu, load(&a[829]));
+    let wd7_3 = L::load(cpu, a.read(829));
     let f7_8_2 = (-L::c(cpu, 2.0))
         .madd(w7_1 * f7_1_t5, L::c(cpu, 2.0) * (f6_1_t5 * w7_2)) - wd7_3;
-    let p7_8 = L::load(cpu, load(&a[203]));
+    let p7_8 = L::load(cpu, a.read(203));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
@@ -2336,9 +2337,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f7_6_1, (-ebar7_0).madd(f7_7_1, ebar7_2 * f7_8_2)),
                     ),
             ));
-    store(&a[585], adot7_8.store());
+    a.write(585, adot7_8.store());
     let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
-    let p7_9 = L::load(cpu, load(&a[204]));
+    let p7_9 = L::load(cpu, a.read(204));
     let adot7_9 = p7_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2349,100 +2350,100 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
-    store(&a[586], adot7_9.store());
-    let p7_10 = L::load(cpu, load(&a[205]));
+    a.write(586, adot7_9.store());
+    let p7_10 = L::load(cpu, a.read(205));
     let adot7_10 = p7_10
         * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar6_5 * f7_7_2)));
-    store(&a[587], adot7_10.store());
-    let v8_0 = L::load(cpu, load(&a[839]));
+    a.write(587, adot7_10.store());
+    let v8_0 = L::load(cpu, a.read(839));
     let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    let v8_1 = L::load(cpu, load(&a[840]));
+    let v8_1 = L::load(cpu, a.read(840));
     let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    let v8_2 = L::load(cpu, load(&a[838]));
+    let v8_2 = L::load(cpu, a.read(838));
     let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
-    let v8_3 = L::load(cpu, load(&a[841]));
+    let v8_3 = L::load(cpu, a.read(841));
     let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    let v8_4 = L::load(cpu, load(&a[842]));
+    let v8_4 = L::load(cpu, a.read(842));
     let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    let v8_5 = L::load(cpu, load(&a[843]));
+    let v8_5 = L::load(cpu, a.read(843));
     let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    let w8_2 = L::load(cpu, load(&a[844]));
+    let w8_2 = L::load(cpu, a.read(844));
     let f8_1_t7 = w8_2 * f8_1_t2;
-    let w8_1 = L::load(cpu, load(&a[846]));
+    let w8_1 = L::load(cpu, a.read(846));
     let f8_1_t8 = w8_1 * f8_1_t3;
     let f8_1_t9 = w8_2 * f8_1_t1;
-    let w8_0 = L::load(cpu, load(&a[845]));
+    let w8_0 = L::load(cpu, a.read(845));
     let f8_1_t10 = w8_0 * f8_1_t3;
     let f8_1_t11 = w8_1 * f8_1_t1;
     let f8_1_t12 = w8_0 * f8_1_t2;
     let f8_1_1 = f8_1_t9 + f8_1_t10;
     let f8_2_2 = f8_1_t11 + f8_1_t12;
-    let wd8_0 = L::load(cpu, load(&a[851]));
+    let wd8_0 = L::load(cpu, a.read(851));
     let f8_1_0 = wd8_0 + (f8_1_t8 - f8_1_t7);
-    let ebar8_1 = L::load(cpu, load(&a[857]));
+    let ebar8_1 = L::load(cpu, a.read(857));
     let adot8_1_t1 = ebar8_1 * f8_1_1;
-    let ebar8_2 = L::load(cpu, load(&a[858]));
+    let ebar8_2 = L::load(cpu, a.read(858));
     let adot8_1_t2 = ebar8_2 * f8_2_2;
-    let p8_1 = L::load(cpu, load(&a[206]));
-    let ebar8_0 = L::load(cpu, load(&a[856]));
+    let p8_1 = L::load(cpu, a.read(206));
+    let ebar8_0 = L::load(cpu, a.read(856));
     let adot8_1 = p8_1 * (ebar8_0.madd(f8_1_0, adot8_1_t1) - adot8_1_t2);
-    store(&a[588], adot8_1.store());
+    a.write(588, adot8_1.store());
     let f8_3_0 = f8_1_t7 + f8_1_t8;
-    let wd8_1 = L::load(cpu, load(&a[852]));
+    let wd8_1 = L::load(cpu, a.read(852));
     let f8_2_1 = wd8_1 + (f8_1_t9 - f8_1_t10);
     let adot8_2_t1 = ebar8_0 * f8_3_0;
-    let p8_2 = L::load(cpu, load(&a[207]));
+    let p8_2 = L::load(cpu, a.read(207));
     let adot8_2 = p8_2 * (adot8_1_t2 + (ebar8_1.madd(f8_2_1, -adot8_2_t1)));
-    store(&a[589], adot8_2.store());
-    let wd8_2 = L::load(cpu, load(&a[850]));
+    a.write(589, adot8_2.store());
+    let wd8_2 = L::load(cpu, a.read(850));
     let f8_3_2 = wd8_2 + (f8_1_t12 - f8_1_t11);
-    let p8_3 = L::load(cpu, load(&a[208]));
+    let p8_3 = L::load(cpu, a.read(208));
     let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
-    store(&a[590], adot8_3.store());
+    a.write(590, adot8_3.store());
     let f8_4_t1 = w8_1 * f8_1_t2;
     let f8_4_t2 = w8_0 * f8_1_t1;
     let f8_4_2_unscaled = f8_4_t2 - f8_4_t1;
     let f8_4_0 = (-L::c(cpu, 2.0)).madd(f8_1_t10, wd8_1);
     let f8_4_1 = L::c(cpu, 2.0).madd(f8_1_t8, wd8_0);
-    let p8_4 = L::load(cpu, load(&a[209]));
+    let p8_4 = L::load(cpu, a.read(209));
     let adot8_4 = p8_4
         * (L::c(cpu, 2.0)
             .madd(ebar8_2 * f8_4_2_unscaled, ebar8_1.madd(f8_4_1, ebar8_0 * f8_4_0)));
-    store(&a[591], adot8_4.store());
+    a.write(591, adot8_4.store());
     let f8_5_t1 = w8_2 * f8_1_t3;
     let f8_5_1_unscaled = f8_5_t1 - f8_4_t2;
     let f8_5_0 = L::c(cpu, 2.0).madd(f8_1_t12, wd8_2);
     let f8_5_2 = (-L::c(cpu, 2.0)).madd(f8_1_t7, wd8_0);
-    let p8_5 = L::load(cpu, load(&a[210]));
+    let p8_5 = L::load(cpu, a.read(210));
     let adot8_5 = p8_5
         * (ebar8_2
             .madd(
                 f8_5_2,
                 L::c(cpu, 2.0).madd(ebar8_1 * f8_5_1_unscaled, ebar8_0 * f8_5_0),
             ));
-    store(&a[592], adot8_5.store());
+    a.write(592, adot8_5.store());
     let f8_6_0_unscaled = f8_4_t1 - f8_5_t1;
     let f8_6_1 = (-L::c(cpu, 2.0)).madd(f8_1_t11, wd8_2);
     let f8_6_2 = L::c(cpu, 2.0).madd(f8_1_t9, wd8_1);
-    let p8_6 = L::load(cpu, load(&a[211]));
+    let p8_6 = L::load(cpu, a.read(211));
     let adot8_6 = p8_6
         * (ebar8_2
             .madd(
                 f8_6_2,
                 ebar8_1.madd(f8_6_1, L::c(cpu, 2.0) * (ebar8_0 * f8_6_0_unscaled)),
             ));
-    store(&a[593], adot8_6.store());
+    a.write(593, adot8_6.store());
     let f8_7_3_unscaled = f8_4_t1 + f8_5_t1;
-    let wd8_5 = L::load(cpu, load(&a[855]));
+    let wd8_5 = L::load(cpu, a.read(855));
     let f8_7_1 = (-L::c(cpu, 2.0))
         .madd(w8_0 * f8_1_t5, L::c(cpu, 2.0) * (w8_1 * f8_1_t4)) - wd8_5;
-    let wd8_4 = L::load(cpu, load(&a[854]));
+    let wd8_4 = L::load(cpu, a.read(854));
     let f8_7_2 = wd8_4
         + ((-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t4)));
-    let p8_7 = L::load(cpu, load(&a[212]));
-    let ebar8_5 = L::load(cpu, load(&a[861]));
-    let ebar8_4 = L::load(cpu, load(&a[860]));
-    let ebar8_3 = L::load(cpu, load(&a[859]));
+    let p8_7 = L::load(cpu, a.read(212));
+    let ebar8_5 = L::load(cpu, a.read(861));
+    let ebar8_4 = L::load(cpu, a.read(860));
+    let ebar8_3 = L::load(cpu, a.read(859));
     let adot8_7 = p8_7
         * ((-ebar8_5)
             .madd(
@@ -2457,12 +2458,12 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[594], adot8_7.store());
+    a.write(594, adot8_7.store());
     let f8_8_4_unscaled = f8_4_t2 + f8_5_t1;
-    let wd8_3 = L::load(cpu, load(&a[853]));
+    let wd8_3 = L::load(cpu, a.read(853));
     let f8_8_2 = (-L::c(cpu, 2.0))
         .madd(w8_1 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t5)) - wd8_3;
-    let p8_8 = L::load(cpu, load(&a[213]));
+    let p8_8 = L::load(cpu, a.read(213));
     let adot8_8 = p8_8
         * (ebar8_5
             .madd(
@@ -2474,9 +2475,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f8_6_1, (-ebar8_0).madd(f8_7_1, ebar8_2 * f8_8_2)),
                     ),
             ));
-    store(&a[595], adot8_8.store());
+    a.write(595, adot8_8.store());
     let f8_9_5_unscaled = f8_4_t1 + f8_4_t2;
-    let p8_9 = L::load(cpu, load(&a[214]));
+    let p8_9 = L::load(cpu, a.read(214));
     let adot8_9 = p8_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2487,11 +2488,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar8_3.madd(f8_6_2, -(ebar8_1.madd(f8_8_2, ebar8_0 * f8_7_2))),
                     ),
             ));
-    store(&a[596], adot8_9.store());
-    let p8_10 = L::load(cpu, load(&a[215]));
+    a.write(596, adot8_9.store());
+    let p8_10 = L::load(cpu, a.read(215));
     let adot8_10 = p8_10
         * ((-ebar8_5).madd(f8_7_1, (-ebar8_3).madd(f8_8_2, ebar8_4 * f8_7_2)));
-    store(&a[597], adot8_10.store());
+    a.write(597, adot8_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -2528,14 +2529,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a8_7 = L::load(cpu, load(&a[400]));
-    let a8_6 = L::load(cpu, load(&a[399]));
-    let a8_5 = L::load(cpu, load(&a[398]));
-    let a8_4 = L::load(cpu, load(&a[397]));
-    let a8_2 = L::load(cpu, load(&a[395]));
-    let a8_1 = L::load(cpu, load(&a[394]));
-    let a8_3 = L::load(cpu, load(&a[396]));
-    let a8_8 = L::load(cpu, load(&a[401]));
+    let a8_7 = L::load(cpu, a.read(400));
+    let a8_6 = L::load(cpu, a.read(399));
+    let a8_5 = L::load(cpu, a.read(398));
+    let a8_4 = L::load(cpu, a.read(397));
+    let a8_2 = L::load(cpu, a.read(395));
+    let a8_1 = L::load(cpu, a.read(394));
+    let a8_3 = L::load(cpu, a.read(396));
+    let a8_8 = L::load(cpu, a.read(401));
     let n5437 = a8_8
         .madd(
             f8_8_2,
@@ -2557,8 +2558,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1024], n5437.store());
-    let a8_9 = L::load(cpu, load(&a[402]));
+    a.write(1024, n5437.store());
+    let a8_9 = L::load(cpu, a.read(402));
     let n5453 = (-a8_9)
         .madd(
             f8_7_2,
@@ -2577,7 +2578,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1025], n5453.store());
+    a.write(1025, n5453.store());
     let n5454 = (-a8_9)
         .madd(
             f8_8_2,
@@ -2595,8 +2596,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1026], n5454.store());
-    let a8_10 = L::load(cpu, load(&a[403]));
+    a.write(1026, n5454.store());
+    let a8_10 = L::load(cpu, a.read(403));
     let n5464 = (-a8_10)
         .madd(
             f8_8_2,
@@ -2606,7 +2607,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a8_7 * f8_7_3_unscaled, a8_8 * f8_6_1)),
                 ),
         );
-    store(&a[1027], n5464.store());
+    a.write(1027, n5464.store());
     let n5465 = a8_10
         .madd(
             f8_7_2,
@@ -2616,22 +2617,22 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a8_8 * f8_8_4_unscaled, a8_7 * f8_5_0),
                 ),
         );
-    store(&a[1028], n5465.store());
+    a.write(1028, n5465.store());
     let n5466 = (-a8_10)
         .madd(
             f8_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a8_9 * f8_9_5_unscaled, (-a8_7).madd(f8_4_0, a8_8 * f8_4_1)),
         );
-    store(&a[1029], n5466.store());
-    let a7_7 = L::load(cpu, load(&a[390]));
-    let a7_6 = L::load(cpu, load(&a[389]));
-    let a7_5 = L::load(cpu, load(&a[388]));
-    let a7_4 = L::load(cpu, load(&a[387]));
-    let a7_2 = L::load(cpu, load(&a[385]));
-    let a7_1 = L::load(cpu, load(&a[384]));
-    let a7_3 = L::load(cpu, load(&a[386]));
-    let a7_8 = L::load(cpu, load(&a[391]));
+    a.write(1029, n5466.store());
+    let a7_7 = L::load(cpu, a.read(390));
+    let a7_6 = L::load(cpu, a.read(389));
+    let a7_5 = L::load(cpu, a.read(388));
+    let a7_4 = L::load(cpu, a.read(387));
+    let a7_2 = L::load(cpu, a.read(385));
+    let a7_1 = L::load(cpu, a.read(384));
+    let a7_3 = L::load(cpu, a.read(386));
+    let a7_8 = L::load(cpu, a.read(391));
     let n5563 = a7_8
         .madd(
             f7_8_2,
@@ -2653,8 +2654,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1030], n5563.store());
-    let a7_9 = L::load(cpu, load(&a[392]));
+    a.write(1030, n5563.store());
+    let a7_9 = L::load(cpu, a.read(392));
     let n5579 = (-a7_9)
         .madd(
             f7_7_2,
@@ -2673,7 +2674,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1031], n5579.store());
+    a.write(1031, n5579.store());
     let n5580 = (-a7_9)
         .madd(
             f7_8_2,
@@ -2691,8 +2692,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1032], n5580.store());
-    let a7_10 = L::load(cpu, load(&a[393]));
+    a.write(1032, n5580.store());
+    let a7_10 = L::load(cpu, a.read(393));
     let n5590 = (-a7_10)
         .madd(
             f7_8_2,
@@ -2702,7 +2703,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)),
                 ),
         );
-    store(&a[1033], n5590.store());
+    a.write(1033, n5590.store());
     let n5591 = a7_10
         .madd(
             f7_7_2,
@@ -2712,17 +2713,17 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    store(&a[1034], n5591.store());
+    a.write(1034, n5591.store());
     let n5592 = (-a7_10)
         .madd(
             f7_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, a7_8 * f7_4_1)),
         );
-    store(&a[1035], n5592.store());
+    a.write(1035, n5592.store());
 }
 /// Task 10 `cols_9-10`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a, update) };
@@ -2731,103 +2732,103 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v9_0 = L::load(cpu, load(&a[866]));
+    let v9_0 = L::load(cpu, a.read(866));
     let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    let v9_1 = L::load(cpu, load(&a[867]));
+    let v9_1 = L::load(cpu, a.read(867));
     let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    let v9_2 = L::load(cpu, load(&a[868]));
+    let v9_2 = L::load(cpu, a.read(868));
     let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    let v9_3 = L::load(cpu, load(&a[869]));
+    let v9_3 = L::load(cpu, a.read(869));
     let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    let v9_4 = L::load(cpu, load(&a[870]));
+    let v9_4 = L::load(cpu, a.read(870));
     let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    let w9_2 = L::load(cpu, load(&a[874]));
+    let w9_2 = L::load(cpu, a.read(874));
     let f9_1_t7 = w9_2 * f9_1_t2;
-    let w9_1_neg = L::load(cpu, load(&a[872]));
+    let w9_1_neg = L::load(cpu, a.read(872));
     let f9_1_t8 = w9_1_neg * f9_1_t3;
     let f9_1_t9 = w9_2 * f9_1_t1;
-    let w9_0 = L::load(cpu, load(&a[873]));
+    let w9_0 = L::load(cpu, a.read(873));
     let f9_1_t10 = w9_0 * f9_1_t3;
     let f9_1_t11 = w9_1_neg * f9_1_t1;
     let f9_1_t12 = w9_0 * f9_1_t2;
     let f9_1_1 = f9_1_t9 + f9_1_t10;
     let f9_1_2 = f9_1_t11 - f9_1_t12;
-    let wd9_0 = L::load(cpu, load(&a[877]));
+    let wd9_0 = L::load(cpu, a.read(877));
     let f9_1_0 = wd9_0 - (f9_1_t7 + f9_1_t8);
-    let ebar9_1 = L::load(cpu, load(&a[883]));
+    let ebar9_1 = L::load(cpu, a.read(883));
     let adot9_1_t1 = ebar9_1 * f9_1_1;
-    let ebar9_2 = L::load(cpu, load(&a[884]));
+    let ebar9_2 = L::load(cpu, a.read(884));
     let adot9_1_t2 = ebar9_2 * f9_1_2;
-    let p9_1 = L::load(cpu, load(&a[228]));
-    let ebar9_0 = L::load(cpu, load(&a[882]));
+    let p9_1 = L::load(cpu, a.read(228));
+    let ebar9_0 = L::load(cpu, a.read(882));
     let adot9_1 = p9_1 * (ebar9_0.madd(f9_1_0, adot9_1_t1) + adot9_1_t2);
-    store(&a[610], adot9_1.store());
+    a.write(610, adot9_1.store());
     let f9_2_0 = f9_1_t8 - f9_1_t7;
-    let wd9_1_neg = L::load(cpu, load(&a[876]));
+    let wd9_1_neg = L::load(cpu, a.read(876));
     let f9_2_1 = f9_1_t9 - f9_1_t10 - wd9_1_neg;
     let adot9_2_t1 = ebar9_0 * f9_2_0;
-    let p9_2 = L::load(cpu, load(&a[229]));
+    let p9_2 = L::load(cpu, a.read(229));
     let adot9_2 = p9_2 * (ebar9_1.madd(f9_2_1, adot9_2_t1) - adot9_1_t2);
-    store(&a[611], adot9_2.store());
-    let wd9_2 = L::load(cpu, load(&a[878]));
+    a.write(611, adot9_2.store());
+    let wd9_2 = L::load(cpu, a.read(878));
     let f9_3_2 = wd9_2 + (f9_1_t11 + f9_1_t12);
-    let p9_3 = L::load(cpu, load(&a[230]));
+    let p9_3 = L::load(cpu, a.read(230));
     let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, -(adot9_1_t1 + adot9_2_t1)));
-    store(&a[612], adot9_3.store());
+    a.write(612, adot9_3.store());
     let f9_4_t1 = w9_1_neg * f9_1_t2;
     let f9_4_t2 = w9_0 * f9_1_t1;
     let f9_4_2_unscaled = f9_4_t1 + f9_4_t2;
     let f9_7_5 = L::c(cpu, 2.0).madd(f9_1_t10, wd9_1_neg);
     let f9_4_1 = (-L::c(cpu, 2.0)).madd(f9_1_t8, wd9_0);
-    let p9_4 = L::load(cpu, load(&a[231]));
+    let p9_4 = L::load(cpu, a.read(231));
     let adot9_4 = p9_4
         * (L::c(cpu, 2.0)
             .madd(ebar9_2 * f9_4_2_unscaled, (-ebar9_0).madd(f9_7_5, ebar9_1 * f9_4_1)));
-    store(&a[613], adot9_4.store());
+    a.write(613, adot9_4.store());
     let f9_5_t1 = w9_2 * f9_1_t3;
     let f9_5_1_unscaled = f9_5_t1 - f9_4_t2;
     let f9_5_0 = L::c(cpu, 2.0).madd(f9_1_t12, wd9_2);
     let f9_5_2 = (-L::c(cpu, 2.0)).madd(f9_1_t7, wd9_0);
-    let p9_5 = L::load(cpu, load(&a[232]));
+    let p9_5 = L::load(cpu, a.read(232));
     let adot9_5 = p9_5
         * (ebar9_2
             .madd(
                 f9_5_2,
                 L::c(cpu, 2.0).madd(ebar9_1 * f9_5_1_unscaled, ebar9_0 * f9_5_0),
             ));
-    store(&a[614], adot9_5.store());
+    a.write(614, adot9_5.store());
     let f9_6_0_unscaled = f9_4_t1 + f9_5_t1;
     let f9_6_1 = L::c(cpu, 2.0).madd(f9_1_t11, wd9_2);
     let f9_6_2 = L::c(cpu, 2.0).madd(f9_1_t9, -wd9_1_neg);
-    let p9_6 = L::load(cpu, load(&a[233]));
+    let p9_6 = L::load(cpu, a.read(233));
     let adot9_6 = p9_6
         * (ebar9_2
             .madd(
                 f9_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar9_0 * f9_6_0_unscaled, ebar9_1 * f9_6_1),
             ));
-    store(&a[615], adot9_6.store());
+    a.write(615, adot9_6.store());
     let f9_7_3_unscaled = f9_4_t1 - f9_5_t1;
-    let wd9_5 = L::load(cpu, load(&a[881]));
+    let wd9_5 = L::load(cpu, a.read(881));
     let f9_7_1 = (-L::c(cpu, 2.0))
         .madd(w9_0 * f9_1_t5, L::c(cpu, -2.0) * (w9_1_neg * f9_1_t4)) - wd9_5;
-    let wd9_4 = L::load(cpu, load(&a[880]));
-    let f9_1_t6 = L::load(cpu, load(&a[888]));
+    let wd9_4 = L::load(cpu, a.read(880));
+    let f9_1_t6 = L::load(cpu, a.read(888));
     let f9_7_2 = wd9_4
         + ((-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t4)));
-    let p9_7 = L::load(cpu, load(&a[234]));
-    let ebar9_5 = L::load(cpu, load(&a[887]));
-    let ebar9_4 = L::load(cpu, load(&a[886]));
-    let ebar9_3 = L::load(cpu, load(&a[885]));
+    let p9_7 = L::load(cpu, a.read(234));
+    let ebar9_5 = L::load(cpu, a.read(887));
+    let ebar9_4 = L::load(cpu, a.read(886));
+    let ebar9_3 = L::load(cpu, a.read(885));
     let adot9_7 = p9_7
         * (ebar9_5
             .madd(
@@ -2842,12 +2843,12 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[616], adot9_7.store());
+    a.write(616, adot9_7.store());
     let f9_8_4_unscaled = f9_4_t2 + f9_5_t1;
-    let wd9_3 = L::load(cpu, load(&a[879]));
+    let wd9_3 = L::load(cpu, a.read(879));
     let f9_8_2 = L::c(cpu, 2.0)
         .madd(w9_1_neg * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t5)) - wd9_3;
-    let p9_8 = L::load(cpu, load(&a[235]));
+    let p9_8 = L::load(cpu, a.read(235));
     let adot9_8 = p9_8
         * (ebar9_5
             .madd(
@@ -2859,9 +2860,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f9_6_1, (-ebar9_0).madd(f9_7_1, ebar9_2 * f9_8_2)),
                     ),
             ));
-    store(&a[617], adot9_8.store());
+    a.write(617, adot9_8.store());
     let f9_9_5_unscaled = f9_4_t1 - f9_4_t2;
-    let p9_9 = L::load(cpu, load(&a[236]));
+    let p9_9 = L::load(cpu, a.read(236));
     let adot9_9 = p9_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -2872,100 +2873,100 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar9_3.madd(f9_6_2, -(ebar9_1.madd(f9_8_2, ebar9_0 * f9_7_2))),
                     ),
             ));
-    store(&a[618], adot9_9.store());
-    let p9_10 = L::load(cpu, load(&a[237]));
+    a.write(618, adot9_9.store());
+    let p9_10 = L::load(cpu, a.read(237));
     let adot9_10 = p9_10
         * ((-ebar9_5).madd(f9_7_1, (-ebar9_3).madd(f9_8_2, ebar9_4 * f9_7_2)));
-    store(&a[619], adot9_10.store());
-    let v10_0 = L::load(cpu, load(&a[892]));
+    a.write(619, adot9_10.store());
+    let v10_0 = L::load(cpu, a.read(892));
     let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    let v10_1 = L::load(cpu, load(&a[891]));
+    let v10_1 = L::load(cpu, a.read(891));
     let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    let v10_2 = L::load(cpu, load(&a[893]));
+    let v10_2 = L::load(cpu, a.read(893));
     let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
-    let v10_3 = L::load(cpu, load(&a[894]));
+    let v10_3 = L::load(cpu, a.read(894));
     let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    let v10_5 = L::load(cpu, load(&a[895]));
+    let v10_5 = L::load(cpu, a.read(895));
     let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    let w10_2 = L::load(cpu, load(&a[898]));
+    let w10_2 = L::load(cpu, a.read(898));
     let f10_1_t6 = w10_2 * f10_1_t2;
-    let w10_1 = L::load(cpu, load(&a[896]));
+    let w10_1 = L::load(cpu, a.read(896));
     let f10_1_t7 = w10_1 * f10_1_t3;
     let f10_1_t8 = w10_2 * f10_1_t1;
-    let w10_0 = L::load(cpu, load(&a[897]));
+    let w10_0 = L::load(cpu, a.read(897));
     let f10_1_t9 = w10_0 * f10_1_t3;
     let f10_1_t10 = w10_1 * f10_1_t1;
     let f10_1_t11 = w10_0 * f10_1_t2;
     let f10_1_1 = f10_1_t8 + f10_1_t9;
     let f10_2_2 = f10_1_t10 + f10_1_t11;
-    let wd10_0 = L::load(cpu, load(&a[902]));
+    let wd10_0 = L::load(cpu, a.read(902));
     let f10_1_0 = wd10_0 + (f10_1_t7 - f10_1_t6);
-    let ebar10_1 = L::load(cpu, load(&a[907]));
+    let ebar10_1 = L::load(cpu, a.read(907));
     let adot10_1_t1 = ebar10_1 * f10_1_1;
-    let ebar10_2 = L::load(cpu, load(&a[908]));
+    let ebar10_2 = L::load(cpu, a.read(908));
     let adot10_1_t2 = ebar10_2 * f10_2_2;
-    let p10_1 = L::load(cpu, load(&a[238]));
-    let ebar10_0 = L::load(cpu, load(&a[906]));
+    let p10_1 = L::load(cpu, a.read(238));
+    let ebar10_0 = L::load(cpu, a.read(906));
     let adot10_1 = p10_1 * (ebar10_0.madd(f10_1_0, adot10_1_t1) - adot10_1_t2);
-    store(&a[620], adot10_1.store());
+    a.write(620, adot10_1.store());
     let f10_3_0 = f10_1_t6 + f10_1_t7;
-    let wd10_1 = L::load(cpu, load(&a[901]));
+    let wd10_1 = L::load(cpu, a.read(901));
     let f10_2_1 = wd10_1 + (f10_1_t8 - f10_1_t9);
     let adot10_2_t1 = ebar10_0 * f10_3_0;
-    let p10_2 = L::load(cpu, load(&a[239]));
+    let p10_2 = L::load(cpu, a.read(239));
     let adot10_2 = p10_2 * (adot10_1_t2 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
-    store(&a[621], adot10_2.store());
-    let wd10_2 = L::load(cpu, load(&a[903]));
+    a.write(621, adot10_2.store());
+    let wd10_2 = L::load(cpu, a.read(903));
     let f10_3_2 = wd10_2 + (f10_1_t11 - f10_1_t10);
-    let p10_3 = L::load(cpu, load(&a[240]));
+    let p10_3 = L::load(cpu, a.read(240));
     let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, adot10_2_t1 - adot10_1_t1));
-    store(&a[622], adot10_3.store());
+    a.write(622, adot10_3.store());
     let f10_4_t1 = w10_1 * f10_1_t2;
     let f10_4_t2 = w10_0 * f10_1_t1;
     let f10_4_2_unscaled = f10_4_t2 - f10_4_t1;
     let f10_4_0 = (-L::c(cpu, 2.0)).madd(f10_1_t9, wd10_1);
     let f10_4_1 = L::c(cpu, 2.0).madd(f10_1_t7, wd10_0);
-    let p10_4 = L::load(cpu, load(&a[241]));
+    let p10_4 = L::load(cpu, a.read(241));
     let adot10_4 = p10_4
         * (L::c(cpu, 2.0)
             .madd(
                 ebar10_2 * f10_4_2_unscaled,
                 ebar10_1.madd(f10_4_1, ebar10_0 * f10_4_0),
             ));
-    store(&a[623], adot10_4.store());
+    a.write(623, adot10_4.store());
     let f10_5_t1 = w10_2 * f10_1_t3;
     let f10_5_1_unscaled = f10_5_t1 - f10_4_t2;
     let f10_5_0 = L::c(cpu, 2.0).madd(f10_1_t11, wd10_2);
     let f10_5_2 = (-L::c(cpu, 2.0)).madd(f10_1_t6, wd10_0);
-    let p10_5 = L::load(cpu, load(&a[242]));
+    let p10_5 = L::load(cpu, a.read(242));
     let adot10_5 = p10_5
         * (ebar10_2
             .madd(
                 f10_5_2,
                 L::c(cpu, 2.0).madd(ebar10_1 * f10_5_1_unscaled, ebar10_0 * f10_5_0),
             ));
-    store(&a[624], adot10_5.store());
+    a.write(624, adot10_5.store());
     let f10_6_0_unscaled = f10_4_t1 - f10_5_t1;
     let f10_6_1 = (-L::c(cpu, 2.0)).madd(f10_1_t10, wd10_2);
     let f10_6_2 = L::c(cpu, 2.0).madd(f10_1_t8, wd10_1);
-    let p10_6 = L::load(cpu, load(&a[243]));
+    let p10_6 = L::load(cpu, a.read(243));
     let adot10_6 = p10_6
         * (ebar10_2
             .madd(
                 f10_6_2,
                 ebar10_1.madd(f10_6_1, L::c(cpu, 2.0) * (ebar10_0 * f10_6_0_unscaled)),
             ));
-    store(&a[625], adot10_6.store());
+    a.write(625, adot10_6.store());
     let f10_7_3_unscaled = f10_4_t1 + f10_5_t1;
-    let wd10_5 = L::load(cpu, load(&a[905]));
+    let wd10_5 = L::load(cpu, a.read(905));
     let f10_7_1 = (-L::c(cpu, 2.0))
         .madd(f9_1_t6 * w10_0, L::c(cpu, 2.0) * (w10_1 * f10_1_t4)) - wd10_5;
     let f10_7_2 = wd9_5
         + ((-L::c(cpu, 2.0))
             .madd(w10_0 * f10_1_t5, L::c(cpu, 2.0) * (w10_2 * f10_1_t4)));
-    let p10_7 = L::load(cpu, load(&a[244]));
-    let ebar10_5 = L::load(cpu, load(&a[910]));
-    let ebar10_3 = L::load(cpu, load(&a[909]));
+    let p10_7 = L::load(cpu, a.read(244));
+    let ebar10_5 = L::load(cpu, a.read(910));
+    let ebar10_3 = L::load(cpu, a.read(909));
     let adot10_7 = p10_7
         * ((-ebar10_5)
             .madd(
@@ -2980,12 +2981,12 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[626], adot10_7.store());
+    a.write(626, adot10_7.store());
     let f10_8_4_unscaled = f10_4_t2 + f10_5_t1;
-    let wd10_3 = L::load(cpu, load(&a[904]));
+    let wd10_3 = L::load(cpu, a.read(904));
     let f10_8_2 = (-L::c(cpu, 2.0))
         .madd(w10_1 * f10_1_t5, L::c(cpu, 2.0) * (f9_1_t6 * w10_2)) - wd10_3;
-    let p10_8 = L::load(cpu, load(&a[245]));
+    let p10_8 = L::load(cpu, a.read(245));
     let adot10_8 = p10_8
         * (ebar10_5
             .madd(
@@ -2997,9 +2998,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f10_6_1, (-ebar10_0).madd(f10_7_1, ebar10_2 * f10_8_2)),
                     ),
             ));
-    store(&a[627], adot10_8.store());
+    a.write(627, adot10_8.store());
     let f10_9_5_unscaled = f10_4_t1 + f10_4_t2;
-    let p10_9 = L::load(cpu, load(&a[246]));
+    let p10_9 = L::load(cpu, a.read(246));
     let adot10_9 = p10_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -3011,11 +3012,11 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f10_6_2, -(ebar10_1.madd(f10_8_2, ebar10_0 * f10_7_2))),
                     ),
             ));
-    store(&a[628], adot10_9.store());
-    let p10_10 = L::load(cpu, load(&a[247]));
+    a.write(628, adot10_9.store());
+    let p10_10 = L::load(cpu, a.read(247));
     let adot10_10 = p10_10
         * ((-ebar10_5).madd(f10_7_1, (-ebar10_3).madd(f10_8_2, ebar9_5 * f10_7_2)));
-    store(&a[629], adot10_10.store());
+    a.write(629, adot10_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -3052,14 +3053,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a10_7 = L::load(cpu, load(&a[432]));
-    let a10_6 = L::load(cpu, load(&a[431]));
-    let a10_5 = L::load(cpu, load(&a[430]));
-    let a10_4 = L::load(cpu, load(&a[429]));
-    let a10_2 = L::load(cpu, load(&a[427]));
-    let a10_1 = L::load(cpu, load(&a[426]));
-    let a10_3 = L::load(cpu, load(&a[428]));
-    let a10_8 = L::load(cpu, load(&a[433]));
+    let a10_7 = L::load(cpu, a.read(432));
+    let a10_6 = L::load(cpu, a.read(431));
+    let a10_5 = L::load(cpu, a.read(430));
+    let a10_4 = L::load(cpu, a.read(429));
+    let a10_2 = L::load(cpu, a.read(427));
+    let a10_1 = L::load(cpu, a.read(426));
+    let a10_3 = L::load(cpu, a.read(428));
+    let a10_8 = L::load(cpu, a.read(433));
     let n5175 = a10_8
         .madd(
             f10_8_2,
@@ -3081,8 +3082,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1040], n5175.store());
-    let a10_9 = L::load(cpu, load(&a[434]));
+    a.write(1040, n5175.store());
+    let a10_9 = L::load(cpu, a.read(434));
     let n5191 = (-a10_9)
         .madd(
             f10_7_2,
@@ -3104,7 +3105,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1041], n5191.store());
+    a.write(1041, n5191.store());
     let n5192 = (-a10_9)
         .madd(
             f10_8_2,
@@ -3123,8 +3124,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1042], n5192.store());
-    let a10_10 = L::load(cpu, load(&a[435]));
+    a.write(1042, n5192.store());
+    let a10_10 = L::load(cpu, a.read(435));
     let n5202 = (-a10_10)
         .madd(
             f10_8_2,
@@ -3134,7 +3135,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a10_7 * f10_7_3_unscaled, a10_8 * f10_6_1)),
                 ),
         );
-    store(&a[1043], n5202.store());
+    a.write(1043, n5202.store());
     let n5203 = a10_10
         .madd(
             f10_7_2,
@@ -3144,22 +3145,22 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a10_8 * f10_8_4_unscaled, a10_7 * f10_5_0),
                 ),
         );
-    store(&a[1044], n5203.store());
+    a.write(1044, n5203.store());
     let n5204 = (-a10_10)
         .madd(
             f10_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a10_9 * f10_9_5_unscaled, (-a10_7).madd(f10_4_0, a10_8 * f10_4_1)),
         );
-    store(&a[1045], n5204.store());
-    let a9_7 = L::load(cpu, load(&a[422]));
-    let a9_6 = L::load(cpu, load(&a[421]));
-    let a9_5 = L::load(cpu, load(&a[420]));
-    let a9_4 = L::load(cpu, load(&a[419]));
-    let a9_3 = L::load(cpu, load(&a[418]));
-    let a9_2 = L::load(cpu, load(&a[417]));
-    let a9_1 = L::load(cpu, load(&a[416]));
-    let a9_8 = L::load(cpu, load(&a[423]));
+    a.write(1045, n5204.store());
+    let a9_7 = L::load(cpu, a.read(422));
+    let a9_6 = L::load(cpu, a.read(421));
+    let a9_5 = L::load(cpu, a.read(420));
+    let a9_4 = L::load(cpu, a.read(419));
+    let a9_3 = L::load(cpu, a.read(418));
+    let a9_2 = L::load(cpu, a.read(417));
+    let a9_1 = L::load(cpu, a.read(416));
+    let a9_8 = L::load(cpu, a.read(423));
     let n5301 = a9_8
         .madd(
             f9_8_2,
@@ -3181,8 +3182,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1046], n5301.store());
-    let a9_9 = L::load(cpu, load(&a[424]));
+    a.write(1046, n5301.store());
+    let a9_9 = L::load(cpu, a.read(424));
     let n5315 = (-a9_9)
         .madd(
             f9_7_2,
@@ -3201,7 +3202,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1047], n5315.store());
+    a.write(1047, n5315.store());
     let n5316 = (-a9_9)
         .madd(
             f9_8_2,
@@ -3219,8 +3220,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1048], n5316.store());
-    let a9_10 = L::load(cpu, load(&a[425]));
+    a.write(1048, n5316.store());
+    let a9_10 = L::load(cpu, a.read(425));
     let n5325 = (-a9_10)
         .madd(
             f9_8_2,
@@ -3230,7 +3231,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a9_8).madd(f9_6_1, L::c(cpu, 2.0) * (a9_7 * f9_7_3_unscaled)),
                 ),
         );
-    store(&a[1049], n5325.store());
+    a.write(1049, n5325.store());
     let n5326 = a9_10
         .madd(
             f9_7_2,
@@ -3240,16 +3241,16 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a9_8 * f9_8_4_unscaled, a9_7 * f9_5_0),
                 ),
         );
-    store(&a[1050], n5326.store());
+    a.write(1050, n5326.store());
     let n5327 = (-a9_10)
         .madd(
             f9_7_1,
             L::c(cpu, 2.0).madd(a9_9 * f9_9_5_unscaled, a9_8.madd(f9_4_1, a9_7 * f9_7_5)),
         );
-    store(&a[1051], n5327.store());
+    a.write(1051, n5327.store());
 }
 /// Task 11 `cols_11-12`: 409 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a, update) };
@@ -3258,106 +3259,106 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v11_0 = L::load(cpu, load(&a[930]));
+    let v11_0 = L::load(cpu, a.read(930));
     let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    let v11_1 = L::load(cpu, load(&a[931]));
+    let v11_1 = L::load(cpu, a.read(931));
     let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    let v11_2 = L::load(cpu, load(&a[932]));
+    let v11_2 = L::load(cpu, a.read(932));
     let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    let v11_3 = L::load(cpu, load(&a[933]));
+    let v11_3 = L::load(cpu, a.read(933));
     let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    let v11_4 = L::load(cpu, load(&a[934]));
+    let v11_4 = L::load(cpu, a.read(934));
     let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    let w11_2 = L::load(cpu, load(&a[937]));
+    let w11_2 = L::load(cpu, a.read(937));
     let f11_1_t7 = w11_2 * f11_1_t2;
-    let w11_1_neg = L::load(cpu, load(&a[935]));
+    let w11_1_neg = L::load(cpu, a.read(935));
     let f11_1_t8 = w11_1_neg * f11_1_t3;
     let f11_1_t9 = w11_2 * f11_1_t1;
-    let w11_0 = L::load(cpu, load(&a[936]));
+    let w11_0 = L::load(cpu, a.read(936));
     let f11_1_t10 = w11_0 * f11_1_t3;
     let f11_1_t11 = w11_1_neg * f11_1_t1;
     let f11_1_t12 = w11_0 * f11_1_t2;
     let f11_1_1 = f11_1_t9 + f11_1_t10;
     let f11_1_2 = f11_1_t11 - f11_1_t12;
-    let wd11_0 = L::load(cpu, load(&a[939]));
+    let wd11_0 = L::load(cpu, a.read(939));
     let f11_1_0 = wd11_0 - (f11_1_t7 + f11_1_t8);
-    let ebar11_1 = L::load(cpu, load(&a[944]));
+    let ebar11_1 = L::load(cpu, a.read(944));
     let adot11_1_t1 = ebar11_1 * f11_1_1;
-    let ebar11_2 = L::load(cpu, load(&a[945]));
+    let ebar11_2 = L::load(cpu, a.read(945));
     let adot11_1_t2 = ebar11_2 * f11_1_2;
-    let p11_1 = L::load(cpu, load(&a[260]));
-    let ebar11_0 = L::load(cpu, load(&a[943]));
+    let p11_1 = L::load(cpu, a.read(260));
+    let ebar11_0 = L::load(cpu, a.read(943));
     let adot11_1 = p11_1 * (ebar11_0.madd(f11_1_0, adot11_1_t1) + adot11_1_t2);
-    store(&a[642], adot11_1.store());
+    a.write(642, adot11_1.store());
     let f11_2_0 = f11_1_t8 - f11_1_t7;
-    let wd11_1_neg = L::load(cpu, load(&a[938]));
+    let wd11_1_neg = L::load(cpu, a.read(938));
     let f11_2_1 = f11_1_t9 - f11_1_t10 - wd11_1_neg;
     let adot11_2_t1 = ebar11_0 * f11_2_0;
-    let p11_2 = L::load(cpu, load(&a[261]));
+    let p11_2 = L::load(cpu, a.read(261));
     let adot11_2 = p11_2 * (ebar11_1.madd(f11_2_1, adot11_2_t1) - adot11_1_t2);
-    store(&a[643], adot11_2.store());
-    let wd11_2 = L::load(cpu, load(&a[940]));
+    a.write(643, adot11_2.store());
+    let wd11_2 = L::load(cpu, a.read(940));
     let f11_3_2 = wd11_2 + (f11_1_t11 + f11_1_t12);
-    let p11_3 = L::load(cpu, load(&a[262]));
+    let p11_3 = L::load(cpu, a.read(262));
     let adot11_3 = p11_3 * (ebar11_2.madd(f11_3_2, -(adot11_1_t1 + adot11_2_t1)));
-    store(&a[644], adot11_3.store());
+    a.write(644, adot11_3.store());
     let f11_4_t1 = w11_1_neg * f11_1_t2;
     let f11_4_t2 = w11_0 * f11_1_t1;
     let f11_4_2_unscaled = f11_4_t1 + f11_4_t2;
     let f11_7_5 = L::c(cpu, 2.0).madd(f11_1_t10, wd11_1_neg);
     let f11_4_1 = (-L::c(cpu, 2.0)).madd(f11_1_t8, wd11_0);
-    let p11_4 = L::load(cpu, load(&a[263]));
+    let p11_4 = L::load(cpu, a.read(263));
     let adot11_4 = p11_4
         * (L::c(cpu, 2.0)
             .madd(
                 ebar11_2 * f11_4_2_unscaled,
                 (-ebar11_0).madd(f11_7_5, ebar11_1 * f11_4_1),
             ));
-    store(&a[645], adot11_4.store());
+    a.write(645, adot11_4.store());
     let f11_5_t1 = w11_2 * f11_1_t3;
     let f11_5_1_unscaled = f11_5_t1 - f11_4_t2;
     let f11_5_0 = L::c(cpu, 2.0).madd(f11_1_t12, wd11_2);
     let f11_5_2 = (-L::c(cpu, 2.0)).madd(f11_1_t7, wd11_0);
-    let p11_5 = L::load(cpu, load(&a[264]));
+    let p11_5 = L::load(cpu, a.read(264));
     let adot11_5 = p11_5
         * (ebar11_2
             .madd(
                 f11_5_2,
                 L::c(cpu, 2.0).madd(ebar11_1 * f11_5_1_unscaled, ebar11_0 * f11_5_0),
             ));
-    store(&a[646], adot11_5.store());
+    a.write(646, adot11_5.store());
     let f11_6_0_unscaled = f11_4_t1 + f11_5_t1;
     let f11_6_1 = L::c(cpu, 2.0).madd(f11_1_t11, wd11_2);
     let f11_6_2 = L::c(cpu, 2.0).madd(f11_1_t9, -wd11_1_neg);
-    let p11_6 = L::load(cpu, load(&a[265]));
+    let p11_6 = L::load(cpu, a.read(265));
     let adot11_6 = p11_6
         * (ebar11_2
             .madd(
                 f11_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar11_0 * f11_6_0_unscaled, ebar11_1 * f11_6_1),
             ));
-    store(&a[647], adot11_6.store());
+    a.write(647, adot11_6.store());
     let f11_7_3_unscaled = f11_4_t1 - f11_5_t1;
-    let wd11_5 = L::load(cpu, load(&a[942]));
+    let wd11_5 = L::load(cpu, a.read(942));
     let f11_7_1 = (-L::c(cpu, 2.0))
         .madd(w11_0 * f11_1_t5, L::c(cpu, -2.0) * (w11_1_neg * f11_1_t4)) - wd11_5;
-    let f11_1_t6 = L::load(cpu, load(&a[948]));
-    let wd10_5 = L::load(cpu, load(&a[905]));
+    let f11_1_t6 = L::load(cpu, a.read(948));
+    let wd10_5 = L::load(cpu, a.read(905));
     let f11_7_2 = (-L::c(cpu, 2.0))
         .madd(w11_0 * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t4)) - wd10_5;
-    let p11_7 = L::load(cpu, load(&a[266]));
-    let ebar11_5 = L::load(cpu, load(&a[947]));
-    let ebar10_5 = L::load(cpu, load(&a[910]));
-    let ebar11_3 = L::load(cpu, load(&a[946]));
+    let p11_7 = L::load(cpu, a.read(266));
+    let ebar11_5 = L::load(cpu, a.read(947));
+    let ebar10_5 = L::load(cpu, a.read(910));
+    let ebar11_3 = L::load(cpu, a.read(946));
     let adot11_7 = p11_7
         * (ebar11_5
             .madd(
@@ -3372,12 +3373,12 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[648], adot11_7.store());
+    a.write(648, adot11_7.store());
     let f11_8_4_unscaled = f11_4_t2 + f11_5_t1;
-    let wd11_3 = L::load(cpu, load(&a[941]));
+    let wd11_3 = L::load(cpu, a.read(941));
     let f11_8_2 = L::c(cpu, 2.0)
         .madd(w11_1_neg * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t5)) - wd11_3;
-    let p11_8 = L::load(cpu, load(&a[267]));
+    let p11_8 = L::load(cpu, a.read(267));
     let adot11_8 = p11_8
         * (ebar11_5
             .madd(
@@ -3389,9 +3390,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f11_6_1, (-ebar11_0).madd(f11_7_1, ebar11_2 * f11_8_2)),
                     ),
             ));
-    store(&a[649], adot11_8.store());
+    a.write(649, adot11_8.store());
     let f11_9_5_unscaled = f11_4_t1 - f11_4_t2;
-    let p11_9 = L::load(cpu, load(&a[268]));
+    let p11_9 = L::load(cpu, a.read(268));
     let adot11_9 = p11_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -3403,99 +3404,99 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f11_6_2, -(ebar11_1.madd(f11_8_2, ebar11_0 * f11_7_2))),
                     ),
             ));
-    store(&a[650], adot11_9.store());
-    let p11_10 = L::load(cpu, load(&a[269]));
+    a.write(650, adot11_9.store());
+    let p11_10 = L::load(cpu, a.read(269));
     let adot11_10 = -(p11_10
         * (ebar11_5.madd(f11_7_1, ebar10_5.madd(f11_7_2, ebar11_3 * f11_8_2))));
-    store(&a[651], adot11_10.store());
-    let v12_0 = L::load(cpu, load(&a[952]));
+    a.write(651, adot11_10.store());
+    let v12_0 = L::load(cpu, a.read(952));
     let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
-    let v12_1 = L::load(cpu, load(&a[953]));
+    let v12_1 = L::load(cpu, a.read(953));
     let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
-    let v12_2 = L::load(cpu, load(&a[951]));
+    let v12_2 = L::load(cpu, a.read(951));
     let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
-    let v12_3 = L::load(cpu, load(&a[954]));
+    let v12_3 = L::load(cpu, a.read(954));
     let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
-    let v12_4 = L::load(cpu, load(&a[955]));
+    let v12_4 = L::load(cpu, a.read(955));
     let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let w12_2 = L::load(cpu, load(&a[956]));
+    let w12_2 = L::load(cpu, a.read(956));
     let f12_1_t6 = w12_2 * f12_1_t2;
-    let w12_1_neg = L::load(cpu, load(&a[958]));
+    let w12_1_neg = L::load(cpu, a.read(958));
     let f12_1_t7 = w12_1_neg * f12_1_t3;
     let f12_1_t8 = w12_2 * f12_1_t1;
-    let w12_0 = L::load(cpu, load(&a[957]));
+    let w12_0 = L::load(cpu, a.read(957));
     let f12_1_t9 = w12_0 * f12_1_t3;
     let f12_1_t10 = w12_1_neg * f12_1_t1;
     let f12_1_t11 = w12_0 * f12_1_t2;
     let f12_1_1 = f12_1_t8 + f12_1_t9;
     let f12_1_2 = f12_1_t10 - f12_1_t11;
-    let wd12_0 = L::load(cpu, load(&a[960]));
+    let wd12_0 = L::load(cpu, a.read(960));
     let f12_1_0 = wd12_0 - (f12_1_t6 + f12_1_t7);
-    let ebar12_1 = L::load(cpu, load(&a[965]));
+    let ebar12_1 = L::load(cpu, a.read(965));
     let adot12_1_t1 = ebar12_1 * f12_1_1;
-    let ebar12_2 = L::load(cpu, load(&a[966]));
+    let ebar12_2 = L::load(cpu, a.read(966));
     let adot12_1_t2 = ebar12_2 * f12_1_2;
-    let p12_1 = L::load(cpu, load(&a[270]));
-    let ebar12_0 = L::load(cpu, load(&a[964]));
+    let p12_1 = L::load(cpu, a.read(270));
+    let ebar12_0 = L::load(cpu, a.read(964));
     let adot12_1 = p12_1 * (ebar12_0.madd(f12_1_0, adot12_1_t1) + adot12_1_t2);
-    store(&a[652], adot12_1.store());
+    a.write(652, adot12_1.store());
     let f12_2_0 = f12_1_t7 - f12_1_t6;
-    let wd12_1_neg = L::load(cpu, load(&a[961]));
+    let wd12_1_neg = L::load(cpu, a.read(961));
     let f12_2_1 = f12_1_t8 - f12_1_t9 - wd12_1_neg;
     let adot12_2_t1 = ebar12_0 * f12_2_0;
-    let p12_2 = L::load(cpu, load(&a[271]));
+    let p12_2 = L::load(cpu, a.read(271));
     let adot12_2 = p12_2 * (ebar12_1.madd(f12_2_1, adot12_2_t1) - adot12_1_t2);
-    store(&a[653], adot12_2.store());
-    let wd12_2 = L::load(cpu, load(&a[959]));
+    a.write(653, adot12_2.store());
+    let wd12_2 = L::load(cpu, a.read(959));
     let f12_3_2 = wd12_2 + (f12_1_t10 + f12_1_t11);
-    let p12_3 = L::load(cpu, load(&a[272]));
+    let p12_3 = L::load(cpu, a.read(272));
     let adot12_3 = p12_3 * (ebar12_2.madd(f12_3_2, -(adot12_1_t1 + adot12_2_t1)));
-    store(&a[654], adot12_3.store());
+    a.write(654, adot12_3.store());
     let f12_4_t1 = w12_1_neg * f12_1_t2;
     let f12_4_t2 = w12_0 * f12_1_t1;
     let f12_4_2_unscaled = f12_4_t1 + f12_4_t2;
     let f12_7_5 = L::c(cpu, 2.0).madd(f12_1_t9, wd12_1_neg);
     let f12_4_1 = (-L::c(cpu, 2.0)).madd(f12_1_t7, wd12_0);
-    let p12_4 = L::load(cpu, load(&a[273]));
+    let p12_4 = L::load(cpu, a.read(273));
     let adot12_4 = p12_4
         * (L::c(cpu, 2.0)
             .madd(
                 ebar12_2 * f12_4_2_unscaled,
                 (-ebar12_0).madd(f12_7_5, ebar12_1 * f12_4_1),
             ));
-    store(&a[655], adot12_4.store());
+    a.write(655, adot12_4.store());
     let f12_5_t1 = w12_2 * f12_1_t3;
     let f12_5_1_unscaled = f12_5_t1 - f12_4_t2;
     let f12_5_0 = L::c(cpu, 2.0).madd(f12_1_t11, wd12_2);
     let f12_5_2 = (-L::c(cpu, 2.0)).madd(f12_1_t6, wd12_0);
-    let p12_5 = L::load(cpu, load(&a[274]));
+    let p12_5 = L::load(cpu, a.read(274));
     let adot12_5 = p12_5
         * (ebar12_2
             .madd(
                 f12_5_2,
                 L::c(cpu, 2.0).madd(ebar12_1 * f12_5_1_unscaled, ebar12_0 * f12_5_0),
             ));
-    store(&a[656], adot12_5.store());
+    a.write(656, adot12_5.store());
     let f12_6_0_unscaled = f12_4_t1 + f12_5_t1;
     let f12_6_1 = L::c(cpu, 2.0).madd(f12_1_t10, wd12_2);
     let f12_6_2 = L::c(cpu, 2.0).madd(f12_1_t8, -wd12_1_neg);
-    let p12_6 = L::load(cpu, load(&a[275]));
+    let p12_6 = L::load(cpu, a.read(275));
     let adot12_6 = p12_6
         * (ebar12_2
             .madd(
                 f12_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar12_0 * f12_6_0_unscaled, ebar12_1 * f12_6_1),
             ));
-    store(&a[657], adot12_6.store());
+    a.write(657, adot12_6.store());
     let f12_7_3_unscaled = f12_4_t1 - f12_5_t1;
     let f12_7_1 = (-L::c(cpu, 2.0))
         .madd(w12_0 * f12_1_t5, L::c(cpu, -2.0) * (w12_1_neg * f12_1_t4)) - wd11_5;
-    let wd12_4_neg = L::load(cpu, load(&a[963]));
+    let wd12_4_neg = L::load(cpu, a.read(963));
     let f12_7_2 = (-L::c(cpu, 2.0))
         .madd(f11_1_t6 * w12_0, L::c(cpu, 2.0) * (w12_2 * f12_1_t4)) - wd12_4_neg;
-    let p12_7 = L::load(cpu, load(&a[276]));
-    let ebar12_4 = L::load(cpu, load(&a[968]));
-    let ebar12_3 = L::load(cpu, load(&a[967]));
+    let p12_7 = L::load(cpu, a.read(276));
+    let ebar12_4 = L::load(cpu, a.read(968));
+    let ebar12_3 = L::load(cpu, a.read(967));
     let adot12_7 = p12_7
         * (ebar11_5
             .madd(
@@ -3510,12 +3511,12 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[658], adot12_7.store());
+    a.write(658, adot12_7.store());
     let f12_8_4_unscaled = f12_4_t2 + f12_5_t1;
-    let wd12_3 = L::load(cpu, load(&a[962]));
+    let wd12_3 = L::load(cpu, a.read(962));
     let f12_8_2 = L::c(cpu, 2.0)
         .madd(f11_1_t6 * w12_1_neg, L::c(cpu, 2.0) * (w12_2 * f12_1_t5)) - wd12_3;
-    let p12_8 = L::load(cpu, load(&a[277]));
+    let p12_8 = L::load(cpu, a.read(277));
     let adot12_8 = p12_8
         * (ebar11_5
             .madd(
@@ -3527,9 +3528,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f12_6_1, (-ebar12_0).madd(f12_7_1, ebar12_2 * f12_8_2)),
                     ),
             ));
-    store(&a[659], adot12_8.store());
+    a.write(659, adot12_8.store());
     let f12_9_5_unscaled = f12_4_t1 - f12_4_t2;
-    let p12_9 = L::load(cpu, load(&a[278]));
+    let p12_9 = L::load(cpu, a.read(278));
     let adot12_9 = p12_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -3541,11 +3542,11 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f12_6_2, -(ebar12_1.madd(f12_8_2, ebar12_0 * f12_7_2))),
                     ),
             ));
-    store(&a[660], adot12_9.store());
-    let p12_10 = L::load(cpu, load(&a[279]));
+    a.write(660, adot12_9.store());
+    let p12_10 = L::load(cpu, a.read(279));
     let adot12_10 = p12_10
         * ((-ebar11_5).madd(f12_7_1, (-ebar12_3).madd(f12_8_2, ebar12_4 * f12_7_2)));
-    store(&a[661], adot12_10.store());
+    a.write(661, adot12_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -3582,14 +3583,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a12_7 = L::load(cpu, load(&a[464]));
-    let a12_6 = L::load(cpu, load(&a[463]));
-    let a12_5 = L::load(cpu, load(&a[462]));
-    let a12_4 = L::load(cpu, load(&a[461]));
-    let a12_3 = L::load(cpu, load(&a[460]));
-    let a12_2 = L::load(cpu, load(&a[459]));
-    let a12_1 = L::load(cpu, load(&a[458]));
-    let a12_8 = L::load(cpu, load(&a[465]));
+    let a12_7 = L::load(cpu, a.read(464));
+    let a12_6 = L::load(cpu, a.read(463));
+    let a12_5 = L::load(cpu, a.read(462));
+    let a12_4 = L::load(cpu, a.read(461));
+    let a12_3 = L::load(cpu, a.read(460));
+    let a12_2 = L::load(cpu, a.read(459));
+    let a12_1 = L::load(cpu, a.read(458));
+    let a12_8 = L::load(cpu, a.read(465));
     let F12_2 = a12_8
         .madd(
             f12_8_2,
@@ -3611,8 +3612,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1056], F12_2.store());
-    let a12_9 = L::load(cpu, load(&a[466]));
+    a.write(1056, F12_2.store());
+    let a12_9 = L::load(cpu, a.read(466));
     let F12_0 = (-a12_9)
         .madd(
             f12_7_2,
@@ -3631,7 +3632,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1057], F12_0.store());
+    a.write(1057, F12_0.store());
     let F12_1 = (-a12_9)
         .madd(
             f12_8_2,
@@ -3650,8 +3651,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1058], F12_1.store());
-    let a12_10 = L::load(cpu, load(&a[467]));
+    a.write(1058, F12_1.store());
+    let a12_10 = L::load(cpu, a.read(467));
     let F12_3 = (-a12_10)
         .madd(
             f12_8_2,
@@ -3661,7 +3662,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a12_8).madd(f12_6_1, L::c(cpu, 2.0) * (a12_7 * f12_7_3_unscaled)),
                 ),
         );
-    store(&a[1059], F12_3.store());
+    a.write(1059, F12_3.store());
     let F12_4 = a12_10
         .madd(
             f12_7_2,
@@ -3671,26 +3672,26 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a12_8 * f12_8_4_unscaled, a12_7 * f12_5_0),
                 ),
         );
-    store(&a[1060], F12_4.store());
+    a.write(1060, F12_4.store());
     let F12_5 = (-a12_10)
         .madd(
             f12_7_1,
             L::c(cpu, 2.0)
                 .madd(a12_9 * f12_9_5_unscaled, a12_8.madd(f12_4_1, a12_7 * f12_7_5)),
         );
-    store(&a[1061], F12_5.store());
-    let s12 = L::load(cpu, load(&a[929]));
-    let kd12 = L::load(cpu, load(&a[259]));
+    a.write(1061, F12_5.store());
+    let s12 = L::load(cpu, a.read(929));
+    let kd12 = L::load(cpu, a.read(259));
     let tau12 = (-kd12).madd(s12, F12_2);
-    store(&a[641], tau12.store());
-    let a11_7 = L::load(cpu, load(&a[454]));
-    let a11_6 = L::load(cpu, load(&a[453]));
-    let a11_5 = L::load(cpu, load(&a[452]));
-    let a11_4 = L::load(cpu, load(&a[451]));
-    let a11_3 = L::load(cpu, load(&a[450]));
-    let a11_2 = L::load(cpu, load(&a[449]));
-    let a11_1 = L::load(cpu, load(&a[448]));
-    let a11_8 = L::load(cpu, load(&a[455]));
+    a.write(641, tau12.store());
+    let a11_7 = L::load(cpu, a.read(454));
+    let a11_6 = L::load(cpu, a.read(453));
+    let a11_5 = L::load(cpu, a.read(452));
+    let a11_4 = L::load(cpu, a.read(451));
+    let a11_3 = L::load(cpu, a.read(450));
+    let a11_2 = L::load(cpu, a.read(449));
+    let a11_1 = L::load(cpu, a.read(448));
+    let a11_8 = L::load(cpu, a.read(455));
     let n5047 = a11_8
         .madd(
             f11_8_2,
@@ -3712,8 +3713,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1062], n5047.store());
-    let a11_9 = L::load(cpu, load(&a[456]));
+    a.write(1062, n5047.store());
+    let a11_9 = L::load(cpu, a.read(456));
     let n5061 = (-a11_9)
         .madd(
             f11_7_2,
@@ -3732,7 +3733,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1063], n5061.store());
+    a.write(1063, n5061.store());
     let n5062 = (-a11_9)
         .madd(
             f11_8_2,
@@ -3751,8 +3752,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[1064], n5062.store());
-    let a11_10 = L::load(cpu, load(&a[457]));
+    a.write(1064, n5062.store());
+    let a11_10 = L::load(cpu, a.read(457));
     let n5071 = (-a11_10)
         .madd(
             f11_8_2,
@@ -3762,7 +3763,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a11_8).madd(f11_6_1, L::c(cpu, 2.0) * (a11_7 * f11_7_3_unscaled)),
                 ),
         );
-    store(&a[1065], n5071.store());
+    a.write(1065, n5071.store());
     let n5072 = a11_10
         .madd(
             f11_7_2,
@@ -3772,17 +3773,17 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a11_8 * f11_8_4_unscaled, a11_7 * f11_5_0),
                 ),
         );
-    store(&a[1066], n5072.store());
+    a.write(1066, n5072.store());
     let n5073 = (-a11_10)
         .madd(
             f11_7_1,
             L::c(cpu, 2.0)
                 .madd(a11_9 * f11_9_5_unscaled, a11_8.madd(f11_4_1, a11_7 * f11_7_5)),
         );
-    store(&a[1067], n5073.store());
+    a.write(1067, n5073.store());
 }
 /// Task 12 `down_11-12`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -3791,44 +3792,44 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F12_1 = L::load(cpu, load(&a[1058]));
-    let X12_01 = L::load(cpu, load(&a[949]));
-    let F12_0 = L::load(cpu, load(&a[1057]));
-    let X12_00 = L::load(cpu, load(&a[950]));
-    let n5061 = L::load(cpu, load(&a[1063]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F12_1 = L::load(cpu, a.read(1058));
+    let X12_01 = L::load(cpu, a.read(949));
+    let F12_0 = L::load(cpu, a.read(1057));
+    let X12_00 = L::load(cpu, a.read(950));
+    let n5061 = L::load(cpu, a.read(1063));
     let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0) + n5061;
-    store(&a[1072], F11_0.store());
-    let n5062 = L::load(cpu, load(&a[1064]));
+    a.write(1072, F11_0.store());
+    let n5062 = L::load(cpu, a.read(1064));
     let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5062;
-    store(&a[1073], F11_1.store());
-    let F12_2 = L::load(cpu, load(&a[1056]));
-    let n5047 = L::load(cpu, load(&a[1062]));
+    a.write(1073, F11_1.store());
+    let F12_2 = L::load(cpu, a.read(1056));
+    let n5047 = L::load(cpu, a.read(1062));
     let F11_2 = F12_2 + n5047;
-    store(&a[1074], F11_2.store());
-    let F12_4 = L::load(cpu, load(&a[1060]));
-    let F12_3 = L::load(cpu, load(&a[1059]));
-    let n5071 = L::load(cpu, load(&a[1065]));
+    a.write(1074, F11_2.store());
+    let F12_4 = L::load(cpu, a.read(1060));
+    let F12_3 = L::load(cpu, a.read(1059));
+    let n5071 = L::load(cpu, a.read(1065));
     let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5071;
-    store(&a[1075], F11_3.store());
-    let n5072 = L::load(cpu, load(&a[1066]));
+    a.write(1075, F11_3.store());
+    let n5072 = L::load(cpu, a.read(1066));
     let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3) + n5072;
-    store(&a[1076], F11_4.store());
-    let F12_5 = L::load(cpu, load(&a[1061]));
-    let n5073 = L::load(cpu, load(&a[1067]));
+    a.write(1076, F11_4.store());
+    let F12_5 = L::load(cpu, a.read(1061));
+    let n5073 = L::load(cpu, a.read(1067));
     let F11_5 = F12_5 + n5073;
-    store(&a[1077], F11_5.store());
-    let s11 = L::load(cpu, load(&a[928]));
-    let kd11 = L::load(cpu, load(&a[258]));
+    a.write(1077, F11_5.store());
+    let s11 = L::load(cpu, a.read(928));
+    let kd11 = L::load(cpu, a.read(258));
     let tau11 = -(kd11.madd(s11, F11_1));
-    store(&a[640], tau11.store());
+    a.write(640, tau11.store());
 }
 /// Task 13 `down_9-10`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -3837,87 +3838,87 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X11_01 = L::load(cpu, load(&a[911]));
-    let F11_3 = L::load(cpu, load(&a[1075]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X11_01 = L::load(cpu, a.read(911));
+    let F11_3 = L::load(cpu, a.read(1075));
     let tau11_t1 = X11_01 * F11_3;
-    let X11_00 = L::load(cpu, load(&a[912]));
-    let F11_5 = L::load(cpu, load(&a[1077]));
+    let X11_00 = L::load(cpu, a.read(912));
+    let F11_5 = L::load(cpu, a.read(1077));
     let tau11_t2 = X11_00 * F11_5;
     let tau11_t3 = X11_00 * F11_3;
     let tau11_t4 = X11_01 * F11_5;
-    let F11_2 = L::load(cpu, load(&a[1074]));
-    let F11_0 = L::load(cpu, load(&a[1072]));
-    let n5191 = L::load(cpu, load(&a[1041]));
+    let F11_2 = L::load(cpu, a.read(1074));
+    let F11_0 = L::load(cpu, a.read(1072));
+    let n5191 = L::load(cpu, a.read(1041));
     let F10_0 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t2,
             (-L::c(cpu, 0.1)).madd(tau11_t1, (-X11_01).madd(F11_2, X11_00 * F11_0)),
         ) + n5191;
-    let n5192 = L::load(cpu, load(&a[1042]));
+    let n5192 = L::load(cpu, a.read(1042));
     let F10_1 = (-L::c(cpu, 0.1))
         .madd(
             tau11_t4,
             L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
         ) + n5192;
-    let n5175 = L::load(cpu, load(&a[1040]));
-    let F11_1 = L::load(cpu, load(&a[1073]));
+    let n5175 = L::load(cpu, a.read(1040));
+    let F11_1 = L::load(cpu, a.read(1073));
     let F10_2 = n5175 - F11_1;
-    let n5202 = L::load(cpu, load(&a[1043]));
+    let n5202 = L::load(cpu, a.read(1043));
     let F10_3 = tau11_t3 - tau11_t4 + n5202;
-    let n5203 = L::load(cpu, load(&a[1044]));
+    let n5203 = L::load(cpu, a.read(1044));
     let F10_4 = tau11_t1 + tau11_t2 + n5203;
-    let n5204 = L::load(cpu, load(&a[1045]));
-    let F11_4 = L::load(cpu, load(&a[1076]));
+    let n5204 = L::load(cpu, a.read(1045));
+    let F11_4 = L::load(cpu, a.read(1076));
     let F10_5 = n5204 - F11_4;
-    let X10_01 = L::load(cpu, load(&a[889]));
+    let X10_01 = L::load(cpu, a.read(889));
     let tau10_t1 = X10_01 * F10_3;
-    let X10_00 = L::load(cpu, load(&a[890]));
+    let X10_00 = L::load(cpu, a.read(890));
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
-    let s10 = L::load(cpu, load(&a[865]));
-    let kd10 = L::load(cpu, load(&a[227]));
+    let s10 = L::load(cpu, a.read(865));
+    let kd10 = L::load(cpu, a.read(227));
     let tau10 = (-kd10).madd(s10, F10_1);
-    store(&a[609], tau10.store());
-    let n5315 = L::load(cpu, load(&a[1047]));
+    a.write(609, tau10.store());
+    let n5315 = L::load(cpu, a.read(1047));
     let F9_0 = L::c(cpu, 0.4318)
         .madd(
             tau10_t2,
             (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
         ) + n5315;
-    store(&a[1088], F9_0.store());
-    let n5316 = L::load(cpu, load(&a[1048]));
+    a.write(1088, F9_0.store());
+    let n5316 = L::load(cpu, a.read(1048));
     let F9_1 = L::c(cpu, 0.4318)
         .madd(
             tau10_t4,
             L::c(cpu, 0.4318).madd(tau10_t3, (-X10_00).madd(F10_2, X10_01 * F10_0)),
         ) + n5316;
-    let n5301 = L::load(cpu, load(&a[1046]));
+    let n5301 = L::load(cpu, a.read(1046));
     let F9_2 = F10_1 + n5301;
-    store(&a[1089], F9_2.store());
-    let n5325 = L::load(cpu, load(&a[1049]));
+    a.write(1089, F9_2.store());
+    let n5325 = L::load(cpu, a.read(1049));
     let F9_3 = tau10_t3 + tau10_t4 + n5325;
-    store(&a[1090], F9_3.store());
-    let n5326 = L::load(cpu, load(&a[1050]));
+    a.write(1090, F9_3.store());
+    let n5326 = L::load(cpu, a.read(1050));
     let F9_4 = tau10_t1 - tau10_t2 + n5326;
-    store(&a[1091], F9_4.store());
-    let n5327 = L::load(cpu, load(&a[1051]));
+    a.write(1091, F9_4.store());
+    let n5327 = L::load(cpu, a.read(1051));
     let F9_5 = F10_4 + n5327;
-    store(&a[1092], F9_5.store());
+    a.write(1092, F9_5.store());
     let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    store(&a[1093], tau9_t5.store());
-    let s9 = L::load(cpu, load(&a[864]));
-    let kd9 = L::load(cpu, load(&a[226]));
+    a.write(1093, tau9_t5.store());
+    let s9 = L::load(cpu, a.read(864));
+    let kd9 = L::load(cpu, a.read(226));
     let tau9 = (-kd9).madd(s9, tau9_t5);
-    store(&a[608], tau9.store());
+    a.write(608, tau9.store());
 }
 /// Task 14 `down_7-8`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -3926,23 +3927,23 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X9_01 = L::load(cpu, load(&a[862]));
-    let F9_3 = L::load(cpu, load(&a[1090]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X9_01 = L::load(cpu, a.read(862));
+    let F9_3 = L::load(cpu, a.read(1090));
     let tau9_t1 = X9_01 * F9_3;
-    let X9_00 = L::load(cpu, load(&a[863]));
-    let F9_5 = L::load(cpu, load(&a[1092]));
+    let X9_00 = L::load(cpu, a.read(863));
+    let F9_5 = L::load(cpu, a.read(1092));
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
-    let F9_4 = L::load(cpu, load(&a[1091]));
-    let F9_2 = L::load(cpu, load(&a[1089]));
-    let F9_0 = L::load(cpu, load(&a[1088]));
-    let n5453 = L::load(cpu, load(&a[1025]));
+    let F9_4 = L::load(cpu, a.read(1091));
+    let F9_2 = L::load(cpu, a.read(1089));
+    let F9_0 = L::load(cpu, a.read(1088));
+    let n5453 = L::load(cpu, a.read(1025));
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -3953,7 +3954,7 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
         ) + n5453;
-    let n5454 = L::load(cpu, load(&a[1026]));
+    let n5454 = L::load(cpu, a.read(1026));
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -3963,49 +3964,49 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
         ) + n5454;
-    let tau9_t5 = L::load(cpu, load(&a[1093]));
-    let n5437 = L::load(cpu, load(&a[1024]));
+    let tau9_t5 = L::load(cpu, a.read(1093));
+    let n5437 = L::load(cpu, a.read(1024));
     let F8_2 = tau9_t5 + n5437;
-    let n5464 = L::load(cpu, load(&a[1027]));
+    let n5464 = L::load(cpu, a.read(1027));
     let F8_3 = tau9_t3 - tau9_t4 + n5464;
-    let n5465 = L::load(cpu, load(&a[1028]));
+    let n5465 = L::load(cpu, a.read(1028));
     let F8_4 = tau9_t1 + tau9_t2 + n5465;
-    let n5466 = L::load(cpu, load(&a[1029]));
+    let n5466 = L::load(cpu, a.read(1029));
     let F8_5 = n5466 - F9_4;
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    let s8 = L::load(cpu, load(&a[817]));
-    let kd8 = L::load(cpu, load(&a[195]));
+    let s8 = L::load(cpu, a.read(817));
+    let kd8 = L::load(cpu, a.read(195));
     let tau8 = (-kd8).madd(s8, tau8_t1);
-    store(&a[577], tau8.store());
-    let X8_01 = L::load(cpu, load(&a[836]));
-    let X8_00 = L::load(cpu, load(&a[837]));
-    let n5579 = L::load(cpu, load(&a[1031]));
+    a.write(577, tau8.store());
+    let X8_01 = L::load(cpu, a.read(836));
+    let X8_00 = L::load(cpu, a.read(837));
+    let n5579 = L::load(cpu, a.read(1031));
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
         + n5579;
-    store(&a[1104], F7_0.store());
-    let n5580 = L::load(cpu, load(&a[1032]));
+    a.write(1104, F7_0.store());
+    let n5580 = L::load(cpu, a.read(1032));
     let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
         + n5580;
-    store(&a[1105], F7_1.store());
-    let n5563 = L::load(cpu, load(&a[1030]));
+    a.write(1105, F7_1.store());
+    let n5563 = L::load(cpu, a.read(1030));
     let F7_2 = tau8_t1 + n5563;
-    store(&a[1106], F7_2.store());
-    let n5590 = L::load(cpu, load(&a[1033]));
+    a.write(1106, F7_2.store());
+    let n5590 = L::load(cpu, a.read(1033));
     let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n5590;
-    store(&a[1107], F7_3.store());
-    let n5591 = L::load(cpu, load(&a[1034]));
+    a.write(1107, F7_3.store());
+    let n5591 = L::load(cpu, a.read(1034));
     let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5591;
-    store(&a[1108], F7_4.store());
-    let n5592 = L::load(cpu, load(&a[1035]));
+    a.write(1108, F7_4.store());
+    let n5592 = L::load(cpu, a.read(1035));
     let F7_5 = F8_5 + n5592;
-    store(&a[1109], F7_5.store());
-    let s7 = L::load(cpu, load(&a[816]));
-    let kd7 = L::load(cpu, load(&a[194]));
+    a.write(1109, F7_5.store());
+    let s7 = L::load(cpu, a.read(816));
+    let kd7 = L::load(cpu, a.read(194));
     let tau7 = (-kd7).madd(s7, F7_1);
-    store(&a[576], tau7.store());
+    a.write(576, tau7.store());
 }
 /// Task 15 `down_5-6`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -4014,78 +4015,78 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_01 = L::load(cpu, load(&a[814]));
-    let F7_3 = L::load(cpu, load(&a[1107]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X7_01 = L::load(cpu, a.read(814));
+    let F7_3 = L::load(cpu, a.read(1107));
     let tau7_t1 = X7_01 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[815]));
-    let F7_5 = L::load(cpu, load(&a[1109]));
+    let X7_00 = L::load(cpu, a.read(815));
+    let F7_5 = L::load(cpu, a.read(1109));
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
     let tau7_t4 = X7_01 * F7_5;
-    let F7_2 = L::load(cpu, load(&a[1106]));
-    let F7_0 = L::load(cpu, load(&a[1104]));
-    let n5705 = L::load(cpu, load(&a[1009]));
+    let F7_2 = L::load(cpu, a.read(1106));
+    let F7_0 = L::load(cpu, a.read(1104));
+    let n5705 = L::load(cpu, a.read(1009));
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
         + n5705;
-    let n5706 = L::load(cpu, load(&a[1010]));
+    let n5706 = L::load(cpu, a.read(1010));
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
         + n5706;
-    let F7_1 = L::load(cpu, load(&a[1105]));
-    let n5689 = L::load(cpu, load(&a[1008]));
+    let F7_1 = L::load(cpu, a.read(1105));
+    let n5689 = L::load(cpu, a.read(1008));
     let F6_2 = F7_1 + n5689;
-    let n5716 = L::load(cpu, load(&a[1011]));
+    let n5716 = L::load(cpu, a.read(1011));
     let F6_3 = tau7_t3 + tau7_t4 + n5716;
-    let n5717 = L::load(cpu, load(&a[1012]));
+    let n5717 = L::load(cpu, a.read(1012));
     let F6_4 = tau7_t1 - tau7_t2 + n5717;
-    let F7_4 = L::load(cpu, load(&a[1108]));
-    let n5718 = L::load(cpu, load(&a[1013]));
+    let F7_4 = L::load(cpu, a.read(1108));
+    let n5718 = L::load(cpu, a.read(1013));
     let F6_5 = F7_4 + n5718;
-    let X6_01 = L::load(cpu, load(&a[791]));
+    let X6_01 = L::load(cpu, a.read(791));
     let tau6_t1 = X6_01 * F6_3;
-    let X6_00 = L::load(cpu, load(&a[792]));
+    let X6_00 = L::load(cpu, a.read(792));
     let tau6_t2 = X6_00 * F6_5;
     let tau6_t3 = X6_00 * F6_3;
     let tau6_t4 = X6_01 * F6_5;
-    let s6 = L::load(cpu, load(&a[769]));
-    let kd6 = L::load(cpu, load(&a[163]));
+    let s6 = L::load(cpu, a.read(769));
+    let kd6 = L::load(cpu, a.read(163));
     let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[545], tau6.store());
-    let n5829 = L::load(cpu, load(&a[1015]));
+    a.write(545, tau6.store());
+    let n5829 = L::load(cpu, a.read(1015));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
         + n5829;
-    store(&a[1120], F5_0.store());
-    let n5830 = L::load(cpu, load(&a[1016]));
+    a.write(1120, F5_0.store());
+    let n5830 = L::load(cpu, a.read(1016));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
         + n5830;
-    store(&a[1121], F5_1.store());
-    let n5815 = L::load(cpu, load(&a[1014]));
+    a.write(1121, F5_1.store());
+    let n5815 = L::load(cpu, a.read(1014));
     let F5_2 = F6_1 + n5815;
-    store(&a[1122], F5_2.store());
-    let n5839 = L::load(cpu, load(&a[1017]));
+    a.write(1122, F5_2.store());
+    let n5839 = L::load(cpu, a.read(1017));
     let F5_3 = tau6_t3 + tau6_t4 + n5839;
-    store(&a[1123], F5_3.store());
-    let n5840 = L::load(cpu, load(&a[1018]));
+    a.write(1123, F5_3.store());
+    let n5840 = L::load(cpu, a.read(1018));
     let F5_4 = tau6_t1 - tau6_t2 + n5840;
-    store(&a[1124], F5_4.store());
-    let n5841 = L::load(cpu, load(&a[1019]));
+    a.write(1124, F5_4.store());
+    let n5841 = L::load(cpu, a.read(1019));
     let F5_5 = F6_4 + n5841;
-    store(&a[1125], F5_5.store());
-    let s5 = L::load(cpu, load(&a[768]));
-    let kd5 = L::load(cpu, load(&a[162]));
+    a.write(1125, F5_5.store());
+    let s5 = L::load(cpu, a.read(768));
+    let kd5 = L::load(cpu, a.read(162));
     let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[544], tau5.store());
+    a.write(544, tau5.store());
 }
 /// Task 16 `down_3-4`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -4094,85 +4095,85 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_01 = L::load(cpu, load(&a[751]));
-    let F5_3 = L::load(cpu, load(&a[1123]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_01 = L::load(cpu, a.read(751));
+    let F5_3 = L::load(cpu, a.read(1123));
     let tau5_t1 = X5_01 * F5_3;
-    let X5_00 = L::load(cpu, load(&a[752]));
-    let F5_5 = L::load(cpu, load(&a[1125]));
+    let X5_00 = L::load(cpu, a.read(752));
+    let F5_5 = L::load(cpu, a.read(1125));
     let tau5_t2 = X5_00 * F5_5;
     let tau5_t3 = X5_00 * F5_3;
     let tau5_t4 = X5_01 * F5_5;
-    let F5_2 = L::load(cpu, load(&a[1122]));
-    let F5_0 = L::load(cpu, load(&a[1120]));
-    let n5959 = L::load(cpu, load(&a[993]));
+    let F5_2 = L::load(cpu, a.read(1122));
+    let F5_0 = L::load(cpu, a.read(1120));
+    let n5959 = L::load(cpu, a.read(993));
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
         ) + n5959;
-    let n5960 = L::load(cpu, load(&a[994]));
+    let n5960 = L::load(cpu, a.read(994));
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
         + n5960;
-    let n5943 = L::load(cpu, load(&a[992]));
-    let F5_1 = L::load(cpu, load(&a[1121]));
+    let n5943 = L::load(cpu, a.read(992));
+    let F5_1 = L::load(cpu, a.read(1121));
     let F4_2 = n5943 - F5_1;
-    let n5970 = L::load(cpu, load(&a[995]));
+    let n5970 = L::load(cpu, a.read(995));
     let F4_3 = tau5_t3 - tau5_t4 + n5970;
-    let n5971 = L::load(cpu, load(&a[996]));
+    let n5971 = L::load(cpu, a.read(996));
     let F4_4 = tau5_t1 + tau5_t2 + n5971;
-    let n5972 = L::load(cpu, load(&a[997]));
-    let F5_4 = L::load(cpu, load(&a[1124]));
+    let n5972 = L::load(cpu, a.read(997));
+    let F5_4 = L::load(cpu, a.read(1124));
     let F4_5 = n5972 - F5_4;
-    let X4_01 = L::load(cpu, load(&a[729]));
+    let X4_01 = L::load(cpu, a.read(729));
     let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, load(&a[730]));
+    let X4_00 = L::load(cpu, a.read(730));
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let s4 = L::load(cpu, load(&a[705]));
-    let kd4 = L::load(cpu, load(&a[131]));
+    let s4 = L::load(cpu, a.read(705));
+    let kd4 = L::load(cpu, a.read(131));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[513], tau4.store());
-    let n6083 = L::load(cpu, load(&a[999]));
+    a.write(513, tau4.store());
+    let n6083 = L::load(cpu, a.read(999));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
         ) + n6083;
-    store(&a[1136], F3_0.store());
-    let n6084 = L::load(cpu, load(&a[1000]));
+    a.write(1136, F3_0.store());
+    let n6084 = L::load(cpu, a.read(1000));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         ) + n6084;
-    let n6069 = L::load(cpu, load(&a[998]));
+    let n6069 = L::load(cpu, a.read(998));
     let F3_2 = F4_1 + n6069;
-    store(&a[1137], F3_2.store());
-    let n6093 = L::load(cpu, load(&a[1001]));
+    a.write(1137, F3_2.store());
+    let n6093 = L::load(cpu, a.read(1001));
     let F3_3 = tau4_t3 + tau4_t4 + n6093;
-    store(&a[1138], F3_3.store());
-    let n6094 = L::load(cpu, load(&a[1002]));
+    a.write(1138, F3_3.store());
+    let n6094 = L::load(cpu, a.read(1002));
     let F3_4 = tau4_t1 - tau4_t2 + n6094;
-    store(&a[1139], F3_4.store());
-    let n6095 = L::load(cpu, load(&a[1003]));
+    a.write(1139, F3_4.store());
+    let n6095 = L::load(cpu, a.read(1003));
     let F3_5 = F4_4 + n6095;
-    store(&a[1140], F3_5.store());
+    a.write(1140, F3_5.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    store(&a[1141], tau3_t3.store());
-    let s3 = L::load(cpu, load(&a[704]));
-    let kd3 = L::load(cpu, load(&a[130]));
+    a.write(1141, tau3_t3.store());
+    let s3 = L::load(cpu, a.read(704));
+    let kd3 = L::load(cpu, a.read(130));
     let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[512], tau3.store());
+    a.write(512, tau3.store());
 }
 /// Task 17 `down_1-2`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -4181,21 +4182,21 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_01 = L::load(cpu, load(&a[692]));
-    let F3_3 = L::load(cpu, load(&a[1138]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X3_01 = L::load(cpu, a.read(692));
+    let F3_3 = L::load(cpu, a.read(1138));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[693]));
-    let F3_5 = L::load(cpu, load(&a[1140]));
+    let X3_00 = L::load(cpu, a.read(693));
+    let F3_5 = L::load(cpu, a.read(1140));
     let tau3_t2 = X3_00 * F3_5;
-    let F3_4 = L::load(cpu, load(&a[1139]));
-    let F3_2 = L::load(cpu, load(&a[1137]));
-    let F3_0 = L::load(cpu, load(&a[1136]));
-    let n6222 = L::load(cpu, load(&a[977]));
+    let F3_4 = L::load(cpu, a.read(1139));
+    let F3_2 = L::load(cpu, a.read(1137));
+    let F3_0 = L::load(cpu, a.read(1136));
+    let n6222 = L::load(cpu, a.read(977));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -4206,7 +4207,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         ) + n6222;
-    let n6223 = L::load(cpu, load(&a[978]));
+    let n6223 = L::load(cpu, a.read(978));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -4216,30 +4217,30 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         ) + n6223;
-    let tau3_t3 = L::load(cpu, load(&a[1141]));
-    let n6205 = L::load(cpu, load(&a[976]));
+    let tau3_t3 = L::load(cpu, a.read(1141));
+    let n6205 = L::load(cpu, a.read(976));
     let F2_2 = tau3_t3 + n6205;
-    let n6234 = L::load(cpu, load(&a[979]));
+    let n6234 = L::load(cpu, a.read(979));
     let F2_4 = tau3_t1 + tau3_t2 + n6234;
-    let n6235 = L::load(cpu, load(&a[980]));
+    let n6235 = L::load(cpu, a.read(980));
     let F2_5 = n6235 - F3_4;
-    let s2 = L::load(cpu, load(&a[676]));
-    let kd2 = L::load(cpu, load(&a[99]));
+    let s2 = L::load(cpu, a.read(676));
+    let kd2 = L::load(cpu, a.read(99));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[481], tau2.store());
-    let X2_00 = L::load(cpu, load(&a[678]));
-    let X2_01 = L::load(cpu, load(&a[677]));
-    let qddr1 = L::load(cpu, load(&a[672]));
-    let a1_2 = L::load(cpu, load(&a[289]));
+    a.write(481, tau2.store());
+    let X2_00 = L::load(cpu, a.read(678));
+    let X2_01 = L::load(cpu, a.read(677));
+    let qddr1 = L::load(cpu, a.read(672));
+    let a1_2 = L::load(cpu, a.read(289));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, load(&a[673]));
-    let kd1 = L::load(cpu, load(&a[98]));
+    let s1 = L::load(cpu, a.read(673));
+    let kd1 = L::load(cpu, a.read(98));
     let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[480], tau1.store());
+    a.write(480, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 60 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -4393,132 +4394,126 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "up_1-2",
             cost: 66,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_3-4",
             cost: 186,
             preds: &[(0, 13)],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_5-6",
             cost: 178,
             preds: &[(1, 20)],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_7-8",
             cost: 175,
             preds: &[(2, 20)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_9-10",
             cost: 189,
             preds: &[(3, 20)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_11-12",
             cost: 151,
             preds: &[(4, 20)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "cols_1-2",
             cost: 182,
             preds: &[(0, 18)],
-            run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_6(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0, 1],
         },
         TaskSpec {
             name: "cols_3-4",
             cost: 406,
             preds: &[(1, 39)],
-            run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_7(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[2, 3],
         },
         TaskSpec {
             name: "cols_5-6",
             cost: 406,
             preds: &[(1, 2), (2, 37)],
-            run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_8(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[4, 5],
         },
         TaskSpec {
             name: "cols_7-8",
             cost: 407,
             preds: &[(2, 3), (3, 39)],
-            run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_9(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[6, 7],
         },
         TaskSpec {
             name: "cols_9-10",
             cost: 406,
             preds: &[(4, 39)],
-            run: |a, update| task_10(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_10(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[8, 9],
         },
         TaskSpec {
             name: "cols_11-12",
             cost: 409,
             preds: &[(4, 2), (5, 38)],
-            run: |a, update| task_11(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_11(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[10, 11],
         },
         TaskSpec {
             name: "down_11-12",
             cost: 21,
             preds: &[(5, 3), (11, 12)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_9-10",
             cost: 58,
             preds: &[(4, 6), (10, 12), (12, 6)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_7-8",
             cost: 62,
             preds: &[(3, 6), (9, 12), (13, 6)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_5-6",
             cost: 57,
             preds: &[(2, 6), (8, 12), (14, 6)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3-4",
             cost: 58,
             preds: &[(1, 6), (7, 12), (15, 6)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1-2",
             cost: 44,
             preds: &[(0, 7), (6, 5), (16, 6)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -4539,4 +4534,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1152;
 /// Task 0 `qdr_2+X_2+v_2..3+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,37 +20,37 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[128]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(128));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[448], qdr2.store());
+    a.write(448, qdr2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_02_neg = sincos_q2.0;
-    store(&a[449], X2_02_neg.store());
+    a.write(449, X2_02_neg.store());
     let X2_00 = sincos_q2.1;
-    store(&a[450], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(450, X2_00.store());
+    let qd1 = L::load(cpu, a.read(1));
     let v2_t1 = qd1 * X2_02_neg;
-    store(&a[451], v2_t1.store());
+    a.write(451, v2_t1.store());
     let v2_t2 = qd1 * X2_00;
-    store(&a[452], v2_t2.store());
+    a.write(452, v2_t2.store());
     let n282 = qdr2 * v2_t2;
-    store(&a[453], n282.store());
+    a.write(453, n282.store());
     let n284 = qdr2 * v2_t1;
-    store(&a[454], n284.store());
-    let qd3 = L::load(cpu, load(&a[33]));
+    a.write(454, n284.store());
+    let qd3 = L::load(cpu, a.read(33));
     let v3_2 = qd3 + v2_t2;
-    store(&a[455], v3_2.store());
+    a.write(455, v3_2.store());
 }
 /// Task 1 `qdr_3+s_3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -58,23 +59,23 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(144));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[464], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
+    a.write(464, qdr3.store());
+    let qd3 = L::load(cpu, a.read(33));
     let s3 = qd3 - qdr3;
-    store(&a[465], s3.store());
+    a.write(465, s3.store());
 }
 /// Task 2 `X_3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -83,23 +84,23 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q3 = L::load(cpu, a.read(32));
     let sincos_q3 = q3.sin_cos();
     let X3_02 = sincos_q3.0;
-    store(&a[480], X3_02.store());
+    a.write(480, X3_02.store());
     let X3_00 = sincos_q3.1;
-    store(&a[481], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(481, X3_00.store());
+    let qd2 = L::load(cpu, a.read(17));
     let n452 = qd2 * X3_02;
-    store(&a[482], n452.store());
+    a.write(482, n452.store());
 }
 /// Task 3 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -108,20 +109,20 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_02 = sincos_q4.0;
-    store(&a[496], X4_02.store());
+    a.write(496, X4_02.store());
     let X4_00 = sincos_q4.1;
-    store(&a[497], X4_00.store());
+    a.write(497, X4_00.store());
 }
 /// Task 4 `qddr_1..2+w_2..4+v_3..4+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a, update) };
@@ -130,76 +131,76 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[112]));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(112));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[512], qddr1.store());
+    a.write(512, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[513], s1.store());
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[128]));
+    a.write(513, s1.store());
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(128));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[514], qddr2.store());
-    let p1_3 = L::load(cpu, load(&a[116]));
+    a.write(514, qddr2.store());
+    let p1_3 = L::load(cpu, a.read(116));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[339], adot1_3.store());
-    let X2_02_neg = L::load(cpu, load(&a[449]));
+    a.write(339, adot1_3.store());
+    let X2_02_neg = L::load(cpu, a.read(449));
     let w2_0_neg = qdr1 * X2_02_neg;
-    store(&a[515], w2_0_neg.store());
-    let X2_00 = L::load(cpu, load(&a[450]));
+    a.write(515, w2_0_neg.store());
+    let X2_00 = L::load(cpu, a.read(450));
     let w2_1_neg = qdr1 * X2_00;
-    store(&a[516], w2_1_neg.store());
-    let n282 = L::load(cpu, load(&a[453]));
+    a.write(516, w2_1_neg.store());
+    let n282 = L::load(cpu, a.read(453));
     let wd2_0_neg = qddr1.madd(X2_02_neg, n282);
-    store(&a[517], wd2_0_neg.store());
-    let n284 = L::load(cpu, load(&a[454]));
+    a.write(517, wd2_0_neg.store());
+    let n284 = L::load(cpu, a.read(454));
     let wd2_1 = (-qddr1).madd(X2_00, n284);
-    store(&a[518], wd2_1.store());
-    let n452 = L::load(cpu, load(&a[482]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let v2_t1 = L::load(cpu, load(&a[451]));
+    a.write(518, wd2_1.store());
+    let n452 = L::load(cpu, a.read(482));
+    let X3_00 = L::load(cpu, a.read(481));
+    let v2_t1 = L::load(cpu, a.read(451));
     let v3_0 = (-v2_t1).madd(X3_00, n452);
-    store(&a[519], v3_0.store());
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let qdr2 = L::load(cpu, load(&a[448]));
+    a.write(519, v3_0.store());
+    let X3_02 = L::load(cpu, a.read(480));
+    let qdr2 = L::load(cpu, a.read(448));
     let w3_0 = (-w2_0_neg).madd(X3_00, qdr2 * X3_02);
-    store(&a[520], w3_0.store());
+    a.write(520, w3_0.store());
     let w3_1 = qdr2.madd(X3_00, w2_0_neg * X3_02);
-    store(&a[521], w3_1.store());
-    let qdr3 = L::load(cpu, load(&a[464]));
+    a.write(521, w3_1.store());
+    let qdr3 = L::load(cpu, a.read(464));
     let w3_2 = qdr3 + w2_1_neg;
-    store(&a[522], w3_2.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let v3_2 = L::load(cpu, load(&a[455]));
+    a.write(522, w3_2.store());
+    let X4_00 = L::load(cpu, a.read(497));
+    let X4_02 = L::load(cpu, a.read(496));
+    let v3_2 = L::load(cpu, a.read(455));
     let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
-    store(&a[523], v4_0.store());
+    a.write(523, v4_0.store());
     let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
-    store(&a[524], v4_1.store());
+    a.write(524, v4_1.store());
     let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
-    store(&a[525], w4_0.store());
+    a.write(525, w4_0.store());
     let w4_t1 = w3_1 * X4_02;
     let w4_t2 = w3_1 * X4_00;
     let w4_3 = (-L::c(cpu, 0.0825)).madd(w4_t1, L::c(cpu, 0.316) * w4_t2);
-    store(&a[526], w4_3.store());
+    a.write(526, w4_3.store());
     let w4_4 = (-L::c(cpu, 0.316)).madd(w4_t1, L::c(cpu, -0.0825) * w4_t2);
-    store(&a[527], w4_4.store());
+    a.write(527, w4_4.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -210,7 +211,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 5 `f_2^1..6+adot_2^1..6,9+F_2+…`: 93 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -219,27 +220,27 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[451]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(451));
     let v2_0 = -v2_t1;
-    let v2_t2 = L::load(cpu, load(&a[452]));
+    let v2_t2 = L::load(cpu, a.read(452));
     let v2_1 = -v2_t2;
-    let X2_00 = L::load(cpu, load(&a[450]));
+    let X2_00 = L::load(cpu, a.read(450));
     let f2_9_0 = L::c(cpu, 9.81) * X2_00;
-    store(&a[528], f2_9_0.store());
-    let w2_0_neg = L::load(cpu, load(&a[515]));
+    a.write(528, f2_9_0.store());
+    let w2_0_neg = L::load(cpu, a.read(515));
     let ebar2_0 = v2_t1 - w2_0_neg;
-    let w2_1_neg = L::load(cpu, load(&a[516]));
+    let w2_1_neg = L::load(cpu, a.read(516));
     let ebar2_1 = v2_t2 - w2_1_neg;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let qd2 = L::load(cpu, load(&a[17]));
+    let qd2 = L::load(cpu, a.read(17));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let qdr2 = L::load(cpu, load(&a[448]));
+    let qdr2 = L::load(cpu, a.read(448));
     let f2_1_t4 = qdr2 * f2_1_t2;
     let f2_1_t5 = w2_1_neg * f2_1_t3;
     let f2_1_t6 = qdr2 * f2_1_t1;
@@ -248,57 +249,57 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
     let f2_1_t9 = w2_0_neg * f2_1_t2;
     let f2_1_1 = f2_1_t6 - f2_1_t7;
     let f2_1_2 = f2_1_t8 + f2_1_t9;
-    store(&a[529], f2_1_2.store());
-    let wd2_0_neg = L::load(cpu, load(&a[517]));
+    a.write(529, f2_1_2.store());
+    let wd2_0_neg = L::load(cpu, a.read(517));
     let f2_1_0_neg = wd2_0_neg + (f2_1_t4 + f2_1_t5);
     let adot2_1_t1 = ebar2_1 * f2_1_1;
     let n327 = (-ebar2_0).madd(f2_1_0_neg, adot2_1_t1);
-    store(&a[530], n327.store());
+    a.write(530, n327.store());
     let f2_2_0 = f2_1_t5 - f2_1_t4;
-    let wd2_1 = L::load(cpu, load(&a[518]));
+    let wd2_1 = L::load(cpu, a.read(518));
     let f2_2_1 = wd2_1 + (f2_1_t6 + f2_1_t7);
     let adot2_2_t1 = ebar2_0 * f2_2_0;
     let n338 = ebar2_1.madd(f2_2_1, adot2_2_t1);
-    store(&a[531], n338.store());
-    let qddr2 = L::load(cpu, load(&a[514]));
+    a.write(531, n338.store());
+    let qddr2 = L::load(cpu, a.read(514));
     let f2_3_2 = qddr2 + (f2_1_t8 - f2_1_t9);
-    store(&a[532], f2_3_2.store());
+    a.write(532, f2_3_2.store());
     let n347 = adot2_1_t1 + adot2_2_t1;
-    store(&a[533], n347.store());
+    a.write(533, n347.store());
     let f2_4_t1 = w2_1_neg * f2_1_t2;
     let f2_4_t2 = w2_0_neg * f2_1_t1;
     let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
-    store(&a[534], f2_4_2_unscaled.store());
+    a.write(534, f2_4_2_unscaled.store());
     let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
     let f2_4_1_neg = L::c(cpu, 2.0).madd(f2_1_t5, wd2_0_neg);
     let n369 = (-ebar2_1).madd(f2_4_1_neg, ebar2_0 * f2_4_0);
-    store(&a[535], n369.store());
+    a.write(535, n369.store());
     let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
     let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
     let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t4, wd2_0_neg);
-    store(&a[536], f2_9_4.store());
+    a.write(536, f2_9_4.store());
     let n388 = L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0);
-    store(&a[537], n388.store());
+    a.write(537, n388.store());
     let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
     let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_1);
-    store(&a[538], f2_6_2.store());
+    a.write(538, f2_6_2.store());
     let n405 = (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1);
-    store(&a[539], n405.store());
-    let p2_9 = L::load(cpu, load(&a[138]));
-    let X2_02_neg = L::load(cpu, load(&a[449]));
+    a.write(539, n405.store());
+    let p2_9 = L::load(cpu, a.read(138));
+    let X2_02_neg = L::load(cpu, a.read(449));
     let adot2_9 = p2_9
         * ((-L::c(cpu, 9.81))
             .madd(X2_02_neg * ebar2_1, L::c(cpu, 9.81) * (X2_00 * ebar2_0)));
-    store(&a[361], adot2_9.store());
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_9 = L::load(cpu, load(&a[248]));
+    a.write(361, adot2_9.store());
+    let a2_6 = L::load(cpu, a.read(245));
+    let a2_5 = L::load(cpu, a.read(244));
+    let a2_4 = L::load(cpu, a.read(243));
+    let a2_1 = L::load(cpu, a.read(240));
+    let a2_3 = L::load(cpu, a.read(242));
+    let a2_2 = L::load(cpu, a.read(241));
+    let a2_9 = L::load(cpu, a.read(248));
     let n3143 = L::c(cpu, 9.81)
         .madd(
             a2_9 * X2_00,
@@ -316,7 +317,7 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[540], n3143.store());
+    a.write(540, n3143.store());
     let n3145 = (-L::c(cpu, 9.81))
         .madd(
             a2_9 * X2_02_neg,
@@ -331,10 +332,10 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[541], n3145.store());
+    a.write(541, n3145.store());
 }
 /// Task 6 `adot_2^1..8+F_2+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -343,61 +344,61 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[448]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qdr2 = L::load(cpu, a.read(448));
     let s2 = qd2 - qdr2;
-    store(&a[544], s2.store());
-    let f2_1_2 = L::load(cpu, load(&a[529]));
+    a.write(544, s2.store());
+    let f2_1_2 = L::load(cpu, a.read(529));
     let adot2_1_t2 = s2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[130]));
-    let n327 = L::load(cpu, load(&a[530]));
+    let p2_1 = L::load(cpu, a.read(130));
+    let n327 = L::load(cpu, a.read(530));
     let adot2_1 = p2_1 * (n327 - adot2_1_t2);
-    store(&a[353], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[131]));
-    let n338 = L::load(cpu, load(&a[531]));
+    a.write(353, adot2_1.store());
+    let p2_2 = L::load(cpu, a.read(131));
+    let n338 = L::load(cpu, a.read(531));
     let adot2_2 = p2_2 * (adot2_1_t2 + n338);
-    store(&a[354], adot2_2.store());
-    let f2_3_2 = L::load(cpu, load(&a[532]));
-    let n347 = L::load(cpu, load(&a[533]));
-    let p2_3 = L::load(cpu, load(&a[132]));
+    a.write(354, adot2_2.store());
+    let f2_3_2 = L::load(cpu, a.read(532));
+    let n347 = L::load(cpu, a.read(533));
+    let p2_3 = L::load(cpu, a.read(132));
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, n347)));
-    store(&a[355], adot2_3.store());
-    let p2_4 = L::load(cpu, load(&a[133]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[534]));
-    let n369 = L::load(cpu, load(&a[535]));
+    a.write(355, adot2_3.store());
+    let p2_4 = L::load(cpu, a.read(133));
+    let f2_4_2_unscaled = L::load(cpu, a.read(534));
+    let n369 = L::load(cpu, a.read(535));
     let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(s2 * f2_4_2_unscaled, n369));
-    store(&a[356], adot2_4.store());
-    let p2_5 = L::load(cpu, load(&a[134]));
-    let f2_9_4 = L::load(cpu, load(&a[536]));
-    let n388 = L::load(cpu, load(&a[537]));
+    a.write(356, adot2_4.store());
+    let p2_5 = L::load(cpu, a.read(134));
+    let f2_9_4 = L::load(cpu, a.read(536));
+    let n388 = L::load(cpu, a.read(537));
     let adot2_5 = p2_5 * (s2.madd(f2_9_4, n388));
-    store(&a[357], adot2_5.store());
-    let p2_6 = L::load(cpu, load(&a[135]));
-    let f2_6_2 = L::load(cpu, load(&a[538]));
-    let n405 = L::load(cpu, load(&a[539]));
+    a.write(357, adot2_5.store());
+    let p2_6 = L::load(cpu, a.read(135));
+    let f2_6_2 = L::load(cpu, a.read(538));
+    let n405 = L::load(cpu, a.read(539));
     let adot2_6 = p2_6 * ((-s2).madd(f2_6_2, n405));
-    store(&a[358], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[450]));
-    let p2_7 = L::load(cpu, load(&a[136]));
+    a.write(358, adot2_6.store());
+    let X2_00 = L::load(cpu, a.read(450));
+    let p2_7 = L::load(cpu, a.read(136));
     let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
-    store(&a[359], adot2_7.store());
-    let X2_02_neg = L::load(cpu, load(&a[449]));
-    let p2_8 = L::load(cpu, load(&a[137]));
+    a.write(359, adot2_7.store());
+    let X2_02_neg = L::load(cpu, a.read(449));
+    let p2_8 = L::load(cpu, a.read(137));
     let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * X2_02_neg));
-    store(&a[360], adot2_8.store());
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_8 = L::load(cpu, load(&a[247]));
+    a.write(360, adot2_8.store());
+    let a2_7 = L::load(cpu, a.read(246));
+    let a2_6 = L::load(cpu, a.read(245));
+    let a2_5 = L::load(cpu, a.read(244));
+    let a2_4 = L::load(cpu, a.read(243));
+    let a2_3 = L::load(cpu, a.read(242));
+    let a2_2 = L::load(cpu, a.read(241));
+    let a2_1 = L::load(cpu, a.read(240));
+    let a2_8 = L::load(cpu, a.read(247));
     let n3130 = L::c(cpu, 9.81)
         .madd(
             a2_8 * X2_02_neg,
@@ -419,10 +420,10 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[545], n3130.store());
+    a.write(545, n3130.store());
 }
 /// Task 7 `v_3..5+X_5+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -431,52 +432,52 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let v2_t1 = L::load(cpu, load(&a[451]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let qd2 = L::load(cpu, load(&a[17]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X3_02 = L::load(cpu, a.read(480));
+    let v2_t1 = L::load(cpu, a.read(451));
+    let X3_00 = L::load(cpu, a.read(481));
+    let qd2 = L::load(cpu, a.read(17));
     let v3_1 = qd2.madd(X3_00, v2_t1 * X3_02);
-    store(&a[560], v3_1.store());
+    a.write(560, v3_1.store());
     let v3_3 = L::c(cpu, 0.316) * v3_1;
-    store(&a[561], v3_3.store());
-    let qdr3 = L::load(cpu, load(&a[464]));
+    a.write(561, v3_3.store());
+    let qdr3 = L::load(cpu, a.read(464));
     let wd3_t1 = qdr3 * v3_1;
-    store(&a[562], wd3_t1.store());
+    a.write(562, wd3_t1.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[563], f3_1_t2.store());
-    let X4_02 = L::load(cpu, load(&a[496]));
+    a.write(563, f3_1_t2.store());
+    let X4_02 = L::load(cpu, a.read(496));
     let v4_t1 = v3_1 * X4_02;
-    let X4_00 = L::load(cpu, load(&a[497]));
+    let X4_00 = L::load(cpu, a.read(497));
     let v4_t2 = v3_1 * X4_00;
     let v4_3 = (-L::c(cpu, 0.0825)).madd(v4_t1, L::c(cpu, 0.316) * v4_t2);
-    store(&a[564], v4_3.store());
+    a.write(564, v4_3.store());
     let v4_4 = (-L::c(cpu, 0.316)).madd(v4_t1, L::c(cpu, -0.0825) * v4_t2);
-    store(&a[565], v4_4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(565, v4_4.store());
+    let qd4 = L::load(cpu, a.read(49));
     let v4_2 = qd4 - v3_1;
-    store(&a[566], v4_2.store());
+    a.write(566, v4_2.store());
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[567], f4_1_t3.store());
-    let q5 = L::load(cpu, load(&a[64]));
+    a.write(567, f4_1_t3.store());
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_02_neg = sincos_q5.0;
-    store(&a[568], X5_02_neg.store());
+    a.write(568, X5_02_neg.store());
     let X5_00 = sincos_q5.1;
-    store(&a[569], X5_00.store());
+    a.write(569, X5_00.store());
     let v5_t2 = v4_2 * X5_02_neg;
-    store(&a[570], v5_t2.store());
+    a.write(570, v5_t2.store());
     let v5_t4 = v4_2 * X5_00;
-    store(&a[571], v5_t4.store());
+    a.write(571, v5_t4.store());
     let v5_5 = (-L::c(cpu, 0.0825)).madd(v4_2, v4_4);
-    store(&a[572], v5_5.store());
+    a.write(572, v5_5.store());
 }
 /// Task 8 `wd_3..5+f_3^1,5,7,4^5,5^1+w_4..5+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -485,136 +486,136 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[144]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd_d3 = L::load(cpu, a.read(35));
+    let qd3 = L::load(cpu, a.read(33));
+    let lambda3 = L::load(cpu, a.read(144));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[160]));
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(160));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[576], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(576, qdr4.store());
+    let qd4 = L::load(cpu, a.read(49));
     let s4 = qd4 - qdr4;
-    store(&a[577], s4.store());
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[176]));
+    a.write(577, s4.store());
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let qd5 = L::load(cpu, a.read(65));
+    let lambda5 = L::load(cpu, a.read(176));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let qddr2 = L::load(cpu, load(&a[514]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let wd2_0_neg = L::load(cpu, load(&a[517]));
+    let X3_02 = L::load(cpu, a.read(480));
+    let qddr2 = L::load(cpu, a.read(514));
+    let X3_00 = L::load(cpu, a.read(481));
+    let wd2_0_neg = L::load(cpu, a.read(517));
     let wd3_t3 = (-wd2_0_neg).madd(X3_00, qddr2 * X3_02);
-    let wd2_1 = L::load(cpu, load(&a[518]));
+    let wd2_1 = L::load(cpu, a.read(518));
     let wd3_2 = qddr3 - wd2_1;
-    store(&a[578], wd3_2.store());
-    let wd3_t1 = L::load(cpu, load(&a[562]));
+    a.write(578, wd3_2.store());
+    let wd3_t1 = L::load(cpu, a.read(562));
     let wd3_0 = wd3_t1 + wd3_t3;
-    store(&a[579], wd3_0.store());
-    let X2_02_neg = L::load(cpu, load(&a[449]));
+    a.write(579, wd3_0.store());
+    let X2_02_neg = L::load(cpu, a.read(449));
     let wd3_4 = (-L::c(cpu, 0.316))
         .madd(
             wd3_t1,
             (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 9.81) * (X2_02_neg * X3_02)),
         );
-    let w3_0 = L::load(cpu, load(&a[520]));
-    let v3_0 = L::load(cpu, load(&a[519]));
+    let w3_0 = L::load(cpu, a.read(520));
+    let v3_0 = L::load(cpu, a.read(519));
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[580], ebar3_0.store());
+    a.write(580, ebar3_0.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_2 = L::load(cpu, load(&a[455]));
+    let v3_2 = L::load(cpu, a.read(455));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[561]));
+    let v3_3 = L::load(cpu, a.read(561));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let w3_1 = L::load(cpu, load(&a[521]));
+    let w3_1 = L::load(cpu, a.read(521));
     let f3_1_t7 = w3_1 * f3_1_t3;
-    store(&a[581], f3_1_t7.store());
-    let w3_2 = L::load(cpu, load(&a[522]));
+    a.write(581, f3_1_t7.store());
+    let w3_2 = L::load(cpu, a.read(522));
     let f3_1_t8 = w3_2 * f3_1_t1;
-    store(&a[582], f3_1_t8.store());
+    a.write(582, f3_1_t8.store());
     let f3_1_t9 = w3_0 * f3_1_t3;
-    store(&a[583], f3_1_t9.store());
+    a.write(583, f3_1_t9.store());
     let n550 = f3_1_t8 - f3_1_t9;
-    store(&a[584], n550.store());
+    a.write(584, n550.store());
     let f3_1_t10 = w3_1 * f3_1_t1;
-    store(&a[585], f3_1_t10.store());
+    a.write(585, f3_1_t10.store());
     let f3_1_t12 = w3_0 * f3_1_t1;
-    store(&a[586], f3_1_t12.store());
+    a.write(586, f3_1_t12.store());
     let f3_1_1 = f3_1_t8 + f3_1_t9;
-    store(&a[587], f3_1_1.store());
+    a.write(587, f3_1_1.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[588], f3_5_t1.store());
+    a.write(588, f3_5_t1.store());
     let n669 = L::c(cpu, 2.0) * (w3_1 * f3_1_t4);
-    store(&a[589], n669.store());
+    a.write(589, n669.store());
     let f3_7_2 = L::c(cpu, 2.0).madd(w3_2 * f3_1_t4, wd3_4);
-    store(&a[590], f3_7_2.store());
+    a.write(590, f3_7_2.store());
     let w4_5 = (-L::c(cpu, 0.0825)).madd(w3_2, L::c(cpu, 0.316) * w3_0);
-    store(&a[591], w4_5.store());
+    a.write(591, w4_5.store());
     let w4_2 = qdr4 - w3_1;
-    store(&a[592], w4_2.store());
+    a.write(592, w4_2.store());
     let wd4_5_neg = L::c(cpu, 0.0825).madd(wd3_2, wd3_4);
-    store(&a[593], wd4_5_neg.store());
-    let v4_1 = L::load(cpu, load(&a[524]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let X4_00 = L::load(cpu, load(&a[497]));
+    a.write(593, wd4_5_neg.store());
+    let v4_1 = L::load(cpu, a.read(524));
+    let X4_02 = L::load(cpu, a.read(496));
+    let X4_00 = L::load(cpu, a.read(497));
     let wd4_0 = qdr4.madd(v4_1, wd3_2.madd(X4_02, wd3_0 * X4_00));
-    store(&a[594], wd4_0.store());
-    let v4_0 = L::load(cpu, load(&a[523]));
+    a.write(594, wd4_0.store());
+    let v4_0 = L::load(cpu, a.read(523));
     let wd4_1 = (-qdr4).madd(v4_0, (-wd3_0).madd(X4_02, wd3_2 * X4_00));
-    store(&a[595], wd4_1.store());
-    let v4_2 = L::load(cpu, load(&a[566]));
+    a.write(595, wd4_1.store());
+    let v4_2 = L::load(cpu, a.read(566));
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[596], ebar4_2.store());
-    let f4_1_t3 = L::load(cpu, load(&a[567]));
+    a.write(596, ebar4_2.store());
+    let f4_1_t3 = L::load(cpu, a.read(567));
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[597], f4_5_t1.store());
-    let w4_0 = L::load(cpu, load(&a[525]));
-    let X5_00 = L::load(cpu, load(&a[569]));
+    a.write(597, f4_5_t1.store());
+    let w4_0 = L::load(cpu, a.read(525));
+    let X5_00 = L::load(cpu, a.read(569));
     let w5_t1 = w4_0 * X5_00;
-    let X5_02_neg = L::load(cpu, load(&a[568]));
+    let X5_02_neg = L::load(cpu, a.read(568));
     let w5_t2 = w4_2 * X5_02_neg;
-    store(&a[598], w5_t2.store());
+    a.write(598, w5_t2.store());
     let w5_0 = w5_t1 - w5_t2;
-    store(&a[599], w5_0.store());
+    a.write(599, w5_0.store());
     let w5_t3 = w4_0 * X5_02_neg;
     let w5_t4 = w4_2 * X5_00;
-    store(&a[600], w5_t4.store());
+    a.write(600, w5_t4.store());
     let w5_1_neg = w5_t3 + w5_t4;
-    store(&a[601], w5_1_neg.store());
+    a.write(601, w5_1_neg.store());
     let n1249 = L::c(cpu, -0.384) * w5_t3;
-    store(&a[602], n1249.store());
+    a.write(602, n1249.store());
     let n1262 = L::c(cpu, -0.384) * w5_t1;
-    store(&a[603], n1262.store());
-    let w4_4 = L::load(cpu, load(&a[527]));
+    a.write(603, n1262.store());
+    let w4_4 = L::load(cpu, a.read(527));
     let w5_5 = (-L::c(cpu, 0.0825)).madd(w4_2, w4_4);
-    store(&a[604], w5_5.store());
+    a.write(604, w5_5.store());
     let wd5_t1 = wd4_0 * X5_00;
-    store(&a[605], wd5_t1.store());
+    a.write(605, wd5_t1.store());
     let wd5_t3 = wd4_0 * X5_02_neg;
-    store(&a[606], wd5_t3.store());
+    a.write(606, wd5_t3.store());
     let n1302 = wd4_1 * X5_02_neg;
-    store(&a[607], n1302.store());
+    a.write(607, n1302.store());
     let n1314 = wd4_1 * X5_00;
-    store(&a[608], n1314.store());
+    a.write(608, n1314.store());
     let wd5_2 = qddr5 + wd4_1;
-    store(&a[609], wd5_2.store());
-    let v5_5 = L::load(cpu, load(&a[572]));
+    a.write(609, wd5_2.store());
+    let v5_5 = L::load(cpu, a.read(572));
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[610], ebar5_5.store());
+    a.write(610, ebar5_5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[611], f5_1_t6.store());
+    a.write(611, f5_1_t6.store());
 }
 /// Task 9 `v_3..6+wd_3..5+f_3^1,8,4^1,4,5^1,6^1+X_6+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -623,123 +624,123 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[160]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd_d4 = L::load(cpu, a.read(51));
+    let qd4 = L::load(cpu, a.read(49));
+    let lambda4 = L::load(cpu, a.read(160));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(176));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[624], qdr5.store());
-    let v3_0 = L::load(cpu, load(&a[519]));
+    a.write(624, qdr5.store());
+    let v3_0 = L::load(cpu, a.read(519));
     let v3_4 = L::c(cpu, -0.316) * v3_0;
-    let qdr3 = L::load(cpu, load(&a[464]));
+    let qdr3 = L::load(cpu, a.read(464));
     let wd3_t2 = qdr3 * v3_0;
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let wd2_0_neg = L::load(cpu, load(&a[517]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let qddr2 = L::load(cpu, load(&a[514]));
+    let X3_02 = L::load(cpu, a.read(480));
+    let wd2_0_neg = L::load(cpu, a.read(517));
+    let X3_00 = L::load(cpu, a.read(481));
+    let qddr2 = L::load(cpu, a.read(514));
     let wd3_t4 = qddr2.madd(X3_00, wd2_0_neg * X3_02);
     let wd3_1 = wd3_t4 - wd3_t2;
-    store(&a[625], wd3_1.store());
-    let X2_02_neg = L::load(cpu, load(&a[449]));
+    a.write(625, wd3_1.store());
+    let X2_02_neg = L::load(cpu, a.read(449));
     let wd3_3 = (-L::c(cpu, 0.316))
         .madd(
             wd3_t2,
             (-L::c(cpu, 9.81)).madd(X2_02_neg * X3_00, L::c(cpu, 0.316) * wd3_t4),
         );
-    store(&a[626], wd3_3.store());
-    let w3_2 = L::load(cpu, load(&a[522]));
-    let v3_2 = L::load(cpu, load(&a[455]));
+    a.write(626, wd3_3.store());
+    let w3_2 = L::load(cpu, a.read(522));
+    let v3_2 = L::load(cpu, a.read(455));
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[627], ebar3_2.store());
+    a.write(627, ebar3_2.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[628], f3_1_t5.store());
+    a.write(628, f3_1_t5.store());
     let f3_8_2 = L::c(cpu, 2.0).madd(w3_2 * f3_1_t5, -wd3_3);
-    store(&a[629], f3_8_2.store());
+    a.write(629, f3_8_2.store());
     let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, L::c(cpu, 0.316) * v3_0);
-    store(&a[630], v4_5.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let w3_0 = L::load(cpu, load(&a[520]));
+    a.write(630, v4_5.store());
+    let X4_00 = L::load(cpu, a.read(497));
+    let X4_02 = L::load(cpu, a.read(496));
+    let w3_0 = L::load(cpu, a.read(520));
     let w4_1 = (-w3_0).madd(X4_02, w3_2 * X4_00);
-    store(&a[631], w4_1.store());
+    a.write(631, w4_1.store());
     let wd4_2 = qddr4 - wd3_1;
-    store(&a[632], wd4_2.store());
-    let w4_4 = L::load(cpu, load(&a[527]));
-    let v4_4 = L::load(cpu, load(&a[565]));
+    a.write(632, wd4_2.store());
+    let w4_4 = L::load(cpu, a.read(527));
+    let v4_4 = L::load(cpu, a.read(565));
     let ebar4_4 = w4_4 - v4_4;
-    store(&a[633], ebar4_4.store());
-    let v4_0 = L::load(cpu, load(&a[523]));
+    a.write(633, ebar4_4.store());
+    let v4_0 = L::load(cpu, a.read(523));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[634], f4_1_t1.store());
+    a.write(634, f4_1_t1.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[635], f4_1_t5.store());
-    let f4_1_t3 = L::load(cpu, load(&a[567]));
+    a.write(635, f4_1_t5.store());
+    let f4_1_t3 = L::load(cpu, a.read(567));
     let f4_1_t8 = w4_1 * f4_1_t3;
-    store(&a[636], f4_1_t8.store());
-    let w4_0 = L::load(cpu, load(&a[525]));
+    a.write(636, f4_1_t8.store());
+    let w4_0 = L::load(cpu, a.read(525));
     let f4_1_t10 = w4_0 * f4_1_t3;
-    store(&a[637], f4_1_t10.store());
+    a.write(637, f4_1_t10.store());
     let n935 = w4_0 * f4_1_t5;
-    store(&a[638], n935.store());
+    a.write(638, n935.store());
     let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[639], f4_4_t2.store());
-    let X5_00 = L::load(cpu, load(&a[569]));
+    a.write(639, f4_4_t2.store());
+    let X5_00 = L::load(cpu, a.read(569));
     let v5_t1 = v4_0 * X5_00;
-    let v5_t2 = L::load(cpu, load(&a[570]));
+    let v5_t2 = L::load(cpu, a.read(570));
     let v5_0 = v5_t1 - v5_t2;
-    store(&a[640], v5_0.store());
-    let X5_02_neg = L::load(cpu, load(&a[568]));
+    a.write(640, v5_0.store());
+    let X5_02_neg = L::load(cpu, a.read(568));
     let v5_t3 = v4_0 * X5_02_neg;
-    store(&a[641], v5_t3.store());
-    let v5_t4 = L::load(cpu, load(&a[571]));
+    a.write(641, v5_t3.store());
+    let v5_t4 = L::load(cpu, a.read(571));
     let v5_t5 = v5_t3 + v5_t4;
-    store(&a[642], v5_t5.store());
-    let v4_1 = L::load(cpu, load(&a[524]));
+    a.write(642, v5_t5.store());
+    let v4_1 = L::load(cpu, a.read(524));
     let n1210 = v4_1 * X5_02_neg;
-    store(&a[643], n1210.store());
+    a.write(643, n1210.store());
     let n1222 = L::c(cpu, -0.384) * v5_t1;
-    store(&a[644], n1222.store());
+    a.write(644, n1222.store());
     let n1223 = v4_1 * X5_00;
-    store(&a[645], n1223.store());
-    let qd5 = L::load(cpu, load(&a[65]));
+    a.write(645, n1223.store());
+    let qd5 = L::load(cpu, a.read(65));
     let v5_2 = qd5 + v4_1;
-    store(&a[646], v5_2.store());
+    a.write(646, v5_2.store());
     let w5_2 = qdr5 + w4_1;
-    store(&a[647], w5_2.store());
+    a.write(647, w5_2.store());
     let wd5_t2 = wd4_2 * X5_02_neg;
-    store(&a[648], wd5_t2.store());
+    a.write(648, wd5_t2.store());
     let wd5_t4 = wd4_2 * X5_00;
-    store(&a[649], wd5_t4.store());
+    a.write(649, wd5_t4.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[650], f5_1_t3.store());
-    let q6 = L::load(cpu, load(&a[80]));
+    a.write(650, f5_1_t3.store());
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_02 = sincos_q6.0;
-    store(&a[651], X6_02.store());
+    a.write(651, X6_02.store());
     let X6_00 = sincos_q6.1;
-    store(&a[652], X6_00.store());
+    a.write(652, X6_00.store());
     let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
-    store(&a[653], v6_0.store());
+    a.write(653, v6_0.store());
     let v6_1 = (-v5_0).madd(X6_02, v5_2 * X6_00);
-    store(&a[654], v6_1.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(654, v6_1.store());
+    let qd6 = L::load(cpu, a.read(81));
     let v6_2 = qd6 + v5_t5;
-    store(&a[655], v6_2.store());
+    a.write(655, v6_2.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[656], f6_1_t3.store());
+    a.write(656, f6_1_t3.store());
 }
 /// Task 10 `f_3^1..8+adot_3^1..10+F_3+…`: 94 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -748,130 +749,130 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_1 = L::load(cpu, load(&a[521]));
-    let v3_1 = L::load(cpu, load(&a[560]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_1 = L::load(cpu, a.read(521));
+    let v3_1 = L::load(cpu, a.read(560));
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[672], ebar3_1.store());
-    let w3_2 = L::load(cpu, load(&a[522]));
-    let f3_1_t2 = L::load(cpu, load(&a[563]));
+    a.write(672, ebar3_1.store());
+    let w3_2 = L::load(cpu, a.read(522));
+    let f3_1_t2 = L::load(cpu, a.read(563));
     let f3_1_t6 = w3_2 * f3_1_t2;
-    let w3_0 = L::load(cpu, load(&a[520]));
+    let w3_0 = L::load(cpu, a.read(520));
     let f3_1_t11 = w3_0 * f3_1_t2;
     let f3_1_t13 = w3_1 * f3_1_t2;
-    store(&a[673], f3_1_t13.store());
-    let f3_1_t5 = L::load(cpu, load(&a[628]));
+    a.write(673, f3_1_t13.store());
+    let f3_1_t5 = L::load(cpu, a.read(628));
     let n573 = w3_0 * f3_1_t5;
-    store(&a[674], n573.store());
-    let f3_1_t10 = L::load(cpu, load(&a[585]));
+    a.write(674, n573.store());
+    let f3_1_t10 = L::load(cpu, a.read(585));
     let f3_2_2 = f3_1_t10 + f3_1_t11;
-    store(&a[675], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[579]));
-    let f3_1_t7 = L::load(cpu, load(&a[581]));
+    a.write(675, f3_2_2.store());
+    let wd3_0 = L::load(cpu, a.read(579));
+    let f3_1_t7 = L::load(cpu, a.read(581));
     let f3_1_0 = wd3_0 + (f3_1_t7 - f3_1_t6);
-    let f3_1_1 = L::load(cpu, load(&a[587]));
+    let f3_1_1 = L::load(cpu, a.read(587));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_0 = L::load(cpu, load(&a[580]));
+    let ebar3_0 = L::load(cpu, a.read(580));
     let n582 = ebar3_0.madd(f3_1_0, adot3_1_t1);
-    store(&a[676], n582.store());
+    a.write(676, n582.store());
     let f3_3_0 = f3_1_t6 + f3_1_t7;
-    let wd3_1 = L::load(cpu, load(&a[625]));
-    let n550 = L::load(cpu, load(&a[584]));
+    let wd3_1 = L::load(cpu, a.read(625));
+    let n550 = L::load(cpu, a.read(584));
     let f3_2_1 = wd3_1 + n550;
     let adot3_2_t1 = ebar3_0 * f3_3_0;
     let n594 = ebar3_1.madd(f3_2_1, -adot3_2_t1);
-    store(&a[677], n594.store());
-    let wd3_2 = L::load(cpu, load(&a[578]));
+    a.write(677, n594.store());
+    let wd3_2 = L::load(cpu, a.read(578));
     let f3_3_2 = wd3_2 + (f3_1_t11 - f3_1_t10);
-    store(&a[678], f3_3_2.store());
+    a.write(678, f3_3_2.store());
     let n601 = adot3_2_t1 - adot3_1_t1;
-    store(&a[679], n601.store());
-    let f3_1_t9 = L::load(cpu, load(&a[583]));
+    a.write(679, n601.store());
+    let f3_1_t9 = L::load(cpu, a.read(583));
     let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
     let n615 = ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0);
-    store(&a[680], n615.store());
-    let f3_5_t1 = L::load(cpu, load(&a[588]));
-    let f3_1_t12 = L::load(cpu, load(&a[586]));
+    a.write(680, n615.store());
+    let f3_5_t1 = L::load(cpu, a.read(588));
+    let f3_1_t12 = L::load(cpu, a.read(586));
     let f3_5_1_unscaled = f3_5_t1 - f3_1_t12;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t6, wd3_0);
-    store(&a[681], f3_5_2.store());
+    a.write(681, f3_5_2.store());
     let adot3_5_t1 = ebar3_0 * f3_5_0;
-    store(&a[682], adot3_5_t1.store());
-    let p3_5 = L::load(cpu, load(&a[150]));
-    let ebar3_2 = L::load(cpu, load(&a[627]));
+    a.write(682, adot3_5_t1.store());
+    let p3_5 = L::load(cpu, a.read(150));
+    let ebar3_2 = L::load(cpu, a.read(627));
     let adot3_5 = p3_5
         * (ebar3_2
             .madd(f3_5_2, L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, adot3_5_t1)));
-    store(&a[373], adot3_5.store());
+    a.write(373, adot3_5.store());
     let f3_6_0_unscaled = f3_1_t13 - f3_5_t1;
     let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_2);
-    store(&a[683], f3_6_1.store());
-    let f3_1_t8 = L::load(cpu, load(&a[582]));
+    a.write(683, f3_6_1.store());
+    let f3_1_t8 = L::load(cpu, a.read(582));
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_1);
-    store(&a[684], f3_6_2.store());
+    a.write(684, f3_6_2.store());
     let adot3_6_t1 = ebar3_1 * f3_6_1;
-    store(&a[685], adot3_6_t1.store());
-    let p3_6 = L::load(cpu, load(&a[151]));
+    a.write(685, adot3_6_t1.store());
+    let p3_6 = L::load(cpu, a.read(151));
     let adot3_6 = p3_6
         * (ebar3_2
             .madd(f3_6_2, L::c(cpu, 2.0).madd(ebar3_0 * f3_6_0_unscaled, adot3_6_t1)));
-    store(&a[374], adot3_6.store());
+    a.write(374, adot3_6.store());
     let f3_7_3_unscaled = f3_1_t13 + f3_5_t1;
     let n680 = ebar3_1 * f3_7_3_unscaled;
-    store(&a[686], n680.store());
+    a.write(686, n680.store());
     let f3_8_4_unscaled = f3_1_t12 + f3_5_t1;
     let n719 = ebar3_0 * f3_8_4_unscaled;
-    store(&a[687], n719.store());
-    let f3_7_2 = L::load(cpu, load(&a[590]));
-    let f3_8_2 = L::load(cpu, load(&a[629]));
+    a.write(687, n719.store());
+    let f3_7_2 = L::load(cpu, a.read(590));
+    let f3_8_2 = L::load(cpu, a.read(629));
     let adot3_9_t1 = ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2);
-    let p3_9 = L::load(cpu, load(&a[154]));
+    let p3_9 = L::load(cpu, a.read(154));
     let adot3_9 = p3_9
         * (L::c(cpu, 0.316)
             .madd(
                 ebar3_0 * f3_5_2,
                 L::c(cpu, 0.316).madd(ebar3_1 * f3_6_2, -adot3_9_t1),
             ));
-    store(&a[377], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[155]));
+    a.write(377, adot3_9.store());
+    let p3_10 = L::load(cpu, a.read(155));
     let adot3_10 = L::c(cpu, -0.316) * (p3_10 * adot3_9_t1);
-    store(&a[378], adot3_10.store());
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
+    a.write(378, adot3_10.store());
+    let a3_3 = L::load(cpu, a.read(258));
+    let a3_2 = L::load(cpu, a.read(257));
+    let a3_1 = L::load(cpu, a.read(256));
     let n2957 = (-f3_2_2).madd(a3_1 - a3_2, a3_3 * f3_3_2);
-    store(&a[688], n2957.store());
-    let a3_4 = L::load(cpu, load(&a[259]));
+    a.write(688, n2957.store());
+    let a3_4 = L::load(cpu, a.read(259));
     let n2963 = a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1));
-    store(&a[689], n2963.store());
-    let a3_5 = L::load(cpu, load(&a[260]));
+    a.write(689, n2963.store());
+    let a3_5 = L::load(cpu, a.read(260));
     let n2966 = a3_5 * f3_5_1_unscaled;
-    store(&a[690], n2966.store());
+    a.write(690, n2966.store());
     let n2969 = a3_5
         .madd(f3_5_0, a3_4.madd(f3_4_0, (-f3_3_0).madd(a3_2 - a3_3, a3_1 * f3_1_0)));
-    store(&a[691], n2969.store());
-    let a3_6 = L::load(cpu, load(&a[261]));
+    a.write(691, n2969.store());
+    let a3_6 = L::load(cpu, a.read(261));
     let n2972 = a3_6 * f3_6_0_unscaled;
-    store(&a[692], n2972.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
+    a.write(692, n2972.store());
+    let a3_7 = L::load(cpu, a.read(262));
     let n2983 = a3_7 * f3_5_0;
-    store(&a[693], n2983.store());
-    let a3_8 = L::load(cpu, load(&a[263]));
+    a.write(693, n2983.store());
+    let a3_8 = L::load(cpu, a.read(263));
     let n2993 = a3_8 * f3_8_4_unscaled;
-    store(&a[694], n2993.store());
-    let a3_9 = L::load(cpu, load(&a[264]));
+    a.write(694, n2993.store());
+    let a3_9 = L::load(cpu, a.read(264));
     let n3015 = a3_9
         .madd(f3_6_2, -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)));
-    store(&a[695], n3015.store());
+    a.write(695, n3015.store());
 }
 /// Task 11 `adot_3^1..2,7..8+F_3+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -880,43 +881,43 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar3_2 = L::load(cpu, load(&a[627]));
-    let f3_2_2 = L::load(cpu, load(&a[675]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar3_2 = L::load(cpu, a.read(627));
+    let f3_2_2 = L::load(cpu, a.read(675));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let n582 = L::load(cpu, load(&a[676]));
+    let p3_1 = L::load(cpu, a.read(146));
+    let n582 = L::load(cpu, a.read(676));
     let adot3_1 = p3_1 * (n582 - adot3_1_t2);
-    store(&a[369], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[147]));
-    let n594 = L::load(cpu, load(&a[677]));
+    a.write(369, adot3_1.store());
+    let p3_2 = L::load(cpu, a.read(147));
+    let n594 = L::load(cpu, a.read(677));
     let adot3_2 = p3_2 * (adot3_1_t2 + n594);
-    store(&a[370], adot3_2.store());
-    let n573 = L::load(cpu, load(&a[674]));
-    let n669 = L::load(cpu, load(&a[589]));
-    let f2_9_0 = L::load(cpu, load(&a[528]));
+    a.write(370, adot3_2.store());
+    let n573 = L::load(cpu, a.read(674));
+    let n669 = L::load(cpu, a.read(589));
+    let f2_9_0 = L::load(cpu, a.read(528));
     let f3_7_1 = (-L::c(cpu, 2.0)).madd(n573, n669) - f2_9_0;
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let adot3_5_t1 = L::load(cpu, load(&a[682]));
-    let n680 = L::load(cpu, load(&a[686]));
-    let f3_7_2 = L::load(cpu, load(&a[590]));
-    let ebar3_1 = L::load(cpu, load(&a[672]));
+    let p3_7 = L::load(cpu, a.read(152));
+    let adot3_5_t1 = L::load(cpu, a.read(682));
+    let n680 = L::load(cpu, a.read(686));
+    let f3_7_2 = L::load(cpu, a.read(590));
+    let ebar3_1 = L::load(cpu, a.read(672));
     let adot3_7 = p3_7
         * ((-L::c(cpu, 0.316))
             .madd(
                 adot3_5_t1,
                 (-L::c(cpu, 0.632)).madd(n680, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
             ));
-    store(&a[375], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[153]));
-    let n719 = L::load(cpu, load(&a[687]));
-    let adot3_6_t1 = L::load(cpu, load(&a[685]));
-    let ebar3_0 = L::load(cpu, load(&a[580]));
-    let f3_8_2 = L::load(cpu, load(&a[629]));
+    a.write(375, adot3_7.store());
+    let p3_8 = L::load(cpu, a.read(153));
+    let n719 = L::load(cpu, a.read(687));
+    let adot3_6_t1 = L::load(cpu, a.read(685));
+    let ebar3_0 = L::load(cpu, a.read(580));
+    let f3_8_2 = L::load(cpu, a.read(629));
     let adot3_8 = p3_8
         * (L::c(cpu, 0.632)
             .madd(
@@ -924,28 +925,28 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.316))
                     .madd(adot3_6_t1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
             ));
-    store(&a[376], adot3_8.store());
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let n2972 = L::load(cpu, load(&a[692]));
-    let n2969 = L::load(cpu, load(&a[691]));
-    let a3_9 = L::load(cpu, load(&a[264]));
+    a.write(376, adot3_8.store());
+    let a3_8 = L::load(cpu, a.read(263));
+    let n2972 = L::load(cpu, a.read(692));
+    let n2969 = L::load(cpu, a.read(691));
+    let a3_9 = L::load(cpu, a.read(264));
     let n3013 = (-a3_9)
         .madd(f3_7_2, (-a3_8).madd(f3_7_1, L::c(cpu, 2.0).madd(n2972, n2969)));
-    store(&a[704], n3013.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let f3_6_1 = L::load(cpu, load(&a[683]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let n2966 = L::load(cpu, load(&a[690]));
-    let n2963 = L::load(cpu, load(&a[689]));
+    a.write(704, n3013.store());
+    let a3_7 = L::load(cpu, a.read(262));
+    let f3_6_1 = L::load(cpu, a.read(683));
+    let a3_6 = L::load(cpu, a.read(261));
+    let n2966 = L::load(cpu, a.read(690));
+    let n2963 = L::load(cpu, a.read(689));
     let n3014 = (-a3_9)
         .madd(
             f3_8_2,
             a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, L::c(cpu, 2.0).madd(n2966, n2963))),
         );
-    store(&a[705], n3014.store());
+    a.write(705, n3014.store());
 }
 /// Task 12 `wd_4..6`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -954,18 +955,18 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[565]));
-    let qdr4 = L::load(cpu, load(&a[576]));
-    let X4_02 = L::load(cpu, load(&a[496]));
-    let X2_00 = L::load(cpu, load(&a[450]));
-    let wd3_1 = L::load(cpu, load(&a[625]));
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let wd3_3 = L::load(cpu, load(&a[626]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v4_4 = L::load(cpu, a.read(565));
+    let qdr4 = L::load(cpu, a.read(576));
+    let X4_02 = L::load(cpu, a.read(496));
+    let X2_00 = L::load(cpu, a.read(450));
+    let wd3_1 = L::load(cpu, a.read(625));
+    let X4_00 = L::load(cpu, a.read(497));
+    let wd3_3 = L::load(cpu, a.read(626));
     let wd4_3 = qdr4
         .madd(
             v4_4,
@@ -975,8 +976,8 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00),
                 ),
         );
-    store(&a[720], wd4_3.store());
-    let v4_3 = L::load(cpu, load(&a[564]));
+    a.write(720, wd4_3.store());
+    let v4_3 = L::load(cpu, a.read(564));
     let wd4_4 = (-qdr4)
         .madd(
             v4_3,
@@ -986,13 +987,13 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 0.0825).madd(wd3_1 * X4_00, wd3_3 * X4_02)),
                 ),
         );
-    store(&a[721], wd4_4.store());
-    let X5_02_neg = L::load(cpu, load(&a[568]));
-    let wd5_t2 = L::load(cpu, load(&a[648]));
-    let n1314 = L::load(cpu, load(&a[608]));
-    let wd5_t1 = L::load(cpu, load(&a[605]));
-    let X5_00 = L::load(cpu, load(&a[569]));
-    let wd4_5_neg = L::load(cpu, load(&a[593]));
+    a.write(721, wd4_4.store());
+    let X5_02_neg = L::load(cpu, a.read(568));
+    let wd5_t2 = L::load(cpu, a.read(648));
+    let n1314 = L::load(cpu, a.read(608));
+    let wd5_t1 = L::load(cpu, a.read(605));
+    let X5_00 = L::load(cpu, a.read(569));
+    let wd4_5_neg = L::load(cpu, a.read(593));
     let n1324 = wd4_5_neg
         .madd(
             X5_00,
@@ -1006,16 +1007,16 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[722], n1324.store());
-    let wd4_2 = L::load(cpu, load(&a[632]));
+    a.write(722, n1324.store());
+    let wd4_2 = L::load(cpu, a.read(632));
     let wd5_5 = (-L::c(cpu, 0.0825)).madd(wd4_2, wd4_4);
-    store(&a[723], wd5_5.store());
-    let X6_00 = L::load(cpu, load(&a[652]));
+    a.write(723, wd5_5.store());
+    let X6_00 = L::load(cpu, a.read(652));
     let n1701 = wd5_5 * X6_00;
-    store(&a[724], n1701.store());
+    a.write(724, n1701.store());
 }
 /// Task 13 `f_4^1..9+F_4+…`: 90 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -1024,109 +1025,109 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[525]));
-    let v4_0 = L::load(cpu, load(&a[523]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_0 = L::load(cpu, a.read(525));
+    let v4_0 = L::load(cpu, a.read(523));
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[736], ebar4_0.store());
-    let w4_1 = L::load(cpu, load(&a[631]));
-    let v4_1 = L::load(cpu, load(&a[524]));
+    a.write(736, ebar4_0.store());
+    let w4_1 = L::load(cpu, a.read(631));
+    let v4_1 = L::load(cpu, a.read(524));
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[737], ebar4_1.store());
-    let w4_3 = L::load(cpu, load(&a[526]));
-    let v4_3 = L::load(cpu, load(&a[564]));
+    a.write(737, ebar4_1.store());
+    let w4_3 = L::load(cpu, a.read(526));
+    let v4_3 = L::load(cpu, a.read(564));
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[738], ebar4_3.store());
-    let w4_5 = L::load(cpu, load(&a[591]));
-    let v4_5 = L::load(cpu, load(&a[630]));
+    a.write(738, ebar4_3.store());
+    let w4_5 = L::load(cpu, a.read(591));
+    let v4_5 = L::load(cpu, a.read(630));
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[739], ebar4_5.store());
+    a.write(739, ebar4_5.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_2 = L::load(cpu, load(&a[592]));
+    let w4_2 = L::load(cpu, a.read(592));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let f4_1_t1 = L::load(cpu, load(&a[634]));
+    let f4_1_t1 = L::load(cpu, a.read(634));
     let f4_1_t9 = w4_2 * f4_1_t1;
     let f4_1_t11 = w4_1 * f4_1_t1;
     let f4_1_t12 = w4_0 * f4_1_t2;
     let n932 = w4_1 * f4_1_t4;
-    store(&a[740], n932.store());
-    let f4_1_t10 = L::load(cpu, load(&a[637]));
+    a.write(740, n932.store());
+    let f4_1_t10 = L::load(cpu, a.read(637));
     let f4_1_1 = f4_1_t9 + f4_1_t10;
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    store(&a[741], f4_2_2.store());
-    let wd4_0 = L::load(cpu, load(&a[594]));
-    let f4_1_t8 = L::load(cpu, load(&a[636]));
+    a.write(741, f4_2_2.store());
+    let wd4_0 = L::load(cpu, a.read(594));
+    let f4_1_t8 = L::load(cpu, a.read(636));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
     let adot4_1_t1 = ebar4_1 * f4_1_1;
     let n944 = ebar4_0.madd(f4_1_0, adot4_1_t1);
-    store(&a[742], n944.store());
+    a.write(742, n944.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[595]));
+    let wd4_1 = L::load(cpu, a.read(595));
     let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
     let n956 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[743], n956.store());
-    let wd4_2 = L::load(cpu, load(&a[632]));
+    a.write(743, n956.store());
+    let wd4_2 = L::load(cpu, a.read(632));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    store(&a[744], f4_3_2.store());
+    a.write(744, f4_3_2.store());
     let n963 = adot4_2_t1 - adot4_1_t1;
-    store(&a[745], n963.store());
+    a.write(745, n963.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
-    let f4_4_t2 = L::load(cpu, load(&a[639]));
+    let f4_4_t2 = L::load(cpu, a.read(639));
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[746], f4_4_2_unscaled.store());
+    a.write(746, f4_4_2_unscaled.store());
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
-    store(&a[747], f4_4_0.store());
+    a.write(747, f4_4_0.store());
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    store(&a[748], f4_4_1.store());
-    let f4_5_t1 = L::load(cpu, load(&a[597]));
+    a.write(748, f4_4_1.store());
+    let f4_5_t1 = L::load(cpu, a.read(597));
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[749], f4_5_1_unscaled.store());
+    a.write(749, f4_5_1_unscaled.store());
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[750], f4_5_0.store());
+    a.write(750, f4_5_0.store());
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
-    store(&a[751], f4_5_2.store());
+    a.write(751, f4_5_2.store());
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[752], f4_6_0_unscaled.store());
+    a.write(752, f4_6_0_unscaled.store());
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
-    store(&a[753], f4_6_1.store());
+    a.write(753, f4_6_1.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    store(&a[754], f4_6_2.store());
+    a.write(754, f4_6_2.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
     let n1047 = (-L::c(cpu, 2.0))
         .madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4));
-    store(&a[755], n1047.store());
+    a.write(755, n1047.store());
     let n1055 = ebar4_3 * f4_7_3_unscaled;
-    store(&a[756], n1055.store());
+    a.write(756, n1055.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[757], f4_8_4_unscaled.store());
-    let f4_1_t5 = L::load(cpu, load(&a[635]));
+    a.write(757, f4_8_4_unscaled.store());
+    let f4_1_t5 = L::load(cpu, a.read(635));
     let n1091 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5));
-    store(&a[758], n1091.store());
+    a.write(758, n1091.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[759], f4_9_5_unscaled.store());
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_4 = L::load(cpu, load(&a[275]));
+    a.write(759, f4_9_5_unscaled.store());
+    let a4_2 = L::load(cpu, a.read(273));
+    let a4_1 = L::load(cpu, a.read(272));
+    let a4_3 = L::load(cpu, a.read(274));
+    let a4_4 = L::load(cpu, a.read(275));
     let n2820 = L::c(cpu, 2.0)
         .madd(a4_4 * f4_4_2_unscaled, (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2));
-    store(&a[760], n2820.store());
-    let a4_5 = L::load(cpu, load(&a[276]));
+    a.write(760, n2820.store());
+    let a4_5 = L::load(cpu, a.read(276));
     let n2826 = L::c(cpu, 2.0)
         .madd(
             a4_5 * f4_5_1_unscaled,
             a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
         );
-    store(&a[761], n2826.store());
-    let a4_6 = L::load(cpu, load(&a[277]));
+    a.write(761, n2826.store());
+    let a4_6 = L::load(cpu, a.read(277));
     let n2832 = L::c(cpu, 2.0)
         .madd(
             a4_6 * f4_6_0_unscaled,
@@ -1136,18 +1137,18 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a4_4.madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0)),
                 ),
         );
-    store(&a[762], n2832.store());
-    let a4_7 = L::load(cpu, load(&a[278]));
+    a.write(762, n2832.store());
+    let a4_7 = L::load(cpu, a.read(278));
     let n2837 = a4_7 * f4_7_3_unscaled;
-    store(&a[763], n2837.store());
+    a.write(763, n2837.store());
     let n2839 = a4_7 * f4_5_0;
-    store(&a[764], n2839.store());
-    let a4_8 = L::load(cpu, load(&a[279]));
+    a.write(764, n2839.store());
+    let a4_8 = L::load(cpu, a.read(279));
     let n2859 = (-a4_7).madd(f4_4_0, a4_8 * f4_4_1);
-    store(&a[765], n2859.store());
+    a.write(765, n2859.store());
 }
 /// Task 14 `adot_4^7..10+F_4+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -1156,40 +1157,40 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_5_neg = L::load(cpu, load(&a[593]));
-    let n935 = L::load(cpu, load(&a[638]));
-    let n932 = L::load(cpu, load(&a[740]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd4_5_neg = L::load(cpu, a.read(593));
+    let n935 = L::load(cpu, a.read(638));
+    let n932 = L::load(cpu, a.read(740));
     let f4_7_1 = wd4_5_neg + ((-L::c(cpu, 2.0)).madd(n935, L::c(cpu, 2.0) * n932));
-    let wd4_4 = L::load(cpu, load(&a[721]));
-    let n1047 = L::load(cpu, load(&a[755]));
+    let wd4_4 = L::load(cpu, a.read(721));
+    let n1047 = L::load(cpu, a.read(755));
     let f4_7_2 = wd4_4 + n1047;
-    store(&a[768], f4_7_2.store());
-    let ebar4_1 = L::load(cpu, load(&a[737]));
+    a.write(768, f4_7_2.store());
+    let ebar4_1 = L::load(cpu, a.read(737));
     let n1052 = ebar4_1 * f4_7_1;
-    store(&a[769], n1052.store());
-    let n1091 = L::load(cpu, load(&a[758]));
-    let wd4_3 = L::load(cpu, load(&a[720]));
+    a.write(769, n1052.store());
+    let n1091 = L::load(cpu, a.read(758));
+    let wd4_3 = L::load(cpu, a.read(720));
     let f4_8_2 = n1091 - wd4_3;
-    let ebar4_0 = L::load(cpu, load(&a[736]));
-    let ebar4_2 = L::load(cpu, load(&a[596]));
-    let f4_6_1 = L::load(cpu, load(&a[753]));
-    let ebar4_3 = L::load(cpu, load(&a[738]));
+    let ebar4_0 = L::load(cpu, a.read(736));
+    let ebar4_2 = L::load(cpu, a.read(596));
+    let f4_6_1 = L::load(cpu, a.read(753));
+    let ebar4_3 = L::load(cpu, a.read(738));
     let n1103 = (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2));
-    store(&a[770], n1103.store());
-    let ebar4_4 = L::load(cpu, load(&a[633]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[757]));
+    a.write(770, n1103.store());
+    let ebar4_4 = L::load(cpu, a.read(633));
+    let f4_8_4_unscaled = L::load(cpu, a.read(757));
     let n1104 = ebar4_4 * f4_8_4_unscaled;
-    store(&a[771], n1104.store());
-    let p4_9 = L::load(cpu, load(&a[170]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[759]));
-    let ebar4_5 = L::load(cpu, load(&a[739]));
-    let f4_5_2 = L::load(cpu, load(&a[751]));
-    let f4_6_2 = L::load(cpu, load(&a[754]));
+    a.write(771, n1104.store());
+    let p4_9 = L::load(cpu, a.read(170));
+    let f4_9_5_unscaled = L::load(cpu, a.read(759));
+    let ebar4_5 = L::load(cpu, a.read(739));
+    let f4_5_2 = L::load(cpu, a.read(751));
+    let f4_6_2 = L::load(cpu, a.read(754));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1200,45 +1201,45 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[393], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[171]));
+    a.write(393, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(171));
     let adot4_10 = p4_10
         * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
-    store(&a[394], adot4_10.store());
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let n2820 = L::load(cpu, load(&a[760]));
-    let a4_8 = L::load(cpu, load(&a[279]));
+    a.write(394, adot4_10.store());
+    let a4_7 = L::load(cpu, a.read(278));
+    let a4_6 = L::load(cpu, a.read(277));
+    let a4_5 = L::load(cpu, a.read(276));
+    let n2820 = L::load(cpu, a.read(760));
+    let a4_8 = L::load(cpu, a.read(279));
     let n2853 = a4_8
         .madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, n2820))));
-    store(&a[772], n2853.store());
-    let n2832 = L::load(cpu, load(&a[762]));
-    let a4_9 = L::load(cpu, load(&a[280]));
+    a.write(772, n2853.store());
+    let n2832 = L::load(cpu, a.read(762));
+    let a4_9 = L::load(cpu, a.read(280));
     let n2869 = (-a4_9).madd(f4_7_2, (-a4_8).madd(f4_7_1, n2832));
-    store(&a[773], n2869.store());
-    let n2826 = L::load(cpu, load(&a[761]));
+    a.write(773, n2869.store());
+    let n2826 = L::load(cpu, a.read(761));
     let n2870 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n2826)));
-    store(&a[774], n2870.store());
-    let n2837 = L::load(cpu, load(&a[763]));
-    let a4_10 = L::load(cpu, load(&a[281]));
+    a.write(774, n2870.store());
+    let n2837 = L::load(cpu, a.read(763));
+    let a4_10 = L::load(cpu, a.read(281));
     let n2880 = (-a4_10)
         .madd(f4_8_2, a4_9.madd(f4_6_2, -(L::c(cpu, 2.0).madd(n2837, a4_8 * f4_6_1))));
-    store(&a[775], n2880.store());
-    let n2839 = L::load(cpu, load(&a[764]));
+    a.write(775, n2880.store());
+    let n2839 = L::load(cpu, a.read(764));
     let n2881 = a4_10
         .madd(
             f4_7_2,
             (-a4_9).madd(f4_5_2, (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, n2839)),
         );
-    store(&a[776], n2881.store());
-    let n2859 = L::load(cpu, load(&a[765]));
+    a.write(776, n2881.store());
+    let n2859 = L::load(cpu, a.read(765));
     let n2882 = (-a4_10)
         .madd(f4_7_1, (-L::c(cpu, 2.0)).madd(a4_9 * f4_9_5_unscaled, n2859));
-    store(&a[777], n2882.store());
+    a.write(777, n2882.store());
 }
 /// Task 15 `adot_4^1..8`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -1247,65 +1248,65 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar4_2 = L::load(cpu, load(&a[596]));
-    let f4_2_2 = L::load(cpu, load(&a[741]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar4_2 = L::load(cpu, a.read(596));
+    let f4_2_2 = L::load(cpu, a.read(741));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let n944 = L::load(cpu, load(&a[742]));
+    let p4_1 = L::load(cpu, a.read(162));
+    let n944 = L::load(cpu, a.read(742));
     let adot4_1 = p4_1 * (n944 - adot4_1_t2);
-    store(&a[385], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[163]));
-    let n956 = L::load(cpu, load(&a[743]));
+    a.write(385, adot4_1.store());
+    let p4_2 = L::load(cpu, a.read(163));
+    let n956 = L::load(cpu, a.read(743));
     let adot4_2 = p4_2 * (adot4_1_t2 + n956);
-    store(&a[386], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[164]));
-    let f4_3_2 = L::load(cpu, load(&a[744]));
-    let n963 = L::load(cpu, load(&a[745]));
+    a.write(386, adot4_2.store());
+    let p4_3 = L::load(cpu, a.read(164));
+    let f4_3_2 = L::load(cpu, a.read(744));
+    let n963 = L::load(cpu, a.read(745));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, n963));
-    store(&a[387], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[165]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[746]));
-    let f4_4_1 = L::load(cpu, load(&a[748]));
-    let ebar4_1 = L::load(cpu, load(&a[737]));
-    let f4_4_0 = L::load(cpu, load(&a[747]));
-    let ebar4_0 = L::load(cpu, load(&a[736]));
+    a.write(387, adot4_3.store());
+    let p4_4 = L::load(cpu, a.read(165));
+    let f4_4_2_unscaled = L::load(cpu, a.read(746));
+    let f4_4_1 = L::load(cpu, a.read(748));
+    let ebar4_1 = L::load(cpu, a.read(737));
+    let f4_4_0 = L::load(cpu, a.read(747));
+    let ebar4_0 = L::load(cpu, a.read(736));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[388], adot4_4.store());
-    let p4_5 = L::load(cpu, load(&a[166]));
-    let f4_5_2 = L::load(cpu, load(&a[751]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[749]));
-    let f4_5_0 = L::load(cpu, load(&a[750]));
+    a.write(388, adot4_4.store());
+    let p4_5 = L::load(cpu, a.read(166));
+    let f4_5_2 = L::load(cpu, a.read(751));
+    let f4_5_1_unscaled = L::load(cpu, a.read(749));
+    let f4_5_0 = L::load(cpu, a.read(750));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
                 f4_5_2,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[389], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let f4_6_2 = L::load(cpu, load(&a[754]));
-    let f4_6_1 = L::load(cpu, load(&a[753]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[752]));
+    a.write(389, adot4_5.store());
+    let p4_6 = L::load(cpu, a.read(167));
+    let f4_6_2 = L::load(cpu, a.read(754));
+    let f4_6_1 = L::load(cpu, a.read(753));
+    let f4_6_0_unscaled = L::load(cpu, a.read(752));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[390], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let ebar4_5 = L::load(cpu, load(&a[739]));
-    let ebar4_4 = L::load(cpu, load(&a[633]));
-    let n1055 = L::load(cpu, load(&a[756]));
-    let f4_7_2 = L::load(cpu, load(&a[768]));
-    let n1052 = L::load(cpu, load(&a[769]));
+    a.write(390, adot4_6.store());
+    let p4_7 = L::load(cpu, a.read(168));
+    let ebar4_5 = L::load(cpu, a.read(739));
+    let ebar4_4 = L::load(cpu, a.read(633));
+    let n1055 = L::load(cpu, a.read(756));
+    let f4_7_2 = L::load(cpu, a.read(768));
+    let n1052 = L::load(cpu, a.read(769));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1316,15 +1317,15 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-L::c(cpu, 2.0)).madd(n1055, ebar4_2.madd(f4_7_2, n1052)),
                     ),
             ));
-    store(&a[391], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[169]));
-    let n1104 = L::load(cpu, load(&a[771]));
-    let n1103 = L::load(cpu, load(&a[770]));
+    a.write(391, adot4_7.store());
+    let p4_8 = L::load(cpu, a.read(169));
+    let n1104 = L::load(cpu, a.read(771));
+    let n1103 = L::load(cpu, a.read(770));
     let adot4_8 = p4_8 * (ebar4_5.madd(f4_4_1, (-L::c(cpu, 2.0)).madd(n1104, n1103)));
-    store(&a[392], adot4_8.store());
+    a.write(392, adot4_8.store());
 }
 /// Task 16 `X_7`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -1333,20 +1334,20 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = L::load(cpu, load(&a[96]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q7 = L::load(cpu, a.read(96));
     let sincos_q7 = q7.sin_cos();
     let X7_02 = sincos_q7.0;
-    store(&a[784], X7_02.store());
+    a.write(784, X7_02.store());
     let X7_00 = sincos_q7.1;
-    store(&a[785], X7_00.store());
+    a.write(785, X7_00.store());
 }
 /// Task 17 `qdr_6..7+wd_5..7+w_6..7+f_6^1,4..9+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -1355,108 +1356,108 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(192));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[800], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(800, qdr6.store());
+    let qd6 = L::load(cpu, a.read(81));
     let s6 = qd6 - qdr6;
-    store(&a[801], s6.store());
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
-    let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
+    a.write(801, s6.store());
+    let qd_d7 = L::load(cpu, a.read(99));
+    let q_d7 = L::load(cpu, a.read(98));
+    let q7 = L::load(cpu, a.read(96));
+    let lambda7 = L::load(cpu, a.read(208));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[802], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[97]));
+    a.write(802, qdr7.store());
+    let qd7 = L::load(cpu, a.read(97));
     let s7 = qd7 - qdr7;
-    store(&a[803], s7.store());
-    let wd5_t2 = L::load(cpu, load(&a[648]));
-    let wd5_t1 = L::load(cpu, load(&a[605]));
-    let v5_t5 = L::load(cpu, load(&a[642]));
-    let qdr5 = L::load(cpu, load(&a[624]));
+    a.write(803, s7.store());
+    let wd5_t2 = L::load(cpu, a.read(648));
+    let wd5_t1 = L::load(cpu, a.read(605));
+    let v5_t5 = L::load(cpu, a.read(642));
+    let qdr5 = L::load(cpu, a.read(624));
     let wd5_0 = (-qdr5).madd(v5_t5, wd5_t1 - wd5_t2);
-    store(&a[804], wd5_0.store());
-    let X6_00 = L::load(cpu, load(&a[652]));
-    let w5_0 = L::load(cpu, load(&a[599]));
-    let X6_02 = L::load(cpu, load(&a[651]));
-    let w5_2 = L::load(cpu, load(&a[647]));
+    a.write(804, wd5_0.store());
+    let X6_00 = L::load(cpu, a.read(652));
+    let w5_0 = L::load(cpu, a.read(599));
+    let X6_02 = L::load(cpu, a.read(651));
+    let w5_2 = L::load(cpu, a.read(647));
     let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
-    store(&a[805], w6_0.store());
+    a.write(805, w6_0.store());
     let w6_1 = (-w5_0).madd(X6_02, w5_2 * X6_00);
-    store(&a[806], w6_1.store());
-    let w5_1_neg = L::load(cpu, load(&a[601]));
+    a.write(806, w6_1.store());
+    let w5_1_neg = L::load(cpu, a.read(601));
     let w6_2 = qdr6 + w5_1_neg;
-    store(&a[807], w6_2.store());
-    let v6_1 = L::load(cpu, load(&a[654]));
-    let wd5_2 = L::load(cpu, load(&a[609]));
+    a.write(807, w6_2.store());
+    let v6_1 = L::load(cpu, a.read(654));
+    let wd5_2 = L::load(cpu, a.read(609));
     let wd6_0 = qdr6.madd(v6_1, wd5_2.madd(X6_02, wd5_0 * X6_00));
-    store(&a[808], wd6_0.store());
-    let v6_0 = L::load(cpu, load(&a[653]));
+    a.write(808, wd6_0.store());
+    let v6_0 = L::load(cpu, a.read(653));
     let wd6_1 = (-qdr6).madd(v6_0, (-wd5_0).madd(X6_02, wd5_2 * X6_00));
-    store(&a[809], wd6_1.store());
+    a.write(809, wd6_1.store());
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[810], ebar6_1.store());
+    a.write(810, ebar6_1.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[811], f6_1_t1.store());
+    a.write(811, f6_1_t1.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[812], f6_1_t2.store());
-    let f6_1_t3 = L::load(cpu, load(&a[656]));
+    a.write(812, f6_1_t2.store());
+    let f6_1_t3 = L::load(cpu, a.read(656));
     let f6_1_t8 = w6_1 * f6_1_t3;
-    store(&a[813], f6_1_t8.store());
+    a.write(813, f6_1_t8.store());
     let f6_1_t10 = w6_0 * f6_1_t3;
-    store(&a[814], f6_1_t10.store());
+    a.write(814, f6_1_t10.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[815], f6_4_2_unscaled.store());
+    a.write(815, f6_4_2_unscaled.store());
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
-    store(&a[816], f6_4_0.store());
+    a.write(816, f6_4_0.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[817], f6_5_1_unscaled.store());
+    a.write(817, f6_5_1_unscaled.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[818], f6_6_0_unscaled.store());
+    a.write(818, f6_6_0_unscaled.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[819], f6_7_3_unscaled.store());
+    a.write(819, f6_7_3_unscaled.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[820], f6_8_4_unscaled.store());
+    a.write(820, f6_8_4_unscaled.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[821], f6_9_5_unscaled.store());
-    let X7_00 = L::load(cpu, load(&a[785]));
-    let X7_02 = L::load(cpu, load(&a[784]));
-    let v6_2 = L::load(cpu, load(&a[655]));
+    a.write(821, f6_9_5_unscaled.store());
+    let X7_00 = L::load(cpu, a.read(785));
+    let X7_02 = L::load(cpu, a.read(784));
+    let v6_2 = L::load(cpu, a.read(655));
     let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
-    store(&a[822], v7_0.store());
+    a.write(822, v7_0.store());
     let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
-    store(&a[823], w7_0.store());
+    a.write(823, w7_0.store());
     let w7_1 = (-w6_0).madd(X7_02, w6_2 * X7_00);
-    store(&a[824], w7_1.store());
+    a.write(824, w7_1.store());
     let w7_2 = qdr7 - w6_1;
-    store(&a[825], w7_2.store());
+    a.write(825, w7_2.store());
     let n2106 = wd6_1 * X7_02;
-    store(&a[826], n2106.store());
+    a.write(826, n2106.store());
     let n2114 = wd6_1 * X7_00;
-    store(&a[827], n2114.store());
-    let a6_4 = L::load(cpu, load(&a[307]));
+    a.write(827, n2114.store());
+    let a6_4 = L::load(cpu, a.read(307));
     let n2570 = a6_4 * f6_4_2_unscaled;
-    store(&a[828], n2570.store());
-    let a6_5 = L::load(cpu, load(&a[308]));
+    a.write(828, n2570.store());
+    let a6_5 = L::load(cpu, a.read(308));
     let n2576 = a6_5 * f6_5_1_unscaled;
-    store(&a[829], n2576.store());
-    let a6_6 = L::load(cpu, load(&a[309]));
+    a.write(829, n2576.store());
+    let a6_6 = L::load(cpu, a.read(309));
     let n2582 = a6_6 * f6_6_0_unscaled;
-    store(&a[830], n2582.store());
+    a.write(830, n2582.store());
 }
 /// Task 18 `qddr_6+wd_5..7+f_5^1..2,4,6+F_5+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -1465,60 +1466,60 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[192]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let qd6 = L::load(cpu, a.read(81));
+    let lambda6 = L::load(cpu, a.read(192));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let n1302 = L::load(cpu, load(&a[607]));
-    let wd5_t3 = L::load(cpu, load(&a[606]));
-    let wd5_t4 = L::load(cpu, load(&a[649]));
+    let n1302 = L::load(cpu, a.read(607));
+    let wd5_t3 = L::load(cpu, a.read(606));
+    let wd5_t4 = L::load(cpu, a.read(649));
     let n1308 = (-L::c(cpu, 0.384))
         .madd(wd5_t4, (-L::c(cpu, 0.0825)).madd(n1302, L::c(cpu, -0.384) * wd5_t3));
-    store(&a[832], n1308.store());
-    let v5_0 = L::load(cpu, load(&a[640]));
-    let qdr5 = L::load(cpu, load(&a[624]));
+    a.write(832, n1308.store());
+    let v5_0 = L::load(cpu, a.read(640));
+    let qdr5 = L::load(cpu, a.read(624));
     let wd5_1_neg = qdr5.madd(v5_0, wd5_t3 + wd5_t4);
-    let w5_0 = L::load(cpu, load(&a[599]));
+    let w5_0 = L::load(cpu, a.read(599));
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[833], ebar5_0.store());
+    a.write(833, ebar5_0.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[834], f5_1_t1.store());
-    let w5_2 = L::load(cpu, load(&a[647]));
+    a.write(834, f5_1_t1.store());
+    let w5_2 = L::load(cpu, a.read(647));
     let f5_1_t9 = w5_2 * f5_1_t1;
-    let f5_1_t3 = L::load(cpu, load(&a[650]));
+    let f5_1_t3 = L::load(cpu, a.read(650));
     let f5_1_t10 = w5_0 * f5_1_t3;
     let f5_1_1 = f5_1_t9 + f5_1_t10;
-    store(&a[835], f5_1_1.store());
+    a.write(835, f5_1_1.store());
     let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
-    store(&a[836], f5_2_1.store());
+    a.write(836, f5_2_1.store());
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[837], f5_4_t2.store());
+    a.write(837, f5_4_t2.store());
     let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
-    store(&a[838], f5_7_5.store());
+    a.write(838, f5_7_5.store());
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
-    store(&a[839], f5_6_2.store());
+    a.write(839, f5_6_2.store());
     let wd6_2 = qddr6 + wd5_1_neg;
-    store(&a[840], wd6_2.store());
-    let X7_00 = L::load(cpu, load(&a[785]));
+    a.write(840, wd6_2.store());
+    let X7_00 = L::load(cpu, a.read(785));
     let n2104 = wd6_2 * X7_00;
-    store(&a[841], n2104.store());
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_1 = L::load(cpu, load(&a[288]));
+    a.write(841, n2104.store());
+    let a5_2 = L::load(cpu, a.read(289));
+    let a5_3 = L::load(cpu, a.read(290));
+    let a5_1 = L::load(cpu, a.read(288));
     let n2695 = f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1);
-    store(&a[842], n2695.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
+    a.write(842, n2695.store());
+    let a5_7 = L::load(cpu, a.read(294));
     let n2725 = a5_7 * f5_7_5;
-    store(&a[843], n2725.store());
+    a.write(843, n2725.store());
 }
 /// Task 19 `v_5..7+w_5..6+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -1527,18 +1528,18 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[569]));
-    let v4_3 = L::load(cpu, load(&a[564]));
-    let v5_t4 = L::load(cpu, load(&a[571]));
-    let n1210 = L::load(cpu, load(&a[643]));
-    let v5_t3 = L::load(cpu, load(&a[641]));
-    let X5_02_neg = L::load(cpu, load(&a[568]));
-    let v4_5 = L::load(cpu, load(&a[630]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_00 = L::load(cpu, a.read(569));
+    let v4_3 = L::load(cpu, a.read(564));
+    let v5_t4 = L::load(cpu, a.read(571));
+    let n1210 = L::load(cpu, a.read(643));
+    let v5_t3 = L::load(cpu, a.read(641));
+    let X5_02_neg = L::load(cpu, a.read(568));
+    let v4_5 = L::load(cpu, a.read(630));
     let v5_3 = (-v4_5)
         .madd(
             X5_02_neg,
@@ -1552,10 +1553,10 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[848], v5_3.store());
-    let v5_t2 = L::load(cpu, load(&a[570]));
-    let n1223 = L::load(cpu, load(&a[645]));
-    let n1222 = L::load(cpu, load(&a[644]));
+    a.write(848, v5_3.store());
+    let v5_t2 = L::load(cpu, a.read(570));
+    let n1223 = L::load(cpu, a.read(645));
+    let n1222 = L::load(cpu, a.read(644));
     let v5_4 = (-v4_5)
         .madd(
             X5_00,
@@ -1565,12 +1566,12 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.384).madd(v5_t2, (-L::c(cpu, 0.0825)).madd(n1223, n1222)),
                 ),
         );
-    store(&a[849], v5_4.store());
-    let w4_3 = L::load(cpu, load(&a[526]));
-    let w5_t4 = L::load(cpu, load(&a[600]));
-    let w4_1 = L::load(cpu, load(&a[631]));
-    let n1249 = L::load(cpu, load(&a[602]));
-    let w4_5 = L::load(cpu, load(&a[591]));
+    a.write(849, v5_4.store());
+    let w4_3 = L::load(cpu, a.read(526));
+    let w5_t4 = L::load(cpu, a.read(600));
+    let w4_1 = L::load(cpu, a.read(631));
+    let n1249 = L::load(cpu, a.read(602));
+    let w4_5 = L::load(cpu, a.read(591));
     let w5_3 = (-w4_5)
         .madd(
             X5_02_neg,
@@ -1581,8 +1582,8 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(w5_t4, (-L::c(cpu, 0.0825)).madd(w4_1 * X5_02_neg, n1249)),
                 ),
         );
-    let w5_t2 = L::load(cpu, load(&a[598]));
-    let n1262 = L::load(cpu, load(&a[603]));
+    let w5_t2 = L::load(cpu, a.read(598));
+    let n1262 = L::load(cpu, a.read(603));
     let w5_4 = (-w4_5)
         .madd(
             X5_00,
@@ -1593,48 +1594,48 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(w5_t2, (-L::c(cpu, 0.0825)).madd(w4_1 * X5_00, n1262)),
                 ),
         );
-    store(&a[850], w5_4.store());
+    a.write(850, w5_4.store());
     let v6_5 = -v5_4;
-    store(&a[851], v6_5.store());
+    a.write(851, v6_5.store());
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[852], ebar5_3.store());
+    a.write(852, ebar5_3.store());
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[853], ebar5_4.store());
-    let X6_00 = L::load(cpu, load(&a[652]));
-    let X6_02 = L::load(cpu, load(&a[651]));
-    let v5_5 = L::load(cpu, load(&a[572]));
+    a.write(853, ebar5_4.store());
+    let X6_00 = L::load(cpu, a.read(652));
+    let X6_02 = L::load(cpu, a.read(651));
+    let v5_5 = L::load(cpu, a.read(572));
     let v6_3 = v5_5.madd(X6_02, v5_3 * X6_00);
-    store(&a[854], v6_3.store());
+    a.write(854, v6_3.store());
     let v6_4 = (-v5_3).madd(X6_02, v5_5 * X6_00);
-    store(&a[855], v6_4.store());
-    let w5_5 = L::load(cpu, load(&a[604]));
+    a.write(855, v6_4.store());
+    let w5_5 = L::load(cpu, a.read(604));
     let w6_3 = w5_5.madd(X6_02, w5_3 * X6_00);
-    store(&a[856], w6_3.store());
+    a.write(856, w6_3.store());
     let w6_4 = (-w5_3).madd(X6_02, w5_5 * X6_00);
-    store(&a[857], w6_4.store());
-    let X7_00 = L::load(cpu, load(&a[785]));
-    let v6_2 = L::load(cpu, load(&a[655]));
-    let X7_02 = L::load(cpu, load(&a[784]));
-    let v6_0 = L::load(cpu, load(&a[653]));
+    a.write(857, w6_4.store());
+    let X7_00 = L::load(cpu, a.read(785));
+    let v6_2 = L::load(cpu, a.read(655));
+    let X7_02 = L::load(cpu, a.read(784));
+    let v6_0 = L::load(cpu, a.read(653));
     let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
-    store(&a[858], v7_1.store());
-    let v6_1 = L::load(cpu, load(&a[654]));
+    a.write(858, v7_1.store());
+    let v6_1 = L::load(cpu, a.read(654));
     let n2033 = v6_1 * X7_02;
-    store(&a[859], n2033.store());
+    a.write(859, n2033.store());
     let n2041 = v6_1 * X7_00;
-    store(&a[860], n2041.store());
+    a.write(860, n2041.store());
     let n2043 = v6_3 * X7_02;
-    store(&a[861], n2043.store());
-    let qd7 = L::load(cpu, load(&a[97]));
+    a.write(861, n2043.store());
+    let qd7 = L::load(cpu, a.read(97));
     let v7_2 = qd7 - v6_1;
-    store(&a[862], v7_2.store());
+    a.write(862, v7_2.store());
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[863], f7_1_t2.store());
+    a.write(863, f7_1_t2.store());
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[864], f7_1_t3.store());
+    a.write(864, f7_1_t3.store());
 }
 /// Task 20 `wd_7+f_7^1..7,9+F_7+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -1643,106 +1644,106 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let qd7 = L::load(cpu, load(&a[97]));
-    let lambda7 = L::load(cpu, load(&a[208]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d7 = L::load(cpu, a.read(100));
+    let qd_d7 = L::load(cpu, a.read(99));
+    let qd7 = L::load(cpu, a.read(97));
+    let lambda7 = L::load(cpu, a.read(208));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let wd6_1 = L::load(cpu, load(&a[809]));
+    let wd6_1 = L::load(cpu, a.read(809));
     let wd7_2 = qddr7 - wd6_1;
-    store(&a[880], wd7_2.store());
-    let v7_1 = L::load(cpu, load(&a[858]));
-    let qdr7 = L::load(cpu, load(&a[802]));
-    let X7_02 = L::load(cpu, load(&a[784]));
-    let wd6_2 = L::load(cpu, load(&a[840]));
-    let X7_00 = L::load(cpu, load(&a[785]));
-    let wd6_0 = L::load(cpu, load(&a[808]));
+    a.write(880, wd7_2.store());
+    let v7_1 = L::load(cpu, a.read(858));
+    let qdr7 = L::load(cpu, a.read(802));
+    let X7_02 = L::load(cpu, a.read(784));
+    let wd6_2 = L::load(cpu, a.read(840));
+    let X7_00 = L::load(cpu, a.read(785));
+    let wd6_0 = L::load(cpu, a.read(808));
     let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, wd6_0 * X7_00));
-    let n2104 = L::load(cpu, load(&a[841]));
-    let v7_0 = L::load(cpu, load(&a[822]));
+    let n2104 = L::load(cpu, a.read(841));
+    let v7_0 = L::load(cpu, a.read(822));
     let wd7_1 = (-qdr7).madd(v7_0, (-wd6_0).madd(X7_02, n2104));
-    store(&a[881], wd7_1.store());
-    let w7_0 = L::load(cpu, load(&a[823]));
+    a.write(881, wd7_1.store());
+    let w7_0 = L::load(cpu, a.read(823));
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[882], ebar7_0.store());
-    let w7_2 = L::load(cpu, load(&a[825]));
-    let v7_2 = L::load(cpu, load(&a[862]));
+    a.write(882, ebar7_0.store());
+    let w7_2 = L::load(cpu, a.read(825));
+    let v7_2 = L::load(cpu, a.read(862));
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[883], ebar7_2.store());
+    a.write(883, ebar7_2.store());
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let f7_1_t2 = L::load(cpu, load(&a[863]));
+    let f7_1_t2 = L::load(cpu, a.read(863));
     let f7_1_t7 = w7_2 * f7_1_t2;
-    let w7_1 = L::load(cpu, load(&a[824]));
-    let f7_1_t3 = L::load(cpu, load(&a[864]));
+    let w7_1 = L::load(cpu, a.read(824));
+    let f7_1_t3 = L::load(cpu, a.read(864));
     let f7_1_t8 = w7_1 * f7_1_t3;
     let f7_1_t9 = w7_2 * f7_1_t1;
-    store(&a[884], f7_1_t9.store());
+    a.write(884, f7_1_t9.store());
     let f7_1_t10 = w7_0 * f7_1_t3;
     let f7_1_t11 = w7_1 * f7_1_t1;
-    store(&a[885], f7_1_t11.store());
+    a.write(885, f7_1_t11.store());
     let f7_1_t12 = w7_0 * f7_1_t2;
-    store(&a[886], f7_1_t12.store());
+    a.write(886, f7_1_t12.store());
     let f7_1_1 = f7_1_t9 + f7_1_t10;
-    store(&a[887], f7_1_1.store());
+    a.write(887, f7_1_1.store());
     let f7_1_0 = wd7_0 + (f7_1_t8 - f7_1_t7);
-    store(&a[888], f7_1_0.store());
+    a.write(888, f7_1_0.store());
     let f7_3_0 = f7_1_t7 + f7_1_t8;
     let f7_2_1 = wd7_1 + (f7_1_t9 - f7_1_t10);
-    store(&a[889], f7_2_1.store());
+    a.write(889, f7_2_1.store());
     let adot7_2_t1 = ebar7_0 * f7_3_0;
-    store(&a[890], adot7_2_t1.store());
+    a.write(890, adot7_2_t1.store());
     let f7_3_2 = wd7_2 + (f7_1_t12 - f7_1_t11);
-    store(&a[891], f7_3_2.store());
+    a.write(891, f7_3_2.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
-    store(&a[892], f7_4_t2.store());
+    a.write(892, f7_4_t2.store());
     let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
-    store(&a[893], f7_4_2_unscaled.store());
+    a.write(893, f7_4_2_unscaled.store());
     let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_1);
-    store(&a[894], f7_4_0.store());
+    a.write(894, f7_4_0.store());
     let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_0);
-    store(&a[895], f7_4_1.store());
+    a.write(895, f7_4_1.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
-    store(&a[896], f7_5_t1.store());
+    a.write(896, f7_5_t1.store());
     let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
-    store(&a[897], f7_5_1_unscaled.store());
+    a.write(897, f7_5_1_unscaled.store());
     let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t7, wd7_0);
-    store(&a[898], f7_5_2.store());
+    a.write(898, f7_5_2.store());
     let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
-    store(&a[899], f7_6_0_unscaled.store());
+    a.write(899, f7_6_0_unscaled.store());
     let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
-    store(&a[900], f7_7_3_unscaled.store());
+    a.write(900, f7_7_3_unscaled.store());
     let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
-    store(&a[901], f7_9_5_unscaled.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
+    a.write(901, f7_9_5_unscaled.store());
+    let a7_2 = L::load(cpu, a.read(321));
     let n2451 = a7_2 * f7_2_1;
-    store(&a[902], n2451.store());
-    let a7_3 = L::load(cpu, load(&a[322]));
+    a.write(902, n2451.store());
+    let a7_3 = L::load(cpu, a.read(322));
     let n2462 = a7_3 * f7_3_2;
-    store(&a[903], n2462.store());
-    let a7_1 = L::load(cpu, load(&a[320]));
+    a.write(903, n2462.store());
+    let a7_1 = L::load(cpu, a.read(320));
     let n2466 = (-f7_3_0).madd(a7_2 - a7_3, a7_1 * f7_1_0);
-    store(&a[904], n2466.store());
-    let a7_4 = L::load(cpu, load(&a[323]));
+    a.write(904, n2466.store());
+    let a7_4 = L::load(cpu, a.read(323));
     let n2473 = a7_4 * f7_4_2_unscaled;
-    store(&a[905], n2473.store());
-    let a7_5 = L::load(cpu, load(&a[324]));
+    a.write(905, n2473.store());
+    let a7_5 = L::load(cpu, a.read(324));
     let n2479 = a7_5 * f7_5_1_unscaled;
-    store(&a[906], n2479.store());
-    let a7_6 = L::load(cpu, load(&a[325]));
+    a.write(906, n2479.store());
+    let a7_6 = L::load(cpu, a.read(325));
     let n2485 = a7_6 * f7_6_0_unscaled;
-    store(&a[907], n2485.store());
-    let a7_8 = L::load(cpu, load(&a[327]));
+    a.write(907, n2485.store());
+    let a7_8 = L::load(cpu, a.read(327));
     let n2508 = a7_8 * f7_4_1;
-    store(&a[908], n2508.store());
+    a.write(908, n2508.store());
 }
 /// Task 21 `f_5^1..8+F_5+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -1751,82 +1752,82 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t5 = L::load(cpu, load(&a[642]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_t5 = L::load(cpu, a.read(642));
     let v5_1 = -v5_t5;
-    let w5_1_neg = L::load(cpu, load(&a[601]));
+    let w5_1_neg = L::load(cpu, a.read(601));
     let ebar5_1 = v5_t5 - w5_1_neg;
-    store(&a[912], ebar5_1.store());
-    let w5_2 = L::load(cpu, load(&a[647]));
-    let v5_2 = L::load(cpu, load(&a[646]));
+    a.write(912, ebar5_1.store());
+    let w5_2 = L::load(cpu, a.read(647));
+    let v5_2 = L::load(cpu, a.read(646));
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[913], ebar5_2.store());
+    a.write(913, ebar5_2.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_3 = L::load(cpu, load(&a[848]));
+    let v5_3 = L::load(cpu, a.read(848));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[849]));
+    let v5_4 = L::load(cpu, a.read(849));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
     let f5_1_t7 = w5_2 * f5_1_t2;
-    let f5_1_t3 = L::load(cpu, load(&a[650]));
+    let f5_1_t3 = L::load(cpu, a.read(650));
     let f5_1_t8 = w5_1_neg * f5_1_t3;
-    let f5_1_t1 = L::load(cpu, load(&a[834]));
+    let f5_1_t1 = L::load(cpu, a.read(834));
     let f5_1_t11 = w5_1_neg * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[599]));
+    let w5_0 = L::load(cpu, a.read(599));
     let f5_1_t12 = w5_0 * f5_1_t2;
     let f5_1_2 = f5_1_t11 - f5_1_t12;
-    store(&a[914], f5_1_2.store());
-    let wd5_0 = L::load(cpu, load(&a[804]));
+    a.write(914, f5_1_2.store());
+    let wd5_0 = L::load(cpu, a.read(804));
     let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
-    store(&a[915], f5_1_0.store());
+    a.write(915, f5_1_0.store());
     let f5_2_0 = f5_1_t8 - f5_1_t7;
-    store(&a[916], f5_2_0.store());
-    let wd5_2 = L::load(cpu, load(&a[609]));
+    a.write(916, f5_2_0.store());
+    let wd5_2 = L::load(cpu, a.read(609));
     let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
-    store(&a[917], f5_3_2.store());
+    a.write(917, f5_3_2.store());
     let f5_4_t1 = w5_1_neg * f5_1_t2;
-    store(&a[918], f5_4_t1.store());
+    a.write(918, f5_4_t1.store());
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    store(&a[919], f5_4_1.store());
+    a.write(919, f5_4_1.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[920], f5_5_t1.store());
+    a.write(920, f5_5_t1.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[921], f5_5_0.store());
+    a.write(921, f5_5_0.store());
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[922], f5_5_2.store());
+    a.write(922, f5_5_2.store());
     let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
-    store(&a[923], f5_6_1.store());
-    let f5_1_t6 = L::load(cpu, load(&a[611]));
+    a.write(923, f5_6_1.store());
+    let f5_1_t6 = L::load(cpu, a.read(611));
     let n1514 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4));
-    store(&a[924], n1514.store());
-    let wd5_5 = L::load(cpu, load(&a[723]));
+    a.write(924, n1514.store());
+    let wd5_5 = L::load(cpu, a.read(723));
     let f5_7_1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
-    store(&a[925], f5_7_1.store());
+    a.write(925, f5_7_1.store());
     let n1553 = L::c(cpu, 2.0)
         .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5));
-    store(&a[926], n1553.store());
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_3 = L::load(cpu, load(&a[290]));
+    a.write(926, n1553.store());
+    let a5_2 = L::load(cpu, a.read(289));
+    let a5_1 = L::load(cpu, a.read(288));
+    let a5_3 = L::load(cpu, a.read(290));
     let n2696 = a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2));
-    store(&a[927], n2696.store());
-    let f5_7_5 = L::load(cpu, load(&a[838]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let a5_5 = L::load(cpu, load(&a[292]));
+    a.write(927, n2696.store());
+    let f5_7_5 = L::load(cpu, a.read(838));
+    let a5_4 = L::load(cpu, a.read(291));
+    let a5_5 = L::load(cpu, a.read(292));
     let n2709 = a5_5
         .madd(f5_5_0, (-a5_4).madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)));
-    store(&a[928], n2709.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
+    a.write(928, n2709.store());
+    let a5_7 = L::load(cpu, a.read(294));
     let n2724 = a5_7 * f5_5_0;
-    store(&a[929], n2724.store());
+    a.write(929, n2724.store());
 }
 /// Task 22 `wd_5..7+f_6^1..2,4..5,7..8+F_6`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -1835,84 +1836,84 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_4 = L::load(cpu, load(&a[849]));
-    let qdr5 = L::load(cpu, load(&a[624]));
-    let X5_02_neg = L::load(cpu, load(&a[568]));
-    let wd4_5_neg = L::load(cpu, load(&a[593]));
-    let X5_00 = L::load(cpu, load(&a[569]));
-    let wd4_3 = L::load(cpu, load(&a[720]));
-    let n1308 = L::load(cpu, load(&a[832]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_4 = L::load(cpu, a.read(849));
+    let qdr5 = L::load(cpu, a.read(624));
+    let X5_02_neg = L::load(cpu, a.read(568));
+    let wd4_5_neg = L::load(cpu, a.read(593));
+    let X5_00 = L::load(cpu, a.read(569));
+    let wd4_3 = L::load(cpu, a.read(720));
+    let n1308 = L::load(cpu, a.read(832));
     let wd5_3 = qdr5.madd(v5_4, wd4_5_neg.madd(X5_02_neg, wd4_3.madd(X5_00, n1308)));
-    store(&a[944], wd5_3.store());
-    let n1324 = L::load(cpu, load(&a[722]));
-    let v5_3 = L::load(cpu, load(&a[848]));
+    a.write(944, wd5_3.store());
+    let n1324 = L::load(cpu, a.read(722));
+    let v5_3 = L::load(cpu, a.read(848));
     let wd5_4 = (-qdr5).madd(v5_3, n1324);
-    store(&a[945], wd5_4.store());
-    let v6_4 = L::load(cpu, load(&a[855]));
-    let qdr6 = L::load(cpu, load(&a[800]));
-    let X6_02 = L::load(cpu, load(&a[651]));
-    let wd5_5 = L::load(cpu, load(&a[723]));
-    let X6_00 = L::load(cpu, load(&a[652]));
+    a.write(945, wd5_4.store());
+    let v6_4 = L::load(cpu, a.read(855));
+    let qdr6 = L::load(cpu, a.read(800));
+    let X6_02 = L::load(cpu, a.read(651));
+    let wd5_5 = L::load(cpu, a.read(723));
+    let X6_00 = L::load(cpu, a.read(652));
     let wd6_3 = qdr6.madd(v6_4, wd5_5.madd(X6_02, wd5_3 * X6_00));
-    let n1701 = L::load(cpu, load(&a[724]));
-    let v6_3 = L::load(cpu, load(&a[854]));
+    let n1701 = L::load(cpu, a.read(724));
+    let v6_3 = L::load(cpu, a.read(854));
     let wd6_4 = (-qdr6).madd(v6_3, (-wd5_3).madd(X6_02, n1701));
-    store(&a[946], wd6_4.store());
+    a.write(946, wd6_4.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[851]));
+    let v6_5 = L::load(cpu, a.read(851));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_2 = L::load(cpu, load(&a[807]));
-    let f6_1_t2 = L::load(cpu, load(&a[812]));
+    let w6_2 = L::load(cpu, a.read(807));
+    let f6_1_t2 = L::load(cpu, a.read(812));
     let f6_1_t7 = w6_2 * f6_1_t2;
-    let w6_0 = L::load(cpu, load(&a[805]));
+    let w6_0 = L::load(cpu, a.read(805));
     let n1759 = w6_0 * f6_1_t6;
-    store(&a[947], n1759.store());
-    let wd6_0 = L::load(cpu, load(&a[808]));
-    let f6_1_t8 = L::load(cpu, load(&a[813]));
+    a.write(947, n1759.store());
+    let wd6_0 = L::load(cpu, a.read(808));
+    let f6_1_t8 = L::load(cpu, a.read(813));
     let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
-    store(&a[948], f6_1_0.store());
+    a.write(948, f6_1_0.store());
     let f6_3_0 = f6_1_t7 + f6_1_t8;
-    store(&a[949], f6_3_0.store());
+    a.write(949, f6_3_0.store());
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
-    store(&a[950], f6_4_1.store());
+    a.write(950, f6_4_1.store());
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    store(&a[951], f6_5_2.store());
-    let w6_1 = L::load(cpu, load(&a[806]));
+    a.write(951, f6_5_2.store());
+    let w6_1 = L::load(cpu, a.read(806));
     let n1877 = (-L::c(cpu, 2.0))
         .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
-    store(&a[952], n1877.store());
+    a.write(952, n1877.store());
     let n1878 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[953], n1878.store());
+    a.write(953, n1878.store());
     let f6_8_2 = (-L::c(cpu, 2.0))
         .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5)) - wd6_3;
-    store(&a[954], f6_8_2.store());
-    let X7_00 = L::load(cpu, load(&a[785]));
-    let n2106 = L::load(cpu, load(&a[826]));
+    a.write(954, f6_8_2.store());
+    let X7_00 = L::load(cpu, a.read(785));
+    let n2106 = L::load(cpu, a.read(826));
     let n2110 = (-L::c(cpu, 0.088)).madd(n2106, wd6_3 * X7_00);
-    store(&a[955], n2110.store());
-    let X7_02 = L::load(cpu, load(&a[784]));
-    let n2114 = L::load(cpu, load(&a[827]));
+    a.write(955, n2110.store());
+    let X7_02 = L::load(cpu, a.read(784));
+    let n2114 = L::load(cpu, a.read(827));
     let n2119 = L::c(cpu, 0.088).madd(n2114, wd6_3 * X7_02);
-    store(&a[956], n2119.store());
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let f6_4_0 = L::load(cpu, load(&a[816]));
-    let a6_4 = L::load(cpu, load(&a[307]));
+    a.write(956, n2119.store());
+    let a6_3 = L::load(cpu, a.read(306));
+    let a6_2 = L::load(cpu, a.read(305));
+    let a6_1 = L::load(cpu, a.read(304));
+    let f6_4_0 = L::load(cpu, a.read(816));
+    let a6_4 = L::load(cpu, a.read(307));
     let n2572 = a6_4.madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0));
-    store(&a[957], n2572.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
+    a.write(957, n2572.store());
+    let a6_8 = L::load(cpu, a.read(311));
     let n2605 = a6_8 * f6_4_1;
-    store(&a[958], n2605.store());
+    a.write(958, n2605.store());
 }
 /// Task 23 `f_5^4..9+F_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -1921,49 +1922,49 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_t1 = L::load(cpu, load(&a[918]));
-    let f5_4_t2 = L::load(cpu, load(&a[837]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_4_t1 = L::load(cpu, a.read(918));
+    let f5_4_t2 = L::load(cpu, a.read(837));
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[960], f5_4_2_unscaled.store());
-    let f5_5_t1 = L::load(cpu, load(&a[920]));
+    a.write(960, f5_4_2_unscaled.store());
+    let f5_5_t1 = L::load(cpu, a.read(920));
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    store(&a[961], f5_5_1_unscaled.store());
+    a.write(961, f5_5_1_unscaled.store());
     let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[962], f5_6_0_unscaled.store());
+    a.write(962, f5_6_0_unscaled.store());
     let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[963], f5_7_3_unscaled.store());
+    a.write(963, f5_7_3_unscaled.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    store(&a[964], f5_8_4_unscaled.store());
-    let n1553 = L::load(cpu, load(&a[926]));
-    let wd5_3 = L::load(cpu, load(&a[944]));
+    a.write(964, f5_8_4_unscaled.store());
+    let n1553 = L::load(cpu, a.read(926));
+    let wd5_3 = L::load(cpu, a.read(944));
     let f5_8_2 = n1553 - wd5_3;
-    store(&a[965], f5_8_2.store());
+    a.write(965, f5_8_2.store());
     let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    store(&a[966], f5_9_5_unscaled.store());
-    let a5_4 = L::load(cpu, load(&a[291]));
+    a.write(966, f5_9_5_unscaled.store());
+    let a5_4 = L::load(cpu, a.read(291));
     let n2700 = a5_4 * f5_4_2_unscaled;
-    store(&a[967], n2700.store());
-    let a5_6 = L::load(cpu, load(&a[293]));
+    a.write(967, n2700.store());
+    let a5_6 = L::load(cpu, a.read(293));
     let n2712 = a5_6 * f5_6_0_unscaled;
-    store(&a[968], n2712.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
+    a.write(968, n2712.store());
+    let a5_7 = L::load(cpu, a.read(294));
     let n2723 = L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled);
-    store(&a[969], n2723.store());
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let n2724 = L::load(cpu, load(&a[929]));
-    let f5_5_2 = L::load(cpu, load(&a[922]));
-    let a5_9 = L::load(cpu, load(&a[296]));
+    a.write(969, n2723.store());
+    let a5_8 = L::load(cpu, a.read(295));
+    let n2724 = L::load(cpu, a.read(929));
+    let f5_5_2 = L::load(cpu, a.read(922));
+    let a5_9 = L::load(cpu, a.read(296));
     let n2754 = (-a5_9)
         .madd(f5_5_2, (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, n2724));
-    store(&a[970], n2754.store());
+    a.write(970, n2754.store());
 }
 /// Task 24 `f_6^1..2,6,7^1,7+v_7+w_7+F_6+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -1972,89 +1973,89 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_3 = L::load(cpu, load(&a[856]));
-    let v6_3 = L::load(cpu, load(&a[854]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_3 = L::load(cpu, a.read(856));
+    let v6_3 = L::load(cpu, a.read(854));
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[976], ebar6_3.store());
-    let w6_2 = L::load(cpu, load(&a[807]));
-    let f6_1_t1 = L::load(cpu, load(&a[811]));
+    a.write(976, ebar6_3.store());
+    let w6_2 = L::load(cpu, a.read(807));
+    let f6_1_t1 = L::load(cpu, a.read(811));
     let f6_1_t9 = w6_2 * f6_1_t1;
-    store(&a[977], f6_1_t9.store());
-    let w6_1 = L::load(cpu, load(&a[806]));
+    a.write(977, f6_1_t9.store());
+    let w6_1 = L::load(cpu, a.read(806));
     let f6_1_t11 = w6_1 * f6_1_t1;
-    store(&a[978], f6_1_t11.store());
-    let wd6_1 = L::load(cpu, load(&a[809]));
-    let f6_1_t10 = L::load(cpu, load(&a[814]));
+    a.write(978, f6_1_t11.store());
+    let wd6_1 = L::load(cpu, a.read(809));
+    let f6_1_t10 = L::load(cpu, a.read(814));
     let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
-    store(&a[979], f6_2_1.store());
-    let wd6_2 = L::load(cpu, load(&a[840]));
+    a.write(979, f6_2_1.store());
+    let wd6_2 = L::load(cpu, a.read(840));
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
-    store(&a[980], f6_6_1.store());
+    a.write(980, f6_6_1.store());
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
-    store(&a[981], f6_6_2.store());
-    let n2033 = L::load(cpu, load(&a[859]));
-    let X7_00 = L::load(cpu, load(&a[785]));
-    let X7_02 = L::load(cpu, load(&a[784]));
-    let v5_4 = L::load(cpu, load(&a[849]));
+    a.write(981, f6_6_2.store());
+    let n2033 = L::load(cpu, a.read(859));
+    let X7_00 = L::load(cpu, a.read(785));
+    let X7_02 = L::load(cpu, a.read(784));
+    let v5_4 = L::load(cpu, a.read(849));
     let v7_3 = (-v5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(n2033, v6_3 * X7_00));
-    store(&a[982], v7_3.store());
-    let n2041 = L::load(cpu, load(&a[860]));
-    let n2043 = L::load(cpu, load(&a[861]));
+    a.write(982, v7_3.store());
+    let n2041 = L::load(cpu, a.read(860));
+    let n2043 = L::load(cpu, a.read(861));
     let v7_t1 = v5_4.madd(X7_00, L::c(cpu, 0.088).madd(n2041, n2043));
-    store(&a[983], v7_t1.store());
+    a.write(983, v7_t1.store());
     let v7_4 = -v7_t1;
-    let v6_4 = L::load(cpu, load(&a[855]));
-    let v6_2 = L::load(cpu, load(&a[655]));
+    let v6_4 = L::load(cpu, a.read(855));
+    let v6_2 = L::load(cpu, a.read(655));
     let v7_t2 = L::c(cpu, 0.088).madd(v6_2, v6_4);
-    store(&a[984], v7_t2.store());
+    a.write(984, v7_t2.store());
     let v7_5 = -v7_t2;
-    let w5_4 = L::load(cpu, load(&a[850]));
+    let w5_4 = L::load(cpu, a.read(850));
     let w7_3 = (-w5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(w6_1 * X7_02, w6_3 * X7_00));
-    store(&a[985], w7_3.store());
+    a.write(985, w7_3.store());
     let w7_4_neg = w5_4.madd(X7_00, L::c(cpu, 0.088).madd(w6_1 * X7_00, w6_3 * X7_02));
-    store(&a[986], w7_4_neg.store());
-    let w7_1 = L::load(cpu, load(&a[824]));
-    let v7_1 = L::load(cpu, load(&a[858]));
+    a.write(986, w7_4_neg.store());
+    let w7_1 = L::load(cpu, a.read(824));
+    let v7_1 = L::load(cpu, a.read(858));
     let ebar7_1 = w7_1 - v7_1;
-    store(&a[987], ebar7_1.store());
+    a.write(987, ebar7_1.store());
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    let w7_2 = L::load(cpu, load(&a[825]));
+    let w7_2 = L::load(cpu, a.read(825));
     let n2173 = w7_2 * f7_1_t5;
-    store(&a[988], n2173.store());
+    a.write(988, n2173.store());
     let n2176 = w7_1 * f7_1_t6;
-    store(&a[989], n2176.store());
+    a.write(989, n2176.store());
     let n2184 = w7_2 * f7_1_t4;
-    store(&a[990], n2184.store());
-    let w7_0 = L::load(cpu, load(&a[823]));
+    a.write(990, n2184.store());
+    let w7_0 = L::load(cpu, a.read(823));
     let n2186 = w7_0 * f7_1_t6;
-    store(&a[991], n2186.store());
+    a.write(991, n2186.store());
     let n2305 = (-L::c(cpu, 2.0))
         .madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_1 * f7_1_t4));
-    store(&a[992], n2305.store());
-    let a6_2 = L::load(cpu, load(&a[305]));
+    a.write(992, n2305.store());
+    let a6_2 = L::load(cpu, a.read(305));
     let n2548 = a6_2 * f6_2_1;
-    store(&a[993], n2548.store());
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_3 = L::load(cpu, load(&a[306]));
+    a.write(993, n2548.store());
+    let a6_1 = L::load(cpu, a.read(304));
+    let a6_3 = L::load(cpu, a.read(306));
     let n2564 = a6_1 - a6_3;
-    store(&a[994], n2564.store());
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[819]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_8 = L::load(cpu, load(&a[311]));
+    a.write(994, n2564.store());
+    let a6_9 = L::load(cpu, a.read(312));
+    let f6_7_3_unscaled = L::load(cpu, a.read(819));
+    let a6_7 = L::load(cpu, a.read(310));
+    let a6_8 = L::load(cpu, a.read(311));
     let n2625 = a6_9
         .madd(f6_6_2, -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)));
-    store(&a[995], n2625.store());
+    a.write(995, n2625.store());
 }
 /// Task 25 `f_5^7,7^7..8+wd_7`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -2063,35 +2064,35 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_4 = L::load(cpu, load(&a[945]));
-    let n1514 = L::load(cpu, load(&a[924]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd5_4 = L::load(cpu, a.read(945));
+    let n1514 = L::load(cpu, a.read(924));
     let f5_7_2 = wd5_4 + n1514;
-    store(&a[1008], f5_7_2.store());
-    let X7_02 = L::load(cpu, load(&a[784]));
-    let n2110 = L::load(cpu, load(&a[955]));
-    let v7_t1 = L::load(cpu, load(&a[983]));
-    let qdr7 = L::load(cpu, load(&a[802]));
+    a.write(1008, f5_7_2.store());
+    let X7_02 = L::load(cpu, a.read(784));
+    let n2110 = L::load(cpu, a.read(955));
+    let v7_t1 = L::load(cpu, a.read(983));
+    let qdr7 = L::load(cpu, a.read(802));
     let wd7_3 = (-qdr7).madd(v7_t1, (-wd5_4).madd(X7_02, n2110));
-    let v7_3 = L::load(cpu, load(&a[982]));
-    let X7_00 = L::load(cpu, load(&a[785]));
-    let n2119 = L::load(cpu, load(&a[956]));
+    let v7_3 = L::load(cpu, a.read(982));
+    let X7_00 = L::load(cpu, a.read(785));
+    let n2119 = L::load(cpu, a.read(956));
     let wd7_4_neg = qdr7.madd(v7_3, wd5_4.madd(X7_00, n2119));
-    let n2186 = L::load(cpu, load(&a[991]));
-    let n2184 = L::load(cpu, load(&a[990]));
+    let n2186 = L::load(cpu, a.read(991));
+    let n2184 = L::load(cpu, a.read(990));
     let f7_7_2 = (-L::c(cpu, 2.0)).madd(n2186, L::c(cpu, 2.0) * n2184) - wd7_4_neg;
-    store(&a[1009], f7_7_2.store());
-    let n2176 = L::load(cpu, load(&a[989]));
-    let n2173 = L::load(cpu, load(&a[988]));
+    a.write(1009, f7_7_2.store());
+    let n2176 = L::load(cpu, a.read(989));
+    let n2173 = L::load(cpu, a.read(988));
     let f7_8_2 = (-L::c(cpu, 2.0)).madd(n2176, L::c(cpu, 2.0) * n2173) - wd7_3;
-    store(&a[1010], f7_8_2.store());
+    a.write(1010, f7_8_2.store());
 }
 /// Task 26 `adot_5^1..10`: 75 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -2100,69 +2101,69 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_1 = L::load(cpu, load(&a[912]));
-    let f5_1_1 = L::load(cpu, load(&a[835]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar5_1 = L::load(cpu, a.read(912));
+    let f5_1_1 = L::load(cpu, a.read(835));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[913]));
-    let f5_1_2 = L::load(cpu, load(&a[914]));
+    let ebar5_2 = L::load(cpu, a.read(913));
+    let f5_1_2 = L::load(cpu, a.read(914));
     let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let f5_1_0 = L::load(cpu, load(&a[915]));
-    let ebar5_0 = L::load(cpu, load(&a[833]));
+    let p5_1 = L::load(cpu, a.read(178));
+    let f5_1_0 = L::load(cpu, a.read(915));
+    let ebar5_0 = L::load(cpu, a.read(833));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[401], adot5_1.store());
-    let f5_2_0 = L::load(cpu, load(&a[916]));
+    a.write(401, adot5_1.store());
+    let f5_2_0 = L::load(cpu, a.read(916));
     let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let p5_2 = L::load(cpu, load(&a[179]));
-    let f5_2_1 = L::load(cpu, load(&a[836]));
+    let p5_2 = L::load(cpu, a.read(179));
+    let f5_2_1 = L::load(cpu, a.read(836));
     let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
-    store(&a[402], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[180]));
-    let f5_3_2 = L::load(cpu, load(&a[917]));
+    a.write(402, adot5_2.store());
+    let p5_3 = L::load(cpu, a.read(180));
+    let f5_3_2 = L::load(cpu, a.read(917));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[403], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[181]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[960]));
-    let f5_7_5 = L::load(cpu, load(&a[838]));
-    let f5_4_1 = L::load(cpu, load(&a[919]));
+    a.write(403, adot5_3.store());
+    let p5_4 = L::load(cpu, a.read(181));
+    let f5_4_2_unscaled = L::load(cpu, a.read(960));
+    let f5_7_5 = L::load(cpu, a.read(838));
+    let f5_4_1 = L::load(cpu, a.read(919));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
-    store(&a[404], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[182]));
-    let f5_5_2 = L::load(cpu, load(&a[922]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[961]));
-    let f5_5_0 = L::load(cpu, load(&a[921]));
+    a.write(404, adot5_4.store());
+    let p5_5 = L::load(cpu, a.read(182));
+    let f5_5_2 = L::load(cpu, a.read(922));
+    let f5_5_1_unscaled = L::load(cpu, a.read(961));
+    let f5_5_0 = L::load(cpu, a.read(921));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[405], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let f5_6_2 = L::load(cpu, load(&a[839]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[962]));
-    let f5_6_1 = L::load(cpu, load(&a[923]));
+    a.write(405, adot5_5.store());
+    let p5_6 = L::load(cpu, a.read(183));
+    let f5_6_2 = L::load(cpu, a.read(839));
+    let f5_6_0_unscaled = L::load(cpu, a.read(962));
+    let f5_6_1 = L::load(cpu, a.read(923));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
             ));
-    store(&a[406], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[610]));
-    let ebar5_4 = L::load(cpu, load(&a[853]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[963]));
-    let ebar5_3 = L::load(cpu, load(&a[852]));
-    let f5_7_2 = L::load(cpu, load(&a[1008]));
-    let f5_7_1 = L::load(cpu, load(&a[925]));
+    a.write(406, adot5_6.store());
+    let p5_7 = L::load(cpu, a.read(184));
+    let ebar5_5 = L::load(cpu, a.read(610));
+    let ebar5_4 = L::load(cpu, a.read(853));
+    let f5_7_3_unscaled = L::load(cpu, a.read(963));
+    let ebar5_3 = L::load(cpu, a.read(852));
+    let f5_7_2 = L::load(cpu, a.read(1008));
+    let f5_7_1 = L::load(cpu, a.read(925));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
@@ -2177,10 +2178,10 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[407], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[185]));
-    let f5_8_4_unscaled = L::load(cpu, load(&a[964]));
-    let f5_8_2 = L::load(cpu, load(&a[965]));
+    a.write(407, adot5_7.store());
+    let p5_8 = L::load(cpu, a.read(185));
+    let f5_8_4_unscaled = L::load(cpu, a.read(964));
+    let f5_8_2 = L::load(cpu, a.read(965));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -2192,9 +2193,9 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
-    store(&a[408], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[186]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[966]));
+    a.write(408, adot5_8.store());
+    let p5_9 = L::load(cpu, a.read(186));
+    let f5_9_5_unscaled = L::load(cpu, a.read(966));
     let adot5_9 = p5_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -2205,14 +2206,14 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
-    store(&a[409], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[187]));
+    a.write(409, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(187));
     let adot5_10 = p5_10
         * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
-    store(&a[410], adot5_10.store());
+    a.write(410, adot5_10.store());
 }
 /// Task 27 `f_6^1,3,5,7,7^7+wd_7+adot_7^1,3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -2221,46 +2222,46 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = L::load(cpu, load(&a[805]));
-    let f6_1_t2 = L::load(cpu, load(&a[812]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_0 = L::load(cpu, a.read(805));
+    let f6_1_t2 = L::load(cpu, a.read(812));
     let f6_1_t12 = w6_0 * f6_1_t2;
-    store(&a[1024], f6_1_t12.store());
-    let wd6_2 = L::load(cpu, load(&a[840]));
-    let f6_1_t11 = L::load(cpu, load(&a[978]));
+    a.write(1024, f6_1_t12.store());
+    let wd6_2 = L::load(cpu, a.read(840));
+    let f6_1_t11 = L::load(cpu, a.read(978));
     let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
-    store(&a[1025], f6_3_2.store());
+    a.write(1025, f6_3_2.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
-    store(&a[1026], f6_5_0.store());
-    let wd6_4 = L::load(cpu, load(&a[946]));
-    let n1759 = L::load(cpu, load(&a[947]));
-    let n1878 = L::load(cpu, load(&a[953]));
+    a.write(1026, f6_5_0.store());
+    let wd6_4 = L::load(cpu, a.read(946));
+    let n1759 = L::load(cpu, a.read(947));
+    let n1878 = L::load(cpu, a.read(953));
     let f6_7_2 = wd6_4 + ((-L::c(cpu, 2.0)).madd(n1759, n1878));
-    store(&a[1027], f6_7_2.store());
+    a.write(1027, f6_7_2.store());
     let wd7_5_neg = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
-    let ebar7_1 = L::load(cpu, load(&a[987]));
-    let f7_1_1 = L::load(cpu, load(&a[887]));
+    let ebar7_1 = L::load(cpu, a.read(987));
+    let f7_1_1 = L::load(cpu, a.read(887));
     let adot7_1_t1 = ebar7_1 * f7_1_1;
-    store(&a[1028], adot7_1_t1.store());
-    let p7_3 = L::load(cpu, load(&a[212]));
-    let f7_3_2 = L::load(cpu, load(&a[891]));
-    let ebar7_2 = L::load(cpu, load(&a[883]));
-    let adot7_2_t1 = L::load(cpu, load(&a[890]));
+    a.write(1028, adot7_1_t1.store());
+    let p7_3 = L::load(cpu, a.read(212));
+    let f7_3_2 = L::load(cpu, a.read(891));
+    let ebar7_2 = L::load(cpu, a.read(883));
+    let adot7_2_t1 = L::load(cpu, a.read(890));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
-    store(&a[435], adot7_3.store());
-    let n2305 = L::load(cpu, load(&a[992]));
+    a.write(435, adot7_3.store());
+    let n2305 = L::load(cpu, a.read(992));
     let f7_7_1 = wd7_5_neg + n2305;
-    store(&a[1029], f7_7_1.store());
-    let a6_3 = L::load(cpu, load(&a[306]));
+    a.write(1029, f7_7_1.store());
+    let a6_3 = L::load(cpu, a.read(306));
     let n2559 = a6_3 * f6_3_2;
-    store(&a[1030], n2559.store());
+    a.write(1030, n2559.store());
 }
 /// Task 28 `F_6+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -2269,35 +2270,35 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t9 = L::load(cpu, load(&a[977]));
-    let f6_1_t10 = L::load(cpu, load(&a[814]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_1_t9 = L::load(cpu, a.read(977));
+    let f6_1_t10 = L::load(cpu, a.read(814));
     let f6_1_1 = f6_1_t9 + f6_1_t10;
-    store(&a[1040], f6_1_1.store());
-    let f6_1_t11 = L::load(cpu, load(&a[978]));
-    let f6_1_t12 = L::load(cpu, load(&a[1024]));
+    a.write(1040, f6_1_1.store());
+    let f6_1_t11 = L::load(cpu, a.read(978));
+    let f6_1_t12 = L::load(cpu, a.read(1024));
     let f6_2_2 = f6_1_t11 + f6_1_t12;
-    store(&a[1041], f6_2_2.store());
-    let wd5_4 = L::load(cpu, load(&a[945]));
-    let n1877 = L::load(cpu, load(&a[952]));
+    a.write(1041, f6_2_2.store());
+    let wd5_4 = L::load(cpu, a.read(945));
+    let n1877 = L::load(cpu, a.read(952));
     let f6_7_1 = wd5_4 + n1877;
-    store(&a[1042], f6_7_1.store());
-    let f6_7_2 = L::load(cpu, load(&a[1027]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_2 = L::load(cpu, load(&a[981]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let f6_5_2 = L::load(cpu, load(&a[951]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let n2570 = L::load(cpu, load(&a[828]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let n2559 = L::load(cpu, load(&a[1030]));
-    let f6_8_2 = L::load(cpu, load(&a[954]));
-    let a6_8 = L::load(cpu, load(&a[311]));
+    a.write(1042, f6_7_1.store());
+    let f6_7_2 = L::load(cpu, a.read(1027));
+    let a6_7 = L::load(cpu, a.read(310));
+    let f6_6_2 = L::load(cpu, a.read(981));
+    let a6_6 = L::load(cpu, a.read(309));
+    let f6_5_2 = L::load(cpu, a.read(951));
+    let a6_5 = L::load(cpu, a.read(308));
+    let n2570 = L::load(cpu, a.read(828));
+    let a6_2 = L::load(cpu, a.read(305));
+    let a6_1 = L::load(cpu, a.read(304));
+    let n2559 = L::load(cpu, a.read(1030));
+    let f6_8_2 = L::load(cpu, a.read(954));
+    let a6_8 = L::load(cpu, a.read(311));
     let n2607 = a6_8
         .madd(
             f6_8_2,
@@ -2316,23 +2317,23 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1043], n2607.store());
-    let n2582 = L::load(cpu, load(&a[830]));
-    let f6_5_0 = L::load(cpu, load(&a[1026]));
-    let n2572 = L::load(cpu, load(&a[957]));
-    let a6_9 = L::load(cpu, load(&a[312]));
+    a.write(1043, n2607.store());
+    let n2582 = L::load(cpu, a.read(830));
+    let f6_5_0 = L::load(cpu, a.read(1026));
+    let n2572 = L::load(cpu, a.read(957));
+    let a6_9 = L::load(cpu, a.read(312));
     let n2623 = (-a6_9)
         .madd(
             f6_7_2,
             (-a6_8).madd(f6_7_1, L::c(cpu, 2.0).madd(n2582, a6_5.madd(f6_5_0, n2572))),
         );
-    store(&a[1044], n2623.store());
-    let f6_6_1 = L::load(cpu, load(&a[980]));
-    let n2576 = L::load(cpu, load(&a[829]));
-    let f6_4_1 = L::load(cpu, load(&a[950]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let n2564 = L::load(cpu, load(&a[994]));
-    let n2548 = L::load(cpu, load(&a[993]));
+    a.write(1044, n2623.store());
+    let f6_6_1 = L::load(cpu, a.read(980));
+    let n2576 = L::load(cpu, a.read(829));
+    let f6_4_1 = L::load(cpu, a.read(950));
+    let a6_4 = L::load(cpu, a.read(307));
+    let n2564 = L::load(cpu, a.read(994));
+    let n2548 = L::load(cpu, a.read(993));
     let n2624 = (-a6_9)
         .madd(
             f6_8_2,
@@ -2347,23 +2348,23 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1045], n2624.store());
-    let n2625 = L::load(cpu, load(&a[995]));
-    let a6_10 = L::load(cpu, load(&a[313]));
+    a.write(1045, n2624.store());
+    let n2625 = L::load(cpu, a.read(995));
+    let a6_10 = L::load(cpu, a.read(313));
     let n2634 = (-a6_10).madd(f6_8_2, n2625);
-    store(&a[1046], n2634.store());
-    let f6_9_5_unscaled = L::load(cpu, load(&a[821]));
-    let f6_4_0 = L::load(cpu, load(&a[816]));
-    let n2605 = L::load(cpu, load(&a[958]));
+    a.write(1046, n2634.store());
+    let f6_9_5_unscaled = L::load(cpu, a.read(821));
+    let f6_4_0 = L::load(cpu, a.read(816));
+    let n2605 = L::load(cpu, a.read(958));
     let n2636 = (-a6_10)
         .madd(
             f6_7_1,
             (-L::c(cpu, 2.0)).madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, n2605)),
         );
-    store(&a[1047], n2636.store());
+    a.write(1047, n2636.store());
 }
 /// Task 29 `adot_6^1..10+…`: 78 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -2372,75 +2373,75 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = L::load(cpu, load(&a[805]));
-    let v6_0 = L::load(cpu, load(&a[653]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_0 = L::load(cpu, a.read(805));
+    let v6_0 = L::load(cpu, a.read(653));
     let ebar6_0 = w6_0 - v6_0;
-    let w6_2 = L::load(cpu, load(&a[807]));
-    let v6_2 = L::load(cpu, load(&a[655]));
+    let w6_2 = L::load(cpu, a.read(807));
+    let v6_2 = L::load(cpu, a.read(655));
     let ebar6_2 = w6_2 - v6_2;
-    let w6_4 = L::load(cpu, load(&a[857]));
-    let v6_4 = L::load(cpu, load(&a[855]));
+    let w6_4 = L::load(cpu, a.read(857));
+    let v6_4 = L::load(cpu, a.read(855));
     let ebar6_4 = w6_4 - v6_4;
-    let ebar6_1 = L::load(cpu, load(&a[810]));
-    let f6_1_1 = L::load(cpu, load(&a[1040]));
+    let ebar6_1 = L::load(cpu, a.read(810));
+    let f6_1_1 = L::load(cpu, a.read(1040));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let f6_2_2 = L::load(cpu, load(&a[1041]));
+    let f6_2_2 = L::load(cpu, a.read(1041));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[194]));
-    let f6_1_0 = L::load(cpu, load(&a[948]));
+    let p6_1 = L::load(cpu, a.read(194));
+    let f6_1_0 = L::load(cpu, a.read(948));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[417], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[949]));
+    a.write(417, adot6_1.store());
+    let f6_3_0 = L::load(cpu, a.read(949));
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[195]));
-    let f6_2_1 = L::load(cpu, load(&a[979]));
+    let p6_2 = L::load(cpu, a.read(195));
+    let f6_2_1 = L::load(cpu, a.read(979));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[418], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[196]));
-    let f6_3_2 = L::load(cpu, load(&a[1025]));
+    a.write(418, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(196));
+    let f6_3_2 = L::load(cpu, a.read(1025));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[419], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[197]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[815]));
-    let f6_4_1 = L::load(cpu, load(&a[950]));
-    let f6_4_0 = L::load(cpu, load(&a[816]));
+    a.write(419, adot6_3.store());
+    let p6_4 = L::load(cpu, a.read(197));
+    let f6_4_2_unscaled = L::load(cpu, a.read(815));
+    let f6_4_1 = L::load(cpu, a.read(950));
+    let f6_4_0 = L::load(cpu, a.read(816));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[420], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[198]));
-    let f6_5_2 = L::load(cpu, load(&a[951]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[817]));
-    let f6_5_0 = L::load(cpu, load(&a[1026]));
+    a.write(420, adot6_4.store());
+    let p6_5 = L::load(cpu, a.read(198));
+    let f6_5_2 = L::load(cpu, a.read(951));
+    let f6_5_1_unscaled = L::load(cpu, a.read(817));
+    let f6_5_0 = L::load(cpu, a.read(1026));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[421], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[199]));
-    let f6_6_2 = L::load(cpu, load(&a[981]));
-    let f6_6_1 = L::load(cpu, load(&a[980]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[818]));
+    a.write(421, adot6_5.store());
+    let p6_6 = L::load(cpu, a.read(199));
+    let f6_6_2 = L::load(cpu, a.read(981));
+    let f6_6_1 = L::load(cpu, a.read(980));
+    let f6_6_0_unscaled = L::load(cpu, a.read(818));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[422], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let ebar5_4 = L::load(cpu, load(&a[853]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[819]));
-    let ebar6_3 = L::load(cpu, load(&a[976]));
-    let f6_7_2 = L::load(cpu, load(&a[1027]));
-    let f6_7_1 = L::load(cpu, load(&a[1042]));
+    a.write(422, adot6_6.store());
+    let p6_7 = L::load(cpu, a.read(200));
+    let ebar5_4 = L::load(cpu, a.read(853));
+    let f6_7_3_unscaled = L::load(cpu, a.read(819));
+    let ebar6_3 = L::load(cpu, a.read(976));
+    let f6_7_2 = L::load(cpu, a.read(1027));
+    let f6_7_1 = L::load(cpu, a.read(1042));
     let adot6_7 = p6_7
         * (ebar5_4
             .madd(
@@ -2455,10 +2456,10 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[423], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[201]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[820]));
-    let f6_8_2 = L::load(cpu, load(&a[954]));
+    a.write(423, adot6_7.store());
+    let p6_8 = L::load(cpu, a.read(201));
+    let f6_8_4_unscaled = L::load(cpu, a.read(820));
+    let f6_8_2 = L::load(cpu, a.read(954));
     let adot6_8 = p6_8
         * ((-ebar5_4)
             .madd(
@@ -2470,9 +2471,9 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[424], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[202]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[821]));
+    a.write(424, adot6_8.store());
+    let p6_9 = L::load(cpu, a.read(202));
+    let f6_9_5_unscaled = L::load(cpu, a.read(821));
     let adot6_9 = p6_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -2483,14 +2484,14 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
-    store(&a[425], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[203]));
+    a.write(425, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(203));
     let adot6_10 = p6_10
         * (ebar5_4.madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
-    store(&a[426], adot6_10.store());
+    a.write(426, adot6_10.store());
 }
 /// Task 30 `F_6..7+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -2499,37 +2500,37 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_4 = L::load(cpu, load(&a[857]));
-    let w6_2 = L::load(cpu, load(&a[807]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_4 = L::load(cpu, a.read(857));
+    let w6_2 = L::load(cpu, a.read(807));
     let w7_5_neg = L::c(cpu, 0.088).madd(w6_2, w6_4);
-    let v7_t2 = L::load(cpu, load(&a[984]));
+    let v7_t2 = L::load(cpu, a.read(984));
     let ebar7_5 = v7_t2 - w7_5_neg;
-    store(&a[1056], ebar7_5.store());
-    let wd7_2 = L::load(cpu, load(&a[880]));
-    let f7_1_t12 = L::load(cpu, load(&a[886]));
+    a.write(1056, ebar7_5.store());
+    let wd7_2 = L::load(cpu, a.read(880));
+    let f7_1_t12 = L::load(cpu, a.read(886));
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
-    store(&a[1057], f7_5_0.store());
-    let f7_4_t2 = L::load(cpu, load(&a[892]));
-    let f7_5_t1 = L::load(cpu, load(&a[896]));
+    a.write(1057, f7_5_0.store());
+    let f7_4_t2 = L::load(cpu, a.read(892));
+    let f7_5_t1 = L::load(cpu, a.read(896));
     let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    store(&a[1058], f7_8_4_unscaled.store());
-    let f7_9_5_unscaled = L::load(cpu, load(&a[901]));
+    a.write(1058, f7_8_4_unscaled.store());
+    let f7_9_5_unscaled = L::load(cpu, a.read(901));
     let n2409 = ebar7_5 * f7_9_5_unscaled;
-    store(&a[1059], n2409.store());
-    let f7_7_1 = L::load(cpu, load(&a[1029]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let n2485 = L::load(cpu, load(&a[907]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_0 = L::load(cpu, load(&a[894]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n2466 = L::load(cpu, load(&a[904]));
-    let f7_7_2 = L::load(cpu, load(&a[1009]));
-    let a7_9 = L::load(cpu, load(&a[328]));
+    a.write(1059, n2409.store());
+    let f7_7_1 = L::load(cpu, a.read(1029));
+    let a7_8 = L::load(cpu, a.read(327));
+    let n2485 = L::load(cpu, a.read(907));
+    let a7_5 = L::load(cpu, a.read(324));
+    let f7_4_0 = L::load(cpu, a.read(894));
+    let a7_4 = L::load(cpu, a.read(323));
+    let n2466 = L::load(cpu, a.read(904));
+    let f7_7_2 = L::load(cpu, a.read(1009));
+    let a7_9 = L::load(cpu, a.read(328));
     let F7_0 = (-a7_9)
         .madd(
             f7_7_2,
@@ -2540,9 +2541,9 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(n2485, a7_5.madd(f7_5_0, a7_4.madd(f7_4_0, n2466))),
                 ),
         );
-    let f7_5_2 = L::load(cpu, load(&a[898]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_10 = L::load(cpu, load(&a[329]));
+    let f7_5_2 = L::load(cpu, a.read(898));
+    let a7_7 = L::load(cpu, a.read(326));
+    let a7_10 = L::load(cpu, a.read(329));
     let F7_4 = a7_10
         .madd(
             f7_7_2,
@@ -2552,30 +2553,30 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    store(&a[1060], F7_4.store());
-    let n2508 = L::load(cpu, load(&a[908]));
+    a.write(1060, F7_4.store());
+    let n2508 = L::load(cpu, a.read(908));
     let F7_5 = (-a7_10)
         .madd(
             f7_7_1,
             (-L::c(cpu, 2.0)).madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, n2508)),
         );
-    store(&a[1061], F7_5.store());
-    let X7_00 = L::load(cpu, load(&a[785]));
+    a.write(1061, F7_5.store());
+    let X7_00 = L::load(cpu, a.read(785));
     let n2637 = X7_00 * F7_0;
-    store(&a[1062], n2637.store());
+    a.write(1062, n2637.store());
     let F6_t2 = X7_00 * F7_4;
-    store(&a[1063], F6_t2.store());
-    let X7_02 = L::load(cpu, load(&a[784]));
+    a.write(1063, F6_t2.store());
+    let X7_02 = L::load(cpu, a.read(784));
     let n2652 = X7_02 * F7_0;
-    store(&a[1064], n2652.store());
-    let f6_7_2 = L::load(cpu, load(&a[1027]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let f6_5_2 = L::load(cpu, load(&a[951]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[820]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_5_0 = L::load(cpu, load(&a[1026]));
-    let a6_7 = L::load(cpu, load(&a[310]));
+    a.write(1064, n2652.store());
+    let f6_7_2 = L::load(cpu, a.read(1027));
+    let a6_10 = L::load(cpu, a.read(313));
+    let f6_5_2 = L::load(cpu, a.read(951));
+    let a6_9 = L::load(cpu, a.read(312));
+    let f6_8_4_unscaled = L::load(cpu, a.read(820));
+    let a6_8 = L::load(cpu, a.read(311));
+    let f6_5_0 = L::load(cpu, a.read(1026));
+    let a6_7 = L::load(cpu, a.read(310));
     let F6_4 = a6_10
         .madd(
             f6_7_2,
@@ -2585,10 +2586,10 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         ) - F7_5;
-    store(&a[1065], F6_4.store());
+    a.write(1065, F6_4.store());
 }
 /// Task 31 `f_7^1,6+F_6..7+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -2597,33 +2598,33 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_1_t11 = L::load(cpu, load(&a[885]));
-    let f7_1_t12 = L::load(cpu, load(&a[886]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f7_1_t11 = L::load(cpu, a.read(885));
+    let f7_1_t12 = L::load(cpu, a.read(886));
     let f7_2_2 = f7_1_t11 + f7_1_t12;
-    store(&a[1072], f7_2_2.store());
-    let wd7_2 = L::load(cpu, load(&a[880]));
+    a.write(1072, f7_2_2.store());
+    let wd7_2 = L::load(cpu, a.read(880));
     let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t11, wd7_2);
-    store(&a[1073], f7_6_1.store());
-    let wd7_1 = L::load(cpu, load(&a[881]));
-    let f7_1_t9 = L::load(cpu, load(&a[884]));
+    a.write(1073, f7_6_1.store());
+    let wd7_1 = L::load(cpu, a.read(881));
+    let f7_1_t9 = L::load(cpu, a.read(884));
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t9, wd7_1);
-    store(&a[1074], f7_6_2.store());
-    let f7_7_2 = L::load(cpu, load(&a[1009]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_2 = L::load(cpu, load(&a[898]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let n2473 = L::load(cpu, load(&a[905]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let n2462 = L::load(cpu, load(&a[903]));
-    let f7_8_2 = L::load(cpu, load(&a[1010]));
-    let a7_8 = L::load(cpu, load(&a[327]));
+    a.write(1074, f7_6_2.store());
+    let f7_7_2 = L::load(cpu, a.read(1009));
+    let a7_7 = L::load(cpu, a.read(326));
+    let a7_6 = L::load(cpu, a.read(325));
+    let f7_5_2 = L::load(cpu, a.read(898));
+    let a7_5 = L::load(cpu, a.read(324));
+    let n2473 = L::load(cpu, a.read(905));
+    let a7_2 = L::load(cpu, a.read(321));
+    let a7_1 = L::load(cpu, a.read(320));
+    let n2462 = L::load(cpu, a.read(903));
+    let f7_8_2 = L::load(cpu, a.read(1010));
+    let a7_8 = L::load(cpu, a.read(327));
     let F7_2 = a7_8
         .madd(
             f7_8_2,
@@ -2642,14 +2643,14 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let f7_7_1 = L::load(cpu, load(&a[1029]));
-    let n2479 = L::load(cpu, load(&a[906]));
-    let f7_4_1 = L::load(cpu, load(&a[895]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let f7_1_1 = L::load(cpu, load(&a[887]));
-    let n2451 = L::load(cpu, load(&a[902]));
-    let a7_9 = L::load(cpu, load(&a[328]));
+    let f7_7_1 = L::load(cpu, a.read(1029));
+    let n2479 = L::load(cpu, a.read(906));
+    let f7_4_1 = L::load(cpu, a.read(895));
+    let a7_4 = L::load(cpu, a.read(323));
+    let a7_3 = L::load(cpu, a.read(322));
+    let f7_1_1 = L::load(cpu, a.read(887));
+    let n2451 = L::load(cpu, a.read(902));
+    let a7_9 = L::load(cpu, a.read(328));
     let F7_1 = (-a7_9)
         .madd(
             f7_8_2,
@@ -2667,9 +2668,9 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1075], F7_1.store());
-    let f7_7_3_unscaled = L::load(cpu, load(&a[900]));
-    let a7_10 = L::load(cpu, load(&a[329]));
+    a.write(1075, F7_1.store());
+    let f7_7_3_unscaled = L::load(cpu, a.read(900));
+    let a7_10 = L::load(cpu, a.read(329));
     let F7_3 = (-a7_10)
         .madd(
             f7_8_2,
@@ -2679,21 +2680,21 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)),
                 ),
         );
-    let s7 = L::load(cpu, load(&a[803]));
-    let kd7 = L::load(cpu, load(&a[209]));
+    let s7 = L::load(cpu, a.read(803));
+    let kd7 = L::load(cpu, a.read(209));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
-    let X7_02 = L::load(cpu, load(&a[784]));
+    a.write(432, tau7.store());
+    let X7_02 = L::load(cpu, a.read(784));
     let F6_t1 = X7_02 * F7_3;
-    store(&a[1076], F6_t1.store());
+    a.write(1076, F6_t1.store());
     let n2645 = L::c(cpu, 0.088).madd(F6_t1, F7_2);
-    store(&a[1077], n2645.store());
-    let X7_00 = L::load(cpu, load(&a[785]));
+    a.write(1077, n2645.store());
+    let X7_00 = L::load(cpu, a.read(785));
     let n2658 = X7_00 * F7_3;
-    store(&a[1078], n2658.store());
+    a.write(1078, n2658.store());
 }
 /// Task 32 `adot_7^1..2,4..10+…`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -2702,67 +2703,67 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_3 = L::load(cpu, load(&a[985]));
-    let v7_3 = L::load(cpu, load(&a[982]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w7_3 = L::load(cpu, a.read(985));
+    let v7_3 = L::load(cpu, a.read(982));
     let ebar7_3 = w7_3 - v7_3;
-    let v7_t1 = L::load(cpu, load(&a[983]));
-    let w7_4_neg = L::load(cpu, load(&a[986]));
+    let v7_t1 = L::load(cpu, a.read(983));
+    let w7_4_neg = L::load(cpu, a.read(986));
     let ebar7_4 = v7_t1 - w7_4_neg;
-    let ebar7_2 = L::load(cpu, load(&a[883]));
-    let f7_2_2 = L::load(cpu, load(&a[1072]));
+    let ebar7_2 = L::load(cpu, a.read(883));
+    let f7_2_2 = L::load(cpu, a.read(1072));
     let adot7_1_t2 = ebar7_2 * f7_2_2;
-    let p7_1 = L::load(cpu, load(&a[210]));
-    let adot7_1_t1 = L::load(cpu, load(&a[1028]));
-    let f7_1_0 = L::load(cpu, load(&a[888]));
-    let ebar7_0 = L::load(cpu, load(&a[882]));
+    let p7_1 = L::load(cpu, a.read(210));
+    let adot7_1_t1 = L::load(cpu, a.read(1028));
+    let f7_1_0 = L::load(cpu, a.read(888));
+    let ebar7_0 = L::load(cpu, a.read(882));
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
-    store(&a[433], adot7_1.store());
-    let p7_2 = L::load(cpu, load(&a[211]));
-    let adot7_2_t1 = L::load(cpu, load(&a[890]));
-    let f7_2_1 = L::load(cpu, load(&a[889]));
-    let ebar7_1 = L::load(cpu, load(&a[987]));
+    a.write(433, adot7_1.store());
+    let p7_2 = L::load(cpu, a.read(211));
+    let adot7_2_t1 = L::load(cpu, a.read(890));
+    let f7_2_1 = L::load(cpu, a.read(889));
+    let ebar7_1 = L::load(cpu, a.read(987));
     let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, -adot7_2_t1)));
-    store(&a[434], adot7_2.store());
-    let p7_4 = L::load(cpu, load(&a[213]));
-    let f7_4_2_unscaled = L::load(cpu, load(&a[893]));
-    let f7_4_1 = L::load(cpu, load(&a[895]));
-    let f7_4_0 = L::load(cpu, load(&a[894]));
+    a.write(434, adot7_2.store());
+    let p7_4 = L::load(cpu, a.read(213));
+    let f7_4_2_unscaled = L::load(cpu, a.read(893));
+    let f7_4_1 = L::load(cpu, a.read(895));
+    let f7_4_0 = L::load(cpu, a.read(894));
     let adot7_4 = p7_4
         * (L::c(cpu, 2.0)
             .madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
-    store(&a[436], adot7_4.store());
-    let p7_5 = L::load(cpu, load(&a[214]));
-    let f7_5_2 = L::load(cpu, load(&a[898]));
-    let f7_5_1_unscaled = L::load(cpu, load(&a[897]));
-    let f7_5_0 = L::load(cpu, load(&a[1057]));
+    a.write(436, adot7_4.store());
+    let p7_5 = L::load(cpu, a.read(214));
+    let f7_5_2 = L::load(cpu, a.read(898));
+    let f7_5_1_unscaled = L::load(cpu, a.read(897));
+    let f7_5_0 = L::load(cpu, a.read(1057));
     let adot7_5 = p7_5
         * (ebar7_2
             .madd(
                 f7_5_2,
                 L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
             ));
-    store(&a[437], adot7_5.store());
-    let p7_6 = L::load(cpu, load(&a[215]));
-    let f7_6_2 = L::load(cpu, load(&a[1074]));
-    let f7_6_1 = L::load(cpu, load(&a[1073]));
-    let f7_6_0_unscaled = L::load(cpu, load(&a[899]));
+    a.write(437, adot7_5.store());
+    let p7_6 = L::load(cpu, a.read(215));
+    let f7_6_2 = L::load(cpu, a.read(1074));
+    let f7_6_1 = L::load(cpu, a.read(1073));
+    let f7_6_0_unscaled = L::load(cpu, a.read(899));
     let adot7_6 = p7_6
         * (ebar7_2
             .madd(
                 f7_6_2,
                 ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
             ));
-    store(&a[438], adot7_6.store());
-    let p7_7 = L::load(cpu, load(&a[216]));
-    let ebar7_5 = L::load(cpu, load(&a[1056]));
-    let f7_7_3_unscaled = L::load(cpu, load(&a[900]));
-    let f7_7_2 = L::load(cpu, load(&a[1009]));
-    let f7_7_1 = L::load(cpu, load(&a[1029]));
+    a.write(438, adot7_6.store());
+    let p7_7 = L::load(cpu, a.read(216));
+    let ebar7_5 = L::load(cpu, a.read(1056));
+    let f7_7_3_unscaled = L::load(cpu, a.read(900));
+    let f7_7_2 = L::load(cpu, a.read(1009));
+    let f7_7_1 = L::load(cpu, a.read(1029));
     let adot7_7 = p7_7
         * ((-ebar7_5)
             .madd(
@@ -2777,10 +2778,10 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[439], adot7_7.store());
-    let p7_8 = L::load(cpu, load(&a[217]));
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1058]));
-    let f7_8_2 = L::load(cpu, load(&a[1010]));
+    a.write(439, adot7_7.store());
+    let p7_8 = L::load(cpu, a.read(217));
+    let f7_8_4_unscaled = L::load(cpu, a.read(1058));
+    let f7_8_2 = L::load(cpu, a.read(1010));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
@@ -2792,9 +2793,9 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f7_6_1, (-ebar7_0).madd(f7_7_1, ebar7_2 * f7_8_2)),
                     ),
             ));
-    store(&a[440], adot7_8.store());
-    let p7_9 = L::load(cpu, load(&a[218]));
-    let n2409 = L::load(cpu, load(&a[1059]));
+    a.write(440, adot7_8.store());
+    let p7_9 = L::load(cpu, a.read(218));
+    let n2409 = L::load(cpu, a.read(1059));
     let adot7_9 = p7_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2805,14 +2806,14 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
-    store(&a[441], adot7_9.store());
-    let p7_10 = L::load(cpu, load(&a[219]));
+    a.write(441, adot7_9.store());
+    let p7_10 = L::load(cpu, a.read(219));
     let adot7_10 = p7_10
         * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar7_4 * f7_7_2)));
-    store(&a[442], adot7_10.store());
+    a.write(442, adot7_10.store());
 }
 /// Task 33 `F_5`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -2821,21 +2822,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_7_2 = L::load(cpu, load(&a[1008]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_2 = L::load(cpu, load(&a[839]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let f5_5_2 = L::load(cpu, load(&a[922]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let n2700 = L::load(cpu, load(&a[967]));
-    let n2696 = L::load(cpu, load(&a[927]));
-    let f5_8_2 = L::load(cpu, load(&a[965]));
-    let a5_8 = L::load(cpu, load(&a[295]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_7_2 = L::load(cpu, a.read(1008));
+    let a5_7 = L::load(cpu, a.read(294));
+    let f5_6_2 = L::load(cpu, a.read(839));
+    let a5_6 = L::load(cpu, a.read(293));
+    let f5_5_2 = L::load(cpu, a.read(922));
+    let a5_5 = L::load(cpu, a.read(292));
+    let n2700 = L::load(cpu, a.read(967));
+    let n2696 = L::load(cpu, a.read(927));
+    let f5_8_2 = L::load(cpu, a.read(965));
+    let a5_8 = L::load(cpu, a.read(295));
     let n2737 = a5_8
         .madd(
             f5_8_2,
@@ -2849,19 +2850,19 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1088], n2737.store());
-    let f5_7_1 = L::load(cpu, load(&a[925]));
-    let n2712 = L::load(cpu, load(&a[968]));
-    let n2709 = L::load(cpu, load(&a[928]));
-    let a5_9 = L::load(cpu, load(&a[296]));
+    a.write(1088, n2737.store());
+    let f5_7_1 = L::load(cpu, a.read(925));
+    let n2712 = L::load(cpu, a.read(968));
+    let n2709 = L::load(cpu, a.read(928));
+    let a5_9 = L::load(cpu, a.read(296));
     let n2751 = (-a5_9)
         .madd(f5_7_2, (-a5_8).madd(f5_7_1, (-L::c(cpu, 2.0)).madd(n2712, n2709)));
-    store(&a[1089], n2751.store());
-    let f5_6_1 = L::load(cpu, load(&a[923]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[961]));
-    let f5_4_1 = L::load(cpu, load(&a[919]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n2695 = L::load(cpu, load(&a[842]));
+    a.write(1089, n2751.store());
+    let f5_6_1 = L::load(cpu, a.read(923));
+    let f5_5_1_unscaled = L::load(cpu, a.read(961));
+    let f5_4_1 = L::load(cpu, a.read(919));
+    let a5_4 = L::load(cpu, a.read(291));
+    let n2695 = L::load(cpu, a.read(842));
     let n2752 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2876,22 +2877,22 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1090], n2752.store());
-    let n2723 = L::load(cpu, load(&a[969]));
-    let a5_10 = L::load(cpu, load(&a[297]));
+    a.write(1090, n2752.store());
+    let n2723 = L::load(cpu, a.read(969));
+    let a5_10 = L::load(cpu, a.read(297));
     let n2761 = (-a5_10).madd(f5_8_2, a5_9.madd(f5_6_2, (-a5_8).madd(f5_6_1, n2723)));
-    store(&a[1091], n2761.store());
-    let f5_9_5_unscaled = L::load(cpu, load(&a[966]));
-    let n2725 = L::load(cpu, load(&a[843]));
+    a.write(1091, n2761.store());
+    let f5_9_5_unscaled = L::load(cpu, a.read(966));
+    let n2725 = L::load(cpu, a.read(843));
     let n2763 = (-a5_10)
         .madd(
             f5_7_1,
             L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, n2725)),
         );
-    store(&a[1092], n2763.store());
+    a.write(1092, n2763.store());
 }
 /// Task 34 `F_3..6+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -2900,87 +2901,87 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[624]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd5 = L::load(cpu, a.read(65));
+    let qdr5 = L::load(cpu, a.read(624));
     let s5 = qd5 - qdr5;
-    let n2623 = L::load(cpu, load(&a[1044]));
-    let F7_1 = L::load(cpu, load(&a[1075]));
-    let X7_02 = L::load(cpu, load(&a[784]));
-    let n2637 = L::load(cpu, load(&a[1062]));
+    let n2623 = L::load(cpu, a.read(1044));
+    let F7_1 = L::load(cpu, a.read(1075));
+    let X7_02 = L::load(cpu, a.read(784));
+    let n2637 = L::load(cpu, a.read(1062));
     let F6_0 = n2623 + ((-X7_02).madd(F7_1, n2637));
-    let n2624 = L::load(cpu, load(&a[1045]));
-    let F6_t2 = L::load(cpu, load(&a[1063]));
-    let n2645 = L::load(cpu, load(&a[1077]));
+    let n2624 = L::load(cpu, a.read(1045));
+    let F6_t2 = L::load(cpu, a.read(1063));
+    let n2645 = L::load(cpu, a.read(1077));
     let F6_1 = n2624 - (L::c(cpu, 0.088).madd(F6_t2, n2645));
-    let n2607 = L::load(cpu, load(&a[1043]));
-    let F7_5 = L::load(cpu, load(&a[1061]));
-    let X7_00 = L::load(cpu, load(&a[785]));
-    let n2652 = L::load(cpu, load(&a[1064]));
+    let n2607 = L::load(cpu, a.read(1043));
+    let F7_5 = L::load(cpu, a.read(1061));
+    let X7_00 = L::load(cpu, a.read(785));
+    let n2652 = L::load(cpu, a.read(1064));
     let F6_2 = n2607 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, n2652)));
-    let n2634 = L::load(cpu, load(&a[1046]));
-    let F7_4 = L::load(cpu, load(&a[1060]));
-    let n2658 = L::load(cpu, load(&a[1078]));
+    let n2634 = L::load(cpu, a.read(1046));
+    let F7_4 = L::load(cpu, a.read(1060));
+    let n2658 = L::load(cpu, a.read(1078));
     let F6_3 = n2634 + ((-X7_02).madd(F7_4, n2658));
-    store(&a[1104], F6_3.store());
-    let n2636 = L::load(cpu, load(&a[1047]));
-    let F6_t1 = L::load(cpu, load(&a[1076]));
+    a.write(1104, F6_3.store());
+    let n2636 = L::load(cpu, a.read(1047));
+    let F6_t1 = L::load(cpu, a.read(1076));
     let F6_5 = n2636 + (F6_t1 + F6_t2);
-    let s6 = L::load(cpu, load(&a[801]));
-    let kd6 = L::load(cpu, load(&a[193]));
+    let s6 = L::load(cpu, a.read(801));
+    let kd6 = L::load(cpu, a.read(193));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
-    let n2751 = L::load(cpu, load(&a[1089]));
-    let X6_02 = L::load(cpu, load(&a[651]));
-    let X6_00 = L::load(cpu, load(&a[652]));
+    a.write(416, tau6.store());
+    let n2751 = L::load(cpu, a.read(1089));
+    let X6_02 = L::load(cpu, a.read(651));
+    let X6_00 = L::load(cpu, a.read(652));
     let F5_0 = n2751 + ((-X6_02).madd(F6_1, X6_00 * F6_0));
-    store(&a[1105], F5_0.store());
-    let n2752 = L::load(cpu, load(&a[1090]));
+    a.write(1105, F5_0.store());
+    let n2752 = L::load(cpu, a.read(1090));
     let F5_1 = n2752 - F6_2;
-    store(&a[1106], F5_1.store());
-    let n2737 = L::load(cpu, load(&a[1088]));
+    a.write(1106, F5_1.store());
+    let n2737 = L::load(cpu, a.read(1088));
     let F5_2 = n2737 + (X6_00.madd(F6_1, X6_02 * F6_0));
-    let n2761 = L::load(cpu, load(&a[1091]));
-    let F6_4 = L::load(cpu, load(&a[1065]));
+    let n2761 = L::load(cpu, a.read(1091));
+    let F6_4 = L::load(cpu, a.read(1065));
     let F5_3 = n2761 + ((-X6_02).madd(F6_4, X6_00 * F6_3));
-    store(&a[1107], F5_3.store());
-    let f5_7_2 = L::load(cpu, load(&a[1008]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n2754 = L::load(cpu, load(&a[970]));
+    a.write(1107, F5_3.store());
+    let f5_7_2 = L::load(cpu, a.read(1008));
+    let a5_10 = L::load(cpu, a.read(297));
+    let n2754 = L::load(cpu, a.read(970));
     let F5_4 = a5_10.madd(f5_7_2, n2754) - F6_5;
-    store(&a[1108], F5_4.store());
-    let kd5 = L::load(cpu, load(&a[177]));
+    a.write(1108, F5_4.store());
+    let kd5 = L::load(cpu, a.read(177));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
-    let X5_02_neg = L::load(cpu, load(&a[568]));
+    a.write(400, tau5.store());
+    let X5_02_neg = L::load(cpu, a.read(568));
     let F4_t1 = X5_02_neg * F5_3;
-    store(&a[1109], F4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[569]));
+    a.write(1109, F4_t1.store());
+    let X5_00 = L::load(cpu, a.read(569));
     let F4_t2 = X5_00 * F5_4;
-    store(&a[1110], F4_t2.store());
-    let n2869 = L::load(cpu, load(&a[773]));
+    a.write(1110, F4_t2.store());
+    let n2869 = L::load(cpu, a.read(773));
     let F4_0 = n2869
         + ((-L::c(cpu, 0.384))
             .madd(
                 F4_t2,
                 (-L::c(cpu, 0.384)).madd(F4_t1, (-X5_02_neg).madd(F5_1, X5_00 * F5_0)),
             ));
-    store(&a[1111], F4_0.store());
-    let n2870 = L::load(cpu, load(&a[774]));
+    a.write(1111, F4_0.store());
+    let n2870 = L::load(cpu, a.read(774));
     let F4_1 = n2870
         + ((-L::c(cpu, 0.0825)).madd(F4_t2, (-L::c(cpu, 0.0825)).madd(F4_t1, F5_2)));
-    store(&a[1112], F4_1.store());
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let X4_02 = L::load(cpu, load(&a[496]));
+    a.write(1112, F4_1.store());
+    let X4_00 = L::load(cpu, a.read(497));
+    let X4_02 = L::load(cpu, a.read(496));
     let n3031 = (-X4_02).madd(F4_1, X4_00 * F4_0);
-    store(&a[1113], n3031.store());
+    a.write(1113, n3031.store());
 }
 /// Task 35 `adot_3^3..4+F_2..4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -2989,42 +2990,42 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_3 = L::load(cpu, load(&a[148]));
-    let f3_3_2 = L::load(cpu, load(&a[678]));
-    let ebar3_2 = L::load(cpu, load(&a[627]));
-    let n601 = L::load(cpu, load(&a[679]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p3_3 = L::load(cpu, a.read(148));
+    let f3_3_2 = L::load(cpu, a.read(678));
+    let ebar3_2 = L::load(cpu, a.read(627));
+    let n601 = L::load(cpu, a.read(679));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, n601));
-    store(&a[371], adot3_3.store());
-    let f3_1_t12 = L::load(cpu, load(&a[586]));
-    let f3_1_t13 = L::load(cpu, load(&a[673]));
+    a.write(371, adot3_3.store());
+    let f3_1_t12 = L::load(cpu, a.read(586));
+    let f3_1_t13 = L::load(cpu, a.read(673));
     let f3_4_2_unscaled = f3_1_t12 - f3_1_t13;
-    let p3_4 = L::load(cpu, load(&a[149]));
-    let n615 = L::load(cpu, load(&a[680]));
+    let p3_4 = L::load(cpu, a.read(149));
+    let n615 = L::load(cpu, a.read(680));
     let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(ebar3_2 * f3_4_2_unscaled, n615));
-    store(&a[372], adot3_4.store());
-    let n2882 = L::load(cpu, load(&a[777]));
-    let F4_t2 = L::load(cpu, load(&a[1110]));
-    let F4_t1 = L::load(cpu, load(&a[1109]));
+    a.write(372, adot3_4.store());
+    let n2882 = L::load(cpu, a.read(777));
+    let F4_t2 = L::load(cpu, a.read(1110));
+    let F4_t1 = L::load(cpu, a.read(1109));
     let F4_5 = n2882 - (F4_t1 + F4_t2);
-    let f3_8_2 = L::load(cpu, load(&a[629]));
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let f3_7_2 = L::load(cpu, load(&a[590]));
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let f3_6_2 = L::load(cpu, load(&a[684]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let f3_5_2 = L::load(cpu, load(&a[681]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let n2957 = L::load(cpu, load(&a[688]));
-    let F4_1 = L::load(cpu, load(&a[1112]));
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let F4_0 = L::load(cpu, load(&a[1111]));
-    let X4_02 = L::load(cpu, load(&a[496]));
+    let f3_8_2 = L::load(cpu, a.read(629));
+    let a3_8 = L::load(cpu, a.read(263));
+    let f3_7_2 = L::load(cpu, a.read(590));
+    let a3_7 = L::load(cpu, a.read(262));
+    let f3_6_2 = L::load(cpu, a.read(684));
+    let a3_6 = L::load(cpu, a.read(261));
+    let f3_5_2 = L::load(cpu, a.read(681));
+    let a3_5 = L::load(cpu, a.read(260));
+    let a3_4 = L::load(cpu, a.read(259));
+    let n2957 = L::load(cpu, a.read(688));
+    let F4_1 = L::load(cpu, a.read(1112));
+    let X4_00 = L::load(cpu, a.read(497));
+    let F4_0 = L::load(cpu, a.read(1111));
+    let X4_02 = L::load(cpu, a.read(496));
     let F3_2 = a3_8
         .madd(
             f3_8_2,
@@ -3042,28 +3043,28 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         ) + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n2993 = L::load(cpu, load(&a[694]));
-    let n2983 = L::load(cpu, load(&a[693]));
+    let a3_10 = L::load(cpu, a.read(265));
+    let a3_9 = L::load(cpu, a.read(264));
+    let n2993 = L::load(cpu, a.read(694));
+    let n2983 = L::load(cpu, a.read(693));
     let F3_4 = a3_10
         .madd(f3_7_2, (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(n2993, n2983))) - F4_5;
-    let s3 = L::load(cpu, load(&a[465]));
-    let kd3 = L::load(cpu, load(&a[145]));
+    let s3 = L::load(cpu, a.read(465));
+    let kd3 = L::load(cpu, a.read(145));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
+    a.write(368, tau3.store());
+    let X3_00 = L::load(cpu, a.read(481));
     let n3165 = X3_00 * F3_4;
-    store(&a[1120], n3165.store());
-    let X3_02 = L::load(cpu, load(&a[480]));
+    a.write(1120, n3165.store());
+    let X3_02 = L::load(cpu, a.read(480));
     let n3176 = X3_02 * F3_4;
-    store(&a[1121], n3176.store());
-    let n3145 = L::load(cpu, load(&a[541]));
+    a.write(1121, n3176.store());
+    let n3145 = L::load(cpu, a.read(541));
     let F2_1 = n3145 - F3_2;
-    store(&a[1122], F2_1.store());
+    a.write(1122, F2_1.store());
 }
 /// Task 36 `F_2..5+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -3072,26 +3073,26 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2763 = L::load(cpu, load(&a[1092]));
-    let F6_4 = L::load(cpu, load(&a[1065]));
-    let X6_00 = L::load(cpu, load(&a[652]));
-    let F6_3 = L::load(cpu, load(&a[1104]));
-    let X6_02 = L::load(cpu, load(&a[651]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2763 = L::load(cpu, a.read(1092));
+    let F6_4 = L::load(cpu, a.read(1065));
+    let X6_00 = L::load(cpu, a.read(652));
+    let F6_3 = L::load(cpu, a.read(1104));
+    let X6_02 = L::load(cpu, a.read(651));
     let F5_5 = n2763 + (X6_00.madd(F6_4, X6_02 * F6_3));
-    let X5_00 = L::load(cpu, load(&a[569]));
-    let F5_3 = L::load(cpu, load(&a[1107]));
+    let X5_00 = L::load(cpu, a.read(569));
+    let F5_3 = L::load(cpu, a.read(1107));
     let F4_t3 = X5_00 * F5_3;
-    let X5_02_neg = L::load(cpu, load(&a[568]));
-    let F5_4 = L::load(cpu, load(&a[1108]));
+    let X5_02_neg = L::load(cpu, a.read(568));
+    let F5_4 = L::load(cpu, a.read(1108));
     let F4_t4 = X5_02_neg * F5_4;
-    let n2853 = L::load(cpu, load(&a[772]));
-    let F5_1 = L::load(cpu, load(&a[1106]));
-    let F5_0 = L::load(cpu, load(&a[1105]));
+    let n2853 = L::load(cpu, a.read(772));
+    let F5_1 = L::load(cpu, a.read(1106));
+    let F5_0 = L::load(cpu, a.read(1105));
     let F4_2 = n2853
         + ((-L::c(cpu, 0.0825))
             .madd(
@@ -3103,34 +3104,34 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F4_t3, X5_00.madd(F5_1, X5_02_neg * F5_0))),
                     ),
             ));
-    let n2880 = L::load(cpu, load(&a[775]));
+    let n2880 = L::load(cpu, a.read(775));
     let F4_3 = n2880 + (F4_t3 - F4_t4);
-    let n2881 = L::load(cpu, load(&a[776]));
+    let n2881 = L::load(cpu, a.read(776));
     let F4_4 = F5_5 + n2881;
-    let s4 = L::load(cpu, load(&a[577]));
-    let kd4 = L::load(cpu, load(&a[161]));
+    let s4 = L::load(cpu, a.read(577));
+    let kd4 = L::load(cpu, a.read(161));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
-    let n3014 = L::load(cpu, load(&a[705]));
-    let X4_00 = L::load(cpu, load(&a[497]));
-    let X4_02 = L::load(cpu, load(&a[496]));
+    a.write(384, tau4.store());
+    let n3014 = L::load(cpu, a.read(705));
+    let X4_00 = L::load(cpu, a.read(497));
+    let X4_02 = L::load(cpu, a.read(496));
     let F3_1 = n3014
         - (L::c(cpu, 0.0825)
             .madd(X4_00 * F4_4, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
-    store(&a[1136], F3_1.store());
-    let f3_8_2 = L::load(cpu, load(&a[629]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n3015 = L::load(cpu, load(&a[695]));
+    a.write(1136, F3_1.store());
+    let f3_8_2 = L::load(cpu, a.read(629));
+    let a3_10 = L::load(cpu, a.read(265));
+    let n3015 = L::load(cpu, a.read(695));
     let F3_3 = (-a3_10).madd(f3_8_2, n3015) + ((-X4_02).madd(F4_4, X4_00 * F4_3));
-    let X3_02 = L::load(cpu, load(&a[480]));
+    let X3_02 = L::load(cpu, a.read(480));
     let n3161 = X3_02 * F3_3;
-    store(&a[1137], n3161.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
+    a.write(1137, n3161.store());
+    let X3_00 = L::load(cpu, a.read(481));
     let n3173 = X3_00 * F3_3;
-    store(&a[1138], n3173.store());
+    a.write(1138, n3173.store());
 }
 /// Task 37 `F_1..3+tau_1..2`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -3139,46 +3140,46 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3013 = L::load(cpu, load(&a[704]));
-    let n3031 = L::load(cpu, load(&a[1113]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n3013 = L::load(cpu, a.read(704));
+    let n3031 = L::load(cpu, a.read(1113));
     let F3_0 = n3013 + n3031;
-    let n3143 = L::load(cpu, load(&a[540]));
-    let n3165 = L::load(cpu, load(&a[1120]));
-    let n3161 = L::load(cpu, load(&a[1137]));
-    let F3_1 = L::load(cpu, load(&a[1136]));
-    let X3_02 = L::load(cpu, load(&a[480]));
-    let X3_00 = L::load(cpu, load(&a[481]));
+    let n3143 = L::load(cpu, a.read(540));
+    let n3165 = L::load(cpu, a.read(1120));
+    let n3161 = L::load(cpu, a.read(1137));
+    let F3_1 = L::load(cpu, a.read(1136));
+    let X3_02 = L::load(cpu, a.read(480));
+    let X3_00 = L::load(cpu, a.read(481));
     let F2_0 = n3143
         + ((-L::c(cpu, 0.316))
             .madd(
                 n3165,
                 (-L::c(cpu, 0.316)).madd(n3161, (-X3_02).madd(F3_1, X3_00 * F3_0)),
             ));
-    let n3130 = L::load(cpu, load(&a[545]));
-    let n3176 = L::load(cpu, load(&a[1121]));
-    let n3173 = L::load(cpu, load(&a[1138]));
+    let n3130 = L::load(cpu, a.read(545));
+    let n3176 = L::load(cpu, a.read(1121));
+    let n3173 = L::load(cpu, a.read(1138));
     let F2_2 = n3130
         + ((-L::c(cpu, 0.316))
             .madd(n3176, L::c(cpu, 0.316).madd(n3173, X3_00.madd(F3_1, X3_02 * F3_0))));
-    let s2 = L::load(cpu, load(&a[544]));
-    let kd2 = L::load(cpu, load(&a[129]));
+    let s2 = L::load(cpu, a.read(544));
+    let kd2 = L::load(cpu, a.read(129));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[352], tau2.store());
-    let qddr1 = L::load(cpu, load(&a[512]));
-    let a1_3 = L::load(cpu, load(&a[226]));
-    let F2_1 = L::load(cpu, load(&a[1122]));
-    let X2_00 = L::load(cpu, load(&a[450]));
-    let X2_02_neg = L::load(cpu, load(&a[449]));
+    a.write(352, tau2.store());
+    let qddr1 = L::load(cpu, a.read(512));
+    let a1_3 = L::load(cpu, a.read(226));
+    let F2_1 = L::load(cpu, a.read(1122));
+    let X2_00 = L::load(cpu, a.read(450));
+    let X2_02_neg = L::load(cpu, a.read(449));
     let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, X2_02_neg * F2_0)));
-    let s1 = L::load(cpu, load(&a[513]));
-    let kd1 = L::load(cpu, load(&a[113]));
+    let s1 = L::load(cpu, a.read(513));
+    let kd1 = L::load(cpu, a.read(113));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[336], tau1.store());
+    a.write(336, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 35 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -3349,154 +3350,154 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_2+X_2+v_2..3+…",
             cost: 24,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_3+s_3",
             cost: 4,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_3+…",
             cost: 17,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_1..2+w_2..4+v_3..4+…",
             cost: 45,
             preds: &[(0, 7), (1, 1), (2, 3), (3, 2)],
-            run: |a, update| task_4(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_4(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "f_2^1..6+adot_2^1..6,9+F_2+…",
             cost: 93,
             preds: &[(0, 5), (4, 5)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^1..8+F_2+…",
             cost: 43,
             preds: &[(0, 3), (5, 11)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..5+X_5+…",
             cost: 36,
             preds: &[(0, 1), (1, 1), (2, 2), (3, 2)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_3..5+f_3^1,5,7,4^5,5^1+w_4..5+…",
             cost: 73,
             preds: &[(0, 2), (2, 2), (3, 2), (4, 11), (7, 7)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..6+wd_3..5+f_3^1,8,4^1,4,5^1,6^1+X_6+…",
             cost: 73,
             preds: &[(0, 2), (1, 1), (2, 2), (3, 2), (4, 9), (7, 6)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1..8+adot_3^1..10+F_3+…",
             cost: 94,
             preds: &[(4, 3), (7, 2), (8, 12), (9, 4)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^1..2,7..8+F_3+…",
             cost: 38,
             preds: &[(5, 1), (8, 3), (9, 2), (10, 14)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_4..6",
             cost: 30,
             preds: &[(0, 1), (3, 2), (7, 4), (8, 4), (9, 5)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..9+F_4+…",
             cost: 90,
             preds: &[(4, 4), (7, 1), (8, 5), (9, 8)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^7..10+F_4+…",
             cost: 67,
             preds: &[(8, 2), (9, 2), (12, 2), (13, 18)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^1..8",
             cost: 43,
             preds: &[(8, 1), (9, 1), (13, 18), (14, 4)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_7",
             cost: 16,
             preds: &[],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_6..7+wd_5..7+w_6..7+f_6^1,4..9+…",
             cost: 59,
             preds: &[(8, 4), (9, 10), (16, 2)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_6+wd_5..7+f_5^1..2,4,6+F_5+…",
             cost: 30,
             preds: &[(8, 3), (9, 5), (16, 1)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_5..7+w_5..6+…",
             cost: 59,
             preds: &[(4, 1), (7, 6), (8, 6), (9, 11), (16, 2)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_7+f_7^1..7,9+F_7+…",
             cost: 55,
             preds: &[(16, 2), (17, 7), (18, 2), (19, 4)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1..8+F_5+…",
             cost: 55,
             preds: &[(8, 4), (9, 4), (12, 1), (17, 1), (18, 2), (19, 2)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3512,56 +3513,56 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (18, 1),
                 (19, 5),
             ],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^4..9+F_5",
             cost: 16,
             preds: &[(18, 1), (21, 5), (22, 1)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..2,6,7^1,7+v_7+w_7+F_6+…",
             cost: 55,
             preds: &[(9, 1), (16, 2), (17, 9), (18, 1), (19, 9)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^7,7^7..8+wd_7",
             cost: 17,
             preds: &[(16, 2), (17, 1), (21, 1), (22, 3), (24, 6)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^1..10",
             cost: 75,
             preds: &[(8, 1), (18, 5), (19, 2), (21, 11), (23, 7), (25, 1)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1,3,5,7,7^7+wd_7+adot_7^1,3+…",
             cost: 17,
             preds: &[(17, 2), (18, 1), (20, 4), (22, 3), (24, 3)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6+…",
             cost: 45,
             preds: &[(17, 6), (22, 7), (24, 7), (27, 4)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_6^1..10+…",
             cost: 78,
             preds: &[(9, 2), (17, 10), (19, 3), (22, 5), (24, 4), (27, 3), (28, 3)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3577,28 +3578,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (25, 1),
                 (27, 3),
             ],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_7^1,6+F_6..7+…",
             cost: 45,
             preds: &[(16, 2), (17, 1), (20, 13), (25, 2), (27, 1)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_7^1..2,4..10+…",
             cost: 70,
             preds: &[(20, 12), (24, 5), (25, 2), (27, 2), (30, 4), (31, 3)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_5",
             cost: 40,
             preds: &[(18, 3), (21, 6), (23, 6), (25, 1)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3618,7 +3619,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (31, 4),
                 (33, 4),
             ],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3635,7 +3636,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (14, 1),
                 (34, 4),
             ],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3654,7 +3655,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (33, 1),
                 (34, 5),
             ],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3671,7 +3672,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (35, 3),
                 (36, 3),
             ],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -3693,4 +3694,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1472;
 /// Task 0 `qdr_1+qddr_1+s_1+adot_1^3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a, update) };
@@ -19,30 +20,30 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[112]));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(112));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[448], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(448, qdr1.store());
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[449], qddr1.store());
+    a.write(449, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[450], s1.store());
-    let p1_3 = L::load(cpu, load(&a[116]));
+    a.write(450, s1.store());
+    let p1_3 = L::load(cpu, a.read(116));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[339], adot1_3.store());
+    a.write(339, adot1_3.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -53,7 +54,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 1 `qdr_2+X_2+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -62,30 +63,30 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[128]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(128));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[464], qdr2.store());
+    a.write(464, qdr2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_02_neg = sincos_q2.0;
-    store(&a[465], X2_02_neg.store());
+    a.write(465, X2_02_neg.store());
     let X2_00 = sincos_q2.1;
-    store(&a[466], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(466, X2_00.store());
+    let qd1 = L::load(cpu, a.read(1));
     let v2_t1 = qd1 * X2_02_neg;
-    store(&a[467], v2_t1.store());
+    a.write(467, v2_t1.store());
     let v2_t2 = qd1 * X2_00;
-    store(&a[468], v2_t2.store());
+    a.write(468, v2_t2.store());
 }
 /// Task 2 `qdr_3`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -94,20 +95,20 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(144));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[480], qdr3.store());
+    a.write(480, qdr3.store());
 }
 /// Task 3 `qdr_4+s_4`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -116,23 +117,23 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[160]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(160));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[496], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(496, qdr4.store());
+    let qd4 = L::load(cpu, a.read(49));
     let s4 = qd4 - qdr4;
-    store(&a[497], s4.store());
+    a.write(497, s4.store());
 }
 /// Task 4 `X_3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -141,23 +142,23 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q3 = L::load(cpu, a.read(32));
     let sincos_q3 = q3.sin_cos();
     let X3_02 = sincos_q3.0;
-    store(&a[512], X3_02.store());
+    a.write(512, X3_02.store());
     let X3_00 = sincos_q3.1;
-    store(&a[513], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(513, X3_00.store());
+    let qd2 = L::load(cpu, a.read(17));
     let n452 = qd2 * X3_02;
-    store(&a[514], n452.store());
+    a.write(514, n452.store());
 }
 /// Task 5 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -166,20 +167,20 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_02 = sincos_q4.0;
-    store(&a[528], X4_02.store());
+    a.write(528, X4_02.store());
     let X4_00 = sincos_q4.1;
-    store(&a[529], X4_00.store());
+    a.write(529, X4_00.store());
 }
 /// Task 6 `qddr_2..3+wd_2..3+v_3..4`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -188,60 +189,60 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[128]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(128));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[544], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[144]));
+    a.write(544, qddr2.store());
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd_d3 = L::load(cpu, a.read(35));
+    let qd3 = L::load(cpu, a.read(33));
+    let lambda3 = L::load(cpu, a.read(144));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let v2_t2 = L::load(cpu, load(&a[468]));
-    let qdr2 = L::load(cpu, load(&a[464]));
-    let X2_02_neg = L::load(cpu, load(&a[465]));
-    let qddr1 = L::load(cpu, load(&a[449]));
+    let v2_t2 = L::load(cpu, a.read(468));
+    let qdr2 = L::load(cpu, a.read(464));
+    let X2_02_neg = L::load(cpu, a.read(465));
+    let qddr1 = L::load(cpu, a.read(449));
     let wd2_0_neg = qddr1.madd(X2_02_neg, qdr2 * v2_t2);
-    store(&a[545], wd2_0_neg.store());
-    let v2_t1 = L::load(cpu, load(&a[467]));
-    let X2_00 = L::load(cpu, load(&a[466]));
+    a.write(545, wd2_0_neg.store());
+    let v2_t1 = L::load(cpu, a.read(467));
+    let X2_00 = L::load(cpu, a.read(466));
     let wd2_1 = (-qddr1).madd(X2_00, qdr2 * v2_t1);
-    store(&a[546], wd2_1.store());
-    let n452 = L::load(cpu, load(&a[514]));
-    let X3_00 = L::load(cpu, load(&a[513]));
+    a.write(546, wd2_1.store());
+    let n452 = L::load(cpu, a.read(514));
+    let X3_00 = L::load(cpu, a.read(513));
     let v3_0 = (-v2_t1).madd(X3_00, n452);
-    store(&a[547], v3_0.store());
+    a.write(547, v3_0.store());
     let v3_4 = L::c(cpu, -0.316) * v3_0;
-    store(&a[548], v3_4.store());
+    a.write(548, v3_4.store());
     let v3_2 = qd3 + v2_t2;
-    store(&a[549], v3_2.store());
-    let X3_02 = L::load(cpu, load(&a[512]));
+    a.write(549, v3_2.store());
+    let X3_02 = L::load(cpu, a.read(512));
     let n494 = qddr2 * X3_02;
-    store(&a[550], n494.store());
+    a.write(550, n494.store());
     let wd3_t4 = qddr2.madd(X3_00, wd2_0_neg * X3_02);
-    store(&a[551], wd3_t4.store());
+    a.write(551, wd3_t4.store());
     let n503 = X2_02_neg * X3_00;
-    store(&a[552], n503.store());
+    a.write(552, n503.store());
     let n511 = X2_02_neg * X3_02;
-    store(&a[553], n511.store());
+    a.write(553, n511.store());
     let wd3_2 = qddr3 - wd2_1;
-    store(&a[554], wd3_2.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
-    let X4_02 = L::load(cpu, load(&a[528]));
+    a.write(554, wd3_2.store());
+    let X4_00 = L::load(cpu, a.read(529));
+    let X4_02 = L::load(cpu, a.read(528));
     let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
-    store(&a[555], v4_0.store());
+    a.write(555, v4_0.store());
     let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
-    store(&a[556], v4_1.store());
+    a.write(556, v4_1.store());
 }
 /// Task 7 `w_2..4+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -250,48 +251,48 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[480]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd3 = L::load(cpu, a.read(33));
+    let qdr3 = L::load(cpu, a.read(480));
     let s3 = qd3 - qdr3;
-    store(&a[560], s3.store());
-    let qdr1 = L::load(cpu, load(&a[448]));
-    let X2_02_neg = L::load(cpu, load(&a[465]));
+    a.write(560, s3.store());
+    let qdr1 = L::load(cpu, a.read(448));
+    let X2_02_neg = L::load(cpu, a.read(465));
     let w2_0_neg = qdr1 * X2_02_neg;
-    store(&a[561], w2_0_neg.store());
-    let X2_00 = L::load(cpu, load(&a[466]));
+    a.write(561, w2_0_neg.store());
+    let X2_00 = L::load(cpu, a.read(466));
     let w2_1_neg = qdr1 * X2_00;
-    store(&a[562], w2_1_neg.store());
-    let X3_02 = L::load(cpu, load(&a[512]));
-    let qdr2 = L::load(cpu, load(&a[464]));
-    let X3_00 = L::load(cpu, load(&a[513]));
+    a.write(562, w2_1_neg.store());
+    let X3_02 = L::load(cpu, a.read(512));
+    let qdr2 = L::load(cpu, a.read(464));
+    let X3_00 = L::load(cpu, a.read(513));
     let w3_0 = (-w2_0_neg).madd(X3_00, qdr2 * X3_02);
-    store(&a[563], w3_0.store());
+    a.write(563, w3_0.store());
     let w3_1 = qdr2.madd(X3_00, w2_0_neg * X3_02);
-    store(&a[564], w3_1.store());
+    a.write(564, w3_1.store());
     let w3_2 = qdr3 + w2_1_neg;
-    store(&a[565], w3_2.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
-    let X4_02 = L::load(cpu, load(&a[528]));
+    a.write(565, w3_2.store());
+    let X4_00 = L::load(cpu, a.read(529));
+    let X4_02 = L::load(cpu, a.read(528));
     let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
-    store(&a[566], w4_0.store());
+    a.write(566, w4_0.store());
     let w4_1 = (-w3_0).madd(X4_02, w3_2 * X4_00);
-    store(&a[567], w4_1.store());
+    a.write(567, w4_1.store());
     let w4_t1 = w3_1 * X4_02;
     let w4_t2 = w3_1 * X4_00;
     let w4_3 = (-L::c(cpu, 0.0825)).madd(w4_t1, L::c(cpu, 0.316) * w4_t2);
-    store(&a[568], w4_3.store());
+    a.write(568, w4_3.store());
     let w4_4 = (-L::c(cpu, 0.316)).madd(w4_t1, L::c(cpu, -0.0825) * w4_t2);
-    store(&a[569], w4_4.store());
+    a.write(569, w4_4.store());
     let w4_5 = (-L::c(cpu, 0.0825)).madd(w3_2, L::c(cpu, 0.316) * w3_0);
-    store(&a[570], w4_5.store());
+    a.write(570, w4_5.store());
 }
 /// Task 8 `f_2^1..6+adot_2^1..6,9+…`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -300,89 +301,89 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[467]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(467));
     let v2_0 = -v2_t1;
-    let v2_t2 = L::load(cpu, load(&a[468]));
+    let v2_t2 = L::load(cpu, a.read(468));
     let v2_1 = -v2_t2;
-    let X2_00 = L::load(cpu, load(&a[466]));
+    let X2_00 = L::load(cpu, a.read(466));
     let f2_9_0 = L::c(cpu, 9.81) * X2_00;
-    store(&a[576], f2_9_0.store());
-    let w2_0_neg = L::load(cpu, load(&a[561]));
+    a.write(576, f2_9_0.store());
+    let w2_0_neg = L::load(cpu, a.read(561));
     let ebar2_0 = v2_t1 - w2_0_neg;
-    let w2_1_neg = L::load(cpu, load(&a[562]));
+    let w2_1_neg = L::load(cpu, a.read(562));
     let ebar2_1 = v2_t2 - w2_1_neg;
-    store(&a[577], ebar2_1.store());
+    a.write(577, ebar2_1.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let qd2 = L::load(cpu, load(&a[17]));
+    let qd2 = L::load(cpu, a.read(17));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let qdr2 = L::load(cpu, load(&a[464]));
+    let qdr2 = L::load(cpu, a.read(464));
     let f2_1_t4 = qdr2 * f2_1_t2;
     let f2_1_t5 = w2_1_neg * f2_1_t3;
     let f2_1_t6 = qdr2 * f2_1_t1;
-    store(&a[578], f2_1_t6.store());
+    a.write(578, f2_1_t6.store());
     let f2_1_t7 = w2_0_neg * f2_1_t3;
     let f2_1_t8 = w2_1_neg * f2_1_t1;
-    store(&a[579], f2_1_t8.store());
+    a.write(579, f2_1_t8.store());
     let f2_1_t9 = w2_0_neg * f2_1_t2;
     let f2_1_1 = f2_1_t6 - f2_1_t7;
-    store(&a[580], f2_1_1.store());
+    a.write(580, f2_1_1.store());
     let f2_1_2 = f2_1_t8 + f2_1_t9;
-    store(&a[581], f2_1_2.store());
-    let wd2_0_neg = L::load(cpu, load(&a[545]));
+    a.write(581, f2_1_2.store());
+    let wd2_0_neg = L::load(cpu, a.read(545));
     let f2_1_0_neg = wd2_0_neg + (f2_1_t4 + f2_1_t5);
-    store(&a[582], f2_1_0_neg.store());
+    a.write(582, f2_1_0_neg.store());
     let adot2_1_t1 = ebar2_1 * f2_1_1;
     let n327 = (-ebar2_0).madd(f2_1_0_neg, adot2_1_t1);
-    store(&a[583], n327.store());
+    a.write(583, n327.store());
     let f2_2_0 = f2_1_t5 - f2_1_t4;
-    store(&a[584], f2_2_0.store());
-    let wd2_1 = L::load(cpu, load(&a[546]));
+    a.write(584, f2_2_0.store());
+    let wd2_1 = L::load(cpu, a.read(546));
     let f2_2_1 = wd2_1 + (f2_1_t6 + f2_1_t7);
     let adot2_2_t1 = ebar2_0 * f2_2_0;
     let n338 = ebar2_1.madd(f2_2_1, adot2_2_t1);
-    store(&a[585], n338.store());
-    let qddr2 = L::load(cpu, load(&a[544]));
+    a.write(585, n338.store());
+    let qddr2 = L::load(cpu, a.read(544));
     let f2_3_2 = qddr2 + (f2_1_t8 - f2_1_t9);
-    store(&a[586], f2_3_2.store());
+    a.write(586, f2_3_2.store());
     let n347 = adot2_1_t1 + adot2_2_t1;
-    store(&a[587], n347.store());
+    a.write(587, n347.store());
     let f2_4_t1 = w2_1_neg * f2_1_t2;
     let f2_4_t2 = w2_0_neg * f2_1_t1;
     let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
-    store(&a[588], f2_4_2_unscaled.store());
+    a.write(588, f2_4_2_unscaled.store());
     let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
-    store(&a[589], f2_4_0.store());
+    a.write(589, f2_4_0.store());
     let f2_4_1_neg = L::c(cpu, 2.0).madd(f2_1_t5, wd2_0_neg);
-    store(&a[590], f2_4_1_neg.store());
+    a.write(590, f2_4_1_neg.store());
     let n369 = (-ebar2_1).madd(f2_4_1_neg, ebar2_0 * f2_4_0);
-    store(&a[591], n369.store());
+    a.write(591, n369.store());
     let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
-    store(&a[592], f2_5_1_unscaled.store());
+    a.write(592, f2_5_1_unscaled.store());
     let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
-    store(&a[593], f2_5_0.store());
+    a.write(593, f2_5_0.store());
     let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t4, wd2_0_neg);
-    store(&a[594], f2_9_4.store());
+    a.write(594, f2_9_4.store());
     let n388 = L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0);
-    store(&a[595], n388.store());
+    a.write(595, n388.store());
     let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
-    store(&a[596], f2_6_0_unscaled.store());
+    a.write(596, f2_6_0_unscaled.store());
     let n401 = ebar2_0 * f2_6_0_unscaled;
-    store(&a[597], n401.store());
+    a.write(597, n401.store());
     let n434 = X2_00 * ebar2_0;
-    store(&a[598], n434.store());
-    let a2_2 = L::load(cpu, load(&a[241]));
+    a.write(598, n434.store());
+    let a2_2 = L::load(cpu, a.read(241));
     let n3068 = a2_2 * f2_2_1;
-    store(&a[599], n3068.store());
+    a.write(599, n3068.store());
 }
 /// Task 9 `adot_2^6,9+F_2+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -391,36 +392,36 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr2 = L::load(cpu, load(&a[544]));
-    let f2_1_t8 = L::load(cpu, load(&a[579]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr2 = L::load(cpu, a.read(544));
+    let f2_1_t8 = L::load(cpu, a.read(579));
     let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
-    let ebar2_1 = L::load(cpu, load(&a[577]));
+    let ebar2_1 = L::load(cpu, a.read(577));
     let n403 = ebar2_1 * f2_6_1;
-    store(&a[608], n403.store());
-    let p2_9 = L::load(cpu, load(&a[138]));
-    let X2_02_neg = L::load(cpu, load(&a[465]));
-    let n434 = L::load(cpu, load(&a[598]));
+    a.write(608, n403.store());
+    let p2_9 = L::load(cpu, a.read(138));
+    let X2_02_neg = L::load(cpu, a.read(465));
+    let n434 = L::load(cpu, a.read(598));
     let adot2_9 = p2_9
         * ((-L::c(cpu, 9.81)).madd(X2_02_neg * ebar2_1, L::c(cpu, 9.81) * n434));
-    store(&a[361], adot2_9.store());
-    let f2_6_0_unscaled = L::load(cpu, load(&a[596]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let f2_5_0 = L::load(cpu, load(&a[593]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let f2_4_0 = L::load(cpu, load(&a[589]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let f2_1_0_neg = L::load(cpu, load(&a[582]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let f2_2_0 = L::load(cpu, load(&a[584]));
-    let X2_00 = L::load(cpu, load(&a[466]));
-    let a2_9 = L::load(cpu, load(&a[248]));
+    a.write(361, adot2_9.store());
+    let f2_6_0_unscaled = L::load(cpu, a.read(596));
+    let a2_6 = L::load(cpu, a.read(245));
+    let f2_5_0 = L::load(cpu, a.read(593));
+    let a2_5 = L::load(cpu, a.read(244));
+    let f2_4_0 = L::load(cpu, a.read(589));
+    let a2_4 = L::load(cpu, a.read(243));
+    let f2_1_0_neg = L::load(cpu, a.read(582));
+    let a2_1 = L::load(cpu, a.read(240));
+    let a2_3 = L::load(cpu, a.read(242));
+    let a2_2 = L::load(cpu, a.read(241));
+    let f2_2_0 = L::load(cpu, a.read(584));
+    let X2_00 = L::load(cpu, a.read(466));
+    let a2_9 = L::load(cpu, a.read(248));
     let n3143 = L::c(cpu, 9.81)
         .madd(
             a2_9 * X2_00,
@@ -438,11 +439,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[609], n3143.store());
-    let f2_5_1_unscaled = L::load(cpu, load(&a[592]));
-    let f2_4_1_neg = L::load(cpu, load(&a[590]));
-    let f2_1_1 = L::load(cpu, load(&a[580]));
-    let n3068 = L::load(cpu, load(&a[599]));
+    a.write(609, n3143.store());
+    let f2_5_1_unscaled = L::load(cpu, a.read(592));
+    let f2_4_1_neg = L::load(cpu, a.read(590));
+    let f2_1_1 = L::load(cpu, a.read(580));
+    let n3068 = L::load(cpu, a.read(599));
     let n3145 = (-L::c(cpu, 9.81))
         .madd(
             a2_9 * X2_02_neg,
@@ -456,10 +457,10 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[610], n3145.store());
+    a.write(610, n3145.store());
 }
 /// Task 10 `adot_2^1..8+F_2+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -468,64 +469,64 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[464]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qdr2 = L::load(cpu, a.read(464));
     let s2 = qd2 - qdr2;
-    store(&a[624], s2.store());
-    let f2_1_2 = L::load(cpu, load(&a[581]));
+    a.write(624, s2.store());
+    let f2_1_2 = L::load(cpu, a.read(581));
     let adot2_1_t2 = s2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[130]));
-    let n327 = L::load(cpu, load(&a[583]));
+    let p2_1 = L::load(cpu, a.read(130));
+    let n327 = L::load(cpu, a.read(583));
     let adot2_1 = p2_1 * (n327 - adot2_1_t2);
-    store(&a[353], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[131]));
-    let n338 = L::load(cpu, load(&a[585]));
+    a.write(353, adot2_1.store());
+    let p2_2 = L::load(cpu, a.read(131));
+    let n338 = L::load(cpu, a.read(585));
     let adot2_2 = p2_2 * (adot2_1_t2 + n338);
-    store(&a[354], adot2_2.store());
-    let f2_3_2 = L::load(cpu, load(&a[586]));
-    let n347 = L::load(cpu, load(&a[587]));
-    let p2_3 = L::load(cpu, load(&a[132]));
+    a.write(354, adot2_2.store());
+    let f2_3_2 = L::load(cpu, a.read(586));
+    let n347 = L::load(cpu, a.read(587));
+    let p2_3 = L::load(cpu, a.read(132));
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, n347)));
-    store(&a[355], adot2_3.store());
-    let p2_4 = L::load(cpu, load(&a[133]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[588]));
-    let n369 = L::load(cpu, load(&a[591]));
+    a.write(355, adot2_3.store());
+    let p2_4 = L::load(cpu, a.read(133));
+    let f2_4_2_unscaled = L::load(cpu, a.read(588));
+    let n369 = L::load(cpu, a.read(591));
     let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(s2 * f2_4_2_unscaled, n369));
-    store(&a[356], adot2_4.store());
-    let p2_5 = L::load(cpu, load(&a[134]));
-    let f2_9_4 = L::load(cpu, load(&a[594]));
-    let n388 = L::load(cpu, load(&a[595]));
+    a.write(356, adot2_4.store());
+    let p2_5 = L::load(cpu, a.read(134));
+    let f2_9_4 = L::load(cpu, a.read(594));
+    let n388 = L::load(cpu, a.read(595));
     let adot2_5 = p2_5 * (s2.madd(f2_9_4, n388));
-    store(&a[357], adot2_5.store());
-    let wd2_1 = L::load(cpu, load(&a[546]));
-    let f2_1_t6 = L::load(cpu, load(&a[578]));
+    a.write(357, adot2_5.store());
+    let wd2_1 = L::load(cpu, a.read(546));
+    let f2_1_t6 = L::load(cpu, a.read(578));
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[135]));
-    let n401 = L::load(cpu, load(&a[597]));
-    let n403 = L::load(cpu, load(&a[608]));
+    let p2_6 = L::load(cpu, a.read(135));
+    let n401 = L::load(cpu, a.read(597));
+    let n403 = L::load(cpu, a.read(608));
     let adot2_6 = p2_6 * ((-s2).madd(f2_6_2, (-L::c(cpu, 2.0)).madd(n401, n403)));
-    store(&a[358], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[466]));
-    let p2_7 = L::load(cpu, load(&a[136]));
+    a.write(358, adot2_6.store());
+    let X2_00 = L::load(cpu, a.read(466));
+    let p2_7 = L::load(cpu, a.read(136));
     let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
-    store(&a[359], adot2_7.store());
-    let X2_02_neg = L::load(cpu, load(&a[465]));
-    let p2_8 = L::load(cpu, load(&a[137]));
+    a.write(359, adot2_7.store());
+    let X2_02_neg = L::load(cpu, a.read(465));
+    let p2_8 = L::load(cpu, a.read(137));
     let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * X2_02_neg));
-    store(&a[360], adot2_8.store());
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_8 = L::load(cpu, load(&a[247]));
+    a.write(360, adot2_8.store());
+    let a2_7 = L::load(cpu, a.read(246));
+    let a2_6 = L::load(cpu, a.read(245));
+    let a2_5 = L::load(cpu, a.read(244));
+    let a2_4 = L::load(cpu, a.read(243));
+    let a2_3 = L::load(cpu, a.read(242));
+    let a2_2 = L::load(cpu, a.read(241));
+    let a2_1 = L::load(cpu, a.read(240));
+    let a2_8 = L::load(cpu, a.read(247));
     let n3130 = L::c(cpu, 9.81)
         .madd(
             a2_8 * X2_02_neg,
@@ -547,10 +548,10 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[625], n3130.store());
+    a.write(625, n3130.store());
 }
 /// Task 11 `v_3..5+X_5+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -559,44 +560,44 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_02 = L::load(cpu, load(&a[512]));
-    let v2_t1 = L::load(cpu, load(&a[467]));
-    let X3_00 = L::load(cpu, load(&a[513]));
-    let qd2 = L::load(cpu, load(&a[17]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X3_02 = L::load(cpu, a.read(512));
+    let v2_t1 = L::load(cpu, a.read(467));
+    let X3_00 = L::load(cpu, a.read(513));
+    let qd2 = L::load(cpu, a.read(17));
     let v3_1 = qd2.madd(X3_00, v2_t1 * X3_02);
-    store(&a[640], v3_1.store());
-    let X4_02 = L::load(cpu, load(&a[528]));
+    a.write(640, v3_1.store());
+    let X4_02 = L::load(cpu, a.read(528));
     let v4_t1 = v3_1 * X4_02;
-    store(&a[641], v4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
+    a.write(641, v4_t1.store());
+    let X4_00 = L::load(cpu, a.read(529));
     let v4_t2 = v3_1 * X4_00;
     let v4_3 = (-L::c(cpu, 0.0825)).madd(v4_t1, L::c(cpu, 0.316) * v4_t2);
-    store(&a[642], v4_3.store());
+    a.write(642, v4_3.store());
     let n799 = L::c(cpu, -0.0825) * v4_t2;
-    store(&a[643], n799.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(643, n799.store());
+    let qd4 = L::load(cpu, a.read(49));
     let v4_2 = qd4 - v3_1;
-    store(&a[644], v4_2.store());
+    a.write(644, v4_2.store());
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[645], f4_1_t3.store());
-    let q5 = L::load(cpu, load(&a[64]));
+    a.write(645, f4_1_t3.store());
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_02_neg = sincos_q5.0;
-    store(&a[646], X5_02_neg.store());
+    a.write(646, X5_02_neg.store());
     let X5_00 = sincos_q5.1;
-    store(&a[647], X5_00.store());
+    a.write(647, X5_00.store());
     let v5_t2 = v4_2 * X5_02_neg;
-    store(&a[648], v5_t2.store());
+    a.write(648, v5_t2.store());
     let v5_t4 = v4_2 * X5_00;
-    store(&a[649], v5_t4.store());
+    a.write(649, v5_t4.store());
 }
 /// Task 12 `qddr_4+wd_3..5+f_3^1,5+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -605,71 +606,71 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[160]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd_d4 = L::load(cpu, a.read(51));
+    let qd4 = L::load(cpu, a.read(49));
+    let lambda4 = L::load(cpu, a.read(160));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qdr3 = L::load(cpu, load(&a[480]));
-    let v3_0 = L::load(cpu, load(&a[547]));
+    let qdr3 = L::load(cpu, a.read(480));
+    let v3_0 = L::load(cpu, a.read(547));
     let wd3_t2 = qdr3 * v3_0;
-    store(&a[656], wd3_t2.store());
-    let wd3_t4 = L::load(cpu, load(&a[551]));
+    a.write(656, wd3_t2.store());
+    let wd3_t4 = L::load(cpu, a.read(551));
     let wd3_1 = wd3_t4 - wd3_t2;
-    store(&a[657], wd3_1.store());
-    let w3_0 = L::load(cpu, load(&a[563]));
+    a.write(657, wd3_1.store());
+    let w3_0 = L::load(cpu, a.read(563));
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[658], ebar3_0.store());
+    a.write(658, ebar3_0.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_2 = L::load(cpu, load(&a[549]));
+    let v3_2 = L::load(cpu, a.read(549));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_4 = L::load(cpu, load(&a[548]));
+    let v3_4 = L::load(cpu, a.read(548));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_1 = L::load(cpu, load(&a[564]));
+    let w3_1 = L::load(cpu, a.read(564));
     let f3_1_t7 = w3_1 * f3_1_t3;
-    store(&a[659], f3_1_t7.store());
-    let w3_2 = L::load(cpu, load(&a[565]));
+    a.write(659, f3_1_t7.store());
+    let w3_2 = L::load(cpu, a.read(565));
     let f3_1_t8 = w3_2 * f3_1_t1;
-    store(&a[660], f3_1_t8.store());
+    a.write(660, f3_1_t8.store());
     let f3_1_t9 = w3_0 * f3_1_t3;
-    store(&a[661], f3_1_t9.store());
+    a.write(661, f3_1_t9.store());
     let n550 = f3_1_t8 - f3_1_t9;
-    store(&a[662], n550.store());
+    a.write(662, n550.store());
     let f3_1_t10 = w3_1 * f3_1_t1;
-    store(&a[663], f3_1_t10.store());
+    a.write(663, f3_1_t10.store());
     let n556 = w3_2 * f3_1_t5;
-    store(&a[664], n556.store());
+    a.write(664, n556.store());
     let f3_1_t12 = w3_0 * f3_1_t1;
-    store(&a[665], f3_1_t12.store());
+    a.write(665, f3_1_t12.store());
     let n573 = w3_0 * f3_1_t5;
-    store(&a[666], n573.store());
+    a.write(666, n573.store());
     let f3_1_1 = f3_1_t8 + f3_1_t9;
-    store(&a[667], f3_1_1.store());
+    a.write(667, f3_1_1.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[668], f3_5_t1.store());
+    a.write(668, f3_5_t1.store());
     let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, L::c(cpu, 0.316) * v3_0);
-    store(&a[669], v4_5.store());
+    a.write(669, v4_5.store());
     let wd4_2 = qddr4 - wd3_1;
-    store(&a[670], wd4_2.store());
-    let w4_1 = L::load(cpu, load(&a[567]));
-    let X5_02_neg = L::load(cpu, load(&a[646]));
+    a.write(670, wd4_2.store());
+    let w4_1 = L::load(cpu, a.read(567));
+    let X5_02_neg = L::load(cpu, a.read(646));
     let n1250 = w4_1 * X5_02_neg;
-    store(&a[671], n1250.store());
-    let X5_00 = L::load(cpu, load(&a[647]));
+    a.write(671, n1250.store());
+    let X5_00 = L::load(cpu, a.read(647));
     let n1263 = w4_1 * X5_00;
-    store(&a[672], n1263.store());
+    a.write(672, n1263.store());
     let wd5_t2 = wd4_2 * X5_02_neg;
-    store(&a[673], wd5_t2.store());
+    a.write(673, wd5_t2.store());
     let wd5_t4 = wd4_2 * X5_00;
-    store(&a[674], wd5_t4.store());
+    a.write(674, wd5_t4.store());
 }
 /// Task 13 `qdr_5+v_4..5+w_4..5+f_4^1,5+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -678,77 +679,77 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(176));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[688], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
+    a.write(688, qdr5.store());
+    let qd5 = L::load(cpu, a.read(65));
     let s5 = qd5 - qdr5;
-    store(&a[689], s5.store());
-    let n799 = L::load(cpu, load(&a[643]));
-    let v4_t1 = L::load(cpu, load(&a[641]));
+    a.write(689, s5.store());
+    let n799 = L::load(cpu, a.read(643));
+    let v4_t1 = L::load(cpu, a.read(641));
     let v4_4 = (-L::c(cpu, 0.316)).madd(v4_t1, n799);
-    store(&a[690], v4_4.store());
-    let qdr4 = L::load(cpu, load(&a[496]));
-    let w3_1 = L::load(cpu, load(&a[564]));
+    a.write(690, v4_4.store());
+    let qdr4 = L::load(cpu, a.read(496));
+    let w3_1 = L::load(cpu, a.read(564));
     let w4_2 = qdr4 - w3_1;
-    store(&a[691], w4_2.store());
-    let w4_0 = L::load(cpu, load(&a[566]));
-    let v4_0 = L::load(cpu, load(&a[555]));
+    a.write(691, w4_2.store());
+    let w4_0 = L::load(cpu, a.read(566));
+    let v4_0 = L::load(cpu, a.read(555));
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[692], ebar4_0.store());
-    let w4_4 = L::load(cpu, load(&a[569]));
+    a.write(692, ebar4_0.store());
+    let w4_4 = L::load(cpu, a.read(569));
     let ebar4_4 = w4_4 - v4_4;
-    store(&a[693], ebar4_4.store());
+    a.write(693, ebar4_4.store());
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[694], f4_1_t1.store());
+    a.write(694, f4_1_t1.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[695], f4_1_t5.store());
-    let w4_1 = L::load(cpu, load(&a[567]));
-    let f4_1_t3 = L::load(cpu, load(&a[645]));
+    a.write(695, f4_1_t5.store());
+    let w4_1 = L::load(cpu, a.read(567));
+    let f4_1_t3 = L::load(cpu, a.read(645));
     let f4_1_t8 = w4_1 * f4_1_t3;
-    store(&a[696], f4_1_t8.store());
+    a.write(696, f4_1_t8.store());
     let f4_1_t9 = w4_2 * f4_1_t1;
-    store(&a[697], f4_1_t9.store());
+    a.write(697, f4_1_t9.store());
     let f4_1_t10 = w4_0 * f4_1_t3;
-    store(&a[698], f4_1_t10.store());
+    a.write(698, f4_1_t10.store());
     let n935 = w4_0 * f4_1_t5;
-    store(&a[699], n935.store());
+    a.write(699, n935.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[700], f4_5_t1.store());
-    let v4_2 = L::load(cpu, load(&a[644]));
+    a.write(700, f4_5_t1.store());
+    let v4_2 = L::load(cpu, a.read(644));
     let v5_5 = (-L::c(cpu, 0.0825)).madd(v4_2, v4_4);
-    store(&a[701], v5_5.store());
-    let X5_00 = L::load(cpu, load(&a[647]));
+    a.write(701, v5_5.store());
+    let X5_00 = L::load(cpu, a.read(647));
     let w5_t1 = w4_0 * X5_00;
-    let X5_02_neg = L::load(cpu, load(&a[646]));
+    let X5_02_neg = L::load(cpu, a.read(646));
     let w5_t2 = w4_2 * X5_02_neg;
-    store(&a[702], w5_t2.store());
+    a.write(702, w5_t2.store());
     let w5_0 = w5_t1 - w5_t2;
-    store(&a[703], w5_0.store());
+    a.write(703, w5_0.store());
     let w5_t3 = w4_0 * X5_02_neg;
     let w5_t4 = w4_2 * X5_00;
-    store(&a[704], w5_t4.store());
+    a.write(704, w5_t4.store());
     let w5_1_neg = w5_t3 + w5_t4;
-    store(&a[705], w5_1_neg.store());
+    a.write(705, w5_1_neg.store());
     let n1249 = L::c(cpu, -0.384) * w5_t3;
-    store(&a[706], n1249.store());
+    a.write(706, n1249.store());
     let n1262 = L::c(cpu, -0.384) * w5_t1;
-    store(&a[707], n1262.store());
+    a.write(707, n1262.store());
     let w5_5 = (-L::c(cpu, 0.0825)).madd(w4_2, w4_4);
-    store(&a[708], w5_5.store());
+    a.write(708, w5_5.store());
     let w5_2 = qdr5 + w4_1;
-    store(&a[709], w5_2.store());
+    a.write(709, w5_2.store());
 }
 /// Task 14 `qddr_5+wd_3..5`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -757,56 +758,56 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[176]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let qd5 = L::load(cpu, a.read(65));
+    let lambda5 = L::load(cpu, a.read(176));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdr3 = L::load(cpu, load(&a[480]));
-    let v3_1 = L::load(cpu, load(&a[640]));
+    let qdr3 = L::load(cpu, a.read(480));
+    let v3_1 = L::load(cpu, a.read(640));
     let wd3_t1 = qdr3 * v3_1;
-    let n494 = L::load(cpu, load(&a[550]));
-    let X3_00 = L::load(cpu, load(&a[513]));
-    let wd2_0_neg = L::load(cpu, load(&a[545]));
+    let n494 = L::load(cpu, a.read(550));
+    let X3_00 = L::load(cpu, a.read(513));
+    let wd2_0_neg = L::load(cpu, a.read(545));
     let wd3_t3 = (-wd2_0_neg).madd(X3_00, n494);
     let wd3_0 = wd3_t1 + wd3_t3;
-    store(&a[720], wd3_0.store());
-    let n511 = L::load(cpu, load(&a[553]));
+    a.write(720, wd3_0.store());
+    let n511 = L::load(cpu, a.read(553));
     let wd3_4 = (-L::c(cpu, 0.316))
         .madd(wd3_t1, (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 9.81) * n511));
-    store(&a[721], wd3_4.store());
-    let wd3_2 = L::load(cpu, load(&a[554]));
+    a.write(721, wd3_4.store());
+    let wd3_2 = L::load(cpu, a.read(554));
     let wd4_5_neg = L::c(cpu, 0.0825).madd(wd3_2, wd3_4);
-    store(&a[722], wd4_5_neg.store());
-    let v4_1 = L::load(cpu, load(&a[556]));
-    let qdr4 = L::load(cpu, load(&a[496]));
-    let X4_02 = L::load(cpu, load(&a[528]));
-    let X4_00 = L::load(cpu, load(&a[529]));
+    a.write(722, wd4_5_neg.store());
+    let v4_1 = L::load(cpu, a.read(556));
+    let qdr4 = L::load(cpu, a.read(496));
+    let X4_02 = L::load(cpu, a.read(528));
+    let X4_00 = L::load(cpu, a.read(529));
     let wd4_0 = qdr4.madd(v4_1, wd3_2.madd(X4_02, wd3_0 * X4_00));
-    store(&a[723], wd4_0.store());
-    let v4_0 = L::load(cpu, load(&a[555]));
+    a.write(723, wd4_0.store());
+    let v4_0 = L::load(cpu, a.read(555));
     let wd4_1 = (-qdr4).madd(v4_0, (-wd3_0).madd(X4_02, wd3_2 * X4_00));
-    store(&a[724], wd4_1.store());
-    let X5_00 = L::load(cpu, load(&a[647]));
+    a.write(724, wd4_1.store());
+    let X5_00 = L::load(cpu, a.read(647));
     let wd5_t1 = wd4_0 * X5_00;
-    store(&a[725], wd5_t1.store());
-    let X5_02_neg = L::load(cpu, load(&a[646]));
+    a.write(725, wd5_t1.store());
+    let X5_02_neg = L::load(cpu, a.read(646));
     let wd5_t3 = wd4_0 * X5_02_neg;
-    store(&a[726], wd5_t3.store());
+    a.write(726, wd5_t3.store());
     let n1302 = wd4_1 * X5_02_neg;
-    store(&a[727], n1302.store());
+    a.write(727, n1302.store());
     let n1314 = wd4_1 * X5_00;
-    store(&a[728], n1314.store());
+    a.write(728, n1314.store());
     let wd5_2 = qddr5 + wd4_1;
-    store(&a[729], wd5_2.store());
+    a.write(729, wd5_2.store());
 }
 /// Task 15 `wd_3..4+f_3^1,8+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -815,38 +816,38 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_1 = L::load(cpu, load(&a[640]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_1 = L::load(cpu, a.read(640));
     let v3_3 = L::c(cpu, 0.316) * v3_1;
-    let n503 = L::load(cpu, load(&a[552]));
-    let wd3_t4 = L::load(cpu, load(&a[551]));
-    let wd3_t2 = L::load(cpu, load(&a[656]));
+    let n503 = L::load(cpu, a.read(552));
+    let wd3_t4 = L::load(cpu, a.read(551));
+    let wd3_t2 = L::load(cpu, a.read(656));
     let wd3_3 = (-L::c(cpu, 0.316))
         .madd(wd3_t2, (-L::c(cpu, 9.81)).madd(n503, L::c(cpu, 0.316) * wd3_t4));
-    let w3_2 = L::load(cpu, load(&a[565]));
-    let v3_2 = L::load(cpu, load(&a[549]));
+    let w3_2 = L::load(cpu, a.read(565));
+    let v3_2 = L::load(cpu, a.read(549));
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[736], ebar3_2.store());
+    a.write(736, ebar3_2.store());
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[737], f3_1_t4.store());
-    let n556 = L::load(cpu, load(&a[664]));
+    a.write(737, f3_1_t4.store());
+    let n556 = L::load(cpu, a.read(664));
     let f3_8_2 = L::c(cpu, 2.0).madd(n556, -wd3_3);
-    store(&a[738], f3_8_2.store());
+    a.write(738, f3_8_2.store());
     let n714 = ebar3_2 * f3_8_2;
-    store(&a[739], n714.store());
-    let X4_02 = L::load(cpu, load(&a[528]));
-    let wd3_1 = L::load(cpu, load(&a[657]));
-    let X4_00 = L::load(cpu, load(&a[529]));
-    let X2_00 = L::load(cpu, load(&a[466]));
+    a.write(739, n714.store());
+    let X4_02 = L::load(cpu, a.read(528));
+    let wd3_1 = L::load(cpu, a.read(657));
+    let X4_00 = L::load(cpu, a.read(529));
+    let X2_00 = L::load(cpu, a.read(466));
     let n854 = L::c(cpu, 9.81)
         .madd(X2_00 * X4_02, (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00));
-    store(&a[740], n854.store());
-    let v4_3 = L::load(cpu, load(&a[642]));
-    let qdr4 = L::load(cpu, load(&a[496]));
+    a.write(740, n854.store());
+    let v4_3 = L::load(cpu, a.read(642));
+    let qdr4 = L::load(cpu, a.read(496));
     let wd4_4 = (-qdr4)
         .madd(
             v4_3,
@@ -856,10 +857,10 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 0.0825).madd(wd3_1 * X4_00, wd3_3 * X4_02)),
                 ),
         );
-    store(&a[741], wd4_4.store());
+    a.write(741, wd4_4.store());
 }
 /// Task 16 `f_3^1,3..8+adot_3^5..10+F_3+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -868,89 +869,89 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_1 = L::load(cpu, load(&a[564]));
-    let v3_1 = L::load(cpu, load(&a[640]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_1 = L::load(cpu, a.read(564));
+    let v3_1 = L::load(cpu, a.read(640));
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[752], ebar3_1.store());
+    a.write(752, ebar3_1.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let w3_2 = L::load(cpu, load(&a[565]));
+    let w3_2 = L::load(cpu, a.read(565));
     let f3_1_t6 = w3_2 * f3_1_t2;
-    store(&a[753], f3_1_t6.store());
-    let w3_0 = L::load(cpu, load(&a[563]));
+    a.write(753, f3_1_t6.store());
+    let w3_0 = L::load(cpu, a.read(563));
     let f3_1_t11 = w3_0 * f3_1_t2;
     let f3_1_t13 = w3_1 * f3_1_t2;
-    let f3_1_t10 = L::load(cpu, load(&a[663]));
+    let f3_1_t10 = L::load(cpu, a.read(663));
     let f3_2_2 = f3_1_t10 + f3_1_t11;
-    store(&a[754], f3_2_2.store());
-    let wd3_2 = L::load(cpu, load(&a[554]));
+    a.write(754, f3_2_2.store());
+    let wd3_2 = L::load(cpu, a.read(554));
     let f3_3_2 = wd3_2 + (f3_1_t11 - f3_1_t10);
-    store(&a[755], f3_3_2.store());
-    let f3_1_t12 = L::load(cpu, load(&a[665]));
+    a.write(755, f3_3_2.store());
+    let f3_1_t12 = L::load(cpu, a.read(665));
     let f3_4_2_unscaled = f3_1_t12 - f3_1_t13;
-    store(&a[756], f3_4_2_unscaled.store());
-    let f3_5_t1 = L::load(cpu, load(&a[668]));
+    a.write(756, f3_4_2_unscaled.store());
+    let f3_5_t1 = L::load(cpu, a.read(668));
     let f3_5_1_unscaled = f3_5_t1 - f3_1_t12;
-    store(&a[757], f3_5_1_unscaled.store());
+    a.write(757, f3_5_1_unscaled.store());
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
-    store(&a[758], f3_5_0.store());
-    let ebar3_0 = L::load(cpu, load(&a[658]));
+    a.write(758, f3_5_0.store());
+    let ebar3_0 = L::load(cpu, a.read(658));
     let adot3_5_t1 = ebar3_0 * f3_5_0;
-    store(&a[759], adot3_5_t1.store());
+    a.write(759, adot3_5_t1.store());
     let f3_6_0_unscaled = f3_1_t13 - f3_5_t1;
     let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_2);
-    store(&a[760], f3_6_1.store());
-    let wd3_1 = L::load(cpu, load(&a[657]));
-    let f3_1_t8 = L::load(cpu, load(&a[660]));
+    a.write(760, f3_6_1.store());
+    let wd3_1 = L::load(cpu, a.read(657));
+    let f3_1_t8 = L::load(cpu, a.read(660));
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_1);
-    store(&a[761], f3_6_2.store());
+    a.write(761, f3_6_2.store());
     let n644 = ebar3_0 * f3_6_0_unscaled;
-    store(&a[762], n644.store());
+    a.write(762, n644.store());
     let adot3_6_t1 = ebar3_1 * f3_6_1;
-    store(&a[763], adot3_6_t1.store());
+    a.write(763, adot3_6_t1.store());
     let f3_7_3_unscaled = f3_1_t13 + f3_5_t1;
-    let f3_1_t4 = L::load(cpu, load(&a[737]));
-    let n573 = L::load(cpu, load(&a[666]));
+    let f3_1_t4 = L::load(cpu, a.read(737));
+    let n573 = L::load(cpu, a.read(666));
     let n671 = (-L::c(cpu, 2.0)).madd(n573, L::c(cpu, 2.0) * (w3_1 * f3_1_t4));
-    store(&a[764], n671.store());
-    let wd3_4 = L::load(cpu, load(&a[721]));
+    a.write(764, n671.store());
+    let wd3_4 = L::load(cpu, a.read(721));
     let f3_7_2 = L::c(cpu, 2.0).madd(w3_2 * f3_1_t4, wd3_4);
-    store(&a[765], f3_7_2.store());
+    a.write(765, f3_7_2.store());
     let n680 = ebar3_1 * f3_7_3_unscaled;
-    store(&a[766], n680.store());
+    a.write(766, n680.store());
     let f3_8_4_unscaled = f3_1_t12 + f3_5_t1;
     let n719 = ebar3_0 * f3_8_4_unscaled;
-    store(&a[767], n719.store());
-    let f3_8_2 = L::load(cpu, load(&a[738]));
+    a.write(767, n719.store());
+    let f3_8_2 = L::load(cpu, a.read(738));
     let adot3_9_t1 = ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2);
     let n756 = L::c(cpu, 0.316).madd(ebar3_1 * f3_6_2, -adot3_9_t1);
-    store(&a[768], n756.store());
-    let p3_10 = L::load(cpu, load(&a[155]));
+    a.write(768, n756.store());
+    let p3_10 = L::load(cpu, a.read(155));
     let adot3_10 = L::c(cpu, -0.316) * (p3_10 * adot3_9_t1);
-    store(&a[378], adot3_10.store());
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
+    a.write(378, adot3_10.store());
+    let a3_3 = L::load(cpu, a.read(258));
+    let a3_2 = L::load(cpu, a.read(257));
+    let a3_1 = L::load(cpu, a.read(256));
     let n2957 = (-f3_2_2).madd(a3_1 - a3_2, a3_3 * f3_3_2);
-    store(&a[769], n2957.store());
-    let a3_5 = L::load(cpu, load(&a[260]));
+    a.write(769, n2957.store());
+    let a3_5 = L::load(cpu, a.read(260));
     let n2966 = a3_5 * f3_5_1_unscaled;
-    store(&a[770], n2966.store());
-    let a3_6 = L::load(cpu, load(&a[261]));
+    a.write(770, n2966.store());
+    let a3_6 = L::load(cpu, a.read(261));
     let n2972 = a3_6 * f3_6_0_unscaled;
-    store(&a[771], n2972.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
+    a.write(771, n2972.store());
+    let a3_7 = L::load(cpu, a.read(262));
     let n2983 = a3_7 * f3_5_0;
-    store(&a[772], n2983.store());
-    let a3_8 = L::load(cpu, load(&a[263]));
+    a.write(772, n2983.store());
+    let a3_8 = L::load(cpu, a.read(263));
     let n2993 = a3_8 * f3_8_4_unscaled;
-    store(&a[773], n2993.store());
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let a3_10 = L::load(cpu, load(&a[265]));
+    a.write(773, n2993.store());
+    let a3_9 = L::load(cpu, a.read(264));
+    let a3_10 = L::load(cpu, a.read(265));
     let n3025 = (-a3_10)
         .madd(
             f3_8_2,
@@ -960,10 +961,10 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[774], n3025.store());
+    a.write(774, n3025.store());
 }
 /// Task 17 `f_3^1..2,4..5+adot_3^1..4,9+F_3`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -972,52 +973,52 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_0 = L::load(cpu, load(&a[720]));
-    let f3_1_t6 = L::load(cpu, load(&a[753]));
-    let f3_1_t7 = L::load(cpu, load(&a[659]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd3_0 = L::load(cpu, a.read(720));
+    let f3_1_t6 = L::load(cpu, a.read(753));
+    let f3_1_t7 = L::load(cpu, a.read(659));
     let f3_1_0 = wd3_0 + (f3_1_t7 - f3_1_t6);
-    store(&a[784], f3_1_0.store());
-    let ebar3_1 = L::load(cpu, load(&a[752]));
-    let f3_1_1 = L::load(cpu, load(&a[667]));
+    a.write(784, f3_1_0.store());
+    let ebar3_1 = L::load(cpu, a.read(752));
+    let f3_1_1 = L::load(cpu, a.read(667));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    store(&a[785], adot3_1_t1.store());
+    a.write(785, adot3_1_t1.store());
     let f3_3_0 = f3_1_t6 + f3_1_t7;
-    let wd3_1 = L::load(cpu, load(&a[657]));
-    let n550 = L::load(cpu, load(&a[662]));
+    let wd3_1 = L::load(cpu, a.read(657));
+    let n550 = L::load(cpu, a.read(662));
     let f3_2_1 = wd3_1 + n550;
-    store(&a[786], f3_2_1.store());
-    let ebar3_0 = L::load(cpu, load(&a[658]));
+    a.write(786, f3_2_1.store());
+    let ebar3_0 = L::load(cpu, a.read(658));
     let adot3_2_t1 = ebar3_0 * f3_3_0;
-    store(&a[787], adot3_2_t1.store());
+    a.write(787, adot3_2_t1.store());
     let n601 = adot3_2_t1 - adot3_1_t1;
-    store(&a[788], n601.store());
-    let f3_1_t9 = L::load(cpu, load(&a[661]));
+    a.write(788, n601.store());
+    let f3_1_t9 = L::load(cpu, a.read(661));
     let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
     let n615 = ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0);
-    store(&a[789], n615.store());
+    a.write(789, n615.store());
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t6, wd3_0);
-    store(&a[790], f3_5_2.store());
-    let p3_9 = L::load(cpu, load(&a[154]));
-    let n756 = L::load(cpu, load(&a[768]));
+    a.write(790, f3_5_2.store());
+    let p3_9 = L::load(cpu, a.read(154));
+    let n756 = L::load(cpu, a.read(768));
     let adot3_9 = p3_9 * (L::c(cpu, 0.316).madd(ebar3_0 * f3_5_2, n756));
-    store(&a[377], adot3_9.store());
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_4 = L::load(cpu, load(&a[259]));
+    a.write(377, adot3_9.store());
+    let a3_3 = L::load(cpu, a.read(258));
+    let a3_2 = L::load(cpu, a.read(257));
+    let a3_1 = L::load(cpu, a.read(256));
+    let a3_4 = L::load(cpu, a.read(259));
     let n2962 = a3_4.madd(f3_4_0, (-f3_3_0).madd(a3_2 - a3_3, a3_1 * f3_1_0));
-    store(&a[791], n2962.store());
+    a.write(791, n2962.store());
     let n2963 = a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1));
-    store(&a[792], n2963.store());
+    a.write(792, n2963.store());
 }
 /// Task 18 `adot_3^3..4+F_3+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -1026,36 +1027,36 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_3 = L::load(cpu, load(&a[148]));
-    let f3_3_2 = L::load(cpu, load(&a[755]));
-    let ebar3_2 = L::load(cpu, load(&a[736]));
-    let n601 = L::load(cpu, load(&a[788]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p3_3 = L::load(cpu, a.read(148));
+    let f3_3_2 = L::load(cpu, a.read(755));
+    let ebar3_2 = L::load(cpu, a.read(736));
+    let n601 = L::load(cpu, a.read(788));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, n601));
-    store(&a[371], adot3_3.store());
-    let p3_4 = L::load(cpu, load(&a[149]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[756]));
-    let n615 = L::load(cpu, load(&a[789]));
+    a.write(371, adot3_3.store());
+    let p3_4 = L::load(cpu, a.read(149));
+    let f3_4_2_unscaled = L::load(cpu, a.read(756));
+    let n615 = L::load(cpu, a.read(789));
     let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(ebar3_2 * f3_4_2_unscaled, n615));
-    store(&a[372], adot3_4.store());
-    let n671 = L::load(cpu, load(&a[764]));
-    let f2_9_0 = L::load(cpu, load(&a[576]));
+    a.write(372, adot3_4.store());
+    let n671 = L::load(cpu, a.read(764));
+    let f2_9_0 = L::load(cpu, a.read(576));
     let f3_7_1 = n671 - f2_9_0;
-    store(&a[800], f3_7_1.store());
-    let f3_7_2 = L::load(cpu, load(&a[765]));
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let f3_6_2 = L::load(cpu, load(&a[761]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let f3_5_2 = L::load(cpu, load(&a[790]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let n2957 = L::load(cpu, load(&a[769]));
-    let f3_8_2 = L::load(cpu, load(&a[738]));
-    let a3_8 = L::load(cpu, load(&a[263]));
+    a.write(800, f3_7_1.store());
+    let f3_7_2 = L::load(cpu, a.read(765));
+    let a3_7 = L::load(cpu, a.read(262));
+    let f3_6_2 = L::load(cpu, a.read(761));
+    let a3_6 = L::load(cpu, a.read(261));
+    let f3_5_2 = L::load(cpu, a.read(790));
+    let a3_5 = L::load(cpu, a.read(260));
+    let a3_4 = L::load(cpu, a.read(259));
+    let n2957 = L::load(cpu, a.read(769));
+    let f3_8_2 = L::load(cpu, a.read(738));
+    let a3_8 = L::load(cpu, a.read(263));
     let n2997 = a3_8
         .madd(
             f3_8_2,
@@ -1073,29 +1074,29 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[801], n2997.store());
-    let n2972 = L::load(cpu, load(&a[771]));
-    let f3_5_0 = L::load(cpu, load(&a[758]));
-    let n2962 = L::load(cpu, load(&a[791]));
-    let a3_9 = L::load(cpu, load(&a[264]));
+    a.write(801, n2997.store());
+    let n2972 = L::load(cpu, a.read(771));
+    let f3_5_0 = L::load(cpu, a.read(758));
+    let n2962 = L::load(cpu, a.read(791));
+    let a3_9 = L::load(cpu, a.read(264));
     let n3013 = (-a3_9)
         .madd(
             f3_7_2,
             (-a3_8).madd(f3_7_1, L::c(cpu, 2.0).madd(n2972, a3_5.madd(f3_5_0, n2962))),
         );
-    store(&a[802], n3013.store());
-    let f3_6_1 = L::load(cpu, load(&a[760]));
-    let n2966 = L::load(cpu, load(&a[770]));
-    let n2963 = L::load(cpu, load(&a[792]));
+    a.write(802, n3013.store());
+    let f3_6_1 = L::load(cpu, a.read(760));
+    let n2966 = L::load(cpu, a.read(770));
+    let n2963 = L::load(cpu, a.read(792));
     let n3014 = (-a3_9)
         .madd(
             f3_8_2,
             a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, L::c(cpu, 2.0).madd(n2966, n2963))),
         );
-    store(&a[803], n3014.store());
+    a.write(803, n3014.store());
 }
 /// Task 19 `adot_3^1..2,5..8`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -1104,64 +1105,64 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar3_2 = L::load(cpu, load(&a[736]));
-    let f3_2_2 = L::load(cpu, load(&a[754]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar3_2 = L::load(cpu, a.read(736));
+    let f3_2_2 = L::load(cpu, a.read(754));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let adot3_1_t1 = L::load(cpu, load(&a[785]));
-    let f3_1_0 = L::load(cpu, load(&a[784]));
-    let ebar3_0 = L::load(cpu, load(&a[658]));
+    let p3_1 = L::load(cpu, a.read(146));
+    let adot3_1_t1 = L::load(cpu, a.read(785));
+    let f3_1_0 = L::load(cpu, a.read(784));
+    let ebar3_0 = L::load(cpu, a.read(658));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
-    store(&a[369], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[147]));
-    let adot3_2_t1 = L::load(cpu, load(&a[787]));
-    let f3_2_1 = L::load(cpu, load(&a[786]));
-    let ebar3_1 = L::load(cpu, load(&a[752]));
+    a.write(369, adot3_1.store());
+    let p3_2 = L::load(cpu, a.read(147));
+    let adot3_2_t1 = L::load(cpu, a.read(787));
+    let f3_2_1 = L::load(cpu, a.read(786));
+    let ebar3_1 = L::load(cpu, a.read(752));
     let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
-    store(&a[370], adot3_2.store());
-    let p3_5 = L::load(cpu, load(&a[150]));
-    let f3_5_2 = L::load(cpu, load(&a[790]));
-    let f3_5_1_unscaled = L::load(cpu, load(&a[757]));
-    let adot3_5_t1 = L::load(cpu, load(&a[759]));
+    a.write(370, adot3_2.store());
+    let p3_5 = L::load(cpu, a.read(150));
+    let f3_5_2 = L::load(cpu, a.read(790));
+    let f3_5_1_unscaled = L::load(cpu, a.read(757));
+    let adot3_5_t1 = L::load(cpu, a.read(759));
     let adot3_5 = p3_5
         * (ebar3_2
             .madd(f3_5_2, L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, adot3_5_t1)));
-    store(&a[373], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[151]));
-    let f3_6_2 = L::load(cpu, load(&a[761]));
-    let adot3_6_t1 = L::load(cpu, load(&a[763]));
-    let n644 = L::load(cpu, load(&a[762]));
+    a.write(373, adot3_5.store());
+    let p3_6 = L::load(cpu, a.read(151));
+    let f3_6_2 = L::load(cpu, a.read(761));
+    let adot3_6_t1 = L::load(cpu, a.read(763));
+    let n644 = L::load(cpu, a.read(762));
     let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, L::c(cpu, 2.0).madd(n644, adot3_6_t1)));
-    store(&a[374], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let n680 = L::load(cpu, load(&a[766]));
-    let f3_7_2 = L::load(cpu, load(&a[765]));
-    let f3_7_1 = L::load(cpu, load(&a[800]));
+    a.write(374, adot3_6.store());
+    let p3_7 = L::load(cpu, a.read(152));
+    let n680 = L::load(cpu, a.read(766));
+    let f3_7_2 = L::load(cpu, a.read(765));
+    let f3_7_1 = L::load(cpu, a.read(800));
     let adot3_7 = p3_7
         * ((-L::c(cpu, 0.316))
             .madd(
                 adot3_5_t1,
                 (-L::c(cpu, 0.632)).madd(n680, ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1)),
             ));
-    store(&a[375], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[153]));
-    let n719 = L::load(cpu, load(&a[767]));
-    let n714 = L::load(cpu, load(&a[739]));
+    a.write(375, adot3_7.store());
+    let p3_8 = L::load(cpu, a.read(153));
+    let n719 = L::load(cpu, a.read(767));
+    let n714 = L::load(cpu, a.read(739));
     let adot3_8 = p3_8
         * (L::c(cpu, 0.632)
             .madd(
                 n719,
                 (-L::c(cpu, 0.316)).madd(adot3_6_t1, (-ebar3_0).madd(f3_7_1, n714)),
             ));
-    store(&a[376], adot3_8.store());
+    a.write(376, adot3_8.store());
 }
 /// Task 20 `wd_4..5`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -1170,22 +1171,22 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[690]));
-    let qdr4 = L::load(cpu, load(&a[496]));
-    let n854 = L::load(cpu, load(&a[740]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v4_4 = L::load(cpu, a.read(690));
+    let qdr4 = L::load(cpu, a.read(496));
+    let n854 = L::load(cpu, a.read(740));
     let wd4_3 = qdr4.madd(v4_4, n854);
-    store(&a[816], wd4_3.store());
-    let X5_02_neg = L::load(cpu, load(&a[646]));
-    let wd5_t2 = L::load(cpu, load(&a[673]));
-    let n1314 = L::load(cpu, load(&a[728]));
-    let wd5_t1 = L::load(cpu, load(&a[725]));
-    let X5_00 = L::load(cpu, load(&a[647]));
-    let wd4_5_neg = L::load(cpu, load(&a[722]));
+    a.write(816, wd4_3.store());
+    let X5_02_neg = L::load(cpu, a.read(646));
+    let wd5_t2 = L::load(cpu, a.read(673));
+    let n1314 = L::load(cpu, a.read(728));
+    let wd5_t1 = L::load(cpu, a.read(725));
+    let X5_00 = L::load(cpu, a.read(647));
+    let wd4_5_neg = L::load(cpu, a.read(722));
     let n1324 = wd4_5_neg
         .madd(
             X5_00,
@@ -1199,10 +1200,10 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[817], n1324.store());
+    a.write(817, n1324.store());
 }
 /// Task 21 `f_4^1..9+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -1211,86 +1212,86 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_1 = L::load(cpu, load(&a[567]));
-    let v4_1 = L::load(cpu, load(&a[556]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_1 = L::load(cpu, a.read(567));
+    let v4_1 = L::load(cpu, a.read(556));
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[832], ebar4_1.store());
-    let w4_3 = L::load(cpu, load(&a[568]));
-    let v4_3 = L::load(cpu, load(&a[642]));
+    a.write(832, ebar4_1.store());
+    let w4_3 = L::load(cpu, a.read(568));
+    let v4_3 = L::load(cpu, a.read(642));
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[833], ebar4_3.store());
-    let w4_5 = L::load(cpu, load(&a[570]));
-    let v4_5 = L::load(cpu, load(&a[669]));
+    a.write(833, ebar4_3.store());
+    let w4_5 = L::load(cpu, a.read(570));
+    let v4_5 = L::load(cpu, a.read(669));
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[834], ebar4_5.store());
+    a.write(834, ebar4_5.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_2 = L::load(cpu, load(&a[691]));
+    let w4_2 = L::load(cpu, a.read(691));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    store(&a[835], f4_1_t7.store());
-    let f4_1_t1 = L::load(cpu, load(&a[694]));
+    a.write(835, f4_1_t7.store());
+    let f4_1_t1 = L::load(cpu, a.read(694));
     let f4_1_t11 = w4_1 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[566]));
+    let w4_0 = L::load(cpu, a.read(566));
     let f4_1_t12 = w4_0 * f4_1_t2;
-    let f4_1_t9 = L::load(cpu, load(&a[697]));
-    let f4_1_t10 = L::load(cpu, load(&a[698]));
+    let f4_1_t9 = L::load(cpu, a.read(697));
+    let f4_1_t10 = L::load(cpu, a.read(698));
     let f4_1_1 = f4_1_t9 + f4_1_t10;
-    store(&a[836], f4_1_1.store());
+    a.write(836, f4_1_1.store());
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    store(&a[837], f4_2_2.store());
+    a.write(837, f4_2_2.store());
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    store(&a[838], adot4_1_t1.store());
-    let wd4_1 = L::load(cpu, load(&a[724]));
+    a.write(838, adot4_1_t1.store());
+    let wd4_1 = L::load(cpu, a.read(724));
     let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
-    store(&a[839], f4_2_1.store());
-    let wd4_2 = L::load(cpu, load(&a[670]));
+    a.write(839, f4_2_1.store());
+    let wd4_2 = L::load(cpu, a.read(670));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    store(&a[840], f4_3_2.store());
+    a.write(840, f4_3_2.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[841], f4_4_t1.store());
+    a.write(841, f4_4_t1.store());
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[842], f4_4_2_unscaled.store());
+    a.write(842, f4_4_2_unscaled.store());
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
-    store(&a[843], f4_4_0.store());
-    let f4_5_t1 = L::load(cpu, load(&a[700]));
+    a.write(843, f4_4_0.store());
+    let f4_5_t1 = L::load(cpu, a.read(700));
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[844], f4_5_1_unscaled.store());
+    a.write(844, f4_5_1_unscaled.store());
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[845], f4_5_0.store());
+    a.write(845, f4_5_0.store());
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
-    store(&a[846], f4_6_1.store());
+    a.write(846, f4_6_1.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    store(&a[847], f4_6_2.store());
+    a.write(847, f4_6_2.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[848], f4_7_3_unscaled.store());
+    a.write(848, f4_7_3_unscaled.store());
     let n1047 = (-L::c(cpu, 2.0))
         .madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4));
-    store(&a[849], n1047.store());
-    let wd4_5_neg = L::load(cpu, load(&a[722]));
-    let n935 = L::load(cpu, load(&a[699]));
+    a.write(849, n1047.store());
+    let wd4_5_neg = L::load(cpu, a.read(722));
+    let n935 = L::load(cpu, a.read(699));
     let f4_7_1 = wd4_5_neg
         + ((-L::c(cpu, 2.0)).madd(n935, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)));
-    store(&a[850], f4_7_1.store());
+    a.write(850, f4_7_1.store());
     let n1055 = ebar4_3 * f4_7_3_unscaled;
-    store(&a[851], n1055.store());
+    a.write(851, n1055.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[852], f4_8_4_unscaled.store());
-    let f4_1_t5 = L::load(cpu, load(&a[695]));
+    a.write(852, f4_8_4_unscaled.store());
+    let f4_1_t5 = L::load(cpu, a.read(695));
     let n1091 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5));
-    store(&a[853], n1091.store());
+    a.write(853, n1091.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[854], f4_9_5_unscaled.store());
+    a.write(854, f4_9_5_unscaled.store());
 }
 /// Task 22 `f_4^2,4..5,7..8+adot_4^2,8..10+F_4`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -1299,48 +1300,48 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t7 = L::load(cpu, load(&a[835]));
-    let f4_1_t8 = L::load(cpu, load(&a[696]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f4_1_t7 = L::load(cpu, a.read(835));
+    let f4_1_t8 = L::load(cpu, a.read(696));
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    store(&a[864], f4_3_0.store());
-    let ebar4_0 = L::load(cpu, load(&a[692]));
+    a.write(864, f4_3_0.store());
+    let ebar4_0 = L::load(cpu, a.read(692));
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    store(&a[865], adot4_2_t1.store());
-    let wd4_0 = L::load(cpu, load(&a[723]));
+    a.write(865, adot4_2_t1.store());
+    let wd4_0 = L::load(cpu, a.read(723));
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    store(&a[866], f4_4_1.store());
+    a.write(866, f4_4_1.store());
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
-    store(&a[867], f4_5_2.store());
-    let wd4_4 = L::load(cpu, load(&a[741]));
-    let n1047 = L::load(cpu, load(&a[849]));
+    a.write(867, f4_5_2.store());
+    let wd4_4 = L::load(cpu, a.read(741));
+    let n1047 = L::load(cpu, a.read(849));
     let f4_7_2 = wd4_4 + n1047;
-    store(&a[868], f4_7_2.store());
-    let n1091 = L::load(cpu, load(&a[853]));
-    let wd4_3 = L::load(cpu, load(&a[816]));
+    a.write(868, f4_7_2.store());
+    let n1091 = L::load(cpu, a.read(853));
+    let wd4_3 = L::load(cpu, a.read(816));
     let f4_8_2 = n1091 - wd4_3;
-    store(&a[869], f4_8_2.store());
-    let ebar4_4 = L::load(cpu, load(&a[693]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[852]));
+    a.write(869, f4_8_2.store());
+    let ebar4_4 = L::load(cpu, a.read(693));
+    let f4_8_4_unscaled = L::load(cpu, a.read(852));
     let n1104 = ebar4_4 * f4_8_4_unscaled;
-    store(&a[870], n1104.store());
-    let ebar4_1 = L::load(cpu, load(&a[832]));
-    let f4_6_2 = L::load(cpu, load(&a[847]));
-    let ebar4_3 = L::load(cpu, load(&a[833]));
+    a.write(870, n1104.store());
+    let ebar4_1 = L::load(cpu, a.read(832));
+    let f4_6_2 = L::load(cpu, a.read(847));
+    let ebar4_3 = L::load(cpu, a.read(833));
     let n1147 = (-ebar4_4)
         .madd(f4_5_2, ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))));
-    store(&a[871], n1147.store());
+    a.write(871, n1147.store());
     let n1180 = (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2);
-    store(&a[872], n1180.store());
-    let a4_9 = L::load(cpu, load(&a[280]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let f4_5_0 = L::load(cpu, load(&a[845]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_10 = L::load(cpu, load(&a[281]));
+    a.write(872, n1180.store());
+    let a4_9 = L::load(cpu, a.read(280));
+    let a4_8 = L::load(cpu, a.read(279));
+    let f4_5_0 = L::load(cpu, a.read(845));
+    let a4_7 = L::load(cpu, a.read(278));
+    let a4_10 = L::load(cpu, a.read(281));
     let n2881 = a4_10
         .madd(
             f4_7_2,
@@ -1350,10 +1351,10 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[873], n2881.store());
+    a.write(873, n2881.store());
 }
 /// Task 23 `f_4^1,6+F_4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -1362,33 +1363,33 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_0 = L::load(cpu, load(&a[723]));
-    let f4_1_t7 = L::load(cpu, load(&a[835]));
-    let f4_1_t8 = L::load(cpu, load(&a[696]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd4_0 = L::load(cpu, a.read(723));
+    let f4_1_t7 = L::load(cpu, a.read(835));
+    let f4_1_t8 = L::load(cpu, a.read(696));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    store(&a[880], f4_1_0.store());
-    let f4_4_t1 = L::load(cpu, load(&a[841]));
-    let f4_5_t1 = L::load(cpu, load(&a[700]));
+    a.write(880, f4_1_0.store());
+    let f4_4_t1 = L::load(cpu, a.read(841));
+    let f4_5_t1 = L::load(cpu, a.read(700));
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[881], f4_6_0_unscaled.store());
-    let f4_7_1 = L::load(cpu, load(&a[850]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let f4_5_0 = L::load(cpu, load(&a[845]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let f4_4_0 = L::load(cpu, load(&a[843]));
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let f4_3_0 = L::load(cpu, load(&a[864]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let f4_7_2 = L::load(cpu, load(&a[868]));
-    let a4_9 = L::load(cpu, load(&a[280]));
+    a.write(881, f4_6_0_unscaled.store());
+    let f4_7_1 = L::load(cpu, a.read(850));
+    let a4_8 = L::load(cpu, a.read(279));
+    let a4_6 = L::load(cpu, a.read(277));
+    let f4_5_0 = L::load(cpu, a.read(845));
+    let a4_5 = L::load(cpu, a.read(276));
+    let f4_4_0 = L::load(cpu, a.read(843));
+    let a4_4 = L::load(cpu, a.read(275));
+    let a4_3 = L::load(cpu, a.read(274));
+    let a4_2 = L::load(cpu, a.read(273));
+    let f4_3_0 = L::load(cpu, a.read(864));
+    let a4_1 = L::load(cpu, a.read(272));
+    let f4_7_2 = L::load(cpu, a.read(868));
+    let a4_9 = L::load(cpu, a.read(280));
     let n2869 = (-a4_9)
         .madd(
             f4_7_2,
@@ -1407,10 +1408,10 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[882], n2869.store());
+    a.write(882, n2869.store());
 }
 /// Task 24 `adot_4^1..8+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -1419,68 +1420,68 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[691]));
-    let v4_2 = L::load(cpu, load(&a[644]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_2 = L::load(cpu, a.read(691));
+    let v4_2 = L::load(cpu, a.read(644));
     let ebar4_2 = w4_2 - v4_2;
-    let f4_2_2 = L::load(cpu, load(&a[837]));
+    let f4_2_2 = L::load(cpu, a.read(837));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let adot4_1_t1 = L::load(cpu, load(&a[838]));
-    let f4_1_0 = L::load(cpu, load(&a[880]));
-    let ebar4_0 = L::load(cpu, load(&a[692]));
+    let p4_1 = L::load(cpu, a.read(162));
+    let adot4_1_t1 = L::load(cpu, a.read(838));
+    let f4_1_0 = L::load(cpu, a.read(880));
+    let ebar4_0 = L::load(cpu, a.read(692));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[385], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[163]));
-    let adot4_2_t1 = L::load(cpu, load(&a[865]));
-    let f4_2_1 = L::load(cpu, load(&a[839]));
-    let ebar4_1 = L::load(cpu, load(&a[832]));
+    a.write(385, adot4_1.store());
+    let p4_2 = L::load(cpu, a.read(163));
+    let adot4_2_t1 = L::load(cpu, a.read(865));
+    let f4_2_1 = L::load(cpu, a.read(839));
+    let ebar4_1 = L::load(cpu, a.read(832));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[386], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[164]));
-    let f4_3_2 = L::load(cpu, load(&a[840]));
+    a.write(386, adot4_2.store());
+    let p4_3 = L::load(cpu, a.read(164));
+    let f4_3_2 = L::load(cpu, a.read(840));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[387], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[165]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[842]));
-    let f4_4_1 = L::load(cpu, load(&a[866]));
-    let f4_4_0 = L::load(cpu, load(&a[843]));
+    a.write(387, adot4_3.store());
+    let p4_4 = L::load(cpu, a.read(165));
+    let f4_4_2_unscaled = L::load(cpu, a.read(842));
+    let f4_4_1 = L::load(cpu, a.read(866));
+    let f4_4_0 = L::load(cpu, a.read(843));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[388], adot4_4.store());
-    let p4_5 = L::load(cpu, load(&a[166]));
-    let f4_5_2 = L::load(cpu, load(&a[867]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[844]));
-    let f4_5_0 = L::load(cpu, load(&a[845]));
+    a.write(388, adot4_4.store());
+    let p4_5 = L::load(cpu, a.read(166));
+    let f4_5_2 = L::load(cpu, a.read(867));
+    let f4_5_1_unscaled = L::load(cpu, a.read(844));
+    let f4_5_0 = L::load(cpu, a.read(845));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
                 f4_5_2,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[389], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let f4_6_2 = L::load(cpu, load(&a[847]));
-    let f4_6_1 = L::load(cpu, load(&a[846]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[881]));
+    a.write(389, adot4_5.store());
+    let p4_6 = L::load(cpu, a.read(167));
+    let f4_6_2 = L::load(cpu, a.read(847));
+    let f4_6_1 = L::load(cpu, a.read(846));
+    let f4_6_0_unscaled = L::load(cpu, a.read(881));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[390], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let ebar4_5 = L::load(cpu, load(&a[834]));
-    let ebar4_4 = L::load(cpu, load(&a[693]));
-    let n1055 = L::load(cpu, load(&a[851]));
-    let f4_7_2 = L::load(cpu, load(&a[868]));
-    let f4_7_1 = L::load(cpu, load(&a[850]));
+    a.write(390, adot4_6.store());
+    let p4_7 = L::load(cpu, a.read(168));
+    let ebar4_5 = L::load(cpu, a.read(834));
+    let ebar4_4 = L::load(cpu, a.read(693));
+    let n1055 = L::load(cpu, a.read(851));
+    let f4_7_2 = L::load(cpu, a.read(868));
+    let f4_7_1 = L::load(cpu, a.read(850));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1492,11 +1493,11 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(n1055, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1)),
                     ),
             ));
-    store(&a[391], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[169]));
-    let n1104 = L::load(cpu, load(&a[870]));
-    let ebar4_3 = L::load(cpu, load(&a[833]));
-    let f4_8_2 = L::load(cpu, load(&a[869]));
+    a.write(391, adot4_7.store());
+    let p4_8 = L::load(cpu, a.read(169));
+    let n1104 = L::load(cpu, a.read(870));
+    let ebar4_3 = L::load(cpu, a.read(833));
+    let f4_8_2 = L::load(cpu, a.read(869));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -1508,10 +1509,10 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
-    store(&a[392], adot4_8.store());
+    a.write(392, adot4_8.store());
 }
 /// Task 25 `adot_4^9..10+F_4`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -1520,37 +1521,37 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_9 = L::load(cpu, load(&a[170]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[854]));
-    let ebar4_5 = L::load(cpu, load(&a[834]));
-    let n1147 = L::load(cpu, load(&a[871]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p4_9 = L::load(cpu, a.read(170));
+    let f4_9_5_unscaled = L::load(cpu, a.read(854));
+    let ebar4_5 = L::load(cpu, a.read(834));
+    let n1147 = L::load(cpu, a.read(871));
     let adot4_9 = p4_9 * ((-L::c(cpu, 2.0)).madd(ebar4_5 * f4_9_5_unscaled, n1147));
-    store(&a[393], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[171]));
-    let f4_7_1 = L::load(cpu, load(&a[850]));
-    let n1180 = L::load(cpu, load(&a[872]));
+    a.write(393, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(171));
+    let f4_7_1 = L::load(cpu, a.read(850));
+    let n1180 = L::load(cpu, a.read(872));
     let adot4_10 = p4_10 * ((-ebar4_5).madd(f4_7_1, n1180));
-    store(&a[394], adot4_10.store());
-    let f4_7_2 = L::load(cpu, load(&a[868]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let f4_6_2 = L::load(cpu, load(&a[847]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let f4_5_2 = L::load(cpu, load(&a[867]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[842]));
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let f4_2_2 = L::load(cpu, load(&a[837]));
-    let f4_3_2 = L::load(cpu, load(&a[840]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let f4_8_2 = L::load(cpu, load(&a[869]));
-    let a4_8 = L::load(cpu, load(&a[279]));
+    a.write(394, adot4_10.store());
+    let f4_7_2 = L::load(cpu, a.read(868));
+    let a4_7 = L::load(cpu, a.read(278));
+    let f4_6_2 = L::load(cpu, a.read(847));
+    let a4_6 = L::load(cpu, a.read(277));
+    let f4_5_2 = L::load(cpu, a.read(867));
+    let a4_5 = L::load(cpu, a.read(276));
+    let f4_4_2_unscaled = L::load(cpu, a.read(842));
+    let a4_4 = L::load(cpu, a.read(275));
+    let a4_2 = L::load(cpu, a.read(273));
+    let a4_1 = L::load(cpu, a.read(272));
+    let f4_2_2 = L::load(cpu, a.read(837));
+    let f4_3_2 = L::load(cpu, a.read(840));
+    let a4_3 = L::load(cpu, a.read(274));
+    let f4_8_2 = L::load(cpu, a.read(869));
+    let a4_8 = L::load(cpu, a.read(279));
     let n2853 = a4_8
         .madd(
             f4_8_2,
@@ -1572,13 +1573,13 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[896], n2853.store());
-    let f4_6_1 = L::load(cpu, load(&a[846]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[844]));
-    let f4_4_1 = L::load(cpu, load(&a[866]));
-    let f4_1_1 = L::load(cpu, load(&a[836]));
-    let f4_2_1 = L::load(cpu, load(&a[839]));
-    let a4_9 = L::load(cpu, load(&a[280]));
+    a.write(896, n2853.store());
+    let f4_6_1 = L::load(cpu, a.read(846));
+    let f4_5_1_unscaled = L::load(cpu, a.read(844));
+    let f4_4_1 = L::load(cpu, a.read(866));
+    let f4_1_1 = L::load(cpu, a.read(836));
+    let f4_2_1 = L::load(cpu, a.read(839));
+    let a4_9 = L::load(cpu, a.read(280));
     let n2870 = (-a4_9)
         .madd(
             f4_8_2,
@@ -1596,9 +1597,9 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[897], n2870.store());
-    let f4_7_3_unscaled = L::load(cpu, load(&a[848]));
-    let a4_10 = L::load(cpu, load(&a[281]));
+    a.write(897, n2870.store());
+    let f4_7_3_unscaled = L::load(cpu, a.read(848));
+    let a4_10 = L::load(cpu, a.read(281));
     let n2880 = (-a4_10)
         .madd(
             f4_8_2,
@@ -1608,18 +1609,18 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[898], n2880.store());
-    let f4_4_0 = L::load(cpu, load(&a[843]));
+    a.write(898, n2880.store());
+    let f4_4_0 = L::load(cpu, a.read(843));
     let n2882 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[899], n2882.store());
+    a.write(899, n2882.store());
 }
 /// Task 26 `v_5..6+X_6+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -1628,46 +1629,46 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_0 = L::load(cpu, load(&a[555]));
-    let X5_00 = L::load(cpu, load(&a[647]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v4_0 = L::load(cpu, a.read(555));
+    let X5_00 = L::load(cpu, a.read(647));
     let v5_t1 = v4_0 * X5_00;
-    store(&a[912], v5_t1.store());
-    let v5_t2 = L::load(cpu, load(&a[648]));
+    a.write(912, v5_t1.store());
+    let v5_t2 = L::load(cpu, a.read(648));
     let v5_0 = v5_t1 - v5_t2;
-    store(&a[913], v5_0.store());
-    let X5_02_neg = L::load(cpu, load(&a[646]));
+    a.write(913, v5_0.store());
+    let X5_02_neg = L::load(cpu, a.read(646));
     let v5_t3 = v4_0 * X5_02_neg;
-    store(&a[914], v5_t3.store());
-    let v5_t4 = L::load(cpu, load(&a[649]));
+    a.write(914, v5_t3.store());
+    let v5_t4 = L::load(cpu, a.read(649));
     let v5_t5 = v5_t3 + v5_t4;
-    store(&a[915], v5_t5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v4_1 = L::load(cpu, load(&a[556]));
+    a.write(915, v5_t5.store());
+    let qd5 = L::load(cpu, a.read(65));
+    let v4_1 = L::load(cpu, a.read(556));
     let v5_2 = qd5 + v4_1;
-    store(&a[916], v5_2.store());
+    a.write(916, v5_2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[917], f5_1_t3.store());
-    let q6 = L::load(cpu, load(&a[80]));
+    a.write(917, f5_1_t3.store());
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_02 = sincos_q6.0;
-    store(&a[918], X6_02.store());
+    a.write(918, X6_02.store());
     let X6_00 = sincos_q6.1;
-    store(&a[919], X6_00.store());
+    a.write(919, X6_00.store());
     let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
-    store(&a[920], v6_0.store());
+    a.write(920, v6_0.store());
     let v6_1 = (-v5_0).madd(X6_02, v5_2 * X6_00);
-    store(&a[921], v6_1.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(921, v6_1.store());
+    let qd6 = L::load(cpu, a.read(81));
     let v6_2 = qd6 + v5_t5;
-    store(&a[922], v6_2.store());
+    a.write(922, v6_2.store());
 }
 /// Task 27 `v_5+wd_5..6+f_5^1..2,4..5,8+F_5`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -1676,20 +1677,20 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t5 = L::load(cpu, load(&a[915]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_t5 = L::load(cpu, a.read(915));
     let v5_1 = -v5_t5;
-    let X5_02_neg = L::load(cpu, load(&a[646]));
-    let v4_3 = L::load(cpu, load(&a[642]));
-    let v5_t2 = L::load(cpu, load(&a[648]));
-    let X5_00 = L::load(cpu, load(&a[647]));
-    let v4_1 = L::load(cpu, load(&a[556]));
-    let v5_t1 = L::load(cpu, load(&a[912]));
-    let v4_5 = L::load(cpu, load(&a[669]));
+    let X5_02_neg = L::load(cpu, a.read(646));
+    let v4_3 = L::load(cpu, a.read(642));
+    let v5_t2 = L::load(cpu, a.read(648));
+    let X5_00 = L::load(cpu, a.read(647));
+    let v4_1 = L::load(cpu, a.read(556));
+    let v5_t1 = L::load(cpu, a.read(912));
+    let v4_5 = L::load(cpu, a.read(669));
     let v5_4 = (-v4_5)
         .madd(
             X5_00,
@@ -1704,47 +1705,47 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[928], v5_4.store());
-    let wd5_t2 = L::load(cpu, load(&a[673]));
-    let wd5_t1 = L::load(cpu, load(&a[725]));
-    let qdr5 = L::load(cpu, load(&a[688]));
+    a.write(928, v5_4.store());
+    let wd5_t2 = L::load(cpu, a.read(673));
+    let wd5_t1 = L::load(cpu, a.read(725));
+    let qdr5 = L::load(cpu, a.read(688));
     let wd5_0 = (-qdr5).madd(v5_t5, wd5_t1 - wd5_t2);
-    store(&a[929], wd5_0.store());
+    a.write(929, wd5_0.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[930], f5_1_t2.store());
+    a.write(930, f5_1_t2.store());
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[931], f5_1_t5.store());
-    let w5_2 = L::load(cpu, load(&a[709]));
+    a.write(931, f5_1_t5.store());
+    let w5_2 = L::load(cpu, a.read(709));
     let f5_1_t7 = w5_2 * f5_1_t2;
-    let w5_1_neg = L::load(cpu, load(&a[705]));
-    let f5_1_t3 = L::load(cpu, load(&a[917]));
+    let w5_1_neg = L::load(cpu, a.read(705));
+    let f5_1_t3 = L::load(cpu, a.read(917));
     let f5_1_t8 = w5_1_neg * f5_1_t3;
-    store(&a[932], f5_1_t8.store());
+    a.write(932, f5_1_t8.store());
     let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
-    store(&a[933], f5_1_0.store());
+    a.write(933, f5_1_0.store());
     let f5_2_0 = f5_1_t8 - f5_1_t7;
-    store(&a[934], f5_2_0.store());
+    a.write(934, f5_2_0.store());
     let f5_4_t1 = w5_1_neg * f5_1_t2;
-    store(&a[935], f5_4_t1.store());
+    a.write(935, f5_4_t1.store());
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[936], f5_5_2.store());
+    a.write(936, f5_5_2.store());
     let n1551 = L::c(cpu, 2.0) * (w5_2 * f5_1_t5);
-    store(&a[937], n1551.store());
-    let X6_00 = L::load(cpu, load(&a[919]));
-    let X6_02 = L::load(cpu, load(&a[918]));
-    let wd5_2 = L::load(cpu, load(&a[729]));
+    a.write(937, n1551.store());
+    let X6_00 = L::load(cpu, a.read(919));
+    let X6_02 = L::load(cpu, a.read(918));
+    let wd5_2 = L::load(cpu, a.read(729));
     let n1691 = wd5_2.madd(X6_02, wd5_0 * X6_00);
-    store(&a[938], n1691.store());
+    a.write(938, n1691.store());
     let n1695 = (-wd5_0).madd(X6_02, wd5_2 * X6_00);
-    store(&a[939], n1695.store());
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_2 = L::load(cpu, load(&a[289]));
+    a.write(939, n1695.store());
+    let a5_1 = L::load(cpu, a.read(288));
+    let a5_3 = L::load(cpu, a.read(290));
+    let a5_2 = L::load(cpu, a.read(289));
     let n2692 = f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0);
-    store(&a[940], n2692.store());
+    a.write(940, n2692.store());
 }
 /// Task 28 `X_7`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -1753,20 +1754,20 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = L::load(cpu, load(&a[96]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q7 = L::load(cpu, a.read(96));
     let sincos_q7 = q7.sin_cos();
     let X7_02 = sincos_q7.0;
-    store(&a[944], X7_02.store());
+    a.write(944, X7_02.store());
     let X7_00 = sincos_q7.1;
-    store(&a[945], X7_00.store());
+    a.write(945, X7_00.store());
 }
 /// Task 29 `qdr_6..7+w_6..7+ebar_6..7+f_6^1,5,7^1+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -1775,77 +1776,77 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(192));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[960], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(960, qdr6.store());
+    let qd6 = L::load(cpu, a.read(81));
     let s6 = qd6 - qdr6;
-    store(&a[961], s6.store());
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
-    let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
+    a.write(961, s6.store());
+    let qd_d7 = L::load(cpu, a.read(99));
+    let q_d7 = L::load(cpu, a.read(98));
+    let q7 = L::load(cpu, a.read(96));
+    let lambda7 = L::load(cpu, a.read(208));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[962], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[97]));
+    a.write(962, qdr7.store());
+    let qd7 = L::load(cpu, a.read(97));
     let s7 = qd7 - qdr7;
-    store(&a[963], s7.store());
-    let X6_00 = L::load(cpu, load(&a[919]));
-    let w5_0 = L::load(cpu, load(&a[703]));
-    let X6_02 = L::load(cpu, load(&a[918]));
-    let w5_2 = L::load(cpu, load(&a[709]));
+    a.write(963, s7.store());
+    let X6_00 = L::load(cpu, a.read(919));
+    let w5_0 = L::load(cpu, a.read(703));
+    let X6_02 = L::load(cpu, a.read(918));
+    let w5_2 = L::load(cpu, a.read(709));
     let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
-    store(&a[964], w6_0.store());
+    a.write(964, w6_0.store());
     let w6_1 = (-w5_0).madd(X6_02, w5_2 * X6_00);
-    store(&a[965], w6_1.store());
-    let w5_1_neg = L::load(cpu, load(&a[705]));
+    a.write(965, w6_1.store());
+    let w5_1_neg = L::load(cpu, a.read(705));
     let w6_2 = qdr6 + w5_1_neg;
-    store(&a[966], w6_2.store());
-    let v6_0 = L::load(cpu, load(&a[920]));
+    a.write(966, w6_2.store());
+    let v6_0 = L::load(cpu, a.read(920));
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[967], ebar6_0.store());
-    let v6_1 = L::load(cpu, load(&a[921]));
+    a.write(967, ebar6_0.store());
+    let v6_1 = L::load(cpu, a.read(921));
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[968], ebar6_1.store());
-    let v6_2 = L::load(cpu, load(&a[922]));
+    a.write(968, ebar6_1.store());
+    let v6_2 = L::load(cpu, a.read(922));
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[969], ebar6_2.store());
+    a.write(969, ebar6_2.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[970], f6_1_t1.store());
+    a.write(970, f6_1_t1.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
     let f6_1_t8 = w6_1 * f6_1_t3;
-    store(&a[971], f6_1_t8.store());
+    a.write(971, f6_1_t8.store());
     let f6_1_t10 = w6_0 * f6_1_t3;
-    store(&a[972], f6_1_t10.store());
+    a.write(972, f6_1_t10.store());
     let f6_1_t11 = w6_1 * f6_1_t1;
-    store(&a[973], f6_1_t11.store());
+    a.write(973, f6_1_t11.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[974], f6_5_t1.store());
-    let X7_00 = L::load(cpu, load(&a[945]));
-    let X7_02 = L::load(cpu, load(&a[944]));
+    a.write(974, f6_5_t1.store());
+    let X7_00 = L::load(cpu, a.read(945));
+    let X7_02 = L::load(cpu, a.read(944));
     let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
-    store(&a[975], v7_0.store());
+    a.write(975, v7_0.store());
     let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
-    store(&a[976], w7_0.store());
+    a.write(976, w7_0.store());
     let w7_1 = (-w6_0).madd(X7_02, w6_2 * X7_00);
-    store(&a[977], w7_1.store());
+    a.write(977, w7_1.store());
     let w7_2 = qdr7 - w6_1;
-    store(&a[978], w7_2.store());
+    a.write(978, w7_2.store());
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[979], ebar7_0.store());
+    a.write(979, ebar7_0.store());
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[980], f7_1_t1.store());
+    a.write(980, f7_1_t1.store());
 }
 /// Task 30 `wd_5..7+f_5^1..2,4,6+F_5+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -1854,63 +1855,63 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[192]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let qd6 = L::load(cpu, a.read(81));
+    let lambda6 = L::load(cpu, a.read(192));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let n1302 = L::load(cpu, load(&a[727]));
-    let wd5_t3 = L::load(cpu, load(&a[726]));
-    let wd5_t4 = L::load(cpu, load(&a[674]));
+    let n1302 = L::load(cpu, a.read(727));
+    let wd5_t3 = L::load(cpu, a.read(726));
+    let wd5_t4 = L::load(cpu, a.read(674));
     let n1308 = (-L::c(cpu, 0.384))
         .madd(wd5_t4, (-L::c(cpu, 0.0825)).madd(n1302, L::c(cpu, -0.384) * wd5_t3));
-    store(&a[992], n1308.store());
-    let v5_0 = L::load(cpu, load(&a[913]));
-    let qdr5 = L::load(cpu, load(&a[688]));
+    a.write(992, n1308.store());
+    let v5_0 = L::load(cpu, a.read(913));
+    let qdr5 = L::load(cpu, a.read(688));
     let wd5_1_neg = qdr5.madd(v5_0, wd5_t3 + wd5_t4);
-    let w5_0 = L::load(cpu, load(&a[703]));
+    let w5_0 = L::load(cpu, a.read(703));
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[993], ebar5_0.store());
+    a.write(993, ebar5_0.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[994], f5_1_t1.store());
-    let v5_5 = L::load(cpu, load(&a[701]));
+    a.write(994, f5_1_t1.store());
+    let v5_5 = L::load(cpu, a.read(701));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[995], f5_1_t6.store());
-    let w5_2 = L::load(cpu, load(&a[709]));
+    a.write(995, f5_1_t6.store());
+    let w5_2 = L::load(cpu, a.read(709));
     let f5_1_t9 = w5_2 * f5_1_t1;
-    let f5_1_t3 = L::load(cpu, load(&a[917]));
+    let f5_1_t3 = L::load(cpu, a.read(917));
     let f5_1_t10 = w5_0 * f5_1_t3;
     let f5_1_1 = f5_1_t9 + f5_1_t10;
-    store(&a[996], f5_1_1.store());
+    a.write(996, f5_1_1.store());
     let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
-    store(&a[997], f5_2_1.store());
+    a.write(997, f5_2_1.store());
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[998], f5_4_t2.store());
+    a.write(998, f5_4_t2.store());
     let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
-    store(&a[999], f5_7_5.store());
+    a.write(999, f5_7_5.store());
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
-    store(&a[1000], f5_6_2.store());
+    a.write(1000, f5_6_2.store());
     let wd6_2 = qddr6 + wd5_1_neg;
-    store(&a[1001], wd6_2.store());
-    let X7_00 = L::load(cpu, load(&a[945]));
+    a.write(1001, wd6_2.store());
+    let X7_00 = L::load(cpu, a.read(945));
     let n2104 = wd6_2 * X7_00;
-    store(&a[1002], n2104.store());
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_1 = L::load(cpu, load(&a[288]));
+    a.write(1002, n2104.store());
+    let a5_2 = L::load(cpu, a.read(289));
+    let a5_3 = L::load(cpu, a.read(290));
+    let a5_1 = L::load(cpu, a.read(288));
     let n2695 = f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1);
-    store(&a[1003], n2695.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
+    a.write(1003, n2695.store());
+    let a5_7 = L::load(cpu, a.read(294));
     let n2725 = a5_7 * f5_7_5;
-    store(&a[1004], n2725.store());
+    a.write(1004, n2725.store());
 }
 /// Task 31 `v_5..7+w_5`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -1919,18 +1920,18 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[647]));
-    let v4_3 = L::load(cpu, load(&a[642]));
-    let v5_t4 = L::load(cpu, load(&a[649]));
-    let X5_02_neg = L::load(cpu, load(&a[646]));
-    let v4_1 = L::load(cpu, load(&a[556]));
-    let v5_t3 = L::load(cpu, load(&a[914]));
-    let v4_5 = L::load(cpu, load(&a[669]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_00 = L::load(cpu, a.read(647));
+    let v4_3 = L::load(cpu, a.read(642));
+    let v5_t4 = L::load(cpu, a.read(649));
+    let X5_02_neg = L::load(cpu, a.read(646));
+    let v4_1 = L::load(cpu, a.read(556));
+    let v5_t3 = L::load(cpu, a.read(914));
+    let v4_5 = L::load(cpu, a.read(669));
     let v5_3 = (-v4_5)
         .madd(
             X5_02_neg,
@@ -1945,12 +1946,12 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1008], v5_3.store());
-    let w4_3 = L::load(cpu, load(&a[568]));
-    let w5_t4 = L::load(cpu, load(&a[704]));
-    let n1250 = L::load(cpu, load(&a[671]));
-    let n1249 = L::load(cpu, load(&a[706]));
-    let w4_5 = L::load(cpu, load(&a[570]));
+    a.write(1008, v5_3.store());
+    let w4_3 = L::load(cpu, a.read(568));
+    let w5_t4 = L::load(cpu, a.read(704));
+    let n1250 = L::load(cpu, a.read(671));
+    let n1249 = L::load(cpu, a.read(706));
+    let w4_5 = L::load(cpu, a.read(570));
     let w5_3 = (-w4_5)
         .madd(
             X5_02_neg,
@@ -1961,10 +1962,10 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(w5_t4, (-L::c(cpu, 0.0825)).madd(n1250, n1249)),
                 ),
         );
-    store(&a[1009], w5_3.store());
-    let w5_t2 = L::load(cpu, load(&a[702]));
-    let n1263 = L::load(cpu, load(&a[672]));
-    let n1262 = L::load(cpu, load(&a[707]));
+    a.write(1009, w5_3.store());
+    let w5_t2 = L::load(cpu, a.read(702));
+    let n1263 = L::load(cpu, a.read(672));
+    let n1262 = L::load(cpu, a.read(707));
     let w5_4 = (-w4_5)
         .madd(
             X5_00,
@@ -1974,27 +1975,27 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.384).madd(w5_t2, (-L::c(cpu, 0.0825)).madd(n1263, n1262)),
                 ),
         );
-    store(&a[1010], w5_4.store());
-    let X6_00 = L::load(cpu, load(&a[919]));
-    let X6_02 = L::load(cpu, load(&a[918]));
-    let v5_5 = L::load(cpu, load(&a[701]));
+    a.write(1010, w5_4.store());
+    let X6_00 = L::load(cpu, a.read(919));
+    let X6_02 = L::load(cpu, a.read(918));
+    let v5_5 = L::load(cpu, a.read(701));
     let v6_3 = v5_5.madd(X6_02, v5_3 * X6_00);
-    store(&a[1011], v6_3.store());
+    a.write(1011, v6_3.store());
     let v6_4 = (-v5_3).madd(X6_02, v5_5 * X6_00);
-    store(&a[1012], v6_4.store());
-    let X7_00 = L::load(cpu, load(&a[945]));
-    let v6_2 = L::load(cpu, load(&a[922]));
-    let X7_02 = L::load(cpu, load(&a[944]));
-    let v6_0 = L::load(cpu, load(&a[920]));
+    a.write(1012, v6_4.store());
+    let X7_00 = L::load(cpu, a.read(945));
+    let v6_2 = L::load(cpu, a.read(922));
+    let X7_02 = L::load(cpu, a.read(944));
+    let v6_0 = L::load(cpu, a.read(920));
     let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
-    store(&a[1013], v7_1.store());
-    let qd7 = L::load(cpu, load(&a[97]));
-    let v6_1 = L::load(cpu, load(&a[921]));
+    a.write(1013, v7_1.store());
+    let qd7 = L::load(cpu, a.read(97));
+    let v6_1 = L::load(cpu, a.read(921));
     let v7_2 = qd7 - v6_1;
-    store(&a[1014], v7_2.store());
+    a.write(1014, v7_2.store());
 }
 /// Task 32 `wd_5..6+f_6^1,7..8+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -2003,52 +2004,52 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_4 = L::load(cpu, load(&a[928]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_4 = L::load(cpu, a.read(928));
     let v6_5 = -v5_4;
-    let qdr5 = L::load(cpu, load(&a[688]));
-    let X5_02_neg = L::load(cpu, load(&a[646]));
-    let wd4_5_neg = L::load(cpu, load(&a[722]));
-    let X5_00 = L::load(cpu, load(&a[647]));
-    let wd4_3 = L::load(cpu, load(&a[816]));
-    let n1308 = L::load(cpu, load(&a[992]));
+    let qdr5 = L::load(cpu, a.read(688));
+    let X5_02_neg = L::load(cpu, a.read(646));
+    let wd4_5_neg = L::load(cpu, a.read(722));
+    let X5_00 = L::load(cpu, a.read(647));
+    let wd4_3 = L::load(cpu, a.read(816));
+    let n1308 = L::load(cpu, a.read(992));
     let wd5_3 = qdr5.madd(v5_4, wd4_5_neg.madd(X5_02_neg, wd4_3.madd(X5_00, n1308)));
-    store(&a[1024], wd5_3.store());
-    let n1324 = L::load(cpu, load(&a[817]));
-    let v5_3 = L::load(cpu, load(&a[1008]));
+    a.write(1024, wd5_3.store());
+    let n1324 = L::load(cpu, a.read(817));
+    let v5_3 = L::load(cpu, a.read(1008));
     let wd5_4 = (-qdr5).madd(v5_3, n1324);
-    store(&a[1025], wd5_4.store());
-    let w5_4 = L::load(cpu, load(&a[1010]));
+    a.write(1025, wd5_4.store());
+    let w5_4 = L::load(cpu, a.read(1010));
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[1026], ebar5_4.store());
-    let X6_00 = L::load(cpu, load(&a[919]));
+    a.write(1026, ebar5_4.store());
+    let X6_00 = L::load(cpu, a.read(919));
     let n1696 = wd5_3 * X6_00;
-    store(&a[1027], n1696.store());
-    let v6_3 = L::load(cpu, load(&a[1011]));
+    a.write(1027, n1696.store());
+    let v6_3 = L::load(cpu, a.read(1011));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[1012]));
+    let v6_4 = L::load(cpu, a.read(1012));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_0 = L::load(cpu, load(&a[964]));
+    let w6_0 = L::load(cpu, a.read(964));
     let n1759 = w6_0 * f6_1_t6;
-    store(&a[1028], n1759.store());
-    let w6_2 = L::load(cpu, load(&a[966]));
+    a.write(1028, n1759.store());
+    let w6_2 = L::load(cpu, a.read(966));
     let n1878 = L::c(cpu, 2.0) * (w6_2 * f6_1_t4);
-    store(&a[1029], n1878.store());
-    let w6_1 = L::load(cpu, load(&a[965]));
+    a.write(1029, n1878.store());
+    let w6_1 = L::load(cpu, a.read(965));
     let f6_7_1 = wd5_4
         + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)));
-    store(&a[1030], f6_7_1.store());
+    a.write(1030, f6_7_1.store());
     let n1923 = (-L::c(cpu, 2.0))
         .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5));
-    store(&a[1031], n1923.store());
+    a.write(1031, n1923.store());
 }
 /// Task 33 `f_5^1,3,5..7+…`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -2057,57 +2058,57 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_4 = L::load(cpu, load(&a[741]));
-    let wd4_2 = L::load(cpu, load(&a[670]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd4_4 = L::load(cpu, a.read(741));
+    let wd4_2 = L::load(cpu, a.read(670));
     let wd5_5 = (-L::c(cpu, 0.0825)).madd(wd4_2, wd4_4);
-    store(&a[1040], wd5_5.store());
-    let v5_t5 = L::load(cpu, load(&a[915]));
-    let w5_1_neg = L::load(cpu, load(&a[705]));
+    a.write(1040, wd5_5.store());
+    let v5_t5 = L::load(cpu, a.read(915));
+    let w5_1_neg = L::load(cpu, a.read(705));
     let ebar5_1 = v5_t5 - w5_1_neg;
-    store(&a[1041], ebar5_1.store());
-    let v5_3 = L::load(cpu, load(&a[1008]));
+    a.write(1041, ebar5_1.store());
+    let v5_3 = L::load(cpu, a.read(1008));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let f5_1_t1 = L::load(cpu, load(&a[994]));
+    let f5_1_t1 = L::load(cpu, a.read(994));
     let f5_1_t11 = w5_1_neg * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[703]));
-    let f5_1_t2 = L::load(cpu, load(&a[930]));
+    let w5_0 = L::load(cpu, a.read(703));
+    let f5_1_t2 = L::load(cpu, a.read(930));
     let f5_1_t12 = w5_0 * f5_1_t2;
-    let f5_1_t6 = L::load(cpu, load(&a[995]));
+    let f5_1_t6 = L::load(cpu, a.read(995));
     let n1377 = w5_1_neg * f5_1_t6;
-    store(&a[1042], n1377.store());
+    a.write(1042, n1377.store());
     let f5_1_2 = f5_1_t11 - f5_1_t12;
-    store(&a[1043], f5_1_2.store());
-    let wd5_2 = L::load(cpu, load(&a[729]));
+    a.write(1043, f5_1_2.store());
+    let wd5_2 = L::load(cpu, a.read(729));
     let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
-    store(&a[1044], f5_3_2.store());
+    a.write(1044, f5_3_2.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[1045], f5_5_0.store());
+    a.write(1045, f5_5_0.store());
     let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
-    store(&a[1046], f5_6_1.store());
+    a.write(1046, f5_6_1.store());
     let n1474 = ebar5_1 * f5_6_1;
-    store(&a[1047], n1474.store());
-    let w5_2 = L::load(cpu, load(&a[709]));
+    a.write(1047, n1474.store());
+    let w5_2 = L::load(cpu, a.read(709));
     let n1514 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4));
-    store(&a[1048], n1514.store());
-    let f5_1_t5 = L::load(cpu, load(&a[931]));
+    a.write(1048, n1514.store());
+    let f5_1_t5 = L::load(cpu, a.read(931));
     let f5_7_1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
-    store(&a[1049], f5_7_1.store());
+    a.write(1049, f5_7_1.store());
     let n1518 = ebar5_1 * f5_7_1;
-    store(&a[1050], n1518.store());
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
+    a.write(1050, n1518.store());
+    let a5_2 = L::load(cpu, a.read(289));
+    let a5_1 = L::load(cpu, a.read(288));
     let n2683 = f5_1_2 * (a5_1 - a5_2);
-    store(&a[1051], n2683.store());
+    a.write(1051, n2683.store());
 }
 /// Task 34 `ebar_5+f_5^4..5,7..9+adot_5^4,7..8+F_5`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -2116,48 +2117,48 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_2 = L::load(cpu, load(&a[709]));
-    let v5_2 = L::load(cpu, load(&a[916]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_2 = L::load(cpu, a.read(709));
+    let v5_2 = L::load(cpu, a.read(916));
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[1056], ebar5_2.store());
-    let w5_3 = L::load(cpu, load(&a[1009]));
-    let v5_3 = L::load(cpu, load(&a[1008]));
+    a.write(1056, ebar5_2.store());
+    let w5_3 = L::load(cpu, a.read(1009));
+    let v5_3 = L::load(cpu, a.read(1008));
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[1057], ebar5_3.store());
-    let f5_4_t1 = L::load(cpu, load(&a[935]));
-    let f5_4_t2 = L::load(cpu, load(&a[998]));
+    a.write(1057, ebar5_3.store());
+    let f5_4_t1 = L::load(cpu, a.read(935));
+    let f5_4_t2 = L::load(cpu, a.read(998));
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[1058], f5_4_2_unscaled.store());
+    a.write(1058, f5_4_2_unscaled.store());
     let n1443 = ebar5_2 * f5_4_2_unscaled;
-    store(&a[1059], n1443.store());
-    let f5_1_t3 = L::load(cpu, load(&a[917]));
+    a.write(1059, n1443.store());
+    let f5_1_t3 = L::load(cpu, a.read(917));
     let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[1060], f5_5_t1.store());
+    a.write(1060, f5_5_t1.store());
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    store(&a[1061], f5_5_1_unscaled.store());
+    a.write(1061, f5_5_1_unscaled.store());
     let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
     let n1521 = ebar5_3 * f5_7_3_unscaled;
-    store(&a[1062], n1521.store());
-    let n1377 = L::load(cpu, load(&a[1042]));
-    let n1551 = L::load(cpu, load(&a[937]));
-    let wd5_3 = L::load(cpu, load(&a[1024]));
+    a.write(1062, n1521.store());
+    let n1377 = L::load(cpu, a.read(1042));
+    let n1551 = L::load(cpu, a.read(937));
+    let wd5_3 = L::load(cpu, a.read(1024));
     let f5_8_2 = L::c(cpu, 2.0).madd(n1377, n1551) - wd5_3;
-    store(&a[1063], f5_8_2.store());
+    a.write(1063, f5_8_2.store());
     let n1562 = ebar5_2 * f5_8_2;
-    store(&a[1064], n1562.store());
+    a.write(1064, n1562.store());
     let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    store(&a[1065], f5_9_5_unscaled.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
+    a.write(1065, f5_9_5_unscaled.store());
+    let a5_7 = L::load(cpu, a.read(294));
     let n2723 = L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled);
-    store(&a[1066], n2723.store());
+    a.write(1066, n2723.store());
 }
 /// Task 35 `adot_5^8..9+F_5+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -2166,37 +2167,37 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = L::load(cpu, load(&a[708]));
-    let v5_5 = L::load(cpu, load(&a[701]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_5 = L::load(cpu, a.read(708));
+    let v5_5 = L::load(cpu, a.read(701));
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[1072], ebar5_5.store());
-    let wd5_0 = L::load(cpu, load(&a[929]));
-    let f5_1_t8 = L::load(cpu, load(&a[932]));
+    a.write(1072, ebar5_5.store());
+    let wd5_0 = L::load(cpu, a.read(929));
+    let f5_1_t8 = L::load(cpu, a.read(932));
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    store(&a[1073], f5_4_1.store());
-    let f5_7_1 = L::load(cpu, load(&a[1049]));
-    let ebar5_0 = L::load(cpu, load(&a[993]));
-    let n1562 = L::load(cpu, load(&a[1064]));
-    let f5_6_1 = L::load(cpu, load(&a[1046]));
-    let ebar5_3 = L::load(cpu, load(&a[1057]));
+    a.write(1073, f5_4_1.store());
+    let f5_7_1 = L::load(cpu, a.read(1049));
+    let ebar5_0 = L::load(cpu, a.read(993));
+    let n1562 = L::load(cpu, a.read(1064));
+    let f5_6_1 = L::load(cpu, a.read(1046));
+    let ebar5_3 = L::load(cpu, a.read(1057));
     let n1566 = (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, n1562));
-    store(&a[1074], n1566.store());
-    let f5_9_5_unscaled = L::load(cpu, load(&a[1065]));
+    a.write(1074, n1566.store());
+    let f5_9_5_unscaled = L::load(cpu, a.read(1065));
     let n1609 = ebar5_5 * f5_9_5_unscaled;
-    store(&a[1075], n1609.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[1061]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let n2695 = L::load(cpu, load(&a[1003]));
-    let f5_8_2 = L::load(cpu, load(&a[1063]));
-    let a5_9 = L::load(cpu, load(&a[296]));
+    a.write(1075, n1609.store());
+    let a5_7 = L::load(cpu, a.read(294));
+    let a5_6 = L::load(cpu, a.read(293));
+    let f5_5_1_unscaled = L::load(cpu, a.read(1061));
+    let a5_5 = L::load(cpu, a.read(292));
+    let a5_4 = L::load(cpu, a.read(291));
+    let n2695 = L::load(cpu, a.read(1003));
+    let f5_8_2 = L::load(cpu, a.read(1063));
+    let a5_9 = L::load(cpu, a.read(296));
     let n2752 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2211,23 +2212,23 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1076], n2752.store());
-    let f5_6_2 = L::load(cpu, load(&a[1000]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let n2723 = L::load(cpu, load(&a[1066]));
-    let a5_10 = L::load(cpu, load(&a[297]));
+    a.write(1076, n2752.store());
+    let f5_6_2 = L::load(cpu, a.read(1000));
+    let a5_8 = L::load(cpu, a.read(295));
+    let n2723 = L::load(cpu, a.read(1066));
+    let a5_10 = L::load(cpu, a.read(297));
     let n2761 = (-a5_10).madd(f5_8_2, a5_9.madd(f5_6_2, (-a5_8).madd(f5_6_1, n2723)));
-    store(&a[1077], n2761.store());
-    let n2725 = L::load(cpu, load(&a[1004]));
+    a.write(1077, n2761.store());
+    let n2725 = L::load(cpu, a.read(1004));
     let n2763 = (-a5_10)
         .madd(
             f5_7_1,
             L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, n2725)),
         );
-    store(&a[1078], n2763.store());
+    a.write(1078, n2763.store());
 }
 /// Task 36 `wd_6..7+f_6^1,4,6`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -2236,51 +2237,51 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_1 = L::load(cpu, load(&a[921]));
-    let qdr6 = L::load(cpu, load(&a[960]));
-    let n1691 = L::load(cpu, load(&a[938]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v6_1 = L::load(cpu, a.read(921));
+    let qdr6 = L::load(cpu, a.read(960));
+    let n1691 = L::load(cpu, a.read(938));
     let wd6_0 = qdr6.madd(v6_1, n1691);
-    store(&a[1088], wd6_0.store());
-    let n1695 = L::load(cpu, load(&a[939]));
-    let v6_0 = L::load(cpu, load(&a[920]));
+    a.write(1088, wd6_0.store());
+    let n1695 = L::load(cpu, a.read(939));
+    let v6_0 = L::load(cpu, a.read(920));
     let wd6_1 = (-qdr6).madd(v6_0, n1695);
-    store(&a[1089], wd6_1.store());
+    a.write(1089, wd6_1.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1090], f6_1_t2.store());
-    let w6_1 = L::load(cpu, load(&a[965]));
+    a.write(1090, f6_1_t2.store());
+    let w6_1 = L::load(cpu, a.read(965));
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1091], f6_4_t1.store());
-    let w6_0 = L::load(cpu, load(&a[964]));
-    let f6_1_t1 = L::load(cpu, load(&a[970]));
+    a.write(1091, f6_4_t1.store());
+    let w6_0 = L::load(cpu, a.read(964));
+    let f6_1_t1 = L::load(cpu, a.read(970));
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1092], f6_4_t2.store());
+    a.write(1092, f6_4_t2.store());
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[1093], f6_4_2_unscaled.store());
-    let f6_5_t1 = L::load(cpu, load(&a[974]));
+    a.write(1093, f6_4_2_unscaled.store());
+    let f6_5_t1 = L::load(cpu, a.read(974));
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[1094], f6_6_0_unscaled.store());
-    let n2104 = L::load(cpu, load(&a[1002]));
-    let X7_02 = L::load(cpu, load(&a[944]));
+    a.write(1094, f6_6_0_unscaled.store());
+    let n2104 = L::load(cpu, a.read(1002));
+    let X7_02 = L::load(cpu, a.read(944));
     let n2105 = (-wd6_0).madd(X7_02, n2104);
-    store(&a[1095], n2105.store());
+    a.write(1095, n2105.store());
     let n2106 = wd6_1 * X7_02;
-    store(&a[1096], n2106.store());
-    let X7_00 = L::load(cpu, load(&a[945]));
+    a.write(1096, n2106.store());
+    let X7_00 = L::load(cpu, a.read(945));
     let n2114 = wd6_1 * X7_00;
-    store(&a[1097], n2114.store());
-    let v7_1 = L::load(cpu, load(&a[1013]));
-    let qdr7 = L::load(cpu, load(&a[962]));
-    let wd6_2 = L::load(cpu, load(&a[1001]));
+    a.write(1097, n2114.store());
+    let v7_1 = L::load(cpu, a.read(1013));
+    let qdr7 = L::load(cpu, a.read(962));
+    let wd6_2 = L::load(cpu, a.read(1001));
     let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, wd6_0 * X7_00));
-    store(&a[1098], wd7_0.store());
+    a.write(1098, wd7_0.store());
 }
 /// Task 37 `f_6^1..2,4..6+F_6`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -2289,66 +2290,66 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_2 = L::load(cpu, load(&a[966]));
-    let f6_1_t2 = L::load(cpu, load(&a[1090]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_2 = L::load(cpu, a.read(966));
+    let f6_1_t2 = L::load(cpu, a.read(1090));
     let f6_1_t7 = w6_2 * f6_1_t2;
-    let f6_1_t1 = L::load(cpu, load(&a[970]));
+    let f6_1_t1 = L::load(cpu, a.read(970));
     let f6_1_t9 = w6_2 * f6_1_t1;
-    let f6_1_t10 = L::load(cpu, load(&a[972]));
+    let f6_1_t10 = L::load(cpu, a.read(972));
     let f6_1_1 = f6_1_t9 + f6_1_t10;
-    store(&a[1104], f6_1_1.store());
-    let wd6_0 = L::load(cpu, load(&a[1088]));
-    let f6_1_t8 = L::load(cpu, load(&a[971]));
+    a.write(1104, f6_1_1.store());
+    let wd6_0 = L::load(cpu, a.read(1088));
+    let f6_1_t8 = L::load(cpu, a.read(971));
     let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
-    store(&a[1105], f6_1_0.store());
+    a.write(1105, f6_1_0.store());
     let f6_3_0 = f6_1_t7 + f6_1_t8;
-    store(&a[1106], f6_3_0.store());
-    let wd6_1 = L::load(cpu, load(&a[1089]));
+    a.write(1106, f6_3_0.store());
+    let wd6_1 = L::load(cpu, a.read(1089));
     let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
-    store(&a[1107], f6_2_1.store());
+    a.write(1107, f6_2_1.store());
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
-    store(&a[1108], f6_4_0.store());
+    a.write(1108, f6_4_0.store());
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
-    store(&a[1109], f6_4_1.store());
-    let f6_5_t1 = L::load(cpu, load(&a[974]));
-    let f6_4_t2 = L::load(cpu, load(&a[1092]));
+    a.write(1109, f6_4_1.store());
+    let f6_5_t1 = L::load(cpu, a.read(974));
+    let f6_4_t2 = L::load(cpu, a.read(1092));
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[1110], f6_5_1_unscaled.store());
+    a.write(1110, f6_5_1_unscaled.store());
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    store(&a[1111], f6_5_2.store());
-    let wd6_2 = L::load(cpu, load(&a[1001]));
-    let f6_1_t11 = L::load(cpu, load(&a[973]));
+    a.write(1111, f6_5_2.store());
+    let wd6_2 = L::load(cpu, a.read(1001));
+    let f6_1_t11 = L::load(cpu, a.read(973));
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
-    store(&a[1112], f6_6_1.store());
+    a.write(1112, f6_6_1.store());
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
-    store(&a[1113], f6_6_2.store());
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
+    a.write(1113, f6_6_2.store());
+    let a6_1 = L::load(cpu, a.read(304));
+    let a6_3 = L::load(cpu, a.read(306));
+    let a6_2 = L::load(cpu, a.read(305));
     let n2563 = (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0);
-    store(&a[1114], n2563.store());
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_5 = L::load(cpu, load(&a[308]));
+    a.write(1114, n2563.store());
+    let a6_4 = L::load(cpu, a.read(307));
+    let a6_5 = L::load(cpu, a.read(308));
     let n2580 = L::c(cpu, 2.0)
         .madd(
             a6_5 * f6_5_1_unscaled,
             a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)),
         );
-    store(&a[1115], n2580.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
+    a.write(1115, n2580.store());
+    let a6_8 = L::load(cpu, a.read(311));
     let n2601 = a6_8 * f6_6_1;
-    store(&a[1116], n2601.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
+    a.write(1116, n2601.store());
+    let a6_7 = L::load(cpu, a.read(310));
     let n2613 = (-a6_7).madd(f6_4_0, a6_8 * f6_4_1);
-    store(&a[1117], n2613.store());
+    a.write(1117, n2613.store());
 }
 /// Task 38 `v_7+f_7^1,7..8+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_38(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_38_fma(a) };
@@ -2357,47 +2358,47 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_38_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_38_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_02 = L::load(cpu, load(&a[944]));
-    let v6_1 = L::load(cpu, load(&a[921]));
-    let X7_00 = L::load(cpu, load(&a[945]));
-    let v6_3 = L::load(cpu, load(&a[1011]));
-    let v5_4 = L::load(cpu, load(&a[928]));
+fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X7_02 = L::load(cpu, a.read(944));
+    let v6_1 = L::load(cpu, a.read(921));
+    let X7_00 = L::load(cpu, a.read(945));
+    let v6_3 = L::load(cpu, a.read(1011));
+    let v5_4 = L::load(cpu, a.read(928));
     let v7_3 = (-v5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, v6_3 * X7_00));
-    store(&a[1120], v7_3.store());
+    a.write(1120, v7_3.store());
     let v7_t1 = v5_4.madd(X7_00, L::c(cpu, 0.088).madd(v6_1 * X7_00, v6_3 * X7_02));
-    store(&a[1121], v7_t1.store());
+    a.write(1121, v7_t1.store());
     let v7_4 = -v7_t1;
-    let v6_4 = L::load(cpu, load(&a[1012]));
-    let v6_2 = L::load(cpu, load(&a[922]));
+    let v6_4 = L::load(cpu, a.read(1012));
+    let v6_2 = L::load(cpu, a.read(922));
     let v7_t2 = L::c(cpu, 0.088).madd(v6_2, v6_4);
-    store(&a[1122], v7_t2.store());
+    a.write(1122, v7_t2.store());
     let v7_5 = -v7_t2;
-    let w7_1 = L::load(cpu, load(&a[977]));
-    let v7_1 = L::load(cpu, load(&a[1013]));
+    let w7_1 = L::load(cpu, a.read(977));
+    let v7_1 = L::load(cpu, a.read(1013));
     let ebar7_1 = w7_1 - v7_1;
-    store(&a[1123], ebar7_1.store());
+    a.write(1123, ebar7_1.store());
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    store(&a[1124], f7_1_t5.store());
+    a.write(1124, f7_1_t5.store());
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
     let n2192 = w7_1 * f7_1_t4;
-    store(&a[1125], n2192.store());
-    let w7_2 = L::load(cpu, load(&a[978]));
-    let w7_0 = L::load(cpu, load(&a[976]));
+    a.write(1125, n2192.store());
+    let w7_2 = L::load(cpu, a.read(978));
+    let w7_0 = L::load(cpu, a.read(976));
     let n2308 = (-L::c(cpu, 2.0))
         .madd(w7_0 * f7_1_t6, L::c(cpu, 2.0) * (w7_2 * f7_1_t4));
-    store(&a[1126], n2308.store());
+    a.write(1126, n2308.store());
     let n2354 = (-L::c(cpu, 2.0))
         .madd(w7_1 * f7_1_t6, L::c(cpu, 2.0) * (w7_2 * f7_1_t5));
-    store(&a[1127], n2354.store());
+    a.write(1127, n2354.store());
 }
 /// Task 39 `f_5^7,6^8,7^7..8+wd_6..7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_39(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_39_fma(a) };
@@ -2406,50 +2407,50 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_39_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_39_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_4 = L::load(cpu, load(&a[1025]));
-    let n1514 = L::load(cpu, load(&a[1048]));
+fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd5_4 = L::load(cpu, a.read(1025));
+    let n1514 = L::load(cpu, a.read(1048));
     let f5_7_2 = wd5_4 + n1514;
-    store(&a[1136], f5_7_2.store());
-    let ebar5_4 = L::load(cpu, load(&a[1026]));
+    a.write(1136, f5_7_2.store());
+    let ebar5_4 = L::load(cpu, a.read(1026));
     let n1639 = ebar5_4 * f5_7_2;
-    store(&a[1137], n1639.store());
-    let v6_4 = L::load(cpu, load(&a[1012]));
-    let qdr6 = L::load(cpu, load(&a[960]));
-    let X6_02 = L::load(cpu, load(&a[918]));
-    let wd5_5 = L::load(cpu, load(&a[1040]));
-    let n1696 = L::load(cpu, load(&a[1027]));
+    a.write(1137, n1639.store());
+    let v6_4 = L::load(cpu, a.read(1012));
+    let qdr6 = L::load(cpu, a.read(960));
+    let X6_02 = L::load(cpu, a.read(918));
+    let wd5_5 = L::load(cpu, a.read(1040));
+    let n1696 = L::load(cpu, a.read(1027));
     let wd6_3 = qdr6.madd(v6_4, wd5_5.madd(X6_02, n1696));
-    let n1923 = L::load(cpu, load(&a[1031]));
+    let n1923 = L::load(cpu, a.read(1031));
     let f6_8_2 = n1923 - wd6_3;
-    store(&a[1138], f6_8_2.store());
-    let X7_02 = L::load(cpu, load(&a[944]));
-    let n2106 = L::load(cpu, load(&a[1096]));
-    let X7_00 = L::load(cpu, load(&a[945]));
-    let v7_t1 = L::load(cpu, load(&a[1121]));
-    let qdr7 = L::load(cpu, load(&a[962]));
+    a.write(1138, f6_8_2.store());
+    let X7_02 = L::load(cpu, a.read(944));
+    let n2106 = L::load(cpu, a.read(1096));
+    let X7_00 = L::load(cpu, a.read(945));
+    let v7_t1 = L::load(cpu, a.read(1121));
+    let qdr7 = L::load(cpu, a.read(962));
     let wd7_3 = (-qdr7)
         .madd(
             v7_t1,
             (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(n2106, wd6_3 * X7_00)),
         );
-    let v7_3 = L::load(cpu, load(&a[1120]));
-    let n2114 = L::load(cpu, load(&a[1097]));
+    let v7_3 = L::load(cpu, a.read(1120));
+    let n2114 = L::load(cpu, a.read(1097));
     let wd7_4_neg = qdr7
         .madd(v7_3, wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(n2114, wd6_3 * X7_02)));
-    let n2308 = L::load(cpu, load(&a[1126]));
+    let n2308 = L::load(cpu, a.read(1126));
     let f7_7_2 = n2308 - wd7_4_neg;
-    store(&a[1139], f7_7_2.store());
-    let n2354 = L::load(cpu, load(&a[1127]));
+    a.write(1139, f7_7_2.store());
+    let n2354 = L::load(cpu, a.read(1127));
     let f7_8_2 = n2354 - wd7_3;
-    store(&a[1140], f7_8_2.store());
+    a.write(1140, f7_8_2.store());
 }
 /// Task 40 `adot_5^6..7,9+F_5+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_40(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_40_fma(a) };
@@ -2458,38 +2459,38 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_40_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_40_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_t1 = L::load(cpu, load(&a[935]));
-    let f5_5_t1 = L::load(cpu, load(&a[1060]));
+fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_4_t1 = L::load(cpu, a.read(935));
+    let f5_5_t1 = L::load(cpu, a.read(1060));
     let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
-    let n1474 = L::load(cpu, load(&a[1047]));
-    let ebar5_0 = L::load(cpu, load(&a[993]));
+    let n1474 = L::load(cpu, a.read(1047));
+    let ebar5_0 = L::load(cpu, a.read(993));
     let n1476 = (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, n1474);
-    store(&a[1152], n1476.store());
-    let f5_7_2 = L::load(cpu, load(&a[1136]));
-    let ebar5_2 = L::load(cpu, load(&a[1056]));
-    let n1518 = L::load(cpu, load(&a[1050]));
-    let n1521 = L::load(cpu, load(&a[1062]));
+    a.write(1152, n1476.store());
+    let f5_7_2 = L::load(cpu, a.read(1136));
+    let ebar5_2 = L::load(cpu, a.read(1056));
+    let n1518 = L::load(cpu, a.read(1050));
+    let n1521 = L::load(cpu, a.read(1062));
     let n1523 = L::c(cpu, 2.0).madd(n1521, ebar5_2.madd(f5_7_2, n1518));
-    store(&a[1153], n1523.store());
+    a.write(1153, n1523.store());
     let n1598 = ebar5_0 * f5_7_2;
-    store(&a[1154], n1598.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_2 = L::load(cpu, load(&a[1000]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let f5_5_2 = L::load(cpu, load(&a[936]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[1058]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let f5_3_2 = L::load(cpu, load(&a[1044]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let n2683 = L::load(cpu, load(&a[1051]));
-    let f5_8_2 = L::load(cpu, load(&a[1063]));
-    let a5_8 = L::load(cpu, load(&a[295]));
+    a.write(1154, n1598.store());
+    let a5_7 = L::load(cpu, a.read(294));
+    let f5_6_2 = L::load(cpu, a.read(1000));
+    let a5_6 = L::load(cpu, a.read(293));
+    let f5_5_2 = L::load(cpu, a.read(936));
+    let a5_5 = L::load(cpu, a.read(292));
+    let f5_4_2_unscaled = L::load(cpu, a.read(1058));
+    let a5_4 = L::load(cpu, a.read(291));
+    let f5_3_2 = L::load(cpu, a.read(1044));
+    let a5_3 = L::load(cpu, a.read(290));
+    let n2683 = L::load(cpu, a.read(1051));
+    let f5_8_2 = L::load(cpu, a.read(1063));
+    let a5_8 = L::load(cpu, a.read(295));
     let n2737 = a5_8
         .madd(
             f5_8_2,
@@ -2508,12 +2509,12 @@ fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1155], n2737.store());
-    let f5_7_1 = L::load(cpu, load(&a[1049]));
-    let f5_5_0 = L::load(cpu, load(&a[1045]));
-    let f5_7_5 = L::load(cpu, load(&a[999]));
-    let n2692 = L::load(cpu, load(&a[940]));
-    let a5_9 = L::load(cpu, load(&a[296]));
+    a.write(1155, n2737.store());
+    let f5_7_1 = L::load(cpu, a.read(1049));
+    let f5_5_0 = L::load(cpu, a.read(1045));
+    let f5_7_5 = L::load(cpu, a.read(999));
+    let n2692 = L::load(cpu, a.read(940));
+    let a5_9 = L::load(cpu, a.read(296));
     let n2751 = (-a5_9)
         .madd(
             f5_7_2,
@@ -2527,10 +2528,10 @@ fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1156], n2751.store());
+    a.write(1156, n2751.store());
 }
 /// Task 41 `F_5..6+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_41(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_41_fma(a) };
@@ -2539,43 +2540,43 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_41_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_41_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_4_t2 = L::load(cpu, load(&a[998]));
-    let f5_5_t1 = L::load(cpu, load(&a[1060]));
+fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_4_t2 = L::load(cpu, a.read(998));
+    let f5_5_t1 = L::load(cpu, a.read(1060));
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let ebar5_4 = L::load(cpu, load(&a[1026]));
+    let ebar5_4 = L::load(cpu, a.read(1026));
     let n1567 = ebar5_4 * f5_8_4_unscaled;
-    store(&a[1168], n1567.store());
-    let f6_4_t1 = L::load(cpu, load(&a[1091]));
-    let f6_4_t2 = L::load(cpu, load(&a[1092]));
+    a.write(1168, n1567.store());
+    let f6_4_t1 = L::load(cpu, a.read(1091));
+    let f6_4_t2 = L::load(cpu, a.read(1092));
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
     let n1982 = ebar5_4 * f6_9_5_unscaled;
-    store(&a[1169], n1982.store());
-    let f6_7_1 = L::load(cpu, load(&a[1030]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_1 = L::load(cpu, load(&a[1112]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let n2580 = L::load(cpu, load(&a[1115]));
-    let f6_8_2 = L::load(cpu, load(&a[1138]));
-    let a6_9 = L::load(cpu, load(&a[312]));
+    a.write(1169, n1982.store());
+    let f6_7_1 = L::load(cpu, a.read(1030));
+    let a6_7 = L::load(cpu, a.read(310));
+    let f6_6_1 = L::load(cpu, a.read(1112));
+    let a6_6 = L::load(cpu, a.read(309));
+    let n2580 = L::load(cpu, a.read(1115));
+    let f6_8_2 = L::load(cpu, a.read(1138));
+    let a6_9 = L::load(cpu, a.read(312));
     let n2624 = (-a6_9).madd(f6_8_2, a6_7.madd(f6_7_1, a6_6.madd(f6_6_1, n2580)));
-    store(&a[1170], n2624.store());
-    let n2613 = L::load(cpu, load(&a[1117]));
-    let a6_10 = L::load(cpu, load(&a[313]));
+    a.write(1170, n2624.store());
+    let n2613 = L::load(cpu, a.read(1117));
+    let a6_10 = L::load(cpu, a.read(313));
     let n2636 = (-a6_10)
         .madd(f6_7_1, (-L::c(cpu, 2.0)).madd(a6_9 * f6_9_5_unscaled, n2613));
-    store(&a[1171], n2636.store());
-    let f5_5_2 = L::load(cpu, load(&a[936]));
-    let a5_9 = L::load(cpu, load(&a[296]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let f5_5_0 = L::load(cpu, load(&a[1045]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_7_2 = L::load(cpu, load(&a[1136]));
-    let a5_10 = L::load(cpu, load(&a[297]));
+    a.write(1171, n2636.store());
+    let f5_5_2 = L::load(cpu, a.read(936));
+    let a5_9 = L::load(cpu, a.read(296));
+    let a5_8 = L::load(cpu, a.read(295));
+    let f5_5_0 = L::load(cpu, a.read(1045));
+    let a5_7 = L::load(cpu, a.read(294));
+    let f5_7_2 = L::load(cpu, a.read(1136));
+    let a5_10 = L::load(cpu, a.read(297));
     let n2762 = a5_10
         .madd(
             f5_7_2,
@@ -2585,10 +2586,10 @@ fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[1172], n2762.store());
+    a.write(1172, n2762.store());
 }
 /// Task 42 `adot_5^1..10`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_42(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_42_fma(a) };
@@ -2597,71 +2598,71 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_42_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_42_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_1 = L::load(cpu, load(&a[1041]));
-    let f5_1_1 = L::load(cpu, load(&a[996]));
+fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar5_1 = L::load(cpu, a.read(1041));
+    let f5_1_1 = L::load(cpu, a.read(996));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[1056]));
-    let f5_1_2 = L::load(cpu, load(&a[1043]));
+    let ebar5_2 = L::load(cpu, a.read(1056));
+    let f5_1_2 = L::load(cpu, a.read(1043));
     let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let f5_1_0 = L::load(cpu, load(&a[933]));
-    let ebar5_0 = L::load(cpu, load(&a[993]));
+    let p5_1 = L::load(cpu, a.read(178));
+    let f5_1_0 = L::load(cpu, a.read(933));
+    let ebar5_0 = L::load(cpu, a.read(993));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[401], adot5_1.store());
-    let f5_2_0 = L::load(cpu, load(&a[934]));
+    a.write(401, adot5_1.store());
+    let f5_2_0 = L::load(cpu, a.read(934));
     let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let p5_2 = L::load(cpu, load(&a[179]));
-    let f5_2_1 = L::load(cpu, load(&a[997]));
+    let p5_2 = L::load(cpu, a.read(179));
+    let f5_2_1 = L::load(cpu, a.read(997));
     let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
-    store(&a[402], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[180]));
-    let f5_3_2 = L::load(cpu, load(&a[1044]));
+    a.write(402, adot5_2.store());
+    let p5_3 = L::load(cpu, a.read(180));
+    let f5_3_2 = L::load(cpu, a.read(1044));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[403], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[181]));
-    let n1443 = L::load(cpu, load(&a[1059]));
-    let f5_7_5 = L::load(cpu, load(&a[999]));
-    let f5_4_1 = L::load(cpu, load(&a[1073]));
+    a.write(403, adot5_3.store());
+    let p5_4 = L::load(cpu, a.read(181));
+    let n1443 = L::load(cpu, a.read(1059));
+    let f5_7_5 = L::load(cpu, a.read(999));
+    let f5_4_1 = L::load(cpu, a.read(1073));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0).madd(n1443, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
-    store(&a[404], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[182]));
-    let f5_5_2 = L::load(cpu, load(&a[936]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[1061]));
-    let f5_5_0 = L::load(cpu, load(&a[1045]));
+    a.write(404, adot5_4.store());
+    let p5_5 = L::load(cpu, a.read(182));
+    let f5_5_2 = L::load(cpu, a.read(936));
+    let f5_5_1_unscaled = L::load(cpu, a.read(1061));
+    let f5_5_0 = L::load(cpu, a.read(1045));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[405], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let f5_6_2 = L::load(cpu, load(&a[1000]));
-    let n1476 = L::load(cpu, load(&a[1152]));
+    a.write(405, adot5_5.store());
+    let p5_6 = L::load(cpu, a.read(183));
+    let f5_6_2 = L::load(cpu, a.read(1000));
+    let n1476 = L::load(cpu, a.read(1152));
     let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1476));
-    store(&a[406], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[1072]));
-    let ebar5_4 = L::load(cpu, load(&a[1026]));
-    let n1523 = L::load(cpu, load(&a[1153]));
+    a.write(406, adot5_6.store());
+    let p5_7 = L::load(cpu, a.read(184));
+    let ebar5_5 = L::load(cpu, a.read(1072));
+    let ebar5_4 = L::load(cpu, a.read(1026));
+    let n1523 = L::load(cpu, a.read(1153));
     let adot5_7 = p5_7 * (ebar5_5.madd(f5_7_5, ebar5_4.madd(f5_5_0, n1523)));
-    store(&a[407], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[185]));
-    let n1567 = L::load(cpu, load(&a[1168]));
-    let n1566 = L::load(cpu, load(&a[1074]));
+    a.write(407, adot5_7.store());
+    let p5_8 = L::load(cpu, a.read(185));
+    let n1567 = L::load(cpu, a.read(1168));
+    let n1566 = L::load(cpu, a.read(1074));
     let adot5_8 = p5_8 * (ebar5_5.madd(f5_4_1, (-L::c(cpu, 2.0)).madd(n1567, n1566)));
-    store(&a[408], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[186]));
-    let n1609 = L::load(cpu, load(&a[1075]));
-    let f5_8_2 = L::load(cpu, load(&a[1063]));
-    let n1598 = L::load(cpu, load(&a[1154]));
-    let ebar5_3 = L::load(cpu, load(&a[1057]));
+    a.write(408, adot5_8.store());
+    let p5_9 = L::load(cpu, a.read(186));
+    let n1609 = L::load(cpu, a.read(1075));
+    let f5_8_2 = L::load(cpu, a.read(1063));
+    let n1598 = L::load(cpu, a.read(1154));
+    let ebar5_3 = L::load(cpu, a.read(1057));
     let adot5_9 = p5_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -2669,15 +2670,15 @@ fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-ebar5_4)
                     .madd(f5_5_2, ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, n1598)))),
             ));
-    store(&a[409], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[187]));
-    let f5_7_1 = L::load(cpu, load(&a[1049]));
-    let n1639 = L::load(cpu, load(&a[1137]));
+    a.write(409, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(187));
+    let f5_7_1 = L::load(cpu, a.read(1049));
+    let n1639 = L::load(cpu, a.read(1137));
     let adot5_10 = p5_10 * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, n1639)));
-    store(&a[410], adot5_10.store());
+    a.write(410, adot5_10.store());
 }
 /// Task 43 `w_6..7+F_6+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_43(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_43_fma(a) };
@@ -2686,44 +2687,44 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_43_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_43_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[919]));
-    let w5_3 = L::load(cpu, load(&a[1009]));
-    let X6_02 = L::load(cpu, load(&a[918]));
-    let w5_5 = L::load(cpu, load(&a[708]));
+fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_00 = L::load(cpu, a.read(919));
+    let w5_3 = L::load(cpu, a.read(1009));
+    let X6_02 = L::load(cpu, a.read(918));
+    let w5_5 = L::load(cpu, a.read(708));
     let w6_3 = w5_5.madd(X6_02, w5_3 * X6_00);
-    store(&a[1184], w6_3.store());
-    let f6_4_t1 = L::load(cpu, load(&a[1091]));
-    let f6_5_t1 = L::load(cpu, load(&a[974]));
+    a.write(1184, w6_3.store());
+    let f6_4_t1 = L::load(cpu, a.read(1091));
+    let f6_5_t1 = L::load(cpu, a.read(974));
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[1185], f6_7_3_unscaled.store());
-    let X7_02 = L::load(cpu, load(&a[944]));
-    let w6_1 = L::load(cpu, load(&a[965]));
-    let X7_00 = L::load(cpu, load(&a[945]));
-    let w5_4 = L::load(cpu, load(&a[1010]));
+    a.write(1185, f6_7_3_unscaled.store());
+    let X7_02 = L::load(cpu, a.read(944));
+    let w6_1 = L::load(cpu, a.read(965));
+    let X7_00 = L::load(cpu, a.read(945));
+    let w5_4 = L::load(cpu, a.read(1010));
     let w7_3 = (-w5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(w6_1 * X7_02, w6_3 * X7_00));
-    store(&a[1186], w7_3.store());
+    a.write(1186, w7_3.store());
     let w7_4_neg = w5_4.madd(X7_00, L::c(cpu, 0.088).madd(w6_1 * X7_00, w6_3 * X7_02));
-    store(&a[1187], w7_4_neg.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let n2601 = L::load(cpu, load(&a[1116]));
-    let f6_6_2 = L::load(cpu, load(&a[1113]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let f6_8_2 = L::load(cpu, load(&a[1138]));
-    let a6_10 = L::load(cpu, load(&a[313]));
+    a.write(1187, w7_4_neg.store());
+    let a6_7 = L::load(cpu, a.read(310));
+    let n2601 = L::load(cpu, a.read(1116));
+    let f6_6_2 = L::load(cpu, a.read(1113));
+    let a6_9 = L::load(cpu, a.read(312));
+    let f6_8_2 = L::load(cpu, a.read(1138));
+    let a6_10 = L::load(cpu, a.read(313));
     let n2634 = (-a6_10)
         .madd(
             f6_8_2,
             a6_9.madd(f6_6_2, -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, n2601))),
         );
-    store(&a[1188], n2634.store());
+    a.write(1188, n2634.store());
 }
 /// Task 44 `wd_6..7+f_6^1,3,5,7,7^1,7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_44(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_44_fma(a) };
@@ -2732,49 +2733,49 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_44_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_44_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_02 = L::load(cpu, load(&a[918]));
-    let wd5_3 = L::load(cpu, load(&a[1024]));
-    let X6_00 = L::load(cpu, load(&a[919]));
-    let wd5_5 = L::load(cpu, load(&a[1040]));
-    let v6_3 = L::load(cpu, load(&a[1011]));
-    let qdr6 = L::load(cpu, load(&a[960]));
+fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_02 = L::load(cpu, a.read(918));
+    let wd5_3 = L::load(cpu, a.read(1024));
+    let X6_00 = L::load(cpu, a.read(919));
+    let wd5_5 = L::load(cpu, a.read(1040));
+    let v6_3 = L::load(cpu, a.read(1011));
+    let qdr6 = L::load(cpu, a.read(960));
     let wd6_4 = (-qdr6).madd(v6_3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
-    let w6_0 = L::load(cpu, load(&a[964]));
-    let f6_1_t2 = L::load(cpu, load(&a[1090]));
+    let w6_0 = L::load(cpu, a.read(964));
+    let f6_1_t2 = L::load(cpu, a.read(1090));
     let f6_1_t12 = w6_0 * f6_1_t2;
-    let f6_1_t11 = L::load(cpu, load(&a[973]));
+    let f6_1_t11 = L::load(cpu, a.read(973));
     let f6_2_2 = f6_1_t11 + f6_1_t12;
-    store(&a[1200], f6_2_2.store());
-    let wd6_2 = L::load(cpu, load(&a[1001]));
+    a.write(1200, f6_2_2.store());
+    let wd6_2 = L::load(cpu, a.read(1001));
     let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
-    store(&a[1201], f6_3_2.store());
+    a.write(1201, f6_3_2.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
-    store(&a[1202], f6_5_0.store());
-    let n1759 = L::load(cpu, load(&a[1028]));
-    let n1878 = L::load(cpu, load(&a[1029]));
+    a.write(1202, f6_5_0.store());
+    let n1759 = L::load(cpu, a.read(1028));
+    let n1878 = L::load(cpu, a.read(1029));
     let f6_7_2 = wd6_4 + ((-L::c(cpu, 2.0)).madd(n1759, n1878));
-    store(&a[1203], f6_7_2.store());
+    a.write(1203, f6_7_2.store());
     let wd7_5_neg = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
-    let f7_1_t5 = L::load(cpu, load(&a[1124]));
-    let w7_0 = L::load(cpu, load(&a[976]));
-    let n2192 = L::load(cpu, load(&a[1125]));
+    let f7_1_t5 = L::load(cpu, a.read(1124));
+    let w7_0 = L::load(cpu, a.read(976));
+    let n2192 = L::load(cpu, a.read(1125));
     let f7_7_1 = wd7_5_neg
         + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * n2192));
-    store(&a[1204], f7_7_1.store());
-    let ebar7_1 = L::load(cpu, load(&a[1123]));
+    a.write(1204, f7_7_1.store());
+    let ebar7_1 = L::load(cpu, a.read(1123));
     let n2313 = ebar7_1 * f7_7_1;
-    store(&a[1205], n2313.store());
-    let a6_3 = L::load(cpu, load(&a[306]));
+    a.write(1205, n2313.store());
+    let a6_3 = L::load(cpu, a.read(306));
     let n2559 = a6_3 * f6_3_2;
-    store(&a[1206], n2559.store());
+    a.write(1206, n2559.store());
 }
 /// Task 45 `adot_6^1..6`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_45(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_45_fma(a) };
@@ -2783,65 +2784,65 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_45_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_45_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar6_1 = L::load(cpu, load(&a[968]));
-    let f6_1_1 = L::load(cpu, load(&a[1104]));
+fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar6_1 = L::load(cpu, a.read(968));
+    let f6_1_1 = L::load(cpu, a.read(1104));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let ebar6_2 = L::load(cpu, load(&a[969]));
-    let f6_2_2 = L::load(cpu, load(&a[1200]));
+    let ebar6_2 = L::load(cpu, a.read(969));
+    let f6_2_2 = L::load(cpu, a.read(1200));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[194]));
-    let f6_1_0 = L::load(cpu, load(&a[1105]));
-    let ebar6_0 = L::load(cpu, load(&a[967]));
+    let p6_1 = L::load(cpu, a.read(194));
+    let f6_1_0 = L::load(cpu, a.read(1105));
+    let ebar6_0 = L::load(cpu, a.read(967));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[417], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[1106]));
+    a.write(417, adot6_1.store());
+    let f6_3_0 = L::load(cpu, a.read(1106));
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[195]));
-    let f6_2_1 = L::load(cpu, load(&a[1107]));
+    let p6_2 = L::load(cpu, a.read(195));
+    let f6_2_1 = L::load(cpu, a.read(1107));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[418], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[196]));
-    let f6_3_2 = L::load(cpu, load(&a[1201]));
+    a.write(418, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(196));
+    let f6_3_2 = L::load(cpu, a.read(1201));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[419], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[197]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1093]));
-    let f6_4_1 = L::load(cpu, load(&a[1109]));
-    let f6_4_0 = L::load(cpu, load(&a[1108]));
+    a.write(419, adot6_3.store());
+    let p6_4 = L::load(cpu, a.read(197));
+    let f6_4_2_unscaled = L::load(cpu, a.read(1093));
+    let f6_4_1 = L::load(cpu, a.read(1109));
+    let f6_4_0 = L::load(cpu, a.read(1108));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[420], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[198]));
-    let f6_5_2 = L::load(cpu, load(&a[1111]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1110]));
-    let f6_5_0 = L::load(cpu, load(&a[1202]));
+    a.write(420, adot6_4.store());
+    let p6_5 = L::load(cpu, a.read(198));
+    let f6_5_2 = L::load(cpu, a.read(1111));
+    let f6_5_1_unscaled = L::load(cpu, a.read(1110));
+    let f6_5_0 = L::load(cpu, a.read(1202));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[421], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[199]));
-    let f6_6_2 = L::load(cpu, load(&a[1113]));
-    let f6_6_1 = L::load(cpu, load(&a[1112]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1094]));
+    a.write(421, adot6_5.store());
+    let p6_6 = L::load(cpu, a.read(199));
+    let f6_6_2 = L::load(cpu, a.read(1113));
+    let f6_6_1 = L::load(cpu, a.read(1112));
+    let f6_6_0_unscaled = L::load(cpu, a.read(1094));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[422], adot6_6.store());
+    a.write(422, adot6_6.store());
 }
 /// Task 46 `f_7^1..2,4..8+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_46(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_46_fma(a) };
@@ -2850,54 +2851,54 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_46_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_46_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_1 = L::load(cpu, load(&a[1013]));
+fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v7_1 = L::load(cpu, a.read(1013));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[1014]));
+    let v7_2 = L::load(cpu, a.read(1014));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let w7_2 = L::load(cpu, load(&a[978]));
+    let w7_2 = L::load(cpu, a.read(978));
     let f7_1_t7 = w7_2 * f7_1_t2;
-    store(&a[1216], f7_1_t7.store());
-    let w7_1 = L::load(cpu, load(&a[977]));
+    a.write(1216, f7_1_t7.store());
+    let w7_1 = L::load(cpu, a.read(977));
     let f7_1_t8 = w7_1 * f7_1_t3;
-    store(&a[1217], f7_1_t8.store());
+    a.write(1217, f7_1_t8.store());
     let n2160 = f7_1_t8 - f7_1_t7;
-    store(&a[1218], n2160.store());
-    let f7_1_t1 = L::load(cpu, load(&a[980]));
+    a.write(1218, n2160.store());
+    let f7_1_t1 = L::load(cpu, a.read(980));
     let f7_1_t9 = w7_2 * f7_1_t1;
-    store(&a[1219], f7_1_t9.store());
-    let w7_0 = L::load(cpu, load(&a[976]));
+    a.write(1219, f7_1_t9.store());
+    let w7_0 = L::load(cpu, a.read(976));
     let f7_1_t10 = w7_0 * f7_1_t3;
-    store(&a[1220], f7_1_t10.store());
+    a.write(1220, f7_1_t10.store());
     let f7_1_t12 = w7_0 * f7_1_t2;
-    store(&a[1221], f7_1_t12.store());
+    a.write(1221, f7_1_t12.store());
     let f7_3_0 = f7_1_t7 + f7_1_t8;
-    store(&a[1222], f7_3_0.store());
+    a.write(1222, f7_3_0.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
-    store(&a[1223], f7_4_t1.store());
+    a.write(1223, f7_4_t1.store());
     let f7_4_t2 = w7_0 * f7_1_t1;
-    store(&a[1224], f7_4_t2.store());
+    a.write(1224, f7_4_t2.store());
     let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
-    store(&a[1225], f7_4_2_unscaled.store());
+    a.write(1225, f7_4_2_unscaled.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
     let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
-    store(&a[1226], f7_5_1_unscaled.store());
+    a.write(1226, f7_5_1_unscaled.store());
     let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
-    store(&a[1227], f7_6_0_unscaled.store());
+    a.write(1227, f7_6_0_unscaled.store());
     let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
-    store(&a[1228], f7_7_3_unscaled.store());
+    a.write(1228, f7_7_3_unscaled.store());
     let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    store(&a[1229], f7_8_4_unscaled.store());
-    let a7_6 = L::load(cpu, load(&a[325]));
+    a.write(1229, f7_8_4_unscaled.store());
+    let a7_6 = L::load(cpu, a.read(325));
     let n2485 = a7_6 * f7_6_0_unscaled;
-    store(&a[1230], n2485.store());
+    a.write(1230, n2485.store());
 }
 /// Task 47 `qddr_7+wd_7+f_7^1,3..5+F_7+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_47(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_47_fma(a) };
@@ -2906,53 +2907,53 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_47_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_47_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let qd7 = L::load(cpu, load(&a[97]));
-    let lambda7 = L::load(cpu, load(&a[208]));
+fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d7 = L::load(cpu, a.read(100));
+    let qd_d7 = L::load(cpu, a.read(99));
+    let qd7 = L::load(cpu, a.read(97));
+    let lambda7 = L::load(cpu, a.read(208));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let wd6_1 = L::load(cpu, load(&a[1089]));
+    let wd6_1 = L::load(cpu, a.read(1089));
     let wd7_2 = qddr7 - wd6_1;
-    store(&a[1232], wd7_2.store());
-    let n2105 = L::load(cpu, load(&a[1095]));
-    let v7_0 = L::load(cpu, load(&a[975]));
-    let qdr7 = L::load(cpu, load(&a[962]));
+    a.write(1232, wd7_2.store());
+    let n2105 = L::load(cpu, a.read(1095));
+    let v7_0 = L::load(cpu, a.read(975));
+    let qdr7 = L::load(cpu, a.read(962));
     let wd7_1 = (-qdr7).madd(v7_0, n2105);
-    store(&a[1233], wd7_1.store());
-    let w7_1 = L::load(cpu, load(&a[977]));
-    let f7_1_t1 = L::load(cpu, load(&a[980]));
+    a.write(1233, wd7_1.store());
+    let w7_1 = L::load(cpu, a.read(977));
+    let f7_1_t1 = L::load(cpu, a.read(980));
     let f7_1_t11 = w7_1 * f7_1_t1;
-    store(&a[1234], f7_1_t11.store());
-    let f7_1_t12 = L::load(cpu, load(&a[1221]));
+    a.write(1234, f7_1_t11.store());
+    let f7_1_t12 = L::load(cpu, a.read(1221));
     let f7_3_2 = wd7_2 + (f7_1_t12 - f7_1_t11);
-    store(&a[1235], f7_3_2.store());
-    let f7_1_t10 = L::load(cpu, load(&a[1220]));
+    a.write(1235, f7_3_2.store());
+    let f7_1_t10 = L::load(cpu, a.read(1220));
     let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_1);
-    store(&a[1236], f7_4_0.store());
-    let wd7_0 = L::load(cpu, load(&a[1098]));
-    let f7_1_t8 = L::load(cpu, load(&a[1217]));
+    a.write(1236, f7_4_0.store());
+    let wd7_0 = L::load(cpu, a.read(1098));
+    let f7_1_t8 = L::load(cpu, a.read(1217));
     let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_0);
-    store(&a[1237], f7_4_1.store());
-    let ebar7_0 = L::load(cpu, load(&a[979]));
+    a.write(1237, f7_4_1.store());
+    let ebar7_0 = L::load(cpu, a.read(979));
     let n2237 = ebar7_0 * f7_4_0;
-    store(&a[1238], n2237.store());
+    a.write(1238, n2237.store());
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
-    store(&a[1239], f7_5_0.store());
-    let f7_1_t7 = L::load(cpu, load(&a[1216]));
+    a.write(1239, f7_5_0.store());
+    let f7_1_t7 = L::load(cpu, a.read(1216));
     let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t7, wd7_0);
-    store(&a[1240], f7_5_2.store());
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let a7_7 = L::load(cpu, load(&a[326]));
+    a.write(1240, f7_5_2.store());
+    let a7_8 = L::load(cpu, a.read(327));
+    let a7_7 = L::load(cpu, a.read(326));
     let n2516 = (-a7_7).madd(f7_4_0, a7_8 * f7_4_1);
-    store(&a[1241], n2516.store());
+    a.write(1241, n2516.store());
 }
 /// Task 48 `w_6..7+F_6..7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_48(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_48_fma(a) };
@@ -2961,45 +2962,45 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_48_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_48_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[919]));
-    let w5_5 = L::load(cpu, load(&a[708]));
-    let X6_02 = L::load(cpu, load(&a[918]));
-    let w5_3 = L::load(cpu, load(&a[1009]));
+fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_00 = L::load(cpu, a.read(919));
+    let w5_5 = L::load(cpu, a.read(708));
+    let X6_02 = L::load(cpu, a.read(918));
+    let w5_3 = L::load(cpu, a.read(1009));
     let w6_4 = (-w5_3).madd(X6_02, w5_5 * X6_00);
-    store(&a[1248], w6_4.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1092]));
-    let f6_5_t1 = L::load(cpu, load(&a[974]));
+    a.write(1248, w6_4.store());
+    let f6_4_t2 = L::load(cpu, a.read(1092));
+    let f6_5_t1 = L::load(cpu, a.read(974));
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1249], f6_8_4_unscaled.store());
-    let w6_2 = L::load(cpu, load(&a[966]));
+    a.write(1249, f6_8_4_unscaled.store());
+    let w6_2 = L::load(cpu, a.read(966));
     let w7_5_neg = L::c(cpu, 0.088).madd(w6_2, w6_4);
-    let v7_t2 = L::load(cpu, load(&a[1122]));
+    let v7_t2 = L::load(cpu, a.read(1122));
     let ebar7_5 = v7_t2 - w7_5_neg;
-    store(&a[1250], ebar7_5.store());
-    let f7_4_t1 = L::load(cpu, load(&a[1223]));
-    let f7_4_t2 = L::load(cpu, load(&a[1224]));
+    a.write(1250, ebar7_5.store());
+    let f7_4_t1 = L::load(cpu, a.read(1223));
+    let f7_4_t2 = L::load(cpu, a.read(1224));
     let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
     let n2409 = ebar7_5 * f7_9_5_unscaled;
-    store(&a[1251], n2409.store());
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let n2516 = L::load(cpu, load(&a[1241]));
-    let f7_7_1 = L::load(cpu, load(&a[1204]));
-    let a7_10 = L::load(cpu, load(&a[329]));
+    a.write(1251, n2409.store());
+    let a7_9 = L::load(cpu, a.read(328));
+    let n2516 = L::load(cpu, a.read(1241));
+    let f7_7_1 = L::load(cpu, a.read(1204));
+    let a7_10 = L::load(cpu, a.read(329));
     let F7_5 = (-a7_10)
         .madd(f7_7_1, (-L::c(cpu, 2.0)).madd(a7_9 * f7_9_5_unscaled, n2516));
-    store(&a[1252], F7_5.store());
-    let f6_7_2 = L::load(cpu, load(&a[1203]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let f6_5_2 = L::load(cpu, load(&a[1111]));
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let f6_5_0 = L::load(cpu, load(&a[1202]));
-    let a6_7 = L::load(cpu, load(&a[310]));
+    a.write(1252, F7_5.store());
+    let f6_7_2 = L::load(cpu, a.read(1203));
+    let a6_10 = L::load(cpu, a.read(313));
+    let f6_5_2 = L::load(cpu, a.read(1111));
+    let a6_9 = L::load(cpu, a.read(312));
+    let a6_8 = L::load(cpu, a.read(311));
+    let f6_5_0 = L::load(cpu, a.read(1202));
+    let a6_7 = L::load(cpu, a.read(310));
     let F6_4 = a6_10
         .madd(
             f6_7_2,
@@ -3009,10 +3010,10 @@ fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         ) - F7_5;
-    store(&a[1253], F6_4.store());
+    a.write(1253, F6_4.store());
 }
 /// Task 49 `adot_6^7..10+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_49(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_49_fma(a) };
@@ -3021,26 +3022,26 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_49_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_49_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_3 = L::load(cpu, load(&a[1184]));
-    let v6_3 = L::load(cpu, load(&a[1011]));
+fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_3 = L::load(cpu, a.read(1184));
+    let v6_3 = L::load(cpu, a.read(1011));
     let ebar6_3 = w6_3 - v6_3;
-    let w6_4 = L::load(cpu, load(&a[1248]));
-    let v6_4 = L::load(cpu, load(&a[1012]));
+    let w6_4 = L::load(cpu, a.read(1248));
+    let v6_4 = L::load(cpu, a.read(1012));
     let ebar6_4 = w6_4 - v6_4;
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let f6_4_0 = L::load(cpu, load(&a[1108]));
-    let ebar5_4 = L::load(cpu, load(&a[1026]));
-    let f6_5_0 = L::load(cpu, load(&a[1202]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[1185]));
-    let f6_7_2 = L::load(cpu, load(&a[1203]));
-    let ebar6_2 = L::load(cpu, load(&a[969]));
-    let f6_7_1 = L::load(cpu, load(&a[1030]));
-    let ebar6_1 = L::load(cpu, load(&a[968]));
+    let p6_7 = L::load(cpu, a.read(200));
+    let f6_4_0 = L::load(cpu, a.read(1108));
+    let ebar5_4 = L::load(cpu, a.read(1026));
+    let f6_5_0 = L::load(cpu, a.read(1202));
+    let f6_7_3_unscaled = L::load(cpu, a.read(1185));
+    let f6_7_2 = L::load(cpu, a.read(1203));
+    let ebar6_2 = L::load(cpu, a.read(969));
+    let f6_7_1 = L::load(cpu, a.read(1030));
+    let ebar6_1 = L::load(cpu, a.read(968));
     let adot6_7 = p6_7
         * (ebar5_4
             .madd(
@@ -3055,13 +3056,13 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[423], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[201]));
-    let f6_4_1 = L::load(cpu, load(&a[1109]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1249]));
-    let f6_6_1 = L::load(cpu, load(&a[1112]));
-    let ebar6_0 = L::load(cpu, load(&a[967]));
-    let f6_8_2 = L::load(cpu, load(&a[1138]));
+    a.write(423, adot6_7.store());
+    let p6_8 = L::load(cpu, a.read(201));
+    let f6_4_1 = L::load(cpu, a.read(1109));
+    let f6_8_4_unscaled = L::load(cpu, a.read(1249));
+    let f6_6_1 = L::load(cpu, a.read(1112));
+    let ebar6_0 = L::load(cpu, a.read(967));
+    let f6_8_2 = L::load(cpu, a.read(1138));
     let adot6_8 = p6_8
         * ((-ebar5_4)
             .madd(
@@ -3073,11 +3074,11 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[424], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[202]));
-    let n1982 = L::load(cpu, load(&a[1169]));
-    let f6_5_2 = L::load(cpu, load(&a[1111]));
-    let f6_6_2 = L::load(cpu, load(&a[1113]));
+    a.write(424, adot6_8.store());
+    let p6_9 = L::load(cpu, a.read(202));
+    let n1982 = L::load(cpu, a.read(1169));
+    let f6_5_2 = L::load(cpu, a.read(1111));
+    let f6_6_2 = L::load(cpu, a.read(1113));
     let adot6_9 = p6_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -3088,14 +3089,14 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
-    store(&a[425], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[203]));
+    a.write(425, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(203));
     let adot6_10 = p6_10
         * (ebar5_4.madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
-    store(&a[426], adot6_10.store());
+    a.write(426, adot6_10.store());
 }
 /// Task 50 `f_7^1..2+adot_7^1..3+F_7+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_50(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_50_fma(a) };
@@ -3104,48 +3105,48 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_50_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_50_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_2 = L::load(cpu, load(&a[978]));
-    let v7_2 = L::load(cpu, load(&a[1014]));
+fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w7_2 = L::load(cpu, a.read(978));
+    let v7_2 = L::load(cpu, a.read(1014));
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[1264], ebar7_2.store());
-    let f7_1_t9 = L::load(cpu, load(&a[1219]));
-    let f7_1_t10 = L::load(cpu, load(&a[1220]));
+    a.write(1264, ebar7_2.store());
+    let f7_1_t9 = L::load(cpu, a.read(1219));
+    let f7_1_t10 = L::load(cpu, a.read(1220));
     let f7_1_1 = f7_1_t9 + f7_1_t10;
-    let ebar7_1 = L::load(cpu, load(&a[1123]));
+    let ebar7_1 = L::load(cpu, a.read(1123));
     let adot7_1_t1 = ebar7_1 * f7_1_1;
-    store(&a[1265], adot7_1_t1.store());
-    let wd7_1 = L::load(cpu, load(&a[1233]));
+    a.write(1265, adot7_1_t1.store());
+    let wd7_1 = L::load(cpu, a.read(1233));
     let f7_2_1 = wd7_1 + (f7_1_t9 - f7_1_t10);
-    let ebar7_0 = L::load(cpu, load(&a[979]));
-    let f7_3_0 = L::load(cpu, load(&a[1222]));
+    let ebar7_0 = L::load(cpu, a.read(979));
+    let f7_3_0 = L::load(cpu, a.read(1222));
     let adot7_2_t1 = ebar7_0 * f7_3_0;
     let n2216 = ebar7_1.madd(f7_2_1, -adot7_2_t1);
-    store(&a[1266], n2216.store());
-    let p7_3 = L::load(cpu, load(&a[212]));
-    let f7_3_2 = L::load(cpu, load(&a[1235]));
+    a.write(1266, n2216.store());
+    let p7_3 = L::load(cpu, a.read(212));
+    let f7_3_2 = L::load(cpu, a.read(1235));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
-    store(&a[435], adot7_3.store());
-    let f7_4_1 = L::load(cpu, load(&a[1237]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let f7_5_1_unscaled = L::load(cpu, load(&a[1226]));
-    let a7_5 = L::load(cpu, load(&a[324]));
+    a.write(435, adot7_3.store());
+    let f7_4_1 = L::load(cpu, a.read(1237));
+    let a7_4 = L::load(cpu, a.read(323));
+    let a7_3 = L::load(cpu, a.read(322));
+    let a7_1 = L::load(cpu, a.read(320));
+    let a7_2 = L::load(cpu, a.read(321));
+    let f7_5_1_unscaled = L::load(cpu, a.read(1226));
+    let a7_5 = L::load(cpu, a.read(324));
     let n2483 = L::c(cpu, 2.0)
         .madd(
             a7_5 * f7_5_1_unscaled,
             a7_4.madd(f7_4_1, f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1)),
         );
-    store(&a[1267], n2483.store());
+    a.write(1267, n2483.store());
 }
 /// Task 51 `f_7^1,6+F_7`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_51(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_51_fma(a) };
@@ -3154,31 +3155,31 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_51_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_51_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_1_t11 = L::load(cpu, load(&a[1234]));
-    let f7_1_t12 = L::load(cpu, load(&a[1221]));
+fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f7_1_t11 = L::load(cpu, a.read(1234));
+    let f7_1_t12 = L::load(cpu, a.read(1221));
     let f7_2_2 = f7_1_t11 + f7_1_t12;
-    store(&a[1280], f7_2_2.store());
-    let wd7_2 = L::load(cpu, load(&a[1232]));
+    a.write(1280, f7_2_2.store());
+    let wd7_2 = L::load(cpu, a.read(1232));
     let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t11, wd7_2);
-    store(&a[1281], f7_6_1.store());
-    let wd7_1 = L::load(cpu, load(&a[1233]));
-    let f7_1_t9 = L::load(cpu, load(&a[1219]));
+    a.write(1281, f7_6_1.store());
+    let wd7_1 = L::load(cpu, a.read(1233));
+    let f7_1_t9 = L::load(cpu, a.read(1219));
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t9, wd7_1);
-    store(&a[1282], f7_6_2.store());
-    let f7_5_2 = L::load(cpu, load(&a[1240]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_2_unscaled = L::load(cpu, load(&a[1225]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let f7_3_2 = L::load(cpu, load(&a[1235]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_6 = L::load(cpu, load(&a[325]));
+    a.write(1282, f7_6_2.store());
+    let f7_5_2 = L::load(cpu, a.read(1240));
+    let a7_5 = L::load(cpu, a.read(324));
+    let f7_4_2_unscaled = L::load(cpu, a.read(1225));
+    let a7_4 = L::load(cpu, a.read(323));
+    let a7_2 = L::load(cpu, a.read(321));
+    let a7_1 = L::load(cpu, a.read(320));
+    let f7_3_2 = L::load(cpu, a.read(1235));
+    let a7_3 = L::load(cpu, a.read(322));
+    let a7_6 = L::load(cpu, a.read(325));
     let n2491 = a7_6
         .madd(
             f7_6_2,
@@ -3192,17 +3193,17 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1283], n2491.store());
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_7_3_unscaled = L::load(cpu, load(&a[1228]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_8 = L::load(cpu, load(&a[327]));
+    a.write(1283, n2491.store());
+    let a7_9 = L::load(cpu, a.read(328));
+    let f7_7_3_unscaled = L::load(cpu, a.read(1228));
+    let a7_7 = L::load(cpu, a.read(326));
+    let a7_8 = L::load(cpu, a.read(327));
     let n2528 = a7_9
         .madd(f7_6_2, -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)));
-    store(&a[1284], n2528.store());
+    a.write(1284, n2528.store());
 }
 /// Task 52 `F_7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_52(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_52_fma(a) };
@@ -3211,28 +3212,28 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_52_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_52_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_0 = L::load(cpu, load(&a[1098]));
-    let n2160 = L::load(cpu, load(&a[1218]));
+fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd7_0 = L::load(cpu, a.read(1098));
+    let n2160 = L::load(cpu, a.read(1218));
     let f7_1_0 = wd7_0 + n2160;
-    store(&a[1296], f7_1_0.store());
-    let f7_7_1 = L::load(cpu, load(&a[1204]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let n2485 = L::load(cpu, load(&a[1230]));
-    let f7_5_0 = L::load(cpu, load(&a[1239]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_4_0 = L::load(cpu, load(&a[1236]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let f7_3_0 = L::load(cpu, load(&a[1222]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let f7_7_2 = L::load(cpu, load(&a[1139]));
-    let a7_9 = L::load(cpu, load(&a[328]));
+    a.write(1296, f7_1_0.store());
+    let f7_7_1 = L::load(cpu, a.read(1204));
+    let a7_8 = L::load(cpu, a.read(327));
+    let n2485 = L::load(cpu, a.read(1230));
+    let f7_5_0 = L::load(cpu, a.read(1239));
+    let a7_5 = L::load(cpu, a.read(324));
+    let f7_4_0 = L::load(cpu, a.read(1236));
+    let a7_4 = L::load(cpu, a.read(323));
+    let a7_3 = L::load(cpu, a.read(322));
+    let a7_2 = L::load(cpu, a.read(321));
+    let f7_3_0 = L::load(cpu, a.read(1222));
+    let a7_1 = L::load(cpu, a.read(320));
+    let f7_7_2 = L::load(cpu, a.read(1139));
+    let a7_9 = L::load(cpu, a.read(328));
     let F7_0 = (-a7_9)
         .madd(
             f7_7_2,
@@ -3251,11 +3252,11 @@ fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1297], F7_0.store());
-    let f7_5_2 = L::load(cpu, load(&a[1240]));
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1229]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_10 = L::load(cpu, load(&a[329]));
+    a.write(1297, F7_0.store());
+    let f7_5_2 = L::load(cpu, a.read(1240));
+    let f7_8_4_unscaled = L::load(cpu, a.read(1229));
+    let a7_7 = L::load(cpu, a.read(326));
+    let a7_10 = L::load(cpu, a.read(329));
     let F7_4 = a7_10
         .madd(
             f7_7_2,
@@ -3265,10 +3266,10 @@ fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    store(&a[1298], F7_4.store());
+    a.write(1298, F7_4.store());
 }
 /// Task 53 `adot_7^1..2,4..10+…`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_53(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_53_fma(a) };
@@ -3277,79 +3278,79 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_53_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_53_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w7_3 = L::load(cpu, load(&a[1186]));
-    let v7_3 = L::load(cpu, load(&a[1120]));
+fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w7_3 = L::load(cpu, a.read(1186));
+    let v7_3 = L::load(cpu, a.read(1120));
     let ebar7_3 = w7_3 - v7_3;
-    let v7_t1 = L::load(cpu, load(&a[1121]));
-    let w7_4_neg = L::load(cpu, load(&a[1187]));
+    let v7_t1 = L::load(cpu, a.read(1121));
+    let w7_4_neg = L::load(cpu, a.read(1187));
     let ebar7_4 = v7_t1 - w7_4_neg;
-    let ebar7_2 = L::load(cpu, load(&a[1264]));
-    let f7_2_2 = L::load(cpu, load(&a[1280]));
+    let ebar7_2 = L::load(cpu, a.read(1264));
+    let f7_2_2 = L::load(cpu, a.read(1280));
     let adot7_1_t2 = ebar7_2 * f7_2_2;
-    let p7_1 = L::load(cpu, load(&a[210]));
-    let adot7_1_t1 = L::load(cpu, load(&a[1265]));
-    let f7_1_0 = L::load(cpu, load(&a[1296]));
-    let ebar7_0 = L::load(cpu, load(&a[979]));
+    let p7_1 = L::load(cpu, a.read(210));
+    let adot7_1_t1 = L::load(cpu, a.read(1265));
+    let f7_1_0 = L::load(cpu, a.read(1296));
+    let ebar7_0 = L::load(cpu, a.read(979));
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
-    store(&a[433], adot7_1.store());
-    let p7_2 = L::load(cpu, load(&a[211]));
-    let n2216 = L::load(cpu, load(&a[1266]));
+    a.write(433, adot7_1.store());
+    let p7_2 = L::load(cpu, a.read(211));
+    let n2216 = L::load(cpu, a.read(1266));
     let adot7_2 = p7_2 * (adot7_1_t2 + n2216);
-    store(&a[434], adot7_2.store());
-    let p7_4 = L::load(cpu, load(&a[213]));
-    let f7_4_2_unscaled = L::load(cpu, load(&a[1225]));
-    let f7_4_1 = L::load(cpu, load(&a[1237]));
-    let ebar7_1 = L::load(cpu, load(&a[1123]));
-    let n2237 = L::load(cpu, load(&a[1238]));
+    a.write(434, adot7_2.store());
+    let p7_4 = L::load(cpu, a.read(213));
+    let f7_4_2_unscaled = L::load(cpu, a.read(1225));
+    let f7_4_1 = L::load(cpu, a.read(1237));
+    let ebar7_1 = L::load(cpu, a.read(1123));
+    let n2237 = L::load(cpu, a.read(1238));
     let adot7_4 = p7_4
         * (L::c(cpu, 2.0).madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, n2237)));
-    store(&a[436], adot7_4.store());
-    let p7_5 = L::load(cpu, load(&a[214]));
-    let f7_5_2 = L::load(cpu, load(&a[1240]));
-    let f7_5_1_unscaled = L::load(cpu, load(&a[1226]));
-    let f7_5_0 = L::load(cpu, load(&a[1239]));
+    a.write(436, adot7_4.store());
+    let p7_5 = L::load(cpu, a.read(214));
+    let f7_5_2 = L::load(cpu, a.read(1240));
+    let f7_5_1_unscaled = L::load(cpu, a.read(1226));
+    let f7_5_0 = L::load(cpu, a.read(1239));
     let adot7_5 = p7_5
         * (ebar7_2
             .madd(
                 f7_5_2,
                 L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
             ));
-    store(&a[437], adot7_5.store());
-    let p7_6 = L::load(cpu, load(&a[215]));
-    let f7_6_2 = L::load(cpu, load(&a[1282]));
-    let f7_6_1 = L::load(cpu, load(&a[1281]));
-    let f7_6_0_unscaled = L::load(cpu, load(&a[1227]));
+    a.write(437, adot7_5.store());
+    let p7_6 = L::load(cpu, a.read(215));
+    let f7_6_2 = L::load(cpu, a.read(1282));
+    let f7_6_1 = L::load(cpu, a.read(1281));
+    let f7_6_0_unscaled = L::load(cpu, a.read(1227));
     let adot7_6 = p7_6
         * (ebar7_2
             .madd(
                 f7_6_2,
                 ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
             ));
-    store(&a[438], adot7_6.store());
-    let f7_7_3_unscaled = L::load(cpu, load(&a[1228]));
-    let f7_7_2 = L::load(cpu, load(&a[1139]));
-    let n2313 = L::load(cpu, load(&a[1205]));
+    a.write(438, adot7_6.store());
+    let f7_7_3_unscaled = L::load(cpu, a.read(1228));
+    let f7_7_2 = L::load(cpu, a.read(1139));
+    let n2313 = L::load(cpu, a.read(1205));
     let n2321 = ebar7_4
         .madd(
             f7_5_0,
             (-L::c(cpu, 2.0))
                 .madd(ebar7_3 * f7_7_3_unscaled, ebar7_2.madd(f7_7_2, n2313)),
         );
-    store(&a[1312], n2321.store());
-    let f7_7_1 = L::load(cpu, load(&a[1204]));
-    let f7_8_2 = L::load(cpu, load(&a[1140]));
+    a.write(1312, n2321.store());
+    let f7_7_1 = L::load(cpu, a.read(1204));
+    let f7_8_2 = L::load(cpu, a.read(1140));
     let n2366 = (-ebar7_3).madd(f7_6_1, (-ebar7_0).madd(f7_7_1, ebar7_2 * f7_8_2));
-    store(&a[1313], n2366.store());
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1229]));
+    a.write(1313, n2366.store());
+    let f7_8_4_unscaled = L::load(cpu, a.read(1229));
     let n2367 = ebar7_4 * f7_8_4_unscaled;
-    store(&a[1314], n2367.store());
-    let p7_9 = L::load(cpu, load(&a[218]));
-    let n2409 = L::load(cpu, load(&a[1251]));
+    a.write(1314, n2367.store());
+    let p7_9 = L::load(cpu, a.read(218));
+    let n2409 = L::load(cpu, a.read(1251));
     let adot7_9 = p7_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -3360,12 +3361,12 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
-    store(&a[441], adot7_9.store());
+    a.write(441, adot7_9.store());
     let n2440 = (-ebar7_3).madd(f7_8_2, ebar7_4 * f7_7_2);
-    store(&a[1315], n2440.store());
+    a.write(1315, n2440.store());
 }
 /// Task 54 `adot_7^7..8,10`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_54(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_54_fma(a) };
@@ -3374,31 +3375,31 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_54_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_54_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p7_7 = L::load(cpu, load(&a[216]));
-    let f7_4_0 = L::load(cpu, load(&a[1236]));
-    let ebar7_5 = L::load(cpu, load(&a[1250]));
-    let n2321 = L::load(cpu, load(&a[1312]));
+fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p7_7 = L::load(cpu, a.read(216));
+    let f7_4_0 = L::load(cpu, a.read(1236));
+    let ebar7_5 = L::load(cpu, a.read(1250));
+    let n2321 = L::load(cpu, a.read(1312));
     let adot7_7 = p7_7 * ((-ebar7_5).madd(f7_4_0, n2321));
-    store(&a[439], adot7_7.store());
-    let p7_8 = L::load(cpu, load(&a[217]));
-    let f7_4_1 = L::load(cpu, load(&a[1237]));
-    let n2367 = L::load(cpu, load(&a[1314]));
-    let n2366 = L::load(cpu, load(&a[1313]));
+    a.write(439, adot7_7.store());
+    let p7_8 = L::load(cpu, a.read(217));
+    let f7_4_1 = L::load(cpu, a.read(1237));
+    let n2367 = L::load(cpu, a.read(1314));
+    let n2366 = L::load(cpu, a.read(1313));
     let adot7_8 = p7_8 * (ebar7_5.madd(f7_4_1, (-L::c(cpu, 2.0)).madd(n2367, n2366)));
-    store(&a[440], adot7_8.store());
-    let p7_10 = L::load(cpu, load(&a[219]));
-    let f7_7_1 = L::load(cpu, load(&a[1204]));
-    let n2440 = L::load(cpu, load(&a[1315]));
+    a.write(440, adot7_8.store());
+    let p7_10 = L::load(cpu, a.read(219));
+    let f7_7_1 = L::load(cpu, a.read(1204));
+    let n2440 = L::load(cpu, a.read(1315));
     let adot7_10 = p7_10 * ((-ebar7_5).madd(f7_7_1, n2440));
-    store(&a[442], adot7_10.store());
+    a.write(442, adot7_10.store());
 }
 /// Task 55 `F_6..7+tau_7`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_55(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_55_fma(a) };
@@ -3407,39 +3408,39 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_55_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_55_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_7_2 = L::load(cpu, load(&a[1139]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let n2491 = L::load(cpu, load(&a[1283]));
-    let f7_8_2 = L::load(cpu, load(&a[1140]));
-    let a7_8 = L::load(cpu, load(&a[327]));
+fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f7_7_2 = L::load(cpu, a.read(1139));
+    let a7_7 = L::load(cpu, a.read(326));
+    let n2491 = L::load(cpu, a.read(1283));
+    let f7_8_2 = L::load(cpu, a.read(1140));
+    let a7_8 = L::load(cpu, a.read(327));
     let F7_2 = a7_8.madd(f7_8_2, a7_7.madd(f7_7_2, n2491));
-    store(&a[1328], F7_2.store());
-    let f7_7_1 = L::load(cpu, load(&a[1204]));
-    let f7_6_1 = L::load(cpu, load(&a[1281]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let n2483 = L::load(cpu, load(&a[1267]));
-    let a7_9 = L::load(cpu, load(&a[328]));
+    a.write(1328, F7_2.store());
+    let f7_7_1 = L::load(cpu, a.read(1204));
+    let f7_6_1 = L::load(cpu, a.read(1281));
+    let a7_6 = L::load(cpu, a.read(325));
+    let n2483 = L::load(cpu, a.read(1267));
+    let a7_9 = L::load(cpu, a.read(328));
     let F7_1 = (-a7_9).madd(f7_8_2, a7_7.madd(f7_7_1, a7_6.madd(f7_6_1, n2483)));
-    store(&a[1329], F7_1.store());
-    let n2528 = L::load(cpu, load(&a[1284]));
-    let a7_10 = L::load(cpu, load(&a[329]));
+    a.write(1329, F7_1.store());
+    let n2528 = L::load(cpu, a.read(1284));
+    let a7_10 = L::load(cpu, a.read(329));
     let F7_3 = (-a7_10).madd(f7_8_2, n2528);
-    store(&a[1330], F7_3.store());
-    let s7 = L::load(cpu, load(&a[963]));
-    let kd7 = L::load(cpu, load(&a[209]));
+    a.write(1330, F7_3.store());
+    let s7 = L::load(cpu, a.read(963));
+    let kd7 = L::load(cpu, a.read(209));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
-    let X7_00 = L::load(cpu, load(&a[945]));
+    a.write(432, tau7.store());
+    let X7_00 = L::load(cpu, a.read(945));
     let n2658 = X7_00 * F7_3;
-    store(&a[1331], n2658.store());
+    a.write(1331, n2658.store());
 }
 /// Task 56 `F_6`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_56(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_56_fma(a) };
@@ -3448,25 +3449,25 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_56_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_56_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_2 = L::load(cpu, load(&a[1203]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_2 = L::load(cpu, load(&a[1113]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let f6_5_2 = L::load(cpu, load(&a[1111]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1093]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let f6_2_2 = L::load(cpu, load(&a[1200]));
-    let n2559 = L::load(cpu, load(&a[1206]));
-    let f6_8_2 = L::load(cpu, load(&a[1138]));
-    let a6_8 = L::load(cpu, load(&a[311]));
+fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_7_2 = L::load(cpu, a.read(1203));
+    let a6_7 = L::load(cpu, a.read(310));
+    let f6_6_2 = L::load(cpu, a.read(1113));
+    let a6_6 = L::load(cpu, a.read(309));
+    let f6_5_2 = L::load(cpu, a.read(1111));
+    let a6_5 = L::load(cpu, a.read(308));
+    let f6_4_2_unscaled = L::load(cpu, a.read(1093));
+    let a6_4 = L::load(cpu, a.read(307));
+    let a6_2 = L::load(cpu, a.read(305));
+    let a6_1 = L::load(cpu, a.read(304));
+    let f6_2_2 = L::load(cpu, a.read(1200));
+    let n2559 = L::load(cpu, a.read(1206));
+    let f6_8_2 = L::load(cpu, a.read(1138));
+    let a6_8 = L::load(cpu, a.read(311));
     let n2607 = a6_8
         .madd(
             f6_8_2,
@@ -3488,13 +3489,13 @@ fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1344], n2607.store());
-    let f6_7_1 = L::load(cpu, load(&a[1030]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1094]));
-    let f6_5_0 = L::load(cpu, load(&a[1202]));
-    let f6_4_0 = L::load(cpu, load(&a[1108]));
-    let n2563 = L::load(cpu, load(&a[1114]));
-    let a6_9 = L::load(cpu, load(&a[312]));
+    a.write(1344, n2607.store());
+    let f6_7_1 = L::load(cpu, a.read(1030));
+    let f6_6_0_unscaled = L::load(cpu, a.read(1094));
+    let f6_5_0 = L::load(cpu, a.read(1202));
+    let f6_4_0 = L::load(cpu, a.read(1108));
+    let n2563 = L::load(cpu, a.read(1114));
+    let a6_9 = L::load(cpu, a.read(312));
     let n2623 = (-a6_9)
         .madd(
             f6_7_2,
@@ -3508,10 +3509,10 @@ fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1345], n2623.store());
+    a.write(1345, n2623.store());
 }
 /// Task 57 `F_5..6+tau_6`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_57(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_57_fma(a) };
@@ -3520,34 +3521,34 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_57_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_57_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2623 = L::load(cpu, load(&a[1345]));
-    let F7_1 = L::load(cpu, load(&a[1329]));
-    let X7_02 = L::load(cpu, load(&a[944]));
-    let F7_0 = L::load(cpu, load(&a[1297]));
-    let X7_00 = L::load(cpu, load(&a[945]));
+fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2623 = L::load(cpu, a.read(1345));
+    let F7_1 = L::load(cpu, a.read(1329));
+    let X7_02 = L::load(cpu, a.read(944));
+    let F7_0 = L::load(cpu, a.read(1297));
+    let X7_00 = L::load(cpu, a.read(945));
     let F6_0 = n2623 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
-    store(&a[1360], F6_0.store());
-    let n2607 = L::load(cpu, load(&a[1344]));
-    let F7_5 = L::load(cpu, load(&a[1252]));
+    a.write(1360, F6_0.store());
+    let n2607 = L::load(cpu, a.read(1344));
+    let F7_5 = L::load(cpu, a.read(1252));
     let F6_2 = n2607 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
-    let s6 = L::load(cpu, load(&a[961]));
-    let kd6 = L::load(cpu, load(&a[193]));
+    let s6 = L::load(cpu, a.read(961));
+    let kd6 = L::load(cpu, a.read(193));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
-    let X6_02 = L::load(cpu, load(&a[918]));
+    a.write(416, tau6.store());
+    let X6_02 = L::load(cpu, a.read(918));
     let n2769 = X6_02 * F6_0;
-    store(&a[1361], n2769.store());
-    let n2752 = L::load(cpu, load(&a[1076]));
+    a.write(1361, n2769.store());
+    let n2752 = L::load(cpu, a.read(1076));
     let F5_1 = n2752 - F6_2;
-    store(&a[1362], F5_1.store());
+    a.write(1362, F5_1.store());
 }
 /// Task 58 `F_4..6`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_58(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_58_fma(a) };
@@ -3556,35 +3557,35 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_58_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_58_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_02 = L::load(cpu, load(&a[944]));
-    let F7_3 = L::load(cpu, load(&a[1330]));
+fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X7_02 = L::load(cpu, a.read(944));
+    let F7_3 = L::load(cpu, a.read(1330));
     let F6_t1 = X7_02 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[945]));
-    let F7_4 = L::load(cpu, load(&a[1298]));
+    let X7_00 = L::load(cpu, a.read(945));
+    let F7_4 = L::load(cpu, a.read(1298));
     let F6_t2 = X7_00 * F7_4;
-    let n2624 = L::load(cpu, load(&a[1170]));
-    let F7_2 = L::load(cpu, load(&a[1328]));
+    let n2624 = L::load(cpu, a.read(1170));
+    let F7_2 = L::load(cpu, a.read(1328));
     let F6_1 = n2624
         - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
-    store(&a[1376], F6_1.store());
-    let n2636 = L::load(cpu, load(&a[1171]));
+    a.write(1376, F6_1.store());
+    let n2636 = L::load(cpu, a.read(1171));
     let F6_5 = n2636 + (F6_t1 + F6_t2);
-    let n2762 = L::load(cpu, load(&a[1172]));
+    let n2762 = L::load(cpu, a.read(1172));
     let F5_4 = n2762 - F6_5;
-    let X5_00 = L::load(cpu, load(&a[647]));
+    let X5_00 = L::load(cpu, a.read(647));
     let F4_t2 = X5_00 * F5_4;
-    store(&a[1377], F4_t2.store());
-    let X5_02_neg = L::load(cpu, load(&a[646]));
+    a.write(1377, F4_t2.store());
+    let X5_02_neg = L::load(cpu, a.read(646));
     let F4_t4 = X5_02_neg * F5_4;
-    store(&a[1378], F4_t4.store());
+    a.write(1378, F4_t4.store());
 }
 /// Task 59 `F_3..6`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_59(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_59_fma(a) };
@@ -3593,39 +3594,39 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_59_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_59_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2634 = L::load(cpu, load(&a[1188]));
-    let F7_4 = L::load(cpu, load(&a[1298]));
-    let X7_02 = L::load(cpu, load(&a[944]));
-    let n2658 = L::load(cpu, load(&a[1331]));
+fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2634 = L::load(cpu, a.read(1188));
+    let F7_4 = L::load(cpu, a.read(1298));
+    let X7_02 = L::load(cpu, a.read(944));
+    let n2658 = L::load(cpu, a.read(1331));
     let F6_3 = n2634 + ((-X7_02).madd(F7_4, n2658));
-    let n2761 = L::load(cpu, load(&a[1077]));
-    let F6_4 = L::load(cpu, load(&a[1253]));
-    let X6_02 = L::load(cpu, load(&a[918]));
-    let X6_00 = L::load(cpu, load(&a[919]));
+    let n2761 = L::load(cpu, a.read(1077));
+    let F6_4 = L::load(cpu, a.read(1253));
+    let X6_02 = L::load(cpu, a.read(918));
+    let X6_00 = L::load(cpu, a.read(919));
     let F5_3 = n2761 + ((-X6_02).madd(F6_4, X6_00 * F6_3));
-    let n2763 = L::load(cpu, load(&a[1078]));
+    let n2763 = L::load(cpu, a.read(1078));
     let F5_5 = n2763 + (X6_00.madd(F6_4, X6_02 * F6_3));
-    store(&a[1392], F5_5.store());
-    let X5_02_neg = L::load(cpu, load(&a[646]));
+    a.write(1392, F5_5.store());
+    let X5_02_neg = L::load(cpu, a.read(646));
     let F4_t1 = X5_02_neg * F5_3;
-    store(&a[1393], F4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[647]));
+    a.write(1393, F4_t1.store());
+    let X5_00 = L::load(cpu, a.read(647));
     let F4_t3 = X5_00 * F5_3;
-    store(&a[1394], F4_t3.store());
-    let n2881 = L::load(cpu, load(&a[873]));
+    a.write(1394, F4_t3.store());
+    let n2881 = L::load(cpu, a.read(873));
     let F4_4 = F5_5 + n2881;
-    store(&a[1395], F4_4.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
+    a.write(1395, F4_4.store());
+    let X4_00 = L::load(cpu, a.read(529));
     let n3038 = X4_00 * F4_4;
-    store(&a[1396], n3038.store());
+    a.write(1396, n3038.store());
 }
 /// Task 60 `F_4..5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_60(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_60_fma(a) };
@@ -3634,32 +3635,32 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_60_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_60_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2751 = L::load(cpu, load(&a[1156]));
-    let F6_1 = L::load(cpu, load(&a[1376]));
-    let X6_02 = L::load(cpu, load(&a[918]));
-    let F6_0 = L::load(cpu, load(&a[1360]));
-    let X6_00 = L::load(cpu, load(&a[919]));
+fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2751 = L::load(cpu, a.read(1156));
+    let F6_1 = L::load(cpu, a.read(1376));
+    let X6_02 = L::load(cpu, a.read(918));
+    let F6_0 = L::load(cpu, a.read(1360));
+    let X6_00 = L::load(cpu, a.read(919));
     let F5_0 = n2751 + ((-X6_02).madd(F6_1, X6_00 * F6_0));
-    let F4_t1 = L::load(cpu, load(&a[1393]));
-    let F5_1 = L::load(cpu, load(&a[1362]));
-    let X5_02_neg = L::load(cpu, load(&a[646]));
-    let X5_00 = L::load(cpu, load(&a[647]));
-    let F4_t2 = L::load(cpu, load(&a[1377]));
+    let F4_t1 = L::load(cpu, a.read(1393));
+    let F5_1 = L::load(cpu, a.read(1362));
+    let X5_02_neg = L::load(cpu, a.read(646));
+    let X5_00 = L::load(cpu, a.read(647));
+    let F4_t2 = L::load(cpu, a.read(1377));
     let n2894 = (-L::c(cpu, 0.384))
         .madd(
             F4_t2,
             (-L::c(cpu, 0.384)).madd(F4_t1, (-X5_02_neg).madd(F5_1, X5_00 * F5_0)),
         );
-    store(&a[1408], n2894.store());
-    let n2853 = L::load(cpu, load(&a[896]));
-    let F5_5 = L::load(cpu, load(&a[1392]));
-    let F4_t3 = L::load(cpu, load(&a[1394]));
-    let F4_t4 = L::load(cpu, load(&a[1378]));
+    a.write(1408, n2894.store());
+    let n2853 = L::load(cpu, a.read(896));
+    let F5_5 = L::load(cpu, a.read(1392));
+    let F4_t3 = L::load(cpu, a.read(1394));
+    let F4_t4 = L::load(cpu, a.read(1378));
     let F4_2 = n2853
         + ((-L::c(cpu, 0.0825))
             .madd(
@@ -3671,10 +3672,10 @@ fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F4_t3, X5_00.madd(F5_1, X5_02_neg * F5_0))),
                     ),
             ));
-    store(&a[1409], F4_2.store());
+    a.write(1409, F4_2.store());
 }
 /// Task 61 `F_2..5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_61(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_61_fma(a) };
@@ -3683,46 +3684,46 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_61_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_61_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2737 = L::load(cpu, load(&a[1155]));
-    let F6_1 = L::load(cpu, load(&a[1376]));
-    let X6_00 = L::load(cpu, load(&a[919]));
-    let n2769 = L::load(cpu, load(&a[1361]));
+fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2737 = L::load(cpu, a.read(1155));
+    let F6_1 = L::load(cpu, a.read(1376));
+    let X6_00 = L::load(cpu, a.read(919));
+    let n2769 = L::load(cpu, a.read(1361));
     let F5_2 = n2737 + (X6_00.madd(F6_1, n2769));
-    let s5 = L::load(cpu, load(&a[689]));
-    let kd5 = L::load(cpu, load(&a[177]));
+    let s5 = L::load(cpu, a.read(689));
+    let kd5 = L::load(cpu, a.read(177));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
-    let n2870 = L::load(cpu, load(&a[897]));
-    let F4_t2 = L::load(cpu, load(&a[1377]));
-    let F4_t1 = L::load(cpu, load(&a[1393]));
+    a.write(400, tau5.store());
+    let n2870 = L::load(cpu, a.read(897));
+    let F4_t2 = L::load(cpu, a.read(1377));
+    let F4_t1 = L::load(cpu, a.read(1393));
     let F4_1 = n2870
         + ((-L::c(cpu, 0.0825)).madd(F4_t2, (-L::c(cpu, 0.0825)).madd(F4_t1, F5_2)));
-    store(&a[1424], F4_1.store());
-    let n2882 = L::load(cpu, load(&a[899]));
+    a.write(1424, F4_1.store());
+    let n2882 = L::load(cpu, a.read(899));
     let F4_5 = n2882 - (F4_t1 + F4_t2);
-    store(&a[1425], F4_5.store());
-    let f3_7_2 = L::load(cpu, load(&a[765]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let f3_5_2 = L::load(cpu, load(&a[790]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n2993 = L::load(cpu, load(&a[773]));
-    let n2983 = L::load(cpu, load(&a[772]));
+    a.write(1425, F4_5.store());
+    let f3_7_2 = L::load(cpu, a.read(765));
+    let a3_10 = L::load(cpu, a.read(265));
+    let f3_5_2 = L::load(cpu, a.read(790));
+    let a3_9 = L::load(cpu, a.read(264));
+    let n2993 = L::load(cpu, a.read(773));
+    let n2983 = L::load(cpu, a.read(772));
     let F3_4 = a3_10
         .madd(f3_7_2, (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(n2993, n2983))) - F4_5;
-    let X3_00 = L::load(cpu, load(&a[513]));
+    let X3_00 = L::load(cpu, a.read(513));
     let n3165 = X3_00 * F3_4;
-    store(&a[1426], n3165.store());
-    let X3_02 = L::load(cpu, load(&a[512]));
+    a.write(1426, n3165.store());
+    let X3_02 = L::load(cpu, a.read(512));
     let n3176 = X3_02 * F3_4;
-    store(&a[1427], n3176.store());
+    a.write(1427, n3176.store());
 }
 /// Task 62 `F_2..4+tau_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_62(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_62_fma(a) };
@@ -3731,39 +3732,39 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_62_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_62_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2880 = L::load(cpu, load(&a[898]));
-    let F4_t4 = L::load(cpu, load(&a[1378]));
-    let F4_t3 = L::load(cpu, load(&a[1394]));
+fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2880 = L::load(cpu, a.read(898));
+    let F4_t4 = L::load(cpu, a.read(1378));
+    let F4_t3 = L::load(cpu, a.read(1394));
     let F4_3 = n2880 + (F4_t3 - F4_t4);
-    let F4_2 = L::load(cpu, load(&a[1409]));
-    let s4 = L::load(cpu, load(&a[497]));
-    let kd4 = L::load(cpu, load(&a[161]));
+    let F4_2 = L::load(cpu, a.read(1409));
+    let s4 = L::load(cpu, a.read(497));
+    let kd4 = L::load(cpu, a.read(161));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
-    let n3014 = L::load(cpu, load(&a[803]));
-    let n3038 = L::load(cpu, load(&a[1396]));
-    let X4_02 = L::load(cpu, load(&a[528]));
+    a.write(384, tau4.store());
+    let n3014 = L::load(cpu, a.read(803));
+    let n3038 = L::load(cpu, a.read(1396));
+    let X4_02 = L::load(cpu, a.read(528));
     let F3_1 = n3014
         - (L::c(cpu, 0.0825).madd(n3038, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
-    store(&a[1440], F3_1.store());
-    let n3025 = L::load(cpu, load(&a[774]));
-    let F4_4 = L::load(cpu, load(&a[1395]));
-    let X4_00 = L::load(cpu, load(&a[529]));
+    a.write(1440, F3_1.store());
+    let n3025 = L::load(cpu, a.read(774));
+    let F4_4 = L::load(cpu, a.read(1395));
+    let X4_00 = L::load(cpu, a.read(529));
     let F3_3 = n3025 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
-    let X3_02 = L::load(cpu, load(&a[512]));
+    let X3_02 = L::load(cpu, a.read(512));
     let n3161 = X3_02 * F3_3;
-    store(&a[1441], n3161.store());
-    let X3_00 = L::load(cpu, load(&a[513]));
+    a.write(1441, n3161.store());
+    let X3_00 = L::load(cpu, a.read(513));
     let n3173 = X3_00 * F3_3;
-    store(&a[1442], n3173.store());
+    a.write(1442, n3173.store());
 }
 /// Task 63 `F_2..4+tau_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_63(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_63_fma(a) };
@@ -3772,38 +3773,38 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_63_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_63_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2869 = L::load(cpu, load(&a[882]));
-    let n2894 = L::load(cpu, load(&a[1408]));
+fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2869 = L::load(cpu, a.read(882));
+    let n2894 = L::load(cpu, a.read(1408));
     let F4_0 = n2869 + n2894;
-    let n3013 = L::load(cpu, load(&a[802]));
-    let F4_1 = L::load(cpu, load(&a[1424]));
-    let X4_02 = L::load(cpu, load(&a[528]));
-    let X4_00 = L::load(cpu, load(&a[529]));
+    let n3013 = L::load(cpu, a.read(802));
+    let F4_1 = L::load(cpu, a.read(1424));
+    let X4_02 = L::load(cpu, a.read(528));
+    let X4_00 = L::load(cpu, a.read(529));
     let F3_0 = n3013 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
-    let n2997 = L::load(cpu, load(&a[801]));
-    let F4_5 = L::load(cpu, load(&a[1425]));
+    let n2997 = L::load(cpu, a.read(801));
+    let F4_5 = L::load(cpu, a.read(1425));
     let F3_2 = n2997 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
-    let s3 = L::load(cpu, load(&a[560]));
-    let kd3 = L::load(cpu, load(&a[145]));
+    let s3 = L::load(cpu, a.read(560));
+    let kd3 = L::load(cpu, a.read(145));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
-    let X3_00 = L::load(cpu, load(&a[513]));
+    a.write(368, tau3.store());
+    let X3_00 = L::load(cpu, a.read(513));
     let n3157 = X3_00 * F3_0;
-    store(&a[1456], n3157.store());
-    let X3_02 = L::load(cpu, load(&a[512]));
+    a.write(1456, n3157.store());
+    let X3_02 = L::load(cpu, a.read(512));
     let n3170 = X3_02 * F3_0;
-    store(&a[1457], n3170.store());
-    let n3145 = L::load(cpu, load(&a[610]));
+    a.write(1457, n3170.store());
+    let n3145 = L::load(cpu, a.read(610));
     let F2_1 = n3145 - F3_2;
-    store(&a[1458], F2_1.store());
+    a.write(1458, F2_1.store());
 }
 /// Task 64 `F_1..2+tau_1..2`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_64(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_64_fma(a) };
@@ -3812,42 +3813,42 @@ pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_64_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_64_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3143 = L::load(cpu, load(&a[609]));
-    let n3165 = L::load(cpu, load(&a[1426]));
-    let n3161 = L::load(cpu, load(&a[1441]));
-    let F3_1 = L::load(cpu, load(&a[1440]));
-    let X3_02 = L::load(cpu, load(&a[512]));
-    let n3157 = L::load(cpu, load(&a[1456]));
+fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n3143 = L::load(cpu, a.read(609));
+    let n3165 = L::load(cpu, a.read(1426));
+    let n3161 = L::load(cpu, a.read(1441));
+    let F3_1 = L::load(cpu, a.read(1440));
+    let X3_02 = L::load(cpu, a.read(512));
+    let n3157 = L::load(cpu, a.read(1456));
     let F2_0 = n3143
         + ((-L::c(cpu, 0.316))
             .madd(n3165, (-L::c(cpu, 0.316)).madd(n3161, (-X3_02).madd(F3_1, n3157))));
-    let n3130 = L::load(cpu, load(&a[625]));
-    let n3176 = L::load(cpu, load(&a[1427]));
-    let n3173 = L::load(cpu, load(&a[1442]));
-    let X3_00 = L::load(cpu, load(&a[513]));
-    let n3170 = L::load(cpu, load(&a[1457]));
+    let n3130 = L::load(cpu, a.read(625));
+    let n3176 = L::load(cpu, a.read(1427));
+    let n3173 = L::load(cpu, a.read(1442));
+    let X3_00 = L::load(cpu, a.read(513));
+    let n3170 = L::load(cpu, a.read(1457));
     let F2_2 = n3130
         + ((-L::c(cpu, 0.316))
             .madd(n3176, L::c(cpu, 0.316).madd(n3173, X3_00.madd(F3_1, n3170))));
-    let s2 = L::load(cpu, load(&a[624]));
-    let kd2 = L::load(cpu, load(&a[129]));
+    let s2 = L::load(cpu, a.read(624));
+    let kd2 = L::load(cpu, a.read(129));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[352], tau2.store());
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let a1_3 = L::load(cpu, load(&a[226]));
-    let F2_1 = L::load(cpu, load(&a[1458]));
-    let X2_00 = L::load(cpu, load(&a[466]));
-    let X2_02_neg = L::load(cpu, load(&a[465]));
+    a.write(352, tau2.store());
+    let qddr1 = L::load(cpu, a.read(449));
+    let a1_3 = L::load(cpu, a.read(226));
+    let F2_1 = L::load(cpu, a.read(1458));
+    let X2_00 = L::load(cpu, a.read(466));
+    let X2_02_neg = L::load(cpu, a.read(465));
     let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, X2_02_neg * F2_0)));
-    let s1 = L::load(cpu, load(&a[450]));
-    let kd1 = L::load(cpu, load(&a[113]));
+    let s1 = L::load(cpu, a.read(450));
+    let kd1 = L::load(cpu, a.read(113));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[336], tau1.store());
+    a.write(336, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 35 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -4018,224 +4019,224 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_1+qddr_1+s_1+adot_1^3",
             cost: 10,
             preds: &[],
-            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_0(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "qdr_2+X_2+…",
             cost: 21,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_3",
             cost: 3,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_4+s_4",
             cost: 4,
             preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_3+…",
             cost: 17,
             preds: &[],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_2..3+wd_2..3+v_3..4",
             cost: 29,
             preds: &[(0, 1), (1, 5), (4, 3), (5, 2)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_2..4+…",
             cost: 27,
             preds: &[(0, 1), (1, 3), (2, 1), (4, 2), (5, 2)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..6+adot_2^1..6,9+…",
             cost: 54,
             preds: &[(1, 4), (6, 3), (7, 2)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^6,9+F_2+…",
             cost: 35,
             preds: &[(1, 2), (6, 1), (8, 12)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^1..8+F_2+…",
             cost: 47,
             preds: &[(1, 3), (6, 1), (8, 11), (9, 1)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..5+X_5+…",
             cost: 29,
             preds: &[(1, 1), (4, 2), (5, 2)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_4+wd_3..5+f_3^1,5+…",
             cost: 27,
             preds: &[(2, 1), (6, 4), (7, 4), (11, 2)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_5+v_4..5+w_4..5+f_4^1,5+…",
             cost: 29,
             preds: &[(3, 1), (6, 1), (7, 4), (11, 6)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_5+wd_3..5",
             cost: 29,
             preds: &[(2, 1), (3, 1), (4, 1), (5, 2), (6, 6), (11, 3)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_3..4+f_3^1,8+…",
             cost: 27,
             preds: &[(1, 1), (3, 1), (5, 2), (6, 3), (7, 1), (11, 2), (12, 3)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1,3..8+adot_3^5..10+F_3+…",
             cost: 55,
             preds: &[(6, 1), (7, 3), (11, 1), (12, 7), (14, 1), (15, 2)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1..2,4..5+adot_3^1..4,9+F_3",
             cost: 32,
             preds: &[(12, 6), (14, 1), (16, 3)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^3..4+F_3+…",
             cost: 35,
             preds: &[(8, 1), (15, 2), (16, 10), (17, 5)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^1..2,5..8",
             cost: 35,
             preds: &[(12, 1), (15, 2), (16, 10), (17, 5), (18, 1)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_4..5",
             cost: 11,
             preds: &[(3, 1), (11, 2), (12, 1), (13, 1), (14, 3), (15, 1)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..9+…",
             cost: 47,
             preds: &[(6, 1), (7, 4), (11, 1), (12, 2), (13, 7), (14, 2)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^2,4..5,7..8+adot_4^2,8..10+F_4",
             cost: 27,
             preds: &[(13, 3), (14, 1), (15, 1), (20, 1), (21, 8)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1,6+F_4",
             cost: 18,
             preds: &[(13, 2), (14, 1), (21, 5), (22, 2)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^1..8+…",
             cost: 55,
             preds: &[(11, 1), (13, 3), (21, 15), (22, 6), (23, 2)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^9..10+F_4",
             cost: 53,
             preds: &[(21, 13), (22, 6)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_5..6+X_6+…",
             cost: 29,
             preds: &[(6, 2), (11, 4)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_5+wd_5..6+f_5^1..2,4..5,8+F_5",
             cost: 36,
             preds: &[(6, 1), (11, 4), (12, 2), (13, 3), (14, 2), (26, 5)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_7",
             cost: 16,
             preds: &[],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_6..7+w_6..7+ebar_6..7+f_6^1,5,7^1+…",
             cost: 36,
             preds: &[(13, 3), (26, 5), (28, 2)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_5..7+f_5^1..2,4,6+F_5+…",
             cost: 31,
             preds: &[(12, 1), (13, 4), (14, 2), (26, 2), (28, 1)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_5..7+w_5",
             cost: 36,
             preds: &[(6, 1), (7, 2), (11, 4), (12, 3), (13, 5), (26, 6), (28, 2)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4252,7 +4253,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (30, 1),
                 (31, 4),
             ],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4268,42 +4269,42 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (30, 2),
                 (31, 1),
             ],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "ebar_5+f_5^4..5,7..9+adot_5^4,7..8+F_5",
             cost: 15,
             preds: &[(13, 1), (26, 2), (27, 2), (30, 1), (31, 2), (32, 1), (33, 1)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^8..9+F_5+…",
             cost: 32,
             preds: &[(13, 2), (27, 2), (30, 4), (33, 2), (34, 6)],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6..7+f_6^1,4,6",
             cost: 18,
             preds: &[(26, 2), (27, 2), (28, 2), (29, 6), (30, 2), (31, 1)],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..2,4..6+F_6",
             cost: 36,
             preds: &[(29, 6), (30, 1), (36, 4)],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_7+f_7^1,7..8+…",
             cost: 31,
             preds: &[(26, 2), (27, 1), (28, 2), (29, 3), (31, 3)],
-            run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_38(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4319,14 +4320,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (36, 2),
                 (38, 4),
             ],
-            run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_39(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^6..7,9+F_5+…",
             cost: 33,
             preds: &[(27, 3), (30, 3), (33, 6), (34, 5), (39, 1)],
-            run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_40(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4342,7 +4343,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (37, 3),
                 (39, 2),
             ],
-            run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_41(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4359,7 +4360,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (40, 3),
                 (41, 1),
             ],
-            run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_42(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4375,7 +4376,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (37, 2),
                 (39, 1),
             ],
-            run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_43(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4391,28 +4392,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (36, 1),
                 (38, 3),
             ],
-            run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_44(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_6^1..6",
             cost: 36,
             preds: &[(29, 3), (36, 2), (37, 10), (44, 3)],
-            run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_45(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_7^1..2,4..8+…",
             cost: 18,
             preds: &[(29, 4), (31, 2)],
-            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_46(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_7+wd_7+f_7^1,3..5+F_7+…",
             cost: 21,
             preds: &[(29, 5), (36, 3), (46, 4)],
-            run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_47(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4430,7 +4431,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (46, 2),
                 (47, 1),
             ],
-            run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_48(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4447,28 +4448,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (44, 2),
                 (48, 2),
             ],
-            run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_49(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_7^1..2+adot_7^1..3+F_7+…",
             cost: 21,
             preds: &[(29, 2), (31, 1), (38, 1), (46, 4), (47, 3)],
-            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_50(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_7^1,6+F_7",
             cost: 22,
             preds: &[(46, 4), (47, 5)],
-            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_51(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_7+…",
             cost: 23,
             preds: &[(36, 1), (39, 1), (44, 1), (46, 4), (47, 3)],
-            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_52(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4487,28 +4488,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (51, 3),
                 (52, 1),
             ],
-            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_53(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_7^7..8,10",
             cost: 11,
             preds: &[(44, 1), (47, 2), (48, 1), (53, 4)],
-            run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_54(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6..7+tau_7",
             cost: 15,
             preds: &[(28, 1), (29, 1), (39, 2), (44, 1), (50, 1), (51, 3)],
-            run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_55(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6",
             cost: 25,
             preds: &[(32, 1), (36, 2), (37, 4), (39, 1), (44, 4)],
-            run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_56(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4524,14 +4525,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (55, 1),
                 (56, 2),
             ],
-            run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_57(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_4..6",
             cost: 12,
             preds: &[(11, 2), (28, 2), (41, 3), (52, 1), (55, 2)],
-            run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_58(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4549,14 +4550,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (52, 1),
                 (55, 1),
             ],
-            run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_59(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_4..5",
             cost: 21,
             preds: &[(11, 2), (25, 1), (26, 2), (40, 1), (57, 2), (58, 3), (59, 3)],
-            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_60(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4574,7 +4575,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (58, 2),
                 (59, 1),
             ],
-            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_61(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4591,21 +4592,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (59, 3),
                 (60, 1),
             ],
-            run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_62(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2..4+tau_3",
             cost: 16,
             preds: &[(4, 2), (5, 2), (7, 1), (9, 1), (18, 2), (23, 1), (60, 1), (61, 2)],
-            run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_63(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1..2+tau_1..2",
             cost: 23,
             preds: &[(0, 2), (1, 2), (4, 2), (9, 1), (10, 2), (61, 2), (62, 3), (63, 3)],
-            run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_64(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -4627,4 +4628,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 816;
 /// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,32 +20,32 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[112]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(112));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[448], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(448, qdr1.store());
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[449], qddr1.store());
+    a.write(449, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[450], s1.store());
-    let q2 = L::load(cpu, load(&a[16]));
+    a.write(450, s1.store());
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_02_neg = sincos_q2.0;
-    store(&a[451], X2_02_neg.store());
+    a.write(451, X2_02_neg.store());
     let X2_00 = sincos_q2.1;
-    store(&a[452], X2_00.store());
+    a.write(452, X2_00.store());
 }
 /// Task 1 `up_2`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -53,59 +54,59 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[128]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(128));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[464], qdr2.store());
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(464, qdr2.store());
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd2 = L::load(cpu, a.read(17));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[465], qddr2.store());
+    a.write(465, qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[466], s2.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_02_neg = L::load(cpu, load(&a[451]));
+    a.write(466, s2.store());
+    let qd1 = L::load(cpu, a.read(1));
+    let X2_02_neg = L::load(cpu, a.read(451));
     let v2_t1 = qd1 * X2_02_neg;
-    store(&a[467], v2_t1.store());
+    a.write(467, v2_t1.store());
     let v2_0 = -v2_t1;
-    store(&a[468], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[452]));
+    a.write(468, v2_0.store());
+    let X2_00 = L::load(cpu, a.read(452));
     let v2_t2 = qd1 * X2_00;
-    store(&a[469], v2_t2.store());
+    a.write(469, v2_t2.store());
     let v2_1 = -v2_t2;
-    store(&a[470], v2_1.store());
-    let qdr1 = L::load(cpu, load(&a[448]));
+    a.write(470, v2_1.store());
+    let qdr1 = L::load(cpu, a.read(448));
     let w2_0_neg = qdr1 * X2_02_neg;
-    store(&a[471], w2_0_neg.store());
+    a.write(471, w2_0_neg.store());
     let w2_1_neg = qdr1 * X2_00;
-    store(&a[472], w2_1_neg.store());
+    a.write(472, w2_1_neg.store());
     let f2_9_0 = L::c(cpu, 9.81) * X2_00;
-    store(&a[473], f2_9_0.store());
-    let qddr1 = L::load(cpu, load(&a[449]));
+    a.write(473, f2_9_0.store());
+    let qddr1 = L::load(cpu, a.read(449));
     let wd2_0_neg = qddr1.madd(X2_02_neg, qdr2 * v2_t2);
-    store(&a[474], wd2_0_neg.store());
+    a.write(474, wd2_0_neg.store());
     let wd2_1 = (-qddr1).madd(X2_00, qdr2 * v2_t1);
-    store(&a[475], wd2_1.store());
+    a.write(475, wd2_1.store());
     let ebar2_0 = v2_t1 - w2_0_neg;
-    store(&a[476], ebar2_0.store());
+    a.write(476, ebar2_0.store());
     let ebar2_1 = v2_t2 - w2_1_neg;
-    store(&a[477], ebar2_1.store());
-    let q3 = L::load(cpu, load(&a[32]));
+    a.write(477, ebar2_1.store());
+    let q3 = L::load(cpu, a.read(32));
     let sincos_q3 = q3.sin_cos();
     let X3_02 = sincos_q3.0;
-    store(&a[478], X3_02.store());
+    a.write(478, X3_02.store());
     let X3_00 = sincos_q3.1;
-    store(&a[479], X3_00.store());
+    a.write(479, X3_00.store());
 }
 /// Task 2 `up_3`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -114,86 +115,86 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(144));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd3 = L::load(cpu, load(&a[33]));
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd3 = L::load(cpu, a.read(33));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[480], s3.store());
-    let X3_02 = L::load(cpu, load(&a[478]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let X3_00 = L::load(cpu, load(&a[479]));
-    let v2_t1 = L::load(cpu, load(&a[467]));
+    a.write(480, s3.store());
+    let X3_02 = L::load(cpu, a.read(478));
+    let qd2 = L::load(cpu, a.read(17));
+    let X3_00 = L::load(cpu, a.read(479));
+    let v2_t1 = L::load(cpu, a.read(467));
     let v3_0 = (-v2_t1).madd(X3_00, qd2 * X3_02);
-    store(&a[481], v3_0.store());
+    a.write(481, v3_0.store());
     let v3_1 = qd2.madd(X3_00, v2_t1 * X3_02);
-    store(&a[482], v3_1.store());
+    a.write(482, v3_1.store());
     let v3_3 = L::c(cpu, 0.316) * v3_1;
-    store(&a[483], v3_3.store());
+    a.write(483, v3_3.store());
     let v3_4 = L::c(cpu, -0.316) * v3_0;
-    store(&a[484], v3_4.store());
-    let v2_t2 = L::load(cpu, load(&a[469]));
+    a.write(484, v3_4.store());
+    let v2_t2 = L::load(cpu, a.read(469));
     let v3_2 = qd3 + v2_t2;
-    store(&a[485], v3_2.store());
-    let qdr2 = L::load(cpu, load(&a[464]));
-    let w2_0_neg = L::load(cpu, load(&a[471]));
+    a.write(485, v3_2.store());
+    let qdr2 = L::load(cpu, a.read(464));
+    let w2_0_neg = L::load(cpu, a.read(471));
     let w3_0 = (-w2_0_neg).madd(X3_00, qdr2 * X3_02);
-    store(&a[486], w3_0.store());
+    a.write(486, w3_0.store());
     let w3_1 = qdr2.madd(X3_00, w2_0_neg * X3_02);
-    store(&a[487], w3_1.store());
-    let w2_1_neg = L::load(cpu, load(&a[472]));
+    a.write(487, w3_1.store());
+    let w2_1_neg = L::load(cpu, a.read(472));
     let w3_2 = qdr3 + w2_1_neg;
-    store(&a[488], w3_2.store());
+    a.write(488, w3_2.store());
     let wd3_t1 = qdr3 * v3_1;
     let wd3_t2 = qdr3 * v3_0;
-    let qddr2 = L::load(cpu, load(&a[465]));
-    let wd2_0_neg = L::load(cpu, load(&a[474]));
+    let qddr2 = L::load(cpu, a.read(465));
+    let wd2_0_neg = L::load(cpu, a.read(474));
     let wd3_t3 = (-wd2_0_neg).madd(X3_00, qddr2 * X3_02);
     let wd3_t4 = qddr2.madd(X3_00, wd2_0_neg * X3_02);
-    let wd2_1 = L::load(cpu, load(&a[475]));
+    let wd2_1 = L::load(cpu, a.read(475));
     let wd3_2 = qddr3 - wd2_1;
-    store(&a[489], wd3_2.store());
+    a.write(489, wd3_2.store());
     let wd3_0 = wd3_t1 + wd3_t3;
-    store(&a[490], wd3_0.store());
+    a.write(490, wd3_0.store());
     let wd3_1 = wd3_t4 - wd3_t2;
-    store(&a[491], wd3_1.store());
-    let X2_02_neg = L::load(cpu, load(&a[451]));
+    a.write(491, wd3_1.store());
+    let X2_02_neg = L::load(cpu, a.read(451));
     let wd3_3 = (-L::c(cpu, 0.316))
         .madd(
             wd3_t2,
             (-L::c(cpu, 9.81)).madd(X2_02_neg * X3_00, L::c(cpu, 0.316) * wd3_t4),
         );
-    store(&a[492], wd3_3.store());
+    a.write(492, wd3_3.store());
     let wd3_4 = (-L::c(cpu, 0.316))
         .madd(
             wd3_t1,
             (-L::c(cpu, 0.316)).madd(wd3_t3, L::c(cpu, 9.81) * (X2_02_neg * X3_02)),
         );
-    store(&a[493], wd3_4.store());
+    a.write(493, wd3_4.store());
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[494], ebar3_0.store());
+    a.write(494, ebar3_0.store());
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[495], ebar3_1.store());
+    a.write(495, ebar3_1.store());
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[496], ebar3_2.store());
-    let q4 = L::load(cpu, load(&a[48]));
+    a.write(496, ebar3_2.store());
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_02 = sincos_q4.0;
-    store(&a[497], X4_02.store());
+    a.write(497, X4_02.store());
     let X4_00 = sincos_q4.1;
-    store(&a[498], X4_00.store());
+    a.write(498, X4_00.store());
 }
 /// Task 3 `up_4`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -202,71 +203,71 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[160]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(160));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd4 = L::load(cpu, load(&a[49]));
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd4 = L::load(cpu, a.read(49));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    store(&a[512], s4.store());
-    let X4_00 = L::load(cpu, load(&a[498]));
-    let v3_0 = L::load(cpu, load(&a[481]));
-    let X4_02 = L::load(cpu, load(&a[497]));
-    let v3_2 = L::load(cpu, load(&a[485]));
+    a.write(512, s4.store());
+    let X4_00 = L::load(cpu, a.read(498));
+    let v3_0 = L::load(cpu, a.read(481));
+    let X4_02 = L::load(cpu, a.read(497));
+    let v3_2 = L::load(cpu, a.read(485));
     let v4_0 = v3_2.madd(X4_02, v3_0 * X4_00);
-    store(&a[513], v4_0.store());
+    a.write(513, v4_0.store());
     let v4_1 = (-v3_0).madd(X4_02, v3_2 * X4_00);
-    store(&a[514], v4_1.store());
-    let v3_1 = L::load(cpu, load(&a[482]));
+    a.write(514, v4_1.store());
+    let v3_1 = L::load(cpu, a.read(482));
     let v4_t1 = v3_1 * X4_02;
     let v4_t2 = v3_1 * X4_00;
     let v4_3 = (-L::c(cpu, 0.0825)).madd(v4_t1, L::c(cpu, 0.316) * v4_t2);
-    store(&a[515], v4_3.store());
+    a.write(515, v4_3.store());
     let v4_4 = (-L::c(cpu, 0.316)).madd(v4_t1, L::c(cpu, -0.0825) * v4_t2);
-    store(&a[516], v4_4.store());
+    a.write(516, v4_4.store());
     let v4_5 = (-L::c(cpu, 0.0825)).madd(v3_2, L::c(cpu, 0.316) * v3_0);
-    store(&a[517], v4_5.store());
+    a.write(517, v4_5.store());
     let v4_2 = qd4 - v3_1;
-    store(&a[518], v4_2.store());
-    let w3_0 = L::load(cpu, load(&a[486]));
-    let w3_2 = L::load(cpu, load(&a[488]));
+    a.write(518, v4_2.store());
+    let w3_0 = L::load(cpu, a.read(486));
+    let w3_2 = L::load(cpu, a.read(488));
     let w4_0 = w3_2.madd(X4_02, w3_0 * X4_00);
-    store(&a[519], w4_0.store());
+    a.write(519, w4_0.store());
     let w4_1 = (-w3_0).madd(X4_02, w3_2 * X4_00);
-    store(&a[520], w4_1.store());
-    let w3_1 = L::load(cpu, load(&a[487]));
+    a.write(520, w4_1.store());
+    let w3_1 = L::load(cpu, a.read(487));
     let w4_t1 = w3_1 * X4_02;
     let w4_t2 = w3_1 * X4_00;
     let w4_3 = (-L::c(cpu, 0.0825)).madd(w4_t1, L::c(cpu, 0.316) * w4_t2);
-    store(&a[521], w4_3.store());
+    a.write(521, w4_3.store());
     let w4_4 = (-L::c(cpu, 0.316)).madd(w4_t1, L::c(cpu, -0.0825) * w4_t2);
-    store(&a[522], w4_4.store());
+    a.write(522, w4_4.store());
     let w4_5 = (-L::c(cpu, 0.0825)).madd(w3_2, L::c(cpu, 0.316) * w3_0);
-    store(&a[523], w4_5.store());
+    a.write(523, w4_5.store());
     let w4_2 = qdr4 - w3_1;
-    store(&a[524], w4_2.store());
-    let wd3_4 = L::load(cpu, load(&a[493]));
-    let wd3_2 = L::load(cpu, load(&a[489]));
+    a.write(524, w4_2.store());
+    let wd3_4 = L::load(cpu, a.read(493));
+    let wd3_2 = L::load(cpu, a.read(489));
     let wd4_5_neg = L::c(cpu, 0.0825).madd(wd3_2, wd3_4);
-    store(&a[525], wd4_5_neg.store());
-    let wd3_1 = L::load(cpu, load(&a[491]));
+    a.write(525, wd4_5_neg.store());
+    let wd3_1 = L::load(cpu, a.read(491));
     let wd4_2 = qddr4 - wd3_1;
-    store(&a[526], wd4_2.store());
-    let wd3_0 = L::load(cpu, load(&a[490]));
+    a.write(526, wd4_2.store());
+    let wd3_0 = L::load(cpu, a.read(490));
     let wd4_0 = qdr4.madd(v4_1, wd3_2.madd(X4_02, wd3_0 * X4_00));
-    store(&a[527], wd4_0.store());
+    a.write(527, wd4_0.store());
     let wd4_1 = (-qdr4).madd(v4_0, (-wd3_0).madd(X4_02, wd3_2 * X4_00));
-    store(&a[528], wd4_1.store());
-    let X2_00 = L::load(cpu, load(&a[452]));
-    let wd3_3 = L::load(cpu, load(&a[492]));
+    a.write(528, wd4_1.store());
+    let X2_00 = L::load(cpu, a.read(452));
+    let wd3_3 = L::load(cpu, a.read(492));
     let wd4_3 = qdr4
         .madd(
             v4_4,
@@ -276,7 +277,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.0825)).madd(wd3_1 * X4_02, wd3_3 * X4_00),
                 ),
         );
-    store(&a[529], wd4_3.store());
+    a.write(529, wd4_3.store());
     let wd4_4 = (-qdr4)
         .madd(
             v4_3,
@@ -286,28 +287,28 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     -(L::c(cpu, 0.0825).madd(wd3_1 * X4_00, wd3_3 * X4_02)),
                 ),
         );
-    store(&a[530], wd4_4.store());
+    a.write(530, wd4_4.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[531], ebar4_0.store());
+    a.write(531, ebar4_0.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[532], ebar4_1.store());
+    a.write(532, ebar4_1.store());
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[533], ebar4_2.store());
+    a.write(533, ebar4_2.store());
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[534], ebar4_3.store());
+    a.write(534, ebar4_3.store());
     let ebar4_4 = w4_4 - v4_4;
-    store(&a[535], ebar4_4.store());
+    a.write(535, ebar4_4.store());
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[536], ebar4_5.store());
-    let q5 = L::load(cpu, load(&a[64]));
+    a.write(536, ebar4_5.store());
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_02_neg = sincos_q5.0;
-    store(&a[537], X5_02_neg.store());
+    a.write(537, X5_02_neg.store());
     let X5_00 = sincos_q5.1;
-    store(&a[538], X5_00.store());
+    a.write(538, X5_00.store());
 }
 /// Task 4 `up_5`: 125 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -316,38 +317,38 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(176));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd5 = L::load(cpu, load(&a[65]));
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd5 = L::load(cpu, a.read(65));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[544], s5.store());
-    let v4_0 = L::load(cpu, load(&a[513]));
-    let X5_00 = L::load(cpu, load(&a[538]));
+    a.write(544, s5.store());
+    let v4_0 = L::load(cpu, a.read(513));
+    let X5_00 = L::load(cpu, a.read(538));
     let v5_t1 = v4_0 * X5_00;
-    let v4_2 = L::load(cpu, load(&a[518]));
-    let X5_02_neg = L::load(cpu, load(&a[537]));
+    let v4_2 = L::load(cpu, a.read(518));
+    let X5_02_neg = L::load(cpu, a.read(537));
     let v5_t2 = v4_2 * X5_02_neg;
     let v5_0 = v5_t1 - v5_t2;
-    store(&a[545], v5_0.store());
+    a.write(545, v5_0.store());
     let v5_t3 = v4_0 * X5_02_neg;
     let v5_t4 = v4_2 * X5_00;
     let v5_t5 = v5_t3 + v5_t4;
-    store(&a[546], v5_t5.store());
+    a.write(546, v5_t5.store());
     let v5_1 = -v5_t5;
-    store(&a[547], v5_1.store());
-    let v4_3 = L::load(cpu, load(&a[515]));
-    let v4_1 = L::load(cpu, load(&a[514]));
-    let v4_5 = L::load(cpu, load(&a[517]));
+    a.write(547, v5_1.store());
+    let v4_3 = L::load(cpu, a.read(515));
+    let v4_1 = L::load(cpu, a.read(514));
+    let v4_5 = L::load(cpu, a.read(517));
     let v5_3 = (-v4_5)
         .madd(
             X5_02_neg,
@@ -362,7 +363,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[548], v5_3.store());
+    a.write(548, v5_3.store());
     let v5_4 = (-v4_5)
         .madd(
             X5_00,
@@ -377,25 +378,25 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[549], v5_4.store());
-    let v4_4 = L::load(cpu, load(&a[516]));
+    a.write(549, v5_4.store());
+    let v4_4 = L::load(cpu, a.read(516));
     let v5_5 = (-L::c(cpu, 0.0825)).madd(v4_2, v4_4);
-    store(&a[550], v5_5.store());
+    a.write(550, v5_5.store());
     let v5_2 = qd5 + v4_1;
-    store(&a[551], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[519]));
+    a.write(551, v5_2.store());
+    let w4_0 = L::load(cpu, a.read(519));
     let w5_t1 = w4_0 * X5_00;
-    let w4_2 = L::load(cpu, load(&a[524]));
+    let w4_2 = L::load(cpu, a.read(524));
     let w5_t2 = w4_2 * X5_02_neg;
     let w5_0 = w5_t1 - w5_t2;
-    store(&a[552], w5_0.store());
+    a.write(552, w5_0.store());
     let w5_t3 = w4_0 * X5_02_neg;
     let w5_t4 = w4_2 * X5_00;
     let w5_1_neg = w5_t3 + w5_t4;
-    store(&a[553], w5_1_neg.store());
-    let w4_3 = L::load(cpu, load(&a[521]));
-    let w4_1 = L::load(cpu, load(&a[520]));
-    let w4_5 = L::load(cpu, load(&a[523]));
+    a.write(553, w5_1_neg.store());
+    let w4_3 = L::load(cpu, a.read(521));
+    let w4_1 = L::load(cpu, a.read(520));
+    let w4_5 = L::load(cpu, a.read(523));
     let w5_3 = (-w4_5)
         .madd(
             X5_02_neg,
@@ -410,7 +411,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[554], w5_3.store());
+    a.write(554, w5_3.store());
     let w5_4 = (-w4_5)
         .madd(
             X5_00,
@@ -425,30 +426,30 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[555], w5_4.store());
-    let w4_4 = L::load(cpu, load(&a[522]));
+    a.write(555, w5_4.store());
+    let w4_4 = L::load(cpu, a.read(522));
     let w5_5 = (-L::c(cpu, 0.0825)).madd(w4_2, w4_4);
-    store(&a[556], w5_5.store());
+    a.write(556, w5_5.store());
     let w5_2 = qdr5 + w4_1;
-    store(&a[557], w5_2.store());
-    let wd4_0 = L::load(cpu, load(&a[527]));
+    a.write(557, w5_2.store());
+    let wd4_0 = L::load(cpu, a.read(527));
     let wd5_t1 = wd4_0 * X5_00;
-    let wd4_2 = L::load(cpu, load(&a[526]));
+    let wd4_2 = L::load(cpu, a.read(526));
     let wd5_t2 = wd4_2 * X5_02_neg;
     let wd5_t3 = wd4_0 * X5_02_neg;
     let wd5_t4 = wd4_2 * X5_00;
-    let wd4_4 = L::load(cpu, load(&a[530]));
+    let wd4_4 = L::load(cpu, a.read(530));
     let wd5_5 = (-L::c(cpu, 0.0825)).madd(wd4_2, wd4_4);
-    store(&a[558], wd5_5.store());
-    let wd4_1 = L::load(cpu, load(&a[528]));
+    a.write(558, wd5_5.store());
+    let wd4_1 = L::load(cpu, a.read(528));
     let wd5_2 = qddr5 + wd4_1;
-    store(&a[559], wd5_2.store());
+    a.write(559, wd5_2.store());
     let wd5_0 = (-qdr5).madd(v5_t5, wd5_t1 - wd5_t2);
-    store(&a[560], wd5_0.store());
+    a.write(560, wd5_0.store());
     let wd5_1_neg = qdr5.madd(v5_0, wd5_t3 + wd5_t4);
-    store(&a[561], wd5_1_neg.store());
-    let wd4_5_neg = L::load(cpu, load(&a[525]));
-    let wd4_3 = L::load(cpu, load(&a[529]));
+    a.write(561, wd5_1_neg.store());
+    let wd4_5_neg = L::load(cpu, a.read(525));
+    let wd4_3 = L::load(cpu, a.read(529));
     let wd5_3 = qdr5
         .madd(
             v5_4,
@@ -467,7 +468,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[562], wd5_3.store());
+    a.write(562, wd5_3.store());
     let wd5_4 = (-qdr5)
         .madd(
             v5_3,
@@ -486,28 +487,28 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[563], wd5_4.store());
+    a.write(563, wd5_4.store());
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[564], ebar5_0.store());
+    a.write(564, ebar5_0.store());
     let ebar5_1 = v5_t5 - w5_1_neg;
-    store(&a[565], ebar5_1.store());
+    a.write(565, ebar5_1.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[566], ebar5_2.store());
+    a.write(566, ebar5_2.store());
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[567], ebar5_3.store());
+    a.write(567, ebar5_3.store());
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[568], ebar5_4.store());
+    a.write(568, ebar5_4.store());
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[569], ebar5_5.store());
-    let q6 = L::load(cpu, load(&a[80]));
+    a.write(569, ebar5_5.store());
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_02 = sincos_q6.0;
-    store(&a[570], X6_02.store());
+    a.write(570, X6_02.store());
     let X6_00 = sincos_q6.1;
-    store(&a[571], X6_00.store());
+    a.write(571, X6_00.store());
 }
 /// Task 5 `up_6`: 76 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -516,90 +517,90 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(192));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd6 = L::load(cpu, load(&a[81]));
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd6 = L::load(cpu, a.read(81));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[576], s6.store());
-    let v5_4 = L::load(cpu, load(&a[549]));
+    a.write(576, s6.store());
+    let v5_4 = L::load(cpu, a.read(549));
     let v6_5 = -v5_4;
-    store(&a[577], v6_5.store());
-    let X6_00 = L::load(cpu, load(&a[571]));
-    let v5_0 = L::load(cpu, load(&a[545]));
-    let X6_02 = L::load(cpu, load(&a[570]));
-    let v5_2 = L::load(cpu, load(&a[551]));
+    a.write(577, v6_5.store());
+    let X6_00 = L::load(cpu, a.read(571));
+    let v5_0 = L::load(cpu, a.read(545));
+    let X6_02 = L::load(cpu, a.read(570));
+    let v5_2 = L::load(cpu, a.read(551));
     let v6_0 = v5_2.madd(X6_02, v5_0 * X6_00);
-    store(&a[578], v6_0.store());
+    a.write(578, v6_0.store());
     let v6_1 = (-v5_0).madd(X6_02, v5_2 * X6_00);
-    store(&a[579], v6_1.store());
-    let v5_3 = L::load(cpu, load(&a[548]));
-    let v5_5 = L::load(cpu, load(&a[550]));
+    a.write(579, v6_1.store());
+    let v5_3 = L::load(cpu, a.read(548));
+    let v5_5 = L::load(cpu, a.read(550));
     let v6_3 = v5_5.madd(X6_02, v5_3 * X6_00);
-    store(&a[580], v6_3.store());
+    a.write(580, v6_3.store());
     let v6_4 = (-v5_3).madd(X6_02, v5_5 * X6_00);
-    store(&a[581], v6_4.store());
-    let v5_t5 = L::load(cpu, load(&a[546]));
+    a.write(581, v6_4.store());
+    let v5_t5 = L::load(cpu, a.read(546));
     let v6_2 = qd6 + v5_t5;
-    store(&a[582], v6_2.store());
-    let w5_0 = L::load(cpu, load(&a[552]));
-    let w5_2 = L::load(cpu, load(&a[557]));
+    a.write(582, v6_2.store());
+    let w5_0 = L::load(cpu, a.read(552));
+    let w5_2 = L::load(cpu, a.read(557));
     let w6_0 = w5_2.madd(X6_02, w5_0 * X6_00);
-    store(&a[583], w6_0.store());
+    a.write(583, w6_0.store());
     let w6_1 = (-w5_0).madd(X6_02, w5_2 * X6_00);
-    store(&a[584], w6_1.store());
-    let w5_3 = L::load(cpu, load(&a[554]));
-    let w5_5 = L::load(cpu, load(&a[556]));
+    a.write(584, w6_1.store());
+    let w5_3 = L::load(cpu, a.read(554));
+    let w5_5 = L::load(cpu, a.read(556));
     let w6_3 = w5_5.madd(X6_02, w5_3 * X6_00);
-    store(&a[585], w6_3.store());
+    a.write(585, w6_3.store());
     let w6_4 = (-w5_3).madd(X6_02, w5_5 * X6_00);
-    store(&a[586], w6_4.store());
-    let w5_1_neg = L::load(cpu, load(&a[553]));
+    a.write(586, w6_4.store());
+    let w5_1_neg = L::load(cpu, a.read(553));
     let w6_2 = qdr6 + w5_1_neg;
-    store(&a[587], w6_2.store());
-    let wd5_1_neg = L::load(cpu, load(&a[561]));
+    a.write(587, w6_2.store());
+    let wd5_1_neg = L::load(cpu, a.read(561));
     let wd6_2 = qddr6 + wd5_1_neg;
-    store(&a[588], wd6_2.store());
-    let wd5_2 = L::load(cpu, load(&a[559]));
-    let wd5_0 = L::load(cpu, load(&a[560]));
+    a.write(588, wd6_2.store());
+    let wd5_2 = L::load(cpu, a.read(559));
+    let wd5_0 = L::load(cpu, a.read(560));
     let wd6_0 = qdr6.madd(v6_1, wd5_2.madd(X6_02, wd5_0 * X6_00));
-    store(&a[589], wd6_0.store());
+    a.write(589, wd6_0.store());
     let wd6_1 = (-qdr6).madd(v6_0, (-wd5_0).madd(X6_02, wd5_2 * X6_00));
-    store(&a[590], wd6_1.store());
-    let wd5_5 = L::load(cpu, load(&a[558]));
-    let wd5_3 = L::load(cpu, load(&a[562]));
+    a.write(590, wd6_1.store());
+    let wd5_5 = L::load(cpu, a.read(558));
+    let wd5_3 = L::load(cpu, a.read(562));
     let wd6_3 = qdr6.madd(v6_4, wd5_5.madd(X6_02, wd5_3 * X6_00));
-    store(&a[591], wd6_3.store());
+    a.write(591, wd6_3.store());
     let wd6_4 = (-qdr6).madd(v6_3, (-wd5_3).madd(X6_02, wd5_5 * X6_00));
-    store(&a[592], wd6_4.store());
+    a.write(592, wd6_4.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[593], ebar6_0.store());
+    a.write(593, ebar6_0.store());
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[594], ebar6_1.store());
+    a.write(594, ebar6_1.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[595], ebar6_2.store());
+    a.write(595, ebar6_2.store());
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[596], ebar6_3.store());
+    a.write(596, ebar6_3.store());
     let ebar6_4 = w6_4 - v6_4;
-    store(&a[597], ebar6_4.store());
-    let q7 = L::load(cpu, load(&a[96]));
+    a.write(597, ebar6_4.store());
+    let q7 = L::load(cpu, a.read(96));
     let sincos_q7 = q7.sin_cos();
     let X7_02 = sincos_q7.0;
-    store(&a[598], X7_02.store());
+    a.write(598, X7_02.store());
     let X7_00 = sincos_q7.1;
-    store(&a[599], X7_00.store());
+    a.write(599, X7_00.store());
 }
 /// Task 6 `up_7`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -608,99 +609,99 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
-    let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d7 = L::load(cpu, a.read(99));
+    let q_d7 = L::load(cpu, a.read(98));
+    let q7 = L::load(cpu, a.read(96));
+    let lambda7 = L::load(cpu, a.read(208));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd7 = L::load(cpu, load(&a[97]));
+    let qdd_d7 = L::load(cpu, a.read(100));
+    let qd7 = L::load(cpu, a.read(97));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    store(&a[608], s7.store());
-    let X7_00 = L::load(cpu, load(&a[599]));
-    let v6_0 = L::load(cpu, load(&a[578]));
-    let X7_02 = L::load(cpu, load(&a[598]));
-    let v6_2 = L::load(cpu, load(&a[582]));
+    a.write(608, s7.store());
+    let X7_00 = L::load(cpu, a.read(599));
+    let v6_0 = L::load(cpu, a.read(578));
+    let X7_02 = L::load(cpu, a.read(598));
+    let v6_2 = L::load(cpu, a.read(582));
     let v7_0 = v6_2.madd(X7_02, v6_0 * X7_00);
-    store(&a[609], v7_0.store());
+    a.write(609, v7_0.store());
     let v7_1 = (-v6_0).madd(X7_02, v6_2 * X7_00);
-    store(&a[610], v7_1.store());
-    let v6_1 = L::load(cpu, load(&a[579]));
-    let v6_3 = L::load(cpu, load(&a[580]));
-    let v5_4 = L::load(cpu, load(&a[549]));
+    a.write(610, v7_1.store());
+    let v6_1 = L::load(cpu, a.read(579));
+    let v6_3 = L::load(cpu, a.read(580));
+    let v5_4 = L::load(cpu, a.read(549));
     let v7_3 = (-v5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(v6_1 * X7_02, v6_3 * X7_00));
-    store(&a[611], v7_3.store());
+    a.write(611, v7_3.store());
     let v7_t1 = v5_4.madd(X7_00, L::c(cpu, 0.088).madd(v6_1 * X7_00, v6_3 * X7_02));
     let v7_4 = -v7_t1;
-    store(&a[612], v7_4.store());
-    let v6_4 = L::load(cpu, load(&a[581]));
+    a.write(612, v7_4.store());
+    let v6_4 = L::load(cpu, a.read(581));
     let v7_t2 = L::c(cpu, 0.088).madd(v6_2, v6_4);
     let v7_5 = -v7_t2;
-    store(&a[613], v7_5.store());
+    a.write(613, v7_5.store());
     let v7_2 = qd7 - v6_1;
-    store(&a[614], v7_2.store());
-    let w6_0 = L::load(cpu, load(&a[583]));
-    let w6_2 = L::load(cpu, load(&a[587]));
+    a.write(614, v7_2.store());
+    let w6_0 = L::load(cpu, a.read(583));
+    let w6_2 = L::load(cpu, a.read(587));
     let w7_0 = w6_2.madd(X7_02, w6_0 * X7_00);
-    store(&a[615], w7_0.store());
+    a.write(615, w7_0.store());
     let w7_1 = (-w6_0).madd(X7_02, w6_2 * X7_00);
-    store(&a[616], w7_1.store());
-    let w6_1 = L::load(cpu, load(&a[584]));
-    let w6_3 = L::load(cpu, load(&a[585]));
-    let w5_4 = L::load(cpu, load(&a[555]));
+    a.write(616, w7_1.store());
+    let w6_1 = L::load(cpu, a.read(584));
+    let w6_3 = L::load(cpu, a.read(585));
+    let w5_4 = L::load(cpu, a.read(555));
     let w7_3 = (-w5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(w6_1 * X7_02, w6_3 * X7_00));
     let w7_4_neg = w5_4.madd(X7_00, L::c(cpu, 0.088).madd(w6_1 * X7_00, w6_3 * X7_02));
-    let w6_4 = L::load(cpu, load(&a[586]));
+    let w6_4 = L::load(cpu, a.read(586));
     let w7_5_neg = L::c(cpu, 0.088).madd(w6_2, w6_4);
     let w7_2 = qdr7 - w6_1;
-    store(&a[617], w7_2.store());
-    let wd6_4 = L::load(cpu, load(&a[592]));
-    let wd6_2 = L::load(cpu, load(&a[588]));
+    a.write(617, w7_2.store());
+    let wd6_4 = L::load(cpu, a.read(592));
+    let wd6_2 = L::load(cpu, a.read(588));
     let wd7_5_neg = L::c(cpu, 0.088).madd(wd6_2, wd6_4);
-    store(&a[618], wd7_5_neg.store());
-    let wd6_1 = L::load(cpu, load(&a[590]));
+    a.write(618, wd7_5_neg.store());
+    let wd6_1 = L::load(cpu, a.read(590));
     let wd7_2 = qddr7 - wd6_1;
-    store(&a[619], wd7_2.store());
-    let wd6_0 = L::load(cpu, load(&a[589]));
+    a.write(619, wd7_2.store());
+    let wd6_0 = L::load(cpu, a.read(589));
     let wd7_0 = qdr7.madd(v7_1, wd6_2.madd(X7_02, wd6_0 * X7_00));
-    store(&a[620], wd7_0.store());
+    a.write(620, wd7_0.store());
     let wd7_1 = (-qdr7).madd(v7_0, (-wd6_0).madd(X7_02, wd6_2 * X7_00));
-    store(&a[621], wd7_1.store());
-    let wd5_4 = L::load(cpu, load(&a[563]));
-    let wd6_3 = L::load(cpu, load(&a[591]));
+    a.write(621, wd7_1.store());
+    let wd5_4 = L::load(cpu, a.read(563));
+    let wd6_3 = L::load(cpu, a.read(591));
     let wd7_3 = (-qdr7)
         .madd(
             v7_t1,
             (-wd5_4).madd(X7_02, (-L::c(cpu, 0.088)).madd(wd6_1 * X7_02, wd6_3 * X7_00)),
         );
-    store(&a[622], wd7_3.store());
+    a.write(622, wd7_3.store());
     let wd7_4_neg = qdr7
         .madd(
             v7_3,
             wd5_4.madd(X7_00, L::c(cpu, 0.088).madd(wd6_1 * X7_00, wd6_3 * X7_02)),
         );
-    store(&a[623], wd7_4_neg.store());
+    a.write(623, wd7_4_neg.store());
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[624], ebar7_0.store());
+    a.write(624, ebar7_0.store());
     let ebar7_1 = w7_1 - v7_1;
-    store(&a[625], ebar7_1.store());
+    a.write(625, ebar7_1.store());
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[626], ebar7_2.store());
+    a.write(626, ebar7_2.store());
     let ebar7_3 = w7_3 - v7_3;
-    store(&a[627], ebar7_3.store());
+    a.write(627, ebar7_3.store());
     let ebar7_4 = v7_t1 - w7_4_neg;
-    store(&a[628], ebar7_4.store());
+    a.write(628, ebar7_4.store());
     let ebar7_5 = v7_t2 - w7_5_neg;
-    store(&a[629], ebar7_5.store());
+    a.write(629, ebar7_5.store());
 }
 /// Task 7 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a, update) };
@@ -709,20 +710,20 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[450]));
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let p1_3 = L::load(cpu, load(&a[116]));
+    let s1 = L::load(cpu, a.read(450));
+    let qddr1 = L::load(cpu, a.read(449));
+    let p1_3 = L::load(cpu, a.read(116));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[339], adot1_3.store());
+    a.write(339, adot1_3.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -733,7 +734,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 8 `cols_2`: 130 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a, update) };
@@ -742,100 +743,100 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[468]));
+    let v2_0 = L::load(cpu, a.read(468));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[470]));
+    let v2_1 = L::load(cpu, a.read(470));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let qd2 = L::load(cpu, load(&a[17]));
+    let qd2 = L::load(cpu, a.read(17));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let qdr2 = L::load(cpu, load(&a[464]));
+    let qdr2 = L::load(cpu, a.read(464));
     let f2_1_t4 = qdr2 * f2_1_t2;
-    let w2_1_neg = L::load(cpu, load(&a[472]));
+    let w2_1_neg = L::load(cpu, a.read(472));
     let f2_1_t5 = w2_1_neg * f2_1_t3;
     let f2_1_t6 = qdr2 * f2_1_t1;
-    let w2_0_neg = L::load(cpu, load(&a[471]));
+    let w2_0_neg = L::load(cpu, a.read(471));
     let f2_1_t7 = w2_0_neg * f2_1_t3;
     let f2_1_t8 = w2_1_neg * f2_1_t1;
     let f2_1_t9 = w2_0_neg * f2_1_t2;
     let f2_1_1 = f2_1_t6 - f2_1_t7;
     let f2_1_2 = f2_1_t8 + f2_1_t9;
-    let wd2_0_neg = L::load(cpu, load(&a[474]));
+    let wd2_0_neg = L::load(cpu, a.read(474));
     let f2_1_0_neg = wd2_0_neg + (f2_1_t4 + f2_1_t5);
-    let ebar2_1 = L::load(cpu, load(&a[477]));
+    let ebar2_1 = L::load(cpu, a.read(477));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let s2 = L::load(cpu, load(&a[466]));
+    let s2 = L::load(cpu, a.read(466));
     let adot2_1_t2 = s2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[130]));
-    let ebar2_0 = L::load(cpu, load(&a[476]));
+    let p2_1 = L::load(cpu, a.read(130));
+    let ebar2_0 = L::load(cpu, a.read(476));
     let adot2_1 = p2_1 * ((-ebar2_0).madd(f2_1_0_neg, adot2_1_t1) - adot2_1_t2);
-    store(&a[353], adot2_1.store());
+    a.write(353, adot2_1.store());
     let f2_2_0 = f2_1_t5 - f2_1_t4;
-    let wd2_1 = L::load(cpu, load(&a[475]));
+    let wd2_1 = L::load(cpu, a.read(475));
     let f2_2_1 = wd2_1 + (f2_1_t6 + f2_1_t7);
     let adot2_2_t1 = ebar2_0 * f2_2_0;
-    let p2_2 = L::load(cpu, load(&a[131]));
+    let p2_2 = L::load(cpu, a.read(131));
     let adot2_2 = p2_2 * (adot2_1_t2 + (ebar2_1.madd(f2_2_1, adot2_2_t1)));
-    store(&a[354], adot2_2.store());
-    let qddr2 = L::load(cpu, load(&a[465]));
+    a.write(354, adot2_2.store());
+    let qddr2 = L::load(cpu, a.read(465));
     let f2_3_2 = qddr2 + (f2_1_t8 - f2_1_t9);
-    let p2_3 = L::load(cpu, load(&a[132]));
+    let p2_3 = L::load(cpu, a.read(132));
     let adot2_3 = -(p2_3 * (s2.madd(f2_3_2, adot2_1_t1 + adot2_2_t1)));
-    store(&a[355], adot2_3.store());
+    a.write(355, adot2_3.store());
     let f2_4_t1 = w2_1_neg * f2_1_t2;
     let f2_4_t2 = w2_0_neg * f2_1_t1;
     let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
     let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
     let f2_4_1_neg = L::c(cpu, 2.0).madd(f2_1_t5, wd2_0_neg);
-    let p2_4 = L::load(cpu, load(&a[133]));
+    let p2_4 = L::load(cpu, a.read(133));
     let adot2_4 = p2_4
         * ((-L::c(cpu, 2.0))
             .madd(s2 * f2_4_2_unscaled, (-ebar2_1).madd(f2_4_1_neg, ebar2_0 * f2_4_0)));
-    store(&a[356], adot2_4.store());
+    a.write(356, adot2_4.store());
     let f2_5_t1 = qdr2 * f2_1_t3;
     let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
     let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, qddr2);
     let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t4, wd2_0_neg);
-    let p2_5 = L::load(cpu, load(&a[134]));
+    let p2_5 = L::load(cpu, a.read(134));
     let adot2_5 = p2_5
         * (s2
             .madd(
                 f2_9_4,
                 L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0),
             ));
-    store(&a[357], adot2_5.store());
+    a.write(357, adot2_5.store());
     let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
     let f2_6_1 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[135]));
+    let p2_6 = L::load(cpu, a.read(135));
     let adot2_6 = p2_6
         * ((-s2)
             .madd(
                 f2_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1),
             ));
-    store(&a[358], adot2_6.store());
-    let X2_00 = L::load(cpu, load(&a[452]));
-    let p2_7 = L::load(cpu, load(&a[136]));
+    a.write(358, adot2_6.store());
+    let X2_00 = L::load(cpu, a.read(452));
+    let p2_7 = L::load(cpu, a.read(136));
     let adot2_7 = L::c(cpu, 9.81) * (p2_7 * (s2 * X2_00));
-    store(&a[359], adot2_7.store());
-    let X2_02_neg = L::load(cpu, load(&a[451]));
-    let p2_8 = L::load(cpu, load(&a[137]));
+    a.write(359, adot2_7.store());
+    let X2_02_neg = L::load(cpu, a.read(451));
+    let p2_8 = L::load(cpu, a.read(137));
     let adot2_8 = L::c(cpu, -9.81) * (p2_8 * (s2 * X2_02_neg));
-    store(&a[360], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[138]));
+    a.write(360, adot2_8.store());
+    let p2_9 = L::load(cpu, a.read(138));
     let adot2_9 = p2_9
         * ((-L::c(cpu, 9.81))
             .madd(X2_02_neg * ebar2_1, L::c(cpu, 9.81) * (X2_00 * ebar2_0)));
-    store(&a[361], adot2_9.store());
+    a.write(361, adot2_9.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -855,14 +856,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_8 = L::load(cpu, load(&a[247]));
+    let a2_7 = L::load(cpu, a.read(246));
+    let a2_6 = L::load(cpu, a.read(245));
+    let a2_5 = L::load(cpu, a.read(244));
+    let a2_4 = L::load(cpu, a.read(243));
+    let a2_3 = L::load(cpu, a.read(242));
+    let a2_2 = L::load(cpu, a.read(241));
+    let a2_1 = L::load(cpu, a.read(240));
+    let a2_8 = L::load(cpu, a.read(247));
     let n3130 = L::c(cpu, 9.81)
         .madd(
             a2_8 * X2_02_neg,
@@ -884,8 +885,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[640], n3130.store());
-    let a2_9 = L::load(cpu, load(&a[248]));
+    a.write(640, n3130.store());
+    let a2_9 = L::load(cpu, a.read(248));
     let n3143 = L::c(cpu, 9.81)
         .madd(
             a2_9 * X2_00,
@@ -903,7 +904,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[641], n3143.store());
+    a.write(641, n3143.store());
     let n3145 = (-L::c(cpu, 9.81))
         .madd(
             a2_9 * X2_02_neg,
@@ -918,10 +919,10 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[642], n3145.store());
+    a.write(642, n3145.store());
 }
 /// Task 9 `cols_3`: 179 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a, update) };
@@ -930,31 +931,31 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[481]));
+    let v3_0 = L::load(cpu, a.read(481));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[482]));
+    let v3_1 = L::load(cpu, a.read(482));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[485]));
+    let v3_2 = L::load(cpu, a.read(485));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[483]));
+    let v3_3 = L::load(cpu, a.read(483));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[484]));
+    let v3_4 = L::load(cpu, a.read(484));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_2 = L::load(cpu, load(&a[488]));
+    let w3_2 = L::load(cpu, a.read(488));
     let f3_1_t6 = w3_2 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[487]));
+    let w3_1 = L::load(cpu, a.read(487));
     let f3_1_t7 = w3_1 * f3_1_t3;
     let f3_1_t8 = w3_2 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[486]));
+    let w3_0 = L::load(cpu, a.read(486));
     let f3_1_t9 = w3_0 * f3_1_t3;
     let f3_1_t10 = w3_1 * f3_1_t1;
     let f3_1_t11 = w3_0 * f3_1_t2;
@@ -962,62 +963,62 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f3_1_t13 = w3_1 * f3_1_t2;
     let f3_1_1 = f3_1_t8 + f3_1_t9;
     let f3_2_2 = f3_1_t10 + f3_1_t11;
-    let wd3_0 = L::load(cpu, load(&a[490]));
+    let wd3_0 = L::load(cpu, a.read(490));
     let f3_1_0 = wd3_0 + (f3_1_t7 - f3_1_t6);
-    let ebar3_1 = L::load(cpu, load(&a[495]));
+    let ebar3_1 = L::load(cpu, a.read(495));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_2 = L::load(cpu, load(&a[496]));
+    let ebar3_2 = L::load(cpu, a.read(496));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let ebar3_0 = L::load(cpu, load(&a[494]));
+    let p3_1 = L::load(cpu, a.read(146));
+    let ebar3_0 = L::load(cpu, a.read(494));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
-    store(&a[369], adot3_1.store());
+    a.write(369, adot3_1.store());
     let f3_3_0 = f3_1_t6 + f3_1_t7;
-    let wd3_1 = L::load(cpu, load(&a[491]));
+    let wd3_1 = L::load(cpu, a.read(491));
     let f3_2_1 = wd3_1 + (f3_1_t8 - f3_1_t9);
     let adot3_2_t1 = ebar3_0 * f3_3_0;
-    let p3_2 = L::load(cpu, load(&a[147]));
+    let p3_2 = L::load(cpu, a.read(147));
     let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
-    store(&a[370], adot3_2.store());
-    let wd3_2 = L::load(cpu, load(&a[489]));
+    a.write(370, adot3_2.store());
+    let wd3_2 = L::load(cpu, a.read(489));
     let f3_3_2 = wd3_2 + (f3_1_t11 - f3_1_t10);
-    let p3_3 = L::load(cpu, load(&a[148]));
+    let p3_3 = L::load(cpu, a.read(148));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
-    store(&a[371], adot3_3.store());
+    a.write(371, adot3_3.store());
     let f3_4_2_unscaled = f3_1_t12 - f3_1_t13;
     let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
-    let p3_4 = L::load(cpu, load(&a[149]));
+    let p3_4 = L::load(cpu, a.read(149));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[372], adot3_4.store());
+    a.write(372, adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1_unscaled = f3_5_t1 - f3_1_t12;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t6, wd3_0);
     let adot3_5_t1 = ebar3_0 * f3_5_0;
-    let p3_5 = L::load(cpu, load(&a[150]));
+    let p3_5 = L::load(cpu, a.read(150));
     let adot3_5 = p3_5
         * (ebar3_2
             .madd(f3_5_2, L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, adot3_5_t1)));
-    store(&a[373], adot3_5.store());
+    a.write(373, adot3_5.store());
     let f3_6_0_unscaled = f3_1_t13 - f3_5_t1;
     let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_2);
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_1);
     let adot3_6_t1 = ebar3_1 * f3_6_1;
-    let p3_6 = L::load(cpu, load(&a[151]));
+    let p3_6 = L::load(cpu, a.read(151));
     let adot3_6 = p3_6
         * (ebar3_2
             .madd(f3_6_2, L::c(cpu, 2.0).madd(ebar3_0 * f3_6_0_unscaled, adot3_6_t1)));
-    store(&a[374], adot3_6.store());
+    a.write(374, adot3_6.store());
     let f3_7_3_unscaled = f3_1_t13 + f3_5_t1;
-    let f2_9_0 = L::load(cpu, load(&a[473]));
+    let f2_9_0 = L::load(cpu, a.read(473));
     let f3_7_1 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - f2_9_0;
-    let wd3_4 = L::load(cpu, load(&a[493]));
+    let wd3_4 = L::load(cpu, a.read(493));
     let f3_7_2 = L::c(cpu, 2.0).madd(w3_2 * f3_1_t4, wd3_4);
-    let p3_7 = L::load(cpu, load(&a[152]));
+    let p3_7 = L::load(cpu, a.read(152));
     let adot3_7 = p3_7
         * ((-L::c(cpu, 0.316))
             .madd(
@@ -1028,11 +1029,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1),
                     ),
             ));
-    store(&a[375], adot3_7.store());
+    a.write(375, adot3_7.store());
     let f3_8_4_unscaled = f3_1_t12 + f3_5_t1;
-    let wd3_3 = L::load(cpu, load(&a[492]));
+    let wd3_3 = L::load(cpu, a.read(492));
     let f3_8_2 = L::c(cpu, 2.0).madd(w3_2 * f3_1_t5, -wd3_3);
-    let p3_8 = L::load(cpu, load(&a[153]));
+    let p3_8 = L::load(cpu, a.read(153));
     let adot3_8 = p3_8
         * (L::c(cpu, 0.632)
             .madd(
@@ -1040,19 +1041,19 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                 (-L::c(cpu, 0.316))
                     .madd(adot3_6_t1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
             ));
-    store(&a[376], adot3_8.store());
+    a.write(376, adot3_8.store());
     let adot3_9_t1 = ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2);
-    let p3_9 = L::load(cpu, load(&a[154]));
+    let p3_9 = L::load(cpu, a.read(154));
     let adot3_9 = p3_9
         * (L::c(cpu, 0.316)
             .madd(
                 ebar3_0 * f3_5_2,
                 L::c(cpu, 0.316).madd(ebar3_1 * f3_6_2, -adot3_9_t1),
             ));
-    store(&a[377], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[155]));
+    a.write(377, adot3_9.store());
+    let p3_10 = L::load(cpu, a.read(155));
     let adot3_10 = L::c(cpu, -0.316) * (p3_10 * adot3_9_t1);
-    store(&a[378], adot3_10.store());
+    a.write(378, adot3_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1072,14 +1073,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_8 = L::load(cpu, load(&a[263]));
+    let a3_7 = L::load(cpu, a.read(262));
+    let a3_6 = L::load(cpu, a.read(261));
+    let a3_5 = L::load(cpu, a.read(260));
+    let a3_4 = L::load(cpu, a.read(259));
+    let a3_2 = L::load(cpu, a.read(257));
+    let a3_1 = L::load(cpu, a.read(256));
+    let a3_3 = L::load(cpu, a.read(258));
+    let a3_8 = L::load(cpu, a.read(263));
     let n2997 = a3_8
         .madd(
             f3_8_2,
@@ -1101,8 +1102,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[656], n2997.store());
-    let a3_9 = L::load(cpu, load(&a[264]));
+    a.write(656, n2997.store());
+    let a3_9 = L::load(cpu, a.read(264));
     let n3013 = (-a3_9)
         .madd(
             f3_7_2,
@@ -1121,7 +1122,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[657], n3013.store());
+    a.write(657, n3013.store());
     let n3014 = (-a3_9)
         .madd(
             f3_8_2,
@@ -1139,8 +1140,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[658], n3014.store());
-    let a3_10 = L::load(cpu, load(&a[265]));
+    a.write(658, n3014.store());
+    let a3_10 = L::load(cpu, a.read(265));
     let n3025 = (-a3_10)
         .madd(
             f3_8_2,
@@ -1150,7 +1151,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[659], n3025.store());
+    a.write(659, n3025.store());
     let n3026 = a3_10
         .madd(
             f3_7_2,
@@ -1160,10 +1161,10 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
                 ),
         );
-    store(&a[660], n3026.store());
+    a.write(660, n3026.store());
 }
 /// Task 10 `cols_4`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a, update) };
@@ -1172,104 +1173,104 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v4_0 = L::load(cpu, load(&a[513]));
+    let v4_0 = L::load(cpu, a.read(513));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[514]));
+    let v4_1 = L::load(cpu, a.read(514));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[518]));
+    let v4_2 = L::load(cpu, a.read(518));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[515]));
+    let v4_3 = L::load(cpu, a.read(515));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[516]));
+    let v4_4 = L::load(cpu, a.read(516));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let v4_5 = L::load(cpu, load(&a[517]));
+    let v4_5 = L::load(cpu, a.read(517));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_2 = L::load(cpu, load(&a[524]));
+    let w4_2 = L::load(cpu, a.read(524));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[520]));
+    let w4_1 = L::load(cpu, a.read(520));
     let f4_1_t8 = w4_1 * f4_1_t3;
     let f4_1_t9 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[519]));
+    let w4_0 = L::load(cpu, a.read(519));
     let f4_1_t10 = w4_0 * f4_1_t3;
     let f4_1_t11 = w4_1 * f4_1_t1;
     let f4_1_t12 = w4_0 * f4_1_t2;
     let f4_1_1 = f4_1_t9 + f4_1_t10;
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let wd4_0 = L::load(cpu, load(&a[527]));
+    let wd4_0 = L::load(cpu, a.read(527));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let ebar4_1 = L::load(cpu, load(&a[532]));
+    let ebar4_1 = L::load(cpu, a.read(532));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[533]));
+    let ebar4_2 = L::load(cpu, a.read(533));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let ebar4_0 = L::load(cpu, load(&a[531]));
+    let p4_1 = L::load(cpu, a.read(162));
+    let ebar4_0 = L::load(cpu, a.read(531));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[385], adot4_1.store());
+    a.write(385, adot4_1.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[528]));
+    let wd4_1 = L::load(cpu, a.read(528));
     let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[163]));
+    let p4_2 = L::load(cpu, a.read(163));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[386], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[526]));
+    a.write(386, adot4_2.store());
+    let wd4_2 = L::load(cpu, a.read(526));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let p4_3 = L::load(cpu, load(&a[164]));
+    let p4_3 = L::load(cpu, a.read(164));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[387], adot4_3.store());
+    a.write(387, adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    let p4_4 = L::load(cpu, load(&a[165]));
+    let p4_4 = L::load(cpu, a.read(165));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[388], adot4_4.store());
+    a.write(388, adot4_4.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
-    let p4_5 = L::load(cpu, load(&a[166]));
+    let p4_5 = L::load(cpu, a.read(166));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
                 f4_5_2,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[389], adot4_5.store());
+    a.write(389, adot4_5.store());
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    let p4_6 = L::load(cpu, load(&a[167]));
+    let p4_6 = L::load(cpu, a.read(167));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[390], adot4_6.store());
+    a.write(390, adot4_6.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    let wd4_5_neg = L::load(cpu, load(&a[525]));
+    let wd4_5_neg = L::load(cpu, a.read(525));
     let f4_7_1 = wd4_5_neg
         + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)));
-    let wd4_4 = L::load(cpu, load(&a[530]));
+    let wd4_4 = L::load(cpu, a.read(530));
     let f4_7_2 = wd4_4
         + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let ebar4_5 = L::load(cpu, load(&a[536]));
-    let ebar4_4 = L::load(cpu, load(&a[535]));
-    let ebar4_3 = L::load(cpu, load(&a[534]));
+    let p4_7 = L::load(cpu, a.read(168));
+    let ebar4_5 = L::load(cpu, a.read(536));
+    let ebar4_4 = L::load(cpu, a.read(535));
+    let ebar4_3 = L::load(cpu, a.read(534));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1284,12 +1285,12 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[391], adot4_7.store());
+    a.write(391, adot4_7.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    let wd4_3 = L::load(cpu, load(&a[529]));
+    let wd4_3 = L::load(cpu, a.read(529));
     let f4_8_2 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
-    let p4_8 = L::load(cpu, load(&a[169]));
+    let p4_8 = L::load(cpu, a.read(169));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -1301,9 +1302,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
-    store(&a[392], adot4_8.store());
+    a.write(392, adot4_8.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    let p4_9 = L::load(cpu, load(&a[170]));
+    let p4_9 = L::load(cpu, a.read(170));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1314,11 +1315,11 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[393], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[171]));
+    a.write(393, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(171));
     let adot4_10 = p4_10
         * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
-    store(&a[394], adot4_10.store());
+    a.write(394, adot4_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1338,14 +1339,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_7 = L::load(cpu, a.read(278));
+    let a4_6 = L::load(cpu, a.read(277));
+    let a4_5 = L::load(cpu, a.read(276));
+    let a4_4 = L::load(cpu, a.read(275));
+    let a4_2 = L::load(cpu, a.read(273));
+    let a4_1 = L::load(cpu, a.read(272));
+    let a4_3 = L::load(cpu, a.read(274));
+    let a4_8 = L::load(cpu, a.read(279));
     let n2853 = a4_8
         .madd(
             f4_8_2,
@@ -1367,8 +1368,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[672], n2853.store());
-    let a4_9 = L::load(cpu, load(&a[280]));
+    a.write(672, n2853.store());
+    let a4_9 = L::load(cpu, a.read(280));
     let n2869 = (-a4_9)
         .madd(
             f4_7_2,
@@ -1387,7 +1388,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[673], n2869.store());
+    a.write(673, n2869.store());
     let n2870 = (-a4_9)
         .madd(
             f4_8_2,
@@ -1405,8 +1406,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[674], n2870.store());
-    let a4_10 = L::load(cpu, load(&a[281]));
+    a.write(674, n2870.store());
+    let a4_10 = L::load(cpu, a.read(281));
     let n2880 = (-a4_10)
         .madd(
             f4_8_2,
@@ -1416,7 +1417,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[675], n2880.store());
+    a.write(675, n2880.store());
     let n2881 = a4_10
         .madd(
             f4_7_2,
@@ -1426,17 +1427,17 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[676], n2881.store());
+    a.write(676, n2881.store());
     let n2882 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[677], n2882.store());
+    a.write(677, n2882.store());
 }
 /// Task 11 `cols_5`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a, update) };
@@ -1445,104 +1446,104 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[545]));
+    let v5_0 = L::load(cpu, a.read(545));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[547]));
+    let v5_1 = L::load(cpu, a.read(547));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[551]));
+    let v5_2 = L::load(cpu, a.read(551));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[548]));
+    let v5_3 = L::load(cpu, a.read(548));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[549]));
+    let v5_4 = L::load(cpu, a.read(549));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let v5_5 = L::load(cpu, load(&a[550]));
+    let v5_5 = L::load(cpu, a.read(550));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_2 = L::load(cpu, load(&a[557]));
+    let w5_2 = L::load(cpu, a.read(557));
     let f5_1_t7 = w5_2 * f5_1_t2;
-    let w5_1_neg = L::load(cpu, load(&a[553]));
+    let w5_1_neg = L::load(cpu, a.read(553));
     let f5_1_t8 = w5_1_neg * f5_1_t3;
     let f5_1_t9 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[552]));
+    let w5_0 = L::load(cpu, a.read(552));
     let f5_1_t10 = w5_0 * f5_1_t3;
     let f5_1_t11 = w5_1_neg * f5_1_t1;
     let f5_1_t12 = w5_0 * f5_1_t2;
     let f5_1_1 = f5_1_t9 + f5_1_t10;
     let f5_1_2 = f5_1_t11 - f5_1_t12;
-    let wd5_0 = L::load(cpu, load(&a[560]));
+    let wd5_0 = L::load(cpu, a.read(560));
     let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
-    let ebar5_1 = L::load(cpu, load(&a[565]));
+    let ebar5_1 = L::load(cpu, a.read(565));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[566]));
+    let ebar5_2 = L::load(cpu, a.read(566));
     let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let ebar5_0 = L::load(cpu, load(&a[564]));
+    let p5_1 = L::load(cpu, a.read(178));
+    let ebar5_0 = L::load(cpu, a.read(564));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[401], adot5_1.store());
+    a.write(401, adot5_1.store());
     let f5_2_0 = f5_1_t8 - f5_1_t7;
-    let wd5_1_neg = L::load(cpu, load(&a[561]));
+    let wd5_1_neg = L::load(cpu, a.read(561));
     let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
     let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let p5_2 = L::load(cpu, load(&a[179]));
+    let p5_2 = L::load(cpu, a.read(179));
     let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
-    store(&a[402], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[559]));
+    a.write(402, adot5_2.store());
+    let wd5_2 = L::load(cpu, a.read(559));
     let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
-    let p5_3 = L::load(cpu, load(&a[180]));
+    let p5_3 = L::load(cpu, a.read(180));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[403], adot5_3.store());
+    a.write(403, adot5_3.store());
     let f5_4_t1 = w5_1_neg * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
     let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    let p5_4 = L::load(cpu, load(&a[181]));
+    let p5_4 = L::load(cpu, a.read(181));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
-    store(&a[404], adot5_4.store());
+    a.write(404, adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    let p5_5 = L::load(cpu, load(&a[182]));
+    let p5_5 = L::load(cpu, a.read(182));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[405], adot5_5.store());
+    a.write(405, adot5_5.store());
     let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
     let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
-    let p5_6 = L::load(cpu, load(&a[183]));
+    let p5_6 = L::load(cpu, a.read(183));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
             ));
-    store(&a[406], adot5_6.store());
+    a.write(406, adot5_6.store());
     let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    let wd5_5 = L::load(cpu, load(&a[558]));
+    let wd5_5 = L::load(cpu, a.read(558));
     let f5_7_1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
-    let wd5_4 = L::load(cpu, load(&a[563]));
+    let wd5_4 = L::load(cpu, a.read(563));
     let f5_7_2 = wd5_4
         + ((-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)));
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[569]));
-    let ebar5_4 = L::load(cpu, load(&a[568]));
-    let ebar5_3 = L::load(cpu, load(&a[567]));
+    let p5_7 = L::load(cpu, a.read(184));
+    let ebar5_5 = L::load(cpu, a.read(569));
+    let ebar5_4 = L::load(cpu, a.read(568));
+    let ebar5_3 = L::load(cpu, a.read(567));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
@@ -1557,12 +1558,12 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[407], adot5_7.store());
+    a.write(407, adot5_7.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let wd5_3 = L::load(cpu, load(&a[562]));
+    let wd5_3 = L::load(cpu, a.read(562));
     let f5_8_2 = L::c(cpu, 2.0)
         .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
-    let p5_8 = L::load(cpu, load(&a[185]));
+    let p5_8 = L::load(cpu, a.read(185));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -1574,9 +1575,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
-    store(&a[408], adot5_8.store());
+    a.write(408, adot5_8.store());
     let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    let p5_9 = L::load(cpu, load(&a[186]));
+    let p5_9 = L::load(cpu, a.read(186));
     let adot5_9 = p5_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -1587,11 +1588,11 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
-    store(&a[409], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[187]));
+    a.write(409, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(187));
     let adot5_10 = p5_10
         * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
-    store(&a[410], adot5_10.store());
+    a.write(410, adot5_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1611,14 +1612,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_8 = L::load(cpu, load(&a[295]));
+    let a5_7 = L::load(cpu, a.read(294));
+    let a5_6 = L::load(cpu, a.read(293));
+    let a5_5 = L::load(cpu, a.read(292));
+    let a5_4 = L::load(cpu, a.read(291));
+    let a5_3 = L::load(cpu, a.read(290));
+    let a5_2 = L::load(cpu, a.read(289));
+    let a5_1 = L::load(cpu, a.read(288));
+    let a5_8 = L::load(cpu, a.read(295));
     let n2737 = a5_8
         .madd(
             f5_8_2,
@@ -1640,8 +1641,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[688], n2737.store());
-    let a5_9 = L::load(cpu, load(&a[296]));
+    a.write(688, n2737.store());
+    let a5_9 = L::load(cpu, a.read(296));
     let n2751 = (-a5_9)
         .madd(
             f5_7_2,
@@ -1660,7 +1661,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[689], n2751.store());
+    a.write(689, n2751.store());
     let n2752 = (-a5_9)
         .madd(
             f5_8_2,
@@ -1678,8 +1679,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[690], n2752.store());
-    let a5_10 = L::load(cpu, load(&a[297]));
+    a.write(690, n2752.store());
+    let a5_10 = L::load(cpu, a.read(297));
     let n2761 = (-a5_10)
         .madd(
             f5_8_2,
@@ -1689,7 +1690,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    store(&a[691], n2761.store());
+    a.write(691, n2761.store());
     let n2762 = a5_10
         .madd(
             f5_7_2,
@@ -1699,16 +1700,16 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[692], n2762.store());
+    a.write(692, n2762.store());
     let n2763 = (-a5_10)
         .madd(
             f5_7_1,
             L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
         );
-    store(&a[693], n2763.store());
+    a.write(693, n2763.store());
 }
 /// Task 12 `cols_6`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a, update) };
@@ -1717,104 +1718,104 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v6_0 = L::load(cpu, load(&a[578]));
+    let v6_0 = L::load(cpu, a.read(578));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[579]));
+    let v6_1 = L::load(cpu, a.read(579));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[582]));
+    let v6_2 = L::load(cpu, a.read(582));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[580]));
+    let v6_3 = L::load(cpu, a.read(580));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[581]));
+    let v6_4 = L::load(cpu, a.read(581));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[577]));
+    let v6_5 = L::load(cpu, a.read(577));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_2 = L::load(cpu, load(&a[587]));
+    let w6_2 = L::load(cpu, a.read(587));
     let f6_1_t7 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[584]));
+    let w6_1 = L::load(cpu, a.read(584));
     let f6_1_t8 = w6_1 * f6_1_t3;
     let f6_1_t9 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[583]));
+    let w6_0 = L::load(cpu, a.read(583));
     let f6_1_t10 = w6_0 * f6_1_t3;
     let f6_1_t11 = w6_1 * f6_1_t1;
     let f6_1_t12 = w6_0 * f6_1_t2;
     let f6_1_1 = f6_1_t9 + f6_1_t10;
     let f6_2_2 = f6_1_t11 + f6_1_t12;
-    let wd6_0 = L::load(cpu, load(&a[589]));
+    let wd6_0 = L::load(cpu, a.read(589));
     let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
-    let ebar6_1 = L::load(cpu, load(&a[594]));
+    let ebar6_1 = L::load(cpu, a.read(594));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let ebar6_2 = L::load(cpu, load(&a[595]));
+    let ebar6_2 = L::load(cpu, a.read(595));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[194]));
-    let ebar6_0 = L::load(cpu, load(&a[593]));
+    let p6_1 = L::load(cpu, a.read(194));
+    let ebar6_0 = L::load(cpu, a.read(593));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[417], adot6_1.store());
+    a.write(417, adot6_1.store());
     let f6_3_0 = f6_1_t7 + f6_1_t8;
-    let wd6_1 = L::load(cpu, load(&a[590]));
+    let wd6_1 = L::load(cpu, a.read(590));
     let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[195]));
+    let p6_2 = L::load(cpu, a.read(195));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[418], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[588]));
+    a.write(418, adot6_2.store());
+    let wd6_2 = L::load(cpu, a.read(588));
     let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
-    let p6_3 = L::load(cpu, load(&a[196]));
+    let p6_3 = L::load(cpu, a.read(196));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[419], adot6_3.store());
+    a.write(419, adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[197]));
+    let p6_4 = L::load(cpu, a.read(197));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[420], adot6_4.store());
+    a.write(420, adot6_4.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    let p6_5 = L::load(cpu, load(&a[198]));
+    let p6_5 = L::load(cpu, a.read(198));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[421], adot6_5.store());
+    a.write(421, adot6_5.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
-    let p6_6 = L::load(cpu, load(&a[199]));
+    let p6_6 = L::load(cpu, a.read(199));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[422], adot6_6.store());
+    a.write(422, adot6_6.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    let wd5_4 = L::load(cpu, load(&a[563]));
+    let wd5_4 = L::load(cpu, a.read(563));
     let f6_7_1 = wd5_4
         + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)));
-    let wd6_4 = L::load(cpu, load(&a[592]));
+    let wd6_4 = L::load(cpu, a.read(592));
     let f6_7_2 = wd6_4
         + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let ebar5_4 = L::load(cpu, load(&a[568]));
-    let ebar6_4 = L::load(cpu, load(&a[597]));
-    let ebar6_3 = L::load(cpu, load(&a[596]));
+    let p6_7 = L::load(cpu, a.read(200));
+    let ebar5_4 = L::load(cpu, a.read(568));
+    let ebar6_4 = L::load(cpu, a.read(597));
+    let ebar6_3 = L::load(cpu, a.read(596));
     let adot6_7 = p6_7
         * (ebar5_4
             .madd(
@@ -1829,12 +1830,12 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[423], adot6_7.store());
+    a.write(423, adot6_7.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    let wd6_3 = L::load(cpu, load(&a[591]));
+    let wd6_3 = L::load(cpu, a.read(591));
     let f6_8_2 = (-L::c(cpu, 2.0))
         .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5)) - wd6_3;
-    let p6_8 = L::load(cpu, load(&a[201]));
+    let p6_8 = L::load(cpu, a.read(201));
     let adot6_8 = p6_8
         * ((-ebar5_4)
             .madd(
@@ -1846,9 +1847,9 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[424], adot6_8.store());
+    a.write(424, adot6_8.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    let p6_9 = L::load(cpu, load(&a[202]));
+    let p6_9 = L::load(cpu, a.read(202));
     let adot6_9 = p6_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -1859,11 +1860,11 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
-    store(&a[425], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[203]));
+    a.write(425, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(203));
     let adot6_10 = p6_10
         * (ebar5_4.madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
-    store(&a[426], adot6_10.store());
+    a.write(426, adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1883,14 +1884,14 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_7 = L::load(cpu, a.read(310));
+    let a6_6 = L::load(cpu, a.read(309));
+    let a6_5 = L::load(cpu, a.read(308));
+    let a6_4 = L::load(cpu, a.read(307));
+    let a6_2 = L::load(cpu, a.read(305));
+    let a6_1 = L::load(cpu, a.read(304));
+    let a6_3 = L::load(cpu, a.read(306));
+    let a6_8 = L::load(cpu, a.read(311));
     let n2607 = a6_8
         .madd(
             f6_8_2,
@@ -1912,8 +1913,8 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[704], n2607.store());
-    let a6_9 = L::load(cpu, load(&a[312]));
+    a.write(704, n2607.store());
+    let a6_9 = L::load(cpu, a.read(312));
     let n2623 = (-a6_9)
         .madd(
             f6_7_2,
@@ -1932,7 +1933,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[705], n2623.store());
+    a.write(705, n2623.store());
     let n2624 = (-a6_9)
         .madd(
             f6_8_2,
@@ -1950,8 +1951,8 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[706], n2624.store());
-    let a6_10 = L::load(cpu, load(&a[313]));
+    a.write(706, n2624.store());
+    let a6_10 = L::load(cpu, a.read(313));
     let n2634 = (-a6_10)
         .madd(
             f6_8_2,
@@ -1961,7 +1962,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
                 ),
         );
-    store(&a[707], n2634.store());
+    a.write(707, n2634.store());
     let n2635 = a6_10
         .madd(
             f6_7_2,
@@ -1971,17 +1972,17 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[708], n2635.store());
+    a.write(708, n2635.store());
     let n2636 = (-a6_10)
         .madd(
             f6_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    store(&a[709], n2636.store());
+    a.write(709, n2636.store());
 }
 /// Task 13 `cols_7`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a, update) };
@@ -1990,104 +1991,104 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v7_0 = L::load(cpu, load(&a[609]));
+    let v7_0 = L::load(cpu, a.read(609));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, load(&a[610]));
+    let v7_1 = L::load(cpu, a.read(610));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[614]));
+    let v7_2 = L::load(cpu, a.read(614));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let v7_3 = L::load(cpu, load(&a[611]));
+    let v7_3 = L::load(cpu, a.read(611));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_4 = L::load(cpu, load(&a[612]));
+    let v7_4 = L::load(cpu, a.read(612));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    let v7_5 = L::load(cpu, load(&a[613]));
+    let v7_5 = L::load(cpu, a.read(613));
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    let w7_2 = L::load(cpu, load(&a[617]));
+    let w7_2 = L::load(cpu, a.read(617));
     let f7_1_t7 = w7_2 * f7_1_t2;
-    let w7_1 = L::load(cpu, load(&a[616]));
+    let w7_1 = L::load(cpu, a.read(616));
     let f7_1_t8 = w7_1 * f7_1_t3;
     let f7_1_t9 = w7_2 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[615]));
+    let w7_0 = L::load(cpu, a.read(615));
     let f7_1_t10 = w7_0 * f7_1_t3;
     let f7_1_t11 = w7_1 * f7_1_t1;
     let f7_1_t12 = w7_0 * f7_1_t2;
     let f7_1_1 = f7_1_t9 + f7_1_t10;
     let f7_2_2 = f7_1_t11 + f7_1_t12;
-    let wd7_0 = L::load(cpu, load(&a[620]));
+    let wd7_0 = L::load(cpu, a.read(620));
     let f7_1_0 = wd7_0 + (f7_1_t8 - f7_1_t7);
-    let ebar7_1 = L::load(cpu, load(&a[625]));
+    let ebar7_1 = L::load(cpu, a.read(625));
     let adot7_1_t1 = ebar7_1 * f7_1_1;
-    let ebar7_2 = L::load(cpu, load(&a[626]));
+    let ebar7_2 = L::load(cpu, a.read(626));
     let adot7_1_t2 = ebar7_2 * f7_2_2;
-    let p7_1 = L::load(cpu, load(&a[210]));
-    let ebar7_0 = L::load(cpu, load(&a[624]));
+    let p7_1 = L::load(cpu, a.read(210));
+    let ebar7_0 = L::load(cpu, a.read(624));
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
-    store(&a[433], adot7_1.store());
+    a.write(433, adot7_1.store());
     let f7_3_0 = f7_1_t7 + f7_1_t8;
-    let wd7_1 = L::load(cpu, load(&a[621]));
+    let wd7_1 = L::load(cpu, a.read(621));
     let f7_2_1 = wd7_1 + (f7_1_t9 - f7_1_t10);
     let adot7_2_t1 = ebar7_0 * f7_3_0;
-    let p7_2 = L::load(cpu, load(&a[211]));
+    let p7_2 = L::load(cpu, a.read(211));
     let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, -adot7_2_t1)));
-    store(&a[434], adot7_2.store());
-    let wd7_2 = L::load(cpu, load(&a[619]));
+    a.write(434, adot7_2.store());
+    let wd7_2 = L::load(cpu, a.read(619));
     let f7_3_2 = wd7_2 + (f7_1_t12 - f7_1_t11);
-    let p7_3 = L::load(cpu, load(&a[212]));
+    let p7_3 = L::load(cpu, a.read(212));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
-    store(&a[435], adot7_3.store());
+    a.write(435, adot7_3.store());
     let f7_4_t1 = w7_1 * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_2_unscaled = f7_4_t2 - f7_4_t1;
     let f7_4_0 = (-L::c(cpu, 2.0)).madd(f7_1_t10, wd7_1);
     let f7_4_1 = L::c(cpu, 2.0).madd(f7_1_t8, wd7_0);
-    let p7_4 = L::load(cpu, load(&a[213]));
+    let p7_4 = L::load(cpu, a.read(213));
     let adot7_4 = p7_4
         * (L::c(cpu, 2.0)
             .madd(ebar7_2 * f7_4_2_unscaled, ebar7_1.madd(f7_4_1, ebar7_0 * f7_4_0)));
-    store(&a[436], adot7_4.store());
+    a.write(436, adot7_4.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
     let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
     let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t7, wd7_0);
-    let p7_5 = L::load(cpu, load(&a[214]));
+    let p7_5 = L::load(cpu, a.read(214));
     let adot7_5 = p7_5
         * (ebar7_2
             .madd(
                 f7_5_2,
                 L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
             ));
-    store(&a[437], adot7_5.store());
+    a.write(437, adot7_5.store());
     let f7_6_0_unscaled = f7_4_t1 - f7_5_t1;
     let f7_6_1 = (-L::c(cpu, 2.0)).madd(f7_1_t11, wd7_2);
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t9, wd7_1);
-    let p7_6 = L::load(cpu, load(&a[215]));
+    let p7_6 = L::load(cpu, a.read(215));
     let adot7_6 = p7_6
         * (ebar7_2
             .madd(
                 f7_6_2,
                 ebar7_1.madd(f7_6_1, L::c(cpu, 2.0) * (ebar7_0 * f7_6_0_unscaled)),
             ));
-    store(&a[438], adot7_6.store());
+    a.write(438, adot7_6.store());
     let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
-    let wd7_5_neg = L::load(cpu, load(&a[618]));
+    let wd7_5_neg = L::load(cpu, a.read(618));
     let f7_7_1 = wd7_5_neg
         + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_1 * f7_1_t4)));
-    let wd7_4_neg = L::load(cpu, load(&a[623]));
+    let wd7_4_neg = L::load(cpu, a.read(623));
     let f7_7_2 = (-L::c(cpu, 2.0))
         .madd(w7_0 * f7_1_t6, L::c(cpu, 2.0) * (w7_2 * f7_1_t4)) - wd7_4_neg;
-    let p7_7 = L::load(cpu, load(&a[216]));
-    let ebar7_5 = L::load(cpu, load(&a[629]));
-    let ebar7_4 = L::load(cpu, load(&a[628]));
-    let ebar7_3 = L::load(cpu, load(&a[627]));
+    let p7_7 = L::load(cpu, a.read(216));
+    let ebar7_5 = L::load(cpu, a.read(629));
+    let ebar7_4 = L::load(cpu, a.read(628));
+    let ebar7_3 = L::load(cpu, a.read(627));
     let adot7_7 = p7_7
         * ((-ebar7_5)
             .madd(
@@ -2102,12 +2103,12 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[439], adot7_7.store());
+    a.write(439, adot7_7.store());
     let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    let wd7_3 = L::load(cpu, load(&a[622]));
+    let wd7_3 = L::load(cpu, a.read(622));
     let f7_8_2 = (-L::c(cpu, 2.0))
         .madd(w7_1 * f7_1_t6, L::c(cpu, 2.0) * (w7_2 * f7_1_t5)) - wd7_3;
-    let p7_8 = L::load(cpu, load(&a[217]));
+    let p7_8 = L::load(cpu, a.read(217));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
@@ -2119,9 +2120,9 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f7_6_1, (-ebar7_0).madd(f7_7_1, ebar7_2 * f7_8_2)),
                     ),
             ));
-    store(&a[440], adot7_8.store());
+    a.write(440, adot7_8.store());
     let f7_9_5_unscaled = f7_4_t1 + f7_4_t2;
-    let p7_9 = L::load(cpu, load(&a[218]));
+    let p7_9 = L::load(cpu, a.read(218));
     let adot7_9 = p7_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2132,11 +2133,11 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
-    store(&a[441], adot7_9.store());
-    let p7_10 = L::load(cpu, load(&a[219]));
+    a.write(441, adot7_9.store());
+    let p7_10 = L::load(cpu, a.read(219));
     let adot7_10 = p7_10
         * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar7_4 * f7_7_2)));
-    store(&a[442], adot7_10.store());
+    a.write(442, adot7_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -2156,14 +2157,14 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_7 = L::load(cpu, a.read(326));
+    let a7_6 = L::load(cpu, a.read(325));
+    let a7_5 = L::load(cpu, a.read(324));
+    let a7_4 = L::load(cpu, a.read(323));
+    let a7_2 = L::load(cpu, a.read(321));
+    let a7_1 = L::load(cpu, a.read(320));
+    let a7_3 = L::load(cpu, a.read(322));
+    let a7_8 = L::load(cpu, a.read(327));
     let F7_2 = a7_8
         .madd(
             f7_8_2,
@@ -2185,8 +2186,8 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[720], F7_2.store());
-    let a7_9 = L::load(cpu, load(&a[328]));
+    a.write(720, F7_2.store());
+    let a7_9 = L::load(cpu, a.read(328));
     let F7_0 = (-a7_9)
         .madd(
             f7_7_2,
@@ -2205,7 +2206,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[721], F7_0.store());
+    a.write(721, F7_0.store());
     let F7_1 = (-a7_9)
         .madd(
             f7_8_2,
@@ -2223,8 +2224,8 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[722], F7_1.store());
-    let a7_10 = L::load(cpu, load(&a[329]));
+    a.write(722, F7_1.store());
+    let a7_10 = L::load(cpu, a.read(329));
     let F7_3 = (-a7_10)
         .madd(
             f7_8_2,
@@ -2234,7 +2235,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)),
                 ),
         );
-    store(&a[723], F7_3.store());
+    a.write(723, F7_3.store());
     let F7_4 = a7_10
         .madd(
             f7_7_2,
@@ -2244,21 +2245,21 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    store(&a[724], F7_4.store());
+    a.write(724, F7_4.store());
     let F7_5 = (-a7_10)
         .madd(
             f7_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, a7_8 * f7_4_1)),
         );
-    store(&a[725], F7_5.store());
-    let s7 = L::load(cpu, load(&a[608]));
-    let kd7 = L::load(cpu, load(&a[209]));
+    a.write(725, F7_5.store());
+    let s7 = L::load(cpu, a.read(608));
+    let kd7 = L::load(cpu, a.read(209));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
+    a.write(432, tau7.store());
 }
 /// Task 14 `down_6`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -2267,47 +2268,47 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_02 = L::load(cpu, load(&a[598]));
-    let F7_3 = L::load(cpu, load(&a[723]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X7_02 = L::load(cpu, a.read(598));
+    let F7_3 = L::load(cpu, a.read(723));
     let F6_t1 = X7_02 * F7_3;
-    let X7_00 = L::load(cpu, load(&a[599]));
-    let F7_4 = L::load(cpu, load(&a[724]));
+    let X7_00 = L::load(cpu, a.read(599));
+    let F7_4 = L::load(cpu, a.read(724));
     let F6_t2 = X7_00 * F7_4;
-    let n2623 = L::load(cpu, load(&a[705]));
-    let F7_1 = L::load(cpu, load(&a[722]));
-    let F7_0 = L::load(cpu, load(&a[721]));
+    let n2623 = L::load(cpu, a.read(705));
+    let F7_1 = L::load(cpu, a.read(722));
+    let F7_0 = L::load(cpu, a.read(721));
     let F6_0 = n2623 + ((-X7_02).madd(F7_1, X7_00 * F7_0));
-    store(&a[736], F6_0.store());
-    let n2624 = L::load(cpu, load(&a[706]));
-    let F7_2 = L::load(cpu, load(&a[720]));
+    a.write(736, F6_0.store());
+    let n2624 = L::load(cpu, a.read(706));
+    let F7_2 = L::load(cpu, a.read(720));
     let F6_1 = n2624
         - (L::c(cpu, 0.088).madd(F6_t2, L::c(cpu, 0.088).madd(F6_t1, F7_2)));
-    store(&a[737], F6_1.store());
-    let n2607 = L::load(cpu, load(&a[704]));
-    let F7_5 = L::load(cpu, load(&a[725]));
+    a.write(737, F6_1.store());
+    let n2607 = L::load(cpu, a.read(704));
+    let F7_5 = L::load(cpu, a.read(725));
     let F6_2 = n2607 + ((-L::c(cpu, 0.088)).madd(F7_5, X7_00.madd(F7_1, X7_02 * F7_0)));
-    store(&a[738], F6_2.store());
-    let n2634 = L::load(cpu, load(&a[707]));
+    a.write(738, F6_2.store());
+    let n2634 = L::load(cpu, a.read(707));
     let F6_3 = n2634 + ((-X7_02).madd(F7_4, X7_00 * F7_3));
-    store(&a[739], F6_3.store());
-    let n2635 = L::load(cpu, load(&a[708]));
+    a.write(739, F6_3.store());
+    let n2635 = L::load(cpu, a.read(708));
     let F6_4 = n2635 - F7_5;
-    store(&a[740], F6_4.store());
-    let n2636 = L::load(cpu, load(&a[709]));
+    a.write(740, F6_4.store());
+    let n2636 = L::load(cpu, a.read(709));
     let F6_5 = n2636 + (F6_t1 + F6_t2);
-    store(&a[741], F6_5.store());
-    let s6 = L::load(cpu, load(&a[576]));
-    let kd6 = L::load(cpu, load(&a[193]));
+    a.write(741, F6_5.store());
+    let s6 = L::load(cpu, a.read(576));
+    let kd6 = L::load(cpu, a.read(193));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
+    a.write(416, tau6.store());
 }
 /// Task 15 `down_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -2316,44 +2317,44 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2751 = L::load(cpu, load(&a[689]));
-    let F6_1 = L::load(cpu, load(&a[737]));
-    let X6_02 = L::load(cpu, load(&a[570]));
-    let F6_0 = L::load(cpu, load(&a[736]));
-    let X6_00 = L::load(cpu, load(&a[571]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2751 = L::load(cpu, a.read(689));
+    let F6_1 = L::load(cpu, a.read(737));
+    let X6_02 = L::load(cpu, a.read(570));
+    let F6_0 = L::load(cpu, a.read(736));
+    let X6_00 = L::load(cpu, a.read(571));
     let F5_0 = n2751 + ((-X6_02).madd(F6_1, X6_00 * F6_0));
-    store(&a[752], F5_0.store());
-    let n2752 = L::load(cpu, load(&a[690]));
-    let F6_2 = L::load(cpu, load(&a[738]));
+    a.write(752, F5_0.store());
+    let n2752 = L::load(cpu, a.read(690));
+    let F6_2 = L::load(cpu, a.read(738));
     let F5_1 = n2752 - F6_2;
-    store(&a[753], F5_1.store());
-    let n2737 = L::load(cpu, load(&a[688]));
+    a.write(753, F5_1.store());
+    let n2737 = L::load(cpu, a.read(688));
     let F5_2 = n2737 + (X6_00.madd(F6_1, X6_02 * F6_0));
-    store(&a[754], F5_2.store());
-    let n2761 = L::load(cpu, load(&a[691]));
-    let F6_4 = L::load(cpu, load(&a[740]));
-    let F6_3 = L::load(cpu, load(&a[739]));
+    a.write(754, F5_2.store());
+    let n2761 = L::load(cpu, a.read(691));
+    let F6_4 = L::load(cpu, a.read(740));
+    let F6_3 = L::load(cpu, a.read(739));
     let F5_3 = n2761 + ((-X6_02).madd(F6_4, X6_00 * F6_3));
-    store(&a[755], F5_3.store());
-    let n2762 = L::load(cpu, load(&a[692]));
-    let F6_5 = L::load(cpu, load(&a[741]));
+    a.write(755, F5_3.store());
+    let n2762 = L::load(cpu, a.read(692));
+    let F6_5 = L::load(cpu, a.read(741));
     let F5_4 = n2762 - F6_5;
-    store(&a[756], F5_4.store());
-    let n2763 = L::load(cpu, load(&a[693]));
+    a.write(756, F5_4.store());
+    let n2763 = L::load(cpu, a.read(693));
     let F5_5 = n2763 + (X6_00.madd(F6_4, X6_02 * F6_3));
-    store(&a[757], F5_5.store());
-    let s5 = L::load(cpu, load(&a[544]));
-    let kd5 = L::load(cpu, load(&a[177]));
+    a.write(757, F5_5.store());
+    let s5 = L::load(cpu, a.read(544));
+    let kd5 = L::load(cpu, a.read(177));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
+    a.write(400, tau5.store());
 }
 /// Task 16 `down_4`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -2362,36 +2363,36 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_02_neg = L::load(cpu, load(&a[537]));
-    let F5_3 = L::load(cpu, load(&a[755]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_02_neg = L::load(cpu, a.read(537));
+    let F5_3 = L::load(cpu, a.read(755));
     let F4_t1 = X5_02_neg * F5_3;
-    let X5_00 = L::load(cpu, load(&a[538]));
-    let F5_4 = L::load(cpu, load(&a[756]));
+    let X5_00 = L::load(cpu, a.read(538));
+    let F5_4 = L::load(cpu, a.read(756));
     let F4_t2 = X5_00 * F5_4;
     let F4_t3 = X5_00 * F5_3;
     let F4_t4 = X5_02_neg * F5_4;
-    let n2869 = L::load(cpu, load(&a[673]));
-    let F5_1 = L::load(cpu, load(&a[753]));
-    let F5_0 = L::load(cpu, load(&a[752]));
+    let n2869 = L::load(cpu, a.read(673));
+    let F5_1 = L::load(cpu, a.read(753));
+    let F5_0 = L::load(cpu, a.read(752));
     let F4_0 = n2869
         + ((-L::c(cpu, 0.384))
             .madd(
                 F4_t2,
                 (-L::c(cpu, 0.384)).madd(F4_t1, (-X5_02_neg).madd(F5_1, X5_00 * F5_0)),
             ));
-    store(&a[768], F4_0.store());
-    let n2870 = L::load(cpu, load(&a[674]));
-    let F5_2 = L::load(cpu, load(&a[754]));
+    a.write(768, F4_0.store());
+    let n2870 = L::load(cpu, a.read(674));
+    let F5_2 = L::load(cpu, a.read(754));
     let F4_1 = n2870
         + ((-L::c(cpu, 0.0825)).madd(F4_t2, (-L::c(cpu, 0.0825)).madd(F4_t1, F5_2)));
-    store(&a[769], F4_1.store());
-    let n2853 = L::load(cpu, load(&a[672]));
-    let F5_5 = L::load(cpu, load(&a[757]));
+    a.write(769, F4_1.store());
+    let n2853 = L::load(cpu, a.read(672));
+    let F5_5 = L::load(cpu, a.read(757));
     let F4_2 = n2853
         + ((-L::c(cpu, 0.0825))
             .madd(
@@ -2403,23 +2404,23 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F4_t3, X5_00.madd(F5_1, X5_02_neg * F5_0))),
                     ),
             ));
-    store(&a[770], F4_2.store());
-    let n2880 = L::load(cpu, load(&a[675]));
+    a.write(770, F4_2.store());
+    let n2880 = L::load(cpu, a.read(675));
     let F4_3 = n2880 + (F4_t3 - F4_t4);
-    store(&a[771], F4_3.store());
-    let n2881 = L::load(cpu, load(&a[676]));
+    a.write(771, F4_3.store());
+    let n2881 = L::load(cpu, a.read(676));
     let F4_4 = F5_5 + n2881;
-    store(&a[772], F4_4.store());
-    let n2882 = L::load(cpu, load(&a[677]));
+    a.write(772, F4_4.store());
+    let n2882 = L::load(cpu, a.read(677));
     let F4_5 = n2882 - (F4_t1 + F4_t2);
-    store(&a[773], F4_5.store());
-    let s4 = L::load(cpu, load(&a[512]));
-    let kd4 = L::load(cpu, load(&a[161]));
+    a.write(773, F4_5.store());
+    let s4 = L::load(cpu, a.read(512));
+    let kd4 = L::load(cpu, a.read(161));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
+    a.write(384, tau4.store());
 }
 /// Task 17 `down_3`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -2428,43 +2429,43 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3013 = L::load(cpu, load(&a[657]));
-    let F4_1 = L::load(cpu, load(&a[769]));
-    let X4_02 = L::load(cpu, load(&a[497]));
-    let F4_0 = L::load(cpu, load(&a[768]));
-    let X4_00 = L::load(cpu, load(&a[498]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n3013 = L::load(cpu, a.read(657));
+    let F4_1 = L::load(cpu, a.read(769));
+    let X4_02 = L::load(cpu, a.read(497));
+    let F4_0 = L::load(cpu, a.read(768));
+    let X4_00 = L::load(cpu, a.read(498));
     let F3_0 = n3013 + ((-X4_02).madd(F4_1, X4_00 * F4_0));
-    store(&a[784], F3_0.store());
-    let n3014 = L::load(cpu, load(&a[658]));
-    let F4_4 = L::load(cpu, load(&a[772]));
-    let F4_3 = L::load(cpu, load(&a[771]));
-    let F4_2 = L::load(cpu, load(&a[770]));
+    a.write(784, F3_0.store());
+    let n3014 = L::load(cpu, a.read(658));
+    let F4_4 = L::load(cpu, a.read(772));
+    let F4_3 = L::load(cpu, a.read(771));
+    let F4_2 = L::load(cpu, a.read(770));
     let F3_1 = n3014
         - (L::c(cpu, 0.0825)
             .madd(X4_00 * F4_4, L::c(cpu, 0.0825).madd(X4_02 * F4_3, F4_2)));
-    store(&a[785], F3_1.store());
-    let n2997 = L::load(cpu, load(&a[656]));
-    let F4_5 = L::load(cpu, load(&a[773]));
+    a.write(785, F3_1.store());
+    let n2997 = L::load(cpu, a.read(656));
+    let F4_5 = L::load(cpu, a.read(773));
     let F3_2 = n2997 + ((-L::c(cpu, 0.0825)).madd(F4_5, X4_00.madd(F4_1, X4_02 * F4_0)));
-    store(&a[786], F3_2.store());
-    let n3025 = L::load(cpu, load(&a[659]));
+    a.write(786, F3_2.store());
+    let n3025 = L::load(cpu, a.read(659));
     let F3_3 = n3025 + ((-X4_02).madd(F4_4, X4_00 * F4_3));
-    store(&a[787], F3_3.store());
-    let n3026 = L::load(cpu, load(&a[660]));
+    a.write(787, F3_3.store());
+    let n3026 = L::load(cpu, a.read(660));
     let F3_4 = n3026 - F4_5;
-    store(&a[788], F3_4.store());
-    let s3 = L::load(cpu, load(&a[480]));
-    let kd3 = L::load(cpu, load(&a[145]));
+    a.write(788, F3_4.store());
+    let s3 = L::load(cpu, a.read(480));
+    let kd3 = L::load(cpu, a.read(145));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
+    a.write(368, tau3.store());
 }
 /// Task 18 `down_2`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -2473,43 +2474,43 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3143 = L::load(cpu, load(&a[641]));
-    let F3_4 = L::load(cpu, load(&a[788]));
-    let X3_00 = L::load(cpu, load(&a[479]));
-    let F3_3 = L::load(cpu, load(&a[787]));
-    let X3_02 = L::load(cpu, load(&a[478]));
-    let F3_1 = L::load(cpu, load(&a[785]));
-    let F3_0 = L::load(cpu, load(&a[784]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n3143 = L::load(cpu, a.read(641));
+    let F3_4 = L::load(cpu, a.read(788));
+    let X3_00 = L::load(cpu, a.read(479));
+    let F3_3 = L::load(cpu, a.read(787));
+    let X3_02 = L::load(cpu, a.read(478));
+    let F3_1 = L::load(cpu, a.read(785));
+    let F3_0 = L::load(cpu, a.read(784));
     let F2_0 = n3143
         + ((-L::c(cpu, 0.316))
             .madd(
                 X3_00 * F3_4,
                 (-L::c(cpu, 0.316)).madd(X3_02 * F3_3, (-X3_02).madd(F3_1, X3_00 * F3_0)),
             ));
-    store(&a[800], F2_0.store());
-    let n3145 = L::load(cpu, load(&a[642]));
-    let F3_2 = L::load(cpu, load(&a[786]));
+    a.write(800, F2_0.store());
+    let n3145 = L::load(cpu, a.read(642));
+    let F3_2 = L::load(cpu, a.read(786));
     let F2_1 = n3145 - F3_2;
-    store(&a[801], F2_1.store());
-    let n3130 = L::load(cpu, load(&a[640]));
+    a.write(801, F2_1.store());
+    let n3130 = L::load(cpu, a.read(640));
     let F2_2 = n3130
         + ((-L::c(cpu, 0.316))
             .madd(
                 X3_02 * F3_4,
                 L::c(cpu, 0.316).madd(X3_00 * F3_3, X3_00.madd(F3_1, X3_02 * F3_0)),
             ));
-    let s2 = L::load(cpu, load(&a[466]));
-    let kd2 = L::load(cpu, load(&a[129]));
+    let s2 = L::load(cpu, a.read(466));
+    let kd2 = L::load(cpu, a.read(129));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[352], tau2.store());
+    a.write(352, tau2.store());
 }
 /// Task 19 `down_1`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -2518,22 +2519,22 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let a1_3 = L::load(cpu, load(&a[226]));
-    let F2_1 = L::load(cpu, load(&a[801]));
-    let X2_00 = L::load(cpu, load(&a[452]));
-    let F2_0 = L::load(cpu, load(&a[800]));
-    let X2_02_neg = L::load(cpu, load(&a[451]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr1 = L::load(cpu, a.read(449));
+    let a1_3 = L::load(cpu, a.read(226));
+    let F2_1 = L::load(cpu, a.read(801));
+    let X2_00 = L::load(cpu, a.read(452));
+    let F2_0 = L::load(cpu, a.read(800));
+    let X2_02_neg = L::load(cpu, a.read(451));
     let F1_2 = a1_3.madd(qddr1, -(X2_00.madd(F2_1, X2_02_neg * F2_0)));
-    let s1 = L::load(cpu, load(&a[450]));
-    let kd1 = L::load(cpu, load(&a[113]));
+    let s1 = L::load(cpu, a.read(450));
+    let kd1 = L::load(cpu, a.read(113));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[336], tau1.store());
+    a.write(336, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 35 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -2704,152 +2705,140 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "up_1",
             cost: 23,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
             cost: 38,
             preds: &[(0, 4)],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_3",
             cost: 65,
             preds: &[(0, 1), (1, 10)],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_4",
             cost: 96,
             preds: &[(0, 1), (2, 13)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_5",
             cost: 125,
             preds: &[(3, 20)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_6",
             cost: 76,
             preds: &[(4, 18)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_7",
             cost: 86,
             preds: &[(4, 3), (5, 17)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "cols_1",
             cost: 3,
             preds: &[(0, 2)],
-            run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_7(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
             cost: 130,
             preds: &[(0, 2), (1, 11)],
-            run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_8(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
             cost: 179,
             preds: &[(1, 1), (2, 16)],
-            run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_9(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
             cost: 204,
             preds: &[(3, 21)],
-            run: |a, update| task_10(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_10(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
             cost: 204,
             preds: &[(4, 21)],
-            run: |a, update| task_11(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_11(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[4],
         },
         TaskSpec {
             name: "cols_6",
             cost: 204,
             preds: &[(4, 2), (5, 19)],
-            run: |a, update| task_12(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_12(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[5],
         },
         TaskSpec {
             name: "cols_7",
             cost: 206,
             preds: &[(6, 22)],
-            run: |a, update| task_13(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_13(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[6],
         },
         TaskSpec {
             name: "down_6",
             cost: 26,
             preds: &[(5, 3), (12, 6), (13, 6)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_5",
             cost: 20,
             preds: &[(4, 3), (11, 6), (14, 6)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_4",
             cost: 34,
             preds: &[(3, 3), (10, 6), (15, 6)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3",
             cost: 24,
             preds: &[(2, 3), (9, 5), (16, 6)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_2",
             cost: 23,
             preds: &[(1, 3), (8, 3), (17, 5)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1",
             cost: 7,
             preds: &[(0, 4), (7, 0), (18, 2)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -2871,4 +2860,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

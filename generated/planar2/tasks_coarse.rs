@@ -4,13 +4,13 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, load_run, store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 640;
 /// Task 0 `qddr_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,20 +19,20 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let lambda1 = L::load(cpu, load(&a[32]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let qd1 = L::load(cpu, a.read(1));
+    let lambda1 = L::load(cpu, a.read(32));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[128], qddr1.store());
+    a.write(128, qddr1.store());
 }
 /// Task 1 `qdr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -41,20 +41,20 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[48]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(48));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[144], qdr2.store());
+    a.write(144, qdr2.store());
 }
 /// Task 2 `qdr_1+w_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -63,23 +63,23 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[32]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(32));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[160], qdr1.store());
-    let qdr2 = L::load(cpu, load(&a[144]));
+    a.write(160, qdr1.store());
+    let qdr2 = L::load(cpu, a.read(144));
     let w2_2 = qdr1 + qdr2;
-    store(&a[161], w2_2.store());
+    a.write(161, w2_2.store());
 }
 /// Task 3 `s_1+f_1^1+adot_1^8`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -88,22 +88,22 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qdr1 = L::load(cpu, load(&a[160]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd1 = L::load(cpu, a.read(1));
+    let qdr1 = L::load(cpu, a.read(160));
     let s1 = qd1 - qdr1;
-    store(&a[176], s1.store());
+    a.write(176, s1.store());
     let f1_6_0_unscaled = qdr1 * L::c(cpu, 0.5) * qd1;
-    store(&a[177], f1_6_0_unscaled.store());
+    a.write(177, f1_6_0_unscaled.store());
     let n112 = s1 * f1_6_0_unscaled;
-    store(&a[178], n112.store());
+    a.write(178, n112.store());
 }
 /// Task 4 `qddr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -112,20 +112,20 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[48]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(48));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[192], qddr2.store());
+    a.write(192, qddr2.store());
 }
 /// Task 5 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -134,20 +134,20 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = L::load(cpu, load(&a[0]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q1 = L::load(cpu, a.read(0));
     let sincos_q1 = q1.sin_cos();
     let X1_01 = sincos_q1.0;
-    store(&a[208], X1_01.store());
+    a.write(208, X1_01.store());
     let X1_00 = sincos_q1.1;
-    store(&a[209], X1_00.store());
+    a.write(209, X1_00.store());
 }
 /// Task 6 `wd_1..2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -156,21 +156,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X1_01 = L::load(cpu, load(&a[208]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X1_01 = L::load(cpu, a.read(208));
     let wd1_3 = L::c(cpu, 9.81) * X1_01;
-    store(&a[224], wd1_3.store());
-    let qdr2 = L::load(cpu, load(&a[144]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(224, wd1_3.store());
+    let qdr2 = L::load(cpu, a.read(144));
+    let qd1 = L::load(cpu, a.read(1));
     let wd2_t1 = qd1.madd(qdr2, wd1_3);
-    store(&a[225], wd2_t1.store());
+    a.write(225, wd2_t1.store());
 }
 /// Task 7 `wd_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -179,18 +179,18 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[128]));
-    let X1_00 = L::load(cpu, load(&a[209]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr1 = L::load(cpu, a.read(128));
+    let X1_00 = L::load(cpu, a.read(209));
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    store(&a[240], wd1_4.store());
+    a.write(240, wd1_4.store());
 }
 /// Task 8 `adot_1^3,7`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -199,25 +199,25 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[128]));
-    let s1 = L::load(cpu, load(&a[176]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr1 = L::load(cpu, a.read(128));
+    let s1 = L::load(cpu, a.read(176));
     let adot1_3_t1 = qddr1 * s1;
-    let p1_3 = L::load(cpu, load(&a[36]));
+    let p1_3 = L::load(cpu, a.read(36));
     let adot1_3 = -(p1_3 * adot1_3_t1);
-    store(&a[99], adot1_3.store());
-    let wd1_4 = L::load(cpu, load(&a[240]));
+    a.write(99, adot1_3.store());
+    let wd1_4 = L::load(cpu, a.read(240));
     let adot1_7_t1 = s1 * wd1_4;
-    store(&a[256], adot1_7_t1.store());
+    a.write(256, adot1_7_t1.store());
     let n102 = adot1_3_t1 + adot1_7_t1;
-    store(&a[257], n102.store());
+    a.write(257, n102.store());
 }
 /// Task 9 `f_1^5,8+F_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -226,22 +226,22 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_6_0_unscaled = L::load(cpu, load(&a[177]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f1_6_0_unscaled = L::load(cpu, a.read(177));
     let f1_5_1 = L::c(cpu, 2.0) * f1_6_0_unscaled;
-    let wd1_3 = L::load(cpu, load(&a[224]));
+    let wd1_3 = L::load(cpu, a.read(224));
     let f1_8_2 = f1_5_1 - wd1_3;
-    store(&a[272], f1_8_2.store());
-    let a1_8 = L::load(cpu, load(&a[71]));
+    a.write(272, f1_8_2.store());
+    let a1_8 = L::load(cpu, a.read(71));
     let n321 = a1_8 * f1_6_0_unscaled;
-    store(&a[273], n321.store());
+    a.write(273, n321.store());
 }
 /// Task 10 `adot_1^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -250,18 +250,18 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n102 = L::load(cpu, load(&a[257]));
-    let p1_7 = L::load(cpu, load(&a[40]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n102 = L::load(cpu, a.read(257));
+    let p1_7 = L::load(cpu, a.read(40));
     let adot1_7 = -(p1_7 * n102);
-    store(&a[103], adot1_7.store());
+    a.write(103, adot1_7.store());
 }
 /// Task 11 `adot_1^8`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -270,20 +270,20 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p1_8 = L::load(cpu, load(&a[41]));
-    let f1_8_2 = L::load(cpu, load(&a[272]));
-    let s1 = L::load(cpu, load(&a[176]));
-    let n112 = L::load(cpu, load(&a[178]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p1_8 = L::load(cpu, a.read(41));
+    let f1_8_2 = L::load(cpu, a.read(272));
+    let s1 = L::load(cpu, a.read(176));
+    let n112 = L::load(cpu, a.read(178));
     let adot1_8 = p1_8 * ((-s1).madd(f1_8_2, L::c(cpu, 2.0) * n112));
-    store(&a[104], adot1_8.store());
+    a.write(104, adot1_8.store());
 }
 /// Task 12 `adot_1^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -292,18 +292,18 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let adot1_7_t1 = L::load(cpu, load(&a[256]));
-    let p1_10 = L::load(cpu, load(&a[43]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let adot1_7_t1 = L::load(cpu, a.read(256));
+    let p1_10 = L::load(cpu, a.read(43));
     let adot1_10 = -(p1_10 * adot1_7_t1);
-    store(&a[106], adot1_10.store());
+    a.write(106, adot1_10.store());
 }
 /// Task 13 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -312,20 +312,20 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[288], X2_01.store());
+    a.write(288, X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[289], X2_00.store());
+    a.write(289, X2_00.store());
 }
 /// Task 14 `v_2+w_2+ebar_2+f_2^1,5`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -334,26 +334,26 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qd2 = L::load(cpu, load(&a[17]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd1 = L::load(cpu, a.read(1));
+    let qd2 = L::load(cpu, a.read(17));
     let v2_2 = qd1 + qd2;
     let n140 = L::c(cpu, 0.8) * v2_2;
-    store(&a[304], n140.store());
-    let w2_2 = L::load(cpu, load(&a[161]));
+    a.write(304, n140.store());
+    let w2_2 = L::load(cpu, a.read(161));
     let n145 = L::c(cpu, 0.8) * w2_2;
-    store(&a[305], n145.store());
+    a.write(305, n145.store());
     let ebar2_2 = w2_2 - v2_2;
-    store(&a[306], ebar2_2.store());
+    a.write(306, ebar2_2.store());
     let f2_5_1_unscaled = w2_2 * L::c(cpu, 0.5) * v2_2;
-    store(&a[307], f2_5_1_unscaled.store());
+    a.write(307, f2_5_1_unscaled.store());
 }
 /// Task 15 `v_2+w_2+ebar_2+f_2^1+…`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -362,31 +362,31 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[288]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd1 = L::load(cpu, a.read(1));
+    let X2_01 = L::load(cpu, a.read(288));
     let v2_3 = qd1 * X2_01;
-    let qdr1 = L::load(cpu, load(&a[160]));
+    let qdr1 = L::load(cpu, a.read(160));
     let w2_3 = qdr1 * X2_01;
-    let n145 = L::load(cpu, load(&a[305]));
-    let X2_00 = L::load(cpu, load(&a[289]));
+    let n145 = L::load(cpu, a.read(305));
+    let X2_00 = L::load(cpu, a.read(289));
     let w2_4 = qdr1.madd(X2_00, n145);
-    store(&a[320], w2_4.store());
+    a.write(320, w2_4.store());
     let ebar2_3 = w2_3 - v2_3;
-    store(&a[321], ebar2_3.store());
-    let w2_2 = L::load(cpu, load(&a[161]));
+    a.write(321, ebar2_3.store());
+    let w2_2 = L::load(cpu, a.read(161));
     let n179 = w2_2 * L::c(cpu, 0.5) * v2_3;
-    store(&a[322], n179.store());
-    let f2_5_1_unscaled = L::load(cpu, load(&a[307]));
+    a.write(322, n179.store());
+    let f2_5_1_unscaled = L::load(cpu, a.read(307));
     let n191 = ebar2_3 * f2_5_1_unscaled;
-    store(&a[323], n191.store());
+    a.write(323, n191.store());
 }
 /// Task 16 `v_2+f_2^1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -395,22 +395,22 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n140 = L::load(cpu, load(&a[304]));
-    let X2_00 = L::load(cpu, load(&a[289]));
-    let qd1 = L::load(cpu, load(&a[1]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n140 = L::load(cpu, a.read(304));
+    let X2_00 = L::load(cpu, a.read(289));
+    let qd1 = L::load(cpu, a.read(1));
     let v2_4 = qd1.madd(X2_00, n140);
-    store(&a[336], v2_4.store());
-    let w2_2 = L::load(cpu, load(&a[161]));
+    a.write(336, v2_4.store());
+    let w2_2 = L::load(cpu, a.read(161));
     let n174 = w2_2 * L::c(cpu, 0.5) * v2_4;
-    store(&a[337], n174.store());
+    a.write(337, n174.store());
 }
 /// Task 17 `wd_2+adot_2^3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -419,24 +419,24 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[128]));
-    let qddr2 = L::load(cpu, load(&a[192]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr1 = L::load(cpu, a.read(128));
+    let qddr2 = L::load(cpu, a.read(192));
     let wd2_2 = qddr1 + qddr2;
-    store(&a[352], wd2_2.store());
+    a.write(352, wd2_2.store());
     let n155 = L::c(cpu, 0.8) * wd2_2;
-    store(&a[353], n155.store());
-    let p2_3 = L::load(cpu, load(&a[52]));
-    let ebar2_2 = L::load(cpu, load(&a[306]));
+    a.write(353, n155.store());
+    let p2_3 = L::load(cpu, a.read(52));
+    let ebar2_2 = L::load(cpu, a.read(306));
     let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
-    store(&a[115], adot2_3.store());
+    a.write(115, adot2_3.store());
 }
 /// Task 18 `wd_2.1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -445,20 +445,20 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[225]));
-    let X2_00 = L::load(cpu, load(&a[289]));
-    let X2_01 = L::load(cpu, load(&a[288]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_t1 = L::load(cpu, a.read(225));
+    let X2_00 = L::load(cpu, a.read(289));
+    let X2_01 = L::load(cpu, a.read(288));
+    let wd1_4 = L::load(cpu, a.read(240));
     let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[368], wd2_3.store());
+    a.write(368, wd2_3.store());
 }
 /// Task 19 `wd_2.2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -467,21 +467,21 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[225]));
-    let X2_01 = L::load(cpu, load(&a[288]));
-    let n155 = L::load(cpu, load(&a[353]));
-    let X2_00 = L::load(cpu, load(&a[289]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_t1 = L::load(cpu, a.read(225));
+    let X2_01 = L::load(cpu, a.read(288));
+    let n155 = L::load(cpu, a.read(353));
+    let X2_00 = L::load(cpu, a.read(289));
+    let wd1_4 = L::load(cpu, a.read(240));
     let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n155));
-    store(&a[384], wd2_4.store());
+    a.write(384, wd2_4.store());
 }
 /// Task 20 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -490,18 +490,18 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_4 = L::load(cpu, load(&a[384]));
-    let n179 = L::load(cpu, load(&a[322]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_4 = L::load(cpu, a.read(384));
+    let n179 = L::load(cpu, a.read(322));
     let f2_7_2 = L::c(cpu, 2.0).madd(n179, wd2_4);
-    store(&a[400], f2_7_2.store());
+    a.write(400, f2_7_2.store());
 }
 /// Task 21 `f_2^8+F_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -510,21 +510,21 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n174 = L::load(cpu, load(&a[337]));
-    let wd2_3 = L::load(cpu, load(&a[368]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n174 = L::load(cpu, a.read(337));
+    let wd2_3 = L::load(cpu, a.read(368));
     let f2_8_2 = L::c(cpu, 2.0).madd(n174, -wd2_3);
-    store(&a[416], f2_8_2.store());
-    let a2_8 = L::load(cpu, load(&a[87]));
+    a.write(416, f2_8_2.store());
+    let a2_8 = L::load(cpu, a.read(87));
     let n249 = a2_8 * f2_8_2;
-    store(&a[417], n249.store());
+    a.write(417, n249.store());
 }
 /// Task 22 `adot_2^7..8,10+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -533,35 +533,35 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_4 = L::load(cpu, load(&a[320]));
-    let v2_4 = L::load(cpu, load(&a[336]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w2_4 = L::load(cpu, a.read(320));
+    let v2_4 = L::load(cpu, a.read(336));
     let ebar2_4 = w2_4 - v2_4;
-    let p2_7 = L::load(cpu, load(&a[56]));
-    let wd2_2 = L::load(cpu, load(&a[352]));
-    let n191 = L::load(cpu, load(&a[323]));
-    let f2_7_2 = L::load(cpu, load(&a[400]));
-    let ebar2_2 = L::load(cpu, load(&a[306]));
+    let p2_7 = L::load(cpu, a.read(56));
+    let wd2_2 = L::load(cpu, a.read(352));
+    let n191 = L::load(cpu, a.read(323));
+    let f2_7_2 = L::load(cpu, a.read(400));
+    let ebar2_2 = L::load(cpu, a.read(306));
     let adot2_7 = p2_7
         * (wd2_2.madd(ebar2_4, (-L::c(cpu, 2.0)).madd(n191, ebar2_2 * f2_7_2)));
-    store(&a[119], adot2_7.store());
-    let f2_8_2 = L::load(cpu, load(&a[416]));
-    let ebar2_3 = L::load(cpu, load(&a[321]));
+    a.write(119, adot2_7.store());
+    let f2_8_2 = L::load(cpu, a.read(416));
+    let ebar2_3 = L::load(cpu, a.read(321));
     let n207 = (-wd2_2).madd(ebar2_3, ebar2_2 * f2_8_2);
-    store(&a[432], n207.store());
-    let f2_5_1_unscaled = L::load(cpu, load(&a[307]));
+    a.write(432, n207.store());
+    let f2_5_1_unscaled = L::load(cpu, a.read(307));
     let n208 = ebar2_4 * f2_5_1_unscaled;
-    store(&a[433], n208.store());
-    let p2_10 = L::load(cpu, load(&a[59]));
+    a.write(433, n208.store());
+    let p2_10 = L::load(cpu, a.read(59));
     let adot2_10 = p2_10 * ((-ebar2_3).madd(f2_8_2, ebar2_4 * f2_7_2));
-    store(&a[122], adot2_10.store());
+    a.write(122, adot2_10.store());
 }
 /// Task 23 `adot_2^8`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -570,19 +570,19 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_8 = L::load(cpu, load(&a[57]));
-    let n208 = L::load(cpu, load(&a[433]));
-    let n207 = L::load(cpu, load(&a[432]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_8 = L::load(cpu, a.read(57));
+    let n208 = L::load(cpu, a.read(433));
+    let n207 = L::load(cpu, a.read(432));
     let adot2_8 = p2_8 * ((-L::c(cpu, 2.0)).madd(n208, n207));
-    store(&a[120], adot2_8.store());
+    a.write(120, adot2_8.store());
 }
 /// Task 24 `F_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -591,21 +591,21 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let f2_5_1_unscaled = L::load(cpu, load(&a[307]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a2_7 = L::load(cpu, a.read(86));
+    let f2_5_1_unscaled = L::load(cpu, a.read(307));
     let n245 = a2_7 * f2_5_1_unscaled;
-    store(&a[448], n245.store());
-    let a2_8 = L::load(cpu, load(&a[87]));
+    a.write(448, n245.store());
+    let a2_8 = L::load(cpu, a.read(87));
     let F2_t1 = a2_8 * f2_5_1_unscaled;
-    store(&a[449], F2_t1.store());
+    a.write(449, F2_t1.store());
 }
 /// Task 25 `F_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -614,21 +614,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let wd2_2 = L::load(cpu, load(&a[352]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a2_7 = L::load(cpu, a.read(86));
+    let wd2_2 = L::load(cpu, a.read(352));
     let n247 = a2_7 * wd2_2;
-    store(&a[464], n247.store());
-    let a2_8 = L::load(cpu, load(&a[87]));
+    a.write(464, n247.store());
+    let a2_8 = L::load(cpu, a.read(87));
     let n250 = a2_8 * wd2_2;
-    store(&a[465], n250.store());
+    a.write(465, n250.store());
 }
 /// Task 26 `F_2.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -637,20 +637,20 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n245 = L::load(cpu, load(&a[448]));
-    let n250 = L::load(cpu, load(&a[465]));
-    let f2_8_2 = L::load(cpu, load(&a[416]));
-    let a2_10 = L::load(cpu, load(&a[89]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n245 = L::load(cpu, a.read(448));
+    let n250 = L::load(cpu, a.read(465));
+    let f2_8_2 = L::load(cpu, a.read(416));
+    let a2_10 = L::load(cpu, a.read(89));
     let F2_3_neg = a2_10.madd(f2_8_2, L::c(cpu, 2.0).madd(n245, n250));
-    store(&a[480], F2_3_neg.store());
+    a.write(480, F2_3_neg.store());
 }
 /// Task 27 `F_2.4`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -659,20 +659,20 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_t1 = L::load(cpu, load(&a[449]));
-    let n247 = L::load(cpu, load(&a[464]));
-    let f2_7_2 = L::load(cpu, load(&a[400]));
-    let a2_10 = L::load(cpu, load(&a[89]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F2_t1 = L::load(cpu, a.read(449));
+    let n247 = L::load(cpu, a.read(464));
+    let f2_7_2 = L::load(cpu, a.read(400));
+    let a2_10 = L::load(cpu, a.read(89));
     let F2_4 = a2_10.madd(f2_7_2, (-L::c(cpu, 2.0)).madd(F2_t1, n247));
-    store(&a[496], F2_4.store());
+    a.write(496, F2_4.store());
 }
 /// Task 28 `tau_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -681,18 +681,18 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_3 = L::load(cpu, load(&a[82]));
-    let a2_7 = L::load(cpu, load(&a[86]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a2_3 = L::load(cpu, a.read(82));
+    let a2_7 = L::load(cpu, a.read(86));
     let n281 = L::c(cpu, 0.8).madd(a2_7, a2_3);
-    store(&a[512], n281.store());
+    a.write(512, n281.store());
 }
 /// Task 29 `tau_2.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -701,20 +701,20 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n281 = L::load(cpu, load(&a[512]));
-    let wd2_2 = L::load(cpu, load(&a[352]));
-    let F2_t1 = L::load(cpu, load(&a[449]));
-    let n249 = L::load(cpu, load(&a[417]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n281 = L::load(cpu, a.read(512));
+    let wd2_2 = L::load(cpu, a.read(352));
+    let F2_t1 = L::load(cpu, a.read(449));
+    let n249 = L::load(cpu, a.read(417));
     let n289 = wd2_2.madd(n281, (-L::c(cpu, 1.6)).madd(F2_t1, n249));
-    store(&a[528], n289.store());
+    a.write(528, n289.store());
 }
 /// Task 30 `tau_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -723,18 +723,18 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let a2_10 = L::load(cpu, load(&a[89]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a2_7 = L::load(cpu, a.read(86));
+    let a2_10 = L::load(cpu, a.read(89));
     let n284 = L::c(cpu, 0.8).madd(a2_10, a2_7);
-    store(&a[544], n284.store());
+    a.write(544, n284.store());
 }
 /// Task 31 `tau_2.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -743,19 +743,19 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n284 = L::load(cpu, load(&a[544]));
-    let f2_7_2 = L::load(cpu, load(&a[400]));
-    let n289 = L::load(cpu, load(&a[528]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n284 = L::load(cpu, a.read(544));
+    let f2_7_2 = L::load(cpu, a.read(400));
+    let n289 = L::load(cpu, a.read(528));
     let tau2_t1 = f2_7_2.madd(n284, n289);
-    store(&a[560], tau2_t1.store());
+    a.write(560, tau2_t1.store());
 }
 /// Task 32 `s_2+tau_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -764,21 +764,21 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[144]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qdr2 = L::load(cpu, a.read(144));
     let s2 = qd2 - qdr2;
-    let tau2_t1 = L::load(cpu, load(&a[560]));
-    let kd2 = L::load(cpu, load(&a[49]));
+    let tau2_t1 = L::load(cpu, a.read(560));
+    let kd2 = L::load(cpu, a.read(49));
     let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[112], tau2.store());
+    a.write(112, tau2.store());
 }
 /// Task 33 `tau_1..2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -787,21 +787,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_4 = L::load(cpu, load(&a[496]));
-    let X2_00 = L::load(cpu, load(&a[289]));
-    let F2_3_neg = L::load(cpu, load(&a[480]));
-    let X2_01 = L::load(cpu, load(&a[288]));
-    let tau2_t1 = L::load(cpu, load(&a[560]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F2_4 = L::load(cpu, a.read(496));
+    let X2_00 = L::load(cpu, a.read(289));
+    let F2_3_neg = L::load(cpu, a.read(480));
+    let X2_01 = L::load(cpu, a.read(288));
+    let tau2_t1 = L::load(cpu, a.read(560));
     let n359 = X2_00.madd(F2_4, (-X2_01).madd(F2_3_neg, tau2_t1));
-    store(&a[576], n359.store());
+    a.write(576, n359.store());
 }
 /// Task 34 `F_1+tau_1`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -810,20 +810,20 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n359 = L::load(cpu, load(&a[576]));
-    let f1_8_2 = L::load(cpu, load(&a[272]));
-    let a1_8 = L::load(cpu, load(&a[71]));
-    let n321 = L::load(cpu, load(&a[273]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n359 = L::load(cpu, a.read(576));
+    let f1_8_2 = L::load(cpu, a.read(272));
+    let a1_8 = L::load(cpu, a.read(71));
+    let n321 = L::load(cpu, a.read(273));
     let n361 = (-L::c(cpu, 2.0)).madd(n321, a1_8.madd(f1_8_2, n359));
-    store(&a[592], n361.store());
+    a.write(592, n361.store());
 }
 /// Task 35 `tau_1.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -832,18 +832,18 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a1_3 = L::load(cpu, load(&a[66]));
-    let a1_7 = L::load(cpu, load(&a[70]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a1_3 = L::load(cpu, a.read(66));
+    let a1_7 = L::load(cpu, a.read(70));
     let n354 = a1_3 + a1_7;
-    store(&a[608], n354.store());
+    a.write(608, n354.store());
 }
 /// Task 36 `tau_1.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -852,18 +852,18 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a1_7 = L::load(cpu, load(&a[70]));
-    let a1_10 = L::load(cpu, load(&a[73]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a1_7 = L::load(cpu, a.read(70));
+    let a1_10 = L::load(cpu, a.read(73));
     let n356 = a1_7 + a1_10;
-    store(&a[624], n356.store());
+    a.write(624, n356.store());
 }
 /// Task 37 `tau_1.3`: 6 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -872,20 +872,20 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n361 = L::load(cpu, load(&a[592]));
-    let n354 = L::load(cpu, load(&a[608]));
-    let qddr1 = L::load(cpu, load(&a[128]));
-    let n356 = L::load(cpu, load(&a[624]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
-    let s1 = L::load(cpu, load(&a[176]));
-    let kd1 = L::load(cpu, load(&a[33]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n361 = L::load(cpu, a.read(592));
+    let n354 = L::load(cpu, a.read(608));
+    let qddr1 = L::load(cpu, a.read(128));
+    let n356 = L::load(cpu, a.read(624));
+    let wd1_4 = L::load(cpu, a.read(240));
+    let s1 = L::load(cpu, a.read(176));
+    let kd1 = L::load(cpu, a.read(33));
     let tau1 = (-kd1).madd(s1, wd1_4.madd(n356, qddr1.madd(n354, n361)));
-    store(&a[96], tau1.store());
+    a.write(96, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 10 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -961,266 +961,266 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qddr_1",
             cost: 3,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_2",
             cost: 3,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_1+w_2",
             cost: 4,
             preds: &[(1, 1)],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "s_1+f_1^1+adot_1^8",
             cost: 4,
             preds: &[(2, 1)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_2",
             cost: 3,
             preds: &[],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_1",
             cost: 16,
             preds: &[],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_1..2",
             cost: 3,
             preds: &[(1, 1), (5, 1)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_1",
             cost: 2,
             preds: &[(0, 1), (5, 1)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^3,7",
             cost: 5,
             preds: &[(0, 1), (3, 1), (7, 1)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_1^5,8+F_1",
             cost: 3,
             preds: &[(3, 1), (6, 1)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^7",
             cost: 2,
             preds: &[(8, 1)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^8",
             cost: 4,
             preds: &[(3, 2), (9, 1)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^10",
             cost: 2,
             preds: &[(8, 1)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2",
             cost: 16,
             preds: &[],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2+w_2+ebar_2+f_2^1,5",
             cost: 6,
             preds: &[(2, 1)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2+w_2+ebar_2+f_2^1+…",
             cost: 8,
             preds: &[(2, 2), (13, 2), (14, 2)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2+f_2^1",
             cost: 4,
             preds: &[(2, 1), (13, 1), (14, 1)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2+adot_2^3",
             cost: 4,
             preds: &[(0, 1), (4, 1), (14, 1)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.1",
             cost: 3,
             preds: &[(6, 1), (7, 1), (13, 2)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.2",
             cost: 4,
             preds: &[(6, 1), (7, 1), (13, 2), (17, 1)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^7",
             cost: 2,
             preds: &[(15, 1), (19, 1)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^8+F_2",
             cost: 3,
             preds: &[(16, 1), (18, 1)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7..8,10+…",
             cost: 15,
             preds: &[(14, 2), (15, 3), (16, 1), (17, 1), (20, 1), (21, 1)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^8",
             cost: 3,
             preds: &[(22, 2)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.1",
             cost: 2,
             preds: &[(14, 1)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.2",
             cost: 2,
             preds: &[(17, 1)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.3",
             cost: 4,
             preds: &[(21, 1), (24, 1), (25, 1)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.4",
             cost: 4,
             preds: &[(20, 1), (24, 1), (25, 1)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.1",
             cost: 2,
             preds: &[],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.3",
             cost: 4,
             preds: &[(17, 1), (21, 1), (24, 1), (28, 1)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.2",
             cost: 2,
             preds: &[],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.4",
             cost: 2,
             preds: &[(20, 1), (29, 1), (30, 1)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "s_2+tau_2",
             cost: 3,
             preds: &[(1, 1), (31, 1)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1..2",
             cost: 4,
             preds: &[(13, 2), (26, 1), (27, 1), (31, 1)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1+tau_1",
             cost: 4,
             preds: &[(9, 2), (33, 1)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.1",
             cost: 1,
             preds: &[],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.2",
             cost: 1,
             preds: &[],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.3",
             cost: 6,
             preds: &[(0, 1), (3, 1), (7, 1), (34, 1), (35, 1), (36, 1)],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -1244,4 +1244,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

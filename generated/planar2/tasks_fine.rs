@@ -4,13 +4,13 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, load_run, store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1008;
 /// Task 0 `qdr_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,20 +19,20 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[32]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(32));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[128], qdr1.store());
+    a.write(128, qdr1.store());
 }
 /// Task 1 `qddr_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -41,20 +41,20 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let lambda1 = L::load(cpu, load(&a[32]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let qd1 = L::load(cpu, a.read(1));
+    let lambda1 = L::load(cpu, a.read(32));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[144], qddr1.store());
+    a.write(144, qddr1.store());
 }
 /// Task 2 `qdr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -63,20 +63,20 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[48]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(48));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[160], qdr2.store());
+    a.write(160, qdr2.store());
 }
 /// Task 3 `qddr_2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -85,20 +85,20 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[48]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(48));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[176], qddr2.store());
+    a.write(176, qddr2.store());
 }
 /// Task 4 `s_2+w_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -107,21 +107,21 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[160]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qdr2 = L::load(cpu, a.read(160));
     let s2 = qd2 - qdr2;
-    store(&a[192], s2.store());
-    let qdr1 = L::load(cpu, load(&a[128]));
+    a.write(192, s2.store());
+    let qdr1 = L::load(cpu, a.read(128));
     let w2_2 = qdr1 + qdr2;
-    store(&a[193], w2_2.store());
+    a.write(193, w2_2.store());
 }
 /// Task 5 `X_1`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -130,20 +130,20 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q1 = L::load(cpu, load(&a[0]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q1 = L::load(cpu, a.read(0));
     let sincos_q1 = q1.sin_cos();
     let X1_01 = sincos_q1.0;
-    store(&a[208], X1_01.store());
+    a.write(208, X1_01.store());
     let X1_00 = sincos_q1.1;
-    store(&a[209], X1_00.store());
+    a.write(209, X1_00.store());
 }
 /// Task 6 `wd_1..2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -152,21 +152,21 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X1_01 = L::load(cpu, load(&a[208]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X1_01 = L::load(cpu, a.read(208));
     let wd1_3 = L::c(cpu, 9.81) * X1_01;
-    store(&a[224], wd1_3.store());
-    let qdr2 = L::load(cpu, load(&a[160]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(224, wd1_3.store());
+    let qdr2 = L::load(cpu, a.read(160));
+    let qd1 = L::load(cpu, a.read(1));
     let wd2_t1 = qd1.madd(qdr2, wd1_3);
-    store(&a[225], wd2_t1.store());
+    a.write(225, wd2_t1.store());
 }
 /// Task 7 `wd_1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -175,18 +175,18 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[144]));
-    let X1_00 = L::load(cpu, load(&a[209]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr1 = L::load(cpu, a.read(144));
+    let X1_00 = L::load(cpu, a.read(209));
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    store(&a[240], wd1_4.store());
+    a.write(240, wd1_4.store());
 }
 /// Task 8 `f_1^1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -195,17 +195,17 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd1 = L::load(cpu, a.read(1));
     let n87 = L::c(cpu, 0.5) * qd1;
-    store(&a[256], n87.store());
+    a.write(256, n87.store());
 }
 /// Task 9 `s_1+f_1^1+adot_1^8`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -214,23 +214,23 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qdr1 = L::load(cpu, load(&a[128]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd1 = L::load(cpu, a.read(1));
+    let qdr1 = L::load(cpu, a.read(128));
     let s1 = qd1 - qdr1;
-    store(&a[272], s1.store());
-    let n87 = L::load(cpu, load(&a[256]));
+    a.write(272, s1.store());
+    let n87 = L::load(cpu, a.read(256));
     let f1_6_0_unscaled = qdr1 * n87;
-    store(&a[273], f1_6_0_unscaled.store());
+    a.write(273, f1_6_0_unscaled.store());
     let n112 = s1 * f1_6_0_unscaled;
-    store(&a[274], n112.store());
+    a.write(274, n112.store());
 }
 /// Task 10 `adot_1^3,7`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -239,25 +239,25 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[144]));
-    let s1 = L::load(cpu, load(&a[272]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr1 = L::load(cpu, a.read(144));
+    let s1 = L::load(cpu, a.read(272));
     let adot1_3_t1 = qddr1 * s1;
-    let p1_3 = L::load(cpu, load(&a[36]));
+    let p1_3 = L::load(cpu, a.read(36));
     let n94 = p1_3 * adot1_3_t1;
-    store(&a[288], n94.store());
-    let wd1_4 = L::load(cpu, load(&a[240]));
+    a.write(288, n94.store());
+    let wd1_4 = L::load(cpu, a.read(240));
     let adot1_7_t1 = s1 * wd1_4;
-    store(&a[289], adot1_7_t1.store());
+    a.write(289, adot1_7_t1.store());
     let n102 = adot1_3_t1 + adot1_7_t1;
-    store(&a[290], n102.store());
+    a.write(290, n102.store());
 }
 /// Task 11 `adot_1^3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -266,17 +266,17 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n94 = L::load(cpu, load(&a[288]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n94 = L::load(cpu, a.read(288));
     let adot1_3 = -n94;
-    store(&a[99], adot1_3.store());
+    a.write(99, adot1_3.store());
 }
 /// Task 12 `f_1^5,8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -285,19 +285,19 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_6_0_unscaled = L::load(cpu, load(&a[273]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f1_6_0_unscaled = L::load(cpu, a.read(273));
     let f1_5_1 = L::c(cpu, 2.0) * f1_6_0_unscaled;
-    let wd1_3 = L::load(cpu, load(&a[224]));
+    let wd1_3 = L::load(cpu, a.read(224));
     let f1_8_2 = f1_5_1 - wd1_3;
-    store(&a[304], f1_8_2.store());
+    a.write(304, f1_8_2.store());
 }
 /// Task 13 `adot_1^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -306,18 +306,18 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n102 = L::load(cpu, load(&a[290]));
-    let p1_7 = L::load(cpu, load(&a[40]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n102 = L::load(cpu, a.read(290));
+    let p1_7 = L::load(cpu, a.read(40));
     let adot1_7 = -(p1_7 * n102);
-    store(&a[103], adot1_7.store());
+    a.write(103, adot1_7.store());
 }
 /// Task 14 `adot_1^8.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -326,17 +326,17 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n112 = L::load(cpu, load(&a[274]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n112 = L::load(cpu, a.read(274));
     let n114 = L::c(cpu, 2.0) * n112;
-    store(&a[320], n114.store());
+    a.write(320, n114.store());
 }
 /// Task 15 `adot_1^8.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -345,19 +345,19 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n114 = L::load(cpu, load(&a[320]));
-    let f1_8_2 = L::load(cpu, load(&a[304]));
-    let s1 = L::load(cpu, load(&a[272]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n114 = L::load(cpu, a.read(320));
+    let f1_8_2 = L::load(cpu, a.read(304));
+    let s1 = L::load(cpu, a.read(272));
     let n115 = (-s1).madd(f1_8_2, n114);
-    store(&a[336], n115.store());
+    a.write(336, n115.store());
 }
 /// Task 16 `adot_1^8.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -366,18 +366,18 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p1_8 = L::load(cpu, load(&a[41]));
-    let n115 = L::load(cpu, load(&a[336]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p1_8 = L::load(cpu, a.read(41));
+    let n115 = L::load(cpu, a.read(336));
     let adot1_8 = p1_8 * n115;
-    store(&a[104], adot1_8.store());
+    a.write(104, adot1_8.store());
 }
 /// Task 17 `adot_1^10`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -386,18 +386,18 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let adot1_7_t1 = L::load(cpu, load(&a[289]));
-    let p1_10 = L::load(cpu, load(&a[43]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let adot1_7_t1 = L::load(cpu, a.read(289));
+    let p1_10 = L::load(cpu, a.read(43));
     let adot1_10 = -(p1_10 * adot1_7_t1);
-    store(&a[106], adot1_10.store());
+    a.write(106, adot1_10.store());
 }
 /// Task 18 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -406,20 +406,20 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[352], X2_01.store());
+    a.write(352, X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[353], X2_00.store());
+    a.write(353, X2_00.store());
 }
 /// Task 19 `v_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -428,20 +428,20 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qd2 = L::load(cpu, load(&a[17]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd1 = L::load(cpu, a.read(1));
+    let qd2 = L::load(cpu, a.read(17));
     let v2_2 = qd1 + qd2;
-    store(&a[368], v2_2.store());
+    a.write(368, v2_2.store());
     let n140 = L::c(cpu, 0.8) * v2_2;
-    store(&a[369], n140.store());
+    a.write(369, n140.store());
 }
 /// Task 20 `v_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -450,19 +450,19 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n140 = L::load(cpu, load(&a[369]));
-    let X2_00 = L::load(cpu, load(&a[353]));
-    let qd1 = L::load(cpu, load(&a[1]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n140 = L::load(cpu, a.read(369));
+    let X2_00 = L::load(cpu, a.read(353));
+    let qd1 = L::load(cpu, a.read(1));
     let v2_4 = qd1.madd(X2_00, n140);
-    store(&a[384], v2_4.store());
+    a.write(384, v2_4.store());
 }
 /// Task 21 `w_2+ebar_2+f_2^1,5`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -471,22 +471,22 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[193]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w2_2 = L::load(cpu, a.read(193));
     let n145 = L::c(cpu, 0.8) * w2_2;
-    store(&a[400], n145.store());
-    let v2_2 = L::load(cpu, load(&a[368]));
+    a.write(400, n145.store());
+    let v2_2 = L::load(cpu, a.read(368));
     let ebar2_2 = w2_2 - v2_2;
-    store(&a[401], ebar2_2.store());
+    a.write(401, ebar2_2.store());
     let f2_5_1_unscaled = w2_2 * L::c(cpu, 0.5) * v2_2;
-    store(&a[402], f2_5_1_unscaled.store());
+    a.write(402, f2_5_1_unscaled.store());
 }
 /// Task 22 `v_2+w_2+ebar_2`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -495,26 +495,26 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01 = L::load(cpu, load(&a[352]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd1 = L::load(cpu, a.read(1));
+    let X2_01 = L::load(cpu, a.read(352));
     let v2_3 = qd1 * X2_01;
-    store(&a[416], v2_3.store());
-    let qdr1 = L::load(cpu, load(&a[128]));
+    a.write(416, v2_3.store());
+    let qdr1 = L::load(cpu, a.read(128));
     let w2_3 = qdr1 * X2_01;
-    let n145 = L::load(cpu, load(&a[400]));
-    let X2_00 = L::load(cpu, load(&a[353]));
+    let n145 = L::load(cpu, a.read(400));
+    let X2_00 = L::load(cpu, a.read(353));
     let w2_4 = qdr1.madd(X2_00, n145);
-    store(&a[417], w2_4.store());
+    a.write(417, w2_4.store());
     let ebar2_3 = w2_3 - v2_3;
-    store(&a[418], ebar2_3.store());
+    a.write(418, ebar2_3.store());
 }
 /// Task 23 `wd_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -523,20 +523,20 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[144]));
-    let qddr2 = L::load(cpu, load(&a[176]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr1 = L::load(cpu, a.read(144));
+    let qddr2 = L::load(cpu, a.read(176));
     let wd2_2 = qddr1 + qddr2;
-    store(&a[432], wd2_2.store());
+    a.write(432, wd2_2.store());
     let n155 = L::c(cpu, 0.8) * wd2_2;
-    store(&a[433], n155.store());
+    a.write(433, n155.store());
 }
 /// Task 24 `wd_2.2`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -545,20 +545,20 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[225]));
-    let X2_00 = L::load(cpu, load(&a[353]));
-    let X2_01 = L::load(cpu, load(&a[352]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_t1 = L::load(cpu, a.read(225));
+    let X2_00 = L::load(cpu, a.read(353));
+    let X2_01 = L::load(cpu, a.read(352));
+    let wd1_4 = L::load(cpu, a.read(240));
     let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[448], wd2_3.store());
+    a.write(448, wd2_3.store());
 }
 /// Task 25 `wd_2.3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -567,21 +567,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[225]));
-    let X2_01 = L::load(cpu, load(&a[352]));
-    let n155 = L::load(cpu, load(&a[433]));
-    let X2_00 = L::load(cpu, load(&a[353]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_t1 = L::load(cpu, a.read(225));
+    let X2_01 = L::load(cpu, a.read(352));
+    let n155 = L::load(cpu, a.read(433));
+    let X2_00 = L::load(cpu, a.read(353));
+    let wd1_4 = L::load(cpu, a.read(240));
     let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, n155));
-    store(&a[464], wd2_4.store());
+    a.write(464, wd2_4.store());
 }
 /// Task 26 `ebar_2+adot_2^8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -590,21 +590,21 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_4 = L::load(cpu, load(&a[417]));
-    let v2_4 = L::load(cpu, load(&a[384]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w2_4 = L::load(cpu, a.read(417));
+    let v2_4 = L::load(cpu, a.read(384));
     let ebar2_4 = w2_4 - v2_4;
-    store(&a[480], ebar2_4.store());
-    let f2_5_1_unscaled = L::load(cpu, load(&a[402]));
+    a.write(480, ebar2_4.store());
+    let f2_5_1_unscaled = L::load(cpu, a.read(402));
     let n208 = ebar2_4 * f2_5_1_unscaled;
-    store(&a[481], n208.store());
+    a.write(481, n208.store());
 }
 /// Task 27 `f_2^1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -613,18 +613,18 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[193]));
-    let v2_3 = L::load(cpu, load(&a[416]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w2_2 = L::load(cpu, a.read(193));
+    let v2_3 = L::load(cpu, a.read(416));
     let n179 = w2_2 * L::c(cpu, 0.5) * v2_3;
-    store(&a[496], n179.store());
+    a.write(496, n179.store());
 }
 /// Task 28 `f_2^1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -633,18 +633,18 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[193]));
-    let v2_4 = L::load(cpu, load(&a[384]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w2_2 = L::load(cpu, a.read(193));
+    let v2_4 = L::load(cpu, a.read(384));
     let n174 = w2_2 * L::c(cpu, 0.5) * v2_4;
-    store(&a[512], n174.store());
+    a.write(512, n174.store());
 }
 /// Task 29 `adot_2^3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -653,19 +653,19 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_3 = L::load(cpu, load(&a[52]));
-    let ebar2_2 = L::load(cpu, load(&a[401]));
-    let wd2_2 = L::load(cpu, load(&a[432]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_3 = L::load(cpu, a.read(52));
+    let ebar2_2 = L::load(cpu, a.read(401));
+    let wd2_2 = L::load(cpu, a.read(432));
     let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
-    store(&a[115], adot2_3.store());
+    a.write(115, adot2_3.store());
 }
 /// Task 30 `f_2^7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -674,18 +674,18 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_4 = L::load(cpu, load(&a[464]));
-    let n179 = L::load(cpu, load(&a[496]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_4 = L::load(cpu, a.read(464));
+    let n179 = L::load(cpu, a.read(496));
     let f2_7_2 = L::c(cpu, 2.0).madd(n179, wd2_4);
-    store(&a[528], f2_7_2.store());
+    a.write(528, f2_7_2.store());
 }
 /// Task 31 `adot_2^7+F_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -694,21 +694,21 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_3 = L::load(cpu, load(&a[418]));
-    let f2_5_1_unscaled = L::load(cpu, load(&a[402]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar2_3 = L::load(cpu, a.read(418));
+    let f2_5_1_unscaled = L::load(cpu, a.read(402));
     let n191 = ebar2_3 * f2_5_1_unscaled;
-    store(&a[544], n191.store());
-    let a2_7 = L::load(cpu, load(&a[86]));
+    a.write(544, n191.store());
+    let a2_7 = L::load(cpu, a.read(86));
     let n245 = a2_7 * f2_5_1_unscaled;
-    store(&a[545], n245.store());
+    a.write(545, n245.store());
 }
 /// Task 32 `f_2^8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -717,18 +717,18 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n174 = L::load(cpu, load(&a[512]));
-    let wd2_3 = L::load(cpu, load(&a[448]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n174 = L::load(cpu, a.read(512));
+    let wd2_3 = L::load(cpu, a.read(448));
     let f2_8_2 = L::c(cpu, 2.0).madd(n174, -wd2_3);
-    store(&a[560], f2_8_2.store());
+    a.write(560, f2_8_2.store());
 }
 /// Task 33 `adot_2^7..8`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -737,21 +737,21 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_2 = L::load(cpu, load(&a[401]));
-    let f2_7_2 = L::load(cpu, load(&a[528]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar2_2 = L::load(cpu, a.read(401));
+    let f2_7_2 = L::load(cpu, a.read(528));
     let n190 = ebar2_2 * f2_7_2;
-    store(&a[576], n190.store());
-    let f2_8_2 = L::load(cpu, load(&a[560]));
+    a.write(576, n190.store());
+    let f2_8_2 = L::load(cpu, a.read(560));
     let n204 = ebar2_2 * f2_8_2;
-    store(&a[577], n204.store());
+    a.write(577, n204.store());
 }
 /// Task 34 `adot_2^7.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -760,18 +760,18 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n190 = L::load(cpu, load(&a[576]));
-    let n191 = L::load(cpu, load(&a[544]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n190 = L::load(cpu, a.read(576));
+    let n191 = L::load(cpu, a.read(544));
     let n194 = (-L::c(cpu, 2.0)).madd(n191, n190);
-    store(&a[592], n194.store());
+    a.write(592, n194.store());
 }
 /// Task 35 `adot_2^7.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -780,19 +780,19 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n194 = L::load(cpu, load(&a[592]));
-    let ebar2_4 = L::load(cpu, load(&a[480]));
-    let wd2_2 = L::load(cpu, load(&a[432]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n194 = L::load(cpu, a.read(592));
+    let ebar2_4 = L::load(cpu, a.read(480));
+    let wd2_2 = L::load(cpu, a.read(432));
     let n196 = wd2_2.madd(ebar2_4, n194);
-    store(&a[608], n196.store());
+    a.write(608, n196.store());
 }
 /// Task 36 `adot_2^7.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -801,18 +801,18 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_7 = L::load(cpu, load(&a[56]));
-    let n196 = L::load(cpu, load(&a[608]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_7 = L::load(cpu, a.read(56));
+    let n196 = L::load(cpu, a.read(608));
     let adot2_7 = p2_7 * n196;
-    store(&a[119], adot2_7.store());
+    a.write(119, adot2_7.store());
 }
 /// Task 37 `adot_2^8.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -821,19 +821,19 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n204 = L::load(cpu, load(&a[577]));
-    let ebar2_3 = L::load(cpu, load(&a[418]));
-    let wd2_2 = L::load(cpu, load(&a[432]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n204 = L::load(cpu, a.read(577));
+    let ebar2_3 = L::load(cpu, a.read(418));
+    let wd2_2 = L::load(cpu, a.read(432));
     let n207 = (-wd2_2).madd(ebar2_3, n204);
-    store(&a[624], n207.store());
+    a.write(624, n207.store());
 }
 /// Task 38 `adot_2^8.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_38(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_38_fma(a) };
@@ -842,18 +842,18 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_38_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_38_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n207 = L::load(cpu, load(&a[624]));
-    let n208 = L::load(cpu, load(&a[481]));
+fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n207 = L::load(cpu, a.read(624));
+    let n208 = L::load(cpu, a.read(481));
     let n211 = (-L::c(cpu, 2.0)).madd(n208, n207);
-    store(&a[640], n211.store());
+    a.write(640, n211.store());
 }
 /// Task 39 `adot_2^8.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_39(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_39_fma(a) };
@@ -862,18 +862,18 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_39_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_39_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_8 = L::load(cpu, load(&a[57]));
-    let n211 = L::load(cpu, load(&a[640]));
+fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_8 = L::load(cpu, a.read(57));
+    let n211 = L::load(cpu, a.read(640));
     let adot2_8 = p2_8 * n211;
-    store(&a[120], adot2_8.store());
+    a.write(120, adot2_8.store());
 }
 /// Task 40 `adot_2^10.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_40(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_40_fma(a) };
@@ -882,18 +882,18 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_40_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_40_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_4 = L::load(cpu, load(&a[480]));
-    let f2_7_2 = L::load(cpu, load(&a[528]));
+fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar2_4 = L::load(cpu, a.read(480));
+    let f2_7_2 = L::load(cpu, a.read(528));
     let n231 = ebar2_4 * f2_7_2;
-    store(&a[656], n231.store());
+    a.write(656, n231.store());
 }
 /// Task 41 `adot_2^10.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_41(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_41_fma(a) };
@@ -902,19 +902,19 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_41_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_41_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n231 = L::load(cpu, load(&a[656]));
-    let f2_8_2 = L::load(cpu, load(&a[560]));
-    let ebar2_3 = L::load(cpu, load(&a[418]));
+fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n231 = L::load(cpu, a.read(656));
+    let f2_8_2 = L::load(cpu, a.read(560));
+    let ebar2_3 = L::load(cpu, a.read(418));
     let n232 = (-ebar2_3).madd(f2_8_2, n231);
-    store(&a[672], n232.store());
+    a.write(672, n232.store());
 }
 /// Task 42 `adot_2^10.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_42(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_42_fma(a) };
@@ -923,18 +923,18 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_42_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_42_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_10 = L::load(cpu, load(&a[59]));
-    let n232 = L::load(cpu, load(&a[672]));
+fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_10 = L::load(cpu, a.read(59));
+    let n232 = L::load(cpu, a.read(672));
     let adot2_10 = p2_10 * n232;
-    store(&a[122], adot2_10.store());
+    a.write(122, adot2_10.store());
 }
 /// Task 43 `F_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_43(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_43_fma(a) };
@@ -943,21 +943,21 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_43_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_43_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let wd2_2 = L::load(cpu, load(&a[432]));
+fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a2_7 = L::load(cpu, a.read(86));
+    let wd2_2 = L::load(cpu, a.read(432));
     let n247 = a2_7 * wd2_2;
-    store(&a[688], n247.store());
-    let a2_8 = L::load(cpu, load(&a[87]));
+    a.write(688, n247.store());
+    let a2_8 = L::load(cpu, a.read(87));
     let n250 = a2_8 * wd2_2;
-    store(&a[689], n250.store());
+    a.write(689, n250.store());
 }
 /// Task 44 `F_2.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_44(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_44_fma(a) };
@@ -966,18 +966,18 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_44_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_44_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let f2_8_2 = L::load(cpu, load(&a[560]));
+fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a2_8 = L::load(cpu, a.read(87));
+    let f2_8_2 = L::load(cpu, a.read(560));
     let n249 = a2_8 * f2_8_2;
-    store(&a[704], n249.store());
+    a.write(704, n249.store());
 }
 /// Task 45 `F_2.3`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_45(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_45_fma(a) };
@@ -986,18 +986,18 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_45_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_45_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_8 = L::load(cpu, load(&a[87]));
-    let f2_5_1_unscaled = L::load(cpu, load(&a[402]));
+fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a2_8 = L::load(cpu, a.read(87));
+    let f2_5_1_unscaled = L::load(cpu, a.read(402));
     let F2_t1 = a2_8 * f2_5_1_unscaled;
-    store(&a[720], F2_t1.store());
+    a.write(720, F2_t1.store());
 }
 /// Task 46 `F_2.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_46(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_46_fma(a) };
@@ -1006,18 +1006,18 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_46_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_46_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n250 = L::load(cpu, load(&a[689]));
-    let n245 = L::load(cpu, load(&a[545]));
+fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n250 = L::load(cpu, a.read(689));
+    let n245 = L::load(cpu, a.read(545));
     let n256 = L::c(cpu, 2.0).madd(n245, n250);
-    store(&a[736], n256.store());
+    a.write(736, n256.store());
 }
 /// Task 47 `F_2.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_47(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_47_fma(a) };
@@ -1026,18 +1026,18 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_47_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_47_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n247 = L::load(cpu, load(&a[688]));
-    let F2_t1 = L::load(cpu, load(&a[720]));
+fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n247 = L::load(cpu, a.read(688));
+    let F2_t1 = L::load(cpu, a.read(720));
     let n259 = (-L::c(cpu, 2.0)).madd(F2_t1, n247);
-    store(&a[752], n259.store());
+    a.write(752, n259.store());
 }
 /// Task 48 `F_2.6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_48(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_48_fma(a) };
@@ -1046,19 +1046,19 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_48_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_48_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n256 = L::load(cpu, load(&a[736]));
-    let f2_8_2 = L::load(cpu, load(&a[560]));
-    let a2_10 = L::load(cpu, load(&a[89]));
+fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n256 = L::load(cpu, a.read(736));
+    let f2_8_2 = L::load(cpu, a.read(560));
+    let a2_10 = L::load(cpu, a.read(89));
     let F2_3_neg = a2_10.madd(f2_8_2, n256);
-    store(&a[768], F2_3_neg.store());
+    a.write(768, F2_3_neg.store());
 }
 /// Task 49 `F_2.7`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_49(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_49_fma(a) };
@@ -1067,19 +1067,19 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_49_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_49_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n259 = L::load(cpu, load(&a[752]));
-    let f2_7_2 = L::load(cpu, load(&a[528]));
-    let a2_10 = L::load(cpu, load(&a[89]));
+fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n259 = L::load(cpu, a.read(752));
+    let f2_7_2 = L::load(cpu, a.read(528));
+    let a2_10 = L::load(cpu, a.read(89));
     let F2_4 = a2_10.madd(f2_7_2, n259);
-    store(&a[784], F2_4.store());
+    a.write(784, F2_4.store());
 }
 /// Task 50 `tau_2.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_50(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_50_fma(a) };
@@ -1088,18 +1088,18 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_50_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_50_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_3 = L::load(cpu, load(&a[82]));
-    let a2_7 = L::load(cpu, load(&a[86]));
+fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a2_3 = L::load(cpu, a.read(82));
+    let a2_7 = L::load(cpu, a.read(86));
     let n281 = L::c(cpu, 0.8).madd(a2_7, a2_3);
-    store(&a[800], n281.store());
+    a.write(800, n281.store());
 }
 /// Task 51 `tau_2.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_51(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_51_fma(a) };
@@ -1108,18 +1108,18 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_51_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_51_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let a2_10 = L::load(cpu, load(&a[89]));
+fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a2_7 = L::load(cpu, a.read(86));
+    let a2_10 = L::load(cpu, a.read(89));
     let n284 = L::c(cpu, 0.8).madd(a2_10, a2_7);
-    store(&a[816], n284.store());
+    a.write(816, n284.store());
 }
 /// Task 52 `tau_2.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_52(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_52_fma(a) };
@@ -1128,18 +1128,18 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_52_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_52_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n249 = L::load(cpu, load(&a[704]));
-    let F2_t1 = L::load(cpu, load(&a[720]));
+fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n249 = L::load(cpu, a.read(704));
+    let F2_t1 = L::load(cpu, a.read(720));
     let n288 = (-L::c(cpu, 1.6)).madd(F2_t1, n249);
-    store(&a[832], n288.store());
+    a.write(832, n288.store());
 }
 /// Task 53 `tau_2.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_53(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_53_fma(a) };
@@ -1148,19 +1148,19 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_53_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_53_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n281 = L::load(cpu, load(&a[800]));
-    let wd2_2 = L::load(cpu, load(&a[432]));
-    let n288 = L::load(cpu, load(&a[832]));
+fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n281 = L::load(cpu, a.read(800));
+    let wd2_2 = L::load(cpu, a.read(432));
+    let n288 = L::load(cpu, a.read(832));
     let n289 = wd2_2.madd(n281, n288);
-    store(&a[848], n289.store());
+    a.write(848, n289.store());
 }
 /// Task 54 `tau_2.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_54(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_54_fma(a) };
@@ -1169,19 +1169,19 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_54_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_54_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n284 = L::load(cpu, load(&a[816]));
-    let f2_7_2 = L::load(cpu, load(&a[528]));
-    let n289 = L::load(cpu, load(&a[848]));
+fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n284 = L::load(cpu, a.read(816));
+    let f2_7_2 = L::load(cpu, a.read(528));
+    let n289 = L::load(cpu, a.read(848));
     let tau2_t1 = f2_7_2.madd(n284, n289);
-    store(&a[864], tau2_t1.store());
+    a.write(864, tau2_t1.store());
 }
 /// Task 55 `tau_1..2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_55(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_55_fma(a) };
@@ -1190,21 +1190,21 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_55_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_55_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F2_4 = L::load(cpu, load(&a[784]));
-    let X2_00 = L::load(cpu, load(&a[353]));
-    let F2_3_neg = L::load(cpu, load(&a[768]));
-    let X2_01 = L::load(cpu, load(&a[352]));
-    let tau2_t1 = L::load(cpu, load(&a[864]));
+fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F2_4 = L::load(cpu, a.read(784));
+    let X2_00 = L::load(cpu, a.read(353));
+    let F2_3_neg = L::load(cpu, a.read(768));
+    let X2_01 = L::load(cpu, a.read(352));
+    let tau2_t1 = L::load(cpu, a.read(864));
     let n359 = X2_00.madd(F2_4, (-X2_01).madd(F2_3_neg, tau2_t1));
-    store(&a[880], n359.store());
+    a.write(880, n359.store());
 }
 /// Task 56 `tau_2.6`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_56(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_56_fma(a) };
@@ -1213,19 +1213,19 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_56_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_56_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau2_t1 = L::load(cpu, load(&a[864]));
-    let s2 = L::load(cpu, load(&a[192]));
-    let kd2 = L::load(cpu, load(&a[49]));
+fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let tau2_t1 = L::load(cpu, a.read(864));
+    let s2 = L::load(cpu, a.read(192));
+    let kd2 = L::load(cpu, a.read(49));
     let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[112], tau2.store());
+    a.write(112, tau2.store());
 }
 /// Task 57 `F_1+tau_1.1`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_57(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_57_fma(a) };
@@ -1234,19 +1234,19 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_57_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_57_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f1_8_2 = L::load(cpu, load(&a[304]));
-    let a1_8 = L::load(cpu, load(&a[71]));
-    let n359 = L::load(cpu, load(&a[880]));
+fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f1_8_2 = L::load(cpu, a.read(304));
+    let a1_8 = L::load(cpu, a.read(71));
+    let n359 = L::load(cpu, a.read(880));
     let n360 = a1_8.madd(f1_8_2, n359);
-    store(&a[896], n360.store());
+    a.write(896, n360.store());
 }
 /// Task 58 `F_1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_58(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_58_fma(a) };
@@ -1255,18 +1255,18 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_58_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_58_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a1_8 = L::load(cpu, load(&a[71]));
-    let f1_6_0_unscaled = L::load(cpu, load(&a[273]));
+fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a1_8 = L::load(cpu, a.read(71));
+    let f1_6_0_unscaled = L::load(cpu, a.read(273));
     let n321 = a1_8 * f1_6_0_unscaled;
-    store(&a[912], n321.store());
+    a.write(912, n321.store());
 }
 /// Task 59 `F_1+tau_1.2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_59(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_59_fma(a) };
@@ -1275,18 +1275,18 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_59_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_59_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n360 = L::load(cpu, load(&a[896]));
-    let n321 = L::load(cpu, load(&a[912]));
+fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n360 = L::load(cpu, a.read(896));
+    let n321 = L::load(cpu, a.read(912));
     let n361 = (-L::c(cpu, 2.0)).madd(n321, n360);
-    store(&a[928], n361.store());
+    a.write(928, n361.store());
 }
 /// Task 60 `tau_1.1`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_60(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_60_fma(a) };
@@ -1295,18 +1295,18 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_60_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_60_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a1_3 = L::load(cpu, load(&a[66]));
-    let a1_7 = L::load(cpu, load(&a[70]));
+fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a1_3 = L::load(cpu, a.read(66));
+    let a1_7 = L::load(cpu, a.read(70));
     let n354 = a1_3 + a1_7;
-    store(&a[944], n354.store());
+    a.write(944, n354.store());
 }
 /// Task 61 `tau_1.3`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_61(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_61_fma(a) };
@@ -1315,19 +1315,19 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_61_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_61_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n354 = L::load(cpu, load(&a[944]));
-    let qddr1 = L::load(cpu, load(&a[144]));
-    let n361 = L::load(cpu, load(&a[928]));
+fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n354 = L::load(cpu, a.read(944));
+    let qddr1 = L::load(cpu, a.read(144));
+    let n361 = L::load(cpu, a.read(928));
     let n362 = qddr1.madd(n354, n361);
-    store(&a[960], n362.store());
+    a.write(960, n362.store());
 }
 /// Task 62 `tau_1.2`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_62(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_62_fma(a) };
@@ -1336,18 +1336,18 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_62_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_62_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let a1_7 = L::load(cpu, load(&a[70]));
-    let a1_10 = L::load(cpu, load(&a[73]));
+fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let a1_7 = L::load(cpu, a.read(70));
+    let a1_10 = L::load(cpu, a.read(73));
     let n356 = a1_7 + a1_10;
-    store(&a[976], n356.store());
+    a.write(976, n356.store());
 }
 /// Task 63 `tau_1.4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_63(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_63_fma(a) };
@@ -1356,19 +1356,19 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_63_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_63_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n356 = L::load(cpu, load(&a[976]));
-    let wd1_4 = L::load(cpu, load(&a[240]));
-    let n362 = L::load(cpu, load(&a[960]));
+fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n356 = L::load(cpu, a.read(976));
+    let wd1_4 = L::load(cpu, a.read(240));
+    let n362 = L::load(cpu, a.read(960));
     let n363 = wd1_4.madd(n356, n362);
-    store(&a[992], n363.store());
+    a.write(992, n363.store());
 }
 /// Task 64 `tau_1.5`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_64(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_64_fma(a) };
@@ -1377,16 +1377,16 @@ pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_64_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_64_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n363 = L::load(cpu, load(&a[992]));
-    let s1 = L::load(cpu, load(&a[272]));
-    let kd1 = L::load(cpu, load(&a[33]));
+fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n363 = L::load(cpu, a.read(992));
+    let s1 = L::load(cpu, a.read(272));
+    let kd1 = L::load(cpu, a.read(33));
     let tau1 = (-kd1).madd(s1, n363);
-    store(&a[96], tau1.store());
+    a.write(96, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 10 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -1462,455 +1462,455 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_1",
             cost: 3,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_1",
             cost: 3,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_2",
             cost: 3,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_2",
             cost: 3,
             preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "s_2+w_2",
             cost: 2,
             preds: &[(0, 1), (2, 1)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_1",
             cost: 16,
             preds: &[],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_1..2",
             cost: 3,
             preds: &[(2, 1), (5, 1)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_1",
             cost: 2,
             preds: &[(1, 1), (5, 1)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_1^1",
             cost: 1,
             preds: &[],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "s_1+f_1^1+adot_1^8",
             cost: 3,
             preds: &[(0, 1), (8, 1)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^3,7",
             cost: 4,
             preds: &[(1, 1), (7, 1), (9, 1)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^3",
             cost: 1,
             preds: &[(10, 1)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_1^5,8",
             cost: 2,
             preds: &[(6, 1), (9, 1)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^7",
             cost: 2,
             preds: &[(10, 1)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^8.1",
             cost: 1,
             preds: &[(9, 1)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^8.2",
             cost: 2,
             preds: &[(9, 1), (12, 1), (14, 1)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^8.3",
             cost: 1,
             preds: &[(15, 1)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_1^10",
             cost: 2,
             preds: &[(10, 1)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2",
             cost: 16,
             preds: &[],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2.1",
             cost: 2,
             preds: &[],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2.2",
             cost: 2,
             preds: &[(18, 1), (19, 1)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_2+ebar_2+f_2^1,5",
             cost: 4,
             preds: &[(4, 1), (19, 1)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2+w_2+ebar_2",
             cost: 5,
             preds: &[(0, 1), (18, 2), (21, 1)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.1",
             cost: 2,
             preds: &[(1, 1), (3, 1)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.2",
             cost: 3,
             preds: &[(6, 1), (7, 1), (18, 2)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2.3",
             cost: 4,
             preds: &[(6, 1), (7, 1), (18, 2), (23, 1)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "ebar_2+adot_2^8",
             cost: 2,
             preds: &[(20, 1), (21, 1), (22, 1)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1.1",
             cost: 2,
             preds: &[(4, 1), (22, 1)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1.2",
             cost: 2,
             preds: &[(4, 1), (20, 1)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^3",
             cost: 2,
             preds: &[(21, 1), (23, 1)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^7",
             cost: 2,
             preds: &[(25, 1), (27, 1)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7+F_2",
             cost: 2,
             preds: &[(21, 1), (22, 1)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^8",
             cost: 2,
             preds: &[(24, 1), (28, 1)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7..8",
             cost: 2,
             preds: &[(21, 1), (30, 1), (32, 1)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7.1",
             cost: 2,
             preds: &[(31, 1), (33, 1)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7.2",
             cost: 2,
             preds: &[(23, 1), (26, 1), (34, 1)],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^7.3",
             cost: 1,
             preds: &[(35, 1)],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^8.1",
             cost: 2,
             preds: &[(22, 1), (23, 1), (33, 1)],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^8.2",
             cost: 2,
             preds: &[(26, 1), (37, 1)],
-            run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_38(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^8.3",
             cost: 1,
             preds: &[(38, 1)],
-            run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_39(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^10.1",
             cost: 1,
             preds: &[(26, 1), (30, 1)],
-            run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_40(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^10.2",
             cost: 2,
             preds: &[(22, 1), (32, 1), (40, 1)],
-            run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_41(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^10.3",
             cost: 1,
             preds: &[(41, 1)],
-            run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_42(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.1",
             cost: 2,
             preds: &[(23, 1)],
-            run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_43(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.2",
             cost: 1,
             preds: &[(32, 1)],
-            run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_44(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.3",
             cost: 1,
             preds: &[(21, 1)],
-            run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_45(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.4",
             cost: 2,
             preds: &[(31, 1), (43, 1)],
-            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_46(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.5",
             cost: 2,
             preds: &[(43, 1), (45, 1)],
-            run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_47(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.6",
             cost: 2,
             preds: &[(32, 1), (46, 1)],
-            run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_48(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2.7",
             cost: 2,
             preds: &[(30, 1), (47, 1)],
-            run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_49(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.1",
             cost: 2,
             preds: &[],
-            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_50(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.2",
             cost: 2,
             preds: &[],
-            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_51(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.3",
             cost: 2,
             preds: &[(44, 1), (45, 1)],
-            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_52(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.4",
             cost: 2,
             preds: &[(23, 1), (50, 1), (52, 1)],
-            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_53(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.5",
             cost: 2,
             preds: &[(30, 1), (51, 1), (53, 1)],
-            run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_54(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1..2",
             cost: 4,
             preds: &[(18, 2), (48, 1), (49, 1), (54, 1)],
-            run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_55(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2.6",
             cost: 2,
             preds: &[(4, 1), (54, 1)],
-            run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_56(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1+tau_1.1",
             cost: 2,
             preds: &[(12, 1), (55, 1)],
-            run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_57(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1",
             cost: 1,
             preds: &[(9, 1)],
-            run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_58(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1+tau_1.2",
             cost: 2,
             preds: &[(57, 1), (58, 1)],
-            run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_59(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.1",
             cost: 1,
             preds: &[],
-            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_60(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.3",
             cost: 2,
             preds: &[(1, 1), (59, 1), (60, 1)],
-            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_61(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.2",
             cost: 1,
             preds: &[],
-            run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_62(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.4",
             cost: 2,
             preds: &[(7, 1), (61, 1), (62, 1)],
-            run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_63(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1.5",
             cost: 2,
             preds: &[(9, 1), (63, 1)],
-            run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_64(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -1934,4 +1934,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

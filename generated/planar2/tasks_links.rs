@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 192;
 /// Task 0 `up_1`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,39 +20,39 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[32]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(32));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[128], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(128, qdr1.store());
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[129], qddr1.store());
+    a.write(129, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[130], s1.store());
+    a.write(130, s1.store());
     let sincos_q1 = q1.sin_cos();
     let X1_01 = sincos_q1.0;
     let X1_00 = sincos_q1.1;
     let wd1_3 = L::c(cpu, 9.81) * X1_01;
-    store(&a[131], wd1_3.store());
+    a.write(131, wd1_3.store());
     let wd1_4 = L::c(cpu, 9.81).madd(X1_00, qddr1);
-    store(&a[132], wd1_4.store());
-    let q2 = L::load(cpu, load(&a[16]));
+    a.write(132, wd1_4.store());
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[133], X2_01.store());
+    a.write(133, X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[134], X2_00.store());
+    a.write(134, X2_00.store());
 }
 /// Task 1 `up_2`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -60,54 +61,54 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[48]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(48));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd2 = L::load(cpu, load(&a[17]));
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd2 = L::load(cpu, a.read(17));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
-    store(&a[144], s2.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(144, s2.store());
+    let qd1 = L::load(cpu, a.read(1));
     let v2_2 = qd1 + qd2;
-    store(&a[145], v2_2.store());
-    let X2_01 = L::load(cpu, load(&a[133]));
+    a.write(145, v2_2.store());
+    let X2_01 = L::load(cpu, a.read(133));
     let v2_3 = qd1 * X2_01;
-    store(&a[146], v2_3.store());
-    let X2_00 = L::load(cpu, load(&a[134]));
+    a.write(146, v2_3.store());
+    let X2_00 = L::load(cpu, a.read(134));
     let v2_4 = qd1.madd(X2_00, L::c(cpu, 0.8) * v2_2);
-    store(&a[147], v2_4.store());
-    let qdr1 = L::load(cpu, load(&a[128]));
+    a.write(147, v2_4.store());
+    let qdr1 = L::load(cpu, a.read(128));
     let w2_2 = qdr1 + qdr2;
-    store(&a[148], w2_2.store());
+    a.write(148, w2_2.store());
     let w2_3 = qdr1 * X2_01;
     let w2_4 = qdr1.madd(X2_00, L::c(cpu, 0.8) * w2_2);
-    let qddr1 = L::load(cpu, load(&a[129]));
+    let qddr1 = L::load(cpu, a.read(129));
     let wd2_2 = qddr1 + qddr2;
-    store(&a[149], wd2_2.store());
-    let wd1_3 = L::load(cpu, load(&a[131]));
+    a.write(149, wd2_2.store());
+    let wd1_3 = L::load(cpu, a.read(131));
     let wd2_t1 = qd1.madd(qdr2, wd1_3);
-    let wd1_4 = L::load(cpu, load(&a[132]));
+    let wd1_4 = L::load(cpu, a.read(132));
     let wd2_3 = wd1_4.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[150], wd2_3.store());
+    a.write(150, wd2_3.store());
     let wd2_4 = wd1_4.madd(X2_00, (-X2_01).madd(wd2_t1, L::c(cpu, 0.8) * wd2_2));
-    store(&a[151], wd2_4.store());
+    a.write(151, wd2_4.store());
     let ebar2_2 = w2_2 - v2_2;
-    store(&a[152], ebar2_2.store());
+    a.write(152, ebar2_2.store());
     let ebar2_3 = w2_3 - v2_3;
-    store(&a[153], ebar2_3.store());
+    a.write(153, ebar2_3.store());
     let ebar2_4 = w2_4 - v2_4;
-    store(&a[154], ebar2_4.store());
+    a.write(154, ebar2_4.store());
 }
 /// Task 2 `cols_1`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a, update) };
@@ -116,39 +117,39 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qdr1 = L::load(cpu, load(&a[128]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    let qdr1 = L::load(cpu, a.read(128));
+    let qd1 = L::load(cpu, a.read(1));
     let f1_6_0_unscaled = qdr1 * L::c(cpu, 0.5) * qd1;
-    let qddr1 = L::load(cpu, load(&a[129]));
-    let s1 = L::load(cpu, load(&a[130]));
+    let qddr1 = L::load(cpu, a.read(129));
+    let s1 = L::load(cpu, a.read(130));
     let adot1_3_t1 = qddr1 * s1;
-    let p1_3 = L::load(cpu, load(&a[36]));
+    let p1_3 = L::load(cpu, a.read(36));
     let adot1_3 = -(p1_3 * adot1_3_t1);
-    store(&a[99], adot1_3.store());
+    a.write(99, adot1_3.store());
     let f1_5_1 = L::c(cpu, 2.0) * f1_6_0_unscaled;
-    let wd1_4 = L::load(cpu, load(&a[132]));
+    let wd1_4 = L::load(cpu, a.read(132));
     let adot1_7_t1 = s1 * wd1_4;
-    let p1_7 = L::load(cpu, load(&a[40]));
+    let p1_7 = L::load(cpu, a.read(40));
     let adot1_7 = -(p1_7 * (adot1_3_t1 + adot1_7_t1));
-    store(&a[103], adot1_7.store());
-    let wd1_3 = L::load(cpu, load(&a[131]));
+    a.write(103, adot1_7.store());
+    let wd1_3 = L::load(cpu, a.read(131));
     let f1_8_2 = f1_5_1 - wd1_3;
-    store(&a[160], f1_8_2.store());
-    let p1_8 = L::load(cpu, load(&a[41]));
+    a.write(160, f1_8_2.store());
+    let p1_8 = L::load(cpu, a.read(41));
     let adot1_8 = p1_8 * ((-s1).madd(f1_8_2, L::c(cpu, 2.0) * (s1 * f1_6_0_unscaled)));
-    store(&a[104], adot1_8.store());
-    let p1_10 = L::load(cpu, load(&a[43]));
+    a.write(104, adot1_8.store());
+    let p1_10 = L::load(cpu, a.read(43));
     let adot1_10 = -(p1_10 * adot1_7_t1);
-    store(&a[106], adot1_10.store());
+    a.write(106, adot1_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -168,19 +169,19 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a1_8 = L::load(cpu, load(&a[71]));
+    let a1_8 = L::load(cpu, a.read(71));
     let n321 = a1_8 * f1_6_0_unscaled;
-    store(&a[161], n321.store());
-    let a1_3 = L::load(cpu, load(&a[66]));
-    let a1_7 = L::load(cpu, load(&a[70]));
+    a.write(161, n321.store());
+    let a1_3 = L::load(cpu, a.read(66));
+    let a1_7 = L::load(cpu, a.read(70));
     let n354 = a1_3 + a1_7;
-    store(&a[162], n354.store());
-    let a1_10 = L::load(cpu, load(&a[73]));
+    a.write(162, n354.store());
+    let a1_10 = L::load(cpu, a.read(73));
     let n356 = a1_7 + a1_10;
-    store(&a[163], n356.store());
+    a.write(163, n356.store());
 }
 /// Task 3 `cols_2`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a, update) };
@@ -189,47 +190,47 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let p2_3 = L::load(cpu, load(&a[52]));
-    let ebar2_2 = L::load(cpu, load(&a[152]));
-    let wd2_2 = L::load(cpu, load(&a[149]));
+    let p2_3 = L::load(cpu, a.read(52));
+    let ebar2_2 = L::load(cpu, a.read(152));
+    let wd2_2 = L::load(cpu, a.read(149));
     let adot2_3 = p2_3 * (wd2_2 * ebar2_2);
-    store(&a[115], adot2_3.store());
-    let w2_2 = L::load(cpu, load(&a[148]));
-    let v2_2 = L::load(cpu, load(&a[145]));
+    a.write(115, adot2_3.store());
+    let w2_2 = L::load(cpu, a.read(148));
+    let v2_2 = L::load(cpu, a.read(145));
     let f2_5_1_unscaled = w2_2 * L::c(cpu, 0.5) * v2_2;
-    let wd2_4 = L::load(cpu, load(&a[151]));
-    let v2_3 = L::load(cpu, load(&a[146]));
+    let wd2_4 = L::load(cpu, a.read(151));
+    let v2_3 = L::load(cpu, a.read(146));
     let f2_7_2 = L::c(cpu, 2.0).madd(w2_2 * L::c(cpu, 0.5) * v2_3, wd2_4);
-    let p2_7 = L::load(cpu, load(&a[56]));
-    let ebar2_4 = L::load(cpu, load(&a[154]));
-    let ebar2_3 = L::load(cpu, load(&a[153]));
+    let p2_7 = L::load(cpu, a.read(56));
+    let ebar2_4 = L::load(cpu, a.read(154));
+    let ebar2_3 = L::load(cpu, a.read(153));
     let adot2_7 = p2_7
         * (wd2_2
             .madd(
                 ebar2_4,
                 (-L::c(cpu, 2.0)).madd(ebar2_3 * f2_5_1_unscaled, ebar2_2 * f2_7_2),
             ));
-    store(&a[119], adot2_7.store());
-    let v2_4 = L::load(cpu, load(&a[147]));
-    let wd2_3 = L::load(cpu, load(&a[150]));
+    a.write(119, adot2_7.store());
+    let v2_4 = L::load(cpu, a.read(147));
+    let wd2_3 = L::load(cpu, a.read(150));
     let f2_8_2 = L::c(cpu, 2.0).madd(w2_2 * L::c(cpu, 0.5) * v2_4, -wd2_3);
-    let p2_8 = L::load(cpu, load(&a[57]));
+    let p2_8 = L::load(cpu, a.read(57));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 2.0))
             .madd(ebar2_4 * f2_5_1_unscaled, (-wd2_2).madd(ebar2_3, ebar2_2 * f2_8_2)));
-    store(&a[120], adot2_8.store());
-    let p2_10 = L::load(cpu, load(&a[59]));
+    a.write(120, adot2_8.store());
+    let p2_10 = L::load(cpu, a.read(59));
     let adot2_10 = p2_10 * ((-ebar2_3).madd(f2_8_2, ebar2_4 * f2_7_2));
-    store(&a[122], adot2_10.store());
+    a.write(122, adot2_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -249,16 +250,16 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_8 = L::load(cpu, load(&a[87]));
+    let a2_8 = L::load(cpu, a.read(87));
     let F2_t1 = a2_8 * f2_5_1_unscaled;
-    let a2_7 = L::load(cpu, load(&a[86]));
-    let a2_10 = L::load(cpu, load(&a[89]));
+    let a2_7 = L::load(cpu, a.read(86));
+    let a2_10 = L::load(cpu, a.read(89));
     let F2_3_neg = a2_10
         .madd(f2_8_2, L::c(cpu, 2.0).madd(a2_7 * f2_5_1_unscaled, a2_8 * wd2_2));
-    store(&a[176], F2_3_neg.store());
+    a.write(176, F2_3_neg.store());
     let F2_4 = a2_10.madd(f2_7_2, (-L::c(cpu, 2.0)).madd(F2_t1, a2_7 * wd2_2));
-    store(&a[177], F2_4.store());
-    let a2_3 = L::load(cpu, load(&a[82]));
+    a.write(177, F2_4.store());
+    let a2_3 = L::load(cpu, a.read(82));
     let tau2_t1 = f2_7_2
         .madd(
             L::c(cpu, 0.8).madd(a2_10, a2_7),
@@ -268,14 +269,14 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 1.6)).madd(F2_t1, a2_8 * f2_8_2),
                 ),
         );
-    store(&a[178], tau2_t1.store());
-    let s2 = L::load(cpu, load(&a[144]));
-    let kd2 = L::load(cpu, load(&a[49]));
+    a.write(178, tau2_t1.store());
+    let s2 = L::load(cpu, a.read(144));
+    let kd2 = L::load(cpu, a.read(49));
     let tau2 = (-kd2).madd(s2, tau2_t1);
-    store(&a[112], tau2.store());
+    a.write(112, tau2.store());
 }
 /// Task 4 `down_1`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -284,25 +285,25 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n321 = L::load(cpu, load(&a[161]));
-    let F2_3_neg = L::load(cpu, load(&a[176]));
-    let X2_01 = L::load(cpu, load(&a[133]));
-    let tau2_t1 = L::load(cpu, load(&a[178]));
-    let F2_4 = L::load(cpu, load(&a[177]));
-    let X2_00 = L::load(cpu, load(&a[134]));
-    let f1_8_2 = L::load(cpu, load(&a[160]));
-    let a1_8 = L::load(cpu, load(&a[71]));
-    let n354 = L::load(cpu, load(&a[162]));
-    let qddr1 = L::load(cpu, load(&a[129]));
-    let n356 = L::load(cpu, load(&a[163]));
-    let wd1_4 = L::load(cpu, load(&a[132]));
-    let s1 = L::load(cpu, load(&a[130]));
-    let kd1 = L::load(cpu, load(&a[33]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n321 = L::load(cpu, a.read(161));
+    let F2_3_neg = L::load(cpu, a.read(176));
+    let X2_01 = L::load(cpu, a.read(133));
+    let tau2_t1 = L::load(cpu, a.read(178));
+    let F2_4 = L::load(cpu, a.read(177));
+    let X2_00 = L::load(cpu, a.read(134));
+    let f1_8_2 = L::load(cpu, a.read(160));
+    let a1_8 = L::load(cpu, a.read(71));
+    let n354 = L::load(cpu, a.read(162));
+    let qddr1 = L::load(cpu, a.read(129));
+    let n356 = L::load(cpu, a.read(163));
+    let wd1_4 = L::load(cpu, a.read(132));
+    let s1 = L::load(cpu, a.read(130));
+    let kd1 = L::load(cpu, a.read(33));
     let tau1 = (-kd1)
         .madd(
             s1,
@@ -324,7 +325,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[96], tau1.store());
+    a.write(96, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 10 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -400,35 +401,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "up_1",
             cost: 42,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
             cost: 31,
             preds: &[(0, 6)],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "cols_1",
             cost: 21,
             preds: &[(0, 5)],
-            run: |a, update| task_2(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_2(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
             cost: 55,
             preds: &[(1, 11)],
-            run: |a, update| task_3(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_3(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "down_1",
             cost: 14,
             preds: &[(0, 5), (2, 4), (3, 3)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -452,4 +453,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

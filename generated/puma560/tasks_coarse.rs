@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1040;
 /// Task 0 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,25 +20,25 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[384], X2_01.store());
+    a.write(384, X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[385], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(385, X2_00.store());
+    let qd1 = L::load(cpu, a.read(1));
     let v2_0 = qd1 * X2_01;
-    store(&a[386], v2_0.store());
+    a.write(386, v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[387], v2_1.store());
+    a.write(387, v2_1.store());
 }
 /// Task 1 `X_3+v_3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -46,25 +47,25 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q3 = L::load(cpu, a.read(32));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[400], X3_01.store());
+    a.write(400, X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[401], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(401, X3_00.store());
+    let qd2 = L::load(cpu, a.read(17));
     let n572 = qd2 * X3_01;
-    store(&a[402], n572.store());
+    a.write(402, n572.store());
     let n586 = qd2 * X3_00;
-    store(&a[403], n586.store());
+    a.write(403, n586.store());
 }
 /// Task 2 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -73,20 +74,20 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[416], X4_01.store());
+    a.write(416, X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[417], X4_00.store());
+    a.write(417, X4_00.store());
 }
 /// Task 3 `qdr_1..4+w_2..4+v_3..4+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a, update) };
@@ -95,80 +96,80 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[432], qddr1.store());
+    a.write(432, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[433], s1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+    a.write(433, s1.store());
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(112));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[434], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(434, qdr2.store());
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(128));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[435], qdr3.store());
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+    a.write(435, qdr3.store());
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(144));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[436], qdr4.store());
-    let p1_2 = L::load(cpu, load(&a[99]));
+    a.write(436, qdr4.store());
+    let p1_2 = L::load(cpu, a.read(99));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[290], adot1_2.store());
-    let X2_01 = L::load(cpu, load(&a[384]));
+    a.write(290, adot1_2.store());
+    let X2_01 = L::load(cpu, a.read(384));
     let w2_0 = qdr1 * X2_01;
-    store(&a[437], w2_0.store());
-    let X2_00 = L::load(cpu, load(&a[385]));
+    a.write(437, w2_0.store());
+    let X2_00 = L::load(cpu, a.read(385));
     let w2_1 = qdr1 * X2_00;
-    store(&a[438], w2_1.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qd3 = L::load(cpu, load(&a[33]));
+    a.write(438, w2_1.store());
+    let qd2 = L::load(cpu, a.read(17));
+    let qd3 = L::load(cpu, a.read(33));
     let v3_t1 = qd2 + qd3;
-    store(&a[439], v3_t1.store());
-    let X3_00 = L::load(cpu, load(&a[401]));
-    let v2_0 = L::load(cpu, load(&a[386]));
-    let X3_01 = L::load(cpu, load(&a[400]));
-    let v2_1 = L::load(cpu, load(&a[387]));
+    a.write(439, v3_t1.store());
+    let X3_00 = L::load(cpu, a.read(401));
+    let v2_0 = L::load(cpu, a.read(386));
+    let X3_01 = L::load(cpu, a.read(400));
+    let v2_1 = L::load(cpu, a.read(387));
     let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
-    store(&a[440], v3_0.store());
+    a.write(440, v3_0.store());
     let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
-    store(&a[441], v3_2.store());
+    a.write(441, v3_2.store());
     let w3_1_neg = qdr2 + qdr3;
-    store(&a[442], w3_1_neg.store());
+    a.write(442, w3_1_neg.store());
     let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
-    store(&a[443], w3_0.store());
+    a.write(443, w3_0.store());
     let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
-    store(&a[444], w3_2.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(444, w3_2.store());
+    let qd4 = L::load(cpu, a.read(49));
     let v4_1 = qd4 + v3_2;
-    store(&a[445], v4_1.store());
+    a.write(445, v4_1.store());
     let w4_1 = qdr4 + w3_2;
-    store(&a[446], w4_1.store());
-    let X4_00 = L::load(cpu, load(&a[417]));
-    let X4_01 = L::load(cpu, load(&a[416]));
+    a.write(446, w4_1.store());
+    let X4_00 = L::load(cpu, a.read(417));
+    let X4_01 = L::load(cpu, a.read(416));
     let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
-    store(&a[447], w4_0.store());
+    a.write(447, w4_0.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -179,7 +180,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 4 `v_3..5+w_3..5+f_3^1..2,4^1,4..5+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -188,93 +189,93 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(160));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[448], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
+    a.write(448, qdr5.store());
+    let qd5 = L::load(cpu, a.read(65));
     let s5 = qd5 - qdr5;
-    store(&a[449], s5.store());
-    let v3_t1 = L::load(cpu, load(&a[439]));
+    a.write(449, s5.store());
+    let v3_t1 = L::load(cpu, a.read(439));
     let v3_1 = -v3_t1;
-    let v3_0 = L::load(cpu, load(&a[440]));
-    let n586 = L::load(cpu, load(&a[403]));
+    let v3_0 = L::load(cpu, a.read(440));
+    let n586 = L::load(cpu, a.read(403));
     let v3_5 = L::c(cpu, 0.4318)
         .madd(n586, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
-    store(&a[450], v3_5.store());
-    let w3_2 = L::load(cpu, load(&a[444]));
-    let X3_01 = L::load(cpu, load(&a[400]));
-    let qdr2 = L::load(cpu, load(&a[434]));
+    a.write(450, v3_5.store());
+    let w3_2 = L::load(cpu, a.read(444));
+    let X3_01 = L::load(cpu, a.read(400));
+    let qdr2 = L::load(cpu, a.read(434));
     let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
-    store(&a[451], w3_3.store());
-    let w3_0 = L::load(cpu, load(&a[443]));
-    let w3_1_neg = L::load(cpu, load(&a[442]));
-    let X3_00 = L::load(cpu, load(&a[401]));
+    a.write(451, w3_3.store());
+    let w3_0 = L::load(cpu, a.read(443));
+    let w3_1_neg = L::load(cpu, a.read(442));
+    let X3_00 = L::load(cpu, a.read(401));
     let w3_5 = L::c(cpu, 0.4318)
         .madd(
             qdr2 * X3_00,
             (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
         );
-    store(&a[452], w3_5.store());
+    a.write(452, w3_5.store());
     let ebar3_1 = v3_t1 - w3_1_neg;
-    store(&a[453], ebar3_1.store());
-    let v3_2 = L::load(cpu, load(&a[441]));
+    a.write(453, ebar3_1.store());
+    let v3_2 = L::load(cpu, a.read(441));
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[454], ebar3_2.store());
+    a.write(454, ebar3_2.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[455], f3_1_t1.store());
+    a.write(455, f3_1_t1.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[456], f3_1_t2.store());
+    a.write(456, f3_1_t2.store());
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[457], f3_1_t3.store());
+    a.write(457, f3_1_t3.store());
     let f3_1_t7 = w3_2 * f3_1_t2;
-    store(&a[458], f3_1_t7.store());
+    a.write(458, f3_1_t7.store());
     let f3_1_t8 = w3_1_neg * f3_1_t3;
-    store(&a[459], f3_1_t8.store());
+    a.write(459, f3_1_t8.store());
     let n687 = f3_1_t7 + f3_1_t8;
-    store(&a[460], n687.store());
+    a.write(460, n687.store());
     let f3_1_t11 = w3_1_neg * f3_1_t1;
-    store(&a[461], f3_1_t11.store());
+    a.write(461, f3_1_t11.store());
     let f3_2_0 = f3_1_t8 - f3_1_t7;
-    store(&a[462], f3_2_0.store());
-    let X4_01 = L::load(cpu, load(&a[416]));
-    let X4_00 = L::load(cpu, load(&a[417]));
+    a.write(462, f3_2_0.store());
+    let X4_01 = L::load(cpu, a.read(416));
+    let X4_00 = L::load(cpu, a.read(417));
     let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
-    store(&a[463], v4_2.store());
+    a.write(463, v4_2.store());
     let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
-    store(&a[464], w4_2.store());
-    let v4_1 = L::load(cpu, load(&a[445]));
+    a.write(464, w4_2.store());
+    let v4_1 = L::load(cpu, a.read(445));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[465], f4_1_t2.store());
+    a.write(465, f4_1_t2.store());
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
     let f4_1_t6 = w4_2 * f4_1_t2;
-    store(&a[466], f4_1_t6.store());
-    let w4_1 = L::load(cpu, load(&a[446]));
+    a.write(466, f4_1_t6.store());
+    let w4_1 = L::load(cpu, a.read(446));
     let f4_1_t7 = w4_1 * f4_1_t3;
-    store(&a[467], f4_1_t7.store());
-    let w4_0 = L::load(cpu, load(&a[447]));
+    a.write(467, f4_1_t7.store());
+    let w4_0 = L::load(cpu, a.read(447));
     let f4_1_t9 = w4_0 * f4_1_t3;
-    store(&a[468], f4_1_t9.store());
+    a.write(468, f4_1_t9.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[469], f4_4_t1.store());
+    a.write(469, f4_4_t1.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[470], f4_5_t1.store());
+    a.write(470, f4_5_t1.store());
     let v5_t1 = qd5 + v4_2;
-    store(&a[471], v5_t1.store());
+    a.write(471, v5_t1.store());
     let v5_1 = -v5_t1;
-    store(&a[472], v5_1.store());
+    a.write(472, v5_1.store());
     let w5_1_neg = qdr5 + w4_2;
-    store(&a[473], w5_1_neg.store());
+    a.write(473, w5_1_neg.store());
 }
 /// Task 5 `v_3..6+X_5+w_5..6+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -283,66 +284,66 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(176));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[480], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(480, qdr6.store());
+    let qd6 = L::load(cpu, a.read(81));
     let s6 = qd6 - qdr6;
-    store(&a[481], s6.store());
-    let v3_2 = L::load(cpu, load(&a[441]));
-    let n572 = L::load(cpu, load(&a[402]));
+    a.write(481, s6.store());
+    let v3_2 = L::load(cpu, a.read(441));
+    let n572 = L::load(cpu, a.read(402));
     let v3_3 = L::c(cpu, 0.4318).madd(n572, L::c(cpu, 0.15005) * v3_2);
-    store(&a[482], v3_3.store());
+    a.write(482, v3_3.store());
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[483], f3_1_t4.store());
-    let X4_00 = L::load(cpu, load(&a[417]));
-    let v3_0 = L::load(cpu, load(&a[440]));
-    let X4_01 = L::load(cpu, load(&a[416]));
-    let v3_t1 = L::load(cpu, load(&a[439]));
+    a.write(483, f3_1_t4.store());
+    let X4_00 = L::load(cpu, a.read(417));
+    let v3_0 = L::load(cpu, a.read(440));
+    let X4_01 = L::load(cpu, a.read(416));
+    let v3_t1 = L::load(cpu, a.read(439));
     let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
-    store(&a[484], v4_0.store());
-    let w4_0 = L::load(cpu, load(&a[447]));
+    a.write(484, v4_0.store());
+    let w4_0 = L::load(cpu, a.read(447));
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[485], ebar4_0.store());
+    a.write(485, ebar4_0.store());
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[486], f4_1_t1.store());
-    let q5 = L::load(cpu, load(&a[64]));
+    a.write(486, f4_1_t1.store());
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[487], X5_01.store());
+    a.write(487, X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[488], X5_00.store());
-    let v4_1 = L::load(cpu, load(&a[445]));
+    a.write(488, X5_00.store());
+    let v4_1 = L::load(cpu, a.read(445));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[489], v5_0.store());
+    a.write(489, v5_0.store());
     let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[490], v5_2.store());
-    let w4_1 = L::load(cpu, load(&a[446]));
+    a.write(490, v5_2.store());
+    let w4_1 = L::load(cpu, a.read(446));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[491], w5_0.store());
+    a.write(491, w5_0.store());
     let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[492], w5_2.store());
+    a.write(492, w5_2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[493], f5_1_t3.store());
+    a.write(493, f5_1_t3.store());
     let f5_1_t10 = w5_0 * f5_1_t3;
-    store(&a[494], f5_1_t10.store());
+    a.write(494, f5_1_t10.store());
     let v6_2 = qd6 + v5_2;
-    store(&a[495], v6_2.store());
+    a.write(495, v6_2.store());
     let w6_2 = qdr6 + w5_2;
-    store(&a[496], w6_2.store());
+    a.write(496, w6_2.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[497], ebar6_2.store());
+    a.write(497, ebar6_2.store());
 }
 /// Task 6 `wd_2+f_2^1`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -351,26 +352,26 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qdr2 = L::load(cpu, load(&a[434]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd1 = L::load(cpu, a.read(1));
+    let qdr2 = L::load(cpu, a.read(434));
     let wd2_t1 = qd1 * qdr2;
-    store(&a[512], wd2_t1.store());
-    let X2_00 = L::load(cpu, load(&a[385]));
-    let qddr1 = L::load(cpu, load(&a[432]));
-    let X2_01 = L::load(cpu, load(&a[384]));
+    a.write(512, wd2_t1.store());
+    let X2_00 = L::load(cpu, a.read(385));
+    let qddr1 = L::load(cpu, a.read(432));
+    let X2_01 = L::load(cpu, a.read(384));
     let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
-    store(&a[513], wd2_1.store());
-    let v2_1 = L::load(cpu, load(&a[387]));
+    a.write(513, wd2_1.store());
+    let v2_1 = L::load(cpu, a.read(387));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[514], f2_1_t2.store());
+    a.write(514, f2_1_t2.store());
 }
 /// Task 7 `qddr_2..3+wd_2..4+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -379,68 +380,68 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(112));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[528], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(528, qddr2.store());
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd_d3 = L::load(cpu, a.read(35));
+    let qd3 = L::load(cpu, a.read(33));
+    let lambda3 = L::load(cpu, a.read(128));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let wd2_t1 = L::load(cpu, load(&a[512]));
-    let X2_00 = L::load(cpu, load(&a[385]));
-    let X2_01 = L::load(cpu, load(&a[384]));
-    let qddr1 = L::load(cpu, load(&a[432]));
+    let wd2_t1 = L::load(cpu, a.read(512));
+    let X2_00 = L::load(cpu, a.read(385));
+    let X2_01 = L::load(cpu, a.read(384));
+    let qddr1 = L::load(cpu, a.read(432));
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[529], wd2_0.store());
+    a.write(529, wd2_0.store());
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[530], wd2_3.store());
-    let w2_0 = L::load(cpu, load(&a[437]));
-    let f2_1_t2 = L::load(cpu, load(&a[514]));
+    a.write(530, wd2_3.store());
+    let w2_0 = L::load(cpu, a.read(437));
+    let f2_1_t2 = L::load(cpu, a.read(514));
     let f2_1_t11 = w2_0 * f2_1_t2;
-    store(&a[531], f2_1_t11.store());
+    a.write(531, f2_1_t11.store());
     let wd3_1_neg = qddr2 + qddr3;
-    store(&a[532], wd3_1_neg.store());
-    let v2_1 = L::load(cpu, load(&a[387]));
-    let qdr3 = L::load(cpu, load(&a[435]));
+    a.write(532, wd3_1_neg.store());
+    let v2_1 = L::load(cpu, a.read(387));
+    let qdr3 = L::load(cpu, a.read(435));
     let wd3_t1 = qdr3.madd(v2_1, wd2_0);
-    let wd2_1 = L::load(cpu, load(&a[513]));
-    let v2_0 = L::load(cpu, load(&a[386]));
+    let wd2_1 = L::load(cpu, a.read(513));
+    let v2_0 = L::load(cpu, a.read(386));
     let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
     let wd3_t3 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    store(&a[533], wd3_t3.store());
-    let X3_00 = L::load(cpu, load(&a[401]));
-    let X3_01 = L::load(cpu, load(&a[400]));
+    a.write(533, wd3_t3.store());
+    let X3_00 = L::load(cpu, a.read(401));
+    let X3_01 = L::load(cpu, a.read(400));
     let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
-    store(&a[534], wd3_0.store());
+    a.write(534, wd3_0.store());
     let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
-    store(&a[535], wd3_2.store());
+    a.write(535, wd3_2.store());
     let n642 = X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2);
-    store(&a[536], n642.store());
+    a.write(536, n642.store());
     let n654 = (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg);
-    store(&a[537], n654.store());
-    let v3_t1 = L::load(cpu, load(&a[439]));
-    let qdr4 = L::load(cpu, load(&a[436]));
+    a.write(537, n654.store());
+    let v3_t1 = L::load(cpu, a.read(439));
+    let qdr4 = L::load(cpu, a.read(436));
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    let v3_0 = L::load(cpu, load(&a[440]));
+    let v3_0 = L::load(cpu, a.read(440));
     let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
-    let X4_00 = L::load(cpu, load(&a[417]));
-    let X4_01 = L::load(cpu, load(&a[416]));
+    let X4_00 = L::load(cpu, a.read(417));
+    let X4_01 = L::load(cpu, a.read(416));
     let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[538], wd4_0.store());
+    a.write(538, wd4_0.store());
     let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    store(&a[539], wd4_2.store());
+    a.write(539, wd4_2.store());
 }
 /// Task 8 `qddr_4..5+wd_4..6+f_5^1,4..5,9+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -449,82 +450,82 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd_d4 = L::load(cpu, a.read(51));
+    let qd4 = L::load(cpu, a.read(49));
+    let lambda4 = L::load(cpu, a.read(144));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let qd5 = L::load(cpu, a.read(65));
+    let lambda5 = L::load(cpu, a.read(160));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd3_2 = L::load(cpu, load(&a[535]));
+    let wd3_2 = L::load(cpu, a.read(535));
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[544], wd4_1.store());
-    let wd4_2 = L::load(cpu, load(&a[539]));
+    a.write(544, wd4_1.store());
+    let wd4_2 = L::load(cpu, a.read(539));
     let wd5_1_neg = qddr5 + wd4_2;
-    store(&a[545], wd5_1_neg.store());
-    let wd4_0 = L::load(cpu, load(&a[538]));
-    let v4_1 = L::load(cpu, load(&a[445]));
-    let qdr5 = L::load(cpu, load(&a[448]));
+    a.write(545, wd5_1_neg.store());
+    let wd4_0 = L::load(cpu, a.read(538));
+    let v4_1 = L::load(cpu, a.read(445));
+    let qdr5 = L::load(cpu, a.read(448));
     let wd5_t1 = qdr5.madd(v4_1, wd4_0);
-    let v4_0 = L::load(cpu, load(&a[484]));
+    let v4_0 = L::load(cpu, a.read(484));
     let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
-    let X5_00 = L::load(cpu, load(&a[488]));
-    let X5_01 = L::load(cpu, load(&a[487]));
+    let X5_00 = L::load(cpu, a.read(488));
+    let X5_01 = L::load(cpu, a.read(487));
     let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[546], wd5_0.store());
+    a.write(546, wd5_0.store());
     let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
-    store(&a[547], wd5_2.store());
-    let w5_0 = L::load(cpu, load(&a[491]));
-    let v5_0 = L::load(cpu, load(&a[489]));
+    a.write(547, wd5_2.store());
+    let w5_0 = L::load(cpu, a.read(491));
+    let v5_0 = L::load(cpu, a.read(489));
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[548], ebar5_0.store());
+    a.write(548, ebar5_0.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[549], f5_1_t1.store());
-    let v5_1 = L::load(cpu, load(&a[472]));
+    a.write(549, f5_1_t1.store());
+    let v5_1 = L::load(cpu, a.read(472));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let w5_2 = L::load(cpu, load(&a[492]));
+    let w5_2 = L::load(cpu, a.read(492));
     let f5_1_t7 = w5_2 * f5_1_t2;
-    store(&a[550], f5_1_t7.store());
-    let w5_1_neg = L::load(cpu, load(&a[473]));
-    let f5_1_t3 = L::load(cpu, load(&a[493]));
+    a.write(550, f5_1_t7.store());
+    let w5_1_neg = L::load(cpu, a.read(473));
+    let f5_1_t3 = L::load(cpu, a.read(493));
     let f5_1_t8 = w5_1_neg * f5_1_t3;
-    store(&a[551], f5_1_t8.store());
+    a.write(551, f5_1_t8.store());
     let f5_1_t9 = w5_2 * f5_1_t1;
-    store(&a[552], f5_1_t9.store());
+    a.write(552, f5_1_t9.store());
     let f5_1_t12 = w5_0 * f5_1_t2;
-    store(&a[553], f5_1_t12.store());
+    a.write(553, f5_1_t12.store());
     let f5_4_t1 = w5_1_neg * f5_1_t2;
-    store(&a[554], f5_4_t1.store());
+    a.write(554, f5_4_t1.store());
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[555], f5_4_t2.store());
+    a.write(555, f5_4_t2.store());
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[556], f5_4_2_unscaled.store());
-    let f5_1_t10 = L::load(cpu, load(&a[494]));
+    a.write(556, f5_4_2_unscaled.store());
+    let f5_1_t10 = L::load(cpu, a.read(494));
     let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
-    store(&a[557], f5_7_5.store());
+    a.write(557, f5_7_5.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[558], f5_5_t1.store());
+    a.write(558, f5_5_t1.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[559], f5_5_0.store());
+    a.write(559, f5_5_0.store());
     let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    store(&a[560], f5_9_5_unscaled.store());
-    let v5_t1 = L::load(cpu, load(&a[471]));
-    let qdr6 = L::load(cpu, load(&a[480]));
+    a.write(560, f5_9_5_unscaled.store());
+    let v5_t1 = L::load(cpu, a.read(471));
+    let qdr6 = L::load(cpu, a.read(480));
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    store(&a[561], wd6_t1.store());
+    a.write(561, wd6_t1.store());
     let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
-    store(&a[562], wd6_t2.store());
+    a.write(562, wd6_t2.store());
 }
 /// Task 9 `v_2..3+f_2^1..2,4,6..7,3^1+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -533,71 +534,71 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_1 = L::load(cpu, load(&a[387]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_1 = L::load(cpu, a.read(387));
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let w2_1 = L::load(cpu, load(&a[438]));
+    let w2_1 = L::load(cpu, a.read(438));
     let ebar2_1 = w2_1 - v2_1;
-    store(&a[576], ebar2_1.store());
-    let v2_0 = L::load(cpu, load(&a[386]));
+    a.write(576, ebar2_1.store());
+    let v2_0 = L::load(cpu, a.read(386));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let qd2 = L::load(cpu, load(&a[17]));
+    let qd2 = L::load(cpu, a.read(17));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
     let f2_1_t7 = w2_1 * f2_1_t3;
-    store(&a[577], f2_1_t7.store());
-    let qdr2 = L::load(cpu, load(&a[434]));
+    a.write(577, f2_1_t7.store());
+    let qdr2 = L::load(cpu, a.read(434));
     let f2_1_t8 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[437]));
+    let w2_0 = L::load(cpu, a.read(437));
     let f2_1_t9 = w2_0 * f2_1_t3;
     let f2_1_t10 = w2_1 * f2_1_t1;
-    store(&a[578], f2_1_t10.store());
-    let f2_1_t2 = L::load(cpu, load(&a[514]));
+    a.write(578, f2_1_t10.store());
+    let f2_1_t2 = L::load(cpu, a.read(514));
     let f2_1_t12 = w2_1 * f2_1_t2;
-    store(&a[579], f2_1_t12.store());
+    a.write(579, f2_1_t12.store());
     let f2_1_t13 = qdr2 * f2_1_t3;
-    store(&a[580], f2_1_t13.store());
+    a.write(580, f2_1_t13.store());
     let n316 = w2_1 * f2_1_t5;
-    store(&a[581], n316.store());
+    a.write(581, n316.store());
     let n319 = w2_0 * f2_1_t5;
-    store(&a[582], n319.store());
+    a.write(582, n319.store());
     let f2_1_1 = f2_1_t8 + f2_1_t9;
-    store(&a[583], f2_1_1.store());
-    let wd2_1 = L::load(cpu, load(&a[513]));
+    a.write(583, f2_1_1.store());
+    let wd2_1 = L::load(cpu, a.read(513));
     let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
-    store(&a[584], f2_2_1.store());
+    a.write(584, f2_2_1.store());
     let f2_4_t1 = w2_0 * f2_1_t1;
-    store(&a[585], f2_4_t1.store());
+    a.write(585, f2_4_t1.store());
     let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
-    store(&a[586], f2_4_0.store());
+    a.write(586, f2_4_0.store());
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[587], f2_6_2.store());
+    a.write(587, f2_6_2.store());
     let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
-    store(&a[588], f2_7_t1.store());
-    let v3_2 = L::load(cpu, load(&a[441]));
+    a.write(588, f2_7_t1.store());
+    let v3_2 = L::load(cpu, a.read(441));
     let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
-    store(&a[589], v3_4.store());
-    let w3_2 = L::load(cpu, load(&a[444]));
+    a.write(589, v3_4.store());
+    let w3_2 = L::load(cpu, a.read(444));
     let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
-    store(&a[590], w3_4.store());
+    a.write(590, w3_4.store());
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[591], ebar3_4.store());
+    a.write(591, ebar3_4.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
     let n700 = w3_2 * f3_1_t5;
-    store(&a[592], n700.store());
-    let w3_0 = L::load(cpu, load(&a[443]));
+    a.write(592, n700.store());
+    let w3_0 = L::load(cpu, a.read(443));
     let n721 = w3_0 * f3_1_t5;
-    store(&a[593], n721.store());
-    let a2_2 = L::load(cpu, load(&a[209]));
+    a.write(593, n721.store());
+    let a2_2 = L::load(cpu, a.read(209));
     let n2643 = a2_2 * f2_2_1;
-    store(&a[594], n2643.store());
+    a.write(594, n2643.store());
 }
 /// Task 10 `f_2^1..6,8..9+adot_2^1..6+F_2+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -606,94 +607,94 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[434]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qdr2 = L::load(cpu, a.read(434));
     let s2 = qd2 - qdr2;
-    store(&a[608], s2.store());
-    let w2_0 = L::load(cpu, load(&a[437]));
-    let v2_0 = L::load(cpu, load(&a[386]));
+    a.write(608, s2.store());
+    let w2_0 = L::load(cpu, a.read(437));
+    let v2_0 = L::load(cpu, a.read(386));
     let ebar2_0 = w2_0 - v2_0;
-    store(&a[609], ebar2_0.store());
-    let f2_1_t2 = L::load(cpu, load(&a[514]));
+    a.write(609, ebar2_0.store());
+    let f2_1_t2 = L::load(cpu, a.read(514));
     let f2_1_t6 = qdr2 * f2_1_t2;
-    let f2_1_t10 = L::load(cpu, load(&a[578]));
-    let f2_1_t11 = L::load(cpu, load(&a[531]));
+    let f2_1_t10 = L::load(cpu, a.read(578));
+    let f2_1_t11 = L::load(cpu, a.read(531));
     let f2_2_2 = f2_1_t10 + f2_1_t11;
-    let wd2_0 = L::load(cpu, load(&a[529]));
-    let f2_1_t7 = L::load(cpu, load(&a[577]));
+    let wd2_0 = L::load(cpu, a.read(529));
+    let f2_1_t7 = L::load(cpu, a.read(577));
     let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
-    let ebar2_1 = L::load(cpu, load(&a[576]));
-    let f2_1_1 = L::load(cpu, load(&a[583]));
+    let ebar2_1 = L::load(cpu, a.read(576));
+    let f2_1_1 = L::load(cpu, a.read(583));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
     let adot2_1_t2 = s2 * f2_2_2;
-    let p2_1 = L::load(cpu, load(&a[114]));
+    let p2_1 = L::load(cpu, a.read(114));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[305], adot2_1.store());
+    a.write(305, adot2_1.store());
     let f2_3_0 = f2_1_t6 + f2_1_t7;
     let adot2_2_t1 = ebar2_0 * f2_3_0;
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let f2_2_1 = L::load(cpu, load(&a[584]));
+    let p2_2 = L::load(cpu, a.read(115));
+    let f2_2_1 = L::load(cpu, a.read(584));
     let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
-    store(&a[306], adot2_2.store());
-    let qddr2 = L::load(cpu, load(&a[528]));
+    a.write(306, adot2_2.store());
+    let qddr2 = L::load(cpu, a.read(528));
     let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
-    let p2_3 = L::load(cpu, load(&a[116]));
+    let p2_3 = L::load(cpu, a.read(116));
     let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
-    store(&a[307], adot2_3.store());
-    let f2_4_t1 = L::load(cpu, load(&a[585]));
-    let f2_1_t12 = L::load(cpu, load(&a[579]));
+    a.write(307, adot2_3.store());
+    let f2_4_t1 = L::load(cpu, a.read(585));
+    let f2_1_t12 = L::load(cpu, a.read(579));
     let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
     let adot2_4_t1 = ebar2_1 * f2_4_1;
-    store(&a[610], adot2_4_t1.store());
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_0 = L::load(cpu, load(&a[586]));
+    a.write(610, adot2_4_t1.store());
+    let p2_4 = L::load(cpu, a.read(117));
+    let f2_4_0 = L::load(cpu, a.read(586));
     let adot2_4 = p2_4
         * ((-L::c(cpu, 2.0))
             .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
-    store(&a[308], adot2_4.store());
-    let f2_1_t13 = L::load(cpu, load(&a[580]));
+    a.write(308, adot2_4.store());
+    let f2_1_t13 = L::load(cpu, a.read(580));
     let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
-    store(&a[611], f2_5_0.store());
+    a.write(611, f2_5_0.store());
     let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
-    store(&a[612], f2_5_2.store());
+    a.write(612, f2_5_2.store());
     let adot2_5_t1 = s2 * f2_5_2;
-    store(&a[613], adot2_5_t1.store());
-    let p2_5 = L::load(cpu, load(&a[118]));
+    a.write(613, adot2_5_t1.store());
+    let p2_5 = L::load(cpu, a.read(118));
     let adot2_5 = p2_5
         * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0)
             - adot2_5_t1);
-    store(&a[309], adot2_5.store());
+    a.write(309, adot2_5.store());
     let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
     let n401 = L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled);
-    store(&a[614], n401.store());
+    a.write(614, n401.store());
     let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
-    store(&a[615], f2_8_4_unscaled.store());
+    a.write(615, f2_8_4_unscaled.store());
     let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
-    store(&a[616], f2_9_5_unscaled.store());
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
+    a.write(616, f2_9_5_unscaled.store());
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_1 = L::load(cpu, a.read(208));
     let n2662 = (-f2_2_2).madd(a2_1 - a2_2, a2_3 * f2_3_2);
-    store(&a[617], n2662.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
+    a.write(617, n2662.store());
+    let a2_4 = L::load(cpu, a.read(211));
     let n2665 = a2_4 * f2_4_2_unscaled;
-    store(&a[618], n2665.store());
-    let n2643 = L::load(cpu, load(&a[594]));
-    let a2_5 = L::load(cpu, load(&a[212]));
+    a.write(618, n2665.store());
+    let n2643 = L::load(cpu, a.read(594));
+    let a2_5 = L::load(cpu, a.read(212));
     let n2675 = L::c(cpu, 2.0)
         .madd(
             a2_5 * f2_5_1_unscaled,
             a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, n2643)),
         );
-    store(&a[619], n2675.store());
-    let a2_6 = L::load(cpu, load(&a[213]));
+    a.write(619, n2675.store());
+    let a2_6 = L::load(cpu, a.read(213));
     let n2681 = L::c(cpu, 2.0)
         .madd(
             a2_6 * f2_6_0_unscaled,
@@ -703,18 +704,18 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a2_4.madd(f2_4_0, (-f2_3_0).madd(a2_2 - a2_3, a2_1 * f2_1_0)),
                 ),
         );
-    store(&a[620], n2681.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
+    a.write(620, n2681.store());
+    let a2_7 = L::load(cpu, a.read(214));
     let n2688 = a2_7 * f2_5_0;
-    store(&a[621], n2688.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
+    a.write(621, n2688.store());
+    let a2_8 = L::load(cpu, a.read(215));
     let n2698 = a2_8 * f2_8_4_unscaled;
-    store(&a[622], n2698.store());
+    a.write(622, n2698.store());
     let n2709 = (-a2_7).madd(f2_4_0, a2_8 * f2_4_1);
-    store(&a[623], n2709.store());
+    a.write(623, n2709.store());
 }
 /// Task 11 `wd_2..5+f_3^1,4^1,4..6,8..9+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -723,80 +724,80 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr2 = L::load(cpu, load(&a[528]));
-    let X2_00 = L::load(cpu, load(&a[385]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr2 = L::load(cpu, a.read(528));
+    let X2_00 = L::load(cpu, a.read(385));
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[624], wd2_4.store());
-    let n642 = L::load(cpu, load(&a[536]));
-    let X3_01 = L::load(cpu, load(&a[400]));
+    a.write(624, wd2_4.store());
+    let n642 = L::load(cpu, a.read(536));
+    let X3_01 = L::load(cpu, a.read(400));
     let wd3_3 = wd2_4.madd(X3_01, n642);
-    store(&a[625], wd3_3.store());
-    let f2_7_t1 = L::load(cpu, load(&a[588]));
-    let wd3_2 = L::load(cpu, load(&a[535]));
+    a.write(625, wd3_3.store());
+    let f2_7_t1 = L::load(cpu, a.read(588));
+    let wd3_2 = L::load(cpu, a.read(535));
     let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
-    store(&a[626], wd3_4.store());
-    let w3_5 = L::load(cpu, load(&a[452]));
-    let v3_5 = L::load(cpu, load(&a[450]));
+    a.write(626, wd3_4.store());
+    let w3_5 = L::load(cpu, a.read(452));
+    let v3_5 = L::load(cpu, a.read(450));
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[627], ebar3_5.store());
+    a.write(627, ebar3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[628], f3_1_t6.store());
-    let v3_4 = L::load(cpu, load(&a[589]));
-    let qdr4 = L::load(cpu, load(&a[436]));
+    a.write(628, f3_1_t6.store());
+    let v3_4 = L::load(cpu, a.read(589));
+    let qdr4 = L::load(cpu, a.read(436));
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let v3_3 = L::load(cpu, load(&a[482]));
+    let v3_3 = L::load(cpu, a.read(482));
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    let wd4_2 = L::load(cpu, load(&a[539]));
-    let X4_00 = L::load(cpu, load(&a[417]));
-    let X4_01 = L::load(cpu, load(&a[416]));
+    let wd4_2 = L::load(cpu, a.read(539));
+    let X4_00 = L::load(cpu, a.read(417));
+    let X4_01 = L::load(cpu, a.read(416));
     let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
-    store(&a[629], wd4_3.store());
-    let wd4_0 = L::load(cpu, load(&a[538]));
+    a.write(629, wd4_3.store());
+    let wd4_0 = L::load(cpu, a.read(538));
     let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
-    store(&a[630], wd4_5.store());
-    let w4_1 = L::load(cpu, load(&a[446]));
-    let f4_1_t1 = L::load(cpu, load(&a[486]));
+    a.write(630, wd4_5.store());
+    let w4_1 = L::load(cpu, a.read(446));
+    let f4_1_t1 = L::load(cpu, a.read(486));
     let f4_1_t10 = w4_1 * f4_1_t1;
-    store(&a[631], f4_1_t10.store());
-    let w4_0 = L::load(cpu, load(&a[447]));
+    a.write(631, f4_1_t10.store());
+    let w4_0 = L::load(cpu, a.read(447));
     let n1131 = f3_1_t6 * w4_0;
-    store(&a[632], n1131.store());
+    a.write(632, n1131.store());
     let f4_4_t2 = w4_0 * f4_1_t1;
-    let f4_4_t1 = L::load(cpu, load(&a[469]));
+    let f4_4_t1 = L::load(cpu, a.read(469));
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[633], f4_4_2_unscaled.store());
-    let f4_5_t1 = L::load(cpu, load(&a[470]));
+    a.write(633, f4_4_2_unscaled.store());
+    let f4_5_t1 = L::load(cpu, a.read(470));
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[634], f4_5_1_unscaled.store());
+    a.write(634, f4_5_1_unscaled.store());
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
-    store(&a[635], f4_6_1.store());
+    a.write(635, f4_6_1.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[636], f4_8_4_unscaled.store());
+    a.write(636, f4_8_4_unscaled.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[637], f4_9_5_unscaled.store());
-    let qdr5 = L::load(cpu, load(&a[448]));
+    a.write(637, f4_9_5_unscaled.store());
+    let qdr5 = L::load(cpu, a.read(448));
     let wd5_t3 = qdr5.madd(v3_5, wd4_3);
-    store(&a[638], wd5_t3.store());
-    let X5_00 = L::load(cpu, load(&a[488]));
+    a.write(638, wd5_t3.store());
+    let X5_00 = L::load(cpu, a.read(488));
     let n1440 = X5_00 * wd5_t3;
-    store(&a[639], n1440.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
+    a.write(639, n1440.store());
+    let a4_4 = L::load(cpu, a.read(243));
     let n2403 = a4_4 * f4_4_2_unscaled;
-    store(&a[640], n2403.store());
-    let a4_5 = L::load(cpu, load(&a[244]));
+    a.write(640, n2403.store());
+    let a4_5 = L::load(cpu, a.read(244));
     let n2409 = a4_5 * f4_5_1_unscaled;
-    store(&a[641], n2409.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
+    a.write(641, n2409.store());
+    let a4_8 = L::load(cpu, a.read(247));
     let n2434 = a4_8 * f4_6_1;
-    store(&a[642], n2434.store());
+    a.write(642, n2434.store());
 }
 /// Task 12 `f_2^1,6..8+adot_2^6..10+F_2+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -805,46 +806,46 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
     let v2_4 = L::c(cpu, 0.4318) * qd2;
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let qddr2 = L::load(cpu, load(&a[528]));
-    let f2_1_t10 = L::load(cpu, load(&a[578]));
+    let qddr2 = L::load(cpu, a.read(528));
+    let f2_1_t10 = L::load(cpu, a.read(578));
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let f2_6_2 = L::load(cpu, load(&a[587]));
-    let s2 = L::load(cpu, load(&a[608]));
-    let ebar2_1 = L::load(cpu, load(&a[576]));
-    let n401 = L::load(cpu, load(&a[614]));
+    let p2_6 = L::load(cpu, a.read(119));
+    let f2_6_2 = L::load(cpu, a.read(587));
+    let s2 = L::load(cpu, a.read(608));
+    let ebar2_1 = L::load(cpu, a.read(576));
+    let n401 = L::load(cpu, a.read(614));
     let adot2_6 = p2_6 * ((-s2).madd(f2_6_2, ebar2_1.madd(f2_6_1, n401)));
-    store(&a[310], adot2_6.store());
-    let f2_7_t1 = L::load(cpu, load(&a[588]));
-    let w2_0 = L::load(cpu, load(&a[437]));
+    a.write(310, adot2_6.store());
+    let f2_7_t1 = L::load(cpu, a.read(588));
+    let w2_0 = L::load(cpu, a.read(437));
     let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
-    let wd2_4 = L::load(cpu, load(&a[624]));
-    let n319 = L::load(cpu, load(&a[582]));
+    let wd2_4 = L::load(cpu, a.read(624));
+    let n319 = L::load(cpu, a.read(582));
     let f2_7_2 = (-L::c(cpu, 2.0)).madd(n319, wd2_4);
     let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let f2_4_0 = L::load(cpu, load(&a[586]));
-    let f2_5_0 = L::load(cpu, load(&a[611]));
+    let p2_7 = L::load(cpu, a.read(120));
+    let f2_4_0 = L::load(cpu, a.read(586));
+    let f2_5_0 = L::load(cpu, a.read(611));
     let adot2_7 = p2_7
         * (L::c(cpu, 0.4318)
             .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
-    store(&a[311], adot2_7.store());
-    let n316 = L::load(cpu, load(&a[581]));
-    let qdr2 = L::load(cpu, load(&a[434]));
-    let wd2_3 = L::load(cpu, load(&a[530]));
+    a.write(311, adot2_7.store());
+    let n316 = L::load(cpu, a.read(581));
+    let qdr2 = L::load(cpu, a.read(434));
+    let wd2_3 = L::load(cpu, a.read(530));
     let f2_8_2 = (-L::c(cpu, 2.0)).madd(n316, L::c(cpu, 2.0) * (qdr2 * f2_1_t4)) - wd2_3;
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_4_t1 = L::load(cpu, load(&a[610]));
-    let ebar2_0 = L::load(cpu, load(&a[609]));
-    let f2_8_4_unscaled = L::load(cpu, load(&a[615]));
+    let p2_8 = L::load(cpu, a.read(121));
+    let adot2_4_t1 = L::load(cpu, a.read(610));
+    let ebar2_0 = L::load(cpu, a.read(609));
+    let f2_8_4_unscaled = L::load(cpu, a.read(615));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 0.4318))
             .madd(
@@ -852,10 +853,10 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.8636)
                     .madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, ebar2_0 * f2_7_1))),
             ));
-    store(&a[312], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let f2_9_5_unscaled = L::load(cpu, load(&a[616]));
-    let adot2_5_t1 = L::load(cpu, load(&a[613]));
+    a.write(312, adot2_8.store());
+    let p2_9 = L::load(cpu, a.read(122));
+    let f2_9_5_unscaled = L::load(cpu, a.read(616));
+    let adot2_5_t1 = L::load(cpu, a.read(613));
     let adot2_9 = p2_9
         * (L::c(cpu, 0.8636)
             .madd(
@@ -863,17 +864,17 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 0.4318)
                     .madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, ebar2_0 * f2_7_2))),
             ));
-    store(&a[313], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
+    a.write(313, adot2_9.store());
+    let p2_10 = L::load(cpu, a.read(123));
     let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
-    store(&a[314], adot2_10.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_2 = L::load(cpu, load(&a[612]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2665 = L::load(cpu, load(&a[618]));
-    let n2662 = L::load(cpu, load(&a[617]));
-    let a2_8 = L::load(cpu, load(&a[215]));
+    a.write(314, adot2_10.store());
+    let a2_7 = L::load(cpu, a.read(214));
+    let a2_6 = L::load(cpu, a.read(213));
+    let f2_5_2 = L::load(cpu, a.read(612));
+    let a2_5 = L::load(cpu, a.read(212));
+    let n2665 = L::load(cpu, a.read(618));
+    let n2662 = L::load(cpu, a.read(617));
+    let a2_8 = L::load(cpu, a.read(215));
     let n2702 = a2_8
         .madd(
             f2_8_2,
@@ -887,27 +888,27 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[656], n2702.store());
-    let n2681 = L::load(cpu, load(&a[620]));
-    let a2_9 = L::load(cpu, load(&a[216]));
+    a.write(656, n2702.store());
+    let n2681 = L::load(cpu, a.read(620));
+    let a2_9 = L::load(cpu, a.read(216));
     let n2719 = (-a2_9).madd(f2_7_2, (-a2_8).madd(f2_7_1, n2681));
-    store(&a[657], n2719.store());
-    let n2675 = L::load(cpu, load(&a[619]));
+    a.write(657, n2719.store());
+    let n2675 = L::load(cpu, a.read(619));
     let n2720 = (-a2_9).madd(f2_8_2, a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, n2675)));
-    store(&a[658], n2720.store());
-    let n2698 = L::load(cpu, load(&a[622]));
-    let n2688 = L::load(cpu, load(&a[621]));
-    let a2_10 = L::load(cpu, load(&a[217]));
+    a.write(658, n2720.store());
+    let n2698 = L::load(cpu, a.read(622));
+    let n2688 = L::load(cpu, a.read(621));
+    let a2_10 = L::load(cpu, a.read(217));
     let n2731 = a2_10
         .madd(f2_7_2, (-a2_9).madd(f2_5_2, (-L::c(cpu, 2.0)).madd(n2698, n2688)));
-    store(&a[659], n2731.store());
-    let n2709 = L::load(cpu, load(&a[623]));
+    a.write(659, n2731.store());
+    let n2709 = L::load(cpu, a.read(623));
     let n2732 = (-a2_10)
         .madd(f2_7_1, (-L::c(cpu, 2.0)).madd(a2_9 * f2_9_5_unscaled, n2709));
-    store(&a[660], n2732.store());
+    a.write(660, n2732.store());
 }
 /// Task 13 `f_3^1..2,4..9+F_3+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -916,83 +917,83 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_2 = L::load(cpu, load(&a[444]));
-    let f3_1_t1 = L::load(cpu, load(&a[455]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_2 = L::load(cpu, a.read(444));
+    let f3_1_t1 = L::load(cpu, a.read(455));
     let f3_1_t9 = w3_2 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[443]));
-    let f3_1_t3 = L::load(cpu, load(&a[457]));
+    let w3_0 = L::load(cpu, a.read(443));
+    let f3_1_t3 = L::load(cpu, a.read(457));
     let f3_1_t10 = w3_0 * f3_1_t3;
     let f3_1_1 = f3_1_t9 + f3_1_t10;
-    store(&a[672], f3_1_1.store());
-    let wd3_1_neg = L::load(cpu, load(&a[532]));
+    a.write(672, f3_1_1.store());
+    let wd3_1_neg = L::load(cpu, a.read(532));
     let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
-    store(&a[673], f3_2_1.store());
-    let w3_1_neg = L::load(cpu, load(&a[442]));
-    let f3_1_t2 = L::load(cpu, load(&a[456]));
+    a.write(673, f3_2_1.store());
+    let w3_1_neg = L::load(cpu, a.read(442));
+    let f3_1_t2 = L::load(cpu, a.read(456));
     let f3_4_t1 = w3_1_neg * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
-    store(&a[674], f3_4_2_unscaled.store());
+    a.write(674, f3_4_2_unscaled.store());
     let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
-    store(&a[675], f3_7_5.store());
-    let wd3_0 = L::load(cpu, load(&a[534]));
-    let f3_1_t8 = L::load(cpu, load(&a[459]));
+    a.write(675, f3_7_5.store());
+    let wd3_0 = L::load(cpu, a.read(534));
+    let f3_1_t8 = L::load(cpu, a.read(459));
     let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
-    store(&a[676], f3_4_1.store());
-    let ebar3_1 = L::load(cpu, load(&a[453]));
+    a.write(676, f3_4_1.store());
+    let ebar3_1 = L::load(cpu, a.read(453));
     let n767 = ebar3_1 * f3_4_1;
-    store(&a[677], n767.store());
+    a.write(677, n767.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
-    let f3_1_t7 = L::load(cpu, load(&a[458]));
+    let f3_1_t7 = L::load(cpu, a.read(458));
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    store(&a[678], f3_5_2.store());
+    a.write(678, f3_5_2.store());
     let n783 = ebar3_1 * f3_5_1_unscaled;
-    store(&a[679], n783.store());
+    a.write(679, n783.store());
     let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
-    store(&a[680], f3_6_0_unscaled.store());
+    a.write(680, f3_6_0_unscaled.store());
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
-    store(&a[681], f3_6_2.store());
+    a.write(681, f3_6_2.store());
     let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
-    store(&a[682], f3_7_3_unscaled.store());
+    a.write(682, f3_7_3_unscaled.store());
     let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    store(&a[683], f3_8_4_unscaled.store());
+    a.write(683, f3_8_4_unscaled.store());
     let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
-    store(&a[684], f3_9_5_unscaled.store());
-    let a3_4 = L::load(cpu, load(&a[227]));
+    a.write(684, f3_9_5_unscaled.store());
+    let a3_4 = L::load(cpu, a.read(227));
     let n2529 = a3_4 * f3_4_2_unscaled;
-    store(&a[685], n2529.store());
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_5 = L::load(cpu, load(&a[228]));
+    a.write(685, n2529.store());
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_1 = L::load(cpu, a.read(224));
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_5 = L::load(cpu, a.read(228));
     let n2539 = L::c(cpu, 2.0)
         .madd(
             a3_5 * f3_5_1_unscaled,
             a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
         );
-    store(&a[686], n2539.store());
-    let a3_6 = L::load(cpu, load(&a[229]));
+    a.write(686, n2539.store());
+    let a3_6 = L::load(cpu, a.read(229));
     let n2541 = a3_6 * f3_6_0_unscaled;
-    store(&a[687], n2541.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
+    a.write(687, n2541.store());
+    let a3_7 = L::load(cpu, a.read(230));
     let n2552 = L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled);
-    store(&a[688], n2552.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
+    a.write(688, n2552.store());
+    let a3_8 = L::load(cpu, a.read(231));
     let n2562 = a3_8 * f3_8_4_unscaled;
-    store(&a[689], n2562.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(689, n2562.store());
+    let a3_9 = L::load(cpu, a.read(232));
     let n2584 = L::c(cpu, 2.0)
         .madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5));
-    store(&a[690], n2584.store());
+    a.write(690, n2584.store());
 }
 /// Task 14 `f_4^1..2,4,6+adot_4^1..2,4+F_4+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -1001,69 +1002,69 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_1 = L::load(cpu, load(&a[446]));
-    let v4_1 = L::load(cpu, load(&a[445]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_1 = L::load(cpu, a.read(446));
+    let v4_1 = L::load(cpu, a.read(445));
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[704], ebar4_1.store());
-    let w4_2 = L::load(cpu, load(&a[464]));
-    let f4_1_t1 = L::load(cpu, load(&a[486]));
+    a.write(704, ebar4_1.store());
+    let w4_2 = L::load(cpu, a.read(464));
+    let f4_1_t1 = L::load(cpu, a.read(486));
     let f4_1_t8 = w4_2 * f4_1_t1;
-    let f4_1_t9 = L::load(cpu, load(&a[468]));
+    let f4_1_t9 = L::load(cpu, a.read(468));
     let f4_1_1 = f4_1_t8 + f4_1_t9;
-    let wd4_0 = L::load(cpu, load(&a[538]));
-    let f4_1_t6 = L::load(cpu, load(&a[466]));
-    let f4_1_t7 = L::load(cpu, load(&a[467]));
+    let wd4_0 = L::load(cpu, a.read(538));
+    let f4_1_t6 = L::load(cpu, a.read(466));
+    let f4_1_t7 = L::load(cpu, a.read(467));
     let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
-    store(&a[705], f4_1_0.store());
+    a.write(705, f4_1_0.store());
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    store(&a[706], adot4_1_t1.store());
+    a.write(706, adot4_1_t1.store());
     let f4_3_0 = f4_1_t6 + f4_1_t7;
-    let wd4_1 = L::load(cpu, load(&a[544]));
+    let wd4_1 = L::load(cpu, a.read(544));
     let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
-    let ebar4_0 = L::load(cpu, load(&a[485]));
+    let ebar4_0 = L::load(cpu, a.read(485));
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    store(&a[707], adot4_2_t1.store());
+    a.write(707, adot4_2_t1.store());
     let n1152 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[708], n1152.store());
+    a.write(708, n1152.store());
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
-    store(&a[709], f4_4_0.store());
+    a.write(709, f4_4_0.store());
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
-    store(&a[710], f4_4_1.store());
+    a.write(710, f4_4_1.store());
     let n1175 = ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0);
-    store(&a[711], n1175.store());
+    a.write(711, n1175.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
-    store(&a[712], f4_6_2.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_4 = L::load(cpu, load(&a[243]));
+    a.write(712, f4_6_2.store());
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_2 = L::load(cpu, a.read(241));
+    let a4_1 = L::load(cpu, a.read(240));
+    let a4_4 = L::load(cpu, a.read(243));
     let n2405 = a4_4.madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0));
-    store(&a[713], n2405.store());
-    let n2409 = L::load(cpu, load(&a[641]));
-    let f4_6_1 = L::load(cpu, load(&a[635]));
-    let a4_6 = L::load(cpu, load(&a[245]));
+    a.write(713, n2405.store());
+    let n2409 = L::load(cpu, a.read(641));
+    let f4_6_1 = L::load(cpu, a.read(635));
+    let a4_6 = L::load(cpu, a.read(245));
     let n2420 = a4_6
         .madd(
             f4_6_1,
             L::c(cpu, 2.0)
                 .madd(n2409, a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1))),
         );
-    store(&a[714], n2420.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[637]));
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(714, n2420.store());
+    let a4_7 = L::load(cpu, a.read(246));
+    let a4_8 = L::load(cpu, a.read(247));
+    let f4_9_5_unscaled = L::load(cpu, a.read(637));
+    let a4_9 = L::load(cpu, a.read(248));
     let n2461 = (-L::c(cpu, 2.0))
         .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1));
-    store(&a[715], n2461.store());
+    a.write(715, n2461.store());
 }
 /// Task 15 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -1072,20 +1073,20 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[720], X6_01.store());
+    a.write(720, X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[721], X6_00.store());
+    a.write(721, X6_00.store());
 }
 /// Task 16 `v_4..6+w_4..5+f_4^1,5^1`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -1094,62 +1095,62 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = L::load(cpu, load(&a[463]));
-    let X4_00 = L::load(cpu, load(&a[417]));
-    let v3_3 = L::load(cpu, load(&a[482]));
-    let X4_01 = L::load(cpu, load(&a[416]));
-    let v3_4 = L::load(cpu, load(&a[589]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v4_2 = L::load(cpu, a.read(463));
+    let X4_00 = L::load(cpu, a.read(417));
+    let v3_3 = L::load(cpu, a.read(482));
+    let X4_01 = L::load(cpu, a.read(416));
+    let v3_4 = L::load(cpu, a.read(589));
     let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
-    store(&a[736], v4_3.store());
-    let v4_0 = L::load(cpu, load(&a[484]));
+    a.write(736, v4_3.store());
+    let v4_0 = L::load(cpu, a.read(484));
     let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
-    store(&a[737], v4_5.store());
-    let w4_2 = L::load(cpu, load(&a[464]));
-    let w3_3 = L::load(cpu, load(&a[451]));
-    let w3_4 = L::load(cpu, load(&a[590]));
+    a.write(737, v4_5.store());
+    let w4_2 = L::load(cpu, a.read(464));
+    let w3_3 = L::load(cpu, a.read(451));
+    let w3_4 = L::load(cpu, a.read(590));
     let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
-    store(&a[738], w4_3.store());
-    let w4_0 = L::load(cpu, load(&a[447]));
+    a.write(738, w4_3.store());
+    let w4_0 = L::load(cpu, a.read(447));
     let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
-    store(&a[739], w4_5.store());
+    a.write(739, w4_5.store());
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[740], f4_1_t4.store());
+    a.write(740, f4_1_t4.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    store(&a[741], f4_1_t5.store());
-    let X5_00 = L::load(cpu, load(&a[488]));
-    let X5_01 = L::load(cpu, load(&a[487]));
-    let v3_5 = L::load(cpu, load(&a[450]));
+    a.write(741, f4_1_t5.store());
+    let X5_00 = L::load(cpu, a.read(488));
+    let X5_01 = L::load(cpu, a.read(487));
+    let v3_5 = L::load(cpu, a.read(450));
     let v5_3 = v3_5.madd(X5_01, v4_3 * X5_00);
-    store(&a[742], v5_3.store());
+    a.write(742, v5_3.store());
     let v5_4 = -v4_5;
     let v5_5 = (-v4_3).madd(X5_01, v3_5 * X5_00);
-    store(&a[743], v5_5.store());
-    let w3_5 = L::load(cpu, load(&a[452]));
+    a.write(743, v5_5.store());
+    let w3_5 = L::load(cpu, a.read(452));
     let w5_5 = (-w4_3).madd(X5_01, w3_5 * X5_00);
-    store(&a[744], w5_5.store());
+    a.write(744, w5_5.store());
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[745], f5_1_t4.store());
+    a.write(745, f5_1_t4.store());
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[746], f5_1_t5.store());
+    a.write(746, f5_1_t5.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[747], f5_1_t6.store());
-    let w5_0 = L::load(cpu, load(&a[491]));
+    a.write(747, f5_1_t6.store());
+    let w5_0 = L::load(cpu, a.read(491));
     let n1510 = w5_0 * f5_1_t5;
-    store(&a[748], n1510.store());
-    let X6_00 = L::load(cpu, load(&a[721]));
+    a.write(748, n1510.store());
+    let X6_00 = L::load(cpu, a.read(721));
     let n1775 = v5_3 * X6_00;
-    store(&a[749], n1775.store());
-    let X6_01 = L::load(cpu, load(&a[720]));
+    a.write(749, n1775.store());
+    let X6_01 = L::load(cpu, a.read(720));
     let n1779 = v5_3 * X6_01;
-    store(&a[750], n1779.store());
+    a.write(750, n1779.store());
 }
 /// Task 17 `f_3^1,3,5,7,4^1,3,5+w_5..6+F_3..4`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -1158,76 +1159,76 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[443]));
-    let f3_1_t2 = L::load(cpu, load(&a[456]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_0 = L::load(cpu, a.read(443));
+    let f3_1_t2 = L::load(cpu, a.read(456));
     let f3_1_t12 = w3_0 * f3_1_t2;
-    let w3_1_neg = L::load(cpu, load(&a[442]));
-    let f3_1_t6 = L::load(cpu, load(&a[628]));
+    let w3_1_neg = L::load(cpu, a.read(442));
+    let f3_1_t6 = L::load(cpu, a.read(628));
     let n703 = w3_1_neg * f3_1_t6;
-    store(&a[752], n703.store());
-    let f3_1_t11 = L::load(cpu, load(&a[461]));
+    a.write(752, n703.store());
+    let f3_1_t11 = L::load(cpu, a.read(461));
     let f3_1_2 = f3_1_t11 - f3_1_t12;
-    store(&a[753], f3_1_2.store());
-    let wd3_2 = L::load(cpu, load(&a[535]));
+    a.write(753, f3_1_2.store());
+    let wd3_2 = L::load(cpu, a.read(535));
     let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
-    store(&a[754], f3_3_2.store());
+    a.write(754, f3_3_2.store());
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[755], f3_5_0.store());
-    let f3_1_t4 = L::load(cpu, load(&a[483]));
-    let n721 = L::load(cpu, load(&a[593]));
+    a.write(755, f3_5_0.store());
+    let f3_1_t4 = L::load(cpu, a.read(483));
+    let n721 = L::load(cpu, a.read(593));
     let n837 = (-L::c(cpu, 2.0)).madd(n721, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4));
-    store(&a[756], n837.store());
-    let wd3_4 = L::load(cpu, load(&a[626]));
-    let w3_2 = L::load(cpu, load(&a[444]));
+    a.write(756, n837.store());
+    let wd3_4 = L::load(cpu, a.read(626));
+    let w3_2 = L::load(cpu, a.read(444));
     let f3_7_2 = wd3_4
         + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
-    store(&a[757], f3_7_2.store());
-    let w4_0 = L::load(cpu, load(&a[447]));
-    let f4_1_t2 = L::load(cpu, load(&a[465]));
+    a.write(757, f3_7_2.store());
+    let w4_0 = L::load(cpu, a.read(447));
+    let f4_1_t2 = L::load(cpu, a.read(465));
     let f4_1_t11 = w4_0 * f4_1_t2;
-    let f4_1_t5 = L::load(cpu, load(&a[741]));
+    let f4_1_t5 = L::load(cpu, a.read(741));
     let n1121 = w4_0 * f4_1_t5;
-    store(&a[758], n1121.store());
-    let f4_1_t10 = L::load(cpu, load(&a[631]));
+    a.write(758, n1121.store());
+    let f4_1_t10 = L::load(cpu, a.read(631));
     let f4_2_2 = f4_1_t10 + f4_1_t11;
-    store(&a[759], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[539]));
+    a.write(759, f4_2_2.store());
+    let wd4_2 = L::load(cpu, a.read(539));
     let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
-    store(&a[760], f4_3_2.store());
+    a.write(760, f4_3_2.store());
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
-    store(&a[761], f4_5_0.store());
-    let X5_00 = L::load(cpu, load(&a[488]));
-    let w4_3 = L::load(cpu, load(&a[738]));
-    let X5_01 = L::load(cpu, load(&a[487]));
-    let w3_5 = L::load(cpu, load(&a[452]));
+    a.write(761, f4_5_0.store());
+    let X5_00 = L::load(cpu, a.read(488));
+    let w4_3 = L::load(cpu, a.read(738));
+    let X5_01 = L::load(cpu, a.read(487));
+    let w3_5 = L::load(cpu, a.read(452));
     let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
-    store(&a[762], w5_3.store());
-    let X6_00 = L::load(cpu, load(&a[721]));
+    a.write(762, w5_3.store());
+    let X6_00 = L::load(cpu, a.read(721));
     let n1796 = w5_3 * X6_00;
-    store(&a[763], n1796.store());
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let w4_5 = L::load(cpu, load(&a[739]));
+    a.write(763, n1796.store());
+    let X6_01 = L::load(cpu, a.read(720));
+    let w4_5 = L::load(cpu, a.read(739));
     let w6_4_neg = w4_5.madd(X6_00, w5_3 * X6_01);
-    store(&a[764], w6_4_neg.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
+    a.write(764, w6_4_neg.store());
+    let a4_3 = L::load(cpu, a.read(242));
     let n2392 = a4_3 * f4_3_2;
-    store(&a[765], n2392.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
+    a.write(765, n2392.store());
+    let a4_7 = L::load(cpu, a.read(246));
     let n2426 = a4_7 * f4_5_0;
-    store(&a[766], n2426.store());
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_3 = L::load(cpu, load(&a[226]));
+    a.write(766, n2426.store());
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_1 = L::load(cpu, a.read(224));
+    let a3_3 = L::load(cpu, a.read(226));
     let n2525 = a3_3.madd(f3_3_2, f3_1_2 * (a3_1 - a3_2));
-    store(&a[767], n2525.store());
+    a.write(767, n2525.store());
 }
 /// Task 18 `f_4^1,7..8,5^1,7+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -1236,41 +1237,41 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[464]));
-    let v4_2 = L::load(cpu, load(&a[463]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_2 = L::load(cpu, a.read(464));
+    let v4_2 = L::load(cpu, a.read(463));
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[768], ebar4_2.store());
-    let f4_4_2_unscaled = L::load(cpu, load(&a[633]));
+    a.write(768, ebar4_2.store());
+    let f4_4_2_unscaled = L::load(cpu, a.read(633));
     let n1176 = ebar4_2 * f4_4_2_unscaled;
-    store(&a[769], n1176.store());
-    let n1131 = L::load(cpu, load(&a[632]));
-    let f4_1_t4 = L::load(cpu, load(&a[740]));
-    let w4_1 = L::load(cpu, load(&a[446]));
-    let wd4_5 = L::load(cpu, load(&a[630]));
+    a.write(769, n1176.store());
+    let n1131 = L::load(cpu, a.read(632));
+    let f4_1_t4 = L::load(cpu, a.read(740));
+    let w4_1 = L::load(cpu, a.read(446));
+    let wd4_5 = L::load(cpu, a.read(630));
     let f4_7_1 = (-L::c(cpu, 2.0)).madd(n1131, L::c(cpu, 2.0) * (w4_1 * f4_1_t4))
         - wd4_5;
-    store(&a[770], f4_7_1.store());
-    let f4_1_t5 = L::load(cpu, load(&a[741]));
-    let f3_1_t6 = L::load(cpu, load(&a[628]));
-    let wd4_3 = L::load(cpu, load(&a[629]));
+    a.write(770, f4_7_1.store());
+    let f4_1_t5 = L::load(cpu, a.read(741));
+    let f3_1_t6 = L::load(cpu, a.read(628));
+    let wd4_3 = L::load(cpu, a.read(629));
     let f4_8_2 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2)) - wd4_3;
-    store(&a[771], f4_8_2.store());
-    let f5_1_t6 = L::load(cpu, load(&a[747]));
-    let w5_0 = L::load(cpu, load(&a[491]));
-    let f5_1_t4 = L::load(cpu, load(&a[745]));
-    let w5_2 = L::load(cpu, load(&a[492]));
+    a.write(771, f4_8_2.store());
+    let f5_1_t6 = L::load(cpu, a.read(747));
+    let w5_0 = L::load(cpu, a.read(491));
+    let f5_1_t4 = L::load(cpu, a.read(745));
+    let w5_2 = L::load(cpu, a.read(492));
     let f5_7_2 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
-    store(&a[772], f5_7_2.store());
+    a.write(772, f5_7_2.store());
 }
 /// Task 19 `f_5^1,4..5,8+F_5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -1279,55 +1280,55 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[739]));
-    let v4_5 = L::load(cpu, load(&a[737]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_5 = L::load(cpu, a.read(739));
+    let v4_5 = L::load(cpu, a.read(737));
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[784], ebar4_5.store());
-    let v5_t1 = L::load(cpu, load(&a[471]));
-    let w5_1_neg = L::load(cpu, load(&a[473]));
+    a.write(784, ebar4_5.store());
+    let v5_t1 = L::load(cpu, a.read(471));
+    let w5_1_neg = L::load(cpu, a.read(473));
     let ebar5_1 = v5_t1 - w5_1_neg;
-    store(&a[785], ebar5_1.store());
-    let wd5_0 = L::load(cpu, load(&a[546]));
-    let f5_1_t8 = L::load(cpu, load(&a[551]));
-    let f5_1_t7 = L::load(cpu, load(&a[550]));
+    a.write(785, ebar5_1.store());
+    let wd5_0 = L::load(cpu, a.read(546));
+    let f5_1_t8 = L::load(cpu, a.read(551));
+    let f5_1_t7 = L::load(cpu, a.read(550));
     let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
-    store(&a[786], f5_1_0.store());
+    a.write(786, f5_1_0.store());
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    store(&a[787], f5_4_1.store());
-    let f5_5_t1 = L::load(cpu, load(&a[558]));
-    let f5_4_t2 = L::load(cpu, load(&a[555]));
+    a.write(787, f5_4_1.store());
+    let f5_5_t1 = L::load(cpu, a.read(558));
+    let f5_4_t2 = L::load(cpu, a.read(555));
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[788], f5_5_2.store());
+    a.write(788, f5_5_2.store());
     let n1572 = ebar5_1 * f5_5_1_unscaled;
-    store(&a[789], n1572.store());
+    a.write(789, n1572.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
     let n1683 = ebar4_5 * f5_8_4_unscaled;
-    store(&a[790], n1683.store());
-    let a5_1 = L::load(cpu, load(&a[256]));
+    a.write(790, n1683.store());
+    let a5_1 = L::load(cpu, a.read(256));
     let n2258 = a5_1 * f5_1_0;
-    store(&a[791], n2258.store());
-    let a5_5 = L::load(cpu, load(&a[260]));
+    a.write(791, n2258.store());
+    let a5_5 = L::load(cpu, a.read(260));
     let n2292 = a5_5 * f5_5_1_unscaled;
-    store(&a[792], n2292.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
+    a.write(792, n2292.store());
+    let a5_8 = L::load(cpu, a.read(263));
     let n2319 = a5_8 * f5_8_4_unscaled;
-    store(&a[793], n2319.store());
-    let f5_7_5 = L::load(cpu, load(&a[557]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[560]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(793, n2319.store());
+    let f5_7_5 = L::load(cpu, a.read(557));
+    let a5_7 = L::load(cpu, a.read(262));
+    let f5_9_5_unscaled = L::load(cpu, a.read(560));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2341 = L::c(cpu, 2.0)
         .madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5));
-    store(&a[794], n2341.store());
+    a.write(794, n2341.store());
 }
 /// Task 20 `v_6+w_6+f_6^1,4..9+F_6+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -1336,78 +1337,78 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let v5_0 = L::load(cpu, load(&a[489]));
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let v5_t1 = L::load(cpu, load(&a[471]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_00 = L::load(cpu, a.read(721));
+    let v5_0 = L::load(cpu, a.read(489));
+    let X6_01 = L::load(cpu, a.read(720));
+    let v5_t1 = L::load(cpu, a.read(471));
     let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
     let v6_t1 = v5_t1.madd(X6_00, v5_0 * X6_01);
     let v6_1 = -v6_t1;
-    let w5_0 = L::load(cpu, load(&a[491]));
-    let w5_1_neg = L::load(cpu, load(&a[473]));
+    let w5_0 = L::load(cpu, a.read(491));
+    let w5_1_neg = L::load(cpu, a.read(473));
     let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
-    store(&a[800], w6_0.store());
+    a.write(800, w6_0.store());
     let w6_1_neg = w5_1_neg.madd(X6_00, w5_0 * X6_01);
-    store(&a[801], w6_1_neg.store());
+    a.write(801, w6_1_neg.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[802], ebar6_0.store());
+    a.write(802, ebar6_0.store());
     let ebar6_1 = v6_t1 - w6_1_neg;
-    store(&a[803], ebar6_1.store());
+    a.write(803, ebar6_1.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[495]));
+    let v6_2 = L::load(cpu, a.read(495));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let w6_2 = L::load(cpu, load(&a[496]));
+    let w6_2 = L::load(cpu, a.read(496));
     let f6_1_t6 = w6_2 * f6_1_t2;
-    store(&a[804], f6_1_t6.store());
+    a.write(804, f6_1_t6.store());
     let f6_1_t7 = w6_1_neg * f6_1_t3;
-    store(&a[805], f6_1_t7.store());
+    a.write(805, f6_1_t7.store());
     let f6_1_t8 = w6_2 * f6_1_t1;
-    store(&a[806], f6_1_t8.store());
+    a.write(806, f6_1_t8.store());
     let f6_1_t9 = w6_0 * f6_1_t3;
-    store(&a[807], f6_1_t9.store());
+    a.write(807, f6_1_t9.store());
     let f6_1_t10 = w6_1_neg * f6_1_t1;
-    store(&a[808], f6_1_t10.store());
+    a.write(808, f6_1_t10.store());
     let f6_1_t11 = w6_0 * f6_1_t2;
-    store(&a[809], f6_1_t11.store());
+    a.write(809, f6_1_t11.store());
     let f6_4_t1 = w6_1_neg * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_2_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[810], f6_4_2_unscaled.store());
+    a.write(810, f6_4_2_unscaled.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[811], f6_5_1_unscaled.store());
+    a.write(811, f6_5_1_unscaled.store());
     let f6_6_0_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[812], f6_6_0_unscaled.store());
+    a.write(812, f6_6_0_unscaled.store());
     let f6_7_3_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[813], f6_7_3_unscaled.store());
+    a.write(813, f6_7_3_unscaled.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[814], f6_8_4_unscaled.store());
+    a.write(814, f6_8_4_unscaled.store());
     let f6_9_5_unscaled = f6_4_t1 - f6_4_t2;
-    store(&a[815], f6_9_5_unscaled.store());
-    let a6_4 = L::load(cpu, load(&a[275]));
+    a.write(815, f6_9_5_unscaled.store());
+    let a6_4 = L::load(cpu, a.read(275));
     let n2178 = a6_4 * f6_4_2_unscaled;
-    store(&a[816], n2178.store());
-    let a6_5 = L::load(cpu, load(&a[276]));
+    a.write(816, n2178.store());
+    let a6_5 = L::load(cpu, a.read(276));
     let n2184 = a6_5 * f6_5_1_unscaled;
-    store(&a[817], n2184.store());
-    let a6_6 = L::load(cpu, load(&a[277]));
+    a.write(817, n2184.store());
+    let a6_6 = L::load(cpu, a.read(277));
     let n2190 = a6_6 * f6_6_0_unscaled;
-    store(&a[818], n2190.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
+    a.write(818, n2190.store());
+    let a6_7 = L::load(cpu, a.read(278));
     let n2200 = a6_7 * f6_7_3_unscaled;
-    store(&a[819], n2200.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(819, n2200.store());
+    let a6_8 = L::load(cpu, a.read(279));
     let n2211 = a6_8 * f6_8_4_unscaled;
-    store(&a[820], n2211.store());
+    a.write(820, n2211.store());
 }
 /// Task 21 `f_5^1,6..7,6^1,3,5..6+F_5..6+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -1416,70 +1417,70 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let qd6 = L::load(cpu, a.read(81));
+    let lambda6 = L::load(cpu, a.read(176));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let w5_1_neg = L::load(cpu, load(&a[473]));
-    let f5_1_t1 = L::load(cpu, load(&a[549]));
+    let w5_1_neg = L::load(cpu, a.read(473));
+    let f5_1_t1 = L::load(cpu, a.read(549));
     let f5_1_t11 = w5_1_neg * f5_1_t1;
-    store(&a[832], f5_1_t11.store());
-    let f5_1_t12 = L::load(cpu, load(&a[553]));
+    a.write(832, f5_1_t11.store());
+    let f5_1_t12 = L::load(cpu, a.read(553));
     let n1481 = f5_1_t11 + f5_1_t12;
-    store(&a[833], n1481.store());
-    let f5_4_t1 = L::load(cpu, load(&a[554]));
-    let f5_5_t1 = L::load(cpu, load(&a[558]));
+    a.write(833, n1481.store());
+    let f5_4_t1 = L::load(cpu, a.read(554));
+    let f5_5_t1 = L::load(cpu, a.read(558));
     let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[834], f5_6_0_unscaled.store());
-    let wd5_2 = L::load(cpu, load(&a[547]));
+    a.write(834, f5_6_0_unscaled.store());
+    let wd5_2 = L::load(cpu, a.read(547));
     let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
-    store(&a[835], f5_6_1.store());
-    let f5_1_t9 = L::load(cpu, load(&a[552]));
-    let wd5_1_neg = L::load(cpu, load(&a[545]));
+    a.write(835, f5_6_1.store());
+    let f5_1_t9 = L::load(cpu, a.read(552));
+    let wd5_1_neg = L::load(cpu, a.read(545));
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
-    store(&a[836], f5_6_2.store());
+    a.write(836, f5_6_2.store());
     let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[837], f5_7_3_unscaled.store());
+    a.write(837, f5_7_3_unscaled.store());
     let wd6_2 = qddr6 + wd5_2;
-    let f6_1_t10 = L::load(cpu, load(&a[808]));
-    let f6_1_t11 = L::load(cpu, load(&a[809]));
+    let f6_1_t10 = L::load(cpu, a.read(808));
+    let f6_1_t11 = L::load(cpu, a.read(809));
     let f6_1_2 = f6_1_t10 - f6_1_t11;
-    store(&a[838], f6_1_2.store());
+    a.write(838, f6_1_2.store());
     let f6_3_2 = wd6_2 + (f6_1_t10 + f6_1_t11);
-    store(&a[839], f6_3_2.store());
+    a.write(839, f6_3_2.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
-    store(&a[840], f6_5_0.store());
+    a.write(840, f6_5_0.store());
     let f6_6_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_2);
-    store(&a[841], f6_6_1.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let n2178 = L::load(cpu, load(&a[816]));
+    a.write(841, f6_6_1.store());
+    let a6_3 = L::load(cpu, a.read(274));
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_1 = L::load(cpu, a.read(272));
+    let n2178 = L::load(cpu, a.read(816));
     let n2182 = L::c(cpu, 2.0).madd(n2178, a6_3.madd(f6_3_2, f6_1_2 * (a6_1 - a6_2)));
-    store(&a[842], n2182.store());
-    let n2200 = L::load(cpu, load(&a[819]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(842, n2182.store());
+    let n2200 = L::load(cpu, a.read(819));
+    let a6_8 = L::load(cpu, a.read(279));
     let n2216 = (-a6_8).madd(f6_6_1, L::c(cpu, 2.0) * n2200);
-    store(&a[843], n2216.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2211 = L::load(cpu, load(&a[820]));
+    a.write(843, n2216.store());
+    let a6_7 = L::load(cpu, a.read(278));
+    let n2211 = L::load(cpu, a.read(820));
     let n2218 = (-L::c(cpu, 2.0)).madd(n2211, a6_7 * f6_5_0);
-    store(&a[844], n2218.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(844, n2218.store());
+    let a5_8 = L::load(cpu, a.read(263));
+    let a5_7 = L::load(cpu, a.read(262));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2339 = a5_9
         .madd(f5_6_2, (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)));
-    store(&a[845], n2339.store());
+    a.write(845, n2339.store());
 }
 /// Task 22 `wd_3,5..6+f_3^1,6^1,7+v_6+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -1488,76 +1489,76 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_t3 = L::load(cpu, load(&a[533]));
-    let X3_01 = L::load(cpu, load(&a[400]));
-    let n654 = L::load(cpu, load(&a[537]));
-    let X3_00 = L::load(cpu, load(&a[401]));
-    let wd2_4 = L::load(cpu, load(&a[624]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd3_t3 = L::load(cpu, a.read(533));
+    let X3_01 = L::load(cpu, a.read(400));
+    let n654 = L::load(cpu, a.read(537));
+    let X3_00 = L::load(cpu, a.read(401));
+    let wd2_4 = L::load(cpu, a.read(624));
     let wd3_5 = wd2_4.madd(X3_00, (-X3_01).madd(wd3_t3, n654));
-    store(&a[848], wd3_5.store());
-    let wd3_0 = L::load(cpu, load(&a[534]));
-    let n687 = L::load(cpu, load(&a[460]));
+    a.write(848, wd3_5.store());
+    let wd3_0 = L::load(cpu, a.read(534));
+    let n687 = L::load(cpu, a.read(460));
     let f3_1_0 = wd3_0 - n687;
-    store(&a[849], f3_1_0.store());
-    let v4_3 = L::load(cpu, load(&a[736]));
-    let qdr5 = L::load(cpu, load(&a[448]));
+    a.write(849, f3_1_0.store());
+    let v4_3 = L::load(cpu, a.read(736));
+    let qdr5 = L::load(cpu, a.read(448));
     let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
-    let n1440 = L::load(cpu, load(&a[639]));
-    let X5_01 = L::load(cpu, load(&a[487]));
+    let n1440 = L::load(cpu, a.read(639));
+    let X5_01 = L::load(cpu, a.read(487));
     let wd5_3 = X5_01.madd(wd5_t4, n1440);
-    store(&a[850], wd5_3.store());
-    let X5_00 = L::load(cpu, load(&a[488]));
-    let wd5_t3 = L::load(cpu, load(&a[638]));
+    a.write(850, wd5_3.store());
+    let X5_00 = L::load(cpu, a.read(488));
+    let wd5_t3 = L::load(cpu, a.read(638));
     let wd5_5 = (-X5_01).madd(wd5_t3, X5_00 * wd5_t4);
-    store(&a[851], wd5_5.store());
-    let n1775 = L::load(cpu, load(&a[749]));
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let v4_5 = L::load(cpu, load(&a[737]));
+    a.write(851, wd5_5.store());
+    let n1775 = L::load(cpu, a.read(749));
+    let X6_01 = L::load(cpu, a.read(720));
+    let v4_5 = L::load(cpu, a.read(737));
     let v6_3 = (-v4_5).madd(X6_01, n1775);
-    store(&a[852], v6_3.store());
-    let n1779 = L::load(cpu, load(&a[750]));
-    let X6_00 = L::load(cpu, load(&a[721]));
+    a.write(852, v6_3.store());
+    let n1779 = L::load(cpu, a.read(750));
+    let X6_00 = L::load(cpu, a.read(721));
     let v6_t2 = v4_5.madd(X6_00, n1779);
-    store(&a[853], v6_t2.store());
+    a.write(853, v6_t2.store());
     let v6_4 = -v6_t2;
-    let qdr6 = L::load(cpu, load(&a[480]));
+    let qdr6 = L::load(cpu, a.read(480));
     let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
-    let wd4_5 = L::load(cpu, load(&a[630]));
-    let v5_3 = L::load(cpu, load(&a[742]));
+    let wd4_5 = L::load(cpu, a.read(630));
+    let v5_3 = L::load(cpu, a.read(742));
     let wd6_t4 = qdr6.madd(v5_3, wd4_5);
     let wd6_3 = (-X6_01).madd(wd6_t4, X6_00 * wd6_t3);
-    store(&a[854], wd6_3.store());
+    a.write(854, wd6_3.store());
     let wd6_4_neg = X6_00.madd(wd6_t4, X6_01 * wd6_t3);
-    store(&a[855], wd6_4_neg.store());
+    a.write(855, wd6_4_neg.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let w6_2 = L::load(cpu, load(&a[496]));
+    let w6_2 = L::load(cpu, a.read(496));
     let n1882 = w6_2 * f6_1_t5;
-    store(&a[856], n1882.store());
-    let f5_1_t6 = L::load(cpu, load(&a[747]));
-    let w6_1_neg = L::load(cpu, load(&a[801]));
+    a.write(856, n1882.store());
+    let f5_1_t6 = L::load(cpu, a.read(747));
+    let w6_1_neg = L::load(cpu, a.read(801));
     let n1886 = f5_1_t6 * w6_1_neg;
-    store(&a[857], n1886.store());
+    a.write(857, n1886.store());
     let n1894 = w6_2 * f6_1_t4;
-    store(&a[858], n1894.store());
-    let w6_0 = L::load(cpu, load(&a[800]));
+    a.write(858, n1894.store());
+    let w6_0 = L::load(cpu, a.read(800));
     let n1896 = f5_1_t6 * w6_0;
-    store(&a[859], n1896.store());
+    a.write(859, n1896.store());
     let n1904 = w6_0 * f6_1_t5;
-    store(&a[860], n1904.store());
+    a.write(860, n1904.store());
     let n2017 = L::c(cpu, -2.0) * (w6_1_neg * f6_1_t4);
-    store(&a[861], n2017.store());
-    let a3_1 = L::load(cpu, load(&a[224]));
+    a.write(861, n2017.store());
+    let a3_1 = L::load(cpu, a.read(224));
     let n2501 = a3_1 * f3_1_0;
-    store(&a[862], n2501.store());
+    a.write(862, n2501.store());
 }
 /// Task 23 `f_3^7,4^1,7+adot_3^7`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -1566,27 +1567,27 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n837 = L::load(cpu, load(&a[756]));
-    let wd3_5 = L::load(cpu, load(&a[848]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n837 = L::load(cpu, a.read(756));
+    let wd3_5 = L::load(cpu, a.read(848));
     let f3_7_1 = n837 - wd3_5;
-    store(&a[864], f3_7_1.store());
-    let ebar3_1 = L::load(cpu, load(&a[453]));
+    a.write(864, f3_7_1.store());
+    let ebar3_1 = L::load(cpu, a.read(453));
     let n844 = ebar3_1 * f3_7_1;
-    store(&a[865], n844.store());
-    let n1121 = L::load(cpu, load(&a[758]));
-    let f4_1_t4 = L::load(cpu, load(&a[740]));
-    let w4_2 = L::load(cpu, load(&a[464]));
+    a.write(865, n844.store());
+    let n1121 = L::load(cpu, a.read(758));
+    let f4_1_t4 = L::load(cpu, a.read(740));
+    let w4_2 = L::load(cpu, a.read(464));
     let f4_7_2 = wd3_5
         + ((-L::c(cpu, 2.0)).madd(n1121, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
-    store(&a[866], f4_7_2.store());
+    a.write(866, f4_7_2.store());
 }
 /// Task 24 `f_3^6,8+adot_3^7..8+F_3+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -1595,44 +1596,44 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[443]));
-    let v3_0 = L::load(cpu, load(&a[440]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_0 = L::load(cpu, a.read(443));
+    let v3_0 = L::load(cpu, a.read(440));
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[880], ebar3_0.store());
-    let w3_3 = L::load(cpu, load(&a[451]));
-    let v3_3 = L::load(cpu, load(&a[482]));
+    a.write(880, ebar3_0.store());
+    let w3_3 = L::load(cpu, a.read(451));
+    let v3_3 = L::load(cpu, a.read(482));
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[881], ebar3_3.store());
-    let wd3_2 = L::load(cpu, load(&a[535]));
-    let f3_1_t11 = L::load(cpu, load(&a[461]));
+    a.write(881, ebar3_3.store());
+    let wd3_2 = L::load(cpu, a.read(535));
+    let f3_1_t11 = L::load(cpu, a.read(461));
     let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
-    store(&a[882], f3_6_1.store());
-    let f3_7_3_unscaled = L::load(cpu, load(&a[682]));
+    a.write(882, f3_6_1.store());
+    let f3_7_3_unscaled = L::load(cpu, a.read(682));
     let n847 = ebar3_3 * f3_7_3_unscaled;
-    store(&a[883], n847.store());
-    let n703 = L::load(cpu, load(&a[752]));
-    let n700 = L::load(cpu, load(&a[592]));
-    let wd3_3 = L::load(cpu, load(&a[625]));
+    a.write(883, n847.store());
+    let n703 = L::load(cpu, a.read(752));
+    let n700 = L::load(cpu, a.read(592));
+    let wd3_3 = L::load(cpu, a.read(625));
     let f3_8_2 = L::c(cpu, 2.0).madd(n703, L::c(cpu, 2.0) * n700) - wd3_3;
-    store(&a[884], f3_8_2.store());
-    let f3_7_1 = L::load(cpu, load(&a[864]));
-    let ebar3_2 = L::load(cpu, load(&a[454]));
+    a.write(884, f3_8_2.store());
+    let f3_7_1 = L::load(cpu, a.read(864));
+    let ebar3_2 = L::load(cpu, a.read(454));
     let n892 = (-ebar3_3).madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2));
-    store(&a[885], n892.store());
-    let f3_7_2 = L::load(cpu, load(&a[757]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_2 = L::load(cpu, load(&a[681]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_2 = L::load(cpu, load(&a[678]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2529 = L::load(cpu, load(&a[685]));
-    let n2525 = L::load(cpu, load(&a[767]));
-    let a3_8 = L::load(cpu, load(&a[231]));
+    a.write(885, n892.store());
+    let f3_7_2 = L::load(cpu, a.read(757));
+    let a3_7 = L::load(cpu, a.read(230));
+    let f3_6_2 = L::load(cpu, a.read(681));
+    let a3_6 = L::load(cpu, a.read(229));
+    let f3_5_2 = L::load(cpu, a.read(678));
+    let a3_5 = L::load(cpu, a.read(228));
+    let n2529 = L::load(cpu, a.read(685));
+    let n2525 = L::load(cpu, a.read(767));
+    let a3_8 = L::load(cpu, a.read(231));
     let n2566 = a3_8
         .madd(
             f3_8_2,
@@ -1646,16 +1647,16 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[886], n2566.store());
-    let n2541 = L::load(cpu, load(&a[687]));
-    let f3_5_0 = L::load(cpu, load(&a[755]));
-    let f3_7_5 = L::load(cpu, load(&a[675]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f3_2_0 = L::load(cpu, load(&a[462]));
-    let n2501 = L::load(cpu, load(&a[862]));
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(886, n2566.store());
+    let n2541 = L::load(cpu, a.read(687));
+    let f3_5_0 = L::load(cpu, a.read(755));
+    let f3_7_5 = L::load(cpu, a.read(675));
+    let a3_4 = L::load(cpu, a.read(227));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_2 = L::load(cpu, a.read(225));
+    let f3_2_0 = L::load(cpu, a.read(462));
+    let n2501 = L::load(cpu, a.read(862));
+    let a3_9 = L::load(cpu, a.read(232));
     let n2580 = (-a3_9)
         .madd(
             f3_7_2,
@@ -1673,20 +1674,20 @@ fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[887], n2580.store());
-    let n2539 = L::load(cpu, load(&a[686]));
+    a.write(887, n2580.store());
+    let n2539 = L::load(cpu, a.read(686));
     let n2581 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n2539)));
-    store(&a[888], n2581.store());
-    let n2552 = L::load(cpu, load(&a[688]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(888, n2581.store());
+    let n2552 = L::load(cpu, a.read(688));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2590 = (-a3_10).madd(f3_8_2, a3_9.madd(f3_6_2, (-a3_8).madd(f3_6_1, n2552)));
-    store(&a[889], n2590.store());
-    let n2584 = L::load(cpu, load(&a[690]));
+    a.write(889, n2590.store());
+    let n2584 = L::load(cpu, a.read(690));
     let n2592 = (-a3_10).madd(f3_7_1, n2584);
-    store(&a[890], n2592.store());
+    a.write(890, n2592.store());
 }
 /// Task 25 `adot_3^1..6,9..10+F_3`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -1695,65 +1696,65 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar3_1 = L::load(cpu, load(&a[453]));
-    let f3_1_1 = L::load(cpu, load(&a[672]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar3_1 = L::load(cpu, a.read(453));
+    let f3_1_1 = L::load(cpu, a.read(672));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_2 = L::load(cpu, load(&a[454]));
-    let f3_1_2 = L::load(cpu, load(&a[753]));
+    let ebar3_2 = L::load(cpu, a.read(454));
+    let f3_1_2 = L::load(cpu, a.read(753));
     let adot3_1_t2 = ebar3_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let f3_1_0 = L::load(cpu, load(&a[849]));
-    let ebar3_0 = L::load(cpu, load(&a[880]));
+    let p3_1 = L::load(cpu, a.read(130));
+    let f3_1_0 = L::load(cpu, a.read(849));
+    let ebar3_0 = L::load(cpu, a.read(880));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
-    store(&a[321], adot3_1.store());
-    let f3_2_0 = L::load(cpu, load(&a[462]));
+    a.write(321, adot3_1.store());
+    let f3_2_0 = L::load(cpu, a.read(462));
     let adot3_2_t1 = ebar3_0 * f3_2_0;
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let f3_2_1 = L::load(cpu, load(&a[673]));
+    let p3_2 = L::load(cpu, a.read(131));
+    let f3_2_1 = L::load(cpu, a.read(673));
     let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
-    store(&a[322], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let f3_3_2 = L::load(cpu, load(&a[754]));
+    a.write(322, adot3_2.store());
+    let p3_3 = L::load(cpu, a.read(132));
+    let f3_3_2 = L::load(cpu, a.read(754));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
-    store(&a[323], adot3_3.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[674]));
-    let f3_7_5 = L::load(cpu, load(&a[675]));
-    let n767 = L::load(cpu, load(&a[677]));
+    a.write(323, adot3_3.store());
+    let p3_4 = L::load(cpu, a.read(133));
+    let f3_4_2_unscaled = L::load(cpu, a.read(674));
+    let f3_7_5 = L::load(cpu, a.read(675));
+    let n767 = L::load(cpu, a.read(677));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, n767)));
-    store(&a[324], adot3_4.store());
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[678]));
-    let n783 = L::load(cpu, load(&a[679]));
-    let f3_5_0 = L::load(cpu, load(&a[755]));
+    a.write(324, adot3_4.store());
+    let p3_5 = L::load(cpu, a.read(134));
+    let f3_5_2 = L::load(cpu, a.read(678));
+    let n783 = L::load(cpu, a.read(679));
+    let f3_5_0 = L::load(cpu, a.read(755));
     let adot3_5 = p3_5
         * (ebar3_2.madd(f3_5_2, L::c(cpu, 2.0).madd(n783, ebar3_0 * f3_5_0)));
-    store(&a[325], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[681]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[680]));
-    let f3_6_1 = L::load(cpu, load(&a[882]));
+    a.write(325, adot3_5.store());
+    let p3_6 = L::load(cpu, a.read(135));
+    let f3_6_2 = L::load(cpu, a.read(681));
+    let f3_6_0_unscaled = L::load(cpu, a.read(680));
+    let f3_6_1 = L::load(cpu, a.read(882));
     let adot3_6 = p3_6
         * (ebar3_2
             .madd(
                 f3_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
             ));
-    store(&a[326], adot3_6.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[684]));
-    let ebar3_5 = L::load(cpu, load(&a[627]));
-    let ebar3_4 = L::load(cpu, load(&a[591]));
-    let f3_8_2 = L::load(cpu, load(&a[884]));
-    let f3_7_2 = L::load(cpu, load(&a[757]));
-    let ebar3_3 = L::load(cpu, load(&a[881]));
+    a.write(326, adot3_6.store());
+    let p3_9 = L::load(cpu, a.read(138));
+    let f3_9_5_unscaled = L::load(cpu, a.read(684));
+    let ebar3_5 = L::load(cpu, a.read(627));
+    let ebar3_4 = L::load(cpu, a.read(591));
+    let f3_8_2 = L::load(cpu, a.read(884));
+    let f3_7_2 = L::load(cpu, a.read(757));
+    let ebar3_3 = L::load(cpu, a.read(881));
     let adot3_9 = p3_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -1764,25 +1765,25 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
-    store(&a[329], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let f3_7_1 = L::load(cpu, load(&a[864]));
+    a.write(329, adot3_9.store());
+    let p3_10 = L::load(cpu, a.read(139));
+    let f3_7_1 = L::load(cpu, a.read(864));
     let adot3_10 = p3_10
         * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[330], adot3_10.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2562 = L::load(cpu, load(&a[689]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(330, adot3_10.store());
+    let a3_9 = L::load(cpu, a.read(232));
+    let n2562 = L::load(cpu, a.read(689));
+    let a3_7 = L::load(cpu, a.read(230));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2591 = a3_10
         .madd(
             f3_7_2,
             (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(n2562, a3_7 * f3_5_0)),
         );
-    store(&a[896], n2591.store());
+    a.write(896, n2591.store());
 }
 /// Task 26 `F_4+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -1791,38 +1792,38 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let n1176 = L::load(cpu, load(&a[769]));
-    let n1175 = L::load(cpu, load(&a[711]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p4_4 = L::load(cpu, a.read(149));
+    let n1176 = L::load(cpu, a.read(769));
+    let n1175 = L::load(cpu, a.read(711));
     let adot4_4 = p4_4 * (L::c(cpu, 2.0).madd(n1176, n1175));
-    store(&a[340], adot4_4.store());
-    let wd4_0 = L::load(cpu, load(&a[538]));
-    let f4_1_t6 = L::load(cpu, load(&a[466]));
+    a.write(340, adot4_4.store());
+    let wd4_0 = L::load(cpu, a.read(538));
+    let f4_1_t6 = L::load(cpu, a.read(466));
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
-    store(&a[912], f4_5_2.store());
-    let f4_4_t1 = L::load(cpu, load(&a[469]));
-    let f4_5_t1 = L::load(cpu, load(&a[470]));
+    a.write(912, f4_5_2.store());
+    let f4_4_t1 = L::load(cpu, a.read(469));
+    let f4_5_t1 = L::load(cpu, a.read(470));
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[913], f4_6_0_unscaled.store());
+    a.write(913, f4_6_0_unscaled.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[914], f4_7_3_unscaled.store());
-    let f4_7_2 = L::load(cpu, load(&a[866]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[712]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2403 = L::load(cpu, load(&a[640]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let f4_2_2 = L::load(cpu, load(&a[759]));
-    let n2392 = L::load(cpu, load(&a[765]));
-    let f4_8_2 = L::load(cpu, load(&a[771]));
-    let a4_8 = L::load(cpu, load(&a[247]));
+    a.write(914, f4_7_3_unscaled.store());
+    let f4_7_2 = L::load(cpu, a.read(866));
+    let a4_7 = L::load(cpu, a.read(246));
+    let f4_6_2 = L::load(cpu, a.read(712));
+    let a4_6 = L::load(cpu, a.read(245));
+    let a4_5 = L::load(cpu, a.read(244));
+    let n2403 = L::load(cpu, a.read(640));
+    let a4_2 = L::load(cpu, a.read(241));
+    let a4_1 = L::load(cpu, a.read(240));
+    let f4_2_2 = L::load(cpu, a.read(759));
+    let n2392 = L::load(cpu, a.read(765));
+    let f4_8_2 = L::load(cpu, a.read(771));
+    let a4_8 = L::load(cpu, a.read(247));
     let n2440 = a4_8
         .madd(
             f4_8_2,
@@ -1841,11 +1842,11 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[915], n2440.store());
-    let f4_7_1 = L::load(cpu, load(&a[770]));
-    let f4_5_0 = L::load(cpu, load(&a[761]));
-    let n2405 = L::load(cpu, load(&a[713]));
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(915, n2440.store());
+    let f4_7_1 = L::load(cpu, a.read(770));
+    let f4_5_0 = L::load(cpu, a.read(761));
+    let n2405 = L::load(cpu, a.read(713));
+    let a4_9 = L::load(cpu, a.read(248));
     let n2456 = (-a4_9)
         .madd(
             f4_7_2,
@@ -1855,32 +1856,32 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 2.0).madd(a4_6 * f4_6_0_unscaled, a4_5.madd(f4_5_0, n2405)),
                 ),
         );
-    store(&a[916], n2456.store());
-    let n2420 = L::load(cpu, load(&a[714]));
+    a.write(916, n2456.store());
+    let n2420 = L::load(cpu, a.read(714));
     let n2457 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, n2420));
-    store(&a[917], n2457.store());
-    let n2434 = L::load(cpu, load(&a[642]));
-    let a4_10 = L::load(cpu, load(&a[249]));
+    a.write(917, n2457.store());
+    let n2434 = L::load(cpu, a.read(642));
+    let a4_10 = L::load(cpu, a.read(249));
     let n2467 = (-a4_10)
         .madd(
             f4_8_2,
             a4_9.madd(f4_6_2, -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, n2434))),
         );
-    store(&a[918], n2467.store());
-    let f4_8_4_unscaled = L::load(cpu, load(&a[636]));
-    let n2426 = L::load(cpu, load(&a[766]));
+    a.write(918, n2467.store());
+    let f4_8_4_unscaled = L::load(cpu, a.read(636));
+    let n2426 = L::load(cpu, a.read(766));
     let n2468 = a4_10
         .madd(
             f4_7_2,
             (-a4_9).madd(f4_5_2, (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, n2426)),
         );
-    store(&a[919], n2468.store());
-    let n2461 = L::load(cpu, load(&a[715]));
+    a.write(919, n2468.store());
+    let n2461 = L::load(cpu, a.read(715));
     let n2469 = (-a4_10).madd(f4_7_1, n2461);
-    store(&a[920], n2469.store());
+    a.write(920, n2469.store());
 }
 /// Task 27 `adot_3^7..8,4^1..3,5..10+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -1889,20 +1890,20 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let f3_7_5 = L::load(cpu, load(&a[675]));
-    let ebar3_5 = L::load(cpu, load(&a[627]));
-    let f3_5_0 = L::load(cpu, load(&a[755]));
-    let ebar3_4 = L::load(cpu, load(&a[591]));
-    let n847 = L::load(cpu, load(&a[883]));
-    let f3_7_2 = L::load(cpu, load(&a[757]));
-    let ebar3_2 = L::load(cpu, load(&a[454]));
-    let n844 = L::load(cpu, load(&a[865]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p3_7 = L::load(cpu, a.read(136));
+    let f3_7_5 = L::load(cpu, a.read(675));
+    let ebar3_5 = L::load(cpu, a.read(627));
+    let f3_5_0 = L::load(cpu, a.read(755));
+    let ebar3_4 = L::load(cpu, a.read(591));
+    let n847 = L::load(cpu, a.read(883));
+    let f3_7_2 = L::load(cpu, a.read(757));
+    let ebar3_2 = L::load(cpu, a.read(454));
+    let n844 = L::load(cpu, a.read(865));
     let adot3_7 = p3_7
         * (ebar3_5
             .madd(
@@ -1910,65 +1911,65 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 ebar3_4
                     .madd(f3_5_0, L::c(cpu, 2.0).madd(n847, ebar3_2.madd(f3_7_2, n844))),
             ));
-    store(&a[327], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f3_4_1 = L::load(cpu, load(&a[676]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[683]));
-    let n892 = L::load(cpu, load(&a[885]));
+    a.write(327, adot3_7.store());
+    let p3_8 = L::load(cpu, a.read(137));
+    let f3_4_1 = L::load(cpu, a.read(676));
+    let f3_8_4_unscaled = L::load(cpu, a.read(683));
+    let n892 = L::load(cpu, a.read(885));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(f3_4_1, (-L::c(cpu, 2.0)).madd(ebar3_4 * f3_8_4_unscaled, n892)));
-    store(&a[328], adot3_8.store());
-    let w4_3 = L::load(cpu, load(&a[738]));
-    let v4_3 = L::load(cpu, load(&a[736]));
+    a.write(328, adot3_8.store());
+    let w4_3 = L::load(cpu, a.read(738));
+    let v4_3 = L::load(cpu, a.read(736));
     let ebar4_3 = w4_3 - v4_3;
-    let ebar4_2 = L::load(cpu, load(&a[768]));
-    let f4_2_2 = L::load(cpu, load(&a[759]));
+    let ebar4_2 = L::load(cpu, a.read(768));
+    let f4_2_2 = L::load(cpu, a.read(759));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let adot4_1_t1 = L::load(cpu, load(&a[706]));
-    let f4_1_0 = L::load(cpu, load(&a[705]));
-    let ebar4_0 = L::load(cpu, load(&a[485]));
+    let p4_1 = L::load(cpu, a.read(146));
+    let adot4_1_t1 = L::load(cpu, a.read(706));
+    let f4_1_0 = L::load(cpu, a.read(705));
+    let ebar4_0 = L::load(cpu, a.read(485));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[337], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let n1152 = L::load(cpu, load(&a[708]));
+    a.write(337, adot4_1.store());
+    let p4_2 = L::load(cpu, a.read(147));
+    let n1152 = L::load(cpu, a.read(708));
     let adot4_2 = p4_2 * (adot4_1_t2 + n1152);
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[760]));
-    let adot4_2_t1 = L::load(cpu, load(&a[707]));
+    a.write(338, adot4_2.store());
+    let p4_3 = L::load(cpu, a.read(148));
+    let f4_3_2 = L::load(cpu, a.read(760));
+    let adot4_2_t1 = L::load(cpu, a.read(707));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[339], adot4_3.store());
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_5_2 = L::load(cpu, load(&a[912]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[634]));
-    let ebar4_1 = L::load(cpu, load(&a[704]));
-    let f4_5_0 = L::load(cpu, load(&a[761]));
+    a.write(339, adot4_3.store());
+    let p4_5 = L::load(cpu, a.read(150));
+    let f4_5_2 = L::load(cpu, a.read(912));
+    let f4_5_1_unscaled = L::load(cpu, a.read(634));
+    let ebar4_1 = L::load(cpu, a.read(704));
+    let f4_5_0 = L::load(cpu, a.read(761));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
                 f4_5_2,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[712]));
-    let f4_6_1 = L::load(cpu, load(&a[635]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[913]));
+    a.write(341, adot4_5.store());
+    let p4_6 = L::load(cpu, a.read(151));
+    let f4_6_2 = L::load(cpu, a.read(712));
+    let f4_6_1 = L::load(cpu, a.read(635));
+    let f4_6_0_unscaled = L::load(cpu, a.read(913));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[342], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_4_0 = L::load(cpu, load(&a[709]));
-    let ebar4_5 = L::load(cpu, load(&a[784]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[914]));
-    let f4_7_2 = L::load(cpu, load(&a[866]));
-    let f4_7_1 = L::load(cpu, load(&a[770]));
+    a.write(342, adot4_6.store());
+    let p4_7 = L::load(cpu, a.read(152));
+    let f4_4_0 = L::load(cpu, a.read(709));
+    let ebar4_5 = L::load(cpu, a.read(784));
+    let f4_7_3_unscaled = L::load(cpu, a.read(914));
+    let f4_7_2 = L::load(cpu, a.read(866));
+    let f4_7_1 = L::load(cpu, a.read(770));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1983,11 +1984,11 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_4_1 = L::load(cpu, load(&a[710]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[636]));
-    let f4_8_2 = L::load(cpu, load(&a[771]));
+    a.write(343, adot4_7.store());
+    let p4_8 = L::load(cpu, a.read(153));
+    let f4_4_1 = L::load(cpu, a.read(710));
+    let f4_8_4_unscaled = L::load(cpu, a.read(636));
+    let f4_8_2 = L::load(cpu, a.read(771));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -1999,9 +2000,9 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
-    store(&a[344], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[637]));
+    a.write(344, adot4_8.store());
+    let p4_9 = L::load(cpu, a.read(154));
+    let f4_9_5_unscaled = L::load(cpu, a.read(637));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2012,14 +2013,14 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[345], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
+    a.write(345, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(155));
     let adot4_10 = p4_10
         * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2)));
-    store(&a[346], adot4_10.store());
+    a.write(346, adot4_10.store());
 }
 /// Task 28 `f_5^1,8+F_5`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -2028,26 +2029,26 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t6 = L::load(cpu, load(&a[747]));
-    let w5_1_neg = L::load(cpu, load(&a[473]));
-    let f5_1_t5 = L::load(cpu, load(&a[746]));
-    let w5_2 = L::load(cpu, load(&a[492]));
-    let wd5_3 = L::load(cpu, load(&a[850]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_1_t6 = L::load(cpu, a.read(747));
+    let w5_1_neg = L::load(cpu, a.read(473));
+    let f5_1_t5 = L::load(cpu, a.read(746));
+    let w5_2 = L::load(cpu, a.read(492));
+    let wd5_3 = L::load(cpu, a.read(850));
     let f5_8_2 = L::c(cpu, 2.0)
         .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
-    store(&a[928], f5_8_2.store());
-    let n2339 = L::load(cpu, load(&a[845]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(928, f5_8_2.store());
+    let n2339 = L::load(cpu, a.read(845));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2347 = (-a5_10).madd(f5_8_2, n2339);
-    store(&a[929], n2347.store());
+    a.write(929, n2347.store());
 }
 /// Task 29 `f_5^1,7,6^7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -2056,25 +2057,25 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1510 = L::load(cpu, load(&a[748]));
-    let f5_1_t4 = L::load(cpu, load(&a[745]));
-    let w5_1_neg = L::load(cpu, load(&a[473]));
-    let wd5_5 = L::load(cpu, load(&a[851]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1510 = L::load(cpu, a.read(748));
+    let f5_1_t4 = L::load(cpu, a.read(745));
+    let w5_1_neg = L::load(cpu, a.read(473));
+    let wd5_5 = L::load(cpu, a.read(851));
     let f5_7_1 = (-L::c(cpu, 2.0)).madd(n1510, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4))
         - wd5_5;
-    store(&a[944], f5_7_1.store());
-    let n1904 = L::load(cpu, load(&a[860]));
-    let n2017 = L::load(cpu, load(&a[861]));
+    a.write(944, f5_7_1.store());
+    let n1904 = L::load(cpu, a.read(860));
+    let n2017 = L::load(cpu, a.read(861));
     let f6_7_1 = (-L::c(cpu, 2.0)).madd(n1904, n2017) - wd5_5;
-    store(&a[945], f6_7_1.store());
+    a.write(945, f6_7_1.store());
 }
 /// Task 30 `adot_5^6..10+F_5+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -2083,69 +2084,69 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_2 = L::load(cpu, load(&a[492]));
-    let v5_2 = L::load(cpu, load(&a[490]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_2 = L::load(cpu, a.read(492));
+    let v5_2 = L::load(cpu, a.read(490));
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[960], ebar5_2.store());
-    let w5_3 = L::load(cpu, load(&a[762]));
-    let v5_3 = L::load(cpu, load(&a[742]));
+    a.write(960, ebar5_2.store());
+    let w5_3 = L::load(cpu, a.read(762));
+    let v5_3 = L::load(cpu, a.read(742));
     let ebar5_3 = w5_3 - v5_3;
-    let w5_5 = L::load(cpu, load(&a[744]));
-    let v5_5 = L::load(cpu, load(&a[743]));
+    let w5_5 = L::load(cpu, a.read(744));
+    let v5_5 = L::load(cpu, a.read(743));
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[961], ebar5_5.store());
-    let f5_1_t11 = L::load(cpu, load(&a[832]));
-    let f5_1_t12 = L::load(cpu, load(&a[553]));
+    a.write(961, ebar5_5.store());
+    let f5_1_t11 = L::load(cpu, a.read(832));
+    let f5_1_t12 = L::load(cpu, a.read(553));
     let f5_1_2 = f5_1_t11 - f5_1_t12;
-    store(&a[962], f5_1_2.store());
-    let wd5_2 = L::load(cpu, load(&a[547]));
-    let n1481 = L::load(cpu, load(&a[833]));
+    a.write(962, f5_1_2.store());
+    let wd5_2 = L::load(cpu, a.read(547));
+    let n1481 = L::load(cpu, a.read(833));
     let f5_3_2 = wd5_2 + n1481;
-    store(&a[963], f5_3_2.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[836]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[834]));
-    let ebar5_0 = L::load(cpu, load(&a[548]));
-    let f5_6_1 = L::load(cpu, load(&a[835]));
-    let ebar5_1 = L::load(cpu, load(&a[785]));
+    a.write(963, f5_3_2.store());
+    let p5_6 = L::load(cpu, a.read(167));
+    let f5_6_2 = L::load(cpu, a.read(836));
+    let f5_6_0_unscaled = L::load(cpu, a.read(834));
+    let ebar5_0 = L::load(cpu, a.read(548));
+    let f5_6_1 = L::load(cpu, a.read(835));
+    let ebar5_1 = L::load(cpu, a.read(785));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
             ));
-    store(&a[358], adot5_6.store());
-    let f5_7_2 = L::load(cpu, load(&a[772]));
-    let f5_7_1 = L::load(cpu, load(&a[944]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[837]));
+    a.write(358, adot5_6.store());
+    let f5_7_2 = L::load(cpu, a.read(772));
+    let f5_7_1 = L::load(cpu, a.read(944));
+    let f5_7_3_unscaled = L::load(cpu, a.read(837));
     let n1637 = L::c(cpu, 2.0)
         .madd(ebar5_3 * f5_7_3_unscaled, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1));
-    store(&a[964], n1637.store());
-    let f5_8_2 = L::load(cpu, load(&a[928]));
+    a.write(964, n1637.store());
+    let f5_8_2 = L::load(cpu, a.read(928));
     let n1682 = (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2));
-    store(&a[965], n1682.store());
+    a.write(965, n1682.store());
     let n1719 = ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2)));
-    store(&a[966], n1719.store());
-    let ebar4_5 = L::load(cpu, load(&a[784]));
-    let p5_10 = L::load(cpu, load(&a[171]));
+    a.write(966, n1719.store());
+    let ebar4_5 = L::load(cpu, a.read(784));
+    let p5_10 = L::load(cpu, a.read(171));
     let adot5_10 = -(p5_10
         * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
-    store(&a[362], adot5_10.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_2 = L::load(cpu, load(&a[788]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[556]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_8 = L::load(cpu, load(&a[263]));
+    a.write(362, adot5_10.store());
+    let a5_7 = L::load(cpu, a.read(262));
+    let a5_6 = L::load(cpu, a.read(261));
+    let f5_5_2 = L::load(cpu, a.read(788));
+    let a5_5 = L::load(cpu, a.read(260));
+    let f5_4_2_unscaled = L::load(cpu, a.read(556));
+    let a5_4 = L::load(cpu, a.read(259));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_2 = L::load(cpu, a.read(257));
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_8 = L::load(cpu, a.read(263));
     let n2323 = a5_8
         .madd(
             f5_8_2,
@@ -2167,10 +2168,10 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[967], n2323.store());
+    a.write(967, n2323.store());
 }
 /// Task 31 `wd_6+f_6^1..2,4..6+F_6`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -2179,54 +2180,54 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_t1 = L::load(cpu, load(&a[561]));
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let wd6_t2 = L::load(cpu, load(&a[562]));
-    let X6_01 = L::load(cpu, load(&a[720]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd6_t1 = L::load(cpu, a.read(561));
+    let X6_00 = L::load(cpu, a.read(721));
+    let wd6_t2 = L::load(cpu, a.read(562));
+    let X6_01 = L::load(cpu, a.read(720));
     let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
     let wd6_1_neg = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
-    let f6_1_t8 = L::load(cpu, load(&a[806]));
-    let f6_1_t9 = L::load(cpu, load(&a[807]));
+    let f6_1_t8 = L::load(cpu, a.read(806));
+    let f6_1_t9 = L::load(cpu, a.read(807));
     let f6_1_1 = f6_1_t8 + f6_1_t9;
-    store(&a[976], f6_1_1.store());
-    let f6_1_t7 = L::load(cpu, load(&a[805]));
-    let f6_1_t6 = L::load(cpu, load(&a[804]));
+    a.write(976, f6_1_1.store());
+    let f6_1_t7 = L::load(cpu, a.read(805));
+    let f6_1_t6 = L::load(cpu, a.read(804));
     let f6_1_0 = wd6_0 - (f6_1_t6 + f6_1_t7);
-    store(&a[977], f6_1_0.store());
+    a.write(977, f6_1_0.store());
     let f6_2_0 = f6_1_t7 - f6_1_t6;
-    store(&a[978], f6_2_0.store());
+    a.write(978, f6_2_0.store());
     let f6_2_1 = f6_1_t8 - f6_1_t9 - wd6_1_neg;
-    store(&a[979], f6_2_1.store());
+    a.write(979, f6_2_1.store());
     let f6_7_5 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1_neg);
-    store(&a[980], f6_7_5.store());
+    a.write(980, f6_7_5.store());
     let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    store(&a[981], f6_4_1.store());
+    a.write(981, f6_4_1.store());
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    store(&a[982], f6_5_2.store());
+    a.write(982, f6_5_2.store());
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, -wd6_1_neg);
-    store(&a[983], f6_6_2.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_4 = L::load(cpu, load(&a[275]));
+    a.write(983, f6_6_2.store());
+    let a6_3 = L::load(cpu, a.read(274));
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_1 = L::load(cpu, a.read(272));
+    let a6_4 = L::load(cpu, a.read(275));
     let n2180 = (-a6_4).madd(f6_7_5, f6_2_0.madd(a6_2 - a6_3, a6_1 * f6_1_0));
-    store(&a[984], n2180.store());
-    let n2184 = L::load(cpu, load(&a[817]));
+    a.write(984, n2180.store());
+    let n2184 = L::load(cpu, a.read(817));
     let n2188 = L::c(cpu, 2.0)
         .madd(n2184, a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1)));
-    store(&a[985], n2188.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(985, n2188.store());
+    let a6_7 = L::load(cpu, a.read(278));
+    let a6_8 = L::load(cpu, a.read(279));
     let n2219 = a6_8.madd(f6_4_1, a6_7 * f6_7_5);
-    store(&a[986], n2219.store());
+    a.write(986, n2219.store());
 }
 /// Task 32 `F_5..6+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -2235,41 +2236,41 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t9 = L::load(cpu, load(&a[552]));
-    let f5_1_t10 = L::load(cpu, load(&a[494]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_1_t9 = L::load(cpu, a.read(552));
+    let f5_1_t10 = L::load(cpu, a.read(494));
     let f5_1_1 = f5_1_t9 + f5_1_t10;
-    store(&a[992], f5_1_1.store());
-    let f5_1_t8 = L::load(cpu, load(&a[551]));
-    let f5_1_t7 = L::load(cpu, load(&a[550]));
+    a.write(992, f5_1_1.store());
+    let f5_1_t8 = L::load(cpu, a.read(551));
+    let f5_1_t7 = L::load(cpu, a.read(550));
     let f5_2_0 = f5_1_t8 - f5_1_t7;
-    store(&a[993], f5_2_0.store());
-    let wd5_1_neg = L::load(cpu, load(&a[545]));
+    a.write(993, f5_2_0.store());
+    let wd5_1_neg = L::load(cpu, a.read(545));
     let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
-    store(&a[994], f5_2_1.store());
-    let f6_9_5_unscaled = L::load(cpu, load(&a[815]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let n2219 = L::load(cpu, load(&a[986]));
-    let f6_7_1 = L::load(cpu, load(&a[945]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    a.write(994, f5_2_1.store());
+    let f6_9_5_unscaled = L::load(cpu, a.read(815));
+    let a6_9 = L::load(cpu, a.read(280));
+    let n2219 = L::load(cpu, a.read(986));
+    let f6_7_1 = L::load(cpu, a.read(945));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_5 = (-a6_10).madd(f6_7_1, L::c(cpu, 2.0).madd(a6_9 * f6_9_5_unscaled, n2219));
-    let f5_7_1 = L::load(cpu, load(&a[944]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[834]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_0 = L::load(cpu, load(&a[559]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_7_5 = L::load(cpu, load(&a[557]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let n2258 = L::load(cpu, load(&a[791]));
-    let f5_7_2 = L::load(cpu, load(&a[772]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_7_1 = L::load(cpu, a.read(944));
+    let a5_8 = L::load(cpu, a.read(263));
+    let f5_6_0_unscaled = L::load(cpu, a.read(834));
+    let a5_6 = L::load(cpu, a.read(261));
+    let f5_5_0 = L::load(cpu, a.read(559));
+    let a5_5 = L::load(cpu, a.read(260));
+    let f5_7_5 = L::load(cpu, a.read(557));
+    let a5_4 = L::load(cpu, a.read(259));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_2 = L::load(cpu, a.read(257));
+    let n2258 = L::load(cpu, a.read(791));
+    let f5_7_2 = L::load(cpu, a.read(772));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2337 = (-a5_9)
         .madd(
             f5_7_2,
@@ -2287,13 +2288,13 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[995], n2337.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[835]));
-    let n2292 = L::load(cpu, load(&a[792]));
-    let f5_4_1 = L::load(cpu, load(&a[787]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let f5_8_2 = L::load(cpu, load(&a[928]));
+    a.write(995, n2337.store());
+    let a5_7 = L::load(cpu, a.read(262));
+    let f5_6_1 = L::load(cpu, a.read(835));
+    let n2292 = L::load(cpu, a.read(792));
+    let f5_4_1 = L::load(cpu, a.read(787));
+    let a5_1 = L::load(cpu, a.read(256));
+    let f5_8_2 = L::load(cpu, a.read(928));
     let n2338 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2311,22 +2312,22 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[996], n2338.store());
-    let f5_5_2 = L::load(cpu, load(&a[788]));
-    let n2319 = L::load(cpu, load(&a[793]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(996, n2338.store());
+    let f5_5_2 = L::load(cpu, a.read(788));
+    let n2319 = L::load(cpu, a.read(793));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2348 = a5_10
         .madd(
             f5_7_2,
             (-a5_9).madd(f5_5_2, (-L::c(cpu, 2.0)).madd(n2319, a5_7 * f5_5_0)),
         );
-    store(&a[997], n2348.store());
-    let n2341 = L::load(cpu, load(&a[794]));
+    a.write(997, n2348.store());
+    let n2341 = L::load(cpu, a.read(794));
     let F5_5 = F6_5 + ((-a5_10).madd(f5_7_1, n2341));
-    store(&a[998], F5_5.store());
+    a.write(998, F5_5.store());
 }
 /// Task 33 `adot_5^1..5,7..9`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -2335,67 +2336,67 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_1 = L::load(cpu, load(&a[785]));
-    let f5_1_1 = L::load(cpu, load(&a[992]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar5_1 = L::load(cpu, a.read(785));
+    let f5_1_1 = L::load(cpu, a.read(992));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[960]));
-    let f5_1_2 = L::load(cpu, load(&a[962]));
+    let ebar5_2 = L::load(cpu, a.read(960));
+    let f5_1_2 = L::load(cpu, a.read(962));
     let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let f5_1_0 = L::load(cpu, load(&a[786]));
-    let ebar5_0 = L::load(cpu, load(&a[548]));
+    let p5_1 = L::load(cpu, a.read(162));
+    let f5_1_0 = L::load(cpu, a.read(786));
+    let ebar5_0 = L::load(cpu, a.read(548));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let f5_2_0 = L::load(cpu, load(&a[993]));
+    a.write(353, adot5_1.store());
+    let f5_2_0 = L::load(cpu, a.read(993));
     let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let f5_2_1 = L::load(cpu, load(&a[994]));
+    let p5_2 = L::load(cpu, a.read(163));
+    let f5_2_1 = L::load(cpu, a.read(994));
     let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[963]));
+    a.write(354, adot5_2.store());
+    let p5_3 = L::load(cpu, a.read(164));
+    let f5_3_2 = L::load(cpu, a.read(963));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[355], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[556]));
-    let f5_7_5 = L::load(cpu, load(&a[557]));
-    let f5_4_1 = L::load(cpu, load(&a[787]));
+    a.write(355, adot5_3.store());
+    let p5_4 = L::load(cpu, a.read(165));
+    let f5_4_2_unscaled = L::load(cpu, a.read(556));
+    let f5_7_5 = L::load(cpu, a.read(557));
+    let f5_4_1 = L::load(cpu, a.read(787));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
-    store(&a[356], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[788]));
-    let n1572 = L::load(cpu, load(&a[789]));
-    let f5_5_0 = L::load(cpu, load(&a[559]));
+    a.write(356, adot5_4.store());
+    let p5_5 = L::load(cpu, a.read(166));
+    let f5_5_2 = L::load(cpu, a.read(788));
+    let n1572 = L::load(cpu, a.read(789));
+    let f5_5_0 = L::load(cpu, a.read(559));
     let adot5_5 = p5_5
         * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1572, ebar5_0 * f5_5_0)));
-    store(&a[357], adot5_5.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let ebar5_5 = L::load(cpu, load(&a[961]));
-    let ebar4_5 = L::load(cpu, load(&a[784]));
-    let n1637 = L::load(cpu, load(&a[964]));
+    a.write(357, adot5_5.store());
+    let p5_7 = L::load(cpu, a.read(168));
+    let ebar5_5 = L::load(cpu, a.read(961));
+    let ebar4_5 = L::load(cpu, a.read(784));
+    let n1637 = L::load(cpu, a.read(964));
     let adot5_7 = p5_7 * (ebar5_5.madd(f5_7_5, (-ebar4_5).madd(f5_5_0, n1637)));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let n1683 = L::load(cpu, load(&a[790]));
-    let n1682 = L::load(cpu, load(&a[965]));
+    a.write(359, adot5_7.store());
+    let p5_8 = L::load(cpu, a.read(169));
+    let n1683 = L::load(cpu, a.read(790));
+    let n1682 = L::load(cpu, a.read(965));
     let adot5_8 = p5_8 * (ebar5_5.madd(f5_4_1, L::c(cpu, 2.0).madd(n1683, n1682)));
-    store(&a[360], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[560]));
-    let n1719 = L::load(cpu, load(&a[966]));
+    a.write(360, adot5_8.store());
+    let p5_9 = L::load(cpu, a.read(170));
+    let f5_9_5_unscaled = L::load(cpu, a.read(560));
+    let n1719 = L::load(cpu, a.read(966));
     let adot5_9 = p5_9
         * (L::c(cpu, 2.0).madd(ebar5_5 * f5_9_5_unscaled, ebar4_5.madd(f5_5_2, n1719)));
-    store(&a[361], adot5_9.store());
+    a.write(361, adot5_9.store());
 }
 /// Task 34 `f_6^7..8+F_5..6+tau_5..6`: 55 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -2404,72 +2405,72 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1896 = L::load(cpu, load(&a[859]));
-    let n1894 = L::load(cpu, load(&a[858]));
-    let wd6_4_neg = L::load(cpu, load(&a[855]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1896 = L::load(cpu, a.read(859));
+    let n1894 = L::load(cpu, a.read(858));
+    let wd6_4_neg = L::load(cpu, a.read(855));
     let f6_7_2 = (-L::c(cpu, 2.0)).madd(n1896, L::c(cpu, 2.0) * n1894) - wd6_4_neg;
-    store(&a[1008], f6_7_2.store());
-    let n1886 = L::load(cpu, load(&a[857]));
-    let n1882 = L::load(cpu, load(&a[856]));
-    let wd6_3 = L::load(cpu, load(&a[854]));
+    a.write(1008, f6_7_2.store());
+    let n1886 = L::load(cpu, a.read(857));
+    let n1882 = L::load(cpu, a.read(856));
+    let wd6_3 = L::load(cpu, a.read(854));
     let f6_8_2 = L::c(cpu, 2.0).madd(n1886, L::c(cpu, 2.0) * n1882) - wd6_3;
-    store(&a[1009], f6_8_2.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_2 = L::load(cpu, load(&a[983]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[982]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2182 = L::load(cpu, load(&a[842]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(1009, f6_8_2.store());
+    let a6_7 = L::load(cpu, a.read(278));
+    let f6_6_2 = L::load(cpu, a.read(983));
+    let a6_6 = L::load(cpu, a.read(277));
+    let f6_5_2 = L::load(cpu, a.read(982));
+    let a6_5 = L::load(cpu, a.read(276));
+    let n2182 = L::load(cpu, a.read(842));
+    let a6_8 = L::load(cpu, a.read(279));
     let F6_2 = a6_8
         .madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2182))));
-    store(&a[1010], F6_2.store());
-    let f6_7_1 = L::load(cpu, load(&a[945]));
-    let n2190 = L::load(cpu, load(&a[818]));
-    let f6_5_0 = L::load(cpu, load(&a[840]));
-    let n2180 = L::load(cpu, load(&a[984]));
-    let a6_9 = L::load(cpu, load(&a[280]));
+    a.write(1010, F6_2.store());
+    let f6_7_1 = L::load(cpu, a.read(945));
+    let n2190 = L::load(cpu, a.read(818));
+    let f6_5_0 = L::load(cpu, a.read(840));
+    let n2180 = L::load(cpu, a.read(984));
+    let a6_9 = L::load(cpu, a.read(280));
     let F6_0 = (-a6_9)
         .madd(
             f6_7_2,
             (-a6_8).madd(f6_7_1, (-L::c(cpu, 2.0)).madd(n2190, a6_5.madd(f6_5_0, n2180))),
         );
-    let f6_6_1 = L::load(cpu, load(&a[841]));
-    let n2188 = L::load(cpu, load(&a[985]));
+    let f6_6_1 = L::load(cpu, a.read(841));
+    let n2188 = L::load(cpu, a.read(985));
     let F6_1 = (-a6_9).madd(f6_8_2, a6_7.madd(f6_7_1, a6_6.madd(f6_6_1, n2188)));
-    let n2216 = L::load(cpu, load(&a[843]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    let n2216 = L::load(cpu, a.read(843));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_3 = (-a6_10).madd(f6_8_2, a6_9.madd(f6_6_2, n2216));
-    let n2218 = L::load(cpu, load(&a[844]));
+    let n2218 = L::load(cpu, a.read(844));
     let F6_4 = a6_10.madd(f6_7_2, (-a6_9).madd(f6_5_2, n2218));
-    let X6_00 = L::load(cpu, load(&a[721]));
-    let X6_01 = L::load(cpu, load(&a[720]));
+    let X6_00 = L::load(cpu, a.read(721));
+    let X6_01 = L::load(cpu, a.read(720));
     let n2245 = (-X6_01).madd(F6_1, X6_00 * F6_0);
-    store(&a[1011], n2245.store());
+    a.write(1011, n2245.store());
     let n2248 = X6_00.madd(F6_1, X6_01 * F6_0);
-    store(&a[1012], n2248.store());
+    a.write(1012, n2248.store());
     let n2255 = X6_00.madd(F6_4, X6_01 * F6_3);
-    store(&a[1013], n2255.store());
-    let s6 = L::load(cpu, load(&a[481]));
-    let kd6 = L::load(cpu, load(&a[177]));
+    a.write(1013, n2255.store());
+    let s6 = L::load(cpu, a.read(481));
+    let kd6 = L::load(cpu, a.read(177));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
-    let n2347 = L::load(cpu, load(&a[929]));
+    a.write(368, tau6.store());
+    let n2347 = L::load(cpu, a.read(929));
     let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2347;
-    let X5_00 = L::load(cpu, load(&a[488]));
+    let X5_00 = L::load(cpu, a.read(488));
     let n2364 = X5_00 * F5_3;
-    store(&a[1014], n2364.store());
-    let X5_01 = L::load(cpu, load(&a[487]));
+    a.write(1014, n2364.store());
+    let X5_01 = L::load(cpu, a.read(487));
     let n2368 = X5_01 * F5_3;
-    store(&a[1015], n2368.store());
+    a.write(1015, n2368.store());
 }
 /// Task 35 `F_3..5+tau_3..5+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -2478,100 +2479,100 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[435]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd3 = L::load(cpu, a.read(33));
+    let qdr3 = L::load(cpu, a.read(435));
     let s3 = qd3 - qdr3;
-    let qd4 = L::load(cpu, load(&a[49]));
-    let qdr4 = L::load(cpu, load(&a[436]));
+    let qd4 = L::load(cpu, a.read(49));
+    let qdr4 = L::load(cpu, a.read(436));
     let s4 = qd4 - qdr4;
-    let n2245 = L::load(cpu, load(&a[1011]));
-    let n2337 = L::load(cpu, load(&a[995]));
+    let n2245 = L::load(cpu, a.read(1011));
+    let n2337 = L::load(cpu, a.read(995));
     let F5_0 = n2245 + n2337;
-    let n2248 = L::load(cpu, load(&a[1012]));
-    let n2338 = L::load(cpu, load(&a[996]));
+    let n2248 = L::load(cpu, a.read(1012));
+    let n2338 = L::load(cpu, a.read(996));
     let F5_1 = n2248 + n2338;
-    let F6_2 = L::load(cpu, load(&a[1010]));
-    let n2323 = L::load(cpu, load(&a[967]));
+    let F6_2 = L::load(cpu, a.read(1010));
+    let n2323 = L::load(cpu, a.read(967));
     let F5_2 = F6_2 + n2323;
-    let n2255 = L::load(cpu, load(&a[1013]));
-    let n2348 = L::load(cpu, load(&a[997]));
+    let n2255 = L::load(cpu, a.read(1013));
+    let n2348 = L::load(cpu, a.read(997));
     let F5_4 = n2255 + n2348;
-    let s5 = L::load(cpu, load(&a[449]));
-    let kd5 = L::load(cpu, load(&a[161]));
+    let s5 = L::load(cpu, a.read(449));
+    let kd5 = L::load(cpu, a.read(161));
     let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[352], tau5.store());
-    let X5_01 = L::load(cpu, load(&a[487]));
-    let X5_00 = L::load(cpu, load(&a[488]));
-    let n2456 = L::load(cpu, load(&a[916]));
+    a.write(352, tau5.store());
+    let X5_01 = L::load(cpu, a.read(487));
+    let X5_00 = L::load(cpu, a.read(488));
+    let n2456 = L::load(cpu, a.read(916));
     let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2456;
-    let n2457 = L::load(cpu, load(&a[917]));
+    let n2457 = L::load(cpu, a.read(917));
     let F4_1 = X5_00.madd(F5_2, X5_01 * F5_0) + n2457;
-    let n2440 = L::load(cpu, load(&a[915]));
+    let n2440 = L::load(cpu, a.read(915));
     let F4_2 = n2440 - F5_1;
-    let F5_5 = L::load(cpu, load(&a[998]));
-    let n2364 = L::load(cpu, load(&a[1014]));
-    let n2467 = L::load(cpu, load(&a[918]));
+    let F5_5 = L::load(cpu, a.read(998));
+    let n2364 = L::load(cpu, a.read(1014));
+    let n2467 = L::load(cpu, a.read(918));
     let F4_3 = (-X5_01).madd(F5_5, n2364) + n2467;
-    let n2368 = L::load(cpu, load(&a[1015]));
-    let n2468 = L::load(cpu, load(&a[919]));
+    let n2368 = L::load(cpu, a.read(1015));
+    let n2468 = L::load(cpu, a.read(919));
     let F4_4 = X5_00.madd(F5_5, n2368) + n2468;
-    let n2469 = L::load(cpu, load(&a[920]));
+    let n2469 = L::load(cpu, a.read(920));
     let F4_5 = n2469 - F5_4;
-    let X4_01 = L::load(cpu, load(&a[416]));
+    let X4_01 = L::load(cpu, a.read(416));
     let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, load(&a[417]));
+    let X4_00 = L::load(cpu, a.read(417));
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
     let n2498 = tau4_t1 - tau4_t2;
-    store(&a[1024], n2498.store());
-    let kd4 = L::load(cpu, load(&a[145]));
+    a.write(1024, n2498.store());
+    let kd4 = L::load(cpu, a.read(145));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
-    let n2580 = L::load(cpu, load(&a[887]));
+    a.write(336, tau4.store());
+    let n2580 = L::load(cpu, a.read(887));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
         ) + n2580;
-    let n2581 = L::load(cpu, load(&a[888]));
+    let n2581 = L::load(cpu, a.read(888));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         ) + n2581;
-    let n2566 = L::load(cpu, load(&a[886]));
+    let n2566 = L::load(cpu, a.read(886));
     let F3_2 = F4_1 + n2566;
-    let n2590 = L::load(cpu, load(&a[889]));
+    let n2590 = L::load(cpu, a.read(889));
     let F3_3 = tau4_t3 + tau4_t4 + n2590;
-    let n2592 = L::load(cpu, load(&a[890]));
+    let n2592 = L::load(cpu, a.read(890));
     let F3_5 = F4_4 + n2592;
-    let X3_01 = L::load(cpu, load(&a[400]));
+    let X3_01 = L::load(cpu, a.read(400));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[401]));
+    let X3_00 = L::load(cpu, a.read(401));
     let n2606 = (-L::c(cpu, 0.15005)).madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0));
-    store(&a[1025], n2606.store());
+    a.write(1025, n2606.store());
     let tau3_t2 = X3_00 * F3_5;
-    store(&a[1026], tau3_t2.store());
+    a.write(1026, tau3_t2.store());
     let n2620 = L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0));
-    store(&a[1027], n2620.store());
+    a.write(1027, n2620.store());
     let n2624 = X3_01 * F3_5;
-    store(&a[1028], n2624.store());
+    a.write(1028, n2624.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    store(&a[1029], tau3_t3.store());
+    a.write(1029, tau3_t3.store());
     let n2633 = tau3_t1 + tau3_t2;
-    store(&a[1030], n2633.store());
-    let kd3 = L::load(cpu, load(&a[129]));
+    a.write(1030, n2633.store());
+    let kd3 = L::load(cpu, a.read(129));
     let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[320], tau3.store());
+    a.write(320, tau3.store());
 }
 /// Task 36 `adot_6^1..10+…`: 79 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -2580,76 +2581,76 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1796 = L::load(cpu, load(&a[763]));
-    let X6_01 = L::load(cpu, load(&a[720]));
-    let w4_5 = L::load(cpu, load(&a[739]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1796 = L::load(cpu, a.read(763));
+    let X6_01 = L::load(cpu, a.read(720));
+    let w4_5 = L::load(cpu, a.read(739));
     let w6_3 = (-w4_5).madd(X6_01, n1796);
-    let v6_3 = L::load(cpu, load(&a[852]));
+    let v6_3 = L::load(cpu, a.read(852));
     let ebar6_3 = w6_3 - v6_3;
-    let v6_t2 = L::load(cpu, load(&a[853]));
-    let w6_4_neg = L::load(cpu, load(&a[764]));
+    let v6_t2 = L::load(cpu, a.read(853));
+    let w6_4_neg = L::load(cpu, a.read(764));
     let ebar6_4 = v6_t2 - w6_4_neg;
-    let ebar6_1 = L::load(cpu, load(&a[803]));
-    let f6_1_1 = L::load(cpu, load(&a[976]));
+    let ebar6_1 = L::load(cpu, a.read(803));
+    let f6_1_1 = L::load(cpu, a.read(976));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let ebar6_2 = L::load(cpu, load(&a[497]));
-    let f6_1_2 = L::load(cpu, load(&a[838]));
+    let ebar6_2 = L::load(cpu, a.read(497));
+    let f6_1_2 = L::load(cpu, a.read(838));
     let adot6_1_t2 = ebar6_2 * f6_1_2;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let f6_1_0 = L::load(cpu, load(&a[977]));
-    let ebar6_0 = L::load(cpu, load(&a[802]));
+    let p6_1 = L::load(cpu, a.read(178));
+    let f6_1_0 = L::load(cpu, a.read(977));
+    let ebar6_0 = L::load(cpu, a.read(802));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) + adot6_1_t2);
-    store(&a[369], adot6_1.store());
-    let f6_2_0 = L::load(cpu, load(&a[978]));
+    a.write(369, adot6_1.store());
+    let f6_2_0 = L::load(cpu, a.read(978));
     let adot6_2_t1 = ebar6_0 * f6_2_0;
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let f6_2_1 = L::load(cpu, load(&a[979]));
+    let p6_2 = L::load(cpu, a.read(179));
+    let f6_2_1 = L::load(cpu, a.read(979));
     let adot6_2 = p6_2 * (ebar6_1.madd(f6_2_1, adot6_2_t1) - adot6_1_t2);
-    store(&a[370], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[839]));
+    a.write(370, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(180));
+    let f6_3_2 = L::load(cpu, a.read(839));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, -(adot6_1_t1 + adot6_2_t1)));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[810]));
-    let f6_7_5 = L::load(cpu, load(&a[980]));
-    let f6_4_1 = L::load(cpu, load(&a[981]));
+    a.write(371, adot6_3.store());
+    let p6_4 = L::load(cpu, a.read(181));
+    let f6_4_2_unscaled = L::load(cpu, a.read(810));
+    let f6_7_5 = L::load(cpu, a.read(980));
+    let f6_4_1 = L::load(cpu, a.read(981));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, (-ebar6_0).madd(f6_7_5, ebar6_1 * f6_4_1)));
-    store(&a[372], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[982]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[811]));
-    let f6_5_0 = L::load(cpu, load(&a[840]));
+    a.write(372, adot6_4.store());
+    let p6_5 = L::load(cpu, a.read(182));
+    let f6_5_2 = L::load(cpu, a.read(982));
+    let f6_5_1_unscaled = L::load(cpu, a.read(811));
+    let f6_5_0 = L::load(cpu, a.read(840));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[373], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[983]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[812]));
-    let f6_6_1 = L::load(cpu, load(&a[841]));
+    a.write(373, adot6_5.store());
+    let p6_6 = L::load(cpu, a.read(183));
+    let f6_6_2 = L::load(cpu, a.read(983));
+    let f6_6_0_unscaled = L::load(cpu, a.read(812));
+    let f6_6_1 = L::load(cpu, a.read(841));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar6_0 * f6_6_0_unscaled, ebar6_1 * f6_6_1),
             ));
-    store(&a[374], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[961]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[813]));
-    let f6_7_2 = L::load(cpu, load(&a[1008]));
-    let f6_7_1 = L::load(cpu, load(&a[945]));
+    a.write(374, adot6_6.store());
+    let p6_7 = L::load(cpu, a.read(184));
+    let ebar5_5 = L::load(cpu, a.read(961));
+    let f6_7_3_unscaled = L::load(cpu, a.read(813));
+    let f6_7_2 = L::load(cpu, a.read(1008));
+    let f6_7_1 = L::load(cpu, a.read(945));
     let adot6_7 = p6_7
         * (ebar5_5
             .madd(
@@ -2664,10 +2665,10 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[375], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[814]));
-    let f6_8_2 = L::load(cpu, load(&a[1009]));
+    a.write(375, adot6_7.store());
+    let p6_8 = L::load(cpu, a.read(185));
+    let f6_8_4_unscaled = L::load(cpu, a.read(814));
+    let f6_8_2 = L::load(cpu, a.read(1009));
     let adot6_8 = p6_8
         * (ebar5_5
             .madd(
@@ -2679,9 +2680,9 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[815]));
+    a.write(376, adot6_8.store());
+    let p6_9 = L::load(cpu, a.read(186));
+    let f6_9_5_unscaled = L::load(cpu, a.read(815));
     let adot6_9 = p6_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -2692,14 +2693,14 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
+    a.write(377, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(187));
     let adot6_10 = p6_10
         * ((-ebar5_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
-    store(&a[378], adot6_10.store());
+    a.write(378, adot6_10.store());
 }
 /// Task 37 `F_1..3+tau_1..3`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -2708,51 +2709,51 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2498 = L::load(cpu, load(&a[1024]));
-    let n2591 = L::load(cpu, load(&a[896]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2498 = L::load(cpu, a.read(1024));
+    let n2591 = L::load(cpu, a.read(896));
     let F3_4 = n2498 + n2591;
-    let tau3_t2 = L::load(cpu, load(&a[1026]));
-    let X3_01 = L::load(cpu, load(&a[400]));
-    let n2606 = L::load(cpu, load(&a[1025]));
-    let n2719 = L::load(cpu, load(&a[657]));
+    let tau3_t2 = L::load(cpu, a.read(1026));
+    let X3_01 = L::load(cpu, a.read(400));
+    let n2606 = L::load(cpu, a.read(1025));
+    let n2719 = L::load(cpu, a.read(657));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(tau3_t2, (-L::c(cpu, 0.0203)).madd(X3_01 * F3_4, n2606)) + n2719;
-    let n2624 = L::load(cpu, load(&a[1028]));
-    let X3_00 = L::load(cpu, load(&a[401]));
-    let n2620 = L::load(cpu, load(&a[1027]));
-    let n2720 = L::load(cpu, load(&a[658]));
+    let n2624 = L::load(cpu, a.read(1028));
+    let X3_00 = L::load(cpu, a.read(401));
+    let n2620 = L::load(cpu, a.read(1027));
+    let n2720 = L::load(cpu, a.read(658));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(n2624, L::c(cpu, 0.0203).madd(X3_00 * F3_4, n2620)) + n2720;
-    let tau3_t3 = L::load(cpu, load(&a[1029]));
-    let n2702 = L::load(cpu, load(&a[656]));
+    let tau3_t3 = L::load(cpu, a.read(1029));
+    let n2702 = L::load(cpu, a.read(656));
     let F2_2 = tau3_t3 + n2702;
-    let n2633 = L::load(cpu, load(&a[1030]));
-    let n2731 = L::load(cpu, load(&a[659]));
+    let n2633 = L::load(cpu, a.read(1030));
+    let n2731 = L::load(cpu, a.read(659));
     let F2_4 = n2633 + n2731;
-    let n2732 = L::load(cpu, load(&a[660]));
+    let n2732 = L::load(cpu, a.read(660));
     let F2_5 = n2732 - F3_4;
-    let s2 = L::load(cpu, load(&a[608]));
-    let kd2 = L::load(cpu, load(&a[113]));
+    let s2 = L::load(cpu, a.read(608));
+    let kd2 = L::load(cpu, a.read(113));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[304], tau2.store());
-    let X2_00 = L::load(cpu, load(&a[385]));
-    let X2_01 = L::load(cpu, load(&a[384]));
-    let qddr1 = L::load(cpu, load(&a[432]));
-    let a1_2 = L::load(cpu, load(&a[193]));
+    a.write(304, tau2.store());
+    let X2_00 = L::load(cpu, a.read(385));
+    let X2_01 = L::load(cpu, a.read(384));
+    let qddr1 = L::load(cpu, a.read(432));
+    let a1_2 = L::load(cpu, a.read(193));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, load(&a[433]));
-    let kd1 = L::load(cpu, load(&a[97]));
+    let s1 = L::load(cpu, a.read(433));
+    let kd1 = L::load(cpu, a.read(97));
     let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[288], tau1.store());
+    a.write(288, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 30 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -2904,168 +2905,168 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "X_2+v_2",
             cost: 18,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_3+v_3",
             cost: 18,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_1..4+w_2..4+v_3..4+…",
             cost: 40,
             preds: &[(0, 4), (1, 2), (2, 2)],
-            run: |a, update| task_3(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_3(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "v_3..5+w_3..5+f_3^1..2,4^1,4..5+…",
             cost: 46,
             preds: &[(1, 3), (2, 2), (3, 10)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..6+X_5+w_5..6+…",
             cost: 46,
             preds: &[(1, 1), (2, 2), (3, 6)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2+f_2^1",
             cost: 5,
             preds: &[(0, 3), (3, 2)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_2..3+wd_2..4+…",
             cost: 41,
             preds: &[(0, 4), (1, 2), (2, 2), (3, 6), (6, 3)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_4..5+wd_4..6+f_5^1,4..5,9+…",
             cost: 38,
             preds: &[(3, 1), (4, 4), (5, 9), (7, 3)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2..3+f_2^1..2,4,6..7,3^1+…",
             cost: 33,
             preds: &[(0, 2), (3, 6), (6, 2)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..6,8..9+adot_2^1..6+F_2+…",
             cost: 80,
             preds: &[(0, 1), (3, 2), (6, 1), (7, 3), (9, 10)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2..5+f_3^1,4^1,4..6,8..9+…",
             cost: 38,
             preds: &[(0, 1), (1, 1), (2, 2), (3, 3), (4, 5), (5, 3), (7, 5), (9, 2)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1,6..8+adot_2^6..10+F_2+…",
             cost: 80,
             preds: &[(3, 2), (7, 2), (9, 7), (10, 16), (11, 1)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1..2,4..9+F_3+…",
             cost: 44,
             preds: &[(3, 3), (4, 6), (7, 2)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..2,4,6+adot_4^1..2,4+F_4+…",
             cost: 43,
             preds: &[(3, 2), (4, 4), (5, 2), (7, 1), (8, 1), (11, 3)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_4..6+w_4..5+f_4^1,5^1",
             cost: 38,
             preds: &[(2, 2), (3, 1), (4, 5), (5, 5), (9, 2), (15, 2)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1,3,5,7,4^1,3,5+w_5..6+F_3..4",
             cost: 37,
             preds: &[(3, 4), (4, 4), (5, 3), (7, 2), (9, 1), (11, 3), (15, 2), (16, 3)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1,7..8,5^1,7+…",
             cost: 19,
             preds: &[(3, 1), (4, 2), (5, 2), (11, 5), (16, 4)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,4..5,8+F_5+…",
             cost: 21,
             preds: &[(4, 2), (8, 7), (16, 2)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_6+w_6+f_6^1,4..9+F_6+…",
             cost: 38,
             preds: &[(4, 2), (5, 4), (15, 2)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,6..7,6^1,3,5..6+F_5..6+…",
             cost: 37,
             preds: &[(4, 1), (8, 7), (20, 5)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_3,5..6+f_3^1,6^1,7+v_6+…",
             cost: 37,
             preds: &[(1, 2), (4, 2), (5, 4), (7, 3), (11, 4), (15, 2), (16, 6), (20, 2)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^7,4^1,7+adot_3^7",
             cost: 7,
             preds: &[(4, 2), (16, 1), (17, 2), (22, 1)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3083,7 +3084,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (22, 1),
                 (23, 1),
             ],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3099,14 +3100,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (23, 1),
                 (24, 4),
             ],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_4+…",
             cost: 49,
             preds: &[(4, 3), (7, 1), (11, 3), (14, 5), (17, 4), (18, 3), (23, 1)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3127,21 +3128,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (24, 2),
                 (26, 3),
             ],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,8+F_5",
             cost: 8,
             preds: &[(4, 1), (5, 1), (16, 2), (21, 1), (22, 1)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,7,6^7",
             cost: 8,
             preds: &[(4, 1), (16, 2), (22, 3)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3158,14 +3159,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (28, 1),
                 (29, 1),
             ],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6+f_6^1..2,4..6+F_6",
             cost: 37,
             preds: &[(8, 2), (15, 2), (20, 5)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3182,14 +3183,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (29, 2),
                 (31, 1),
             ],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^1..5,7..9",
             cost: 44,
             preds: &[(8, 5), (19, 7), (30, 7), (32, 3)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3205,7 +3206,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (29, 1),
                 (31, 4),
             ],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3223,7 +3224,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (32, 4),
                 (34, 6),
             ],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3242,14 +3243,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (31, 8),
                 (34, 2),
             ],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1..3+tau_1..3",
             cost: 30,
             preds: &[(0, 2), (1, 2), (3, 2), (10, 1), (12, 5), (25, 1), (35, 7)],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -3270,4 +3271,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

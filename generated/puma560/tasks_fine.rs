@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1344;
 /// Task 0 `qdr_1+qddr_1+s_1+adot_1^2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a, update) };
@@ -19,30 +20,30 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[384], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(384, qdr1.store());
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[385], qddr1.store());
+    a.write(385, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[386], s1.store());
-    let p1_2 = L::load(cpu, load(&a[99]));
+    a.write(386, s1.store());
+    let p1_2 = L::load(cpu, a.read(99));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[290], adot1_2.store());
+    a.write(290, adot1_2.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -53,7 +54,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 1 `qdr_2..3+s_2..3+wd_2..3+w_3`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -62,41 +63,41 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(112));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[400], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(400, qdr2.store());
+    let qd2 = L::load(cpu, a.read(17));
     let s2 = qd2 - qdr2;
-    store(&a[401], s2.store());
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(401, s2.store());
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(128));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[402], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
+    a.write(402, qdr3.store());
+    let qd3 = L::load(cpu, a.read(33));
     let s3 = qd3 - qdr3;
-    store(&a[403], s3.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(403, s3.store());
+    let qd1 = L::load(cpu, a.read(1));
     let wd2_t1 = qd1 * qdr2;
-    store(&a[404], wd2_t1.store());
+    a.write(404, wd2_t1.store());
     let w3_1_neg = qdr2 + qdr3;
-    store(&a[405], w3_1_neg.store());
+    a.write(405, w3_1_neg.store());
     let n611 = L::c(cpu, 0.0203) * w3_1_neg;
-    store(&a[406], n611.store());
+    a.write(406, n611.store());
     let n624 = qd2 * qdr3;
-    store(&a[407], n624.store());
+    a.write(407, n624.store());
 }
 /// Task 2 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -105,25 +106,25 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[416], X2_01.store());
+    a.write(416, X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[417], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(417, X2_00.store());
+    let qd1 = L::load(cpu, a.read(1));
     let v2_0 = qd1 * X2_01;
-    store(&a[418], v2_0.store());
+    a.write(418, v2_0.store());
     let v2_1 = qd1 * X2_00;
-    store(&a[419], v2_1.store());
+    a.write(419, v2_1.store());
 }
 /// Task 3 `w_2`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -132,21 +133,21 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let X2_01 = L::load(cpu, load(&a[416]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdr1 = L::load(cpu, a.read(384));
+    let X2_01 = L::load(cpu, a.read(416));
     let w2_0 = qdr1 * X2_01;
-    store(&a[432], w2_0.store());
-    let X2_00 = L::load(cpu, load(&a[417]));
+    a.write(432, w2_0.store());
+    let X2_00 = L::load(cpu, a.read(417));
     let w2_1 = qdr1 * X2_00;
-    store(&a[433], w2_1.store());
+    a.write(433, w2_1.store());
 }
 /// Task 4 `wd_2..3+f_2^1`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -155,46 +156,46 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[404]));
-    let X2_00 = L::load(cpu, load(&a[417]));
-    let X2_01 = L::load(cpu, load(&a[416]));
-    let qddr1 = L::load(cpu, load(&a[385]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_t1 = L::load(cpu, a.read(404));
+    let X2_00 = L::load(cpu, a.read(417));
+    let X2_01 = L::load(cpu, a.read(416));
+    let qddr1 = L::load(cpu, a.read(385));
     let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    store(&a[448], wd2_0.store());
+    a.write(448, wd2_0.store());
     let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
-    store(&a[449], wd2_1.store());
-    let v2_0 = L::load(cpu, load(&a[418]));
+    a.write(449, wd2_1.store());
+    let v2_0 = L::load(cpu, a.read(418));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[450], f2_1_t1.store());
-    let v2_1 = L::load(cpu, load(&a[419]));
+    a.write(450, f2_1_t1.store());
+    let v2_1 = L::load(cpu, a.read(419));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[451], f2_1_t2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(451, f2_1_t2.store());
+    let qd2 = L::load(cpu, a.read(17));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    store(&a[452], f2_1_t3.store());
-    let w2_1 = L::load(cpu, load(&a[433]));
+    a.write(452, f2_1_t3.store());
+    let w2_1 = L::load(cpu, a.read(433));
     let f2_1_t7 = w2_1 * f2_1_t3;
-    store(&a[453], f2_1_t7.store());
+    a.write(453, f2_1_t7.store());
     let f2_1_t10 = w2_1 * f2_1_t1;
-    store(&a[454], f2_1_t10.store());
-    let w2_0 = L::load(cpu, load(&a[432]));
+    a.write(454, f2_1_t10.store());
+    let w2_0 = L::load(cpu, a.read(432));
     let f2_1_t11 = w2_0 * f2_1_t2;
-    store(&a[455], f2_1_t11.store());
+    a.write(455, f2_1_t11.store());
     let n307 = f2_1_t11 - f2_1_t10;
-    store(&a[456], n307.store());
-    let qdr3 = L::load(cpu, load(&a[402]));
+    a.write(456, n307.store());
+    let qdr3 = L::load(cpu, a.read(402));
     let wd3_t1 = qdr3.madd(v2_1, wd2_0);
-    store(&a[457], wd3_t1.store());
+    a.write(457, wd3_t1.store());
     let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
-    store(&a[458], wd3_t2.store());
+    a.write(458, wd3_t2.store());
 }
 /// Task 5 `X_3+v_3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -203,25 +204,25 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q3 = L::load(cpu, a.read(32));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    store(&a[464], X3_01.store());
+    a.write(464, X3_01.store());
     let X3_00 = sincos_q3.1;
-    store(&a[465], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(465, X3_00.store());
+    let qd2 = L::load(cpu, a.read(17));
     let n572 = qd2 * X3_01;
-    store(&a[466], n572.store());
+    a.write(466, n572.store());
     let n586 = qd2 * X3_00;
-    store(&a[467], n586.store());
+    a.write(467, n586.store());
 }
 /// Task 6 `qdr_4+v_3..4+w_3..4+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -230,44 +231,44 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(144));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[480], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(480, qdr4.store());
+    let qd4 = L::load(cpu, a.read(49));
     let s4 = qd4 - qdr4;
-    store(&a[481], s4.store());
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let v2_1 = L::load(cpu, load(&a[419]));
-    let X3_01 = L::load(cpu, load(&a[464]));
-    let v2_0 = L::load(cpu, load(&a[418]));
+    a.write(481, s4.store());
+    let X3_00 = L::load(cpu, a.read(465));
+    let v2_1 = L::load(cpu, a.read(419));
+    let X3_01 = L::load(cpu, a.read(464));
+    let v2_0 = L::load(cpu, a.read(418));
     let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
-    store(&a[482], v3_2.store());
-    let n572 = L::load(cpu, load(&a[466]));
+    a.write(482, v3_2.store());
+    let n572 = L::load(cpu, a.read(466));
     let v3_3 = L::c(cpu, 0.4318).madd(n572, L::c(cpu, 0.15005) * v3_2);
-    store(&a[483], v3_3.store());
+    a.write(483, v3_3.store());
     let n577 = L::c(cpu, 0.0203) * v3_2;
-    store(&a[484], n577.store());
-    let w2_1 = L::load(cpu, load(&a[433]));
-    let w2_0 = L::load(cpu, load(&a[432]));
+    a.write(484, n577.store());
+    let w2_1 = L::load(cpu, a.read(433));
+    let w2_0 = L::load(cpu, a.read(432));
     let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
-    store(&a[485], w3_2.store());
+    a.write(485, w3_2.store());
     let v4_1 = qd4 + v3_2;
-    store(&a[486], v4_1.store());
+    a.write(486, v4_1.store());
     let w4_1 = qdr4 + w3_2;
-    store(&a[487], w4_1.store());
+    a.write(487, w4_1.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[488], ebar4_1.store());
+    a.write(488, ebar4_1.store());
 }
 /// Task 7 `v_2..3+f_2^1..2,4,6..7+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -276,54 +277,54 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_1 = L::load(cpu, load(&a[419]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_1 = L::load(cpu, a.read(419));
     let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    let w2_1 = L::load(cpu, load(&a[433]));
+    let w2_1 = L::load(cpu, a.read(433));
     let ebar2_1 = w2_1 - v2_1;
-    store(&a[496], ebar2_1.store());
+    a.write(496, ebar2_1.store());
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t1 = L::load(cpu, load(&a[450]));
+    let qdr2 = L::load(cpu, a.read(400));
+    let f2_1_t1 = L::load(cpu, a.read(450));
     let f2_1_t8 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, load(&a[432]));
-    let f2_1_t3 = L::load(cpu, load(&a[452]));
+    let w2_0 = L::load(cpu, a.read(432));
+    let f2_1_t3 = L::load(cpu, a.read(452));
     let f2_1_t9 = w2_0 * f2_1_t3;
-    let f2_1_t2 = L::load(cpu, load(&a[451]));
+    let f2_1_t2 = L::load(cpu, a.read(451));
     let f2_1_t12 = w2_1 * f2_1_t2;
-    store(&a[497], f2_1_t12.store());
+    a.write(497, f2_1_t12.store());
     let f2_1_t13 = qdr2 * f2_1_t3;
-    store(&a[498], f2_1_t13.store());
+    a.write(498, f2_1_t13.store());
     let n316 = w2_1 * f2_1_t5;
-    store(&a[499], n316.store());
+    a.write(499, n316.store());
     let n319 = w2_0 * f2_1_t5;
-    store(&a[500], n319.store());
+    a.write(500, n319.store());
     let f2_1_1 = f2_1_t8 + f2_1_t9;
-    store(&a[501], f2_1_1.store());
-    let wd2_1 = L::load(cpu, load(&a[449]));
+    a.write(501, f2_1_1.store());
+    let wd2_1 = L::load(cpu, a.read(449));
     let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
-    store(&a[502], f2_2_1.store());
+    a.write(502, f2_2_1.store());
     let f2_4_t1 = w2_0 * f2_1_t1;
-    store(&a[503], f2_4_t1.store());
+    a.write(503, f2_4_t1.store());
     let f2_4_0 = (-L::c(cpu, 2.0)).madd(f2_1_t9, wd2_1);
-    store(&a[504], f2_4_0.store());
+    a.write(504, f2_4_0.store());
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, wd2_1);
-    store(&a[505], f2_6_2.store());
+    a.write(505, f2_6_2.store());
     let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
-    store(&a[506], f2_7_t1.store());
-    let n577 = L::load(cpu, load(&a[484]));
+    a.write(506, f2_7_t1.store());
+    let n577 = L::load(cpu, a.read(484));
     let v3_4 = L::c(cpu, 0.4318).madd(v2_1, n577);
-    store(&a[507], v3_4.store());
-    let w3_2 = L::load(cpu, load(&a[485]));
+    a.write(507, v3_4.store());
+    let w3_2 = L::load(cpu, a.read(485));
     let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
-    store(&a[508], w3_4.store());
+    a.write(508, w3_4.store());
 }
 /// Task 8 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -332,20 +333,20 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[512], X4_01.store());
+    a.write(512, X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[513], X4_00.store());
+    a.write(513, X4_00.store());
 }
 /// Task 9 `v_3..4+w_3..4+ebar_3..4`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -354,43 +355,43 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qd3 = L::load(cpu, load(&a[33]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qd3 = L::load(cpu, a.read(33));
     let v3_t1 = qd2 + qd3;
-    store(&a[528], v3_t1.store());
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let v2_0 = L::load(cpu, load(&a[418]));
-    let X3_01 = L::load(cpu, load(&a[464]));
-    let v2_1 = L::load(cpu, load(&a[419]));
+    a.write(528, v3_t1.store());
+    let X3_00 = L::load(cpu, a.read(465));
+    let v2_0 = L::load(cpu, a.read(418));
+    let X3_01 = L::load(cpu, a.read(464));
+    let v2_1 = L::load(cpu, a.read(419));
     let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
-    store(&a[529], v3_0.store());
+    a.write(529, v3_0.store());
     let v3_1 = -v3_t1;
-    store(&a[530], v3_1.store());
-    let w2_0 = L::load(cpu, load(&a[432]));
-    let w2_1 = L::load(cpu, load(&a[433]));
+    a.write(530, v3_1.store());
+    let w2_0 = L::load(cpu, a.read(432));
+    let w2_1 = L::load(cpu, a.read(433));
     let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
-    store(&a[531], w3_0.store());
-    let w3_1_neg = L::load(cpu, load(&a[405]));
+    a.write(531, w3_0.store());
+    let w3_1_neg = L::load(cpu, a.read(405));
     let ebar3_1 = v3_t1 - w3_1_neg;
-    store(&a[532], ebar3_1.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let X4_01 = L::load(cpu, load(&a[512]));
+    a.write(532, ebar3_1.store());
+    let X4_00 = L::load(cpu, a.read(513));
+    let X4_01 = L::load(cpu, a.read(512));
     let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
-    store(&a[533], v4_0.store());
+    a.write(533, v4_0.store());
     let n999 = L::c(cpu, 0.4318) * v4_0;
-    store(&a[534], n999.store());
+    a.write(534, n999.store());
     let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
-    store(&a[535], w4_0.store());
+    a.write(535, w4_0.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[536], ebar4_0.store());
+    a.write(536, ebar4_0.store());
 }
 /// Task 10 `qddr_2..3+wd_3..4`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -399,46 +400,46 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(112));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[544], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(544, qddr2.store());
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd_d3 = L::load(cpu, a.read(35));
+    let qd3 = L::load(cpu, a.read(33));
+    let lambda3 = L::load(cpu, a.read(128));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let wd3_1_neg = qddr2 + qddr3;
-    store(&a[545], wd3_1_neg.store());
-    let wd3_t1 = L::load(cpu, load(&a[457]));
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let wd3_t2 = L::load(cpu, load(&a[458]));
-    let X3_01 = L::load(cpu, load(&a[464]));
+    a.write(545, wd3_1_neg.store());
+    let wd3_t1 = L::load(cpu, a.read(457));
+    let X3_00 = L::load(cpu, a.read(465));
+    let wd3_t2 = L::load(cpu, a.read(458));
+    let X3_01 = L::load(cpu, a.read(464));
     let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
-    store(&a[546], wd3_0.store());
+    a.write(546, wd3_0.store());
     let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
-    store(&a[547], wd3_2.store());
-    let v3_t1 = L::load(cpu, load(&a[528]));
-    let qdr4 = L::load(cpu, load(&a[480]));
+    a.write(547, wd3_2.store());
+    let v3_t1 = L::load(cpu, a.read(528));
+    let qdr4 = L::load(cpu, a.read(480));
     let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    let v3_0 = L::load(cpu, load(&a[529]));
+    let v3_0 = L::load(cpu, a.read(529));
     let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let X4_01 = L::load(cpu, load(&a[512]));
+    let X4_00 = L::load(cpu, a.read(513));
+    let X4_01 = L::load(cpu, a.read(512));
     let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
-    store(&a[548], wd4_0.store());
+    a.write(548, wd4_0.store());
     let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    store(&a[549], wd4_2.store());
+    a.write(549, wd4_2.store());
 }
 /// Task 11 `qdr_5+v_4..5+w_4..5+f_4^1..2,5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -447,61 +448,61 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(160));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[560], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
+    a.write(560, qdr5.store());
+    let qd5 = L::load(cpu, a.read(65));
     let s5 = qd5 - qdr5;
-    store(&a[561], s5.store());
-    let X4_01 = L::load(cpu, load(&a[512]));
-    let v3_0 = L::load(cpu, load(&a[529]));
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let v3_t1 = L::load(cpu, load(&a[528]));
+    a.write(561, s5.store());
+    let X4_01 = L::load(cpu, a.read(512));
+    let v3_0 = L::load(cpu, a.read(529));
+    let X4_00 = L::load(cpu, a.read(513));
+    let v3_t1 = L::load(cpu, a.read(528));
     let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
-    store(&a[562], v4_2.store());
-    let w3_0 = L::load(cpu, load(&a[531]));
-    let w3_1_neg = L::load(cpu, load(&a[405]));
+    a.write(562, v4_2.store());
+    let w3_0 = L::load(cpu, a.read(531));
+    let w3_1_neg = L::load(cpu, a.read(405));
     let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
-    store(&a[563], w4_2.store());
+    a.write(563, w4_2.store());
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[564], ebar4_2.store());
-    let v4_1 = L::load(cpu, load(&a[486]));
+    a.write(564, ebar4_2.store());
+    let v4_1 = L::load(cpu, a.read(486));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[565], f4_1_t2.store());
+    a.write(565, f4_1_t2.store());
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
     let f4_1_t6 = w4_2 * f4_1_t2;
-    store(&a[566], f4_1_t6.store());
-    let w4_1 = L::load(cpu, load(&a[487]));
+    a.write(566, f4_1_t6.store());
+    let w4_1 = L::load(cpu, a.read(487));
     let f4_1_t7 = w4_1 * f4_1_t3;
-    store(&a[567], f4_1_t7.store());
+    a.write(567, f4_1_t7.store());
     let n1097 = f4_1_t7 - f4_1_t6;
-    store(&a[568], n1097.store());
-    let w4_0 = L::load(cpu, load(&a[535]));
+    a.write(568, n1097.store());
+    let w4_0 = L::load(cpu, a.read(535));
     let f4_1_t9 = w4_0 * f4_1_t3;
-    store(&a[569], f4_1_t9.store());
+    a.write(569, f4_1_t9.store());
     let f4_3_0 = f4_1_t6 + f4_1_t7;
-    store(&a[570], f4_3_0.store());
+    a.write(570, f4_3_0.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[571], f4_5_t1.store());
+    a.write(571, f4_5_t1.store());
     let v5_t1 = qd5 + v4_2;
-    store(&a[572], v5_t1.store());
+    a.write(572, v5_t1.store());
     let v5_1 = -v5_t1;
-    store(&a[573], v5_1.store());
+    a.write(573, v5_1.store());
     let w5_1_neg = qdr5 + w4_2;
-    store(&a[574], w5_1_neg.store());
+    a.write(574, w5_1_neg.store());
     let ebar5_1 = v5_t1 - w5_1_neg;
-    store(&a[575], ebar5_1.store());
+    a.write(575, ebar5_1.store());
 }
 /// Task 12 `wd_2..4`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -510,30 +511,30 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X2_01 = L::load(cpu, load(&a[416]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X2_01 = L::load(cpu, a.read(416));
     let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    store(&a[576], wd2_3.store());
-    let qddr2 = L::load(cpu, load(&a[544]));
-    let X2_00 = L::load(cpu, load(&a[417]));
+    a.write(576, wd2_3.store());
+    let qddr2 = L::load(cpu, a.read(544));
+    let X2_00 = L::load(cpu, a.read(417));
     let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    store(&a[577], wd2_4.store());
-    let n624 = L::load(cpu, load(&a[407]));
+    a.write(577, wd2_4.store());
+    let n624 = L::load(cpu, a.read(407));
     let wd3_t3 = L::c(cpu, 0.4318).madd(n624, wd2_3);
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let wd3_2 = L::load(cpu, load(&a[547]));
-    let X3_01 = L::load(cpu, load(&a[464]));
+    let X3_00 = L::load(cpu, a.read(465));
+    let wd3_2 = L::load(cpu, a.read(547));
+    let X3_01 = L::load(cpu, a.read(464));
     let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
-    store(&a[578], wd3_3.store());
-    let f2_7_t1 = L::load(cpu, load(&a[506]));
+    a.write(578, wd3_3.store());
+    let f2_7_t1 = L::load(cpu, a.read(506));
     let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
-    store(&a[579], wd3_4.store());
-    let wd3_0 = L::load(cpu, load(&a[546]));
-    let wd3_1_neg = L::load(cpu, load(&a[545]));
+    a.write(579, wd3_4.store());
+    let wd3_0 = L::load(cpu, a.read(546));
+    let wd3_1_neg = L::load(cpu, a.read(545));
     let wd3_5 = wd2_4
         .madd(
             X3_00,
@@ -543,24 +544,24 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
                 ),
         );
-    store(&a[580], wd3_5.store());
-    let v3_4 = L::load(cpu, load(&a[507]));
-    let qdr4 = L::load(cpu, load(&a[480]));
+    a.write(580, wd3_5.store());
+    let v3_4 = L::load(cpu, a.read(507));
+    let qdr4 = L::load(cpu, a.read(480));
     let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let v3_3 = L::load(cpu, load(&a[483]));
+    let v3_3 = L::load(cpu, a.read(483));
     let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    store(&a[581], wd4_t4.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let wd4_2 = L::load(cpu, load(&a[549]));
+    a.write(581, wd4_t4.store());
+    let X4_00 = L::load(cpu, a.read(513));
+    let wd4_2 = L::load(cpu, a.read(549));
     let n1062 = (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3);
-    store(&a[582], n1062.store());
-    let wd4_0 = L::load(cpu, load(&a[548]));
-    let X4_01 = L::load(cpu, load(&a[512]));
+    a.write(582, n1062.store());
+    let wd4_0 = L::load(cpu, a.read(548));
+    let X4_01 = L::load(cpu, a.read(512));
     let n1070 = X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0);
-    store(&a[583], n1070.store());
+    a.write(583, n1070.store());
 }
 /// Task 13 `f_2^1..6,8..9+adot_2^1..3,5..6,9+…`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -569,76 +570,76 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_0 = L::load(cpu, load(&a[432]));
-    let v2_0 = L::load(cpu, load(&a[418]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w2_0 = L::load(cpu, a.read(432));
+    let v2_0 = L::load(cpu, a.read(418));
     let ebar2_0 = w2_0 - v2_0;
-    store(&a[592], ebar2_0.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t2 = L::load(cpu, load(&a[451]));
+    a.write(592, ebar2_0.store());
+    let qdr2 = L::load(cpu, a.read(400));
+    let f2_1_t2 = L::load(cpu, a.read(451));
     let f2_1_t6 = qdr2 * f2_1_t2;
-    let f2_1_t10 = L::load(cpu, load(&a[454]));
-    let f2_1_t11 = L::load(cpu, load(&a[455]));
+    let f2_1_t10 = L::load(cpu, a.read(454));
+    let f2_1_t11 = L::load(cpu, a.read(455));
     let f2_2_2 = f2_1_t10 + f2_1_t11;
-    store(&a[593], f2_2_2.store());
-    let wd2_0 = L::load(cpu, load(&a[448]));
-    let f2_1_t7 = L::load(cpu, load(&a[453]));
+    a.write(593, f2_2_2.store());
+    let wd2_0 = L::load(cpu, a.read(448));
+    let f2_1_t7 = L::load(cpu, a.read(453));
     let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
-    store(&a[594], f2_1_0.store());
-    let ebar2_1 = L::load(cpu, load(&a[496]));
-    let f2_1_1 = L::load(cpu, load(&a[501]));
+    a.write(594, f2_1_0.store());
+    let ebar2_1 = L::load(cpu, a.read(496));
+    let f2_1_1 = L::load(cpu, a.read(501));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    store(&a[595], adot2_1_t1.store());
+    a.write(595, adot2_1_t1.store());
     let f2_3_0 = f2_1_t6 + f2_1_t7;
-    store(&a[596], f2_3_0.store());
+    a.write(596, f2_3_0.store());
     let adot2_2_t1 = ebar2_0 * f2_3_0;
-    store(&a[597], adot2_2_t1.store());
-    let qddr2 = L::load(cpu, load(&a[544]));
-    let n307 = L::load(cpu, load(&a[456]));
+    a.write(597, adot2_2_t1.store());
+    let qddr2 = L::load(cpu, a.read(544));
+    let n307 = L::load(cpu, a.read(456));
     let f2_3_2 = qddr2 + n307;
-    store(&a[598], f2_3_2.store());
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let s2 = L::load(cpu, load(&a[401]));
+    a.write(598, f2_3_2.store());
+    let p2_3 = L::load(cpu, a.read(116));
+    let s2 = L::load(cpu, a.read(401));
     let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
-    store(&a[307], adot2_3.store());
-    let f2_4_t1 = L::load(cpu, load(&a[503]));
-    let f2_1_t12 = L::load(cpu, load(&a[497]));
+    a.write(307, adot2_3.store());
+    let f2_4_t1 = L::load(cpu, a.read(503));
+    let f2_1_t12 = L::load(cpu, a.read(497));
     let f2_4_2_unscaled = f2_4_t1 - f2_1_t12;
-    store(&a[599], f2_4_2_unscaled.store());
+    a.write(599, f2_4_2_unscaled.store());
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[600], f2_4_1.store());
-    let f2_1_t13 = L::load(cpu, load(&a[498]));
+    a.write(600, f2_4_1.store());
+    let f2_1_t13 = L::load(cpu, a.read(498));
     let f2_5_1_unscaled = f2_1_t13 - f2_4_t1;
-    store(&a[601], f2_5_1_unscaled.store());
+    a.write(601, f2_5_1_unscaled.store());
     let f2_5_0 = L::c(cpu, 2.0).madd(f2_1_t11, qddr2);
-    store(&a[602], f2_5_0.store());
+    a.write(602, f2_5_0.store());
     let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t6, wd2_0);
-    store(&a[603], f2_5_2.store());
+    a.write(603, f2_5_2.store());
     let n384 = ebar2_0 * f2_5_0;
-    store(&a[604], n384.store());
+    a.write(604, n384.store());
     let f2_6_0_unscaled = f2_1_t12 - f2_1_t13;
-    store(&a[605], f2_6_0_unscaled.store());
+    a.write(605, f2_6_0_unscaled.store());
     let n401 = L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled);
-    store(&a[606], n401.store());
+    a.write(606, n401.store());
     let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
-    store(&a[607], f2_8_4_unscaled.store());
+    a.write(607, f2_8_4_unscaled.store());
     let f2_9_5_unscaled = f2_1_t12 + f2_4_t1;
-    store(&a[608], f2_9_5_unscaled.store());
+    a.write(608, f2_9_5_unscaled.store());
     let n517 = ebar2_1 * f2_9_5_unscaled;
-    store(&a[609], n517.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
+    a.write(609, n517.store());
+    let a2_7 = L::load(cpu, a.read(214));
     let n2688 = a2_7 * f2_5_0;
-    store(&a[610], n2688.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
+    a.write(610, n2688.store());
+    let a2_8 = L::load(cpu, a.read(215));
     let n2698 = a2_8 * f2_8_4_unscaled;
-    store(&a[611], n2698.store());
+    a.write(611, n2698.store());
 }
 /// Task 14 `f_2^1,7..8+F_2+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -647,42 +648,42 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
     let v2_4 = L::c(cpu, 0.4318) * qd2;
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let f2_7_t1 = L::load(cpu, load(&a[506]));
-    let w2_0 = L::load(cpu, load(&a[432]));
+    let f2_7_t1 = L::load(cpu, a.read(506));
+    let w2_0 = L::load(cpu, a.read(432));
     let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
-    store(&a[624], f2_7_1.store());
-    let wd2_4 = L::load(cpu, load(&a[577]));
-    let n319 = L::load(cpu, load(&a[500]));
+    a.write(624, f2_7_1.store());
+    let wd2_4 = L::load(cpu, a.read(577));
+    let n319 = L::load(cpu, a.read(500));
     let f2_7_2 = (-L::c(cpu, 2.0)).madd(n319, wd2_4);
-    store(&a[625], f2_7_2.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
+    a.write(625, f2_7_2.store());
+    let qdr2 = L::load(cpu, a.read(400));
     let n469 = L::c(cpu, 2.0) * (qdr2 * f2_1_t4);
-    store(&a[626], n469.store());
-    let ebar2_0 = L::load(cpu, load(&a[592]));
+    a.write(626, n469.store());
+    let ebar2_0 = L::load(cpu, a.read(592));
     let n477 = ebar2_0 * f2_7_1;
-    store(&a[627], n477.store());
+    a.write(627, n477.store());
     let n508 = ebar2_0 * f2_7_2;
-    store(&a[628], n508.store());
-    let f2_6_2 = L::load(cpu, load(&a[505]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_2 = L::load(cpu, load(&a[603]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[599]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_2_2 = L::load(cpu, load(&a[593]));
-    let f2_3_2 = L::load(cpu, load(&a[598]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_7 = L::load(cpu, load(&a[214]));
+    a.write(628, n508.store());
+    let f2_6_2 = L::load(cpu, a.read(505));
+    let a2_6 = L::load(cpu, a.read(213));
+    let f2_5_2 = L::load(cpu, a.read(603));
+    let a2_5 = L::load(cpu, a.read(212));
+    let f2_4_2_unscaled = L::load(cpu, a.read(599));
+    let a2_4 = L::load(cpu, a.read(211));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_1 = L::load(cpu, a.read(208));
+    let f2_2_2 = L::load(cpu, a.read(593));
+    let f2_3_2 = L::load(cpu, a.read(598));
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_7 = L::load(cpu, a.read(214));
     let n2692 = a2_7
         .madd(
             f2_7_2,
@@ -700,14 +701,14 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[629], n2692.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_6_0_unscaled = L::load(cpu, load(&a[605]));
-    let f2_5_0 = L::load(cpu, load(&a[602]));
-    let f2_4_0 = L::load(cpu, load(&a[504]));
-    let f2_3_0 = L::load(cpu, load(&a[596]));
-    let f2_1_0 = L::load(cpu, load(&a[594]));
-    let a2_9 = L::load(cpu, load(&a[216]));
+    a.write(629, n2692.store());
+    let a2_8 = L::load(cpu, a.read(215));
+    let f2_6_0_unscaled = L::load(cpu, a.read(605));
+    let f2_5_0 = L::load(cpu, a.read(602));
+    let f2_4_0 = L::load(cpu, a.read(504));
+    let f2_3_0 = L::load(cpu, a.read(596));
+    let f2_1_0 = L::load(cpu, a.read(594));
+    let a2_9 = L::load(cpu, a.read(216));
     let n2719 = (-a2_9)
         .madd(
             f2_7_2,
@@ -726,16 +727,16 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[630], n2719.store());
-    let n2698 = L::load(cpu, load(&a[611]));
-    let n2688 = L::load(cpu, load(&a[610]));
-    let a2_10 = L::load(cpu, load(&a[217]));
+    a.write(630, n2719.store());
+    let n2698 = L::load(cpu, a.read(611));
+    let n2688 = L::load(cpu, a.read(610));
+    let a2_10 = L::load(cpu, a.read(217));
     let n2731 = a2_10
         .madd(f2_7_2, (-a2_9).madd(f2_5_2, (-L::c(cpu, 2.0)).madd(n2698, n2688)));
-    store(&a[631], n2731.store());
+    a.write(631, n2731.store());
 }
 /// Task 15 `adot_2^1..2,4..5+F_2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -744,64 +745,64 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let s2 = L::load(cpu, load(&a[401]));
-    let f2_2_2 = L::load(cpu, load(&a[593]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let s2 = L::load(cpu, a.read(401));
+    let f2_2_2 = L::load(cpu, a.read(593));
     let adot2_1_t2 = s2 * f2_2_2;
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let adot2_1_t1 = L::load(cpu, load(&a[595]));
-    let f2_1_0 = L::load(cpu, load(&a[594]));
-    let ebar2_0 = L::load(cpu, load(&a[592]));
+    let p2_1 = L::load(cpu, a.read(114));
+    let adot2_1_t1 = L::load(cpu, a.read(595));
+    let f2_1_0 = L::load(cpu, a.read(594));
+    let ebar2_0 = L::load(cpu, a.read(592));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[305], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let adot2_2_t1 = L::load(cpu, load(&a[597]));
-    let f2_2_1 = L::load(cpu, load(&a[502]));
-    let ebar2_1 = L::load(cpu, load(&a[496]));
+    a.write(305, adot2_1.store());
+    let p2_2 = L::load(cpu, a.read(115));
+    let adot2_2_t1 = L::load(cpu, a.read(597));
+    let f2_2_1 = L::load(cpu, a.read(502));
+    let ebar2_1 = L::load(cpu, a.read(496));
     let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
-    store(&a[306], adot2_2.store());
-    let f2_4_1 = L::load(cpu, load(&a[600]));
+    a.write(306, adot2_2.store());
+    let f2_4_1 = L::load(cpu, a.read(600));
     let adot2_4_t1 = ebar2_1 * f2_4_1;
-    store(&a[640], adot2_4_t1.store());
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[599]));
-    let f2_4_0 = L::load(cpu, load(&a[504]));
+    a.write(640, adot2_4_t1.store());
+    let p2_4 = L::load(cpu, a.read(117));
+    let f2_4_2_unscaled = L::load(cpu, a.read(599));
+    let f2_4_0 = L::load(cpu, a.read(504));
     let adot2_4 = p2_4
         * ((-L::c(cpu, 2.0))
             .madd(s2 * f2_4_2_unscaled, ebar2_0.madd(f2_4_0, adot2_4_t1)));
-    store(&a[308], adot2_4.store());
-    let f2_5_2 = L::load(cpu, load(&a[603]));
+    a.write(308, adot2_4.store());
+    let f2_5_2 = L::load(cpu, a.read(603));
     let adot2_5_t1 = s2 * f2_5_2;
-    store(&a[641], adot2_5_t1.store());
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_5_1_unscaled = L::load(cpu, load(&a[601]));
-    let n384 = L::load(cpu, load(&a[604]));
+    a.write(641, adot2_5_t1.store());
+    let p2_5 = L::load(cpu, a.read(118));
+    let f2_5_1_unscaled = L::load(cpu, a.read(601));
+    let n384 = L::load(cpu, a.read(604));
     let adot2_5 = p2_5
         * (L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, n384) - adot2_5_t1);
-    store(&a[309], adot2_5.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_1_1 = L::load(cpu, load(&a[501]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_5 = L::load(cpu, load(&a[212]));
+    a.write(309, adot2_5.store());
+    let a2_4 = L::load(cpu, a.read(211));
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_1 = L::load(cpu, a.read(208));
+    let f2_1_1 = L::load(cpu, a.read(501));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_5 = L::load(cpu, a.read(212));
     let n2675 = L::c(cpu, 2.0)
         .madd(
             a2_5 * f2_5_1_unscaled,
             a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
         );
-    store(&a[642], n2675.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_7 = L::load(cpu, load(&a[214]));
+    a.write(642, n2675.store());
+    let a2_8 = L::load(cpu, a.read(215));
+    let a2_7 = L::load(cpu, a.read(214));
     let n2709 = (-a2_7).madd(f2_4_0, a2_8 * f2_4_1);
-    store(&a[643], n2709.store());
+    a.write(643, n2709.store());
 }
 /// Task 16 `f_2^6,8+adot_2^6..10+F_2`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -810,68 +811,68 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr2 = L::load(cpu, load(&a[544]));
-    let f2_1_t10 = L::load(cpu, load(&a[454]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr2 = L::load(cpu, a.read(544));
+    let f2_1_t10 = L::load(cpu, a.read(454));
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, qddr2);
-    let n401 = L::load(cpu, load(&a[606]));
-    let ebar2_1 = L::load(cpu, load(&a[496]));
+    let n401 = L::load(cpu, a.read(606));
+    let ebar2_1 = L::load(cpu, a.read(496));
     let n403 = ebar2_1.madd(f2_6_1, n401);
-    store(&a[656], n403.store());
-    let f2_7_1 = L::load(cpu, load(&a[624]));
-    let f2_7_2 = L::load(cpu, load(&a[625]));
-    let s2 = L::load(cpu, load(&a[401]));
+    a.write(656, n403.store());
+    let f2_7_1 = L::load(cpu, a.read(624));
+    let f2_7_2 = L::load(cpu, a.read(625));
+    let s2 = L::load(cpu, a.read(401));
     let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let f2_4_0 = L::load(cpu, load(&a[504]));
-    let f2_5_0 = L::load(cpu, load(&a[602]));
+    let p2_7 = L::load(cpu, a.read(120));
+    let f2_4_0 = L::load(cpu, a.read(504));
+    let f2_5_0 = L::load(cpu, a.read(602));
     let adot2_7 = p2_7
         * (L::c(cpu, 0.4318)
             .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
-    store(&a[311], adot2_7.store());
-    let n316 = L::load(cpu, load(&a[499]));
-    let n469 = L::load(cpu, load(&a[626]));
-    let wd2_3 = L::load(cpu, load(&a[576]));
+    a.write(311, adot2_7.store());
+    let n316 = L::load(cpu, a.read(499));
+    let n469 = L::load(cpu, a.read(626));
+    let wd2_3 = L::load(cpu, a.read(576));
     let f2_8_2 = (-L::c(cpu, 2.0)).madd(n316, n469) - wd2_3;
-    store(&a[657], f2_8_2.store());
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let adot2_4_t1 = L::load(cpu, load(&a[640]));
-    let n477 = L::load(cpu, load(&a[627]));
-    let f2_8_4_unscaled = L::load(cpu, load(&a[607]));
+    a.write(657, f2_8_2.store());
+    let p2_8 = L::load(cpu, a.read(121));
+    let adot2_4_t1 = L::load(cpu, a.read(640));
+    let n477 = L::load(cpu, a.read(627));
+    let f2_8_4_unscaled = L::load(cpu, a.read(607));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 0.4318))
             .madd(
                 adot2_4_t1,
                 L::c(cpu, 0.8636).madd(s2 * f2_8_4_unscaled, -(s2.madd(f2_8_2, n477))),
             ));
-    store(&a[312], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let n517 = L::load(cpu, load(&a[609]));
-    let n508 = L::load(cpu, load(&a[628]));
-    let adot2_5_t1 = L::load(cpu, load(&a[641]));
+    a.write(312, adot2_8.store());
+    let p2_9 = L::load(cpu, a.read(122));
+    let n517 = L::load(cpu, a.read(609));
+    let n508 = L::load(cpu, a.read(628));
+    let adot2_5_t1 = L::load(cpu, a.read(641));
     let adot2_9 = p2_9
         * (L::c(cpu, 0.8636)
             .madd(
                 n517,
                 L::c(cpu, 0.4318).madd(adot2_5_t1, -(ebar2_1.madd(f2_8_2, n508))),
             ));
-    store(&a[313], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
+    a.write(313, adot2_9.store());
+    let p2_10 = L::load(cpu, a.read(123));
     let adot2_10 = L::c(cpu, 0.4318) * (p2_10 * adot2_7_t1);
-    store(&a[314], adot2_10.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2675 = L::load(cpu, load(&a[642]));
-    let a2_9 = L::load(cpu, load(&a[216]));
+    a.write(314, adot2_10.store());
+    let a2_7 = L::load(cpu, a.read(214));
+    let a2_6 = L::load(cpu, a.read(213));
+    let n2675 = L::load(cpu, a.read(642));
+    let a2_9 = L::load(cpu, a.read(216));
     let n2720 = (-a2_9).madd(f2_8_2, a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, n2675)));
-    store(&a[658], n2720.store());
+    a.write(658, n2720.store());
 }
 /// Task 17 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -880,20 +881,20 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[672], X5_01.store());
+    a.write(672, X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[673], X5_00.store());
+    a.write(673, X5_00.store());
 }
 /// Task 18 `qdr_6+v_5..6+w_5..6+f_5^1,6^1,5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -902,50 +903,50 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(176));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[688], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(688, qdr6.store());
+    let qd6 = L::load(cpu, a.read(81));
     let s6 = qd6 - qdr6;
-    store(&a[689], s6.store());
-    let X5_00 = L::load(cpu, load(&a[673]));
-    let v4_0 = L::load(cpu, load(&a[533]));
-    let X5_01 = L::load(cpu, load(&a[672]));
-    let v4_1 = L::load(cpu, load(&a[486]));
+    a.write(689, s6.store());
+    let X5_00 = L::load(cpu, a.read(673));
+    let v4_0 = L::load(cpu, a.read(533));
+    let X5_01 = L::load(cpu, a.read(672));
+    let v4_1 = L::load(cpu, a.read(486));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[690], v5_0.store());
+    a.write(690, v5_0.store());
     let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[691], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[535]));
-    let w4_1 = L::load(cpu, load(&a[487]));
+    a.write(691, v5_2.store());
+    let w4_0 = L::load(cpu, a.read(535));
+    let w4_1 = L::load(cpu, a.read(487));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[692], w5_0.store());
+    a.write(692, w5_0.store());
     let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[693], w5_2.store());
+    a.write(693, w5_2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[694], f5_1_t3.store());
+    a.write(694, f5_1_t3.store());
     let f5_1_t10 = w5_0 * f5_1_t3;
-    store(&a[695], f5_1_t10.store());
+    a.write(695, f5_1_t10.store());
     let v6_2 = qd6 + v5_2;
     let w6_2 = qdr6 + w5_2;
-    store(&a[696], w6_2.store());
+    a.write(696, w6_2.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[697], ebar6_2.store());
+    a.write(697, ebar6_2.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[698], f6_1_t3.store());
+    a.write(698, f6_1_t3.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[699], f6_5_t1.store());
+    a.write(699, f6_5_t1.store());
 }
 /// Task 19 `qddr_5+wd_5..6+f_5^1,4..7+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -954,59 +955,59 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let qd5 = L::load(cpu, a.read(65));
+    let lambda5 = L::load(cpu, a.read(160));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd4_2 = L::load(cpu, load(&a[549]));
+    let wd4_2 = L::load(cpu, a.read(549));
     let wd5_1_neg = qddr5 + wd4_2;
-    store(&a[704], wd5_1_neg.store());
-    let w5_0 = L::load(cpu, load(&a[692]));
-    let v5_0 = L::load(cpu, load(&a[690]));
+    a.write(704, wd5_1_neg.store());
+    let w5_0 = L::load(cpu, a.read(692));
+    let v5_0 = L::load(cpu, a.read(690));
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[705], ebar5_0.store());
+    a.write(705, ebar5_0.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[573]));
+    let v5_1 = L::load(cpu, a.read(573));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let w5_2 = L::load(cpu, load(&a[693]));
+    let w5_2 = L::load(cpu, a.read(693));
     let f5_1_t7 = w5_2 * f5_1_t2;
-    store(&a[706], f5_1_t7.store());
-    let w5_1_neg = L::load(cpu, load(&a[574]));
-    let f5_1_t3 = L::load(cpu, load(&a[694]));
+    a.write(706, f5_1_t7.store());
+    let w5_1_neg = L::load(cpu, a.read(574));
+    let f5_1_t3 = L::load(cpu, a.read(694));
     let f5_1_t8 = w5_1_neg * f5_1_t3;
-    store(&a[707], f5_1_t8.store());
+    a.write(707, f5_1_t8.store());
     let f5_1_t9 = w5_2 * f5_1_t1;
-    store(&a[708], f5_1_t9.store());
+    a.write(708, f5_1_t9.store());
     let f5_1_t11 = w5_1_neg * f5_1_t1;
-    store(&a[709], f5_1_t11.store());
+    a.write(709, f5_1_t11.store());
     let f5_1_t12 = w5_0 * f5_1_t2;
-    store(&a[710], f5_1_t12.store());
+    a.write(710, f5_1_t12.store());
     let f5_4_t1 = w5_1_neg * f5_1_t2;
-    store(&a[711], f5_4_t1.store());
+    a.write(711, f5_4_t1.store());
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[712], f5_4_t2.store());
+    a.write(712, f5_4_t2.store());
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[713], f5_4_2_unscaled.store());
+    a.write(713, f5_4_2_unscaled.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
-    store(&a[714], f5_5_t1.store());
+    a.write(714, f5_5_t1.store());
     let f5_6_0_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[715], f5_6_0_unscaled.store());
+    a.write(715, f5_6_0_unscaled.store());
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, -wd5_1_neg);
-    store(&a[716], f5_6_2.store());
+    a.write(716, f5_6_2.store());
     let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[717], f5_7_3_unscaled.store());
-    let qdr6 = L::load(cpu, load(&a[688]));
+    a.write(717, f5_7_3_unscaled.store());
+    let qdr6 = L::load(cpu, a.read(688));
     let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
-    store(&a[718], wd6_t2.store());
+    a.write(718, wd6_t2.store());
 }
 /// Task 20 `v_3,5+w_3..4+f_3^1,4..5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -1015,57 +1016,57 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = L::load(cpu, load(&a[529]));
-    let v3_t1 = L::load(cpu, load(&a[528]));
-    let n586 = L::load(cpu, load(&a[467]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_0 = L::load(cpu, a.read(529));
+    let v3_t1 = L::load(cpu, a.read(528));
+    let n586 = L::load(cpu, a.read(467));
     let v3_5 = L::c(cpu, 0.4318)
         .madd(n586, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
-    store(&a[720], v3_5.store());
-    let w3_2 = L::load(cpu, load(&a[485]));
-    let X3_01 = L::load(cpu, load(&a[464]));
-    let qdr2 = L::load(cpu, load(&a[400]));
+    a.write(720, v3_5.store());
+    let w3_2 = L::load(cpu, a.read(485));
+    let X3_01 = L::load(cpu, a.read(464));
+    let qdr2 = L::load(cpu, a.read(400));
     let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
-    store(&a[721], w3_3.store());
-    let v3_2 = L::load(cpu, load(&a[482]));
+    a.write(721, w3_3.store());
+    let v3_2 = L::load(cpu, a.read(482));
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[722], ebar3_2.store());
+    a.write(722, ebar3_2.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[530]));
+    let v3_1 = L::load(cpu, a.read(530));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[723], f3_1_t2.store());
+    a.write(723, f3_1_t2.store());
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
     let f3_1_t7 = w3_2 * f3_1_t2;
-    store(&a[724], f3_1_t7.store());
-    let w3_1_neg = L::load(cpu, load(&a[405]));
+    a.write(724, f3_1_t7.store());
+    let w3_1_neg = L::load(cpu, a.read(405));
     let f3_1_t8 = w3_1_neg * f3_1_t3;
-    store(&a[725], f3_1_t8.store());
+    a.write(725, f3_1_t8.store());
     let f3_1_t9 = w3_2 * f3_1_t1;
-    store(&a[726], f3_1_t9.store());
-    let w3_0 = L::load(cpu, load(&a[531]));
+    a.write(726, f3_1_t9.store());
+    let w3_0 = L::load(cpu, a.read(531));
     let f3_1_t10 = w3_0 * f3_1_t3;
-    store(&a[727], f3_1_t10.store());
+    a.write(727, f3_1_t10.store());
     let f3_1_t11 = w3_1_neg * f3_1_t1;
-    store(&a[728], f3_1_t11.store());
+    a.write(728, f3_1_t11.store());
     let f3_4_t1 = w3_1_neg * f3_1_t2;
-    store(&a[729], f3_4_t1.store());
+    a.write(729, f3_4_t1.store());
     let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[730], f3_4_t2.store());
+    a.write(730, f3_4_t2.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[731], f3_5_t1.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
+    a.write(731, f3_5_t1.store());
+    let X4_00 = L::load(cpu, a.read(513));
     let n1017 = w3_3 * X4_00;
-    store(&a[732], n1017.store());
-    let X5_00 = L::load(cpu, load(&a[673]));
+    a.write(732, n1017.store());
+    let X5_00 = L::load(cpu, a.read(673));
     let n1399 = v3_5 * X5_00;
-    store(&a[733], n1399.store());
+    a.write(733, n1399.store());
 }
 /// Task 21 `w_3+f_3^1,4^1,4..6,8..9+F_4+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -1074,57 +1075,57 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[531]));
-    let n611 = L::load(cpu, load(&a[406]));
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let qdr2 = L::load(cpu, load(&a[400]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_0 = L::load(cpu, a.read(531));
+    let n611 = L::load(cpu, a.read(406));
+    let X3_00 = L::load(cpu, a.read(465));
+    let qdr2 = L::load(cpu, a.read(400));
     let w3_5 = L::c(cpu, 0.4318)
         .madd(qdr2 * X3_00, (-L::c(cpu, 0.15005)).madd(w3_0, n611));
-    store(&a[736], w3_5.store());
-    let v3_5 = L::load(cpu, load(&a[720]));
+    a.write(736, w3_5.store());
+    let v3_5 = L::load(cpu, a.read(720));
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[737], ebar3_5.store());
+    a.write(737, ebar3_5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[738], f3_1_t6.store());
-    let v4_0 = L::load(cpu, load(&a[533]));
+    a.write(738, f3_1_t6.store());
+    let v4_0 = L::load(cpu, a.read(533));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[739], f4_1_t1.store());
-    let w4_1 = L::load(cpu, load(&a[487]));
+    a.write(739, f4_1_t1.store());
+    let w4_1 = L::load(cpu, a.read(487));
     let f4_1_t10 = w4_1 * f4_1_t1;
-    store(&a[740], f4_1_t10.store());
-    let w4_0 = L::load(cpu, load(&a[535]));
+    a.write(740, f4_1_t10.store());
+    let w4_0 = L::load(cpu, a.read(535));
     let n1131 = f3_1_t6 * w4_0;
-    store(&a[741], n1131.store());
-    let f4_1_t2 = L::load(cpu, load(&a[565]));
+    a.write(741, n1131.store());
+    let f4_1_t2 = L::load(cpu, a.read(565));
     let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[742], f4_4_t1.store());
+    a.write(742, f4_4_t1.store());
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[743], f4_4_2_unscaled.store());
-    let f4_5_t1 = L::load(cpu, load(&a[571]));
+    a.write(743, f4_4_2_unscaled.store());
+    let f4_5_t1 = L::load(cpu, a.read(571));
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[744], f4_5_1_unscaled.store());
-    let wd4_2 = L::load(cpu, load(&a[549]));
+    a.write(744, f4_5_1_unscaled.store());
+    let wd4_2 = L::load(cpu, a.read(549));
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_2);
-    store(&a[745], f4_6_1.store());
+    a.write(745, f4_6_1.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[746], f4_8_4_unscaled.store());
+    a.write(746, f4_8_4_unscaled.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[747], f4_9_5_unscaled.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
+    a.write(747, f4_9_5_unscaled.store());
+    let a4_8 = L::load(cpu, a.read(247));
     let n2434 = a4_8 * f4_6_1;
-    store(&a[748], n2434.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(748, n2434.store());
+    let a4_9 = L::load(cpu, a.read(248));
     let n2454 = a4_9 * f4_9_5_unscaled;
-    store(&a[749], n2454.store());
+    a.write(749, n2454.store());
 }
 /// Task 22 `f_3^1..2,4..9+adot_3^1,4..5,8+F_3+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -1133,88 +1134,88 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[531]));
-    let v3_0 = L::load(cpu, load(&a[529]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_0 = L::load(cpu, a.read(531));
+    let v3_0 = L::load(cpu, a.read(529));
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[752], ebar3_0.store());
-    let w3_4 = L::load(cpu, load(&a[508]));
-    let v3_4 = L::load(cpu, load(&a[507]));
+    a.write(752, ebar3_0.store());
+    let w3_4 = L::load(cpu, a.read(508));
+    let v3_4 = L::load(cpu, a.read(507));
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[753], ebar3_4.store());
-    let f3_1_t9 = L::load(cpu, load(&a[726]));
-    let f3_1_t10 = L::load(cpu, load(&a[727]));
+    a.write(753, ebar3_4.store());
+    let f3_1_t9 = L::load(cpu, a.read(726));
+    let f3_1_t10 = L::load(cpu, a.read(727));
     let f3_1_1 = f3_1_t9 + f3_1_t10;
-    let ebar3_1 = L::load(cpu, load(&a[532]));
+    let ebar3_1 = L::load(cpu, a.read(532));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    store(&a[754], adot3_1_t1.store());
-    let wd3_1_neg = L::load(cpu, load(&a[545]));
+    a.write(754, adot3_1_t1.store());
+    let wd3_1_neg = L::load(cpu, a.read(545));
     let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
-    store(&a[755], f3_2_1.store());
-    let f3_4_t1 = L::load(cpu, load(&a[729]));
-    let f3_4_t2 = L::load(cpu, load(&a[730]));
+    a.write(755, f3_2_1.store());
+    let f3_4_t1 = L::load(cpu, a.read(729));
+    let f3_4_t2 = L::load(cpu, a.read(730));
     let f3_4_2_unscaled = f3_4_t1 + f3_4_t2;
     let f3_7_5 = L::c(cpu, 2.0).madd(f3_1_t10, wd3_1_neg);
-    store(&a[756], f3_7_5.store());
-    let wd3_0 = L::load(cpu, load(&a[546]));
-    let f3_1_t8 = L::load(cpu, load(&a[725]));
+    a.write(756, f3_7_5.store());
+    let wd3_0 = L::load(cpu, a.read(546));
+    let f3_1_t8 = L::load(cpu, a.read(725));
     let f3_4_1 = (-L::c(cpu, 2.0)).madd(f3_1_t8, wd3_0);
-    store(&a[757], f3_4_1.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let ebar3_2 = L::load(cpu, load(&a[722]));
+    a.write(757, f3_4_1.store());
+    let p3_4 = L::load(cpu, a.read(133));
+    let ebar3_2 = L::load(cpu, a.read(722));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, (-ebar3_0).madd(f3_7_5, ebar3_1 * f3_4_1)));
-    store(&a[324], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[731]));
+    a.write(324, adot3_4.store());
+    let f3_5_t1 = L::load(cpu, a.read(731));
     let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
-    let f3_1_t7 = L::load(cpu, load(&a[724]));
+    let f3_1_t7 = L::load(cpu, a.read(724));
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    store(&a[758], f3_5_2.store());
+    a.write(758, f3_5_2.store());
     let n783 = ebar3_1 * f3_5_1_unscaled;
-    store(&a[759], n783.store());
+    a.write(759, n783.store());
     let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
-    store(&a[760], f3_6_0_unscaled.store());
+    a.write(760, f3_6_0_unscaled.store());
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, -wd3_1_neg);
-    store(&a[761], f3_6_2.store());
+    a.write(761, f3_6_2.store());
     let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
-    store(&a[762], f3_7_3_unscaled.store());
+    a.write(762, f3_7_3_unscaled.store());
     let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
     let n893 = ebar3_4 * f3_8_4_unscaled;
-    store(&a[763], n893.store());
+    a.write(763, n893.store());
     let f3_9_5_unscaled = f3_4_t1 - f3_4_t2;
-    store(&a[764], f3_9_5_unscaled.store());
-    let a3_4 = L::load(cpu, load(&a[227]));
+    a.write(764, f3_9_5_unscaled.store());
+    let a3_4 = L::load(cpu, a.read(227));
     let n2529 = a3_4 * f3_4_2_unscaled;
-    store(&a[765], n2529.store());
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_5 = L::load(cpu, load(&a[228]));
+    a.write(765, n2529.store());
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_1 = L::load(cpu, a.read(224));
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_5 = L::load(cpu, a.read(228));
     let n2539 = L::c(cpu, 2.0)
         .madd(
             a3_5 * f3_5_1_unscaled,
             a3_4.madd(f3_4_1, f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1)),
         );
-    store(&a[766], n2539.store());
-    let a3_6 = L::load(cpu, load(&a[229]));
+    a.write(766, n2539.store());
+    let a3_6 = L::load(cpu, a.read(229));
     let n2541 = a3_6 * f3_6_0_unscaled;
-    store(&a[767], n2541.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
+    a.write(767, n2541.store());
+    let a3_8 = L::load(cpu, a.read(231));
     let n2562 = a3_8 * f3_8_4_unscaled;
-    store(&a[768], n2562.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(768, n2562.store());
+    let a3_7 = L::load(cpu, a.read(230));
+    let a3_9 = L::load(cpu, a.read(232));
     let n2584 = L::c(cpu, 2.0)
         .madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5));
-    store(&a[769], n2584.store());
+    a.write(769, n2584.store());
 }
 /// Task 23 `v_4..5+w_4+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -1223,40 +1224,40 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_2 = L::load(cpu, load(&a[562]));
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let v3_3 = L::load(cpu, load(&a[483]));
-    let X4_01 = L::load(cpu, load(&a[512]));
-    let v3_4 = L::load(cpu, load(&a[507]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v4_2 = L::load(cpu, a.read(562));
+    let X4_00 = L::load(cpu, a.read(513));
+    let v3_3 = L::load(cpu, a.read(483));
+    let X4_01 = L::load(cpu, a.read(512));
+    let v3_4 = L::load(cpu, a.read(507));
     let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
-    store(&a[784], v4_3.store());
-    let n999 = L::load(cpu, load(&a[534]));
+    a.write(784, v4_3.store());
+    let n999 = L::load(cpu, a.read(534));
     let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, n999));
-    store(&a[785], v4_5.store());
-    let w4_2 = L::load(cpu, load(&a[563]));
-    let n1017 = L::load(cpu, load(&a[732]));
-    let w3_4 = L::load(cpu, load(&a[508]));
+    a.write(785, v4_5.store());
+    let w4_2 = L::load(cpu, a.read(563));
+    let n1017 = L::load(cpu, a.read(732));
+    let w3_4 = L::load(cpu, a.read(508));
     let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, n1017));
-    store(&a[786], w4_3.store());
-    let X5_00 = L::load(cpu, load(&a[673]));
-    let X5_01 = L::load(cpu, load(&a[672]));
-    let v3_5 = L::load(cpu, load(&a[720]));
+    a.write(786, w4_3.store());
+    let X5_00 = L::load(cpu, a.read(673));
+    let X5_01 = L::load(cpu, a.read(672));
+    let v3_5 = L::load(cpu, a.read(720));
     let v5_3 = v3_5.madd(X5_01, v4_3 * X5_00);
-    store(&a[787], v5_3.store());
+    a.write(787, v5_3.store());
     let v5_4 = -v4_5;
-    let n1399 = L::load(cpu, load(&a[733]));
+    let n1399 = L::load(cpu, a.read(733));
     let v5_5 = (-v4_3).madd(X5_01, n1399);
-    store(&a[788], v5_5.store());
+    a.write(788, v5_5.store());
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[789], f5_1_t5.store());
+    a.write(789, f5_1_t5.store());
 }
 /// Task 24 `f_3^1,3,5,7,4^1,7`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -1265,49 +1266,49 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_3 = L::load(cpu, load(&a[483]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_3 = L::load(cpu, a.read(483));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[507]));
+    let v3_4 = L::load(cpu, a.read(507));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[800], f3_1_t5.store());
-    let w3_0 = L::load(cpu, load(&a[531]));
-    let f3_1_t2 = L::load(cpu, load(&a[723]));
+    a.write(800, f3_1_t5.store());
+    let w3_0 = L::load(cpu, a.read(531));
+    let f3_1_t2 = L::load(cpu, a.read(723));
     let f3_1_t12 = w3_0 * f3_1_t2;
-    let f3_1_t11 = L::load(cpu, load(&a[728]));
+    let f3_1_t11 = L::load(cpu, a.read(728));
     let f3_1_2 = f3_1_t11 - f3_1_t12;
-    store(&a[801], f3_1_2.store());
-    let wd3_2 = L::load(cpu, load(&a[547]));
+    a.write(801, f3_1_2.store());
+    let wd3_2 = L::load(cpu, a.read(547));
     let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
-    store(&a[802], f3_3_2.store());
+    a.write(802, f3_3_2.store());
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[803], f3_5_0.store());
-    let w3_1_neg = L::load(cpu, load(&a[405]));
+    a.write(803, f3_5_0.store());
+    let w3_1_neg = L::load(cpu, a.read(405));
     let n837 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4));
-    store(&a[804], n837.store());
-    let w3_2 = L::load(cpu, load(&a[485]));
-    let f3_1_t6 = L::load(cpu, load(&a[738]));
+    a.write(804, n837.store());
+    let w3_2 = L::load(cpu, a.read(485));
+    let f3_1_t6 = L::load(cpu, a.read(738));
     let n840 = (-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4));
-    store(&a[805], n840.store());
-    let v4_3 = L::load(cpu, load(&a[784]));
+    a.write(805, n840.store());
+    let v4_3 = L::load(cpu, a.read(784));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let w4_2 = L::load(cpu, load(&a[563]));
+    let w4_2 = L::load(cpu, a.read(563));
     let n1110 = f3_1_t6 * w4_2;
-    store(&a[806], n1110.store());
+    a.write(806, n1110.store());
     let n1119 = w4_2 * f4_1_t4;
-    store(&a[807], n1119.store());
-    let w4_1 = L::load(cpu, load(&a[487]));
-    let n1131 = L::load(cpu, load(&a[741]));
+    a.write(807, n1119.store());
+    let w4_1 = L::load(cpu, a.read(487));
+    let n1131 = L::load(cpu, a.read(741));
     let n1240 = (-L::c(cpu, 2.0)).madd(n1131, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
-    store(&a[808], n1240.store());
+    a.write(808, n1240.store());
 }
 /// Task 25 `f_4^6..7+F_4`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -1316,24 +1317,24 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_4_t1 = L::load(cpu, load(&a[742]));
-    let f4_5_t1 = L::load(cpu, load(&a[571]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f4_4_t1 = L::load(cpu, a.read(742));
+    let f4_5_t1 = L::load(cpu, a.read(571));
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[816], f4_6_0_unscaled.store());
+    a.write(816, f4_6_0_unscaled.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[817], f4_7_3_unscaled.store());
-    let n2434 = L::load(cpu, load(&a[748]));
-    let a4_7 = L::load(cpu, load(&a[246]));
+    a.write(817, f4_7_3_unscaled.store());
+    let n2434 = L::load(cpu, a.read(748));
+    let a4_7 = L::load(cpu, a.read(246));
     let n2442 = L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, n2434);
-    store(&a[818], n2442.store());
+    a.write(818, n2442.store());
 }
 /// Task 26 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -1342,20 +1343,20 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[832], X6_01.store());
+    a.write(832, X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[833], X6_00.store());
+    a.write(833, X6_00.store());
 }
 /// Task 27 `qddr_4+f_3^6,4^4+wd_4..6`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -1364,49 +1365,49 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd_d4 = L::load(cpu, a.read(51));
+    let qd4 = L::load(cpu, a.read(49));
+    let lambda4 = L::load(cpu, a.read(144));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let wd3_2 = L::load(cpu, load(&a[547]));
-    let f3_1_t11 = L::load(cpu, load(&a[728]));
+    let wd3_2 = L::load(cpu, a.read(547));
+    let f3_1_t11 = L::load(cpu, a.read(728));
     let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t11, wd3_2);
-    store(&a[848], f3_6_1.store());
+    a.write(848, f3_6_1.store());
     let wd4_1 = qddr4 + wd3_2;
-    store(&a[849], wd4_1.store());
-    let f4_1_t9 = L::load(cpu, load(&a[569]));
+    a.write(849, wd4_1.store());
+    let f4_1_t9 = L::load(cpu, a.read(569));
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t9, wd4_1);
-    store(&a[850], f4_4_0.store());
-    let wd4_0 = L::load(cpu, load(&a[548]));
-    let v4_1 = L::load(cpu, load(&a[486]));
-    let qdr5 = L::load(cpu, load(&a[560]));
+    a.write(850, f4_4_0.store());
+    let wd4_0 = L::load(cpu, a.read(548));
+    let v4_1 = L::load(cpu, a.read(486));
+    let qdr5 = L::load(cpu, a.read(560));
     let wd5_t1 = qdr5.madd(v4_1, wd4_0);
-    let v4_0 = L::load(cpu, load(&a[533]));
+    let v4_0 = L::load(cpu, a.read(533));
     let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
-    let X5_00 = L::load(cpu, load(&a[673]));
-    let X5_01 = L::load(cpu, load(&a[672]));
+    let X5_00 = L::load(cpu, a.read(673));
+    let X5_01 = L::load(cpu, a.read(672));
     let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[851], wd5_0.store());
+    a.write(851, wd5_0.store());
     let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
-    store(&a[852], wd5_2.store());
-    let v5_t1 = L::load(cpu, load(&a[572]));
-    let qdr6 = L::load(cpu, load(&a[688]));
+    a.write(852, wd5_2.store());
+    let v5_t1 = L::load(cpu, a.read(572));
+    let qdr6 = L::load(cpu, a.read(688));
     let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    let X6_00 = L::load(cpu, load(&a[833]));
+    let X6_00 = L::load(cpu, a.read(833));
     let n1825 = X6_00 * wd6_t1;
-    store(&a[853], n1825.store());
-    let X6_01 = L::load(cpu, load(&a[832]));
+    a.write(853, n1825.store());
+    let X6_01 = L::load(cpu, a.read(832));
     let n1829 = X6_01 * wd6_t1;
-    store(&a[854], n1829.store());
+    a.write(854, n1829.store());
 }
 /// Task 28 `w_4..6+f_4^1,5,5^1,7+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -1415,57 +1416,57 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_01 = L::load(cpu, load(&a[512]));
-    let w3_3 = L::load(cpu, load(&a[721]));
-    let w4_0 = L::load(cpu, load(&a[535]));
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let w3_4 = L::load(cpu, load(&a[508]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X4_01 = L::load(cpu, a.read(512));
+    let w3_3 = L::load(cpu, a.read(721));
+    let w4_0 = L::load(cpu, a.read(535));
+    let X4_00 = L::load(cpu, a.read(513));
+    let w3_4 = L::load(cpu, a.read(508));
     let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
-    store(&a[864], w4_5.store());
-    let v4_5 = L::load(cpu, load(&a[785]));
+    a.write(864, w4_5.store());
+    let v4_5 = L::load(cpu, a.read(785));
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[865], ebar4_5.store());
+    a.write(865, ebar4_5.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let f4_1_t2 = L::load(cpu, load(&a[565]));
+    let f4_1_t2 = L::load(cpu, a.read(565));
     let f4_1_t11 = w4_0 * f4_1_t2;
-    store(&a[866], f4_1_t11.store());
-    let w4_1 = L::load(cpu, load(&a[487]));
+    a.write(866, f4_1_t11.store());
+    let w4_1 = L::load(cpu, a.read(487));
     let n1113 = w4_1 * f4_1_t5;
-    store(&a[867], n1113.store());
+    a.write(867, n1113.store());
     let n1121 = w4_0 * f4_1_t5;
-    store(&a[868], n1121.store());
-    let wd4_2 = L::load(cpu, load(&a[549]));
+    a.write(868, n1121.store());
+    let wd4_2 = L::load(cpu, a.read(549));
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
-    store(&a[869], f4_5_0.store());
-    let X5_00 = L::load(cpu, load(&a[673]));
-    let w4_3 = L::load(cpu, load(&a[786]));
-    let X5_01 = L::load(cpu, load(&a[672]));
-    let w3_5 = L::load(cpu, load(&a[736]));
+    a.write(869, f4_5_0.store());
+    let X5_00 = L::load(cpu, a.read(673));
+    let w4_3 = L::load(cpu, a.read(786));
+    let X5_01 = L::load(cpu, a.read(672));
+    let w3_5 = L::load(cpu, a.read(736));
     let w5_3 = w3_5.madd(X5_01, w4_3 * X5_00);
-    let v5_3 = L::load(cpu, load(&a[787]));
+    let v5_3 = L::load(cpu, a.read(787));
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[870], ebar5_3.store());
+    a.write(870, ebar5_3.store());
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let w5_1_neg = L::load(cpu, load(&a[574]));
+    let w5_1_neg = L::load(cpu, a.read(574));
     let n1623 = L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4);
-    store(&a[871], n1623.store());
-    let w5_2 = L::load(cpu, load(&a[693]));
+    a.write(871, n1623.store());
+    let w5_2 = L::load(cpu, a.read(693));
     let n1626 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
-    store(&a[872], n1626.store());
-    let X6_00 = L::load(cpu, load(&a[833]));
+    a.write(872, n1626.store());
+    let X6_00 = L::load(cpu, a.read(833));
     let n1796 = w5_3 * X6_00;
-    store(&a[873], n1796.store());
-    let X6_01 = L::load(cpu, load(&a[832]));
+    a.write(873, n1796.store());
+    let X6_01 = L::load(cpu, a.read(832));
     let w6_4_neg = w4_5.madd(X6_00, w5_3 * X6_01);
-    store(&a[874], w6_4_neg.store());
+    a.write(874, w6_4_neg.store());
 }
 /// Task 29 `f_3^7,4^7`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -1474,22 +1475,22 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n837 = L::load(cpu, load(&a[804]));
-    let wd3_5 = L::load(cpu, load(&a[580]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n837 = L::load(cpu, a.read(804));
+    let wd3_5 = L::load(cpu, a.read(580));
     let f3_7_1 = n837 - wd3_5;
-    store(&a[880], f3_7_1.store());
-    let n1121 = L::load(cpu, load(&a[868]));
-    let n1119 = L::load(cpu, load(&a[807]));
+    a.write(880, f3_7_1.store());
+    let n1121 = L::load(cpu, a.read(868));
+    let n1119 = L::load(cpu, a.read(807));
     let f4_7_2 = wd3_5 + ((-L::c(cpu, 2.0)).madd(n1121, L::c(cpu, 2.0) * n1119));
-    store(&a[881], f4_7_2.store());
+    a.write(881, f4_7_2.store());
 }
 /// Task 30 `f_3^1,8+adot_3^7..8+F_3+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -1498,34 +1499,34 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_3 = L::load(cpu, load(&a[721]));
-    let v3_3 = L::load(cpu, load(&a[483]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_3 = L::load(cpu, a.read(721));
+    let v3_3 = L::load(cpu, a.read(483));
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[896], ebar3_3.store());
-    let f3_7_3_unscaled = L::load(cpu, load(&a[762]));
+    a.write(896, ebar3_3.store());
+    let f3_7_3_unscaled = L::load(cpu, a.read(762));
     let n847 = ebar3_3 * f3_7_3_unscaled;
-    store(&a[897], n847.store());
-    let f3_1_t6 = L::load(cpu, load(&a[738]));
-    let w3_1_neg = L::load(cpu, load(&a[405]));
-    let f3_1_t5 = L::load(cpu, load(&a[800]));
-    let w3_2 = L::load(cpu, load(&a[485]));
-    let wd3_3 = L::load(cpu, load(&a[578]));
+    a.write(897, n847.store());
+    let f3_1_t6 = L::load(cpu, a.read(738));
+    let w3_1_neg = L::load(cpu, a.read(405));
+    let f3_1_t5 = L::load(cpu, a.read(800));
+    let w3_2 = L::load(cpu, a.read(485));
+    let wd3_3 = L::load(cpu, a.read(578));
     let f3_8_2 = L::c(cpu, 2.0)
         .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
-    store(&a[898], f3_8_2.store());
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f3_4_1 = L::load(cpu, load(&a[757]));
-    let ebar3_5 = L::load(cpu, load(&a[737]));
-    let n893 = L::load(cpu, load(&a[763]));
-    let f3_6_1 = L::load(cpu, load(&a[848]));
-    let f3_7_1 = L::load(cpu, load(&a[880]));
-    let ebar3_0 = L::load(cpu, load(&a[752]));
-    let ebar3_2 = L::load(cpu, load(&a[722]));
+    a.write(898, f3_8_2.store());
+    let p3_8 = L::load(cpu, a.read(137));
+    let f3_4_1 = L::load(cpu, a.read(757));
+    let ebar3_5 = L::load(cpu, a.read(737));
+    let n893 = L::load(cpu, a.read(763));
+    let f3_6_1 = L::load(cpu, a.read(848));
+    let f3_7_1 = L::load(cpu, a.read(880));
+    let ebar3_0 = L::load(cpu, a.read(752));
+    let ebar3_2 = L::load(cpu, a.read(722));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
@@ -1537,16 +1538,16 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
-    store(&a[328], adot3_8.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2539 = L::load(cpu, load(&a[766]));
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(328, adot3_8.store());
+    let a3_7 = L::load(cpu, a.read(230));
+    let a3_6 = L::load(cpu, a.read(229));
+    let n2539 = L::load(cpu, a.read(766));
+    let a3_9 = L::load(cpu, a.read(232));
     let n2581 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, a3_6.madd(f3_6_1, n2539)));
-    store(&a[899], n2581.store());
-    let f3_6_2 = L::load(cpu, load(&a[761]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(899, n2581.store());
+    let f3_6_2 = L::load(cpu, a.read(761));
+    let a3_8 = L::load(cpu, a.read(231));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2590 = (-a3_10)
         .madd(
             f3_8_2,
@@ -1556,13 +1557,13 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
                 ),
         );
-    store(&a[900], n2590.store());
-    let n2584 = L::load(cpu, load(&a[769]));
+    a.write(900, n2590.store());
+    let n2584 = L::load(cpu, a.read(769));
     let n2592 = (-a3_10).madd(f3_7_1, n2584);
-    store(&a[901], n2592.store());
+    a.write(901, n2592.store());
 }
 /// Task 31 `adot_3^2,5..7+F_3+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -1571,56 +1572,56 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_0 = L::load(cpu, load(&a[546]));
-    let f3_1_t8 = L::load(cpu, load(&a[725]));
-    let f3_1_t7 = L::load(cpu, load(&a[724]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd3_0 = L::load(cpu, a.read(546));
+    let f3_1_t8 = L::load(cpu, a.read(725));
+    let f3_1_t7 = L::load(cpu, a.read(724));
     let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
-    store(&a[912], f3_1_0.store());
+    a.write(912, f3_1_0.store());
     let f3_2_0 = f3_1_t8 - f3_1_t7;
-    let ebar3_0 = L::load(cpu, load(&a[752]));
+    let ebar3_0 = L::load(cpu, a.read(752));
     let adot3_2_t1 = ebar3_0 * f3_2_0;
-    store(&a[913], adot3_2_t1.store());
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[758]));
-    let ebar3_2 = L::load(cpu, load(&a[722]));
-    let n783 = L::load(cpu, load(&a[759]));
-    let f3_5_0 = L::load(cpu, load(&a[803]));
+    a.write(913, adot3_2_t1.store());
+    let p3_5 = L::load(cpu, a.read(134));
+    let f3_5_2 = L::load(cpu, a.read(758));
+    let ebar3_2 = L::load(cpu, a.read(722));
+    let n783 = L::load(cpu, a.read(759));
+    let f3_5_0 = L::load(cpu, a.read(803));
     let adot3_5 = p3_5
         * (ebar3_2.madd(f3_5_2, L::c(cpu, 2.0).madd(n783, ebar3_0 * f3_5_0)));
-    store(&a[325], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[761]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[760]));
-    let f3_6_1 = L::load(cpu, load(&a[848]));
-    let ebar3_1 = L::load(cpu, load(&a[532]));
+    a.write(325, adot3_5.store());
+    let p3_6 = L::load(cpu, a.read(135));
+    let f3_6_2 = L::load(cpu, a.read(761));
+    let f3_6_0_unscaled = L::load(cpu, a.read(760));
+    let f3_6_1 = L::load(cpu, a.read(848));
+    let ebar3_1 = L::load(cpu, a.read(532));
     let adot3_6 = p3_6
         * (ebar3_2
             .madd(
                 f3_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar3_0 * f3_6_0_unscaled, ebar3_1 * f3_6_1),
             ));
-    store(&a[326], adot3_6.store());
-    let wd3_4 = L::load(cpu, load(&a[579]));
-    let n840 = L::load(cpu, load(&a[805]));
+    a.write(326, adot3_6.store());
+    let wd3_4 = L::load(cpu, a.read(579));
+    let n840 = L::load(cpu, a.read(805));
     let f3_7_2 = wd3_4 + n840;
-    store(&a[914], f3_7_2.store());
-    let f3_7_1 = L::load(cpu, load(&a[880]));
+    a.write(914, f3_7_2.store());
+    let f3_7_1 = L::load(cpu, a.read(880));
     let n846 = ebar3_2.madd(f3_7_2, ebar3_1 * f3_7_1);
-    store(&a[915], n846.store());
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2529 = L::load(cpu, load(&a[765]));
-    let f3_3_2 = L::load(cpu, load(&a[802]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_1_2 = L::load(cpu, load(&a[801]));
-    let a3_7 = L::load(cpu, load(&a[230]));
+    a.write(915, n846.store());
+    let a3_6 = L::load(cpu, a.read(229));
+    let a3_5 = L::load(cpu, a.read(228));
+    let n2529 = L::load(cpu, a.read(765));
+    let f3_3_2 = L::load(cpu, a.read(802));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_1 = L::load(cpu, a.read(224));
+    let f3_1_2 = L::load(cpu, a.read(801));
+    let a3_7 = L::load(cpu, a.read(230));
     let n2556 = a3_7
         .madd(
             f3_7_2,
@@ -1635,12 +1636,12 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[916], n2556.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2541 = L::load(cpu, load(&a[767]));
-    let f3_7_5 = L::load(cpu, load(&a[756]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(916, n2556.store());
+    let a3_8 = L::load(cpu, a.read(231));
+    let n2541 = L::load(cpu, a.read(767));
+    let f3_7_5 = L::load(cpu, a.read(756));
+    let a3_4 = L::load(cpu, a.read(227));
+    let a3_9 = L::load(cpu, a.read(232));
     let n2580 = (-a3_9)
         .madd(
             f3_7_2,
@@ -1659,10 +1660,10 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[917], n2580.store());
+    a.write(917, n2580.store());
 }
 /// Task 32 `adot_3^1..3,9`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -1671,39 +1672,39 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar3_2 = L::load(cpu, load(&a[722]));
-    let f3_1_2 = L::load(cpu, load(&a[801]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar3_2 = L::load(cpu, a.read(722));
+    let f3_1_2 = L::load(cpu, a.read(801));
     let adot3_1_t2 = ebar3_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let adot3_1_t1 = L::load(cpu, load(&a[754]));
-    let f3_1_0 = L::load(cpu, load(&a[912]));
-    let ebar3_0 = L::load(cpu, load(&a[752]));
+    let p3_1 = L::load(cpu, a.read(130));
+    let adot3_1_t1 = L::load(cpu, a.read(754));
+    let f3_1_0 = L::load(cpu, a.read(912));
+    let ebar3_0 = L::load(cpu, a.read(752));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let f3_2_1 = L::load(cpu, load(&a[755]));
-    let ebar3_1 = L::load(cpu, load(&a[532]));
-    let adot3_2_t1 = L::load(cpu, load(&a[913]));
+    a.write(321, adot3_1.store());
+    let p3_2 = L::load(cpu, a.read(131));
+    let f3_2_1 = L::load(cpu, a.read(755));
+    let ebar3_1 = L::load(cpu, a.read(532));
+    let adot3_2_t1 = L::load(cpu, a.read(913));
     let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
-    store(&a[322], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let f3_3_2 = L::load(cpu, load(&a[802]));
+    a.write(322, adot3_2.store());
+    let p3_3 = L::load(cpu, a.read(132));
+    let f3_3_2 = L::load(cpu, a.read(802));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
-    store(&a[323], adot3_3.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[764]));
-    let ebar3_5 = L::load(cpu, load(&a[737]));
-    let f3_5_2 = L::load(cpu, load(&a[758]));
-    let ebar3_4 = L::load(cpu, load(&a[753]));
-    let f3_8_2 = L::load(cpu, load(&a[898]));
-    let f3_7_2 = L::load(cpu, load(&a[914]));
-    let f3_6_2 = L::load(cpu, load(&a[761]));
-    let ebar3_3 = L::load(cpu, load(&a[896]));
+    a.write(323, adot3_3.store());
+    let p3_9 = L::load(cpu, a.read(138));
+    let f3_9_5_unscaled = L::load(cpu, a.read(764));
+    let ebar3_5 = L::load(cpu, a.read(737));
+    let f3_5_2 = L::load(cpu, a.read(758));
+    let ebar3_4 = L::load(cpu, a.read(753));
+    let f3_8_2 = L::load(cpu, a.read(898));
+    let f3_7_2 = L::load(cpu, a.read(914));
+    let f3_6_2 = L::load(cpu, a.read(761));
+    let ebar3_3 = L::load(cpu, a.read(896));
     let adot3_9 = p3_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -1714,10 +1715,10 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
-    store(&a[329], adot3_9.store());
+    a.write(329, adot3_9.store());
 }
 /// Task 33 `wd_4..6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -1726,45 +1727,45 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1062 = L::load(cpu, load(&a[582]));
-    let wd4_t4 = L::load(cpu, load(&a[581]));
-    let X4_01 = L::load(cpu, load(&a[512]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1062 = L::load(cpu, a.read(582));
+    let wd4_t4 = L::load(cpu, a.read(581));
+    let X4_01 = L::load(cpu, a.read(512));
     let wd4_3 = X4_01.madd(wd4_t4, n1062);
-    store(&a[928], wd4_3.store());
-    let n1070 = L::load(cpu, load(&a[583]));
-    let X4_00 = L::load(cpu, load(&a[513]));
+    a.write(928, wd4_3.store());
+    let n1070 = L::load(cpu, a.read(583));
+    let X4_00 = L::load(cpu, a.read(513));
     let wd4_5 = (-X4_00).madd(wd4_t4, n1070);
-    store(&a[929], wd4_5.store());
-    let v3_5 = L::load(cpu, load(&a[720]));
-    let qdr5 = L::load(cpu, load(&a[560]));
+    a.write(929, wd4_5.store());
+    let v3_5 = L::load(cpu, a.read(720));
+    let qdr5 = L::load(cpu, a.read(560));
     let wd5_t3 = qdr5.madd(v3_5, wd4_3);
-    store(&a[930], wd5_t3.store());
-    let wd3_5 = L::load(cpu, load(&a[580]));
-    let v4_3 = L::load(cpu, load(&a[784]));
+    a.write(930, wd5_t3.store());
+    let wd3_5 = L::load(cpu, a.read(580));
+    let v4_3 = L::load(cpu, a.read(784));
     let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
-    store(&a[931], wd5_t4.store());
-    let X5_00 = L::load(cpu, load(&a[673]));
-    let X5_01 = L::load(cpu, load(&a[672]));
+    a.write(931, wd5_t4.store());
+    let X5_00 = L::load(cpu, a.read(673));
+    let X5_01 = L::load(cpu, a.read(672));
     let wd5_3 = X5_01.madd(wd5_t4, X5_00 * wd5_t3);
-    store(&a[932], wd5_3.store());
-    let v4_5 = L::load(cpu, load(&a[785]));
-    let qdr6 = L::load(cpu, load(&a[688]));
+    a.write(932, wd5_3.store());
+    let v4_5 = L::load(cpu, a.read(785));
+    let qdr6 = L::load(cpu, a.read(688));
     let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
-    store(&a[933], wd6_t3.store());
-    let v5_3 = L::load(cpu, load(&a[787]));
+    a.write(933, wd6_t3.store());
+    let v5_3 = L::load(cpu, a.read(787));
     let wd6_t4 = qdr6.madd(v5_3, wd4_5);
-    store(&a[934], wd6_t4.store());
-    let X6_01 = L::load(cpu, load(&a[832]));
+    a.write(934, wd6_t4.store());
+    let X6_01 = L::load(cpu, a.read(832));
     let n1839 = X6_01 * wd6_t3;
-    store(&a[935], n1839.store());
+    a.write(935, n1839.store());
 }
 /// Task 34 `f_4^1..2,4,6+adot_4^4+F_4`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -1773,59 +1774,59 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[563]));
-    let f4_1_t1 = L::load(cpu, load(&a[739]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_2 = L::load(cpu, a.read(563));
+    let f4_1_t1 = L::load(cpu, a.read(739));
     let f4_1_t8 = w4_2 * f4_1_t1;
-    let f4_1_t9 = L::load(cpu, load(&a[569]));
+    let f4_1_t9 = L::load(cpu, a.read(569));
     let f4_1_1 = f4_1_t8 + f4_1_t9;
-    store(&a[944], f4_1_1.store());
-    let wd4_1 = L::load(cpu, load(&a[849]));
+    a.write(944, f4_1_1.store());
+    let wd4_1 = L::load(cpu, a.read(849));
     let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
-    store(&a[945], f4_2_1.store());
-    let wd4_0 = L::load(cpu, load(&a[548]));
-    let f4_1_t7 = L::load(cpu, load(&a[567]));
+    a.write(945, f4_2_1.store());
+    let wd4_0 = L::load(cpu, a.read(548));
+    let f4_1_t7 = L::load(cpu, a.read(567));
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0);
-    store(&a[946], f4_4_1.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[743]));
-    let ebar4_2 = L::load(cpu, load(&a[564]));
-    let ebar4_1 = L::load(cpu, load(&a[488]));
-    let f4_4_0 = L::load(cpu, load(&a[850]));
-    let ebar4_0 = L::load(cpu, load(&a[536]));
+    a.write(946, f4_4_1.store());
+    let p4_4 = L::load(cpu, a.read(149));
+    let f4_4_2_unscaled = L::load(cpu, a.read(743));
+    let ebar4_2 = L::load(cpu, a.read(564));
+    let ebar4_1 = L::load(cpu, a.read(488));
+    let f4_4_0 = L::load(cpu, a.read(850));
+    let ebar4_0 = L::load(cpu, a.read(536));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[340], adot4_4.store());
+    a.write(340, adot4_4.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_1);
-    store(&a[947], f4_6_2.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[744]));
-    let a4_5 = L::load(cpu, load(&a[244]));
+    a.write(947, f4_6_2.store());
+    let a4_4 = L::load(cpu, a.read(243));
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_1 = L::load(cpu, a.read(240));
+    let a4_2 = L::load(cpu, a.read(241));
+    let f4_5_1_unscaled = L::load(cpu, a.read(744));
+    let a4_5 = L::load(cpu, a.read(244));
     let n2413 = L::c(cpu, 2.0)
         .madd(
             a4_5 * f4_5_1_unscaled,
             a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
         );
-    store(&a[948], n2413.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_7 = L::load(cpu, load(&a[246]));
+    a.write(948, n2413.store());
+    let a4_8 = L::load(cpu, a.read(247));
+    let a4_7 = L::load(cpu, a.read(246));
     let n2446 = (-a4_7).madd(f4_4_0, a4_8 * f4_4_1);
-    store(&a[949], n2446.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2442 = L::load(cpu, load(&a[818]));
+    a.write(949, n2446.store());
+    let a4_9 = L::load(cpu, a.read(248));
+    let n2442 = L::load(cpu, a.read(818));
     let n2458 = a4_9.madd(f4_6_2, -n2442);
-    store(&a[950], n2458.store());
+    a.write(950, n2458.store());
 }
 /// Task 35 `f_5^1..2,4..5,8..9+F_5`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -1834,57 +1835,57 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_0 = L::load(cpu, load(&a[851]));
-    let f5_1_t8 = L::load(cpu, load(&a[707]));
-    let f5_1_t7 = L::load(cpu, load(&a[706]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd5_0 = L::load(cpu, a.read(851));
+    let f5_1_t8 = L::load(cpu, a.read(707));
+    let f5_1_t7 = L::load(cpu, a.read(706));
     let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
-    store(&a[960], f5_1_0.store());
+    a.write(960, f5_1_0.store());
     let f5_2_0 = f5_1_t8 - f5_1_t7;
-    store(&a[961], f5_2_0.store());
-    let wd5_1_neg = L::load(cpu, load(&a[704]));
-    let f5_1_t10 = L::load(cpu, load(&a[695]));
+    a.write(961, f5_2_0.store());
+    let wd5_1_neg = L::load(cpu, a.read(704));
+    let f5_1_t10 = L::load(cpu, a.read(695));
     let f5_7_5 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1_neg);
-    store(&a[962], f5_7_5.store());
+    a.write(962, f5_7_5.store());
     let f5_4_1 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    store(&a[963], f5_4_1.store());
-    let wd5_2 = L::load(cpu, load(&a[852]));
-    let f5_1_t12 = L::load(cpu, load(&a[710]));
+    a.write(963, f5_4_1.store());
+    let wd5_2 = L::load(cpu, a.read(852));
+    let f5_1_t12 = L::load(cpu, a.read(710));
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[964], f5_5_0.store());
+    a.write(964, f5_5_0.store());
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[965], f5_5_2.store());
-    let f5_4_t2 = L::load(cpu, load(&a[712]));
-    let f5_5_t1 = L::load(cpu, load(&a[714]));
+    a.write(965, f5_5_2.store());
+    let f5_4_t2 = L::load(cpu, a.read(712));
+    let f5_5_t1 = L::load(cpu, a.read(714));
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    store(&a[966], f5_8_4_unscaled.store());
-    let f5_4_t1 = L::load(cpu, load(&a[711]));
+    a.write(966, f5_8_4_unscaled.store());
+    let f5_4_t1 = L::load(cpu, a.read(711));
     let f5_9_5_unscaled = f5_4_t1 - f5_4_t2;
-    store(&a[967], f5_9_5_unscaled.store());
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_5 = L::load(cpu, load(&a[260]));
+    a.write(967, f5_9_5_unscaled.store());
+    let a5_4 = L::load(cpu, a.read(259));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_2 = L::load(cpu, a.read(257));
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_5 = L::load(cpu, a.read(260));
     let n2295 = a5_5
         .madd(f5_5_0, (-a5_4).madd(f5_7_5, f5_2_0.madd(a5_2 - a5_3, a5_1 * f5_1_0)));
-    store(&a[968], n2295.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(968, n2295.store());
+    let a5_8 = L::load(cpu, a.read(263));
+    let a5_7 = L::load(cpu, a.read(262));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2340 = (-a5_9)
         .madd(f5_5_2, (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0));
-    store(&a[969], n2340.store());
+    a.write(969, n2340.store());
     let n2341 = L::c(cpu, 2.0)
         .madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5));
-    store(&a[970], n2341.store());
+    a.write(970, n2341.store());
 }
 /// Task 36 `f_5^1,3+F_5`: 7 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -1893,26 +1894,26 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t11 = L::load(cpu, load(&a[709]));
-    let f5_1_t12 = L::load(cpu, load(&a[710]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_1_t11 = L::load(cpu, a.read(709));
+    let f5_1_t12 = L::load(cpu, a.read(710));
     let f5_1_2 = f5_1_t11 - f5_1_t12;
-    store(&a[976], f5_1_2.store());
-    let wd5_2 = L::load(cpu, load(&a[852]));
+    a.write(976, f5_1_2.store());
+    let wd5_2 = L::load(cpu, a.read(852));
     let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
-    store(&a[977], f5_3_2.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
+    a.write(977, f5_3_2.store());
+    let a5_2 = L::load(cpu, a.read(257));
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_3 = L::load(cpu, a.read(258));
     let n2282 = a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2));
-    store(&a[978], n2282.store());
+    a.write(978, n2282.store());
 }
 /// Task 37 `v_6+w_6+f_6^1,4..7`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -1921,46 +1922,46 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[833]));
-    let v5_0 = L::load(cpu, load(&a[690]));
-    let X6_01 = L::load(cpu, load(&a[832]));
-    let v5_t1 = L::load(cpu, load(&a[572]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_00 = L::load(cpu, a.read(833));
+    let v5_0 = L::load(cpu, a.read(690));
+    let X6_01 = L::load(cpu, a.read(832));
+    let v5_t1 = L::load(cpu, a.read(572));
     let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    store(&a[992], v6_0.store());
+    a.write(992, v6_0.store());
     let v6_t1 = v5_t1.madd(X6_00, v5_0 * X6_01);
-    store(&a[993], v6_t1.store());
+    a.write(993, v6_t1.store());
     let v6_1 = -v6_t1;
-    let w5_0 = L::load(cpu, load(&a[692]));
-    let w5_1_neg = L::load(cpu, load(&a[574]));
+    let w5_0 = L::load(cpu, a.read(692));
+    let w5_1_neg = L::load(cpu, a.read(574));
     let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
-    store(&a[994], w6_0.store());
+    a.write(994, w6_0.store());
     let w6_1_neg = w5_1_neg.madd(X6_00, w5_0 * X6_01);
-    store(&a[995], w6_1_neg.store());
+    a.write(995, w6_1_neg.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[996], f6_1_t1.store());
+    a.write(996, f6_1_t1.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[997], f6_1_t2.store());
+    a.write(997, f6_1_t2.store());
     let f6_4_t1 = w6_1_neg * f6_1_t2;
-    store(&a[998], f6_4_t1.store());
+    a.write(998, f6_4_t1.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[999], f6_4_t2.store());
+    a.write(999, f6_4_t2.store());
     let f6_4_2_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[1000], f6_4_2_unscaled.store());
-    let f6_5_t1 = L::load(cpu, load(&a[699]));
+    a.write(1000, f6_4_2_unscaled.store());
+    let f6_5_t1 = L::load(cpu, a.read(699));
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[1001], f6_5_1_unscaled.store());
+    a.write(1001, f6_5_1_unscaled.store());
     let f6_6_0_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[1002], f6_6_0_unscaled.store());
+    a.write(1002, f6_6_0_unscaled.store());
     let f6_7_3_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[1003], f6_7_3_unscaled.store());
+    a.write(1003, f6_7_3_unscaled.store());
 }
 /// Task 38 `f_5^6,6^1,3,5..6+F_5..6+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_38(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_38_fma(a) };
@@ -1969,61 +1970,61 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_38_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_38_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let qd6 = L::load(cpu, a.read(81));
+    let lambda6 = L::load(cpu, a.read(176));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_2 = L::load(cpu, load(&a[852]));
-    let f5_1_t11 = L::load(cpu, load(&a[709]));
+    let wd5_2 = L::load(cpu, a.read(852));
+    let f5_1_t11 = L::load(cpu, a.read(709));
     let f5_6_1 = L::c(cpu, 2.0).madd(f5_1_t11, wd5_2);
-    store(&a[1008], f5_6_1.store());
+    a.write(1008, f5_6_1.store());
     let wd6_2 = qddr6 + wd5_2;
-    let w6_1_neg = L::load(cpu, load(&a[995]));
-    let f6_1_t1 = L::load(cpu, load(&a[996]));
+    let w6_1_neg = L::load(cpu, a.read(995));
+    let f6_1_t1 = L::load(cpu, a.read(996));
     let f6_1_t10 = w6_1_neg * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[994]));
-    let f6_1_t2 = L::load(cpu, load(&a[997]));
+    let w6_0 = L::load(cpu, a.read(994));
+    let f6_1_t2 = L::load(cpu, a.read(997));
     let f6_1_t11 = w6_0 * f6_1_t2;
     let f6_1_2 = f6_1_t10 - f6_1_t11;
-    store(&a[1009], f6_1_2.store());
+    a.write(1009, f6_1_2.store());
     let f6_3_2 = wd6_2 + (f6_1_t10 + f6_1_t11);
-    store(&a[1010], f6_3_2.store());
+    a.write(1010, f6_3_2.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
-    store(&a[1011], f6_5_0.store());
+    a.write(1011, f6_5_0.store());
     let f6_6_1 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_2);
-    store(&a[1012], f6_6_1.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1000]));
-    let a6_4 = L::load(cpu, load(&a[275]));
+    a.write(1012, f6_6_1.store());
+    let a6_3 = L::load(cpu, a.read(274));
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_1 = L::load(cpu, a.read(272));
+    let f6_4_2_unscaled = L::load(cpu, a.read(1000));
+    let a6_4 = L::load(cpu, a.read(275));
     let n2182 = L::c(cpu, 2.0)
         .madd(a6_4 * f6_4_2_unscaled, a6_3.madd(f6_3_2, f6_1_2 * (a6_1 - a6_2)));
-    store(&a[1013], n2182.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
+    a.write(1013, n2182.store());
+    let a6_7 = L::load(cpu, a.read(278));
     let n2202 = a6_7 * f6_5_0;
-    store(&a[1014], n2202.store());
-    let f6_7_3_unscaled = L::load(cpu, load(&a[1003]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(1014, n2202.store());
+    let f6_7_3_unscaled = L::load(cpu, a.read(1003));
+    let a6_8 = L::load(cpu, a.read(279));
     let n2216 = (-a6_8).madd(f6_6_1, L::c(cpu, 2.0) * (a6_7 * f6_7_3_unscaled));
-    store(&a[1015], n2216.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[717]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_2 = L::load(cpu, load(&a[716]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(1015, n2216.store());
+    let a5_8 = L::load(cpu, a.read(263));
+    let f5_7_3_unscaled = L::load(cpu, a.read(717));
+    let a5_7 = L::load(cpu, a.read(262));
+    let f5_6_2 = L::load(cpu, a.read(716));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2339 = a5_9
         .madd(f5_6_2, (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)));
-    store(&a[1016], n2339.store());
+    a.write(1016, n2339.store());
 }
 /// Task 39 `f_5^1,6^1,7..8+v_6`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_39(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_39_fma(a) };
@@ -2032,44 +2033,44 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_39_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_39_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_5 = L::load(cpu, load(&a[788]));
+fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_5 = L::load(cpu, a.read(788));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[1024], f5_1_t6.store());
-    let w5_0 = L::load(cpu, load(&a[692]));
+    a.write(1024, f5_1_t6.store());
+    let w5_0 = L::load(cpu, a.read(692));
     let n1502 = w5_0 * f5_1_t6;
-    store(&a[1025], n1502.store());
-    let X6_00 = L::load(cpu, load(&a[833]));
-    let v5_3 = L::load(cpu, load(&a[787]));
-    let X6_01 = L::load(cpu, load(&a[832]));
-    let v4_5 = L::load(cpu, load(&a[785]));
+    a.write(1025, n1502.store());
+    let X6_00 = L::load(cpu, a.read(833));
+    let v5_3 = L::load(cpu, a.read(787));
+    let X6_01 = L::load(cpu, a.read(832));
+    let v4_5 = L::load(cpu, a.read(785));
     let v6_3 = (-v4_5).madd(X6_01, v5_3 * X6_00);
-    store(&a[1026], v6_3.store());
+    a.write(1026, v6_3.store());
     let v6_t2 = v4_5.madd(X6_00, v5_3 * X6_01);
-    store(&a[1027], v6_t2.store());
+    a.write(1027, v6_t2.store());
     let v6_4 = -v6_t2;
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let w6_1_neg = L::load(cpu, load(&a[995]));
+    let w6_1_neg = L::load(cpu, a.read(995));
     let n1886 = f5_1_t6 * w6_1_neg;
-    store(&a[1028], n1886.store());
-    let w6_0 = L::load(cpu, load(&a[994]));
+    a.write(1028, n1886.store());
+    let w6_0 = L::load(cpu, a.read(994));
     let n2019 = (-L::c(cpu, 2.0))
         .madd(w6_0 * f6_1_t5, L::c(cpu, -2.0) * (w6_1_neg * f6_1_t4));
-    store(&a[1029], n2019.store());
-    let w6_2 = L::load(cpu, load(&a[696]));
+    a.write(1029, n2019.store());
+    let w6_2 = L::load(cpu, a.read(696));
     let n2022 = (-L::c(cpu, 2.0))
         .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_2 * f6_1_t4));
-    store(&a[1030], n2022.store());
+    a.write(1030, n2022.store());
     let n2059 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[1031], n2059.store());
+    a.write(1031, n2059.store());
 }
 /// Task 40 `f_4^7..8,5^7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_40(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_40_fma(a) };
@@ -2078,27 +2079,27 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_40_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_40_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1240 = L::load(cpu, load(&a[808]));
-    let wd4_5 = L::load(cpu, load(&a[929]));
+fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1240 = L::load(cpu, a.read(808));
+    let wd4_5 = L::load(cpu, a.read(929));
     let f4_7_1 = n1240 - wd4_5;
-    store(&a[1040], f4_7_1.store());
-    let n1113 = L::load(cpu, load(&a[867]));
-    let n1110 = L::load(cpu, load(&a[806]));
-    let wd4_3 = L::load(cpu, load(&a[928]));
+    a.write(1040, f4_7_1.store());
+    let n1113 = L::load(cpu, a.read(867));
+    let n1110 = L::load(cpu, a.read(806));
+    let wd4_3 = L::load(cpu, a.read(928));
     let f4_8_2 = (-L::c(cpu, 2.0)).madd(n1113, L::c(cpu, 2.0) * n1110) - wd4_3;
-    store(&a[1041], f4_8_2.store());
-    let n1502 = L::load(cpu, load(&a[1025]));
-    let n1626 = L::load(cpu, load(&a[872]));
+    a.write(1041, f4_8_2.store());
+    let n1502 = L::load(cpu, a.read(1025));
+    let n1626 = L::load(cpu, a.read(872));
     let f5_7_2 = (-L::c(cpu, 2.0)).madd(n1502, n1626) - wd4_5;
-    store(&a[1042], f5_7_2.store());
+    a.write(1042, f5_7_2.store());
 }
 /// Task 41 `adot_4^5..10+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_41(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_41_fma(a) };
@@ -2107,38 +2108,38 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_41_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_41_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_3 = L::load(cpu, load(&a[786]));
-    let v4_3 = L::load(cpu, load(&a[784]));
+fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_3 = L::load(cpu, a.read(786));
+    let v4_3 = L::load(cpu, a.read(784));
     let ebar4_3 = w4_3 - v4_3;
-    let ebar4_0 = L::load(cpu, load(&a[536]));
-    let f4_5_0 = L::load(cpu, load(&a[869]));
+    let ebar4_0 = L::load(cpu, a.read(536));
+    let f4_5_0 = L::load(cpu, a.read(869));
     let n1189 = ebar4_0 * f4_5_0;
-    store(&a[1056], n1189.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[947]));
-    let ebar4_2 = L::load(cpu, load(&a[564]));
-    let f4_6_1 = L::load(cpu, load(&a[745]));
-    let ebar4_1 = L::load(cpu, load(&a[488]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[816]));
+    a.write(1056, n1189.store());
+    let p4_6 = L::load(cpu, a.read(151));
+    let f4_6_2 = L::load(cpu, a.read(947));
+    let ebar4_2 = L::load(cpu, a.read(564));
+    let f4_6_1 = L::load(cpu, a.read(745));
+    let ebar4_1 = L::load(cpu, a.read(488));
+    let f4_6_0_unscaled = L::load(cpu, a.read(816));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[342], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_4_0 = L::load(cpu, load(&a[850]));
-    let ebar4_5 = L::load(cpu, load(&a[865]));
-    let ebar3_5 = L::load(cpu, load(&a[737]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[817]));
-    let f4_7_2 = L::load(cpu, load(&a[881]));
-    let f4_7_1 = L::load(cpu, load(&a[1040]));
+    a.write(342, adot4_6.store());
+    let p4_7 = L::load(cpu, a.read(152));
+    let f4_4_0 = L::load(cpu, a.read(850));
+    let ebar4_5 = L::load(cpu, a.read(865));
+    let ebar3_5 = L::load(cpu, a.read(737));
+    let f4_7_3_unscaled = L::load(cpu, a.read(817));
+    let f4_7_2 = L::load(cpu, a.read(881));
+    let f4_7_1 = L::load(cpu, a.read(1040));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -2153,11 +2154,11 @@ fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_4_1 = L::load(cpu, load(&a[946]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[746]));
-    let f4_8_2 = L::load(cpu, load(&a[1041]));
+    a.write(343, adot4_7.store());
+    let p4_8 = L::load(cpu, a.read(153));
+    let f4_4_1 = L::load(cpu, a.read(946));
+    let f4_8_4_unscaled = L::load(cpu, a.read(746));
+    let f4_8_2 = L::load(cpu, a.read(1041));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -2169,16 +2170,16 @@ fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
-    store(&a[344], adot4_8.store());
+    a.write(344, adot4_8.store());
     let n1340 = ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2)));
-    store(&a[1057], n1340.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
+    a.write(1057, n1340.store());
+    let p4_10 = L::load(cpu, a.read(155));
     let adot4_10 = p4_10
         * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar3_5 * f4_7_2)));
-    store(&a[346], adot4_10.store());
+    a.write(346, adot4_10.store());
 }
 /// Task 42 `f_4^1,3,5+F_4`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_42(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_42_fma(a) };
@@ -2187,34 +2188,34 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_42_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_42_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_1_t10 = L::load(cpu, load(&a[740]));
-    let f4_1_t11 = L::load(cpu, load(&a[866]));
+fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f4_1_t10 = L::load(cpu, a.read(740));
+    let f4_1_t11 = L::load(cpu, a.read(866));
     let f4_2_2 = f4_1_t10 + f4_1_t11;
-    store(&a[1072], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[549]));
+    a.write(1072, f4_2_2.store());
+    let wd4_2 = L::load(cpu, a.read(549));
     let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
-    store(&a[1073], f4_3_2.store());
-    let wd4_0 = L::load(cpu, load(&a[548]));
-    let f4_1_t6 = L::load(cpu, load(&a[566]));
+    a.write(1073, f4_3_2.store());
+    let wd4_0 = L::load(cpu, a.read(548));
+    let f4_1_t6 = L::load(cpu, a.read(566));
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t6, wd4_0);
-    store(&a[1074], f4_5_2.store());
-    let f4_7_2 = L::load(cpu, load(&a[881]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[947]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[743]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let f4_8_2 = L::load(cpu, load(&a[1041]));
-    let a4_8 = L::load(cpu, load(&a[247]));
+    a.write(1074, f4_5_2.store());
+    let f4_7_2 = L::load(cpu, a.read(881));
+    let a4_7 = L::load(cpu, a.read(246));
+    let f4_6_2 = L::load(cpu, a.read(947));
+    let a4_6 = L::load(cpu, a.read(245));
+    let a4_5 = L::load(cpu, a.read(244));
+    let f4_4_2_unscaled = L::load(cpu, a.read(743));
+    let a4_4 = L::load(cpu, a.read(243));
+    let a4_2 = L::load(cpu, a.read(241));
+    let a4_1 = L::load(cpu, a.read(240));
+    let a4_3 = L::load(cpu, a.read(242));
+    let f4_8_2 = L::load(cpu, a.read(1041));
+    let a4_8 = L::load(cpu, a.read(247));
     let n2440 = a4_8
         .madd(
             f4_8_2,
@@ -2236,16 +2237,16 @@ fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1075], n2440.store());
-    let f4_8_4_unscaled = L::load(cpu, load(&a[746]));
-    let f4_5_0 = L::load(cpu, load(&a[869]));
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(1075, n2440.store());
+    let f4_8_4_unscaled = L::load(cpu, a.read(746));
+    let f4_5_0 = L::load(cpu, a.read(869));
+    let a4_9 = L::load(cpu, a.read(248));
     let n2459 = (-a4_9)
         .madd(f4_5_2, (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0));
-    store(&a[1076], n2459.store());
+    a.write(1076, n2459.store());
 }
 /// Task 43 `F_4+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_43(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_43_fma(a) };
@@ -2254,29 +2255,29 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_43_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_43_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_0 = L::load(cpu, load(&a[548]));
-    let n1097 = L::load(cpu, load(&a[568]));
+fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd4_0 = L::load(cpu, a.read(548));
+    let n1097 = L::load(cpu, a.read(568));
     let f4_1_0 = wd4_0 + n1097;
-    store(&a[1088], f4_1_0.store());
-    let f4_7_1 = L::load(cpu, load(&a[1040]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[816]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_0 = L::load(cpu, load(&a[869]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_0 = L::load(cpu, load(&a[850]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let f4_3_0 = L::load(cpu, load(&a[570]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let f4_7_2 = L::load(cpu, load(&a[881]));
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(1088, f4_1_0.store());
+    let f4_7_1 = L::load(cpu, a.read(1040));
+    let a4_8 = L::load(cpu, a.read(247));
+    let f4_6_0_unscaled = L::load(cpu, a.read(816));
+    let a4_6 = L::load(cpu, a.read(245));
+    let f4_5_0 = L::load(cpu, a.read(869));
+    let a4_5 = L::load(cpu, a.read(244));
+    let f4_4_0 = L::load(cpu, a.read(850));
+    let a4_4 = L::load(cpu, a.read(243));
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_2 = L::load(cpu, a.read(241));
+    let f4_3_0 = L::load(cpu, a.read(570));
+    let a4_1 = L::load(cpu, a.read(240));
+    let f4_7_2 = L::load(cpu, a.read(881));
+    let a4_9 = L::load(cpu, a.read(248));
     let n2456 = (-a4_9)
         .madd(
             f4_7_2,
@@ -2295,21 +2296,21 @@ fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1089], n2456.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_1 = L::load(cpu, load(&a[745]));
-    let n2413 = L::load(cpu, load(&a[948]));
-    let f4_8_2 = L::load(cpu, load(&a[1041]));
+    a.write(1089, n2456.store());
+    let a4_7 = L::load(cpu, a.read(246));
+    let f4_6_1 = L::load(cpu, a.read(745));
+    let n2413 = L::load(cpu, a.read(948));
+    let f4_8_2 = L::load(cpu, a.read(1041));
     let n2457 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n2413)));
-    store(&a[1090], n2457.store());
-    let n2454 = L::load(cpu, load(&a[749]));
-    let n2446 = L::load(cpu, load(&a[949]));
-    let a4_10 = L::load(cpu, load(&a[249]));
+    a.write(1090, n2457.store());
+    let n2454 = L::load(cpu, a.read(749));
+    let n2446 = L::load(cpu, a.read(949));
+    let a4_10 = L::load(cpu, a.read(249));
     let n2469 = (-a4_10).madd(f4_7_1, (-L::c(cpu, 2.0)).madd(n2454, n2446));
-    store(&a[1091], n2469.store());
+    a.write(1091, n2469.store());
 }
 /// Task 44 `adot_3^7,10,4^1..3,5,9`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_44(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_44_fma(a) };
@@ -2318,68 +2319,68 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_44_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_44_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let f3_7_5 = L::load(cpu, load(&a[756]));
-    let ebar3_5 = L::load(cpu, load(&a[737]));
-    let f3_5_0 = L::load(cpu, load(&a[803]));
-    let ebar3_4 = L::load(cpu, load(&a[753]));
-    let n847 = L::load(cpu, load(&a[897]));
-    let n846 = L::load(cpu, load(&a[915]));
+fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p3_7 = L::load(cpu, a.read(136));
+    let f3_7_5 = L::load(cpu, a.read(756));
+    let ebar3_5 = L::load(cpu, a.read(737));
+    let f3_5_0 = L::load(cpu, a.read(803));
+    let ebar3_4 = L::load(cpu, a.read(753));
+    let n847 = L::load(cpu, a.read(897));
+    let n846 = L::load(cpu, a.read(915));
     let adot3_7 = p3_7
         * (ebar3_5.madd(f3_7_5, ebar3_4.madd(f3_5_0, L::c(cpu, 2.0).madd(n847, n846))));
-    store(&a[327], adot3_7.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
-    let f3_7_1 = L::load(cpu, load(&a[880]));
-    let f3_8_2 = L::load(cpu, load(&a[898]));
-    let ebar3_3 = L::load(cpu, load(&a[896]));
-    let f3_7_2 = L::load(cpu, load(&a[914]));
+    a.write(327, adot3_7.store());
+    let p3_10 = L::load(cpu, a.read(139));
+    let f3_7_1 = L::load(cpu, a.read(880));
+    let f3_8_2 = L::load(cpu, a.read(898));
+    let ebar3_3 = L::load(cpu, a.read(896));
+    let f3_7_2 = L::load(cpu, a.read(914));
     let adot3_10 = p3_10
         * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[330], adot3_10.store());
-    let ebar4_1 = L::load(cpu, load(&a[488]));
-    let f4_1_1 = L::load(cpu, load(&a[944]));
+    a.write(330, adot3_10.store());
+    let ebar4_1 = L::load(cpu, a.read(488));
+    let f4_1_1 = L::load(cpu, a.read(944));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[564]));
-    let f4_2_2 = L::load(cpu, load(&a[1072]));
+    let ebar4_2 = L::load(cpu, a.read(564));
+    let f4_2_2 = L::load(cpu, a.read(1072));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let f4_1_0 = L::load(cpu, load(&a[1088]));
-    let ebar4_0 = L::load(cpu, load(&a[536]));
+    let p4_1 = L::load(cpu, a.read(146));
+    let f4_1_0 = L::load(cpu, a.read(1088));
+    let ebar4_0 = L::load(cpu, a.read(536));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[337], adot4_1.store());
-    let f4_3_0 = L::load(cpu, load(&a[570]));
+    a.write(337, adot4_1.store());
+    let f4_3_0 = L::load(cpu, a.read(570));
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let f4_2_1 = L::load(cpu, load(&a[945]));
+    let p4_2 = L::load(cpu, a.read(147));
+    let f4_2_1 = L::load(cpu, a.read(945));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[1073]));
+    a.write(338, adot4_2.store());
+    let p4_3 = L::load(cpu, a.read(148));
+    let f4_3_2 = L::load(cpu, a.read(1073));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[339], adot4_3.store());
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_5_2 = L::load(cpu, load(&a[1074]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[744]));
-    let n1189 = L::load(cpu, load(&a[1056]));
+    a.write(339, adot4_3.store());
+    let p4_5 = L::load(cpu, a.read(150));
+    let f4_5_2 = L::load(cpu, a.read(1074));
+    let f4_5_1_unscaled = L::load(cpu, a.read(744));
+    let n1189 = L::load(cpu, a.read(1056));
     let adot4_5 = p4_5
         * (ebar4_2.madd(f4_5_2, L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, n1189)));
-    store(&a[341], adot4_5.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[747]));
-    let ebar4_5 = L::load(cpu, load(&a[865]));
-    let n1340 = L::load(cpu, load(&a[1057]));
+    a.write(341, adot4_5.store());
+    let p4_9 = L::load(cpu, a.read(154));
+    let f4_9_5_unscaled = L::load(cpu, a.read(747));
+    let ebar4_5 = L::load(cpu, a.read(865));
+    let n1340 = L::load(cpu, a.read(1057));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(ebar4_5 * f4_9_5_unscaled, (-ebar3_5).madd(f4_5_2, n1340)));
-    store(&a[345], adot4_9.store());
+    a.write(345, adot4_9.store());
 }
 /// Task 45 `wd_5+f_5^1,7,6^7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_45(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_45_fma(a) };
@@ -2388,27 +2389,27 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_45_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_45_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_t4 = L::load(cpu, load(&a[931]));
-    let X5_00 = L::load(cpu, load(&a[673]));
-    let wd5_t3 = L::load(cpu, load(&a[930]));
-    let X5_01 = L::load(cpu, load(&a[672]));
+fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd5_t4 = L::load(cpu, a.read(931));
+    let X5_00 = L::load(cpu, a.read(673));
+    let wd5_t3 = L::load(cpu, a.read(930));
+    let X5_01 = L::load(cpu, a.read(672));
     let wd5_5 = (-X5_01).madd(wd5_t3, X5_00 * wd5_t4);
-    let f5_1_t5 = L::load(cpu, load(&a[789]));
-    let w5_0 = L::load(cpu, load(&a[692]));
-    let n1623 = L::load(cpu, load(&a[871]));
+    let f5_1_t5 = L::load(cpu, a.read(789));
+    let w5_0 = L::load(cpu, a.read(692));
+    let n1623 = L::load(cpu, a.read(871));
     let f5_7_1 = (-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t5, n1623) - wd5_5;
-    store(&a[1104], f5_7_1.store());
-    let n2019 = L::load(cpu, load(&a[1029]));
+    a.write(1104, f5_7_1.store());
+    let n2019 = L::load(cpu, a.read(1029));
     let f6_7_1 = n2019 - wd5_5;
-    store(&a[1105], f6_7_1.store());
+    a.write(1105, f6_7_1.store());
 }
 /// Task 46 `ebar_5+f_5^1,8+adot_5^8`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_46(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_46_fma(a) };
@@ -2417,27 +2418,27 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_46_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_46_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_2 = L::load(cpu, load(&a[693]));
-    let v5_2 = L::load(cpu, load(&a[691]));
+fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_2 = L::load(cpu, a.read(693));
+    let v5_2 = L::load(cpu, a.read(691));
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[1120], ebar5_2.store());
-    let f5_1_t6 = L::load(cpu, load(&a[1024]));
-    let w5_1_neg = L::load(cpu, load(&a[574]));
-    let f5_1_t5 = L::load(cpu, load(&a[789]));
-    let wd5_3 = L::load(cpu, load(&a[932]));
+    a.write(1120, ebar5_2.store());
+    let f5_1_t6 = L::load(cpu, a.read(1024));
+    let w5_1_neg = L::load(cpu, a.read(574));
+    let f5_1_t5 = L::load(cpu, a.read(789));
+    let wd5_3 = L::load(cpu, a.read(932));
     let f5_8_2 = L::c(cpu, 2.0)
         .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
-    store(&a[1121], f5_8_2.store());
+    a.write(1121, f5_8_2.store());
     let n1678 = ebar5_2 * f5_8_2;
-    store(&a[1122], n1678.store());
+    a.write(1122, n1678.store());
 }
 /// Task 47 `f_5^1..2,5+F_5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_47(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_47_fma(a) };
@@ -2446,34 +2447,34 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_47_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_47_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t9 = L::load(cpu, load(&a[708]));
-    let f5_1_t10 = L::load(cpu, load(&a[695]));
+fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_1_t9 = L::load(cpu, a.read(708));
+    let f5_1_t10 = L::load(cpu, a.read(695));
     let f5_1_1 = f5_1_t9 + f5_1_t10;
-    store(&a[1136], f5_1_1.store());
-    let wd5_1_neg = L::load(cpu, load(&a[704]));
+    a.write(1136, f5_1_1.store());
+    let wd5_1_neg = L::load(cpu, a.read(704));
     let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
-    store(&a[1137], f5_2_1.store());
-    let f5_5_t1 = L::load(cpu, load(&a[714]));
-    let f5_4_t2 = L::load(cpu, load(&a[712]));
+    a.write(1137, f5_2_1.store());
+    let f5_5_t1 = L::load(cpu, a.read(714));
+    let f5_4_t2 = L::load(cpu, a.read(712));
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    store(&a[1138], f5_5_1_unscaled.store());
-    let f5_7_1 = L::load(cpu, load(&a[1104]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[1008]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_1 = L::load(cpu, load(&a[963]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let f5_8_2 = L::load(cpu, load(&a[1121]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(1138, f5_5_1_unscaled.store());
+    let f5_7_1 = L::load(cpu, a.read(1104));
+    let a5_7 = L::load(cpu, a.read(262));
+    let f5_6_1 = L::load(cpu, a.read(1008));
+    let a5_6 = L::load(cpu, a.read(261));
+    let a5_5 = L::load(cpu, a.read(260));
+    let f5_4_1 = L::load(cpu, a.read(963));
+    let a5_4 = L::load(cpu, a.read(259));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_2 = L::load(cpu, a.read(257));
+    let f5_8_2 = L::load(cpu, a.read(1121));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2338 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2491,15 +2492,15 @@ fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1139], n2338.store());
-    let n2340 = L::load(cpu, load(&a[969]));
-    let f5_7_2 = L::load(cpu, load(&a[1042]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(1139, n2338.store());
+    let n2340 = L::load(cpu, a.read(969));
+    let f5_7_2 = L::load(cpu, a.read(1042));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2348 = a5_10.madd(f5_7_2, n2340);
-    store(&a[1140], n2348.store());
+    a.write(1140, n2348.store());
 }
 /// Task 48 `adot_5^1..6`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_48(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_48_fma(a) };
@@ -2508,65 +2509,65 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_48_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_48_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_1 = L::load(cpu, load(&a[575]));
-    let f5_1_1 = L::load(cpu, load(&a[1136]));
+fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar5_1 = L::load(cpu, a.read(575));
+    let f5_1_1 = L::load(cpu, a.read(1136));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[1120]));
-    let f5_1_2 = L::load(cpu, load(&a[976]));
+    let ebar5_2 = L::load(cpu, a.read(1120));
+    let f5_1_2 = L::load(cpu, a.read(976));
     let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let f5_1_0 = L::load(cpu, load(&a[960]));
-    let ebar5_0 = L::load(cpu, load(&a[705]));
+    let p5_1 = L::load(cpu, a.read(162));
+    let f5_1_0 = L::load(cpu, a.read(960));
+    let ebar5_0 = L::load(cpu, a.read(705));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let f5_2_0 = L::load(cpu, load(&a[961]));
+    a.write(353, adot5_1.store());
+    let f5_2_0 = L::load(cpu, a.read(961));
     let adot5_2_t1 = ebar5_0 * f5_2_0;
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let f5_2_1 = L::load(cpu, load(&a[1137]));
+    let p5_2 = L::load(cpu, a.read(163));
+    let f5_2_1 = L::load(cpu, a.read(1137));
     let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[977]));
+    a.write(354, adot5_2.store());
+    let p5_3 = L::load(cpu, a.read(164));
+    let f5_3_2 = L::load(cpu, a.read(977));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
-    store(&a[355], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[713]));
-    let f5_7_5 = L::load(cpu, load(&a[962]));
-    let f5_4_1 = L::load(cpu, load(&a[963]));
+    a.write(355, adot5_3.store());
+    let p5_4 = L::load(cpu, a.read(165));
+    let f5_4_2_unscaled = L::load(cpu, a.read(713));
+    let f5_7_5 = L::load(cpu, a.read(962));
+    let f5_4_1 = L::load(cpu, a.read(963));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, (-ebar5_0).madd(f5_7_5, ebar5_1 * f5_4_1)));
-    store(&a[356], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[965]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[1138]));
-    let f5_5_0 = L::load(cpu, load(&a[964]));
+    a.write(356, adot5_4.store());
+    let p5_5 = L::load(cpu, a.read(166));
+    let f5_5_2 = L::load(cpu, a.read(965));
+    let f5_5_1_unscaled = L::load(cpu, a.read(1138));
+    let f5_5_0 = L::load(cpu, a.read(964));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[716]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[715]));
-    let f5_6_1 = L::load(cpu, load(&a[1008]));
+    a.write(357, adot5_5.store());
+    let p5_6 = L::load(cpu, a.read(167));
+    let f5_6_2 = L::load(cpu, a.read(716));
+    let f5_6_0_unscaled = L::load(cpu, a.read(715));
+    let f5_6_1 = L::load(cpu, a.read(1008));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar5_0 * f5_6_0_unscaled, ebar5_1 * f5_6_1),
             ));
-    store(&a[358], adot5_6.store());
+    a.write(358, adot5_6.store());
 }
 /// Task 49 `adot_5^7..9+F_5`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_49(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_49_fma(a) };
@@ -2575,38 +2576,38 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_49_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_49_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_7_1 = L::load(cpu, load(&a[1104]));
-    let ebar5_1 = L::load(cpu, load(&a[575]));
-    let f5_7_2 = L::load(cpu, load(&a[1042]));
-    let ebar5_2 = L::load(cpu, load(&a[1120]));
+fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_7_1 = L::load(cpu, a.read(1104));
+    let ebar5_1 = L::load(cpu, a.read(575));
+    let f5_7_2 = L::load(cpu, a.read(1042));
+    let ebar5_2 = L::load(cpu, a.read(1120));
     let n1634 = ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1);
-    store(&a[1152], n1634.store());
-    let ebar5_3 = L::load(cpu, load(&a[870]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[717]));
+    a.write(1152, n1634.store());
+    let ebar5_3 = L::load(cpu, a.read(870));
+    let f5_7_3_unscaled = L::load(cpu, a.read(717));
     let n1635 = ebar5_3 * f5_7_3_unscaled;
-    store(&a[1153], n1635.store());
-    let ebar5_0 = L::load(cpu, load(&a[705]));
-    let n1678 = L::load(cpu, load(&a[1122]));
-    let f5_6_1 = L::load(cpu, load(&a[1008]));
+    a.write(1153, n1635.store());
+    let ebar5_0 = L::load(cpu, a.read(705));
+    let n1678 = L::load(cpu, a.read(1122));
+    let f5_6_1 = L::load(cpu, a.read(1008));
     let n1682 = (-ebar5_3).madd(f5_6_1, (-ebar5_0).madd(f5_7_1, n1678));
-    store(&a[1154], n1682.store());
-    let f5_6_2 = L::load(cpu, load(&a[716]));
-    let f5_8_2 = L::load(cpu, load(&a[1121]));
+    a.write(1154, n1682.store());
+    let f5_6_2 = L::load(cpu, a.read(716));
+    let f5_8_2 = L::load(cpu, a.read(1121));
     let n1719 = ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2)));
-    store(&a[1155], n1719.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_2 = L::load(cpu, load(&a[965]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[713]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2282 = L::load(cpu, load(&a[978]));
-    let a5_8 = L::load(cpu, load(&a[263]));
+    a.write(1155, n1719.store());
+    let a5_7 = L::load(cpu, a.read(262));
+    let a5_6 = L::load(cpu, a.read(261));
+    let f5_5_2 = L::load(cpu, a.read(965));
+    let a5_5 = L::load(cpu, a.read(260));
+    let f5_4_2_unscaled = L::load(cpu, a.read(713));
+    let a5_4 = L::load(cpu, a.read(259));
+    let n2282 = L::load(cpu, a.read(978));
+    let a5_8 = L::load(cpu, a.read(263));
     let n2323 = a5_8
         .madd(
             f5_8_2,
@@ -2624,10 +2625,10 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1156], n2323.store());
+    a.write(1156, n2323.store());
 }
 /// Task 50 `wd_6+f_6^1..2,4..6+F_6`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_50(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_50_fma(a) };
@@ -2636,58 +2637,58 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_50_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_50_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1825 = L::load(cpu, load(&a[853]));
-    let wd6_t2 = L::load(cpu, load(&a[718]));
-    let X6_01 = L::load(cpu, load(&a[832]));
+fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1825 = L::load(cpu, a.read(853));
+    let wd6_t2 = L::load(cpu, a.read(718));
+    let X6_01 = L::load(cpu, a.read(832));
     let wd6_0 = (-X6_01).madd(wd6_t2, n1825);
-    let n1829 = L::load(cpu, load(&a[854]));
-    let X6_00 = L::load(cpu, load(&a[833]));
+    let n1829 = L::load(cpu, a.read(854));
+    let X6_00 = L::load(cpu, a.read(833));
     let wd6_1_neg = X6_00.madd(wd6_t2, n1829);
-    let w6_2 = L::load(cpu, load(&a[696]));
-    let f6_1_t2 = L::load(cpu, load(&a[997]));
+    let w6_2 = L::load(cpu, a.read(696));
+    let f6_1_t2 = L::load(cpu, a.read(997));
     let f6_1_t6 = w6_2 * f6_1_t2;
-    let w6_1_neg = L::load(cpu, load(&a[995]));
-    let f6_1_t3 = L::load(cpu, load(&a[698]));
+    let w6_1_neg = L::load(cpu, a.read(995));
+    let f6_1_t3 = L::load(cpu, a.read(698));
     let f6_1_t7 = w6_1_neg * f6_1_t3;
-    let f6_1_t1 = L::load(cpu, load(&a[996]));
+    let f6_1_t1 = L::load(cpu, a.read(996));
     let f6_1_t8 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[994]));
+    let w6_0 = L::load(cpu, a.read(994));
     let f6_1_t9 = w6_0 * f6_1_t3;
     let f6_1_1 = f6_1_t8 + f6_1_t9;
-    store(&a[1168], f6_1_1.store());
+    a.write(1168, f6_1_1.store());
     let f6_1_0 = wd6_0 - (f6_1_t6 + f6_1_t7);
-    store(&a[1169], f6_1_0.store());
+    a.write(1169, f6_1_0.store());
     let f6_2_0 = f6_1_t7 - f6_1_t6;
-    store(&a[1170], f6_2_0.store());
+    a.write(1170, f6_2_0.store());
     let f6_2_1 = f6_1_t8 - f6_1_t9 - wd6_1_neg;
-    store(&a[1171], f6_2_1.store());
+    a.write(1171, f6_2_1.store());
     let f6_7_5 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1_neg);
-    store(&a[1172], f6_7_5.store());
+    a.write(1172, f6_7_5.store());
     let f6_4_1 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    store(&a[1173], f6_4_1.store());
+    a.write(1173, f6_4_1.store());
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    store(&a[1174], f6_5_2.store());
+    a.write(1174, f6_5_2.store());
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, -wd6_1_neg);
-    store(&a[1175], f6_6_2.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_1 = L::load(cpu, load(&a[272]));
+    a.write(1175, f6_6_2.store());
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_3 = L::load(cpu, a.read(274));
+    let a6_1 = L::load(cpu, a.read(272));
     let n2173 = f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1);
-    store(&a[1176], n2173.store());
-    let a6_4 = L::load(cpu, load(&a[275]));
+    a.write(1176, n2173.store());
+    let a6_4 = L::load(cpu, a.read(275));
     let n2180 = (-a6_4).madd(f6_7_5, f6_2_0.madd(a6_2 - a6_3, a6_1 * f6_1_0));
-    store(&a[1177], n2180.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
+    a.write(1177, n2180.store());
+    let a6_7 = L::load(cpu, a.read(278));
     let n2203 = a6_7 * f6_7_5;
-    store(&a[1178], n2203.store());
+    a.write(1178, n2203.store());
 }
 /// Task 51 `w_5+F_5..6+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_51(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_51_fma(a) };
@@ -2696,52 +2697,52 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_51_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_51_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[673]));
-    let w3_5 = L::load(cpu, load(&a[736]));
-    let X5_01 = L::load(cpu, load(&a[672]));
-    let w4_3 = L::load(cpu, load(&a[786]));
+fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_00 = L::load(cpu, a.read(673));
+    let w3_5 = L::load(cpu, a.read(736));
+    let X5_01 = L::load(cpu, a.read(672));
+    let w4_3 = L::load(cpu, a.read(786));
     let w5_5 = (-w4_3).madd(X5_01, w3_5 * X5_00);
-    store(&a[1184], w5_5.store());
-    let f6_4_t1 = L::load(cpu, load(&a[998]));
-    let f6_4_t2 = L::load(cpu, load(&a[999]));
+    a.write(1184, w5_5.store());
+    let f6_4_t1 = L::load(cpu, a.read(998));
+    let f6_4_t2 = L::load(cpu, a.read(999));
     let f6_9_5_unscaled = f6_4_t1 - f6_4_t2;
-    store(&a[1185], f6_9_5_unscaled.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_4_1 = L::load(cpu, load(&a[1173]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2203 = L::load(cpu, load(&a[1178]));
-    let f6_7_1 = L::load(cpu, load(&a[1105]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    a.write(1185, f6_9_5_unscaled.store());
+    let a6_9 = L::load(cpu, a.read(280));
+    let f6_4_1 = L::load(cpu, a.read(1173));
+    let a6_8 = L::load(cpu, a.read(279));
+    let n2203 = L::load(cpu, a.read(1178));
+    let f6_7_1 = L::load(cpu, a.read(1105));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_5 = (-a6_10)
         .madd(
             f6_7_1,
             L::c(cpu, 2.0).madd(a6_9 * f6_9_5_unscaled, a6_8.madd(f6_4_1, n2203)),
         );
-    let f5_7_1 = L::load(cpu, load(&a[1104]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[715]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let n2295 = L::load(cpu, load(&a[968]));
-    let f5_7_2 = L::load(cpu, load(&a[1042]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+    let f5_7_1 = L::load(cpu, a.read(1104));
+    let a5_8 = L::load(cpu, a.read(263));
+    let f5_6_0_unscaled = L::load(cpu, a.read(715));
+    let a5_6 = L::load(cpu, a.read(261));
+    let n2295 = L::load(cpu, a.read(968));
+    let f5_7_2 = L::load(cpu, a.read(1042));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2337 = (-a5_9)
         .madd(
             f5_7_2,
             (-a5_8).madd(f5_7_1, (-L::c(cpu, 2.0)).madd(a5_6 * f5_6_0_unscaled, n2295)),
         );
-    store(&a[1186], n2337.store());
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2341 = L::load(cpu, load(&a[970]));
+    a.write(1186, n2337.store());
+    let a5_10 = L::load(cpu, a.read(265));
+    let n2341 = L::load(cpu, a.read(970));
     let F5_5 = F6_5 + ((-a5_10).madd(f5_7_1, n2341));
-    store(&a[1187], F5_5.store());
+    a.write(1187, F5_5.store());
 }
 /// Task 52 `wd_6+f_6^7..8`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_52(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_52_fma(a) };
@@ -2750,28 +2751,28 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_52_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_52_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_t3 = L::load(cpu, load(&a[933]));
-    let X6_00 = L::load(cpu, load(&a[833]));
-    let wd6_t4 = L::load(cpu, load(&a[934]));
-    let X6_01 = L::load(cpu, load(&a[832]));
+fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd6_t3 = L::load(cpu, a.read(933));
+    let X6_00 = L::load(cpu, a.read(833));
+    let wd6_t4 = L::load(cpu, a.read(934));
+    let X6_01 = L::load(cpu, a.read(832));
     let wd6_3 = (-X6_01).madd(wd6_t4, X6_00 * wd6_t3);
-    let n1839 = L::load(cpu, load(&a[935]));
+    let n1839 = L::load(cpu, a.read(935));
     let wd6_4_neg = X6_00.madd(wd6_t4, n1839);
-    let n2022 = L::load(cpu, load(&a[1030]));
+    let n2022 = L::load(cpu, a.read(1030));
     let f6_7_2 = n2022 - wd6_4_neg;
-    store(&a[1200], f6_7_2.store());
-    let n1886 = L::load(cpu, load(&a[1028]));
-    let n2059 = L::load(cpu, load(&a[1031]));
+    a.write(1200, f6_7_2.store());
+    let n1886 = L::load(cpu, a.read(1028));
+    let n2059 = L::load(cpu, a.read(1031));
     let f6_8_2 = L::c(cpu, 2.0).madd(n1886, n2059) - wd6_3;
-    store(&a[1201], f6_8_2.store());
+    a.write(1201, f6_8_2.store());
 }
 /// Task 53 `ebar_6+adot_6^1..3,6..10+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_53(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_53_fma(a) };
@@ -2780,61 +2781,61 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_53_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_53_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1796 = L::load(cpu, load(&a[873]));
-    let X6_01 = L::load(cpu, load(&a[832]));
-    let w4_5 = L::load(cpu, load(&a[864]));
+fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1796 = L::load(cpu, a.read(873));
+    let X6_01 = L::load(cpu, a.read(832));
+    let w4_5 = L::load(cpu, a.read(864));
     let w6_3 = (-w4_5).madd(X6_01, n1796);
-    let w6_0 = L::load(cpu, load(&a[994]));
-    let v6_0 = L::load(cpu, load(&a[992]));
+    let w6_0 = L::load(cpu, a.read(994));
+    let v6_0 = L::load(cpu, a.read(992));
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[1216], ebar6_0.store());
-    let v6_t1 = L::load(cpu, load(&a[993]));
-    let w6_1_neg = L::load(cpu, load(&a[995]));
+    a.write(1216, ebar6_0.store());
+    let v6_t1 = L::load(cpu, a.read(993));
+    let w6_1_neg = L::load(cpu, a.read(995));
     let ebar6_1 = v6_t1 - w6_1_neg;
-    store(&a[1217], ebar6_1.store());
-    let v6_3 = L::load(cpu, load(&a[1026]));
+    a.write(1217, ebar6_1.store());
+    let v6_3 = L::load(cpu, a.read(1026));
     let ebar6_3 = w6_3 - v6_3;
-    let v6_t2 = L::load(cpu, load(&a[1027]));
-    let w6_4_neg = L::load(cpu, load(&a[874]));
+    let v6_t2 = L::load(cpu, a.read(1027));
+    let w6_4_neg = L::load(cpu, a.read(874));
     let ebar6_4 = v6_t2 - w6_4_neg;
-    store(&a[1218], ebar6_4.store());
-    let f6_1_1 = L::load(cpu, load(&a[1168]));
+    a.write(1218, ebar6_4.store());
+    let f6_1_1 = L::load(cpu, a.read(1168));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    store(&a[1219], adot6_1_t1.store());
-    let f6_2_0 = L::load(cpu, load(&a[1170]));
+    a.write(1219, adot6_1_t1.store());
+    let f6_2_0 = L::load(cpu, a.read(1170));
     let adot6_2_t1 = ebar6_0 * f6_2_0;
-    let f6_2_1 = L::load(cpu, load(&a[1171]));
+    let f6_2_1 = L::load(cpu, a.read(1171));
     let n1922 = ebar6_1.madd(f6_2_1, adot6_2_t1);
-    store(&a[1220], n1922.store());
+    a.write(1220, n1922.store());
     let n1932 = adot6_1_t1 + adot6_2_t1;
-    store(&a[1221], n1932.store());
-    let f6_6_1 = L::load(cpu, load(&a[1012]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1002]));
+    a.write(1221, n1932.store());
+    let f6_6_1 = L::load(cpu, a.read(1012));
+    let f6_6_0_unscaled = L::load(cpu, a.read(1002));
     let n1985 = (-L::c(cpu, 2.0)).madd(ebar6_0 * f6_6_0_unscaled, ebar6_1 * f6_6_1);
-    store(&a[1222], n1985.store());
-    let f6_7_2 = L::load(cpu, load(&a[1200]));
-    let ebar6_2 = L::load(cpu, load(&a[697]));
-    let f6_7_1 = L::load(cpu, load(&a[1105]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[1003]));
+    a.write(1222, n1985.store());
+    let f6_7_2 = L::load(cpu, a.read(1200));
+    let ebar6_2 = L::load(cpu, a.read(697));
+    let f6_7_1 = L::load(cpu, a.read(1105));
+    let f6_7_3_unscaled = L::load(cpu, a.read(1003));
     let n2030 = L::c(cpu, 2.0)
         .madd(ebar6_3 * f6_7_3_unscaled, ebar6_2.madd(f6_7_2, ebar6_1 * f6_7_1));
-    store(&a[1223], n2030.store());
-    let f6_8_2 = L::load(cpu, load(&a[1201]));
+    a.write(1223, n2030.store());
+    let f6_8_2 = L::load(cpu, a.read(1201));
     let n2074 = (-ebar6_3).madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2));
-    store(&a[1224], n2074.store());
-    let f6_6_2 = L::load(cpu, load(&a[1175]));
+    a.write(1224, n2074.store());
+    let f6_6_2 = L::load(cpu, a.read(1175));
     let n2111 = ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2)));
-    store(&a[1225], n2111.store());
+    a.write(1225, n2111.store());
     let n2145 = (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2);
-    store(&a[1226], n2145.store());
+    a.write(1226, n2145.store());
 }
 /// Task 54 `adot_6^1..6`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_54(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_54_fma(a) };
@@ -2843,57 +2844,57 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_54_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_54_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar6_2 = L::load(cpu, load(&a[697]));
-    let f6_1_2 = L::load(cpu, load(&a[1009]));
+fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar6_2 = L::load(cpu, a.read(697));
+    let f6_1_2 = L::load(cpu, a.read(1009));
     let adot6_1_t2 = ebar6_2 * f6_1_2;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1_t1 = L::load(cpu, load(&a[1219]));
-    let f6_1_0 = L::load(cpu, load(&a[1169]));
-    let ebar6_0 = L::load(cpu, load(&a[1216]));
+    let p6_1 = L::load(cpu, a.read(178));
+    let adot6_1_t1 = L::load(cpu, a.read(1219));
+    let f6_1_0 = L::load(cpu, a.read(1169));
+    let ebar6_0 = L::load(cpu, a.read(1216));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) + adot6_1_t2);
-    store(&a[369], adot6_1.store());
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let n1922 = L::load(cpu, load(&a[1220]));
+    a.write(369, adot6_1.store());
+    let p6_2 = L::load(cpu, a.read(179));
+    let n1922 = L::load(cpu, a.read(1220));
     let adot6_2 = p6_2 * (n1922 - adot6_1_t2);
-    store(&a[370], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let n1932 = L::load(cpu, load(&a[1221]));
-    let f6_3_2 = L::load(cpu, load(&a[1010]));
+    a.write(370, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(180));
+    let n1932 = L::load(cpu, a.read(1221));
+    let f6_3_2 = L::load(cpu, a.read(1010));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, -n1932));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1000]));
-    let f6_7_5 = L::load(cpu, load(&a[1172]));
-    let f6_4_1 = L::load(cpu, load(&a[1173]));
-    let ebar6_1 = L::load(cpu, load(&a[1217]));
+    a.write(371, adot6_3.store());
+    let p6_4 = L::load(cpu, a.read(181));
+    let f6_4_2_unscaled = L::load(cpu, a.read(1000));
+    let f6_7_5 = L::load(cpu, a.read(1172));
+    let f6_4_1 = L::load(cpu, a.read(1173));
+    let ebar6_1 = L::load(cpu, a.read(1217));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, (-ebar6_0).madd(f6_7_5, ebar6_1 * f6_4_1)));
-    store(&a[372], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[1174]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1001]));
-    let f6_5_0 = L::load(cpu, load(&a[1011]));
+    a.write(372, adot6_4.store());
+    let p6_5 = L::load(cpu, a.read(182));
+    let f6_5_2 = L::load(cpu, a.read(1174));
+    let f6_5_1_unscaled = L::load(cpu, a.read(1001));
+    let f6_5_0 = L::load(cpu, a.read(1011));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[373], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[1175]));
-    let n1985 = L::load(cpu, load(&a[1222]));
+    a.write(373, adot6_5.store());
+    let p6_6 = L::load(cpu, a.read(183));
+    let f6_6_2 = L::load(cpu, a.read(1175));
+    let n1985 = L::load(cpu, a.read(1222));
     let adot6_6 = p6_6 * (ebar6_2.madd(f6_6_2, n1985));
-    store(&a[374], adot6_6.store());
+    a.write(374, adot6_6.store());
 }
 /// Task 55 `F_5..6+tau_6+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_55(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_55_fma(a) };
@@ -2902,54 +2903,54 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_55_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_55_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t2 = L::load(cpu, load(&a[999]));
-    let f6_5_t1 = L::load(cpu, load(&a[699]));
+fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_4_t2 = L::load(cpu, a.read(999));
+    let f6_5_t1 = L::load(cpu, a.read(699));
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1232], f6_8_4_unscaled.store());
-    let f6_7_2 = L::load(cpu, load(&a[1200]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_2 = L::load(cpu, load(&a[1175]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[1174]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2182 = L::load(cpu, load(&a[1013]));
-    let f6_8_2 = L::load(cpu, load(&a[1201]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(1232, f6_8_4_unscaled.store());
+    let f6_7_2 = L::load(cpu, a.read(1200));
+    let a6_7 = L::load(cpu, a.read(278));
+    let f6_6_2 = L::load(cpu, a.read(1175));
+    let a6_6 = L::load(cpu, a.read(277));
+    let f6_5_2 = L::load(cpu, a.read(1174));
+    let a6_5 = L::load(cpu, a.read(276));
+    let n2182 = L::load(cpu, a.read(1013));
+    let f6_8_2 = L::load(cpu, a.read(1201));
+    let a6_8 = L::load(cpu, a.read(279));
     let F6_2 = a6_8
         .madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2182))));
-    store(&a[1233], F6_2.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let n2216 = L::load(cpu, load(&a[1015]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    a.write(1233, F6_2.store());
+    let a6_9 = L::load(cpu, a.read(280));
+    let n2216 = L::load(cpu, a.read(1015));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_3 = (-a6_10).madd(f6_8_2, a6_9.madd(f6_6_2, n2216));
-    store(&a[1234], F6_3.store());
-    let n2202 = L::load(cpu, load(&a[1014]));
+    a.write(1234, F6_3.store());
+    let n2202 = L::load(cpu, a.read(1014));
     let F6_4 = a6_10
         .madd(
             f6_7_2,
             (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, n2202)),
         );
-    store(&a[1235], F6_4.store());
-    let X6_01 = L::load(cpu, load(&a[832]));
+    a.write(1235, F6_4.store());
+    let X6_01 = L::load(cpu, a.read(832));
     let n2253 = X6_01 * F6_3;
-    store(&a[1236], n2253.store());
-    let s6 = L::load(cpu, load(&a[689]));
-    let kd6 = L::load(cpu, load(&a[177]));
+    a.write(1236, n2253.store());
+    let s6 = L::load(cpu, a.read(689));
+    let kd6 = L::load(cpu, a.read(177));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
-    let n2339 = L::load(cpu, load(&a[1016]));
-    let f5_8_2 = L::load(cpu, load(&a[1121]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(368, tau6.store());
+    let n2339 = L::load(cpu, a.read(1016));
+    let f5_8_2 = L::load(cpu, a.read(1121));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2347 = (-a5_10).madd(f5_8_2, n2339);
-    store(&a[1237], n2347.store());
+    a.write(1237, n2347.store());
 }
 /// Task 56 `adot_5^7..10,6^7..10+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_56(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_56_fma(a) };
@@ -2958,77 +2959,77 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_56_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_56_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_5 = L::load(cpu, load(&a[1184]));
-    let v5_5 = L::load(cpu, load(&a[788]));
+fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_5 = L::load(cpu, a.read(1184));
+    let v5_5 = L::load(cpu, a.read(788));
     let ebar5_5 = w5_5 - v5_5;
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_7_5 = L::load(cpu, load(&a[962]));
-    let f5_5_0 = L::load(cpu, load(&a[964]));
-    let ebar4_5 = L::load(cpu, load(&a[865]));
-    let n1635 = L::load(cpu, load(&a[1153]));
-    let n1634 = L::load(cpu, load(&a[1152]));
+    let p5_7 = L::load(cpu, a.read(168));
+    let f5_7_5 = L::load(cpu, a.read(962));
+    let f5_5_0 = L::load(cpu, a.read(964));
+    let ebar4_5 = L::load(cpu, a.read(865));
+    let n1635 = L::load(cpu, a.read(1153));
+    let n1634 = L::load(cpu, a.read(1152));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(f5_7_5, (-ebar4_5).madd(f5_5_0, L::c(cpu, 2.0).madd(n1635, n1634))));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_4_1 = L::load(cpu, load(&a[963]));
-    let f5_8_4_unscaled = L::load(cpu, load(&a[966]));
-    let n1682 = L::load(cpu, load(&a[1154]));
+    a.write(359, adot5_7.store());
+    let p5_8 = L::load(cpu, a.read(169));
+    let f5_4_1 = L::load(cpu, a.read(963));
+    let f5_8_4_unscaled = L::load(cpu, a.read(966));
+    let n1682 = L::load(cpu, a.read(1154));
     let adot5_8 = p5_8
         * (ebar5_5.madd(f5_4_1, L::c(cpu, 2.0).madd(ebar4_5 * f5_8_4_unscaled, n1682)));
-    store(&a[360], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[967]));
-    let f5_5_2 = L::load(cpu, load(&a[965]));
-    let n1719 = L::load(cpu, load(&a[1155]));
+    a.write(360, adot5_8.store());
+    let p5_9 = L::load(cpu, a.read(170));
+    let f5_9_5_unscaled = L::load(cpu, a.read(967));
+    let f5_5_2 = L::load(cpu, a.read(965));
+    let n1719 = L::load(cpu, a.read(1155));
     let adot5_9 = p5_9
         * (L::c(cpu, 2.0).madd(ebar5_5 * f5_9_5_unscaled, ebar4_5.madd(f5_5_2, n1719)));
-    store(&a[361], adot5_9.store());
-    let f5_7_1 = L::load(cpu, load(&a[1104]));
-    let f5_7_2 = L::load(cpu, load(&a[1042]));
-    let f5_8_2 = L::load(cpu, load(&a[1121]));
-    let ebar5_3 = L::load(cpu, load(&a[870]));
-    let p5_10 = L::load(cpu, load(&a[171]));
+    a.write(361, adot5_9.store());
+    let f5_7_1 = L::load(cpu, a.read(1104));
+    let f5_7_2 = L::load(cpu, a.read(1042));
+    let f5_8_2 = L::load(cpu, a.read(1121));
+    let ebar5_3 = L::load(cpu, a.read(870));
+    let p5_10 = L::load(cpu, a.read(171));
     let adot5_10 = -(p5_10
         * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
-    store(&a[362], adot5_10.store());
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let f6_7_5 = L::load(cpu, load(&a[1172]));
-    let f6_5_0 = L::load(cpu, load(&a[1011]));
-    let ebar6_4 = L::load(cpu, load(&a[1218]));
-    let n2030 = L::load(cpu, load(&a[1223]));
+    a.write(362, adot5_10.store());
+    let p6_7 = L::load(cpu, a.read(184));
+    let f6_7_5 = L::load(cpu, a.read(1172));
+    let f6_5_0 = L::load(cpu, a.read(1011));
+    let ebar6_4 = L::load(cpu, a.read(1218));
+    let n2030 = L::load(cpu, a.read(1223));
     let adot6_7 = p6_7 * (ebar5_5.madd(f6_7_5, ebar6_4.madd(f6_5_0, n2030)));
-    store(&a[375], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_4_1 = L::load(cpu, load(&a[1173]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1232]));
-    let n2074 = L::load(cpu, load(&a[1224]));
+    a.write(375, adot6_7.store());
+    let p6_8 = L::load(cpu, a.read(185));
+    let f6_4_1 = L::load(cpu, a.read(1173));
+    let f6_8_4_unscaled = L::load(cpu, a.read(1232));
+    let n2074 = L::load(cpu, a.read(1224));
     let adot6_8 = p6_8
         * (ebar5_5
             .madd(f6_4_1, (-L::c(cpu, 2.0)).madd(ebar6_4 * f6_8_4_unscaled, n2074)));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[1185]));
-    let f6_5_2 = L::load(cpu, load(&a[1174]));
-    let n2111 = L::load(cpu, load(&a[1225]));
+    a.write(376, adot6_8.store());
+    let p6_9 = L::load(cpu, a.read(186));
+    let f6_9_5_unscaled = L::load(cpu, a.read(1185));
+    let f6_5_2 = L::load(cpu, a.read(1174));
+    let n2111 = L::load(cpu, a.read(1225));
     let adot6_9 = p6_9
         * (L::c(cpu, 2.0)
             .madd(ebar5_5 * f6_9_5_unscaled, (-ebar6_4).madd(f6_5_2, n2111)));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let f6_7_1 = L::load(cpu, load(&a[1105]));
-    let n2145 = L::load(cpu, load(&a[1226]));
+    a.write(377, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(187));
+    let f6_7_1 = L::load(cpu, a.read(1105));
+    let n2145 = L::load(cpu, a.read(1226));
     let adot6_10 = p6_10 * ((-ebar5_5).madd(f6_7_1, n2145));
-    store(&a[378], adot6_10.store());
+    a.write(378, adot6_10.store());
 }
 /// Task 57 `F_6+tau_6`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_57(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_57_fma(a) };
@@ -3037,20 +3038,20 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_57_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_57_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_1 = L::load(cpu, load(&a[1105]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1002]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_0 = L::load(cpu, load(&a[1011]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2180 = L::load(cpu, load(&a[1177]));
-    let f6_7_2 = L::load(cpu, load(&a[1200]));
-    let a6_9 = L::load(cpu, load(&a[280]));
+fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_7_1 = L::load(cpu, a.read(1105));
+    let a6_8 = L::load(cpu, a.read(279));
+    let f6_6_0_unscaled = L::load(cpu, a.read(1002));
+    let a6_6 = L::load(cpu, a.read(277));
+    let f6_5_0 = L::load(cpu, a.read(1011));
+    let a6_5 = L::load(cpu, a.read(276));
+    let n2180 = L::load(cpu, a.read(1177));
+    let f6_7_2 = L::load(cpu, a.read(1200));
+    let a6_9 = L::load(cpu, a.read(280));
     let F6_0 = (-a6_9)
         .madd(
             f6_7_2,
@@ -3061,13 +3062,13 @@ fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(a6_6 * f6_6_0_unscaled, a6_5.madd(f6_5_0, n2180)),
                 ),
         );
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[1012]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1001]));
-    let f6_4_1 = L::load(cpu, load(&a[1173]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2173 = L::load(cpu, load(&a[1176]));
-    let f6_8_2 = L::load(cpu, load(&a[1201]));
+    let a6_7 = L::load(cpu, a.read(278));
+    let f6_6_1 = L::load(cpu, a.read(1012));
+    let f6_5_1_unscaled = L::load(cpu, a.read(1001));
+    let f6_4_1 = L::load(cpu, a.read(1173));
+    let a6_4 = L::load(cpu, a.read(275));
+    let n2173 = L::load(cpu, a.read(1176));
+    let f6_8_2 = L::load(cpu, a.read(1201));
     let F6_1 = (-a6_9)
         .madd(
             f6_8_2,
@@ -3082,15 +3083,15 @@ fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let X6_00 = L::load(cpu, load(&a[833]));
-    let X6_01 = L::load(cpu, load(&a[832]));
+    let X6_00 = L::load(cpu, a.read(833));
+    let X6_01 = L::load(cpu, a.read(832));
     let n2245 = (-X6_01).madd(F6_1, X6_00 * F6_0);
-    store(&a[1248], n2245.store());
+    a.write(1248, n2245.store());
     let n2248 = X6_00.madd(F6_1, X6_01 * F6_0);
-    store(&a[1249], n2248.store());
+    a.write(1249, n2248.store());
 }
 /// Task 58 `tau_4..6+F_4..5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_58(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_58_fma(a) };
@@ -3099,43 +3100,43 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_58_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_58_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_4 = L::load(cpu, load(&a[1235]));
-    let X6_01 = L::load(cpu, load(&a[832]));
-    let F6_3 = L::load(cpu, load(&a[1234]));
-    let X6_00 = L::load(cpu, load(&a[833]));
-    let n2347 = L::load(cpu, load(&a[1237]));
+fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F6_4 = L::load(cpu, a.read(1235));
+    let X6_01 = L::load(cpu, a.read(832));
+    let F6_3 = L::load(cpu, a.read(1234));
+    let X6_00 = L::load(cpu, a.read(833));
+    let n2347 = L::load(cpu, a.read(1237));
     let F5_3 = (-X6_01).madd(F6_4, X6_00 * F6_3) + n2347;
-    store(&a[1264], F5_3.store());
-    let n2253 = L::load(cpu, load(&a[1236]));
-    let n2348 = L::load(cpu, load(&a[1140]));
+    a.write(1264, F5_3.store());
+    let n2253 = L::load(cpu, a.read(1236));
+    let n2348 = L::load(cpu, a.read(1140));
     let F5_4 = X6_00.madd(F6_4, n2253) + n2348;
-    let F5_5 = L::load(cpu, load(&a[1187]));
-    let X5_01 = L::load(cpu, load(&a[672]));
-    let X5_00 = L::load(cpu, load(&a[673]));
-    let f4_8_2 = L::load(cpu, load(&a[1041]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2458 = L::load(cpu, load(&a[950]));
+    let F5_5 = L::load(cpu, a.read(1187));
+    let X5_01 = L::load(cpu, a.read(672));
+    let X5_00 = L::load(cpu, a.read(673));
+    let f4_8_2 = L::load(cpu, a.read(1041));
+    let a4_10 = L::load(cpu, a.read(249));
+    let n2458 = L::load(cpu, a.read(950));
     let F4_3 = (-X5_01).madd(F5_5, X5_00 * F5_3) + ((-a4_10).madd(f4_8_2, n2458));
-    store(&a[1265], F4_3.store());
-    let n2469 = L::load(cpu, load(&a[1091]));
+    a.write(1265, F4_3.store());
+    let n2469 = L::load(cpu, a.read(1091));
     let F4_5 = n2469 - F5_4;
-    store(&a[1266], F4_5.store());
-    let X4_01 = L::load(cpu, load(&a[512]));
+    a.write(1266, F4_5.store());
+    let X4_01 = L::load(cpu, a.read(512));
     let tau4_t1 = X4_01 * F4_3;
-    store(&a[1267], tau4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
+    a.write(1267, tau4_t1.store());
+    let X4_00 = L::load(cpu, a.read(513));
     let tau4_t2 = X4_00 * F4_5;
-    store(&a[1268], tau4_t2.store());
+    a.write(1268, tau4_t2.store());
     let n2498 = tau4_t1 - tau4_t2;
-    store(&a[1269], n2498.store());
+    a.write(1269, n2498.store());
 }
 /// Task 59 `F_4..5+tau_4..5`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_59(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_59_fma(a) };
@@ -3144,41 +3145,41 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_59_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_59_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2245 = L::load(cpu, load(&a[1248]));
-    let n2337 = L::load(cpu, load(&a[1186]));
+fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2245 = L::load(cpu, a.read(1248));
+    let n2337 = L::load(cpu, a.read(1186));
     let F5_0 = n2245 + n2337;
-    let n2248 = L::load(cpu, load(&a[1249]));
-    let n2338 = L::load(cpu, load(&a[1139]));
+    let n2248 = L::load(cpu, a.read(1249));
+    let n2338 = L::load(cpu, a.read(1139));
     let F5_1 = n2248 + n2338;
-    let F6_2 = L::load(cpu, load(&a[1233]));
-    let n2323 = L::load(cpu, load(&a[1156]));
+    let F6_2 = L::load(cpu, a.read(1233));
+    let n2323 = L::load(cpu, a.read(1156));
     let F5_2 = F6_2 + n2323;
-    let X5_01 = L::load(cpu, load(&a[672]));
-    let X5_00 = L::load(cpu, load(&a[673]));
+    let X5_01 = L::load(cpu, a.read(672));
+    let X5_00 = L::load(cpu, a.read(673));
     let n2362 = X5_00.madd(F5_2, X5_01 * F5_0);
-    store(&a[1280], n2362.store());
-    let s5 = L::load(cpu, load(&a[561]));
-    let kd5 = L::load(cpu, load(&a[161]));
+    a.write(1280, n2362.store());
+    let s5 = L::load(cpu, a.read(561));
+    let kd5 = L::load(cpu, a.read(161));
     let tau5 = -(kd5.madd(s5, F5_1));
-    store(&a[352], tau5.store());
-    let n2456 = L::load(cpu, load(&a[1089]));
+    a.write(352, tau5.store());
+    let n2456 = L::load(cpu, a.read(1089));
     let F4_0 = (-X5_01).madd(F5_2, X5_00 * F5_0) + n2456;
-    store(&a[1281], F4_0.store());
-    let n2440 = L::load(cpu, load(&a[1075]));
+    a.write(1281, F4_0.store());
+    let n2440 = L::load(cpu, a.read(1075));
     let F4_2 = n2440 - F5_1;
-    store(&a[1282], F4_2.store());
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let X4_01 = L::load(cpu, load(&a[512]));
+    a.write(1282, F4_2.store());
+    let X4_00 = L::load(cpu, a.read(513));
+    let X4_01 = L::load(cpu, a.read(512));
     let n2478 = X4_01.madd(F4_2, X4_00 * F4_0);
-    store(&a[1283], n2478.store());
+    a.write(1283, n2478.store());
 }
 /// Task 60 `tau_3..5+F_3..4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_60(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_60_fma(a) };
@@ -3187,47 +3188,47 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_60_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_60_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F5_5 = L::load(cpu, load(&a[1187]));
-    let X5_00 = L::load(cpu, load(&a[673]));
-    let F5_3 = L::load(cpu, load(&a[1264]));
-    let X5_01 = L::load(cpu, load(&a[672]));
-    let f4_7_2 = L::load(cpu, load(&a[881]));
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2459 = L::load(cpu, load(&a[1076]));
+fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F5_5 = L::load(cpu, a.read(1187));
+    let X5_00 = L::load(cpu, a.read(673));
+    let F5_3 = L::load(cpu, a.read(1264));
+    let X5_01 = L::load(cpu, a.read(672));
+    let f4_7_2 = L::load(cpu, a.read(881));
+    let a4_10 = L::load(cpu, a.read(249));
+    let n2459 = L::load(cpu, a.read(1076));
     let F4_4 = X5_00.madd(F5_5, X5_01 * F5_3) + (a4_10.madd(f4_7_2, n2459));
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let F4_3 = L::load(cpu, load(&a[1265]));
+    let X4_00 = L::load(cpu, a.read(513));
+    let F4_3 = L::load(cpu, a.read(1265));
     let tau4_t3 = X4_00 * F4_3;
-    store(&a[1296], tau4_t3.store());
-    let X4_01 = L::load(cpu, load(&a[512]));
-    let F4_5 = L::load(cpu, load(&a[1266]));
+    a.write(1296, tau4_t3.store());
+    let X4_01 = L::load(cpu, a.read(512));
+    let F4_5 = L::load(cpu, a.read(1266));
     let tau4_t4 = X4_01 * F4_5;
-    store(&a[1297], tau4_t4.store());
-    let n2590 = L::load(cpu, load(&a[900]));
+    a.write(1297, tau4_t4.store());
+    let n2590 = L::load(cpu, a.read(900));
     let F3_3 = tau4_t3 + tau4_t4 + n2590;
-    let n2592 = L::load(cpu, load(&a[901]));
+    let n2592 = L::load(cpu, a.read(901));
     let F3_5 = F4_4 + n2592;
-    store(&a[1298], F3_5.store());
-    let X3_01 = L::load(cpu, load(&a[464]));
+    a.write(1298, F3_5.store());
+    let X3_01 = L::load(cpu, a.read(464));
     let tau3_t1 = X3_01 * F3_3;
-    store(&a[1299], tau3_t1.store());
-    let X3_00 = L::load(cpu, load(&a[465]));
+    a.write(1299, tau3_t1.store());
+    let X3_00 = L::load(cpu, a.read(465));
     let tau3_t2 = X3_00 * F3_5;
-    store(&a[1300], tau3_t2.store());
+    a.write(1300, tau3_t2.store());
     let n2618 = X3_00 * F3_3;
-    store(&a[1301], n2618.store());
+    a.write(1301, n2618.store());
     let n2624 = X3_01 * F3_5;
-    store(&a[1302], n2624.store());
+    a.write(1302, n2624.store());
     let n2633 = tau3_t1 + tau3_t2;
-    store(&a[1303], n2633.store());
+    a.write(1303, n2633.store());
 }
 /// Task 61 `adot_2^6+tau_2..4+F_2..3`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_61(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_61_fma(a) };
@@ -3236,48 +3237,48 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_61_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_61_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let f2_6_2 = L::load(cpu, load(&a[505]));
-    let s2 = L::load(cpu, load(&a[401]));
-    let n403 = L::load(cpu, load(&a[656]));
+fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_6 = L::load(cpu, a.read(119));
+    let f2_6_2 = L::load(cpu, a.read(505));
+    let s2 = L::load(cpu, a.read(401));
+    let n403 = L::load(cpu, a.read(656));
     let adot2_6 = p2_6 * ((-s2).madd(f2_6_2, n403));
-    store(&a[310], adot2_6.store());
-    let tau4_t4 = L::load(cpu, load(&a[1297]));
-    let tau4_t3 = L::load(cpu, load(&a[1296]));
-    let F4_2 = L::load(cpu, load(&a[1282]));
-    let X4_00 = L::load(cpu, load(&a[513]));
-    let F4_0 = L::load(cpu, load(&a[1281]));
-    let X4_01 = L::load(cpu, load(&a[512]));
-    let n2581 = L::load(cpu, load(&a[899]));
+    a.write(310, adot2_6.store());
+    let tau4_t4 = L::load(cpu, a.read(1297));
+    let tau4_t3 = L::load(cpu, a.read(1296));
+    let F4_2 = L::load(cpu, a.read(1282));
+    let X4_00 = L::load(cpu, a.read(513));
+    let F4_0 = L::load(cpu, a.read(1281));
+    let X4_01 = L::load(cpu, a.read(512));
+    let n2581 = L::load(cpu, a.read(899));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         ) + n2581;
-    let F3_5 = L::load(cpu, load(&a[1298]));
+    let F3_5 = L::load(cpu, a.read(1298));
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    let s3 = L::load(cpu, load(&a[403]));
-    let kd3 = L::load(cpu, load(&a[129]));
+    let s3 = L::load(cpu, a.read(403));
+    let kd3 = L::load(cpu, a.read(129));
     let tau3 = (-kd3).madd(s3, tau3_t3);
-    store(&a[320], tau3.store());
-    let f2_8_2 = L::load(cpu, load(&a[657]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2692 = L::load(cpu, load(&a[629]));
+    a.write(320, tau3.store());
+    let f2_8_2 = L::load(cpu, a.read(657));
+    let a2_8 = L::load(cpu, a.read(215));
+    let n2692 = L::load(cpu, a.read(629));
     let F2_2 = tau3_t3 + (a2_8.madd(f2_8_2, n2692));
-    let n2633 = L::load(cpu, load(&a[1303]));
-    let n2731 = L::load(cpu, load(&a[631]));
+    let n2633 = L::load(cpu, a.read(1303));
+    let n2731 = L::load(cpu, a.read(631));
     let F2_4 = n2633 + n2731;
-    let kd2 = L::load(cpu, load(&a[113]));
+    let kd2 = L::load(cpu, a.read(113));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
-    store(&a[304], tau2.store());
+    a.write(304, tau2.store());
 }
 /// Task 62 `F_3..4+tau_3..4`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_62(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_62_fma(a) };
@@ -3286,37 +3287,37 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_62_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_62_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2362 = L::load(cpu, load(&a[1280]));
-    let n2457 = L::load(cpu, load(&a[1090]));
+fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2362 = L::load(cpu, a.read(1280));
+    let n2457 = L::load(cpu, a.read(1090));
     let F4_1 = n2362 + n2457;
-    let s4 = L::load(cpu, load(&a[481]));
-    let kd4 = L::load(cpu, load(&a[145]));
+    let s4 = L::load(cpu, a.read(481));
+    let kd4 = L::load(cpu, a.read(145));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
-    let tau4_t2 = L::load(cpu, load(&a[1268]));
-    let tau4_t1 = L::load(cpu, load(&a[1267]));
-    let n2478 = L::load(cpu, load(&a[1283]));
-    let n2580 = L::load(cpu, load(&a[917]));
+    a.write(336, tau4.store());
+    let tau4_t2 = L::load(cpu, a.read(1268));
+    let tau4_t1 = L::load(cpu, a.read(1267));
+    let n2478 = L::load(cpu, a.read(1283));
+    let n2580 = L::load(cpu, a.read(917));
     let F3_0 = L::c(cpu, 0.4318).madd(tau4_t2, (-L::c(cpu, 0.4318)).madd(tau4_t1, n2478))
         + n2580;
-    let f3_8_2 = L::load(cpu, load(&a[898]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2556 = L::load(cpu, load(&a[916]));
+    let f3_8_2 = L::load(cpu, a.read(898));
+    let a3_8 = L::load(cpu, a.read(231));
+    let n2556 = L::load(cpu, a.read(916));
     let F3_2 = F4_1 + (a3_8.madd(f3_8_2, n2556));
-    let X3_00 = L::load(cpu, load(&a[465]));
-    let X3_01 = L::load(cpu, load(&a[464]));
+    let X3_00 = L::load(cpu, a.read(465));
+    let X3_01 = L::load(cpu, a.read(464));
     let n2602 = (-X3_01).madd(F3_2, X3_00 * F3_0);
-    store(&a[1312], n2602.store());
+    a.write(1312, n2602.store());
     let n2617 = X3_00.madd(F3_2, X3_01 * F3_0);
-    store(&a[1313], n2617.store());
+    a.write(1313, n2617.store());
 }
 /// Task 63 `F_2..3+tau_2..3`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_63(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_63_fma(a) };
@@ -3325,44 +3326,44 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_63_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_63_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2498 = L::load(cpu, load(&a[1269]));
-    let f3_7_2 = L::load(cpu, load(&a[914]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let f3_5_2 = L::load(cpu, load(&a[758]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2562 = L::load(cpu, load(&a[768]));
-    let f3_5_0 = L::load(cpu, load(&a[803]));
-    let a3_7 = L::load(cpu, load(&a[230]));
+fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2498 = L::load(cpu, a.read(1269));
+    let f3_7_2 = L::load(cpu, a.read(914));
+    let a3_10 = L::load(cpu, a.read(233));
+    let f3_5_2 = L::load(cpu, a.read(758));
+    let a3_9 = L::load(cpu, a.read(232));
+    let n2562 = L::load(cpu, a.read(768));
+    let f3_5_0 = L::load(cpu, a.read(803));
+    let a3_7 = L::load(cpu, a.read(230));
     let F3_4 = n2498
         + (a3_10
             .madd(
                 f3_7_2,
                 (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(n2562, a3_7 * f3_5_0)),
             ));
-    let X3_01 = L::load(cpu, load(&a[464]));
+    let X3_01 = L::load(cpu, a.read(464));
     let n2607 = X3_01 * F3_4;
-    store(&a[1328], n2607.store());
-    let X3_00 = L::load(cpu, load(&a[465]));
+    a.write(1328, n2607.store());
+    let X3_00 = L::load(cpu, a.read(465));
     let n2621 = X3_00 * F3_4;
-    store(&a[1329], n2621.store());
-    let f2_7_1 = L::load(cpu, load(&a[624]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let f2_9_5_unscaled = L::load(cpu, load(&a[608]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2709 = L::load(cpu, load(&a[643]));
+    a.write(1329, n2621.store());
+    let f2_7_1 = L::load(cpu, a.read(624));
+    let a2_10 = L::load(cpu, a.read(217));
+    let f2_9_5_unscaled = L::load(cpu, a.read(608));
+    let a2_9 = L::load(cpu, a.read(216));
+    let n2709 = L::load(cpu, a.read(643));
     let F2_5 = (-a2_10)
         .madd(f2_7_1, (-L::c(cpu, 2.0)).madd(a2_9 * f2_9_5_unscaled, n2709)) - F3_4;
-    let X2_00 = L::load(cpu, load(&a[417]));
+    let X2_00 = L::load(cpu, a.read(417));
     let n2749 = X2_00 * F2_5;
-    store(&a[1330], n2749.store());
+    a.write(1330, n2749.store());
 }
 /// Task 64 `tau_1..3+F_1..2`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_64(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_64_fma(a) };
@@ -3371,42 +3372,42 @@ pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_64_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_64_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let tau3_t2 = L::load(cpu, load(&a[1300]));
-    let n2607 = L::load(cpu, load(&a[1328]));
-    let tau3_t1 = L::load(cpu, load(&a[1299]));
-    let n2602 = L::load(cpu, load(&a[1312]));
-    let n2719 = L::load(cpu, load(&a[630]));
+fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let tau3_t2 = L::load(cpu, a.read(1300));
+    let n2607 = L::load(cpu, a.read(1328));
+    let tau3_t1 = L::load(cpu, a.read(1299));
+    let n2602 = L::load(cpu, a.read(1312));
+    let n2719 = L::load(cpu, a.read(630));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
             (-L::c(cpu, 0.0203)).madd(n2607, (-L::c(cpu, 0.15005)).madd(tau3_t1, n2602)),
         ) + n2719;
-    let n2624 = L::load(cpu, load(&a[1302]));
-    let n2621 = L::load(cpu, load(&a[1329]));
-    let n2618 = L::load(cpu, load(&a[1301]));
-    let n2617 = L::load(cpu, load(&a[1313]));
-    let n2720 = L::load(cpu, load(&a[658]));
+    let n2624 = L::load(cpu, a.read(1302));
+    let n2621 = L::load(cpu, a.read(1329));
+    let n2618 = L::load(cpu, a.read(1301));
+    let n2617 = L::load(cpu, a.read(1313));
+    let n2720 = L::load(cpu, a.read(658));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             n2624,
             L::c(cpu, 0.0203).madd(n2621, L::c(cpu, 0.15005).madd(n2618, n2617)),
         ) + n2720;
-    let n2749 = L::load(cpu, load(&a[1330]));
-    let X2_00 = L::load(cpu, load(&a[417]));
-    let X2_01 = L::load(cpu, load(&a[416]));
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let a1_2 = L::load(cpu, load(&a[193]));
+    let n2749 = L::load(cpu, a.read(1330));
+    let X2_00 = L::load(cpu, a.read(417));
+    let X2_01 = L::load(cpu, a.read(416));
+    let qddr1 = L::load(cpu, a.read(385));
+    let a1_2 = L::load(cpu, a.read(193));
     let F1_1 = a1_2
         .madd(qddr1, (-L::c(cpu, 0.4318)).madd(n2749, X2_00.madd(F2_1, X2_01 * F2_0)));
-    let s1 = L::load(cpu, load(&a[386]));
-    let kd1 = L::load(cpu, load(&a[97]));
+    let s1 = L::load(cpu, a.read(386));
+    let kd1 = L::load(cpu, a.read(97));
     let tau1 = (-kd1).madd(s1, F1_1);
-    store(&a[288], tau1.store());
+    a.write(288, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 30 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -3558,112 +3559,112 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_1+qddr_1+s_1+adot_1^2",
             cost: 10,
             preds: &[],
-            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_0(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "qdr_2..3+s_2..3+wd_2..3+w_3",
             cost: 12,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2+v_2",
             cost: 18,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_2",
             cost: 2,
             preds: &[(0, 1), (2, 2)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2..3+f_2^1",
             cost: 17,
             preds: &[(0, 1), (1, 2), (2, 4), (3, 2)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_3+v_3",
             cost: 18,
             preds: &[],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_4+v_3..4+w_3..4+…",
             cost: 17,
             preds: &[(2, 2), (3, 2), (5, 3)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2..3+f_2^1..2,4,6..7+…",
             cost: 23,
             preds: &[(1, 1), (2, 1), (3, 2), (4, 4), (6, 2)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..4+w_3..4+ebar_3..4",
             cost: 17,
             preds: &[(1, 1), (2, 2), (3, 2), (5, 2), (8, 2)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_2..3+wd_3..4",
             cost: 23,
             preds: &[(4, 2), (5, 2), (6, 1), (8, 2), (9, 2)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_5+v_4..5+w_4..5+f_4^1..2,5+…",
             cost: 23,
             preds: &[(1, 1), (6, 2), (8, 2), (9, 4)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2..4",
             cost: 30,
             preds: &[(1, 1), (2, 2), (5, 2), (6, 2), (7, 2), (8, 2), (10, 6)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..6,8..9+adot_2^1..3,5..6,9+…",
             cost: 30,
             preds: &[(1, 2), (2, 1), (3, 1), (4, 6), (7, 5), (10, 1)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1,7..8+F_2+…",
             cost: 45,
             preds: &[(1, 1), (3, 1), (7, 4), (12, 1), (13, 11)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^1..2,4..5+F_2",
             cost: 34,
             preds: &[(1, 1), (7, 4), (13, 10)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3679,56 +3680,56 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (14, 5),
                 (15, 3),
             ],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_6+v_5..6+w_5..6+f_5^1,6^1,5+…",
             cost: 23,
             preds: &[(6, 2), (9, 2), (17, 2)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_5+wd_5..6+f_5^1,4..7+…",
             cost: 22,
             preds: &[(10, 1), (11, 2), (18, 5)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3,5+w_3..4+f_3^1,4..5+…",
             cost: 23,
             preds: &[(1, 2), (5, 2), (6, 2), (8, 1), (9, 4), (17, 1)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_3+f_3^1,4^1,4..6,8..9+F_4+…",
             cost: 20,
             preds: &[(1, 2), (5, 1), (6, 1), (9, 3), (10, 1), (11, 2), (20, 1)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1..2,4..9+adot_3^1,4..5,8+F_3+…",
             cost: 47,
             preds: &[(7, 2), (9, 3), (10, 2), (20, 8)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_4..5+w_4+…",
             cost: 20,
             preds: &[(6, 1), (7, 2), (8, 2), (9, 1), (11, 2), (17, 2), (20, 3)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3745,21 +3746,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (21, 2),
                 (23, 1),
             ],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^6..7+F_4",
             cost: 5,
             preds: &[(11, 1), (21, 2)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3775,7 +3776,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (20, 1),
                 (26, 2),
             ],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3795,14 +3796,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (23, 3),
                 (26, 2),
             ],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^7,4^7",
             cost: 5,
             preds: &[(12, 1), (24, 2), (28, 1)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3819,7 +3820,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (27, 1),
                 (29, 1),
             ],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3835,14 +3836,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (27, 1),
                 (29, 1),
             ],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^1..3,9",
             cost: 24,
             preds: &[(9, 1), (20, 1), (21, 1), (22, 7), (24, 2), (30, 2), (31, 3)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3858,56 +3859,56 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (23, 3),
                 (26, 1),
             ],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..2,4,6+adot_4^4+F_4",
             cost: 29,
             preds: &[(6, 1), (9, 1), (10, 1), (11, 4), (21, 3), (25, 1), (27, 2)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1..2,4..5,8..9+F_5",
             cost: 33,
             preds: &[(18, 1), (19, 7), (27, 2)],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,3+F_5",
             cost: 7,
             preds: &[(19, 2), (27, 1)],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_6+w_6+f_6^1,4..7",
             cost: 21,
             preds: &[(11, 2), (18, 3), (26, 2)],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^6,6^1,3,5..6+F_5..6+…",
             cost: 33,
             preds: &[(19, 3), (27, 1), (37, 6)],
-            run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_38(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,6^1,7..8+v_6",
             cost: 24,
             preds: &[(18, 2), (23, 3), (26, 2), (37, 2)],
-            run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_39(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^7..8,5^7",
             cost: 8,
             preds: &[(24, 2), (28, 2), (33, 2), (39, 1)],
-            run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_40(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3926,14 +3927,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (34, 2),
                 (40, 2),
             ],
-            run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_41(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1,3,5+F_4",
             cost: 26,
             preds: &[(10, 2), (11, 1), (21, 3), (28, 2), (29, 1), (34, 1), (40, 1)],
-            run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_42(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3950,7 +3951,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (34, 2),
                 (40, 2),
             ],
-            run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_43(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3972,35 +3973,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (42, 3),
                 (43, 1),
             ],
-            run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_44(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_5+f_5^1,7,6^7",
             cost: 8,
             preds: &[(17, 2), (18, 1), (23, 1), (28, 1), (33, 2), (39, 1)],
-            run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_45(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "ebar_5+f_5^1,8+adot_5^8",
             cost: 8,
             preds: &[(11, 1), (18, 2), (23, 1), (33, 1), (39, 1)],
-            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_46(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1..2,5+F_5",
             cost: 21,
             preds: &[(18, 1), (19, 4), (35, 2), (38, 1), (40, 1), (45, 1), (46, 1)],
-            run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_47(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^1..6",
             cost: 36,
             preds: &[(11, 1), (19, 4), (35, 6), (36, 2), (38, 1), (46, 1), (47, 3)],
-            run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_48(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4017,14 +4018,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (45, 1),
                 (46, 3),
             ],
-            run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_49(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6+f_6^1..2,4..6+F_6",
             cost: 33,
             preds: &[(18, 2), (19, 1), (26, 2), (27, 2), (37, 4)],
-            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_50(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4041,14 +4042,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (45, 2),
                 (50, 2),
             ],
-            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_51(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6+f_6^7..8",
             cost: 9,
             preds: &[(26, 2), (33, 3), (39, 3)],
-            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_52(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4065,21 +4066,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (50, 4),
                 (52, 2),
             ],
-            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_53(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_6^1..6",
             cost: 27,
             preds: &[(18, 1), (37, 2), (38, 3), (50, 5), (53, 6)],
-            run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_54(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_5..6+tau_6+…",
             cost: 25,
             preds: &[(18, 2), (26, 1), (37, 1), (38, 4), (46, 1), (50, 2), (52, 2)],
-            run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_55(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4099,14 +4100,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (53, 5),
                 (55, 1),
             ],
-            run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_56(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6+tau_6",
             cost: 26,
             preds: &[(26, 2), (37, 2), (38, 2), (45, 1), (50, 3), (52, 2)],
-            run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_57(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4123,7 +4124,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (51, 1),
                 (55, 4),
             ],
-            run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_58(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4141,7 +4142,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (55, 1),
                 (57, 2),
             ],
-            run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_59(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4157,7 +4158,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (51, 1),
                 (58, 3),
             ],
-            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_60(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4173,14 +4174,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (59, 2),
                 (60, 4),
             ],
-            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_61(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_3..4+tau_3..4",
             cost: 17,
             preds: &[(5, 2), (6, 1), (30, 1), (31, 2), (43, 1), (58, 2), (59, 2)],
-            run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_62(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4197,14 +4198,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (31, 1),
                 (58, 1),
             ],
-            run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_63(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1..3+F_1..2",
             cost: 23,
             preds: &[(0, 2), (2, 2), (14, 1), (16, 1), (60, 4), (62, 2), (63, 3)],
-            run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_64(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -4225,4 +4226,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1008;
 /// Task 0 `qdr_6+s_6`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,23 +20,23 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(176));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[384], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(384, qdr6.store());
+    let qd6 = L::load(cpu, a.read(81));
     let s6 = qd6 - qdr6;
-    store(&a[385], s6.store());
+    a.write(385, s6.store());
 }
 /// Task 1 `X_2+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -44,23 +45,23 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[400], X2_01.store());
+    a.write(400, X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[401], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(401, X2_00.store());
+    let qd1 = L::load(cpu, a.read(1));
     let v2_t1 = qd1 * X2_01;
-    store(&a[402], v2_t1.store());
+    a.write(402, v2_t1.store());
 }
 /// Task 2 `qdr_1..2+qddr_1+adot_1^2+w_2+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a, update) };
@@ -69,41 +70,41 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[416], qddr1.store());
+    a.write(416, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[417], s1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+    a.write(417, s1.store());
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(112));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[418], qdr2.store());
-    let p1_2 = L::load(cpu, load(&a[99]));
+    a.write(418, qdr2.store());
+    let p1_2 = L::load(cpu, a.read(99));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[290], adot1_2.store());
-    let X2_01 = L::load(cpu, load(&a[400]));
+    a.write(290, adot1_2.store());
+    let X2_01 = L::load(cpu, a.read(400));
     let w2_0_neg = qdr1 * X2_01;
-    store(&a[419], w2_0_neg.store());
-    let X2_00 = L::load(cpu, load(&a[401]));
+    a.write(419, w2_0_neg.store());
+    let X2_00 = L::load(cpu, a.read(401));
     let w2_2 = qdr1 * X2_00;
-    store(&a[420], w2_2.store());
+    a.write(420, w2_2.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -114,7 +115,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 3 `qdr_3+v_2..3+f_2^1,3^1,7+w_3+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -123,59 +124,59 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(128));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[432], qdr3.store());
-    let v2_t1 = L::load(cpu, load(&a[402]));
+    a.write(432, qdr3.store());
+    let v2_t1 = L::load(cpu, a.read(402));
     let v2_5 = L::c(cpu, -0.154) * v2_t1;
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    store(&a[433], f2_1_t5.store());
-    let w2_0_neg = L::load(cpu, load(&a[419]));
+    a.write(433, f2_1_t5.store());
+    let w2_0_neg = L::load(cpu, a.read(419));
     let n328 = w2_0_neg * f2_1_t5;
-    store(&a[434], n328.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(434, n328.store());
+    let qd2 = L::load(cpu, a.read(17));
     let v3_0 = -qd2;
     let v3_t1 = q3 * v2_t1;
-    store(&a[435], v3_t1.store());
+    a.write(435, v3_t1.store());
     let v3_3 = -v3_t1;
-    let qd3 = L::load(cpu, load(&a[33]));
+    let qd3 = L::load(cpu, a.read(33));
     let v3_5 = (-L::c(cpu, 0.13369999999999999)).madd(v2_t1, qd3);
-    store(&a[436], v3_5.store());
-    let qdr2 = L::load(cpu, load(&a[418]));
+    a.write(436, v3_5.store());
+    let qdr2 = L::load(cpu, a.read(418));
     let n568 = q3 * qdr2;
-    store(&a[437], n568.store());
+    a.write(437, n568.store());
     let w3_5 = (-L::c(cpu, 0.13369999999999999)).madd(w2_0_neg, qdr3);
-    store(&a[438], w3_5.store());
+    a.write(438, w3_5.store());
     let n580 = qdr3 * v2_t1;
-    store(&a[439], n580.store());
+    a.write(439, n580.store());
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[440], ebar3_5.store());
+    a.write(440, ebar3_5.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[441], f3_1_t1.store());
+    a.write(441, f3_1_t1.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
     let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
     let f3_1_t6 = w2_0_neg * f3_1_t1;
-    store(&a[442], f3_1_t6.store());
+    a.write(442, f3_1_t6.store());
     let n628 = w2_0_neg * f3_1_t4;
-    store(&a[443], n628.store());
+    a.write(443, n628.store());
     let n636 = qdr2 * f3_1_t4;
-    store(&a[444], n636.store());
+    a.write(444, n636.store());
     let n644 = w2_0_neg * f3_1_t2;
-    store(&a[445], n644.store());
-    let w2_2 = L::load(cpu, load(&a[420]));
+    a.write(445, n644.store());
+    let w2_2 = L::load(cpu, a.read(420));
     let n734 = L::c(cpu, 2.0) * (w2_2 * f3_1_t2);
-    store(&a[446], n734.store());
+    a.write(446, n734.store());
 }
 /// Task 4 `X_4+v_4`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -184,25 +185,25 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[448], X4_01.store());
+    a.write(448, X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[449], X4_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(449, X4_00.store());
+    let qd2 = L::load(cpu, a.read(17));
     let n872 = qd2 * X4_00;
-    store(&a[450], n872.store());
+    a.write(450, n872.store());
     let n879 = qd2 * X4_01;
-    store(&a[451], n879.store());
+    a.write(451, n879.store());
 }
 /// Task 5 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -211,20 +212,20 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[464], X5_01.store());
+    a.write(464, X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[465], X5_00.store());
+    a.write(465, X5_00.store());
 }
 /// Task 6 `qddr_2,4+qdr_4+wd_2,4+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -233,65 +234,65 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(112));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[480], qddr2.store());
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+    a.write(480, qddr2.store());
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(144));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[481], qdr4.store());
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(481, qdr4.store());
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd4 = L::load(cpu, a.read(49));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    store(&a[482], s4.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let qdr2 = L::load(cpu, load(&a[418]));
+    a.write(482, s4.store());
+    let qd1 = L::load(cpu, a.read(1));
+    let qdr2 = L::load(cpu, a.read(418));
     let wd2_t1 = qd1 * qdr2;
-    let X2_00 = L::load(cpu, load(&a[401]));
+    let X2_00 = L::load(cpu, a.read(401));
     let wd2_t2 = X2_00 * wd2_t1;
-    store(&a[483], wd2_t2.store());
-    let qddr1 = L::load(cpu, load(&a[416]));
-    let X2_01 = L::load(cpu, load(&a[400]));
+    a.write(483, wd2_t2.store());
+    let qddr1 = L::load(cpu, a.read(416));
+    let X2_01 = L::load(cpu, a.read(400));
     let wd2_t3 = qddr1 * X2_01;
-    store(&a[484], wd2_t3.store());
+    a.write(484, wd2_t3.store());
     let wd2_0_neg = wd2_t2 + wd2_t3;
-    store(&a[485], wd2_0_neg.store());
+    a.write(485, wd2_0_neg.store());
     let wd2_t4 = X2_01 * wd2_t1;
-    store(&a[486], wd2_t4.store());
+    a.write(486, wd2_t4.store());
     let wd2_t5 = qddr1 * X2_00;
-    store(&a[487], wd2_t5.store());
+    a.write(487, wd2_t5.store());
     let wd2_2 = wd2_t5 - wd2_t4;
-    store(&a[488], wd2_2.store());
-    let w2_2 = L::load(cpu, load(&a[420]));
+    a.write(488, wd2_2.store());
+    let w2_2 = L::load(cpu, a.read(420));
     let w4_1_neg = qdr4 + w2_2;
-    store(&a[489], w4_1_neg.store());
+    a.write(489, w4_1_neg.store());
     let wd4_1_neg = qddr4 + wd2_2;
-    store(&a[490], wd4_1_neg.store());
-    let v2_t1 = L::load(cpu, load(&a[402]));
+    a.write(490, wd4_1_neg.store());
+    let v2_t1 = L::load(cpu, a.read(402));
     let wd4_t1 = qdr4.madd(v2_t1, qddr2);
-    store(&a[491], wd4_t1.store());
+    a.write(491, wd4_t1.store());
     let wd4_t2 = qd2.madd(qdr4, -wd2_0_neg);
-    store(&a[492], wd4_t2.store());
-    let X4_01 = L::load(cpu, load(&a[448]));
+    a.write(492, wd4_t2.store());
+    let X4_01 = L::load(cpu, a.read(448));
     let n924 = X4_01 * wd4_t2;
-    store(&a[493], n924.store());
-    let X5_00 = L::load(cpu, load(&a[465]));
+    a.write(493, n924.store());
+    let X5_00 = L::load(cpu, a.read(465));
     let n1282 = w4_1_neg * X5_00;
-    store(&a[494], n1282.store());
+    a.write(494, n1282.store());
 }
 /// Task 7 `qdr_5+v_2..5+w_4..5+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -300,61 +301,61 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(160));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[496], qdr5.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_00 = L::load(cpu, load(&a[401]));
+    a.write(496, qdr5.store());
+    let qd1 = L::load(cpu, a.read(1));
+    let X2_00 = L::load(cpu, a.read(401));
     let v2_2 = qd1 * X2_00;
-    store(&a[497], v2_2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let q3 = L::load(cpu, load(&a[32]));
+    a.write(497, v2_2.store());
+    let qd2 = L::load(cpu, a.read(17));
+    let q3 = L::load(cpu, a.read(32));
     let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
-    store(&a[498], v3_4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(498, v3_4.store());
+    let qd4 = L::load(cpu, a.read(49));
     let v4_t1 = qd4 + v2_2;
-    store(&a[499], v4_t1.store());
-    let n872 = L::load(cpu, load(&a[450]));
-    let X4_01 = L::load(cpu, load(&a[448]));
-    let v2_t1 = L::load(cpu, load(&a[402]));
+    a.write(499, v4_t1.store());
+    let n872 = L::load(cpu, a.read(450));
+    let X4_01 = L::load(cpu, a.read(448));
+    let v2_t1 = L::load(cpu, a.read(402));
     let v4_t2 = v2_t1.madd(X4_01, n872);
-    store(&a[500], v4_t2.store());
+    a.write(500, v4_t2.store());
     let v4_1 = -v4_t1;
-    let n879 = L::load(cpu, load(&a[451]));
-    let X4_00 = L::load(cpu, load(&a[449]));
+    let n879 = L::load(cpu, a.read(451));
+    let X4_00 = L::load(cpu, a.read(449));
     let v4_2 = (-v2_t1).madd(X4_00, n879);
-    store(&a[501], v4_2.store());
-    let qdr2 = L::load(cpu, load(&a[418]));
-    let w2_0_neg = L::load(cpu, load(&a[419]));
+    a.write(501, v4_2.store());
+    let qdr2 = L::load(cpu, a.read(418));
+    let w2_0_neg = L::load(cpu, a.read(419));
     let w4_0_neg = w2_0_neg.madd(X4_01, qdr2 * X4_00);
-    store(&a[502], w4_0_neg.store());
+    a.write(502, w4_0_neg.store());
     let w4_2 = (-w2_0_neg).madd(X4_00, qdr2 * X4_01);
-    store(&a[503], w4_2.store());
+    a.write(503, w4_2.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[504], f4_1_t2.store());
-    let qd5 = L::load(cpu, load(&a[65]));
+    a.write(504, f4_1_t2.store());
+    let qd5 = L::load(cpu, a.read(65));
     let v5_1 = qd5 + v4_2;
-    store(&a[505], v5_1.store());
-    let X5_00 = L::load(cpu, load(&a[465]));
+    a.write(505, v5_1.store());
+    let X5_00 = L::load(cpu, a.read(465));
     let n1256 = v4_t2 * X5_00;
-    store(&a[506], n1256.store());
+    a.write(506, n1256.store());
     let n1264 = v4_t1 * X5_00;
-    store(&a[507], n1264.store());
+    a.write(507, n1264.store());
     let w5_1 = qdr5 + w4_2;
-    store(&a[508], w5_1.store());
+    a.write(508, w5_1.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[509], f5_1_t2.store());
+    a.write(509, f5_1_t2.store());
 }
 /// Task 8 `wd_2..5+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -363,33 +364,33 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd_d3 = L::load(cpu, a.read(35));
+    let qd3 = L::load(cpu, a.read(33));
+    let lambda3 = L::load(cpu, a.read(128));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    store(&a[512], qddr3.store());
-    let X2_01 = L::load(cpu, load(&a[400]));
+    a.write(512, qddr3.store());
+    let X2_01 = L::load(cpu, a.read(400));
     let wd2_t6 = L::c(cpu, 9.81) * X2_01;
-    store(&a[513], wd2_t6.store());
-    let X2_00 = L::load(cpu, load(&a[401]));
+    a.write(513, wd2_t6.store());
+    let X2_00 = L::load(cpu, a.read(401));
     let wd2_t7 = L::c(cpu, 9.81) * X2_00;
-    store(&a[514], wd2_t7.store());
-    let n580 = L::load(cpu, load(&a[439]));
-    let wd2_0_neg = L::load(cpu, load(&a[485]));
-    let q3 = L::load(cpu, load(&a[32]));
+    a.write(514, wd2_t7.store());
+    let n580 = L::load(cpu, a.read(439));
+    let wd2_0_neg = L::load(cpu, a.read(485));
+    let q3 = L::load(cpu, a.read(32));
     let wd3_3_neg = q3.madd(wd2_0_neg, n580);
-    store(&a[515], wd3_3_neg.store());
-    let qddr2 = L::load(cpu, load(&a[480]));
-    let wd2_t5 = L::load(cpu, load(&a[487]));
-    let wd2_t4 = L::load(cpu, load(&a[486]));
-    let qdr3 = L::load(cpu, load(&a[432]));
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(515, wd3_3_neg.store());
+    let qddr2 = L::load(cpu, a.read(480));
+    let wd2_t5 = L::load(cpu, a.read(487));
+    let wd2_t4 = L::load(cpu, a.read(486));
+    let qdr3 = L::load(cpu, a.read(432));
+    let qd2 = L::load(cpu, a.read(17));
     let wd3_4 = q3
         .madd(
             qddr2,
@@ -403,42 +404,42 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[516], wd3_4.store());
-    let v3_4 = L::load(cpu, load(&a[498]));
-    let qdr4 = L::load(cpu, load(&a[481]));
+    a.write(516, wd3_4.store());
+    let v3_4 = L::load(cpu, a.read(498));
+    let qdr4 = L::load(cpu, a.read(481));
     let wd4_t3 = qdr4.madd(v3_4, -wd3_3_neg);
-    store(&a[517], wd4_t3.store());
-    let v3_t1 = L::load(cpu, load(&a[435]));
+    a.write(517, wd4_t3.store());
+    let v3_t1 = L::load(cpu, a.read(435));
     let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
-    store(&a[518], wd4_t4.store());
-    let n924 = L::load(cpu, load(&a[493]));
-    let wd4_t1 = L::load(cpu, load(&a[491]));
-    let X4_00 = L::load(cpu, load(&a[449]));
+    a.write(518, wd4_t4.store());
+    let n924 = L::load(cpu, a.read(493));
+    let wd4_t1 = L::load(cpu, a.read(491));
+    let X4_00 = L::load(cpu, a.read(449));
     let wd4_0 = (-X4_00).madd(wd4_t1, n924);
-    store(&a[519], wd4_0.store());
-    let X4_01 = L::load(cpu, load(&a[448]));
+    a.write(519, wd4_0.store());
+    let X4_01 = L::load(cpu, a.read(448));
     let n927 = X4_01 * wd4_t1;
-    store(&a[520], n927.store());
+    a.write(520, n927.store());
     let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
-    store(&a[521], wd4_3.store());
-    let v4_t1 = L::load(cpu, load(&a[499]));
-    let qdr5 = L::load(cpu, load(&a[496]));
+    a.write(521, wd4_3.store());
+    let v4_t1 = L::load(cpu, a.read(499));
+    let qdr5 = L::load(cpu, a.read(496));
     let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
-    let v4_t2 = L::load(cpu, load(&a[500]));
-    let wd4_1_neg = L::load(cpu, load(&a[490]));
+    let v4_t2 = L::load(cpu, a.read(500));
+    let wd4_1_neg = L::load(cpu, a.read(490));
     let wd5_t2 = qdr5.madd(v4_t2, -wd4_1_neg);
-    let v3_5 = L::load(cpu, load(&a[436]));
+    let v3_5 = L::load(cpu, a.read(436));
     let wd5_t3 = (-qdr5).madd(v3_5, wd4_3);
-    store(&a[522], wd5_t3.store());
-    let X5_00 = L::load(cpu, load(&a[465]));
-    let X5_01 = L::load(cpu, load(&a[464]));
+    a.write(522, wd5_t3.store());
+    let X5_00 = L::load(cpu, a.read(465));
+    let X5_01 = L::load(cpu, a.read(464));
     let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[523], wd5_0.store());
+    a.write(523, wd5_0.store());
     let wd5_2 = (-X5_00).madd(wd5_t2, X5_01 * wd5_t1);
-    store(&a[524], wd5_2.store());
+    a.write(524, wd5_2.store());
 }
 /// Task 9 `f_2^1..6,3^1,3,6+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -447,78 +448,78 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[402]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(402));
     let v2_0 = -v2_t1;
-    let w2_0_neg = L::load(cpu, load(&a[419]));
+    let w2_0_neg = L::load(cpu, a.read(419));
     let ebar2_0 = v2_t1 - w2_0_neg;
-    store(&a[528], ebar2_0.store());
-    let w2_2 = L::load(cpu, load(&a[420]));
-    let v2_2 = L::load(cpu, load(&a[497]));
+    a.write(528, ebar2_0.store());
+    let w2_2 = L::load(cpu, a.read(420));
+    let v2_2 = L::load(cpu, a.read(497));
     let ebar2_2 = w2_2 - v2_2;
-    store(&a[529], ebar2_2.store());
+    a.write(529, ebar2_2.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let qd2 = L::load(cpu, load(&a[17]));
+    let qd2 = L::load(cpu, a.read(17));
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[530], f2_1_t2.store());
+    a.write(530, f2_1_t2.store());
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let qdr2 = L::load(cpu, load(&a[418]));
+    let qdr2 = L::load(cpu, a.read(418));
     let f2_1_t7 = qdr2 * f2_1_t3;
-    store(&a[531], f2_1_t7.store());
+    a.write(531, f2_1_t7.store());
     let f2_1_t8 = w2_2 * f2_1_t1;
     let f2_1_t9 = w2_0_neg * f2_1_t3;
     let f2_1_t10 = qdr2 * f2_1_t1;
     let f2_1_t11 = w2_0_neg * f2_1_t2;
     let f2_1_t12 = w2_0_neg * f2_1_t1;
-    store(&a[532], f2_1_t12.store());
+    a.write(532, f2_1_t12.store());
     let f2_1_t13 = w2_2 * f2_1_t3;
-    store(&a[533], f2_1_t13.store());
+    a.write(533, f2_1_t13.store());
     let f2_8_4_unscaled = (-L::c(cpu, 0.154))
         .madd(f2_1_t12, L::c(cpu, 0.154) * f2_1_t13);
-    store(&a[534], f2_8_4_unscaled.store());
+    a.write(534, f2_8_4_unscaled.store());
     let f2_1_1 = f2_1_t8 - f2_1_t9;
-    store(&a[535], f2_1_1.store());
+    a.write(535, f2_1_1.store());
     let f2_1_2 = f2_1_t11 - f2_1_t10;
-    store(&a[536], f2_1_2.store());
-    let qddr2 = L::load(cpu, load(&a[480]));
+    a.write(536, f2_1_2.store());
+    let qddr2 = L::load(cpu, a.read(480));
     let f2_2_1 = qddr2 + (f2_1_t8 + f2_1_t9);
-    store(&a[537], f2_2_1.store());
-    let wd2_2 = L::load(cpu, load(&a[488]));
+    a.write(537, f2_2_1.store());
+    let wd2_2 = L::load(cpu, a.read(488));
     let f2_3_2 = wd2_2 - (f2_1_t10 + f2_1_t11);
-    store(&a[538], f2_3_2.store());
+    a.write(538, f2_3_2.store());
     let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
-    store(&a[539], f2_4_0.store());
-    let wd2_0_neg = L::load(cpu, load(&a[485]));
+    a.write(539, f2_4_0.store());
+    let wd2_0_neg = L::load(cpu, a.read(485));
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, -wd2_0_neg);
-    store(&a[540], f2_4_1.store());
+    a.write(540, f2_4_1.store());
     let adot2_4_t1 = ebar2_0 * f2_4_0;
-    store(&a[541], adot2_4_t1.store());
+    a.write(541, adot2_4_t1.store());
     let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t11, wd2_2);
-    store(&a[542], f2_5_0.store());
+    a.write(542, f2_5_0.store());
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, wd2_2);
-    store(&a[543], f2_6_1.store());
+    a.write(543, f2_6_1.store());
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
-    store(&a[544], f2_6_2.store());
-    let f3_1_t6 = L::load(cpu, load(&a[442]));
+    a.write(544, f2_6_2.store());
+    let f3_1_t6 = L::load(cpu, a.read(442));
     let f3_1_2 = f2_1_t10 + f3_1_t6;
-    store(&a[545], f3_1_2.store());
+    a.write(545, f3_1_2.store());
     let f3_3_2 = wd2_2 + (f3_1_t6 - f2_1_t10);
-    store(&a[546], f3_3_2.store());
+    a.write(546, f3_3_2.store());
     let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t6, wd2_2);
-    store(&a[547], f3_6_1.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
+    a.write(547, f3_6_1.store());
+    let a3_7 = L::load(cpu, a.read(230));
     let n2390 = a3_7 * f2_8_4_unscaled;
-    store(&a[548], n2390.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
+    a.write(548, n2390.store());
+    let a3_8 = L::load(cpu, a.read(231));
     let n2400 = a3_8 * f3_6_1;
-    store(&a[549], n2400.store());
+    a.write(549, n2400.store());
 }
 /// Task 10 `f_2^1..2,4..7,9,3^1..2,6+adot_2^1..3,6,9,3^1..3+F_2..3+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -527,96 +528,96 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[418]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qdr2 = L::load(cpu, a.read(418));
     let s2 = qd2 - qdr2;
-    store(&a[560], s2.store());
-    let v2_2 = L::load(cpu, load(&a[497]));
+    a.write(560, s2.store());
+    let v2_2 = L::load(cpu, a.read(497));
     let v2_3 = L::c(cpu, -0.154) * v2_2;
-    let wd2_t7 = L::load(cpu, load(&a[514]));
-    let wd2_0_neg = L::load(cpu, load(&a[485]));
+    let wd2_t7 = L::load(cpu, a.read(514));
+    let wd2_0_neg = L::load(cpu, a.read(485));
     let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_0_neg, wd2_t7);
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    let w2_2 = L::load(cpu, load(&a[420]));
-    let f2_1_t2 = L::load(cpu, load(&a[530]));
+    let w2_2 = L::load(cpu, a.read(420));
+    let f2_1_t2 = L::load(cpu, a.read(530));
     let f2_1_t6 = w2_2 * f2_1_t2;
-    let f2_1_t7 = L::load(cpu, load(&a[531]));
+    let f2_1_t7 = L::load(cpu, a.read(531));
     let f2_1_0 = f2_1_t7 - f2_1_t6 - wd2_0_neg;
-    store(&a[561], f2_1_0.store());
-    let f2_1_1 = L::load(cpu, load(&a[535]));
+    a.write(561, f2_1_0.store());
+    let f2_1_1 = L::load(cpu, a.read(535));
     let adot2_1_t1 = s2 * f2_1_1;
-    let ebar2_0 = L::load(cpu, load(&a[528]));
+    let ebar2_0 = L::load(cpu, a.read(528));
     let n343 = ebar2_0.madd(f2_1_0, -adot2_1_t1);
-    store(&a[562], n343.store());
+    a.write(562, n343.store());
     let f2_3_0 = f2_1_t6 + f2_1_t7;
-    store(&a[563], f2_3_0.store());
+    a.write(563, f2_3_0.store());
     let adot2_2_t1 = ebar2_0 * f2_3_0;
-    let f2_2_1 = L::load(cpu, load(&a[537]));
+    let f2_2_1 = L::load(cpu, a.read(537));
     let adot2_2_t2 = s2 * f2_2_1;
     let n356 = adot2_2_t1 + adot2_2_t2;
-    store(&a[564], n356.store());
+    a.write(564, n356.store());
     let n366 = adot2_1_t1 + adot2_2_t1;
-    store(&a[565], n366.store());
+    a.write(565, n366.store());
     let f2_4_t1 = qdr2 * f2_1_t2;
-    let f2_1_t12 = L::load(cpu, load(&a[532]));
+    let f2_1_t12 = L::load(cpu, a.read(532));
     let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
-    store(&a[566], f2_4_2_unscaled.store());
+    a.write(566, f2_4_2_unscaled.store());
     let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0_neg);
-    store(&a[567], f2_9_4.store());
-    let f2_1_t13 = L::load(cpu, load(&a[533]));
+    a.write(567, f2_9_4.store());
+    let f2_1_t13 = L::load(cpu, a.read(533));
     let f2_6_0_unscaled = f2_4_t1 - f2_1_t13;
     let n415 = ebar2_0 * f2_6_0_unscaled;
-    store(&a[568], n415.store());
+    a.write(568, n415.store());
     let f2_7_3_unscaled = f2_1_t13 + f2_4_t1;
-    store(&a[569], f2_7_3_unscaled.store());
+    a.write(569, f2_7_3_unscaled.store());
     let n439 = L::c(cpu, 2.0) * (w2_2 * f2_1_t4);
-    store(&a[570], n439.store());
+    a.write(570, n439.store());
     let f2_7_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t4, -wd2_5);
-    store(&a[571], f2_7_1.store());
+    a.write(571, f2_7_1.store());
     let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
-    store(&a[572], f2_9_5_unscaled.store());
+    a.write(572, f2_9_5_unscaled.store());
     let n527 = ebar2_0 * f2_9_5_unscaled;
-    store(&a[573], n527.store());
-    let f3_1_t1 = L::load(cpu, load(&a[441]));
+    a.write(573, n527.store());
+    let f3_1_t1 = L::load(cpu, a.read(441));
     let f3_1_t5 = w2_2 * f3_1_t1;
     let f3_1_1 = f3_1_t5 - f2_1_t7;
     let adot3_1_t1 = ebar2_0 * f3_1_1;
     let n653 = adot3_1_t1 - adot2_2_t2;
-    store(&a[574], n653.store());
+    a.write(574, n653.store());
     let f3_2_1 = f2_1_t7 + f3_1_t5 - wd2_0_neg;
     let n661 = ebar2_0.madd(f3_2_1, -adot2_1_t1);
-    store(&a[575], n661.store());
+    a.write(575, n661.store());
     let n669 = adot2_1_t1 - adot3_1_t1;
-    store(&a[576], n669.store());
+    a.write(576, n669.store());
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t5, -wd2_0_neg);
-    store(&a[577], f3_6_2.store());
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_1 = L::load(cpu, load(&a[224]));
+    a.write(577, f3_6_2.store());
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_1 = L::load(cpu, a.read(224));
     let n2362 = f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1);
-    store(&a[578], n2362.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2390 = L::load(cpu, load(&a[548]));
-    let n2400 = L::load(cpu, load(&a[549]));
+    a.write(578, n2362.store());
+    let a3_9 = L::load(cpu, a.read(232));
+    let n2390 = L::load(cpu, a.read(548));
+    let n2400 = L::load(cpu, a.read(549));
     let n2424 = a3_9.madd(f3_6_2, -(L::c(cpu, 12.987012987012987).madd(n2390, n2400)));
-    store(&a[579], n2424.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
+    a.write(579, n2424.store());
+    let a2_4 = L::load(cpu, a.read(211));
     let n2481 = a2_4 * f2_4_2_unscaled;
-    store(&a[580], n2481.store());
-    let a2_6 = L::load(cpu, load(&a[213]));
+    a.write(580, n2481.store());
+    let a2_6 = L::load(cpu, a.read(213));
     let n2495 = a2_6 * f2_6_0_unscaled;
-    store(&a[581], n2495.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
+    a.write(581, n2495.store());
+    let a2_7 = L::load(cpu, a.read(214));
     let n2504 = a2_7 * f2_7_3_unscaled;
-    store(&a[582], n2504.store());
+    a.write(582, n2504.store());
 }
 /// Task 11 `w_3..4+v_4..5+f_4^1,4..5,8..9,5^1+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -625,86 +626,86 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
-    let w2_0_neg = L::load(cpu, load(&a[419]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q3 = L::load(cpu, a.read(32));
+    let w2_0_neg = L::load(cpu, a.read(419));
     let w3_3_neg = q3 * w2_0_neg;
-    let n568 = L::load(cpu, load(&a[437]));
-    let w2_2 = L::load(cpu, load(&a[420]));
+    let n568 = L::load(cpu, a.read(437));
+    let w2_2 = L::load(cpu, a.read(420));
     let w3_4 = (-L::c(cpu, 0.13369999999999999)).madd(w2_2, n568);
-    store(&a[592], w3_4.store());
-    let v3_t1 = L::load(cpu, load(&a[435]));
+    a.write(592, w3_4.store());
+    let v3_t1 = L::load(cpu, a.read(435));
     let ebar3_3 = v3_t1 - w3_3_neg;
-    store(&a[593], ebar3_3.store());
-    let v4_t2 = L::load(cpu, load(&a[500]));
+    a.write(593, ebar3_3.store());
+    let v4_t2 = L::load(cpu, a.read(500));
     let v4_0 = -v4_t2;
-    let X4_01 = L::load(cpu, load(&a[448]));
-    let v3_4 = L::load(cpu, load(&a[498]));
-    let X4_00 = L::load(cpu, load(&a[449]));
+    let X4_01 = L::load(cpu, a.read(448));
+    let v3_4 = L::load(cpu, a.read(498));
+    let X4_00 = L::load(cpu, a.read(449));
     let v4_3 = (-v3_t1).madd(X4_00, v3_4 * X4_01);
-    store(&a[594], v4_3.store());
+    a.write(594, v4_3.store());
     let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
-    store(&a[595], v4_5.store());
+    a.write(595, v4_5.store());
     let w4_3 = (-w3_3_neg).madd(X4_00, w3_4 * X4_01);
-    store(&a[596], w4_3.store());
+    a.write(596, w4_3.store());
     let w4_5 = w3_4.madd(X4_00, w3_3_neg * X4_01);
-    store(&a[597], w4_5.store());
+    a.write(597, w4_5.store());
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[598], ebar4_5.store());
+    a.write(598, ebar4_5.store());
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[599], f4_1_t1.store());
-    let v4_2 = L::load(cpu, load(&a[501]));
+    a.write(599, f4_1_t1.store());
+    let v4_2 = L::load(cpu, a.read(501));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[600], f4_1_t3.store());
+    a.write(600, f4_1_t3.store());
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[601], f4_1_t4.store());
+    a.write(601, f4_1_t4.store());
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[602], f4_1_t6.store());
-    let w4_1_neg = L::load(cpu, load(&a[489]));
-    let f4_1_t2 = L::load(cpu, load(&a[504]));
+    a.write(602, f4_1_t6.store());
+    let w4_1_neg = L::load(cpu, a.read(489));
+    let f4_1_t2 = L::load(cpu, a.read(504));
     let f4_4_t1 = w4_1_neg * f4_1_t2;
-    store(&a[603], f4_4_t1.store());
-    let w4_0_neg = L::load(cpu, load(&a[502]));
+    a.write(603, f4_4_t1.store());
+    let w4_0_neg = L::load(cpu, a.read(502));
     let f4_4_t2 = w4_0_neg * f4_1_t1;
     let f4_4_2_unscaled = f4_4_t1 - f4_4_t2;
-    store(&a[604], f4_4_2_unscaled.store());
-    let w4_2 = L::load(cpu, load(&a[503]));
+    a.write(604, f4_4_2_unscaled.store());
+    let w4_2 = L::load(cpu, a.read(503));
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[605], f4_5_t1.store());
+    a.write(605, f4_5_t1.store());
     let f4_5_1_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[606], f4_5_1_unscaled.store());
+    a.write(606, f4_5_1_unscaled.store());
     let f4_8_4_unscaled = f4_4_t2 - f4_5_t1;
-    store(&a[607], f4_8_4_unscaled.store());
+    a.write(607, f4_8_4_unscaled.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[608], f4_9_5_unscaled.store());
-    let X5_00 = L::load(cpu, load(&a[465]));
-    let X5_01 = L::load(cpu, load(&a[464]));
-    let v3_5 = L::load(cpu, load(&a[436]));
+    a.write(608, f4_9_5_unscaled.store());
+    let X5_00 = L::load(cpu, a.read(465));
+    let X5_01 = L::load(cpu, a.read(464));
+    let v3_5 = L::load(cpu, a.read(436));
     let v5_3 = (-v3_5).madd(X5_01, v4_3 * X5_00);
-    store(&a[609], v5_3.store());
+    a.write(609, v5_3.store());
     let v5_5 = v3_5.madd(X5_00, v4_3 * X5_01);
-    store(&a[610], v5_5.store());
+    a.write(610, v5_5.store());
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[611], f5_1_t4.store());
-    let w5_1 = L::load(cpu, load(&a[508]));
+    a.write(611, f5_1_t4.store());
+    let w5_1 = L::load(cpu, a.read(508));
     let n1374 = w5_1 * f5_1_t4;
-    store(&a[612], n1374.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
+    a.write(612, n1374.store());
+    let a4_4 = L::load(cpu, a.read(243));
     let n2247 = a4_4 * f4_4_2_unscaled;
-    store(&a[613], n2247.store());
-    let a4_5 = L::load(cpu, load(&a[244]));
+    a.write(613, n2247.store());
+    let a4_5 = L::load(cpu, a.read(244));
     let n2253 = a4_5 * f4_5_1_unscaled;
-    store(&a[614], n2253.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(614, n2253.store());
+    let a4_9 = L::load(cpu, a.read(248));
     let n2296 = a4_9 * f4_9_5_unscaled;
-    store(&a[615], n2296.store());
+    a.write(615, n2296.store());
 }
 /// Task 12 `f_2^5,3^1,4..5,7..9+F_2..3+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -713,55 +714,55 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t12 = L::load(cpu, load(&a[532]));
-    let f2_1_t13 = L::load(cpu, load(&a[533]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f2_1_t12 = L::load(cpu, a.read(532));
+    let f2_1_t13 = L::load(cpu, a.read(533));
     let f2_5_1_unscaled = f2_1_t12 + f2_1_t13;
-    store(&a[624], f2_5_1_unscaled.store());
-    let w3_4 = L::load(cpu, load(&a[592]));
-    let v3_4 = L::load(cpu, load(&a[498]));
+    a.write(624, f2_5_1_unscaled.store());
+    let w3_4 = L::load(cpu, a.read(592));
+    let v3_4 = L::load(cpu, a.read(498));
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[625], ebar3_4.store());
+    a.write(625, ebar3_4.store());
     let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
-    let qdr2 = L::load(cpu, load(&a[418]));
-    let f3_1_t1 = L::load(cpu, load(&a[441]));
+    let qdr2 = L::load(cpu, a.read(418));
+    let f3_1_t1 = L::load(cpu, a.read(441));
     let f3_4_t1 = qdr2 * f3_1_t1;
     let f3_4_2_unscaled = f2_1_t12 - f3_4_t1;
-    store(&a[626], f3_4_2_unscaled.store());
+    a.write(626, f3_4_2_unscaled.store());
     let f3_5_1_unscaled = f2_1_t13 + f3_4_t1;
-    store(&a[627], f3_5_1_unscaled.store());
-    let n644 = L::load(cpu, load(&a[445]));
+    a.write(627, f3_5_1_unscaled.store());
+    let n644 = L::load(cpu, a.read(445));
     let n733 = (-L::c(cpu, 2.0)).madd(n644, L::c(cpu, 2.0) * (qdr2 * f3_1_t3));
-    store(&a[628], n733.store());
+    a.write(628, n733.store());
     let f3_8_4_unscaled = f3_4_t1 - f2_1_t13;
-    let w2_2 = L::load(cpu, load(&a[420]));
-    let n628 = L::load(cpu, load(&a[443]));
+    let w2_2 = L::load(cpu, a.read(420));
+    let n628 = L::load(cpu, a.read(443));
     let n778 = L::c(cpu, 2.0).madd(n628, L::c(cpu, 2.0) * (w2_2 * f3_1_t3));
-    store(&a[629], n778.store());
+    a.write(629, n778.store());
     let n790 = ebar3_4 * f3_8_4_unscaled;
-    store(&a[630], n790.store());
+    a.write(630, n790.store());
     let f3_9_5_unscaled = f2_1_t12 + f3_4_t1;
-    let ebar3_5 = L::load(cpu, load(&a[440]));
+    let ebar3_5 = L::load(cpu, a.read(440));
     let n832 = ebar3_5 * f3_9_5_unscaled;
-    store(&a[631], n832.store());
-    let a3_4 = L::load(cpu, load(&a[227]));
+    a.write(631, n832.store());
+    let a3_4 = L::load(cpu, a.read(227));
     let n2367 = a3_4 * f3_4_2_unscaled;
-    store(&a[632], n2367.store());
-    let a3_5 = L::load(cpu, load(&a[228]));
+    a.write(632, n2367.store());
+    let a3_5 = L::load(cpu, a.read(228));
     let n2373 = a3_5 * f3_5_1_unscaled;
-    store(&a[633], n2373.store());
-    let f2_6_1 = L::load(cpu, load(&a[543]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f2_1_1 = L::load(cpu, load(&a[535]));
-    let f2_2_1 = L::load(cpu, load(&a[537]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f2_4_1 = L::load(cpu, load(&a[540]));
-    let a3_6 = L::load(cpu, load(&a[229]));
+    a.write(633, n2373.store());
+    let f2_6_1 = L::load(cpu, a.read(543));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_2 = L::load(cpu, a.read(225));
+    let f2_1_1 = L::load(cpu, a.read(535));
+    let f2_2_1 = L::load(cpu, a.read(537));
+    let a3_1 = L::load(cpu, a.read(224));
+    let f2_4_1 = L::load(cpu, a.read(540));
+    let a3_6 = L::load(cpu, a.read(229));
     let n2385 = (-L::c(cpu, 2.0))
         .madd(
             a3_6 * f2_5_1_unscaled,
@@ -771,22 +772,22 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a3_4.madd(f2_4_1, -(f2_1_1.madd(a3_2 - a3_3, a3_1 * f2_2_1))),
                 ),
         );
-    store(&a[634], n2385.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
+    a.write(634, n2385.store());
+    let a3_8 = L::load(cpu, a.read(231));
     let n2402 = a3_8 * f3_8_4_unscaled;
-    store(&a[635], n2402.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f2_4_0 = L::load(cpu, load(&a[539]));
-    let a3_7 = L::load(cpu, load(&a[230]));
+    a.write(635, n2402.store());
+    let a3_9 = L::load(cpu, a.read(232));
+    let f2_4_0 = L::load(cpu, a.read(539));
+    let a3_7 = L::load(cpu, a.read(230));
     let n2426 = L::c(cpu, 2.0)
         .madd(a3_9 * f3_9_5_unscaled, -(a3_8.madd(f2_4_0, a3_7 * f2_4_1)));
-    store(&a[636], n2426.store());
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_6 = L::load(cpu, load(&a[213]));
+    a.write(636, n2426.store());
+    let a2_5 = L::load(cpu, a.read(212));
+    let a2_4 = L::load(cpu, a.read(211));
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_1 = L::load(cpu, a.read(208));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_6 = L::load(cpu, a.read(213));
     let n2500 = a2_6
         .madd(
             f2_6_1,
@@ -796,14 +797,14 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
                 ),
         );
-    store(&a[637], n2500.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_7 = L::load(cpu, load(&a[214]));
+    a.write(637, n2500.store());
+    let a2_8 = L::load(cpu, a.read(215));
+    let a2_7 = L::load(cpu, a.read(214));
     let n2527 = (-a2_7).madd(f2_4_0, a2_8 * f2_4_1);
-    store(&a[638], n2527.store());
+    a.write(638, n2527.store());
 }
 /// Task 13 `F_2..3+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -812,27 +813,27 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd3_4 = L::load(cpu, load(&a[516]));
-    let n636 = L::load(cpu, load(&a[444]));
-    let n734 = L::load(cpu, load(&a[446]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd3_4 = L::load(cpu, a.read(516));
+    let n636 = L::load(cpu, a.read(444));
+    let n734 = L::load(cpu, a.read(446));
     let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(n636, n734));
-    store(&a[640], f3_7_2.store());
-    let f3_6_2 = L::load(cpu, load(&a[577]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f2_6_2 = L::load(cpu, load(&a[544]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2367 = L::load(cpu, load(&a[632]));
-    let f3_3_2 = L::load(cpu, load(&a[546]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_1_2 = L::load(cpu, load(&a[545]));
-    let a3_7 = L::load(cpu, load(&a[230]));
+    a.write(640, f3_7_2.store());
+    let f3_6_2 = L::load(cpu, a.read(577));
+    let a3_6 = L::load(cpu, a.read(229));
+    let f2_6_2 = L::load(cpu, a.read(544));
+    let a3_5 = L::load(cpu, a.read(228));
+    let n2367 = L::load(cpu, a.read(632));
+    let f3_3_2 = L::load(cpu, a.read(546));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_1 = L::load(cpu, a.read(224));
+    let f3_1_2 = L::load(cpu, a.read(545));
+    let a3_7 = L::load(cpu, a.read(230));
     let n2396 = a3_7
         .madd(
             f3_7_2,
@@ -847,23 +848,23 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[641], n2396.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2402 = L::load(cpu, load(&a[635]));
-    let f2_6_1 = L::load(cpu, load(&a[543]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(641, n2396.store());
+    let a3_9 = L::load(cpu, a.read(232));
+    let n2402 = L::load(cpu, a.read(635));
+    let f2_6_1 = L::load(cpu, a.read(543));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2433 = a3_10
         .madd(f3_7_2, a3_9.madd(f2_6_2, L::c(cpu, 2.0).madd(n2402, a3_7 * f2_6_1)));
-    store(&a[642], n2433.store());
-    let f2_9_4 = L::load(cpu, load(&a[567]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2481 = L::load(cpu, load(&a[580]));
-    let f2_3_2 = L::load(cpu, load(&a[538]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_1_2 = L::load(cpu, load(&a[536]));
-    let a2_6 = L::load(cpu, load(&a[213]));
+    a.write(642, n2433.store());
+    let f2_9_4 = L::load(cpu, a.read(567));
+    let a2_5 = L::load(cpu, a.read(212));
+    let n2481 = L::load(cpu, a.read(580));
+    let f2_3_2 = L::load(cpu, a.read(538));
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_1 = L::load(cpu, a.read(208));
+    let f2_1_2 = L::load(cpu, a.read(536));
+    let a2_6 = L::load(cpu, a.read(213));
     let n2501 = a2_6
         .madd(
             f2_6_2,
@@ -874,15 +875,15 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(n2481, a2_3.madd(f2_3_2, f2_1_2 * (a2_1 - a2_2))),
                 ),
         );
-    store(&a[643], n2501.store());
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2504 = L::load(cpu, load(&a[582]));
-    let a2_8 = L::load(cpu, load(&a[215]));
+    a.write(643, n2501.store());
+    let a2_9 = L::load(cpu, a.read(216));
+    let n2504 = L::load(cpu, a.read(582));
+    let a2_8 = L::load(cpu, a.read(215));
     let n2537 = a2_9.madd(f2_6_2, -(L::c(cpu, 2.0).madd(n2504, a2_8 * f2_6_1)));
-    store(&a[644], n2537.store());
+    a.write(644, n2537.store());
 }
 /// Task 14 `v_5..6+w_5..6+X_6+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -891,55 +892,55 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1256 = L::load(cpu, load(&a[506]));
-    let X5_01 = L::load(cpu, load(&a[464]));
-    let v4_t1 = L::load(cpu, load(&a[499]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1256 = L::load(cpu, a.read(506));
+    let X5_01 = L::load(cpu, a.read(464));
+    let v4_t1 = L::load(cpu, a.read(499));
     let v5_t1 = v4_t1.madd(X5_01, n1256);
-    store(&a[656], v5_t1.store());
+    a.write(656, v5_t1.store());
     let v5_0 = -v5_t1;
-    let n1264 = L::load(cpu, load(&a[507]));
-    let v4_t2 = L::load(cpu, load(&a[500]));
+    let n1264 = L::load(cpu, a.read(507));
+    let v4_t2 = L::load(cpu, a.read(500));
     let v5_2 = (-v4_t2).madd(X5_01, n1264);
-    store(&a[657], v5_2.store());
-    let X5_00 = L::load(cpu, load(&a[465]));
-    let w4_0_neg = L::load(cpu, load(&a[502]));
-    let w4_1_neg = L::load(cpu, load(&a[489]));
+    a.write(657, v5_2.store());
+    let X5_00 = L::load(cpu, a.read(465));
+    let w4_0_neg = L::load(cpu, a.read(502));
+    let w4_1_neg = L::load(cpu, a.read(489));
     let w5_0_neg = w4_1_neg.madd(X5_01, w4_0_neg * X5_00);
-    store(&a[658], w5_0_neg.store());
-    let n1282 = L::load(cpu, load(&a[494]));
+    a.write(658, w5_0_neg.store());
+    let n1282 = L::load(cpu, a.read(494));
     let w5_2 = (-w4_0_neg).madd(X5_01, n1282);
-    store(&a[659], w5_2.store());
+    a.write(659, w5_2.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[660], f5_1_t1.store());
+    a.write(660, f5_1_t1.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[661], f5_1_t3.store());
-    let q6 = L::load(cpu, load(&a[80]));
+    a.write(661, f5_1_t3.store());
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[662], X6_01.store());
+    a.write(662, X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[663], X6_00.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(663, X6_00.store());
+    let qd6 = L::load(cpu, a.read(81));
     let v6_2 = qd6 + v5_2;
-    store(&a[664], v6_2.store());
-    let v5_1 = L::load(cpu, load(&a[505]));
+    a.write(664, v6_2.store());
+    let v5_1 = L::load(cpu, a.read(505));
     let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
-    store(&a[665], v6_0.store());
-    let w5_1 = L::load(cpu, load(&a[508]));
+    a.write(665, v6_0.store());
+    let w5_1 = L::load(cpu, a.read(508));
     let w6_0 = (-w5_0_neg).madd(X6_00, w5_1 * X6_01);
-    store(&a[666], w6_0.store());
+    a.write(666, w6_0.store());
     let w6_1 = w5_1.madd(X6_00, w5_0_neg * X6_01);
-    store(&a[667], w6_1.store());
+    a.write(667, w6_1.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[668], f6_1_t3.store());
+    a.write(668, f6_1_t3.store());
 }
 /// Task 15 `wd_4..6+f_4^1,5,5^1..2,4..5+F_5+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -948,76 +949,76 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let qd5 = L::load(cpu, a.read(65));
+    let lambda5 = L::load(cpu, a.read(160));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let n927 = L::load(cpu, load(&a[520]));
-    let wd4_t2 = L::load(cpu, load(&a[492]));
-    let X4_00 = L::load(cpu, load(&a[449]));
+    let n927 = L::load(cpu, a.read(520));
+    let wd4_t2 = L::load(cpu, a.read(492));
+    let X4_00 = L::load(cpu, a.read(449));
     let wd4_2 = X4_00.madd(wd4_t2, n927);
-    store(&a[672], wd4_2.store());
-    let wd4_t4 = L::load(cpu, load(&a[518]));
-    let wd4_t3 = L::load(cpu, load(&a[517]));
-    let X4_01 = L::load(cpu, load(&a[448]));
+    a.write(672, wd4_2.store());
+    let wd4_t4 = L::load(cpu, a.read(518));
+    let wd4_t3 = L::load(cpu, a.read(517));
+    let X4_01 = L::load(cpu, a.read(448));
     let wd4_5 = (-X4_01).madd(wd4_t3, X4_00 * wd4_t4);
-    store(&a[673], wd4_5.store());
-    let w4_0_neg = L::load(cpu, load(&a[502]));
-    let f4_1_t2 = L::load(cpu, load(&a[504]));
+    a.write(673, wd4_5.store());
+    let w4_0_neg = L::load(cpu, a.read(502));
+    let f4_1_t2 = L::load(cpu, a.read(504));
     let f4_1_t12 = w4_0_neg * f4_1_t2;
-    store(&a[674], f4_1_t12.store());
+    a.write(674, f4_1_t12.store());
     let f4_5_0 = (-L::c(cpu, 2.0)).madd(f4_1_t12, wd4_2);
-    store(&a[675], f4_5_0.store());
+    a.write(675, f4_5_0.store());
     let wd5_1 = qddr5 + wd4_2;
-    store(&a[676], wd5_1.store());
-    let w5_2 = L::load(cpu, load(&a[659]));
-    let f5_1_t2 = L::load(cpu, load(&a[509]));
+    a.write(676, wd5_1.store());
+    let w5_2 = L::load(cpu, a.read(659));
+    let f5_1_t2 = L::load(cpu, a.read(509));
     let f5_1_t6 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[508]));
-    let f5_1_t3 = L::load(cpu, load(&a[661]));
+    let w5_1 = L::load(cpu, a.read(508));
+    let f5_1_t3 = L::load(cpu, a.read(661));
     let f5_1_t7 = w5_1 * f5_1_t3;
-    let f5_1_t1 = L::load(cpu, load(&a[660]));
+    let f5_1_t1 = L::load(cpu, a.read(660));
     let f5_1_t8 = w5_2 * f5_1_t1;
-    store(&a[677], f5_1_t8.store());
-    let w5_0_neg = L::load(cpu, load(&a[658]));
+    a.write(677, f5_1_t8.store());
+    let w5_0_neg = L::load(cpu, a.read(658));
     let f5_1_t9 = w5_0_neg * f5_1_t3;
-    store(&a[678], f5_1_t9.store());
-    let wd5_0 = L::load(cpu, load(&a[523]));
+    a.write(678, f5_1_t9.store());
+    let wd5_0 = L::load(cpu, a.read(523));
     let f5_1_0 = wd5_0 + (f5_1_t7 - f5_1_t6);
-    store(&a[679], f5_1_0.store());
+    a.write(679, f5_1_0.store());
     let f5_3_0 = f5_1_t6 + f5_1_t7;
-    store(&a[680], f5_3_0.store());
+    a.write(680, f5_3_0.store());
     let f5_2_1 = wd5_1 + (f5_1_t8 + f5_1_t9);
-    store(&a[681], f5_2_1.store());
+    a.write(681, f5_2_1.store());
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t7, wd5_0);
-    store(&a[682], f5_4_1.store());
+    a.write(682, f5_4_1.store());
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t6, wd5_0);
-    store(&a[683], f5_5_2.store());
-    let v5_1 = L::load(cpu, load(&a[505]));
-    let qdr6 = L::load(cpu, load(&a[384]));
+    a.write(683, f5_5_2.store());
+    let v5_1 = L::load(cpu, a.read(505));
+    let qdr6 = L::load(cpu, a.read(384));
     let wd6_t1 = qdr6.madd(v5_1, wd5_0);
-    let v5_t1 = L::load(cpu, load(&a[656]));
+    let v5_t1 = L::load(cpu, a.read(656));
     let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
-    let X6_00 = L::load(cpu, load(&a[663]));
-    let X6_01 = L::load(cpu, load(&a[662]));
+    let X6_00 = L::load(cpu, a.read(663));
+    let X6_01 = L::load(cpu, a.read(662));
     let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[684], wd6_0.store());
+    a.write(684, wd6_0.store());
     let wd6_1 = (-X6_01).madd(wd6_t1, X6_00 * wd6_t2);
-    store(&a[685], wd6_1.store());
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
+    a.write(685, wd6_1.store());
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_2 = L::load(cpu, a.read(257));
     let n2125 = (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0);
-    store(&a[686], n2125.store());
+    a.write(686, n2125.store());
 }
 /// Task 16 `f_6^1..9+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -1026,84 +1027,84 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let qd6 = L::load(cpu, a.read(81));
+    let lambda6 = L::load(cpu, a.read(176));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let X6_01 = L::load(cpu, load(&a[662]));
-    let v5_t1 = L::load(cpu, load(&a[656]));
-    let X6_00 = L::load(cpu, load(&a[663]));
-    let v5_1 = L::load(cpu, load(&a[505]));
+    let X6_01 = L::load(cpu, a.read(662));
+    let v5_t1 = L::load(cpu, a.read(656));
+    let X6_00 = L::load(cpu, a.read(663));
+    let v5_1 = L::load(cpu, a.read(505));
     let v6_1 = v5_1.madd(X6_00, v5_t1 * X6_01);
-    let qdr6 = L::load(cpu, load(&a[384]));
-    let w5_2 = L::load(cpu, load(&a[659]));
+    let qdr6 = L::load(cpu, a.read(384));
+    let w5_2 = L::load(cpu, a.read(659));
     let w6_2 = qdr6 + w5_2;
-    store(&a[688], w6_2.store());
-    let wd5_2 = L::load(cpu, load(&a[524]));
+    a.write(688, w6_2.store());
+    let wd5_2 = L::load(cpu, a.read(524));
     let wd6_2 = qddr6 + wd5_2;
-    let w6_0 = L::load(cpu, load(&a[666]));
-    let v6_0 = L::load(cpu, load(&a[665]));
+    let w6_0 = L::load(cpu, a.read(666));
+    let v6_0 = L::load(cpu, a.read(665));
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[689], ebar6_0.store());
-    let w6_1 = L::load(cpu, load(&a[667]));
+    a.write(689, ebar6_0.store());
+    let w6_1 = L::load(cpu, a.read(667));
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[690], ebar6_1.store());
+    a.write(690, ebar6_1.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
     let f6_1_t6 = w6_2 * f6_1_t2;
-    store(&a[691], f6_1_t6.store());
-    let f6_1_t3 = L::load(cpu, load(&a[668]));
+    a.write(691, f6_1_t6.store());
+    let f6_1_t3 = L::load(cpu, a.read(668));
     let f6_1_t7 = w6_1 * f6_1_t3;
-    store(&a[692], f6_1_t7.store());
+    a.write(692, f6_1_t7.store());
     let f6_1_t8 = w6_2 * f6_1_t1;
-    store(&a[693], f6_1_t8.store());
+    a.write(693, f6_1_t8.store());
     let f6_1_t9 = w6_0 * f6_1_t3;
-    store(&a[694], f6_1_t9.store());
+    a.write(694, f6_1_t9.store());
     let f6_1_t10 = w6_1 * f6_1_t1;
     let f6_1_t11 = w6_0 * f6_1_t2;
     let f6_1_1 = f6_1_t8 + f6_1_t9;
-    store(&a[695], f6_1_1.store());
+    a.write(695, f6_1_1.store());
     let f6_2_2 = f6_1_t10 + f6_1_t11;
-    store(&a[696], f6_2_2.store());
+    a.write(696, f6_2_2.store());
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    store(&a[697], adot6_1_t1.store());
+    a.write(697, adot6_1_t1.store());
     let f6_3_0 = f6_1_t6 + f6_1_t7;
-    store(&a[698], f6_3_0.store());
+    a.write(698, f6_3_0.store());
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    store(&a[699], adot6_2_t1.store());
+    a.write(699, adot6_2_t1.store());
     let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
-    store(&a[700], f6_3_2.store());
+    a.write(700, f6_3_2.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[701], f6_4_2_unscaled.store());
+    a.write(701, f6_4_2_unscaled.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[702], f6_5_1_unscaled.store());
+    a.write(702, f6_5_1_unscaled.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
-    store(&a[703], f6_5_0.store());
+    a.write(703, f6_5_0.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[704], f6_6_0_unscaled.store());
+    a.write(704, f6_6_0_unscaled.store());
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
-    store(&a[705], f6_6_1.store());
+    a.write(705, f6_6_1.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[706], f6_7_3_unscaled.store());
+    a.write(706, f6_7_3_unscaled.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[707], f6_8_4_unscaled.store());
+    a.write(707, f6_8_4_unscaled.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[708], f6_9_5_unscaled.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
+    a.write(708, f6_9_5_unscaled.store());
+    let a6_9 = L::load(cpu, a.read(280));
     let n2073 = a6_9 * f6_9_5_unscaled;
-    store(&a[709], n2073.store());
+    a.write(709, n2073.store());
 }
 /// Task 17 `wd_3,5+f_4^1..2,4..5,5^1,6^1,7+v_6+F_4`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -1112,79 +1113,79 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t2 = L::load(cpu, load(&a[483]));
-    let wd2_t7 = L::load(cpu, load(&a[514]));
-    let qddr3 = L::load(cpu, load(&a[512]));
-    let wd2_t3 = L::load(cpu, load(&a[484]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_t2 = L::load(cpu, a.read(483));
+    let wd2_t7 = L::load(cpu, a.read(514));
+    let qddr3 = L::load(cpu, a.read(512));
+    let wd2_t3 = L::load(cpu, a.read(484));
     let wd3_5 = (-L::c(cpu, 0.13369999999999999))
         .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t7));
-    store(&a[720], wd3_5.store());
-    let w4_2 = L::load(cpu, load(&a[503]));
-    let f4_1_t2 = L::load(cpu, load(&a[504]));
+    a.write(720, wd3_5.store());
+    let w4_2 = L::load(cpu, a.read(503));
+    let f4_1_t2 = L::load(cpu, a.read(504));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1_neg = L::load(cpu, load(&a[489]));
-    let f4_1_t3 = L::load(cpu, load(&a[600]));
+    let w4_1_neg = L::load(cpu, a.read(489));
+    let f4_1_t3 = L::load(cpu, a.read(600));
     let f4_1_t8 = w4_1_neg * f4_1_t3;
-    let wd4_0 = L::load(cpu, load(&a[519]));
+    let wd4_0 = L::load(cpu, a.read(519));
     let f4_1_0 = wd4_0 - (f4_1_t7 + f4_1_t8);
-    store(&a[721], f4_1_0.store());
+    a.write(721, f4_1_0.store());
     let f4_2_0 = f4_1_t8 - f4_1_t7;
-    store(&a[722], f4_2_0.store());
+    a.write(722, f4_2_0.store());
     let f4_4_1 = (-L::c(cpu, 2.0)).madd(f4_1_t8, wd4_0);
-    store(&a[723], f4_4_1.store());
+    a.write(723, f4_4_1.store());
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
-    store(&a[724], f4_5_2.store());
-    let v4_3 = L::load(cpu, load(&a[594]));
-    let qdr5 = L::load(cpu, load(&a[496]));
+    a.write(724, f4_5_2.store());
+    let v4_3 = L::load(cpu, a.read(594));
+    let qdr5 = L::load(cpu, a.read(496));
     let wd5_t4 = qdr5.madd(v4_3, wd3_5);
-    store(&a[725], wd5_t4.store());
-    let wd5_t3 = L::load(cpu, load(&a[522]));
-    let X5_00 = L::load(cpu, load(&a[465]));
-    let X5_01 = L::load(cpu, load(&a[464]));
+    a.write(725, wd5_t4.store());
+    let wd5_t3 = L::load(cpu, a.read(522));
+    let X5_00 = L::load(cpu, a.read(465));
+    let X5_01 = L::load(cpu, a.read(464));
     let wd5_3 = (-X5_01).madd(wd5_t4, X5_00 * wd5_t3);
-    store(&a[726], wd5_3.store());
+    a.write(726, wd5_3.store());
     let n1318 = X5_01 * wd5_t3;
-    store(&a[727], n1318.store());
-    let v5_5 = L::load(cpu, load(&a[610]));
+    a.write(727, n1318.store());
+    let v5_5 = L::load(cpu, a.read(610));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
-    store(&a[728], f5_1_t5.store());
-    let w5_1 = L::load(cpu, load(&a[508]));
+    a.write(728, f5_1_t5.store());
+    let w5_1 = L::load(cpu, a.read(508));
     let n1360 = w5_1 * f5_1_t5;
-    store(&a[729], n1360.store());
-    let w5_0_neg = L::load(cpu, load(&a[658]));
+    a.write(729, n1360.store());
+    let w5_0_neg = L::load(cpu, a.read(658));
     let n1368 = w5_0_neg * f5_1_t5;
-    store(&a[730], n1368.store());
-    let X6_00 = L::load(cpu, load(&a[663]));
-    let v5_3 = L::load(cpu, load(&a[609]));
-    let X6_01 = L::load(cpu, load(&a[662]));
-    let v4_5 = L::load(cpu, load(&a[595]));
+    a.write(730, n1368.store());
+    let X6_00 = L::load(cpu, a.read(663));
+    let v5_3 = L::load(cpu, a.read(609));
+    let X6_01 = L::load(cpu, a.read(662));
+    let v4_5 = L::load(cpu, a.read(595));
     let v6_3 = v4_5.madd(X6_01, v5_3 * X6_00);
-    store(&a[731], v6_3.store());
+    a.write(731, v6_3.store());
     let v6_4 = (-v5_3).madd(X6_01, v4_5 * X6_00);
-    store(&a[732], v6_4.store());
+    a.write(732, v6_4.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[733], f6_1_t4.store());
+    a.write(733, f6_1_t4.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[734], f6_1_t5.store());
-    let w6_0 = L::load(cpu, load(&a[666]));
+    a.write(734, f6_1_t5.store());
+    let w6_0 = L::load(cpu, a.read(666));
     let n1744 = w6_0 * f6_1_t5;
-    store(&a[735], n1744.store());
-    let w6_1 = L::load(cpu, load(&a[667]));
+    a.write(735, n1744.store());
+    let w6_1 = L::load(cpu, a.read(667));
     let n1851 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    store(&a[736], n1851.store());
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
+    a.write(736, n1851.store());
+    let a4_1 = L::load(cpu, a.read(240));
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_2 = L::load(cpu, a.read(241));
     let n2240 = f4_2_0.madd(a4_2 - a4_3, a4_1 * f4_1_0);
-    store(&a[737], n2240.store());
+    a.write(737, n2240.store());
 }
 /// Task 18 `f_2^1,7..8,3^7..8+adot_2^6..10,3^5,8+F_3+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -1193,87 +1194,87 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_2 = L::load(cpu, load(&a[488]));
-    let wd2_t6 = L::load(cpu, load(&a[513]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_2 = L::load(cpu, a.read(488));
+    let wd2_t6 = L::load(cpu, a.read(513));
     let wd2_3 = L::c(cpu, -0.154).madd(wd2_2, -wd2_t6);
-    let s2 = L::load(cpu, load(&a[560]));
-    let f2_6_1 = L::load(cpu, load(&a[543]));
+    let s2 = L::load(cpu, a.read(560));
+    let f2_6_1 = L::load(cpu, a.read(543));
     let adot2_6_t1 = s2 * f2_6_1;
-    let ebar2_2 = L::load(cpu, load(&a[529]));
-    let f2_6_2 = L::load(cpu, load(&a[544]));
+    let ebar2_2 = L::load(cpu, a.read(529));
+    let f2_6_2 = L::load(cpu, a.read(544));
     let adot2_6_t2 = ebar2_2 * f2_6_2;
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let n415 = L::load(cpu, load(&a[568]));
+    let p2_6 = L::load(cpu, a.read(119));
+    let n415 = L::load(cpu, a.read(568));
     let adot2_6 = p2_6 * (L::c(cpu, 2.0).madd(n415, -adot2_6_t1) + adot2_6_t2);
-    store(&a[310], adot2_6.store());
-    let n439 = L::load(cpu, load(&a[570]));
-    let n328 = L::load(cpu, load(&a[434]));
+    a.write(310, adot2_6.store());
+    let n439 = L::load(cpu, a.read(570));
+    let n328 = L::load(cpu, a.read(434));
     let f2_7_2 = L::c(cpu, 2.0).madd(n328, n439);
-    store(&a[752], f2_7_2.store());
-    let f2_7_1 = L::load(cpu, load(&a[571]));
-    let f2_7_3_unscaled = L::load(cpu, load(&a[569]));
+    a.write(752, f2_7_2.store());
+    let f2_7_1 = L::load(cpu, a.read(571));
+    let f2_7_3_unscaled = L::load(cpu, a.read(569));
     let n455 = L::c(cpu, 0.308)
         .madd(ebar2_2 * f2_7_3_unscaled, (-s2).madd(f2_7_1, ebar2_2 * f2_7_2));
-    store(&a[753], n455.store());
-    let f2_1_t5 = L::load(cpu, load(&a[433]));
-    let qdr2 = L::load(cpu, load(&a[418]));
+    a.write(753, n455.store());
+    let f2_1_t5 = L::load(cpu, a.read(433));
+    let qdr2 = L::load(cpu, a.read(418));
     let f2_9_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t5, wd2_3);
-    store(&a[754], f2_9_1.store());
-    let ebar2_0 = L::load(cpu, load(&a[528]));
+    a.write(754, f2_9_1.store());
+    let ebar2_0 = L::load(cpu, a.read(528));
     let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let f2_4_1 = L::load(cpu, load(&a[540]));
+    let p2_8 = L::load(cpu, a.read(121));
+    let f2_4_1 = L::load(cpu, a.read(540));
     let adot2_8 = p2_8
         * (L::c(cpu, 0.154)
             .madd(
                 ebar2_0 * f2_4_1,
                 L::c(cpu, 0.154).madd(ebar2_2 * f2_6_1, -adot2_8_t1),
             ));
-    store(&a[312], adot2_8.store());
-    let n527 = L::load(cpu, load(&a[573]));
+    a.write(312, adot2_8.store());
+    let n527 = L::load(cpu, a.read(573));
     let n530 = L::c(cpu, 0.308)
         .madd(
             n527,
             -(L::c(cpu, 0.154).madd(adot2_6_t2, s2.madd(f2_9_1, ebar2_0 * f2_7_2))),
         );
-    store(&a[755], n530.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
+    a.write(755, n530.store());
+    let p2_10 = L::load(cpu, a.read(123));
     let adot2_10 = L::c(cpu, -0.154) * (p2_10 * adot2_8_t1);
-    store(&a[314], adot2_10.store());
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_1_unscaled = L::load(cpu, load(&a[627]));
+    a.write(314, adot2_10.store());
+    let p3_5 = L::load(cpu, a.read(134));
+    let f3_5_1_unscaled = L::load(cpu, a.read(627));
     let adot3_5 = p3_5
         * (L::c(cpu, 2.0).madd(ebar2_0 * f3_5_1_unscaled, adot2_6_t1) - adot2_6_t2);
-    store(&a[325], adot3_5.store());
-    let n733 = L::load(cpu, load(&a[628]));
-    let wd3_5 = L::load(cpu, load(&a[720]));
+    a.write(325, adot3_5.store());
+    let n733 = L::load(cpu, a.read(628));
+    let wd3_5 = L::load(cpu, a.read(720));
     let f3_7_1 = n733 - wd3_5;
-    store(&a[756], f3_7_1.store());
-    let wd3_3_neg = L::load(cpu, load(&a[515]));
-    let n778 = L::load(cpu, load(&a[629]));
+    a.write(756, f3_7_1.store());
+    let wd3_3_neg = L::load(cpu, a.read(515));
+    let n778 = L::load(cpu, a.read(629));
     let f3_8_2 = wd3_3_neg + n778;
-    store(&a[757], f3_8_2.store());
+    a.write(757, f3_8_2.store());
     let n785 = ebar2_2 * f3_8_2;
-    store(&a[758], n785.store());
-    let n2385 = L::load(cpu, load(&a[634]));
-    let a3_8 = L::load(cpu, load(&a[231]));
+    a.write(758, n785.store());
+    let n2385 = L::load(cpu, a.read(634));
+    let a3_8 = L::load(cpu, a.read(231));
     let n2406 = (-a3_8).madd(f3_7_1, n2385);
-    store(&a[759], n2406.store());
-    let n2424 = L::load(cpu, load(&a[579]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(759, n2406.store());
+    let n2424 = L::load(cpu, a.read(579));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2432 = (-a3_10).madd(f3_8_2, n2424);
-    store(&a[760], n2432.store());
-    let n2426 = L::load(cpu, load(&a[636]));
+    a.write(760, n2432.store());
+    let n2426 = L::load(cpu, a.read(636));
     let n2434 = (-a3_10).madd(f3_7_1, n2426);
-    store(&a[761], n2434.store());
+    a.write(761, n2434.store());
 }
 /// Task 19 `adot_2^1..5,7,3^1..4,6..7,9..10`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -1282,79 +1283,79 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_2 = L::load(cpu, load(&a[529]));
-    let f2_1_2 = L::load(cpu, load(&a[536]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar2_2 = L::load(cpu, a.read(529));
+    let f2_1_2 = L::load(cpu, a.read(536));
     let adot2_1_t2 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let n343 = L::load(cpu, load(&a[562]));
+    let p2_1 = L::load(cpu, a.read(114));
+    let n343 = L::load(cpu, a.read(562));
     let adot2_1 = p2_1 * (n343 + adot2_1_t2);
-    store(&a[305], adot2_1.store());
-    let n356 = L::load(cpu, load(&a[564]));
-    let p2_2 = L::load(cpu, load(&a[115]));
+    a.write(305, adot2_1.store());
+    let n356 = L::load(cpu, a.read(564));
+    let p2_2 = L::load(cpu, a.read(115));
     let adot2_2 = -(p2_2 * (adot2_1_t2 + n356));
-    store(&a[306], adot2_2.store());
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let f2_3_2 = L::load(cpu, load(&a[538]));
-    let n366 = L::load(cpu, load(&a[565]));
+    a.write(306, adot2_2.store());
+    let p2_3 = L::load(cpu, a.read(116));
+    let f2_3_2 = L::load(cpu, a.read(538));
+    let n366 = L::load(cpu, a.read(565));
     let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, n366));
-    store(&a[307], adot2_3.store());
-    let adot2_4_t1 = L::load(cpu, load(&a[541]));
-    let f2_4_1 = L::load(cpu, load(&a[540]));
-    let s2 = L::load(cpu, load(&a[560]));
+    a.write(307, adot2_3.store());
+    let adot2_4_t1 = L::load(cpu, a.read(541));
+    let f2_4_1 = L::load(cpu, a.read(540));
+    let s2 = L::load(cpu, a.read(560));
     let adot2_4_t2 = (-s2).madd(f2_4_1, adot2_4_t1);
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[566]));
+    let p2_4 = L::load(cpu, a.read(117));
+    let f2_4_2_unscaled = L::load(cpu, a.read(566));
     let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(ebar2_2 * f2_4_2_unscaled, adot2_4_t2));
-    store(&a[308], adot2_4.store());
-    let f2_5_1_unscaled = L::load(cpu, load(&a[624]));
+    a.write(308, adot2_4.store());
+    let f2_5_1_unscaled = L::load(cpu, a.read(624));
     let adot2_5_t1 = L::c(cpu, 2.0) * (s2 * f2_5_1_unscaled);
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_9_4 = L::load(cpu, load(&a[567]));
-    let f2_5_0 = L::load(cpu, load(&a[542]));
-    let ebar2_0 = L::load(cpu, load(&a[528]));
+    let p2_5 = L::load(cpu, a.read(118));
+    let f2_9_4 = L::load(cpu, a.read(567));
+    let f2_5_0 = L::load(cpu, a.read(542));
+    let ebar2_0 = L::load(cpu, a.read(528));
     let adot2_5 = p2_5 * ((-ebar2_2).madd(f2_9_4, ebar2_0.madd(f2_5_0, -adot2_5_t1)));
-    store(&a[309], adot2_5.store());
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let n455 = L::load(cpu, load(&a[753]));
+    a.write(309, adot2_5.store());
+    let p2_7 = L::load(cpu, a.read(120));
+    let n455 = L::load(cpu, a.read(753));
     let adot2_7 = p2_7 * ((-L::c(cpu, 0.154)).madd(adot2_4_t1, n455));
-    store(&a[311], adot2_7.store());
-    let f3_1_2 = L::load(cpu, load(&a[545]));
+    a.write(311, adot2_7.store());
+    let f3_1_2 = L::load(cpu, a.read(545));
     let adot3_1_t2 = ebar2_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let n653 = L::load(cpu, load(&a[574]));
+    let p3_1 = L::load(cpu, a.read(130));
+    let n653 = L::load(cpu, a.read(574));
     let adot3_1 = p3_1 * (n653 + adot3_1_t2);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let n661 = L::load(cpu, load(&a[575]));
+    a.write(321, adot3_1.store());
+    let p3_2 = L::load(cpu, a.read(131));
+    let n661 = L::load(cpu, a.read(575));
     let adot3_2 = p3_2 * (n661 - adot3_1_t2);
-    store(&a[322], adot3_2.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let f3_3_2 = L::load(cpu, load(&a[546]));
-    let n669 = L::load(cpu, load(&a[576]));
+    a.write(322, adot3_2.store());
+    let p3_3 = L::load(cpu, a.read(132));
+    let f3_3_2 = L::load(cpu, a.read(546));
+    let n669 = L::load(cpu, a.read(576));
     let adot3_3 = p3_3 * (ebar2_2.madd(f3_3_2, n669));
-    store(&a[323], adot3_3.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[626]));
+    a.write(323, adot3_3.store());
+    let p3_4 = L::load(cpu, a.read(133));
+    let f3_4_2_unscaled = L::load(cpu, a.read(626));
     let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(ebar2_2 * f3_4_2_unscaled, -adot2_4_t2));
-    store(&a[324], adot3_4.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[577]));
-    let f3_6_1 = L::load(cpu, load(&a[547]));
+    a.write(324, adot3_4.store());
+    let p3_6 = L::load(cpu, a.read(135));
+    let f3_6_2 = L::load(cpu, a.read(577));
+    let f3_6_1 = L::load(cpu, a.read(547));
     let adot3_6 = p3_6 * (ebar2_2.madd(f3_6_2, ebar2_0.madd(f3_6_1, -adot2_5_t1)));
-    store(&a[326], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let ebar3_5 = L::load(cpu, load(&a[440]));
-    let ebar3_4 = L::load(cpu, load(&a[625]));
-    let f2_6_1 = L::load(cpu, load(&a[543]));
-    let ebar3_3 = L::load(cpu, load(&a[593]));
-    let f2_8_4_unscaled = L::load(cpu, load(&a[534]));
-    let f3_7_2 = L::load(cpu, load(&a[640]));
-    let f3_7_1 = L::load(cpu, load(&a[756]));
+    a.write(326, adot3_6.store());
+    let p3_7 = L::load(cpu, a.read(136));
+    let ebar3_5 = L::load(cpu, a.read(440));
+    let ebar3_4 = L::load(cpu, a.read(625));
+    let f2_6_1 = L::load(cpu, a.read(543));
+    let ebar3_3 = L::load(cpu, a.read(593));
+    let f2_8_4_unscaled = L::load(cpu, a.read(534));
+    let f3_7_2 = L::load(cpu, a.read(640));
+    let f3_7_1 = L::load(cpu, a.read(756));
     let adot3_7 = p3_7
         * ((-f2_4_1)
             .madd(
@@ -1369,11 +1370,11 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[327], adot3_7.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let n832 = L::load(cpu, load(&a[631]));
-    let f2_6_2 = L::load(cpu, load(&a[544]));
-    let f3_8_2 = L::load(cpu, load(&a[757]));
+    a.write(327, adot3_7.store());
+    let p3_9 = L::load(cpu, a.read(138));
+    let n832 = L::load(cpu, a.read(631));
+    let f2_6_2 = L::load(cpu, a.read(544));
+    let f3_8_2 = L::load(cpu, a.read(757));
     let adot3_9 = p3_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -1384,14 +1385,14 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar3_3.madd(f3_6_2, -(ebar2_0.madd(f3_8_2, s2 * f3_7_2))),
                     ),
             ));
-    store(&a[329], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
+    a.write(329, adot3_9.store());
+    let p3_10 = L::load(cpu, a.read(139));
     let adot3_10 = p3_10
         * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[330], adot3_10.store());
+    a.write(330, adot3_10.store());
 }
 /// Task 20 `adot_3^8+F_2..3`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -1400,20 +1401,20 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let ebar3_5 = L::load(cpu, load(&a[440]));
-    let f2_4_0 = L::load(cpu, load(&a[539]));
-    let n790 = L::load(cpu, load(&a[630]));
-    let f3_6_1 = L::load(cpu, load(&a[547]));
-    let ebar3_3 = L::load(cpu, load(&a[593]));
-    let f3_7_1 = L::load(cpu, load(&a[756]));
-    let s2 = L::load(cpu, load(&a[560]));
-    let n785 = L::load(cpu, load(&a[758]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p3_8 = L::load(cpu, a.read(137));
+    let ebar3_5 = L::load(cpu, a.read(440));
+    let f2_4_0 = L::load(cpu, a.read(539));
+    let n790 = L::load(cpu, a.read(630));
+    let f3_6_1 = L::load(cpu, a.read(547));
+    let ebar3_3 = L::load(cpu, a.read(593));
+    let f3_7_1 = L::load(cpu, a.read(756));
+    let s2 = L::load(cpu, a.read(560));
+    let n785 = L::load(cpu, a.read(758));
     let adot3_8 = p3_8
         * ((-f2_4_0)
             .madd(
@@ -1421,14 +1422,14 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 L::c(cpu, 2.0)
                     .madd(n790, (-ebar3_3).madd(f3_6_1, (-s2).madd(f3_7_1, n785))),
             ));
-    store(&a[328], adot3_8.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2373 = L::load(cpu, load(&a[633]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2362 = L::load(cpu, load(&a[578]));
-    let f3_8_2 = L::load(cpu, load(&a[757]));
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(328, adot3_8.store());
+    let a3_7 = L::load(cpu, a.read(230));
+    let a3_6 = L::load(cpu, a.read(229));
+    let n2373 = L::load(cpu, a.read(633));
+    let a3_4 = L::load(cpu, a.read(227));
+    let n2362 = L::load(cpu, a.read(578));
+    let f3_8_2 = L::load(cpu, a.read(757));
+    let a3_9 = L::load(cpu, a.read(232));
     let n2423 = (-a3_9)
         .madd(
             f3_8_2,
@@ -1442,20 +1443,20 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[768], n2423.store());
-    let f2_7_1 = L::load(cpu, load(&a[571]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2495 = L::load(cpu, load(&a[581]));
-    let f2_5_0 = L::load(cpu, load(&a[542]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let f2_3_0 = L::load(cpu, load(&a[563]));
-    let f2_1_0 = L::load(cpu, load(&a[561]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_7_2 = L::load(cpu, load(&a[752]));
-    let a2_9 = L::load(cpu, load(&a[216]));
+    a.write(768, n2423.store());
+    let f2_7_1 = L::load(cpu, a.read(571));
+    let a2_8 = L::load(cpu, a.read(215));
+    let n2495 = L::load(cpu, a.read(581));
+    let f2_5_0 = L::load(cpu, a.read(542));
+    let a2_5 = L::load(cpu, a.read(212));
+    let a2_4 = L::load(cpu, a.read(211));
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_2 = L::load(cpu, a.read(209));
+    let f2_3_0 = L::load(cpu, a.read(563));
+    let f2_1_0 = L::load(cpu, a.read(561));
+    let a2_1 = L::load(cpu, a.read(208));
+    let f2_7_2 = L::load(cpu, a.read(752));
+    let a2_9 = L::load(cpu, a.read(216));
     let n2535 = (-a2_9)
         .madd(
             f2_7_2,
@@ -1474,10 +1475,10 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[769], n2535.store());
+    a.write(769, n2535.store());
 }
 /// Task 21 `f_4^1,6..8+adot_4^6..7+F_4+…`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -1486,75 +1487,75 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_5 = L::load(cpu, load(&a[436]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_5 = L::load(cpu, a.read(436));
     let v4_4 = -v3_5;
-    let v4_t2 = L::load(cpu, load(&a[500]));
-    let w4_0_neg = L::load(cpu, load(&a[502]));
+    let v4_t2 = L::load(cpu, a.read(500));
+    let w4_0_neg = L::load(cpu, a.read(502));
     let ebar4_0 = v4_t2 - w4_0_neg;
-    store(&a[784], ebar4_0.store());
-    let v4_t1 = L::load(cpu, load(&a[499]));
-    let w4_1_neg = L::load(cpu, load(&a[489]));
+    a.write(784, ebar4_0.store());
+    let v4_t1 = L::load(cpu, a.read(499));
+    let w4_1_neg = L::load(cpu, a.read(489));
     let ebar4_1 = v4_t1 - w4_1_neg;
-    store(&a[785], ebar4_1.store());
-    let w4_2 = L::load(cpu, load(&a[503]));
-    let v4_2 = L::load(cpu, load(&a[501]));
+    a.write(785, ebar4_1.store());
+    let w4_2 = L::load(cpu, a.read(503));
+    let v4_2 = L::load(cpu, a.read(501));
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[786], ebar4_2.store());
-    let w4_3 = L::load(cpu, load(&a[596]));
-    let v4_3 = L::load(cpu, load(&a[594]));
+    a.write(786, ebar4_2.store());
+    let w4_3 = L::load(cpu, a.read(596));
+    let v4_3 = L::load(cpu, a.read(594));
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[787], ebar4_3.store());
+    a.write(787, ebar4_3.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let f4_4_t1 = L::load(cpu, load(&a[603]));
-    let f4_5_t1 = L::load(cpu, load(&a[605]));
+    let f4_4_t1 = L::load(cpu, a.read(603));
+    let f4_5_t1 = L::load(cpu, a.read(605));
     let f4_6_0_unscaled = f4_4_t1 + f4_5_t1;
     let n1074 = ebar4_0 * f4_6_0_unscaled;
-    store(&a[788], n1074.store());
+    a.write(788, n1074.store());
     let f4_7_3_unscaled = f4_4_t1 - f4_5_t1;
-    let f4_1_t4 = L::load(cpu, load(&a[601]));
-    let wd4_5 = L::load(cpu, load(&a[673]));
+    let f4_1_t4 = L::load(cpu, a.read(601));
+    let wd4_5 = L::load(cpu, a.read(673));
     let f4_7_1 = (-L::c(cpu, 2.0))
         .madd(w4_1_neg * f4_1_t4, L::c(cpu, 2.0) * (w4_0_neg * f4_1_t5)) - wd4_5;
-    store(&a[789], f4_7_1.store());
-    let f4_1_t6 = L::load(cpu, load(&a[602]));
-    let wd3_5 = L::load(cpu, load(&a[720]));
+    a.write(789, f4_7_1.store());
+    let f4_1_t6 = L::load(cpu, a.read(602));
+    let wd3_5 = L::load(cpu, a.read(720));
     let f4_7_2 = L::c(cpu, 2.0)
         .madd(w4_0_neg * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)) - wd3_5;
-    store(&a[790], f4_7_2.store());
+    a.write(790, f4_7_2.store());
     let n1125 = L::c(cpu, 2.0)
         .madd(ebar4_3 * f4_7_3_unscaled, ebar4_2.madd(f4_7_2, ebar4_1 * f4_7_1));
-    store(&a[791], n1125.store());
-    let wd4_3 = L::load(cpu, load(&a[521]));
+    a.write(791, n1125.store());
+    let wd4_3 = L::load(cpu, a.read(521));
     let f4_8_2 = L::c(cpu, 2.0)
         .madd(w4_1_neg * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
-    store(&a[792], f4_8_2.store());
-    let a4_6 = L::load(cpu, load(&a[245]));
+    a.write(792, f4_8_2.store());
+    let a4_6 = L::load(cpu, a.read(245));
     let n2259 = a4_6 * f4_6_0_unscaled;
-    store(&a[793], n2259.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
+    a.write(793, n2259.store());
+    let a4_7 = L::load(cpu, a.read(246));
     let n2270 = L::c(cpu, 2.0) * (a4_7 * f4_7_3_unscaled);
-    store(&a[794], n2270.store());
-    let f4_5_2 = L::load(cpu, load(&a[724]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[607]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_5_0 = L::load(cpu, load(&a[675]));
-    let a4_10 = L::load(cpu, load(&a[249]));
+    a.write(794, n2270.store());
+    let f4_5_2 = L::load(cpu, a.read(724));
+    let a4_9 = L::load(cpu, a.read(248));
+    let f4_8_4_unscaled = L::load(cpu, a.read(607));
+    let a4_8 = L::load(cpu, a.read(247));
+    let f4_5_0 = L::load(cpu, a.read(675));
+    let a4_10 = L::load(cpu, a.read(249));
     let n2309 = a4_10
         .madd(
             f4_7_2,
             (-a4_9)
                 .madd(f4_5_2, L::c(cpu, 2.0).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0)),
         );
-    store(&a[795], n2309.store());
+    a.write(795, n2309.store());
 }
 /// Task 22 `f_4^1..4,6+F_4`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -1563,66 +1564,66 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[503]));
-    let f4_1_t1 = L::load(cpu, load(&a[599]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_2 = L::load(cpu, a.read(503));
+    let f4_1_t1 = L::load(cpu, a.read(599));
     let f4_1_t9 = w4_2 * f4_1_t1;
-    let w4_0_neg = L::load(cpu, load(&a[502]));
-    let f4_1_t3 = L::load(cpu, load(&a[600]));
+    let w4_0_neg = L::load(cpu, a.read(502));
+    let f4_1_t3 = L::load(cpu, a.read(600));
     let f4_1_t10 = w4_0_neg * f4_1_t3;
-    let w4_1_neg = L::load(cpu, load(&a[489]));
+    let w4_1_neg = L::load(cpu, a.read(489));
     let f4_1_t11 = w4_1_neg * f4_1_t1;
     let f4_1_1 = f4_1_t9 - f4_1_t10;
-    store(&a[800], f4_1_1.store());
-    let f4_1_t12 = L::load(cpu, load(&a[674]));
+    a.write(800, f4_1_1.store());
+    let f4_1_t12 = L::load(cpu, a.read(674));
     let f4_1_2 = f4_1_t11 + f4_1_t12;
-    store(&a[801], f4_1_2.store());
-    let wd4_1_neg = L::load(cpu, load(&a[490]));
+    a.write(801, f4_1_2.store());
+    let wd4_1_neg = L::load(cpu, a.read(490));
     let f4_2_1 = f4_1_t9 + f4_1_t10 - wd4_1_neg;
-    store(&a[802], f4_2_1.store());
-    let wd4_2 = L::load(cpu, load(&a[672]));
+    a.write(802, f4_2_1.store());
+    let wd4_2 = L::load(cpu, a.read(672));
     let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t12);
-    store(&a[803], f4_3_2.store());
+    a.write(803, f4_3_2.store());
     let f4_4_0 = L::c(cpu, 2.0).madd(f4_1_t10, -wd4_1_neg);
-    store(&a[804], f4_4_0.store());
+    a.write(804, f4_4_0.store());
     let f4_6_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
-    store(&a[805], f4_6_1.store());
+    a.write(805, f4_6_1.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, -wd4_1_neg);
-    store(&a[806], f4_6_2.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let n2247 = L::load(cpu, load(&a[613]));
+    a.write(806, f4_6_2.store());
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_2 = L::load(cpu, a.read(241));
+    let a4_1 = L::load(cpu, a.read(240));
+    let n2247 = L::load(cpu, a.read(613));
     let n2251 = L::c(cpu, 2.0).madd(n2247, a4_3.madd(f4_3_2, f4_1_2 * (a4_1 - a4_2)));
-    store(&a[807], n2251.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2240 = L::load(cpu, load(&a[737]));
-    let f4_5_0 = L::load(cpu, load(&a[675]));
-    let a4_5 = L::load(cpu, load(&a[244]));
+    a.write(807, n2251.store());
+    let a4_4 = L::load(cpu, a.read(243));
+    let n2240 = L::load(cpu, a.read(737));
+    let f4_5_0 = L::load(cpu, a.read(675));
+    let a4_5 = L::load(cpu, a.read(244));
     let n2256 = a4_5.madd(f4_5_0, a4_4.madd(f4_4_0, n2240));
-    store(&a[808], n2256.store());
-    let n2253 = L::load(cpu, load(&a[614]));
-    let f4_4_1 = L::load(cpu, load(&a[723]));
-    let a4_6 = L::load(cpu, load(&a[245]));
+    a.write(808, n2256.store());
+    let n2253 = L::load(cpu, a.read(614));
+    let f4_4_1 = L::load(cpu, a.read(723));
+    let a4_6 = L::load(cpu, a.read(245));
     let n2265 = a4_6
         .madd(
             f4_6_1,
             L::c(cpu, 2.0)
                 .madd(n2253, a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1))),
         );
-    store(&a[809], n2265.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let n2296 = L::load(cpu, load(&a[615]));
+    a.write(809, n2265.store());
+    let a4_7 = L::load(cpu, a.read(246));
+    let a4_8 = L::load(cpu, a.read(247));
+    let n2296 = L::load(cpu, a.read(615));
     let n2302 = L::c(cpu, 2.0).madd(n2296, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1));
-    store(&a[810], n2302.store());
+    a.write(810, n2302.store());
 }
 /// Task 23 `adot_4^1..10`: 69 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -1631,69 +1632,69 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar4_1 = L::load(cpu, load(&a[785]));
-    let f4_1_1 = L::load(cpu, load(&a[800]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar4_1 = L::load(cpu, a.read(785));
+    let f4_1_1 = L::load(cpu, a.read(800));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[786]));
-    let f4_1_2 = L::load(cpu, load(&a[801]));
+    let ebar4_2 = L::load(cpu, a.read(786));
+    let f4_1_2 = L::load(cpu, a.read(801));
     let adot4_1_t2 = ebar4_2 * f4_1_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let f4_1_0 = L::load(cpu, load(&a[721]));
-    let ebar4_0 = L::load(cpu, load(&a[784]));
+    let p4_1 = L::load(cpu, a.read(146));
+    let f4_1_0 = L::load(cpu, a.read(721));
+    let ebar4_0 = L::load(cpu, a.read(784));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) + adot4_1_t2);
-    store(&a[337], adot4_1.store());
-    let f4_2_0 = L::load(cpu, load(&a[722]));
+    a.write(337, adot4_1.store());
+    let f4_2_0 = L::load(cpu, a.read(722));
     let adot4_2_t1 = ebar4_0 * f4_2_0;
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let f4_2_1 = L::load(cpu, load(&a[802]));
+    let p4_2 = L::load(cpu, a.read(147));
+    let f4_2_1 = L::load(cpu, a.read(802));
     let adot4_2 = p4_2 * (ebar4_1.madd(f4_2_1, adot4_2_t1) - adot4_1_t2);
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[803]));
+    a.write(338, adot4_2.store());
+    let p4_3 = L::load(cpu, a.read(148));
+    let f4_3_2 = L::load(cpu, a.read(803));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, -(adot4_1_t1 + adot4_2_t1)));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[604]));
-    let f4_4_1 = L::load(cpu, load(&a[723]));
-    let f4_4_0 = L::load(cpu, load(&a[804]));
+    a.write(339, adot4_3.store());
+    let p4_4 = L::load(cpu, a.read(149));
+    let f4_4_2_unscaled = L::load(cpu, a.read(604));
+    let f4_4_1 = L::load(cpu, a.read(723));
+    let f4_4_0 = L::load(cpu, a.read(804));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[340], adot4_4.store());
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_5_2 = L::load(cpu, load(&a[724]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[606]));
-    let f4_5_0 = L::load(cpu, load(&a[675]));
+    a.write(340, adot4_4.store());
+    let p4_5 = L::load(cpu, a.read(150));
+    let f4_5_2 = L::load(cpu, a.read(724));
+    let f4_5_1_unscaled = L::load(cpu, a.read(606));
+    let f4_5_0 = L::load(cpu, a.read(675));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
                 f4_5_2,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[806]));
-    let n1074 = L::load(cpu, load(&a[788]));
-    let f4_6_1 = L::load(cpu, load(&a[805]));
+    a.write(341, adot4_5.store());
+    let p4_6 = L::load(cpu, a.read(151));
+    let f4_6_2 = L::load(cpu, a.read(806));
+    let n1074 = L::load(cpu, a.read(788));
+    let f4_6_1 = L::load(cpu, a.read(805));
     let adot4_6 = p4_6
         * (ebar4_2.madd(f4_6_2, (-L::c(cpu, 2.0)).madd(n1074, ebar4_1 * f4_6_1)));
-    store(&a[342], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let ebar4_5 = L::load(cpu, load(&a[598]));
-    let ebar3_5 = L::load(cpu, load(&a[440]));
-    let n1125 = L::load(cpu, load(&a[791]));
+    a.write(342, adot4_6.store());
+    let p4_7 = L::load(cpu, a.read(152));
+    let ebar4_5 = L::load(cpu, a.read(598));
+    let ebar3_5 = L::load(cpu, a.read(440));
+    let n1125 = L::load(cpu, a.read(791));
     let adot4_7 = p4_7 * ((-ebar4_5).madd(f4_4_0, (-ebar3_5).madd(f4_5_0, n1125)));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[607]));
-    let ebar4_3 = L::load(cpu, load(&a[787]));
-    let f4_7_1 = L::load(cpu, load(&a[789]));
-    let f4_8_2 = L::load(cpu, load(&a[792]));
+    a.write(343, adot4_7.store());
+    let p4_8 = L::load(cpu, a.read(153));
+    let f4_8_4_unscaled = L::load(cpu, a.read(607));
+    let ebar4_3 = L::load(cpu, a.read(787));
+    let f4_7_1 = L::load(cpu, a.read(789));
+    let f4_8_2 = L::load(cpu, a.read(792));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -1705,10 +1706,10 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
-    store(&a[344], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[608]));
-    let f4_7_2 = L::load(cpu, load(&a[790]));
+    a.write(344, adot4_8.store());
+    let p4_9 = L::load(cpu, a.read(154));
+    let f4_9_5_unscaled = L::load(cpu, a.read(608));
+    let f4_7_2 = L::load(cpu, a.read(790));
     let adot4_9 = p4_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -1719,14 +1720,14 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[345], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
+    a.write(345, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(155));
     let adot4_10 = -(p4_10
         * (ebar4_5.madd(f4_7_1, ebar3_5.madd(f4_7_2, ebar4_3 * f4_8_2))));
-    store(&a[346], adot4_10.store());
+    a.write(346, adot4_10.store());
 }
 /// Task 24 `w_5..6+f_5^1,3..9+adot_5^1,4..5,7..9+F_5+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -1735,100 +1736,100 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[465]));
-    let w4_3 = L::load(cpu, load(&a[596]));
-    let X5_01 = L::load(cpu, load(&a[464]));
-    let w3_5 = L::load(cpu, load(&a[438]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_00 = L::load(cpu, a.read(465));
+    let w4_3 = L::load(cpu, a.read(596));
+    let X5_01 = L::load(cpu, a.read(464));
+    let w3_5 = L::load(cpu, a.read(438));
     let w5_3 = (-w3_5).madd(X5_01, w4_3 * X5_00);
     let w5_5 = w3_5.madd(X5_00, w4_3 * X5_01);
-    let w5_1 = L::load(cpu, load(&a[508]));
-    let v5_1 = L::load(cpu, load(&a[505]));
+    let w5_1 = L::load(cpu, a.read(508));
+    let v5_1 = L::load(cpu, a.read(505));
     let ebar5_1 = w5_1 - v5_1;
-    store(&a[816], ebar5_1.store());
-    let w5_2 = L::load(cpu, load(&a[659]));
-    let v5_2 = L::load(cpu, load(&a[657]));
+    a.write(816, ebar5_1.store());
+    let w5_2 = L::load(cpu, a.read(659));
+    let v5_2 = L::load(cpu, a.read(657));
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[817], ebar5_2.store());
-    let v5_3 = L::load(cpu, load(&a[609]));
+    a.write(817, ebar5_2.store());
+    let v5_3 = L::load(cpu, a.read(609));
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[818], ebar5_3.store());
-    let v5_5 = L::load(cpu, load(&a[610]));
+    a.write(818, ebar5_3.store());
+    let v5_5 = L::load(cpu, a.read(610));
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[819], ebar5_5.store());
-    let f5_1_t1 = L::load(cpu, load(&a[660]));
+    a.write(819, ebar5_5.store());
+    let f5_1_t1 = L::load(cpu, a.read(660));
     let f5_1_t10 = w5_1 * f5_1_t1;
-    let w5_0_neg = L::load(cpu, load(&a[658]));
-    let f5_1_t2 = L::load(cpu, load(&a[509]));
+    let w5_0_neg = L::load(cpu, a.read(658));
+    let f5_1_t2 = L::load(cpu, a.read(509));
     let f5_1_t11 = w5_0_neg * f5_1_t2;
     let f5_1_2 = f5_1_t11 - f5_1_t10;
     let adot5_1_t2 = ebar5_2 * f5_1_2;
-    store(&a[820], adot5_1_t2.store());
-    let wd5_2 = L::load(cpu, load(&a[524]));
+    a.write(820, adot5_1_t2.store());
+    let wd5_2 = L::load(cpu, a.read(524));
     let f5_3_2 = wd5_2 - (f5_1_t10 + f5_1_t11);
-    store(&a[821], f5_3_2.store());
+    a.write(821, f5_3_2.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0_neg * f5_1_t1;
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
     let n1424 = ebar5_2 * f5_4_2_unscaled;
-    store(&a[822], n1424.store());
-    let f5_1_t3 = L::load(cpu, load(&a[661]));
+    a.write(822, n1424.store());
+    let f5_1_t3 = L::load(cpu, a.read(661));
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1_unscaled = f5_4_t2 + f5_5_t1;
     let f5_5_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
-    store(&a[823], f5_5_0.store());
+    a.write(823, f5_5_0.store());
     let n1439 = ebar5_1 * f5_5_1_unscaled;
-    store(&a[824], n1439.store());
+    a.write(824, n1439.store());
     let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[825], f5_6_0_unscaled.store());
+    a.write(825, f5_6_0_unscaled.store());
     let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_2);
-    store(&a[826], f5_6_1.store());
+    a.write(826, f5_6_1.store());
     let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
     let n1501 = ebar5_3 * f5_7_3_unscaled;
-    store(&a[827], n1501.store());
+    a.write(827, n1501.store());
     let f5_8_4_unscaled = f5_4_t2 - f5_5_t1;
-    let ebar4_5 = L::load(cpu, load(&a[598]));
+    let ebar4_5 = L::load(cpu, a.read(598));
     let n1548 = ebar4_5 * f5_8_4_unscaled;
-    store(&a[828], n1548.store());
+    a.write(828, n1548.store());
     let f5_9_5_unscaled = f5_4_t2 - f5_4_t1;
     let n1590 = ebar5_5 * f5_9_5_unscaled;
-    store(&a[829], n1590.store());
-    let X6_00 = L::load(cpu, load(&a[663]));
-    let X6_01 = L::load(cpu, load(&a[662]));
-    let w4_5 = L::load(cpu, load(&a[597]));
+    a.write(829, n1590.store());
+    let X6_00 = L::load(cpu, a.read(663));
+    let X6_01 = L::load(cpu, a.read(662));
+    let w4_5 = L::load(cpu, a.read(597));
     let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
-    store(&a[830], w6_3.store());
+    a.write(830, w6_3.store());
     let w6_4 = (-w5_3).madd(X6_01, w4_5 * X6_00);
-    store(&a[831], w6_4.store());
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_4 = L::load(cpu, load(&a[259]));
+    a.write(831, w6_4.store());
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_2 = L::load(cpu, a.read(257));
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_4 = L::load(cpu, a.read(259));
     let n2137 = (-L::c(cpu, 2.0))
         .madd(a5_4 * f5_4_2_unscaled, a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)));
-    store(&a[832], n2137.store());
-    let a5_5 = L::load(cpu, load(&a[260]));
+    a.write(832, n2137.store());
+    let a5_5 = L::load(cpu, a.read(260));
     let n2139 = a5_5 * f5_5_1_unscaled;
-    store(&a[833], n2139.store());
-    let a5_6 = L::load(cpu, load(&a[261]));
+    a.write(833, n2139.store());
+    let a5_6 = L::load(cpu, a.read(261));
     let n2145 = a5_6 * f5_6_0_unscaled;
-    store(&a[834], n2145.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_7 = L::load(cpu, load(&a[262]));
+    a.write(834, n2145.store());
+    let a5_8 = L::load(cpu, a.read(263));
+    let a5_7 = L::load(cpu, a.read(262));
     let n2172 = L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1);
-    store(&a[835], n2172.store());
+    a.write(835, n2172.store());
     let n2174 = L::c(cpu, 2.0).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0);
-    store(&a[836], n2174.store());
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(836, n2174.store());
+    let a5_9 = L::load(cpu, a.read(264));
     let n2183 = a5_9 * f5_9_5_unscaled;
-    store(&a[837], n2183.store());
+    a.write(837, n2183.store());
 }
 /// Task 25 `wd_5+f_5^1,7..8,6^7`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -1837,38 +1838,38 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1318 = L::load(cpu, load(&a[727]));
-    let wd5_t4 = L::load(cpu, load(&a[725]));
-    let X5_00 = L::load(cpu, load(&a[465]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1318 = L::load(cpu, a.read(727));
+    let wd5_t4 = L::load(cpu, a.read(725));
+    let X5_00 = L::load(cpu, a.read(465));
     let wd5_5 = X5_00.madd(wd5_t4, n1318);
-    let w5_0_neg = L::load(cpu, load(&a[658]));
-    let f4_1_t6 = L::load(cpu, load(&a[602]));
-    let n1374 = L::load(cpu, load(&a[612]));
+    let w5_0_neg = L::load(cpu, a.read(658));
+    let f4_1_t6 = L::load(cpu, a.read(602));
+    let n1374 = L::load(cpu, a.read(612));
     let f5_7_1 = L::c(cpu, 2.0).madd(f4_1_t6 * w5_0_neg, L::c(cpu, 2.0) * n1374) - wd5_5;
-    store(&a[848], f5_7_1.store());
-    let wd4_5 = L::load(cpu, load(&a[673]));
-    let n1368 = L::load(cpu, load(&a[730]));
-    let f5_1_t4 = L::load(cpu, load(&a[611]));
-    let w5_2 = L::load(cpu, load(&a[659]));
+    a.write(848, f5_7_1.store());
+    let wd4_5 = L::load(cpu, a.read(673));
+    let n1368 = L::load(cpu, a.read(730));
+    let f5_1_t4 = L::load(cpu, a.read(611));
+    let w5_2 = L::load(cpu, a.read(659));
     let f5_7_2 = wd4_5 + (L::c(cpu, 2.0).madd(n1368, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)));
-    store(&a[849], f5_7_2.store());
-    let n1360 = L::load(cpu, load(&a[729]));
-    let wd5_3 = L::load(cpu, load(&a[726]));
+    a.write(849, f5_7_2.store());
+    let n1360 = L::load(cpu, a.read(729));
+    let wd5_3 = L::load(cpu, a.read(726));
     let f5_8_2 = (-L::c(cpu, 2.0)).madd(n1360, L::c(cpu, 2.0) * (f4_1_t6 * w5_2))
         - wd5_3;
-    store(&a[850], f5_8_2.store());
-    let n1744 = L::load(cpu, load(&a[735]));
-    let n1851 = L::load(cpu, load(&a[736]));
+    a.write(850, f5_8_2.store());
+    let n1744 = L::load(cpu, a.read(735));
+    let n1851 = L::load(cpu, a.read(736));
     let f6_7_1 = (-L::c(cpu, 2.0)).madd(n1744, n1851) - wd5_5;
-    store(&a[851], f6_7_1.store());
+    a.write(851, f6_7_1.store());
 }
 /// Task 26 `f_5^1,4,6+F_5`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -1877,37 +1878,37 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t8 = L::load(cpu, load(&a[677]));
-    let f5_1_t9 = L::load(cpu, load(&a[678]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_1_t8 = L::load(cpu, a.read(677));
+    let f5_1_t9 = L::load(cpu, a.read(678));
     let f5_1_1 = f5_1_t8 - f5_1_t9;
-    store(&a[864], f5_1_1.store());
-    let wd5_1 = L::load(cpu, load(&a[676]));
+    a.write(864, f5_1_1.store());
+    let wd5_1 = L::load(cpu, a.read(676));
     let f5_4_0 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
-    store(&a[865], f5_4_0.store());
+    a.write(865, f5_4_0.store());
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_1);
-    store(&a[866], f5_6_2.store());
-    let f5_7_2 = L::load(cpu, load(&a[849]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_2 = L::load(cpu, load(&a[683]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let n2137 = L::load(cpu, load(&a[832]));
-    let f5_8_2 = L::load(cpu, load(&a[850]));
-    let a5_8 = L::load(cpu, load(&a[263]));
+    a.write(866, f5_6_2.store());
+    let f5_7_2 = L::load(cpu, a.read(849));
+    let a5_7 = L::load(cpu, a.read(262));
+    let a5_6 = L::load(cpu, a.read(261));
+    let f5_5_2 = L::load(cpu, a.read(683));
+    let a5_5 = L::load(cpu, a.read(260));
+    let n2137 = L::load(cpu, a.read(832));
+    let f5_8_2 = L::load(cpu, a.read(850));
+    let a5_8 = L::load(cpu, a.read(263));
     let n2170 = a5_8
         .madd(f5_8_2, a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n2137))));
-    store(&a[867], n2170.store());
-    let f5_7_1 = L::load(cpu, load(&a[848]));
-    let n2145 = L::load(cpu, load(&a[834]));
-    let f5_5_0 = L::load(cpu, load(&a[823]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2125 = L::load(cpu, load(&a[686]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(867, n2170.store());
+    let f5_7_1 = L::load(cpu, a.read(848));
+    let n2145 = L::load(cpu, a.read(834));
+    let f5_5_0 = L::load(cpu, a.read(823));
+    let a5_4 = L::load(cpu, a.read(259));
+    let n2125 = L::load(cpu, a.read(686));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2185 = (-a5_9)
         .madd(
             f5_7_2,
@@ -1918,14 +1919,14 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(n2145, a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n2125))),
                 ),
         );
-    store(&a[868], n2185.store());
-    let f5_6_1 = L::load(cpu, load(&a[826]));
-    let n2139 = L::load(cpu, load(&a[833]));
-    let f5_4_1 = L::load(cpu, load(&a[682]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let f5_2_1 = L::load(cpu, load(&a[681]));
-    let a5_2 = L::load(cpu, load(&a[257]));
+    a.write(868, n2185.store());
+    let f5_6_1 = L::load(cpu, a.read(826));
+    let n2139 = L::load(cpu, a.read(833));
+    let f5_4_1 = L::load(cpu, a.read(682));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_1 = L::load(cpu, a.read(256));
+    let f5_2_1 = L::load(cpu, a.read(681));
+    let a5_2 = L::load(cpu, a.read(257));
     let n2186 = (-a5_9)
         .madd(
             f5_8_2,
@@ -1943,18 +1944,18 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[869], n2186.store());
-    let n2172 = L::load(cpu, load(&a[835]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(869, n2186.store());
+    let n2172 = L::load(cpu, a.read(835));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2195 = (-a5_10).madd(f5_8_2, a5_9.madd(f5_6_2, -n2172));
-    store(&a[870], n2195.store());
-    let n2183 = L::load(cpu, load(&a[837]));
+    a.write(870, n2195.store());
+    let n2183 = L::load(cpu, a.read(837));
     let n2197 = (-a5_10)
         .madd(f5_7_1, L::c(cpu, 2.0).madd(n2183, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)));
-    store(&a[871], n2197.store());
+    a.write(871, n2197.store());
 }
 /// Task 27 `adot_5^1..10+…`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -1963,64 +1964,64 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_t1 = L::load(cpu, load(&a[656]));
-    let w5_0_neg = L::load(cpu, load(&a[658]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_t1 = L::load(cpu, a.read(656));
+    let w5_0_neg = L::load(cpu, a.read(658));
     let ebar5_0 = v5_t1 - w5_0_neg;
-    let ebar5_1 = L::load(cpu, load(&a[816]));
-    let f5_1_1 = L::load(cpu, load(&a[864]));
+    let ebar5_1 = L::load(cpu, a.read(816));
+    let f5_1_1 = L::load(cpu, a.read(864));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1_t2 = L::load(cpu, load(&a[820]));
-    let f5_1_0 = L::load(cpu, load(&a[679]));
+    let p5_1 = L::load(cpu, a.read(162));
+    let adot5_1_t2 = L::load(cpu, a.read(820));
+    let f5_1_0 = L::load(cpu, a.read(679));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let f5_3_0 = L::load(cpu, load(&a[680]));
+    a.write(353, adot5_1.store());
+    let f5_3_0 = L::load(cpu, a.read(680));
     let adot5_2_t1 = ebar5_0 * f5_3_0;
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let f5_2_1 = L::load(cpu, load(&a[681]));
+    let p5_2 = L::load(cpu, a.read(163));
+    let f5_2_1 = L::load(cpu, a.read(681));
     let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, -adot5_2_t1) - adot5_1_t2);
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[821]));
-    let ebar5_2 = L::load(cpu, load(&a[817]));
+    a.write(354, adot5_2.store());
+    let p5_3 = L::load(cpu, a.read(164));
+    let f5_3_2 = L::load(cpu, a.read(821));
+    let ebar5_2 = L::load(cpu, a.read(817));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[355], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let n1424 = L::load(cpu, load(&a[822]));
-    let f5_4_1 = L::load(cpu, load(&a[682]));
-    let f5_4_0 = L::load(cpu, load(&a[865]));
+    a.write(355, adot5_3.store());
+    let p5_4 = L::load(cpu, a.read(165));
+    let n1424 = L::load(cpu, a.read(822));
+    let f5_4_1 = L::load(cpu, a.read(682));
+    let f5_4_0 = L::load(cpu, a.read(865));
     let adot5_4 = p5_4
         * ((-L::c(cpu, 2.0)).madd(n1424, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[356], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[683]));
-    let n1439 = L::load(cpu, load(&a[824]));
-    let f5_5_0 = L::load(cpu, load(&a[823]));
+    a.write(356, adot5_4.store());
+    let p5_5 = L::load(cpu, a.read(166));
+    let f5_5_2 = L::load(cpu, a.read(683));
+    let n1439 = L::load(cpu, a.read(824));
+    let f5_5_0 = L::load(cpu, a.read(823));
     let adot5_5 = p5_5
         * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1439, ebar5_0 * f5_5_0)));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[866]));
-    let f5_6_1 = L::load(cpu, load(&a[826]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[825]));
+    a.write(357, adot5_5.store());
+    let p5_6 = L::load(cpu, a.read(167));
+    let f5_6_2 = L::load(cpu, a.read(866));
+    let f5_6_1 = L::load(cpu, a.read(826));
+    let f5_6_0_unscaled = L::load(cpu, a.read(825));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
             ));
-    store(&a[358], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let ebar5_5 = L::load(cpu, load(&a[819]));
-    let ebar4_5 = L::load(cpu, load(&a[598]));
-    let n1501 = L::load(cpu, load(&a[827]));
-    let f5_7_2 = L::load(cpu, load(&a[849]));
-    let f5_7_1 = L::load(cpu, load(&a[848]));
+    a.write(358, adot5_6.store());
+    let p5_7 = L::load(cpu, a.read(168));
+    let ebar5_5 = L::load(cpu, a.read(819));
+    let ebar4_5 = L::load(cpu, a.read(598));
+    let n1501 = L::load(cpu, a.read(827));
+    let f5_7_2 = L::load(cpu, a.read(849));
+    let f5_7_1 = L::load(cpu, a.read(848));
     let adot5_7 = p5_7
         * ((-ebar5_5)
             .madd(
@@ -2032,11 +2033,11 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(n1501, ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1)),
                     ),
             ));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let n1548 = L::load(cpu, load(&a[828]));
-    let ebar5_3 = L::load(cpu, load(&a[818]));
-    let f5_8_2 = L::load(cpu, load(&a[850]));
+    a.write(359, adot5_7.store());
+    let p5_8 = L::load(cpu, a.read(169));
+    let n1548 = L::load(cpu, a.read(828));
+    let ebar5_3 = L::load(cpu, a.read(818));
+    let f5_8_2 = L::load(cpu, a.read(850));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -2048,9 +2049,9 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
-    store(&a[360], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let n1590 = L::load(cpu, load(&a[829]));
+    a.write(360, adot5_8.store());
+    let p5_9 = L::load(cpu, a.read(170));
+    let n1590 = L::load(cpu, a.read(829));
     let adot5_9 = p5_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -2061,14 +2062,14 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
-    store(&a[361], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[171]));
+    a.write(361, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(171));
     let adot5_10 = p5_10
         * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar4_5 * f5_7_2)));
-    store(&a[362], adot5_10.store());
+    a.write(362, adot5_10.store());
 }
 /// Task 28 `wd_6+f_6^1,7..8+adot_6^9`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -2077,41 +2078,41 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_3 = L::load(cpu, load(&a[726]));
-    let v4_5 = L::load(cpu, load(&a[595]));
-    let qdr6 = L::load(cpu, load(&a[384]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd5_3 = L::load(cpu, a.read(726));
+    let v4_5 = L::load(cpu, a.read(595));
+    let qdr6 = L::load(cpu, a.read(384));
     let wd6_t3 = qdr6.madd(v4_5, wd5_3);
-    let wd4_5 = L::load(cpu, load(&a[673]));
-    let v5_3 = L::load(cpu, load(&a[609]));
+    let wd4_5 = L::load(cpu, a.read(673));
+    let v5_3 = L::load(cpu, a.read(609));
     let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
-    let X6_00 = L::load(cpu, load(&a[663]));
-    let X6_01 = L::load(cpu, load(&a[662]));
+    let X6_00 = L::load(cpu, a.read(663));
+    let X6_01 = L::load(cpu, a.read(662));
     let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
     let wd6_4 = (-X6_01).madd(wd6_t3, X6_00 * wd6_t4);
-    let w6_0 = L::load(cpu, load(&a[666]));
-    let f5_1_t5 = L::load(cpu, load(&a[728]));
-    let f6_1_t4 = L::load(cpu, load(&a[733]));
-    let w6_2 = L::load(cpu, load(&a[688]));
+    let w6_0 = L::load(cpu, a.read(666));
+    let f5_1_t5 = L::load(cpu, a.read(728));
+    let f6_1_t4 = L::load(cpu, a.read(733));
+    let w6_2 = L::load(cpu, a.read(688));
     let f6_7_2 = wd6_4
         + ((-L::c(cpu, 2.0)).madd(f5_1_t5 * w6_0, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
-    store(&a[880], f6_7_2.store());
-    let w6_1 = L::load(cpu, load(&a[667]));
-    let f6_1_t5 = L::load(cpu, load(&a[734]));
+    a.write(880, f6_7_2.store());
+    let w6_1 = L::load(cpu, a.read(667));
+    let f6_1_t5 = L::load(cpu, a.read(734));
     let f6_8_2 = (-L::c(cpu, 2.0))
         .madd(f5_1_t5 * w6_1, L::c(cpu, 2.0) * (w6_2 * f6_1_t5)) - wd6_3;
-    store(&a[881], f6_8_2.store());
-    let ebar6_0 = L::load(cpu, load(&a[689]));
-    let ebar6_1 = L::load(cpu, load(&a[690]));
+    a.write(881, f6_8_2.store());
+    let ebar6_0 = L::load(cpu, a.read(689));
+    let ebar6_1 = L::load(cpu, a.read(690));
     let n1950 = ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2);
-    store(&a[882], n1950.store());
+    a.write(882, n1950.store());
 }
 /// Task 29 `f_6^1..2,4..6+F_6`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -2120,46 +2121,46 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_0 = L::load(cpu, load(&a[684]));
-    let f6_1_t6 = L::load(cpu, load(&a[691]));
-    let f6_1_t7 = L::load(cpu, load(&a[692]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd6_0 = L::load(cpu, a.read(684));
+    let f6_1_t6 = L::load(cpu, a.read(691));
+    let f6_1_t7 = L::load(cpu, a.read(692));
     let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
-    store(&a[896], f6_1_0.store());
-    let wd6_1 = L::load(cpu, load(&a[685]));
-    let f6_1_t9 = L::load(cpu, load(&a[694]));
-    let f6_1_t8 = L::load(cpu, load(&a[693]));
+    a.write(896, f6_1_0.store());
+    let wd6_1 = L::load(cpu, a.read(685));
+    let f6_1_t9 = L::load(cpu, a.read(694));
+    let f6_1_t8 = L::load(cpu, a.read(693));
     let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
-    store(&a[897], f6_2_1.store());
+    a.write(897, f6_2_1.store());
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
-    store(&a[898], f6_4_0.store());
+    a.write(898, f6_4_0.store());
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
-    store(&a[899], f6_4_1.store());
+    a.write(899, f6_4_1.store());
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    store(&a[900], f6_5_2.store());
+    a.write(900, f6_5_2.store());
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
-    store(&a[901], f6_6_2.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let f6_3_0 = L::load(cpu, load(&a[698]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_4 = L::load(cpu, load(&a[275]));
+    a.write(901, f6_6_2.store());
+    let a6_3 = L::load(cpu, a.read(274));
+    let a6_2 = L::load(cpu, a.read(273));
+    let f6_3_0 = L::load(cpu, a.read(698));
+    let a6_1 = L::load(cpu, a.read(272));
+    let a6_4 = L::load(cpu, a.read(275));
     let n2024 = a6_4.madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0));
-    store(&a[902], n2024.store());
-    let f6_1_1 = L::load(cpu, load(&a[695]));
+    a.write(902, n2024.store());
+    let f6_1_1 = L::load(cpu, a.read(695));
     let n2025 = a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1));
-    store(&a[903], n2025.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
+    a.write(903, n2025.store());
+    let a6_8 = L::load(cpu, a.read(279));
+    let a6_7 = L::load(cpu, a.read(278));
     let n2065 = (-a6_7).madd(f6_4_0, a6_8 * f6_4_1);
-    store(&a[904], n2065.store());
+    a.write(904, n2065.store());
 }
 /// Task 30 `adot_6^1..10+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -2168,73 +2169,73 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_2 = L::load(cpu, load(&a[688]));
-    let v6_2 = L::load(cpu, load(&a[664]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_2 = L::load(cpu, a.read(688));
+    let v6_2 = L::load(cpu, a.read(664));
     let ebar6_2 = w6_2 - v6_2;
-    let w6_3 = L::load(cpu, load(&a[830]));
-    let v6_3 = L::load(cpu, load(&a[731]));
+    let w6_3 = L::load(cpu, a.read(830));
+    let v6_3 = L::load(cpu, a.read(731));
     let ebar6_3 = w6_3 - v6_3;
-    let w6_4 = L::load(cpu, load(&a[831]));
-    let v6_4 = L::load(cpu, load(&a[732]));
+    let w6_4 = L::load(cpu, a.read(831));
+    let v6_4 = L::load(cpu, a.read(732));
     let ebar6_4 = w6_4 - v6_4;
-    let f6_2_2 = L::load(cpu, load(&a[696]));
+    let f6_2_2 = L::load(cpu, a.read(696));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1_t1 = L::load(cpu, load(&a[697]));
-    let f6_1_0 = L::load(cpu, load(&a[896]));
-    let ebar6_0 = L::load(cpu, load(&a[689]));
+    let p6_1 = L::load(cpu, a.read(178));
+    let adot6_1_t1 = L::load(cpu, a.read(697));
+    let f6_1_0 = L::load(cpu, a.read(896));
+    let ebar6_0 = L::load(cpu, a.read(689));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[369], adot6_1.store());
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2_t1 = L::load(cpu, load(&a[699]));
-    let f6_2_1 = L::load(cpu, load(&a[897]));
-    let ebar6_1 = L::load(cpu, load(&a[690]));
+    a.write(369, adot6_1.store());
+    let p6_2 = L::load(cpu, a.read(179));
+    let adot6_2_t1 = L::load(cpu, a.read(699));
+    let f6_2_1 = L::load(cpu, a.read(897));
+    let ebar6_1 = L::load(cpu, a.read(690));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[370], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[700]));
+    a.write(370, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(180));
+    let f6_3_2 = L::load(cpu, a.read(700));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[701]));
-    let f6_4_1 = L::load(cpu, load(&a[899]));
-    let f6_4_0 = L::load(cpu, load(&a[898]));
+    a.write(371, adot6_3.store());
+    let p6_4 = L::load(cpu, a.read(181));
+    let f6_4_2_unscaled = L::load(cpu, a.read(701));
+    let f6_4_1 = L::load(cpu, a.read(899));
+    let f6_4_0 = L::load(cpu, a.read(898));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[372], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[900]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[702]));
-    let f6_5_0 = L::load(cpu, load(&a[703]));
+    a.write(372, adot6_4.store());
+    let p6_5 = L::load(cpu, a.read(182));
+    let f6_5_2 = L::load(cpu, a.read(900));
+    let f6_5_1_unscaled = L::load(cpu, a.read(702));
+    let f6_5_0 = L::load(cpu, a.read(703));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[373], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[901]));
-    let f6_6_1 = L::load(cpu, load(&a[705]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[704]));
+    a.write(373, adot6_5.store());
+    let p6_6 = L::load(cpu, a.read(183));
+    let f6_6_2 = L::load(cpu, a.read(901));
+    let f6_6_1 = L::load(cpu, a.read(705));
+    let f6_6_0_unscaled = L::load(cpu, a.read(704));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[374], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[819]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[706]));
-    let f6_7_2 = L::load(cpu, load(&a[880]));
-    let f6_7_1 = L::load(cpu, load(&a[851]));
+    a.write(374, adot6_6.store());
+    let p6_7 = L::load(cpu, a.read(184));
+    let ebar5_5 = L::load(cpu, a.read(819));
+    let f6_7_3_unscaled = L::load(cpu, a.read(706));
+    let f6_7_2 = L::load(cpu, a.read(880));
+    let f6_7_1 = L::load(cpu, a.read(851));
     let adot6_7 = p6_7
         * ((-ebar5_5)
             .madd(
@@ -2249,10 +2250,10 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[375], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[707]));
-    let f6_8_2 = L::load(cpu, load(&a[881]));
+    a.write(375, adot6_7.store());
+    let p6_8 = L::load(cpu, a.read(185));
+    let f6_8_4_unscaled = L::load(cpu, a.read(707));
+    let f6_8_2 = L::load(cpu, a.read(881));
     let adot6_8 = p6_8
         * (ebar5_5
             .madd(
@@ -2264,24 +2265,24 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[708]));
-    let n1950 = L::load(cpu, load(&a[882]));
+    a.write(376, adot6_8.store());
+    let p6_9 = L::load(cpu, a.read(186));
+    let f6_9_5_unscaled = L::load(cpu, a.read(708));
+    let n1950 = L::load(cpu, a.read(882));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
                 ebar5_5 * f6_9_5_unscaled,
                 (-ebar6_4).madd(f6_5_2, ebar6_3.madd(f6_6_2, -n1950)),
             ));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
+    a.write(377, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(187));
     let adot6_10 = p6_10
         * ((-ebar5_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
-    store(&a[378], adot6_10.store());
+    a.write(378, adot6_10.store());
 }
 /// Task 31 `F_6+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -2290,24 +2291,24 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_6_2 = L::load(cpu, load(&a[901]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[900]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[701]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let f6_2_2 = L::load(cpu, load(&a[696]));
-    let f6_3_2 = L::load(cpu, load(&a[700]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let f6_7_2 = L::load(cpu, load(&a[880]));
-    let a6_7 = L::load(cpu, load(&a[278]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_6_2 = L::load(cpu, a.read(901));
+    let a6_6 = L::load(cpu, a.read(277));
+    let f6_5_2 = L::load(cpu, a.read(900));
+    let a6_5 = L::load(cpu, a.read(276));
+    let f6_4_2_unscaled = L::load(cpu, a.read(701));
+    let a6_4 = L::load(cpu, a.read(275));
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_1 = L::load(cpu, a.read(272));
+    let f6_2_2 = L::load(cpu, a.read(696));
+    let f6_3_2 = L::load(cpu, a.read(700));
+    let a6_3 = L::load(cpu, a.read(274));
+    let f6_7_2 = L::load(cpu, a.read(880));
+    let a6_7 = L::load(cpu, a.read(278));
     let n2049 = a6_7
         .madd(
             f6_7_2,
@@ -2325,23 +2326,23 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[912], n2049.store());
-    let f6_6_0_unscaled = L::load(cpu, load(&a[704]));
-    let f6_5_0 = L::load(cpu, load(&a[703]));
-    let n2024 = L::load(cpu, load(&a[902]));
-    let f6_7_1 = L::load(cpu, load(&a[851]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(912, n2049.store());
+    let f6_6_0_unscaled = L::load(cpu, a.read(704));
+    let f6_5_0 = L::load(cpu, a.read(703));
+    let n2024 = L::load(cpu, a.read(902));
+    let f6_7_1 = L::load(cpu, a.read(851));
+    let a6_8 = L::load(cpu, a.read(279));
     let n2058 = (-a6_8)
         .madd(
             f6_7_1,
             L::c(cpu, 2.0).madd(a6_6 * f6_6_0_unscaled, a6_5.madd(f6_5_0, n2024)),
         );
-    store(&a[913], n2058.store());
-    let f6_6_1 = L::load(cpu, load(&a[705]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[702]));
-    let n2025 = L::load(cpu, load(&a[903]));
-    let f6_8_2 = L::load(cpu, load(&a[881]));
-    let a6_9 = L::load(cpu, load(&a[280]));
+    a.write(913, n2058.store());
+    let f6_6_1 = L::load(cpu, a.read(705));
+    let f6_5_1_unscaled = L::load(cpu, a.read(702));
+    let n2025 = L::load(cpu, a.read(903));
+    let f6_8_2 = L::load(cpu, a.read(881));
+    let a6_9 = L::load(cpu, a.read(280));
     let F6_1 = (-a6_9)
         .madd(
             f6_8_2,
@@ -2351,9 +2352,9 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a6_6.madd(f6_6_1, L::c(cpu, 2.0).madd(a6_5 * f6_5_1_unscaled, n2025)),
                 ),
         );
-    store(&a[914], F6_1.store());
-    let f6_7_3_unscaled = L::load(cpu, load(&a[706]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    a.write(914, F6_1.store());
+    let f6_7_3_unscaled = L::load(cpu, a.read(706));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_3 = (-a6_10)
         .madd(
             f6_8_2,
@@ -2363,7 +2364,7 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
                 ),
         );
-    let f6_8_4_unscaled = L::load(cpu, load(&a[707]));
+    let f6_8_4_unscaled = L::load(cpu, a.read(707));
     let F6_4 = a6_10
         .madd(
             f6_7_2,
@@ -2373,16 +2374,16 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[915], F6_4.store());
-    let X6_00 = L::load(cpu, load(&a[663]));
-    let X6_01 = L::load(cpu, load(&a[662]));
+    a.write(915, F6_4.store());
+    let X6_00 = L::load(cpu, a.read(663));
+    let X6_01 = L::load(cpu, a.read(662));
     let n2099 = (-X6_01).madd(F6_4, X6_00 * F6_3);
-    store(&a[916], n2099.store());
+    a.write(916, n2099.store());
     let n2100 = X6_01 * F6_3;
-    store(&a[917], n2100.store());
+    a.write(917, n2100.store());
 }
 /// Task 32 `F_4..5`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -2391,51 +2392,51 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_5_2 = L::load(cpu, load(&a[683]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2174 = L::load(cpu, load(&a[836]));
-    let f5_7_2 = L::load(cpu, load(&a[849]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_5_2 = L::load(cpu, a.read(683));
+    let a5_9 = L::load(cpu, a.read(264));
+    let n2174 = L::load(cpu, a.read(836));
+    let f5_7_2 = L::load(cpu, a.read(849));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2196 = a5_10.madd(f5_7_2, (-a5_9).madd(f5_5_2, n2174));
-    store(&a[928], n2196.store());
-    let f4_7_2 = L::load(cpu, load(&a[790]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[806]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_2 = L::load(cpu, load(&a[724]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2251 = L::load(cpu, load(&a[807]));
-    let f4_8_2 = L::load(cpu, load(&a[792]));
-    let a4_8 = L::load(cpu, load(&a[247]));
+    a.write(928, n2196.store());
+    let f4_7_2 = L::load(cpu, a.read(790));
+    let a4_7 = L::load(cpu, a.read(246));
+    let f4_6_2 = L::load(cpu, a.read(806));
+    let a4_6 = L::load(cpu, a.read(245));
+    let f4_5_2 = L::load(cpu, a.read(724));
+    let a4_5 = L::load(cpu, a.read(244));
+    let n2251 = L::load(cpu, a.read(807));
+    let f4_8_2 = L::load(cpu, a.read(792));
+    let a4_8 = L::load(cpu, a.read(247));
     let n2285 = a4_8
         .madd(f4_8_2, a4_7.madd(f4_7_2, a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, n2251))));
-    store(&a[929], n2285.store());
-    let f4_7_1 = L::load(cpu, load(&a[789]));
-    let n2259 = L::load(cpu, load(&a[793]));
-    let n2256 = L::load(cpu, load(&a[808]));
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(929, n2285.store());
+    let f4_7_1 = L::load(cpu, a.read(789));
+    let n2259 = L::load(cpu, a.read(793));
+    let n2256 = L::load(cpu, a.read(808));
+    let a4_9 = L::load(cpu, a.read(248));
     let n2298 = (-a4_9)
         .madd(f4_7_2, (-a4_8).madd(f4_7_1, (-L::c(cpu, 2.0)).madd(n2259, n2256)));
-    store(&a[930], n2298.store());
-    let n2265 = L::load(cpu, load(&a[809]));
+    a.write(930, n2298.store());
+    let n2265 = L::load(cpu, a.read(809));
     let n2299 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, n2265));
-    store(&a[931], n2299.store());
-    let f4_6_1 = L::load(cpu, load(&a[805]));
-    let n2270 = L::load(cpu, load(&a[794]));
-    let a4_10 = L::load(cpu, load(&a[249]));
+    a.write(931, n2299.store());
+    let f4_6_1 = L::load(cpu, a.read(805));
+    let n2270 = L::load(cpu, a.read(794));
+    let a4_10 = L::load(cpu, a.read(249));
     let n2308 = (-a4_10).madd(f4_8_2, a4_9.madd(f4_6_2, (-a4_8).madd(f4_6_1, n2270)));
-    store(&a[932], n2308.store());
-    let n2302 = L::load(cpu, load(&a[810]));
+    a.write(932, n2308.store());
+    let n2302 = L::load(cpu, a.read(810));
     let n2310 = (-a4_10).madd(f4_7_1, n2302);
-    store(&a[933], n2310.store());
+    a.write(933, n2310.store());
 }
 /// Task 33 `F_2..6+tau_2..6+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -2444,64 +2445,64 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[432]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd3 = L::load(cpu, a.read(33));
+    let qdr3 = L::load(cpu, a.read(432));
     let s3 = qd3 - qdr3;
-    let n2073 = L::load(cpu, load(&a[709]));
-    let n2065 = L::load(cpu, load(&a[904]));
-    let f6_7_1 = L::load(cpu, load(&a[851]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    let n2073 = L::load(cpu, a.read(709));
+    let n2065 = L::load(cpu, a.read(904));
+    let f6_7_1 = L::load(cpu, a.read(851));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_5 = (-a6_10).madd(f6_7_1, (-L::c(cpu, 2.0)).madd(n2073, n2065));
-    let n2099 = L::load(cpu, load(&a[916]));
-    let n2195 = L::load(cpu, load(&a[870]));
+    let n2099 = L::load(cpu, a.read(916));
+    let n2195 = L::load(cpu, a.read(870));
     let F5_3 = n2099 + n2195;
-    let F6_4 = L::load(cpu, load(&a[915]));
-    let X6_00 = L::load(cpu, load(&a[663]));
-    let n2100 = L::load(cpu, load(&a[917]));
-    let n2196 = L::load(cpu, load(&a[928]));
+    let F6_4 = L::load(cpu, a.read(915));
+    let X6_00 = L::load(cpu, a.read(663));
+    let n2100 = L::load(cpu, a.read(917));
+    let n2196 = L::load(cpu, a.read(928));
     let F5_4 = X6_00.madd(F6_4, n2100) + n2196;
-    let n2197 = L::load(cpu, load(&a[871]));
+    let n2197 = L::load(cpu, a.read(871));
     let F5_5 = F6_5 + n2197;
-    let X5_01 = L::load(cpu, load(&a[464]));
-    let X5_00 = L::load(cpu, load(&a[465]));
-    let n2308 = L::load(cpu, load(&a[932]));
+    let X5_01 = L::load(cpu, a.read(464));
+    let X5_00 = L::load(cpu, a.read(465));
+    let n2308 = L::load(cpu, a.read(932));
     let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + n2308;
-    let n2309 = L::load(cpu, load(&a[795]));
+    let n2309 = L::load(cpu, a.read(795));
     let F4_4 = (-X5_00).madd(F5_5, X5_01 * F5_3) + n2309;
-    let n2310 = L::load(cpu, load(&a[933]));
+    let n2310 = L::load(cpu, a.read(933));
     let F4_5 = F5_4 + n2310;
-    let X4_01 = L::load(cpu, load(&a[448]));
-    let X4_00 = L::load(cpu, load(&a[449]));
-    let n2432 = L::load(cpu, load(&a[760]));
+    let X4_01 = L::load(cpu, a.read(448));
+    let X4_00 = L::load(cpu, a.read(449));
+    let n2432 = L::load(cpu, a.read(760));
     let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2432;
-    store(&a[944], F3_3.store());
-    let n2433 = L::load(cpu, load(&a[642]));
+    a.write(944, F3_3.store());
+    let n2433 = L::load(cpu, a.read(642));
     let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2433;
-    store(&a[945], F3_4.store());
-    let n2434 = L::load(cpu, load(&a[761]));
+    a.write(945, F3_4.store());
+    let n2434 = L::load(cpu, a.read(761));
     let F3_5 = n2434 - F4_4;
-    store(&a[946], F3_5.store());
-    let kd3 = L::load(cpu, load(&a[129]));
+    a.write(946, F3_5.store());
+    let kd3 = L::load(cpu, a.read(129));
     let tau3 = (-kd3).madd(s3, F3_5);
-    store(&a[320], tau3.store());
-    let f2_7_1 = L::load(cpu, load(&a[571]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let f2_9_5_unscaled = L::load(cpu, load(&a[572]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2527 = L::load(cpu, load(&a[638]));
+    a.write(320, tau3.store());
+    let f2_7_1 = L::load(cpu, a.read(571));
+    let a2_10 = L::load(cpu, a.read(217));
+    let f2_9_5_unscaled = L::load(cpu, a.read(572));
+    let a2_9 = L::load(cpu, a.read(216));
+    let n2527 = L::load(cpu, a.read(638));
     let F2_5 = F3_5
         + ((-a2_10).madd(f2_7_1, L::c(cpu, 2.0).madd(a2_9 * f2_9_5_unscaled, n2527)));
-    let X2_01 = L::load(cpu, load(&a[400]));
+    let X2_01 = L::load(cpu, a.read(400));
     let n2570 = X2_01 * F2_5;
-    store(&a[947], n2570.store());
+    a.write(947, n2570.store());
 }
 /// Task 34 `F_3..6+tau_4..6+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -2510,65 +2511,65 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[496]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd5 = L::load(cpu, a.read(65));
+    let qdr5 = L::load(cpu, a.read(496));
     let s5 = qd5 - qdr5;
-    let n2049 = L::load(cpu, load(&a[912]));
-    let f6_8_2 = L::load(cpu, load(&a[881]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+    let n2049 = L::load(cpu, a.read(912));
+    let f6_8_2 = L::load(cpu, a.read(881));
+    let a6_8 = L::load(cpu, a.read(279));
     let F6_2 = a6_8.madd(f6_8_2, n2049);
-    let n2058 = L::load(cpu, load(&a[913]));
-    let f6_7_2 = L::load(cpu, load(&a[880]));
-    let a6_9 = L::load(cpu, load(&a[280]));
+    let n2058 = L::load(cpu, a.read(913));
+    let f6_7_2 = L::load(cpu, a.read(880));
+    let a6_9 = L::load(cpu, a.read(280));
     let F6_0 = (-a6_9).madd(f6_7_2, n2058);
-    let s6 = L::load(cpu, load(&a[385]));
-    let kd6 = L::load(cpu, load(&a[177]));
+    let s6 = L::load(cpu, a.read(385));
+    let kd6 = L::load(cpu, a.read(177));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
-    let F6_1 = L::load(cpu, load(&a[914]));
-    let X6_01 = L::load(cpu, load(&a[662]));
-    let X6_00 = L::load(cpu, load(&a[663]));
-    let n2185 = L::load(cpu, load(&a[868]));
+    a.write(368, tau6.store());
+    let F6_1 = L::load(cpu, a.read(914));
+    let X6_01 = L::load(cpu, a.read(662));
+    let X6_00 = L::load(cpu, a.read(663));
+    let n2185 = L::load(cpu, a.read(868));
     let F5_0 = (-X6_01).madd(F6_1, X6_00 * F6_0) + n2185;
-    let n2186 = L::load(cpu, load(&a[869]));
+    let n2186 = L::load(cpu, a.read(869));
     let F5_1 = X6_00.madd(F6_1, X6_01 * F6_0) + n2186;
-    let n2170 = L::load(cpu, load(&a[867]));
+    let n2170 = L::load(cpu, a.read(867));
     let F5_2 = F6_2 + n2170;
-    let kd5 = L::load(cpu, load(&a[161]));
+    let kd5 = L::load(cpu, a.read(161));
     let tau5 = (-kd5).madd(s5, F5_1);
-    store(&a[352], tau5.store());
-    let X5_01 = L::load(cpu, load(&a[464]));
-    let X5_00 = L::load(cpu, load(&a[465]));
-    let n2298 = L::load(cpu, load(&a[930]));
+    a.write(352, tau5.store());
+    let X5_01 = L::load(cpu, a.read(464));
+    let X5_00 = L::load(cpu, a.read(465));
+    let n2298 = L::load(cpu, a.read(930));
     let F4_0 = X5_01.madd(F5_2, X5_00 * F5_0) + n2298;
-    let n2299 = L::load(cpu, load(&a[931]));
+    let n2299 = L::load(cpu, a.read(931));
     let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + n2299;
-    let n2285 = L::load(cpu, load(&a[929]));
+    let n2285 = L::load(cpu, a.read(929));
     let F4_2 = F5_1 + n2285;
-    store(&a[960], F4_2.store());
-    let X4_00 = L::load(cpu, load(&a[449]));
-    let X4_01 = L::load(cpu, load(&a[448]));
+    a.write(960, F4_2.store());
+    let X4_00 = L::load(cpu, a.read(449));
+    let X4_01 = L::load(cpu, a.read(448));
     let n2320 = (-X4_01).madd(F4_2, X4_00 * F4_0);
-    store(&a[961], n2320.store());
+    a.write(961, n2320.store());
     let n2321 = X4_01 * F4_0;
-    store(&a[962], n2321.store());
-    let s4 = L::load(cpu, load(&a[482]));
-    let kd4 = L::load(cpu, load(&a[145]));
+    a.write(962, n2321.store());
+    let s4 = L::load(cpu, a.read(482));
+    let kd4 = L::load(cpu, a.read(145));
     let tau4 = -(kd4.madd(s4, F4_1));
-    store(&a[336], tau4.store());
-    let f3_8_2 = L::load(cpu, load(&a[757]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2396 = L::load(cpu, load(&a[641]));
+    a.write(336, tau4.store());
+    let f3_8_2 = L::load(cpu, a.read(757));
+    let a3_8 = L::load(cpu, a.read(231));
+    let n2396 = L::load(cpu, a.read(641));
     let F3_2 = a3_8.madd(f3_8_2, n2396) - F4_1;
-    store(&a[963], F3_2.store());
+    a.write(963, F3_2.store());
 }
 /// Task 35 `F_2..3+tau_2..3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -2577,41 +2578,41 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let n530 = L::load(cpu, load(&a[755]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_9 = L::load(cpu, a.read(122));
+    let n530 = L::load(cpu, a.read(755));
     let adot2_9 = p2_9 * n530;
-    store(&a[313], adot2_9.store());
-    let n2320 = L::load(cpu, load(&a[961]));
-    let f3_7_2 = L::load(cpu, load(&a[640]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2406 = L::load(cpu, load(&a[759]));
+    a.write(313, adot2_9.store());
+    let n2320 = L::load(cpu, a.read(961));
+    let f3_7_2 = L::load(cpu, a.read(640));
+    let a3_9 = L::load(cpu, a.read(232));
+    let n2406 = L::load(cpu, a.read(759));
     let F3_0 = n2320 + ((-a3_9).madd(f3_7_2, n2406));
-    let F3_4 = L::load(cpu, load(&a[945]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let f2_9_1 = L::load(cpu, load(&a[754]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let f2_7_1 = L::load(cpu, load(&a[571]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2500 = L::load(cpu, load(&a[637]));
+    let F3_4 = L::load(cpu, a.read(945));
+    let q3 = L::load(cpu, a.read(32));
+    let f2_9_1 = L::load(cpu, a.read(754));
+    let a2_9 = L::load(cpu, a.read(216));
+    let f2_7_1 = L::load(cpu, a.read(571));
+    let a2_7 = L::load(cpu, a.read(214));
+    let n2500 = L::load(cpu, a.read(637));
     let F2_1 = q3.madd(F3_4, -F3_0) + (a2_9.madd(f2_9_1, a2_7.madd(f2_7_1, n2500)));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2537 = L::load(cpu, load(&a[644]));
+    let a2_10 = L::load(cpu, a.read(217));
+    let n2537 = L::load(cpu, a.read(644));
     let F2_3 = F3_4 + (a2_10.madd(f2_9_1, n2537));
-    let X2_00 = L::load(cpu, load(&a[401]));
+    let X2_00 = L::load(cpu, a.read(401));
     let n2567 = X2_00 * F2_3;
-    store(&a[976], n2567.store());
-    let s2 = L::load(cpu, load(&a[560]));
-    let kd2 = L::load(cpu, load(&a[113]));
+    a.write(976, n2567.store());
+    let s2 = L::load(cpu, a.read(560));
+    let kd2 = L::load(cpu, a.read(113));
     let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    a.write(304, tau2.store());
 }
 /// Task 36 `tau_2..4+F_2..3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -2620,37 +2621,37 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_2 = L::load(cpu, load(&a[960]));
-    let X4_00 = L::load(cpu, load(&a[449]));
-    let n2321 = L::load(cpu, load(&a[962]));
-    let n2423 = L::load(cpu, load(&a[768]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F4_2 = L::load(cpu, a.read(960));
+    let X4_00 = L::load(cpu, a.read(449));
+    let n2321 = L::load(cpu, a.read(962));
+    let n2423 = L::load(cpu, a.read(768));
     let F3_1 = X4_00.madd(F4_2, n2321) + n2423;
-    let F3_5 = L::load(cpu, load(&a[946]));
-    let F3_3 = L::load(cpu, load(&a[944]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let n2535 = L::load(cpu, load(&a[769]));
+    let F3_5 = L::load(cpu, a.read(946));
+    let F3_3 = L::load(cpu, a.read(944));
+    let q3 = L::load(cpu, a.read(32));
+    let n2535 = L::load(cpu, a.read(769));
     let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2535;
-    let F3_4 = L::load(cpu, load(&a[945]));
-    let F3_2 = L::load(cpu, load(&a[963]));
-    let f2_9_1 = L::load(cpu, load(&a[754]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_7_2 = L::load(cpu, load(&a[752]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2501 = L::load(cpu, load(&a[643]));
+    let F3_4 = L::load(cpu, a.read(945));
+    let F3_2 = L::load(cpu, a.read(963));
+    let f2_9_1 = L::load(cpu, a.read(754));
+    let a2_8 = L::load(cpu, a.read(215));
+    let f2_7_2 = L::load(cpu, a.read(752));
+    let a2_7 = L::load(cpu, a.read(214));
+    let n2501 = L::load(cpu, a.read(643));
     let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2)
         + ((-a2_8).madd(f2_9_1, a2_7.madd(f2_7_2, n2501)));
-    let X2_01 = L::load(cpu, load(&a[400]));
-    let X2_00 = L::load(cpu, load(&a[401]));
+    let X2_01 = L::load(cpu, a.read(400));
+    let X2_00 = L::load(cpu, a.read(401));
     let n2566 = (-X2_00).madd(F2_2, X2_01 * F2_0);
-    store(&a[992], n2566.store());
+    a.write(992, n2566.store());
 }
 /// Task 37 `tau_1..2+F_1`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -2659,22 +2660,22 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2570 = L::load(cpu, load(&a[947]));
-    let n2567 = L::load(cpu, load(&a[976]));
-    let n2566 = L::load(cpu, load(&a[992]));
-    let qddr1 = L::load(cpu, load(&a[416]));
-    let a1_2 = L::load(cpu, load(&a[193]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2570 = L::load(cpu, a.read(947));
+    let n2567 = L::load(cpu, a.read(976));
+    let n2566 = L::load(cpu, a.read(992));
+    let qddr1 = L::load(cpu, a.read(416));
+    let a1_2 = L::load(cpu, a.read(193));
     let F1_1 = (-a1_2)
         .madd(qddr1, L::c(cpu, 0.154).madd(n2570, L::c(cpu, 0.154).madd(n2567, n2566)));
-    let s1 = L::load(cpu, load(&a[417]));
-    let kd1 = L::load(cpu, load(&a[97]));
+    let s1 = L::load(cpu, a.read(417));
+    let kd1 = L::load(cpu, a.read(97));
     let tau1 = -(kd1.madd(s1, F1_1));
-    store(&a[288], tau1.store());
+    a.write(288, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 30 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -2826,231 +2827,231 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_6+s_6",
             cost: 4,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2+…",
             cost: 17,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_1..2+qddr_1+adot_1^2+w_2+…",
             cost: 15,
             preds: &[(1, 2)],
-            run: |a, update| task_2(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_2(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "qdr_3+v_2..3+f_2^1,3^1,7+w_3+…",
             cost: 25,
             preds: &[(1, 1), (2, 3)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4+v_4",
             cost: 18,
             preds: &[],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_2,4+qdr_4+wd_2,4+…",
             cost: 25,
             preds: &[(1, 3), (2, 3), (4, 1), (5, 1)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_5+v_2..5+w_4..5+…",
             cost: 25,
             preds: &[(1, 2), (2, 2), (4, 4), (5, 1)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2..5+…",
             cost: 37,
             preds: &[(1, 2), (3, 4), (4, 2), (5, 2), (6, 8), (7, 4)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..6,3^1,3,6+…",
             cost: 40,
             preds: &[(1, 1), (2, 3), (3, 1), (6, 3), (7, 1)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..2,4..7,9,3^1..2,6+adot_2^1..3,6,9,3^1..3+F_2..3+…",
             cost: 52,
             preds: &[(2, 2), (3, 1), (6, 1), (7, 1), (8, 1), (9, 9)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_3..4+v_4..5+f_4^1,4..5,8..9,5^1+…",
             cost: 40,
             preds: &[(2, 2), (3, 3), (4, 2), (5, 2), (6, 1), (7, 7)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^5,3^1,4..5,7..9+F_2..3+…",
             cost: 52,
             preds: &[(2, 2), (3, 4), (7, 1), (9, 7), (11, 1)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2..3+…",
             cost: 37,
             preds: &[(3, 2), (8, 1), (9, 6), (10, 4), (12, 2)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_5..6+w_5..6+X_6+…",
             cost: 39,
             preds: &[(5, 2), (6, 2), (7, 7)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_4..6+f_4^1,5,5^1..2,4..5+F_5+…",
             cost: 39,
             preds: &[(0, 1), (4, 2), (6, 1), (7, 5), (8, 4), (14, 7)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..9+…",
             cost: 39,
             preds: &[(0, 1), (7, 1), (8, 1), (14, 8)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_3,5+f_4^1..2,4..5,5^1,6^1,7+v_6+F_4",
             cost: 38,
             preds: &[(5, 2), (6, 3), (7, 4), (8, 4), (11, 5), (14, 5)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1,7..8,3^7..8+adot_2^6..10,3^5,8+F_3+…",
             cost: 52,
             preds: &[(2, 1), (3, 2), (6, 1), (8, 2), (9, 5), (10, 7), (12, 5), (17, 1)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^1..5,7,3^1..4,6..7,9..10",
             cost: 69,
             preds: &[(3, 1), (9, 13), (10, 10), (11, 1), (12, 4), (13, 1), (18, 3)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^8+F_2..3",
             cost: 33,
             preds: &[(3, 1), (9, 3), (10, 6), (11, 1), (12, 2), (18, 4)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1,6..8+adot_4^6..7+F_4+…",
             cost: 44,
             preds: &[(3, 1), (6, 1), (7, 5), (8, 1), (11, 7), (15, 2), (17, 2)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..4,6+F_4",
             cost: 40,
             preds: &[(6, 2), (7, 2), (11, 5), (15, 3), (17, 2)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^1..10",
             cost: 69,
             preds: &[(3, 1), (11, 5), (15, 1), (17, 4), (21, 9), (22, 7)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_5..6+f_5^1,3..9+adot_5^1,4..5,7..9+F_5+…",
             cost: 58,
             preds: &[(3, 1), (5, 2), (7, 3), (8, 1), (11, 5), (14, 7)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_5+f_5^1,7..8,6^7",
             cost: 20,
             preds: &[(5, 1), (11, 3), (14, 2), (15, 1), (17, 7)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,4,6+F_5",
             cost: 48,
             preds: &[(15, 7), (24, 7), (25, 3)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^1..10+…",
             cost: 70,
             preds: &[(11, 1), (14, 2), (15, 5), (24, 14), (25, 3), (26, 3)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6+f_6^1,7..8+adot_6^9",
             cost: 25,
             preds: &[(0, 1), (11, 2), (14, 4), (15, 1), (16, 3), (17, 4)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..2,4..6+F_6",
             cost: 27,
             preds: &[(15, 2), (16, 6)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_6^1..10+…",
             cost: 73,
             preds: &[(14, 1), (16, 15), (17, 2), (24, 3), (25, 1), (28, 3), (29, 6)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6+…",
             cost: 49,
             preds: &[(14, 2), (16, 9), (25, 1), (28, 2), (29, 4)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_4..5",
             cost: 30,
             preds: &[(15, 1), (17, 1), (21, 5), (22, 6), (24, 1), (25, 1)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3074,7 +3075,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (31, 3),
                 (32, 3),
             ],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3094,28 +3095,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (31, 3),
                 (32, 3),
             ],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2..3+tau_2..3+…",
             cost: 17,
             preds: &[(1, 1), (10, 2), (12, 1), (13, 2), (18, 3), (33, 1), (34, 1)],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_2..4+F_2..3",
             cost: 18,
             preds: &[(1, 2), (4, 1), (13, 1), (18, 2), (20, 2), (33, 3), (34, 3)],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1..2+F_1",
             cost: 9,
             preds: &[(2, 2), (33, 1), (35, 1), (36, 1)],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -3136,4 +3137,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1344;
 /// Task 0 `qdr_1+qddr_1+s_1+adot_1^2`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a, update) };
@@ -19,30 +20,30 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[384], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(384, qdr1.store());
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[385], qddr1.store());
+    a.write(385, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[386], s1.store());
-    let p1_2 = L::load(cpu, load(&a[99]));
+    a.write(386, s1.store());
+    let p1_2 = L::load(cpu, a.read(99));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
-    store(&a[290], adot1_2.store());
+    a.write(290, adot1_2.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -53,7 +54,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 1 `qdr_2+s_2+wd_2+f_3^1,4+…`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -62,34 +63,34 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(112));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[400], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(400, qdr2.store());
+    let qd2 = L::load(cpu, a.read(17));
     let s2 = qd2 - qdr2;
-    store(&a[401], s2.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(401, s2.store());
+    let qd1 = L::load(cpu, a.read(1));
     let wd2_t1 = qd1 * qdr2;
-    store(&a[402], wd2_t1.store());
+    a.write(402, wd2_t1.store());
     let v3_0 = -qd2;
-    let q3 = L::load(cpu, load(&a[32]));
+    let q3 = L::load(cpu, a.read(32));
     let n568 = q3 * qdr2;
-    store(&a[403], n568.store());
+    a.write(403, n568.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[404], f3_1_t1.store());
+    a.write(404, f3_1_t1.store());
     let f3_4_t1 = qdr2 * f3_1_t1;
-    store(&a[405], f3_4_t1.store());
+    a.write(405, f3_4_t1.store());
 }
 /// Task 2 `qdr_3+s_3`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -98,23 +99,23 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(128));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[416], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
+    a.write(416, qdr3.store());
+    let qd3 = L::load(cpu, a.read(33));
     let s3 = qd3 - qdr3;
-    store(&a[417], s3.store());
+    a.write(417, s3.store());
 }
 /// Task 3 `qdr_6+s_6`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -123,23 +124,23 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(176));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[432], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(432, qdr6.store());
+    let qd6 = L::load(cpu, a.read(81));
     let s6 = qd6 - qdr6;
-    store(&a[433], s6.store());
+    a.write(433, s6.store());
 }
 /// Task 4 `X_2+v_2..3`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -148,26 +149,26 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    store(&a[448], X2_01.store());
+    a.write(448, X2_01.store());
     let X2_00 = sincos_q2.1;
-    store(&a[449], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(449, X2_00.store());
+    let qd1 = L::load(cpu, a.read(1));
     let v2_t1 = qd1 * X2_01;
-    store(&a[450], v2_t1.store());
-    let q3 = L::load(cpu, load(&a[32]));
+    a.write(450, v2_t1.store());
+    let q3 = L::load(cpu, a.read(32));
     let v3_t1 = q3 * v2_t1;
-    store(&a[451], v3_t1.store());
+    a.write(451, v3_t1.store());
 }
 /// Task 5 `X_4+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -176,23 +177,23 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_01 = sincos_q4.0;
-    store(&a[464], X4_01.store());
+    a.write(464, X4_01.store());
     let X4_00 = sincos_q4.1;
-    store(&a[465], X4_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(465, X4_00.store());
+    let qd2 = L::load(cpu, a.read(17));
     let n872 = qd2 * X4_00;
-    store(&a[466], n872.store());
+    a.write(466, n872.store());
 }
 /// Task 6 `qdr_5+s_5+v_4..5+f_4^1,5^1`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -201,35 +202,35 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(160));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[480], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
+    a.write(480, qdr5.store());
+    let qd5 = L::load(cpu, a.read(65));
     let s5 = qd5 - qdr5;
-    store(&a[481], s5.store());
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let v2_t1 = L::load(cpu, load(&a[450]));
+    a.write(481, s5.store());
+    let X4_01 = L::load(cpu, a.read(464));
+    let qd2 = L::load(cpu, a.read(17));
+    let X4_00 = L::load(cpu, a.read(465));
+    let v2_t1 = L::load(cpu, a.read(450));
     let v4_2 = (-v2_t1).madd(X4_00, qd2 * X4_01);
-    store(&a[482], v4_2.store());
+    a.write(482, v4_2.store());
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[483], f4_1_t3.store());
+    a.write(483, f4_1_t3.store());
     let v5_1 = qd5 + v4_2;
-    store(&a[484], v5_1.store());
+    a.write(484, v5_1.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[485], f5_1_t2.store());
+    a.write(485, f5_1_t2.store());
 }
 /// Task 7 `w_2,4`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -238,28 +239,28 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let X2_01 = L::load(cpu, load(&a[448]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdr1 = L::load(cpu, a.read(384));
+    let X2_01 = L::load(cpu, a.read(448));
     let w2_0_neg = qdr1 * X2_01;
-    store(&a[496], w2_0_neg.store());
-    let X2_00 = L::load(cpu, load(&a[449]));
+    a.write(496, w2_0_neg.store());
+    let X2_00 = L::load(cpu, a.read(449));
     let w2_2 = qdr1 * X2_00;
-    store(&a[497], w2_2.store());
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let X4_01 = L::load(cpu, load(&a[464]));
+    a.write(497, w2_2.store());
+    let X4_00 = L::load(cpu, a.read(465));
+    let qdr2 = L::load(cpu, a.read(400));
+    let X4_01 = L::load(cpu, a.read(464));
     let w4_0_neg = w2_0_neg.madd(X4_01, qdr2 * X4_00);
-    store(&a[498], w4_0_neg.store());
+    a.write(498, w4_0_neg.store());
     let w4_2 = (-w2_0_neg).madd(X4_00, qdr2 * X4_01);
-    store(&a[499], w4_2.store());
+    a.write(499, w4_2.store());
 }
 /// Task 8 `qddr_2+qdr_4+wd_2+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -268,45 +269,45 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(112));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[512], qddr2.store());
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+    a.write(512, qddr2.store());
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(144));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[513], qdr4.store());
-    let X2_00 = L::load(cpu, load(&a[449]));
-    let wd2_t1 = L::load(cpu, load(&a[402]));
+    a.write(513, qdr4.store());
+    let X2_00 = L::load(cpu, a.read(449));
+    let wd2_t1 = L::load(cpu, a.read(402));
     let wd2_t2 = X2_00 * wd2_t1;
-    store(&a[514], wd2_t2.store());
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let X2_01 = L::load(cpu, load(&a[448]));
+    a.write(514, wd2_t2.store());
+    let qddr1 = L::load(cpu, a.read(385));
+    let X2_01 = L::load(cpu, a.read(448));
     let wd2_t3 = qddr1 * X2_01;
-    store(&a[515], wd2_t3.store());
+    a.write(515, wd2_t3.store());
     let wd2_0_neg = wd2_t2 + wd2_t3;
-    store(&a[516], wd2_0_neg.store());
+    a.write(516, wd2_0_neg.store());
     let wd2_t4 = X2_01 * wd2_t1;
-    store(&a[517], wd2_t4.store());
+    a.write(517, wd2_t4.store());
     let wd2_t5 = qddr1 * X2_00;
-    store(&a[518], wd2_t5.store());
+    a.write(518, wd2_t5.store());
     let wd2_2 = wd2_t5 - wd2_t4;
-    store(&a[519], wd2_2.store());
-    let w2_2 = L::load(cpu, load(&a[497]));
+    a.write(519, wd2_2.store());
+    let w2_2 = L::load(cpu, a.read(497));
     let w4_1_neg = qdr4 + w2_2;
-    store(&a[520], w4_1_neg.store());
+    a.write(520, w4_1_neg.store());
 }
 /// Task 9 `v_2+f_2^1+…`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -315,41 +316,41 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[450]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(450));
     let v2_0 = -v2_t1;
     let v2_5 = L::c(cpu, -0.154) * v2_t1;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let w2_2 = L::load(cpu, load(&a[497]));
+    let w2_2 = L::load(cpu, a.read(497));
     let f2_1_t8 = w2_2 * f2_1_t1;
-    store(&a[528], f2_1_t8.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
+    a.write(528, f2_1_t8.store());
+    let qdr2 = L::load(cpu, a.read(400));
     let f2_1_t10 = qdr2 * f2_1_t1;
-    store(&a[529], f2_1_t10.store());
+    a.write(529, f2_1_t10.store());
     let n318 = qdr2 * f2_1_t5;
-    store(&a[530], n318.store());
-    let w2_0_neg = L::load(cpu, load(&a[496]));
+    a.write(530, n318.store());
+    let w2_0_neg = L::load(cpu, a.read(496));
     let f2_1_t12 = w2_0_neg * f2_1_t1;
-    store(&a[531], f2_1_t12.store());
+    a.write(531, f2_1_t12.store());
     let n328 = w2_0_neg * f2_1_t5;
-    store(&a[532], n328.store());
-    let q3 = L::load(cpu, load(&a[32]));
+    a.write(532, n328.store());
+    let q3 = L::load(cpu, a.read(32));
     let w3_3_neg = q3 * w2_0_neg;
-    store(&a[533], w3_3_neg.store());
-    let qdr3 = L::load(cpu, load(&a[416]));
+    a.write(533, w3_3_neg.store());
+    let qdr3 = L::load(cpu, a.read(416));
     let n580 = qdr3 * v2_t1;
-    store(&a[534], n580.store());
-    let v3_t1 = L::load(cpu, load(&a[451]));
+    a.write(534, n580.store());
+    let v3_t1 = L::load(cpu, a.read(451));
     let ebar3_3 = v3_t1 - w3_3_neg;
-    store(&a[535], ebar3_3.store());
+    a.write(535, ebar3_3.store());
 }
 /// Task 10 `v_3..4+w_3+f_3^1+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -358,40 +359,40 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[451]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_t1 = L::load(cpu, a.read(451));
     let v3_3 = -v3_t1;
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v2_t1 = L::load(cpu, load(&a[450]));
+    let qd3 = L::load(cpu, a.read(33));
+    let v2_t1 = L::load(cpu, a.read(450));
     let v3_5 = (-L::c(cpu, 0.13369999999999999)).madd(v2_t1, qd3);
-    store(&a[544], v3_5.store());
-    let qdr3 = L::load(cpu, load(&a[416]));
-    let w2_0_neg = L::load(cpu, load(&a[496]));
+    a.write(544, v3_5.store());
+    let qdr3 = L::load(cpu, a.read(416));
+    let w2_0_neg = L::load(cpu, a.read(496));
     let w3_5 = (-L::c(cpu, 0.13369999999999999)).madd(w2_0_neg, qdr3);
-    store(&a[545], w3_5.store());
+    a.write(545, w3_5.store());
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[546], ebar3_5.store());
+    a.write(546, ebar3_5.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_3;
     let f3_1_t4 = L::c(cpu, 0.5) * v3_5;
     let n628 = w2_0_neg * f3_1_t4;
-    store(&a[547], n628.store());
-    let w2_2 = L::load(cpu, load(&a[497]));
+    a.write(547, n628.store());
+    let w2_2 = L::load(cpu, a.read(497));
     let n634 = w2_2 * f3_1_t2;
-    store(&a[548], n634.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
+    a.write(548, n634.store());
+    let qdr2 = L::load(cpu, a.read(400));
     let n636 = qdr2 * f3_1_t4;
-    store(&a[549], n636.store());
+    a.write(549, n636.store());
     let n644 = w2_0_neg * f3_1_t2;
-    store(&a[550], n644.store());
+    a.write(550, n644.store());
     let v4_4 = -v3_5;
-    store(&a[551], v4_4.store());
+    a.write(551, v4_4.store());
 }
 /// Task 11 `X_5`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -400,20 +401,20 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[560], X5_01.store());
+    a.write(560, X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[561], X5_00.store());
+    a.write(561, X5_00.store());
 }
 /// Task 12 `v_2..5+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -422,51 +423,51 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_00 = L::load(cpu, load(&a[449]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd1 = L::load(cpu, a.read(1));
+    let X2_00 = L::load(cpu, a.read(449));
     let v2_2 = qd1 * X2_00;
-    store(&a[576], v2_2.store());
-    let X2_01 = L::load(cpu, load(&a[448]));
+    a.write(576, v2_2.store());
+    let X2_01 = L::load(cpu, a.read(448));
     let wd2_t6 = L::c(cpu, 9.81) * X2_01;
-    store(&a[577], wd2_t6.store());
-    let qd2 = L::load(cpu, load(&a[17]));
-    let q3 = L::load(cpu, load(&a[32]));
+    a.write(577, wd2_t6.store());
+    let qd2 = L::load(cpu, a.read(17));
+    let q3 = L::load(cpu, a.read(32));
     let v3_4 = (-L::c(cpu, 0.13369999999999999)).madd(v2_2, q3 * qd2);
-    store(&a[578], v3_4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(578, v3_4.store());
+    let qd4 = L::load(cpu, a.read(49));
     let v4_t1 = qd4 + v2_2;
-    store(&a[579], v4_t1.store());
-    let n872 = L::load(cpu, load(&a[466]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let v2_t1 = L::load(cpu, load(&a[450]));
+    a.write(579, v4_t1.store());
+    let n872 = L::load(cpu, a.read(466));
+    let X4_01 = L::load(cpu, a.read(464));
+    let v2_t1 = L::load(cpu, a.read(450));
     let v4_t2 = v2_t1.madd(X4_01, n872);
-    store(&a[580], v4_t2.store());
+    a.write(580, v4_t2.store());
     let v4_0 = -v4_t2;
-    store(&a[581], v4_0.store());
+    a.write(581, v4_0.store());
     let v4_1 = -v4_t1;
-    store(&a[582], v4_1.store());
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let v3_t1 = L::load(cpu, load(&a[451]));
+    a.write(582, v4_1.store());
+    let X4_00 = L::load(cpu, a.read(465));
+    let v3_t1 = L::load(cpu, a.read(451));
     let v4_3 = (-v3_t1).madd(X4_00, v3_4 * X4_01);
-    store(&a[583], v4_3.store());
+    a.write(583, v4_3.store());
     let v4_5 = v3_4.madd(X4_00, v3_t1 * X4_01);
-    store(&a[584], v4_5.store());
-    let X5_00 = L::load(cpu, load(&a[561]));
+    a.write(584, v4_5.store());
+    let X5_00 = L::load(cpu, a.read(561));
     let n1256 = v4_t2 * X5_00;
-    store(&a[585], n1256.store());
-    let X5_01 = L::load(cpu, load(&a[560]));
+    a.write(585, n1256.store());
+    let X5_01 = L::load(cpu, a.read(560));
     let v5_2 = (-v4_t2).madd(X5_01, v4_t1 * X5_00);
-    store(&a[586], v5_2.store());
+    a.write(586, v5_2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[587], f5_1_t3.store());
+    a.write(587, f5_1_t3.store());
 }
 /// Task 13 `qddr_3+wd_2..4`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -475,31 +476,31 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd_d3 = L::load(cpu, a.read(35));
+    let qd3 = L::load(cpu, a.read(33));
+    let lambda3 = L::load(cpu, a.read(128));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let X2_00 = L::load(cpu, load(&a[449]));
+    let X2_00 = L::load(cpu, a.read(449));
     let wd2_t7 = L::c(cpu, 9.81) * X2_00;
-    let wd2_0_neg = L::load(cpu, load(&a[516]));
+    let wd2_0_neg = L::load(cpu, a.read(516));
     let wd2_5 = (-L::c(cpu, 0.154)).madd(wd2_0_neg, wd2_t7);
-    store(&a[592], wd2_5.store());
-    let n580 = L::load(cpu, load(&a[534]));
-    let q3 = L::load(cpu, load(&a[32]));
+    a.write(592, wd2_5.store());
+    let n580 = L::load(cpu, a.read(534));
+    let q3 = L::load(cpu, a.read(32));
     let wd3_3_neg = q3.madd(wd2_0_neg, n580);
-    store(&a[593], wd3_3_neg.store());
-    let qddr2 = L::load(cpu, load(&a[512]));
-    let wd2_t5 = L::load(cpu, load(&a[518]));
-    let wd2_t6 = L::load(cpu, load(&a[577]));
-    let wd2_t4 = L::load(cpu, load(&a[517]));
-    let qdr3 = L::load(cpu, load(&a[416]));
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(593, wd3_3_neg.store());
+    let qddr2 = L::load(cpu, a.read(512));
+    let wd2_t5 = L::load(cpu, a.read(518));
+    let wd2_t6 = L::load(cpu, a.read(577));
+    let wd2_t4 = L::load(cpu, a.read(517));
+    let qdr3 = L::load(cpu, a.read(416));
+    let qd2 = L::load(cpu, a.read(17));
     let wd3_4 = q3
         .madd(
             qddr2,
@@ -513,26 +514,26 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[594], wd3_4.store());
-    let wd2_t2 = L::load(cpu, load(&a[514]));
-    let wd2_t3 = L::load(cpu, load(&a[515]));
+    a.write(594, wd3_4.store());
+    let wd2_t2 = L::load(cpu, a.read(514));
+    let wd2_t3 = L::load(cpu, a.read(515));
     let wd3_5 = (-L::c(cpu, 0.13369999999999999))
         .madd(wd2_t3, (-L::c(cpu, 0.13369999999999999)).madd(wd2_t2, qddr3 + wd2_t7));
-    store(&a[595], wd3_5.store());
-    let v3_4 = L::load(cpu, load(&a[578]));
-    let qdr4 = L::load(cpu, load(&a[513]));
+    a.write(595, wd3_5.store());
+    let v3_4 = L::load(cpu, a.read(578));
+    let qdr4 = L::load(cpu, a.read(513));
     let wd4_t3 = qdr4.madd(v3_4, -wd3_3_neg);
-    store(&a[596], wd4_t3.store());
-    let v3_t1 = L::load(cpu, load(&a[451]));
+    a.write(596, wd4_t3.store());
+    let v3_t1 = L::load(cpu, a.read(451));
     let wd4_t4 = qdr4.madd(v3_t1, wd3_4);
-    store(&a[597], wd4_t4.store());
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let X4_01 = L::load(cpu, load(&a[464]));
+    a.write(597, wd4_t4.store());
+    let X4_00 = L::load(cpu, a.read(465));
+    let X4_01 = L::load(cpu, a.read(464));
     let wd4_3 = X4_01.madd(wd4_t4, X4_00 * wd4_t3);
-    store(&a[598], wd4_3.store());
+    a.write(598, wd4_3.store());
 }
 /// Task 14 `qddr_4..5+wd_4..5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -541,53 +542,53 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd_d4 = L::load(cpu, a.read(51));
+    let qd4 = L::load(cpu, a.read(49));
+    let lambda4 = L::load(cpu, a.read(144));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let qd5 = L::load(cpu, a.read(65));
+    let lambda5 = L::load(cpu, a.read(160));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let wd2_2 = L::load(cpu, load(&a[519]));
+    let wd2_2 = L::load(cpu, a.read(519));
     let wd4_1_neg = qddr4 + wd2_2;
-    store(&a[608], wd4_1_neg.store());
-    let qddr2 = L::load(cpu, load(&a[512]));
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let qdr4 = L::load(cpu, load(&a[513]));
+    a.write(608, wd4_1_neg.store());
+    let qddr2 = L::load(cpu, a.read(512));
+    let v2_t1 = L::load(cpu, a.read(450));
+    let qdr4 = L::load(cpu, a.read(513));
     let wd4_t1 = qdr4.madd(v2_t1, qddr2);
-    let qd2 = L::load(cpu, load(&a[17]));
-    let wd2_0_neg = L::load(cpu, load(&a[516]));
+    let qd2 = L::load(cpu, a.read(17));
+    let wd2_0_neg = L::load(cpu, a.read(516));
     let wd4_t2 = qd2.madd(qdr4, -wd2_0_neg);
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let X4_00 = L::load(cpu, load(&a[465]));
+    let X4_01 = L::load(cpu, a.read(464));
+    let X4_00 = L::load(cpu, a.read(465));
     let wd4_0 = (-X4_00).madd(wd4_t1, X4_01 * wd4_t2);
-    store(&a[609], wd4_0.store());
+    a.write(609, wd4_0.store());
     let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    store(&a[610], wd4_2.store());
+    a.write(610, wd4_2.store());
     let wd5_1 = qddr5 + wd4_2;
-    store(&a[611], wd5_1.store());
-    let v4_t1 = L::load(cpu, load(&a[579]));
-    let qdr5 = L::load(cpu, load(&a[480]));
+    a.write(611, wd5_1.store());
+    let v4_t1 = L::load(cpu, a.read(579));
+    let qdr5 = L::load(cpu, a.read(480));
     let wd5_t1 = (-qdr5).madd(v4_t1, wd4_0);
-    let v4_t2 = L::load(cpu, load(&a[580]));
+    let v4_t2 = L::load(cpu, a.read(580));
     let wd5_t2 = qdr5.madd(v4_t2, -wd4_1_neg);
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let X5_01 = L::load(cpu, load(&a[560]));
+    let X5_00 = L::load(cpu, a.read(561));
+    let X5_01 = L::load(cpu, a.read(560));
     let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    store(&a[612], wd5_0.store());
+    a.write(612, wd5_0.store());
     let wd5_2 = (-X5_00).madd(wd5_t2, X5_01 * wd5_t1);
-    store(&a[613], wd5_2.store());
+    a.write(613, wd5_2.store());
 }
 /// Task 15 `f_2^1..2,4..6,3^1,3,6`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -596,53 +597,53 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[624], f2_1_t2.store());
-    let v2_2 = L::load(cpu, load(&a[576]));
+    a.write(624, f2_1_t2.store());
+    let v2_2 = L::load(cpu, a.read(576));
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let qdr2 = L::load(cpu, load(&a[400]));
+    let qdr2 = L::load(cpu, a.read(400));
     let f2_1_t7 = qdr2 * f2_1_t3;
-    store(&a[625], f2_1_t7.store());
-    let w2_0_neg = L::load(cpu, load(&a[496]));
+    a.write(625, f2_1_t7.store());
+    let w2_0_neg = L::load(cpu, a.read(496));
     let f2_1_t9 = w2_0_neg * f2_1_t3;
     let f2_1_t11 = w2_0_neg * f2_1_t2;
-    store(&a[626], f2_1_t11.store());
-    let w2_2 = L::load(cpu, load(&a[497]));
+    a.write(626, f2_1_t11.store());
+    let w2_2 = L::load(cpu, a.read(497));
     let f2_1_t13 = w2_2 * f2_1_t3;
-    store(&a[627], f2_1_t13.store());
-    let f2_1_t8 = L::load(cpu, load(&a[528]));
+    a.write(627, f2_1_t13.store());
+    let f2_1_t8 = L::load(cpu, a.read(528));
     let f2_1_1 = f2_1_t8 - f2_1_t9;
-    store(&a[628], f2_1_1.store());
-    let qddr2 = L::load(cpu, load(&a[512]));
+    a.write(628, f2_1_1.store());
+    let qddr2 = L::load(cpu, a.read(512));
     let f2_2_1 = qddr2 + (f2_1_t8 + f2_1_t9);
-    store(&a[629], f2_2_1.store());
+    a.write(629, f2_2_1.store());
     let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
-    store(&a[630], f2_4_0.store());
-    let wd2_2 = L::load(cpu, load(&a[519]));
+    a.write(630, f2_4_0.store());
+    let wd2_2 = L::load(cpu, a.read(519));
     let f2_5_0 = (-L::c(cpu, 2.0)).madd(f2_1_t11, wd2_2);
-    store(&a[631], f2_5_0.store());
-    let f2_1_t10 = L::load(cpu, load(&a[529]));
+    a.write(631, f2_5_0.store());
+    let f2_1_t10 = L::load(cpu, a.read(529));
     let f2_6_1 = (-L::c(cpu, 2.0)).madd(f2_1_t10, wd2_2);
-    store(&a[632], f2_6_1.store());
+    a.write(632, f2_6_1.store());
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t8, qddr2);
-    store(&a[633], f2_6_2.store());
-    let f3_1_t1 = L::load(cpu, load(&a[404]));
+    a.write(633, f2_6_2.store());
+    let f3_1_t1 = L::load(cpu, a.read(404));
     let f3_1_t6 = w2_0_neg * f3_1_t1;
     let f3_1_2 = f2_1_t10 + f3_1_t6;
-    store(&a[634], f3_1_2.store());
+    a.write(634, f3_1_2.store());
     let f3_3_2 = wd2_2 + (f3_1_t6 - f2_1_t10);
-    store(&a[635], f3_3_2.store());
+    a.write(635, f3_3_2.store());
     let f3_6_1 = L::c(cpu, 2.0).madd(f3_1_t6, wd2_2);
-    store(&a[636], f3_6_1.store());
+    a.write(636, f3_6_1.store());
 }
 /// Task 16 `f_2^1..2,4..7,3^1..2,6+adot_2^1..2,3^1..3+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -651,64 +652,64 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_2 = L::load(cpu, load(&a[576]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_2 = L::load(cpu, a.read(576));
     let v2_3 = L::c(cpu, -0.154) * v2_2;
-    let v2_t1 = L::load(cpu, load(&a[450]));
-    let w2_0_neg = L::load(cpu, load(&a[496]));
+    let v2_t1 = L::load(cpu, a.read(450));
+    let w2_0_neg = L::load(cpu, a.read(496));
     let ebar2_0 = v2_t1 - w2_0_neg;
-    store(&a[640], ebar2_0.store());
+    a.write(640, ebar2_0.store());
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    store(&a[641], f2_1_t4.store());
-    let w2_2 = L::load(cpu, load(&a[497]));
-    let f2_1_t2 = L::load(cpu, load(&a[624]));
+    a.write(641, f2_1_t4.store());
+    let w2_2 = L::load(cpu, a.read(497));
+    let f2_1_t2 = L::load(cpu, a.read(624));
     let f2_1_t6 = w2_2 * f2_1_t2;
     let n326 = w2_2 * f2_1_t4;
-    store(&a[642], n326.store());
-    let f2_1_t7 = L::load(cpu, load(&a[625]));
-    let wd2_0_neg = L::load(cpu, load(&a[516]));
+    a.write(642, n326.store());
+    let f2_1_t7 = L::load(cpu, a.read(625));
+    let wd2_0_neg = L::load(cpu, a.read(516));
     let f2_1_0 = f2_1_t7 - f2_1_t6 - wd2_0_neg;
-    store(&a[643], f2_1_0.store());
-    let s2 = L::load(cpu, load(&a[401]));
-    let f2_1_1 = L::load(cpu, load(&a[628]));
+    a.write(643, f2_1_0.store());
+    let s2 = L::load(cpu, a.read(401));
+    let f2_1_1 = L::load(cpu, a.read(628));
     let adot2_1_t1 = s2 * f2_1_1;
-    store(&a[644], adot2_1_t1.store());
+    a.write(644, adot2_1_t1.store());
     let f2_3_0 = f2_1_t6 + f2_1_t7;
-    store(&a[645], f2_3_0.store());
-    let f2_2_1 = L::load(cpu, load(&a[629]));
+    a.write(645, f2_3_0.store());
+    let f2_2_1 = L::load(cpu, a.read(629));
     let adot2_2_t2 = s2 * f2_2_1;
-    store(&a[646], adot2_2_t2.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
+    a.write(646, adot2_2_t2.store());
+    let qdr2 = L::load(cpu, a.read(400));
     let f2_4_t1 = qdr2 * f2_1_t2;
-    store(&a[647], f2_4_t1.store());
+    a.write(647, f2_4_t1.store());
     let f2_9_4 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0_neg);
-    store(&a[648], f2_9_4.store());
-    let f2_1_t13 = L::load(cpu, load(&a[627]));
+    a.write(648, f2_9_4.store());
+    let f2_1_t13 = L::load(cpu, a.read(627));
     let f2_6_0_unscaled = f2_4_t1 - f2_1_t13;
-    store(&a[649], f2_6_0_unscaled.store());
+    a.write(649, f2_6_0_unscaled.store());
     let f2_7_3_unscaled = f2_1_t13 + f2_4_t1;
-    store(&a[650], f2_7_3_unscaled.store());
-    let f3_1_t1 = L::load(cpu, load(&a[404]));
+    a.write(650, f2_7_3_unscaled.store());
+    let f3_1_t1 = L::load(cpu, a.read(404));
     let f3_1_t5 = w2_2 * f3_1_t1;
     let f3_1_1 = f3_1_t5 - f2_1_t7;
-    store(&a[651], f3_1_1.store());
+    a.write(651, f3_1_1.store());
     let adot3_1_t1 = ebar2_0 * f3_1_1;
-    store(&a[652], adot3_1_t1.store());
+    a.write(652, adot3_1_t1.store());
     let f3_2_1 = f2_1_t7 + f3_1_t5 - wd2_0_neg;
-    store(&a[653], f3_2_1.store());
+    a.write(653, f3_2_1.store());
     let n661 = ebar2_0.madd(f3_2_1, -adot2_1_t1);
-    store(&a[654], n661.store());
+    a.write(654, n661.store());
     let n669 = adot2_1_t1 - adot3_1_t1;
-    store(&a[655], n669.store());
+    a.write(655, n669.store());
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t5, -wd2_0_neg);
-    store(&a[656], f3_6_2.store());
+    a.write(656, f3_6_2.store());
 }
 /// Task 17 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -717,20 +718,20 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_01 = sincos_q6.0;
-    store(&a[672], X6_01.store());
+    a.write(672, X6_01.store());
     let X6_00 = sincos_q6.1;
-    store(&a[673], X6_00.store());
+    a.write(673, X6_00.store());
 }
 /// Task 18 `w_3..4+f_4^1,4..5+v_5..6+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -739,59 +740,59 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n568 = L::load(cpu, load(&a[403]));
-    let w2_2 = L::load(cpu, load(&a[497]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n568 = L::load(cpu, a.read(403));
+    let w2_2 = L::load(cpu, a.read(497));
     let w3_4 = (-L::c(cpu, 0.13369999999999999)).madd(w2_2, n568);
-    store(&a[688], w3_4.store());
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let w3_3_neg = L::load(cpu, load(&a[533]));
+    a.write(688, w3_4.store());
+    let X4_01 = L::load(cpu, a.read(464));
+    let X4_00 = L::load(cpu, a.read(465));
+    let w3_3_neg = L::load(cpu, a.read(533));
     let w4_3 = (-w3_3_neg).madd(X4_00, w3_4 * X4_01);
-    store(&a[689], w4_3.store());
+    a.write(689, w4_3.store());
     let w4_5 = w3_4.madd(X4_00, w3_3_neg * X4_01);
-    store(&a[690], w4_5.store());
-    let v4_3 = L::load(cpu, load(&a[583]));
+    a.write(690, w4_5.store());
+    let v4_3 = L::load(cpu, a.read(583));
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[691], ebar4_3.store());
-    let v4_0 = L::load(cpu, load(&a[581]));
+    a.write(691, ebar4_3.store());
+    let v4_0 = L::load(cpu, a.read(581));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[692], f4_1_t1.store());
-    let v4_1 = L::load(cpu, load(&a[582]));
+    a.write(692, f4_1_t1.store());
+    let v4_1 = L::load(cpu, a.read(582));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[693], f4_1_t2.store());
-    let w4_1_neg = L::load(cpu, load(&a[520]));
+    a.write(693, f4_1_t2.store());
+    let w4_1_neg = L::load(cpu, a.read(520));
     let f4_4_t1 = w4_1_neg * f4_1_t2;
-    store(&a[694], f4_4_t1.store());
-    let w4_0_neg = L::load(cpu, load(&a[498]));
+    a.write(694, f4_4_t1.store());
+    let w4_0_neg = L::load(cpu, a.read(498));
     let f4_4_t2 = w4_0_neg * f4_1_t1;
-    store(&a[695], f4_4_t2.store());
+    a.write(695, f4_4_t2.store());
     let f4_4_2_unscaled = f4_4_t1 - f4_4_t2;
-    store(&a[696], f4_4_2_unscaled.store());
-    let w4_2 = L::load(cpu, load(&a[499]));
-    let f4_1_t3 = L::load(cpu, load(&a[483]));
+    a.write(696, f4_4_2_unscaled.store());
+    let w4_2 = L::load(cpu, a.read(499));
+    let f4_1_t3 = L::load(cpu, a.read(483));
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[697], f4_5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let v3_5 = L::load(cpu, load(&a[544]));
+    a.write(697, f4_5_t1.store());
+    let X5_00 = L::load(cpu, a.read(561));
+    let X5_01 = L::load(cpu, a.read(560));
+    let v3_5 = L::load(cpu, a.read(544));
     let v5_3 = (-v3_5).madd(X5_01, v4_3 * X5_00);
-    store(&a[698], v5_3.store());
+    a.write(698, v5_3.store());
     let v5_5 = v3_5.madd(X5_00, v4_3 * X5_01);
-    store(&a[699], v5_5.store());
-    let X6_00 = L::load(cpu, load(&a[673]));
+    a.write(699, v5_5.store());
+    let X6_00 = L::load(cpu, a.read(673));
     let n1637 = v5_3 * X6_00;
-    store(&a[700], n1637.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
+    a.write(700, n1637.store());
+    let a4_4 = L::load(cpu, a.read(243));
     let n2247 = a4_4 * f4_4_2_unscaled;
-    store(&a[701], n2247.store());
+    a.write(701, n2247.store());
 }
 /// Task 19 `f_2^1,3^1,5,7..8+F_3+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -800,49 +801,49 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t13 = L::load(cpu, load(&a[627]));
-    let f2_1_t12 = L::load(cpu, load(&a[531]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f2_1_t13 = L::load(cpu, a.read(627));
+    let f2_1_t12 = L::load(cpu, a.read(531));
     let f2_8_4_unscaled = (-L::c(cpu, 0.154))
         .madd(f2_1_t12, L::c(cpu, 0.154) * f2_1_t13);
-    store(&a[704], f2_8_4_unscaled.store());
-    let w3_4 = L::load(cpu, load(&a[688]));
-    let v3_4 = L::load(cpu, load(&a[578]));
+    a.write(704, f2_8_4_unscaled.store());
+    let w3_4 = L::load(cpu, a.read(688));
+    let v3_4 = L::load(cpu, a.read(578));
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[705], ebar3_4.store());
+    a.write(705, ebar3_4.store());
     let f3_1_t3 = L::c(cpu, 0.5) * v3_4;
-    let f3_4_t1 = L::load(cpu, load(&a[405]));
+    let f3_4_t1 = L::load(cpu, a.read(405));
     let f3_5_1_unscaled = f2_1_t13 + f3_4_t1;
-    store(&a[706], f3_5_1_unscaled.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
+    a.write(706, f3_5_1_unscaled.store());
+    let qdr2 = L::load(cpu, a.read(400));
     let n732 = L::c(cpu, 2.0) * (qdr2 * f3_1_t3);
-    store(&a[707], n732.store());
-    let wd3_4 = L::load(cpu, load(&a[594]));
-    let n636 = L::load(cpu, load(&a[549]));
-    let n634 = L::load(cpu, load(&a[548]));
+    a.write(707, n732.store());
+    let wd3_4 = L::load(cpu, a.read(594));
+    let n636 = L::load(cpu, a.read(549));
+    let n634 = L::load(cpu, a.read(548));
     let f3_7_2 = wd3_4 + (L::c(cpu, 2.0).madd(n636, L::c(cpu, 2.0) * n634));
-    store(&a[708], f3_7_2.store());
+    a.write(708, f3_7_2.store());
     let f3_8_4_unscaled = f3_4_t1 - f2_1_t13;
-    store(&a[709], f3_8_4_unscaled.store());
-    let w2_2 = L::load(cpu, load(&a[497]));
-    let n628 = L::load(cpu, load(&a[547]));
+    a.write(709, f3_8_4_unscaled.store());
+    let w2_2 = L::load(cpu, a.read(497));
+    let n628 = L::load(cpu, a.read(547));
     let n778 = L::c(cpu, 2.0).madd(n628, L::c(cpu, 2.0) * (w2_2 * f3_1_t3));
-    store(&a[710], n778.store());
+    a.write(710, n778.store());
     let n790 = ebar3_4 * f3_8_4_unscaled;
-    store(&a[711], n790.store());
-    let a3_5 = L::load(cpu, load(&a[228]));
+    a.write(711, n790.store());
+    let a3_5 = L::load(cpu, a.read(228));
     let n2373 = a3_5 * f3_5_1_unscaled;
-    store(&a[712], n2373.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
+    a.write(712, n2373.store());
+    let a3_7 = L::load(cpu, a.read(230));
     let n2390 = a3_7 * f2_8_4_unscaled;
-    store(&a[713], n2390.store());
+    a.write(713, n2390.store());
 }
 /// Task 20 `f_2^1,7,3^8+adot_2^6..7+F_3+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -851,51 +852,51 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_2 = L::load(cpu, load(&a[497]));
-    let v2_2 = L::load(cpu, load(&a[576]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w2_2 = L::load(cpu, a.read(497));
+    let v2_2 = L::load(cpu, a.read(576));
     let ebar2_2 = w2_2 - v2_2;
-    store(&a[720], ebar2_2.store());
-    let s2 = L::load(cpu, load(&a[401]));
-    let f2_6_1 = L::load(cpu, load(&a[632]));
+    a.write(720, ebar2_2.store());
+    let s2 = L::load(cpu, a.read(401));
+    let f2_6_1 = L::load(cpu, a.read(632));
     let adot2_6_t1 = s2 * f2_6_1;
-    store(&a[721], adot2_6_t1.store());
-    let f2_6_2 = L::load(cpu, load(&a[633]));
+    a.write(721, adot2_6_t1.store());
+    let f2_6_2 = L::load(cpu, a.read(633));
     let adot2_6_t2 = ebar2_2 * f2_6_2;
-    store(&a[722], adot2_6_t2.store());
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let f2_6_0_unscaled = L::load(cpu, load(&a[649]));
-    let ebar2_0 = L::load(cpu, load(&a[640]));
+    a.write(722, adot2_6_t2.store());
+    let p2_6 = L::load(cpu, a.read(119));
+    let f2_6_0_unscaled = L::load(cpu, a.read(649));
+    let ebar2_0 = L::load(cpu, a.read(640));
     let adot2_6 = p2_6
         * (L::c(cpu, 2.0).madd(ebar2_0 * f2_6_0_unscaled, -adot2_6_t1) + adot2_6_t2);
-    store(&a[310], adot2_6.store());
-    let n326 = L::load(cpu, load(&a[642]));
-    let n328 = L::load(cpu, load(&a[532]));
+    a.write(310, adot2_6.store());
+    let n326 = L::load(cpu, a.read(642));
+    let n328 = L::load(cpu, a.read(532));
     let f2_7_2 = L::c(cpu, 2.0).madd(n328, L::c(cpu, 2.0) * n326);
-    store(&a[723], f2_7_2.store());
-    let f2_1_t4 = L::load(cpu, load(&a[641]));
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let wd2_5 = L::load(cpu, load(&a[592]));
+    a.write(723, f2_7_2.store());
+    let f2_1_t4 = L::load(cpu, a.read(641));
+    let qdr2 = L::load(cpu, a.read(400));
+    let wd2_5 = L::load(cpu, a.read(592));
     let f2_7_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t4, -wd2_5);
-    store(&a[724], f2_7_1.store());
-    let f2_7_3_unscaled = L::load(cpu, load(&a[650]));
+    a.write(724, f2_7_1.store());
+    let f2_7_3_unscaled = L::load(cpu, a.read(650));
     let n455 = L::c(cpu, 0.308)
         .madd(ebar2_2 * f2_7_3_unscaled, (-s2).madd(f2_7_1, ebar2_2 * f2_7_2));
-    store(&a[725], n455.store());
-    let wd3_3_neg = L::load(cpu, load(&a[593]));
-    let n778 = L::load(cpu, load(&a[710]));
+    a.write(725, n455.store());
+    let wd3_3_neg = L::load(cpu, a.read(593));
+    let n778 = L::load(cpu, a.read(710));
     let f3_8_2 = wd3_3_neg + n778;
-    store(&a[726], f3_8_2.store());
-    let n2390 = L::load(cpu, load(&a[713]));
-    let f3_6_1 = L::load(cpu, load(&a[636]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_6_2 = L::load(cpu, load(&a[656]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(726, f3_8_2.store());
+    let n2390 = L::load(cpu, a.read(713));
+    let f3_6_1 = L::load(cpu, a.read(636));
+    let a3_8 = L::load(cpu, a.read(231));
+    let f3_6_2 = L::load(cpu, a.read(656));
+    let a3_9 = L::load(cpu, a.read(232));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2432 = (-a3_10)
         .madd(
             f3_8_2,
@@ -905,10 +906,10 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 12.987012987012987).madd(n2390, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[727], n2432.store());
+    a.write(727, n2432.store());
 }
 /// Task 21 `f_2^1,3..4,3^4+F_2..3`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -917,37 +918,37 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t11 = L::load(cpu, load(&a[626]));
-    let f2_1_t10 = L::load(cpu, load(&a[529]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f2_1_t11 = L::load(cpu, a.read(626));
+    let f2_1_t10 = L::load(cpu, a.read(529));
     let f2_1_2 = f2_1_t11 - f2_1_t10;
-    store(&a[736], f2_1_2.store());
-    let wd2_2 = L::load(cpu, load(&a[519]));
+    a.write(736, f2_1_2.store());
+    let wd2_2 = L::load(cpu, a.read(519));
     let f2_3_2 = wd2_2 - (f2_1_t10 + f2_1_t11);
-    store(&a[737], f2_3_2.store());
-    let f2_1_t12 = L::load(cpu, load(&a[531]));
-    let f2_4_t1 = L::load(cpu, load(&a[647]));
+    a.write(737, f2_3_2.store());
+    let f2_1_t12 = L::load(cpu, a.read(531));
+    let f2_4_t1 = L::load(cpu, a.read(647));
     let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
-    store(&a[738], f2_4_2_unscaled.store());
-    let f3_4_t1 = L::load(cpu, load(&a[405]));
+    a.write(738, f2_4_2_unscaled.store());
+    let f3_4_t1 = L::load(cpu, a.read(405));
     let f3_4_2_unscaled = f2_1_t12 - f3_4_t1;
-    store(&a[739], f3_4_2_unscaled.store());
-    let f3_6_2 = L::load(cpu, load(&a[656]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f2_6_2 = L::load(cpu, load(&a[633]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let f3_3_2 = L::load(cpu, load(&a[635]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_1_2 = L::load(cpu, load(&a[634]));
-    let f3_7_2 = L::load(cpu, load(&a[708]));
-    let a3_7 = L::load(cpu, load(&a[230]));
+    a.write(739, f3_4_2_unscaled.store());
+    let f3_6_2 = L::load(cpu, a.read(656));
+    let a3_6 = L::load(cpu, a.read(229));
+    let f2_6_2 = L::load(cpu, a.read(633));
+    let a3_5 = L::load(cpu, a.read(228));
+    let a3_4 = L::load(cpu, a.read(227));
+    let f3_3_2 = L::load(cpu, a.read(635));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_1 = L::load(cpu, a.read(224));
+    let f3_1_2 = L::load(cpu, a.read(634));
+    let f3_7_2 = L::load(cpu, a.read(708));
+    let a3_7 = L::load(cpu, a.read(230));
     let n2396 = a3_7
         .madd(
             f3_7_2,
@@ -965,25 +966,25 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[740], n2396.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[709]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f2_6_1 = L::load(cpu, load(&a[632]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(740, n2396.store());
+    let a3_9 = L::load(cpu, a.read(232));
+    let f3_8_4_unscaled = L::load(cpu, a.read(709));
+    let a3_8 = L::load(cpu, a.read(231));
+    let f2_6_1 = L::load(cpu, a.read(632));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2433 = a3_10
         .madd(
             f3_7_2,
             a3_9.madd(f2_6_2, L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f2_6_1)),
         );
-    store(&a[741], n2433.store());
-    let f2_9_4 = L::load(cpu, load(&a[648]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_6 = L::load(cpu, load(&a[213]));
+    a.write(741, n2433.store());
+    let f2_9_4 = L::load(cpu, a.read(648));
+    let a2_5 = L::load(cpu, a.read(212));
+    let a2_4 = L::load(cpu, a.read(211));
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_1 = L::load(cpu, a.read(208));
+    let a2_6 = L::load(cpu, a.read(213));
     let n2501 = a2_6
         .madd(
             f2_6_2,
@@ -997,17 +998,17 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[742], n2501.store());
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let f2_7_3_unscaled = L::load(cpu, load(&a[650]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_8 = L::load(cpu, load(&a[215]));
+    a.write(742, n2501.store());
+    let a2_9 = L::load(cpu, a.read(216));
+    let f2_7_3_unscaled = L::load(cpu, a.read(650));
+    let a2_7 = L::load(cpu, a.read(214));
+    let a2_8 = L::load(cpu, a.read(215));
     let n2537 = a2_9
         .madd(f2_6_2, -(L::c(cpu, 2.0).madd(a2_7 * f2_7_3_unscaled, a2_8 * f2_6_1)));
-    store(&a[743], n2537.store());
+    a.write(743, n2537.store());
 }
 /// Task 22 `f_2^4..5,3^9,4^8+F_2..4+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -1016,41 +1017,41 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t7 = L::load(cpu, load(&a[625]));
-    let wd2_0_neg = L::load(cpu, load(&a[516]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f2_1_t7 = L::load(cpu, a.read(625));
+    let wd2_0_neg = L::load(cpu, a.read(516));
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, -wd2_0_neg);
-    store(&a[752], f2_4_1.store());
-    let f2_1_t12 = L::load(cpu, load(&a[531]));
-    let f2_1_t13 = L::load(cpu, load(&a[627]));
+    a.write(752, f2_4_1.store());
+    let f2_1_t12 = L::load(cpu, a.read(531));
+    let f2_1_t13 = L::load(cpu, a.read(627));
     let f2_5_1_unscaled = f2_1_t12 + f2_1_t13;
-    store(&a[753], f2_5_1_unscaled.store());
-    let f3_4_t1 = L::load(cpu, load(&a[405]));
+    a.write(753, f2_5_1_unscaled.store());
+    let f3_4_t1 = L::load(cpu, a.read(405));
     let f3_9_5_unscaled = f2_1_t12 + f3_4_t1;
-    let ebar3_5 = L::load(cpu, load(&a[546]));
+    let ebar3_5 = L::load(cpu, a.read(546));
     let n832 = ebar3_5 * f3_9_5_unscaled;
-    store(&a[754], n832.store());
-    let f4_4_t2 = L::load(cpu, load(&a[695]));
-    let f4_5_t1 = L::load(cpu, load(&a[697]));
+    a.write(754, n832.store());
+    let f4_4_t2 = L::load(cpu, a.read(695));
+    let f4_5_t1 = L::load(cpu, a.read(697));
     let f4_8_4_unscaled = f4_4_t2 - f4_5_t1;
     let n1171 = ebar3_5 * f4_8_4_unscaled;
-    store(&a[755], n1171.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
+    a.write(755, n1171.store());
+    let a4_8 = L::load(cpu, a.read(247));
     let n2281 = a4_8 * f4_8_4_unscaled;
-    store(&a[756], n2281.store());
-    let f2_6_1 = L::load(cpu, load(&a[632]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f2_1_1 = L::load(cpu, load(&a[628]));
-    let f2_2_1 = L::load(cpu, load(&a[629]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_6 = L::load(cpu, load(&a[229]));
+    a.write(756, n2281.store());
+    let f2_6_1 = L::load(cpu, a.read(632));
+    let a3_5 = L::load(cpu, a.read(228));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_2 = L::load(cpu, a.read(225));
+    let f2_1_1 = L::load(cpu, a.read(628));
+    let f2_2_1 = L::load(cpu, a.read(629));
+    let a3_1 = L::load(cpu, a.read(224));
+    let a3_4 = L::load(cpu, a.read(227));
+    let a3_6 = L::load(cpu, a.read(229));
     let n2385 = (-L::c(cpu, 2.0))
         .madd(
             a3_6 * f2_5_1_unscaled,
@@ -1060,32 +1061,32 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a3_4.madd(f2_4_1, -(f2_1_1.madd(a3_2 - a3_3, a3_1 * f2_2_1))),
                 ),
         );
-    store(&a[757], n2385.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f2_4_0 = L::load(cpu, load(&a[630]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_7 = L::load(cpu, load(&a[230]));
+    a.write(757, n2385.store());
+    let a3_9 = L::load(cpu, a.read(232));
+    let f2_4_0 = L::load(cpu, a.read(630));
+    let a3_8 = L::load(cpu, a.read(231));
+    let a3_7 = L::load(cpu, a.read(230));
     let n2426 = L::c(cpu, 2.0)
         .madd(a3_9 * f3_9_5_unscaled, -(a3_8.madd(f2_4_0, a3_7 * f2_4_1)));
-    store(&a[758], n2426.store());
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_5 = L::load(cpu, load(&a[212]));
+    a.write(758, n2426.store());
+    let a2_4 = L::load(cpu, a.read(211));
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_1 = L::load(cpu, a.read(208));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_5 = L::load(cpu, a.read(212));
     let n2493 = L::c(cpu, 2.0)
         .madd(
             a2_5 * f2_5_1_unscaled,
             a2_4.madd(f2_4_1, f2_1_1.madd(a2_1 - a2_3, a2_2 * f2_2_1)),
         );
-    store(&a[759], n2493.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_7 = L::load(cpu, load(&a[214]));
+    a.write(759, n2493.store());
+    let a2_8 = L::load(cpu, a.read(215));
+    let a2_7 = L::load(cpu, a.read(214));
     let n2527 = (-a2_7).madd(f2_4_0, a2_8 * f2_4_1);
-    store(&a[760], n2527.store());
+    a.write(760, n2527.store());
 }
 /// Task 23 `adot_2^1..5,7,3^3..4,6`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -1094,67 +1095,67 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_2 = L::load(cpu, load(&a[720]));
-    let f2_1_2 = L::load(cpu, load(&a[736]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar2_2 = L::load(cpu, a.read(720));
+    let f2_1_2 = L::load(cpu, a.read(736));
     let adot2_1_t2 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let adot2_1_t1 = L::load(cpu, load(&a[644]));
-    let f2_1_0 = L::load(cpu, load(&a[643]));
-    let ebar2_0 = L::load(cpu, load(&a[640]));
+    let p2_1 = L::load(cpu, a.read(114));
+    let adot2_1_t1 = L::load(cpu, a.read(644));
+    let f2_1_0 = L::load(cpu, a.read(643));
+    let ebar2_0 = L::load(cpu, a.read(640));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, -adot2_1_t1) + adot2_1_t2);
-    store(&a[305], adot2_1.store());
-    let f2_3_0 = L::load(cpu, load(&a[645]));
+    a.write(305, adot2_1.store());
+    let f2_3_0 = L::load(cpu, a.read(645));
     let adot2_2_t1 = ebar2_0 * f2_3_0;
-    let adot2_2_t2 = L::load(cpu, load(&a[646]));
-    let p2_2 = L::load(cpu, load(&a[115]));
+    let adot2_2_t2 = L::load(cpu, a.read(646));
+    let p2_2 = L::load(cpu, a.read(115));
     let adot2_2 = -(p2_2 * (adot2_1_t2 + (adot2_2_t1 + adot2_2_t2)));
-    store(&a[306], adot2_2.store());
-    let p2_3 = L::load(cpu, load(&a[116]));
-    let f2_3_2 = L::load(cpu, load(&a[737]));
+    a.write(306, adot2_2.store());
+    let p2_3 = L::load(cpu, a.read(116));
+    let f2_3_2 = L::load(cpu, a.read(737));
     let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, adot2_1_t1 + adot2_2_t1));
-    store(&a[307], adot2_3.store());
-    let f2_4_0 = L::load(cpu, load(&a[630]));
+    a.write(307, adot2_3.store());
+    let f2_4_0 = L::load(cpu, a.read(630));
     let adot2_4_t1 = ebar2_0 * f2_4_0;
-    let f2_4_1 = L::load(cpu, load(&a[752]));
-    let s2 = L::load(cpu, load(&a[401]));
+    let f2_4_1 = L::load(cpu, a.read(752));
+    let s2 = L::load(cpu, a.read(401));
     let adot2_4_t2 = (-s2).madd(f2_4_1, adot2_4_t1);
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[738]));
+    let p2_4 = L::load(cpu, a.read(117));
+    let f2_4_2_unscaled = L::load(cpu, a.read(738));
     let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(ebar2_2 * f2_4_2_unscaled, adot2_4_t2));
-    store(&a[308], adot2_4.store());
-    let f2_5_1_unscaled = L::load(cpu, load(&a[753]));
+    a.write(308, adot2_4.store());
+    let f2_5_1_unscaled = L::load(cpu, a.read(753));
     let adot2_5_t1 = L::c(cpu, 2.0) * (s2 * f2_5_1_unscaled);
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_9_4 = L::load(cpu, load(&a[648]));
-    let f2_5_0 = L::load(cpu, load(&a[631]));
+    let p2_5 = L::load(cpu, a.read(118));
+    let f2_9_4 = L::load(cpu, a.read(648));
+    let f2_5_0 = L::load(cpu, a.read(631));
     let adot2_5 = p2_5 * ((-ebar2_2).madd(f2_9_4, ebar2_0.madd(f2_5_0, -adot2_5_t1)));
-    store(&a[309], adot2_5.store());
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let n455 = L::load(cpu, load(&a[725]));
+    a.write(309, adot2_5.store());
+    let p2_7 = L::load(cpu, a.read(120));
+    let n455 = L::load(cpu, a.read(725));
     let adot2_7 = p2_7 * ((-L::c(cpu, 0.154)).madd(adot2_4_t1, n455));
-    store(&a[311], adot2_7.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let f3_3_2 = L::load(cpu, load(&a[635]));
-    let n669 = L::load(cpu, load(&a[655]));
+    a.write(311, adot2_7.store());
+    let p3_3 = L::load(cpu, a.read(132));
+    let f3_3_2 = L::load(cpu, a.read(635));
+    let n669 = L::load(cpu, a.read(655));
     let adot3_3 = p3_3 * (ebar2_2.madd(f3_3_2, n669));
-    store(&a[323], adot3_3.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[739]));
+    a.write(323, adot3_3.store());
+    let p3_4 = L::load(cpu, a.read(133));
+    let f3_4_2_unscaled = L::load(cpu, a.read(739));
     let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(ebar2_2 * f3_4_2_unscaled, -adot2_4_t2));
-    store(&a[324], adot3_4.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[656]));
-    let f3_6_1 = L::load(cpu, load(&a[636]));
+    a.write(324, adot3_4.store());
+    let p3_6 = L::load(cpu, a.read(135));
+    let f3_6_2 = L::load(cpu, a.read(656));
+    let f3_6_1 = L::load(cpu, a.read(636));
     let adot3_6 = p3_6 * (ebar2_2.madd(f3_6_2, ebar2_0.madd(f3_6_1, -adot2_5_t1)));
-    store(&a[326], adot3_6.store());
+    a.write(326, adot3_6.store());
 }
 /// Task 24 `v_5..6+w_5..6+f_5^1,6^1+…`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -1163,58 +1164,58 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1256 = L::load(cpu, load(&a[585]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let v4_t1 = L::load(cpu, load(&a[579]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1256 = L::load(cpu, a.read(585));
+    let X5_01 = L::load(cpu, a.read(560));
+    let v4_t1 = L::load(cpu, a.read(579));
     let v5_t1 = v4_t1.madd(X5_01, n1256);
-    store(&a[768], v5_t1.store());
+    a.write(768, v5_t1.store());
     let v5_0 = -v5_t1;
-    let qdr5 = L::load(cpu, load(&a[480]));
-    let w4_2 = L::load(cpu, load(&a[499]));
+    let qdr5 = L::load(cpu, a.read(480));
+    let w4_2 = L::load(cpu, a.read(499));
     let w5_1 = qdr5 + w4_2;
-    store(&a[769], w5_1.store());
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let w4_0_neg = L::load(cpu, load(&a[498]));
-    let w4_1_neg = L::load(cpu, load(&a[520]));
+    a.write(769, w5_1.store());
+    let X5_00 = L::load(cpu, a.read(561));
+    let w4_0_neg = L::load(cpu, a.read(498));
+    let w4_1_neg = L::load(cpu, a.read(520));
     let w5_0_neg = w4_1_neg.madd(X5_01, w4_0_neg * X5_00);
-    store(&a[770], w5_0_neg.store());
+    a.write(770, w5_0_neg.store());
     let w5_2 = (-w4_0_neg).madd(X5_01, w4_1_neg * X5_00);
-    store(&a[771], w5_2.store());
+    a.write(771, w5_2.store());
     let ebar5_0 = v5_t1 - w5_0_neg;
-    store(&a[772], ebar5_0.store());
+    a.write(772, ebar5_0.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[773], f5_1_t1.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let v5_2 = L::load(cpu, load(&a[586]));
+    a.write(773, f5_1_t1.store());
+    let qd6 = L::load(cpu, a.read(81));
+    let v5_2 = L::load(cpu, a.read(586));
     let v6_2 = qd6 + v5_2;
-    store(&a[774], v6_2.store());
-    let X6_01 = L::load(cpu, load(&a[672]));
-    let v5_1 = L::load(cpu, load(&a[484]));
-    let X6_00 = L::load(cpu, load(&a[673]));
+    a.write(774, v6_2.store());
+    let X6_01 = L::load(cpu, a.read(672));
+    let v5_1 = L::load(cpu, a.read(484));
+    let X6_00 = L::load(cpu, a.read(673));
     let v6_0 = (-v5_t1).madd(X6_00, v5_1 * X6_01);
-    store(&a[775], v6_0.store());
+    a.write(775, v6_0.store());
     let n1634 = v5_t1 * X6_01;
-    store(&a[776], n1634.store());
+    a.write(776, n1634.store());
     let w6_0 = (-w5_0_neg).madd(X6_00, w5_1 * X6_01);
-    store(&a[777], w6_0.store());
+    a.write(777, w6_0.store());
     let w6_1 = w5_1.madd(X6_00, w5_0_neg * X6_01);
-    store(&a[778], w6_1.store());
+    a.write(778, w6_1.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[779], ebar6_0.store());
+    a.write(779, ebar6_0.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[780], f6_1_t3.store());
+    a.write(780, f6_1_t3.store());
     let f6_1_t7 = w6_1 * f6_1_t3;
-    store(&a[781], f6_1_t7.store());
+    a.write(781, f6_1_t7.store());
     let f6_1_t9 = w6_0 * f6_1_t3;
-    store(&a[782], f6_1_t9.store());
+    a.write(782, f6_1_t9.store());
 }
 /// Task 25 `wd_4,6+f_4^1,5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -1223,45 +1224,45 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_t4 = L::load(cpu, load(&a[597]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let wd4_t3 = L::load(cpu, load(&a[596]));
-    let X4_01 = L::load(cpu, load(&a[464]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd4_t4 = L::load(cpu, a.read(597));
+    let X4_00 = L::load(cpu, a.read(465));
+    let wd4_t3 = L::load(cpu, a.read(596));
+    let X4_01 = L::load(cpu, a.read(464));
     let wd4_5 = (-X4_01).madd(wd4_t3, X4_00 * wd4_t4);
-    store(&a[784], wd4_5.store());
-    let w4_0_neg = L::load(cpu, load(&a[498]));
-    let f4_1_t2 = L::load(cpu, load(&a[693]));
+    a.write(784, wd4_5.store());
+    let w4_0_neg = L::load(cpu, a.read(498));
+    let f4_1_t2 = L::load(cpu, a.read(693));
     let f4_1_t12 = w4_0_neg * f4_1_t2;
-    store(&a[785], f4_1_t12.store());
-    let wd4_2 = L::load(cpu, load(&a[610]));
+    a.write(785, f4_1_t12.store());
+    let wd4_2 = L::load(cpu, a.read(610));
     let f4_5_0 = (-L::c(cpu, 2.0)).madd(f4_1_t12, wd4_2);
-    store(&a[786], f4_5_0.store());
-    let wd5_0 = L::load(cpu, load(&a[612]));
-    let v5_1 = L::load(cpu, load(&a[484]));
-    let qdr6 = L::load(cpu, load(&a[432]));
+    a.write(786, f4_5_0.store());
+    let wd5_0 = L::load(cpu, a.read(612));
+    let v5_1 = L::load(cpu, a.read(484));
+    let qdr6 = L::load(cpu, a.read(432));
     let wd6_t1 = qdr6.madd(v5_1, wd5_0);
-    let wd5_1 = L::load(cpu, load(&a[611]));
-    let v5_t1 = L::load(cpu, load(&a[768]));
+    let wd5_1 = L::load(cpu, a.read(611));
+    let v5_t1 = L::load(cpu, a.read(768));
     let wd6_t2 = qdr6.madd(v5_t1, wd5_1);
-    let v5_3 = L::load(cpu, load(&a[698]));
+    let v5_3 = L::load(cpu, a.read(698));
     let wd6_t4 = (-qdr6).madd(v5_3, wd4_5);
-    store(&a[787], wd6_t4.store());
-    let X6_00 = L::load(cpu, load(&a[673]));
-    let X6_01 = L::load(cpu, load(&a[672]));
+    a.write(787, wd6_t4.store());
+    let X6_00 = L::load(cpu, a.read(673));
+    let X6_01 = L::load(cpu, a.read(672));
     let wd6_0 = X6_01.madd(wd6_t2, X6_00 * wd6_t1);
-    store(&a[788], wd6_0.store());
+    a.write(788, wd6_0.store());
     let wd6_1 = (-X6_01).madd(wd6_t1, X6_00 * wd6_t2);
-    store(&a[789], wd6_1.store());
+    a.write(789, wd6_1.store());
     let n1685 = X6_00 * wd6_t4;
-    store(&a[790], n1685.store());
+    a.write(790, n1685.store());
 }
 /// Task 26 `f_4^1..2,4..5,5^1,6^1+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -1270,59 +1271,59 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[690]));
-    let v4_5 = L::load(cpu, load(&a[584]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_5 = L::load(cpu, a.read(690));
+    let v4_5 = L::load(cpu, a.read(584));
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[800], ebar4_5.store());
+    a.write(800, ebar4_5.store());
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[801], f4_1_t6.store());
-    let w4_2 = L::load(cpu, load(&a[499]));
-    let f4_1_t2 = L::load(cpu, load(&a[693]));
+    a.write(801, f4_1_t6.store());
+    let w4_2 = L::load(cpu, a.read(499));
+    let f4_1_t2 = L::load(cpu, a.read(693));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1_neg = L::load(cpu, load(&a[520]));
-    let f4_1_t3 = L::load(cpu, load(&a[483]));
+    let w4_1_neg = L::load(cpu, a.read(520));
+    let f4_1_t3 = L::load(cpu, a.read(483));
     let f4_1_t8 = w4_1_neg * f4_1_t3;
     let n981 = w4_1_neg * f4_1_t6;
-    store(&a[802], n981.store());
-    let wd4_0 = L::load(cpu, load(&a[609]));
+    a.write(802, n981.store());
+    let wd4_0 = L::load(cpu, a.read(609));
     let f4_1_0 = wd4_0 - (f4_1_t7 + f4_1_t8);
-    store(&a[803], f4_1_0.store());
+    a.write(803, f4_1_0.store());
     let f4_2_0 = f4_1_t8 - f4_1_t7;
-    store(&a[804], f4_2_0.store());
+    a.write(804, f4_2_0.store());
     let f4_4_1 = (-L::c(cpu, 2.0)).madd(f4_1_t8, wd4_0);
-    store(&a[805], f4_4_1.store());
+    a.write(805, f4_4_1.store());
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
-    store(&a[806], f4_5_2.store());
-    let v5_5 = L::load(cpu, load(&a[699]));
+    a.write(806, f4_5_2.store());
+    let v5_5 = L::load(cpu, a.read(699));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_5;
-    let w5_2 = L::load(cpu, load(&a[771]));
+    let w5_2 = L::load(cpu, a.read(771));
     let n1357 = f4_1_t6 * w5_2;
-    store(&a[807], n1357.store());
-    let w5_1 = L::load(cpu, load(&a[769]));
+    a.write(807, n1357.store());
+    let w5_1 = L::load(cpu, a.read(769));
     let n1360 = w5_1 * f5_1_t5;
-    store(&a[808], n1360.store());
-    let w5_0_neg = L::load(cpu, load(&a[770]));
+    a.write(808, n1360.store());
+    let w5_0_neg = L::load(cpu, a.read(770));
     let n1368 = w5_0_neg * f5_1_t5;
-    store(&a[809], n1368.store());
+    a.write(809, n1368.store());
     let n1377 = f4_1_t6 * w5_0_neg;
-    store(&a[810], n1377.store());
-    let w6_1 = L::load(cpu, load(&a[778]));
+    a.write(810, n1377.store());
+    let w6_1 = L::load(cpu, a.read(778));
     let n1726 = f5_1_t5 * w6_1;
-    store(&a[811], n1726.store());
-    let w6_0 = L::load(cpu, load(&a[777]));
+    a.write(811, n1726.store());
+    let w6_0 = L::load(cpu, a.read(777));
     let n1734 = f5_1_t5 * w6_0;
-    store(&a[812], n1734.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
+    a.write(812, n1734.store());
+    let a4_8 = L::load(cpu, a.read(247));
     let n2283 = a4_8 * f4_4_1;
-    store(&a[813], n2283.store());
+    a.write(813, n2283.store());
 }
 /// Task 27 `f_3^7,4^1,6..8+ebar_4+…`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -1331,55 +1332,55 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n644 = L::load(cpu, load(&a[550]));
-    let n732 = L::load(cpu, load(&a[707]));
-    let wd3_5 = L::load(cpu, load(&a[595]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n644 = L::load(cpu, a.read(550));
+    let n732 = L::load(cpu, a.read(707));
+    let wd3_5 = L::load(cpu, a.read(595));
     let f3_7_1 = (-L::c(cpu, 2.0)).madd(n644, n732) - wd3_5;
-    store(&a[816], f3_7_1.store());
-    let v4_t2 = L::load(cpu, load(&a[580]));
-    let w4_0_neg = L::load(cpu, load(&a[498]));
+    a.write(816, f3_7_1.store());
+    let v4_t2 = L::load(cpu, a.read(580));
+    let w4_0_neg = L::load(cpu, a.read(498));
     let ebar4_0 = v4_t2 - w4_0_neg;
-    store(&a[817], ebar4_0.store());
-    let v4_t1 = L::load(cpu, load(&a[579]));
-    let w4_1_neg = L::load(cpu, load(&a[520]));
+    a.write(817, ebar4_0.store());
+    let v4_t1 = L::load(cpu, a.read(579));
+    let w4_1_neg = L::load(cpu, a.read(520));
     let ebar4_1 = v4_t1 - w4_1_neg;
-    store(&a[818], ebar4_1.store());
-    let w4_2 = L::load(cpu, load(&a[499]));
-    let v4_2 = L::load(cpu, load(&a[482]));
+    a.write(818, ebar4_1.store());
+    let w4_2 = L::load(cpu, a.read(499));
+    let v4_2 = L::load(cpu, a.read(482));
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[819], ebar4_2.store());
-    let v4_3 = L::load(cpu, load(&a[583]));
+    a.write(819, ebar4_2.store());
+    let v4_3 = L::load(cpu, a.read(583));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[551]));
+    let v4_4 = L::load(cpu, a.read(551));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let f4_4_t1 = L::load(cpu, load(&a[694]));
-    let f4_5_t1 = L::load(cpu, load(&a[697]));
+    let f4_4_t1 = L::load(cpu, a.read(694));
+    let f4_5_t1 = L::load(cpu, a.read(697));
     let f4_6_0_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[820], f4_6_0_unscaled.store());
+    a.write(820, f4_6_0_unscaled.store());
     let f4_7_3_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[821], f4_7_3_unscaled.store());
-    let wd4_5 = L::load(cpu, load(&a[784]));
+    a.write(821, f4_7_3_unscaled.store());
+    let wd4_5 = L::load(cpu, a.read(784));
     let f4_7_1 = (-L::c(cpu, 2.0))
         .madd(w4_1_neg * f4_1_t4, L::c(cpu, 2.0) * (w4_0_neg * f4_1_t5)) - wd4_5;
-    store(&a[822], f4_7_1.store());
-    let f4_1_t6 = L::load(cpu, load(&a[801]));
+    a.write(822, f4_7_1.store());
+    let f4_1_t6 = L::load(cpu, a.read(801));
     let f4_7_2 = L::c(cpu, 2.0)
         .madd(w4_0_neg * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)) - wd3_5;
-    store(&a[823], f4_7_2.store());
-    let n981 = L::load(cpu, load(&a[802]));
-    let wd4_3 = L::load(cpu, load(&a[598]));
+    a.write(823, f4_7_2.store());
+    let n981 = L::load(cpu, a.read(802));
+    let wd4_3 = L::load(cpu, a.read(598));
     let f4_8_2 = L::c(cpu, 2.0).madd(n981, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
-    store(&a[824], f4_8_2.store());
+    a.write(824, f4_8_2.store());
     let n1166 = ebar4_2 * f4_8_2;
-    store(&a[825], n1166.store());
+    a.write(825, n1166.store());
 }
 /// Task 28 `adot_2^8..10,3^5+F_2..3+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -1388,59 +1389,59 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_2 = L::load(cpu, load(&a[519]));
-    let wd2_t6 = L::load(cpu, load(&a[577]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_2 = L::load(cpu, a.read(519));
+    let wd2_t6 = L::load(cpu, a.read(577));
     let wd2_3 = L::c(cpu, -0.154).madd(wd2_2, -wd2_t6);
-    let n318 = L::load(cpu, load(&a[530]));
+    let n318 = L::load(cpu, a.read(530));
     let f2_9_1 = L::c(cpu, 2.0).madd(n318, wd2_3);
-    store(&a[832], f2_9_1.store());
-    let f2_7_1 = L::load(cpu, load(&a[724]));
-    let ebar2_0 = L::load(cpu, load(&a[640]));
-    let ebar2_2 = L::load(cpu, load(&a[720]));
+    a.write(832, f2_9_1.store());
+    let f2_7_1 = L::load(cpu, a.read(724));
+    let ebar2_0 = L::load(cpu, a.read(640));
+    let ebar2_2 = L::load(cpu, a.read(720));
     let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let f2_4_1 = L::load(cpu, load(&a[752]));
-    let f2_6_1 = L::load(cpu, load(&a[632]));
+    let p2_8 = L::load(cpu, a.read(121));
+    let f2_4_1 = L::load(cpu, a.read(752));
+    let f2_6_1 = L::load(cpu, a.read(632));
     let adot2_8 = p2_8
         * (L::c(cpu, 0.154)
             .madd(
                 ebar2_0 * f2_4_1,
                 L::c(cpu, 0.154).madd(ebar2_2 * f2_6_1, -adot2_8_t1),
             ));
-    store(&a[312], adot2_8.store());
-    let s2 = L::load(cpu, load(&a[401]));
-    let f2_7_2 = L::load(cpu, load(&a[723]));
-    let adot2_6_t2 = L::load(cpu, load(&a[722]));
+    a.write(312, adot2_8.store());
+    let s2 = L::load(cpu, a.read(401));
+    let f2_7_2 = L::load(cpu, a.read(723));
+    let adot2_6_t2 = L::load(cpu, a.read(722));
     let n525 = L::c(cpu, 0.154).madd(adot2_6_t2, s2.madd(f2_9_1, ebar2_0 * f2_7_2));
-    store(&a[833], n525.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
+    a.write(833, n525.store());
+    let p2_10 = L::load(cpu, a.read(123));
     let adot2_10 = L::c(cpu, -0.154) * (p2_10 * adot2_8_t1);
-    store(&a[314], adot2_10.store());
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_1_unscaled = L::load(cpu, load(&a[706]));
-    let adot2_6_t1 = L::load(cpu, load(&a[721]));
+    a.write(314, adot2_10.store());
+    let p3_5 = L::load(cpu, a.read(134));
+    let f3_5_1_unscaled = L::load(cpu, a.read(706));
+    let adot2_6_t1 = L::load(cpu, a.read(721));
     let adot3_5 = p3_5
         * (L::c(cpu, 2.0).madd(ebar2_0 * f3_5_1_unscaled, adot2_6_t1) - adot2_6_t2);
-    store(&a[325], adot3_5.store());
-    let n2426 = L::load(cpu, load(&a[758]));
-    let f3_7_1 = L::load(cpu, load(&a[816]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(325, adot3_5.store());
+    let n2426 = L::load(cpu, a.read(758));
+    let f3_7_1 = L::load(cpu, a.read(816));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2434 = (-a3_10).madd(f3_7_1, n2426);
-    store(&a[834], n2434.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2493 = L::load(cpu, load(&a[759]));
-    let a2_9 = L::load(cpu, load(&a[216]));
+    a.write(834, n2434.store());
+    let a2_7 = L::load(cpu, a.read(214));
+    let a2_6 = L::load(cpu, a.read(213));
+    let n2493 = L::load(cpu, a.read(759));
+    let a2_9 = L::load(cpu, a.read(216));
     let n2536 = a2_9.madd(f2_9_1, a2_7.madd(f2_7_1, a2_6.madd(f2_6_1, n2493)));
-    store(&a[835], n2536.store());
+    a.write(835, n2536.store());
 }
 /// Task 29 `adot_3^1..2,7,9..10`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -1449,33 +1450,33 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_2 = L::load(cpu, load(&a[720]));
-    let f3_1_2 = L::load(cpu, load(&a[634]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar2_2 = L::load(cpu, a.read(720));
+    let f3_1_2 = L::load(cpu, a.read(634));
     let adot3_1_t2 = ebar2_2 * f3_1_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let adot2_2_t2 = L::load(cpu, load(&a[646]));
-    let adot3_1_t1 = L::load(cpu, load(&a[652]));
+    let p3_1 = L::load(cpu, a.read(130));
+    let adot2_2_t2 = L::load(cpu, a.read(646));
+    let adot3_1_t1 = L::load(cpu, a.read(652));
     let adot3_1 = p3_1 * (adot3_1_t1 - adot2_2_t2 + adot3_1_t2);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let n661 = L::load(cpu, load(&a[654]));
+    a.write(321, adot3_1.store());
+    let p3_2 = L::load(cpu, a.read(131));
+    let n661 = L::load(cpu, a.read(654));
     let adot3_2 = p3_2 * (n661 - adot3_1_t2);
-    store(&a[322], adot3_2.store());
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let ebar3_5 = L::load(cpu, load(&a[546]));
-    let f2_4_1 = L::load(cpu, load(&a[752]));
-    let ebar3_4 = L::load(cpu, load(&a[705]));
-    let f2_6_1 = L::load(cpu, load(&a[632]));
-    let ebar3_3 = L::load(cpu, load(&a[535]));
-    let f2_8_4_unscaled = L::load(cpu, load(&a[704]));
-    let f3_7_2 = L::load(cpu, load(&a[708]));
-    let f3_7_1 = L::load(cpu, load(&a[816]));
-    let ebar2_0 = L::load(cpu, load(&a[640]));
+    a.write(322, adot3_2.store());
+    let p3_7 = L::load(cpu, a.read(136));
+    let ebar3_5 = L::load(cpu, a.read(546));
+    let f2_4_1 = L::load(cpu, a.read(752));
+    let ebar3_4 = L::load(cpu, a.read(705));
+    let f2_6_1 = L::load(cpu, a.read(632));
+    let ebar3_3 = L::load(cpu, a.read(535));
+    let f2_8_4_unscaled = L::load(cpu, a.read(704));
+    let f3_7_2 = L::load(cpu, a.read(708));
+    let f3_7_1 = L::load(cpu, a.read(816));
+    let ebar2_0 = L::load(cpu, a.read(640));
     let adot3_7 = p3_7
         * ((-f2_4_1)
             .madd(
@@ -1490,13 +1491,13 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[327], adot3_7.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let n832 = L::load(cpu, load(&a[754]));
-    let f2_6_2 = L::load(cpu, load(&a[633]));
-    let f3_8_2 = L::load(cpu, load(&a[726]));
-    let s2 = L::load(cpu, load(&a[401]));
-    let f3_6_2 = L::load(cpu, load(&a[656]));
+    a.write(327, adot3_7.store());
+    let p3_9 = L::load(cpu, a.read(138));
+    let n832 = L::load(cpu, a.read(754));
+    let f2_6_2 = L::load(cpu, a.read(633));
+    let f3_8_2 = L::load(cpu, a.read(726));
+    let s2 = L::load(cpu, a.read(401));
+    let f3_6_2 = L::load(cpu, a.read(656));
     let adot3_9 = p3_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -1507,14 +1508,14 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar3_3.madd(f3_6_2, -(ebar2_0.madd(f3_8_2, s2 * f3_7_2))),
                     ),
             ));
-    store(&a[329], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
+    a.write(329, adot3_9.store());
+    let p3_10 = L::load(cpu, a.read(139));
     let adot3_10 = p3_10
         * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[330], adot3_10.store());
+    a.write(330, adot3_10.store());
 }
 /// Task 30 `adot_3^8+F_2..3`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -1523,21 +1524,21 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let ebar3_5 = L::load(cpu, load(&a[546]));
-    let f2_4_0 = L::load(cpu, load(&a[630]));
-    let n790 = L::load(cpu, load(&a[711]));
-    let f3_6_1 = L::load(cpu, load(&a[636]));
-    let ebar3_3 = L::load(cpu, load(&a[535]));
-    let f3_7_1 = L::load(cpu, load(&a[816]));
-    let s2 = L::load(cpu, load(&a[401]));
-    let f3_8_2 = L::load(cpu, load(&a[726]));
-    let ebar2_2 = L::load(cpu, load(&a[720]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p3_8 = L::load(cpu, a.read(137));
+    let ebar3_5 = L::load(cpu, a.read(546));
+    let f2_4_0 = L::load(cpu, a.read(630));
+    let n790 = L::load(cpu, a.read(711));
+    let f3_6_1 = L::load(cpu, a.read(636));
+    let ebar3_3 = L::load(cpu, a.read(535));
+    let f3_7_1 = L::load(cpu, a.read(816));
+    let s2 = L::load(cpu, a.read(401));
+    let f3_8_2 = L::load(cpu, a.read(726));
+    let ebar2_2 = L::load(cpu, a.read(720));
     let adot3_8 = p3_8
         * ((-f2_4_0)
             .madd(
@@ -1548,17 +1549,17 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-ebar3_3).madd(f3_6_1, (-s2).madd(f3_7_1, ebar2_2 * f3_8_2)),
                     ),
             ));
-    store(&a[328], adot3_8.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let n2373 = L::load(cpu, load(&a[712]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_1_1 = L::load(cpu, load(&a[651]));
-    let f3_2_1 = L::load(cpu, load(&a[653]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(328, adot3_8.store());
+    let a3_7 = L::load(cpu, a.read(230));
+    let a3_6 = L::load(cpu, a.read(229));
+    let n2373 = L::load(cpu, a.read(712));
+    let a3_4 = L::load(cpu, a.read(227));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_1 = L::load(cpu, a.read(224));
+    let f3_1_1 = L::load(cpu, a.read(651));
+    let f3_2_1 = L::load(cpu, a.read(653));
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_9 = L::load(cpu, a.read(232));
     let n2423 = (-a3_9)
         .madd(
             f3_8_2,
@@ -1577,21 +1578,21 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[848], n2423.store());
-    let f2_7_1 = L::load(cpu, load(&a[724]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_6_0_unscaled = L::load(cpu, load(&a[649]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let f2_5_0 = L::load(cpu, load(&a[631]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let f2_3_0 = L::load(cpu, load(&a[645]));
-    let f2_1_0 = L::load(cpu, load(&a[643]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_7_2 = L::load(cpu, load(&a[723]));
-    let a2_9 = L::load(cpu, load(&a[216]));
+    a.write(848, n2423.store());
+    let f2_7_1 = L::load(cpu, a.read(724));
+    let a2_8 = L::load(cpu, a.read(215));
+    let f2_6_0_unscaled = L::load(cpu, a.read(649));
+    let a2_6 = L::load(cpu, a.read(213));
+    let f2_5_0 = L::load(cpu, a.read(631));
+    let a2_5 = L::load(cpu, a.read(212));
+    let a2_4 = L::load(cpu, a.read(211));
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_2 = L::load(cpu, a.read(209));
+    let f2_3_0 = L::load(cpu, a.read(645));
+    let f2_1_0 = L::load(cpu, a.read(643));
+    let a2_1 = L::load(cpu, a.read(208));
+    let f2_7_2 = L::load(cpu, a.read(723));
+    let a2_9 = L::load(cpu, a.read(216));
     let n2535 = (-a2_9)
         .madd(
             f2_7_2,
@@ -1610,10 +1611,10 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[849], n2535.store());
+    a.write(849, n2535.store());
 }
 /// Task 31 `f_4^1..6+F_4`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -1622,49 +1623,49 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[499]));
-    let f4_1_t1 = L::load(cpu, load(&a[692]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_2 = L::load(cpu, a.read(499));
+    let f4_1_t1 = L::load(cpu, a.read(692));
     let f4_1_t9 = w4_2 * f4_1_t1;
-    let w4_0_neg = L::load(cpu, load(&a[498]));
-    let f4_1_t3 = L::load(cpu, load(&a[483]));
+    let w4_0_neg = L::load(cpu, a.read(498));
+    let f4_1_t3 = L::load(cpu, a.read(483));
     let f4_1_t10 = w4_0_neg * f4_1_t3;
-    let w4_1_neg = L::load(cpu, load(&a[520]));
+    let w4_1_neg = L::load(cpu, a.read(520));
     let f4_1_t11 = w4_1_neg * f4_1_t1;
     let f4_1_1 = f4_1_t9 - f4_1_t10;
-    store(&a[864], f4_1_1.store());
-    let f4_1_t12 = L::load(cpu, load(&a[785]));
+    a.write(864, f4_1_1.store());
+    let f4_1_t12 = L::load(cpu, a.read(785));
     let f4_1_2 = f4_1_t11 + f4_1_t12;
-    store(&a[865], f4_1_2.store());
-    let wd4_1_neg = L::load(cpu, load(&a[608]));
+    a.write(865, f4_1_2.store());
+    let wd4_1_neg = L::load(cpu, a.read(608));
     let f4_2_1 = f4_1_t9 + f4_1_t10 - wd4_1_neg;
-    store(&a[866], f4_2_1.store());
-    let wd4_2 = L::load(cpu, load(&a[610]));
+    a.write(866, f4_2_1.store());
+    let wd4_2 = L::load(cpu, a.read(610));
     let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t12);
-    store(&a[867], f4_3_2.store());
+    a.write(867, f4_3_2.store());
     let f4_4_0 = L::c(cpu, 2.0).madd(f4_1_t10, -wd4_1_neg);
-    store(&a[868], f4_4_0.store());
-    let f4_4_t2 = L::load(cpu, load(&a[695]));
-    let f4_5_t1 = L::load(cpu, load(&a[697]));
+    a.write(868, f4_4_0.store());
+    let f4_4_t2 = L::load(cpu, a.read(695));
+    let f4_5_t1 = L::load(cpu, a.read(697));
     let f4_5_1_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[869], f4_5_1_unscaled.store());
+    a.write(869, f4_5_1_unscaled.store());
     let f4_6_1 = L::c(cpu, 2.0).madd(f4_1_t11, wd4_2);
-    store(&a[870], f4_6_1.store());
+    a.write(870, f4_6_1.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, -wd4_1_neg);
-    store(&a[871], f4_6_2.store());
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_2 = L::load(cpu, load(&a[241]));
+    a.write(871, f4_6_2.store());
+    let a4_1 = L::load(cpu, a.read(240));
+    let a4_2 = L::load(cpu, a.read(241));
     let n2230 = a4_1 - a4_2;
-    store(&a[872], n2230.store());
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_1 = L::load(cpu, load(&a[805]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_6 = L::load(cpu, load(&a[245]));
+    a.write(872, n2230.store());
+    let a4_5 = L::load(cpu, a.read(244));
+    let f4_4_1 = L::load(cpu, a.read(805));
+    let a4_4 = L::load(cpu, a.read(243));
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_6 = L::load(cpu, a.read(245));
     let n2265 = a4_6
         .madd(
             f4_6_1,
@@ -1674,10 +1675,10 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
                 ),
         );
-    store(&a[873], n2265.store());
+    a.write(873, n2265.store());
 }
 /// Task 32 `adot_4^1..4,7..8`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -1686,48 +1687,48 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar4_1 = L::load(cpu, load(&a[818]));
-    let f4_1_1 = L::load(cpu, load(&a[864]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar4_1 = L::load(cpu, a.read(818));
+    let f4_1_1 = L::load(cpu, a.read(864));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[819]));
-    let f4_1_2 = L::load(cpu, load(&a[865]));
+    let ebar4_2 = L::load(cpu, a.read(819));
+    let f4_1_2 = L::load(cpu, a.read(865));
     let adot4_1_t2 = ebar4_2 * f4_1_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let f4_1_0 = L::load(cpu, load(&a[803]));
-    let ebar4_0 = L::load(cpu, load(&a[817]));
+    let p4_1 = L::load(cpu, a.read(146));
+    let f4_1_0 = L::load(cpu, a.read(803));
+    let ebar4_0 = L::load(cpu, a.read(817));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) + adot4_1_t2);
-    store(&a[337], adot4_1.store());
-    let f4_2_0 = L::load(cpu, load(&a[804]));
+    a.write(337, adot4_1.store());
+    let f4_2_0 = L::load(cpu, a.read(804));
     let adot4_2_t1 = ebar4_0 * f4_2_0;
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let f4_2_1 = L::load(cpu, load(&a[866]));
+    let p4_2 = L::load(cpu, a.read(147));
+    let f4_2_1 = L::load(cpu, a.read(866));
     let adot4_2 = p4_2 * (ebar4_1.madd(f4_2_1, adot4_2_t1) - adot4_1_t2);
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[867]));
+    a.write(338, adot4_2.store());
+    let p4_3 = L::load(cpu, a.read(148));
+    let f4_3_2 = L::load(cpu, a.read(867));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, -(adot4_1_t1 + adot4_2_t1)));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[696]));
-    let f4_4_1 = L::load(cpu, load(&a[805]));
-    let f4_4_0 = L::load(cpu, load(&a[868]));
+    a.write(339, adot4_3.store());
+    let p4_4 = L::load(cpu, a.read(149));
+    let f4_4_2_unscaled = L::load(cpu, a.read(696));
+    let f4_4_1 = L::load(cpu, a.read(805));
+    let f4_4_0 = L::load(cpu, a.read(868));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[340], adot4_4.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let ebar4_5 = L::load(cpu, load(&a[800]));
-    let f4_5_0 = L::load(cpu, load(&a[786]));
-    let ebar3_5 = L::load(cpu, load(&a[546]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[821]));
-    let ebar4_3 = L::load(cpu, load(&a[691]));
-    let f4_7_2 = L::load(cpu, load(&a[823]));
-    let f4_7_1 = L::load(cpu, load(&a[822]));
+    a.write(340, adot4_4.store());
+    let p4_7 = L::load(cpu, a.read(152));
+    let ebar4_5 = L::load(cpu, a.read(800));
+    let f4_5_0 = L::load(cpu, a.read(786));
+    let ebar3_5 = L::load(cpu, a.read(546));
+    let f4_7_3_unscaled = L::load(cpu, a.read(821));
+    let ebar4_3 = L::load(cpu, a.read(691));
+    let f4_7_2 = L::load(cpu, a.read(823));
+    let f4_7_1 = L::load(cpu, a.read(822));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1742,11 +1743,11 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let n1171 = L::load(cpu, load(&a[755]));
-    let f4_6_1 = L::load(cpu, load(&a[870]));
-    let n1166 = L::load(cpu, load(&a[825]));
+    a.write(343, adot4_7.store());
+    let p4_8 = L::load(cpu, a.read(153));
+    let n1171 = L::load(cpu, a.read(755));
+    let f4_6_1 = L::load(cpu, a.read(870));
+    let n1166 = L::load(cpu, a.read(825));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -1754,10 +1755,10 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 2.0))
                     .madd(n1171, (-ebar4_3).madd(f4_6_1, (-ebar4_0).madd(f4_7_1, n1166))),
             ));
-    store(&a[344], adot4_8.store());
+    a.write(344, adot4_8.store());
 }
 /// Task 33 `w_5..6+f_5^1+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -1766,36 +1767,36 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let w4_3 = L::load(cpu, load(&a[689]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let w3_5 = L::load(cpu, load(&a[545]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_00 = L::load(cpu, a.read(561));
+    let w4_3 = L::load(cpu, a.read(689));
+    let X5_01 = L::load(cpu, a.read(560));
+    let w3_5 = L::load(cpu, a.read(545));
     let w5_3 = (-w3_5).madd(X5_01, w4_3 * X5_00);
-    let v5_3 = L::load(cpu, load(&a[698]));
+    let v5_3 = L::load(cpu, a.read(698));
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[880], ebar5_3.store());
+    a.write(880, ebar5_3.store());
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let w5_2 = L::load(cpu, load(&a[771]));
+    let w5_2 = L::load(cpu, a.read(771));
     let n1366 = w5_2 * f5_1_t4;
-    store(&a[881], n1366.store());
-    let w5_1 = L::load(cpu, load(&a[769]));
+    a.write(881, n1366.store());
+    let w5_1 = L::load(cpu, a.read(769));
     let n1374 = w5_1 * f5_1_t4;
-    store(&a[882], n1374.store());
-    let X6_00 = L::load(cpu, load(&a[673]));
-    let X6_01 = L::load(cpu, load(&a[672]));
-    let w4_5 = L::load(cpu, load(&a[690]));
+    a.write(882, n1374.store());
+    let X6_00 = L::load(cpu, a.read(673));
+    let X6_01 = L::load(cpu, a.read(672));
+    let w4_5 = L::load(cpu, a.read(690));
     let w6_3 = w4_5.madd(X6_01, w5_3 * X6_00);
-    store(&a[883], w6_3.store());
+    a.write(883, w6_3.store());
     let w6_4 = (-w5_3).madd(X6_01, w4_5 * X6_00);
-    store(&a[884], w6_4.store());
+    a.write(884, w6_4.store());
 }
 /// Task 34 `f_5^1,3..9+F_5+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -1804,77 +1805,77 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let w4_3 = L::load(cpu, load(&a[689]));
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let w3_5 = L::load(cpu, load(&a[545]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_01 = L::load(cpu, a.read(560));
+    let w4_3 = L::load(cpu, a.read(689));
+    let X5_00 = L::load(cpu, a.read(561));
+    let w3_5 = L::load(cpu, a.read(545));
     let w5_5 = w3_5.madd(X5_00, w4_3 * X5_01);
-    let v5_5 = L::load(cpu, load(&a[699]));
+    let v5_5 = L::load(cpu, a.read(699));
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[896], ebar5_5.store());
-    let w5_1 = L::load(cpu, load(&a[769]));
-    let f5_1_t1 = L::load(cpu, load(&a[773]));
+    a.write(896, ebar5_5.store());
+    let w5_1 = L::load(cpu, a.read(769));
+    let f5_1_t1 = L::load(cpu, a.read(773));
     let f5_1_t10 = w5_1 * f5_1_t1;
-    let w5_0_neg = L::load(cpu, load(&a[770]));
-    let f5_1_t2 = L::load(cpu, load(&a[485]));
+    let w5_0_neg = L::load(cpu, a.read(770));
+    let f5_1_t2 = L::load(cpu, a.read(485));
     let f5_1_t11 = w5_0_neg * f5_1_t2;
     let f5_1_2 = f5_1_t11 - f5_1_t10;
-    store(&a[897], f5_1_2.store());
-    let wd5_2 = L::load(cpu, load(&a[613]));
+    a.write(897, f5_1_2.store());
+    let wd5_2 = L::load(cpu, a.read(613));
     let f5_3_2 = wd5_2 - (f5_1_t10 + f5_1_t11);
-    store(&a[898], f5_3_2.store());
+    a.write(898, f5_3_2.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0_neg * f5_1_t1;
     let f5_4_2_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[899], f5_4_2_unscaled.store());
-    let w5_2 = L::load(cpu, load(&a[771]));
-    let f5_1_t3 = L::load(cpu, load(&a[587]));
+    a.write(899, f5_4_2_unscaled.store());
+    let w5_2 = L::load(cpu, a.read(771));
+    let f5_1_t3 = L::load(cpu, a.read(587));
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1_unscaled = f5_4_t2 + f5_5_t1;
-    store(&a[900], f5_5_1_unscaled.store());
+    a.write(900, f5_5_1_unscaled.store());
     let f5_5_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
-    store(&a[901], f5_5_0.store());
+    a.write(901, f5_5_0.store());
     let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[902], f5_6_0_unscaled.store());
+    a.write(902, f5_6_0_unscaled.store());
     let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_2);
-    store(&a[903], f5_6_1.store());
+    a.write(903, f5_6_1.store());
     let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[904], f5_7_3_unscaled.store());
+    a.write(904, f5_7_3_unscaled.store());
     let f5_8_4_unscaled = f5_4_t2 - f5_5_t1;
-    store(&a[905], f5_8_4_unscaled.store());
+    a.write(905, f5_8_4_unscaled.store());
     let f5_9_5_unscaled = f5_4_t2 - f5_4_t1;
     let n1590 = ebar5_5 * f5_9_5_unscaled;
-    store(&a[906], n1590.store());
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_4 = L::load(cpu, load(&a[259]));
+    a.write(906, n1590.store());
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_2 = L::load(cpu, a.read(257));
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_4 = L::load(cpu, a.read(259));
     let n2137 = (-L::c(cpu, 2.0))
         .madd(a5_4 * f5_4_2_unscaled, a5_3.madd(f5_3_2, f5_1_2 * (a5_1 - a5_2)));
-    store(&a[907], n2137.store());
-    let a5_5 = L::load(cpu, load(&a[260]));
+    a.write(907, n2137.store());
+    let a5_5 = L::load(cpu, a.read(260));
     let n2139 = a5_5 * f5_5_1_unscaled;
-    store(&a[908], n2139.store());
-    let a5_6 = L::load(cpu, load(&a[261]));
+    a.write(908, n2139.store());
+    let a5_6 = L::load(cpu, a.read(261));
     let n2145 = a5_6 * f5_6_0_unscaled;
-    store(&a[909], n2145.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
+    a.write(909, n2145.store());
+    let a5_7 = L::load(cpu, a.read(262));
     let n2156 = a5_7 * f5_5_0;
-    store(&a[910], n2156.store());
-    let a5_8 = L::load(cpu, load(&a[263]));
+    a.write(910, n2156.store());
+    let a5_8 = L::load(cpu, a.read(263));
     let n2164 = a5_8 * f5_6_1;
-    store(&a[911], n2164.store());
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(911, n2164.store());
+    let a5_9 = L::load(cpu, a.read(264));
     let n2183 = a5_9 * f5_9_5_unscaled;
-    store(&a[912], n2183.store());
+    a.write(912, n2183.store());
 }
 /// Task 35 `wd_5+v_6+f_6^1,7`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -1883,45 +1884,45 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_3 = L::load(cpu, load(&a[598]));
-    let v3_5 = L::load(cpu, load(&a[544]));
-    let qdr5 = L::load(cpu, load(&a[480]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd4_3 = L::load(cpu, a.read(598));
+    let v3_5 = L::load(cpu, a.read(544));
+    let qdr5 = L::load(cpu, a.read(480));
     let wd5_t3 = (-qdr5).madd(v3_5, wd4_3);
-    let wd3_5 = L::load(cpu, load(&a[595]));
-    let v4_3 = L::load(cpu, load(&a[583]));
+    let wd3_5 = L::load(cpu, a.read(595));
+    let v4_3 = L::load(cpu, a.read(583));
     let wd5_t4 = qdr5.madd(v4_3, wd3_5);
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let X5_01 = L::load(cpu, load(&a[560]));
+    let X5_00 = L::load(cpu, a.read(561));
+    let X5_01 = L::load(cpu, a.read(560));
     let wd5_3 = (-X5_01).madd(wd5_t4, X5_00 * wd5_t3);
-    store(&a[928], wd5_3.store());
+    a.write(928, wd5_3.store());
     let wd5_5 = X5_00.madd(wd5_t4, X5_01 * wd5_t3);
-    store(&a[929], wd5_5.store());
-    let n1637 = L::load(cpu, load(&a[700]));
-    let X6_01 = L::load(cpu, load(&a[672]));
-    let v4_5 = L::load(cpu, load(&a[584]));
+    a.write(929, wd5_5.store());
+    let n1637 = L::load(cpu, a.read(700));
+    let X6_01 = L::load(cpu, a.read(672));
+    let v4_5 = L::load(cpu, a.read(584));
     let v6_3 = v4_5.madd(X6_01, n1637);
-    store(&a[930], v6_3.store());
-    let X6_00 = L::load(cpu, load(&a[673]));
-    let v5_3 = L::load(cpu, load(&a[698]));
+    a.write(930, v6_3.store());
+    let X6_00 = L::load(cpu, a.read(673));
+    let v5_3 = L::load(cpu, a.read(698));
     let v6_4 = (-v5_3).madd(X6_01, v4_5 * X6_00);
-    store(&a[931], v6_4.store());
+    a.write(931, v6_4.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[932], f6_1_t4.store());
+    a.write(932, f6_1_t4.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[933], f6_1_t5.store());
-    let w6_0 = L::load(cpu, load(&a[777]));
-    let w6_1 = L::load(cpu, load(&a[778]));
+    a.write(933, f6_1_t5.store());
+    let w6_0 = L::load(cpu, a.read(777));
+    let w6_1 = L::load(cpu, a.read(778));
     let f6_7_1 = (-L::c(cpu, 2.0))
         .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd5_5;
-    store(&a[934], f6_7_1.store());
+    a.write(934, f6_7_1.store());
 }
 /// Task 36 `f_5^1..2,4..6+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -1930,50 +1931,50 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_2 = L::load(cpu, load(&a[771]));
-    let f5_1_t2 = L::load(cpu, load(&a[485]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_2 = L::load(cpu, a.read(771));
+    let f5_1_t2 = L::load(cpu, a.read(485));
     let f5_1_t6 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[769]));
-    let f5_1_t3 = L::load(cpu, load(&a[587]));
+    let w5_1 = L::load(cpu, a.read(769));
+    let f5_1_t3 = L::load(cpu, a.read(587));
     let f5_1_t7 = w5_1 * f5_1_t3;
-    let f5_1_t1 = L::load(cpu, load(&a[773]));
+    let f5_1_t1 = L::load(cpu, a.read(773));
     let f5_1_t8 = w5_2 * f5_1_t1;
-    let w5_0_neg = L::load(cpu, load(&a[770]));
+    let w5_0_neg = L::load(cpu, a.read(770));
     let f5_1_t9 = w5_0_neg * f5_1_t3;
     let f5_1_1 = f5_1_t8 - f5_1_t9;
-    store(&a[944], f5_1_1.store());
-    let wd5_0 = L::load(cpu, load(&a[612]));
+    a.write(944, f5_1_1.store());
+    let wd5_0 = L::load(cpu, a.read(612));
     let f5_1_0 = wd5_0 + (f5_1_t7 - f5_1_t6);
-    store(&a[945], f5_1_0.store());
+    a.write(945, f5_1_0.store());
     let f5_3_0 = f5_1_t6 + f5_1_t7;
-    store(&a[946], f5_3_0.store());
-    let wd5_1 = L::load(cpu, load(&a[611]));
+    a.write(946, f5_3_0.store());
+    let wd5_1 = L::load(cpu, a.read(611));
     let f5_2_1 = wd5_1 + (f5_1_t8 + f5_1_t9);
-    store(&a[947], f5_2_1.store());
+    a.write(947, f5_2_1.store());
     let f5_4_0 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
-    store(&a[948], f5_4_0.store());
+    a.write(948, f5_4_0.store());
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t7, wd5_0);
-    store(&a[949], f5_4_1.store());
+    a.write(949, f5_4_1.store());
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t6, wd5_0);
-    store(&a[950], f5_5_2.store());
+    a.write(950, f5_5_2.store());
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_1);
-    store(&a[951], f5_6_2.store());
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_1 = L::load(cpu, load(&a[256]));
+    a.write(951, f5_6_2.store());
+    let a5_2 = L::load(cpu, a.read(257));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_1 = L::load(cpu, a.read(256));
     let n2128 = f5_1_1.madd(a5_1 - a5_3, a5_2 * f5_2_1);
-    store(&a[952], n2128.store());
-    let a5_4 = L::load(cpu, load(&a[259]));
+    a.write(952, n2128.store());
+    let a5_4 = L::load(cpu, a.read(259));
     let n2134 = a5_4.madd(f5_4_0, (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0));
-    store(&a[953], n2134.store());
+    a.write(953, n2134.store());
 }
 /// Task 37 `f_5^7..8`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -1982,29 +1983,29 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1377 = L::load(cpu, load(&a[810]));
-    let n1374 = L::load(cpu, load(&a[882]));
-    let wd5_5 = L::load(cpu, load(&a[929]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1377 = L::load(cpu, a.read(810));
+    let n1374 = L::load(cpu, a.read(882));
+    let wd5_5 = L::load(cpu, a.read(929));
     let f5_7_1 = L::c(cpu, 2.0).madd(n1377, L::c(cpu, 2.0) * n1374) - wd5_5;
-    store(&a[960], f5_7_1.store());
-    let wd4_5 = L::load(cpu, load(&a[784]));
-    let n1368 = L::load(cpu, load(&a[809]));
-    let n1366 = L::load(cpu, load(&a[881]));
+    a.write(960, f5_7_1.store());
+    let wd4_5 = L::load(cpu, a.read(784));
+    let n1368 = L::load(cpu, a.read(809));
+    let n1366 = L::load(cpu, a.read(881));
     let f5_7_2 = wd4_5 + (L::c(cpu, 2.0).madd(n1368, L::c(cpu, 2.0) * n1366));
-    store(&a[961], f5_7_2.store());
-    let n1360 = L::load(cpu, load(&a[808]));
-    let n1357 = L::load(cpu, load(&a[807]));
-    let wd5_3 = L::load(cpu, load(&a[928]));
+    a.write(961, f5_7_2.store());
+    let n1360 = L::load(cpu, a.read(808));
+    let n1357 = L::load(cpu, a.read(807));
+    let wd5_3 = L::load(cpu, a.read(928));
     let f5_8_2 = (-L::c(cpu, 2.0)).madd(n1360, L::c(cpu, 2.0) * n1357) - wd5_3;
-    store(&a[962], f5_8_2.store());
+    a.write(962, f5_8_2.store());
 }
 /// Task 38 `adot_4^9,5^8+F_4..5+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_38(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_38_fma(a) };
@@ -2013,47 +2014,47 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_38_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_38_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_4_t1 = L::load(cpu, load(&a[694]));
-    let f4_4_t2 = L::load(cpu, load(&a[695]));
+fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f4_4_t1 = L::load(cpu, a.read(694));
+    let f4_4_t2 = L::load(cpu, a.read(695));
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    let ebar4_5 = L::load(cpu, load(&a[800]));
+    let ebar4_5 = L::load(cpu, a.read(800));
     let n1212 = ebar4_5 * f4_9_5_unscaled;
-    store(&a[976], n1212.store());
-    let f5_8_4_unscaled = L::load(cpu, load(&a[905]));
+    a.write(976, n1212.store());
+    let f5_8_4_unscaled = L::load(cpu, a.read(905));
     let n1548 = ebar4_5 * f5_8_4_unscaled;
-    store(&a[977], n1548.store());
-    let f5_5_2 = L::load(cpu, load(&a[950]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2156 = L::load(cpu, load(&a[910]));
-    let f5_7_2 = L::load(cpu, load(&a[961]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(977, n1548.store());
+    let f5_5_2 = L::load(cpu, a.read(950));
+    let a5_9 = L::load(cpu, a.read(264));
+    let a5_8 = L::load(cpu, a.read(263));
+    let n2156 = L::load(cpu, a.read(910));
+    let f5_7_2 = L::load(cpu, a.read(961));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2196 = a5_10
         .madd(
             f5_7_2,
             (-a5_9).madd(f5_5_2, L::c(cpu, 2.0).madd(a5_8 * f5_8_4_unscaled, n2156)),
         );
-    store(&a[978], n2196.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_4_0 = L::load(cpu, load(&a[868]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2283 = L::load(cpu, load(&a[813]));
-    let f4_7_1 = L::load(cpu, load(&a[822]));
-    let a4_10 = L::load(cpu, load(&a[249]));
+    a.write(978, n2196.store());
+    let a4_9 = L::load(cpu, a.read(248));
+    let f4_4_0 = L::load(cpu, a.read(868));
+    let a4_7 = L::load(cpu, a.read(246));
+    let n2283 = L::load(cpu, a.read(813));
+    let f4_7_1 = L::load(cpu, a.read(822));
+    let a4_10 = L::load(cpu, a.read(249));
     let n2310 = (-a4_10)
         .madd(
             f4_7_1,
             L::c(cpu, 2.0).madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, n2283)),
         );
-    store(&a[979], n2310.store());
+    a.write(979, n2310.store());
 }
 /// Task 39 `adot_4^5..6,9..10`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_39(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_39_fma(a) };
@@ -2062,42 +2063,42 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_39_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_39_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_5_2 = L::load(cpu, load(&a[806]));
-    let ebar4_2 = L::load(cpu, load(&a[819]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[869]));
-    let ebar4_1 = L::load(cpu, load(&a[818]));
-    let f4_5_0 = L::load(cpu, load(&a[786]));
-    let ebar4_0 = L::load(cpu, load(&a[817]));
+fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p4_5 = L::load(cpu, a.read(150));
+    let f4_5_2 = L::load(cpu, a.read(806));
+    let ebar4_2 = L::load(cpu, a.read(819));
+    let f4_5_1_unscaled = L::load(cpu, a.read(869));
+    let ebar4_1 = L::load(cpu, a.read(818));
+    let f4_5_0 = L::load(cpu, a.read(786));
+    let ebar4_0 = L::load(cpu, a.read(817));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
                 f4_5_2,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[871]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[820]));
-    let f4_6_1 = L::load(cpu, load(&a[870]));
+    a.write(341, adot4_5.store());
+    let p4_6 = L::load(cpu, a.read(151));
+    let f4_6_2 = L::load(cpu, a.read(871));
+    let f4_6_0_unscaled = L::load(cpu, a.read(820));
+    let f4_6_1 = L::load(cpu, a.read(870));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar4_0 * f4_6_0_unscaled, ebar4_1 * f4_6_1),
             ));
-    store(&a[342], adot4_6.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let n1212 = L::load(cpu, load(&a[976]));
-    let ebar3_5 = L::load(cpu, load(&a[546]));
-    let f4_8_2 = L::load(cpu, load(&a[824]));
-    let f4_7_2 = L::load(cpu, load(&a[823]));
-    let ebar4_3 = L::load(cpu, load(&a[691]));
+    a.write(342, adot4_6.store());
+    let p4_9 = L::load(cpu, a.read(154));
+    let n1212 = L::load(cpu, a.read(976));
+    let ebar3_5 = L::load(cpu, a.read(546));
+    let f4_8_2 = L::load(cpu, a.read(824));
+    let f4_7_2 = L::load(cpu, a.read(823));
+    let ebar4_3 = L::load(cpu, a.read(691));
     let adot4_9 = p4_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -2108,16 +2109,16 @@ fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[345], adot4_9.store());
-    let f4_7_1 = L::load(cpu, load(&a[822]));
-    let ebar4_5 = L::load(cpu, load(&a[800]));
-    let p4_10 = L::load(cpu, load(&a[155]));
+    a.write(345, adot4_9.store());
+    let f4_7_1 = L::load(cpu, a.read(822));
+    let ebar4_5 = L::load(cpu, a.read(800));
+    let p4_10 = L::load(cpu, a.read(155));
     let adot4_10 = -(p4_10
         * (ebar4_5.madd(f4_7_1, ebar3_5.madd(f4_7_2, ebar4_3 * f4_8_2))));
-    store(&a[346], adot4_10.store());
+    a.write(346, adot4_10.store());
 }
 /// Task 40 `adot_5^1..9+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_40(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_40_fma(a) };
@@ -2126,60 +2127,60 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_40_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_40_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_1 = L::load(cpu, load(&a[769]));
-    let v5_1 = L::load(cpu, load(&a[484]));
+fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_1 = L::load(cpu, a.read(769));
+    let v5_1 = L::load(cpu, a.read(484));
     let ebar5_1 = w5_1 - v5_1;
-    let w5_2 = L::load(cpu, load(&a[771]));
-    let v5_2 = L::load(cpu, load(&a[586]));
+    let w5_2 = L::load(cpu, a.read(771));
+    let v5_2 = L::load(cpu, a.read(586));
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[992], ebar5_2.store());
-    let f5_1_1 = L::load(cpu, load(&a[944]));
+    a.write(992, ebar5_2.store());
+    let f5_1_1 = L::load(cpu, a.read(944));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let f5_1_0 = L::load(cpu, load(&a[945]));
-    let ebar5_0 = L::load(cpu, load(&a[772]));
+    let f5_1_0 = L::load(cpu, a.read(945));
+    let ebar5_0 = L::load(cpu, a.read(772));
     let n1386 = ebar5_0.madd(f5_1_0, adot5_1_t1);
-    store(&a[993], n1386.store());
-    let f5_3_0 = L::load(cpu, load(&a[946]));
+    a.write(993, n1386.store());
+    let f5_3_0 = L::load(cpu, a.read(946));
     let adot5_2_t1 = ebar5_0 * f5_3_0;
-    let f5_2_1 = L::load(cpu, load(&a[947]));
+    let f5_2_1 = L::load(cpu, a.read(947));
     let n1398 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
-    store(&a[994], n1398.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[898]));
+    a.write(994, n1398.store());
+    let p5_3 = L::load(cpu, a.read(164));
+    let f5_3_2 = L::load(cpu, a.read(898));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[355], adot5_3.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[899]));
-    let f5_4_1 = L::load(cpu, load(&a[949]));
-    let f5_4_0 = L::load(cpu, load(&a[948]));
+    a.write(355, adot5_3.store());
+    let p5_4 = L::load(cpu, a.read(165));
+    let f5_4_2_unscaled = L::load(cpu, a.read(899));
+    let f5_4_1 = L::load(cpu, a.read(949));
+    let f5_4_0 = L::load(cpu, a.read(948));
     let adot5_4 = p5_4
         * ((-L::c(cpu, 2.0))
             .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[356], adot5_4.store());
-    let f5_5_1_unscaled = L::load(cpu, load(&a[900]));
+    a.write(356, adot5_4.store());
+    let f5_5_1_unscaled = L::load(cpu, a.read(900));
     let n1439 = ebar5_1 * f5_5_1_unscaled;
-    store(&a[995], n1439.store());
-    let f5_6_0_unscaled = L::load(cpu, load(&a[902]));
-    let f5_6_1 = L::load(cpu, load(&a[903]));
+    a.write(995, n1439.store());
+    let f5_6_0_unscaled = L::load(cpu, a.read(902));
+    let f5_6_1 = L::load(cpu, a.read(903));
     let n1456 = ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled));
-    store(&a[996], n1456.store());
-    let f5_7_1 = L::load(cpu, load(&a[960]));
-    let f5_7_2 = L::load(cpu, load(&a[961]));
+    a.write(996, n1456.store());
+    let f5_7_1 = L::load(cpu, a.read(960));
+    let f5_7_2 = L::load(cpu, a.read(961));
     let n1500 = ebar5_2.madd(f5_7_2, ebar5_1 * f5_7_1);
-    store(&a[997], n1500.store());
-    let f5_8_2 = L::load(cpu, load(&a[962]));
+    a.write(997, n1500.store());
+    let f5_8_2 = L::load(cpu, a.read(962));
     let n1544 = (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2);
-    store(&a[998], n1544.store());
+    a.write(998, n1544.store());
     let n1583 = ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2);
-    store(&a[999], n1583.store());
+    a.write(999, n1583.store());
 }
 /// Task 41 `adot_5^1..2,5..10`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_41(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_41_fma(a) };
@@ -2188,42 +2189,42 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_41_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_41_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_2 = L::load(cpu, load(&a[992]));
-    let f5_1_2 = L::load(cpu, load(&a[897]));
+fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar5_2 = L::load(cpu, a.read(992));
+    let f5_1_2 = L::load(cpu, a.read(897));
     let adot5_1_t2 = ebar5_2 * f5_1_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let n1386 = L::load(cpu, load(&a[993]));
+    let p5_1 = L::load(cpu, a.read(162));
+    let n1386 = L::load(cpu, a.read(993));
     let adot5_1 = p5_1 * (n1386 + adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let n1398 = L::load(cpu, load(&a[994]));
+    a.write(353, adot5_1.store());
+    let p5_2 = L::load(cpu, a.read(163));
+    let n1398 = L::load(cpu, a.read(994));
     let adot5_2 = p5_2 * (n1398 - adot5_1_t2);
-    store(&a[354], adot5_2.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[950]));
-    let n1439 = L::load(cpu, load(&a[995]));
-    let f5_5_0 = L::load(cpu, load(&a[901]));
-    let ebar5_0 = L::load(cpu, load(&a[772]));
+    a.write(354, adot5_2.store());
+    let p5_5 = L::load(cpu, a.read(166));
+    let f5_5_2 = L::load(cpu, a.read(950));
+    let n1439 = L::load(cpu, a.read(995));
+    let f5_5_0 = L::load(cpu, a.read(901));
+    let ebar5_0 = L::load(cpu, a.read(772));
     let adot5_5 = p5_5
         * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1439, ebar5_0 * f5_5_0)));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[951]));
-    let n1456 = L::load(cpu, load(&a[996]));
+    a.write(357, adot5_5.store());
+    let p5_6 = L::load(cpu, a.read(167));
+    let f5_6_2 = L::load(cpu, a.read(951));
+    let n1456 = L::load(cpu, a.read(996));
     let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1456));
-    store(&a[358], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_4_0 = L::load(cpu, load(&a[948]));
-    let ebar5_5 = L::load(cpu, load(&a[896]));
-    let ebar4_5 = L::load(cpu, load(&a[800]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[904]));
-    let ebar5_3 = L::load(cpu, load(&a[880]));
-    let n1500 = L::load(cpu, load(&a[997]));
+    a.write(358, adot5_6.store());
+    let p5_7 = L::load(cpu, a.read(168));
+    let f5_4_0 = L::load(cpu, a.read(948));
+    let ebar5_5 = L::load(cpu, a.read(896));
+    let ebar4_5 = L::load(cpu, a.read(800));
+    let f5_7_3_unscaled = L::load(cpu, a.read(904));
+    let ebar5_3 = L::load(cpu, a.read(880));
+    let n1500 = L::load(cpu, a.read(997));
     let adot5_7 = p5_7
         * ((-ebar5_5)
             .madd(
@@ -2234,33 +2235,33 @@ fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-L::c(cpu, 2.0)).madd(ebar5_3 * f5_7_3_unscaled, n1500),
                     ),
             ));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_4_1 = L::load(cpu, load(&a[949]));
-    let n1548 = L::load(cpu, load(&a[977]));
-    let f5_6_1 = L::load(cpu, load(&a[903]));
-    let n1544 = L::load(cpu, load(&a[998]));
+    a.write(359, adot5_7.store());
+    let p5_8 = L::load(cpu, a.read(169));
+    let f5_4_1 = L::load(cpu, a.read(949));
+    let n1548 = L::load(cpu, a.read(977));
+    let f5_6_1 = L::load(cpu, a.read(903));
+    let n1544 = L::load(cpu, a.read(998));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(f5_4_1, L::c(cpu, 2.0).madd(n1548, (-ebar5_3).madd(f5_6_1, n1544))));
-    store(&a[360], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let n1590 = L::load(cpu, load(&a[906]));
-    let n1583 = L::load(cpu, load(&a[999]));
+    a.write(360, adot5_8.store());
+    let p5_9 = L::load(cpu, a.read(170));
+    let n1590 = L::load(cpu, a.read(906));
+    let n1583 = L::load(cpu, a.read(999));
     let adot5_9 = p5_9
         * (L::c(cpu, 2.0)
             .madd(n1590, (-ebar4_5).madd(f5_5_2, ebar5_3.madd(f5_6_2, -n1583))));
-    store(&a[361], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[171]));
-    let f5_7_1 = L::load(cpu, load(&a[960]));
-    let f5_8_2 = L::load(cpu, load(&a[962]));
-    let f5_7_2 = L::load(cpu, load(&a[961]));
+    a.write(361, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(171));
+    let f5_7_1 = L::load(cpu, a.read(960));
+    let f5_8_2 = L::load(cpu, a.read(962));
+    let f5_7_2 = L::load(cpu, a.read(961));
     let adot5_10 = p5_10
         * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar4_5 * f5_7_2)));
-    store(&a[362], adot5_10.store());
+    a.write(362, adot5_10.store());
 }
 /// Task 42 `v_6+f_6^1,4..8+F_6+…`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_42(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_42_fma(a) };
@@ -2269,64 +2270,64 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_42_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_42_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1634 = L::load(cpu, load(&a[776]));
-    let X6_00 = L::load(cpu, load(&a[673]));
-    let v5_1 = L::load(cpu, load(&a[484]));
+fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1634 = L::load(cpu, a.read(776));
+    let X6_00 = L::load(cpu, a.read(673));
+    let v5_1 = L::load(cpu, a.read(484));
     let v6_1 = v5_1.madd(X6_00, n1634);
-    store(&a[1008], v6_1.store());
-    let qdr6 = L::load(cpu, load(&a[432]));
-    let w5_2 = L::load(cpu, load(&a[771]));
+    a.write(1008, v6_1.store());
+    let qdr6 = L::load(cpu, a.read(432));
+    let w5_2 = L::load(cpu, a.read(771));
     let w6_2 = qdr6 + w5_2;
-    store(&a[1009], w6_2.store());
-    let v6_2 = L::load(cpu, load(&a[774]));
+    a.write(1009, w6_2.store());
+    let v6_2 = L::load(cpu, a.read(774));
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[1010], ebar6_2.store());
-    let v6_0 = L::load(cpu, load(&a[775]));
+    a.write(1010, ebar6_2.store());
+    let v6_0 = L::load(cpu, a.read(775));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1011], f6_1_t2.store());
+    a.write(1011, f6_1_t2.store());
     let f6_1_t8 = w6_2 * f6_1_t1;
-    store(&a[1012], f6_1_t8.store());
-    let w6_1 = L::load(cpu, load(&a[778]));
+    a.write(1012, f6_1_t8.store());
+    let w6_1 = L::load(cpu, a.read(778));
     let f6_1_t10 = w6_1 * f6_1_t1;
-    store(&a[1013], f6_1_t10.store());
+    a.write(1013, f6_1_t10.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1014], f6_4_t1.store());
-    let w6_0 = L::load(cpu, load(&a[777]));
+    a.write(1014, f6_4_t1.store());
+    let w6_0 = L::load(cpu, a.read(777));
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1015], f6_4_t2.store());
+    a.write(1015, f6_4_t2.store());
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[1016], f6_4_2_unscaled.store());
-    let f6_1_t3 = L::load(cpu, load(&a[780]));
+    a.write(1016, f6_4_2_unscaled.store());
+    let f6_1_t3 = L::load(cpu, a.read(780));
     let f6_5_t1 = w6_2 * f6_1_t3;
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[1017], f6_5_1_unscaled.store());
+    a.write(1017, f6_5_1_unscaled.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[1018], f6_6_0_unscaled.store());
+    a.write(1018, f6_6_0_unscaled.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[1019], f6_7_3_unscaled.store());
+    a.write(1019, f6_7_3_unscaled.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1020], f6_8_4_unscaled.store());
-    let a6_4 = L::load(cpu, load(&a[275]));
+    a.write(1020, f6_8_4_unscaled.store());
+    let a6_4 = L::load(cpu, a.read(275));
     let n2022 = a6_4 * f6_4_2_unscaled;
-    store(&a[1021], n2022.store());
-    let a6_5 = L::load(cpu, load(&a[276]));
+    a.write(1021, n2022.store());
+    let a6_5 = L::load(cpu, a.read(276));
     let n2028 = a6_5 * f6_5_1_unscaled;
-    store(&a[1022], n2028.store());
-    let a6_6 = L::load(cpu, load(&a[277]));
+    a.write(1022, n2028.store());
+    let a6_6 = L::load(cpu, a.read(277));
     let n2034 = a6_6 * f6_6_0_unscaled;
-    store(&a[1023], n2034.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
+    a.write(1023, n2034.store());
+    let a6_7 = L::load(cpu, a.read(278));
     let n2043 = a6_7 * f6_7_3_unscaled;
-    store(&a[1024], n2043.store());
+    a.write(1024, n2043.store());
 }
 /// Task 43 `qddr_6+f_6^1,3,5..6+F_6+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_43(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_43_fma(a) };
@@ -2335,50 +2336,50 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_43_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_43_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let qd6 = L::load(cpu, a.read(81));
+    let lambda6 = L::load(cpu, a.read(176));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_2 = L::load(cpu, load(&a[613]));
+    let wd5_2 = L::load(cpu, a.read(613));
     let wd6_2 = qddr6 + wd5_2;
-    let w6_0 = L::load(cpu, load(&a[777]));
-    let f6_1_t2 = L::load(cpu, load(&a[1011]));
+    let w6_0 = L::load(cpu, a.read(777));
+    let f6_1_t2 = L::load(cpu, a.read(1011));
     let f6_1_t11 = w6_0 * f6_1_t2;
-    let f6_1_t10 = L::load(cpu, load(&a[1013]));
+    let f6_1_t10 = L::load(cpu, a.read(1013));
     let f6_2_2 = f6_1_t10 + f6_1_t11;
-    let ebar6_2 = L::load(cpu, load(&a[1010]));
+    let ebar6_2 = L::load(cpu, a.read(1010));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    store(&a[1040], adot6_1_t2.store());
+    a.write(1040, adot6_1_t2.store());
     let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
-    store(&a[1041], f6_3_2.store());
+    a.write(1041, f6_3_2.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t11, wd6_2);
-    store(&a[1042], f6_5_0.store());
-    let ebar6_0 = L::load(cpu, load(&a[779]));
+    a.write(1042, f6_5_0.store());
+    let ebar6_0 = L::load(cpu, a.read(779));
     let n1802 = ebar6_0 * f6_5_0;
-    store(&a[1043], n1802.store());
+    a.write(1043, n1802.store());
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_2);
-    store(&a[1044], f6_6_1.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let n2022 = L::load(cpu, load(&a[1021]));
+    a.write(1044, f6_6_1.store());
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_1 = L::load(cpu, a.read(272));
+    let a6_3 = L::load(cpu, a.read(274));
+    let n2022 = L::load(cpu, a.read(1021));
     let n2026 = L::c(cpu, 2.0).madd(n2022, (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2));
-    store(&a[1045], n2026.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
+    a.write(1045, n2026.store());
+    let a6_7 = L::load(cpu, a.read(278));
     let n2045 = a6_7 * f6_5_0;
-    store(&a[1046], n2045.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(1046, n2045.store());
+    let a6_8 = L::load(cpu, a.read(279));
     let n2053 = a6_8 * f6_6_1;
-    store(&a[1047], n2053.store());
+    a.write(1047, n2053.store());
 }
 /// Task 44 `wd_6+f_6^1,7..8+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_44(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_44_fma(a) };
@@ -2387,38 +2388,38 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_44_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_44_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_3 = L::load(cpu, load(&a[928]));
-    let v4_5 = L::load(cpu, load(&a[584]));
-    let qdr6 = L::load(cpu, load(&a[432]));
+fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd5_3 = L::load(cpu, a.read(928));
+    let v4_5 = L::load(cpu, a.read(584));
+    let qdr6 = L::load(cpu, a.read(432));
     let wd6_t3 = qdr6.madd(v4_5, wd5_3);
-    let X6_00 = L::load(cpu, load(&a[673]));
-    let wd6_t4 = L::load(cpu, load(&a[787]));
-    let X6_01 = L::load(cpu, load(&a[672]));
+    let X6_00 = L::load(cpu, a.read(673));
+    let wd6_t4 = L::load(cpu, a.read(787));
+    let X6_01 = L::load(cpu, a.read(672));
     let wd6_3 = X6_01.madd(wd6_t4, X6_00 * wd6_t3);
-    let n1685 = L::load(cpu, load(&a[790]));
+    let n1685 = L::load(cpu, a.read(790));
     let wd6_4 = (-X6_01).madd(wd6_t3, n1685);
-    let n1734 = L::load(cpu, load(&a[812]));
-    let f6_1_t4 = L::load(cpu, load(&a[932]));
-    let w6_2 = L::load(cpu, load(&a[1009]));
+    let n1734 = L::load(cpu, a.read(812));
+    let f6_1_t4 = L::load(cpu, a.read(932));
+    let w6_2 = L::load(cpu, a.read(1009));
     let f6_7_2 = wd6_4
         + ((-L::c(cpu, 2.0)).madd(n1734, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
-    store(&a[1056], f6_7_2.store());
-    let n1726 = L::load(cpu, load(&a[811]));
-    let f6_1_t5 = L::load(cpu, load(&a[933]));
+    a.write(1056, f6_7_2.store());
+    let n1726 = L::load(cpu, a.read(811));
+    let f6_1_t5 = L::load(cpu, a.read(933));
     let f6_8_2 = (-L::c(cpu, 2.0)).madd(n1726, L::c(cpu, 2.0) * (w6_2 * f6_1_t5))
         - wd6_3;
-    store(&a[1057], f6_8_2.store());
-    let ebar6_0 = L::load(cpu, load(&a[779]));
+    a.write(1057, f6_8_2.store());
+    let ebar6_0 = L::load(cpu, a.read(779));
     let n1946 = ebar6_0 * f6_7_2;
-    store(&a[1058], n1946.store());
+    a.write(1058, n1946.store());
 }
 /// Task 45 `f_6^1..2,4..6+F_6+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_45(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_45_fma(a) };
@@ -2427,50 +2428,50 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_45_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_45_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_2 = L::load(cpu, load(&a[1009]));
-    let f6_1_t2 = L::load(cpu, load(&a[1011]));
+fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_2 = L::load(cpu, a.read(1009));
+    let f6_1_t2 = L::load(cpu, a.read(1011));
     let f6_1_t6 = w6_2 * f6_1_t2;
-    let f6_1_t8 = L::load(cpu, load(&a[1012]));
-    let f6_1_t9 = L::load(cpu, load(&a[782]));
+    let f6_1_t8 = L::load(cpu, a.read(1012));
+    let f6_1_t9 = L::load(cpu, a.read(782));
     let f6_1_1 = f6_1_t8 + f6_1_t9;
-    store(&a[1072], f6_1_1.store());
-    let wd6_0 = L::load(cpu, load(&a[788]));
-    let f6_1_t7 = L::load(cpu, load(&a[781]));
+    a.write(1072, f6_1_1.store());
+    let wd6_0 = L::load(cpu, a.read(788));
+    let f6_1_t7 = L::load(cpu, a.read(781));
     let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
-    store(&a[1073], f6_1_0.store());
+    a.write(1073, f6_1_0.store());
     let f6_3_0 = f6_1_t6 + f6_1_t7;
-    store(&a[1074], f6_3_0.store());
-    let wd6_1 = L::load(cpu, load(&a[789]));
+    a.write(1074, f6_3_0.store());
+    let wd6_1 = L::load(cpu, a.read(789));
     let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
-    store(&a[1075], f6_2_1.store());
-    let ebar6_0 = L::load(cpu, load(&a[779]));
+    a.write(1075, f6_2_1.store());
+    let ebar6_0 = L::load(cpu, a.read(779));
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    store(&a[1076], adot6_2_t1.store());
+    a.write(1076, adot6_2_t1.store());
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t9, wd6_1);
-    store(&a[1077], f6_4_0.store());
+    a.write(1077, f6_4_0.store());
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t7, wd6_0);
-    store(&a[1078], f6_4_1.store());
+    a.write(1078, f6_4_1.store());
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t6, wd6_0);
-    store(&a[1079], f6_5_2.store());
+    a.write(1079, f6_5_2.store());
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_1);
-    store(&a[1080], f6_6_2.store());
-    let a6_1 = L::load(cpu, load(&a[272]));
+    a.write(1080, f6_6_2.store());
+    let a6_1 = L::load(cpu, a.read(272));
     let n1994 = a6_1 * f6_1_0;
-    store(&a[1081], n1994.store());
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_3 = L::load(cpu, load(&a[274]));
+    a.write(1081, n1994.store());
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_3 = L::load(cpu, a.read(274));
     let n2013 = a6_2 - a6_3;
-    store(&a[1082], n2013.store());
+    a.write(1082, n2013.store());
     let n2018 = f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1);
-    store(&a[1083], n2018.store());
+    a.write(1083, n2018.store());
 }
 /// Task 46 `adot_6^1..4,7,10+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_46(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_46_fma(a) };
@@ -2479,55 +2480,55 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_46_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_46_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[778]));
-    let v6_1 = L::load(cpu, load(&a[1008]));
+fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_1 = L::load(cpu, a.read(778));
+    let v6_1 = L::load(cpu, a.read(1008));
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[1088], ebar6_1.store());
-    let w6_3 = L::load(cpu, load(&a[883]));
-    let v6_3 = L::load(cpu, load(&a[930]));
+    a.write(1088, ebar6_1.store());
+    let w6_3 = L::load(cpu, a.read(883));
+    let v6_3 = L::load(cpu, a.read(930));
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[1089], ebar6_3.store());
-    let w6_4 = L::load(cpu, load(&a[884]));
-    let v6_4 = L::load(cpu, load(&a[931]));
+    a.write(1089, ebar6_3.store());
+    let w6_4 = L::load(cpu, a.read(884));
+    let v6_4 = L::load(cpu, a.read(931));
     let ebar6_4 = w6_4 - v6_4;
-    store(&a[1090], ebar6_4.store());
-    let f6_1_1 = L::load(cpu, load(&a[1072]));
+    a.write(1090, ebar6_4.store());
+    let f6_1_1 = L::load(cpu, a.read(1072));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let adot6_1_t2 = L::load(cpu, load(&a[1040]));
-    let f6_1_0 = L::load(cpu, load(&a[1073]));
-    let ebar6_0 = L::load(cpu, load(&a[779]));
+    let p6_1 = L::load(cpu, a.read(178));
+    let adot6_1_t2 = L::load(cpu, a.read(1040));
+    let f6_1_0 = L::load(cpu, a.read(1073));
+    let ebar6_0 = L::load(cpu, a.read(779));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[369], adot6_1.store());
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1076]));
-    let f6_2_1 = L::load(cpu, load(&a[1075]));
+    a.write(369, adot6_1.store());
+    let p6_2 = L::load(cpu, a.read(179));
+    let adot6_2_t1 = L::load(cpu, a.read(1076));
+    let f6_2_1 = L::load(cpu, a.read(1075));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[370], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[1041]));
-    let ebar6_2 = L::load(cpu, load(&a[1010]));
+    a.write(370, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(180));
+    let f6_3_2 = L::load(cpu, a.read(1041));
+    let ebar6_2 = L::load(cpu, a.read(1010));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1016]));
-    let f6_4_1 = L::load(cpu, load(&a[1078]));
-    let f6_4_0 = L::load(cpu, load(&a[1077]));
+    a.write(371, adot6_3.store());
+    let p6_4 = L::load(cpu, a.read(181));
+    let f6_4_2_unscaled = L::load(cpu, a.read(1016));
+    let f6_4_1 = L::load(cpu, a.read(1078));
+    let f6_4_0 = L::load(cpu, a.read(1077));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[372], adot6_4.store());
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[896]));
-    let f6_5_0 = L::load(cpu, load(&a[1042]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[1019]));
-    let f6_7_2 = L::load(cpu, load(&a[1056]));
-    let f6_7_1 = L::load(cpu, load(&a[934]));
+    a.write(372, adot6_4.store());
+    let p6_7 = L::load(cpu, a.read(184));
+    let ebar5_5 = L::load(cpu, a.read(896));
+    let f6_5_0 = L::load(cpu, a.read(1042));
+    let f6_7_3_unscaled = L::load(cpu, a.read(1019));
+    let f6_7_2 = L::load(cpu, a.read(1056));
+    let f6_7_1 = L::load(cpu, a.read(934));
     let adot6_7 = p6_7
         * ((-ebar5_5)
             .madd(
@@ -2542,12 +2543,12 @@ fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[375], adot6_7.store());
+    a.write(375, adot6_7.store());
     let n1988 = ebar6_4 * f6_7_2;
-    store(&a[1091], n1988.store());
+    a.write(1091, n1988.store());
 }
 /// Task 47 `F_6+tau_6.1`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_47(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_47_fma(a) };
@@ -2556,23 +2557,23 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_47_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_47_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_1 = L::load(cpu, load(&a[934]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let n2034 = L::load(cpu, load(&a[1023]));
-    let f6_5_0 = L::load(cpu, load(&a[1042]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_0 = L::load(cpu, load(&a[1077]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let n2013 = L::load(cpu, load(&a[1082]));
-    let f6_3_0 = L::load(cpu, load(&a[1074]));
-    let n1994 = L::load(cpu, load(&a[1081]));
-    let f6_7_2 = L::load(cpu, load(&a[1056]));
-    let a6_9 = L::load(cpu, load(&a[280]));
+fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_7_1 = L::load(cpu, a.read(934));
+    let a6_8 = L::load(cpu, a.read(279));
+    let n2034 = L::load(cpu, a.read(1023));
+    let f6_5_0 = L::load(cpu, a.read(1042));
+    let a6_5 = L::load(cpu, a.read(276));
+    let f6_4_0 = L::load(cpu, a.read(1077));
+    let a6_4 = L::load(cpu, a.read(275));
+    let n2013 = L::load(cpu, a.read(1082));
+    let f6_3_0 = L::load(cpu, a.read(1074));
+    let n1994 = L::load(cpu, a.read(1081));
+    let f6_7_2 = L::load(cpu, a.read(1056));
+    let a6_9 = L::load(cpu, a.read(280));
     let F6_0 = (-a6_9)
         .madd(
             f6_7_2,
@@ -2590,13 +2591,13 @@ fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[1044]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2028 = L::load(cpu, load(&a[1022]));
-    let f6_4_1 = L::load(cpu, load(&a[1078]));
-    let n2018 = L::load(cpu, load(&a[1083]));
-    let f6_8_2 = L::load(cpu, load(&a[1057]));
+    let a6_7 = L::load(cpu, a.read(278));
+    let f6_6_1 = L::load(cpu, a.read(1044));
+    let a6_6 = L::load(cpu, a.read(277));
+    let n2028 = L::load(cpu, a.read(1022));
+    let f6_4_1 = L::load(cpu, a.read(1078));
+    let n2018 = L::load(cpu, a.read(1083));
+    let f6_8_2 = L::load(cpu, a.read(1057));
     let F6_1 = (-a6_9)
         .madd(
             f6_8_2,
@@ -2610,15 +2611,15 @@ fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let X6_00 = L::load(cpu, load(&a[673]));
-    let X6_01 = L::load(cpu, load(&a[672]));
+    let X6_00 = L::load(cpu, a.read(673));
+    let X6_01 = L::load(cpu, a.read(672));
     let n2092 = (-X6_01).madd(F6_1, X6_00 * F6_0);
-    store(&a[1104], n2092.store());
+    a.write(1104, n2092.store());
     let n2095 = X6_00.madd(F6_1, X6_01 * F6_0);
-    store(&a[1105], n2095.store());
+    a.write(1105, n2095.store());
 }
 /// Task 48 `F_6+tau_6.2`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_48(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_48_fma(a) };
@@ -2627,45 +2628,45 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_48_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_48_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_7_2 = L::load(cpu, load(&a[1056]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_2 = L::load(cpu, load(&a[1080]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[1079]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2026 = L::load(cpu, load(&a[1045]));
-    let f6_8_2 = L::load(cpu, load(&a[1057]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_7_2 = L::load(cpu, a.read(1056));
+    let a6_7 = L::load(cpu, a.read(278));
+    let f6_6_2 = L::load(cpu, a.read(1080));
+    let a6_6 = L::load(cpu, a.read(277));
+    let f6_5_2 = L::load(cpu, a.read(1079));
+    let a6_5 = L::load(cpu, a.read(276));
+    let n2026 = L::load(cpu, a.read(1045));
+    let f6_8_2 = L::load(cpu, a.read(1057));
+    let a6_8 = L::load(cpu, a.read(279));
     let F6_2 = a6_8
         .madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n2026))));
-    store(&a[1120], F6_2.store());
-    let n2043 = L::load(cpu, load(&a[1024]));
-    let n2053 = L::load(cpu, load(&a[1047]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    a.write(1120, F6_2.store());
+    let n2043 = L::load(cpu, a.read(1024));
+    let n2053 = L::load(cpu, a.read(1047));
+    let a6_9 = L::load(cpu, a.read(280));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_3 = (-a6_10)
         .madd(f6_8_2, a6_9.madd(f6_6_2, -(L::c(cpu, 2.0).madd(n2043, n2053))));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1020]));
-    let n2045 = L::load(cpu, load(&a[1046]));
+    let f6_8_4_unscaled = L::load(cpu, a.read(1020));
+    let n2045 = L::load(cpu, a.read(1046));
     let F6_4 = a6_10
         .madd(
             f6_7_2,
             (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, n2045)),
         );
-    let X6_00 = L::load(cpu, load(&a[673]));
-    let X6_01 = L::load(cpu, load(&a[672]));
+    let X6_00 = L::load(cpu, a.read(673));
+    let X6_01 = L::load(cpu, a.read(672));
     let n2099 = (-X6_01).madd(F6_4, X6_00 * F6_3);
-    store(&a[1121], n2099.store());
+    a.write(1121, n2099.store());
     let n2102 = X6_00.madd(F6_4, X6_01 * F6_3);
-    store(&a[1122], n2102.store());
+    a.write(1122, n2102.store());
 }
 /// Task 49 `F_5.1`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_49(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_49_fma(a) };
@@ -2674,21 +2675,21 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_49_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_49_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_7_1 = L::load(cpu, load(&a[960]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[903]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let n2139 = L::load(cpu, load(&a[908]));
-    let f5_4_1 = L::load(cpu, load(&a[949]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2128 = L::load(cpu, load(&a[952]));
-    let f5_8_2 = L::load(cpu, load(&a[962]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_7_1 = L::load(cpu, a.read(960));
+    let a5_7 = L::load(cpu, a.read(262));
+    let f5_6_1 = L::load(cpu, a.read(903));
+    let a5_6 = L::load(cpu, a.read(261));
+    let n2139 = L::load(cpu, a.read(908));
+    let f5_4_1 = L::load(cpu, a.read(949));
+    let a5_4 = L::load(cpu, a.read(259));
+    let n2128 = L::load(cpu, a.read(952));
+    let f5_8_2 = L::load(cpu, a.read(962));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2186 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2702,17 +2703,17 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1136], n2186.store());
-    let n2183 = L::load(cpu, load(&a[912]));
-    let f5_4_0 = L::load(cpu, load(&a[948]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(1136, n2186.store());
+    let n2183 = L::load(cpu, a.read(912));
+    let f5_4_0 = L::load(cpu, a.read(948));
+    let a5_8 = L::load(cpu, a.read(263));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2197 = (-a5_10)
         .madd(f5_7_1, L::c(cpu, 2.0).madd(n2183, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)));
-    store(&a[1137], n2197.store());
+    a.write(1137, n2197.store());
 }
 /// Task 50 `F_5..6+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_50(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_50_fma(a) };
@@ -2721,36 +2722,36 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_50_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_50_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_4_t1 = L::load(cpu, load(&a[1014]));
-    let f6_4_t2 = L::load(cpu, load(&a[1015]));
+fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_4_t1 = L::load(cpu, a.read(1014));
+    let f6_4_t2 = L::load(cpu, a.read(1015));
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    let ebar5_5 = L::load(cpu, load(&a[896]));
+    let ebar5_5 = L::load(cpu, a.read(896));
     let n1957 = ebar5_5 * f6_9_5_unscaled;
-    store(&a[1152], n1957.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let f6_4_0 = L::load(cpu, load(&a[1077]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_4_1 = L::load(cpu, load(&a[1078]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_7_1 = L::load(cpu, load(&a[934]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    a.write(1152, n1957.store());
+    let a6_9 = L::load(cpu, a.read(280));
+    let f6_4_0 = L::load(cpu, a.read(1077));
+    let a6_7 = L::load(cpu, a.read(278));
+    let f6_4_1 = L::load(cpu, a.read(1078));
+    let a6_8 = L::load(cpu, a.read(279));
+    let f6_7_1 = L::load(cpu, a.read(934));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_5 = (-a6_10)
         .madd(
             f6_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    let n2197 = L::load(cpu, load(&a[1137]));
+    let n2197 = L::load(cpu, a.read(1137));
     let F5_5 = F6_5 + n2197;
-    store(&a[1153], F5_5.store());
+    a.write(1153, F5_5.store());
 }
 /// Task 51 `adot_6^5..6,8..10`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_51(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_51_fma(a) };
@@ -2759,40 +2760,40 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_51_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_51_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[1079]));
-    let ebar6_2 = L::load(cpu, load(&a[1010]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1017]));
-    let ebar6_1 = L::load(cpu, load(&a[1088]));
-    let n1802 = L::load(cpu, load(&a[1043]));
+fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p6_5 = L::load(cpu, a.read(182));
+    let f6_5_2 = L::load(cpu, a.read(1079));
+    let ebar6_2 = L::load(cpu, a.read(1010));
+    let f6_5_1_unscaled = L::load(cpu, a.read(1017));
+    let ebar6_1 = L::load(cpu, a.read(1088));
+    let n1802 = L::load(cpu, a.read(1043));
     let adot6_5 = p6_5
         * (ebar6_2.madd(f6_5_2, L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, n1802)));
-    store(&a[373], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[1080]));
-    let f6_6_1 = L::load(cpu, load(&a[1044]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1018]));
-    let ebar6_0 = L::load(cpu, load(&a[779]));
+    a.write(373, adot6_5.store());
+    let p6_6 = L::load(cpu, a.read(183));
+    let f6_6_2 = L::load(cpu, a.read(1080));
+    let f6_6_1 = L::load(cpu, a.read(1044));
+    let f6_6_0_unscaled = L::load(cpu, a.read(1018));
+    let ebar6_0 = L::load(cpu, a.read(779));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[374], adot6_6.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_4_1 = L::load(cpu, load(&a[1078]));
-    let ebar5_5 = L::load(cpu, load(&a[896]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1020]));
-    let ebar6_4 = L::load(cpu, load(&a[1090]));
-    let ebar6_3 = L::load(cpu, load(&a[1089]));
-    let f6_7_1 = L::load(cpu, load(&a[934]));
-    let f6_8_2 = L::load(cpu, load(&a[1057]));
+    a.write(374, adot6_6.store());
+    let p6_8 = L::load(cpu, a.read(185));
+    let f6_4_1 = L::load(cpu, a.read(1078));
+    let ebar5_5 = L::load(cpu, a.read(896));
+    let f6_8_4_unscaled = L::load(cpu, a.read(1020));
+    let ebar6_4 = L::load(cpu, a.read(1090));
+    let ebar6_3 = L::load(cpu, a.read(1089));
+    let f6_7_1 = L::load(cpu, a.read(934));
+    let f6_8_2 = L::load(cpu, a.read(1057));
     let adot6_8 = p6_8
         * (ebar5_5
             .madd(
@@ -2804,10 +2805,10 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let n1957 = L::load(cpu, load(&a[1152]));
-    let n1946 = L::load(cpu, load(&a[1058]));
+    a.write(376, adot6_8.store());
+    let p6_9 = L::load(cpu, a.read(186));
+    let n1957 = L::load(cpu, a.read(1152));
+    let n1946 = L::load(cpu, a.read(1058));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2815,14 +2816,14 @@ fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-ebar6_4)
                     .madd(f6_5_2, ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, n1946)))),
             ));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
-    let n1988 = L::load(cpu, load(&a[1091]));
+    a.write(377, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(187));
+    let n1988 = L::load(cpu, a.read(1091));
     let adot6_10 = p6_10 * ((-ebar5_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, n1988)));
-    store(&a[378], adot6_10.store());
+    a.write(378, adot6_10.store());
 }
 /// Task 52 `F_5.2`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_52(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_52_fma(a) };
@@ -2831,46 +2832,46 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_52_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_52_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_7_2 = L::load(cpu, load(&a[961]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_2 = L::load(cpu, load(&a[951]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_2 = L::load(cpu, load(&a[950]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let n2137 = L::load(cpu, load(&a[907]));
-    let f5_8_2 = L::load(cpu, load(&a[962]));
-    let a5_8 = L::load(cpu, load(&a[263]));
+fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_7_2 = L::load(cpu, a.read(961));
+    let a5_7 = L::load(cpu, a.read(262));
+    let f5_6_2 = L::load(cpu, a.read(951));
+    let a5_6 = L::load(cpu, a.read(261));
+    let f5_5_2 = L::load(cpu, a.read(950));
+    let a5_5 = L::load(cpu, a.read(260));
+    let n2137 = L::load(cpu, a.read(907));
+    let f5_8_2 = L::load(cpu, a.read(962));
+    let a5_8 = L::load(cpu, a.read(263));
     let n2170 = a5_8
         .madd(f5_8_2, a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n2137))));
-    store(&a[1168], n2170.store());
-    let f5_7_1 = L::load(cpu, load(&a[960]));
-    let n2145 = L::load(cpu, load(&a[909]));
-    let f5_5_0 = L::load(cpu, load(&a[901]));
-    let n2134 = L::load(cpu, load(&a[953]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(1168, n2170.store());
+    let f5_7_1 = L::load(cpu, a.read(960));
+    let n2145 = L::load(cpu, a.read(909));
+    let f5_5_0 = L::load(cpu, a.read(901));
+    let n2134 = L::load(cpu, a.read(953));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2185 = (-a5_9)
         .madd(
             f5_7_2,
             (-a5_8).madd(f5_7_1, L::c(cpu, 2.0).madd(n2145, a5_5.madd(f5_5_0, n2134))),
         );
-    store(&a[1169], n2185.store());
-    let f5_7_3_unscaled = L::load(cpu, load(&a[904]));
-    let n2164 = L::load(cpu, load(&a[911]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(1169, n2185.store());
+    let f5_7_3_unscaled = L::load(cpu, a.read(904));
+    let n2164 = L::load(cpu, a.read(911));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2195 = (-a5_10)
         .madd(
             f5_8_2,
             a5_9.madd(f5_6_2, -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, n2164))),
         );
-    store(&a[1170], n2195.store());
+    a.write(1170, n2195.store());
 }
 /// Task 53 `tau_5..6+F_5`: 5 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_53(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_53_fma(a) };
@@ -2879,29 +2880,29 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_53_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_53_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_2 = L::load(cpu, load(&a[1120]));
-    let s6 = L::load(cpu, load(&a[433]));
-    let kd6 = L::load(cpu, load(&a[177]));
+fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F6_2 = L::load(cpu, a.read(1120));
+    let s6 = L::load(cpu, a.read(433));
+    let kd6 = L::load(cpu, a.read(177));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[368], tau6.store());
-    let n2092 = L::load(cpu, load(&a[1104]));
-    let n2185 = L::load(cpu, load(&a[1169]));
+    a.write(368, tau6.store());
+    let n2092 = L::load(cpu, a.read(1104));
+    let n2185 = L::load(cpu, a.read(1169));
     let F5_0 = n2092 + n2185;
-    store(&a[1184], F5_0.store());
-    let n2170 = L::load(cpu, load(&a[1168]));
+    a.write(1184, F5_0.store());
+    let n2170 = L::load(cpu, a.read(1168));
     let F5_2 = F6_2 + n2170;
-    store(&a[1185], F5_2.store());
-    let X5_00 = L::load(cpu, load(&a[561]));
+    a.write(1185, F5_2.store());
+    let X5_00 = L::load(cpu, a.read(561));
     let n2204 = X5_00 * F5_0;
-    store(&a[1186], n2204.store());
+    a.write(1186, n2204.store());
 }
 /// Task 54 `F_4.1`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_54(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_54_fma(a) };
@@ -2910,26 +2911,26 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_54_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_54_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_7_1 = L::load(cpu, load(&a[822]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[820]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let f4_5_0 = L::load(cpu, load(&a[786]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_0 = L::load(cpu, load(&a[868]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let f4_2_0 = L::load(cpu, load(&a[804]));
-    let f4_1_0 = L::load(cpu, load(&a[803]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let f4_7_2 = L::load(cpu, load(&a[823]));
-    let a4_9 = L::load(cpu, load(&a[248]));
+fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f4_7_1 = L::load(cpu, a.read(822));
+    let a4_8 = L::load(cpu, a.read(247));
+    let f4_6_0_unscaled = L::load(cpu, a.read(820));
+    let a4_6 = L::load(cpu, a.read(245));
+    let f4_5_0 = L::load(cpu, a.read(786));
+    let a4_5 = L::load(cpu, a.read(244));
+    let f4_4_0 = L::load(cpu, a.read(868));
+    let a4_4 = L::load(cpu, a.read(243));
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_2 = L::load(cpu, a.read(241));
+    let f4_2_0 = L::load(cpu, a.read(804));
+    let f4_1_0 = L::load(cpu, a.read(803));
+    let a4_1 = L::load(cpu, a.read(240));
+    let f4_7_2 = L::load(cpu, a.read(823));
+    let a4_9 = L::load(cpu, a.read(248));
     let n2298 = (-a4_9)
         .madd(
             f4_7_2,
@@ -2947,17 +2948,17 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1200], n2298.store());
-    let f4_5_2 = L::load(cpu, load(&a[806]));
-    let n2281 = L::load(cpu, load(&a[756]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_10 = L::load(cpu, load(&a[249]));
+    a.write(1200, n2298.store());
+    let f4_5_2 = L::load(cpu, a.read(806));
+    let n2281 = L::load(cpu, a.read(756));
+    let a4_7 = L::load(cpu, a.read(246));
+    let a4_10 = L::load(cpu, a.read(249));
     let n2309 = a4_10
         .madd(f4_7_2, (-a4_9).madd(f4_5_2, L::c(cpu, 2.0).madd(n2281, a4_7 * f4_5_0)));
-    store(&a[1201], n2309.store());
+    a.write(1201, n2309.store());
 }
 /// Task 55 `F_4.2`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_55(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_55_fma(a) };
@@ -2966,20 +2967,20 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_55_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_55_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_5_2 = L::load(cpu, load(&a[806]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2247 = L::load(cpu, load(&a[701]));
-    let f4_3_2 = L::load(cpu, load(&a[867]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let n2230 = L::load(cpu, load(&a[872]));
-    let f4_1_2 = L::load(cpu, load(&a[865]));
-    let f4_6_2 = L::load(cpu, load(&a[871]));
-    let a4_6 = L::load(cpu, load(&a[245]));
+fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f4_5_2 = L::load(cpu, a.read(806));
+    let a4_5 = L::load(cpu, a.read(244));
+    let n2247 = L::load(cpu, a.read(701));
+    let f4_3_2 = L::load(cpu, a.read(867));
+    let a4_3 = L::load(cpu, a.read(242));
+    let n2230 = L::load(cpu, a.read(872));
+    let f4_1_2 = L::load(cpu, a.read(865));
+    let f4_6_2 = L::load(cpu, a.read(871));
+    let a4_6 = L::load(cpu, a.read(245));
     let n2266 = a4_6
         .madd(
             f4_6_2,
@@ -2989,18 +2990,18 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 2.0).madd(n2247, a4_3.madd(f4_3_2, f4_1_2 * n2230)),
                 ),
         );
-    store(&a[1216], n2266.store());
-    let n2265 = L::load(cpu, load(&a[873]));
-    let f4_7_1 = L::load(cpu, load(&a[822]));
-    let a4_7 = L::load(cpu, load(&a[246]));
+    a.write(1216, n2266.store());
+    let n2265 = L::load(cpu, a.read(873));
+    let f4_7_1 = L::load(cpu, a.read(822));
+    let a4_7 = L::load(cpu, a.read(246));
     let n2274 = a4_7.madd(f4_7_1, n2265);
-    store(&a[1217], n2274.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_6_1 = L::load(cpu, load(&a[870]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[821]));
-    let f4_8_2 = L::load(cpu, load(&a[824]));
-    let a4_10 = L::load(cpu, load(&a[249]));
+    a.write(1217, n2274.store());
+    let a4_9 = L::load(cpu, a.read(248));
+    let f4_6_1 = L::load(cpu, a.read(870));
+    let a4_8 = L::load(cpu, a.read(247));
+    let f4_7_3_unscaled = L::load(cpu, a.read(821));
+    let f4_8_2 = L::load(cpu, a.read(824));
+    let a4_10 = L::load(cpu, a.read(249));
     let n2308 = (-a4_10)
         .madd(
             f4_8_2,
@@ -3010,10 +3011,10 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a4_8).madd(f4_6_1, L::c(cpu, 2.0) * (a4_7 * f4_7_3_unscaled)),
                 ),
         );
-    store(&a[1218], n2308.store());
+    a.write(1218, n2308.store());
 }
 /// Task 56 `tau_4..5+F_3..4+…`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_56(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_56_fma(a) };
@@ -3022,33 +3023,33 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_56_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_56_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd4 = L::load(cpu, load(&a[49]));
-    let qdr4 = L::load(cpu, load(&a[513]));
+fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd4 = L::load(cpu, a.read(49));
+    let qdr4 = L::load(cpu, a.read(513));
     let s4 = qd4 - qdr4;
-    let F5_2 = L::load(cpu, load(&a[1185]));
-    let X5_00 = L::load(cpu, load(&a[561]));
-    let F5_0 = L::load(cpu, load(&a[1184]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let f4_8_2 = L::load(cpu, load(&a[824]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2274 = L::load(cpu, load(&a[1217]));
+    let F5_2 = L::load(cpu, a.read(1185));
+    let X5_00 = L::load(cpu, a.read(561));
+    let F5_0 = L::load(cpu, a.read(1184));
+    let X5_01 = L::load(cpu, a.read(560));
+    let f4_8_2 = L::load(cpu, a.read(824));
+    let a4_9 = L::load(cpu, a.read(248));
+    let n2274 = L::load(cpu, a.read(1217));
     let F4_1 = (-X5_00).madd(F5_2, X5_01 * F5_0) + ((-a4_9).madd(f4_8_2, n2274));
-    let kd4 = L::load(cpu, load(&a[145]));
+    let kd4 = L::load(cpu, a.read(145));
     let tau4 = -(kd4.madd(s4, F4_1));
-    store(&a[336], tau4.store());
-    let f3_8_2 = L::load(cpu, load(&a[726]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2396 = L::load(cpu, load(&a[740]));
+    a.write(336, tau4.store());
+    let f3_8_2 = L::load(cpu, a.read(726));
+    let a3_8 = L::load(cpu, a.read(231));
+    let n2396 = L::load(cpu, a.read(740));
     let F3_2 = a3_8.madd(f3_8_2, n2396) - F4_1;
-    store(&a[1232], F3_2.store());
+    a.write(1232, F3_2.store());
 }
 /// Task 57 `F_4..5+tau_4..5`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_57(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_57_fma(a) };
@@ -3057,38 +3058,38 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_57_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_57_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2095 = L::load(cpu, load(&a[1105]));
-    let n2186 = L::load(cpu, load(&a[1136]));
+fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2095 = L::load(cpu, a.read(1105));
+    let n2186 = L::load(cpu, a.read(1136));
     let F5_1 = n2095 + n2186;
-    let s5 = L::load(cpu, load(&a[481]));
-    let kd5 = L::load(cpu, load(&a[161]));
+    let s5 = L::load(cpu, a.read(481));
+    let kd5 = L::load(cpu, a.read(161));
     let tau5 = (-kd5).madd(s5, F5_1);
-    store(&a[352], tau5.store());
-    let F5_2 = L::load(cpu, load(&a[1185]));
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let n2204 = L::load(cpu, load(&a[1186]));
-    let n2298 = L::load(cpu, load(&a[1200]));
+    a.write(352, tau5.store());
+    let F5_2 = L::load(cpu, a.read(1185));
+    let X5_01 = L::load(cpu, a.read(560));
+    let n2204 = L::load(cpu, a.read(1186));
+    let n2298 = L::load(cpu, a.read(1200));
     let F4_0 = X5_01.madd(F5_2, n2204) + n2298;
-    store(&a[1248], F4_0.store());
-    let f4_8_2 = L::load(cpu, load(&a[824]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let f4_7_2 = L::load(cpu, load(&a[823]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let n2266 = L::load(cpu, load(&a[1216]));
+    a.write(1248, F4_0.store());
+    let f4_8_2 = L::load(cpu, a.read(824));
+    let a4_8 = L::load(cpu, a.read(247));
+    let f4_7_2 = L::load(cpu, a.read(823));
+    let a4_7 = L::load(cpu, a.read(246));
+    let n2266 = L::load(cpu, a.read(1216));
     let F4_2 = F5_1 + (a4_8.madd(f4_8_2, a4_7.madd(f4_7_2, n2266)));
-    store(&a[1249], F4_2.store());
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let X4_00 = L::load(cpu, load(&a[465]));
+    a.write(1249, F4_2.store());
+    let X4_01 = L::load(cpu, a.read(464));
+    let X4_00 = L::load(cpu, a.read(465));
     let n2323 = X4_00.madd(F4_2, X4_01 * F4_0);
-    store(&a[1250], n2323.store());
+    a.write(1250, n2323.store());
 }
 /// Task 58 `F_3..5+tau_4..5`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_58(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_58_fma(a) };
@@ -3097,37 +3098,37 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_58_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_58_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2099 = L::load(cpu, load(&a[1121]));
-    let n2195 = L::load(cpu, load(&a[1170]));
+fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2099 = L::load(cpu, a.read(1121));
+    let n2195 = L::load(cpu, a.read(1170));
     let F5_3 = n2099 + n2195;
-    let n2102 = L::load(cpu, load(&a[1122]));
-    let n2196 = L::load(cpu, load(&a[978]));
+    let n2102 = L::load(cpu, a.read(1122));
+    let n2196 = L::load(cpu, a.read(978));
     let F5_4 = n2102 + n2196;
-    let X5_01 = L::load(cpu, load(&a[560]));
-    let F5_5 = L::load(cpu, load(&a[1153]));
-    let X5_00 = L::load(cpu, load(&a[561]));
+    let X5_01 = L::load(cpu, a.read(560));
+    let F5_5 = L::load(cpu, a.read(1153));
+    let X5_00 = L::load(cpu, a.read(561));
     let n2217 = (-X5_00).madd(F5_5, X5_01 * F5_3);
-    store(&a[1264], n2217.store());
-    let n2308 = L::load(cpu, load(&a[1218]));
+    a.write(1264, n2217.store());
+    let n2308 = L::load(cpu, a.read(1218));
     let F4_3 = X5_01.madd(F5_5, X5_00 * F5_3) + n2308;
-    let n2310 = L::load(cpu, load(&a[979]));
+    let n2310 = L::load(cpu, a.read(979));
     let F4_5 = F5_4 + n2310;
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let n2432 = L::load(cpu, load(&a[727]));
+    let X4_01 = L::load(cpu, a.read(464));
+    let X4_00 = L::load(cpu, a.read(465));
+    let n2432 = L::load(cpu, a.read(727));
     let F3_3 = (-X4_01).madd(F4_5, X4_00 * F4_3) + n2432;
-    store(&a[1265], F3_3.store());
-    let n2433 = L::load(cpu, load(&a[741]));
+    a.write(1265, F3_3.store());
+    let n2433 = L::load(cpu, a.read(741));
     let F3_4 = X4_00.madd(F4_5, X4_01 * F4_3) + n2433;
-    store(&a[1266], F3_4.store());
+    a.write(1266, F3_4.store());
 }
 /// Task 59 `F_3..4`: 2 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_59(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_59_fma(a) };
@@ -3136,20 +3137,20 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_59_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_59_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2217 = L::load(cpu, load(&a[1264]));
-    let n2309 = L::load(cpu, load(&a[1201]));
+fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2217 = L::load(cpu, a.read(1264));
+    let n2309 = L::load(cpu, a.read(1201));
     let F4_4 = n2217 + n2309;
-    let n2434 = L::load(cpu, load(&a[834]));
+    let n2434 = L::load(cpu, a.read(834));
     let F3_5 = n2434 - F4_4;
-    store(&a[1280], F3_5.store());
+    a.write(1280, F3_5.store());
 }
 /// Task 60 `adot_2^9+tau_2..3+F_2+…`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_60(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_60_fma(a) };
@@ -3158,36 +3159,36 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_60_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_60_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t12 = L::load(cpu, load(&a[531]));
-    let f2_4_t1 = L::load(cpu, load(&a[647]));
+fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f2_1_t12 = L::load(cpu, a.read(531));
+    let f2_4_t1 = L::load(cpu, a.read(647));
     let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let n525 = L::load(cpu, load(&a[833]));
-    let ebar2_0 = L::load(cpu, load(&a[640]));
+    let p2_9 = L::load(cpu, a.read(122));
+    let n525 = L::load(cpu, a.read(833));
+    let ebar2_0 = L::load(cpu, a.read(640));
     let adot2_9 = p2_9 * (L::c(cpu, 0.308).madd(ebar2_0 * f2_9_5_unscaled, -n525));
-    store(&a[313], adot2_9.store());
-    let F3_5 = L::load(cpu, load(&a[1280]));
-    let s3 = L::load(cpu, load(&a[417]));
-    let kd3 = L::load(cpu, load(&a[129]));
+    a.write(313, adot2_9.store());
+    let F3_5 = L::load(cpu, a.read(1280));
+    let s3 = L::load(cpu, a.read(417));
+    let kd3 = L::load(cpu, a.read(129));
     let tau3 = (-kd3).madd(s3, F3_5);
-    store(&a[320], tau3.store());
-    let f2_7_1 = L::load(cpu, load(&a[724]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2527 = L::load(cpu, load(&a[760]));
+    a.write(320, tau3.store());
+    let f2_7_1 = L::load(cpu, a.read(724));
+    let a2_10 = L::load(cpu, a.read(217));
+    let a2_9 = L::load(cpu, a.read(216));
+    let n2527 = L::load(cpu, a.read(760));
     let F2_5 = F3_5
         + ((-a2_10).madd(f2_7_1, L::c(cpu, 2.0).madd(a2_9 * f2_9_5_unscaled, n2527)));
-    let X2_01 = L::load(cpu, load(&a[448]));
+    let X2_01 = L::load(cpu, a.read(448));
     let n2570 = X2_01 * F2_5;
-    store(&a[1296], n2570.store());
+    a.write(1296, n2570.store());
 }
 /// Task 61 `tau_2..4+F_2..3`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_61(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_61_fma(a) };
@@ -3196,33 +3197,33 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_61_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_61_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_2 = L::load(cpu, load(&a[1249]));
-    let X4_01 = L::load(cpu, load(&a[464]));
-    let F4_0 = L::load(cpu, load(&a[1248]));
-    let X4_00 = L::load(cpu, load(&a[465]));
-    let f3_7_2 = L::load(cpu, load(&a[708]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_7_1 = L::load(cpu, load(&a[816]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2385 = L::load(cpu, load(&a[757]));
+fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F4_2 = L::load(cpu, a.read(1249));
+    let X4_01 = L::load(cpu, a.read(464));
+    let F4_0 = L::load(cpu, a.read(1248));
+    let X4_00 = L::load(cpu, a.read(465));
+    let f3_7_2 = L::load(cpu, a.read(708));
+    let a3_9 = L::load(cpu, a.read(232));
+    let f3_7_1 = L::load(cpu, a.read(816));
+    let a3_8 = L::load(cpu, a.read(231));
+    let n2385 = L::load(cpu, a.read(757));
     let F3_0 = (-X4_01).madd(F4_2, X4_00 * F4_0)
         + ((-a3_9).madd(f3_7_2, (-a3_8).madd(f3_7_1, n2385)));
-    let F3_4 = L::load(cpu, load(&a[1266]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let n2536 = L::load(cpu, load(&a[835]));
+    let F3_4 = L::load(cpu, a.read(1266));
+    let q3 = L::load(cpu, a.read(32));
+    let n2536 = L::load(cpu, a.read(835));
     let F2_1 = q3.madd(F3_4, -F3_0) + n2536;
-    let s2 = L::load(cpu, load(&a[401]));
-    let kd2 = L::load(cpu, load(&a[113]));
+    let s2 = L::load(cpu, a.read(401));
+    let kd2 = L::load(cpu, a.read(113));
     let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    a.write(304, tau2.store());
 }
 /// Task 62 `F_2..3+tau_2..3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_62(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_62_fma(a) };
@@ -3231,35 +3232,35 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_62_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_62_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2323 = L::load(cpu, load(&a[1250]));
-    let n2423 = L::load(cpu, load(&a[848]));
+fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2323 = L::load(cpu, a.read(1250));
+    let n2423 = L::load(cpu, a.read(848));
     let F3_1 = n2323 + n2423;
-    let F3_5 = L::load(cpu, load(&a[1280]));
-    let F3_3 = L::load(cpu, load(&a[1265]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let n2535 = L::load(cpu, load(&a[849]));
+    let F3_5 = L::load(cpu, a.read(1280));
+    let F3_3 = L::load(cpu, a.read(1265));
+    let q3 = L::load(cpu, a.read(32));
+    let n2535 = L::load(cpu, a.read(849));
     let F2_0 = (-L::c(cpu, 0.0203)).madd(F3_5, q3.madd(F3_3, F3_1)) + n2535;
-    let F3_4 = L::load(cpu, load(&a[1266]));
-    let F3_2 = L::load(cpu, load(&a[1232]));
-    let f2_9_1 = L::load(cpu, load(&a[832]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_7_2 = L::load(cpu, load(&a[723]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let n2501 = L::load(cpu, load(&a[742]));
+    let F3_4 = L::load(cpu, a.read(1266));
+    let F3_2 = L::load(cpu, a.read(1232));
+    let f2_9_1 = L::load(cpu, a.read(832));
+    let a2_8 = L::load(cpu, a.read(215));
+    let f2_7_2 = L::load(cpu, a.read(723));
+    let a2_7 = L::load(cpu, a.read(214));
+    let n2501 = L::load(cpu, a.read(742));
     let F2_2 = L::c(cpu, 0.0203).madd(F3_4, F3_2)
         + ((-a2_8).madd(f2_9_1, a2_7.madd(f2_7_2, n2501)));
-    let X2_01 = L::load(cpu, load(&a[448]));
-    let X2_00 = L::load(cpu, load(&a[449]));
+    let X2_01 = L::load(cpu, a.read(448));
+    let X2_00 = L::load(cpu, a.read(449));
     let n2566 = (-X2_00).madd(F2_2, X2_01 * F2_0);
-    store(&a[1312], n2566.store());
+    a.write(1312, n2566.store());
 }
 /// Task 63 `F_2+tau_2`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_63(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_63_fma(a) };
@@ -3268,22 +3269,22 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_63_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_63_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F3_4 = L::load(cpu, load(&a[1266]));
-    let f2_9_1 = L::load(cpu, load(&a[832]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let n2537 = L::load(cpu, load(&a[743]));
+fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F3_4 = L::load(cpu, a.read(1266));
+    let f2_9_1 = L::load(cpu, a.read(832));
+    let a2_10 = L::load(cpu, a.read(217));
+    let n2537 = L::load(cpu, a.read(743));
     let F2_3 = F3_4 + (a2_10.madd(f2_9_1, n2537));
-    let X2_00 = L::load(cpu, load(&a[449]));
+    let X2_00 = L::load(cpu, a.read(449));
     let n2567 = X2_00 * F2_3;
-    store(&a[1328], n2567.store());
+    a.write(1328, n2567.store());
 }
 /// Task 64 `tau_1..2+F_1`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_64(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_64_fma(a) };
@@ -3292,22 +3293,22 @@ pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_64_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_64_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2570 = L::load(cpu, load(&a[1296]));
-    let n2567 = L::load(cpu, load(&a[1328]));
-    let n2566 = L::load(cpu, load(&a[1312]));
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let a1_2 = L::load(cpu, load(&a[193]));
+fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2570 = L::load(cpu, a.read(1296));
+    let n2567 = L::load(cpu, a.read(1328));
+    let n2566 = L::load(cpu, a.read(1312));
+    let qddr1 = L::load(cpu, a.read(385));
+    let a1_2 = L::load(cpu, a.read(193));
     let F1_1 = (-a1_2)
         .madd(qddr1, L::c(cpu, 0.154).madd(n2570, L::c(cpu, 0.154).madd(n2567, n2566)));
-    let s1 = L::load(cpu, load(&a[386]));
-    let kd1 = L::load(cpu, load(&a[97]));
+    let s1 = L::load(cpu, a.read(386));
+    let kd1 = L::load(cpu, a.read(97));
     let tau1 = -(kd1.madd(s1, F1_1));
-    store(&a[288], tau1.store());
+    a.write(288, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 30 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -3459,126 +3460,126 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_1+qddr_1+s_1+adot_1^2",
             cost: 10,
             preds: &[],
-            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_0(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "qdr_2+s_2+wd_2+f_3^1,4+…",
             cost: 9,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_3+s_3",
             cost: 4,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_6+s_6",
             cost: 4,
             preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2+v_2..3",
             cost: 18,
             preds: &[],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4+…",
             cost: 17,
             preds: &[],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_5+s_5+v_4..5+f_4^1,5^1",
             cost: 10,
             preds: &[(4, 1), (5, 2)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_2,4",
             cost: 8,
             preds: &[(0, 1), (1, 1), (4, 2), (5, 2)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_2+qdr_4+wd_2+…",
             cost: 13,
             preds: &[(0, 1), (1, 1), (4, 2), (7, 1)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2+f_2^1+…",
             cost: 12,
             preds: &[(1, 1), (2, 1), (4, 2), (7, 2)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..4+w_3+f_3^1+…",
             cost: 13,
             preds: &[(1, 1), (2, 1), (4, 2), (7, 2)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 16,
             preds: &[],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2..5+…",
             cost: 21,
             preds: &[(4, 4), (5, 3), (11, 2)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_3+wd_2..4",
             cost: 28,
             preds: &[(2, 1), (4, 2), (5, 2), (8, 7), (9, 1), (12, 2)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_4..5+wd_4..5",
             cost: 28,
             preds: &[(4, 1), (5, 2), (6, 1), (8, 4), (11, 2), (12, 2)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..2,4..6,3^1,3,6",
             cost: 23,
             preds: &[(1, 2), (7, 2), (8, 2), (9, 2), (12, 1)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..2,4..7,3^1..2,6+adot_2^1..2,3^1..3+…",
             cost: 25,
             preds: &[(1, 3), (4, 1), (7, 2), (8, 1), (12, 1), (15, 5)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3596,7 +3597,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (12, 3),
                 (17, 1),
             ],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3612,7 +3613,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (15, 1),
                 (18, 1),
             ],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3628,35 +3629,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (16, 6),
                 (19, 2),
             ],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1,3..4,3^4+F_2..3",
             cost: 43,
             preds: &[(1, 1), (8, 1), (9, 2), (15, 5), (16, 4), (19, 2)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^4..5,3^9,4^8+F_2..4+…",
             cost: 37,
             preds: &[(1, 1), (8, 1), (9, 1), (10, 1), (15, 6), (18, 2)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^1..5,7,3^3..4,6",
             cost: 43,
             preds: &[(1, 1), (15, 4), (16, 8), (20, 2), (21, 4), (22, 2)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_5..6+w_5..6+f_5^1,6^1+…",
             cost: 27,
             preds: &[(6, 2), (7, 2), (8, 1), (11, 2), (12, 3), (17, 2)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3673,14 +3674,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (18, 2),
                 (24, 1),
             ],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..2,4..5,5^1,6^1+…",
             cost: 20,
             preds: &[(6, 1), (7, 1), (8, 1), (12, 1), (14, 1), (18, 3), (24, 5)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3698,7 +3699,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (25, 1),
                 (26, 2),
             ],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3716,7 +3717,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (22, 3),
                 (27, 1),
             ],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3733,7 +3734,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (22, 2),
                 (27, 1),
             ],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3749,35 +3750,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (20, 4),
                 (27, 1),
             ],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..6+F_4",
             cost: 28,
             preds: &[(6, 1), (7, 2), (8, 1), (14, 2), (18, 3), (25, 1), (26, 1)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^1..4,7..8",
             cost: 42,
             preds: &[(10, 1), (18, 2), (22, 1), (25, 1), (26, 4), (27, 7), (31, 6)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_5..6+f_5^1+…",
             cost: 13,
             preds: &[(10, 1), (11, 2), (17, 2), (18, 3), (24, 2)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,3..9+F_5+…",
             cost: 35,
             preds: &[(6, 1), (10, 1), (11, 2), (12, 1), (14, 1), (18, 2), (24, 4)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3793,42 +3794,42 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (18, 2),
                 (24, 2),
             ],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1..2,4..6+F_5",
             cost: 28,
             preds: &[(6, 1), (12, 1), (14, 2), (24, 4)],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^7..8",
             cost: 12,
             preds: &[(25, 1), (26, 4), (33, 2), (35, 2)],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^9,5^8+F_4..5+…",
             cost: 17,
             preds: &[(18, 2), (26, 2), (27, 1), (31, 1), (34, 2), (36, 1), (37, 1)],
-            run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_38(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^5..6,9..10",
             cost: 31,
             preds: &[(10, 1), (18, 1), (25, 1), (26, 2), (27, 7), (31, 3), (38, 1)],
-            run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_39(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^1..9+…",
             cost: 33,
             preds: &[(6, 1), (12, 1), (24, 3), (34, 5), (36, 6), (37, 3)],
-            run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_40(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3844,21 +3845,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (38, 1),
                 (40, 8),
             ],
-            run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_41(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_6+f_6^1,4..8+F_6+…",
             cost: 20,
             preds: &[(3, 1), (6, 1), (17, 1), (24, 7)],
-            run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_42(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_6+f_6^1,3,5..6+F_6+…",
             cost: 22,
             preds: &[(14, 1), (24, 2), (42, 4)],
-            run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_43(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3874,14 +3875,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (35, 3),
                 (42, 1),
             ],
-            run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_44(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..2,4..6+F_6+…",
             cost: 22,
             preds: &[(24, 3), (25, 2), (42, 3)],
-            run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_45(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3897,35 +3898,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (44, 1),
                 (45, 6),
             ],
-            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_46(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6+tau_6.1",
             cost: 28,
             preds: &[(17, 2), (35, 1), (42, 2), (43, 2), (44, 2), (45, 6)],
-            run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_47(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6+tau_6.2",
             cost: 27,
             preds: &[(17, 2), (42, 2), (43, 3), (44, 2), (45, 2)],
-            run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_48(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_5.1",
             cost: 17,
             preds: &[(34, 3), (36, 3), (37, 2)],
-            run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_49(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_5..6+…",
             cost: 11,
             preds: &[(34, 1), (35, 1), (42, 2), (45, 2), (49, 1)],
-            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_50(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3942,42 +3943,42 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (46, 4),
                 (50, 1),
             ],
-            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_51(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_5.2",
             cost: 23,
             preds: &[(34, 5), (36, 3), (37, 3)],
-            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_52(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_5..6+F_5",
             cost: 5,
             preds: &[(3, 1), (11, 1), (47, 1), (48, 1), (52, 2)],
-            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_53(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_4.1",
             cost: 22,
             preds: &[(22, 1), (25, 1), (26, 3), (27, 3), (31, 1)],
-            run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_54(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_4.2",
             cost: 19,
             preds: &[(18, 1), (26, 1), (27, 3), (31, 6)],
-            run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_55(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_4..5+F_3..4+…",
             cost: 13,
             preds: &[(8, 1), (11, 2), (20, 1), (21, 1), (27, 1), (53, 2), (55, 1)],
-            run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_56(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3994,7 +3995,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (54, 1),
                 (55, 1),
             ],
-            run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_57(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4011,14 +4012,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (52, 1),
                 (55, 1),
             ],
-            run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_58(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_3..4",
             cost: 2,
             preds: &[(28, 1), (54, 1), (58, 1)],
-            run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_59(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4034,7 +4035,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (28, 1),
                 (59, 1),
             ],
-            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_60(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4050,7 +4051,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (57, 2),
                 (58, 1),
             ],
-            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_61(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4067,21 +4068,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (58, 2),
                 (59, 1),
             ],
-            run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_62(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2+tau_2",
             cost: 4,
             preds: &[(4, 1), (21, 1), (28, 1), (58, 1)],
-            run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_63(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "tau_1..2+F_1",
             cost: 9,
             preds: &[(0, 2), (60, 1), (62, 1), (63, 1)],
-            run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_64(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -4102,4 +4103,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

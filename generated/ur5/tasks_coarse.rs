@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1024;
 /// Task 0 `qdr_1+qddr_1+s_1+adot_1^3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a, update) };
@@ -19,30 +20,30 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[384], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(384, qdr1.store());
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[385], qddr1.store());
+    a.write(385, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[386], s1.store());
-    let p1_3 = L::load(cpu, load(&a[100]));
+    a.write(386, s1.store());
+    let p1_3 = L::load(cpu, a.read(100));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[291], adot1_3.store());
+    a.write(291, adot1_3.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -53,7 +54,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 1 `qdr_2..4+s_3..4+v_3..4+w_3..4+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -62,55 +63,55 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(112));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[400], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(400, qdr2.store());
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(128));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[401], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
+    a.write(401, qdr3.store());
+    let qd3 = L::load(cpu, a.read(33));
     let s3 = qd3 - qdr3;
-    store(&a[402], s3.store());
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+    a.write(402, s3.store());
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(144));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[403], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(403, qdr4.store());
+    let qd4 = L::load(cpu, a.read(49));
     let s4 = qd4 - qdr4;
-    store(&a[404], s4.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(404, s4.store());
+    let qd2 = L::load(cpu, a.read(17));
     let v3_1 = qd2 + qd3;
-    store(&a[405], v3_1.store());
+    a.write(405, v3_1.store());
     let w3_1 = qdr2 + qdr3;
-    store(&a[406], w3_1.store());
+    a.write(406, w3_1.store());
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[407], ebar3_1.store());
+    a.write(407, ebar3_1.store());
     let v4_1 = qd4 + v3_1;
-    store(&a[408], v4_1.store());
+    a.write(408, v4_1.store());
     let w4_1 = qdr4 + w3_1;
-    store(&a[409], w4_1.store());
+    a.write(409, w4_1.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[410], ebar4_1.store());
+    a.write(410, ebar4_1.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[411], f4_1_t2.store());
+    a.write(411, f4_1_t2.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[412], f4_4_t1.store());
+    a.write(412, f4_4_t1.store());
 }
 /// Task 2 `X_2+v_2+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -119,26 +120,26 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_00_neg = sincos_q2.0;
-    store(&a[416], X2_00_neg.store());
+    a.write(416, X2_00_neg.store());
     let X2_20 = sincos_q2.1;
-    store(&a[417], X2_20.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(417, X2_20.store());
+    let qd1 = L::load(cpu, a.read(1));
     let v2_t2 = qd1 * X2_00_neg;
-    store(&a[418], v2_t2.store());
+    a.write(418, v2_t2.store());
     let v2_2 = -v2_t2;
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[419], f2_1_t3.store());
+    a.write(419, f2_1_t3.store());
 }
 /// Task 3 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -147,20 +148,20 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q3 = L::load(cpu, a.read(32));
     let sincos_q3 = q3.sin_cos();
     let X3_20 = sincos_q3.0;
-    store(&a[432], X3_20.store());
+    a.write(432, X3_20.store());
     let X3_00 = sincos_q3.1;
-    store(&a[433], X3_00.store());
+    a.write(433, X3_00.store());
 }
 /// Task 4 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -169,20 +170,20 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_00_neg = sincos_q4.0;
-    store(&a[448], X4_00_neg.store());
+    a.write(448, X4_00_neg.store());
     let X4_20 = sincos_q4.1;
-    store(&a[449], X4_20.store());
+    a.write(449, X4_20.store());
 }
 /// Task 5 `qddr_2..4+w_2..4+v_3+wd_3..4+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -191,69 +192,69 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(112));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[464], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(464, qddr2.store());
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd_d3 = L::load(cpu, a.read(35));
+    let qd3 = L::load(cpu, a.read(33));
+    let lambda3 = L::load(cpu, a.read(128));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd_d4 = L::load(cpu, a.read(51));
+    let qd4 = L::load(cpu, a.read(49));
+    let lambda4 = L::load(cpu, a.read(144));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let X2_20 = L::load(cpu, load(&a[417]));
+    let qdr1 = L::load(cpu, a.read(384));
+    let X2_20 = L::load(cpu, a.read(417));
     let w2_0_neg = qdr1 * X2_20;
-    store(&a[465], w2_0_neg.store());
-    let X2_00_neg = L::load(cpu, load(&a[416]));
+    a.write(465, w2_0_neg.store());
+    let X2_00_neg = L::load(cpu, a.read(416));
     let w2_2_neg = qdr1 * X2_00_neg;
-    store(&a[466], w2_2_neg.store());
-    let f2_1_t3 = L::load(cpu, load(&a[419]));
+    a.write(466, w2_2_neg.store());
+    let f2_1_t3 = L::load(cpu, a.read(419));
     let f2_1_t13 = w2_2_neg * f2_1_t3;
-    store(&a[467], f2_1_t13.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
+    a.write(467, f2_1_t13.store());
+    let X3_00 = L::load(cpu, a.read(433));
     let n577 = L::c(cpu, 0.425) * (qd2 * X3_00);
-    store(&a[468], n577.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
+    a.write(468, n577.store());
+    let X3_20 = L::load(cpu, a.read(432));
     let n597 = L::c(cpu, 0.425) * (qd2 * X3_20);
-    store(&a[469], n597.store());
+    a.write(469, n597.store());
     let w3_0 = (-w2_0_neg).madd(X3_00, w2_2_neg * X3_20);
-    store(&a[470], w3_0.store());
+    a.write(470, w3_0.store());
     let w3_2_neg = w2_2_neg.madd(X3_00, w2_0_neg * X3_20);
-    store(&a[471], w3_2_neg.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
+    a.write(471, w3_2_neg.store());
+    let qdr2 = L::load(cpu, a.read(400));
     let n626 = L::c(cpu, 0.425) * (qdr2 * X3_00);
-    store(&a[472], n626.store());
+    a.write(472, n626.store());
     let n644 = qdr2 * X3_20;
-    store(&a[473], n644.store());
+    a.write(473, n644.store());
     let n677 = qddr2 * X3_00;
-    store(&a[474], n677.store());
+    a.write(474, n677.store());
     let n691 = L::c(cpu, 0.425) * (qddr2 * X3_20);
-    store(&a[475], n691.store());
+    a.write(475, n691.store());
     let wd3_1 = qddr2 + qddr3;
-    store(&a[476], wd3_1.store());
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let X4_00_neg = L::load(cpu, load(&a[448]));
+    a.write(476, wd3_1.store());
+    let X4_20 = L::load(cpu, a.read(449));
+    let X4_00_neg = L::load(cpu, a.read(448));
     let w4_0 = (-w3_0).madd(X4_00_neg, w3_2_neg * X4_20);
-    store(&a[477], w4_0.store());
+    a.write(477, w4_0.store());
     let w4_2 = w3_2_neg.madd(X4_00_neg, w3_0 * X4_20);
-    store(&a[478], w4_2.store());
+    a.write(478, w4_2.store());
     let wd4_1 = qddr4 + wd3_1;
-    store(&a[479], wd4_1.store());
+    a.write(479, wd4_1.store());
 }
 /// Task 6 `v_2..5+wd_2..3+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -262,71 +263,71 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[400]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qdr2 = L::load(cpu, a.read(400));
     let s2 = qd2 - qdr2;
-    store(&a[480], s2.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_20 = L::load(cpu, load(&a[417]));
+    a.write(480, s2.store());
+    let qd1 = L::load(cpu, a.read(1));
+    let X2_20 = L::load(cpu, a.read(417));
     let v2_t1 = qd1 * X2_20;
-    store(&a[481], v2_t1.store());
+    a.write(481, v2_t1.store());
     let v2_0 = -v2_t1;
     let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    let v2_t2 = L::load(cpu, load(&a[418]));
+    let v2_t2 = L::load(cpu, a.read(418));
     let wd2_t1 = qdr2 * v2_t2;
-    store(&a[482], wd2_t1.store());
+    a.write(482, wd2_t1.store());
     let wd2_t2 = qdr2 * v2_t1;
-    let qddr1 = L::load(cpu, load(&a[385]));
+    let qddr1 = L::load(cpu, a.read(385));
     let wd2_t3 = qddr1 * X2_20;
-    store(&a[483], wd2_t3.store());
-    let X2_00_neg = L::load(cpu, load(&a[416]));
+    a.write(483, wd2_t3.store());
+    let X2_00_neg = L::load(cpu, a.read(416));
     let wd2_t4 = qddr1 * X2_00_neg;
     let wd2_0 = wd2_t1 - wd2_t3;
-    store(&a[484], wd2_0.store());
+    a.write(484, wd2_0.store());
     let wd2_2_neg = wd2_t2 + wd2_t4;
-    store(&a[485], wd2_2_neg.store());
+    a.write(485, wd2_2_neg.store());
     let wd2_3 = L::c(cpu, 0.13585)
         .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
-    store(&a[486], wd2_3.store());
+    a.write(486, wd2_3.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[487], f2_1_t1.store());
+    a.write(487, f2_1_t1.store());
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    store(&a[488], f2_1_t5.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let X3_00 = L::load(cpu, load(&a[433]));
+    a.write(488, f2_1_t5.store());
+    let X3_20 = L::load(cpu, a.read(432));
+    let X3_00 = L::load(cpu, a.read(433));
     let v3_0 = (-v2_t1).madd(X3_00, v2_t2 * X3_20);
-    store(&a[489], v3_0.store());
+    a.write(489, v3_0.store());
     let v3_t1 = v2_t2.madd(X3_00, v2_t1 * X3_20);
-    store(&a[490], v3_t1.store());
+    a.write(490, v3_t1.store());
     let wd3_t1 = wd2_0 * X3_00;
-    store(&a[491], wd3_t1.store());
+    a.write(491, wd3_t1.store());
     let wd3_t2 = wd2_2_neg * X3_20;
-    store(&a[492], wd3_t2.store());
+    a.write(492, wd3_t2.store());
     let wd3_t3 = wd2_0 * X3_20;
-    store(&a[493], wd3_t3.store());
+    a.write(493, wd3_t3.store());
     let wd3_t4 = wd2_2_neg * X3_00;
-    store(&a[494], wd3_t4.store());
+    a.write(494, wd3_t4.store());
     let n675 = wd3_t3 - wd3_t4;
-    store(&a[495], n675.store());
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let X4_00_neg = L::load(cpu, load(&a[448]));
+    a.write(495, n675.store());
+    let X4_20 = L::load(cpu, a.read(449));
+    let X4_00_neg = L::load(cpu, a.read(448));
     let v4_0 = (-v3_0).madd(X4_00_neg, v3_t1 * X4_20);
-    store(&a[496], v4_0.store());
+    a.write(496, v4_0.store());
     let v4_2 = v3_t1.madd(X4_00_neg, v3_0 * X4_20);
-    store(&a[497], v4_2.store());
-    let qd5 = L::load(cpu, load(&a[65]));
+    a.write(497, v4_2.store());
+    let qd5 = L::load(cpu, a.read(65));
     let v5_2 = qd5 + v4_2;
-    store(&a[498], v5_2.store());
+    a.write(498, v5_2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[499], f5_1_t3.store());
+    a.write(499, f5_1_t3.store());
 }
 /// Task 7 `f_4^1..2,4..5+X_5+v_5+w_5+…`: 47 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -335,68 +336,68 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(160));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[512], qdr5.store());
-    let v4_0 = L::load(cpu, load(&a[496]));
+    a.write(512, qdr5.store());
+    let v4_0 = L::load(cpu, a.read(496));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[513], f4_1_t1.store());
-    let v4_2 = L::load(cpu, load(&a[497]));
+    a.write(513, f4_1_t1.store());
+    let v4_2 = L::load(cpu, a.read(497));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let w4_1 = L::load(cpu, load(&a[409]));
+    let w4_1 = L::load(cpu, a.read(409));
     let f4_1_t8 = w4_1 * f4_1_t3;
-    store(&a[514], f4_1_t8.store());
-    let w4_2 = L::load(cpu, load(&a[478]));
+    a.write(514, f4_1_t8.store());
+    let w4_2 = L::load(cpu, a.read(478));
     let f4_1_t9 = w4_2 * f4_1_t1;
-    store(&a[515], f4_1_t9.store());
-    let w4_0 = L::load(cpu, load(&a[477]));
+    a.write(515, f4_1_t9.store());
+    let w4_0 = L::load(cpu, a.read(477));
     let f4_1_t10 = w4_0 * f4_1_t3;
     let f4_1_1 = f4_1_t9 + f4_1_t10;
-    store(&a[516], f4_1_1.store());
-    let wd4_1 = L::load(cpu, load(&a[479]));
+    a.write(516, f4_1_1.store());
+    let wd4_1 = L::load(cpu, a.read(479));
     let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
-    store(&a[517], f4_2_1.store());
+    a.write(517, f4_2_1.store());
     let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[518], f4_4_t2.store());
-    let f4_4_t1 = L::load(cpu, load(&a[412]));
+    a.write(518, f4_4_t2.store());
+    let f4_4_t1 = L::load(cpu, a.read(412));
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[519], f4_4_2_unscaled.store());
+    a.write(519, f4_4_2_unscaled.store());
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
-    store(&a[520], f4_4_0.store());
+    a.write(520, f4_4_0.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[521], f4_5_t1.store());
+    a.write(521, f4_5_t1.store());
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[522], f4_5_1_unscaled.store());
+    a.write(522, f4_5_1_unscaled.store());
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[523], X5_01.store());
+    a.write(523, X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[524], X5_00.store());
-    let v4_1 = L::load(cpu, load(&a[408]));
+    a.write(524, X5_00.store());
+    let v4_1 = L::load(cpu, a.read(408));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[525], v5_0.store());
+    a.write(525, v5_0.store());
     let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[526], v5_1.store());
+    a.write(526, v5_1.store());
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[527], w5_0.store());
+    a.write(527, w5_0.store());
     let w5_1 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[528], w5_1.store());
+    a.write(528, w5_1.store());
     let w5_2 = qdr5 + w4_2;
-    store(&a[529], w5_2.store());
-    let a4_5 = L::load(cpu, load(&a[244]));
+    a.write(529, w5_2.store());
+    let a4_5 = L::load(cpu, a.read(244));
     let n2540 = a4_5 * f4_5_1_unscaled;
-    store(&a[530], n2540.store());
+    a.write(530, n2540.store());
 }
 /// Task 8 `v_3..5+w_3..4+wd_3..4+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -405,77 +406,77 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n577 = L::load(cpu, load(&a[468]));
-    let v3_t1 = L::load(cpu, load(&a[490]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n577 = L::load(cpu, a.read(468));
+    let v3_t1 = L::load(cpu, a.read(490));
     let v3_3 = L::c(cpu, 0.016149999999999998).madd(v3_t1, n577);
-    store(&a[544], v3_3.store());
-    let v2_t1 = L::load(cpu, load(&a[481]));
+    a.write(544, v3_3.store());
+    let v2_t1 = L::load(cpu, a.read(481));
     let v3_4 = L::c(cpu, 0.425) * v2_t1;
-    store(&a[545], v3_4.store());
-    let n597 = L::load(cpu, load(&a[469]));
-    let v3_0 = L::load(cpu, load(&a[489]));
+    a.write(545, v3_4.store());
+    let n597 = L::load(cpu, a.read(469));
+    let v3_0 = L::load(cpu, a.read(489));
     let v3_5 = L::c(cpu, 0.016149999999999998).madd(v3_0, n597);
-    store(&a[546], v3_5.store());
-    let w2_0_neg = L::load(cpu, load(&a[465]));
+    a.write(546, v3_5.store());
+    let w2_0_neg = L::load(cpu, a.read(465));
     let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
-    let n644 = L::load(cpu, load(&a[473]));
+    let n644 = L::load(cpu, a.read(473));
     let n645 = L::c(cpu, 0.425) * n644;
-    store(&a[547], n645.store());
-    let qdr3 = L::load(cpu, load(&a[401]));
-    let wd3_t2 = L::load(cpu, load(&a[492]));
-    let wd3_t1 = L::load(cpu, load(&a[491]));
+    a.write(547, n645.store());
+    let qdr3 = L::load(cpu, a.read(401));
+    let wd3_t2 = L::load(cpu, a.read(492));
+    let wd3_t1 = L::load(cpu, a.read(491));
     let wd3_0 = qdr3.madd(v3_t1, wd3_t1 + wd3_t2);
-    store(&a[548], wd3_0.store());
-    let n675 = L::load(cpu, load(&a[495]));
+    a.write(548, wd3_0.store());
+    let n675 = L::load(cpu, a.read(495));
     let wd3_2 = qdr3.madd(v3_0, n675);
-    store(&a[549], wd3_2.store());
-    let w3_0 = L::load(cpu, load(&a[470]));
+    a.write(549, wd3_2.store());
+    let w3_0 = L::load(cpu, a.read(470));
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[550], ebar3_0.store());
+    a.write(550, ebar3_0.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[551], f3_1_t1.store());
+    a.write(551, f3_1_t1.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[552], f3_1_t6.store());
+    a.write(552, f3_1_t6.store());
     let n757 = w3_0 * f3_1_t6;
-    store(&a[553], n757.store());
-    let X4_00_neg = L::load(cpu, load(&a[448]));
-    let v3_1 = L::load(cpu, load(&a[405]));
-    let X4_20 = L::load(cpu, load(&a[449]));
+    a.write(553, n757.store());
+    let X4_00_neg = L::load(cpu, a.read(448));
+    let v3_1 = L::load(cpu, a.read(405));
+    let X4_20 = L::load(cpu, a.read(449));
     let v4_t1 = v3_5
         .madd(X4_20, L::c(cpu, 0.39225).madd(v3_1 * X4_00_neg, v3_3 * X4_00_neg));
-    store(&a[554], v4_t1.store());
+    a.write(554, v4_t1.store());
     let v4_3 = -v4_t1;
-    store(&a[555], v4_3.store());
+    a.write(555, v4_3.store());
     let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
-    store(&a[556], v4_4.store());
+    a.write(556, v4_4.store());
     let v4_5 = (-v3_5)
         .madd(X4_00_neg, v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20)));
-    store(&a[557], v4_5.store());
-    let w3_1 = L::load(cpu, load(&a[406]));
+    a.write(557, v4_5.store());
+    let w3_1 = L::load(cpu, a.read(406));
     let n1082 = w3_1 * X4_00_neg;
-    store(&a[558], n1082.store());
+    a.write(558, n1082.store());
     let w4_4 = (-L::c(cpu, 0.39225)).madd(w3_0, w3_4);
-    store(&a[559], w4_4.store());
+    a.write(559, w4_4.store());
     let n1096 = w3_1 * X4_20;
-    store(&a[560], n1096.store());
+    a.write(560, n1096.store());
     let n1116 = wd3_0 * X4_00_neg;
-    store(&a[561], n1116.store());
-    let wd3_1 = L::load(cpu, load(&a[476]));
+    a.write(561, n1116.store());
+    let wd3_1 = L::load(cpu, a.read(476));
     let n1126 = wd3_1 * X4_00_neg;
-    store(&a[562], n1126.store());
+    a.write(562, n1126.store());
     let n1140 = L::c(cpu, 0.39225) * (wd3_1 * X4_20);
-    store(&a[563], n1140.store());
-    let v4_0 = L::load(cpu, load(&a[496]));
+    a.write(563, n1140.store());
+    let v4_0 = L::load(cpu, a.read(496));
     let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
-    store(&a[564], v5_5.store());
+    a.write(564, v5_5.store());
 }
 /// Task 9 `wd_2..5`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -484,25 +485,25 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t1 = L::load(cpu, load(&a[482]));
-    let X2_00_neg = L::load(cpu, load(&a[416]));
-    let wd2_t3 = L::load(cpu, load(&a[483]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_t1 = L::load(cpu, a.read(482));
+    let X2_00_neg = L::load(cpu, a.read(416));
+    let wd2_t3 = L::load(cpu, a.read(483));
     let wd2_5 = L::c(cpu, 0.13585)
         .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(X2_00_neg, L::c(cpu, -0.13585) * wd2_t3));
-    store(&a[576], wd2_5.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let wd2_3 = L::load(cpu, load(&a[486]));
-    let wd3_t4 = L::load(cpu, load(&a[494]));
-    let n677 = L::load(cpu, load(&a[474]));
-    let wd3_t3 = L::load(cpu, load(&a[493]));
-    let v3_5 = L::load(cpu, load(&a[546]));
-    let qdr3 = L::load(cpu, load(&a[401]));
+    a.write(576, wd2_5.store());
+    let X3_20 = L::load(cpu, a.read(432));
+    let X3_00 = L::load(cpu, a.read(433));
+    let wd2_3 = L::load(cpu, a.read(486));
+    let wd3_t4 = L::load(cpu, a.read(494));
+    let n677 = L::load(cpu, a.read(474));
+    let wd3_t3 = L::load(cpu, a.read(493));
+    let v3_5 = L::load(cpu, a.read(546));
+    let qdr3 = L::load(cpu, a.read(401));
     let wd3_3 = (-qdr3)
         .madd(
             v3_5,
@@ -520,11 +521,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[577], wd3_3.store());
-    let v3_3 = L::load(cpu, load(&a[544]));
-    let wd3_t2 = L::load(cpu, load(&a[492]));
-    let wd3_t1 = L::load(cpu, load(&a[491]));
-    let n691 = L::load(cpu, load(&a[475]));
+    a.write(577, wd3_3.store());
+    let v3_3 = L::load(cpu, a.read(544));
+    let wd3_t2 = L::load(cpu, a.read(492));
+    let wd3_t1 = L::load(cpu, a.read(491));
+    let n691 = L::load(cpu, a.read(475));
     let wd3_5 = qdr3
         .madd(
             v3_3,
@@ -539,40 +540,40 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[578], wd3_5.store());
-    let v4_2 = L::load(cpu, load(&a[497]));
-    let qdr4 = L::load(cpu, load(&a[403]));
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let wd3_2 = L::load(cpu, load(&a[549]));
-    let n1116 = L::load(cpu, load(&a[561]));
+    a.write(578, wd3_5.store());
+    let v4_2 = L::load(cpu, a.read(497));
+    let qdr4 = L::load(cpu, a.read(403));
+    let X4_20 = L::load(cpu, a.read(449));
+    let wd3_2 = L::load(cpu, a.read(549));
+    let n1116 = L::load(cpu, a.read(561));
     let wd4_0_neg = qdr4.madd(v4_2, wd3_2.madd(X4_20, n1116));
-    store(&a[579], wd4_0_neg.store());
-    let v4_5 = L::load(cpu, load(&a[557]));
-    let n1126 = L::load(cpu, load(&a[562]));
-    let X4_00_neg = L::load(cpu, load(&a[448]));
+    a.write(579, wd4_0_neg.store());
+    let v4_5 = L::load(cpu, a.read(557));
+    let n1126 = L::load(cpu, a.read(562));
+    let X4_00_neg = L::load(cpu, a.read(448));
     let wd4_3_neg = qdr4
         .madd(
             v4_5,
             wd3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1126, wd3_3 * X4_00_neg)),
         );
-    store(&a[580], wd4_3_neg.store());
-    let n1140 = L::load(cpu, load(&a[563]));
-    let v4_t1 = L::load(cpu, load(&a[554]));
+    a.write(580, wd4_3_neg.store());
+    let n1140 = L::load(cpu, a.read(563));
+    let v4_t1 = L::load(cpu, a.read(554));
     let wd4_5 = (-qdr4).madd(v4_t1, (-wd3_5).madd(X4_00_neg, wd3_3.madd(X4_20, n1140)));
-    store(&a[581], wd4_5.store());
-    let v5_1 = L::load(cpu, load(&a[526]));
-    let qdr5 = L::load(cpu, load(&a[512]));
-    let X5_00 = L::load(cpu, load(&a[524]));
-    let X5_01 = L::load(cpu, load(&a[523]));
-    let wd4_1 = L::load(cpu, load(&a[479]));
+    a.write(581, wd4_5.store());
+    let v5_1 = L::load(cpu, a.read(526));
+    let qdr5 = L::load(cpu, a.read(512));
+    let X5_00 = L::load(cpu, a.read(524));
+    let X5_01 = L::load(cpu, a.read(523));
+    let wd4_1 = L::load(cpu, a.read(479));
     let wd5_0 = qdr5.madd(v5_1, (-wd4_0_neg).madd(X5_00, wd4_1 * X5_01));
-    store(&a[582], wd5_0.store());
-    let v5_0 = L::load(cpu, load(&a[525]));
+    a.write(582, wd5_0.store());
+    let v5_0 = L::load(cpu, a.read(525));
     let wd5_1 = (-qdr5).madd(v5_0, wd4_1.madd(X5_00, wd4_0_neg * X5_01));
-    store(&a[583], wd5_1.store());
+    a.write(583, wd5_1.store());
 }
 /// Task 10 `f_2^1..2,4..6,3^1..2,4..5,7..8+adot_2^2,4,3^1..3+…`: 48 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -581,105 +582,105 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[481]));
-    let w2_0_neg = L::load(cpu, load(&a[465]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(481));
+    let w2_0_neg = L::load(cpu, a.read(465));
     let ebar2_0 = v2_t1 - w2_0_neg;
-    store(&a[592], ebar2_0.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(592, ebar2_0.store());
+    let qd2 = L::load(cpu, a.read(17));
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[593], f2_1_t2.store());
-    let w2_2_neg = L::load(cpu, load(&a[466]));
+    a.write(593, f2_1_t2.store());
+    let w2_2_neg = L::load(cpu, a.read(466));
     let f2_1_t6 = w2_2_neg * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t3 = L::load(cpu, load(&a[419]));
+    let qdr2 = L::load(cpu, a.read(400));
+    let f2_1_t3 = L::load(cpu, a.read(419));
     let f2_1_t7 = qdr2 * f2_1_t3;
-    let f2_1_t1 = L::load(cpu, load(&a[487]));
+    let f2_1_t1 = L::load(cpu, a.read(487));
     let f2_1_t8 = w2_2_neg * f2_1_t1;
     let f2_1_t9 = w2_0_neg * f2_1_t3;
     let f2_3_1 = f2_1_t8 + f2_1_t9;
-    store(&a[594], f2_3_1.store());
-    let wd2_0 = L::load(cpu, load(&a[484]));
+    a.write(594, f2_3_1.store());
+    let wd2_0 = L::load(cpu, a.read(484));
     let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    store(&a[595], f2_1_0.store());
+    a.write(595, f2_1_0.store());
     let f2_2_0 = f2_1_t6 - f2_1_t7;
-    store(&a[596], f2_2_0.store());
-    let qddr2 = L::load(cpu, load(&a[464]));
+    a.write(596, f2_2_0.store());
+    let qddr2 = L::load(cpu, a.read(464));
     let f2_2_1 = qddr2 + (f2_1_t9 - f2_1_t8);
-    store(&a[597], f2_2_1.store());
+    a.write(597, f2_2_1.store());
     let adot2_2_t1 = ebar2_0 * f2_2_0;
-    store(&a[598], adot2_2_t1.store());
+    a.write(598, adot2_2_t1.store());
     let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
-    store(&a[599], f2_4_0.store());
+    a.write(599, f2_4_0.store());
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
-    store(&a[600], f2_4_1.store());
+    a.write(600, f2_4_1.store());
     let adot2_4_t1 = ebar2_0 * f2_4_0;
-    store(&a[601], adot2_4_t1.store());
+    a.write(601, adot2_4_t1.store());
     let f2_5_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0);
-    store(&a[602], f2_5_2.store());
+    a.write(602, f2_5_2.store());
     let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t8, qddr2);
-    store(&a[603], f2_6_2.store());
-    let v3_t1 = L::load(cpu, load(&a[490]));
+    a.write(603, f2_6_2.store());
+    let v3_t1 = L::load(cpu, a.read(490));
     let v3_2 = -v3_t1;
-    let w3_2_neg = L::load(cpu, load(&a[471]));
+    let w3_2_neg = L::load(cpu, a.read(471));
     let ebar3_2 = v3_t1 - w3_2_neg;
-    store(&a[604], ebar3_2.store());
-    let v3_1 = L::load(cpu, load(&a[405]));
+    a.write(604, ebar3_2.store());
+    let v3_1 = L::load(cpu, a.read(405));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[605], f3_1_t2.store());
+    a.write(605, f3_1_t2.store());
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
     let f3_1_t7 = w3_2_neg * f3_1_t2;
-    store(&a[606], f3_1_t7.store());
-    let w3_1 = L::load(cpu, load(&a[406]));
+    a.write(606, f3_1_t7.store());
+    let w3_1 = L::load(cpu, a.read(406));
     let f3_1_t8 = w3_1 * f3_1_t3;
-    store(&a[607], f3_1_t8.store());
-    let f3_1_t1 = L::load(cpu, load(&a[551]));
+    a.write(607, f3_1_t8.store());
+    let f3_1_t1 = L::load(cpu, a.read(551));
     let f3_1_t9 = w3_2_neg * f3_1_t1;
-    store(&a[608], f3_1_t9.store());
-    let w3_0 = L::load(cpu, load(&a[470]));
+    a.write(608, f3_1_t9.store());
+    let w3_0 = L::load(cpu, a.read(470));
     let f3_1_t10 = w3_0 * f3_1_t3;
-    store(&a[609], f3_1_t10.store());
+    a.write(609, f3_1_t10.store());
     let f3_1_t11 = w3_1 * f3_1_t1;
-    store(&a[610], f3_1_t11.store());
+    a.write(610, f3_1_t11.store());
     let f3_1_t12 = w3_0 * f3_1_t2;
-    store(&a[611], f3_1_t12.store());
+    a.write(611, f3_1_t12.store());
     let f3_1_1 = f3_1_t10 - f3_1_t9;
-    store(&a[612], f3_1_1.store());
-    let ebar3_1 = L::load(cpu, load(&a[407]));
+    a.write(612, f3_1_1.store());
+    let ebar3_1 = L::load(cpu, a.read(407));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    store(&a[613], adot3_1_t1.store());
+    a.write(613, adot3_1_t1.store());
     let f3_2_0 = f3_1_t7 - f3_1_t8;
-    store(&a[614], f3_2_0.store());
-    let wd3_1 = L::load(cpu, load(&a[476]));
+    a.write(614, f3_2_0.store());
+    let wd3_1 = L::load(cpu, a.read(476));
     let f3_2_1 = wd3_1 - (f3_1_t9 + f3_1_t10);
-    store(&a[615], f3_2_1.store());
-    let ebar3_0 = L::load(cpu, load(&a[550]));
+    a.write(615, f3_2_1.store());
+    let ebar3_0 = L::load(cpu, a.read(550));
     let adot3_2_t1 = ebar3_0 * f3_2_0;
-    store(&a[616], adot3_2_t1.store());
+    a.write(616, adot3_2_t1.store());
     let n796 = adot3_1_t1 + adot3_2_t1;
-    store(&a[617], n796.store());
+    a.write(617, n796.store());
     let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[618], f3_4_t2.store());
+    a.write(618, f3_4_t2.store());
     let f3_5_t1 = w3_2_neg * f3_1_t3;
-    store(&a[619], f3_5_t1.store());
+    a.write(619, f3_5_t1.store());
     let f3_5_1_unscaled = f3_4_t2 + f3_5_t1;
-    store(&a[620], f3_5_1_unscaled.store());
-    let wd3_0 = L::load(cpu, load(&a[548]));
+    a.write(620, f3_5_1_unscaled.store());
+    let wd3_0 = L::load(cpu, a.read(548));
     let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
-    store(&a[621], f3_5_2.store());
+    a.write(621, f3_5_2.store());
     let f3_7_t1 = L::c(cpu, 0.425) * wd2_0;
-    store(&a[622], f3_7_t1.store());
+    a.write(622, f3_7_t1.store());
     let f3_8_4_unscaled = f3_5_t1 - f3_4_t2;
-    store(&a[623], f3_8_4_unscaled.store());
+    a.write(623, f3_8_4_unscaled.store());
     let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t1);
-    store(&a[624], wd4_4.store());
+    a.write(624, wd4_4.store());
 }
 /// Task 11 `f_2^1,3..7,9+adot_2^1..3,7,9+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -688,71 +689,71 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[418]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t2 = L::load(cpu, a.read(418));
     let v2_3 = L::c(cpu, 0.13585) * v2_t2;
-    let w2_2_neg = L::load(cpu, load(&a[466]));
+    let w2_2_neg = L::load(cpu, a.read(466));
     let ebar2_2 = v2_t2 - w2_2_neg;
-    store(&a[640], ebar2_2.store());
+    a.write(640, ebar2_2.store());
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t1 = L::load(cpu, load(&a[487]));
+    let qdr2 = L::load(cpu, a.read(400));
+    let f2_1_t1 = L::load(cpu, a.read(487));
     let f2_1_t10 = qdr2 * f2_1_t1;
-    let w2_0_neg = L::load(cpu, load(&a[465]));
-    let f2_1_t2 = L::load(cpu, load(&a[593]));
+    let w2_0_neg = L::load(cpu, a.read(465));
+    let f2_1_t2 = L::load(cpu, a.read(593));
     let f2_1_t11 = w2_0_neg * f2_1_t2;
     let f2_1_t12 = w2_0_neg * f2_1_t1;
-    store(&a[641], f2_1_t12.store());
+    a.write(641, f2_1_t12.store());
     let n328 = qdr2 * f2_1_t4;
-    store(&a[642], n328.store());
+    a.write(642, n328.store());
     let f2_1_2 = f2_1_t11 - f2_1_t10;
-    store(&a[643], f2_1_2.store());
-    let s2 = L::load(cpu, load(&a[480]));
-    let f2_3_1 = L::load(cpu, load(&a[594]));
+    a.write(643, f2_1_2.store());
+    let s2 = L::load(cpu, a.read(480));
+    let f2_3_1 = L::load(cpu, a.read(594));
     let adot2_1_t1 = s2 * f2_3_1;
     let adot2_1_t2 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let f2_1_0 = L::load(cpu, load(&a[595]));
-    let ebar2_0 = L::load(cpu, load(&a[592]));
+    let p2_1 = L::load(cpu, a.read(114));
+    let f2_1_0 = L::load(cpu, a.read(595));
+    let ebar2_0 = L::load(cpu, a.read(592));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[305], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let f2_2_1 = L::load(cpu, load(&a[597]));
-    let adot2_2_t1 = L::load(cpu, load(&a[598]));
+    a.write(305, adot2_1.store());
+    let p2_2 = L::load(cpu, a.read(115));
+    let f2_2_1 = L::load(cpu, a.read(597));
+    let adot2_2_t1 = L::load(cpu, a.read(598));
     let adot2_2 = p2_2 * ((-s2).madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
-    store(&a[306], adot2_2.store());
-    let wd2_2_neg = L::load(cpu, load(&a[485]));
+    a.write(306, adot2_2.store());
+    let wd2_2_neg = L::load(cpu, a.read(485));
     let f2_3_2_neg = wd2_2_neg + (f2_1_t10 + f2_1_t11);
-    store(&a[644], f2_3_2_neg.store());
-    let p2_3 = L::load(cpu, load(&a[116]));
+    a.write(644, f2_3_2_neg.store());
+    let p2_3 = L::load(cpu, a.read(116));
     let adot2_3 = -(p2_3 * (ebar2_2.madd(f2_3_2_neg, adot2_1_t1 + adot2_2_t1)));
-    store(&a[307], adot2_3.store());
+    a.write(307, adot2_3.store());
     let f2_4_t1 = qdr2 * f2_1_t2;
-    store(&a[645], f2_4_t1.store());
+    a.write(645, f2_4_t1.store());
     let f2_5_0_neg = L::c(cpu, 2.0).madd(f2_1_t11, wd2_2_neg);
-    store(&a[646], f2_5_0_neg.store());
+    a.write(646, f2_5_0_neg.store());
     let f2_8_3 = L::c(cpu, 2.0).madd(f2_1_t10, wd2_2_neg);
-    store(&a[647], f2_8_3.store());
-    let f2_1_t13 = L::load(cpu, load(&a[467]));
+    a.write(647, f2_8_3.store());
+    let f2_1_t13 = L::load(cpu, a.read(467));
     let f2_7_3_unscaled = f2_1_t13 - f2_4_t1;
-    store(&a[648], f2_7_3_unscaled.store());
-    let f2_1_t5 = L::load(cpu, load(&a[488]));
+    a.write(648, f2_7_3_unscaled.store());
+    let f2_1_t5 = L::load(cpu, a.read(488));
     let f2_7_2 = (-L::c(cpu, 2.0))
         .madd(w2_2_neg * f2_1_t4, L::c(cpu, 2.0) * (w2_0_neg * f2_1_t5));
-    store(&a[649], f2_7_2.store());
+    a.write(649, f2_7_2.store());
     let n451 = ebar2_2 * f2_7_3_unscaled;
-    store(&a[650], n451.store());
+    a.write(650, n451.store());
     let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
-    store(&a[651], f2_9_5_unscaled.store());
+    a.write(651, f2_9_5_unscaled.store());
     let n530 = ebar2_0 * f2_9_5_unscaled;
-    store(&a[652], n530.store());
+    a.write(652, n530.store());
 }
 /// Task 12 `f_2^1,7..8,3^1,3,5,7+adot_2^8,10,3^3+F_2..3`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -761,68 +762,68 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n328 = L::load(cpu, load(&a[642]));
-    let wd2_5 = L::load(cpu, load(&a[576]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n328 = L::load(cpu, a.read(642));
+    let wd2_5 = L::load(cpu, a.read(576));
     let f2_7_1 = L::c(cpu, 2.0).madd(n328, -wd2_5);
-    store(&a[656], f2_7_1.store());
-    let wd2_3 = L::load(cpu, load(&a[486]));
-    let f2_1_t5 = L::load(cpu, load(&a[488]));
-    let qdr2 = L::load(cpu, load(&a[400]));
+    a.write(656, f2_7_1.store());
+    let wd2_3 = L::load(cpu, a.read(486));
+    let f2_1_t5 = L::load(cpu, a.read(488));
+    let qdr2 = L::load(cpu, a.read(400));
     let f2_9_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t5, wd2_3);
-    store(&a[657], f2_9_1.store());
-    let ebar2_0 = L::load(cpu, load(&a[592]));
-    let ebar2_2 = L::load(cpu, load(&a[640]));
+    a.write(657, f2_9_1.store());
+    let ebar2_0 = L::load(cpu, a.read(592));
+    let ebar2_2 = L::load(cpu, a.read(640));
     let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let f2_8_3 = L::load(cpu, load(&a[647]));
-    let f2_4_1 = L::load(cpu, load(&a[600]));
+    let p2_8 = L::load(cpu, a.read(121));
+    let f2_8_3 = L::load(cpu, a.read(647));
+    let f2_4_1 = L::load(cpu, a.read(600));
     let adot2_8 = p2_8
         * (L::c(cpu, 0.13585)
             .madd(
                 ebar2_0 * f2_4_1,
                 -(L::c(cpu, 0.13585).madd(ebar2_2 * f2_8_3, adot2_8_t1)),
             ));
-    store(&a[312], adot2_8.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
+    a.write(312, adot2_8.store());
+    let p2_10 = L::load(cpu, a.read(123));
     let adot2_10 = L::c(cpu, -0.13585) * (p2_10 * adot2_8_t1);
-    store(&a[314], adot2_10.store());
-    let v3_3 = L::load(cpu, load(&a[544]));
+    a.write(314, adot2_10.store());
+    let v3_3 = L::load(cpu, a.read(544));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[658], f3_1_t4.store());
-    let wd3_2 = L::load(cpu, load(&a[549]));
-    let f3_1_t11 = L::load(cpu, load(&a[610]));
-    let f3_1_t12 = L::load(cpu, load(&a[611]));
+    a.write(658, f3_1_t4.store());
+    let wd3_2 = L::load(cpu, a.read(549));
+    let f3_1_t11 = L::load(cpu, a.read(610));
+    let f3_1_t12 = L::load(cpu, a.read(611));
     let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let n796 = L::load(cpu, load(&a[617]));
-    let ebar3_2 = L::load(cpu, load(&a[604]));
+    let p3_3 = L::load(cpu, a.read(132));
+    let n796 = L::load(cpu, a.read(617));
+    let ebar3_2 = L::load(cpu, a.read(604));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -n796));
-    store(&a[323], adot3_3.store());
+    a.write(323, adot3_3.store());
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[659], f3_5_0.store());
-    let n757 = L::load(cpu, load(&a[553]));
-    let w3_2_neg = L::load(cpu, load(&a[471]));
-    let f3_7_t1 = L::load(cpu, load(&a[622]));
+    a.write(659, f3_5_0.store());
+    let n757 = L::load(cpu, a.read(553));
+    let w3_2_neg = L::load(cpu, a.read(471));
+    let f3_7_t1 = L::load(cpu, a.read(622));
     let f3_7_2 = (-L::c(cpu, 2.0)).madd(n757, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t4))
         - f3_7_t1;
-    store(&a[660], f3_7_2.store());
-    let a3_3 = L::load(cpu, load(&a[226]));
+    a.write(660, f3_7_2.store());
+    let a3_3 = L::load(cpu, a.read(226));
     let n2647 = a3_3 * f3_3_2;
-    store(&a[661], n2647.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
+    a.write(661, n2647.store());
+    let a3_7 = L::load(cpu, a.read(230));
     let n2682 = a3_7 * f3_5_0;
-    store(&a[662], n2682.store());
-    let f2_6_2 = L::load(cpu, load(&a[603]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let f2_7_3_unscaled = L::load(cpu, load(&a[648]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_10 = L::load(cpu, load(&a[217]));
+    a.write(662, n2682.store());
+    let f2_6_2 = L::load(cpu, a.read(603));
+    let a2_9 = L::load(cpu, a.read(216));
+    let a2_8 = L::load(cpu, a.read(215));
+    let f2_7_3_unscaled = L::load(cpu, a.read(648));
+    let a2_7 = L::load(cpu, a.read(214));
+    let a2_10 = L::load(cpu, a.read(217));
     let n2853 = a2_10
         .madd(
             f2_9_1,
@@ -832,10 +833,10 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a2_8.madd(f2_8_3, L::c(cpu, 2.0) * (a2_7 * f2_7_3_unscaled)),
                 ),
         );
-    store(&a[663], n2853.store());
+    a.write(663, n2853.store());
 }
 /// Task 13 `adot_2^4..7,9+F_2+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -844,75 +845,75 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f2_1_t12 = L::load(cpu, load(&a[641]));
-    let f2_4_t1 = L::load(cpu, load(&a[645]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f2_1_t12 = L::load(cpu, a.read(641));
+    let f2_4_t1 = L::load(cpu, a.read(645));
     let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let ebar2_2 = L::load(cpu, load(&a[640]));
-    let f2_4_1 = L::load(cpu, load(&a[600]));
-    let s2 = L::load(cpu, load(&a[480]));
-    let adot2_4_t1 = L::load(cpu, load(&a[601]));
+    let p2_4 = L::load(cpu, a.read(117));
+    let ebar2_2 = L::load(cpu, a.read(640));
+    let f2_4_1 = L::load(cpu, a.read(600));
+    let s2 = L::load(cpu, a.read(480));
+    let adot2_4_t1 = L::load(cpu, a.read(601));
     let adot2_4 = p2_4
         * ((-L::c(cpu, 2.0))
             .madd(ebar2_2 * f2_4_2_unscaled, (-s2).madd(f2_4_1, adot2_4_t1)));
-    store(&a[308], adot2_4.store());
-    let f2_1_t13 = L::load(cpu, load(&a[467]));
+    a.write(308, adot2_4.store());
+    let f2_1_t13 = L::load(cpu, a.read(467));
     let f2_5_1_unscaled = f2_1_t12 - f2_1_t13;
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let f2_5_0_neg = L::load(cpu, load(&a[646]));
-    let ebar2_0 = L::load(cpu, load(&a[592]));
-    let f2_5_2 = L::load(cpu, load(&a[602]));
+    let p2_5 = L::load(cpu, a.read(118));
+    let f2_5_0_neg = L::load(cpu, a.read(646));
+    let ebar2_0 = L::load(cpu, a.read(592));
+    let f2_5_2 = L::load(cpu, a.read(602));
     let adot2_5 = p2_5
         * (ebar2_2
             .madd(
                 f2_5_2,
                 -(L::c(cpu, 2.0).madd(s2 * f2_5_1_unscaled, ebar2_0 * f2_5_0_neg)),
             ));
-    store(&a[309], adot2_5.store());
+    a.write(309, adot2_5.store());
     let f2_6_0_unscaled = f2_1_t13 + f2_4_t1;
-    let f2_6_2 = L::load(cpu, load(&a[603]));
+    let f2_6_2 = L::load(cpu, a.read(603));
     let adot2_6_t1 = ebar2_2 * f2_6_2;
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let f2_8_3 = L::load(cpu, load(&a[647]));
+    let p2_6 = L::load(cpu, a.read(119));
+    let f2_8_3 = L::load(cpu, a.read(647));
     let adot2_6 = p2_6
         * (s2.madd(f2_8_3, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)) + adot2_6_t1);
-    store(&a[310], adot2_6.store());
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let n451 = L::load(cpu, load(&a[650]));
-    let f2_7_1 = L::load(cpu, load(&a[656]));
-    let f2_7_2 = L::load(cpu, load(&a[649]));
+    a.write(310, adot2_6.store());
+    let p2_7 = L::load(cpu, a.read(120));
+    let n451 = L::load(cpu, a.read(650));
+    let f2_7_1 = L::load(cpu, a.read(656));
+    let f2_7_2 = L::load(cpu, a.read(649));
     let adot2_7 = p2_7
         * ((-L::c(cpu, 0.13585))
             .madd(
                 adot2_4_t1,
                 (-L::c(cpu, 0.2717)).madd(n451, (-s2).madd(f2_7_1, ebar2_2 * f2_7_2)),
             ));
-    store(&a[311], adot2_7.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let f2_9_1 = L::load(cpu, load(&a[657]));
-    let n530 = L::load(cpu, load(&a[652]));
+    a.write(311, adot2_7.store());
+    let p2_9 = L::load(cpu, a.read(122));
+    let f2_9_1 = L::load(cpu, a.read(657));
+    let n530 = L::load(cpu, a.read(652));
     let adot2_9 = p2_9
         * (L::c(cpu, 0.2717)
             .madd(
                 n530,
                 -(L::c(cpu, 0.13585).madd(adot2_6_t1, s2.madd(f2_9_1, ebar2_0 * f2_7_2))),
             ));
-    store(&a[313], adot2_9.store());
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let f2_3_2_neg = L::load(cpu, load(&a[644]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let f2_1_2 = L::load(cpu, load(&a[643]));
-    let a2_8 = L::load(cpu, load(&a[215]));
+    a.write(313, adot2_9.store());
+    let a2_7 = L::load(cpu, a.read(214));
+    let a2_6 = L::load(cpu, a.read(213));
+    let a2_5 = L::load(cpu, a.read(212));
+    let a2_4 = L::load(cpu, a.read(211));
+    let f2_3_2_neg = L::load(cpu, a.read(644));
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_1 = L::load(cpu, a.read(208));
+    let f2_1_2 = L::load(cpu, a.read(643));
+    let a2_8 = L::load(cpu, a.read(215));
     let n2828 = (-a2_8)
         .madd(
             f2_9_1,
@@ -934,11 +935,11 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[672], n2828.store());
-    let f2_4_0 = L::load(cpu, load(&a[599]));
-    let f2_2_0 = L::load(cpu, load(&a[596]));
-    let f2_1_0 = L::load(cpu, load(&a[595]));
-    let a2_9 = L::load(cpu, load(&a[216]));
+    a.write(672, n2828.store());
+    let f2_4_0 = L::load(cpu, a.read(599));
+    let f2_2_0 = L::load(cpu, a.read(596));
+    let f2_1_0 = L::load(cpu, a.read(595));
+    let a2_9 = L::load(cpu, a.read(216));
     let n2843 = (-a2_9)
         .madd(
             f2_7_2,
@@ -956,9 +957,9 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[673], n2843.store());
-    let f2_3_1 = L::load(cpu, load(&a[594]));
-    let f2_2_1 = L::load(cpu, load(&a[597]));
+    a.write(673, n2843.store());
+    let f2_3_1 = L::load(cpu, a.read(594));
+    let f2_2_1 = L::load(cpu, a.read(597));
     let n2844 = a2_9
         .madd(
             f2_9_1,
@@ -977,10 +978,10 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[674], n2844.store());
+    a.write(674, n2844.store());
 }
 /// Task 14 `f_4^1,6..8+v_5+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -989,58 +990,58 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_3 = L::load(cpu, load(&a[555]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v4_3 = L::load(cpu, a.read(555));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[556]));
+    let v4_4 = L::load(cpu, a.read(556));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let v4_5 = L::load(cpu, load(&a[557]));
+    let v4_5 = L::load(cpu, a.read(557));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_1 = L::load(cpu, load(&a[409]));
-    let f4_1_t1 = L::load(cpu, load(&a[513]));
+    let w4_1 = L::load(cpu, a.read(409));
+    let f4_1_t1 = L::load(cpu, a.read(513));
     let f4_1_t11 = w4_1 * f4_1_t1;
-    store(&a[688], f4_1_t11.store());
-    let w4_0 = L::load(cpu, load(&a[477]));
-    let f4_1_t2 = L::load(cpu, load(&a[411]));
+    a.write(688, f4_1_t11.store());
+    let w4_0 = L::load(cpu, a.read(477));
+    let f4_1_t2 = L::load(cpu, a.read(411));
     let f4_1_t12 = w4_0 * f4_1_t2;
-    store(&a[689], f4_1_t12.store());
-    let f4_4_t1 = L::load(cpu, load(&a[412]));
-    let f4_5_t1 = L::load(cpu, load(&a[521]));
+    a.write(689, f4_1_t12.store());
+    let f4_4_t1 = L::load(cpu, a.read(412));
+    let f4_5_t1 = L::load(cpu, a.read(521));
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[690], f4_6_0_unscaled.store());
+    a.write(690, f4_6_0_unscaled.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[691], f4_7_3_unscaled.store());
+    a.write(691, f4_7_3_unscaled.store());
     let n1329 = (-L::c(cpu, 2.0))
         .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
-    store(&a[692], n1329.store());
-    let w4_2 = L::load(cpu, load(&a[478]));
+    a.write(692, n1329.store());
+    let w4_2 = L::load(cpu, a.read(478));
     let n1332 = (-L::c(cpu, 2.0))
         .madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4));
-    store(&a[693], n1332.store());
+    a.write(693, n1332.store());
     let n1375 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5));
-    store(&a[694], n1375.store());
-    let X5_01 = L::load(cpu, load(&a[523]));
-    let X5_00 = L::load(cpu, load(&a[524]));
-    let v4_2 = L::load(cpu, load(&a[497]));
-    let v4_t1 = L::load(cpu, load(&a[554]));
+    a.write(694, n1375.store());
+    let X5_01 = L::load(cpu, a.read(523));
+    let X5_00 = L::load(cpu, a.read(524));
+    let v4_2 = L::load(cpu, a.read(497));
+    let v4_t1 = L::load(cpu, a.read(554));
     let v5_3 = v4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00)));
-    store(&a[695], v5_3.store());
+    a.write(695, v5_3.store());
     let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
-    store(&a[696], v5_4.store());
-    let a4_6 = L::load(cpu, load(&a[245]));
+    a.write(696, v5_4.store());
+    let a4_6 = L::load(cpu, a.read(245));
     let n2547 = a4_6 * f4_6_0_unscaled;
-    store(&a[697], n2547.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
+    a.write(697, n2547.store());
+    let a4_7 = L::load(cpu, a.read(246));
     let n2556 = a4_7 * f4_7_3_unscaled;
-    store(&a[698], n2556.store());
+    a.write(698, n2556.store());
 }
 /// Task 15 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -1049,20 +1050,20 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_20 = sincos_q6.0;
-    store(&a[704], X6_20.store());
+    a.write(704, X6_20.store());
     let X6_00 = sincos_q6.1;
-    store(&a[705], X6_00.store());
+    a.write(705, X6_00.store());
 }
 /// Task 16 `wd_4..5+v_6+w_6+f_6^1,4+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -1071,76 +1072,76 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let qd5 = L::load(cpu, a.read(65));
+    let lambda5 = L::load(cpu, a.read(160));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(176));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[720], qdr6.store());
-    let v4_0 = L::load(cpu, load(&a[496]));
-    let qdr4 = L::load(cpu, load(&a[403]));
-    let X4_00_neg = L::load(cpu, load(&a[448]));
-    let wd3_2 = L::load(cpu, load(&a[549]));
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let wd3_0 = L::load(cpu, load(&a[548]));
+    a.write(720, qdr6.store());
+    let v4_0 = L::load(cpu, a.read(496));
+    let qdr4 = L::load(cpu, a.read(403));
+    let X4_00_neg = L::load(cpu, a.read(448));
+    let wd3_2 = L::load(cpu, a.read(549));
+    let X4_20 = L::load(cpu, a.read(449));
+    let wd3_0 = L::load(cpu, a.read(548));
     let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(X4_00_neg, wd3_0 * X4_20));
-    store(&a[721], wd4_2.store());
-    let X5_00 = L::load(cpu, load(&a[524]));
+    a.write(721, wd4_2.store());
+    let X5_00 = L::load(cpu, a.read(524));
     let n1541 = wd4_2 * X5_00;
-    store(&a[722], n1541.store());
-    let X5_01 = L::load(cpu, load(&a[523]));
+    a.write(722, n1541.store());
+    let X5_01 = L::load(cpu, a.read(523));
     let n1550 = wd4_2 * X5_01;
-    store(&a[723], n1550.store());
+    a.write(723, n1550.store());
     let wd5_2 = qddr5 + wd4_2;
-    store(&a[724], wd5_2.store());
-    let X6_00 = L::load(cpu, load(&a[705]));
-    let v5_0 = L::load(cpu, load(&a[525]));
-    let X6_20 = L::load(cpu, load(&a[704]));
-    let v5_2 = L::load(cpu, load(&a[498]));
+    a.write(724, wd5_2.store());
+    let X6_00 = L::load(cpu, a.read(705));
+    let v5_0 = L::load(cpu, a.read(525));
+    let X6_20 = L::load(cpu, a.read(704));
+    let v5_2 = L::load(cpu, a.read(498));
     let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
-    store(&a[725], v6_0.store());
+    a.write(725, v6_0.store());
     let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
-    store(&a[726], v6_2.store());
-    let v5_1 = L::load(cpu, load(&a[526]));
+    a.write(726, v6_2.store());
+    let v5_1 = L::load(cpu, a.read(526));
     let n1893 = L::c(cpu, 0.09465) * (v5_1 * X6_00);
-    store(&a[727], n1893.store());
+    a.write(727, n1893.store());
     let n1903 = L::c(cpu, 0.09465) * (v5_1 * X6_20);
-    store(&a[728], n1903.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(728, n1903.store());
+    let qd6 = L::load(cpu, a.read(81));
     let v6_1 = qd6 + v5_1;
-    store(&a[729], v6_1.store());
-    let w5_0 = L::load(cpu, load(&a[527]));
-    let w5_2 = L::load(cpu, load(&a[529]));
+    a.write(729, v6_1.store());
+    let w5_0 = L::load(cpu, a.read(527));
+    let w5_2 = L::load(cpu, a.read(529));
     let w6_0 = (-w5_2).madd(X6_20, w5_0 * X6_00);
-    store(&a[730], w6_0.store());
+    a.write(730, w6_0.store());
     let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
-    store(&a[731], w6_2.store());
-    let w5_1 = L::load(cpu, load(&a[528]));
+    a.write(731, w6_2.store());
+    let w5_1 = L::load(cpu, a.read(528));
     let w6_1 = qdr6 + w5_1;
-    store(&a[732], w6_1.store());
+    a.write(732, w6_1.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[733], f6_1_t1.store());
+    a.write(733, f6_1_t1.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[734], f6_1_t2.store());
+    a.write(734, f6_1_t2.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[735], f6_1_t3.store());
+    a.write(735, f6_1_t3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[736], f6_4_t1.store());
+    a.write(736, f6_4_t1.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[737], f6_4_t2.store());
+    a.write(737, f6_4_t2.store());
 }
 /// Task 17 `wd_6+f_6^1..6+F_6+…`: 60 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -1149,80 +1150,80 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let qd6 = L::load(cpu, a.read(81));
+    let lambda6 = L::load(cpu, a.read(176));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd5_1 = L::load(cpu, load(&a[583]));
+    let wd5_1 = L::load(cpu, a.read(583));
     let wd6_1 = qddr6 + wd5_1;
-    let X6_20 = L::load(cpu, load(&a[704]));
-    let wd5_2 = L::load(cpu, load(&a[724]));
-    let X6_00 = L::load(cpu, load(&a[705]));
-    let wd5_0 = L::load(cpu, load(&a[582]));
-    let v6_2 = L::load(cpu, load(&a[726]));
-    let qdr6 = L::load(cpu, load(&a[720]));
+    let X6_20 = L::load(cpu, a.read(704));
+    let wd5_2 = L::load(cpu, a.read(724));
+    let X6_00 = L::load(cpu, a.read(705));
+    let wd5_0 = L::load(cpu, a.read(582));
+    let v6_2 = L::load(cpu, a.read(726));
+    let qdr6 = L::load(cpu, a.read(720));
     let wd6_0 = (-qdr6).madd(v6_2, (-wd5_2).madd(X6_20, wd5_0 * X6_00));
-    let v6_0 = L::load(cpu, load(&a[725]));
+    let v6_0 = L::load(cpu, a.read(725));
     let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, wd5_0 * X6_20));
-    let w6_2 = L::load(cpu, load(&a[731]));
-    let f6_1_t2 = L::load(cpu, load(&a[734]));
+    let w6_2 = L::load(cpu, a.read(731));
+    let f6_1_t2 = L::load(cpu, a.read(734));
     let f6_1_t7 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[732]));
-    let f6_1_t3 = L::load(cpu, load(&a[735]));
+    let w6_1 = L::load(cpu, a.read(732));
+    let f6_1_t3 = L::load(cpu, a.read(735));
     let f6_1_t8 = w6_1 * f6_1_t3;
-    let f6_1_t1 = L::load(cpu, load(&a[733]));
+    let f6_1_t1 = L::load(cpu, a.read(733));
     let f6_1_t9 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[730]));
+    let w6_0 = L::load(cpu, a.read(730));
     let f6_1_t10 = w6_0 * f6_1_t3;
     let f6_1_t11 = w6_1 * f6_1_t1;
     let f6_1_t12 = w6_0 * f6_1_t2;
     let f6_1_1 = f6_1_t9 + f6_1_t10;
-    store(&a[752], f6_1_1.store());
+    a.write(752, f6_1_1.store());
     let f6_2_2 = f6_1_t11 + f6_1_t12;
-    store(&a[753], f6_2_2.store());
+    a.write(753, f6_2_2.store());
     let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
-    store(&a[754], f6_1_0.store());
+    a.write(754, f6_1_0.store());
     let f6_3_0 = f6_1_t7 + f6_1_t8;
-    store(&a[755], f6_3_0.store());
+    a.write(755, f6_3_0.store());
     let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
-    store(&a[756], f6_2_1.store());
+    a.write(756, f6_2_1.store());
     let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
-    store(&a[757], f6_3_2.store());
+    a.write(757, f6_3_2.store());
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
-    store(&a[758], f6_4_0.store());
+    a.write(758, f6_4_0.store());
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
-    store(&a[759], f6_4_1.store());
+    a.write(759, f6_4_1.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
-    store(&a[760], f6_5_0.store());
+    a.write(760, f6_5_0.store());
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    store(&a[761], f6_5_2.store());
+    a.write(761, f6_5_2.store());
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
-    store(&a[762], f6_6_1.store());
+    a.write(762, f6_6_1.store());
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
-    store(&a[763], f6_6_2.store());
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
+    a.write(763, f6_6_2.store());
+    let a6_3 = L::load(cpu, a.read(274));
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_1 = L::load(cpu, a.read(272));
     let n2310 = (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2);
-    store(&a[764], n2310.store());
-    let a6_4 = L::load(cpu, load(&a[275]));
+    a.write(764, n2310.store());
+    let a6_4 = L::load(cpu, a.read(275));
     let n2315 = a6_4.madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0));
-    store(&a[765], n2315.store());
+    a.write(765, n2315.store());
     let n2316 = a6_4.madd(f6_4_1, f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1));
-    store(&a[766], n2316.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let a6_7 = L::load(cpu, load(&a[278]));
+    a.write(766, n2316.store());
+    let a6_8 = L::load(cpu, a.read(279));
+    let a6_7 = L::load(cpu, a.read(278));
     let n2356 = (-a6_7).madd(f6_4_0, a6_8 * f6_4_1);
-    store(&a[767], n2356.store());
+    a.write(767, n2356.store());
 }
 /// Task 18 `w_3..6+f_4^8,5^1,7+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -1231,61 +1232,61 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n626 = L::load(cpu, load(&a[472]));
-    let w3_2_neg = L::load(cpu, load(&a[471]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n626 = L::load(cpu, a.read(472));
+    let w3_2_neg = L::load(cpu, a.read(471));
     let w3_3 = L::c(cpu, 0.016149999999999998).madd(w3_2_neg, n626);
-    store(&a[768], w3_3.store());
-    let n645 = L::load(cpu, load(&a[547]));
-    let w3_0 = L::load(cpu, load(&a[470]));
+    a.write(768, w3_3.store());
+    let n645 = L::load(cpu, a.read(547));
+    let w3_0 = L::load(cpu, a.read(470));
     let w3_5 = L::c(cpu, 0.016149999999999998).madd(w3_0, n645);
-    store(&a[769], w3_5.store());
-    let n1082 = L::load(cpu, load(&a[558]));
-    let X4_00_neg = L::load(cpu, load(&a[448]));
-    let X4_20 = L::load(cpu, load(&a[449]));
+    a.write(769, w3_5.store());
+    let n1082 = L::load(cpu, a.read(558));
+    let X4_00_neg = L::load(cpu, a.read(448));
+    let X4_20 = L::load(cpu, a.read(449));
     let w4_3_neg = w3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1082, w3_3 * X4_00_neg));
-    store(&a[770], w4_3_neg.store());
-    let f4_4_t2 = L::load(cpu, load(&a[518]));
-    let f4_5_t1 = L::load(cpu, load(&a[521]));
+    a.write(770, w4_3_neg.store());
+    let f4_4_t2 = L::load(cpu, a.read(518));
+    let f4_5_t1 = L::load(cpu, a.read(521));
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[771], f4_8_4_unscaled.store());
-    let X5_01 = L::load(cpu, load(&a[523]));
-    let w4_4 = L::load(cpu, load(&a[559]));
-    let X5_00 = L::load(cpu, load(&a[524]));
-    let w4_2 = L::load(cpu, load(&a[478]));
+    a.write(771, f4_8_4_unscaled.store());
+    let X5_01 = L::load(cpu, a.read(523));
+    let w4_4 = L::load(cpu, a.read(559));
+    let X5_00 = L::load(cpu, a.read(524));
+    let w4_2 = L::load(cpu, a.read(478));
     let w5_3 = w4_4
         .madd(X5_01, -(L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_3_neg * X5_00)));
-    store(&a[772], w5_3.store());
+    a.write(772, w5_3.store());
     let w5_4 = w4_4.madd(X5_00, w4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
-    store(&a[773], w5_4.store());
-    let v5_3 = L::load(cpu, load(&a[695]));
+    a.write(773, w5_4.store());
+    let v5_3 = L::load(cpu, a.read(695));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    store(&a[774], f5_1_t4.store());
-    let v5_5 = L::load(cpu, load(&a[564]));
+    a.write(774, f5_1_t4.store());
+    let v5_5 = L::load(cpu, a.read(564));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[775], f5_1_t6.store());
-    let w5_2 = L::load(cpu, load(&a[529]));
-    let w5_0 = L::load(cpu, load(&a[527]));
+    a.write(775, f5_1_t6.store());
+    let w5_2 = L::load(cpu, a.read(529));
+    let w5_0 = L::load(cpu, a.read(527));
     let n1737 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4));
-    store(&a[776], n1737.store());
-    let X6_00 = L::load(cpu, load(&a[705]));
-    let w5_1 = L::load(cpu, load(&a[528]));
+    a.write(776, n1737.store());
+    let X6_00 = L::load(cpu, a.read(705));
+    let w5_1 = L::load(cpu, a.read(528));
     let n1919 = w5_3.madd(X6_00, L::c(cpu, 0.09465) * (w5_1 * X6_00));
-    store(&a[777], n1919.store());
-    let X6_20 = L::load(cpu, load(&a[704]));
+    a.write(777, n1919.store());
+    let X6_20 = L::load(cpu, a.read(704));
     let n1929 = w5_3.madd(X6_20, L::c(cpu, 0.09465) * (w5_1 * X6_20));
-    store(&a[778], n1929.store());
-    let a4_8 = L::load(cpu, load(&a[247]));
+    a.write(778, n1929.store());
+    let a4_8 = L::load(cpu, a.read(247));
     let n2568 = a4_8 * f4_8_4_unscaled;
-    store(&a[779], n2568.store());
+    a.write(779, n2568.store());
 }
 /// Task 19 `f_3^1,4,6..9+adot_3^4,9+F_3+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -1294,74 +1295,74 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_3 = L::load(cpu, load(&a[768]));
-    let v3_3 = L::load(cpu, load(&a[544]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_3 = L::load(cpu, a.read(768));
+    let v3_3 = L::load(cpu, a.read(544));
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[784], ebar3_3.store());
-    let w3_5 = L::load(cpu, load(&a[769]));
-    let v3_5 = L::load(cpu, load(&a[546]));
+    a.write(784, ebar3_3.store());
+    let w3_5 = L::load(cpu, a.read(769));
+    let v3_5 = L::load(cpu, a.read(546));
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[785], ebar3_5.store());
-    let v3_4 = L::load(cpu, load(&a[545]));
+    a.write(785, ebar3_5.store());
+    let v3_4 = L::load(cpu, a.read(545));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let wd3_0 = L::load(cpu, load(&a[548]));
-    let f3_1_t8 = L::load(cpu, load(&a[607]));
-    let f3_1_t7 = L::load(cpu, load(&a[606]));
+    let wd3_0 = L::load(cpu, a.read(548));
+    let f3_1_t8 = L::load(cpu, a.read(607));
+    let f3_1_t7 = L::load(cpu, a.read(606));
     let f3_1_0 = wd3_0 + (f3_1_t7 + f3_1_t8);
-    store(&a[786], f3_1_0.store());
-    let w3_1 = L::load(cpu, load(&a[406]));
-    let f3_1_t2 = L::load(cpu, load(&a[605]));
+    a.write(786, f3_1_0.store());
+    let w3_1 = L::load(cpu, a.read(406));
+    let f3_1_t2 = L::load(cpu, a.read(605));
     let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t2 = L::load(cpu, load(&a[618]));
+    let f3_4_t2 = L::load(cpu, a.read(618));
     let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
-    let wd3_1 = L::load(cpu, load(&a[476]));
-    let f3_1_t10 = L::load(cpu, load(&a[609]));
+    let wd3_1 = L::load(cpu, a.read(476));
+    let f3_1_t10 = L::load(cpu, a.read(609));
     let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
-    store(&a[787], f3_4_0.store());
+    a.write(787, f3_4_0.store());
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    store(&a[788], f3_4_1.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let ebar3_2 = L::load(cpu, load(&a[604]));
-    let ebar3_1 = L::load(cpu, load(&a[407]));
-    let ebar3_0 = L::load(cpu, load(&a[550]));
+    a.write(788, f3_4_1.store());
+    let p3_4 = L::load(cpu, a.read(133));
+    let ebar3_2 = L::load(cpu, a.read(604));
+    let ebar3_1 = L::load(cpu, a.read(407));
+    let ebar3_0 = L::load(cpu, a.read(550));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[324], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[619]));
+    a.write(324, adot3_4.store());
+    let f3_5_t1 = L::load(cpu, a.read(619));
     let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
-    store(&a[789], f3_6_0_unscaled.store());
-    let wd3_2 = L::load(cpu, load(&a[549]));
-    let f3_1_t11 = L::load(cpu, load(&a[610]));
+    a.write(789, f3_6_0_unscaled.store());
+    let wd3_2 = L::load(cpu, a.read(549));
+    let f3_1_t11 = L::load(cpu, a.read(610));
     let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
-    store(&a[790], f3_6_1.store());
-    let f3_1_t9 = L::load(cpu, load(&a[608]));
+    a.write(790, f3_6_1.store());
+    let f3_1_t9 = L::load(cpu, a.read(608));
     let f3_6_2 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
-    store(&a[791], f3_6_2.store());
+    a.write(791, f3_6_2.store());
     let f3_7_3_unscaled = f3_5_t1 - f3_4_t1;
-    store(&a[792], f3_7_3_unscaled.store());
-    let w3_0 = L::load(cpu, load(&a[470]));
-    let f3_1_t4 = L::load(cpu, load(&a[658]));
-    let wd3_5 = L::load(cpu, load(&a[578]));
+    a.write(792, f3_7_3_unscaled.store());
+    let w3_0 = L::load(cpu, a.read(470));
+    let f3_1_t4 = L::load(cpu, a.read(658));
+    let wd3_5 = L::load(cpu, a.read(578));
     let f3_7_1 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
-    store(&a[793], f3_7_1.store());
-    let f3_1_t6 = L::load(cpu, load(&a[552]));
-    let w3_2_neg = L::load(cpu, load(&a[471]));
-    let wd3_3 = L::load(cpu, load(&a[577]));
+    a.write(793, f3_7_1.store());
+    let f3_1_t6 = L::load(cpu, a.read(552));
+    let w3_2_neg = L::load(cpu, a.read(471));
+    let wd3_3 = L::load(cpu, a.read(577));
     let f3_8_2 = (-L::c(cpu, 2.0))
         .madd(w3_1 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t5)) - wd3_3;
-    store(&a[794], f3_8_2.store());
+    a.write(794, f3_8_2.store());
     let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_5_2 = L::load(cpu, load(&a[621]));
-    let ebar2_0 = L::load(cpu, load(&a[592]));
-    let f3_7_2 = L::load(cpu, load(&a[660]));
+    let p3_9 = L::load(cpu, a.read(138));
+    let f3_5_2 = L::load(cpu, a.read(621));
+    let ebar2_0 = L::load(cpu, a.read(592));
+    let f3_7_2 = L::load(cpu, a.read(660));
     let adot3_9 = p3_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1372,19 +1373,19 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
-    store(&a[329], adot3_9.store());
-    let a3_4 = L::load(cpu, load(&a[227]));
+    a.write(329, adot3_9.store());
+    let a3_4 = L::load(cpu, a.read(227));
     let n2658 = a3_4 * f3_4_2_unscaled;
-    store(&a[795], n2658.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_0 = L::load(cpu, load(&a[659]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let f3_2_0 = L::load(cpu, load(&a[614]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(795, n2658.store());
+    let a3_8 = L::load(cpu, a.read(231));
+    let a3_6 = L::load(cpu, a.read(229));
+    let f3_5_0 = L::load(cpu, a.read(659));
+    let a3_5 = L::load(cpu, a.read(228));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_2 = L::load(cpu, a.read(225));
+    let f3_2_0 = L::load(cpu, a.read(614));
+    let a3_1 = L::load(cpu, a.read(224));
+    let a3_9 = L::load(cpu, a.read(232));
     let n2709 = (-a3_9)
         .madd(
             f3_7_2,
@@ -1402,19 +1403,19 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[796], n2709.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(796, n2709.store());
+    let a3_7 = L::load(cpu, a.read(230));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2722 = (-a3_10)
         .madd(
             f3_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
         );
-    store(&a[797], n2722.store());
+    a.write(797, n2722.store());
 }
 /// Task 20 `f_4^1..9+F_4`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -1423,64 +1424,64 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[478]));
-    let f4_1_t2 = L::load(cpu, load(&a[411]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_2 = L::load(cpu, a.read(478));
+    let f4_1_t2 = L::load(cpu, a.read(411));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let f4_1_t11 = L::load(cpu, load(&a[688]));
-    let f4_1_t12 = L::load(cpu, load(&a[689]));
+    let f4_1_t11 = L::load(cpu, a.read(688));
+    let f4_1_t12 = L::load(cpu, a.read(689));
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    store(&a[800], f4_2_2.store());
-    let f4_1_t8 = L::load(cpu, load(&a[514]));
-    let wd4_0_neg = L::load(cpu, load(&a[579]));
+    a.write(800, f4_2_2.store());
+    let f4_1_t8 = L::load(cpu, a.read(514));
+    let wd4_0_neg = L::load(cpu, a.read(579));
     let f4_1_0 = f4_1_t8 - f4_1_t7 - wd4_0_neg;
-    store(&a[801], f4_1_0.store());
+    a.write(801, f4_1_0.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    store(&a[802], f4_3_0.store());
-    let wd4_2 = L::load(cpu, load(&a[721]));
+    a.write(802, f4_3_0.store());
+    let wd4_2 = L::load(cpu, a.read(721));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    store(&a[803], f4_3_2.store());
+    a.write(803, f4_3_2.store());
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, -wd4_0_neg);
-    store(&a[804], f4_4_1.store());
+    a.write(804, f4_4_1.store());
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[805], f4_5_0.store());
+    a.write(805, f4_5_0.store());
     let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0_neg);
-    store(&a[806], f4_9_4.store());
+    a.write(806, f4_9_4.store());
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
-    store(&a[807], f4_6_1.store());
-    let wd4_1 = L::load(cpu, load(&a[479]));
-    let f4_1_t9 = L::load(cpu, load(&a[515]));
+    a.write(807, f4_6_1.store());
+    let wd4_1 = L::load(cpu, a.read(479));
+    let f4_1_t9 = L::load(cpu, a.read(515));
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    store(&a[808], f4_6_2.store());
-    let n1329 = L::load(cpu, load(&a[692]));
-    let wd4_5 = L::load(cpu, load(&a[581]));
+    a.write(808, f4_6_2.store());
+    let n1329 = L::load(cpu, a.read(692));
+    let wd4_5 = L::load(cpu, a.read(581));
     let f4_7_1 = n1329 - wd4_5;
-    store(&a[809], f4_7_1.store());
-    let wd4_4 = L::load(cpu, load(&a[624]));
-    let n1332 = L::load(cpu, load(&a[693]));
+    a.write(809, f4_7_1.store());
+    let wd4_4 = L::load(cpu, a.read(624));
+    let n1332 = L::load(cpu, a.read(693));
     let f4_7_2 = wd4_4 + n1332;
-    store(&a[810], f4_7_2.store());
-    let wd4_3_neg = L::load(cpu, load(&a[580]));
-    let n1375 = L::load(cpu, load(&a[694]));
+    a.write(810, f4_7_2.store());
+    let wd4_3_neg = L::load(cpu, a.read(580));
+    let n1375 = L::load(cpu, a.read(694));
     let f4_8_2 = wd4_3_neg + n1375;
-    store(&a[811], f4_8_2.store());
-    let f4_4_t1 = L::load(cpu, load(&a[412]));
-    let f4_4_t2 = L::load(cpu, load(&a[518]));
+    a.write(811, f4_8_2.store());
+    let f4_4_t1 = L::load(cpu, a.read(412));
+    let f4_4_t2 = L::load(cpu, a.read(518));
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    store(&a[812], f4_9_5_unscaled.store());
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2540 = L::load(cpu, load(&a[530]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let f4_1_1 = L::load(cpu, load(&a[516]));
-    let f4_2_1 = L::load(cpu, load(&a[517]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_7 = L::load(cpu, load(&a[246]));
+    a.write(812, f4_9_5_unscaled.store());
+    let a4_6 = L::load(cpu, a.read(245));
+    let n2540 = L::load(cpu, a.read(530));
+    let a4_4 = L::load(cpu, a.read(243));
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_1 = L::load(cpu, a.read(240));
+    let f4_1_1 = L::load(cpu, a.read(516));
+    let f4_2_1 = L::load(cpu, a.read(517));
+    let a4_2 = L::load(cpu, a.read(241));
+    let a4_7 = L::load(cpu, a.read(246));
     let n2561 = a4_7
         .madd(
             f4_7_1,
@@ -1494,10 +1495,10 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[813], n2561.store());
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[519]));
-    let a4_8 = L::load(cpu, load(&a[247]));
+    a.write(813, n2561.store());
+    let a4_5 = L::load(cpu, a.read(244));
+    let f4_4_2_unscaled = L::load(cpu, a.read(519));
+    let a4_8 = L::load(cpu, a.read(247));
     let n2572 = a4_8
         .madd(
             f4_8_2,
@@ -1519,10 +1520,10 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[814], n2572.store());
-    let n2547 = L::load(cpu, load(&a[697]));
-    let f4_4_0 = L::load(cpu, load(&a[520]));
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(814, n2572.store());
+    let n2547 = L::load(cpu, a.read(697));
+    let f4_4_0 = L::load(cpu, a.read(520));
+    let a4_9 = L::load(cpu, a.read(248));
     let n2587 = (-a4_9)
         .madd(
             f4_7_2,
@@ -1541,26 +1542,26 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[815], n2587.store());
-    let n2556 = L::load(cpu, load(&a[698]));
-    let a4_10 = L::load(cpu, load(&a[249]));
+    a.write(815, n2587.store());
+    let n2556 = L::load(cpu, a.read(698));
+    let a4_10 = L::load(cpu, a.read(249));
     let n2598 = (-a4_10)
         .madd(f4_8_2, a4_9.madd(f4_6_2, -(L::c(cpu, 2.0).madd(n2556, a4_8 * f4_6_1))));
-    store(&a[816], n2598.store());
-    let n2568 = L::load(cpu, load(&a[779]));
+    a.write(816, n2598.store());
+    let n2568 = L::load(cpu, a.read(779));
     let n2599 = a4_10
         .madd(f4_7_2, a4_9.madd(f4_9_4, (-L::c(cpu, 2.0)).madd(n2568, a4_7 * f4_5_0)));
-    store(&a[817], n2599.store());
+    a.write(817, n2599.store());
     let n2600 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[818], n2600.store());
+    a.write(818, n2600.store());
 }
 /// Task 21 `f_5^1..9+F_5`: 61 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -1569,73 +1570,73 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_0 = L::load(cpu, load(&a[525]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_0 = L::load(cpu, a.read(525));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[526]));
+    let v5_1 = L::load(cpu, a.read(526));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let w5_2 = L::load(cpu, load(&a[529]));
+    let w5_2 = L::load(cpu, a.read(529));
     let f5_1_t7 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[528]));
-    let f5_1_t3 = L::load(cpu, load(&a[499]));
+    let w5_1 = L::load(cpu, a.read(528));
+    let f5_1_t3 = L::load(cpu, a.read(499));
     let f5_1_t8 = w5_1 * f5_1_t3;
     let f5_1_t9 = w5_2 * f5_1_t1;
-    store(&a[832], f5_1_t9.store());
+    a.write(832, f5_1_t9.store());
     let f5_1_t11 = w5_1 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[527]));
+    let w5_0 = L::load(cpu, a.read(527));
     let f5_1_t12 = w5_0 * f5_1_t2;
     let f5_2_2 = f5_1_t11 + f5_1_t12;
-    store(&a[833], f5_2_2.store());
-    let wd5_0 = L::load(cpu, load(&a[582]));
+    a.write(833, f5_2_2.store());
+    let wd5_0 = L::load(cpu, a.read(582));
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t7);
-    store(&a[834], f5_1_0.store());
+    a.write(834, f5_1_0.store());
     let f5_3_0 = f5_1_t7 + f5_1_t8;
-    store(&a[835], f5_3_0.store());
-    let wd5_2 = L::load(cpu, load(&a[724]));
+    a.write(835, f5_3_0.store());
+    let wd5_2 = L::load(cpu, a.read(724));
     let f5_3_2 = wd5_2 + (f5_1_t12 - f5_1_t11);
-    store(&a[836], f5_3_2.store());
+    a.write(836, f5_3_2.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
-    store(&a[837], f5_4_2_unscaled.store());
+    a.write(837, f5_4_2_unscaled.store());
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_0);
-    store(&a[838], f5_4_1.store());
+    a.write(838, f5_4_1.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    store(&a[839], f5_5_1_unscaled.store());
+    a.write(839, f5_5_1_unscaled.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[840], f5_5_0.store());
+    a.write(840, f5_5_0.store());
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[841], f5_5_2.store());
+    a.write(841, f5_5_2.store());
     let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[842], f5_6_0_unscaled.store());
+    a.write(842, f5_6_0_unscaled.store());
     let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
-    store(&a[843], f5_6_1.store());
-    let wd5_1 = L::load(cpu, load(&a[583]));
+    a.write(843, f5_6_1.store());
+    let wd5_1 = L::load(cpu, a.read(583));
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
-    store(&a[844], f5_6_2.store());
+    a.write(844, f5_6_2.store());
     let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[845], f5_7_3_unscaled.store());
+    a.write(845, f5_7_3_unscaled.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    store(&a[846], f5_8_4_unscaled.store());
+    a.write(846, f5_8_4_unscaled.store());
     let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[847], f5_9_5_unscaled.store());
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
+    a.write(847, f5_9_5_unscaled.store());
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_2 = L::load(cpu, a.read(257));
     let n2403 = (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0);
-    store(&a[848], n2403.store());
-    let a5_5 = L::load(cpu, load(&a[260]));
+    a.write(848, n2403.store());
+    let a5_5 = L::load(cpu, a.read(260));
     let n2416 = a5_5 * f5_5_1_unscaled;
-    store(&a[849], n2416.store());
-    let a5_6 = L::load(cpu, load(&a[261]));
+    a.write(849, n2416.store());
+    let a5_6 = L::load(cpu, a.read(261));
     let n2422 = a5_6 * f5_6_0_unscaled;
-    store(&a[850], n2422.store());
-    let a5_4 = L::load(cpu, load(&a[259]));
+    a.write(850, n2422.store());
+    let a5_4 = L::load(cpu, a.read(259));
     let n2428 = a5_6
         .madd(
             f5_6_2,
@@ -1649,19 +1650,19 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[851], n2428.store());
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_8 = L::load(cpu, load(&a[263]));
+    a.write(851, n2428.store());
+    let a5_9 = L::load(cpu, a.read(264));
+    let a5_7 = L::load(cpu, a.read(262));
+    let a5_8 = L::load(cpu, a.read(263));
     let n2465 = a5_9
         .madd(f5_6_2, -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)));
-    store(&a[852], n2465.store());
+    a.write(852, n2465.store());
     let n2466 = (-a5_9)
         .madd(f5_5_2, (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0));
-    store(&a[853], n2466.store());
+    a.write(853, n2466.store());
 }
 /// Task 22 `v_6+f_6^1,4..9+F_6`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -1670,71 +1671,71 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[705]));
-    let v5_3 = L::load(cpu, load(&a[695]));
-    let n1893 = L::load(cpu, load(&a[727]));
-    let X6_20 = L::load(cpu, load(&a[704]));
-    let v5_5 = L::load(cpu, load(&a[564]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_00 = L::load(cpu, a.read(705));
+    let v5_3 = L::load(cpu, a.read(695));
+    let n1893 = L::load(cpu, a.read(727));
+    let X6_20 = L::load(cpu, a.read(704));
+    let v5_5 = L::load(cpu, a.read(564));
     let v6_3 = (-v5_5).madd(X6_20, v5_3.madd(X6_00, n1893));
-    store(&a[864], v6_3.store());
-    let v5_4 = L::load(cpu, load(&a[696]));
-    let v5_0 = L::load(cpu, load(&a[525]));
+    a.write(864, v6_3.store());
+    let v5_4 = L::load(cpu, a.read(696));
+    let v5_0 = L::load(cpu, a.read(525));
     let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
-    store(&a[865], v6_4.store());
-    let n1903 = L::load(cpu, load(&a[728]));
+    a.write(865, v6_4.store());
+    let n1903 = L::load(cpu, a.read(728));
     let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, n1903));
-    store(&a[866], v6_5.store());
+    a.write(866, v6_5.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let f6_4_t2 = L::load(cpu, load(&a[737]));
-    let f6_4_t1 = L::load(cpu, load(&a[736]));
+    let f6_4_t2 = L::load(cpu, a.read(737));
+    let f6_4_t1 = L::load(cpu, a.read(736));
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[867], f6_4_2_unscaled.store());
-    let w6_2 = L::load(cpu, load(&a[731]));
-    let f6_1_t3 = L::load(cpu, load(&a[735]));
+    a.write(867, f6_4_2_unscaled.store());
+    let w6_2 = L::load(cpu, a.read(731));
+    let f6_1_t3 = L::load(cpu, a.read(735));
     let f6_5_t1 = w6_2 * f6_1_t3;
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[868], f6_5_1_unscaled.store());
+    a.write(868, f6_5_1_unscaled.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[869], f6_6_0_unscaled.store());
+    a.write(869, f6_6_0_unscaled.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[870], f6_7_3_unscaled.store());
-    let w6_1 = L::load(cpu, load(&a[732]));
-    let w6_0 = L::load(cpu, load(&a[730]));
+    a.write(870, f6_7_3_unscaled.store());
+    let w6_1 = L::load(cpu, a.read(732));
+    let w6_0 = L::load(cpu, a.read(730));
     let n2143 = (-L::c(cpu, 2.0))
         .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
-    store(&a[871], n2143.store());
+    a.write(871, n2143.store());
     let n2146 = (-L::c(cpu, 2.0))
         .madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4));
-    store(&a[872], n2146.store());
+    a.write(872, n2146.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[873], f6_8_4_unscaled.store());
+    a.write(873, f6_8_4_unscaled.store());
     let n2191 = (-L::c(cpu, 2.0))
         .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5));
-    store(&a[874], n2191.store());
+    a.write(874, n2191.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[875], f6_9_5_unscaled.store());
-    let a6_4 = L::load(cpu, load(&a[275]));
+    a.write(875, f6_9_5_unscaled.store());
+    let a6_4 = L::load(cpu, a.read(275));
     let n2313 = a6_4 * f6_4_2_unscaled;
-    store(&a[876], n2313.store());
-    let a6_5 = L::load(cpu, load(&a[276]));
+    a.write(876, n2313.store());
+    let a6_5 = L::load(cpu, a.read(276));
     let n2319 = a6_5 * f6_5_1_unscaled;
-    store(&a[877], n2319.store());
-    let a6_6 = L::load(cpu, load(&a[277]));
+    a.write(877, n2319.store());
+    let a6_6 = L::load(cpu, a.read(277));
     let n2325 = a6_6 * f6_6_0_unscaled;
-    store(&a[878], n2325.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
+    a.write(878, n2325.store());
+    let a6_7 = L::load(cpu, a.read(278));
     let n2334 = a6_7 * f6_7_3_unscaled;
-    store(&a[879], n2334.store());
+    a.write(879, n2334.store());
 }
 /// Task 23 `wd_5..6+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -1743,63 +1744,63 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_5 = L::load(cpu, load(&a[581]));
-    let wd4_0_neg = L::load(cpu, load(&a[579]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd4_5 = L::load(cpu, a.read(581));
+    let wd4_0_neg = L::load(cpu, a.read(579));
     let wd5_5 = (-L::c(cpu, 0.093)).madd(wd4_0_neg, wd4_5);
-    store(&a[880], wd5_5.store());
-    let v5_4 = L::load(cpu, load(&a[696]));
-    let qdr5 = L::load(cpu, load(&a[512]));
-    let n1541 = L::load(cpu, load(&a[722]));
-    let X5_00 = L::load(cpu, load(&a[524]));
-    let wd4_3_neg = L::load(cpu, load(&a[580]));
-    let X5_01 = L::load(cpu, load(&a[523]));
-    let wd4_4 = L::load(cpu, load(&a[624]));
+    a.write(880, wd5_5.store());
+    let v5_4 = L::load(cpu, a.read(696));
+    let qdr5 = L::load(cpu, a.read(512));
+    let n1541 = L::load(cpu, a.read(722));
+    let X5_00 = L::load(cpu, a.read(524));
+    let wd4_3_neg = L::load(cpu, a.read(580));
+    let X5_01 = L::load(cpu, a.read(523));
+    let wd4_4 = L::load(cpu, a.read(624));
     let wd5_3 = qdr5
         .madd(
             v5_4,
             wd4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(n1541, wd4_3_neg * X5_00))),
         );
-    store(&a[881], wd5_3.store());
-    let n1550 = L::load(cpu, load(&a[723]));
-    let v5_3 = L::load(cpu, load(&a[695]));
+    a.write(881, wd5_3.store());
+    let n1550 = L::load(cpu, a.read(723));
+    let v5_3 = L::load(cpu, a.read(695));
     let wd5_4 = (-qdr5)
         .madd(v5_3, wd4_4.madd(X5_00, wd4_3_neg.madd(X5_01, L::c(cpu, 0.093) * n1550)));
-    let n1737 = L::load(cpu, load(&a[776]));
+    let n1737 = L::load(cpu, a.read(776));
     let f5_7_2 = wd5_4 + n1737;
-    store(&a[882], f5_7_2.store());
-    let wd5_0 = L::load(cpu, load(&a[582]));
+    a.write(882, f5_7_2.store());
+    let wd5_0 = L::load(cpu, a.read(582));
     let wd6_4 = (-L::c(cpu, 0.09465)).madd(wd5_0, wd5_4);
-    store(&a[883], wd6_4.store());
-    let X6_20 = L::load(cpu, load(&a[704]));
-    let X6_00 = L::load(cpu, load(&a[705]));
-    let wd5_1 = L::load(cpu, load(&a[583]));
-    let v6_5 = L::load(cpu, load(&a[866]));
-    let qdr6 = L::load(cpu, load(&a[720]));
+    a.write(883, wd6_4.store());
+    let X6_20 = L::load(cpu, a.read(704));
+    let X6_00 = L::load(cpu, a.read(705));
+    let wd5_1 = L::load(cpu, a.read(583));
+    let v6_5 = L::load(cpu, a.read(866));
+    let qdr6 = L::load(cpu, a.read(720));
     let wd6_3 = (-qdr6)
         .madd(
             v6_5,
             (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00))),
         );
-    let v6_3 = L::load(cpu, load(&a[864]));
+    let v6_3 = L::load(cpu, a.read(864));
     let wd6_5 = qdr6
         .madd(
             v6_3,
             wd5_5.madd(X6_00, wd5_3.madd(X6_20, L::c(cpu, 0.09465) * (wd5_1 * X6_20))),
         );
-    let n2143 = L::load(cpu, load(&a[871]));
+    let n2143 = L::load(cpu, a.read(871));
     let f6_7_1 = n2143 - wd6_5;
-    store(&a[884], f6_7_1.store());
-    let n2191 = L::load(cpu, load(&a[874]));
+    a.write(884, f6_7_1.store());
+    let n2191 = L::load(cpu, a.read(874));
     let f6_8_2 = n2191 - wd6_3;
-    store(&a[885], f6_8_2.store());
+    a.write(885, f6_8_2.store());
 }
 /// Task 24 `w_4..6+F_5..6+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -1808,69 +1809,69 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd6 = L::load(cpu, load(&a[81]));
-    let qdr6 = L::load(cpu, load(&a[720]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd6 = L::load(cpu, a.read(81));
+    let qdr6 = L::load(cpu, a.read(720));
     let s6 = qd6 - qdr6;
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let w3_3 = L::load(cpu, load(&a[768]));
-    let n1096 = L::load(cpu, load(&a[560]));
-    let X4_00_neg = L::load(cpu, load(&a[448]));
-    let w3_5 = L::load(cpu, load(&a[769]));
+    let X4_20 = L::load(cpu, a.read(449));
+    let w3_3 = L::load(cpu, a.read(768));
+    let n1096 = L::load(cpu, a.read(560));
+    let X4_00_neg = L::load(cpu, a.read(448));
+    let w3_5 = L::load(cpu, a.read(769));
     let w4_5 = (-w3_5).madd(X4_00_neg, w3_3.madd(X4_20, L::c(cpu, 0.39225) * n1096));
-    store(&a[896], w4_5.store());
-    let w4_0 = L::load(cpu, load(&a[477]));
+    a.write(896, w4_5.store());
+    let w4_0 = L::load(cpu, a.read(477));
     let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
-    store(&a[897], w5_5.store());
-    let n1929 = L::load(cpu, load(&a[778]));
-    let X6_00 = L::load(cpu, load(&a[705]));
+    a.write(897, w5_5.store());
+    let n1929 = L::load(cpu, a.read(778));
+    let X6_00 = L::load(cpu, a.read(705));
     let w6_5 = w5_5.madd(X6_00, n1929);
-    let v6_5 = L::load(cpu, load(&a[866]));
+    let v6_5 = L::load(cpu, a.read(866));
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[898], ebar6_5.store());
-    let f6_7_1 = L::load(cpu, load(&a[884]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[762]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let n2319 = L::load(cpu, load(&a[877]));
-    let n2316 = L::load(cpu, load(&a[766]));
-    let f6_8_2 = L::load(cpu, load(&a[885]));
-    let a6_9 = L::load(cpu, load(&a[280]));
+    a.write(898, ebar6_5.store());
+    let f6_7_1 = L::load(cpu, a.read(884));
+    let a6_7 = L::load(cpu, a.read(278));
+    let f6_6_1 = L::load(cpu, a.read(762));
+    let a6_6 = L::load(cpu, a.read(277));
+    let n2319 = L::load(cpu, a.read(877));
+    let n2316 = L::load(cpu, a.read(766));
+    let f6_8_2 = L::load(cpu, a.read(885));
+    let a6_9 = L::load(cpu, a.read(280));
     let F6_1 = (-a6_9)
         .madd(
             f6_8_2,
             a6_7.madd(f6_7_1, a6_6.madd(f6_6_1, L::c(cpu, 2.0).madd(n2319, n2316))),
         );
-    let n2334 = L::load(cpu, load(&a[879]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_6_2 = L::load(cpu, load(&a[763]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    let n2334 = L::load(cpu, a.read(879));
+    let a6_8 = L::load(cpu, a.read(279));
+    let f6_6_2 = L::load(cpu, a.read(763));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_3 = (-a6_10)
         .madd(f6_8_2, a6_9.madd(f6_6_2, -(L::c(cpu, 2.0).madd(n2334, a6_8 * f6_6_1))));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[875]));
-    let n2356 = L::load(cpu, load(&a[767]));
+    let f6_9_5_unscaled = L::load(cpu, a.read(875));
+    let n2356 = L::load(cpu, a.read(767));
     let F6_5 = (-a6_10)
         .madd(f6_7_1, (-L::c(cpu, 2.0)).madd(a6_9 * f6_9_5_unscaled, n2356));
-    let kd6 = L::load(cpu, load(&a[177]));
+    let kd6 = L::load(cpu, a.read(177));
     let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[368], tau6.store());
+    a.write(368, tau6.store());
     let F5_t1 = X6_00 * F6_3;
     let n2485 = L::c(cpu, 0.09465).madd(F5_t1, F6_1);
-    store(&a[899], n2485.store());
-    let X6_20 = L::load(cpu, load(&a[704]));
+    a.write(899, n2485.store());
+    let X6_20 = L::load(cpu, a.read(704));
     let F5_t2 = X6_20 * F6_5;
-    store(&a[900], F5_t2.store());
+    a.write(900, F5_t2.store());
     let n2493 = F5_t1 + F5_t2;
-    store(&a[901], n2493.store());
+    a.write(901, n2493.store());
     let n2497 = (-X6_20).madd(F6_3, X6_00 * F6_5);
-    store(&a[902], n2497.store());
+    a.write(902, n2497.store());
 }
 /// Task 25 `adot_4^1..10+…`: 80 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -1879,79 +1880,79 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[477]));
-    let v4_0 = L::load(cpu, load(&a[496]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_0 = L::load(cpu, a.read(477));
+    let v4_0 = L::load(cpu, a.read(496));
     let ebar4_0 = w4_0 - v4_0;
-    let w4_2 = L::load(cpu, load(&a[478]));
-    let v4_2 = L::load(cpu, load(&a[497]));
+    let w4_2 = L::load(cpu, a.read(478));
+    let v4_2 = L::load(cpu, a.read(497));
     let ebar4_2 = w4_2 - v4_2;
-    let v4_t1 = L::load(cpu, load(&a[554]));
-    let w4_3_neg = L::load(cpu, load(&a[770]));
+    let v4_t1 = L::load(cpu, a.read(554));
+    let w4_3_neg = L::load(cpu, a.read(770));
     let ebar4_3 = v4_t1 - w4_3_neg;
-    let w4_4 = L::load(cpu, load(&a[559]));
-    let v4_4 = L::load(cpu, load(&a[556]));
+    let w4_4 = L::load(cpu, a.read(559));
+    let v4_4 = L::load(cpu, a.read(556));
     let ebar4_4 = w4_4 - v4_4;
-    let w4_5 = L::load(cpu, load(&a[896]));
-    let v4_5 = L::load(cpu, load(&a[557]));
+    let w4_5 = L::load(cpu, a.read(896));
+    let v4_5 = L::load(cpu, a.read(557));
     let ebar4_5 = w4_5 - v4_5;
-    let ebar4_1 = L::load(cpu, load(&a[410]));
-    let f4_1_1 = L::load(cpu, load(&a[516]));
+    let ebar4_1 = L::load(cpu, a.read(410));
+    let f4_1_1 = L::load(cpu, a.read(516));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let f4_2_2 = L::load(cpu, load(&a[800]));
+    let f4_2_2 = L::load(cpu, a.read(800));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let f4_1_0 = L::load(cpu, load(&a[801]));
+    let p4_1 = L::load(cpu, a.read(146));
+    let f4_1_0 = L::load(cpu, a.read(801));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[337], adot4_1.store());
-    let f4_3_0 = L::load(cpu, load(&a[802]));
+    a.write(337, adot4_1.store());
+    let f4_3_0 = L::load(cpu, a.read(802));
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let f4_2_1 = L::load(cpu, load(&a[517]));
+    let p4_2 = L::load(cpu, a.read(147));
+    let f4_2_1 = L::load(cpu, a.read(517));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[803]));
+    a.write(338, adot4_2.store());
+    let p4_3 = L::load(cpu, a.read(148));
+    let f4_3_2 = L::load(cpu, a.read(803));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[519]));
-    let f4_4_1 = L::load(cpu, load(&a[804]));
-    let f4_4_0 = L::load(cpu, load(&a[520]));
+    a.write(339, adot4_3.store());
+    let p4_4 = L::load(cpu, a.read(149));
+    let f4_4_2_unscaled = L::load(cpu, a.read(519));
+    let f4_4_1 = L::load(cpu, a.read(804));
+    let f4_4_0 = L::load(cpu, a.read(520));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[340], adot4_4.store());
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_9_4 = L::load(cpu, load(&a[806]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[522]));
-    let f4_5_0 = L::load(cpu, load(&a[805]));
+    a.write(340, adot4_4.store());
+    let p4_5 = L::load(cpu, a.read(150));
+    let f4_9_4 = L::load(cpu, a.read(806));
+    let f4_5_1_unscaled = L::load(cpu, a.read(522));
+    let f4_5_0 = L::load(cpu, a.read(805));
     let adot4_5 = p4_5
         * ((-ebar4_2)
             .madd(
                 f4_9_4,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[808]));
-    let f4_6_1 = L::load(cpu, load(&a[807]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[690]));
+    a.write(341, adot4_5.store());
+    let p4_6 = L::load(cpu, a.read(151));
+    let f4_6_2 = L::load(cpu, a.read(808));
+    let f4_6_1 = L::load(cpu, a.read(807));
+    let f4_6_0_unscaled = L::load(cpu, a.read(690));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[342], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[691]));
-    let f4_7_2 = L::load(cpu, load(&a[810]));
-    let f4_7_1 = L::load(cpu, load(&a[809]));
+    a.write(342, adot4_6.store());
+    let p4_7 = L::load(cpu, a.read(152));
+    let f4_7_3_unscaled = L::load(cpu, a.read(691));
+    let f4_7_2 = L::load(cpu, a.read(810));
+    let f4_7_1 = L::load(cpu, a.read(809));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1966,10 +1967,10 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[771]));
-    let f4_8_2 = L::load(cpu, load(&a[811]));
+    a.write(343, adot4_7.store());
+    let p4_8 = L::load(cpu, a.read(153));
+    let f4_8_4_unscaled = L::load(cpu, a.read(771));
+    let f4_8_2 = L::load(cpu, a.read(811));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -1981,9 +1982,9 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
-    store(&a[344], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let f4_9_5_unscaled = L::load(cpu, load(&a[812]));
+    a.write(344, adot4_8.store());
+    let p4_9 = L::load(cpu, a.read(154));
+    let f4_9_5_unscaled = L::load(cpu, a.read(812));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1994,14 +1995,14 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[345], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
+    a.write(345, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(155));
     let adot4_10 = p4_10
         * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
-    store(&a[346], adot4_10.store());
+    a.write(346, adot4_10.store());
 }
 /// Task 26 `f_5^1..2,4,7..8+adot_5^1..3+F_5+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -2010,74 +2011,74 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_0 = L::load(cpu, load(&a[527]));
-    let v5_0 = L::load(cpu, load(&a[525]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_0 = L::load(cpu, a.read(527));
+    let v5_0 = L::load(cpu, a.read(525));
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[912], ebar5_0.store());
-    let w5_1 = L::load(cpu, load(&a[528]));
-    let v5_1 = L::load(cpu, load(&a[526]));
+    a.write(912, ebar5_0.store());
+    let w5_1 = L::load(cpu, a.read(528));
+    let v5_1 = L::load(cpu, a.read(526));
     let ebar5_1 = w5_1 - v5_1;
-    store(&a[913], ebar5_1.store());
-    let w5_2 = L::load(cpu, load(&a[529]));
-    let v5_2 = L::load(cpu, load(&a[498]));
+    a.write(913, ebar5_1.store());
+    let w5_2 = L::load(cpu, a.read(529));
+    let v5_2 = L::load(cpu, a.read(498));
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[914], ebar5_2.store());
-    let v5_4 = L::load(cpu, load(&a[696]));
+    a.write(914, ebar5_2.store());
+    let v5_4 = L::load(cpu, a.read(696));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let f5_1_t3 = L::load(cpu, load(&a[499]));
+    let f5_1_t3 = L::load(cpu, a.read(499));
     let f5_1_t10 = w5_0 * f5_1_t3;
-    let f5_1_t9 = L::load(cpu, load(&a[832]));
+    let f5_1_t9 = L::load(cpu, a.read(832));
     let f5_1_1 = f5_1_t9 + f5_1_t10;
-    store(&a[915], f5_1_1.store());
+    a.write(915, f5_1_1.store());
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    store(&a[916], adot5_1_t1.store());
-    let wd5_1 = L::load(cpu, load(&a[583]));
+    a.write(916, adot5_1_t1.store());
+    let wd5_1 = L::load(cpu, a.read(583));
     let f5_2_1 = wd5_1 + (f5_1_t9 - f5_1_t10);
-    store(&a[917], f5_2_1.store());
-    let f5_3_0 = L::load(cpu, load(&a[835]));
+    a.write(917, f5_2_1.store());
+    let f5_3_0 = L::load(cpu, a.read(835));
     let adot5_2_t1 = ebar5_0 * f5_3_0;
     let n1646 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
-    store(&a[918], n1646.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[836]));
+    a.write(918, n1646.store());
+    let p5_3 = L::load(cpu, a.read(164));
+    let f5_3_2 = L::load(cpu, a.read(836));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[355], adot5_3.store());
+    a.write(355, adot5_3.store());
     let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_1);
-    store(&a[919], f5_4_0.store());
-    let f5_1_t4 = L::load(cpu, load(&a[774]));
-    let wd5_5 = L::load(cpu, load(&a[880]));
+    a.write(919, f5_4_0.store());
+    let f5_1_t4 = L::load(cpu, a.read(774));
+    let wd5_5 = L::load(cpu, a.read(880));
     let f5_7_1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4)) - wd5_5;
-    store(&a[920], f5_7_1.store());
-    let f5_1_t6 = L::load(cpu, load(&a[775]));
-    let wd5_3 = L::load(cpu, load(&a[881]));
+    a.write(920, f5_7_1.store());
+    let f5_1_t6 = L::load(cpu, a.read(775));
+    let wd5_3 = L::load(cpu, a.read(881));
     let f5_8_2 = (-L::c(cpu, 2.0))
         .madd(w5_1 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
-    store(&a[921], f5_8_2.store());
-    let n2465 = L::load(cpu, load(&a[852]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(921, f5_8_2.store());
+    let n2465 = L::load(cpu, a.read(852));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2474 = (-a5_10).madd(f5_8_2, n2465);
-    store(&a[922], n2474.store());
-    let f5_9_5_unscaled = L::load(cpu, load(&a[847]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_4_1 = L::load(cpu, load(&a[838]));
-    let a5_8 = L::load(cpu, load(&a[263]));
+    a.write(922, n2474.store());
+    let f5_9_5_unscaled = L::load(cpu, a.read(847));
+    let a5_9 = L::load(cpu, a.read(264));
+    let a5_7 = L::load(cpu, a.read(262));
+    let f5_4_1 = L::load(cpu, a.read(838));
+    let a5_8 = L::load(cpu, a.read(263));
     let n2476 = (-a5_10)
         .madd(
             f5_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)),
         );
-    store(&a[923], n2476.store());
+    a.write(923, n2476.store());
 }
 /// Task 27 `adot_5^1..2,4..10+…`: 70 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -2086,68 +2087,68 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_3 = L::load(cpu, load(&a[772]));
-    let v5_3 = L::load(cpu, load(&a[695]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_3 = L::load(cpu, a.read(772));
+    let v5_3 = L::load(cpu, a.read(695));
     let ebar5_3 = w5_3 - v5_3;
-    let w5_4 = L::load(cpu, load(&a[773]));
-    let v5_4 = L::load(cpu, load(&a[696]));
+    let w5_4 = L::load(cpu, a.read(773));
+    let v5_4 = L::load(cpu, a.read(696));
     let ebar5_4 = w5_4 - v5_4;
-    let w5_5 = L::load(cpu, load(&a[897]));
-    let v5_5 = L::load(cpu, load(&a[564]));
+    let w5_5 = L::load(cpu, a.read(897));
+    let v5_5 = L::load(cpu, a.read(564));
     let ebar5_5 = w5_5 - v5_5;
-    let ebar5_2 = L::load(cpu, load(&a[914]));
-    let f5_2_2 = L::load(cpu, load(&a[833]));
+    let ebar5_2 = L::load(cpu, a.read(914));
+    let f5_2_2 = L::load(cpu, a.read(833));
     let adot5_1_t2 = ebar5_2 * f5_2_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1_t1 = L::load(cpu, load(&a[916]));
-    let f5_1_0 = L::load(cpu, load(&a[834]));
-    let ebar5_0 = L::load(cpu, load(&a[912]));
+    let p5_1 = L::load(cpu, a.read(162));
+    let adot5_1_t1 = L::load(cpu, a.read(916));
+    let f5_1_0 = L::load(cpu, a.read(834));
+    let ebar5_0 = L::load(cpu, a.read(912));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let n1646 = L::load(cpu, load(&a[918]));
+    a.write(353, adot5_1.store());
+    let p5_2 = L::load(cpu, a.read(163));
+    let n1646 = L::load(cpu, a.read(918));
     let adot5_2 = p5_2 * (adot5_1_t2 + n1646);
-    store(&a[354], adot5_2.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[837]));
-    let f5_4_1 = L::load(cpu, load(&a[838]));
-    let ebar5_1 = L::load(cpu, load(&a[913]));
-    let f5_4_0 = L::load(cpu, load(&a[919]));
+    a.write(354, adot5_2.store());
+    let p5_4 = L::load(cpu, a.read(165));
+    let f5_4_2_unscaled = L::load(cpu, a.read(837));
+    let f5_4_1 = L::load(cpu, a.read(838));
+    let ebar5_1 = L::load(cpu, a.read(913));
+    let f5_4_0 = L::load(cpu, a.read(919));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[356], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[841]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[839]));
-    let f5_5_0 = L::load(cpu, load(&a[840]));
+    a.write(356, adot5_4.store());
+    let p5_5 = L::load(cpu, a.read(166));
+    let f5_5_2 = L::load(cpu, a.read(841));
+    let f5_5_1_unscaled = L::load(cpu, a.read(839));
+    let f5_5_0 = L::load(cpu, a.read(840));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[357], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[844]));
-    let f5_6_1 = L::load(cpu, load(&a[843]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[842]));
+    a.write(357, adot5_5.store());
+    let p5_6 = L::load(cpu, a.read(167));
+    let f5_6_2 = L::load(cpu, a.read(844));
+    let f5_6_1 = L::load(cpu, a.read(843));
+    let f5_6_0_unscaled = L::load(cpu, a.read(842));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
             ));
-    store(&a[358], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[845]));
-    let f5_7_2 = L::load(cpu, load(&a[882]));
-    let f5_7_1 = L::load(cpu, load(&a[920]));
+    a.write(358, adot5_6.store());
+    let p5_7 = L::load(cpu, a.read(168));
+    let f5_7_3_unscaled = L::load(cpu, a.read(845));
+    let f5_7_2 = L::load(cpu, a.read(882));
+    let f5_7_1 = L::load(cpu, a.read(920));
     let adot5_7 = p5_7
         * ((-ebar5_5)
             .madd(
@@ -2162,10 +2163,10 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_8_4_unscaled = L::load(cpu, load(&a[846]));
-    let f5_8_2 = L::load(cpu, load(&a[921]));
+    a.write(359, adot5_7.store());
+    let p5_8 = L::load(cpu, a.read(169));
+    let f5_8_4_unscaled = L::load(cpu, a.read(846));
+    let f5_8_2 = L::load(cpu, a.read(921));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -2177,9 +2178,9 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
-    store(&a[360], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[847]));
+    a.write(360, adot5_8.store());
+    let p5_9 = L::load(cpu, a.read(170));
+    let f5_9_5_unscaled = L::load(cpu, a.read(847));
     let adot5_9 = p5_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2190,14 +2191,14 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
-    store(&a[361], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[171]));
+    a.write(361, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(171));
     let adot5_10 = p5_10
         * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
-    store(&a[362], adot5_10.store());
+    a.write(362, adot5_10.store());
 }
 /// Task 28 `F_4..6+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -2206,24 +2207,24 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_4 = L::load(cpu, load(&a[883]));
-    let n2146 = L::load(cpu, load(&a[872]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd6_4 = L::load(cpu, a.read(883));
+    let n2146 = L::load(cpu, a.read(872));
     let f6_7_2 = wd6_4 + n2146;
-    store(&a[928], f6_7_2.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_2 = L::load(cpu, load(&a[763]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[761]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let n2313 = L::load(cpu, load(&a[876]));
-    let n2310 = L::load(cpu, load(&a[764]));
-    let f6_8_2 = L::load(cpu, load(&a[885]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(928, f6_7_2.store());
+    let a6_7 = L::load(cpu, a.read(278));
+    let f6_6_2 = L::load(cpu, a.read(763));
+    let a6_6 = L::load(cpu, a.read(277));
+    let f6_5_2 = L::load(cpu, a.read(761));
+    let a6_5 = L::load(cpu, a.read(276));
+    let n2313 = L::load(cpu, a.read(876));
+    let n2310 = L::load(cpu, a.read(764));
+    let f6_8_2 = L::load(cpu, a.read(885));
+    let a6_8 = L::load(cpu, a.read(279));
     let F6_2 = a6_8
         .madd(
             f6_8_2,
@@ -2237,18 +2238,18 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let f6_7_1 = L::load(cpu, load(&a[884]));
-    let n2325 = L::load(cpu, load(&a[878]));
-    let f6_5_0 = L::load(cpu, load(&a[760]));
-    let n2315 = L::load(cpu, load(&a[765]));
-    let a6_9 = L::load(cpu, load(&a[280]));
+    let f6_7_1 = L::load(cpu, a.read(884));
+    let n2325 = L::load(cpu, a.read(878));
+    let f6_5_0 = L::load(cpu, a.read(760));
+    let n2315 = L::load(cpu, a.read(765));
+    let a6_9 = L::load(cpu, a.read(280));
     let F6_0 = (-a6_9)
         .madd(
             f6_7_2,
             (-a6_8).madd(f6_7_1, L::c(cpu, 2.0).madd(n2325, a6_5.madd(f6_5_0, n2315))),
         );
-    let f6_8_4_unscaled = L::load(cpu, load(&a[873]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    let f6_8_4_unscaled = L::load(cpu, a.read(873));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_4 = a6_10
         .madd(
             f6_7_2,
@@ -2258,27 +2259,27 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    let n2428 = L::load(cpu, load(&a[851]));
-    let f5_7_2 = L::load(cpu, load(&a[882]));
-    let a5_7 = L::load(cpu, load(&a[262]));
+    let n2428 = L::load(cpu, a.read(851));
+    let f5_7_2 = L::load(cpu, a.read(882));
+    let a5_7 = L::load(cpu, a.read(262));
     let n2437 = a5_7.madd(f5_7_2, n2428);
-    store(&a[929], n2437.store());
-    let X6_20 = L::load(cpu, load(&a[704]));
-    let X6_00 = L::load(cpu, load(&a[705]));
+    a.write(929, n2437.store());
+    let X6_20 = L::load(cpu, a.read(704));
+    let X6_00 = L::load(cpu, a.read(705));
     let n2482 = (-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0));
-    store(&a[930], n2482.store());
+    a.write(930, n2482.store());
     let n2492 = (-X6_20).madd(F6_0, X6_00 * F6_2);
-    store(&a[931], n2492.store());
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2466 = L::load(cpu, load(&a[853]));
+    a.write(931, n2492.store());
+    let a5_10 = L::load(cpu, a.read(265));
+    let n2466 = L::load(cpu, a.read(853));
     let F5_4 = F6_4 + (a5_10.madd(f5_7_2, n2466));
-    store(&a[932], F5_4.store());
-    let X5_01 = L::load(cpu, load(&a[523]));
+    a.write(932, F5_4.store());
+    let X5_01 = L::load(cpu, a.read(523));
     let F4_t2 = X5_01 * F5_4;
-    store(&a[933], F4_t2.store());
+    a.write(933, F4_t2.store());
 }
 /// Task 29 `F_3..5+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -2287,57 +2288,57 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[512]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd5 = L::load(cpu, a.read(65));
+    let qdr5 = L::load(cpu, a.read(512));
     let s5 = qd5 - qdr5;
-    let f5_8_2 = L::load(cpu, load(&a[921]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2437 = L::load(cpu, load(&a[929]));
-    let n2492 = L::load(cpu, load(&a[931]));
+    let f5_8_2 = L::load(cpu, a.read(921));
+    let a5_8 = L::load(cpu, a.read(263));
+    let n2437 = L::load(cpu, a.read(929));
+    let n2492 = L::load(cpu, a.read(931));
     let F5_2 = a5_8.madd(f5_8_2, n2437) + n2492;
-    let n2474 = L::load(cpu, load(&a[922]));
-    let n2493 = L::load(cpu, load(&a[901]));
+    let n2474 = L::load(cpu, a.read(922));
+    let n2493 = L::load(cpu, a.read(901));
     let F5_3 = n2474 + n2493;
-    let n2476 = L::load(cpu, load(&a[923]));
-    let n2497 = L::load(cpu, load(&a[902]));
+    let n2476 = L::load(cpu, a.read(923));
+    let n2497 = L::load(cpu, a.read(902));
     let F5_5 = n2476 + n2497;
-    store(&a[944], F5_5.store());
-    let kd5 = L::load(cpu, load(&a[161]));
+    a.write(944, F5_5.store());
+    let kd5 = L::load(cpu, a.read(161));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[352], tau5.store());
-    let X5_00 = L::load(cpu, load(&a[524]));
+    a.write(352, tau5.store());
+    let X5_00 = L::load(cpu, a.read(524));
     let F4_t1 = X5_00 * F5_3;
-    let X5_01 = L::load(cpu, load(&a[523]));
-    let F5_4 = L::load(cpu, load(&a[932]));
+    let X5_01 = L::load(cpu, a.read(523));
+    let F5_4 = L::load(cpu, a.read(932));
     let n2621 = X5_00.madd(F5_4, X5_01 * F5_3);
-    store(&a[945], n2621.store());
-    let n2572 = L::load(cpu, load(&a[814]));
-    let F4_t2 = L::load(cpu, load(&a[933]));
+    a.write(945, n2621.store());
+    let n2572 = L::load(cpu, a.read(814));
+    let F4_t2 = L::load(cpu, a.read(933));
     let F4_2 = n2572
         + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    store(&a[946], F4_2.store());
-    let n2598 = L::load(cpu, load(&a[816]));
+    a.write(946, F4_2.store());
+    let n2598 = L::load(cpu, a.read(816));
     let F4_3 = n2598 + (F4_t1 - F4_t2);
-    let n2600 = L::load(cpu, load(&a[818]));
+    let n2600 = L::load(cpu, a.read(818));
     let F4_5 = F5_5 + n2600;
-    let X4_00_neg = L::load(cpu, load(&a[448]));
+    let X4_00_neg = L::load(cpu, a.read(448));
     let F3_t1 = X4_00_neg * F4_3;
-    store(&a[947], F3_t1.store());
-    let X4_20 = L::load(cpu, load(&a[449]));
+    a.write(947, F3_t1.store());
+    let X4_20 = L::load(cpu, a.read(449));
     let F3_t2 = X4_20 * F4_5;
-    store(&a[948], F3_t2.store());
+    a.write(948, F3_t2.store());
     let n2744 = F3_t2 - F3_t1;
-    store(&a[949], n2744.store());
+    a.write(949, n2744.store());
     let n2749 = X4_00_neg.madd(F4_5, X4_20 * F4_3);
-    store(&a[950], n2749.store());
+    a.write(950, n2749.store());
 }
 /// Task 30 `f_3^1+F_3..4`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -2346,36 +2347,36 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t11 = L::load(cpu, load(&a[610]));
-    let f3_1_t12 = L::load(cpu, load(&a[611]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f3_1_t11 = L::load(cpu, a.read(610));
+    let f3_1_t12 = L::load(cpu, a.read(611));
     let f3_2_2 = f3_1_t11 + f3_1_t12;
-    store(&a[960], f3_2_2.store());
-    let n2599 = L::load(cpu, load(&a[817]));
-    let n2621 = L::load(cpu, load(&a[945]));
+    a.write(960, f3_2_2.store());
+    let n2599 = L::load(cpu, a.read(817));
+    let n2621 = L::load(cpu, a.read(945));
     let F4_4 = n2599 + n2621;
-    store(&a[961], F4_4.store());
-    let f3_7_2 = L::load(cpu, load(&a[660]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let f3_5_2 = L::load(cpu, load(&a[621]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[623]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2682 = L::load(cpu, load(&a[662]));
+    a.write(961, F4_4.store());
+    let f3_7_2 = L::load(cpu, a.read(660));
+    let a3_10 = L::load(cpu, a.read(233));
+    let f3_5_2 = L::load(cpu, a.read(621));
+    let a3_9 = L::load(cpu, a.read(232));
+    let f3_8_4_unscaled = L::load(cpu, a.read(623));
+    let a3_8 = L::load(cpu, a.read(231));
+    let n2682 = L::load(cpu, a.read(662));
     let F3_4 = F4_4
         + (a3_10
             .madd(
                 f3_7_2,
                 (-a3_9).madd(f3_5_2, L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, n2682)),
             ));
-    store(&a[962], F3_4.store());
+    a.write(962, F3_4.store());
 }
 /// Task 31 `adot_3^1..2,5..8,10`: 54 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -2384,56 +2385,56 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar3_2 = L::load(cpu, load(&a[604]));
-    let f3_2_2 = L::load(cpu, load(&a[960]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar3_2 = L::load(cpu, a.read(604));
+    let f3_2_2 = L::load(cpu, a.read(960));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let adot3_1_t1 = L::load(cpu, load(&a[613]));
-    let f3_1_0 = L::load(cpu, load(&a[786]));
-    let ebar3_0 = L::load(cpu, load(&a[550]));
+    let p3_1 = L::load(cpu, a.read(130));
+    let adot3_1_t1 = L::load(cpu, a.read(613));
+    let f3_1_0 = L::load(cpu, a.read(786));
+    let ebar3_0 = L::load(cpu, a.read(550));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let f3_2_1 = L::load(cpu, load(&a[615]));
-    let ebar3_1 = L::load(cpu, load(&a[407]));
-    let adot3_2_t1 = L::load(cpu, load(&a[616]));
+    a.write(321, adot3_1.store());
+    let p3_2 = L::load(cpu, a.read(131));
+    let f3_2_1 = L::load(cpu, a.read(615));
+    let ebar3_1 = L::load(cpu, a.read(407));
+    let adot3_2_t1 = L::load(cpu, a.read(616));
     let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, adot3_2_t1)));
-    store(&a[322], adot3_2.store());
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[621]));
-    let f3_5_1_unscaled = L::load(cpu, load(&a[620]));
-    let f3_5_0 = L::load(cpu, load(&a[659]));
+    a.write(322, adot3_2.store());
+    let p3_5 = L::load(cpu, a.read(134));
+    let f3_5_2 = L::load(cpu, a.read(621));
+    let f3_5_1_unscaled = L::load(cpu, a.read(620));
+    let f3_5_0 = L::load(cpu, a.read(659));
     let adot3_5 = p3_5
         * (ebar3_2
             .madd(
                 f3_5_2,
                 (-L::c(cpu, 2.0)).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
             ));
-    store(&a[325], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[791]));
-    let f3_6_1 = L::load(cpu, load(&a[790]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[789]));
+    a.write(325, adot3_5.store());
+    let p3_6 = L::load(cpu, a.read(135));
+    let f3_6_2 = L::load(cpu, a.read(791));
+    let f3_6_1 = L::load(cpu, a.read(790));
+    let f3_6_0_unscaled = L::load(cpu, a.read(789));
     let adot3_6 = p3_6
         * (ebar3_2
             .madd(
                 f3_6_2,
                 ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
             ));
-    store(&a[326], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let f3_4_0 = L::load(cpu, load(&a[787]));
-    let ebar3_5 = L::load(cpu, load(&a[785]));
-    let ebar2_0 = L::load(cpu, load(&a[592]));
-    let f3_7_3_unscaled = L::load(cpu, load(&a[792]));
-    let ebar3_3 = L::load(cpu, load(&a[784]));
-    let f3_7_2 = L::load(cpu, load(&a[660]));
-    let f3_7_1 = L::load(cpu, load(&a[793]));
+    a.write(326, adot3_6.store());
+    let p3_7 = L::load(cpu, a.read(136));
+    let f3_4_0 = L::load(cpu, a.read(787));
+    let ebar3_5 = L::load(cpu, a.read(785));
+    let ebar2_0 = L::load(cpu, a.read(592));
+    let f3_7_3_unscaled = L::load(cpu, a.read(792));
+    let ebar3_3 = L::load(cpu, a.read(784));
+    let f3_7_2 = L::load(cpu, a.read(660));
+    let f3_7_1 = L::load(cpu, a.read(793));
     let adot3_7 = p3_7
         * ((-ebar3_5)
             .madd(
@@ -2448,11 +2449,11 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[327], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f3_4_1 = L::load(cpu, load(&a[788]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[623]));
-    let f3_8_2 = L::load(cpu, load(&a[794]));
+    a.write(327, adot3_7.store());
+    let p3_8 = L::load(cpu, a.read(137));
+    let f3_4_1 = L::load(cpu, a.read(788));
+    let f3_8_4_unscaled = L::load(cpu, a.read(623));
+    let f3_8_2 = L::load(cpu, a.read(794));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
@@ -2464,15 +2465,15 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
-    store(&a[328], adot3_8.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
+    a.write(328, adot3_8.store());
+    let p3_10 = L::load(cpu, a.read(139));
     let adot3_10 = -(p3_10
         * (ebar3_5
             .madd(f3_7_1, L::c(cpu, 0.425).madd(ebar2_0 * f3_7_2, ebar3_3 * f3_8_2))));
-    store(&a[330], adot3_10.store());
+    a.write(330, adot3_10.store());
 }
 /// Task 32 `adot_6^1..10+…`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -2481,84 +2482,84 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1919 = L::load(cpu, load(&a[777]));
-    let X6_20 = L::load(cpu, load(&a[704]));
-    let w5_5 = L::load(cpu, load(&a[897]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1919 = L::load(cpu, a.read(777));
+    let X6_20 = L::load(cpu, a.read(704));
+    let w5_5 = L::load(cpu, a.read(897));
     let w6_3 = (-w5_5).madd(X6_20, n1919);
-    let w5_4 = L::load(cpu, load(&a[773]));
-    let w5_0 = L::load(cpu, load(&a[527]));
+    let w5_4 = L::load(cpu, a.read(773));
+    let w5_0 = L::load(cpu, a.read(527));
     let w6_4 = (-L::c(cpu, 0.09465)).madd(w5_0, w5_4);
-    let w6_0 = L::load(cpu, load(&a[730]));
-    let v6_0 = L::load(cpu, load(&a[725]));
+    let w6_0 = L::load(cpu, a.read(730));
+    let v6_0 = L::load(cpu, a.read(725));
     let ebar6_0 = w6_0 - v6_0;
-    let w6_1 = L::load(cpu, load(&a[732]));
-    let v6_1 = L::load(cpu, load(&a[729]));
+    let w6_1 = L::load(cpu, a.read(732));
+    let v6_1 = L::load(cpu, a.read(729));
     let ebar6_1 = w6_1 - v6_1;
-    let w6_2 = L::load(cpu, load(&a[731]));
-    let v6_2 = L::load(cpu, load(&a[726]));
+    let w6_2 = L::load(cpu, a.read(731));
+    let v6_2 = L::load(cpu, a.read(726));
     let ebar6_2 = w6_2 - v6_2;
-    let v6_3 = L::load(cpu, load(&a[864]));
+    let v6_3 = L::load(cpu, a.read(864));
     let ebar6_3 = w6_3 - v6_3;
-    let v6_4 = L::load(cpu, load(&a[865]));
+    let v6_4 = L::load(cpu, a.read(865));
     let ebar6_4 = w6_4 - v6_4;
-    let f6_1_1 = L::load(cpu, load(&a[752]));
+    let f6_1_1 = L::load(cpu, a.read(752));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let f6_2_2 = L::load(cpu, load(&a[753]));
+    let f6_2_2 = L::load(cpu, a.read(753));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let f6_1_0 = L::load(cpu, load(&a[754]));
+    let p6_1 = L::load(cpu, a.read(178));
+    let f6_1_0 = L::load(cpu, a.read(754));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[369], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[755]));
+    a.write(369, adot6_1.store());
+    let f6_3_0 = L::load(cpu, a.read(755));
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let f6_2_1 = L::load(cpu, load(&a[756]));
+    let p6_2 = L::load(cpu, a.read(179));
+    let f6_2_1 = L::load(cpu, a.read(756));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[370], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[757]));
+    a.write(370, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(180));
+    let f6_3_2 = L::load(cpu, a.read(757));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[867]));
-    let f6_4_1 = L::load(cpu, load(&a[759]));
-    let f6_4_0 = L::load(cpu, load(&a[758]));
+    a.write(371, adot6_3.store());
+    let p6_4 = L::load(cpu, a.read(181));
+    let f6_4_2_unscaled = L::load(cpu, a.read(867));
+    let f6_4_1 = L::load(cpu, a.read(759));
+    let f6_4_0 = L::load(cpu, a.read(758));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[372], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[761]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[868]));
-    let f6_5_0 = L::load(cpu, load(&a[760]));
+    a.write(372, adot6_4.store());
+    let p6_5 = L::load(cpu, a.read(182));
+    let f6_5_2 = L::load(cpu, a.read(761));
+    let f6_5_1_unscaled = L::load(cpu, a.read(868));
+    let f6_5_0 = L::load(cpu, a.read(760));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[373], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[763]));
-    let f6_6_1 = L::load(cpu, load(&a[762]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[869]));
+    a.write(373, adot6_5.store());
+    let p6_6 = L::load(cpu, a.read(183));
+    let f6_6_2 = L::load(cpu, a.read(763));
+    let f6_6_1 = L::load(cpu, a.read(762));
+    let f6_6_0_unscaled = L::load(cpu, a.read(869));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[374], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let ebar6_5 = L::load(cpu, load(&a[898]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[870]));
-    let f6_7_2 = L::load(cpu, load(&a[928]));
-    let f6_7_1 = L::load(cpu, load(&a[884]));
+    a.write(374, adot6_6.store());
+    let p6_7 = L::load(cpu, a.read(184));
+    let ebar6_5 = L::load(cpu, a.read(898));
+    let f6_7_3_unscaled = L::load(cpu, a.read(870));
+    let f6_7_2 = L::load(cpu, a.read(928));
+    let f6_7_1 = L::load(cpu, a.read(884));
     let adot6_7 = p6_7
         * ((-ebar6_5)
             .madd(
@@ -2573,10 +2574,10 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[375], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[873]));
-    let f6_8_2 = L::load(cpu, load(&a[885]));
+    a.write(375, adot6_7.store());
+    let p6_8 = L::load(cpu, a.read(185));
+    let f6_8_4_unscaled = L::load(cpu, a.read(873));
+    let f6_8_2 = L::load(cpu, a.read(885));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
@@ -2588,9 +2589,9 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[875]));
+    a.write(376, adot6_8.store());
+    let p6_9 = L::load(cpu, a.read(186));
+    let f6_9_5_unscaled = L::load(cpu, a.read(875));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2601,14 +2602,14 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
+    a.write(377, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(187));
     let adot6_10 = p6_10
         * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
-    store(&a[378], adot6_10.store());
+    a.write(378, adot6_10.store());
 }
 /// Task 33 `F_4..5`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -2617,22 +2618,22 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_7_2 = L::load(cpu, load(&a[882]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_7_1 = L::load(cpu, load(&a[920]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2422 = L::load(cpu, load(&a[850]));
-    let f5_5_0 = L::load(cpu, load(&a[840]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_0 = L::load(cpu, load(&a[919]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2403 = L::load(cpu, load(&a[848]));
-    let n2482 = L::load(cpu, load(&a[930]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_7_2 = L::load(cpu, a.read(882));
+    let a5_9 = L::load(cpu, a.read(264));
+    let f5_7_1 = L::load(cpu, a.read(920));
+    let a5_8 = L::load(cpu, a.read(263));
+    let n2422 = L::load(cpu, a.read(850));
+    let f5_5_0 = L::load(cpu, a.read(840));
+    let a5_5 = L::load(cpu, a.read(260));
+    let f5_4_0 = L::load(cpu, a.read(919));
+    let a5_4 = L::load(cpu, a.read(259));
+    let n2403 = L::load(cpu, a.read(848));
+    let n2482 = L::load(cpu, a.read(930));
     let F5_0 = (-a5_9)
         .madd(
             f5_7_2,
@@ -2643,19 +2644,19 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(n2422, a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n2403))),
                 ),
         ) + n2482;
-    let f5_8_2 = L::load(cpu, load(&a[921]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[843]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let n2416 = L::load(cpu, load(&a[849]));
-    let f5_4_1 = L::load(cpu, load(&a[838]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let f5_1_1 = L::load(cpu, load(&a[915]));
-    let f5_2_1 = L::load(cpu, load(&a[917]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let F5_t2 = L::load(cpu, load(&a[900]));
-    let n2485 = L::load(cpu, load(&a[899]));
+    let f5_8_2 = L::load(cpu, a.read(921));
+    let a5_7 = L::load(cpu, a.read(262));
+    let f5_6_1 = L::load(cpu, a.read(843));
+    let a5_6 = L::load(cpu, a.read(261));
+    let n2416 = L::load(cpu, a.read(849));
+    let f5_4_1 = L::load(cpu, a.read(838));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_1 = L::load(cpu, a.read(256));
+    let f5_1_1 = L::load(cpu, a.read(915));
+    let f5_2_1 = L::load(cpu, a.read(917));
+    let a5_2 = L::load(cpu, a.read(257));
+    let F5_t2 = L::load(cpu, a.read(900));
+    let n2485 = L::load(cpu, a.read(899));
     let F5_1 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2673,15 +2674,15 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         ) + (L::c(cpu, 0.09465).madd(F5_t2, n2485));
-    let X5_00 = L::load(cpu, load(&a[524]));
-    let X5_01 = L::load(cpu, load(&a[523]));
+    let X5_00 = L::load(cpu, a.read(524));
+    let X5_01 = L::load(cpu, a.read(523));
     let n2604 = (-X5_01).madd(F5_1, X5_00 * F5_0);
-    store(&a[976], n2604.store());
+    a.write(976, n2604.store());
     let n2609 = X5_00.madd(F5_1, X5_01 * F5_0);
-    store(&a[977], n2609.store());
+    a.write(977, n2609.store());
 }
 /// Task 34 `F_3..4`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -2690,34 +2691,34 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2587 = L::load(cpu, load(&a[815]));
-    let F5_5 = L::load(cpu, load(&a[944]));
-    let n2604 = L::load(cpu, load(&a[976]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2587 = L::load(cpu, a.read(815));
+    let F5_5 = L::load(cpu, a.read(944));
+    let n2604 = L::load(cpu, a.read(976));
     let F4_0 = n2587 + (L::c(cpu, 0.093).madd(F5_5, n2604));
-    let X4_00_neg = L::load(cpu, load(&a[448]));
-    let F4_2 = L::load(cpu, load(&a[946]));
-    let X4_20 = L::load(cpu, load(&a[449]));
-    let F4_4 = L::load(cpu, load(&a[961]));
+    let X4_00_neg = L::load(cpu, a.read(448));
+    let F4_2 = L::load(cpu, a.read(946));
+    let X4_20 = L::load(cpu, a.read(449));
+    let F4_4 = L::load(cpu, a.read(961));
     let n2729 = (-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, X4_20 * F4_2));
-    store(&a[992], n2729.store());
-    let f3_8_2 = L::load(cpu, load(&a[794]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_2 = L::load(cpu, load(&a[660]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_2 = L::load(cpu, load(&a[791]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_2 = L::load(cpu, load(&a[621]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2658 = L::load(cpu, load(&a[795]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_2_2 = L::load(cpu, load(&a[960]));
-    let n2647 = L::load(cpu, load(&a[661]));
+    a.write(992, n2729.store());
+    let f3_8_2 = L::load(cpu, a.read(794));
+    let a3_8 = L::load(cpu, a.read(231));
+    let f3_7_2 = L::load(cpu, a.read(660));
+    let a3_7 = L::load(cpu, a.read(230));
+    let f3_6_2 = L::load(cpu, a.read(791));
+    let a3_6 = L::load(cpu, a.read(229));
+    let f3_5_2 = L::load(cpu, a.read(621));
+    let a3_5 = L::load(cpu, a.read(228));
+    let n2658 = L::load(cpu, a.read(795));
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_1 = L::load(cpu, a.read(224));
+    let f3_2_2 = L::load(cpu, a.read(960));
+    let n2647 = L::load(cpu, a.read(661));
     let F3_2 = a3_8
         .madd(
             f3_8_2,
@@ -2736,10 +2737,10 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         ) - (X4_00_neg.madd(F4_2, X4_20 * F4_0));
-    store(&a[993], F3_2.store());
+    a.write(993, F3_2.store());
 }
 /// Task 35 `F_1..3`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -2748,20 +2749,20 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_8_2 = L::load(cpu, load(&a[794]));
-    let a3_10 = L::load(cpu, load(&a[233]));
-    let f3_6_2 = L::load(cpu, load(&a[791]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_6_1 = L::load(cpu, load(&a[790]));
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let f3_7_3_unscaled = L::load(cpu, load(&a[792]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2744 = L::load(cpu, load(&a[949]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f3_8_2 = L::load(cpu, a.read(794));
+    let a3_10 = L::load(cpu, a.read(233));
+    let f3_6_2 = L::load(cpu, a.read(791));
+    let a3_9 = L::load(cpu, a.read(232));
+    let f3_6_1 = L::load(cpu, a.read(790));
+    let a3_8 = L::load(cpu, a.read(231));
+    let f3_7_3_unscaled = L::load(cpu, a.read(792));
+    let a3_7 = L::load(cpu, a.read(230));
+    let n2744 = L::load(cpu, a.read(949));
     let F3_3 = (-a3_10)
         .madd(
             f3_8_2,
@@ -2771,39 +2772,39 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
                 ),
         ) + n2744;
-    let n2722 = L::load(cpu, load(&a[797]));
-    let n2749 = L::load(cpu, load(&a[950]));
+    let n2722 = L::load(cpu, a.read(797));
+    let n2749 = L::load(cpu, a.read(950));
     let F3_5 = n2722 - n2749;
-    let X3_20 = L::load(cpu, load(&a[432]));
+    let X3_20 = L::load(cpu, a.read(432));
     let F2_t1 = X3_20 * F3_3;
-    store(&a[1008], F2_t1.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
+    a.write(1008, F2_t1.store());
+    let X3_00 = L::load(cpu, a.read(433));
     let F2_t2 = X3_00 * F3_5;
-    store(&a[1009], F2_t2.store());
+    a.write(1009, F2_t2.store());
     let F2_t3 = X3_00 * F3_3;
-    store(&a[1010], F2_t3.store());
+    a.write(1010, F2_t3.store());
     let F2_t4 = X3_20 * F3_5;
-    store(&a[1011], F2_t4.store());
-    let f2_7_1 = L::load(cpu, load(&a[656]));
-    let a2_10 = L::load(cpu, load(&a[217]));
-    let f2_9_5_unscaled = L::load(cpu, load(&a[651]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let f2_4_0 = L::load(cpu, load(&a[599]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let f2_4_1 = L::load(cpu, load(&a[600]));
-    let a2_8 = L::load(cpu, load(&a[215]));
+    a.write(1011, F2_t4.store());
+    let f2_7_1 = L::load(cpu, a.read(656));
+    let a2_10 = L::load(cpu, a.read(217));
+    let f2_9_5_unscaled = L::load(cpu, a.read(651));
+    let a2_9 = L::load(cpu, a.read(216));
+    let f2_4_0 = L::load(cpu, a.read(599));
+    let a2_7 = L::load(cpu, a.read(214));
+    let f2_4_1 = L::load(cpu, a.read(600));
+    let a2_8 = L::load(cpu, a.read(215));
     let F2_5 = (-a2_10)
         .madd(
             f2_7_1,
             L::c(cpu, 2.0)
                 .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
         ) + (F2_t2 - F2_t1);
-    let X2_20 = L::load(cpu, load(&a[417]));
+    let X2_20 = L::load(cpu, a.read(417));
     let n2943 = X2_20 * F2_5;
-    store(&a[1012], n2943.store());
+    a.write(1012, n2943.store());
 }
 /// Task 36 `F_2..4+tau_2..4`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -2812,37 +2813,37 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f4_8_2 = L::load(cpu, load(&a[811]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let n2561 = L::load(cpu, load(&a[813]));
-    let n2609 = L::load(cpu, load(&a[977]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f4_8_2 = L::load(cpu, a.read(811));
+    let a4_9 = L::load(cpu, a.read(248));
+    let n2561 = L::load(cpu, a.read(813));
+    let n2609 = L::load(cpu, a.read(977));
     let F4_1 = (-a4_9).madd(f4_8_2, n2561) + n2609;
-    let s4 = L::load(cpu, load(&a[404]));
-    let kd4 = L::load(cpu, load(&a[145]));
+    let s4 = L::load(cpu, a.read(404));
+    let kd4 = L::load(cpu, a.read(145));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
-    let f3_8_2 = L::load(cpu, load(&a[794]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_7_1 = L::load(cpu, load(&a[793]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let f3_6_1 = L::load(cpu, load(&a[790]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_1_unscaled = L::load(cpu, load(&a[620]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_1 = L::load(cpu, load(&a[788]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_1_1 = L::load(cpu, load(&a[612]));
-    let f3_2_1 = L::load(cpu, load(&a[615]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let F3_t2 = L::load(cpu, load(&a[948]));
-    let F3_t1 = L::load(cpu, load(&a[947]));
+    a.write(336, tau4.store());
+    let f3_8_2 = L::load(cpu, a.read(794));
+    let a3_9 = L::load(cpu, a.read(232));
+    let f3_7_1 = L::load(cpu, a.read(793));
+    let a3_7 = L::load(cpu, a.read(230));
+    let f3_6_1 = L::load(cpu, a.read(790));
+    let a3_6 = L::load(cpu, a.read(229));
+    let f3_5_1_unscaled = L::load(cpu, a.read(620));
+    let a3_5 = L::load(cpu, a.read(228));
+    let f3_4_1 = L::load(cpu, a.read(788));
+    let a3_4 = L::load(cpu, a.read(227));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_1 = L::load(cpu, a.read(224));
+    let f3_1_1 = L::load(cpu, a.read(612));
+    let f3_2_1 = L::load(cpu, a.read(615));
+    let a3_2 = L::load(cpu, a.read(225));
+    let F3_t2 = L::load(cpu, a.read(948));
+    let F3_t1 = L::load(cpu, a.read(947));
     let F3_1 = (-a3_9)
         .madd(
             f3_8_2,
@@ -2860,22 +2861,22 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         ) + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    let s3 = L::load(cpu, load(&a[402]));
-    let kd3 = L::load(cpu, load(&a[129]));
+    let s3 = L::load(cpu, a.read(402));
+    let kd3 = L::load(cpu, a.read(129));
     let tau3 = (-kd3).madd(s3, F3_1);
-    store(&a[320], tau3.store());
-    let n2844 = L::load(cpu, load(&a[674]));
-    let F2_t4 = L::load(cpu, load(&a[1011]));
-    let F2_t3 = L::load(cpu, load(&a[1010]));
+    a.write(320, tau3.store());
+    let n2844 = L::load(cpu, a.read(674));
+    let F2_t4 = L::load(cpu, a.read(1011));
+    let F2_t3 = L::load(cpu, a.read(1010));
     let F2_1 = n2844
         + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let s2 = L::load(cpu, load(&a[480]));
-    let kd2 = L::load(cpu, load(&a[113]));
+    let s2 = L::load(cpu, a.read(480));
+    let kd2 = L::load(cpu, a.read(113));
     let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    a.write(304, tau2.store());
 }
 /// Task 37 `F_1..3+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -2884,21 +2885,21 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2709 = L::load(cpu, load(&a[796]));
-    let n2729 = L::load(cpu, load(&a[992]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2709 = L::load(cpu, a.read(796));
+    let n2729 = L::load(cpu, a.read(992));
     let F3_0 = n2709 + n2729;
-    let n2843 = L::load(cpu, load(&a[673]));
-    let F2_t2 = L::load(cpu, load(&a[1009]));
-    let F3_4 = L::load(cpu, load(&a[962]));
-    let F2_t1 = L::load(cpu, load(&a[1008]));
-    let F3_2 = L::load(cpu, load(&a[993]));
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let X3_00 = L::load(cpu, load(&a[433]));
+    let n2843 = L::load(cpu, a.read(673));
+    let F2_t2 = L::load(cpu, a.read(1009));
+    let F3_4 = L::load(cpu, a.read(962));
+    let F2_t1 = L::load(cpu, a.read(1008));
+    let F3_2 = L::load(cpu, a.read(993));
+    let X3_20 = L::load(cpu, a.read(432));
+    let X3_00 = L::load(cpu, a.read(433));
     let F2_0 = n2843
         + ((-L::c(cpu, 0.1197))
             .madd(
@@ -2909,22 +2910,22 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
                     ),
             ));
-    let n2828 = L::load(cpu, load(&a[672]));
-    let F2_t4 = L::load(cpu, load(&a[1011]));
-    let F2_t3 = L::load(cpu, load(&a[1010]));
+    let n2828 = L::load(cpu, a.read(672));
+    let F2_t4 = L::load(cpu, a.read(1011));
+    let F2_t3 = L::load(cpu, a.read(1010));
     let F2_2 = n2828
         + (L::c(cpu, 0.1197)
             .madd(
                 F2_t4,
                 L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
             ));
-    let n2853 = L::load(cpu, load(&a[663]));
+    let n2853 = L::load(cpu, a.read(663));
     let F2_3 = n2853 + (F2_t3 + F2_t4);
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let a1_3 = L::load(cpu, load(&a[194]));
-    let n2943 = L::load(cpu, load(&a[1012]));
-    let X2_00_neg = L::load(cpu, load(&a[416]));
-    let X2_20 = L::load(cpu, load(&a[417]));
+    let qddr1 = L::load(cpu, a.read(385));
+    let a1_3 = L::load(cpu, a.read(194));
+    let n2943 = L::load(cpu, a.read(1012));
+    let X2_00_neg = L::load(cpu, a.read(416));
+    let X2_20 = L::load(cpu, a.read(417));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -2935,10 +2936,10 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(X2_00_neg * F2_3, -(X2_00_neg.madd(F2_2, X2_20 * F2_0))),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[386]));
-    let kd1 = L::load(cpu, load(&a[97]));
+    let s1 = L::load(cpu, a.read(386));
+    let kd1 = L::load(cpu, a.read(97));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[288], tau1.store());
+    a.write(288, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 30 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -3090,161 +3091,161 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_1+qddr_1+s_1+adot_1^3",
             cost: 10,
             preds: &[],
-            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_0(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "qdr_2..4+s_3..4+v_3..4+w_3..4+…",
             cost: 19,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2+v_2+…",
             cost: 19,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_3",
             cost: 16,
             preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_2..4+w_2..4+v_3+wd_3..4+…",
             cost: 36,
             preds: &[(0, 1), (1, 1), (2, 3), (3, 2), (4, 2)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2..5+wd_2..3+…",
             cost: 36,
             preds: &[(0, 1), (1, 1), (2, 3), (3, 2), (4, 2)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..2,4..5+X_5+v_5+w_5+…",
             cost: 47,
             preds: &[(1, 3), (5, 3), (6, 2)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..5+w_3..4+wd_3..4+…",
             cost: 41,
             preds: &[(1, 3), (4, 2), (5, 6), (6, 7)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2..5",
             cost: 53,
             preds: &[(1, 2), (2, 1), (3, 2), (4, 2), (5, 3), (6, 8), (7, 5), (8, 8)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..2,4..6,3^1..2,4..5,7..8+adot_2^2,4,3^1..3+…",
             cost: 48,
             preds: &[(1, 4), (2, 1), (5, 6), (6, 4), (8, 3)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1,3..7,9+adot_2^1..3,7,9+…",
             cost: 39,
             preds: &[(1, 1), (2, 1), (5, 3), (6, 4), (10, 6)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1,7..8,3^1,3,5,7+adot_2^8,10,3^3+F_2..3",
             cost: 40,
             preds: &[(1, 1), (5, 1), (6, 2), (8, 3), (9, 1), (10, 8), (11, 4)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^4..7,9+F_2+…",
             cost: 84,
             preds: &[(5, 1), (6, 1), (10, 10), (11, 10), (12, 2)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1,6..8+v_5+…",
             cost: 36,
             preds: &[(1, 3), (5, 2), (6, 1), (7, 4), (8, 4)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_4..5+v_6+w_6+f_6^1,4+…",
             cost: 37,
             preds: &[(1, 1), (4, 2), (6, 2), (7, 7), (8, 2), (15, 2)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6+f_6^1..6+F_6+…",
             cost: 60,
             preds: &[(9, 2), (15, 2), (16, 10)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_3..6+f_4^8,5^1,7+…",
             cost: 38,
             preds: &[(4, 2), (5, 4), (7, 7), (8, 4), (14, 1), (15, 2)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1,4,6..9+adot_3^4,9+F_3+…",
             cost: 73,
             preds: &[(1, 2), (5, 3), (8, 7), (9, 2), (10, 12), (12, 3), (18, 2)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..9+F_4",
             cost: 84,
             preds: &[(1, 2), (5, 2), (7, 8), (9, 3), (10, 1), (14, 7), (16, 1), (18, 1)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1..9+F_5",
             cost: 61,
             preds: &[(6, 1), (7, 5), (9, 2), (16, 1)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_6+f_6^1,4..9+F_6",
             cost: 39,
             preds: &[(7, 1), (8, 1), (14, 2), (15, 2), (16, 8)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3260,7 +3261,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (18, 1),
                 (22, 4),
             ],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3277,7 +3278,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (22, 4),
                 (23, 2),
             ],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3294,49 +3295,49 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (20, 13),
                 (24, 1),
             ],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1..2,4,7..8+adot_5^1..3+F_5+…",
             cost: 40,
             preds: &[(6, 2), (7, 5), (9, 1), (14, 1), (18, 2), (21, 6), (23, 2)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^1..2,4..10+…",
             cost: 70,
             preds: &[(8, 1), (14, 2), (18, 2), (21, 13), (23, 1), (24, 1), (26, 8)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_4..6+…",
             cost: 41,
             preds: &[(7, 1), (15, 2), (17, 5), (21, 2), (22, 4), (23, 4)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_3..5+…",
             cost: 26,
             preds: &[(4, 2), (7, 3), (20, 3), (24, 2), (26, 3), (28, 4)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1+F_3..4",
             cost: 10,
             preds: &[(10, 4), (12, 2), (20, 1), (29, 1)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^1..2,5..8,10",
             cost: 54,
             preds: &[(1, 1), (8, 1), (10, 8), (12, 2), (19, 11), (30, 1)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3353,14 +3354,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (24, 2),
                 (28, 1),
             ],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_4..5",
             cost: 34,
             preds: &[(7, 2), (21, 6), (23, 1), (24, 2), (26, 5), (28, 1)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3376,14 +3377,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (30, 2),
                 (33, 1),
             ],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1..3",
             cost: 25,
             preds: &[(2, 1), (3, 2), (10, 2), (11, 1), (12, 1), (19, 5), (29, 2)],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3400,7 +3401,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (33, 1),
                 (35, 2),
             ],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3417,7 +3418,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (34, 2),
                 (35, 5),
             ],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -3438,4 +3439,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1360;
 /// Task 0 `qdr_1+qddr_1+s_1+adot_1^3`: 10 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a, update) };
@@ -19,30 +20,30 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[384], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(384, qdr1.store());
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[385], qddr1.store());
+    a.write(385, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[386], s1.store());
-    let p1_3 = L::load(cpu, load(&a[100]));
+    a.write(386, s1.store());
+    let p1_3 = L::load(cpu, a.read(100));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[291], adot1_3.store());
+    a.write(291, adot1_3.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -53,7 +54,7 @@ fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 1 `qdr_2..4+w_3..4`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -62,36 +63,36 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(112));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[400], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(400, qdr2.store());
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(128));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[401], qdr3.store());
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+    a.write(401, qdr3.store());
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(144));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[402], qdr4.store());
+    a.write(402, qdr4.store());
     let w3_1 = qdr2 + qdr3;
-    store(&a[403], w3_1.store());
+    a.write(403, w3_1.store());
     let w4_1 = qdr4 + w3_1;
-    store(&a[404], w4_1.store());
+    a.write(404, w4_1.store());
 }
 /// Task 2 `X_2+v_2`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -100,25 +101,25 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_00_neg = sincos_q2.0;
-    store(&a[416], X2_00_neg.store());
+    a.write(416, X2_00_neg.store());
     let X2_20 = sincos_q2.1;
-    store(&a[417], X2_20.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(417, X2_20.store());
+    let qd1 = L::load(cpu, a.read(1));
     let v2_t1 = qd1 * X2_20;
-    store(&a[418], v2_t1.store());
+    a.write(418, v2_t1.store());
     let v2_t2 = qd1 * X2_00_neg;
-    store(&a[419], v2_t2.store());
+    a.write(419, v2_t2.store());
 }
 /// Task 3 `X_3+…`: 17 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -127,23 +128,23 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q3 = L::load(cpu, a.read(32));
     let sincos_q3 = q3.sin_cos();
     let X3_20 = sincos_q3.0;
-    store(&a[432], X3_20.store());
+    a.write(432, X3_20.store());
     let X3_00 = sincos_q3.1;
-    store(&a[433], X3_00.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(433, X3_00.store());
+    let qd2 = L::load(cpu, a.read(17));
     let n576 = qd2 * X3_00;
-    store(&a[434], n576.store());
+    a.write(434, n576.store());
 }
 /// Task 4 `wd_2..3+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -152,47 +153,47 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[400]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qdr2 = L::load(cpu, a.read(400));
     let s2 = qd2 - qdr2;
-    store(&a[448], s2.store());
-    let v2_t2 = L::load(cpu, load(&a[419]));
+    a.write(448, s2.store());
+    let v2_t2 = L::load(cpu, a.read(419));
     let wd2_t1 = qdr2 * v2_t2;
-    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v2_t1 = L::load(cpu, a.read(418));
     let wd2_t2 = qdr2 * v2_t1;
-    store(&a[449], wd2_t2.store());
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let X2_20 = L::load(cpu, load(&a[417]));
+    a.write(449, wd2_t2.store());
+    let qddr1 = L::load(cpu, a.read(385));
+    let X2_20 = L::load(cpu, a.read(417));
     let wd2_t3 = qddr1 * X2_20;
-    let X2_00_neg = L::load(cpu, load(&a[416]));
+    let X2_00_neg = L::load(cpu, a.read(416));
     let wd2_t4 = qddr1 * X2_00_neg;
     let n272 = (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4);
-    store(&a[450], n272.store());
+    a.write(450, n272.store());
     let wd2_0 = wd2_t1 - wd2_t3;
-    store(&a[451], wd2_0.store());
+    a.write(451, wd2_0.store());
     let wd2_2_neg = wd2_t2 + wd2_t4;
-    store(&a[452], wd2_2_neg.store());
+    a.write(452, wd2_2_neg.store());
     let wd2_5 = L::c(cpu, 0.13585)
         .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(X2_00_neg, L::c(cpu, -0.13585) * wd2_t3));
-    store(&a[453], wd2_5.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
+    a.write(453, wd2_5.store());
+    let X3_20 = L::load(cpu, a.read(432));
     let wd3_t2 = wd2_2_neg * X3_20;
-    store(&a[454], wd3_t2.store());
+    a.write(454, wd3_t2.store());
     let wd3_t3 = wd2_0 * X3_20;
-    store(&a[455], wd3_t3.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
+    a.write(455, wd3_t3.store());
+    let X3_00 = L::load(cpu, a.read(433));
     let wd3_t4 = wd2_2_neg * X3_00;
-    store(&a[456], wd3_t4.store());
+    a.write(456, wd3_t4.store());
     let n676 = L::c(cpu, 0.1197) * wd3_t3;
-    store(&a[457], n676.store());
+    a.write(457, n676.store());
 }
 /// Task 5 `w_2..3`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -201,29 +202,29 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdr1 = L::load(cpu, load(&a[384]));
-    let X2_20 = L::load(cpu, load(&a[417]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdr1 = L::load(cpu, a.read(384));
+    let X2_20 = L::load(cpu, a.read(417));
     let w2_0_neg = qdr1 * X2_20;
-    store(&a[464], w2_0_neg.store());
-    let X2_00_neg = L::load(cpu, load(&a[416]));
+    a.write(464, w2_0_neg.store());
+    let X2_00_neg = L::load(cpu, a.read(416));
     let w2_2_neg = qdr1 * X2_00_neg;
-    store(&a[465], w2_2_neg.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let X3_00 = L::load(cpu, load(&a[433]));
+    a.write(465, w2_2_neg.store());
+    let X3_20 = L::load(cpu, a.read(432));
+    let X3_00 = L::load(cpu, a.read(433));
     let w3_0 = (-w2_0_neg).madd(X3_00, w2_2_neg * X3_20);
-    store(&a[466], w3_0.store());
+    a.write(466, w3_0.store());
     let w3_2_neg = w2_2_neg.madd(X3_00, w2_0_neg * X3_20);
-    store(&a[467], w3_2_neg.store());
+    a.write(467, w3_2_neg.store());
     let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
-    store(&a[468], w3_4.store());
+    a.write(468, w3_4.store());
 }
 /// Task 6 `qddr_2..3+w_3+wd_3+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -232,42 +233,42 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(112));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[480], qddr2.store());
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+    a.write(480, qddr2.store());
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd_d3 = L::load(cpu, a.read(35));
+    let qd3 = L::load(cpu, a.read(33));
+    let lambda3 = L::load(cpu, a.read(128));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    store(&a[481], f2_1_t2.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let X3_00 = L::load(cpu, load(&a[433]));
+    a.write(481, f2_1_t2.store());
+    let qdr2 = L::load(cpu, a.read(400));
+    let X3_00 = L::load(cpu, a.read(433));
     let n625 = qdr2 * X3_00;
-    store(&a[482], n625.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let w3_0 = L::load(cpu, load(&a[466]));
+    a.write(482, n625.store());
+    let X3_20 = L::load(cpu, a.read(432));
+    let w3_0 = L::load(cpu, a.read(466));
     let w3_5 = L::c(cpu, 0.016149999999999998)
         .madd(w3_0, L::c(cpu, 0.425) * (qdr2 * X3_20));
-    store(&a[483], w3_5.store());
+    a.write(483, w3_5.store());
     let n677 = qddr2 * X3_00;
-    store(&a[484], n677.store());
+    a.write(484, n677.store());
     let n691 = L::c(cpu, 0.425) * (qddr2 * X3_20);
-    store(&a[485], n691.store());
+    a.write(485, n691.store());
     let wd3_1 = qddr2 + qddr3;
-    store(&a[486], wd3_1.store());
+    a.write(486, wd3_1.store());
 }
 /// Task 7 `qddr_4+v_2+f_2^1,6+…`: 11 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -276,36 +277,36 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd_d4 = L::load(cpu, a.read(51));
+    let qd4 = L::load(cpu, a.read(49));
+    let lambda4 = L::load(cpu, a.read(144));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v2_t1 = L::load(cpu, a.read(418));
     let v2_0 = -v2_t1;
-    let v2_t2 = L::load(cpu, load(&a[419]));
+    let v2_t2 = L::load(cpu, a.read(419));
     let v2_2 = -v2_t2;
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[496], f2_1_t1.store());
+    a.write(496, f2_1_t1.store());
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[497], f2_1_t3.store());
-    let w2_2_neg = L::load(cpu, load(&a[465]));
+    a.write(497, f2_1_t3.store());
+    let w2_2_neg = L::load(cpu, a.read(465));
     let f2_1_t8 = w2_2_neg * f2_1_t1;
-    store(&a[498], f2_1_t8.store());
-    let qddr2 = L::load(cpu, load(&a[480]));
+    a.write(498, f2_1_t8.store());
+    let qddr2 = L::load(cpu, a.read(480));
     let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t8, qddr2);
-    store(&a[499], f2_6_2.store());
-    let wd3_1 = L::load(cpu, load(&a[486]));
+    a.write(499, f2_6_2.store());
+    let wd3_1 = L::load(cpu, a.read(486));
     let wd4_1 = qddr4 + wd3_1;
-    store(&a[500], wd4_1.store());
+    a.write(500, wd4_1.store());
 }
 /// Task 8 `f_2^1,3..7,9+F_2+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -314,87 +315,87 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t2 = L::load(cpu, load(&a[419]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t2 = L::load(cpu, a.read(419));
     let v2_3 = L::c(cpu, 0.13585) * v2_t2;
-    let v2_t1 = L::load(cpu, load(&a[418]));
+    let v2_t1 = L::load(cpu, a.read(418));
     let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    let w2_2_neg = L::load(cpu, load(&a[465]));
+    let w2_2_neg = L::load(cpu, a.read(465));
     let ebar2_2 = v2_t2 - w2_2_neg;
-    store(&a[512], ebar2_2.store());
+    a.write(512, ebar2_2.store());
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t1 = L::load(cpu, load(&a[496]));
+    let qdr2 = L::load(cpu, a.read(400));
+    let f2_1_t1 = L::load(cpu, a.read(496));
     let f2_1_t10 = qdr2 * f2_1_t1;
-    let w2_0_neg = L::load(cpu, load(&a[464]));
-    let f2_1_t2 = L::load(cpu, load(&a[481]));
+    let w2_0_neg = L::load(cpu, a.read(464));
+    let f2_1_t2 = L::load(cpu, a.read(481));
     let f2_1_t11 = w2_0_neg * f2_1_t2;
     let n314 = qdr2 * f2_1_t5;
-    store(&a[513], n314.store());
+    a.write(513, n314.store());
     let f2_1_t12 = w2_0_neg * f2_1_t1;
-    let f2_1_t3 = L::load(cpu, load(&a[497]));
+    let f2_1_t3 = L::load(cpu, a.read(497));
     let f2_1_t13 = w2_2_neg * f2_1_t3;
     let n328 = qdr2 * f2_1_t4;
-    store(&a[514], n328.store());
+    a.write(514, n328.store());
     let f2_1_2 = f2_1_t11 - f2_1_t10;
     let adot2_1_t2 = ebar2_2 * f2_1_2;
-    store(&a[515], adot2_1_t2.store());
-    let wd2_2_neg = L::load(cpu, load(&a[452]));
+    a.write(515, adot2_1_t2.store());
+    let wd2_2_neg = L::load(cpu, a.read(452));
     let f2_3_2_neg = wd2_2_neg + (f2_1_t10 + f2_1_t11);
-    store(&a[516], f2_3_2_neg.store());
+    a.write(516, f2_3_2_neg.store());
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
-    store(&a[517], f2_4_2_unscaled.store());
+    a.write(517, f2_4_2_unscaled.store());
     let f2_5_1_unscaled = f2_1_t12 - f2_1_t13;
     let f2_5_0_neg = L::c(cpu, 2.0).madd(f2_1_t11, wd2_2_neg);
-    store(&a[518], f2_5_0_neg.store());
-    let s2 = L::load(cpu, load(&a[448]));
+    a.write(518, f2_5_0_neg.store());
+    let s2 = L::load(cpu, a.read(448));
     let n397 = s2 * f2_5_1_unscaled;
-    store(&a[519], n397.store());
+    a.write(519, n397.store());
     let f2_6_0_unscaled = f2_1_t13 + f2_4_t1;
-    store(&a[520], f2_6_0_unscaled.store());
+    a.write(520, f2_6_0_unscaled.store());
     let f2_8_3 = L::c(cpu, 2.0).madd(f2_1_t10, wd2_2_neg);
-    store(&a[521], f2_8_3.store());
+    a.write(521, f2_8_3.store());
     let f2_7_3_unscaled = f2_1_t13 - f2_4_t1;
     let f2_7_2 = (-L::c(cpu, 2.0))
         .madd(w2_2_neg * f2_1_t4, L::c(cpu, 2.0) * (w2_0_neg * f2_1_t5));
-    store(&a[522], f2_7_2.store());
+    a.write(522, f2_7_2.store());
     let n449 = ebar2_2 * f2_7_2;
-    store(&a[523], n449.store());
+    a.write(523, n449.store());
     let n451 = ebar2_2 * f2_7_3_unscaled;
-    store(&a[524], n451.store());
+    a.write(524, n451.store());
     let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
-    store(&a[525], f2_9_5_unscaled.store());
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_4 = L::load(cpu, load(&a[211]));
+    a.write(525, f2_9_5_unscaled.store());
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_1 = L::load(cpu, a.read(208));
+    let a2_4 = L::load(cpu, a.read(211));
     let n2792 = (-L::c(cpu, 2.0))
         .madd(a2_4 * f2_4_2_unscaled, (-a2_3).madd(f2_3_2_neg, f2_1_2 * (a2_1 - a2_2)));
-    store(&a[526], n2792.store());
-    let a2_5 = L::load(cpu, load(&a[212]));
+    a.write(526, n2792.store());
+    let a2_5 = L::load(cpu, a.read(212));
     let n2795 = a2_5 * f2_5_1_unscaled;
-    store(&a[527], n2795.store());
-    let a2_6 = L::load(cpu, load(&a[213]));
+    a.write(527, n2795.store());
+    let a2_6 = L::load(cpu, a.read(213));
     let n2801 = a2_6 * f2_6_0_unscaled;
-    store(&a[528], n2801.store());
-    let a2_9 = L::load(cpu, load(&a[216]));
+    a.write(528, n2801.store());
+    let a2_9 = L::load(cpu, a.read(216));
     let n2841 = a2_9 * f2_9_5_unscaled;
-    store(&a[529], n2841.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let f2_6_2 = L::load(cpu, load(&a[499]));
+    a.write(529, n2841.store());
+    let a2_8 = L::load(cpu, a.read(215));
+    let a2_7 = L::load(cpu, a.read(214));
+    let f2_6_2 = L::load(cpu, a.read(499));
     let n2845 = a2_9
         .madd(f2_6_2, a2_8.madd(f2_8_3, L::c(cpu, 2.0) * (a2_7 * f2_7_3_unscaled)));
-    store(&a[530], n2845.store());
+    a.write(530, n2845.store());
 }
 /// Task 9 `v_3..4+f_3^1,4^1`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -403,40 +404,40 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let v2_t2 = L::load(cpu, load(&a[419]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let v2_t1 = L::load(cpu, load(&a[418]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X3_20 = L::load(cpu, a.read(432));
+    let v2_t2 = L::load(cpu, a.read(419));
+    let X3_00 = L::load(cpu, a.read(433));
+    let v2_t1 = L::load(cpu, a.read(418));
     let v3_0 = (-v2_t1).madd(X3_00, v2_t2 * X3_20);
-    store(&a[544], v3_0.store());
+    a.write(544, v3_0.store());
     let v3_t1 = v2_t2.madd(X3_00, v2_t1 * X3_20);
-    store(&a[545], v3_t1.store());
+    a.write(545, v3_t1.store());
     let v3_2 = -v3_t1;
     let v3_4 = L::c(cpu, 0.425) * v2_t1;
-    let qd2 = L::load(cpu, load(&a[17]));
+    let qd2 = L::load(cpu, a.read(17));
     let v3_5 = L::c(cpu, 0.016149999999999998)
         .madd(v3_0, L::c(cpu, 0.425) * (qd2 * X3_20));
-    store(&a[546], v3_5.store());
+    a.write(546, v3_5.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[547], f3_1_t1.store());
+    a.write(547, f3_1_t1.store());
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[548], f3_1_t3.store());
+    a.write(548, f3_1_t3.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[549], f3_1_t5.store());
+    a.write(549, f3_1_t5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[550], f3_1_t6.store());
+    a.write(550, f3_1_t6.store());
     let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
-    store(&a[551], v4_4.store());
+    a.write(551, v4_4.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[552], f4_1_t5.store());
+    a.write(552, f4_1_t5.store());
 }
 /// Task 10 `v_3..4+X_4+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -445,40 +446,40 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qd3 = L::load(cpu, load(&a[33]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qd3 = L::load(cpu, a.read(33));
     let v3_1 = qd2 + qd3;
-    let w3_1 = L::load(cpu, load(&a[403]));
+    let w3_1 = L::load(cpu, a.read(403));
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[560], ebar3_1.store());
+    a.write(560, ebar3_1.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[561], f3_1_t2.store());
+    a.write(561, f3_1_t2.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
-    store(&a[562], f3_4_t1.store());
-    let q4 = L::load(cpu, load(&a[48]));
+    a.write(562, f3_4_t1.store());
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_00_neg = sincos_q4.0;
-    store(&a[563], X4_00_neg.store());
+    a.write(563, X4_00_neg.store());
     let X4_20 = sincos_q4.1;
-    store(&a[564], X4_20.store());
+    a.write(564, X4_20.store());
     let n1053 = v3_1 * X4_00_neg;
-    store(&a[565], n1053.store());
+    a.write(565, n1053.store());
     let n1067 = v3_1 * X4_20;
-    store(&a[566], n1067.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(566, n1067.store());
+    let qd4 = L::load(cpu, a.read(49));
     let v4_1 = qd4 + v3_1;
-    store(&a[567], v4_1.store());
-    let w4_1 = L::load(cpu, load(&a[404]));
+    a.write(567, v4_1.store());
+    let w4_1 = L::load(cpu, a.read(404));
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[568], ebar4_1.store());
+    a.write(568, ebar4_1.store());
 }
 /// Task 11 `v_3..4+wd_3+w_4+…`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -487,39 +488,39 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n576 = L::load(cpu, load(&a[434]));
-    let v3_t1 = L::load(cpu, load(&a[545]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n576 = L::load(cpu, a.read(434));
+    let v3_t1 = L::load(cpu, a.read(545));
     let v3_3 = L::c(cpu, 0.016149999999999998).madd(v3_t1, L::c(cpu, 0.425) * n576);
-    store(&a[576], v3_3.store());
-    let wd2_0 = L::load(cpu, load(&a[451]));
-    let X3_00 = L::load(cpu, load(&a[433]));
+    a.write(576, v3_3.store());
+    let wd2_0 = L::load(cpu, a.read(451));
+    let X3_00 = L::load(cpu, a.read(433));
     let wd3_t1 = wd2_0 * X3_00;
-    store(&a[577], wd3_t1.store());
-    let qdr3 = L::load(cpu, load(&a[401]));
-    let wd3_t2 = L::load(cpu, load(&a[454]));
+    a.write(577, wd3_t1.store());
+    let qdr3 = L::load(cpu, a.read(401));
+    let wd3_t2 = L::load(cpu, a.read(454));
     let wd3_0 = qdr3.madd(v3_t1, wd3_t1 + wd3_t2);
-    store(&a[578], wd3_0.store());
-    let n1053 = L::load(cpu, load(&a[565]));
-    let X4_00_neg = L::load(cpu, load(&a[563]));
-    let X4_20 = L::load(cpu, load(&a[564]));
-    let v3_5 = L::load(cpu, load(&a[546]));
+    a.write(578, wd3_0.store());
+    let n1053 = L::load(cpu, a.read(565));
+    let X4_00_neg = L::load(cpu, a.read(563));
+    let X4_20 = L::load(cpu, a.read(564));
+    let v3_5 = L::load(cpu, a.read(546));
     let v4_t1 = v3_5.madd(X4_20, L::c(cpu, 0.39225).madd(n1053, v3_3 * X4_00_neg));
-    store(&a[579], v4_t1.store());
-    let w3_0 = L::load(cpu, load(&a[466]));
-    let w3_2_neg = L::load(cpu, load(&a[467]));
+    a.write(579, v4_t1.store());
+    let w3_0 = L::load(cpu, a.read(466));
+    let w3_2_neg = L::load(cpu, a.read(467));
     let w4_2 = w3_2_neg.madd(X4_00_neg, w3_0 * X4_20);
-    store(&a[580], w4_2.store());
-    let f4_1_t5 = L::load(cpu, load(&a[552]));
+    a.write(580, w4_2.store());
+    let f4_1_t5 = L::load(cpu, a.read(552));
     let n1192 = w4_2 * f4_1_t5;
-    store(&a[581], n1192.store());
+    a.write(581, n1192.store());
 }
 /// Task 12 `f_2^1..2,4..5,3^7+adot_2^1..4,8+F_2+…`: 45 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -528,68 +529,68 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[418]));
-    let w2_0_neg = L::load(cpu, load(&a[464]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(418));
+    let w2_0_neg = L::load(cpu, a.read(464));
     let ebar2_0 = v2_t1 - w2_0_neg;
-    store(&a[592], ebar2_0.store());
-    let w2_2_neg = L::load(cpu, load(&a[465]));
-    let f2_1_t2 = L::load(cpu, load(&a[481]));
+    a.write(592, ebar2_0.store());
+    let w2_2_neg = L::load(cpu, a.read(465));
+    let f2_1_t2 = L::load(cpu, a.read(481));
     let f2_1_t6 = w2_2_neg * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[400]));
-    let f2_1_t3 = L::load(cpu, load(&a[497]));
+    let qdr2 = L::load(cpu, a.read(400));
+    let f2_1_t3 = L::load(cpu, a.read(497));
     let f2_1_t7 = qdr2 * f2_1_t3;
     let f2_1_t9 = w2_0_neg * f2_1_t3;
-    let f2_1_t8 = L::load(cpu, load(&a[498]));
+    let f2_1_t8 = L::load(cpu, a.read(498));
     let f2_3_1 = f2_1_t8 + f2_1_t9;
-    let wd2_0 = L::load(cpu, load(&a[451]));
+    let wd2_0 = L::load(cpu, a.read(451));
     let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    let s2 = L::load(cpu, load(&a[448]));
+    let s2 = L::load(cpu, a.read(448));
     let adot2_1_t1 = s2 * f2_3_1;
     let n338 = ebar2_0.madd(f2_1_0, adot2_1_t1);
-    store(&a[593], n338.store());
+    a.write(593, n338.store());
     let f2_2_0 = f2_1_t6 - f2_1_t7;
-    let qddr2 = L::load(cpu, load(&a[480]));
+    let qddr2 = L::load(cpu, a.read(480));
     let f2_2_1 = qddr2 + (f2_1_t9 - f2_1_t8);
     let adot2_2_t1 = ebar2_0 * f2_2_0;
     let n349 = (-s2).madd(f2_2_1, adot2_2_t1);
-    store(&a[594], n349.store());
+    a.write(594, n349.store());
     let n359 = adot2_1_t1 + adot2_2_t1;
-    store(&a[595], n359.store());
+    a.write(595, n359.store());
     let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
     let adot2_4_t1 = ebar2_0 * f2_4_0;
-    store(&a[596], adot2_4_t1.store());
+    a.write(596, adot2_4_t1.store());
     let n380 = (-s2).madd(f2_4_1, adot2_4_t1);
-    store(&a[597], n380.store());
+    a.write(597, n380.store());
     let f2_5_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0);
-    store(&a[598], f2_5_2.store());
+    a.write(598, f2_5_2.store());
     let n501 = ebar2_0 * f2_4_1;
-    store(&a[599], n501.store());
+    a.write(599, n501.store());
     let f3_7_t1 = L::c(cpu, 0.425) * wd2_0;
-    store(&a[600], f3_7_t1.store());
-    let wd3_0 = L::load(cpu, load(&a[578]));
+    a.write(600, f3_7_t1.store());
+    let wd3_0 = L::load(cpu, a.read(578));
     let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t1);
-    store(&a[601], wd4_4.store());
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_4 = L::load(cpu, load(&a[211]));
+    a.write(601, wd4_4.store());
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_1 = L::load(cpu, a.read(208));
+    let a2_4 = L::load(cpu, a.read(211));
     let n2789 = a2_4.madd(f2_4_0, f2_2_0.madd(a2_2 - a2_3, a2_1 * f2_1_0));
-    store(&a[602], n2789.store());
+    a.write(602, n2789.store());
     let n2790 = a2_4.madd(f2_4_1, (-f2_3_1).madd(a2_1 - a2_3, a2_2 * f2_2_1));
-    store(&a[603], n2790.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let a2_7 = L::load(cpu, load(&a[214]));
+    a.write(603, n2790.store());
+    let a2_8 = L::load(cpu, a.read(215));
+    let a2_7 = L::load(cpu, a.read(214));
     let n2834 = (-a2_7).madd(f2_4_0, a2_8 * f2_4_1);
-    store(&a[604], n2834.store());
+    a.write(604, n2834.store());
 }
 /// Task 13 `wd_3+v_4+w_4+ebar_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -598,39 +599,39 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_0 = L::load(cpu, load(&a[544]));
-    let qdr3 = L::load(cpu, load(&a[401]));
-    let wd3_t4 = L::load(cpu, load(&a[456]));
-    let wd3_t3 = L::load(cpu, load(&a[455]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_0 = L::load(cpu, a.read(544));
+    let qdr3 = L::load(cpu, a.read(401));
+    let wd3_t4 = L::load(cpu, a.read(456));
+    let wd3_t3 = L::load(cpu, a.read(455));
     let wd3_2 = qdr3.madd(v3_0, wd3_t3 - wd3_t4);
-    store(&a[608], wd3_2.store());
-    let X4_20 = L::load(cpu, load(&a[564]));
-    let v3_t1 = L::load(cpu, load(&a[545]));
-    let X4_00_neg = L::load(cpu, load(&a[563]));
+    a.write(608, wd3_2.store());
+    let X4_20 = L::load(cpu, a.read(564));
+    let v3_t1 = L::load(cpu, a.read(545));
+    let X4_00_neg = L::load(cpu, a.read(563));
     let v4_0 = (-v3_0).madd(X4_00_neg, v3_t1 * X4_20);
-    store(&a[609], v4_0.store());
+    a.write(609, v4_0.store());
     let v4_2 = v3_t1.madd(X4_00_neg, v3_0 * X4_20);
-    store(&a[610], v4_2.store());
-    let w3_2_neg = L::load(cpu, load(&a[467]));
-    let w3_0 = L::load(cpu, load(&a[466]));
+    a.write(610, v4_2.store());
+    let w3_2_neg = L::load(cpu, a.read(467));
+    let w3_0 = L::load(cpu, a.read(466));
     let w4_0 = (-w3_0).madd(X4_00_neg, w3_2_neg * X4_20);
-    store(&a[611], w4_0.store());
-    let w3_4 = L::load(cpu, load(&a[468]));
+    a.write(611, w4_0.store());
+    let w3_4 = L::load(cpu, a.read(468));
     let w4_4 = (-L::c(cpu, 0.39225)).madd(w3_0, w3_4);
-    store(&a[612], w4_4.store());
+    a.write(612, w4_4.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[613], ebar4_0.store());
-    let v4_4 = L::load(cpu, load(&a[551]));
+    a.write(613, ebar4_0.store());
+    let v4_4 = L::load(cpu, a.read(551));
     let ebar4_4 = w4_4 - v4_4;
-    store(&a[614], ebar4_4.store());
+    a.write(614, ebar4_4.store());
 }
 /// Task 14 `f_3^1,7,4^1+v_4..5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -639,37 +640,37 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_3 = L::load(cpu, load(&a[576]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_3 = L::load(cpu, a.read(576));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let w3_1 = L::load(cpu, load(&a[403]));
-    let f3_1_t5 = L::load(cpu, load(&a[549]));
-    let w3_0 = L::load(cpu, load(&a[466]));
+    let w3_1 = L::load(cpu, a.read(403));
+    let f3_1_t5 = L::load(cpu, a.read(549));
+    let w3_0 = L::load(cpu, a.read(466));
     let n880 = (-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4));
-    store(&a[624], n880.store());
-    let w3_2_neg = L::load(cpu, load(&a[467]));
-    let f3_1_t6 = L::load(cpu, load(&a[550]));
+    a.write(624, n880.store());
+    let w3_2_neg = L::load(cpu, a.read(467));
+    let f3_1_t6 = L::load(cpu, a.read(550));
     let n884 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t4));
-    store(&a[625], n884.store());
-    let X4_20 = L::load(cpu, load(&a[564]));
-    let n1067 = L::load(cpu, load(&a[566]));
-    let X4_00_neg = L::load(cpu, load(&a[563]));
-    let v3_5 = L::load(cpu, load(&a[546]));
+    a.write(625, n884.store());
+    let X4_20 = L::load(cpu, a.read(564));
+    let n1067 = L::load(cpu, a.read(566));
+    let X4_00_neg = L::load(cpu, a.read(563));
+    let v3_5 = L::load(cpu, a.read(546));
     let v4_5 = (-v3_5).madd(X4_00_neg, v3_3.madd(X4_20, L::c(cpu, 0.39225) * n1067));
-    store(&a[626], v4_5.store());
+    a.write(626, v4_5.store());
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[627], f4_1_t6.store());
-    let v4_0 = L::load(cpu, load(&a[609]));
+    a.write(627, f4_1_t6.store());
+    let v4_0 = L::load(cpu, a.read(609));
     let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
-    store(&a[628], v5_5.store());
+    a.write(628, v5_5.store());
 }
 /// Task 15 `f_3^1..2,4,6+F_3`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -678,34 +679,34 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_2_neg = L::load(cpu, load(&a[467]));
-    let f3_1_t1 = L::load(cpu, load(&a[547]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_2_neg = L::load(cpu, a.read(467));
+    let f3_1_t1 = L::load(cpu, a.read(547));
     let f3_1_t9 = w3_2_neg * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[466]));
-    let f3_1_t3 = L::load(cpu, load(&a[548]));
+    let w3_0 = L::load(cpu, a.read(466));
+    let f3_1_t3 = L::load(cpu, a.read(548));
     let f3_1_t10 = w3_0 * f3_1_t3;
     let f3_1_1 = f3_1_t10 - f3_1_t9;
-    store(&a[640], f3_1_1.store());
-    let wd3_1 = L::load(cpu, load(&a[486]));
+    a.write(640, f3_1_1.store());
+    let wd3_1 = L::load(cpu, a.read(486));
     let f3_2_1 = wd3_1 - (f3_1_t9 + f3_1_t10);
-    store(&a[641], f3_2_1.store());
+    a.write(641, f3_2_1.store());
     let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
-    store(&a[642], f3_4_0.store());
+    a.write(642, f3_4_0.store());
     let f3_6_2 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
-    store(&a[643], f3_6_2.store());
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_1 = L::load(cpu, load(&a[224]));
+    a.write(643, f3_6_2.store());
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_1 = L::load(cpu, a.read(224));
     let n2654 = f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1);
-    store(&a[644], n2654.store());
+    a.write(644, n2654.store());
 }
 /// Task 16 `f_3^1..9+adot_3^1..4+F_3+…`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -714,90 +715,90 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[466]));
-    let v3_0 = L::load(cpu, load(&a[544]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_0 = L::load(cpu, a.read(466));
+    let v3_0 = L::load(cpu, a.read(544));
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[656], ebar3_0.store());
-    let w3_2_neg = L::load(cpu, load(&a[467]));
-    let f3_1_t2 = L::load(cpu, load(&a[561]));
+    a.write(656, ebar3_0.store());
+    let w3_2_neg = L::load(cpu, a.read(467));
+    let f3_1_t2 = L::load(cpu, a.read(561));
     let f3_1_t7 = w3_2_neg * f3_1_t2;
-    store(&a[657], f3_1_t7.store());
-    let w3_1 = L::load(cpu, load(&a[403]));
-    let f3_1_t3 = L::load(cpu, load(&a[548]));
+    a.write(657, f3_1_t7.store());
+    let w3_1 = L::load(cpu, a.read(403));
+    let f3_1_t3 = L::load(cpu, a.read(548));
     let f3_1_t8 = w3_1 * f3_1_t3;
-    let f3_1_t1 = L::load(cpu, load(&a[547]));
+    let f3_1_t1 = L::load(cpu, a.read(547));
     let f3_1_t11 = w3_1 * f3_1_t1;
-    store(&a[658], f3_1_t11.store());
+    a.write(658, f3_1_t11.store());
     let f3_1_t12 = w3_0 * f3_1_t2;
-    store(&a[659], f3_1_t12.store());
-    let wd3_0 = L::load(cpu, load(&a[578]));
+    a.write(659, f3_1_t12.store());
+    let wd3_0 = L::load(cpu, a.read(578));
     let f3_1_0 = wd3_0 + (f3_1_t7 + f3_1_t8);
-    store(&a[660], f3_1_0.store());
-    let ebar3_1 = L::load(cpu, load(&a[560]));
-    let f3_1_1 = L::load(cpu, load(&a[640]));
+    a.write(660, f3_1_0.store());
+    let ebar3_1 = L::load(cpu, a.read(560));
+    let f3_1_1 = L::load(cpu, a.read(640));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    store(&a[661], adot3_1_t1.store());
+    a.write(661, adot3_1_t1.store());
     let f3_2_0 = f3_1_t7 - f3_1_t8;
     let adot3_2_t1 = ebar3_0 * f3_2_0;
-    store(&a[662], adot3_2_t1.store());
-    let wd3_2 = L::load(cpu, load(&a[608]));
+    a.write(662, adot3_2_t1.store());
+    let wd3_2 = L::load(cpu, a.read(608));
     let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
-    store(&a[663], f3_3_2.store());
+    a.write(663, f3_3_2.store());
     let n796 = adot3_1_t1 + adot3_2_t1;
-    store(&a[664], n796.store());
+    a.write(664, n796.store());
     let f3_4_t2 = w3_0 * f3_1_t1;
-    let f3_4_t1 = L::load(cpu, load(&a[562]));
+    let f3_4_t1 = L::load(cpu, a.read(562));
     let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
-    store(&a[665], f3_4_2_unscaled.store());
+    a.write(665, f3_4_2_unscaled.store());
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    store(&a[666], f3_4_1.store());
-    let f3_4_0 = L::load(cpu, load(&a[642]));
+    a.write(666, f3_4_1.store());
+    let f3_4_0 = L::load(cpu, a.read(642));
     let n813 = ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0);
-    store(&a[667], n813.store());
+    a.write(667, n813.store());
     let f3_5_t1 = w3_2_neg * f3_1_t3;
     let f3_5_1_unscaled = f3_4_t2 + f3_5_t1;
-    store(&a[668], f3_5_1_unscaled.store());
+    a.write(668, f3_5_1_unscaled.store());
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[669], f3_5_0.store());
+    a.write(669, f3_5_0.store());
     let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
-    store(&a[670], f3_6_0_unscaled.store());
+    a.write(670, f3_6_0_unscaled.store());
     let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
-    store(&a[671], f3_6_1.store());
+    a.write(671, f3_6_1.store());
     let f3_7_3_unscaled = f3_5_t1 - f3_4_t1;
-    store(&a[672], f3_7_3_unscaled.store());
+    a.write(672, f3_7_3_unscaled.store());
     let f3_8_4_unscaled = f3_5_t1 - f3_4_t2;
-    store(&a[673], f3_8_4_unscaled.store());
+    a.write(673, f3_8_4_unscaled.store());
     let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
-    store(&a[674], f3_9_5_unscaled.store());
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_4 = L::load(cpu, load(&a[227]));
+    a.write(674, f3_9_5_unscaled.store());
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_1 = L::load(cpu, a.read(224));
+    let a3_4 = L::load(cpu, a.read(227));
     let n2660 = a3_4.madd(f3_4_0, f3_2_0.madd(a3_2 - a3_3, a3_1 * f3_1_0));
-    store(&a[675], n2660.store());
-    let a3_5 = L::load(cpu, load(&a[228]));
+    a.write(675, n2660.store());
+    let a3_5 = L::load(cpu, a.read(228));
     let n2664 = a3_5 * f3_5_1_unscaled;
-    store(&a[676], n2664.store());
-    let a3_6 = L::load(cpu, load(&a[229]));
+    a.write(676, n2664.store());
+    let a3_6 = L::load(cpu, a.read(229));
     let n2671 = a3_6 * f3_6_0_unscaled;
-    store(&a[677], n2671.store());
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_8 = L::load(cpu, load(&a[231]));
+    a.write(677, n2671.store());
+    let a3_7 = L::load(cpu, a.read(230));
+    let a3_8 = L::load(cpu, a.read(231));
     let n2698 = L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0);
-    store(&a[678], n2698.store());
+    a.write(678, n2698.store());
     let n2699 = (-a3_7).madd(f3_4_0, a3_8 * f3_4_1);
-    store(&a[679], n2699.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(679, n2699.store());
+    let a3_9 = L::load(cpu, a.read(232));
     let n2707 = a3_9 * f3_9_5_unscaled;
-    store(&a[680], n2707.store());
+    a.write(680, n2707.store());
 }
 /// Task 17 `f_2^7,3^5,7+adot_2^7..8,3^9..10+F_3`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -806,50 +807,50 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n328 = L::load(cpu, load(&a[514]));
-    let wd2_5 = L::load(cpu, load(&a[453]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n328 = L::load(cpu, a.read(514));
+    let wd2_5 = L::load(cpu, a.read(453));
     let f2_7_1 = L::c(cpu, 2.0).madd(n328, -wd2_5);
-    store(&a[688], f2_7_1.store());
-    let p2_7 = L::load(cpu, load(&a[120]));
-    let adot2_4_t1 = L::load(cpu, load(&a[596]));
-    let n451 = L::load(cpu, load(&a[524]));
-    let s2 = L::load(cpu, load(&a[448]));
-    let n449 = L::load(cpu, load(&a[523]));
+    a.write(688, f2_7_1.store());
+    let p2_7 = L::load(cpu, a.read(120));
+    let adot2_4_t1 = L::load(cpu, a.read(596));
+    let n451 = L::load(cpu, a.read(524));
+    let s2 = L::load(cpu, a.read(448));
+    let n449 = L::load(cpu, a.read(523));
     let adot2_7 = p2_7
         * ((-L::c(cpu, 0.13585))
             .madd(
                 adot2_4_t1,
                 (-L::c(cpu, 0.2717)).madd(n451, (-s2).madd(f2_7_1, n449)),
             ));
-    store(&a[311], adot2_7.store());
-    let ebar2_0 = L::load(cpu, load(&a[592]));
+    a.write(311, adot2_7.store());
+    let ebar2_0 = L::load(cpu, a.read(592));
     let n490 = ebar2_0 * f2_7_1;
-    store(&a[689], n490.store());
-    let wd3_0 = L::load(cpu, load(&a[578]));
-    let f3_1_t7 = L::load(cpu, load(&a[657]));
+    a.write(689, n490.store());
+    let wd3_0 = L::load(cpu, a.read(578));
+    let f3_1_t7 = L::load(cpu, a.read(657));
     let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
-    store(&a[690], f3_5_2.store());
-    let n884 = L::load(cpu, load(&a[625]));
-    let f3_7_t1 = L::load(cpu, load(&a[600]));
+    a.write(690, f3_5_2.store());
+    let n884 = L::load(cpu, a.read(625));
+    let f3_7_t1 = L::load(cpu, a.read(600));
     let f3_7_2 = n884 - f3_7_t1;
-    store(&a[691], f3_7_2.store());
+    a.write(691, f3_7_2.store());
     let n987 = ebar2_0 * f3_5_2;
-    store(&a[692], n987.store());
+    a.write(692, n987.store());
     let n1025 = ebar2_0 * f3_7_2;
-    store(&a[693], n1025.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let n2698 = L::load(cpu, load(&a[678]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(693, n1025.store());
+    let a3_9 = L::load(cpu, a.read(232));
+    let n2698 = L::load(cpu, a.read(678));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2721 = a3_10.madd(f3_7_2, (-a3_9).madd(f3_5_2, n2698));
-    store(&a[694], n2721.store());
+    a.write(694, n2721.store());
 }
 /// Task 18 `adot_2^5..6,9+F_2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -858,47 +859,47 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_5 = L::load(cpu, load(&a[118]));
-    let n397 = L::load(cpu, load(&a[519]));
-    let f2_5_0_neg = L::load(cpu, load(&a[518]));
-    let ebar2_0 = L::load(cpu, load(&a[592]));
-    let f2_5_2 = L::load(cpu, load(&a[598]));
-    let ebar2_2 = L::load(cpu, load(&a[512]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_5 = L::load(cpu, a.read(118));
+    let n397 = L::load(cpu, a.read(519));
+    let f2_5_0_neg = L::load(cpu, a.read(518));
+    let ebar2_0 = L::load(cpu, a.read(592));
+    let f2_5_2 = L::load(cpu, a.read(598));
+    let ebar2_2 = L::load(cpu, a.read(512));
     let adot2_5 = p2_5
         * (ebar2_2.madd(f2_5_2, -(L::c(cpu, 2.0).madd(n397, ebar2_0 * f2_5_0_neg))));
-    store(&a[309], adot2_5.store());
-    let f2_6_0_unscaled = L::load(cpu, load(&a[520]));
+    a.write(309, adot2_5.store());
+    let f2_6_0_unscaled = L::load(cpu, a.read(520));
     let n415 = L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled);
-    store(&a[704], n415.store());
-    let f2_7_2 = L::load(cpu, load(&a[522]));
+    a.write(704, n415.store());
+    let f2_7_2 = L::load(cpu, a.read(522));
     let n520 = ebar2_0 * f2_7_2;
-    store(&a[705], n520.store());
-    let f2_9_5_unscaled = L::load(cpu, load(&a[525]));
+    a.write(705, n520.store());
+    let f2_9_5_unscaled = L::load(cpu, a.read(525));
     let n530 = ebar2_0 * f2_9_5_unscaled;
-    store(&a[706], n530.store());
-    let f2_8_3 = L::load(cpu, load(&a[521]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let n2795 = L::load(cpu, load(&a[527]));
-    let n2790 = L::load(cpu, load(&a[603]));
-    let f2_7_1 = L::load(cpu, load(&a[688]));
-    let a2_7 = L::load(cpu, load(&a[214]));
+    a.write(706, n530.store());
+    let f2_8_3 = L::load(cpu, a.read(521));
+    let a2_6 = L::load(cpu, a.read(213));
+    let n2795 = L::load(cpu, a.read(527));
+    let n2790 = L::load(cpu, a.read(603));
+    let f2_7_1 = L::load(cpu, a.read(688));
+    let a2_7 = L::load(cpu, a.read(214));
     let n2817 = a2_7
         .madd(f2_7_1, (-a2_6).madd(f2_8_3, L::c(cpu, 2.0).madd(n2795, n2790)));
-    store(&a[707], n2817.store());
-    let f2_6_2 = L::load(cpu, load(&a[499]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let n2792 = L::load(cpu, load(&a[526]));
+    a.write(707, n2817.store());
+    let f2_6_2 = L::load(cpu, a.read(499));
+    let a2_5 = L::load(cpu, a.read(212));
+    let n2792 = L::load(cpu, a.read(526));
     let n2818 = a2_7.madd(f2_7_2, a2_6.madd(f2_6_2, a2_5.madd(f2_5_2, n2792)));
-    store(&a[708], n2818.store());
-    let a2_8 = L::load(cpu, load(&a[215]));
-    let n2801 = L::load(cpu, load(&a[528]));
-    let n2789 = L::load(cpu, load(&a[602]));
-    let a2_9 = L::load(cpu, load(&a[216]));
+    a.write(708, n2818.store());
+    let a2_8 = L::load(cpu, a.read(215));
+    let n2801 = L::load(cpu, a.read(528));
+    let n2789 = L::load(cpu, a.read(602));
+    let a2_9 = L::load(cpu, a.read(216));
     let n2843 = (-a2_9)
         .madd(
             f2_7_2,
@@ -908,15 +909,15 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 2.0).madd(n2801, (-a2_5).madd(f2_5_0_neg, n2789)),
                 ),
         );
-    store(&a[709], n2843.store());
-    let n2841 = L::load(cpu, load(&a[529]));
-    let n2834 = L::load(cpu, load(&a[604]));
-    let a2_10 = L::load(cpu, load(&a[217]));
+    a.write(709, n2843.store());
+    let n2841 = L::load(cpu, a.read(529));
+    let n2834 = L::load(cpu, a.read(604));
+    let a2_10 = L::load(cpu, a.read(217));
     let n2855 = (-a2_10).madd(f2_7_1, L::c(cpu, 2.0).madd(n2841, n2834));
-    store(&a[710], n2855.store());
+    a.write(710, n2855.store());
 }
 /// Task 19 `X_5+…`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -925,26 +926,26 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[720], X5_01.store());
+    a.write(720, X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[721], X5_00.store());
-    let v4_1 = L::load(cpu, load(&a[567]));
+    a.write(721, X5_00.store());
+    let v4_1 = L::load(cpu, a.read(567));
     let n1477 = v4_1 * X5_00;
-    store(&a[722], n1477.store());
-    let w4_1 = L::load(cpu, load(&a[404]));
+    a.write(722, n1477.store());
+    let w4_1 = L::load(cpu, a.read(404));
     let n1502 = w4_1 * X5_00;
-    store(&a[723], n1502.store());
+    a.write(723, n1502.store());
 }
 /// Task 20 `qdr_5+wd_4..5+…`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -953,46 +954,46 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(160));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[736], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
+    a.write(736, qdr5.store());
+    let qd5 = L::load(cpu, a.read(65));
     let s5 = qd5 - qdr5;
-    store(&a[737], s5.store());
-    let v4_2 = L::load(cpu, load(&a[610]));
-    let qdr4 = L::load(cpu, load(&a[402]));
-    let X4_20 = L::load(cpu, load(&a[564]));
-    let wd3_2 = L::load(cpu, load(&a[608]));
-    let X4_00_neg = L::load(cpu, load(&a[563]));
-    let wd3_0 = L::load(cpu, load(&a[578]));
+    a.write(737, s5.store());
+    let v4_2 = L::load(cpu, a.read(610));
+    let qdr4 = L::load(cpu, a.read(402));
+    let X4_20 = L::load(cpu, a.read(564));
+    let wd3_2 = L::load(cpu, a.read(608));
+    let X4_00_neg = L::load(cpu, a.read(563));
+    let wd3_0 = L::load(cpu, a.read(578));
     let wd4_0_neg = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * X4_00_neg));
-    store(&a[738], wd4_0_neg.store());
-    let v4_0 = L::load(cpu, load(&a[609]));
+    a.write(738, wd4_0_neg.store());
+    let v4_0 = L::load(cpu, a.read(609));
     let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(X4_00_neg, wd3_0 * X4_20));
-    store(&a[739], wd4_2.store());
+    a.write(739, wd4_2.store());
     let v5_2 = qd5 + v4_2;
-    store(&a[740], v5_2.store());
-    let w4_2 = L::load(cpu, load(&a[580]));
+    a.write(740, v5_2.store());
+    let w4_2 = L::load(cpu, a.read(580));
     let w5_2 = qdr5 + w4_2;
-    store(&a[741], w5_2.store());
-    let X5_00 = L::load(cpu, load(&a[721]));
+    a.write(741, w5_2.store());
+    let X5_00 = L::load(cpu, a.read(721));
     let n1541 = wd4_2 * X5_00;
-    store(&a[742], n1541.store());
+    a.write(742, n1541.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[743], ebar5_2.store());
+    a.write(743, ebar5_2.store());
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[744], f5_1_t3.store());
+    a.write(744, f5_1_t3.store());
 }
 /// Task 21 `wd_2..5`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -1001,23 +1002,23 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_t2 = L::load(cpu, load(&a[449]));
-    let n272 = L::load(cpu, load(&a[450]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_t2 = L::load(cpu, a.read(449));
+    let n272 = L::load(cpu, a.read(450));
     let wd2_3 = L::c(cpu, 0.13585).madd(wd2_t2, n272);
-    store(&a[752], wd2_3.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let wd2_5 = L::load(cpu, load(&a[453]));
-    let X3_00 = L::load(cpu, load(&a[433]));
-    let wd3_t4 = L::load(cpu, load(&a[456]));
-    let n677 = L::load(cpu, load(&a[484]));
-    let n676 = L::load(cpu, load(&a[457]));
-    let v3_5 = L::load(cpu, load(&a[546]));
-    let qdr3 = L::load(cpu, load(&a[401]));
+    a.write(752, wd2_3.store());
+    let X3_20 = L::load(cpu, a.read(432));
+    let wd2_5 = L::load(cpu, a.read(453));
+    let X3_00 = L::load(cpu, a.read(433));
+    let wd3_t4 = L::load(cpu, a.read(456));
+    let n677 = L::load(cpu, a.read(484));
+    let n676 = L::load(cpu, a.read(457));
+    let v3_5 = L::load(cpu, a.read(546));
+    let qdr3 = L::load(cpu, a.read(401));
     let wd3_3 = (-qdr3)
         .madd(
             v3_5,
@@ -1032,11 +1033,11 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[753], wd3_3.store());
-    let v3_3 = L::load(cpu, load(&a[576]));
-    let wd3_t2 = L::load(cpu, load(&a[454]));
-    let wd3_t1 = L::load(cpu, load(&a[577]));
-    let n691 = L::load(cpu, load(&a[485]));
+    a.write(753, wd3_3.store());
+    let v3_3 = L::load(cpu, a.read(576));
+    let wd3_t2 = L::load(cpu, a.read(454));
+    let wd3_t1 = L::load(cpu, a.read(577));
+    let n691 = L::load(cpu, a.read(485));
     let wd3_5 = qdr3
         .madd(
             v3_3,
@@ -1051,12 +1052,12 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[754], wd3_5.store());
-    let v4_5 = L::load(cpu, load(&a[626]));
-    let qdr4 = L::load(cpu, load(&a[402]));
-    let X4_20 = L::load(cpu, load(&a[564]));
-    let X4_00_neg = L::load(cpu, load(&a[563]));
-    let wd3_1 = L::load(cpu, load(&a[486]));
+    a.write(754, wd3_5.store());
+    let v4_5 = L::load(cpu, a.read(626));
+    let qdr4 = L::load(cpu, a.read(402));
+    let X4_20 = L::load(cpu, a.read(564));
+    let X4_00_neg = L::load(cpu, a.read(563));
+    let wd3_1 = L::load(cpu, a.read(486));
     let wd4_3_neg = qdr4
         .madd(
             v4_5,
@@ -1066,14 +1067,14 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.39225).madd(wd3_1 * X4_00_neg, wd3_3 * X4_00_neg),
                 ),
         );
-    store(&a[755], wd4_3_neg.store());
-    let X5_00 = L::load(cpu, load(&a[721]));
-    let n1541 = L::load(cpu, load(&a[742]));
+    a.write(755, wd4_3_neg.store());
+    let X5_00 = L::load(cpu, a.read(721));
+    let n1541 = L::load(cpu, a.read(742));
     let n1546 = L::c(cpu, 0.093).madd(n1541, wd4_3_neg * X5_00);
-    store(&a[756], n1546.store());
+    a.write(756, n1546.store());
 }
 /// Task 22 `adot_2^1..4,6,8..10+F_2+…`: 40 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -1082,72 +1083,72 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let adot2_1_t2 = L::load(cpu, load(&a[515]));
-    let n338 = L::load(cpu, load(&a[593]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p2_1 = L::load(cpu, a.read(114));
+    let adot2_1_t2 = L::load(cpu, a.read(515));
+    let n338 = L::load(cpu, a.read(593));
     let adot2_1 = p2_1 * (n338 + adot2_1_t2);
-    store(&a[305], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[115]));
-    let n349 = L::load(cpu, load(&a[594]));
+    a.write(305, adot2_1.store());
+    let p2_2 = L::load(cpu, a.read(115));
+    let n349 = L::load(cpu, a.read(594));
     let adot2_2 = p2_2 * (n349 - adot2_1_t2);
-    store(&a[306], adot2_2.store());
-    let f2_3_2_neg = L::load(cpu, load(&a[516]));
-    let ebar2_2 = L::load(cpu, load(&a[512]));
-    let n359 = L::load(cpu, load(&a[595]));
-    let p2_3 = L::load(cpu, load(&a[116]));
+    a.write(306, adot2_2.store());
+    let f2_3_2_neg = L::load(cpu, a.read(516));
+    let ebar2_2 = L::load(cpu, a.read(512));
+    let n359 = L::load(cpu, a.read(595));
+    let p2_3 = L::load(cpu, a.read(116));
     let adot2_3 = -(p2_3 * (ebar2_2.madd(f2_3_2_neg, n359)));
-    store(&a[307], adot2_3.store());
-    let p2_4 = L::load(cpu, load(&a[117]));
-    let f2_4_2_unscaled = L::load(cpu, load(&a[517]));
-    let n380 = L::load(cpu, load(&a[597]));
+    a.write(307, adot2_3.store());
+    let p2_4 = L::load(cpu, a.read(117));
+    let f2_4_2_unscaled = L::load(cpu, a.read(517));
+    let n380 = L::load(cpu, a.read(597));
     let adot2_4 = p2_4 * ((-L::c(cpu, 2.0)).madd(ebar2_2 * f2_4_2_unscaled, n380));
-    store(&a[308], adot2_4.store());
-    let f2_6_2 = L::load(cpu, load(&a[499]));
+    a.write(308, adot2_4.store());
+    let f2_6_2 = L::load(cpu, a.read(499));
     let adot2_6_t1 = ebar2_2 * f2_6_2;
-    let p2_6 = L::load(cpu, load(&a[119]));
-    let f2_8_3 = L::load(cpu, load(&a[521]));
-    let s2 = L::load(cpu, load(&a[448]));
-    let n415 = L::load(cpu, load(&a[704]));
+    let p2_6 = L::load(cpu, a.read(119));
+    let f2_8_3 = L::load(cpu, a.read(521));
+    let s2 = L::load(cpu, a.read(448));
+    let n415 = L::load(cpu, a.read(704));
     let adot2_6 = p2_6 * (s2.madd(f2_8_3, n415) + adot2_6_t1);
-    store(&a[310], adot2_6.store());
-    let wd2_3 = L::load(cpu, load(&a[752]));
-    let n314 = L::load(cpu, load(&a[513]));
+    a.write(310, adot2_6.store());
+    let wd2_3 = L::load(cpu, a.read(752));
+    let n314 = L::load(cpu, a.read(513));
     let f2_9_1 = L::c(cpu, 2.0).madd(n314, wd2_3);
-    store(&a[768], f2_9_1.store());
-    let n490 = L::load(cpu, load(&a[689]));
+    a.write(768, f2_9_1.store());
+    let n490 = L::load(cpu, a.read(689));
     let adot2_8_t1 = ebar2_2.madd(f2_9_1, n490);
-    let p2_8 = L::load(cpu, load(&a[121]));
-    let n501 = L::load(cpu, load(&a[599]));
+    let p2_8 = L::load(cpu, a.read(121));
+    let n501 = L::load(cpu, a.read(599));
     let adot2_8 = p2_8
         * (L::c(cpu, 0.13585)
             .madd(n501, -(L::c(cpu, 0.13585).madd(ebar2_2 * f2_8_3, adot2_8_t1))));
-    store(&a[312], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[122]));
-    let n520 = L::load(cpu, load(&a[705]));
-    let n530 = L::load(cpu, load(&a[706]));
+    a.write(312, adot2_8.store());
+    let p2_9 = L::load(cpu, a.read(122));
+    let n520 = L::load(cpu, a.read(705));
+    let n530 = L::load(cpu, a.read(706));
     let adot2_9 = p2_9
         * (L::c(cpu, 0.2717)
             .madd(n530, -(L::c(cpu, 0.13585).madd(adot2_6_t1, s2.madd(f2_9_1, n520)))));
-    store(&a[313], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
+    a.write(313, adot2_9.store());
+    let p2_10 = L::load(cpu, a.read(123));
     let adot2_10 = L::c(cpu, -0.13585) * (p2_10 * adot2_8_t1);
-    store(&a[314], adot2_10.store());
-    let n2818 = L::load(cpu, load(&a[708]));
-    let a2_8 = L::load(cpu, load(&a[215]));
+    a.write(314, adot2_10.store());
+    let n2818 = L::load(cpu, a.read(708));
+    let a2_8 = L::load(cpu, a.read(215));
     let n2828 = (-a2_8).madd(f2_9_1, n2818);
-    store(&a[769], n2828.store());
-    let n2845 = L::load(cpu, load(&a[530]));
-    let a2_10 = L::load(cpu, load(&a[217]));
+    a.write(769, n2828.store());
+    let n2845 = L::load(cpu, a.read(530));
+    let a2_10 = L::load(cpu, a.read(217));
     let n2853 = a2_10.madd(f2_9_1, n2845);
-    store(&a[770], n2853.store());
+    a.write(770, n2853.store());
 }
 /// Task 23 `w_3..5+f_3^1,8+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -1156,47 +1157,47 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n625 = L::load(cpu, load(&a[482]));
-    let w3_2_neg = L::load(cpu, load(&a[467]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n625 = L::load(cpu, a.read(482));
+    let w3_2_neg = L::load(cpu, a.read(467));
     let w3_3 = L::c(cpu, 0.016149999999999998).madd(w3_2_neg, L::c(cpu, 0.425) * n625);
-    let v3_3 = L::load(cpu, load(&a[576]));
+    let v3_3 = L::load(cpu, a.read(576));
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[784], ebar3_3.store());
-    let f3_1_t5 = L::load(cpu, load(&a[549]));
-    let f3_1_t6 = L::load(cpu, load(&a[550]));
-    let w3_1 = L::load(cpu, load(&a[403]));
+    a.write(784, ebar3_3.store());
+    let f3_1_t5 = L::load(cpu, a.read(549));
+    let f3_1_t6 = L::load(cpu, a.read(550));
+    let w3_1 = L::load(cpu, a.read(403));
     let n934 = (-L::c(cpu, 2.0))
         .madd(w3_1 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t5));
-    store(&a[785], n934.store());
-    let X4_00_neg = L::load(cpu, load(&a[563]));
-    let X4_20 = L::load(cpu, load(&a[564]));
-    let w3_5 = L::load(cpu, load(&a[483]));
+    a.write(785, n934.store());
+    let X4_00_neg = L::load(cpu, a.read(563));
+    let X4_20 = L::load(cpu, a.read(564));
+    let w3_5 = L::load(cpu, a.read(483));
     let w4_3_neg = w3_5
         .madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * X4_00_neg, w3_3 * X4_00_neg));
-    store(&a[786], w4_3_neg.store());
+    a.write(786, w4_3_neg.store());
     let w4_5 = (-w3_5)
         .madd(X4_00_neg, w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20)));
-    store(&a[787], w4_5.store());
-    let X5_01 = L::load(cpu, load(&a[720]));
-    let w4_4 = L::load(cpu, load(&a[612]));
-    let X5_00 = L::load(cpu, load(&a[721]));
-    let w4_2 = L::load(cpu, load(&a[580]));
+    a.write(787, w4_5.store());
+    let X5_01 = L::load(cpu, a.read(720));
+    let w4_4 = L::load(cpu, a.read(612));
+    let X5_00 = L::load(cpu, a.read(721));
+    let w4_2 = L::load(cpu, a.read(580));
     let w5_3 = w4_4
         .madd(X5_01, -(L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_3_neg * X5_00)));
-    store(&a[788], w5_3.store());
+    a.write(788, w5_3.store());
     let w5_4 = w4_4.madd(X5_00, w4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
-    store(&a[789], w5_4.store());
-    let w4_0 = L::load(cpu, load(&a[611]));
+    a.write(789, w5_4.store());
+    let w4_0 = L::load(cpu, a.read(611));
     let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
-    store(&a[790], w5_5.store());
+    a.write(790, w5_5.store());
 }
 /// Task 24 `X_6`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -1205,20 +1206,20 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q6 = L::load(cpu, load(&a[80]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_20 = sincos_q6.0;
-    store(&a[800], X6_20.store());
+    a.write(800, X6_20.store());
     let X6_00 = sincos_q6.1;
-    store(&a[801], X6_00.store());
+    a.write(801, X6_00.store());
 }
 /// Task 25 `qdr_6+f_4^1,4,5^1+v_5..6+w_5..6+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -1227,61 +1228,61 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(176));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[816], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(816, qdr6.store());
+    let qd6 = L::load(cpu, a.read(81));
     let s6 = qd6 - qdr6;
-    store(&a[817], s6.store());
-    let v4_1 = L::load(cpu, load(&a[567]));
+    a.write(817, s6.store());
+    let v4_1 = L::load(cpu, a.read(567));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[818], f4_1_t2.store());
-    let w4_1 = L::load(cpu, load(&a[404]));
+    a.write(818, f4_1_t2.store());
+    let w4_1 = L::load(cpu, a.read(404));
     let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[819], f4_4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[721]));
-    let v4_0 = L::load(cpu, load(&a[609]));
-    let X5_01 = L::load(cpu, load(&a[720]));
+    a.write(819, f4_4_t1.store());
+    let X5_00 = L::load(cpu, a.read(721));
+    let v4_0 = L::load(cpu, a.read(609));
+    let X5_01 = L::load(cpu, a.read(720));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[820], v5_0.store());
-    let n1477 = L::load(cpu, load(&a[722]));
+    a.write(820, v5_0.store());
+    let n1477 = L::load(cpu, a.read(722));
     let v5_1 = (-v4_0).madd(X5_01, n1477);
-    store(&a[821], v5_1.store());
-    let n1502 = L::load(cpu, load(&a[723]));
-    let w4_0 = L::load(cpu, load(&a[611]));
+    a.write(821, v5_1.store());
+    let n1502 = L::load(cpu, a.read(723));
+    let w4_0 = L::load(cpu, a.read(611));
     let w5_1 = (-w4_0).madd(X5_01, n1502);
-    store(&a[822], w5_1.store());
+    a.write(822, w5_1.store());
     let ebar5_1 = w5_1 - v5_1;
-    store(&a[823], ebar5_1.store());
+    a.write(823, ebar5_1.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[824], f5_1_t2.store());
-    let X6_00 = L::load(cpu, load(&a[801]));
+    a.write(824, f5_1_t2.store());
+    let X6_00 = L::load(cpu, a.read(801));
     let n1893 = L::c(cpu, 0.09465) * (v5_1 * X6_00);
-    store(&a[825], n1893.store());
-    let X6_20 = L::load(cpu, load(&a[800]));
+    a.write(825, n1893.store());
+    let X6_20 = L::load(cpu, a.read(800));
     let n1903 = L::c(cpu, 0.09465) * (v5_1 * X6_20);
-    store(&a[826], n1903.store());
+    a.write(826, n1903.store());
     let v6_1 = qd6 + v5_1;
-    store(&a[827], v6_1.store());
+    a.write(827, v6_1.store());
     let n1917 = L::c(cpu, 0.09465) * (w5_1 * X6_00);
-    store(&a[828], n1917.store());
+    a.write(828, n1917.store());
     let n1927 = L::c(cpu, 0.09465) * (w5_1 * X6_20);
-    store(&a[829], n1927.store());
+    a.write(829, n1927.store());
     let w6_1 = qdr6 + w5_1;
-    store(&a[830], w6_1.store());
+    a.write(830, w6_1.store());
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[831], ebar6_1.store());
+    a.write(831, ebar6_1.store());
 }
 /// Task 26 `f_4^1,4..5+v_5+w_5..6+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -1290,53 +1291,53 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_0 = L::load(cpu, load(&a[609]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v4_0 = L::load(cpu, a.read(609));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[832], f4_1_t1.store());
-    let v4_2 = L::load(cpu, load(&a[610]));
+    a.write(832, f4_1_t1.store());
+    let v4_2 = L::load(cpu, a.read(610));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let w4_1 = L::load(cpu, load(&a[404]));
+    let w4_1 = L::load(cpu, a.read(404));
     let f4_1_t8 = w4_1 * f4_1_t3;
-    store(&a[833], f4_1_t8.store());
-    let w4_2 = L::load(cpu, load(&a[580]));
+    a.write(833, f4_1_t8.store());
+    let w4_2 = L::load(cpu, a.read(580));
     let f4_1_t9 = w4_2 * f4_1_t1;
-    store(&a[834], f4_1_t9.store());
-    let w4_0 = L::load(cpu, load(&a[611]));
+    a.write(834, f4_1_t9.store());
+    let w4_0 = L::load(cpu, a.read(611));
     let f4_1_t10 = w4_0 * f4_1_t3;
-    store(&a[835], f4_1_t10.store());
+    a.write(835, f4_1_t10.store());
     let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[836], f4_4_t2.store());
+    a.write(836, f4_4_t2.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[837], f4_5_t1.store());
+    a.write(837, f4_5_t1.store());
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[838], f4_5_1_unscaled.store());
-    let X5_01 = L::load(cpu, load(&a[720]));
-    let v4_4 = L::load(cpu, load(&a[551]));
-    let X5_00 = L::load(cpu, load(&a[721]));
-    let v4_t1 = L::load(cpu, load(&a[579]));
+    a.write(838, f4_5_1_unscaled.store());
+    let X5_01 = L::load(cpu, a.read(720));
+    let v4_4 = L::load(cpu, a.read(551));
+    let X5_00 = L::load(cpu, a.read(721));
+    let v4_t1 = L::load(cpu, a.read(579));
     let v5_3 = v4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00)));
-    store(&a[839], v5_3.store());
+    a.write(839, v5_3.store());
     let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
-    store(&a[840], v5_4.store());
+    a.write(840, v5_4.store());
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[841], w5_0.store());
-    let X6_00 = L::load(cpu, load(&a[801]));
+    a.write(841, w5_0.store());
+    let X6_00 = L::load(cpu, a.read(801));
     let n1909 = w5_0 * X6_00;
-    store(&a[842], n1909.store());
-    let X6_20 = L::load(cpu, load(&a[800]));
+    a.write(842, n1909.store());
+    let X6_20 = L::load(cpu, a.read(800));
     let n1913 = w5_0 * X6_20;
-    store(&a[843], n1913.store());
-    let a4_5 = L::load(cpu, load(&a[244]));
+    a.write(843, n1913.store());
+    let a4_5 = L::load(cpu, a.read(244));
     let n2540 = a4_5 * f4_5_1_unscaled;
-    store(&a[844], n2540.store());
+    a.write(844, n2540.store());
 }
 /// Task 27 `qddr_5+f_4^1,3,7+F_4+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -1345,53 +1346,53 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let qd5 = L::load(cpu, a.read(65));
+    let lambda5 = L::load(cpu, a.read(160));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let v4_t1 = L::load(cpu, load(&a[579]));
+    let v4_t1 = L::load(cpu, a.read(579));
     let v4_3 = -v4_t1;
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let w4_1 = L::load(cpu, load(&a[404]));
-    let f4_1_t1 = L::load(cpu, load(&a[832]));
+    let w4_1 = L::load(cpu, a.read(404));
+    let f4_1_t1 = L::load(cpu, a.read(832));
     let f4_1_t11 = w4_1 * f4_1_t1;
-    store(&a[848], f4_1_t11.store());
-    let w4_0 = L::load(cpu, load(&a[611]));
-    let f4_1_t2 = L::load(cpu, load(&a[818]));
+    a.write(848, f4_1_t11.store());
+    let w4_0 = L::load(cpu, a.read(611));
+    let f4_1_t2 = L::load(cpu, a.read(818));
     let f4_1_t12 = w4_0 * f4_1_t2;
-    store(&a[849], f4_1_t12.store());
-    let f4_1_t6 = L::load(cpu, load(&a[627]));
+    a.write(849, f4_1_t12.store());
+    let f4_1_t6 = L::load(cpu, a.read(627));
     let n1195 = w4_1 * f4_1_t6;
-    store(&a[850], n1195.store());
+    a.write(850, n1195.store());
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    store(&a[851], f4_2_2.store());
-    let wd4_2 = L::load(cpu, load(&a[739]));
+    a.write(851, f4_2_2.store());
+    let wd4_2 = L::load(cpu, a.read(739));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    store(&a[852], f4_3_2.store());
-    let f4_1_t5 = L::load(cpu, load(&a[552]));
+    a.write(852, f4_3_2.store());
+    let f4_1_t5 = L::load(cpu, a.read(552));
     let n1329 = (-L::c(cpu, 2.0))
         .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
-    store(&a[853], n1329.store());
-    let w4_2 = L::load(cpu, load(&a[580]));
+    a.write(853, n1329.store());
+    let w4_2 = L::load(cpu, a.read(580));
     let n1332 = (-L::c(cpu, 2.0))
         .madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4));
-    store(&a[854], n1332.store());
+    a.write(854, n1332.store());
     let wd5_2 = qddr5 + wd4_2;
-    store(&a[855], wd5_2.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
+    a.write(855, wd5_2.store());
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_2 = L::load(cpu, a.read(241));
+    let a4_1 = L::load(cpu, a.read(240));
     let n2531 = (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2);
-    store(&a[856], n2531.store());
+    a.write(856, n2531.store());
 }
 /// Task 28 `qddr_6+f_4^1..2,4..5+wd_5..6+F_4`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -1400,48 +1401,48 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let qd6 = L::load(cpu, a.read(81));
+    let lambda6 = L::load(cpu, a.read(176));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let w4_2 = L::load(cpu, load(&a[580]));
-    let f4_1_t2 = L::load(cpu, load(&a[818]));
+    let w4_2 = L::load(cpu, a.read(580));
+    let f4_1_t2 = L::load(cpu, a.read(818));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let f4_1_t8 = L::load(cpu, load(&a[833]));
-    let wd4_0_neg = L::load(cpu, load(&a[738]));
+    let f4_1_t8 = L::load(cpu, a.read(833));
+    let wd4_0_neg = L::load(cpu, a.read(738));
     let f4_1_0 = f4_1_t8 - f4_1_t7 - wd4_0_neg;
-    store(&a[864], f4_1_0.store());
+    a.write(864, f4_1_0.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    store(&a[865], f4_3_0.store());
-    let wd4_1 = L::load(cpu, load(&a[500]));
-    let f4_1_t10 = L::load(cpu, load(&a[835]));
+    a.write(865, f4_3_0.store());
+    let wd4_1 = L::load(cpu, a.read(500));
+    let f4_1_t10 = L::load(cpu, a.read(835));
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
-    store(&a[866], f4_4_0.store());
+    a.write(866, f4_4_0.store());
     let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0_neg);
-    store(&a[867], f4_9_4.store());
-    let X5_00 = L::load(cpu, load(&a[721]));
-    let X5_01 = L::load(cpu, load(&a[720]));
-    let v5_0 = L::load(cpu, load(&a[820]));
-    let qdr5 = L::load(cpu, load(&a[736]));
+    a.write(867, f4_9_4.store());
+    let X5_00 = L::load(cpu, a.read(721));
+    let X5_01 = L::load(cpu, a.read(720));
+    let v5_0 = L::load(cpu, a.read(820));
+    let qdr5 = L::load(cpu, a.read(736));
     let wd5_1 = (-qdr5).madd(v5_0, wd4_1.madd(X5_00, wd4_0_neg * X5_01));
-    store(&a[868], wd5_1.store());
+    a.write(868, wd5_1.store());
     let wd6_1 = qddr6 + wd5_1;
-    store(&a[869], wd6_1.store());
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_4 = L::load(cpu, load(&a[243]));
+    a.write(869, wd6_1.store());
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_2 = L::load(cpu, a.read(241));
+    let a4_1 = L::load(cpu, a.read(240));
+    let a4_4 = L::load(cpu, a.read(243));
     let n2536 = a4_4.madd(f4_4_0, (-f4_3_0).madd(a4_2 - a4_3, a4_1 * f4_1_0));
-    store(&a[870], n2536.store());
+    a.write(870, n2536.store());
 }
 /// Task 29 `f_4^4,6..8+adot_4^9..10+F_4+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -1450,52 +1451,52 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_t1 = L::load(cpu, load(&a[579]));
-    let w4_3_neg = L::load(cpu, load(&a[786]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v4_t1 = L::load(cpu, a.read(579));
+    let w4_3_neg = L::load(cpu, a.read(786));
     let ebar4_3 = v4_t1 - w4_3_neg;
-    store(&a[880], ebar4_3.store());
-    let f4_4_t2 = L::load(cpu, load(&a[836]));
-    let f4_4_t1 = L::load(cpu, load(&a[819]));
+    a.write(880, ebar4_3.store());
+    let f4_4_t2 = L::load(cpu, a.read(836));
+    let f4_4_t1 = L::load(cpu, a.read(819));
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
-    store(&a[881], f4_4_2_unscaled.store());
-    let wd4_1 = L::load(cpu, load(&a[500]));
-    let f4_1_t9 = L::load(cpu, load(&a[834]));
+    a.write(881, f4_4_2_unscaled.store());
+    let wd4_1 = L::load(cpu, a.read(500));
+    let f4_1_t9 = L::load(cpu, a.read(834));
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    store(&a[882], f4_6_2.store());
-    let f4_5_t1 = L::load(cpu, load(&a[837]));
+    a.write(882, f4_6_2.store());
+    let f4_5_t1 = L::load(cpu, a.read(837));
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[883], f4_7_3_unscaled.store());
-    let wd4_4 = L::load(cpu, load(&a[601]));
-    let n1332 = L::load(cpu, load(&a[854]));
+    a.write(883, f4_7_3_unscaled.store());
+    let wd4_4 = L::load(cpu, a.read(601));
+    let n1332 = L::load(cpu, a.read(854));
     let f4_7_2 = wd4_4 + n1332;
-    store(&a[884], f4_7_2.store());
+    a.write(884, f4_7_2.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[885], f4_8_4_unscaled.store());
-    let wd4_3_neg = L::load(cpu, load(&a[755]));
-    let n1195 = L::load(cpu, load(&a[850]));
-    let n1192 = L::load(cpu, load(&a[581]));
+    a.write(885, f4_8_4_unscaled.store());
+    let wd4_3_neg = L::load(cpu, a.read(755));
+    let n1195 = L::load(cpu, a.read(850));
+    let n1192 = L::load(cpu, a.read(581));
     let f4_8_2 = wd4_3_neg + ((-L::c(cpu, 2.0)).madd(n1195, L::c(cpu, 2.0) * n1192));
-    store(&a[886], f4_8_2.store());
-    let ebar4_1 = L::load(cpu, load(&a[568]));
-    let ebar4_0 = L::load(cpu, load(&a[613]));
-    let f4_9_4 = L::load(cpu, load(&a[867]));
-    let ebar4_4 = L::load(cpu, load(&a[614]));
+    a.write(886, f4_8_2.store());
+    let ebar4_1 = L::load(cpu, a.read(568));
+    let ebar4_0 = L::load(cpu, a.read(613));
+    let f4_9_4 = L::load(cpu, a.read(867));
+    let ebar4_4 = L::load(cpu, a.read(614));
     let n1426 = ebar4_4
         .madd(f4_9_4, ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))));
-    store(&a[887], n1426.store());
+    a.write(887, n1426.store());
     let n1458 = (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2);
-    store(&a[888], n1458.store());
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let n2531 = L::load(cpu, load(&a[856]));
-    let a4_8 = L::load(cpu, load(&a[247]));
+    a.write(888, n1458.store());
+    let a4_7 = L::load(cpu, a.read(246));
+    let a4_6 = L::load(cpu, a.read(245));
+    let a4_5 = L::load(cpu, a.read(244));
+    let a4_4 = L::load(cpu, a.read(243));
+    let n2531 = L::load(cpu, a.read(856));
+    let a4_8 = L::load(cpu, a.read(247));
     let n2572 = a4_8
         .madd(
             f4_8_2,
@@ -1513,10 +1514,10 @@ fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[889], n2572.store());
+    a.write(889, n2572.store());
 }
 /// Task 30 `f_4^1..2,4,9+F_4+…`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -1525,49 +1526,49 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_5 = L::load(cpu, load(&a[787]));
-    let v4_5 = L::load(cpu, load(&a[626]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_5 = L::load(cpu, a.read(787));
+    let v4_5 = L::load(cpu, a.read(626));
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[896], ebar4_5.store());
-    let f4_1_t9 = L::load(cpu, load(&a[834]));
-    let f4_1_t10 = L::load(cpu, load(&a[835]));
+    a.write(896, ebar4_5.store());
+    let f4_1_t9 = L::load(cpu, a.read(834));
+    let f4_1_t10 = L::load(cpu, a.read(835));
     let f4_1_1 = f4_1_t9 + f4_1_t10;
-    store(&a[897], f4_1_1.store());
-    let wd4_1 = L::load(cpu, load(&a[500]));
+    a.write(897, f4_1_1.store());
+    let wd4_1 = L::load(cpu, a.read(500));
     let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
-    store(&a[898], f4_2_1.store());
-    let f4_1_t8 = L::load(cpu, load(&a[833]));
-    let wd4_0_neg = L::load(cpu, load(&a[738]));
+    a.write(898, f4_2_1.store());
+    let f4_1_t8 = L::load(cpu, a.read(833));
+    let wd4_0_neg = L::load(cpu, a.read(738));
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, -wd4_0_neg);
-    store(&a[899], f4_4_1.store());
-    let f4_4_t1 = L::load(cpu, load(&a[819]));
-    let f4_4_t2 = L::load(cpu, load(&a[836]));
+    a.write(899, f4_4_1.store());
+    let f4_4_t1 = L::load(cpu, a.read(819));
+    let f4_4_t2 = L::load(cpu, a.read(836));
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let n1427 = ebar4_5 * f4_9_5_unscaled;
-    store(&a[900], n1427.store());
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let n2540 = L::load(cpu, load(&a[844]));
+    a.write(900, n1427.store());
+    let a4_4 = L::load(cpu, a.read(243));
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_1 = L::load(cpu, a.read(240));
+    let a4_2 = L::load(cpu, a.read(241));
+    let n2540 = L::load(cpu, a.read(844));
     let n2545 = L::c(cpu, 2.0)
         .madd(n2540, a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)));
-    store(&a[901], n2545.store());
-    let f4_4_0 = L::load(cpu, load(&a[866]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(901, n2545.store());
+    let f4_4_0 = L::load(cpu, a.read(866));
+    let a4_7 = L::load(cpu, a.read(246));
+    let a4_8 = L::load(cpu, a.read(247));
+    let a4_9 = L::load(cpu, a.read(248));
     let n2592 = (-L::c(cpu, 2.0))
         .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1));
-    store(&a[902], n2592.store());
+    a.write(902, n2592.store());
 }
 /// Task 31 `adot_4^1..4+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -1576,46 +1577,46 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_2 = L::load(cpu, load(&a[580]));
-    let v4_2 = L::load(cpu, load(&a[610]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_2 = L::load(cpu, a.read(580));
+    let v4_2 = L::load(cpu, a.read(610));
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[912], ebar4_2.store());
-    let ebar4_1 = L::load(cpu, load(&a[568]));
-    let f4_1_1 = L::load(cpu, load(&a[897]));
+    a.write(912, ebar4_2.store());
+    let ebar4_1 = L::load(cpu, a.read(568));
+    let f4_1_1 = L::load(cpu, a.read(897));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let f4_2_2 = L::load(cpu, load(&a[851]));
+    let f4_2_2 = L::load(cpu, a.read(851));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let f4_1_0 = L::load(cpu, load(&a[864]));
-    let ebar4_0 = L::load(cpu, load(&a[613]));
+    let p4_1 = L::load(cpu, a.read(146));
+    let f4_1_0 = L::load(cpu, a.read(864));
+    let ebar4_0 = L::load(cpu, a.read(613));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[337], adot4_1.store());
-    let f4_3_0 = L::load(cpu, load(&a[865]));
+    a.write(337, adot4_1.store());
+    let f4_3_0 = L::load(cpu, a.read(865));
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[147]));
-    let f4_2_1 = L::load(cpu, load(&a[898]));
+    let p4_2 = L::load(cpu, a.read(147));
+    let f4_2_1 = L::load(cpu, a.read(898));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[338], adot4_2.store());
-    let p4_3 = L::load(cpu, load(&a[148]));
-    let f4_3_2 = L::load(cpu, load(&a[852]));
+    a.write(338, adot4_2.store());
+    let p4_3 = L::load(cpu, a.read(148));
+    let f4_3_2 = L::load(cpu, a.read(852));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[339], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[149]));
-    let f4_4_2_unscaled = L::load(cpu, load(&a[881]));
-    let f4_4_1 = L::load(cpu, load(&a[899]));
-    let f4_4_0 = L::load(cpu, load(&a[866]));
+    a.write(339, adot4_3.store());
+    let p4_4 = L::load(cpu, a.read(149));
+    let f4_4_2_unscaled = L::load(cpu, a.read(881));
+    let f4_4_1 = L::load(cpu, a.read(899));
+    let f4_4_0 = L::load(cpu, a.read(866));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[340], adot4_4.store());
+    a.write(340, adot4_4.store());
 }
 /// Task 32 `wd_5..6+f_5^1,6^1+v_6+w_6`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -1624,44 +1625,44 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_1 = L::load(cpu, load(&a[821]));
-    let qdr5 = L::load(cpu, load(&a[736]));
-    let X5_00 = L::load(cpu, load(&a[721]));
-    let wd4_0_neg = L::load(cpu, load(&a[738]));
-    let X5_01 = L::load(cpu, load(&a[720]));
-    let wd4_1 = L::load(cpu, load(&a[500]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_1 = L::load(cpu, a.read(821));
+    let qdr5 = L::load(cpu, a.read(736));
+    let X5_00 = L::load(cpu, a.read(721));
+    let wd4_0_neg = L::load(cpu, a.read(738));
+    let X5_01 = L::load(cpu, a.read(720));
+    let wd4_1 = L::load(cpu, a.read(500));
     let wd5_0 = qdr5.madd(v5_1, (-wd4_0_neg).madd(X5_00, wd4_1 * X5_01));
-    store(&a[928], wd5_0.store());
-    let v5_4 = L::load(cpu, load(&a[840]));
+    a.write(928, wd5_0.store());
+    let v5_4 = L::load(cpu, a.read(840));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let w5_2 = L::load(cpu, load(&a[741]));
+    let w5_2 = L::load(cpu, a.read(741));
     let n1604 = w5_2 * f5_1_t5;
-    store(&a[929], n1604.store());
-    let w5_0 = L::load(cpu, load(&a[841]));
+    a.write(929, n1604.store());
+    let w5_0 = L::load(cpu, a.read(841));
     let n1625 = w5_0 * f5_1_t5;
-    store(&a[930], n1625.store());
-    let v5_0 = L::load(cpu, load(&a[820]));
+    a.write(930, n1625.store());
+    let v5_0 = L::load(cpu, a.read(820));
     let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
-    store(&a[931], v6_4.store());
-    let w5_4 = L::load(cpu, load(&a[789]));
+    a.write(931, v6_4.store());
+    let w5_4 = L::load(cpu, a.read(789));
     let w6_4 = (-L::c(cpu, 0.09465)).madd(w5_0, w5_4);
-    store(&a[932], w6_4.store());
-    let X6_00 = L::load(cpu, load(&a[801]));
+    a.write(932, w6_4.store());
+    let X6_00 = L::load(cpu, a.read(801));
     let n1945 = wd5_0 * X6_00;
-    store(&a[933], n1945.store());
-    let X6_20 = L::load(cpu, load(&a[800]));
+    a.write(933, n1945.store());
+    let X6_20 = L::load(cpu, a.read(800));
     let n1949 = wd5_0 * X6_20;
-    store(&a[934], n1949.store());
+    a.write(934, n1949.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[935], f6_1_t5.store());
+    a.write(935, f6_1_t5.store());
 }
 /// Task 33 `f_5^1,4..9+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -1670,66 +1671,66 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_0 = L::load(cpu, load(&a[841]));
-    let v5_0 = L::load(cpu, load(&a[820]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_0 = L::load(cpu, a.read(841));
+    let v5_0 = L::load(cpu, a.read(820));
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[944], ebar5_0.store());
+    a.write(944, ebar5_0.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_3 = L::load(cpu, load(&a[839]));
+    let v5_3 = L::load(cpu, a.read(839));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_5 = L::load(cpu, load(&a[628]));
+    let v5_5 = L::load(cpu, a.read(628));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[945], f5_1_t6.store());
-    let w5_2 = L::load(cpu, load(&a[741]));
-    let f5_1_t2 = L::load(cpu, load(&a[824]));
+    a.write(945, f5_1_t6.store());
+    let w5_2 = L::load(cpu, a.read(741));
+    let f5_1_t2 = L::load(cpu, a.read(824));
     let f5_1_t7 = w5_2 * f5_1_t2;
-    store(&a[946], f5_1_t7.store());
-    let w5_1 = L::load(cpu, load(&a[822]));
-    let f5_1_t3 = L::load(cpu, load(&a[744]));
+    a.write(946, f5_1_t7.store());
+    let w5_1 = L::load(cpu, a.read(822));
+    let f5_1_t3 = L::load(cpu, a.read(744));
     let f5_1_t8 = w5_1 * f5_1_t3;
-    store(&a[947], f5_1_t8.store());
+    a.write(947, f5_1_t8.store());
     let f5_1_t9 = w5_2 * f5_1_t1;
-    store(&a[948], f5_1_t9.store());
+    a.write(948, f5_1_t9.store());
     let f5_1_t10 = w5_0 * f5_1_t3;
-    store(&a[949], f5_1_t10.store());
+    a.write(949, f5_1_t10.store());
     let f5_1_t11 = w5_1 * f5_1_t1;
-    store(&a[950], f5_1_t11.store());
+    a.write(950, f5_1_t11.store());
     let f5_1_t12 = w5_0 * f5_1_t2;
-    store(&a[951], f5_1_t12.store());
+    a.write(951, f5_1_t12.store());
     let n1599 = f5_1_t12 - f5_1_t11;
-    store(&a[952], n1599.store());
+    a.write(952, n1599.store());
     let n1607 = w5_1 * f5_1_t6;
-    store(&a[953], n1607.store());
+    a.write(953, n1607.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
-    store(&a[954], f5_4_2_unscaled.store());
+    a.write(954, f5_4_2_unscaled.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    store(&a[955], f5_5_1_unscaled.store());
+    a.write(955, f5_5_1_unscaled.store());
     let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[956], f5_6_0_unscaled.store());
+    a.write(956, f5_6_0_unscaled.store());
     let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[957], f5_7_3_unscaled.store());
+    a.write(957, f5_7_3_unscaled.store());
     let n1732 = L::c(cpu, 2.0) * (w5_1 * f5_1_t4);
-    store(&a[958], n1732.store());
+    a.write(958, n1732.store());
     let n1735 = L::c(cpu, 2.0) * (w5_2 * f5_1_t4);
-    store(&a[959], n1735.store());
+    a.write(959, n1735.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    store(&a[960], f5_8_4_unscaled.store());
+    a.write(960, f5_8_4_unscaled.store());
     let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[961], f5_9_5_unscaled.store());
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(961, f5_9_5_unscaled.store());
+    let a5_9 = L::load(cpu, a.read(264));
     let n2461 = a5_9 * f5_9_5_unscaled;
-    store(&a[962], n2461.store());
+    a.write(962, n2461.store());
 }
 /// Task 34 `adot_3^3..4+f_3^8,4^7,5^7+wd_4..5+…`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -1738,54 +1739,54 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_t1 = L::load(cpu, load(&a[545]));
-    let w3_2_neg = L::load(cpu, load(&a[467]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_t1 = L::load(cpu, a.read(545));
+    let w3_2_neg = L::load(cpu, a.read(467));
     let ebar3_2 = v3_t1 - w3_2_neg;
-    store(&a[976], ebar3_2.store());
-    let p3_3 = L::load(cpu, load(&a[132]));
-    let n796 = L::load(cpu, load(&a[664]));
-    let f3_3_2 = L::load(cpu, load(&a[663]));
+    a.write(976, ebar3_2.store());
+    let p3_3 = L::load(cpu, a.read(132));
+    let n796 = L::load(cpu, a.read(664));
+    let f3_3_2 = L::load(cpu, a.read(663));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -n796));
-    store(&a[323], adot3_3.store());
-    let p3_4 = L::load(cpu, load(&a[133]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[665]));
-    let n813 = L::load(cpu, load(&a[667]));
+    a.write(323, adot3_3.store());
+    let p3_4 = L::load(cpu, a.read(133));
+    let f3_4_2_unscaled = L::load(cpu, a.read(665));
+    let n813 = L::load(cpu, a.read(667));
     let adot3_4 = p3_4 * (L::c(cpu, 2.0).madd(ebar3_2 * f3_4_2_unscaled, n813));
-    store(&a[324], adot3_4.store());
-    let n934 = L::load(cpu, load(&a[785]));
-    let wd3_3 = L::load(cpu, load(&a[753]));
+    a.write(324, adot3_4.store());
+    let n934 = L::load(cpu, a.read(785));
+    let wd3_3 = L::load(cpu, a.read(753));
     let f3_8_2 = n934 - wd3_3;
-    store(&a[977], f3_8_2.store());
-    let X4_00_neg = L::load(cpu, load(&a[563]));
-    let wd3_5 = L::load(cpu, load(&a[754]));
-    let X4_20 = L::load(cpu, load(&a[564]));
-    let wd3_1 = L::load(cpu, load(&a[486]));
-    let v4_t1 = L::load(cpu, load(&a[579]));
-    let qdr4 = L::load(cpu, load(&a[402]));
+    a.write(977, f3_8_2.store());
+    let X4_00_neg = L::load(cpu, a.read(563));
+    let wd3_5 = L::load(cpu, a.read(754));
+    let X4_20 = L::load(cpu, a.read(564));
+    let wd3_1 = L::load(cpu, a.read(486));
+    let v4_t1 = L::load(cpu, a.read(579));
+    let qdr4 = L::load(cpu, a.read(402));
     let wd4_5 = (-qdr4)
         .madd(
             v4_t1,
             (-wd3_5)
                 .madd(X4_00_neg, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * (wd3_1 * X4_20))),
         );
-    let n1329 = L::load(cpu, load(&a[853]));
+    let n1329 = L::load(cpu, a.read(853));
     let f4_7_1 = n1329 - wd4_5;
-    store(&a[978], f4_7_1.store());
-    let wd4_0_neg = L::load(cpu, load(&a[738]));
+    a.write(978, f4_7_1.store());
+    let wd4_0_neg = L::load(cpu, a.read(738));
     let wd5_5 = (-L::c(cpu, 0.093)).madd(wd4_0_neg, wd4_5);
-    store(&a[979], wd5_5.store());
-    let n1625 = L::load(cpu, load(&a[930]));
-    let n1732 = L::load(cpu, load(&a[958]));
+    a.write(979, wd5_5.store());
+    let n1625 = L::load(cpu, a.read(930));
+    let n1732 = L::load(cpu, a.read(958));
     let f5_7_1 = (-L::c(cpu, 2.0)).madd(n1625, n1732) - wd5_5;
-    store(&a[980], f5_7_1.store());
+    a.write(980, f5_7_1.store());
 }
 /// Task 35 `adot_3^9..10+F_3+…`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -1794,28 +1795,28 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_5 = L::load(cpu, load(&a[483]));
-    let v3_5 = L::load(cpu, load(&a[546]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_5 = L::load(cpu, a.read(483));
+    let v3_5 = L::load(cpu, a.read(546));
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[992], ebar3_5.store());
-    let n880 = L::load(cpu, load(&a[624]));
-    let wd3_5 = L::load(cpu, load(&a[754]));
+    a.write(992, ebar3_5.store());
+    let n880 = L::load(cpu, a.read(624));
+    let wd3_5 = L::load(cpu, a.read(754));
     let f3_7_1 = n880 - wd3_5;
-    store(&a[993], f3_7_1.store());
-    let p3_9 = L::load(cpu, load(&a[138]));
-    let f3_9_5_unscaled = L::load(cpu, load(&a[674]));
-    let n987 = L::load(cpu, load(&a[692]));
-    let f3_8_2 = L::load(cpu, load(&a[977]));
-    let ebar3_1 = L::load(cpu, load(&a[560]));
-    let f3_7_2 = L::load(cpu, load(&a[691]));
-    let ebar3_0 = L::load(cpu, load(&a[656]));
-    let f3_6_2 = L::load(cpu, load(&a[643]));
-    let ebar3_3 = L::load(cpu, load(&a[784]));
+    a.write(993, f3_7_1.store());
+    let p3_9 = L::load(cpu, a.read(138));
+    let f3_9_5_unscaled = L::load(cpu, a.read(674));
+    let n987 = L::load(cpu, a.read(692));
+    let f3_8_2 = L::load(cpu, a.read(977));
+    let ebar3_1 = L::load(cpu, a.read(560));
+    let f3_7_2 = L::load(cpu, a.read(691));
+    let ebar3_0 = L::load(cpu, a.read(656));
+    let f3_6_2 = L::load(cpu, a.read(643));
+    let ebar3_3 = L::load(cpu, a.read(784));
     let adot3_9 = p3_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1826,41 +1827,41 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
-    store(&a[329], adot3_9.store());
-    let n1025 = L::load(cpu, load(&a[693]));
-    let p3_10 = L::load(cpu, load(&a[139]));
+    a.write(329, adot3_9.store());
+    let n1025 = L::load(cpu, a.read(693));
+    let p3_10 = L::load(cpu, a.read(139));
     let adot3_10 = -(p3_10
         * (ebar3_5.madd(f3_7_1, L::c(cpu, 0.425).madd(n1025, ebar3_3 * f3_8_2))));
-    store(&a[330], adot3_10.store());
-    let n2664 = L::load(cpu, load(&a[676]));
-    let f3_4_1 = L::load(cpu, load(&a[666]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let n2654 = L::load(cpu, load(&a[644]));
-    let f3_6_1 = L::load(cpu, load(&a[671]));
-    let a3_6 = L::load(cpu, load(&a[229]));
+    a.write(330, adot3_10.store());
+    let n2664 = L::load(cpu, a.read(676));
+    let f3_4_1 = L::load(cpu, a.read(666));
+    let a3_4 = L::load(cpu, a.read(227));
+    let n2654 = L::load(cpu, a.read(644));
+    let f3_6_1 = L::load(cpu, a.read(671));
+    let a3_6 = L::load(cpu, a.read(229));
     let n2676 = a3_6
         .madd(f3_6_1, (-L::c(cpu, 2.0)).madd(n2664, a3_4.madd(f3_4_1, n2654)));
-    store(&a[994], n2676.store());
-    let a3_8 = L::load(cpu, load(&a[231]));
-    let n2671 = L::load(cpu, load(&a[677]));
-    let f3_5_0 = L::load(cpu, load(&a[669]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let n2660 = L::load(cpu, load(&a[675]));
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(994, n2676.store());
+    let a3_8 = L::load(cpu, a.read(231));
+    let n2671 = L::load(cpu, a.read(677));
+    let f3_5_0 = L::load(cpu, a.read(669));
+    let a3_5 = L::load(cpu, a.read(228));
+    let n2660 = L::load(cpu, a.read(675));
+    let a3_9 = L::load(cpu, a.read(232));
     let n2709 = (-a3_9)
         .madd(
             f3_7_2,
             (-a3_8).madd(f3_7_1, L::c(cpu, 2.0).madd(n2671, a3_5.madd(f3_5_0, n2660))),
         );
-    store(&a[995], n2709.store());
-    let n2707 = L::load(cpu, load(&a[680]));
-    let n2699 = L::load(cpu, load(&a[679]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(995, n2709.store());
+    let n2707 = L::load(cpu, a.read(680));
+    let n2699 = L::load(cpu, a.read(679));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2722 = (-a3_10).madd(f3_7_1, (-L::c(cpu, 2.0)).madd(n2707, n2699));
-    store(&a[996], n2722.store());
+    a.write(996, n2722.store());
 }
 /// Task 36 `adot_3^6+F_3+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -1869,42 +1870,42 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f3_1_t11 = L::load(cpu, load(&a[658]));
-    let f3_1_t12 = L::load(cpu, load(&a[659]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f3_1_t11 = L::load(cpu, a.read(658));
+    let f3_1_t12 = L::load(cpu, a.read(659));
     let f3_2_2 = f3_1_t11 + f3_1_t12;
-    store(&a[1008], f3_2_2.store());
-    let p3_6 = L::load(cpu, load(&a[135]));
-    let f3_6_2 = L::load(cpu, load(&a[643]));
-    let ebar3_2 = L::load(cpu, load(&a[976]));
-    let f3_6_1 = L::load(cpu, load(&a[671]));
-    let ebar3_1 = L::load(cpu, load(&a[560]));
-    let f3_6_0_unscaled = L::load(cpu, load(&a[670]));
-    let ebar3_0 = L::load(cpu, load(&a[656]));
+    a.write(1008, f3_2_2.store());
+    let p3_6 = L::load(cpu, a.read(135));
+    let f3_6_2 = L::load(cpu, a.read(643));
+    let ebar3_2 = L::load(cpu, a.read(976));
+    let f3_6_1 = L::load(cpu, a.read(671));
+    let ebar3_1 = L::load(cpu, a.read(560));
+    let f3_6_0_unscaled = L::load(cpu, a.read(670));
+    let ebar3_0 = L::load(cpu, a.read(656));
     let adot3_6 = p3_6
         * (ebar3_2
             .madd(
                 f3_6_2,
                 ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
             ));
-    store(&a[326], adot3_6.store());
-    let f3_7_2 = L::load(cpu, load(&a[691]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let f3_5_2 = L::load(cpu, load(&a[690]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let f3_4_2_unscaled = L::load(cpu, load(&a[665]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let f3_3_2 = L::load(cpu, load(&a[663]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let f3_8_2 = L::load(cpu, load(&a[977]));
-    let a3_8 = L::load(cpu, load(&a[231]));
+    a.write(326, adot3_6.store());
+    let f3_7_2 = L::load(cpu, a.read(691));
+    let a3_7 = L::load(cpu, a.read(230));
+    let a3_6 = L::load(cpu, a.read(229));
+    let f3_5_2 = L::load(cpu, a.read(690));
+    let a3_5 = L::load(cpu, a.read(228));
+    let f3_4_2_unscaled = L::load(cpu, a.read(665));
+    let a3_4 = L::load(cpu, a.read(227));
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_1 = L::load(cpu, a.read(224));
+    let f3_3_2 = L::load(cpu, a.read(663));
+    let a3_3 = L::load(cpu, a.read(226));
+    let f3_8_2 = L::load(cpu, a.read(977));
+    let a3_8 = L::load(cpu, a.read(231));
     let n2696 = a3_8
         .madd(
             f3_8_2,
@@ -1926,10 +1927,10 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1009], n2696.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_7_3_unscaled = L::load(cpu, load(&a[672]));
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(1009, n2696.store());
+    let a3_9 = L::load(cpu, a.read(232));
+    let f3_7_3_unscaled = L::load(cpu, a.read(672));
+    let a3_10 = L::load(cpu, a.read(233));
     let n2720 = (-a3_10)
         .madd(
             f3_8_2,
@@ -1939,10 +1940,10 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
                 ),
         );
-    store(&a[1010], n2720.store());
+    a.write(1010, n2720.store());
 }
 /// Task 37 `adot_3^1..2,5,7..8`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -1951,45 +1952,45 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar3_2 = L::load(cpu, load(&a[976]));
-    let f3_2_2 = L::load(cpu, load(&a[1008]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar3_2 = L::load(cpu, a.read(976));
+    let f3_2_2 = L::load(cpu, a.read(1008));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let adot3_1_t1 = L::load(cpu, load(&a[661]));
-    let f3_1_0 = L::load(cpu, load(&a[660]));
-    let ebar3_0 = L::load(cpu, load(&a[656]));
+    let p3_1 = L::load(cpu, a.read(130));
+    let adot3_1_t1 = L::load(cpu, a.read(661));
+    let f3_1_0 = L::load(cpu, a.read(660));
+    let ebar3_0 = L::load(cpu, a.read(656));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
-    store(&a[321], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[131]));
-    let f3_2_1 = L::load(cpu, load(&a[641]));
-    let ebar3_1 = L::load(cpu, load(&a[560]));
-    let adot3_2_t1 = L::load(cpu, load(&a[662]));
+    a.write(321, adot3_1.store());
+    let p3_2 = L::load(cpu, a.read(131));
+    let f3_2_1 = L::load(cpu, a.read(641));
+    let ebar3_1 = L::load(cpu, a.read(560));
+    let adot3_2_t1 = L::load(cpu, a.read(662));
     let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, adot3_2_t1)));
-    store(&a[322], adot3_2.store());
-    let p3_5 = L::load(cpu, load(&a[134]));
-    let f3_5_2 = L::load(cpu, load(&a[690]));
-    let f3_5_1_unscaled = L::load(cpu, load(&a[668]));
-    let f3_5_0 = L::load(cpu, load(&a[669]));
+    a.write(322, adot3_2.store());
+    let p3_5 = L::load(cpu, a.read(134));
+    let f3_5_2 = L::load(cpu, a.read(690));
+    let f3_5_1_unscaled = L::load(cpu, a.read(668));
+    let f3_5_0 = L::load(cpu, a.read(669));
     let adot3_5 = p3_5
         * (ebar3_2
             .madd(
                 f3_5_2,
                 (-L::c(cpu, 2.0)).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
             ));
-    store(&a[325], adot3_5.store());
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let f3_4_0 = L::load(cpu, load(&a[642]));
-    let ebar3_5 = L::load(cpu, load(&a[992]));
-    let ebar2_0 = L::load(cpu, load(&a[592]));
-    let f3_7_3_unscaled = L::load(cpu, load(&a[672]));
-    let ebar3_3 = L::load(cpu, load(&a[784]));
-    let f3_7_2 = L::load(cpu, load(&a[691]));
-    let f3_7_1 = L::load(cpu, load(&a[993]));
+    a.write(325, adot3_5.store());
+    let p3_7 = L::load(cpu, a.read(136));
+    let f3_4_0 = L::load(cpu, a.read(642));
+    let ebar3_5 = L::load(cpu, a.read(992));
+    let ebar2_0 = L::load(cpu, a.read(592));
+    let f3_7_3_unscaled = L::load(cpu, a.read(672));
+    let ebar3_3 = L::load(cpu, a.read(784));
+    let f3_7_2 = L::load(cpu, a.read(691));
+    let f3_7_1 = L::load(cpu, a.read(993));
     let adot3_7 = p3_7
         * ((-ebar3_5)
             .madd(
@@ -2004,12 +2005,12 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[327], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[137]));
-    let f3_4_1 = L::load(cpu, load(&a[666]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[673]));
-    let f3_6_1 = L::load(cpu, load(&a[671]));
-    let f3_8_2 = L::load(cpu, load(&a[977]));
+    a.write(327, adot3_7.store());
+    let p3_8 = L::load(cpu, a.read(137));
+    let f3_4_1 = L::load(cpu, a.read(666));
+    let f3_8_4_unscaled = L::load(cpu, a.read(673));
+    let f3_6_1 = L::load(cpu, a.read(671));
+    let f3_8_2 = L::load(cpu, a.read(977));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
@@ -2021,10 +2022,10 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
-    store(&a[328], adot3_8.store());
+    a.write(328, adot3_8.store());
 }
 /// Task 38 `f_4^5..6+F_4`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_38(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_38_fma(a) };
@@ -2033,29 +2034,29 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_38_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_38_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd4_2 = L::load(cpu, load(&a[739]));
-    let f4_1_t12 = L::load(cpu, load(&a[849]));
+fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd4_2 = L::load(cpu, a.read(739));
+    let f4_1_t12 = L::load(cpu, a.read(849));
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[1024], f4_5_0.store());
-    let f4_4_t1 = L::load(cpu, load(&a[819]));
-    let f4_5_t1 = L::load(cpu, load(&a[837]));
+    a.write(1024, f4_5_0.store());
+    let f4_4_t1 = L::load(cpu, a.read(819));
+    let f4_5_t1 = L::load(cpu, a.read(837));
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[1025], f4_6_0_unscaled.store());
-    let f4_1_t11 = L::load(cpu, load(&a[848]));
+    a.write(1025, f4_6_0_unscaled.store());
+    let f4_1_t11 = L::load(cpu, a.read(848));
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
-    store(&a[1026], f4_6_1.store());
-    let f4_7_1 = L::load(cpu, load(&a[978]));
-    let a4_8 = L::load(cpu, load(&a[247]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let n2536 = L::load(cpu, load(&a[870]));
-    let f4_7_2 = L::load(cpu, load(&a[884]));
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(1026, f4_6_1.store());
+    let f4_7_1 = L::load(cpu, a.read(978));
+    let a4_8 = L::load(cpu, a.read(247));
+    let a4_6 = L::load(cpu, a.read(245));
+    let a4_5 = L::load(cpu, a.read(244));
+    let n2536 = L::load(cpu, a.read(870));
+    let f4_7_2 = L::load(cpu, a.read(884));
+    let a4_9 = L::load(cpu, a.read(248));
     let n2587 = (-a4_9)
         .madd(
             f4_7_2,
@@ -2065,12 +2066,12 @@ fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 2.0).madd(a4_6 * f4_6_0_unscaled, a4_5.madd(f4_5_0, n2536)),
                 ),
         );
-    store(&a[1027], n2587.store());
-    let f4_7_3_unscaled = L::load(cpu, load(&a[883]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_2 = L::load(cpu, load(&a[882]));
-    let f4_8_2 = L::load(cpu, load(&a[886]));
-    let a4_10 = L::load(cpu, load(&a[249]));
+    a.write(1027, n2587.store());
+    let f4_7_3_unscaled = L::load(cpu, a.read(883));
+    let a4_7 = L::load(cpu, a.read(246));
+    let f4_6_2 = L::load(cpu, a.read(882));
+    let f4_8_2 = L::load(cpu, a.read(886));
+    let a4_10 = L::load(cpu, a.read(249));
     let n2598 = (-a4_10)
         .madd(
             f4_8_2,
@@ -2080,9 +2081,9 @@ fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[1028], n2598.store());
-    let f4_9_4 = L::load(cpu, load(&a[867]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[885]));
+    a.write(1028, n2598.store());
+    let f4_9_4 = L::load(cpu, a.read(867));
+    let f4_8_4_unscaled = L::load(cpu, a.read(885));
     let n2599 = a4_10
         .madd(
             f4_7_2,
@@ -2092,10 +2093,10 @@ fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[1029], n2599.store());
+    a.write(1029, n2599.store());
 }
 /// Task 39 `adot_4^5..8`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_39(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_39_fma(a) };
@@ -2104,44 +2105,44 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_39_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_39_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_5 = L::load(cpu, load(&a[150]));
-    let f4_9_4 = L::load(cpu, load(&a[867]));
-    let ebar4_2 = L::load(cpu, load(&a[912]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[838]));
-    let ebar4_1 = L::load(cpu, load(&a[568]));
-    let f4_5_0 = L::load(cpu, load(&a[1024]));
-    let ebar4_0 = L::load(cpu, load(&a[613]));
+fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p4_5 = L::load(cpu, a.read(150));
+    let f4_9_4 = L::load(cpu, a.read(867));
+    let ebar4_2 = L::load(cpu, a.read(912));
+    let f4_5_1_unscaled = L::load(cpu, a.read(838));
+    let ebar4_1 = L::load(cpu, a.read(568));
+    let f4_5_0 = L::load(cpu, a.read(1024));
+    let ebar4_0 = L::load(cpu, a.read(613));
     let adot4_5 = p4_5
         * ((-ebar4_2)
             .madd(
                 f4_9_4,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[341], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[151]));
-    let f4_6_2 = L::load(cpu, load(&a[882]));
-    let f4_6_1 = L::load(cpu, load(&a[1026]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[1025]));
+    a.write(341, adot4_5.store());
+    let p4_6 = L::load(cpu, a.read(151));
+    let f4_6_2 = L::load(cpu, a.read(882));
+    let f4_6_1 = L::load(cpu, a.read(1026));
+    let f4_6_0_unscaled = L::load(cpu, a.read(1025));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[342], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let f4_4_0 = L::load(cpu, load(&a[866]));
-    let ebar4_5 = L::load(cpu, load(&a[896]));
-    let ebar4_4 = L::load(cpu, load(&a[614]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[883]));
-    let ebar4_3 = L::load(cpu, load(&a[880]));
-    let f4_7_2 = L::load(cpu, load(&a[884]));
-    let f4_7_1 = L::load(cpu, load(&a[978]));
+    a.write(342, adot4_6.store());
+    let p4_7 = L::load(cpu, a.read(152));
+    let f4_4_0 = L::load(cpu, a.read(866));
+    let ebar4_5 = L::load(cpu, a.read(896));
+    let ebar4_4 = L::load(cpu, a.read(614));
+    let f4_7_3_unscaled = L::load(cpu, a.read(883));
+    let ebar4_3 = L::load(cpu, a.read(880));
+    let f4_7_2 = L::load(cpu, a.read(884));
+    let f4_7_1 = L::load(cpu, a.read(978));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -2156,11 +2157,11 @@ fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[343], adot4_7.store());
-    let p4_8 = L::load(cpu, load(&a[153]));
-    let f4_4_1 = L::load(cpu, load(&a[899]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[885]));
-    let f4_8_2 = L::load(cpu, load(&a[886]));
+    a.write(343, adot4_7.store());
+    let p4_8 = L::load(cpu, a.read(153));
+    let f4_4_1 = L::load(cpu, a.read(899));
+    let f4_8_4_unscaled = L::load(cpu, a.read(885));
+    let f4_8_2 = L::load(cpu, a.read(886));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -2172,10 +2173,10 @@ fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
-    store(&a[344], adot4_8.store());
+    a.write(344, adot4_8.store());
 }
 /// Task 40 `wd_5+f_5^1,3,5..6,8+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_40(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_40_fma(a) };
@@ -2184,48 +2185,48 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_40_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_40_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_4 = L::load(cpu, load(&a[840]));
-    let qdr5 = L::load(cpu, load(&a[736]));
-    let n1546 = L::load(cpu, load(&a[756]));
-    let X5_01 = L::load(cpu, load(&a[720]));
-    let wd4_4 = L::load(cpu, load(&a[601]));
+fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_4 = L::load(cpu, a.read(840));
+    let qdr5 = L::load(cpu, a.read(736));
+    let n1546 = L::load(cpu, a.read(756));
+    let X5_01 = L::load(cpu, a.read(720));
+    let wd4_4 = L::load(cpu, a.read(601));
     let wd5_3 = qdr5.madd(v5_4, wd4_4.madd(X5_01, -n1546));
-    store(&a[1040], wd5_3.store());
-    let f5_1_t11 = L::load(cpu, load(&a[950]));
-    let f5_1_t12 = L::load(cpu, load(&a[951]));
+    a.write(1040, wd5_3.store());
+    let f5_1_t11 = L::load(cpu, a.read(950));
+    let f5_1_t12 = L::load(cpu, a.read(951));
     let f5_2_2 = f5_1_t11 + f5_1_t12;
-    store(&a[1041], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[855]));
-    let n1599 = L::load(cpu, load(&a[952]));
+    a.write(1041, f5_2_2.store());
+    let wd5_2 = L::load(cpu, a.read(855));
+    let n1599 = L::load(cpu, a.read(952));
     let f5_3_2 = wd5_2 + n1599;
-    store(&a[1042], f5_3_2.store());
+    a.write(1042, f5_3_2.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
-    store(&a[1043], f5_5_0.store());
+    a.write(1043, f5_5_0.store());
     let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
-    store(&a[1044], f5_6_1.store());
-    let wd5_1 = L::load(cpu, load(&a[868]));
-    let f5_1_t9 = L::load(cpu, load(&a[948]));
+    a.write(1044, f5_6_1.store());
+    let wd5_1 = L::load(cpu, a.read(868));
+    let f5_1_t9 = L::load(cpu, a.read(948));
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
-    store(&a[1045], f5_6_2.store());
-    let n1607 = L::load(cpu, load(&a[953]));
-    let n1604 = L::load(cpu, load(&a[929]));
+    a.write(1045, f5_6_2.store());
+    let n1607 = L::load(cpu, a.read(953));
+    let n1604 = L::load(cpu, a.read(929));
     let f5_8_2 = (-L::c(cpu, 2.0)).madd(n1607, L::c(cpu, 2.0) * n1604) - wd5_3;
-    store(&a[1046], f5_8_2.store());
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
+    a.write(1046, f5_8_2.store());
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_2 = L::load(cpu, a.read(257));
+    let a5_1 = L::load(cpu, a.read(256));
     let n2407 = (-f5_2_2).madd(a5_1 - a5_2, a5_3 * f5_3_2);
-    store(&a[1047], n2407.store());
-    let f5_7_3_unscaled = L::load(cpu, load(&a[957]));
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(1047, n2407.store());
+    let f5_7_3_unscaled = L::load(cpu, a.read(957));
+    let a5_7 = L::load(cpu, a.read(262));
+    let a5_8 = L::load(cpu, a.read(263));
+    let a5_9 = L::load(cpu, a.read(264));
+    let a5_10 = L::load(cpu, a.read(265));
     let n2474 = (-a5_10)
         .madd(
             f5_8_2,
@@ -2235,10 +2236,10 @@ fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
                 ),
         );
-    store(&a[1048], n2474.store());
+    a.write(1048, n2474.store());
 }
 /// Task 41 `wd_5..6+f_5^1..2,4+F_5`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_41(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_41_fma(a) };
@@ -2247,55 +2248,55 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_41_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_41_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[721]));
-    let wd4_4 = L::load(cpu, load(&a[601]));
-    let X5_01 = L::load(cpu, load(&a[720]));
-    let wd4_3_neg = L::load(cpu, load(&a[755]));
-    let wd4_2 = L::load(cpu, load(&a[739]));
-    let v5_3 = L::load(cpu, load(&a[839]));
-    let qdr5 = L::load(cpu, load(&a[736]));
+fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_00 = L::load(cpu, a.read(721));
+    let wd4_4 = L::load(cpu, a.read(601));
+    let X5_01 = L::load(cpu, a.read(720));
+    let wd4_3_neg = L::load(cpu, a.read(755));
+    let wd4_2 = L::load(cpu, a.read(739));
+    let v5_3 = L::load(cpu, a.read(839));
+    let qdr5 = L::load(cpu, a.read(736));
     let wd5_4 = (-qdr5)
         .madd(
             v5_3,
             wd4_4.madd(X5_00, wd4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
         );
-    store(&a[1056], wd5_4.store());
-    let wd5_0 = L::load(cpu, load(&a[928]));
-    let f5_1_t7 = L::load(cpu, load(&a[946]));
-    let f5_1_t8 = L::load(cpu, load(&a[947]));
+    a.write(1056, wd5_4.store());
+    let wd5_0 = L::load(cpu, a.read(928));
+    let f5_1_t7 = L::load(cpu, a.read(946));
+    let f5_1_t8 = L::load(cpu, a.read(947));
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t7);
-    store(&a[1057], f5_1_0.store());
+    a.write(1057, f5_1_0.store());
     let f5_3_0 = f5_1_t7 + f5_1_t8;
-    store(&a[1058], f5_3_0.store());
-    let wd5_1 = L::load(cpu, load(&a[868]));
-    let f5_1_t10 = L::load(cpu, load(&a[949]));
+    a.write(1058, f5_3_0.store());
+    let wd5_1 = L::load(cpu, a.read(868));
+    let f5_1_t10 = L::load(cpu, a.read(949));
     let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_1);
-    store(&a[1059], f5_4_0.store());
+    a.write(1059, f5_4_0.store());
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_0);
-    store(&a[1060], f5_4_1.store());
+    a.write(1060, f5_4_1.store());
     let wd6_4 = (-L::c(cpu, 0.09465)).madd(wd5_0, wd5_4);
-    store(&a[1061], wd6_4.store());
-    let X6_20 = L::load(cpu, load(&a[800]));
+    a.write(1061, wd6_4.store());
+    let X6_20 = L::load(cpu, a.read(800));
     let n1963 = L::c(cpu, 0.09465) * (wd5_1 * X6_20);
-    store(&a[1062], n1963.store());
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_2 = L::load(cpu, load(&a[257]));
+    a.write(1062, n1963.store());
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_2 = L::load(cpu, a.read(257));
     let n2403 = (-f5_3_0).madd(a5_2 - a5_3, a5_1 * f5_1_0);
-    store(&a[1063], n2403.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_8 = L::load(cpu, load(&a[263]));
-    let n2461 = L::load(cpu, load(&a[962]));
+    a.write(1063, n2403.store());
+    let a5_7 = L::load(cpu, a.read(262));
+    let a5_8 = L::load(cpu, a.read(263));
+    let n2461 = L::load(cpu, a.read(962));
     let n2468 = (-L::c(cpu, 2.0)).madd(n2461, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
-    store(&a[1064], n2468.store());
+    a.write(1064, n2468.store());
 }
 /// Task 42 `adot_5^1,4+F_5+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_42(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_42_fma(a) };
@@ -2304,38 +2305,38 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_42_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_42_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_1_t9 = L::load(cpu, load(&a[948]));
-    let f5_1_t10 = L::load(cpu, load(&a[949]));
+fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_1_t9 = L::load(cpu, a.read(948));
+    let f5_1_t10 = L::load(cpu, a.read(949));
     let f5_1_1 = f5_1_t9 + f5_1_t10;
-    let ebar5_1 = L::load(cpu, load(&a[823]));
+    let ebar5_1 = L::load(cpu, a.read(823));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    store(&a[1072], adot5_1_t1.store());
-    let wd5_1 = L::load(cpu, load(&a[868]));
+    a.write(1072, adot5_1_t1.store());
+    let wd5_1 = L::load(cpu, a.read(868));
     let f5_2_1 = wd5_1 + (f5_1_t9 - f5_1_t10);
-    store(&a[1073], f5_2_1.store());
-    let p5_4 = L::load(cpu, load(&a[165]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[954]));
-    let ebar5_2 = L::load(cpu, load(&a[743]));
-    let f5_4_1 = L::load(cpu, load(&a[1060]));
-    let f5_4_0 = L::load(cpu, load(&a[1059]));
-    let ebar5_0 = L::load(cpu, load(&a[944]));
+    a.write(1073, f5_2_1.store());
+    let p5_4 = L::load(cpu, a.read(165));
+    let f5_4_2_unscaled = L::load(cpu, a.read(954));
+    let ebar5_2 = L::load(cpu, a.read(743));
+    let f5_4_1 = L::load(cpu, a.read(1060));
+    let f5_4_0 = L::load(cpu, a.read(1059));
+    let ebar5_0 = L::load(cpu, a.read(944));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[356], adot5_4.store());
-    let f5_6_0_unscaled = L::load(cpu, load(&a[956]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let f5_5_0 = L::load(cpu, load(&a[1043]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2403 = L::load(cpu, load(&a[1063]));
-    let f5_7_1 = L::load(cpu, load(&a[980]));
-    let a5_8 = L::load(cpu, load(&a[263]));
+    a.write(356, adot5_4.store());
+    let f5_6_0_unscaled = L::load(cpu, a.read(956));
+    let a5_6 = L::load(cpu, a.read(261));
+    let f5_5_0 = L::load(cpu, a.read(1043));
+    let a5_5 = L::load(cpu, a.read(260));
+    let a5_4 = L::load(cpu, a.read(259));
+    let n2403 = L::load(cpu, a.read(1063));
+    let f5_7_1 = L::load(cpu, a.read(980));
+    let a5_8 = L::load(cpu, a.read(263));
     let n2446 = (-a5_8)
         .madd(
             f5_7_1,
@@ -2345,15 +2346,15 @@ fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a5_5.madd(f5_5_0, a5_4.madd(f5_4_0, n2403)),
                 ),
         );
-    store(&a[1074], n2446.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_1 = L::load(cpu, load(&a[1044]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[955]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let f5_8_2 = L::load(cpu, load(&a[1046]));
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(1074, n2446.store());
+    let a5_7 = L::load(cpu, a.read(262));
+    let f5_6_1 = L::load(cpu, a.read(1044));
+    let f5_5_1_unscaled = L::load(cpu, a.read(955));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_2 = L::load(cpu, a.read(257));
+    let f5_8_2 = L::load(cpu, a.read(1046));
+    let a5_9 = L::load(cpu, a.read(264));
     let n2464 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2371,10 +2372,10 @@ fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1075], n2464.store());
+    a.write(1075, n2464.store());
 }
 /// Task 43 `v_6+w_6+f_6^1,4..6,8..9+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_43(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_43_fma(a) };
@@ -2383,63 +2384,63 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_43_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_43_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[801]));
-    let v5_0 = L::load(cpu, load(&a[820]));
-    let X6_20 = L::load(cpu, load(&a[800]));
-    let v5_2 = L::load(cpu, load(&a[740]));
+fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_00 = L::load(cpu, a.read(801));
+    let v5_0 = L::load(cpu, a.read(820));
+    let X6_20 = L::load(cpu, a.read(800));
+    let v5_2 = L::load(cpu, a.read(740));
     let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
-    store(&a[1088], v6_0.store());
+    a.write(1088, v6_0.store());
     let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
-    store(&a[1089], v6_2.store());
-    let n1909 = L::load(cpu, load(&a[842]));
-    let w5_2 = L::load(cpu, load(&a[741]));
+    a.write(1089, v6_2.store());
+    let n1909 = L::load(cpu, a.read(842));
+    let w5_2 = L::load(cpu, a.read(741));
     let w6_0 = (-w5_2).madd(X6_20, n1909);
-    store(&a[1090], w6_0.store());
-    let n1913 = L::load(cpu, load(&a[843]));
+    a.write(1090, w6_0.store());
+    let n1913 = L::load(cpu, a.read(843));
     let w6_2 = w5_2.madd(X6_00, n1913);
-    store(&a[1091], w6_2.store());
+    a.write(1091, w6_2.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[1092], ebar6_0.store());
+    a.write(1092, ebar6_0.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[1093], ebar6_2.store());
+    a.write(1093, ebar6_2.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1094], f6_1_t1.store());
-    let v6_1 = L::load(cpu, load(&a[827]));
+    a.write(1094, f6_1_t1.store());
+    let v6_1 = L::load(cpu, a.read(827));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1095], f6_1_t2.store());
+    a.write(1095, f6_1_t2.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[1096], f6_1_t3.store());
-    let w6_1 = L::load(cpu, load(&a[830]));
+    a.write(1096, f6_1_t3.store());
+    let w6_1 = L::load(cpu, a.read(830));
     let f6_1_t8 = w6_1 * f6_1_t3;
-    store(&a[1097], f6_1_t8.store());
+    a.write(1097, f6_1_t8.store());
     let f6_1_t11 = w6_1 * f6_1_t1;
-    store(&a[1098], f6_1_t11.store());
+    a.write(1098, f6_1_t11.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1099], f6_4_t1.store());
+    a.write(1099, f6_4_t1.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[1100], f6_4_t2.store());
+    a.write(1100, f6_4_t2.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[1101], f6_5_t1.store());
+    a.write(1101, f6_5_t1.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[1102], f6_6_0_unscaled.store());
+    a.write(1102, f6_6_0_unscaled.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1103], f6_8_4_unscaled.store());
+    a.write(1103, f6_8_4_unscaled.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[1104], f6_9_5_unscaled.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(1104, f6_9_5_unscaled.store());
+    let a6_8 = L::load(cpu, a.read(279));
     let n2346 = a6_8 * f6_8_4_unscaled;
-    store(&a[1105], n2346.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
+    a.write(1105, n2346.store());
+    let a6_9 = L::load(cpu, a.read(280));
     let n2364 = a6_9 * f6_9_5_unscaled;
-    store(&a[1106], n2364.store());
+    a.write(1106, n2364.store());
 }
 /// Task 44 `v_6+w_6+f_6^1,7..8`: 30 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_44(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_44_fma(a) };
@@ -2448,46 +2449,46 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_44_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_44_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[801]));
-    let v5_3 = L::load(cpu, load(&a[839]));
-    let n1893 = L::load(cpu, load(&a[825]));
-    let X6_20 = L::load(cpu, load(&a[800]));
-    let v5_5 = L::load(cpu, load(&a[628]));
+fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_00 = L::load(cpu, a.read(801));
+    let v5_3 = L::load(cpu, a.read(839));
+    let n1893 = L::load(cpu, a.read(825));
+    let X6_20 = L::load(cpu, a.read(800));
+    let v5_5 = L::load(cpu, a.read(628));
     let v6_3 = (-v5_5).madd(X6_20, v5_3.madd(X6_00, n1893));
-    store(&a[1120], v6_3.store());
-    let n1903 = L::load(cpu, load(&a[826]));
+    a.write(1120, v6_3.store());
+    let n1903 = L::load(cpu, a.read(826));
     let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, n1903));
-    store(&a[1121], v6_5.store());
-    let w5_3 = L::load(cpu, load(&a[788]));
-    let n1917 = L::load(cpu, load(&a[828]));
-    let w5_5 = L::load(cpu, load(&a[790]));
+    a.write(1121, v6_5.store());
+    let w5_3 = L::load(cpu, a.read(788));
+    let n1917 = L::load(cpu, a.read(828));
+    let w5_5 = L::load(cpu, a.read(790));
     let w6_3 = (-w5_5).madd(X6_20, w5_3.madd(X6_00, n1917));
-    store(&a[1122], w6_3.store());
-    let n1927 = L::load(cpu, load(&a[829]));
+    a.write(1122, w6_3.store());
+    let n1927 = L::load(cpu, a.read(829));
     let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, n1927));
-    store(&a[1123], w6_5.store());
+    a.write(1123, w6_5.store());
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_1 = L::load(cpu, load(&a[830]));
+    let w6_1 = L::load(cpu, a.read(830));
     let n2141 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    store(&a[1124], n2141.store());
-    let w6_2 = L::load(cpu, load(&a[1091]));
-    let w6_0 = L::load(cpu, load(&a[1090]));
+    a.write(1124, n2141.store());
+    let w6_2 = L::load(cpu, a.read(1091));
+    let w6_0 = L::load(cpu, a.read(1090));
     let n2146 = (-L::c(cpu, 2.0))
         .madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4));
-    store(&a[1125], n2146.store());
-    let f6_1_t5 = L::load(cpu, load(&a[935]));
+    a.write(1125, n2146.store());
+    let f6_1_t5 = L::load(cpu, a.read(935));
     let n2191 = (-L::c(cpu, 2.0))
         .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5));
-    store(&a[1126], n2191.store());
+    a.write(1126, n2191.store());
 }
 /// Task 45 `wd_6+f_6^1,4..6+F_6`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_45(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_45_fma(a) };
@@ -2496,61 +2497,61 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_45_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_45_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_20 = L::load(cpu, load(&a[800]));
-    let wd5_2 = L::load(cpu, load(&a[855]));
-    let n1945 = L::load(cpu, load(&a[933]));
-    let v6_2 = L::load(cpu, load(&a[1089]));
-    let qdr6 = L::load(cpu, load(&a[816]));
+fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_20 = L::load(cpu, a.read(800));
+    let wd5_2 = L::load(cpu, a.read(855));
+    let n1945 = L::load(cpu, a.read(933));
+    let v6_2 = L::load(cpu, a.read(1089));
+    let qdr6 = L::load(cpu, a.read(816));
     let wd6_0 = (-qdr6).madd(v6_2, (-wd5_2).madd(X6_20, n1945));
-    store(&a[1136], wd6_0.store());
-    let v6_0 = L::load(cpu, load(&a[1088]));
-    let X6_00 = L::load(cpu, load(&a[801]));
-    let n1949 = L::load(cpu, load(&a[934]));
+    a.write(1136, wd6_0.store());
+    let v6_0 = L::load(cpu, a.read(1088));
+    let X6_00 = L::load(cpu, a.read(801));
+    let n1949 = L::load(cpu, a.read(934));
     let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, n1949));
-    store(&a[1137], wd6_2.store());
-    let w6_2 = L::load(cpu, load(&a[1091]));
-    let f6_1_t2 = L::load(cpu, load(&a[1095]));
+    a.write(1137, wd6_2.store());
+    let w6_2 = L::load(cpu, a.read(1091));
+    let f6_1_t2 = L::load(cpu, a.read(1095));
     let f6_1_t7 = w6_2 * f6_1_t2;
-    store(&a[1138], f6_1_t7.store());
-    let w6_0 = L::load(cpu, load(&a[1090]));
-    let f6_1_t3 = L::load(cpu, load(&a[1096]));
+    a.write(1138, f6_1_t7.store());
+    let w6_0 = L::load(cpu, a.read(1090));
+    let f6_1_t3 = L::load(cpu, a.read(1096));
     let f6_1_t10 = w6_0 * f6_1_t3;
-    store(&a[1139], f6_1_t10.store());
+    a.write(1139, f6_1_t10.store());
     let f6_1_t12 = w6_0 * f6_1_t2;
-    store(&a[1140], f6_1_t12.store());
-    let f6_1_t5 = L::load(cpu, load(&a[935]));
+    a.write(1140, f6_1_t12.store());
+    let f6_1_t5 = L::load(cpu, a.read(935));
     let n2034 = w6_0 * f6_1_t5;
-    store(&a[1141], n2034.store());
-    let wd6_1 = L::load(cpu, load(&a[869]));
+    a.write(1141, n2034.store());
+    let wd6_1 = L::load(cpu, a.read(869));
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
-    store(&a[1142], f6_4_0.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1097]));
+    a.write(1142, f6_4_0.store());
+    let f6_1_t8 = L::load(cpu, a.read(1097));
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
-    store(&a[1143], f6_4_1.store());
+    a.write(1143, f6_4_1.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
-    store(&a[1144], f6_5_0.store());
+    a.write(1144, f6_5_0.store());
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    store(&a[1145], f6_5_2.store());
-    let f6_1_t11 = L::load(cpu, load(&a[1098]));
+    a.write(1145, f6_5_2.store());
+    let f6_1_t11 = L::load(cpu, a.read(1098));
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
-    store(&a[1146], f6_6_1.store());
-    let a6_7 = L::load(cpu, load(&a[278]));
+    a.write(1146, f6_6_1.store());
+    let a6_7 = L::load(cpu, a.read(278));
     let n2336 = a6_7 * f6_5_0;
-    store(&a[1147], n2336.store());
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(1147, n2336.store());
+    let a6_8 = L::load(cpu, a.read(279));
     let n2344 = a6_8 * f6_6_1;
-    store(&a[1148], n2344.store());
-    let n2364 = L::load(cpu, load(&a[1106]));
+    a.write(1148, n2344.store());
+    let n2364 = L::load(cpu, a.read(1106));
     let n2371 = (-L::c(cpu, 2.0)).madd(n2364, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1));
-    store(&a[1149], n2371.store());
+    a.write(1149, n2371.store());
 }
 /// Task 46 `wd_6+f_6^8`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_46(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_46_fma(a) };
@@ -2559,29 +2560,29 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_46_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_46_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_20 = L::load(cpu, load(&a[800]));
-    let wd5_5 = L::load(cpu, load(&a[979]));
-    let X6_00 = L::load(cpu, load(&a[801]));
-    let wd5_3 = L::load(cpu, load(&a[1040]));
-    let wd5_1 = L::load(cpu, load(&a[868]));
-    let v6_5 = L::load(cpu, load(&a[1121]));
-    let qdr6 = L::load(cpu, load(&a[816]));
+fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_20 = L::load(cpu, a.read(800));
+    let wd5_5 = L::load(cpu, a.read(979));
+    let X6_00 = L::load(cpu, a.read(801));
+    let wd5_3 = L::load(cpu, a.read(1040));
+    let wd5_1 = L::load(cpu, a.read(868));
+    let v6_5 = L::load(cpu, a.read(1121));
+    let qdr6 = L::load(cpu, a.read(816));
     let wd6_3 = (-qdr6)
         .madd(
             v6_5,
             (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00))),
         );
-    let n2191 = L::load(cpu, load(&a[1126]));
+    let n2191 = L::load(cpu, a.read(1126));
     let f6_8_2 = n2191 - wd6_3;
-    store(&a[1152], f6_8_2.store());
+    a.write(1152, f6_8_2.store());
 }
 /// Task 47 `wd_6+f_6^7`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_47(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_47_fma(a) };
@@ -2590,26 +2591,26 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_47_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_47_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[1120]));
-    let qdr6 = L::load(cpu, load(&a[816]));
-    let X6_00 = L::load(cpu, load(&a[801]));
-    let wd5_5 = L::load(cpu, load(&a[979]));
-    let X6_20 = L::load(cpu, load(&a[800]));
-    let wd5_3 = L::load(cpu, load(&a[1040]));
-    let n1963 = L::load(cpu, load(&a[1062]));
+fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v6_3 = L::load(cpu, a.read(1120));
+    let qdr6 = L::load(cpu, a.read(816));
+    let X6_00 = L::load(cpu, a.read(801));
+    let wd5_5 = L::load(cpu, a.read(979));
+    let X6_20 = L::load(cpu, a.read(800));
+    let wd5_3 = L::load(cpu, a.read(1040));
+    let n1963 = L::load(cpu, a.read(1062));
     let wd6_5 = qdr6.madd(v6_3, wd5_5.madd(X6_00, wd5_3.madd(X6_20, n1963)));
-    let n2034 = L::load(cpu, load(&a[1141]));
-    let n2141 = L::load(cpu, load(&a[1124]));
+    let n2034 = L::load(cpu, a.read(1141));
+    let n2141 = L::load(cpu, a.read(1124));
     let f6_7_1 = (-L::c(cpu, 2.0)).madd(n2034, n2141) - wd6_5;
-    store(&a[1168], f6_7_1.store());
+    a.write(1168, f6_7_1.store());
 }
 /// Task 48 `f_6^1,6..7+F_6`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_48(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_48_fma(a) };
@@ -2618,30 +2619,30 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_48_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_48_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_2 = L::load(cpu, load(&a[1091]));
-    let f6_1_t1 = L::load(cpu, load(&a[1094]));
+fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_2 = L::load(cpu, a.read(1091));
+    let f6_1_t1 = L::load(cpu, a.read(1094));
     let f6_1_t9 = w6_2 * f6_1_t1;
-    store(&a[1184], f6_1_t9.store());
-    let wd6_1 = L::load(cpu, load(&a[869]));
+    a.write(1184, f6_1_t9.store());
+    let wd6_1 = L::load(cpu, a.read(869));
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
-    store(&a[1185], f6_6_2.store());
-    let f6_4_t1 = L::load(cpu, load(&a[1099]));
-    let f6_5_t1 = L::load(cpu, load(&a[1101]));
+    a.write(1185, f6_6_2.store());
+    let f6_4_t1 = L::load(cpu, a.read(1099));
+    let f6_5_t1 = L::load(cpu, a.read(1101));
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[1186], f6_7_3_unscaled.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let n2344 = L::load(cpu, load(&a[1148]));
+    a.write(1186, f6_7_3_unscaled.store());
+    let a6_9 = L::load(cpu, a.read(280));
+    let a6_7 = L::load(cpu, a.read(278));
+    let n2344 = L::load(cpu, a.read(1148));
     let n2368 = a6_9.madd(f6_6_2, -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, n2344)));
-    store(&a[1187], n2368.store());
+    a.write(1187, n2368.store());
 }
 /// Task 49 `adot_4^9..10+F_4..6`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_49(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_49_fma(a) };
@@ -2650,55 +2651,55 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_49_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_49_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_9 = L::load(cpu, load(&a[154]));
-    let n1427 = L::load(cpu, load(&a[900]));
-    let n1426 = L::load(cpu, load(&a[887]));
+fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p4_9 = L::load(cpu, a.read(154));
+    let n1427 = L::load(cpu, a.read(900));
+    let n1426 = L::load(cpu, a.read(887));
     let adot4_9 = p4_9 * ((-L::c(cpu, 2.0)).madd(n1427, n1426));
-    store(&a[345], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
-    let f4_7_1 = L::load(cpu, load(&a[978]));
-    let ebar4_5 = L::load(cpu, load(&a[896]));
-    let n1458 = L::load(cpu, load(&a[888]));
+    a.write(345, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(155));
+    let f4_7_1 = L::load(cpu, a.read(978));
+    let ebar4_5 = L::load(cpu, a.read(896));
+    let n1458 = L::load(cpu, a.read(888));
     let adot4_10 = p4_10 * ((-ebar4_5).madd(f4_7_1, n1458));
-    store(&a[346], adot4_10.store());
-    let n2368 = L::load(cpu, load(&a[1187]));
-    let f6_8_2 = L::load(cpu, load(&a[1152]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    a.write(346, adot4_10.store());
+    let n2368 = L::load(cpu, a.read(1187));
+    let f6_8_2 = L::load(cpu, a.read(1152));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_3 = (-a6_10).madd(f6_8_2, n2368);
-    let n2371 = L::load(cpu, load(&a[1149]));
-    let f6_7_1 = L::load(cpu, load(&a[1168]));
+    let n2371 = L::load(cpu, a.read(1149));
+    let f6_7_1 = L::load(cpu, a.read(1168));
     let F6_5 = (-a6_10).madd(f6_7_1, n2371);
-    let X6_00 = L::load(cpu, load(&a[801]));
+    let X6_00 = L::load(cpu, a.read(801));
     let F5_t1 = X6_00 * F6_3;
-    store(&a[1200], F5_t1.store());
-    let X6_20 = L::load(cpu, load(&a[800]));
+    a.write(1200, F5_t1.store());
+    let X6_20 = L::load(cpu, a.read(800));
     let F5_t2 = X6_20 * F6_5;
-    store(&a[1201], F5_t2.store());
-    let n2474 = L::load(cpu, load(&a[1048]));
+    a.write(1201, F5_t2.store());
+    let n2474 = L::load(cpu, a.read(1048));
     let F5_3 = n2474 + (F5_t1 + F5_t2);
-    let f5_7_1 = L::load(cpu, load(&a[980]));
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let n2468 = L::load(cpu, load(&a[1064]));
+    let f5_7_1 = L::load(cpu, a.read(980));
+    let a5_10 = L::load(cpu, a.read(265));
+    let n2468 = L::load(cpu, a.read(1064));
     let F5_5 = (-a5_10).madd(f5_7_1, n2468) + ((-X6_20).madd(F6_3, X6_00 * F6_5));
-    store(&a[1202], F5_5.store());
-    let X5_00 = L::load(cpu, load(&a[721]));
+    a.write(1202, F5_5.store());
+    let X5_00 = L::load(cpu, a.read(721));
     let F4_t1 = X5_00 * F5_3;
-    store(&a[1203], F4_t1.store());
-    let X5_01 = L::load(cpu, load(&a[720]));
+    a.write(1203, F4_t1.store());
+    let X5_01 = L::load(cpu, a.read(720));
     let n2619 = X5_01 * F5_3;
-    store(&a[1204], n2619.store());
-    let a4_10 = L::load(cpu, load(&a[249]));
-    let n2592 = L::load(cpu, load(&a[902]));
+    a.write(1204, n2619.store());
+    let a4_10 = L::load(cpu, a.read(249));
+    let n2592 = L::load(cpu, a.read(902));
     let F4_5 = F5_5 + ((-a4_10).madd(f4_7_1, n2592));
-    store(&a[1205], F4_5.store());
+    a.write(1205, F4_5.store());
 }
 /// Task 50 `f_6^1..2,5+F_6+…`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_50(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_50_fma(a) };
@@ -2707,34 +2708,34 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_50_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_50_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t9 = L::load(cpu, load(&a[1184]));
-    let f6_1_t10 = L::load(cpu, load(&a[1139]));
+fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_1_t9 = L::load(cpu, a.read(1184));
+    let f6_1_t10 = L::load(cpu, a.read(1139));
     let f6_1_1 = f6_1_t9 + f6_1_t10;
-    store(&a[1216], f6_1_1.store());
-    let wd6_1 = L::load(cpu, load(&a[869]));
+    a.write(1216, f6_1_1.store());
+    let wd6_1 = L::load(cpu, a.read(869));
     let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
-    store(&a[1217], f6_2_1.store());
-    let f6_5_t1 = L::load(cpu, load(&a[1101]));
-    let f6_4_t2 = L::load(cpu, load(&a[1100]));
+    a.write(1217, f6_2_1.store());
+    let f6_5_t1 = L::load(cpu, a.read(1101));
+    let f6_4_t2 = L::load(cpu, a.read(1100));
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[1218], f6_5_1_unscaled.store());
-    let f6_7_1 = L::load(cpu, load(&a[1168]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_1 = L::load(cpu, load(&a[1146]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_1 = L::load(cpu, load(&a[1143]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let f6_8_2 = L::load(cpu, load(&a[1152]));
-    let a6_9 = L::load(cpu, load(&a[280]));
+    a.write(1218, f6_5_1_unscaled.store());
+    let f6_7_1 = L::load(cpu, a.read(1168));
+    let a6_7 = L::load(cpu, a.read(278));
+    let f6_6_1 = L::load(cpu, a.read(1146));
+    let a6_6 = L::load(cpu, a.read(277));
+    let a6_5 = L::load(cpu, a.read(276));
+    let f6_4_1 = L::load(cpu, a.read(1143));
+    let a6_4 = L::load(cpu, a.read(275));
+    let a6_3 = L::load(cpu, a.read(274));
+    let a6_1 = L::load(cpu, a.read(272));
+    let a6_2 = L::load(cpu, a.read(273));
+    let f6_8_2 = L::load(cpu, a.read(1152));
+    let a6_9 = L::load(cpu, a.read(280));
     let F6_1 = (-a6_9)
         .madd(
             f6_8_2,
@@ -2752,14 +2753,14 @@ fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1219], F6_1.store());
-    let s6 = L::load(cpu, load(&a[817]));
-    let kd6 = L::load(cpu, load(&a[177]));
+    a.write(1219, F6_1.store());
+    let s6 = L::load(cpu, a.read(817));
+    let kd6 = L::load(cpu, a.read(177));
     let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[368], tau6.store());
+    a.write(368, tau6.store());
 }
 /// Task 51 `f_6^7`: 1 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_51(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_51_fma(a) };
@@ -2768,18 +2769,18 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_51_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_51_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_4 = L::load(cpu, load(&a[1061]));
-    let n2146 = L::load(cpu, load(&a[1125]));
+fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd6_4 = L::load(cpu, a.read(1061));
+    let n2146 = L::load(cpu, a.read(1125));
     let f6_7_2 = wd6_4 + n2146;
-    store(&a[1232], f6_7_2.store());
+    a.write(1232, f6_7_2.store());
 }
 /// Task 52 `f_5^1,5,7+F_4..6`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_52(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_52_fma(a) };
@@ -2788,39 +2789,39 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_52_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_52_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_0 = L::load(cpu, load(&a[928]));
-    let f5_1_t7 = L::load(cpu, load(&a[946]));
+fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd5_0 = L::load(cpu, a.read(928));
+    let f5_1_t7 = L::load(cpu, a.read(946));
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    store(&a[1248], f5_5_2.store());
-    let wd5_4 = L::load(cpu, load(&a[1056]));
-    let f5_1_t6 = L::load(cpu, load(&a[945]));
-    let w5_0 = L::load(cpu, load(&a[841]));
-    let n1735 = L::load(cpu, load(&a[959]));
+    a.write(1248, f5_5_2.store());
+    let wd5_4 = L::load(cpu, a.read(1056));
+    let f5_1_t6 = L::load(cpu, a.read(945));
+    let w5_0 = L::load(cpu, a.read(841));
+    let n1735 = L::load(cpu, a.read(959));
     let f5_7_2 = wd5_4 + ((-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t6, n1735));
-    store(&a[1249], f5_7_2.store());
-    let f6_5_2 = L::load(cpu, load(&a[1145]));
-    let a6_9 = L::load(cpu, load(&a[280]));
-    let n2346 = L::load(cpu, load(&a[1105]));
-    let n2336 = L::load(cpu, load(&a[1147]));
-    let f6_7_2 = L::load(cpu, load(&a[1232]));
-    let a6_10 = L::load(cpu, load(&a[281]));
+    a.write(1249, f5_7_2.store());
+    let f6_5_2 = L::load(cpu, a.read(1145));
+    let a6_9 = L::load(cpu, a.read(280));
+    let n2346 = L::load(cpu, a.read(1105));
+    let n2336 = L::load(cpu, a.read(1147));
+    let f6_7_2 = L::load(cpu, a.read(1232));
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_4 = a6_10
         .madd(f6_7_2, (-a6_9).madd(f6_5_2, (-L::c(cpu, 2.0)).madd(n2346, n2336)));
-    store(&a[1250], F6_4.store());
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let f5_6_2 = L::load(cpu, load(&a[1045]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let f5_4_2_unscaled = L::load(cpu, load(&a[954]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let n2407 = L::load(cpu, load(&a[1047]));
-    let f5_8_2 = L::load(cpu, load(&a[1046]));
-    let a5_8 = L::load(cpu, load(&a[263]));
+    a.write(1250, F6_4.store());
+    let a5_7 = L::load(cpu, a.read(262));
+    let f5_6_2 = L::load(cpu, a.read(1045));
+    let a5_6 = L::load(cpu, a.read(261));
+    let a5_5 = L::load(cpu, a.read(260));
+    let f5_4_2_unscaled = L::load(cpu, a.read(954));
+    let a5_4 = L::load(cpu, a.read(259));
+    let n2407 = L::load(cpu, a.read(1047));
+    let f5_8_2 = L::load(cpu, a.read(1046));
+    let a5_8 = L::load(cpu, a.read(263));
     let n2447 = a5_8
         .madd(
             f5_8_2,
@@ -2838,11 +2839,11 @@ fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1251], n2447.store());
-    let a5_10 = L::load(cpu, load(&a[265]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let f5_8_4_unscaled = L::load(cpu, load(&a[960]));
-    let f5_5_0 = L::load(cpu, load(&a[1043]));
+    a.write(1251, n2447.store());
+    let a5_10 = L::load(cpu, a.read(265));
+    let a5_9 = L::load(cpu, a.read(264));
+    let f5_8_4_unscaled = L::load(cpu, a.read(960));
+    let f5_5_0 = L::load(cpu, a.read(1043));
     let F5_4 = F6_4
         + (a5_10
             .madd(
@@ -2853,13 +2854,13 @@ fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                     ),
             ));
-    store(&a[1252], F5_4.store());
-    let X5_01 = L::load(cpu, load(&a[720]));
+    a.write(1252, F5_4.store());
+    let X5_01 = L::load(cpu, a.read(720));
     let F4_t2 = X5_01 * F5_4;
-    store(&a[1253], F4_t2.store());
+    a.write(1253, F4_t2.store());
 }
 /// Task 53 `adot_5^6..10+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_53(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_53_fma(a) };
@@ -2868,40 +2869,40 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_53_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_53_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_3 = L::load(cpu, load(&a[788]));
-    let v5_3 = L::load(cpu, load(&a[839]));
+fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_3 = L::load(cpu, a.read(788));
+    let v5_3 = L::load(cpu, a.read(839));
     let ebar5_3 = w5_3 - v5_3;
-    let w5_4 = L::load(cpu, load(&a[789]));
-    let v5_4 = L::load(cpu, load(&a[840]));
+    let w5_4 = L::load(cpu, a.read(789));
+    let v5_4 = L::load(cpu, a.read(840));
     let ebar5_4 = w5_4 - v5_4;
-    let w5_5 = L::load(cpu, load(&a[790]));
-    let v5_5 = L::load(cpu, load(&a[628]));
+    let w5_5 = L::load(cpu, a.read(790));
+    let v5_5 = L::load(cpu, a.read(628));
     let ebar5_5 = w5_5 - v5_5;
-    let p5_6 = L::load(cpu, load(&a[167]));
-    let f5_6_2 = L::load(cpu, load(&a[1045]));
-    let ebar5_2 = L::load(cpu, load(&a[743]));
-    let f5_6_1 = L::load(cpu, load(&a[1044]));
-    let ebar5_1 = L::load(cpu, load(&a[823]));
-    let f5_6_0_unscaled = L::load(cpu, load(&a[956]));
-    let ebar5_0 = L::load(cpu, load(&a[944]));
+    let p5_6 = L::load(cpu, a.read(167));
+    let f5_6_2 = L::load(cpu, a.read(1045));
+    let ebar5_2 = L::load(cpu, a.read(743));
+    let f5_6_1 = L::load(cpu, a.read(1044));
+    let ebar5_1 = L::load(cpu, a.read(823));
+    let f5_6_0_unscaled = L::load(cpu, a.read(956));
+    let ebar5_0 = L::load(cpu, a.read(944));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
             ));
-    store(&a[358], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let f5_4_0 = L::load(cpu, load(&a[1059]));
-    let f5_5_0 = L::load(cpu, load(&a[1043]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[957]));
-    let f5_7_2 = L::load(cpu, load(&a[1249]));
-    let f5_7_1 = L::load(cpu, load(&a[980]));
+    a.write(358, adot5_6.store());
+    let p5_7 = L::load(cpu, a.read(168));
+    let f5_4_0 = L::load(cpu, a.read(1059));
+    let f5_5_0 = L::load(cpu, a.read(1043));
+    let f5_7_3_unscaled = L::load(cpu, a.read(957));
+    let f5_7_2 = L::load(cpu, a.read(1249));
+    let f5_7_1 = L::load(cpu, a.read(980));
     let adot5_7 = p5_7
         * ((-ebar5_5)
             .madd(
@@ -2916,11 +2917,11 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[359], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[169]));
-    let f5_4_1 = L::load(cpu, load(&a[1060]));
-    let f5_8_4_unscaled = L::load(cpu, load(&a[960]));
-    let f5_8_2 = L::load(cpu, load(&a[1046]));
+    a.write(359, adot5_7.store());
+    let p5_8 = L::load(cpu, a.read(169));
+    let f5_4_1 = L::load(cpu, a.read(1060));
+    let f5_8_4_unscaled = L::load(cpu, a.read(960));
+    let f5_8_2 = L::load(cpu, a.read(1046));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -2932,10 +2933,10 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
-    store(&a[360], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[170]));
-    let f5_9_5_unscaled = L::load(cpu, load(&a[961]));
-    let f5_5_2 = L::load(cpu, load(&a[1248]));
+    a.write(360, adot5_8.store());
+    let p5_9 = L::load(cpu, a.read(170));
+    let f5_9_5_unscaled = L::load(cpu, a.read(961));
+    let f5_5_2 = L::load(cpu, a.read(1248));
     let adot5_9 = p5_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2946,14 +2947,14 @@ fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
-    store(&a[361], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[171]));
+    a.write(361, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(171));
     let adot5_10 = p5_10
         * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
-    store(&a[362], adot5_10.store());
+    a.write(362, adot5_10.store());
 }
 /// Task 54 `adot_5^1..3,5`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_54(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_54_fma(a) };
@@ -2962,45 +2963,45 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_54_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_54_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_2 = L::load(cpu, load(&a[743]));
-    let f5_2_2 = L::load(cpu, load(&a[1041]));
+fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar5_2 = L::load(cpu, a.read(743));
+    let f5_2_2 = L::load(cpu, a.read(1041));
     let adot5_1_t2 = ebar5_2 * f5_2_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let adot5_1_t1 = L::load(cpu, load(&a[1072]));
-    let f5_1_0 = L::load(cpu, load(&a[1057]));
-    let ebar5_0 = L::load(cpu, load(&a[944]));
+    let p5_1 = L::load(cpu, a.read(162));
+    let adot5_1_t1 = L::load(cpu, a.read(1072));
+    let f5_1_0 = L::load(cpu, a.read(1057));
+    let ebar5_0 = L::load(cpu, a.read(944));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
-    store(&a[353], adot5_1.store());
-    let f5_3_0 = L::load(cpu, load(&a[1058]));
+    a.write(353, adot5_1.store());
+    let f5_3_0 = L::load(cpu, a.read(1058));
     let adot5_2_t1 = ebar5_0 * f5_3_0;
-    let p5_2 = L::load(cpu, load(&a[163]));
-    let f5_2_1 = L::load(cpu, load(&a[1073]));
-    let ebar5_1 = L::load(cpu, load(&a[823]));
+    let p5_2 = L::load(cpu, a.read(163));
+    let f5_2_1 = L::load(cpu, a.read(1073));
+    let ebar5_1 = L::load(cpu, a.read(823));
     let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
-    store(&a[354], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[164]));
-    let f5_3_2 = L::load(cpu, load(&a[1042]));
+    a.write(354, adot5_2.store());
+    let p5_3 = L::load(cpu, a.read(164));
+    let f5_3_2 = L::load(cpu, a.read(1042));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[355], adot5_3.store());
-    let p5_5 = L::load(cpu, load(&a[166]));
-    let f5_5_2 = L::load(cpu, load(&a[1248]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[955]));
-    let f5_5_0 = L::load(cpu, load(&a[1043]));
+    a.write(355, adot5_3.store());
+    let p5_5 = L::load(cpu, a.read(166));
+    let f5_5_2 = L::load(cpu, a.read(1248));
+    let f5_5_1_unscaled = L::load(cpu, a.read(955));
+    let f5_5_0 = L::load(cpu, a.read(1043));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[357], adot5_5.store());
+    a.write(357, adot5_5.store());
 }
 /// Task 55 `adot_6^6..10+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_55(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_55_fma(a) };
@@ -3009,40 +3010,40 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_55_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_55_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_3 = L::load(cpu, load(&a[1122]));
-    let v6_3 = L::load(cpu, load(&a[1120]));
+fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_3 = L::load(cpu, a.read(1122));
+    let v6_3 = L::load(cpu, a.read(1120));
     let ebar6_3 = w6_3 - v6_3;
-    let w6_4 = L::load(cpu, load(&a[932]));
-    let v6_4 = L::load(cpu, load(&a[931]));
+    let w6_4 = L::load(cpu, a.read(932));
+    let v6_4 = L::load(cpu, a.read(931));
     let ebar6_4 = w6_4 - v6_4;
-    let w6_5 = L::load(cpu, load(&a[1123]));
-    let v6_5 = L::load(cpu, load(&a[1121]));
+    let w6_5 = L::load(cpu, a.read(1123));
+    let v6_5 = L::load(cpu, a.read(1121));
     let ebar6_5 = w6_5 - v6_5;
-    let p6_6 = L::load(cpu, load(&a[183]));
-    let f6_6_2 = L::load(cpu, load(&a[1185]));
-    let ebar6_2 = L::load(cpu, load(&a[1093]));
-    let f6_6_1 = L::load(cpu, load(&a[1146]));
-    let ebar6_1 = L::load(cpu, load(&a[831]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1102]));
-    let ebar6_0 = L::load(cpu, load(&a[1092]));
+    let p6_6 = L::load(cpu, a.read(183));
+    let f6_6_2 = L::load(cpu, a.read(1185));
+    let ebar6_2 = L::load(cpu, a.read(1093));
+    let f6_6_1 = L::load(cpu, a.read(1146));
+    let ebar6_1 = L::load(cpu, a.read(831));
+    let f6_6_0_unscaled = L::load(cpu, a.read(1102));
+    let ebar6_0 = L::load(cpu, a.read(1092));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[374], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let f6_4_0 = L::load(cpu, load(&a[1142]));
-    let f6_5_0 = L::load(cpu, load(&a[1144]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[1186]));
-    let f6_7_2 = L::load(cpu, load(&a[1232]));
-    let f6_7_1 = L::load(cpu, load(&a[1168]));
+    a.write(374, adot6_6.store());
+    let p6_7 = L::load(cpu, a.read(184));
+    let f6_4_0 = L::load(cpu, a.read(1142));
+    let f6_5_0 = L::load(cpu, a.read(1144));
+    let f6_7_3_unscaled = L::load(cpu, a.read(1186));
+    let f6_7_2 = L::load(cpu, a.read(1232));
+    let f6_7_1 = L::load(cpu, a.read(1168));
     let adot6_7 = p6_7
         * ((-ebar6_5)
             .madd(
@@ -3057,11 +3058,11 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[375], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[185]));
-    let f6_4_1 = L::load(cpu, load(&a[1143]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1103]));
-    let f6_8_2 = L::load(cpu, load(&a[1152]));
+    a.write(375, adot6_7.store());
+    let p6_8 = L::load(cpu, a.read(185));
+    let f6_4_1 = L::load(cpu, a.read(1143));
+    let f6_8_4_unscaled = L::load(cpu, a.read(1103));
+    let f6_8_2 = L::load(cpu, a.read(1152));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
@@ -3073,10 +3074,10 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[376], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[186]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[1104]));
-    let f6_5_2 = L::load(cpu, load(&a[1145]));
+    a.write(376, adot6_8.store());
+    let p6_9 = L::load(cpu, a.read(186));
+    let f6_9_5_unscaled = L::load(cpu, a.read(1104));
+    let f6_5_2 = L::load(cpu, a.read(1145));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -3087,14 +3088,14 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
+    a.write(377, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(187));
     let adot6_10 = p6_10
         * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
-    store(&a[378], adot6_10.store());
+    a.write(378, adot6_10.store());
 }
 /// Task 56 `f_6^1..2+F_5..6`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_56(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_56_fma(a) };
@@ -3103,31 +3104,31 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_56_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_56_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_0 = L::load(cpu, load(&a[1136]));
-    let f6_1_t7 = L::load(cpu, load(&a[1138]));
-    let f6_1_t8 = L::load(cpu, load(&a[1097]));
+fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd6_0 = L::load(cpu, a.read(1136));
+    let f6_1_t7 = L::load(cpu, a.read(1138));
+    let f6_1_t8 = L::load(cpu, a.read(1097));
     let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
-    store(&a[1264], f6_1_0.store());
+    a.write(1264, f6_1_0.store());
     let f6_3_0 = f6_1_t7 + f6_1_t8;
-    store(&a[1265], f6_3_0.store());
-    let f6_7_1 = L::load(cpu, load(&a[1168]));
-    let a6_8 = L::load(cpu, load(&a[279]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1102]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_0 = L::load(cpu, load(&a[1144]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let f6_4_0 = L::load(cpu, load(&a[1142]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let f6_7_2 = L::load(cpu, load(&a[1232]));
-    let a6_9 = L::load(cpu, load(&a[280]));
+    a.write(1265, f6_3_0.store());
+    let f6_7_1 = L::load(cpu, a.read(1168));
+    let a6_8 = L::load(cpu, a.read(279));
+    let f6_6_0_unscaled = L::load(cpu, a.read(1102));
+    let a6_6 = L::load(cpu, a.read(277));
+    let f6_5_0 = L::load(cpu, a.read(1144));
+    let a6_5 = L::load(cpu, a.read(276));
+    let f6_4_0 = L::load(cpu, a.read(1142));
+    let a6_4 = L::load(cpu, a.read(275));
+    let a6_3 = L::load(cpu, a.read(274));
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_1 = L::load(cpu, a.read(272));
+    let f6_7_2 = L::load(cpu, a.read(1232));
+    let a6_9 = L::load(cpu, a.read(280));
     let F6_0 = (-a6_9)
         .madd(
             f6_7_2,
@@ -3146,13 +3147,13 @@ fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1266], F6_0.store());
-    let X6_00 = L::load(cpu, load(&a[801]));
+    a.write(1266, F6_0.store());
+    let X6_00 = L::load(cpu, a.read(801));
     let n2477 = X6_00 * F6_0;
-    store(&a[1267], n2477.store());
+    a.write(1267, n2477.store());
 }
 /// Task 57 `f_6^1,3..4+F_5..6`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_57(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_57_fma(a) };
@@ -3161,34 +3162,34 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_57_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_57_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_1_t11 = L::load(cpu, load(&a[1098]));
-    let f6_1_t12 = L::load(cpu, load(&a[1140]));
+fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_1_t11 = L::load(cpu, a.read(1098));
+    let f6_1_t12 = L::load(cpu, a.read(1140));
     let f6_2_2 = f6_1_t11 + f6_1_t12;
-    store(&a[1280], f6_2_2.store());
-    let wd6_2 = L::load(cpu, load(&a[1137]));
+    a.write(1280, f6_2_2.store());
+    let wd6_2 = L::load(cpu, a.read(1137));
     let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
-    store(&a[1281], f6_3_2.store());
-    let f6_4_t2 = L::load(cpu, load(&a[1100]));
-    let f6_4_t1 = L::load(cpu, load(&a[1099]));
+    a.write(1281, f6_3_2.store());
+    let f6_4_t2 = L::load(cpu, a.read(1100));
+    let f6_4_t1 = L::load(cpu, a.read(1099));
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[1282], f6_4_2_unscaled.store());
-    let f6_7_2 = L::load(cpu, load(&a[1232]));
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let f6_6_2 = L::load(cpu, load(&a[1185]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let f6_5_2 = L::load(cpu, load(&a[1145]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let f6_8_2 = L::load(cpu, load(&a[1152]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+    a.write(1282, f6_4_2_unscaled.store());
+    let f6_7_2 = L::load(cpu, a.read(1232));
+    let a6_7 = L::load(cpu, a.read(278));
+    let f6_6_2 = L::load(cpu, a.read(1185));
+    let a6_6 = L::load(cpu, a.read(277));
+    let f6_5_2 = L::load(cpu, a.read(1145));
+    let a6_5 = L::load(cpu, a.read(276));
+    let a6_4 = L::load(cpu, a.read(275));
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_1 = L::load(cpu, a.read(272));
+    let a6_3 = L::load(cpu, a.read(274));
+    let f6_8_2 = L::load(cpu, a.read(1152));
+    let a6_8 = L::load(cpu, a.read(279));
     let F6_2 = a6_8
         .madd(
             f6_8_2,
@@ -3210,13 +3211,13 @@ fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1283], F6_2.store());
-    let X6_00 = L::load(cpu, load(&a[801]));
+    a.write(1283, F6_2.store());
+    let X6_00 = L::load(cpu, a.read(801));
     let n2491 = X6_00 * F6_2;
-    store(&a[1284], n2491.store());
+    a.write(1284, n2491.store());
 }
 /// Task 58 `adot_6^1..5`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_58(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_58_fma(a) };
@@ -3225,54 +3226,54 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_58_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_58_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar6_1 = L::load(cpu, load(&a[831]));
-    let f6_1_1 = L::load(cpu, load(&a[1216]));
+fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar6_1 = L::load(cpu, a.read(831));
+    let f6_1_1 = L::load(cpu, a.read(1216));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let ebar6_2 = L::load(cpu, load(&a[1093]));
-    let f6_2_2 = L::load(cpu, load(&a[1280]));
+    let ebar6_2 = L::load(cpu, a.read(1093));
+    let f6_2_2 = L::load(cpu, a.read(1280));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let f6_1_0 = L::load(cpu, load(&a[1264]));
-    let ebar6_0 = L::load(cpu, load(&a[1092]));
+    let p6_1 = L::load(cpu, a.read(178));
+    let f6_1_0 = L::load(cpu, a.read(1264));
+    let ebar6_0 = L::load(cpu, a.read(1092));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[369], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[1265]));
+    a.write(369, adot6_1.store());
+    let f6_3_0 = L::load(cpu, a.read(1265));
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[179]));
-    let f6_2_1 = L::load(cpu, load(&a[1217]));
+    let p6_2 = L::load(cpu, a.read(179));
+    let f6_2_1 = L::load(cpu, a.read(1217));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[370], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[180]));
-    let f6_3_2 = L::load(cpu, load(&a[1281]));
+    a.write(370, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(180));
+    let f6_3_2 = L::load(cpu, a.read(1281));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[371], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[181]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1282]));
-    let f6_4_1 = L::load(cpu, load(&a[1143]));
-    let f6_4_0 = L::load(cpu, load(&a[1142]));
+    a.write(371, adot6_3.store());
+    let p6_4 = L::load(cpu, a.read(181));
+    let f6_4_2_unscaled = L::load(cpu, a.read(1282));
+    let f6_4_1 = L::load(cpu, a.read(1143));
+    let f6_4_0 = L::load(cpu, a.read(1142));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[372], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[182]));
-    let f6_5_2 = L::load(cpu, load(&a[1145]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1218]));
-    let f6_5_0 = L::load(cpu, load(&a[1144]));
+    a.write(372, adot6_4.store());
+    let p6_5 = L::load(cpu, a.read(182));
+    let f6_5_2 = L::load(cpu, a.read(1145));
+    let f6_5_1_unscaled = L::load(cpu, a.read(1218));
+    let f6_5_0 = L::load(cpu, a.read(1144));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[373], adot6_5.store());
+    a.write(373, adot6_5.store());
 }
 /// Task 59 `F_3..5`: 19 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_59(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_59_fma(a) };
@@ -3281,40 +3282,40 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_59_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_59_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f5_7_2 = L::load(cpu, load(&a[1249]));
-    let a5_9 = L::load(cpu, load(&a[264]));
-    let n2446 = L::load(cpu, load(&a[1074]));
-    let F6_4 = L::load(cpu, load(&a[1250]));
-    let F6_2 = L::load(cpu, load(&a[1283]));
-    let X6_20 = L::load(cpu, load(&a[800]));
-    let n2477 = L::load(cpu, load(&a[1267]));
+fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f5_7_2 = L::load(cpu, a.read(1249));
+    let a5_9 = L::load(cpu, a.read(264));
+    let n2446 = L::load(cpu, a.read(1074));
+    let F6_4 = L::load(cpu, a.read(1250));
+    let F6_2 = L::load(cpu, a.read(1283));
+    let X6_20 = L::load(cpu, a.read(800));
+    let n2477 = L::load(cpu, a.read(1267));
     let F5_0 = (-a5_9).madd(f5_7_2, n2446)
         + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, n2477)));
-    store(&a[1296], F5_0.store());
-    let n2464 = L::load(cpu, load(&a[1075]));
-    let F5_t2 = L::load(cpu, load(&a[1201]));
-    let F5_t1 = L::load(cpu, load(&a[1200]));
-    let F6_1 = L::load(cpu, load(&a[1219]));
+    a.write(1296, F5_0.store());
+    let n2464 = L::load(cpu, a.read(1075));
+    let F5_t2 = L::load(cpu, a.read(1201));
+    let F5_t1 = L::load(cpu, a.read(1200));
+    let F6_1 = L::load(cpu, a.read(1219));
     let F5_1 = n2464
         + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    store(&a[1297], F5_1.store());
-    let n2587 = L::load(cpu, load(&a[1027]));
-    let F5_5 = L::load(cpu, load(&a[1202]));
-    let X5_01 = L::load(cpu, load(&a[720]));
-    let X5_00 = L::load(cpu, load(&a[721]));
+    a.write(1297, F5_1.store());
+    let n2587 = L::load(cpu, a.read(1027));
+    let F5_5 = L::load(cpu, a.read(1202));
+    let X5_01 = L::load(cpu, a.read(720));
+    let X5_00 = L::load(cpu, a.read(721));
     let F4_0 = n2587 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
-    store(&a[1298], F4_0.store());
-    let X4_20 = L::load(cpu, load(&a[564]));
+    a.write(1298, F4_0.store());
+    let X4_20 = L::load(cpu, a.read(564));
     let n2737 = X4_20 * F4_0;
-    store(&a[1299], n2737.store());
+    a.write(1299, n2737.store());
 }
 /// Task 60 `F_2..5+tau_5`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_60(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_60_fma(a) };
@@ -3323,46 +3324,46 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_60_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_60_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2447 = L::load(cpu, load(&a[1251]));
-    let F6_0 = L::load(cpu, load(&a[1266]));
-    let X6_20 = L::load(cpu, load(&a[800]));
-    let n2491 = L::load(cpu, load(&a[1284]));
+fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2447 = L::load(cpu, a.read(1251));
+    let F6_0 = L::load(cpu, a.read(1266));
+    let X6_20 = L::load(cpu, a.read(800));
+    let n2491 = L::load(cpu, a.read(1284));
     let F5_2 = n2447 + ((-X6_20).madd(F6_0, n2491));
-    let s5 = L::load(cpu, load(&a[737]));
-    let kd5 = L::load(cpu, load(&a[161]));
+    let s5 = L::load(cpu, a.read(737));
+    let kd5 = L::load(cpu, a.read(161));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[352], tau5.store());
-    let n2572 = L::load(cpu, load(&a[889]));
-    let F4_t2 = L::load(cpu, load(&a[1253]));
-    let F4_t1 = L::load(cpu, load(&a[1203]));
+    a.write(352, tau5.store());
+    let n2572 = L::load(cpu, a.read(889));
+    let F4_t2 = L::load(cpu, a.read(1253));
+    let F4_t1 = L::load(cpu, a.read(1203));
     let F4_2 = n2572
         + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    store(&a[1312], F4_2.store());
-    let n2598 = L::load(cpu, load(&a[1028]));
+    a.write(1312, F4_2.store());
+    let n2598 = L::load(cpu, a.read(1028));
     let F4_3 = n2598 + (F4_t1 - F4_t2);
-    let X4_20 = L::load(cpu, load(&a[564]));
+    let X4_20 = L::load(cpu, a.read(564));
     let n2725 = X4_20 * F4_2;
-    store(&a[1313], n2725.store());
-    let X4_00_neg = L::load(cpu, load(&a[563]));
+    a.write(1313, n2725.store());
+    let X4_00_neg = L::load(cpu, a.read(563));
     let F3_t1 = X4_00_neg * F4_3;
-    store(&a[1314], F3_t1.store());
-    let n2722 = L::load(cpu, load(&a[996]));
-    let F4_5 = L::load(cpu, load(&a[1205]));
+    a.write(1314, F3_t1.store());
+    let n2722 = L::load(cpu, a.read(996));
+    let F4_5 = L::load(cpu, a.read(1205));
     let F3_5 = n2722 - (X4_00_neg.madd(F4_5, X4_20 * F4_3));
-    let X3_00 = L::load(cpu, load(&a[433]));
+    let X3_00 = L::load(cpu, a.read(433));
     let F2_t2 = X3_00 * F3_5;
-    store(&a[1315], F2_t2.store());
-    let X3_20 = L::load(cpu, load(&a[432]));
+    a.write(1315, F2_t2.store());
+    let X3_20 = L::load(cpu, a.read(432));
     let F2_t4 = X3_20 * F3_5;
-    store(&a[1316], F2_t4.store());
+    a.write(1316, F2_t4.store());
 }
 /// Task 61 `F_2..4`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_61(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_61_fma(a) };
@@ -3371,30 +3372,30 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_61_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_61_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2599 = L::load(cpu, load(&a[1029]));
-    let F5_4 = L::load(cpu, load(&a[1252]));
-    let X5_00 = L::load(cpu, load(&a[721]));
-    let n2619 = L::load(cpu, load(&a[1204]));
+fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2599 = L::load(cpu, a.read(1029));
+    let F5_4 = L::load(cpu, a.read(1252));
+    let X5_00 = L::load(cpu, a.read(721));
+    let n2619 = L::load(cpu, a.read(1204));
     let F4_4 = n2599 + (X5_00.madd(F5_4, n2619));
-    store(&a[1328], F4_4.store());
-    let n2709 = L::load(cpu, load(&a[995]));
-    let F4_0 = L::load(cpu, load(&a[1298]));
-    let X4_00_neg = L::load(cpu, load(&a[563]));
-    let n2725 = L::load(cpu, load(&a[1313]));
+    a.write(1328, F4_4.store());
+    let n2709 = L::load(cpu, a.read(995));
+    let F4_0 = L::load(cpu, a.read(1298));
+    let X4_00_neg = L::load(cpu, a.read(563));
+    let n2725 = L::load(cpu, a.read(1313));
     let F3_0 = n2709
         + ((-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, n2725)));
-    store(&a[1329], F3_0.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
+    a.write(1329, F3_0.store());
+    let X3_00 = L::load(cpu, a.read(433));
     let n2856 = X3_00 * F3_0;
-    store(&a[1330], n2856.store());
+    a.write(1330, n2856.store());
 }
 /// Task 62 `F_2..3`: 9 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_62(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_62_fma(a) };
@@ -3403,35 +3404,35 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_62_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_62_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_20 = L::load(cpu, load(&a[564]));
-    let F4_5 = L::load(cpu, load(&a[1205]));
+fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X4_20 = L::load(cpu, a.read(564));
+    let F4_5 = L::load(cpu, a.read(1205));
     let F3_t2 = X4_20 * F4_5;
-    store(&a[1344], F3_t2.store());
-    let n2696 = L::load(cpu, load(&a[1009]));
-    let F4_2 = L::load(cpu, load(&a[1312]));
-    let X4_00_neg = L::load(cpu, load(&a[563]));
-    let n2737 = L::load(cpu, load(&a[1299]));
+    a.write(1344, F3_t2.store());
+    let n2696 = L::load(cpu, a.read(1009));
+    let F4_2 = L::load(cpu, a.read(1312));
+    let X4_00_neg = L::load(cpu, a.read(563));
+    let n2737 = L::load(cpu, a.read(1299));
     let F3_2 = n2696 - (X4_00_neg.madd(F4_2, n2737));
-    store(&a[1345], F3_2.store());
-    let n2720 = L::load(cpu, load(&a[1010]));
-    let F3_t1 = L::load(cpu, load(&a[1314]));
+    a.write(1345, F3_2.store());
+    let n2720 = L::load(cpu, a.read(1010));
+    let F3_t1 = L::load(cpu, a.read(1314));
     let F3_3 = n2720 + (F3_t2 - F3_t1);
-    let X3_20 = L::load(cpu, load(&a[432]));
+    let X3_20 = L::load(cpu, a.read(432));
     let F2_t1 = X3_20 * F3_3;
-    store(&a[1346], F2_t1.store());
-    let X3_00 = L::load(cpu, load(&a[433]));
+    a.write(1346, F2_t1.store());
+    let X3_00 = L::load(cpu, a.read(433));
     let F2_t3 = X3_00 * F3_3;
-    store(&a[1347], F2_t3.store());
+    a.write(1347, F2_t3.store());
     let n2877 = X3_00 * F3_2;
-    store(&a[1348], n2877.store());
+    a.write(1348, n2877.store());
 }
 /// Task 63 `F_2..4+tau_2..4+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_63(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_63_fma(a) };
@@ -3440,59 +3441,59 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_63_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_63_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[401]));
+fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd3 = L::load(cpu, a.read(33));
+    let qdr3 = L::load(cpu, a.read(401));
     let s3 = qd3 - qdr3;
-    let qd4 = L::load(cpu, load(&a[49]));
-    let qdr4 = L::load(cpu, load(&a[402]));
+    let qd4 = L::load(cpu, a.read(49));
+    let qdr4 = L::load(cpu, a.read(402));
     let s4 = qd4 - qdr4;
-    let f4_8_2 = L::load(cpu, load(&a[886]));
-    let a4_9 = L::load(cpu, load(&a[248]));
-    let f4_7_1 = L::load(cpu, load(&a[978]));
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let f4_6_1 = L::load(cpu, load(&a[1026]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let n2545 = L::load(cpu, load(&a[901]));
-    let F5_1 = L::load(cpu, load(&a[1297]));
-    let X5_00 = L::load(cpu, load(&a[721]));
-    let F5_0 = L::load(cpu, load(&a[1296]));
-    let X5_01 = L::load(cpu, load(&a[720]));
+    let f4_8_2 = L::load(cpu, a.read(886));
+    let a4_9 = L::load(cpu, a.read(248));
+    let f4_7_1 = L::load(cpu, a.read(978));
+    let a4_7 = L::load(cpu, a.read(246));
+    let f4_6_1 = L::load(cpu, a.read(1026));
+    let a4_6 = L::load(cpu, a.read(245));
+    let n2545 = L::load(cpu, a.read(901));
+    let F5_1 = L::load(cpu, a.read(1297));
+    let X5_00 = L::load(cpu, a.read(721));
+    let F5_0 = L::load(cpu, a.read(1296));
+    let X5_01 = L::load(cpu, a.read(720));
     let F4_1 = (-a4_9).madd(f4_8_2, a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n2545)))
         + (X5_00.madd(F5_1, X5_01 * F5_0));
-    let kd4 = L::load(cpu, load(&a[145]));
+    let kd4 = L::load(cpu, a.read(145));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
-    let f3_8_2 = L::load(cpu, load(&a[977]));
-    let a3_9 = L::load(cpu, load(&a[232]));
-    let f3_7_1 = L::load(cpu, load(&a[993]));
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let n2676 = L::load(cpu, load(&a[994]));
-    let F3_t2 = L::load(cpu, load(&a[1344]));
-    let F3_t1 = L::load(cpu, load(&a[1314]));
+    a.write(336, tau4.store());
+    let f3_8_2 = L::load(cpu, a.read(977));
+    let a3_9 = L::load(cpu, a.read(232));
+    let f3_7_1 = L::load(cpu, a.read(993));
+    let a3_7 = L::load(cpu, a.read(230));
+    let n2676 = L::load(cpu, a.read(994));
+    let F3_t2 = L::load(cpu, a.read(1344));
+    let F3_t1 = L::load(cpu, a.read(1314));
     let F3_1 = (-a3_9).madd(f3_8_2, a3_7.madd(f3_7_1, n2676))
         + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    let kd3 = L::load(cpu, load(&a[129]));
+    let kd3 = L::load(cpu, a.read(129));
     let tau3 = (-kd3).madd(s3, F3_1);
-    store(&a[320], tau3.store());
-    let f2_9_1 = L::load(cpu, load(&a[768]));
-    let a2_9 = L::load(cpu, load(&a[216]));
-    let n2817 = L::load(cpu, load(&a[707]));
-    let F2_t4 = L::load(cpu, load(&a[1316]));
-    let F2_t3 = L::load(cpu, load(&a[1347]));
+    a.write(320, tau3.store());
+    let f2_9_1 = L::load(cpu, a.read(768));
+    let a2_9 = L::load(cpu, a.read(216));
+    let n2817 = L::load(cpu, a.read(707));
+    let F2_t4 = L::load(cpu, a.read(1316));
+    let F2_t3 = L::load(cpu, a.read(1347));
     let F2_1 = a2_9.madd(f2_9_1, n2817)
         + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let s2 = L::load(cpu, load(&a[448]));
-    let kd2 = L::load(cpu, load(&a[113]));
+    let s2 = L::load(cpu, a.read(448));
+    let kd2 = L::load(cpu, a.read(113));
     let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    a.write(304, tau2.store());
 }
 /// Task 64 `F_1..3+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_64(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_64_fma(a) };
@@ -3501,20 +3502,20 @@ pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_64_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_64_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_4 = L::load(cpu, load(&a[1328]));
-    let n2721 = L::load(cpu, load(&a[694]));
+fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F4_4 = L::load(cpu, a.read(1328));
+    let n2721 = L::load(cpu, a.read(694));
     let F3_4 = F4_4 + n2721;
-    let n2843 = L::load(cpu, load(&a[709]));
-    let F2_t2 = L::load(cpu, load(&a[1315]));
-    let F2_t1 = L::load(cpu, load(&a[1346]));
-    let F3_2 = L::load(cpu, load(&a[1345]));
-    let X3_20 = L::load(cpu, load(&a[432]));
-    let n2856 = L::load(cpu, load(&a[1330]));
+    let n2843 = L::load(cpu, a.read(709));
+    let F2_t2 = L::load(cpu, a.read(1315));
+    let F2_t1 = L::load(cpu, a.read(1346));
+    let F3_2 = L::load(cpu, a.read(1345));
+    let X3_20 = L::load(cpu, a.read(432));
+    let n2856 = L::load(cpu, a.read(1330));
     let F2_0 = n2843
         + ((-L::c(cpu, 0.1197))
             .madd(
@@ -3522,22 +3523,22 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.425))
                     .madd(F3_4, L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, n2856))),
             ));
-    let n2828 = L::load(cpu, load(&a[769]));
-    let F2_t4 = L::load(cpu, load(&a[1316]));
-    let F2_t3 = L::load(cpu, load(&a[1347]));
-    let F3_0 = L::load(cpu, load(&a[1329]));
-    let n2877 = L::load(cpu, load(&a[1348]));
+    let n2828 = L::load(cpu, a.read(769));
+    let F2_t4 = L::load(cpu, a.read(1316));
+    let F2_t3 = L::load(cpu, a.read(1347));
+    let F3_0 = L::load(cpu, a.read(1329));
+    let n2877 = L::load(cpu, a.read(1348));
     let F2_2 = n2828
         + (L::c(cpu, 0.1197)
             .madd(F2_t4, L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, n2877))));
-    let n2853 = L::load(cpu, load(&a[770]));
+    let n2853 = L::load(cpu, a.read(770));
     let F2_3 = n2853 + (F2_t3 + F2_t4);
-    let n2855 = L::load(cpu, load(&a[710]));
+    let n2855 = L::load(cpu, a.read(710));
     let F2_5 = n2855 + (F2_t2 - F2_t1);
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let a1_3 = L::load(cpu, load(&a[194]));
-    let X2_20 = L::load(cpu, load(&a[417]));
-    let X2_00_neg = L::load(cpu, load(&a[416]));
+    let qddr1 = L::load(cpu, a.read(385));
+    let a1_3 = L::load(cpu, a.read(194));
+    let X2_20 = L::load(cpu, a.read(417));
+    let X2_00_neg = L::load(cpu, a.read(416));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -3548,10 +3549,10 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(X2_00_neg * F2_3, -(X2_00_neg.madd(F2_2, X2_20 * F2_0))),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[386]));
-    let kd1 = L::load(cpu, load(&a[97]));
+    let s1 = L::load(cpu, a.read(386));
+    let kd1 = L::load(cpu, a.read(97));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[288], tau1.store());
+    a.write(288, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 30 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -3703,147 +3704,147 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_1+qddr_1+s_1+adot_1^3",
             cost: 10,
             preds: &[],
-            run: |a, update| task_0(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_0(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "qdr_2..4+w_3..4",
             cost: 11,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2+v_2",
             cost: 18,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_3+…",
             cost: 17,
             preds: &[],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2..3+…",
             cost: 19,
             preds: &[(0, 1), (1, 1), (2, 4), (3, 2)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_2..3",
             cost: 9,
             preds: &[(0, 1), (2, 2), (3, 2)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_2..3+w_3+wd_3+…",
             cost: 16,
             preds: &[(1, 1), (3, 2), (5, 1)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_4+v_2+f_2^1,6+…",
             cost: 11,
             preds: &[(2, 2), (5, 1), (6, 2)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1,3..7,9+F_2+…",
             cost: 49,
             preds: &[(1, 1), (2, 2), (4, 2), (5, 2), (6, 1), (7, 3)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..4+f_3^1,4^1",
             cost: 19,
             preds: &[(2, 2), (3, 2)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..4+X_4+…",
             cost: 24,
             preds: &[(1, 2)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..4+wd_3+w_4+…",
             cost: 16,
             preds: &[(1, 1), (3, 2), (4, 2), (5, 2), (9, 3), (10, 3)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1..2,4..5,3^7+adot_2^1..4,8+F_2+…",
             cost: 45,
             preds: &[(1, 1), (2, 1), (4, 2), (5, 2), (6, 2), (7, 2), (11, 1)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_3+v_4+w_4+ebar_4",
             cost: 16,
             preds: &[(1, 1), (4, 2), (5, 3), (9, 3), (10, 2)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1,7,4^1+v_4..5",
             cost: 19,
             preds: &[(1, 1), (5, 2), (9, 3), (10, 3), (11, 1), (13, 1)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1..2,4,6+F_3",
             cost: 13,
             preds: &[(5, 2), (6, 1), (9, 2)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1..9+adot_3^1..4+F_3+…",
             cost: 46,
             preds: &[(1, 1), (5, 2), (9, 3), (10, 3), (11, 1), (13, 1), (15, 2)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^7,3^5,7+adot_2^7..8,3^9..10+F_3",
             cost: 19,
             preds: &[(4, 2), (8, 3), (11, 1), (12, 3), (14, 1), (16, 2)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^5..6,9+F_2",
             cost: 34,
             preds: &[(7, 1), (8, 11), (12, 5), (17, 1)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5+…",
             cost: 18,
             preds: &[(1, 1), (10, 1)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_5+wd_4..5+…",
             cost: 19,
             preds: &[(1, 1), (10, 2), (11, 2), (13, 3), (19, 1)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3861,42 +3862,42 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (19, 1),
                 (20, 1),
             ],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^1..4,6,8..10+F_2+…",
             cost: 40,
             preds: &[(4, 1), (7, 1), (8, 7), (12, 5), (17, 1), (18, 4), (21, 1)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_3..5+f_3^1,8+…",
             cost: 35,
             preds: &[(1, 1), (5, 1), (6, 2), (9, 2), (10, 2), (11, 2), (13, 2), (19, 2)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_6",
             cost: 16,
             preds: &[],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_6+f_4^1,4,5^1+v_5..6+w_5..6+…",
             cost: 26,
             preds: &[(1, 1), (10, 1), (13, 2), (19, 4), (24, 2)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1,4..5+v_5+w_5..6+…",
             cost: 26,
             preds: &[(1, 1), (9, 1), (11, 2), (13, 3), (19, 2), (24, 2)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3912,14 +3913,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (25, 1),
                 (26, 1),
             ],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_6+f_4^1..2,4..5+wd_5..6+F_4",
             cost: 23,
             preds: &[(7, 1), (11, 1), (19, 2), (20, 2), (25, 2), (26, 2)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3938,35 +3939,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (27, 3),
                 (28, 1),
             ],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..2,4,9+F_4+…",
             cost: 22,
             preds: &[(7, 1), (14, 1), (20, 1), (23, 1), (25, 1), (26, 5), (28, 1)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^1..4+…",
             cost: 23,
             preds: &[(10, 1), (11, 1), (13, 2), (27, 2), (28, 3), (29, 1), (30, 3)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_5..6+f_5^1,6^1+v_6+w_6",
             cost: 15,
             preds: &[(7, 1), (19, 2), (20, 3), (23, 1), (24, 2), (25, 2), (26, 2)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,4..9+…",
             cost: 26,
             preds: &[(14, 1), (20, 2), (25, 3), (26, 2)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -3987,7 +3988,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (32, 1),
                 (33, 1),
             ],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4005,14 +4006,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (23, 1),
                 (34, 1),
             ],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^6+F_3+…",
             cost: 31,
             preds: &[(10, 1), (15, 1), (16, 8), (17, 2), (34, 2)],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4029,14 +4030,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (35, 2),
                 (36, 1),
             ],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^5..6+F_4",
             cost: 30,
             preds: &[(20, 1), (25, 1), (26, 1), (27, 2), (28, 2), (29, 5), (34, 1)],
-            run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_38(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4053,7 +4054,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (34, 1),
                 (38, 3),
             ],
-            run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_39(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4070,7 +4071,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (32, 1),
                 (33, 6),
             ],
-            run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_40(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4087,56 +4088,56 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (32, 1),
                 (33, 4),
             ],
-            run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_41(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^1,4+F_5+…",
             cost: 35,
             preds: &[(20, 1), (25, 1), (28, 1), (33, 6), (34, 1), (40, 3), (41, 3)],
-            run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_42(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_6+w_6+f_6^1,4..6,8..9+…",
             cost: 25,
             preds: &[(20, 2), (24, 2), (25, 3), (26, 2)],
-            run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_43(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_6+w_6+f_6^1,7..8",
             cost: 30,
             preds: &[(14, 1), (23, 2), (24, 2), (25, 5), (26, 1), (32, 1), (43, 2)],
-            run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_44(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6+f_6^1,4..6+F_6",
             cost: 29,
             preds: &[(24, 2), (25, 1), (27, 1), (28, 1), (32, 3), (43, 9)],
-            run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_45(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6+f_6^8",
             cost: 9,
             preds: &[(24, 2), (25, 1), (28, 1), (34, 1), (40, 1), (44, 2)],
-            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_46(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6+f_6^7",
             cost: 9,
             preds: &[(24, 2), (25, 1), (34, 1), (40, 1), (41, 1), (44, 2), (45, 1)],
-            run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_47(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1,6..7+F_6",
             cost: 9,
             preds: &[(28, 1), (43, 4), (45, 1)],
-            run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_48(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4155,21 +4156,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (47, 1),
                 (48, 1),
             ],
-            run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_49(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..2,5+F_6+…",
             cost: 21,
             preds: &[(25, 1), (28, 1), (43, 2), (45, 3), (46, 1), (47, 1), (48, 1)],
-            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_50(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^7",
             cost: 1,
             preds: &[(41, 1), (44, 1)],
-            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_51(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4186,7 +4187,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (45, 2),
                 (51, 1),
             ],
-            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_52(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4204,14 +4205,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (41, 2),
                 (52, 2),
             ],
-            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_53(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^1..3,5",
             cost: 21,
             preds: &[(20, 1), (25, 1), (33, 2), (40, 3), (41, 2), (42, 2), (52, 1)],
-            run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_54(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4228,28 +4229,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (48, 2),
                 (51, 1),
             ],
-            run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_55(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..2+F_5..6",
             cost: 19,
             preds: &[(24, 1), (43, 2), (45, 4), (47, 1), (51, 1)],
-            run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_56(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1,3..4+F_5..6",
             cost: 20,
             preds: &[(24, 1), (43, 3), (45, 3), (46, 1), (48, 1), (51, 1)],
-            run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_57(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_6^1..5",
             cost: 29,
             preds: &[(25, 1), (43, 2), (45, 4), (50, 3), (56, 2), (57, 3)],
-            run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_58(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4267,7 +4268,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (56, 1),
                 (57, 1),
             ],
-            run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_59(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4286,7 +4287,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (56, 1),
                 (57, 1),
             ],
-            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_60(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4303,14 +4304,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (59, 1),
                 (60, 1),
             ],
-            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_61(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2..3",
             cost: 9,
             preds: &[(3, 2), (10, 2), (36, 2), (49, 1), (59, 1), (60, 2)],
-            run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_62(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4331,7 +4332,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (60, 2),
                 (62, 2),
             ],
-            run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_63(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4348,7 +4349,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (61, 3),
                 (62, 4),
             ],
-            run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_64(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -4369,4 +4370,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

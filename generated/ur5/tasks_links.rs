@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 704;
 /// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,32 +20,32 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[96]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[384], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(384, qdr1.store());
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[385], qddr1.store());
+    a.write(385, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[386], s1.store());
-    let q2 = L::load(cpu, load(&a[16]));
+    a.write(386, s1.store());
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_00_neg = sincos_q2.0;
-    store(&a[387], X2_00_neg.store());
+    a.write(387, X2_00_neg.store());
     let X2_20 = sincos_q2.1;
-    store(&a[388], X2_20.store());
+    a.write(388, X2_20.store());
 }
 /// Task 1 `up_2`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -53,71 +54,71 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[112]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(112));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[400], qdr2.store());
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(400, qdr2.store());
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd2 = L::load(cpu, a.read(17));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    store(&a[401], qddr2.store());
+    a.write(401, qddr2.store());
     let s2 = qd2 - qdr2;
-    store(&a[402], s2.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_20 = L::load(cpu, load(&a[388]));
+    a.write(402, s2.store());
+    let qd1 = L::load(cpu, a.read(1));
+    let X2_20 = L::load(cpu, a.read(388));
     let v2_t1 = qd1 * X2_20;
-    store(&a[403], v2_t1.store());
+    a.write(403, v2_t1.store());
     let v2_0 = -v2_t1;
-    store(&a[404], v2_0.store());
-    let X2_00_neg = L::load(cpu, load(&a[387]));
+    a.write(404, v2_0.store());
+    let X2_00_neg = L::load(cpu, a.read(387));
     let v2_t2 = qd1 * X2_00_neg;
-    store(&a[405], v2_t2.store());
+    a.write(405, v2_t2.store());
     let v2_2 = -v2_t2;
-    store(&a[406], v2_2.store());
+    a.write(406, v2_2.store());
     let v2_3 = L::c(cpu, 0.13585) * v2_t2;
-    store(&a[407], v2_3.store());
+    a.write(407, v2_3.store());
     let v2_5 = L::c(cpu, -0.13585) * v2_t1;
-    store(&a[408], v2_5.store());
-    let qdr1 = L::load(cpu, load(&a[384]));
+    a.write(408, v2_5.store());
+    let qdr1 = L::load(cpu, a.read(384));
     let w2_0_neg = qdr1 * X2_20;
-    store(&a[409], w2_0_neg.store());
+    a.write(409, w2_0_neg.store());
     let w2_2_neg = qdr1 * X2_00_neg;
-    store(&a[410], w2_2_neg.store());
+    a.write(410, w2_2_neg.store());
     let wd2_t1 = qdr2 * v2_t2;
     let wd2_t2 = qdr2 * v2_t1;
-    let qddr1 = L::load(cpu, load(&a[385]));
+    let qddr1 = L::load(cpu, a.read(385));
     let wd2_t3 = qddr1 * X2_20;
     let wd2_t4 = qddr1 * X2_00_neg;
     let wd2_0 = wd2_t1 - wd2_t3;
-    store(&a[411], wd2_0.store());
+    a.write(411, wd2_0.store());
     let wd2_2_neg = wd2_t2 + wd2_t4;
-    store(&a[412], wd2_2_neg.store());
+    a.write(412, wd2_2_neg.store());
     let wd2_3 = L::c(cpu, 0.13585)
         .madd(wd2_t2, (-L::c(cpu, 9.81)).madd(X2_20, L::c(cpu, 0.13585) * wd2_t4));
-    store(&a[413], wd2_3.store());
+    a.write(413, wd2_3.store());
     let wd2_5 = L::c(cpu, 0.13585)
         .madd(wd2_t1, (-L::c(cpu, 9.81)).madd(X2_00_neg, L::c(cpu, -0.13585) * wd2_t3));
-    store(&a[414], wd2_5.store());
+    a.write(414, wd2_5.store());
     let ebar2_0 = v2_t1 - w2_0_neg;
-    store(&a[415], ebar2_0.store());
+    a.write(415, ebar2_0.store());
     let ebar2_2 = v2_t2 - w2_2_neg;
-    store(&a[416], ebar2_2.store());
-    let q3 = L::load(cpu, load(&a[32]));
+    a.write(416, ebar2_2.store());
+    let q3 = L::load(cpu, a.read(32));
     let sincos_q3 = q3.sin_cos();
     let X3_20 = sincos_q3.0;
-    store(&a[417], X3_20.store());
+    a.write(417, X3_20.store());
     let X3_00 = sincos_q3.1;
-    store(&a[418], X3_00.store());
+    a.write(418, X3_00.store());
 }
 /// Task 2 `up_3`: 97 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -126,74 +127,74 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[128]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(128));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd3 = L::load(cpu, load(&a[33]));
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd3 = L::load(cpu, a.read(33));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[432], s3.store());
-    let X3_20 = L::load(cpu, load(&a[417]));
-    let v2_t2 = L::load(cpu, load(&a[405]));
-    let X3_00 = L::load(cpu, load(&a[418]));
-    let v2_t1 = L::load(cpu, load(&a[403]));
+    a.write(432, s3.store());
+    let X3_20 = L::load(cpu, a.read(417));
+    let v2_t2 = L::load(cpu, a.read(405));
+    let X3_00 = L::load(cpu, a.read(418));
+    let v2_t1 = L::load(cpu, a.read(403));
     let v3_0 = (-v2_t1).madd(X3_00, v2_t2 * X3_20);
-    store(&a[433], v3_0.store());
+    a.write(433, v3_0.store());
     let v3_t1 = v2_t2.madd(X3_00, v2_t1 * X3_20);
-    store(&a[434], v3_t1.store());
+    a.write(434, v3_t1.store());
     let v3_2 = -v3_t1;
-    store(&a[435], v3_2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(435, v3_2.store());
+    let qd2 = L::load(cpu, a.read(17));
     let v3_3 = L::c(cpu, 0.016149999999999998)
         .madd(v3_t1, L::c(cpu, 0.425) * (qd2 * X3_00));
-    store(&a[436], v3_3.store());
+    a.write(436, v3_3.store());
     let v3_4 = L::c(cpu, 0.425) * v2_t1;
-    store(&a[437], v3_4.store());
+    a.write(437, v3_4.store());
     let v3_5 = L::c(cpu, 0.016149999999999998)
         .madd(v3_0, L::c(cpu, 0.425) * (qd2 * X3_20));
-    store(&a[438], v3_5.store());
+    a.write(438, v3_5.store());
     let v3_1 = qd2 + qd3;
-    store(&a[439], v3_1.store());
-    let w2_2_neg = L::load(cpu, load(&a[410]));
-    let w2_0_neg = L::load(cpu, load(&a[409]));
+    a.write(439, v3_1.store());
+    let w2_2_neg = L::load(cpu, a.read(410));
+    let w2_0_neg = L::load(cpu, a.read(409));
     let w3_0 = (-w2_0_neg).madd(X3_00, w2_2_neg * X3_20);
-    store(&a[440], w3_0.store());
+    a.write(440, w3_0.store());
     let w3_2_neg = w2_2_neg.madd(X3_00, w2_0_neg * X3_20);
-    store(&a[441], w3_2_neg.store());
-    let qdr2 = L::load(cpu, load(&a[400]));
+    a.write(441, w3_2_neg.store());
+    let qdr2 = L::load(cpu, a.read(400));
     let w3_3 = L::c(cpu, 0.016149999999999998)
         .madd(w3_2_neg, L::c(cpu, 0.425) * (qdr2 * X3_00));
-    store(&a[442], w3_3.store());
+    a.write(442, w3_3.store());
     let w3_4 = L::c(cpu, 0.425) * w2_0_neg;
-    store(&a[443], w3_4.store());
+    a.write(443, w3_4.store());
     let w3_5 = L::c(cpu, 0.016149999999999998)
         .madd(w3_0, L::c(cpu, 0.425) * (qdr2 * X3_20));
-    store(&a[444], w3_5.store());
+    a.write(444, w3_5.store());
     let w3_1 = qdr2 + qdr3;
-    store(&a[445], w3_1.store());
-    let wd2_0 = L::load(cpu, load(&a[411]));
+    a.write(445, w3_1.store());
+    let wd2_0 = L::load(cpu, a.read(411));
     let wd3_t1 = wd2_0 * X3_00;
-    let wd2_2_neg = L::load(cpu, load(&a[412]));
+    let wd2_2_neg = L::load(cpu, a.read(412));
     let wd3_t2 = wd2_2_neg * X3_20;
     let wd3_t3 = wd2_0 * X3_20;
     let wd3_t4 = wd2_2_neg * X3_00;
-    let qddr2 = L::load(cpu, load(&a[401]));
+    let qddr2 = L::load(cpu, a.read(401));
     let wd3_1 = qddr2 + qddr3;
-    store(&a[446], wd3_1.store());
+    a.write(446, wd3_1.store());
     let wd3_0 = qdr3.madd(v3_t1, wd3_t1 + wd3_t2);
-    store(&a[447], wd3_0.store());
+    a.write(447, wd3_0.store());
     let wd3_2 = qdr3.madd(v3_0, wd3_t3 - wd3_t4);
-    store(&a[448], wd3_2.store());
-    let wd2_5 = L::load(cpu, load(&a[414]));
-    let wd2_3 = L::load(cpu, load(&a[413]));
+    a.write(448, wd3_2.store());
+    let wd2_5 = L::load(cpu, a.read(414));
+    let wd2_3 = L::load(cpu, a.read(413));
     let wd3_3 = (-qdr3)
         .madd(
             v3_5,
@@ -212,7 +213,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[449], wd3_3.store());
+    a.write(449, wd3_3.store());
     let wd3_5 = qdr3
         .madd(
             v3_3,
@@ -231,28 +232,28 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[450], wd3_5.store());
+    a.write(450, wd3_5.store());
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[451], ebar3_0.store());
+    a.write(451, ebar3_0.store());
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[452], ebar3_1.store());
+    a.write(452, ebar3_1.store());
     let ebar3_2 = v3_t1 - w3_2_neg;
-    store(&a[453], ebar3_2.store());
+    a.write(453, ebar3_2.store());
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[454], ebar3_3.store());
+    a.write(454, ebar3_3.store());
     let ebar3_5 = w3_5 - v3_5;
-    store(&a[455], ebar3_5.store());
+    a.write(455, ebar3_5.store());
     let f3_7_t1 = L::c(cpu, 0.425) * wd2_0;
-    store(&a[456], f3_7_t1.store());
-    let q4 = L::load(cpu, load(&a[48]));
+    a.write(456, f3_7_t1.store());
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_00_neg = sincos_q4.0;
-    store(&a[457], X4_00_neg.store());
+    a.write(457, X4_00_neg.store());
     let X4_20 = sincos_q4.1;
-    store(&a[458], X4_20.store());
+    a.write(458, X4_20.store());
 }
 /// Task 3 `up_4`: 101 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -261,79 +262,79 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[144]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(144));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd4 = L::load(cpu, load(&a[49]));
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd4 = L::load(cpu, a.read(49));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    store(&a[464], s4.store());
-    let X4_20 = L::load(cpu, load(&a[458]));
-    let v3_t1 = L::load(cpu, load(&a[434]));
-    let X4_00_neg = L::load(cpu, load(&a[457]));
-    let v3_0 = L::load(cpu, load(&a[433]));
+    a.write(464, s4.store());
+    let X4_20 = L::load(cpu, a.read(458));
+    let v3_t1 = L::load(cpu, a.read(434));
+    let X4_00_neg = L::load(cpu, a.read(457));
+    let v3_0 = L::load(cpu, a.read(433));
     let v4_0 = (-v3_0).madd(X4_00_neg, v3_t1 * X4_20);
-    store(&a[465], v4_0.store());
+    a.write(465, v4_0.store());
     let v4_2 = v3_t1.madd(X4_00_neg, v3_0 * X4_20);
-    store(&a[466], v4_2.store());
-    let v3_1 = L::load(cpu, load(&a[439]));
-    let v3_3 = L::load(cpu, load(&a[436]));
-    let v3_5 = L::load(cpu, load(&a[438]));
+    a.write(466, v4_2.store());
+    let v3_1 = L::load(cpu, a.read(439));
+    let v3_3 = L::load(cpu, a.read(436));
+    let v3_5 = L::load(cpu, a.read(438));
     let v4_t1 = v3_5
         .madd(X4_20, L::c(cpu, 0.39225).madd(v3_1 * X4_00_neg, v3_3 * X4_00_neg));
-    store(&a[467], v4_t1.store());
+    a.write(467, v4_t1.store());
     let v4_3 = -v4_t1;
-    store(&a[468], v4_3.store());
-    let v3_4 = L::load(cpu, load(&a[437]));
+    a.write(468, v4_3.store());
+    let v3_4 = L::load(cpu, a.read(437));
     let v4_4 = (-L::c(cpu, 0.39225)).madd(v3_0, v3_4);
-    store(&a[469], v4_4.store());
+    a.write(469, v4_4.store());
     let v4_5 = (-v3_5)
         .madd(X4_00_neg, v3_3.madd(X4_20, L::c(cpu, 0.39225) * (v3_1 * X4_20)));
-    store(&a[470], v4_5.store());
+    a.write(470, v4_5.store());
     let v4_1 = qd4 + v3_1;
-    store(&a[471], v4_1.store());
-    let w3_2_neg = L::load(cpu, load(&a[441]));
-    let w3_0 = L::load(cpu, load(&a[440]));
+    a.write(471, v4_1.store());
+    let w3_2_neg = L::load(cpu, a.read(441));
+    let w3_0 = L::load(cpu, a.read(440));
     let w4_0 = (-w3_0).madd(X4_00_neg, w3_2_neg * X4_20);
-    store(&a[472], w4_0.store());
+    a.write(472, w4_0.store());
     let w4_2 = w3_2_neg.madd(X4_00_neg, w3_0 * X4_20);
-    store(&a[473], w4_2.store());
-    let w3_1 = L::load(cpu, load(&a[445]));
-    let w3_3 = L::load(cpu, load(&a[442]));
-    let w3_5 = L::load(cpu, load(&a[444]));
+    a.write(473, w4_2.store());
+    let w3_1 = L::load(cpu, a.read(445));
+    let w3_3 = L::load(cpu, a.read(442));
+    let w3_5 = L::load(cpu, a.read(444));
     let w4_3_neg = w3_5
         .madd(X4_20, L::c(cpu, 0.39225).madd(w3_1 * X4_00_neg, w3_3 * X4_00_neg));
-    store(&a[474], w4_3_neg.store());
-    let w3_4 = L::load(cpu, load(&a[443]));
+    a.write(474, w4_3_neg.store());
+    let w3_4 = L::load(cpu, a.read(443));
     let w4_4 = (-L::c(cpu, 0.39225)).madd(w3_0, w3_4);
-    store(&a[475], w4_4.store());
+    a.write(475, w4_4.store());
     let w4_5 = (-w3_5)
         .madd(X4_00_neg, w3_3.madd(X4_20, L::c(cpu, 0.39225) * (w3_1 * X4_20)));
-    store(&a[476], w4_5.store());
+    a.write(476, w4_5.store());
     let w4_1 = qdr4 + w3_1;
-    store(&a[477], w4_1.store());
-    let wd3_0 = L::load(cpu, load(&a[447]));
-    let f3_7_t1 = L::load(cpu, load(&a[456]));
+    a.write(477, w4_1.store());
+    let wd3_0 = L::load(cpu, a.read(447));
+    let f3_7_t1 = L::load(cpu, a.read(456));
     let wd4_4 = L::c(cpu, -0.39225).madd(wd3_0, -f3_7_t1);
-    store(&a[478], wd4_4.store());
-    let wd3_1 = L::load(cpu, load(&a[446]));
+    a.write(478, wd4_4.store());
+    let wd3_1 = L::load(cpu, a.read(446));
     let wd4_1 = qddr4 + wd3_1;
-    store(&a[479], wd4_1.store());
-    let wd3_2 = L::load(cpu, load(&a[448]));
+    a.write(479, wd4_1.store());
+    let wd3_2 = L::load(cpu, a.read(448));
     let wd4_0_neg = qdr4.madd(v4_2, wd3_2.madd(X4_20, wd3_0 * X4_00_neg));
-    store(&a[480], wd4_0_neg.store());
+    a.write(480, wd4_0_neg.store());
     let wd4_2 = qdr4.madd(v4_0, (-wd3_2).madd(X4_00_neg, wd3_0 * X4_20));
-    store(&a[481], wd4_2.store());
-    let wd3_5 = L::load(cpu, load(&a[450]));
-    let wd3_3 = L::load(cpu, load(&a[449]));
+    a.write(481, wd4_2.store());
+    let wd3_5 = L::load(cpu, a.read(450));
+    let wd3_3 = L::load(cpu, a.read(449));
     let wd4_3_neg = qdr4
         .madd(
             v4_5,
@@ -343,35 +344,35 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     L::c(cpu, 0.39225).madd(wd3_1 * X4_00_neg, wd3_3 * X4_00_neg),
                 ),
         );
-    store(&a[482], wd4_3_neg.store());
+    a.write(482, wd4_3_neg.store());
     let wd4_5 = (-qdr4)
         .madd(
             v4_t1,
             (-wd3_5)
                 .madd(X4_00_neg, wd3_3.madd(X4_20, L::c(cpu, 0.39225) * (wd3_1 * X4_20))),
         );
-    store(&a[483], wd4_5.store());
+    a.write(483, wd4_5.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[484], ebar4_0.store());
+    a.write(484, ebar4_0.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[485], ebar4_1.store());
+    a.write(485, ebar4_1.store());
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[486], ebar4_2.store());
+    a.write(486, ebar4_2.store());
     let ebar4_3 = v4_t1 - w4_3_neg;
-    store(&a[487], ebar4_3.store());
+    a.write(487, ebar4_3.store());
     let ebar4_4 = w4_4 - v4_4;
-    store(&a[488], ebar4_4.store());
+    a.write(488, ebar4_4.store());
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[489], ebar4_5.store());
-    let q5 = L::load(cpu, load(&a[64]));
+    a.write(489, ebar4_5.store());
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_01 = sincos_q5.0;
-    store(&a[490], X5_01.store());
+    a.write(490, X5_01.store());
     let X5_00 = sincos_q5.1;
-    store(&a[491], X5_00.store());
+    a.write(491, X5_00.store());
 }
 /// Task 4 `up_5`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -380,107 +381,107 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[160]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(160));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd5 = L::load(cpu, load(&a[65]));
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd5 = L::load(cpu, a.read(65));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[496], s5.store());
-    let X5_00 = L::load(cpu, load(&a[491]));
-    let v4_0 = L::load(cpu, load(&a[465]));
-    let X5_01 = L::load(cpu, load(&a[490]));
-    let v4_1 = L::load(cpu, load(&a[471]));
+    a.write(496, s5.store());
+    let X5_00 = L::load(cpu, a.read(491));
+    let v4_0 = L::load(cpu, a.read(465));
+    let X5_01 = L::load(cpu, a.read(490));
+    let v4_1 = L::load(cpu, a.read(471));
     let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    store(&a[497], v5_0.store());
+    a.write(497, v5_0.store());
     let v5_1 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    store(&a[498], v5_1.store());
-    let v4_4 = L::load(cpu, load(&a[469]));
-    let v4_2 = L::load(cpu, load(&a[466]));
-    let v4_t1 = L::load(cpu, load(&a[467]));
+    a.write(498, v5_1.store());
+    let v4_4 = L::load(cpu, a.read(469));
+    let v4_2 = L::load(cpu, a.read(466));
+    let v4_t1 = L::load(cpu, a.read(467));
     let v5_3 = v4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(v4_2 * X5_00, v4_t1 * X5_00)));
-    store(&a[499], v5_3.store());
+    a.write(499, v5_3.store());
     let v5_4 = v4_4.madd(X5_00, v4_t1.madd(X5_01, L::c(cpu, 0.093) * (v4_2 * X5_01)));
-    store(&a[500], v5_4.store());
-    let v4_5 = L::load(cpu, load(&a[470]));
+    a.write(500, v5_4.store());
+    let v4_5 = L::load(cpu, a.read(470));
     let v5_5 = L::c(cpu, 0.093).madd(v4_0, v4_5);
-    store(&a[501], v5_5.store());
+    a.write(501, v5_5.store());
     let v5_2 = qd5 + v4_2;
-    store(&a[502], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[472]));
-    let w4_1 = L::load(cpu, load(&a[477]));
+    a.write(502, v5_2.store());
+    let w4_0 = L::load(cpu, a.read(472));
+    let w4_1 = L::load(cpu, a.read(477));
     let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    store(&a[503], w5_0.store());
+    a.write(503, w5_0.store());
     let w5_1 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    store(&a[504], w5_1.store());
-    let w4_4 = L::load(cpu, load(&a[475]));
-    let w4_2 = L::load(cpu, load(&a[473]));
-    let w4_3_neg = L::load(cpu, load(&a[474]));
+    a.write(504, w5_1.store());
+    let w4_4 = L::load(cpu, a.read(475));
+    let w4_2 = L::load(cpu, a.read(473));
+    let w4_3_neg = L::load(cpu, a.read(474));
     let w5_3 = w4_4
         .madd(X5_01, -(L::c(cpu, 0.093).madd(w4_2 * X5_00, w4_3_neg * X5_00)));
-    store(&a[505], w5_3.store());
+    a.write(505, w5_3.store());
     let w5_4 = w4_4.madd(X5_00, w4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (w4_2 * X5_01)));
-    store(&a[506], w5_4.store());
-    let w4_5 = L::load(cpu, load(&a[476]));
+    a.write(506, w5_4.store());
+    let w4_5 = L::load(cpu, a.read(476));
     let w5_5 = L::c(cpu, 0.093).madd(w4_0, w4_5);
-    store(&a[507], w5_5.store());
+    a.write(507, w5_5.store());
     let w5_2 = qdr5 + w4_2;
-    store(&a[508], w5_2.store());
-    let wd4_5 = L::load(cpu, load(&a[483]));
-    let wd4_0_neg = L::load(cpu, load(&a[480]));
+    a.write(508, w5_2.store());
+    let wd4_5 = L::load(cpu, a.read(483));
+    let wd4_0_neg = L::load(cpu, a.read(480));
     let wd5_5 = (-L::c(cpu, 0.093)).madd(wd4_0_neg, wd4_5);
-    store(&a[509], wd5_5.store());
-    let wd4_2 = L::load(cpu, load(&a[481]));
+    a.write(509, wd5_5.store());
+    let wd4_2 = L::load(cpu, a.read(481));
     let wd5_2 = qddr5 + wd4_2;
-    store(&a[510], wd5_2.store());
-    let wd4_1 = L::load(cpu, load(&a[479]));
+    a.write(510, wd5_2.store());
+    let wd4_1 = L::load(cpu, a.read(479));
     let wd5_0 = qdr5.madd(v5_1, (-wd4_0_neg).madd(X5_00, wd4_1 * X5_01));
-    store(&a[511], wd5_0.store());
+    a.write(511, wd5_0.store());
     let wd5_1 = (-qdr5).madd(v5_0, wd4_1.madd(X5_00, wd4_0_neg * X5_01));
-    store(&a[512], wd5_1.store());
-    let wd4_3_neg = L::load(cpu, load(&a[482]));
-    let wd4_4 = L::load(cpu, load(&a[478]));
+    a.write(512, wd5_1.store());
+    let wd4_3_neg = L::load(cpu, a.read(482));
+    let wd4_4 = L::load(cpu, a.read(478));
     let wd5_3 = qdr5
         .madd(
             v5_4,
             wd4_4.madd(X5_01, -(L::c(cpu, 0.093).madd(wd4_2 * X5_00, wd4_3_neg * X5_00))),
         );
-    store(&a[513], wd5_3.store());
+    a.write(513, wd5_3.store());
     let wd5_4 = (-qdr5)
         .madd(
             v5_3,
             wd4_4.madd(X5_00, wd4_3_neg.madd(X5_01, L::c(cpu, 0.093) * (wd4_2 * X5_01))),
         );
-    store(&a[514], wd5_4.store());
+    a.write(514, wd5_4.store());
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[515], ebar5_0.store());
+    a.write(515, ebar5_0.store());
     let ebar5_1 = w5_1 - v5_1;
-    store(&a[516], ebar5_1.store());
+    a.write(516, ebar5_1.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[517], ebar5_2.store());
+    a.write(517, ebar5_2.store());
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[518], ebar5_3.store());
+    a.write(518, ebar5_3.store());
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[519], ebar5_4.store());
+    a.write(519, ebar5_4.store());
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[520], ebar5_5.store());
-    let q6 = L::load(cpu, load(&a[80]));
+    a.write(520, ebar5_5.store());
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_20 = sincos_q6.0;
-    store(&a[521], X6_20.store());
+    a.write(521, X6_20.store());
     let X6_00 = sincos_q6.1;
-    store(&a[522], X6_00.store());
+    a.write(522, X6_00.store());
 }
 /// Task 5 `up_6`: 84 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -489,99 +490,99 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[176]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(176));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd6 = L::load(cpu, load(&a[81]));
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd6 = L::load(cpu, a.read(81));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[528], s6.store());
-    let X6_00 = L::load(cpu, load(&a[522]));
-    let v5_0 = L::load(cpu, load(&a[497]));
-    let X6_20 = L::load(cpu, load(&a[521]));
-    let v5_2 = L::load(cpu, load(&a[502]));
+    a.write(528, s6.store());
+    let X6_00 = L::load(cpu, a.read(522));
+    let v5_0 = L::load(cpu, a.read(497));
+    let X6_20 = L::load(cpu, a.read(521));
+    let v5_2 = L::load(cpu, a.read(502));
     let v6_0 = (-v5_2).madd(X6_20, v5_0 * X6_00);
-    store(&a[529], v6_0.store());
+    a.write(529, v6_0.store());
     let v6_2 = v5_2.madd(X6_00, v5_0 * X6_20);
-    store(&a[530], v6_2.store());
-    let v5_3 = L::load(cpu, load(&a[499]));
-    let v5_1 = L::load(cpu, load(&a[498]));
-    let v5_5 = L::load(cpu, load(&a[501]));
+    a.write(530, v6_2.store());
+    let v5_3 = L::load(cpu, a.read(499));
+    let v5_1 = L::load(cpu, a.read(498));
+    let v5_5 = L::load(cpu, a.read(501));
     let v6_3 = (-v5_5)
         .madd(X6_20, v5_3.madd(X6_00, L::c(cpu, 0.09465) * (v5_1 * X6_00)));
-    store(&a[531], v6_3.store());
-    let v5_4 = L::load(cpu, load(&a[500]));
+    a.write(531, v6_3.store());
+    let v5_4 = L::load(cpu, a.read(500));
     let v6_4 = (-L::c(cpu, 0.09465)).madd(v5_0, v5_4);
-    store(&a[532], v6_4.store());
+    a.write(532, v6_4.store());
     let v6_5 = v5_5.madd(X6_00, v5_3.madd(X6_20, L::c(cpu, 0.09465) * (v5_1 * X6_20)));
-    store(&a[533], v6_5.store());
+    a.write(533, v6_5.store());
     let v6_1 = qd6 + v5_1;
-    store(&a[534], v6_1.store());
-    let w5_0 = L::load(cpu, load(&a[503]));
-    let w5_2 = L::load(cpu, load(&a[508]));
+    a.write(534, v6_1.store());
+    let w5_0 = L::load(cpu, a.read(503));
+    let w5_2 = L::load(cpu, a.read(508));
     let w6_0 = (-w5_2).madd(X6_20, w5_0 * X6_00);
-    store(&a[535], w6_0.store());
+    a.write(535, w6_0.store());
     let w6_2 = w5_2.madd(X6_00, w5_0 * X6_20);
-    store(&a[536], w6_2.store());
-    let w5_3 = L::load(cpu, load(&a[505]));
-    let w5_1 = L::load(cpu, load(&a[504]));
-    let w5_5 = L::load(cpu, load(&a[507]));
+    a.write(536, w6_2.store());
+    let w5_3 = L::load(cpu, a.read(505));
+    let w5_1 = L::load(cpu, a.read(504));
+    let w5_5 = L::load(cpu, a.read(507));
     let w6_3 = (-w5_5)
         .madd(X6_20, w5_3.madd(X6_00, L::c(cpu, 0.09465) * (w5_1 * X6_00)));
-    let w5_4 = L::load(cpu, load(&a[506]));
+    let w5_4 = L::load(cpu, a.read(506));
     let w6_4 = (-L::c(cpu, 0.09465)).madd(w5_0, w5_4);
     let w6_5 = w5_5.madd(X6_00, w5_3.madd(X6_20, L::c(cpu, 0.09465) * (w5_1 * X6_20)));
     let w6_1 = qdr6 + w5_1;
-    store(&a[537], w6_1.store());
-    let wd5_4 = L::load(cpu, load(&a[514]));
-    let wd5_0 = L::load(cpu, load(&a[511]));
+    a.write(537, w6_1.store());
+    let wd5_4 = L::load(cpu, a.read(514));
+    let wd5_0 = L::load(cpu, a.read(511));
     let wd6_4 = (-L::c(cpu, 0.09465)).madd(wd5_0, wd5_4);
-    store(&a[538], wd6_4.store());
-    let wd5_1 = L::load(cpu, load(&a[512]));
+    a.write(538, wd6_4.store());
+    let wd5_1 = L::load(cpu, a.read(512));
     let wd6_1 = qddr6 + wd5_1;
-    store(&a[539], wd6_1.store());
-    let wd5_2 = L::load(cpu, load(&a[510]));
+    a.write(539, wd6_1.store());
+    let wd5_2 = L::load(cpu, a.read(510));
     let wd6_0 = (-qdr6).madd(v6_2, (-wd5_2).madd(X6_20, wd5_0 * X6_00));
-    store(&a[540], wd6_0.store());
+    a.write(540, wd6_0.store());
     let wd6_2 = qdr6.madd(v6_0, wd5_2.madd(X6_00, wd5_0 * X6_20));
-    store(&a[541], wd6_2.store());
-    let wd5_5 = L::load(cpu, load(&a[509]));
-    let wd5_3 = L::load(cpu, load(&a[513]));
+    a.write(541, wd6_2.store());
+    let wd5_5 = L::load(cpu, a.read(509));
+    let wd5_3 = L::load(cpu, a.read(513));
     let wd6_3 = (-qdr6)
         .madd(
             v6_5,
             (-wd5_5).madd(X6_20, wd5_3.madd(X6_00, L::c(cpu, 0.09465) * (wd5_1 * X6_00))),
         );
-    store(&a[542], wd6_3.store());
+    a.write(542, wd6_3.store());
     let wd6_5 = qdr6
         .madd(
             v6_3,
             wd5_5.madd(X6_00, wd5_3.madd(X6_20, L::c(cpu, 0.09465) * (wd5_1 * X6_20))),
         );
-    store(&a[543], wd6_5.store());
+    a.write(543, wd6_5.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[544], ebar6_0.store());
+    a.write(544, ebar6_0.store());
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[545], ebar6_1.store());
+    a.write(545, ebar6_1.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[546], ebar6_2.store());
+    a.write(546, ebar6_2.store());
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[547], ebar6_3.store());
+    a.write(547, ebar6_3.store());
     let ebar6_4 = w6_4 - v6_4;
-    store(&a[548], ebar6_4.store());
+    a.write(548, ebar6_4.store());
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[549], ebar6_5.store());
+    a.write(549, ebar6_5.store());
 }
 /// Task 6 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a, update) };
@@ -590,20 +591,20 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[386]));
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let p1_3 = L::load(cpu, load(&a[100]));
+    let s1 = L::load(cpu, a.read(386));
+    let qddr1 = L::load(cpu, a.read(385));
+    let p1_3 = L::load(cpu, a.read(100));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[291], adot1_3.store());
+    a.write(291, adot1_3.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -614,7 +615,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 7 `cols_2`: 179 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a, update) };
@@ -623,31 +624,31 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[404]));
+    let v2_0 = L::load(cpu, a.read(404));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let qd2 = L::load(cpu, load(&a[17]));
+    let qd2 = L::load(cpu, a.read(17));
     let f2_1_t2 = L::c(cpu, 0.5) * qd2;
-    let v2_2 = L::load(cpu, load(&a[406]));
+    let v2_2 = L::load(cpu, a.read(406));
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let v2_3 = L::load(cpu, load(&a[407]));
+    let v2_3 = L::load(cpu, a.read(407));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_3;
-    let v2_5 = L::load(cpu, load(&a[408]));
+    let v2_5 = L::load(cpu, a.read(408));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let w2_2_neg = L::load(cpu, load(&a[410]));
+    let w2_2_neg = L::load(cpu, a.read(410));
     let f2_1_t6 = w2_2_neg * f2_1_t2;
-    let qdr2 = L::load(cpu, load(&a[400]));
+    let qdr2 = L::load(cpu, a.read(400));
     let f2_1_t7 = qdr2 * f2_1_t3;
     let f2_1_t8 = w2_2_neg * f2_1_t1;
-    let w2_0_neg = L::load(cpu, load(&a[409]));
+    let w2_0_neg = L::load(cpu, a.read(409));
     let f2_1_t9 = w2_0_neg * f2_1_t3;
     let f2_1_t10 = qdr2 * f2_1_t1;
     let f2_1_t11 = w2_0_neg * f2_1_t2;
@@ -655,63 +656,63 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t13 = w2_2_neg * f2_1_t3;
     let f2_3_1 = f2_1_t8 + f2_1_t9;
     let f2_1_2 = f2_1_t11 - f2_1_t10;
-    let wd2_0 = L::load(cpu, load(&a[411]));
+    let wd2_0 = L::load(cpu, a.read(411));
     let f2_1_0 = wd2_0 + (f2_1_t6 + f2_1_t7);
-    let s2 = L::load(cpu, load(&a[402]));
+    let s2 = L::load(cpu, a.read(402));
     let adot2_1_t1 = s2 * f2_3_1;
-    let ebar2_2 = L::load(cpu, load(&a[416]));
+    let ebar2_2 = L::load(cpu, a.read(416));
     let adot2_1_t2 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[114]));
-    let ebar2_0 = L::load(cpu, load(&a[415]));
+    let p2_1 = L::load(cpu, a.read(114));
+    let ebar2_0 = L::load(cpu, a.read(415));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[305], adot2_1.store());
+    a.write(305, adot2_1.store());
     let f2_2_0 = f2_1_t6 - f2_1_t7;
-    let qddr2 = L::load(cpu, load(&a[401]));
+    let qddr2 = L::load(cpu, a.read(401));
     let f2_2_1 = qddr2 + (f2_1_t9 - f2_1_t8);
     let adot2_2_t1 = ebar2_0 * f2_2_0;
-    let p2_2 = L::load(cpu, load(&a[115]));
+    let p2_2 = L::load(cpu, a.read(115));
     let adot2_2 = p2_2 * ((-s2).madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
-    store(&a[306], adot2_2.store());
-    let wd2_2_neg = L::load(cpu, load(&a[412]));
+    a.write(306, adot2_2.store());
+    let wd2_2_neg = L::load(cpu, a.read(412));
     let f2_3_2_neg = wd2_2_neg + (f2_1_t10 + f2_1_t11);
-    let p2_3 = L::load(cpu, load(&a[116]));
+    let p2_3 = L::load(cpu, a.read(116));
     let adot2_3 = -(p2_3 * (ebar2_2.madd(f2_3_2_neg, adot2_1_t1 + adot2_2_t1)));
-    store(&a[307], adot2_3.store());
+    a.write(307, adot2_3.store());
     let f2_4_t1 = qdr2 * f2_1_t2;
     let f2_4_2_unscaled = f2_1_t12 + f2_4_t1;
     let f2_4_0 = L::c(cpu, 2.0).madd(f2_1_t9, qddr2);
     let f2_4_1 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_0);
     let adot2_4_t1 = ebar2_0 * f2_4_0;
-    let p2_4 = L::load(cpu, load(&a[117]));
+    let p2_4 = L::load(cpu, a.read(117));
     let adot2_4 = p2_4
         * ((-L::c(cpu, 2.0))
             .madd(ebar2_2 * f2_4_2_unscaled, (-s2).madd(f2_4_1, adot2_4_t1)));
-    store(&a[308], adot2_4.store());
+    a.write(308, adot2_4.store());
     let f2_5_1_unscaled = f2_1_t12 - f2_1_t13;
     let f2_5_0_neg = L::c(cpu, 2.0).madd(f2_1_t11, wd2_2_neg);
     let f2_5_2 = L::c(cpu, 2.0).madd(f2_1_t6, wd2_0);
-    let p2_5 = L::load(cpu, load(&a[118]));
+    let p2_5 = L::load(cpu, a.read(118));
     let adot2_5 = p2_5
         * (ebar2_2
             .madd(
                 f2_5_2,
                 -(L::c(cpu, 2.0).madd(s2 * f2_5_1_unscaled, ebar2_0 * f2_5_0_neg)),
             ));
-    store(&a[309], adot2_5.store());
+    a.write(309, adot2_5.store());
     let f2_6_0_unscaled = f2_1_t13 + f2_4_t1;
     let f2_8_3 = L::c(cpu, 2.0).madd(f2_1_t10, wd2_2_neg);
     let f2_6_2 = (-L::c(cpu, 2.0)).madd(f2_1_t8, qddr2);
     let adot2_6_t1 = ebar2_2 * f2_6_2;
-    let p2_6 = L::load(cpu, load(&a[119]));
+    let p2_6 = L::load(cpu, a.read(119));
     let adot2_6 = p2_6
         * (s2.madd(f2_8_3, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)) + adot2_6_t1);
-    store(&a[310], adot2_6.store());
+    a.write(310, adot2_6.store());
     let f2_7_3_unscaled = f2_1_t13 - f2_4_t1;
     let f2_7_2 = (-L::c(cpu, 2.0))
         .madd(w2_2_neg * f2_1_t4, L::c(cpu, 2.0) * (w2_0_neg * f2_1_t5));
-    let wd2_5 = L::load(cpu, load(&a[414]));
+    let wd2_5 = L::load(cpu, a.read(414));
     let f2_7_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t4, -wd2_5);
-    let p2_7 = L::load(cpu, load(&a[120]));
+    let p2_7 = L::load(cpu, a.read(120));
     let adot2_7 = p2_7
         * ((-L::c(cpu, 0.13585))
             .madd(
@@ -722,30 +723,30 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         (-s2).madd(f2_7_1, ebar2_2 * f2_7_2),
                     ),
             ));
-    store(&a[311], adot2_7.store());
-    let wd2_3 = L::load(cpu, load(&a[413]));
+    a.write(311, adot2_7.store());
+    let wd2_3 = L::load(cpu, a.read(413));
     let f2_9_1 = L::c(cpu, 2.0).madd(qdr2 * f2_1_t5, wd2_3);
     let adot2_8_t1 = ebar2_2.madd(f2_9_1, ebar2_0 * f2_7_1);
-    let p2_8 = L::load(cpu, load(&a[121]));
+    let p2_8 = L::load(cpu, a.read(121));
     let adot2_8 = p2_8
         * (L::c(cpu, 0.13585)
             .madd(
                 ebar2_0 * f2_4_1,
                 -(L::c(cpu, 0.13585).madd(ebar2_2 * f2_8_3, adot2_8_t1)),
             ));
-    store(&a[312], adot2_8.store());
+    a.write(312, adot2_8.store());
     let f2_9_5_unscaled = f2_1_t12 - f2_4_t1;
-    let p2_9 = L::load(cpu, load(&a[122]));
+    let p2_9 = L::load(cpu, a.read(122));
     let adot2_9 = p2_9
         * (L::c(cpu, 0.2717)
             .madd(
                 ebar2_0 * f2_9_5_unscaled,
                 -(L::c(cpu, 0.13585).madd(adot2_6_t1, s2.madd(f2_9_1, ebar2_0 * f2_7_2))),
             ));
-    store(&a[313], adot2_9.store());
-    let p2_10 = L::load(cpu, load(&a[123]));
+    a.write(313, adot2_9.store());
+    let p2_10 = L::load(cpu, a.read(123));
     let adot2_10 = L::c(cpu, -0.13585) * (p2_10 * adot2_8_t1);
-    store(&a[314], adot2_10.store());
+    a.write(314, adot2_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -765,14 +766,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[214]));
-    let a2_6 = L::load(cpu, load(&a[213]));
-    let a2_5 = L::load(cpu, load(&a[212]));
-    let a2_4 = L::load(cpu, load(&a[211]));
-    let a2_3 = L::load(cpu, load(&a[210]));
-    let a2_2 = L::load(cpu, load(&a[209]));
-    let a2_1 = L::load(cpu, load(&a[208]));
-    let a2_8 = L::load(cpu, load(&a[215]));
+    let a2_7 = L::load(cpu, a.read(214));
+    let a2_6 = L::load(cpu, a.read(213));
+    let a2_5 = L::load(cpu, a.read(212));
+    let a2_4 = L::load(cpu, a.read(211));
+    let a2_3 = L::load(cpu, a.read(210));
+    let a2_2 = L::load(cpu, a.read(209));
+    let a2_1 = L::load(cpu, a.read(208));
+    let a2_8 = L::load(cpu, a.read(215));
     let n2828 = (-a2_8)
         .madd(
             f2_9_1,
@@ -794,8 +795,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[560], n2828.store());
-    let a2_9 = L::load(cpu, load(&a[216]));
+    a.write(560, n2828.store());
+    let a2_9 = L::load(cpu, a.read(216));
     let n2843 = (-a2_9)
         .madd(
             f2_7_2,
@@ -813,7 +814,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[561], n2843.store());
+    a.write(561, n2843.store());
     let n2844 = a2_9
         .madd(
             f2_9_1,
@@ -832,8 +833,8 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[562], n2844.store());
-    let a2_10 = L::load(cpu, load(&a[217]));
+    a.write(562, n2844.store());
+    let a2_10 = L::load(cpu, a.read(217));
     let n2853 = a2_10
         .madd(
             f2_9_1,
@@ -843,17 +844,17 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     a2_8.madd(f2_8_3, L::c(cpu, 2.0) * (a2_7 * f2_7_3_unscaled)),
                 ),
         );
-    store(&a[563], n2853.store());
+    a.write(563, n2853.store());
     let n2855 = (-a2_10)
         .madd(
             f2_7_1,
             L::c(cpu, 2.0)
                 .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
         );
-    store(&a[564], n2855.store());
+    a.write(564, n2855.store());
 }
 /// Task 8 `cols_3`: 208 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a, update) };
@@ -862,104 +863,104 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[433]));
+    let v3_0 = L::load(cpu, a.read(433));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[439]));
+    let v3_1 = L::load(cpu, a.read(439));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[435]));
+    let v3_2 = L::load(cpu, a.read(435));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[436]));
+    let v3_3 = L::load(cpu, a.read(436));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[437]));
+    let v3_4 = L::load(cpu, a.read(437));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let v3_5 = L::load(cpu, load(&a[438]));
+    let v3_5 = L::load(cpu, a.read(438));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let w3_2_neg = L::load(cpu, load(&a[441]));
+    let w3_2_neg = L::load(cpu, a.read(441));
     let f3_1_t7 = w3_2_neg * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[445]));
+    let w3_1 = L::load(cpu, a.read(445));
     let f3_1_t8 = w3_1 * f3_1_t3;
     let f3_1_t9 = w3_2_neg * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[440]));
+    let w3_0 = L::load(cpu, a.read(440));
     let f3_1_t10 = w3_0 * f3_1_t3;
     let f3_1_t11 = w3_1 * f3_1_t1;
     let f3_1_t12 = w3_0 * f3_1_t2;
     let f3_1_1 = f3_1_t10 - f3_1_t9;
     let f3_2_2 = f3_1_t11 + f3_1_t12;
-    let wd3_0 = L::load(cpu, load(&a[447]));
+    let wd3_0 = L::load(cpu, a.read(447));
     let f3_1_0 = wd3_0 + (f3_1_t7 + f3_1_t8);
-    let ebar3_1 = L::load(cpu, load(&a[452]));
+    let ebar3_1 = L::load(cpu, a.read(452));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_2 = L::load(cpu, load(&a[453]));
+    let ebar3_2 = L::load(cpu, a.read(453));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[130]));
-    let ebar3_0 = L::load(cpu, load(&a[451]));
+    let p3_1 = L::load(cpu, a.read(130));
+    let ebar3_0 = L::load(cpu, a.read(451));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
-    store(&a[321], adot3_1.store());
+    a.write(321, adot3_1.store());
     let f3_2_0 = f3_1_t7 - f3_1_t8;
-    let wd3_1 = L::load(cpu, load(&a[446]));
+    let wd3_1 = L::load(cpu, a.read(446));
     let f3_2_1 = wd3_1 - (f3_1_t9 + f3_1_t10);
     let adot3_2_t1 = ebar3_0 * f3_2_0;
-    let p3_2 = L::load(cpu, load(&a[131]));
+    let p3_2 = L::load(cpu, a.read(131));
     let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, adot3_2_t1)));
-    store(&a[322], adot3_2.store());
-    let wd3_2 = L::load(cpu, load(&a[448]));
+    a.write(322, adot3_2.store());
+    let wd3_2 = L::load(cpu, a.read(448));
     let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
-    let p3_3 = L::load(cpu, load(&a[132]));
+    let p3_3 = L::load(cpu, a.read(132));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
-    store(&a[323], adot3_3.store());
+    a.write(323, adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
     let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    let p3_4 = L::load(cpu, load(&a[133]));
+    let p3_4 = L::load(cpu, a.read(133));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[324], adot3_4.store());
+    a.write(324, adot3_4.store());
     let f3_5_t1 = w3_2_neg * f3_1_t3;
     let f3_5_1_unscaled = f3_4_t2 + f3_5_t1;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
     let f3_5_2 = L::c(cpu, 2.0).madd(f3_1_t7, wd3_0);
-    let p3_5 = L::load(cpu, load(&a[134]));
+    let p3_5 = L::load(cpu, a.read(134));
     let adot3_5 = p3_5
         * (ebar3_2
             .madd(
                 f3_5_2,
                 (-L::c(cpu, 2.0)).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
             ));
-    store(&a[325], adot3_5.store());
+    a.write(325, adot3_5.store());
     let f3_6_0_unscaled = f3_4_t1 + f3_5_t1;
     let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
     let f3_6_2 = (-L::c(cpu, 2.0)).madd(f3_1_t9, wd3_1);
-    let p3_6 = L::load(cpu, load(&a[135]));
+    let p3_6 = L::load(cpu, a.read(135));
     let adot3_6 = p3_6
         * (ebar3_2
             .madd(
                 f3_6_2,
                 ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
             ));
-    store(&a[326], adot3_6.store());
+    a.write(326, adot3_6.store());
     let f3_7_3_unscaled = f3_5_t1 - f3_4_t1;
-    let wd3_5 = L::load(cpu, load(&a[450]));
+    let wd3_5 = L::load(cpu, a.read(450));
     let f3_7_1 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
-    let f3_7_t1 = L::load(cpu, load(&a[456]));
+    let f3_7_t1 = L::load(cpu, a.read(456));
     let f3_7_2 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t4)) - f3_7_t1;
-    let p3_7 = L::load(cpu, load(&a[136]));
-    let ebar3_5 = L::load(cpu, load(&a[455]));
-    let ebar2_0 = L::load(cpu, load(&a[415]));
-    let ebar3_3 = L::load(cpu, load(&a[454]));
+    let p3_7 = L::load(cpu, a.read(136));
+    let ebar3_5 = L::load(cpu, a.read(455));
+    let ebar2_0 = L::load(cpu, a.read(415));
+    let ebar3_3 = L::load(cpu, a.read(454));
     let adot3_7 = p3_7
         * ((-ebar3_5)
             .madd(
@@ -974,12 +975,12 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[327], adot3_7.store());
+    a.write(327, adot3_7.store());
     let f3_8_4_unscaled = f3_5_t1 - f3_4_t2;
-    let wd3_3 = L::load(cpu, load(&a[449]));
+    let wd3_3 = L::load(cpu, a.read(449));
     let f3_8_2 = (-L::c(cpu, 2.0))
         .madd(w3_1 * f3_1_t6, L::c(cpu, -2.0) * (w3_2_neg * f3_1_t5)) - wd3_3;
-    let p3_8 = L::load(cpu, load(&a[137]));
+    let p3_8 = L::load(cpu, a.read(137));
     let adot3_8 = p3_8
         * (ebar3_5
             .madd(
@@ -991,9 +992,9 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
-    store(&a[328], adot3_8.store());
+    a.write(328, adot3_8.store());
     let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
-    let p3_9 = L::load(cpu, load(&a[138]));
+    let p3_9 = L::load(cpu, a.read(138));
     let adot3_9 = p3_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1004,12 +1005,12 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
-    store(&a[329], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[139]));
+    a.write(329, adot3_9.store());
+    let p3_10 = L::load(cpu, a.read(139));
     let adot3_10 = -(p3_10
         * (ebar3_5
             .madd(f3_7_1, L::c(cpu, 0.425).madd(ebar2_0 * f3_7_2, ebar3_3 * f3_8_2))));
-    store(&a[330], adot3_10.store());
+    a.write(330, adot3_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1029,14 +1030,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_7 = L::load(cpu, load(&a[230]));
-    let a3_6 = L::load(cpu, load(&a[229]));
-    let a3_5 = L::load(cpu, load(&a[228]));
-    let a3_4 = L::load(cpu, load(&a[227]));
-    let a3_2 = L::load(cpu, load(&a[225]));
-    let a3_1 = L::load(cpu, load(&a[224]));
-    let a3_3 = L::load(cpu, load(&a[226]));
-    let a3_8 = L::load(cpu, load(&a[231]));
+    let a3_7 = L::load(cpu, a.read(230));
+    let a3_6 = L::load(cpu, a.read(229));
+    let a3_5 = L::load(cpu, a.read(228));
+    let a3_4 = L::load(cpu, a.read(227));
+    let a3_2 = L::load(cpu, a.read(225));
+    let a3_1 = L::load(cpu, a.read(224));
+    let a3_3 = L::load(cpu, a.read(226));
+    let a3_8 = L::load(cpu, a.read(231));
     let n2696 = a3_8
         .madd(
             f3_8_2,
@@ -1058,8 +1059,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[576], n2696.store());
-    let a3_9 = L::load(cpu, load(&a[232]));
+    a.write(576, n2696.store());
+    let a3_9 = L::load(cpu, a.read(232));
     let n2709 = (-a3_9)
         .madd(
             f3_7_2,
@@ -1077,7 +1078,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[577], n2709.store());
+    a.write(577, n2709.store());
     let n2710 = (-a3_9)
         .madd(
             f3_8_2,
@@ -1095,8 +1096,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[578], n2710.store());
-    let a3_10 = L::load(cpu, load(&a[233]));
+    a.write(578, n2710.store());
+    let a3_10 = L::load(cpu, a.read(233));
     let n2720 = (-a3_10)
         .madd(
             f3_8_2,
@@ -1106,24 +1107,24 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
                 ),
         );
-    store(&a[579], n2720.store());
+    a.write(579, n2720.store());
     let n2721 = a3_10
         .madd(
             f3_7_2,
             (-a3_9)
                 .madd(f3_5_2, L::c(cpu, 2.0).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0)),
         );
-    store(&a[580], n2721.store());
+    a.write(580, n2721.store());
     let n2722 = (-a3_10)
         .madd(
             f3_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
         );
-    store(&a[581], n2722.store());
+    a.write(581, n2722.store());
 }
 /// Task 9 `cols_4`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a, update) };
@@ -1132,104 +1133,104 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v4_0 = L::load(cpu, load(&a[465]));
+    let v4_0 = L::load(cpu, a.read(465));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[471]));
+    let v4_1 = L::load(cpu, a.read(471));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[466]));
+    let v4_2 = L::load(cpu, a.read(466));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[468]));
+    let v4_3 = L::load(cpu, a.read(468));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[469]));
+    let v4_4 = L::load(cpu, a.read(469));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let v4_5 = L::load(cpu, load(&a[470]));
+    let v4_5 = L::load(cpu, a.read(470));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_2 = L::load(cpu, load(&a[473]));
+    let w4_2 = L::load(cpu, a.read(473));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[477]));
+    let w4_1 = L::load(cpu, a.read(477));
     let f4_1_t8 = w4_1 * f4_1_t3;
     let f4_1_t9 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[472]));
+    let w4_0 = L::load(cpu, a.read(472));
     let f4_1_t10 = w4_0 * f4_1_t3;
     let f4_1_t11 = w4_1 * f4_1_t1;
     let f4_1_t12 = w4_0 * f4_1_t2;
     let f4_1_1 = f4_1_t9 + f4_1_t10;
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let wd4_0_neg = L::load(cpu, load(&a[480]));
+    let wd4_0_neg = L::load(cpu, a.read(480));
     let f4_1_0 = f4_1_t8 - f4_1_t7 - wd4_0_neg;
-    let ebar4_1 = L::load(cpu, load(&a[485]));
+    let ebar4_1 = L::load(cpu, a.read(485));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[486]));
+    let ebar4_2 = L::load(cpu, a.read(486));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[146]));
-    let ebar4_0 = L::load(cpu, load(&a[484]));
+    let p4_1 = L::load(cpu, a.read(146));
+    let ebar4_0 = L::load(cpu, a.read(484));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[337], adot4_1.store());
+    a.write(337, adot4_1.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[479]));
+    let wd4_1 = L::load(cpu, a.read(479));
     let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[147]));
+    let p4_2 = L::load(cpu, a.read(147));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[338], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[481]));
+    a.write(338, adot4_2.store());
+    let wd4_2 = L::load(cpu, a.read(481));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let p4_3 = L::load(cpu, load(&a[148]));
+    let p4_3 = L::load(cpu, a.read(148));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[339], adot4_3.store());
+    a.write(339, adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, -wd4_0_neg);
-    let p4_4 = L::load(cpu, load(&a[149]));
+    let p4_4 = L::load(cpu, a.read(149));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[340], adot4_4.store());
+    a.write(340, adot4_4.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_9_4 = L::c(cpu, 2.0).madd(f4_1_t7, wd4_0_neg);
-    let p4_5 = L::load(cpu, load(&a[150]));
+    let p4_5 = L::load(cpu, a.read(150));
     let adot4_5 = p4_5
         * ((-ebar4_2)
             .madd(
                 f4_9_4,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[341], adot4_5.store());
+    a.write(341, adot4_5.store());
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
     let f4_6_1 = (-L::c(cpu, 2.0)).madd(f4_1_t11, wd4_2);
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    let p4_6 = L::load(cpu, load(&a[151]));
+    let p4_6 = L::load(cpu, a.read(151));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[342], adot4_6.store());
+    a.write(342, adot4_6.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    let wd4_5 = L::load(cpu, load(&a[483]));
+    let wd4_5 = L::load(cpu, a.read(483));
     let f4_7_1 = (-L::c(cpu, 2.0))
         .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
-    let wd4_4 = L::load(cpu, load(&a[478]));
+    let wd4_4 = L::load(cpu, a.read(478));
     let f4_7_2 = wd4_4
         + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
-    let p4_7 = L::load(cpu, load(&a[152]));
-    let ebar4_5 = L::load(cpu, load(&a[489]));
-    let ebar4_4 = L::load(cpu, load(&a[488]));
-    let ebar4_3 = L::load(cpu, load(&a[487]));
+    let p4_7 = L::load(cpu, a.read(152));
+    let ebar4_5 = L::load(cpu, a.read(489));
+    let ebar4_4 = L::load(cpu, a.read(488));
+    let ebar4_3 = L::load(cpu, a.read(487));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1244,12 +1245,12 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[343], adot4_7.store());
+    a.write(343, adot4_7.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    let wd4_3_neg = L::load(cpu, load(&a[482]));
+    let wd4_3_neg = L::load(cpu, a.read(482));
     let f4_8_2 = wd4_3_neg
         + ((-L::c(cpu, 2.0)).madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)));
-    let p4_8 = L::load(cpu, load(&a[153]));
+    let p4_8 = L::load(cpu, a.read(153));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -1261,9 +1262,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f4_6_1, (-ebar4_0).madd(f4_7_1, ebar4_2 * f4_8_2)),
                     ),
             ));
-    store(&a[344], adot4_8.store());
+    a.write(344, adot4_8.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    let p4_9 = L::load(cpu, load(&a[154]));
+    let p4_9 = L::load(cpu, a.read(154));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1274,11 +1275,11 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[345], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[155]));
+    a.write(345, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(155));
     let adot4_10 = p4_10
         * ((-ebar4_5).madd(f4_7_1, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
-    store(&a[346], adot4_10.store());
+    a.write(346, adot4_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1298,14 +1299,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_7 = L::load(cpu, load(&a[246]));
-    let a4_6 = L::load(cpu, load(&a[245]));
-    let a4_5 = L::load(cpu, load(&a[244]));
-    let a4_4 = L::load(cpu, load(&a[243]));
-    let a4_2 = L::load(cpu, load(&a[241]));
-    let a4_1 = L::load(cpu, load(&a[240]));
-    let a4_3 = L::load(cpu, load(&a[242]));
-    let a4_8 = L::load(cpu, load(&a[247]));
+    let a4_7 = L::load(cpu, a.read(246));
+    let a4_6 = L::load(cpu, a.read(245));
+    let a4_5 = L::load(cpu, a.read(244));
+    let a4_4 = L::load(cpu, a.read(243));
+    let a4_2 = L::load(cpu, a.read(241));
+    let a4_1 = L::load(cpu, a.read(240));
+    let a4_3 = L::load(cpu, a.read(242));
+    let a4_8 = L::load(cpu, a.read(247));
     let n2572 = a4_8
         .madd(
             f4_8_2,
@@ -1327,8 +1328,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[592], n2572.store());
-    let a4_9 = L::load(cpu, load(&a[248]));
+    a.write(592, n2572.store());
+    let a4_9 = L::load(cpu, a.read(248));
     let n2587 = (-a4_9)
         .madd(
             f4_7_2,
@@ -1347,7 +1348,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[593], n2587.store());
+    a.write(593, n2587.store());
     let n2588 = (-a4_9)
         .madd(
             f4_8_2,
@@ -1365,8 +1366,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[594], n2588.store());
-    let a4_10 = L::load(cpu, load(&a[249]));
+    a.write(594, n2588.store());
+    let a4_10 = L::load(cpu, a.read(249));
     let n2598 = (-a4_10)
         .madd(
             f4_8_2,
@@ -1376,7 +1377,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    store(&a[595], n2598.store());
+    a.write(595, n2598.store());
     let n2599 = a4_10
         .madd(
             f4_7_2,
@@ -1386,17 +1387,17 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[596], n2599.store());
+    a.write(596, n2599.store());
     let n2600 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[597], n2600.store());
+    a.write(597, n2600.store());
 }
 /// Task 10 `cols_5`: 204 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a, update) };
@@ -1405,104 +1406,104 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[497]));
+    let v5_0 = L::load(cpu, a.read(497));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[498]));
+    let v5_1 = L::load(cpu, a.read(498));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[502]));
+    let v5_2 = L::load(cpu, a.read(502));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[499]));
+    let v5_3 = L::load(cpu, a.read(499));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[500]));
+    let v5_4 = L::load(cpu, a.read(500));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let v5_5 = L::load(cpu, load(&a[501]));
+    let v5_5 = L::load(cpu, a.read(501));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_2 = L::load(cpu, load(&a[508]));
+    let w5_2 = L::load(cpu, a.read(508));
     let f5_1_t7 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[504]));
+    let w5_1 = L::load(cpu, a.read(504));
     let f5_1_t8 = w5_1 * f5_1_t3;
     let f5_1_t9 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[503]));
+    let w5_0 = L::load(cpu, a.read(503));
     let f5_1_t10 = w5_0 * f5_1_t3;
     let f5_1_t11 = w5_1 * f5_1_t1;
     let f5_1_t12 = w5_0 * f5_1_t2;
     let f5_1_1 = f5_1_t9 + f5_1_t10;
     let f5_2_2 = f5_1_t11 + f5_1_t12;
-    let wd5_0 = L::load(cpu, load(&a[511]));
+    let wd5_0 = L::load(cpu, a.read(511));
     let f5_1_0 = wd5_0 + (f5_1_t8 - f5_1_t7);
-    let ebar5_1 = L::load(cpu, load(&a[516]));
+    let ebar5_1 = L::load(cpu, a.read(516));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[517]));
+    let ebar5_2 = L::load(cpu, a.read(517));
     let adot5_1_t2 = ebar5_2 * f5_2_2;
-    let p5_1 = L::load(cpu, load(&a[162]));
-    let ebar5_0 = L::load(cpu, load(&a[515]));
+    let p5_1 = L::load(cpu, a.read(162));
+    let ebar5_0 = L::load(cpu, a.read(515));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
-    store(&a[353], adot5_1.store());
+    a.write(353, adot5_1.store());
     let f5_3_0 = f5_1_t7 + f5_1_t8;
-    let wd5_1 = L::load(cpu, load(&a[512]));
+    let wd5_1 = L::load(cpu, a.read(512));
     let f5_2_1 = wd5_1 + (f5_1_t9 - f5_1_t10);
     let adot5_2_t1 = ebar5_0 * f5_3_0;
-    let p5_2 = L::load(cpu, load(&a[163]));
+    let p5_2 = L::load(cpu, a.read(163));
     let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
-    store(&a[354], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[510]));
+    a.write(354, adot5_2.store());
+    let wd5_2 = L::load(cpu, a.read(510));
     let f5_3_2 = wd5_2 + (f5_1_t12 - f5_1_t11);
-    let p5_3 = L::load(cpu, load(&a[164]));
+    let p5_3 = L::load(cpu, a.read(164));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[355], adot5_3.store());
+    a.write(355, adot5_3.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
     let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t10, wd5_1);
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t8, wd5_0);
-    let p5_4 = L::load(cpu, load(&a[165]));
+    let p5_4 = L::load(cpu, a.read(165));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[356], adot5_4.store());
+    a.write(356, adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t12, wd5_2);
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t7, wd5_0);
-    let p5_5 = L::load(cpu, load(&a[166]));
+    let p5_5 = L::load(cpu, a.read(166));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[357], adot5_5.store());
+    a.write(357, adot5_5.store());
     let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
     let f5_6_1 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_2);
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_1);
-    let p5_6 = L::load(cpu, load(&a[167]));
+    let p5_6 = L::load(cpu, a.read(167));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
             ));
-    store(&a[358], adot5_6.store());
+    a.write(358, adot5_6.store());
     let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
-    let wd5_5 = L::load(cpu, load(&a[509]));
+    let wd5_5 = L::load(cpu, a.read(509));
     let f5_7_1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4)) - wd5_5;
-    let wd5_4 = L::load(cpu, load(&a[514]));
+    let wd5_4 = L::load(cpu, a.read(514));
     let f5_7_2 = wd5_4
         + ((-L::c(cpu, 2.0)).madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)));
-    let p5_7 = L::load(cpu, load(&a[168]));
-    let ebar5_5 = L::load(cpu, load(&a[520]));
-    let ebar5_4 = L::load(cpu, load(&a[519]));
-    let ebar5_3 = L::load(cpu, load(&a[518]));
+    let p5_7 = L::load(cpu, a.read(168));
+    let ebar5_5 = L::load(cpu, a.read(520));
+    let ebar5_4 = L::load(cpu, a.read(519));
+    let ebar5_3 = L::load(cpu, a.read(518));
     let adot5_7 = p5_7
         * ((-ebar5_5)
             .madd(
@@ -1517,12 +1518,12 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[359], adot5_7.store());
+    a.write(359, adot5_7.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let wd5_3 = L::load(cpu, load(&a[513]));
+    let wd5_3 = L::load(cpu, a.read(513));
     let f5_8_2 = (-L::c(cpu, 2.0))
         .madd(w5_1 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
-    let p5_8 = L::load(cpu, load(&a[169]));
+    let p5_8 = L::load(cpu, a.read(169));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -1534,9 +1535,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f5_6_1, (-ebar5_0).madd(f5_7_1, ebar5_2 * f5_8_2)),
                     ),
             ));
-    store(&a[360], adot5_8.store());
+    a.write(360, adot5_8.store());
     let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
-    let p5_9 = L::load(cpu, load(&a[170]));
+    let p5_9 = L::load(cpu, a.read(170));
     let adot5_9 = p5_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1547,11 +1548,11 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
-    store(&a[361], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[171]));
+    a.write(361, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(171));
     let adot5_10 = p5_10
         * ((-ebar5_5).madd(f5_7_1, (-ebar5_3).madd(f5_8_2, ebar5_4 * f5_7_2)));
-    store(&a[362], adot5_10.store());
+    a.write(362, adot5_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1571,14 +1572,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_7 = L::load(cpu, load(&a[262]));
-    let a5_6 = L::load(cpu, load(&a[261]));
-    let a5_5 = L::load(cpu, load(&a[260]));
-    let a5_4 = L::load(cpu, load(&a[259]));
-    let a5_2 = L::load(cpu, load(&a[257]));
-    let a5_1 = L::load(cpu, load(&a[256]));
-    let a5_3 = L::load(cpu, load(&a[258]));
-    let a5_8 = L::load(cpu, load(&a[263]));
+    let a5_7 = L::load(cpu, a.read(262));
+    let a5_6 = L::load(cpu, a.read(261));
+    let a5_5 = L::load(cpu, a.read(260));
+    let a5_4 = L::load(cpu, a.read(259));
+    let a5_2 = L::load(cpu, a.read(257));
+    let a5_1 = L::load(cpu, a.read(256));
+    let a5_3 = L::load(cpu, a.read(258));
+    let a5_8 = L::load(cpu, a.read(263));
     let n2447 = a5_8
         .madd(
             f5_8_2,
@@ -1600,8 +1601,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[608], n2447.store());
-    let a5_9 = L::load(cpu, load(&a[264]));
+    a.write(608, n2447.store());
+    let a5_9 = L::load(cpu, a.read(264));
     let n2463 = (-a5_9)
         .madd(
             f5_7_2,
@@ -1620,7 +1621,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[609], n2463.store());
+    a.write(609, n2463.store());
     let n2464 = (-a5_9)
         .madd(
             f5_8_2,
@@ -1638,8 +1639,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[610], n2464.store());
-    let a5_10 = L::load(cpu, load(&a[265]));
+    a.write(610, n2464.store());
+    let a5_10 = L::load(cpu, a.read(265));
     let n2474 = (-a5_10)
         .madd(
             f5_8_2,
@@ -1649,7 +1650,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_6_1)),
                 ),
         );
-    store(&a[611], n2474.store());
+    a.write(611, n2474.store());
     let n2475 = a5_10
         .madd(
             f5_7_2,
@@ -1659,17 +1660,17 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[612], n2475.store());
+    a.write(612, n2475.store());
     let n2476 = (-a5_10)
         .madd(
             f5_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)),
         );
-    store(&a[613], n2476.store());
+    a.write(613, n2476.store());
 }
 /// Task 11 `cols_6`: 206 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a, update) };
@@ -1678,104 +1679,104 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v6_0 = L::load(cpu, load(&a[529]));
+    let v6_0 = L::load(cpu, a.read(529));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[534]));
+    let v6_1 = L::load(cpu, a.read(534));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[530]));
+    let v6_2 = L::load(cpu, a.read(530));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[531]));
+    let v6_3 = L::load(cpu, a.read(531));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[532]));
+    let v6_4 = L::load(cpu, a.read(532));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[533]));
+    let v6_5 = L::load(cpu, a.read(533));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_2 = L::load(cpu, load(&a[536]));
+    let w6_2 = L::load(cpu, a.read(536));
     let f6_1_t7 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[537]));
+    let w6_1 = L::load(cpu, a.read(537));
     let f6_1_t8 = w6_1 * f6_1_t3;
     let f6_1_t9 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[535]));
+    let w6_0 = L::load(cpu, a.read(535));
     let f6_1_t10 = w6_0 * f6_1_t3;
     let f6_1_t11 = w6_1 * f6_1_t1;
     let f6_1_t12 = w6_0 * f6_1_t2;
     let f6_1_1 = f6_1_t9 + f6_1_t10;
     let f6_2_2 = f6_1_t11 + f6_1_t12;
-    let wd6_0 = L::load(cpu, load(&a[540]));
+    let wd6_0 = L::load(cpu, a.read(540));
     let f6_1_0 = wd6_0 + (f6_1_t8 - f6_1_t7);
-    let ebar6_1 = L::load(cpu, load(&a[545]));
+    let ebar6_1 = L::load(cpu, a.read(545));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let ebar6_2 = L::load(cpu, load(&a[546]));
+    let ebar6_2 = L::load(cpu, a.read(546));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[178]));
-    let ebar6_0 = L::load(cpu, load(&a[544]));
+    let p6_1 = L::load(cpu, a.read(178));
+    let ebar6_0 = L::load(cpu, a.read(544));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[369], adot6_1.store());
+    a.write(369, adot6_1.store());
     let f6_3_0 = f6_1_t7 + f6_1_t8;
-    let wd6_1 = L::load(cpu, load(&a[539]));
+    let wd6_1 = L::load(cpu, a.read(539));
     let f6_2_1 = wd6_1 + (f6_1_t9 - f6_1_t10);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[179]));
+    let p6_2 = L::load(cpu, a.read(179));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[370], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[541]));
+    a.write(370, adot6_2.store());
+    let wd6_2 = L::load(cpu, a.read(541));
     let f6_3_2 = wd6_2 + (f6_1_t12 - f6_1_t11);
-    let p6_3 = L::load(cpu, load(&a[180]));
+    let p6_3 = L::load(cpu, a.read(180));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[371], adot6_3.store());
+    a.write(371, adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t10, wd6_1);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t8, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[181]));
+    let p6_4 = L::load(cpu, a.read(181));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[372], adot6_4.store());
+    a.write(372, adot6_4.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t12, wd6_2);
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t7, wd6_0);
-    let p6_5 = L::load(cpu, load(&a[182]));
+    let p6_5 = L::load(cpu, a.read(182));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[373], adot6_5.store());
+    a.write(373, adot6_5.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
     let f6_6_1 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_2);
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_1);
-    let p6_6 = L::load(cpu, load(&a[183]));
+    let p6_6 = L::load(cpu, a.read(183));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[374], adot6_6.store());
+    a.write(374, adot6_6.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    let wd6_5 = L::load(cpu, load(&a[543]));
+    let wd6_5 = L::load(cpu, a.read(543));
     let f6_7_1 = (-L::c(cpu, 2.0))
         .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd6_5;
-    let wd6_4 = L::load(cpu, load(&a[538]));
+    let wd6_4 = L::load(cpu, a.read(538));
     let f6_7_2 = wd6_4
         + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
-    let p6_7 = L::load(cpu, load(&a[184]));
-    let ebar6_5 = L::load(cpu, load(&a[549]));
-    let ebar6_4 = L::load(cpu, load(&a[548]));
-    let ebar6_3 = L::load(cpu, load(&a[547]));
+    let p6_7 = L::load(cpu, a.read(184));
+    let ebar6_5 = L::load(cpu, a.read(549));
+    let ebar6_4 = L::load(cpu, a.read(548));
+    let ebar6_3 = L::load(cpu, a.read(547));
     let adot6_7 = p6_7
         * ((-ebar6_5)
             .madd(
@@ -1790,12 +1791,12 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[375], adot6_7.store());
+    a.write(375, adot6_7.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    let wd6_3 = L::load(cpu, load(&a[542]));
+    let wd6_3 = L::load(cpu, a.read(542));
     let f6_8_2 = (-L::c(cpu, 2.0))
         .madd(w6_1 * f6_1_t6, L::c(cpu, 2.0) * (w6_2 * f6_1_t5)) - wd6_3;
-    let p6_8 = L::load(cpu, load(&a[185]));
+    let p6_8 = L::load(cpu, a.read(185));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
@@ -1807,9 +1808,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f6_6_1, (-ebar6_0).madd(f6_7_1, ebar6_2 * f6_8_2)),
                     ),
             ));
-    store(&a[376], adot6_8.store());
+    a.write(376, adot6_8.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    let p6_9 = L::load(cpu, load(&a[186]));
+    let p6_9 = L::load(cpu, a.read(186));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -1820,11 +1821,11 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar6_3.madd(f6_6_2, -(ebar6_1.madd(f6_8_2, ebar6_0 * f6_7_2))),
                     ),
             ));
-    store(&a[377], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[187]));
+    a.write(377, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(187));
     let adot6_10 = p6_10
         * ((-ebar6_5).madd(f6_7_1, (-ebar6_3).madd(f6_8_2, ebar6_4 * f6_7_2)));
-    store(&a[378], adot6_10.store());
+    a.write(378, adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1844,14 +1845,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_7 = L::load(cpu, load(&a[278]));
-    let a6_6 = L::load(cpu, load(&a[277]));
-    let a6_5 = L::load(cpu, load(&a[276]));
-    let a6_4 = L::load(cpu, load(&a[275]));
-    let a6_2 = L::load(cpu, load(&a[273]));
-    let a6_1 = L::load(cpu, load(&a[272]));
-    let a6_3 = L::load(cpu, load(&a[274]));
-    let a6_8 = L::load(cpu, load(&a[279]));
+    let a6_7 = L::load(cpu, a.read(278));
+    let a6_6 = L::load(cpu, a.read(277));
+    let a6_5 = L::load(cpu, a.read(276));
+    let a6_4 = L::load(cpu, a.read(275));
+    let a6_2 = L::load(cpu, a.read(273));
+    let a6_1 = L::load(cpu, a.read(272));
+    let a6_3 = L::load(cpu, a.read(274));
+    let a6_8 = L::load(cpu, a.read(279));
     let F6_2 = a6_8
         .madd(
             f6_8_2,
@@ -1873,8 +1874,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[624], F6_2.store());
-    let a6_9 = L::load(cpu, load(&a[280]));
+    a.write(624, F6_2.store());
+    let a6_9 = L::load(cpu, a.read(280));
     let F6_0 = (-a6_9)
         .madd(
             f6_7_2,
@@ -1893,7 +1894,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[625], F6_0.store());
+    a.write(625, F6_0.store());
     let F6_1 = (-a6_9)
         .madd(
             f6_8_2,
@@ -1911,8 +1912,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[626], F6_1.store());
-    let a6_10 = L::load(cpu, load(&a[281]));
+    a.write(626, F6_1.store());
+    let a6_10 = L::load(cpu, a.read(281));
     let F6_3 = (-a6_10)
         .madd(
             f6_8_2,
@@ -1922,7 +1923,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
                 ),
         );
-    store(&a[627], F6_3.store());
+    a.write(627, F6_3.store());
     let F6_4 = a6_10
         .madd(
             f6_7_2,
@@ -1932,21 +1933,21 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[628], F6_4.store());
+    a.write(628, F6_4.store());
     let F6_5 = (-a6_10)
         .madd(
             f6_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    store(&a[629], F6_5.store());
-    let s6 = L::load(cpu, load(&a[528]));
-    let kd6 = L::load(cpu, load(&a[177]));
+    a.write(629, F6_5.store());
+    let s6 = L::load(cpu, a.read(528));
+    let kd6 = L::load(cpu, a.read(177));
     let tau6 = (-kd6).madd(s6, F6_1);
-    store(&a[368], tau6.store());
+    a.write(368, tau6.store());
 }
 /// Task 12 `down_5`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -1955,48 +1956,48 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[522]));
-    let F6_3 = L::load(cpu, load(&a[627]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_00 = L::load(cpu, a.read(522));
+    let F6_3 = L::load(cpu, a.read(627));
     let F5_t1 = X6_00 * F6_3;
-    let X6_20 = L::load(cpu, load(&a[521]));
-    let F6_5 = L::load(cpu, load(&a[629]));
+    let X6_20 = L::load(cpu, a.read(521));
+    let F6_5 = L::load(cpu, a.read(629));
     let F5_t2 = X6_20 * F6_5;
-    let n2463 = L::load(cpu, load(&a[609]));
-    let F6_4 = L::load(cpu, load(&a[628]));
-    let F6_2 = L::load(cpu, load(&a[624]));
-    let F6_0 = L::load(cpu, load(&a[625]));
+    let n2463 = L::load(cpu, a.read(609));
+    let F6_4 = L::load(cpu, a.read(628));
+    let F6_2 = L::load(cpu, a.read(624));
+    let F6_0 = L::load(cpu, a.read(625));
     let F5_0 = n2463
         + ((-L::c(cpu, 0.09465)).madd(F6_4, X6_20.madd(F6_2, X6_00 * F6_0)));
-    store(&a[640], F5_0.store());
-    let n2464 = L::load(cpu, load(&a[610]));
-    let F6_1 = L::load(cpu, load(&a[626]));
+    a.write(640, F5_0.store());
+    let n2464 = L::load(cpu, a.read(610));
+    let F6_1 = L::load(cpu, a.read(626));
     let F5_1 = n2464
         + (L::c(cpu, 0.09465).madd(F5_t2, L::c(cpu, 0.09465).madd(F5_t1, F6_1)));
-    store(&a[641], F5_1.store());
-    let n2447 = L::load(cpu, load(&a[608]));
+    a.write(641, F5_1.store());
+    let n2447 = L::load(cpu, a.read(608));
     let F5_2 = n2447 + ((-X6_20).madd(F6_0, X6_00 * F6_2));
-    store(&a[642], F5_2.store());
-    let n2474 = L::load(cpu, load(&a[611]));
+    a.write(642, F5_2.store());
+    let n2474 = L::load(cpu, a.read(611));
     let F5_3 = n2474 + (F5_t1 + F5_t2);
-    store(&a[643], F5_3.store());
-    let n2475 = L::load(cpu, load(&a[612]));
+    a.write(643, F5_3.store());
+    let n2475 = L::load(cpu, a.read(612));
     let F5_4 = F6_4 + n2475;
-    store(&a[644], F5_4.store());
-    let n2476 = L::load(cpu, load(&a[613]));
+    a.write(644, F5_4.store());
+    let n2476 = L::load(cpu, a.read(613));
     let F5_5 = n2476 + ((-X6_20).madd(F6_3, X6_00 * F6_5));
-    store(&a[645], F5_5.store());
-    let s5 = L::load(cpu, load(&a[496]));
-    let kd5 = L::load(cpu, load(&a[161]));
+    a.write(645, F5_5.store());
+    let s5 = L::load(cpu, a.read(496));
+    let kd5 = L::load(cpu, a.read(161));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[352], tau5.store());
+    a.write(352, tau5.store());
 }
 /// Task 13 `down_4`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -2005,47 +2006,47 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_00 = L::load(cpu, load(&a[491]));
-    let F5_3 = L::load(cpu, load(&a[643]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_00 = L::load(cpu, a.read(491));
+    let F5_3 = L::load(cpu, a.read(643));
     let F4_t1 = X5_00 * F5_3;
-    let X5_01 = L::load(cpu, load(&a[490]));
-    let F5_4 = L::load(cpu, load(&a[644]));
+    let X5_01 = L::load(cpu, a.read(490));
+    let F5_4 = L::load(cpu, a.read(644));
     let F4_t2 = X5_01 * F5_4;
-    let n2587 = L::load(cpu, load(&a[593]));
-    let F5_5 = L::load(cpu, load(&a[645]));
-    let F5_1 = L::load(cpu, load(&a[641]));
-    let F5_0 = L::load(cpu, load(&a[640]));
+    let n2587 = L::load(cpu, a.read(593));
+    let F5_5 = L::load(cpu, a.read(645));
+    let F5_1 = L::load(cpu, a.read(641));
+    let F5_0 = L::load(cpu, a.read(640));
     let F4_0 = n2587 + (L::c(cpu, 0.093).madd(F5_5, (-X5_01).madd(F5_1, X5_00 * F5_0)));
-    store(&a[656], F4_0.store());
-    let n2588 = L::load(cpu, load(&a[594]));
+    a.write(656, F4_0.store());
+    let n2588 = L::load(cpu, a.read(594));
     let F4_1 = n2588 + (X5_00.madd(F5_1, X5_01 * F5_0));
-    store(&a[657], F4_1.store());
-    let n2572 = L::load(cpu, load(&a[592]));
-    let F5_2 = L::load(cpu, load(&a[642]));
+    a.write(657, F4_1.store());
+    let n2572 = L::load(cpu, a.read(592));
+    let F5_2 = L::load(cpu, a.read(642));
     let F4_2 = n2572
         + (L::c(cpu, 0.093).madd(F4_t2, (-L::c(cpu, 0.093)).madd(F4_t1, F5_2)));
-    store(&a[658], F4_2.store());
-    let n2598 = L::load(cpu, load(&a[595]));
+    a.write(658, F4_2.store());
+    let n2598 = L::load(cpu, a.read(595));
     let F4_3 = n2598 + (F4_t1 - F4_t2);
-    store(&a[659], F4_3.store());
-    let n2599 = L::load(cpu, load(&a[596]));
+    a.write(659, F4_3.store());
+    let n2599 = L::load(cpu, a.read(596));
     let F4_4 = n2599 + (X5_00.madd(F5_4, X5_01 * F5_3));
-    store(&a[660], F4_4.store());
-    let n2600 = L::load(cpu, load(&a[597]));
+    a.write(660, F4_4.store());
+    let n2600 = L::load(cpu, a.read(597));
     let F4_5 = F5_5 + n2600;
-    store(&a[661], F4_5.store());
-    let s4 = L::load(cpu, load(&a[464]));
-    let kd4 = L::load(cpu, load(&a[145]));
+    a.write(661, F4_5.store());
+    let s4 = L::load(cpu, a.read(464));
+    let kd4 = L::load(cpu, a.read(145));
     let tau4 = (-kd4).madd(s4, F4_1);
-    store(&a[336], tau4.store());
+    a.write(336, tau4.store());
 }
 /// Task 14 `down_3`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -2054,48 +2055,48 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X4_00_neg = L::load(cpu, load(&a[457]));
-    let F4_3 = L::load(cpu, load(&a[659]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X4_00_neg = L::load(cpu, a.read(457));
+    let F4_3 = L::load(cpu, a.read(659));
     let F3_t1 = X4_00_neg * F4_3;
-    let X4_20 = L::load(cpu, load(&a[458]));
-    let F4_5 = L::load(cpu, load(&a[661]));
+    let X4_20 = L::load(cpu, a.read(458));
+    let F4_5 = L::load(cpu, a.read(661));
     let F3_t2 = X4_20 * F4_5;
-    let n2709 = L::load(cpu, load(&a[577]));
-    let F4_4 = L::load(cpu, load(&a[660]));
-    let F4_0 = L::load(cpu, load(&a[656]));
-    let F4_2 = L::load(cpu, load(&a[658]));
+    let n2709 = L::load(cpu, a.read(577));
+    let F4_4 = L::load(cpu, a.read(660));
+    let F4_0 = L::load(cpu, a.read(656));
+    let F4_2 = L::load(cpu, a.read(658));
     let F3_0 = n2709
         + ((-L::c(cpu, 0.39225)).madd(F4_4, (-X4_00_neg).madd(F4_0, X4_20 * F4_2)));
-    store(&a[672], F3_0.store());
-    let n2710 = L::load(cpu, load(&a[578]));
-    let F4_1 = L::load(cpu, load(&a[657]));
+    a.write(672, F3_0.store());
+    let n2710 = L::load(cpu, a.read(578));
+    let F4_1 = L::load(cpu, a.read(657));
     let F3_1 = n2710
         + (L::c(cpu, 0.39225).madd(F3_t2, (-L::c(cpu, 0.39225)).madd(F3_t1, F4_1)));
-    store(&a[673], F3_1.store());
-    let n2696 = L::load(cpu, load(&a[576]));
+    a.write(673, F3_1.store());
+    let n2696 = L::load(cpu, a.read(576));
     let F3_2 = n2696 - (X4_00_neg.madd(F4_2, X4_20 * F4_0));
-    store(&a[674], F3_2.store());
-    let n2720 = L::load(cpu, load(&a[579]));
+    a.write(674, F3_2.store());
+    let n2720 = L::load(cpu, a.read(579));
     let F3_3 = n2720 + (F3_t2 - F3_t1);
-    store(&a[675], F3_3.store());
-    let n2721 = L::load(cpu, load(&a[580]));
+    a.write(675, F3_3.store());
+    let n2721 = L::load(cpu, a.read(580));
     let F3_4 = F4_4 + n2721;
-    store(&a[676], F3_4.store());
-    let n2722 = L::load(cpu, load(&a[581]));
+    a.write(676, F3_4.store());
+    let n2722 = L::load(cpu, a.read(581));
     let F3_5 = n2722 - (X4_00_neg.madd(F4_5, X4_20 * F4_3));
-    store(&a[677], F3_5.store());
-    let s3 = L::load(cpu, load(&a[432]));
-    let kd3 = L::load(cpu, load(&a[129]));
+    a.write(677, F3_5.store());
+    let s3 = L::load(cpu, a.read(432));
+    let kd3 = L::load(cpu, a.read(129));
     let tau3 = (-kd3).madd(s3, F3_1);
-    store(&a[320], tau3.store());
+    a.write(320, tau3.store());
 }
 /// Task 15 `down_2`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -2104,23 +2105,23 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X3_20 = L::load(cpu, load(&a[417]));
-    let F3_3 = L::load(cpu, load(&a[675]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X3_20 = L::load(cpu, a.read(417));
+    let F3_3 = L::load(cpu, a.read(675));
     let F2_t1 = X3_20 * F3_3;
-    let X3_00 = L::load(cpu, load(&a[418]));
-    let F3_5 = L::load(cpu, load(&a[677]));
+    let X3_00 = L::load(cpu, a.read(418));
+    let F3_5 = L::load(cpu, a.read(677));
     let F2_t2 = X3_00 * F3_5;
     let F2_t3 = X3_00 * F3_3;
     let F2_t4 = X3_20 * F3_5;
-    let n2843 = L::load(cpu, load(&a[561]));
-    let F3_4 = L::load(cpu, load(&a[676]));
-    let F3_2 = L::load(cpu, load(&a[674]));
-    let F3_0 = L::load(cpu, load(&a[672]));
+    let n2843 = L::load(cpu, a.read(561));
+    let F3_4 = L::load(cpu, a.read(676));
+    let F3_2 = L::load(cpu, a.read(674));
+    let F3_0 = L::load(cpu, a.read(672));
     let F2_0 = n2843
         + ((-L::c(cpu, 0.1197))
             .madd(
@@ -2131,32 +2132,32 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         L::c(cpu, 0.1197).madd(F2_t1, X3_20.madd(F3_2, X3_00 * F3_0)),
                     ),
             ));
-    store(&a[688], F2_0.store());
-    let n2844 = L::load(cpu, load(&a[562]));
-    let F3_1 = L::load(cpu, load(&a[673]));
+    a.write(688, F2_0.store());
+    let n2844 = L::load(cpu, a.read(562));
+    let F3_1 = L::load(cpu, a.read(673));
     let F2_1 = n2844
         + (L::c(cpu, 0.425).madd(F2_t4, L::c(cpu, 0.425).madd(F2_t3, F3_1)));
-    let n2828 = L::load(cpu, load(&a[560]));
+    let n2828 = L::load(cpu, a.read(560));
     let F2_2 = n2828
         + (L::c(cpu, 0.1197)
             .madd(
                 F2_t4,
                 L::c(cpu, 0.1197).madd(F2_t3, (-X3_20).madd(F3_0, X3_00 * F3_2)),
             ));
-    store(&a[689], F2_2.store());
-    let n2853 = L::load(cpu, load(&a[563]));
+    a.write(689, F2_2.store());
+    let n2853 = L::load(cpu, a.read(563));
     let F2_3 = n2853 + (F2_t3 + F2_t4);
-    store(&a[690], F2_3.store());
-    let n2855 = L::load(cpu, load(&a[564]));
+    a.write(690, F2_3.store());
+    let n2855 = L::load(cpu, a.read(564));
     let F2_5 = n2855 + (F2_t2 - F2_t1);
-    store(&a[691], F2_5.store());
-    let s2 = L::load(cpu, load(&a[402]));
-    let kd2 = L::load(cpu, load(&a[113]));
+    a.write(691, F2_5.store());
+    let s2 = L::load(cpu, a.read(402));
+    let kd2 = L::load(cpu, a.read(113));
     let tau2 = (-kd2).madd(s2, F2_1);
-    store(&a[304], tau2.store());
+    a.write(304, tau2.store());
 }
 /// Task 16 `down_1`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -2165,19 +2166,19 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[385]));
-    let a1_3 = L::load(cpu, load(&a[194]));
-    let F2_5 = L::load(cpu, load(&a[691]));
-    let X2_20 = L::load(cpu, load(&a[388]));
-    let F2_2 = L::load(cpu, load(&a[689]));
-    let X2_00_neg = L::load(cpu, load(&a[387]));
-    let F2_0 = L::load(cpu, load(&a[688]));
-    let F2_3 = L::load(cpu, load(&a[690]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr1 = L::load(cpu, a.read(385));
+    let a1_3 = L::load(cpu, a.read(194));
+    let F2_5 = L::load(cpu, a.read(691));
+    let X2_20 = L::load(cpu, a.read(388));
+    let F2_2 = L::load(cpu, a.read(689));
+    let X2_00_neg = L::load(cpu, a.read(387));
+    let F2_0 = L::load(cpu, a.read(688));
+    let F2_3 = L::load(cpu, a.read(690));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -2188,10 +2189,10 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(X2_00_neg * F2_3, -(X2_00_neg.madd(F2_2, X2_20 * F2_0))),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[386]));
-    let kd1 = L::load(cpu, load(&a[97]));
+    let s1 = L::load(cpu, a.read(386));
+    let kd1 = L::load(cpu, a.read(97));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[288], tau1.store());
+    a.write(288, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 30 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -2343,125 +2344,119 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "up_1",
             cost: 23,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
             cost: 49,
             preds: &[(0, 4)],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_3",
             cost: 97,
             preds: &[(1, 12)],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_4",
             cost: 101,
             preds: &[(2, 20)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_5",
             cost: 100,
             preds: &[(3, 20)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_6",
             cost: 84,
             preds: &[(4, 20)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "cols_1",
             cost: 3,
             preds: &[(0, 2)],
-            run: |a, update| task_6(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_6(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
             cost: 179,
             preds: &[(1, 15)],
-            run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_7(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
             cost: 208,
             preds: &[(1, 1), (2, 20)],
-            run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_8(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
             cost: 204,
             preds: &[(3, 21)],
-            run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_9(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
             cost: 204,
             preds: &[(4, 21)],
-            run: |a, update| task_10(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_10(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[4],
         },
         TaskSpec {
             name: "cols_6",
             cost: 206,
             preds: &[(5, 22)],
-            run: |a, update| task_11(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_11(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[5],
         },
         TaskSpec {
             name: "down_5",
             cost: 26,
             preds: &[(4, 3), (10, 6), (11, 6)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_4",
             cost: 26,
             preds: &[(3, 3), (9, 6), (12, 6)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3",
             cost: 26,
             preds: &[(2, 3), (8, 6), (13, 6)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_2",
             cost: 33,
             preds: &[(1, 3), (7, 5), (14, 6)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1",
             cost: 13,
             preds: &[(0, 4), (6, 0), (15, 4)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -2482,4 +2477,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1296;
 /// Task 0 `qdr_1..3+X_2..3+w_2..3+…`: 63 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,73 +20,73 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[112]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(112));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[448], qdr1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[128]));
+    a.write(448, qdr1.store());
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(128));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[449], qdr2.store());
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
+    a.write(449, qdr2.store());
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(144));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[450], qdr3.store());
+    a.write(450, qdr3.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01_unscaled = sincos_q2.0;
-    store(&a[451], X2_01_unscaled.store());
+    a.write(451, X2_01_unscaled.store());
     let X2_00 = sincos_q2.1;
-    store(&a[452], X2_00.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(452, X2_00.store());
+    let qd1 = L::load(cpu, a.read(1));
     let v2_t1 = qd1 * X2_01_unscaled;
-    store(&a[453], v2_t1.store());
+    a.write(453, v2_t1.store());
     let v2_t2 = qd1 * X2_00;
-    store(&a[454], v2_t2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(454, v2_t2.store());
+    let qd2 = L::load(cpu, a.read(17));
     let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[455], v2_2.store());
+    a.write(455, v2_2.store());
     let w2_0_unscaled = qdr1 * X2_01_unscaled;
-    store(&a[456], w2_0_unscaled.store());
+    a.write(456, w2_0_unscaled.store());
     let w2_1_unscaled = qdr1 * X2_00;
-    store(&a[457], w2_1_unscaled.store());
+    a.write(457, w2_1_unscaled.store());
     let w2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qdr1, qdr2);
-    store(&a[458], w2_2.store());
+    a.write(458, w2_2.store());
     let sincos_q3 = q3.sin_cos();
     let X3_01_unscaled = sincos_q3.0;
-    store(&a[459], X3_01_unscaled.store());
+    a.write(459, X3_01_unscaled.store());
     let X3_00 = sincos_q3.1;
-    store(&a[460], X3_00.store());
+    a.write(460, X3_00.store());
     let w3_t1 = w2_0_unscaled * X3_00;
-    store(&a[461], w3_t1.store());
+    a.write(461, w3_t1.store());
     let n531 = L::c(cpu, 0.0000036732051033217936) * (w2_1_unscaled * X3_01_unscaled);
-    store(&a[462], n531.store());
+    a.write(462, n531.store());
     let w3_t2 = w2_2 * X3_01_unscaled;
-    store(&a[463], w3_t2.store());
+    a.write(463, w3_t2.store());
     let w3_t3 = w2_0_unscaled * X3_01_unscaled;
-    store(&a[464], w3_t3.store());
+    a.write(464, w3_t3.store());
     let n543 = L::c(cpu, 0.0000036732051033217936)
         .madd(w2_1_unscaled * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3);
-    store(&a[465], n543.store());
+    a.write(465, n543.store());
     let w3_t4 = w2_2 * X3_00;
-    store(&a[466], w3_t4.store());
+    a.write(466, w3_t4.store());
     let w3_2 = qdr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_1_unscaled));
-    store(&a[467], w3_2.store());
+    a.write(467, w3_2.store());
 }
 /// Task 1 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -94,20 +95,20 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_01_unscaled = sincos_q4.0;
-    store(&a[480], X4_01_unscaled.store());
+    a.write(480, X4_01_unscaled.store());
     let X4_00 = sincos_q4.1;
-    store(&a[481], X4_00.store());
+    a.write(481, X4_00.store());
 }
 /// Task 2 `wd_2..3+v_3..4+w_3..4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a, update) };
@@ -116,84 +117,84 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let lambda1 = L::load(cpu, load(&a[112]));
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let qd1 = L::load(cpu, a.read(1));
+    let lambda1 = L::load(cpu, a.read(112));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[496], qddr1.store());
-    let qdr1 = L::load(cpu, load(&a[448]));
+    a.write(496, qddr1.store());
+    let qdr1 = L::load(cpu, a.read(448));
     let s1 = qd1 - qdr1;
-    store(&a[497], s1.store());
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[160]));
+    a.write(497, s1.store());
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(160));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[498], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(498, qdr4.store());
+    let qd4 = L::load(cpu, a.read(49));
     let s4 = qd4 - qdr4;
-    store(&a[499], s4.store());
-    let p1_3 = L::load(cpu, load(&a[116]));
+    a.write(499, s4.store());
+    let p1_3 = L::load(cpu, a.read(116));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[339], adot1_3.store());
-    let X2_01_unscaled = L::load(cpu, load(&a[451]));
-    let v2_t2 = L::load(cpu, load(&a[454]));
-    let qdr2 = L::load(cpu, load(&a[449]));
+    a.write(339, adot1_3.store());
+    let X2_01_unscaled = L::load(cpu, a.read(451));
+    let v2_t2 = L::load(cpu, a.read(454));
+    let qdr2 = L::load(cpu, a.read(449));
     let wd2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * X2_01_unscaled));
-    store(&a[500], wd2_0.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v2_2 = L::load(cpu, load(&a[455]));
+    a.write(500, wd2_0.store());
+    let qd3 = L::load(cpu, a.read(33));
+    let v2_2 = L::load(cpu, a.read(455));
     let v3_2 = qd3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
-    store(&a[501], v3_2.store());
-    let n543 = L::load(cpu, load(&a[465]));
-    let w3_t4 = L::load(cpu, load(&a[466]));
+    a.write(501, v3_2.store());
+    let n543 = L::load(cpu, a.read(465));
+    let w3_t4 = L::load(cpu, a.read(466));
     let w3_1 = L::c(cpu, 0.9999999999932537).madd(w3_t4, n543);
-    store(&a[502], w3_1.store());
-    let X3_00 = L::load(cpu, load(&a[460]));
+    a.write(502, w3_1.store());
+    let X3_00 = L::load(cpu, a.read(460));
     let wd3_t1 = wd2_0 * X3_00;
-    store(&a[503], wd3_t1.store());
-    let X3_01_unscaled = L::load(cpu, load(&a[459]));
+    a.write(503, wd3_t1.store());
+    let X3_01_unscaled = L::load(cpu, a.read(459));
     let wd3_t3 = wd2_0 * X3_01_unscaled;
-    store(&a[504], wd3_t3.store());
-    let w3_2 = L::load(cpu, load(&a[467]));
+    a.write(504, wd3_t3.store());
+    let w3_2 = L::load(cpu, a.read(467));
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[505], ebar3_2.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    a.write(505, ebar3_2.store());
+    let X4_01_unscaled = L::load(cpu, a.read(480));
     let v4_t2 = v3_2 * X4_01_unscaled;
-    store(&a[506], v4_t2.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
+    a.write(506, v4_t2.store());
+    let X4_00 = L::load(cpu, a.read(481));
     let v4_t4 = v3_2 * X4_00;
-    store(&a[507], v4_t4.store());
+    a.write(507, v4_t4.store());
     let w4_t1 = w3_1 * X4_01_unscaled;
-    store(&a[508], w4_t1.store());
+    a.write(508, w4_t1.store());
     let w4_t2 = w3_2 * X4_01_unscaled;
-    store(&a[509], w4_t2.store());
+    a.write(509, w4_t2.store());
     let w4_t3 = w3_1 * X4_00;
-    store(&a[510], w4_t3.store());
+    a.write(510, w4_t3.store());
     let w4_t4 = w3_2 * X4_00;
-    store(&a[511], w4_t4.store());
+    a.write(511, w4_t4.store());
     let n1074 = (-L::c(cpu, 0.00000019284326792569511))
         .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1);
-    store(&a[512], n1074.store());
+    a.write(512, n1074.store());
     let n1102 = L::c(cpu, 0.00000019284326792569511) * w3_1;
-    store(&a[513], n1102.store());
+    a.write(513, n1102.store());
     let w4_2 = qdr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    store(&a[514], w4_2.store());
+    a.write(514, w4_2.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -204,7 +205,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 3 `v_3..4+w_3..4+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -213,20 +214,20 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[453]));
-    let X3_00 = L::load(cpu, load(&a[460]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(453));
+    let X3_00 = L::load(cpu, a.read(460));
     let v3_t1 = v2_t1 * X3_00;
-    store(&a[528], v3_t1.store());
-    let v2_2 = L::load(cpu, load(&a[455]));
-    let X3_01_unscaled = L::load(cpu, load(&a[459]));
+    a.write(528, v3_t1.store());
+    let v2_2 = L::load(cpu, a.read(455));
+    let X3_01_unscaled = L::load(cpu, a.read(459));
     let v3_t2 = v2_2 * X3_01_unscaled;
-    store(&a[529], v3_t2.store());
-    let v2_t2 = L::load(cpu, load(&a[454]));
+    a.write(529, v3_t2.store());
+    let v2_t2 = L::load(cpu, a.read(454));
     let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t2,
@@ -236,7 +237,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     L::c(cpu, 0.0000036732051033217936) * (v2_t2 * X3_01_unscaled),
                 ),
         );
-    store(&a[530], v3_0.store());
+    a.write(530, v3_0.store());
     let v3_t3 = v2_t1 * X3_01_unscaled;
     let v3_t4 = v2_2 * X3_00;
     let v3_1 = L::c(cpu, 0.9999999999932537)
@@ -245,42 +246,42 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             L::c(cpu, 0.0000036732051033217936)
                 .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
         );
-    store(&a[531], v3_1.store());
+    a.write(531, v3_1.store());
     let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
-    store(&a[532], v3_3.store());
-    let w3_t1 = L::load(cpu, load(&a[461]));
-    let n531 = L::load(cpu, load(&a[462]));
-    let w3_t2 = L::load(cpu, load(&a[463]));
+    a.write(532, v3_3.store());
+    let w3_t1 = L::load(cpu, a.read(461));
+    let n531 = L::load(cpu, a.read(462));
+    let w3_t2 = L::load(cpu, a.read(463));
     let w3_0 = L::c(cpu, 0.9999999999932537)
         .madd(w3_t2, (-L::c(cpu, 0.9999999999932537)).madd(w3_t1, n531));
-    store(&a[533], w3_0.store());
-    let w3_t3 = L::load(cpu, load(&a[464]));
-    let w3_t4 = L::load(cpu, load(&a[466]));
+    a.write(533, w3_0.store());
+    let w3_t3 = L::load(cpu, a.read(464));
+    let w3_t4 = L::load(cpu, a.read(466));
     let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
-    store(&a[534], w3_3.store());
+    a.write(534, w3_3.store());
     let n554 = L::c(cpu, 0.2929999999960467) * w3_t1;
-    store(&a[535], n554.store());
+    a.write(535, n554.store());
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[536], ebar3_3.store());
+    a.write(536, ebar3_3.store());
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[537], f3_1_t4.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    a.write(537, f3_1_t4.store());
+    let X4_01_unscaled = L::load(cpu, a.read(480));
     let v4_t1 = v3_1 * X4_01_unscaled;
-    store(&a[538], v4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
+    a.write(538, v4_t1.store());
+    let X4_00 = L::load(cpu, a.read(481));
     let n987 = (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00);
-    store(&a[539], n987.store());
+    a.write(539, n987.store());
     let v4_t3 = v3_1 * X4_00;
-    store(&a[540], v4_t3.store());
+    a.write(540, v4_t3.store());
     let n996 = L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * X4_01_unscaled);
-    store(&a[541], n996.store());
+    a.write(541, n996.store());
     let n1049 = w3_0 * X4_00;
-    store(&a[542], n1049.store());
+    a.write(542, n1049.store());
     let n1057 = w3_0 * X4_01_unscaled;
-    store(&a[543], n1057.store());
+    a.write(543, n1057.store());
 }
 /// Task 4 `v_2..4+wd_2..3+f_2^1..2,4,3^1,7+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -289,78 +290,78 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[453]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(453));
     let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
-    let v2_t2 = L::load(cpu, load(&a[454]));
+    let v2_t2 = L::load(cpu, a.read(454));
     let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
-    let w2_1_unscaled = L::load(cpu, load(&a[457]));
+    let w2_1_unscaled = L::load(cpu, a.read(457));
     let ebar2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(w2_1_unscaled, L::c(cpu, 0.9999999999932537) * v2_t2);
-    store(&a[544], ebar2_1.store());
+    a.write(544, ebar2_1.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[545], f2_1_t1.store());
+    a.write(545, f2_1_t1.store());
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let v2_2 = L::load(cpu, load(&a[455]));
+    let v2_2 = L::load(cpu, a.read(455));
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[546], f2_1_t3.store());
-    let w2_2 = L::load(cpu, load(&a[458]));
+    a.write(546, f2_1_t3.store());
+    let w2_2 = L::load(cpu, a.read(458));
     let f2_1_t4 = w2_2 * f2_1_t2;
-    store(&a[547], f2_1_t4.store());
+    a.write(547, f2_1_t4.store());
     let f2_1_t5 = w2_1_unscaled * f2_1_t3;
-    store(&a[548], f2_1_t5.store());
+    a.write(548, f2_1_t5.store());
     let f2_1_t6 = L::c(cpu, 0.9999999999932537) * f2_1_t5;
     let f2_1_t10 = w2_1_unscaled * f2_1_t1;
-    store(&a[549], f2_1_t10.store());
-    let w2_0_unscaled = L::load(cpu, load(&a[456]));
+    a.write(549, f2_1_t10.store());
+    let w2_0_unscaled = L::load(cpu, a.read(456));
     let f2_1_t12 = w2_0_unscaled * f2_1_t2;
-    store(&a[550], f2_1_t12.store());
-    let wd2_0 = L::load(cpu, load(&a[500]));
+    a.write(550, f2_1_t12.store());
+    let wd2_0 = L::load(cpu, a.read(500));
     let f2_1_0 = wd2_0 - (f2_1_t4 + f2_1_t6);
-    store(&a[551], f2_1_0.store());
+    a.write(551, f2_1_0.store());
     let f2_2_0 = f2_1_t6 - f2_1_t4;
-    store(&a[552], f2_2_0.store());
+    a.write(552, f2_2_0.store());
     let f2_4_t1 = L::c(cpu, 0.9999999999932537) * (w2_1_unscaled * f2_1_t2);
-    store(&a[553], f2_4_t1.store());
+    a.write(553, f2_4_t1.store());
     let f2_4_t2 = L::c(cpu, 0.9999999999932537) * (w2_0_unscaled * f2_1_t1);
-    store(&a[554], f2_4_t2.store());
-    let v3_t1 = L::load(cpu, load(&a[528]));
-    let v3_t2 = L::load(cpu, load(&a[529]));
+    a.write(554, f2_4_t2.store());
+    let v3_t1 = L::load(cpu, a.read(528));
+    let v3_t2 = L::load(cpu, a.read(529));
     let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
-    store(&a[555], v3_4.store());
-    let X2_00 = L::load(cpu, load(&a[452]));
+    a.write(555, v3_4.store());
+    let X2_00 = L::load(cpu, a.read(452));
     let wd3_5 = L::c(cpu, 9.809999999867637)
         .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
         + L::c(cpu, 0.0000000001323607945235754);
-    store(&a[556], wd3_5.store());
+    a.write(556, wd3_5.store());
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[557], f3_1_t5.store());
-    let w3_0 = L::load(cpu, load(&a[533]));
-    let f3_1_t4 = L::load(cpu, load(&a[537]));
-    let w3_1 = L::load(cpu, load(&a[502]));
+    a.write(557, f3_1_t5.store());
+    let w3_0 = L::load(cpu, a.read(533));
+    let f3_1_t4 = L::load(cpu, a.read(537));
+    let w3_1 = L::load(cpu, a.read(502));
     let f3_7_1 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
-    store(&a[558], f3_7_1.store());
-    let v4_t2 = L::load(cpu, load(&a[506]));
-    let v4_t1 = L::load(cpu, load(&a[538]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let v3_3 = L::load(cpu, load(&a[532]));
+    a.write(558, f3_7_1.store());
+    let v4_t2 = L::load(cpu, a.read(506));
+    let v4_t1 = L::load(cpu, a.read(538));
+    let X4_00 = L::load(cpu, a.read(481));
+    let v3_3 = L::load(cpu, a.read(532));
     let n1010 = v3_3
         .madd(
             X4_00,
             (-L::c(cpu, 0.00000019284326792569511))
                 .madd(v4_t2, L::c(cpu, -0.052499999999645816) * v4_t1),
         );
-    store(&a[559], n1010.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    a.write(559, n1010.store());
+    let X4_01_unscaled = L::load(cpu, a.read(480));
     let n1011 = v3_4 * X4_01_unscaled;
-    store(&a[560], n1011.store());
-    let v4_t4 = L::load(cpu, load(&a[507]));
-    let v4_t3 = L::load(cpu, load(&a[540]));
+    a.write(560, n1011.store());
+    let v4_t4 = L::load(cpu, a.read(507));
+    let v4_t3 = L::load(cpu, a.read(540));
     let n1032 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v3_4 * X4_00,
@@ -371,12 +372,12 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(v4_t4, L::c(cpu, -0.052499999999645816) * v4_t3),
                 ),
         );
-    store(&a[561], n1032.store());
+    a.write(561, n1032.store());
     let n1033 = v2_t1 * X4_00;
-    store(&a[562], n1033.store());
+    a.write(562, n1033.store());
 }
 /// Task 5 `v_4..5+w_4..5+X_5+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -385,77 +386,77 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_1 = L::load(cpu, load(&a[531]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_1 = L::load(cpu, a.read(531));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    store(&a[576], f3_1_t2.store());
-    let v3_2 = L::load(cpu, load(&a[501]));
+    a.write(576, f3_1_t2.store());
+    let v3_2 = L::load(cpu, a.read(501));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    store(&a[577], f3_1_t3.store());
-    let w3_0 = L::load(cpu, load(&a[533]));
+    a.write(577, f3_1_t3.store());
+    let w3_0 = L::load(cpu, a.read(533));
     let f3_1_t10 = w3_0 * f3_1_t3;
-    store(&a[578], f3_1_t10.store());
-    let w3_2 = L::load(cpu, load(&a[467]));
+    a.write(578, f3_1_t10.store());
+    let w3_2 = L::load(cpu, a.read(467));
     let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[579], f3_5_t1.store());
-    let n987 = L::load(cpu, load(&a[539]));
-    let v4_t2 = L::load(cpu, load(&a[506]));
+    a.write(579, f3_5_t1.store());
+    let n987 = L::load(cpu, a.read(539));
+    let v4_t2 = L::load(cpu, a.read(506));
     let v4_0 = L::c(cpu, 0.9999999999932537).madd(v4_t2, n987);
-    store(&a[580], v4_0.store());
-    let v4_t4 = L::load(cpu, load(&a[507]));
-    let n996 = L::load(cpu, load(&a[541]));
+    a.write(580, v4_0.store());
+    let v4_t4 = L::load(cpu, a.read(507));
+    let n996 = L::load(cpu, a.read(541));
     let v4_1 = L::c(cpu, 0.9999999999932537).madd(v4_t4, -n996);
-    store(&a[581], v4_1.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(581, v4_1.store());
+    let qd4 = L::load(cpu, a.read(49));
     let v4_2 = qd4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
-    store(&a[582], v4_2.store());
-    let w4_t1 = L::load(cpu, load(&a[508]));
-    let n1049 = L::load(cpu, load(&a[542]));
-    let w4_t2 = L::load(cpu, load(&a[509]));
+    a.write(582, v4_2.store());
+    let w4_t1 = L::load(cpu, a.read(508));
+    let n1049 = L::load(cpu, a.read(542));
+    let w4_t2 = L::load(cpu, a.read(509));
     let w4_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, n1049));
-    store(&a[583], w4_0.store());
-    let w4_t4 = L::load(cpu, load(&a[511]));
-    let w4_t3 = L::load(cpu, load(&a[510]));
-    let n1057 = L::load(cpu, load(&a[543]));
+    a.write(583, w4_0.store());
+    let w4_t4 = L::load(cpu, a.read(511));
+    let w4_t3 = L::load(cpu, a.read(510));
+    let n1057 = L::load(cpu, a.read(543));
     let w4_1 = L::c(cpu, 0.9999999999932537)
         .madd(w4_t4, -(L::c(cpu, 0.000003673205103346574).madd(w4_t3, n1057)));
-    store(&a[584], w4_1.store());
+    a.write(584, w4_1.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[585], ebar4_0.store());
-    let q5 = L::load(cpu, load(&a[64]));
+    a.write(585, ebar4_0.store());
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_01_unscaled = sincos_q5.0;
-    store(&a[586], X5_01_unscaled.store());
+    a.write(586, X5_01_unscaled.store());
     let X5_00 = sincos_q5.1;
-    store(&a[587], X5_00.store());
+    a.write(587, X5_00.store());
     let v5_t2 = v4_1 * X5_01_unscaled;
-    store(&a[588], v5_t2.store());
+    a.write(588, v5_t2.store());
     let v5_t3 = v4_0 * X5_01_unscaled;
-    store(&a[589], v5_t3.store());
+    a.write(589, v5_t3.store());
     let n1559 = (-L::c(cpu, 0.07749999999947717))
         .madd(v5_t2, L::c(cpu, -0.34249999999768943) * v5_t3);
-    store(&a[590], n1559.store());
+    a.write(590, n1559.store());
     let w5_t1 = w4_0 * X5_00;
-    store(&a[591], w5_t1.store());
+    a.write(591, w5_t1.store());
     let w5_t2 = w4_1 * X5_01_unscaled;
-    store(&a[592], w5_t2.store());
+    a.write(592, w5_t2.store());
     let w5_t3 = w4_0 * X5_01_unscaled;
-    store(&a[593], w5_t3.store());
+    a.write(593, w5_t3.store());
     let n1627 = (-L::c(cpu, 0.07749999999947717))
         .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3);
-    store(&a[594], n1627.store());
+    a.write(594, n1627.store());
     let n1640 = L::c(cpu, -0.34249999999768943) * w5_t1;
-    store(&a[595], n1640.store());
+    a.write(595, n1640.store());
 }
 /// Task 6 `wd_2..5+f_2^1..2,3^1..2,4+…`: 98 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -464,53 +465,53 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[128]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(128));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[144]));
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd_d3 = L::load(cpu, a.read(35));
+    let qd3 = L::load(cpu, a.read(33));
+    let lambda3 = L::load(cpu, a.read(144));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[160]));
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd_d4 = L::load(cpu, a.read(51));
+    let qd4 = L::load(cpu, a.read(49));
+    let lambda4 = L::load(cpu, a.read(160));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let qddr1 = L::load(cpu, load(&a[496]));
+    let qddr1 = L::load(cpu, a.read(496));
     let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[608], wd2_2.store());
-    let v2_t1 = L::load(cpu, load(&a[453]));
-    let qdr2 = L::load(cpu, load(&a[449]));
-    let X2_00 = L::load(cpu, load(&a[452]));
+    a.write(608, wd2_2.store());
+    let v2_t1 = L::load(cpu, a.read(453));
+    let qdr2 = L::load(cpu, a.read(449));
+    let X2_00 = L::load(cpu, a.read(452));
     let wd2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
-    store(&a[609], wd2_1.store());
-    let w2_2 = L::load(cpu, load(&a[458]));
-    let f2_1_t1 = L::load(cpu, load(&a[545]));
+    a.write(609, wd2_1.store());
+    let w2_2 = L::load(cpu, a.read(458));
+    let f2_1_t1 = L::load(cpu, a.read(545));
     let f2_1_t7 = w2_2 * f2_1_t1;
-    store(&a[610], f2_1_t7.store());
-    let w2_0_unscaled = L::load(cpu, load(&a[456]));
-    let f2_1_t3 = L::load(cpu, load(&a[546]));
+    a.write(610, f2_1_t7.store());
+    let w2_0_unscaled = L::load(cpu, a.read(456));
+    let f2_1_t3 = L::load(cpu, a.read(546));
     let f2_1_t8 = w2_0_unscaled * f2_1_t3;
-    store(&a[611], f2_1_t8.store());
+    a.write(611, f2_1_t8.store());
     let f2_1_t9 = L::c(cpu, 0.9999999999932537) * f2_1_t8;
-    store(&a[612], f2_1_t9.store());
+    a.write(612, f2_1_t9.store());
     let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t9);
-    store(&a[613], f2_2_1.store());
-    let X3_01_unscaled = L::load(cpu, load(&a[459]));
+    a.write(613, f2_2_1.store());
+    let X3_01_unscaled = L::load(cpu, a.read(459));
     let wd3_t2 = wd2_2 * X3_01_unscaled;
-    let X3_00 = L::load(cpu, load(&a[460]));
+    let X3_00 = L::load(cpu, a.read(460));
     let wd3_t4 = wd2_2 * X3_00;
-    let X2_01_unscaled = L::load(cpu, load(&a[451]));
-    let wd3_t1 = L::load(cpu, load(&a[503]));
+    let X2_01_unscaled = L::load(cpu, a.read(451));
+    let wd3_t1 = L::load(cpu, a.read(503));
     let n626 = (-L::c(cpu, 0.00003603414206358679))
         .madd(
             X3_00,
@@ -525,13 +526,13 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[614], n626.store());
+    a.write(614, n626.store());
     let wd3_2 = qddr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
-    store(&a[615], wd3_2.store());
-    let v3_1 = L::load(cpu, load(&a[531]));
-    let qdr3 = L::load(cpu, load(&a[450]));
+    a.write(615, wd3_2.store());
+    let v3_1 = L::load(cpu, a.read(531));
+    let qdr3 = L::load(cpu, a.read(450));
     let wd3_0 = qdr3
         .madd(
             v3_1,
@@ -542,9 +543,9 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd2_1 * X3_01_unscaled, wd3_t1),
                 ),
         );
-    store(&a[616], wd3_0.store());
-    let wd3_t3 = L::load(cpu, load(&a[504]));
-    let v3_0 = L::load(cpu, load(&a[530]));
+    a.write(616, wd3_0.store());
+    let wd3_t3 = L::load(cpu, a.read(504));
+    let v3_0 = L::load(cpu, a.read(530));
     let wd3_1 = (-qdr3)
         .madd(
             v3_0,
@@ -554,8 +555,8 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t3)),
                 ),
         );
-    store(&a[617], wd3_1.store());
-    let v3_4 = L::load(cpu, load(&a[555]));
+    a.write(617, wd3_1.store());
+    let v3_4 = L::load(cpu, a.read(555));
     let wd3_3 = qdr3
         .madd(
             v3_4,
@@ -574,24 +575,24 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[618], wd3_3.store());
+    a.write(618, wd3_3.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[619], f3_1_t1.store());
-    let w3_2 = L::load(cpu, load(&a[467]));
+    a.write(619, f3_1_t1.store());
+    let w3_2 = L::load(cpu, a.read(467));
     let f3_1_t9 = w3_2 * f3_1_t1;
-    store(&a[620], f3_1_t9.store());
-    let f3_1_t10 = L::load(cpu, load(&a[578]));
+    a.write(620, f3_1_t9.store());
+    let f3_1_t10 = L::load(cpu, a.read(578));
     let f3_2_1 = wd3_1 + (f3_1_t9 - f3_1_t10);
-    store(&a[621], f3_2_1.store());
-    let w3_0 = L::load(cpu, load(&a[533]));
+    a.write(621, f3_2_1.store());
+    let w3_0 = L::load(cpu, a.read(533));
     let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[622], f3_4_t2.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    a.write(622, f3_4_t2.store());
+    let X4_01_unscaled = L::load(cpu, a.read(480));
     let wd4_t1 = wd3_1 * X4_01_unscaled;
-    store(&a[623], wd4_t1.store());
+    a.write(623, wd4_t1.store());
     let wd4_t2 = wd3_2 * X4_01_unscaled;
-    store(&a[624], wd4_t2.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
+    a.write(624, wd4_t2.store());
+    let X4_00 = L::load(cpu, a.read(481));
     let wd4_t3 = wd3_1 * X4_00;
     let wd4_t4 = wd3_2 * X4_00;
     let n1165 = (-wd3_3)
@@ -600,13 +601,13 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             (-L::c(cpu, 0.00000019284326792569511))
                 .madd(wd4_t4, L::c(cpu, -0.052499999999645816) * wd4_t3),
         );
-    store(&a[625], n1165.store());
+    a.write(625, n1165.store());
     let wd4_2 = qddr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
-    store(&a[626], wd4_2.store());
-    let v4_1 = L::load(cpu, load(&a[581]));
-    let qdr4 = L::load(cpu, load(&a[498]));
+    a.write(626, wd4_2.store());
+    let v4_1 = L::load(cpu, a.read(581));
+    let qdr4 = L::load(cpu, a.read(498));
     let wd4_0 = qdr4
         .madd(
             v4_1,
@@ -616,8 +617,8 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t1, wd3_0 * X4_00),
                 ),
         );
-    store(&a[627], wd4_0.store());
-    let v4_0 = L::load(cpu, load(&a[580]));
+    a.write(627, wd4_0.store());
+    let v4_0 = L::load(cpu, a.read(580));
     let wd4_1 = (-qdr4)
         .madd(
             v4_0,
@@ -628,12 +629,12 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd4_t3, wd3_0 * X4_01_unscaled)),
                 ),
         );
-    store(&a[628], wd4_1.store());
+    a.write(628, wd4_1.store());
     let n1737 = L::c(cpu, 0.0000012580727478962017) * wd4_0;
-    store(&a[629], n1737.store());
+    a.write(629, n1737.store());
 }
 /// Task 7 `v_5..6+w_5..6+X_6+…`: 89 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -642,113 +643,113 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(176));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[640], qdr5.store());
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
+    a.write(640, qdr5.store());
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(192));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[641], qdr6.store());
-    let v4_0 = L::load(cpu, load(&a[580]));
-    let X5_00 = L::load(cpu, load(&a[587]));
+    a.write(641, qdr6.store());
+    let v4_0 = L::load(cpu, a.read(580));
+    let X5_00 = L::load(cpu, a.read(587));
     let v5_t1 = v4_0 * X5_00;
-    store(&a[642], v5_t1.store());
-    let v5_t2 = L::load(cpu, load(&a[588]));
-    let X5_01_unscaled = L::load(cpu, load(&a[586]));
-    let v4_2 = L::load(cpu, load(&a[582]));
+    a.write(642, v5_t1.store());
+    let v5_t2 = L::load(cpu, a.read(588));
+    let X5_01_unscaled = L::load(cpu, a.read(586));
+    let v4_2 = L::load(cpu, a.read(582));
     let v5_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_2 * X5_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1),
         );
-    store(&a[643], v5_0.store());
-    let v4_1 = L::load(cpu, load(&a[581]));
+    a.write(643, v5_0.store());
+    let v4_1 = L::load(cpu, a.read(581));
     let v5_t4 = v4_1 * X5_00;
-    store(&a[644], v5_t4.store());
-    let v5_t3 = L::load(cpu, load(&a[589]));
+    a.write(644, v5_t4.store());
+    let v5_t3 = L::load(cpu, a.read(589));
     let v5_1 = L::c(cpu, 0.9999999999932537)
         .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
-    store(&a[645], v5_1.store());
-    let qd5 = L::load(cpu, load(&a[65]));
+    a.write(645, v5_1.store());
+    let qd5 = L::load(cpu, a.read(65));
     let v5_2 = qd5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
-    store(&a[646], v5_2.store());
-    let w5_t2 = L::load(cpu, load(&a[592]));
-    let w5_t1 = L::load(cpu, load(&a[591]));
-    let w4_2 = L::load(cpu, load(&a[514]));
+    a.write(646, v5_2.store());
+    let w5_t2 = L::load(cpu, a.read(592));
+    let w5_t1 = L::load(cpu, a.read(591));
+    let w4_2 = L::load(cpu, a.read(514));
     let w5_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_2 * X5_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1),
         );
-    store(&a[647], w5_0.store());
-    let w4_1 = L::load(cpu, load(&a[584]));
+    a.write(647, w5_0.store());
+    let w4_1 = L::load(cpu, a.read(584));
     let w5_t4 = w4_1 * X5_00;
-    store(&a[648], w5_t4.store());
-    let w5_t3 = L::load(cpu, load(&a[593]));
+    a.write(648, w5_t4.store());
+    let w5_t3 = L::load(cpu, a.read(593));
     let w5_1 = L::c(cpu, 0.9999999999932537)
         .madd(w4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3)));
-    store(&a[649], w5_1.store());
+    a.write(649, w5_1.store());
     let w5_2 = qdr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    store(&a[650], w5_2.store());
+    a.write(650, w5_2.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[651], ebar5_2.store());
+    a.write(651, ebar5_2.store());
     let sincos_q6 = q6.sin_cos();
     let X6_01_unscaled = sincos_q6.0;
-    store(&a[652], X6_01_unscaled.store());
+    a.write(652, X6_01_unscaled.store());
     let X6_00 = sincos_q6.1;
-    store(&a[653], X6_00.store());
+    a.write(653, X6_00.store());
     let v6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * X6_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(v5_1 * X6_01_unscaled, v5_0 * X6_00),
         );
-    store(&a[654], v6_0.store());
+    a.write(654, v6_0.store());
     let v6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * X6_00,
             -(L::c(cpu, 0.000003673205103346574)
                 .madd(v5_1 * X6_00, v5_0 * X6_01_unscaled)),
         );
-    store(&a[655], v6_1.store());
+    a.write(655, v6_1.store());
     let n2107 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1);
-    store(&a[656], n2107.store());
+    a.write(656, n2107.store());
     let w6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_2 * X6_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(w5_1 * X6_01_unscaled, w5_0 * X6_00),
         );
-    store(&a[657], w6_0.store());
+    a.write(657, w6_0.store());
     let w6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_2 * X6_00,
             -(L::c(cpu, 0.000003673205103346574)
                 .madd(w5_1 * X6_00, w5_0 * X6_01_unscaled)),
         );
-    store(&a[658], w6_1.store());
+    a.write(658, w6_1.store());
     let w6_2 = qdr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
-    store(&a[659], w6_2.store());
+    a.write(659, w6_2.store());
 }
 /// Task 8 `v_6..7+f_6^1,4..6,7^1+X_7+w_7+…`: 94 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -757,67 +758,67 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
-    let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d7 = L::load(cpu, a.read(99));
+    let q_d7 = L::load(cpu, a.read(98));
+    let q7 = L::load(cpu, a.read(96));
+    let lambda7 = L::load(cpu, a.read(208));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[672], qdr7.store());
-    let qd6 = L::load(cpu, load(&a[81]));
-    let n2107 = L::load(cpu, load(&a[656]));
+    a.write(672, qdr7.store());
+    let qd6 = L::load(cpu, a.read(81));
+    let n2107 = L::load(cpu, a.read(656));
     let v6_2 = qd6 + n2107;
-    store(&a[673], v6_2.store());
-    let v6_0 = L::load(cpu, load(&a[654]));
+    a.write(673, v6_2.store());
+    let v6_0 = L::load(cpu, a.read(654));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[674], f6_1_t1.store());
-    let v6_1 = L::load(cpu, load(&a[655]));
+    a.write(674, f6_1_t1.store());
+    let v6_1 = L::load(cpu, a.read(655));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[675], f6_1_t2.store());
+    a.write(675, f6_1_t2.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    store(&a[676], f6_1_t3.store());
-    let w6_1 = L::load(cpu, load(&a[658]));
+    a.write(676, f6_1_t3.store());
+    let w6_1 = L::load(cpu, a.read(658));
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[677], f6_4_t1.store());
-    let w6_0 = L::load(cpu, load(&a[657]));
+    a.write(677, f6_4_t1.store());
+    let w6_0 = L::load(cpu, a.read(657));
     let f6_4_t2 = w6_0 * f6_1_t1;
-    store(&a[678], f6_4_t2.store());
+    a.write(678, f6_4_t2.store());
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[679], f6_4_2_unscaled.store());
-    let w6_2 = L::load(cpu, load(&a[659]));
+    a.write(679, f6_4_2_unscaled.store());
+    let w6_2 = L::load(cpu, a.read(659));
     let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[680], f6_5_t1.store());
+    a.write(680, f6_5_t1.store());
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[681], f6_5_1_unscaled.store());
+    a.write(681, f6_5_1_unscaled.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[682], f6_6_0_unscaled.store());
+    a.write(682, f6_6_0_unscaled.store());
     let sincos_q7 = q7.sin_cos();
     let X7_01_unscaled = sincos_q7.0;
-    store(&a[683], X7_01_unscaled.store());
+    a.write(683, X7_01_unscaled.store());
     let X7_00 = sincos_q7.1;
-    store(&a[684], X7_00.store());
+    a.write(684, X7_00.store());
     let X7_42_neg = (-L::c(cpu, 0.097))
         .madd(X7_01_unscaled, L::c(cpu, 0.0000002791635878543396) * X7_00);
-    store(&a[685], X7_42_neg.store());
+    a.write(685, X7_42_neg.store());
     let v7_t1 = v6_0 * X7_00;
     let v7_t2 = v6_1 * X7_01_unscaled;
-    store(&a[686], v7_t2.store());
+    a.write(686, v7_t2.store());
     let v7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_2 * X7_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1),
         );
-    store(&a[687], v7_0.store());
+    a.write(687, v7_0.store());
     let v7_t3 = v6_0 * X7_01_unscaled;
-    store(&a[688], v7_t3.store());
+    a.write(688, v7_t3.store());
     let v7_t4 = v6_1 * X7_00;
     let v7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t4, v7_t3));
-    store(&a[689], v7_t5.store());
+    a.write(689, v7_t5.store());
     let v7_1 = -v7_t5;
     let n2664 = (-v6_2)
         .madd(
@@ -825,67 +826,67 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             (-L::c(cpu, 0.09699999999934561))
                 .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t4),
         );
-    store(&a[690], n2664.store());
+    a.write(690, n2664.store());
     let n2681 = L::c(cpu, 0.07599999999948728)
         .madd(
             v6_2,
             (-L::c(cpu, 0.0000003563008950246177))
                 .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1),
         );
-    store(&a[691], n2681.store());
-    let qd7 = L::load(cpu, load(&a[97]));
+    a.write(691, n2681.store());
+    let qd7 = L::load(cpu, a.read(97));
     let v7_2 = qd7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
     let w7_t1 = w6_0 * X7_00;
     let w7_t2 = w6_1 * X7_01_unscaled;
-    store(&a[692], w7_t2.store());
+    a.write(692, w7_t2.store());
     let w7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w6_2 * X7_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1),
         );
-    store(&a[693], w7_0.store());
+    a.write(693, w7_0.store());
     let w7_t3 = w6_0 * X7_01_unscaled;
-    store(&a[694], w7_t3.store());
+    a.write(694, w7_t3.store());
     let w7_t4 = w6_1 * X7_00;
     let w7_1_neg = L::c(cpu, 0.9999999999932537)
         .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t4, w7_t3));
-    store(&a[695], w7_1_neg.store());
+    a.write(695, w7_1_neg.store());
     let n2733 = (-L::c(cpu, 0.09699999999934561))
         .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t4);
-    store(&a[696], n2733.store());
+    a.write(696, n2733.store());
     let n2753 = L::c(cpu, 0.07599999999948728)
         .madd(
             w6_2,
             (-L::c(cpu, 0.0000003563008950246177))
                 .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
         );
-    store(&a[697], n2753.store());
+    a.write(697, n2753.store());
     let w7_2 = qdr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    store(&a[698], w7_2.store());
+    a.write(698, w7_2.store());
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[699], ebar7_2.store());
+    a.write(699, ebar7_2.store());
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[700], f7_1_t1.store());
+    a.write(700, f7_1_t1.store());
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[701], f7_1_t2.store());
+    a.write(701, f7_1_t2.store());
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    store(&a[702], f7_1_t3.store());
-    let a6_4 = L::load(cpu, load(&a[307]));
+    a.write(702, f7_1_t3.store());
+    let a6_4 = L::load(cpu, a.read(307));
     let n3297 = a6_4 * f6_4_2_unscaled;
-    store(&a[703], n3297.store());
-    let a6_5 = L::load(cpu, load(&a[308]));
+    a.write(703, n3297.store());
+    let a6_5 = L::load(cpu, a.read(308));
     let n3303 = a6_5 * f6_5_1_unscaled;
-    store(&a[704], n3303.store());
-    let a6_6 = L::load(cpu, load(&a[309]));
+    a.write(704, n3303.store());
+    let a6_6 = L::load(cpu, a.read(309));
     let n3309 = a6_6 * f6_6_0_unscaled;
-    store(&a[705], n3309.store());
+    a.write(705, n3309.store());
 }
 /// Task 9 `f_2^1,3..6+adot_2^1..9+F_2+…`: 127 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a, update) };
@@ -894,108 +895,108 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v2_t1 = L::load(cpu, load(&a[453]));
-    let w2_0_unscaled = L::load(cpu, load(&a[456]));
+    let v2_t1 = L::load(cpu, a.read(453));
+    let w2_0_unscaled = L::load(cpu, a.read(456));
     let ebar2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(w2_0_unscaled, L::c(cpu, 0.9999999999932537) * v2_t1);
-    store(&a[720], ebar2_0.store());
-    let w2_2 = L::load(cpu, load(&a[458]));
-    let v2_2 = L::load(cpu, load(&a[455]));
+    a.write(720, ebar2_0.store());
+    let w2_2 = L::load(cpu, a.read(458));
+    let v2_2 = L::load(cpu, a.read(455));
     let ebar2_2 = w2_2 - v2_2;
-    let f2_1_t10 = L::load(cpu, load(&a[549]));
+    let f2_1_t10 = L::load(cpu, a.read(549));
     let f2_1_t11 = L::c(cpu, 0.9999999999932537) * f2_1_t10;
-    let f2_1_t12 = L::load(cpu, load(&a[550]));
+    let f2_1_t12 = L::load(cpu, a.read(550));
     let f2_1_t13 = L::c(cpu, 0.9999999999932537) * f2_1_t12;
-    let f2_1_t7 = L::load(cpu, load(&a[610]));
-    let f2_1_t9 = L::load(cpu, load(&a[612]));
+    let f2_1_t7 = L::load(cpu, a.read(610));
+    let f2_1_t9 = L::load(cpu, a.read(612));
     let f2_1_1 = f2_1_t7 - f2_1_t9;
     let f2_1_2 = f2_1_t11 + f2_1_t13;
-    let ebar2_1 = L::load(cpu, load(&a[544]));
+    let ebar2_1 = L::load(cpu, a.read(544));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
     let adot2_1_t2 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[130]));
-    let f2_1_0 = L::load(cpu, load(&a[551]));
+    let p2_1 = L::load(cpu, a.read(130));
+    let f2_1_0 = L::load(cpu, a.read(551));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[353], adot2_1.store());
-    let f2_2_0 = L::load(cpu, load(&a[552]));
+    a.write(353, adot2_1.store());
+    let f2_2_0 = L::load(cpu, a.read(552));
     let adot2_2_t1 = ebar2_0 * f2_2_0;
-    let p2_2 = L::load(cpu, load(&a[131]));
-    let f2_2_1 = L::load(cpu, load(&a[613]));
+    let p2_2 = L::load(cpu, a.read(131));
+    let f2_2_1 = L::load(cpu, a.read(613));
     let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
-    store(&a[354], adot2_2.store());
-    let wd2_2 = L::load(cpu, load(&a[608]));
+    a.write(354, adot2_2.store());
+    let wd2_2 = L::load(cpu, a.read(608));
     let f2_3_2 = wd2_2 + (f2_1_t11 - f2_1_t13);
-    let p2_3 = L::load(cpu, load(&a[132]));
+    let p2_3 = L::load(cpu, a.read(132));
     let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, -(adot2_1_t1 + adot2_2_t1)));
-    store(&a[355], adot2_3.store());
-    let f2_4_t1 = L::load(cpu, load(&a[553]));
-    let f2_4_t2 = L::load(cpu, load(&a[554]));
+    a.write(355, adot2_3.store());
+    let f2_4_t1 = L::load(cpu, a.read(553));
+    let f2_4_t2 = L::load(cpu, a.read(554));
     let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
-    let wd2_1 = L::load(cpu, load(&a[609]));
-    let f2_1_t8 = L::load(cpu, load(&a[611]));
+    let wd2_1 = L::load(cpu, a.read(609));
+    let f2_1_t8 = L::load(cpu, a.read(611));
     let f2_4_0 = L::c(cpu, 1.9999999999865075).madd(f2_1_t8, wd2_1);
-    let wd2_0 = L::load(cpu, load(&a[500]));
-    let f2_1_t5 = L::load(cpu, load(&a[548]));
+    let wd2_0 = L::load(cpu, a.read(500));
+    let f2_1_t5 = L::load(cpu, a.read(548));
     let f2_4_1 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t5, wd2_0);
-    let p2_4 = L::load(cpu, load(&a[133]));
+    let p2_4 = L::load(cpu, a.read(133));
     let adot2_4 = p2_4
         * (L::c(cpu, 2.0)
             .madd(ebar2_2 * f2_4_2_unscaled, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
-    store(&a[356], adot2_4.store());
-    let f2_1_t3 = L::load(cpu, load(&a[546]));
+    a.write(356, adot2_4.store());
+    let f2_1_t3 = L::load(cpu, a.read(546));
     let f2_5_t1 = w2_2 * f2_1_t3;
     let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
     let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t12, wd2_2);
-    let f2_1_t4 = L::load(cpu, load(&a[547]));
+    let f2_1_t4 = L::load(cpu, a.read(547));
     let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t4, wd2_0);
-    let p2_5 = L::load(cpu, load(&a[134]));
+    let p2_5 = L::load(cpu, a.read(134));
     let adot2_5 = p2_5
         * (ebar2_2
             .madd(
                 f2_5_2,
                 L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0),
             ));
-    store(&a[357], adot2_5.store());
+    a.write(357, adot2_5.store());
     let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
     let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t10, wd2_2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[135]));
+    let p2_6 = L::load(cpu, a.read(135));
     let adot2_6 = p2_6
         * (ebar2_2
             .madd(
                 f2_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1),
             ));
-    store(&a[358], adot2_6.store());
-    let p2_7 = L::load(cpu, load(&a[136]));
-    let X2_00 = L::load(cpu, load(&a[452]));
+    a.write(358, adot2_6.store());
+    let p2_7 = L::load(cpu, a.read(136));
+    let X2_00 = L::load(cpu, a.read(452));
     let adot2_7 = p2_7
         * ((-L::c(cpu, 9.809999999933819))
             .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
-    store(&a[359], adot2_7.store());
-    let p2_8 = L::load(cpu, load(&a[137]));
-    let X2_01_unscaled = L::load(cpu, load(&a[451]));
+    a.write(359, adot2_7.store());
+    let p2_8 = L::load(cpu, a.read(137));
+    let X2_01_unscaled = L::load(cpu, a.read(451));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 0.00003603414206382989))
             .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (X2_01_unscaled * ebar2_2)));
-    store(&a[360], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[138]));
+    a.write(360, adot2_8.store());
+    let p2_9 = L::load(cpu, a.read(138));
     let adot2_9 = p2_9
         * ((-L::c(cpu, 9.809999999933819))
             .madd(
                 X2_01_unscaled * ebar2_1,
                 L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0),
             ));
-    store(&a[361], adot2_9.store());
+    a.write(361, adot2_9.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1015,14 +1016,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_8 = L::load(cpu, load(&a[247]));
+    let a2_7 = L::load(cpu, a.read(246));
+    let a2_6 = L::load(cpu, a.read(245));
+    let a2_5 = L::load(cpu, a.read(244));
+    let a2_4 = L::load(cpu, a.read(243));
+    let a2_3 = L::load(cpu, a.read(242));
+    let a2_2 = L::load(cpu, a.read(241));
+    let a2_1 = L::load(cpu, a.read(240));
+    let a2_8 = L::load(cpu, a.read(247));
     let n3962 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_8 * X2_01_unscaled,
@@ -1044,8 +1045,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[721], n3962.store());
-    let a2_9 = L::load(cpu, load(&a[248]));
+    a.write(721, n3962.store());
+    let a2_9 = L::load(cpu, a.read(248));
     let n3975 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
@@ -1063,7 +1064,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[722], n3975.store());
+    a.write(722, n3975.store());
     let n3977 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_9 * X2_01_unscaled,
@@ -1081,10 +1082,10 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[723], n3977.store());
+    a.write(723, n3977.store());
 }
 /// Task 10 `w_3..5+v_4..5+f_4^1,4..8,5^1+…`: 98 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -1093,32 +1094,32 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n554 = L::load(cpu, load(&a[535]));
-    let w3_t2 = L::load(cpu, load(&a[463]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n554 = L::load(cpu, a.read(535));
+    let w3_t2 = L::load(cpu, a.read(463));
     let w3_4 = (-L::c(cpu, 0.293)).madd(w3_t2, n554);
-    store(&a[736], w3_4.store());
-    let n1011 = L::load(cpu, load(&a[560]));
-    let n1010 = L::load(cpu, load(&a[559]));
-    let X4_01_unscaled = L::load(cpu, load(&a[480]));
-    let v2_t1 = L::load(cpu, load(&a[453]));
+    a.write(736, w3_4.store());
+    let n1011 = L::load(cpu, a.read(560));
+    let n1010 = L::load(cpu, a.read(559));
+    let X4_01_unscaled = L::load(cpu, a.read(480));
+    let v2_t1 = L::load(cpu, a.read(453));
     let v4_3 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             v2_t1 * X4_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(n1011, n1010),
         );
-    store(&a[737], v4_3.store());
-    let n1032 = L::load(cpu, load(&a[561]));
-    let n1033 = L::load(cpu, load(&a[562]));
+    a.write(737, v4_3.store());
+    let n1032 = L::load(cpu, a.read(561));
+    let n1033 = L::load(cpu, a.read(562));
     let v4_4 = (-L::c(cpu, 0.0000010762490952660245)).madd(n1033, n1032);
-    store(&a[738], v4_4.store());
-    let v3_4 = L::load(cpu, load(&a[555]));
-    let v3_2 = L::load(cpu, load(&a[501]));
-    let v3_1 = L::load(cpu, load(&a[531]));
+    a.write(738, v4_4.store());
+    let v3_4 = L::load(cpu, a.read(555));
+    let v3_2 = L::load(cpu, a.read(501));
+    let v3_1 = L::load(cpu, a.read(531));
     let v4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             v2_t1,
@@ -1129,20 +1130,20 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
                 ),
         );
-    store(&a[739], v4_5.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let w3_3 = L::load(cpu, load(&a[534]));
-    let n1074 = L::load(cpu, load(&a[512]));
-    let w2_0_unscaled = L::load(cpu, load(&a[456]));
+    a.write(739, v4_5.store());
+    let X4_00 = L::load(cpu, a.read(481));
+    let w3_3 = L::load(cpu, a.read(534));
+    let n1074 = L::load(cpu, a.read(512));
+    let w2_0_unscaled = L::load(cpu, a.read(456));
     let w4_3 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             w2_0_unscaled * X4_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(w3_4 * X4_01_unscaled, w3_3.madd(X4_00, n1074)),
         );
-    store(&a[740], w4_3.store());
-    let w4_t4 = L::load(cpu, load(&a[511]));
-    let w4_t3 = L::load(cpu, load(&a[510]));
+    a.write(740, w4_3.store());
+    let w4_t4 = L::load(cpu, a.read(511));
+    let w4_t3 = L::load(cpu, a.read(510));
     let w4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             w2_0_unscaled * X4_00,
@@ -1157,65 +1158,65 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[741], w4_4.store());
-    let w3_2 = L::load(cpu, load(&a[467]));
-    let n1102 = L::load(cpu, load(&a[513]));
+    a.write(741, w4_4.store());
+    let w3_2 = L::load(cpu, a.read(467));
+    let n1102 = L::load(cpu, a.read(513));
     let w4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             w2_0_unscaled,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(w3_4, (-L::c(cpu, 0.052499999999645816)).madd(w3_2, n1102)),
         );
-    store(&a[742], w4_5.store());
-    let w4_2 = L::load(cpu, load(&a[514]));
-    let v4_2 = L::load(cpu, load(&a[582]));
+    a.write(742, w4_5.store());
+    let w4_2 = L::load(cpu, a.read(514));
+    let v4_2 = L::load(cpu, a.read(582));
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[743], ebar4_2.store());
+    a.write(743, ebar4_2.store());
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[744], ebar4_3.store());
-    let v4_0 = L::load(cpu, load(&a[580]));
+    a.write(744, ebar4_3.store());
+    let v4_0 = L::load(cpu, a.read(580));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[745], f4_1_t1.store());
-    let v4_1 = L::load(cpu, load(&a[581]));
+    a.write(745, f4_1_t1.store());
+    let v4_1 = L::load(cpu, a.read(581));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
     let f4_1_t7 = w4_2 * f4_1_t2;
-    store(&a[746], f4_1_t7.store());
-    let w4_1 = L::load(cpu, load(&a[584]));
+    a.write(746, f4_1_t7.store());
+    let w4_1 = L::load(cpu, a.read(584));
     let f4_1_t8 = w4_1 * f4_1_t3;
-    store(&a[747], f4_1_t8.store());
+    a.write(747, f4_1_t8.store());
     let n1215 = f4_1_t8 - f4_1_t7;
-    store(&a[748], n1215.store());
-    let w4_0 = L::load(cpu, load(&a[583]));
+    a.write(748, n1215.store());
+    let w4_0 = L::load(cpu, a.read(583));
     let f4_1_t10 = w4_0 * f4_1_t3;
-    store(&a[749], f4_1_t10.store());
+    a.write(749, f4_1_t10.store());
     let f4_1_t12 = w4_0 * f4_1_t2;
-    store(&a[750], f4_1_t12.store());
+    a.write(750, f4_1_t12.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
-    store(&a[751], f4_4_t1.store());
+    a.write(751, f4_4_t1.store());
     let f4_4_t2 = w4_0 * f4_1_t1;
-    store(&a[752], f4_4_t2.store());
+    a.write(752, f4_4_t2.store());
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
     let n1294 = ebar4_2 * f4_4_2_unscaled;
-    store(&a[753], n1294.store());
+    a.write(753, n1294.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[754], f4_5_1_unscaled.store());
+    a.write(754, f4_5_1_unscaled.store());
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[755], f4_6_0_unscaled.store());
+    a.write(755, f4_6_0_unscaled.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[756], f4_7_3_unscaled.store());
+    a.write(756, f4_7_3_unscaled.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[757], f4_8_4_unscaled.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[586]));
-    let X5_00 = L::load(cpu, load(&a[587]));
+    a.write(757, f4_8_4_unscaled.store());
+    let X5_01_unscaled = L::load(cpu, a.read(586));
+    let X5_00 = L::load(cpu, a.read(587));
     let X5_32_neg = (-L::c(cpu, 0.3425))
         .madd(X5_00, L::c(cpu, 0.00000028467339550935945) * X5_01_unscaled);
-    store(&a[758], X5_32_neg.store());
+    a.write(758, X5_32_neg.store());
     let X5_42_neg = L::c(cpu, 0.00000028467339550935945)
         .madd(X5_00, L::c(cpu, 0.3425) * X5_01_unscaled);
-    store(&a[759], X5_42_neg.store());
-    let n1559 = L::load(cpu, load(&a[590]));
+    a.write(759, X5_42_neg.store());
+    let n1559 = L::load(cpu, a.read(590));
     let v5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_5 * X5_01_unscaled,
@@ -1225,7 +1226,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     v4_3.madd(X5_00, (-v4_2).madd(X5_32_neg, n1559)),
                 ),
         );
-    store(&a[760], v5_3.store());
+    a.write(760, v5_3.store());
     let v5_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v4_5,
@@ -1240,8 +1241,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[761], v5_5.store());
-    let n1627 = L::load(cpu, load(&a[594]));
+    a.write(761, v5_5.store());
+    let n1627 = L::load(cpu, a.read(594));
     let w5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_5 * X5_01_unscaled,
@@ -1251,18 +1252,18 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     w4_3.madd(X5_00, (-w4_2).madd(X5_32_neg, n1627)),
                 ),
         );
-    store(&a[762], w5_3.store());
+    a.write(762, w5_3.store());
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[763], f5_1_t6.store());
-    let a4_4 = L::load(cpu, load(&a[275]));
+    a.write(763, f5_1_t6.store());
+    let a4_4 = L::load(cpu, a.read(275));
     let n3602 = a4_4 * f4_4_2_unscaled;
-    store(&a[764], n3602.store());
-    let a4_6 = L::load(cpu, load(&a[277]));
+    a.write(764, n3602.store());
+    let a4_6 = L::load(cpu, a.read(277));
     let n3614 = a4_6 * f4_6_0_unscaled;
-    store(&a[765], n3614.store());
+    a.write(765, n3614.store());
 }
 /// Task 11 `wd_5..7+…`: 65 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -1271,52 +1272,52 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[176]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let qd5 = L::load(cpu, a.read(65));
+    let lambda5 = L::load(cpu, a.read(176));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[192]));
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let qd6 = L::load(cpu, a.read(81));
+    let lambda6 = L::load(cpu, a.read(192));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let wd4_0 = L::load(cpu, load(&a[627]));
-    let X5_00 = L::load(cpu, load(&a[587]));
+    let wd4_0 = L::load(cpu, a.read(627));
+    let X5_00 = L::load(cpu, a.read(587));
     let wd5_t1 = wd4_0 * X5_00;
-    let wd4_1 = L::load(cpu, load(&a[628]));
-    let X5_01_unscaled = L::load(cpu, load(&a[586]));
+    let wd4_1 = L::load(cpu, a.read(628));
+    let X5_01_unscaled = L::load(cpu, a.read(586));
     let wd5_t2 = wd4_1 * X5_01_unscaled;
     let wd5_t3 = wd4_0 * X5_01_unscaled;
     let wd5_t4 = wd4_1 * X5_00;
-    let X5_32_neg = L::load(cpu, load(&a[758]));
-    let wd4_2 = L::load(cpu, load(&a[626]));
+    let X5_32_neg = L::load(cpu, a.read(758));
+    let wd4_2 = L::load(cpu, a.read(626));
     let n1710 = (-wd4_2)
         .madd(
             X5_32_neg,
             (-L::c(cpu, 0.07749999999947717))
                 .madd(wd5_t2, L::c(cpu, -0.34249999999768943) * wd5_t3),
         );
-    store(&a[768], n1710.store());
-    let X5_42_neg = L::load(cpu, load(&a[759]));
+    a.write(768, n1710.store());
+    let X5_42_neg = L::load(cpu, a.read(759));
     let n1726 = (-wd4_2)
         .madd(
             X5_42_neg,
             (-L::c(cpu, 0.07749999999947717))
                 .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t1),
         );
-    store(&a[769], n1726.store());
+    a.write(769, n1726.store());
     let wd5_2 = qddr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[770], wd5_2.store());
-    let v5_1 = L::load(cpu, load(&a[645]));
-    let qdr5 = L::load(cpu, load(&a[640]));
+    a.write(770, wd5_2.store());
+    let v5_1 = L::load(cpu, a.read(645));
+    let qdr5 = L::load(cpu, a.read(640));
     let wd5_0 = qdr5
         .madd(
             v5_1,
@@ -1326,8 +1327,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t2, wd5_t1),
                 ),
         );
-    store(&a[771], wd5_0.store());
-    let v5_0 = L::load(cpu, load(&a[643]));
+    a.write(771, wd5_0.store());
+    let v5_0 = L::load(cpu, a.read(643));
     let wd5_1 = (-qdr5)
         .madd(
             v5_0,
@@ -1337,20 +1338,20 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 0.000003673205103346574).madd(wd5_t4, wd5_t3)),
                 ),
         );
-    store(&a[772], wd5_1.store());
-    let v5_5 = L::load(cpu, load(&a[761]));
-    let X6_01_unscaled = L::load(cpu, load(&a[652]));
+    a.write(772, wd5_1.store());
+    let v5_5 = L::load(cpu, a.read(761));
+    let X6_01_unscaled = L::load(cpu, a.read(652));
     let n2113 = v5_5 * X6_01_unscaled;
-    store(&a[773], n2113.store());
-    let X6_00 = L::load(cpu, load(&a[653]));
+    a.write(773, n2113.store());
+    let X6_00 = L::load(cpu, a.read(653));
     let n2123 = v5_5 * X6_00;
-    store(&a[774], n2123.store());
+    a.write(774, n2123.store());
     let wd6_2 = qddr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[775], wd6_2.store());
-    let v6_1 = L::load(cpu, load(&a[655]));
-    let qdr6 = L::load(cpu, load(&a[641]));
+    a.write(775, wd6_2.store());
+    let v6_1 = L::load(cpu, a.read(655));
+    let qdr6 = L::load(cpu, a.read(641));
     let wd6_0 = qdr6
         .madd(
             v6_1,
@@ -1361,8 +1362,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd5_1 * X6_01_unscaled, wd5_0 * X6_00),
                 ),
         );
-    store(&a[776], wd6_0.store());
-    let v6_0 = L::load(cpu, load(&a[654]));
+    a.write(776, wd6_0.store());
+    let v6_0 = L::load(cpu, a.read(654));
     let wd6_1 = (-qdr6)
         .madd(
             v6_0,
@@ -1373,13 +1374,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd5_1 * X6_00, wd5_0 * X6_01_unscaled)),
                 ),
         );
-    store(&a[777], wd6_1.store());
+    a.write(777, wd6_1.store());
     let n2796 = (-L::c(cpu, 0.000003673205103346574))
         .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1);
-    store(&a[778], n2796.store());
+    a.write(778, n2796.store());
 }
 /// Task 12 `wd_3..6+w_5..6+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -1388,39 +1389,39 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[453]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(453));
     let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
-    let n626 = L::load(cpu, load(&a[614]));
-    let v3_3 = L::load(cpu, load(&a[532]));
-    let qdr3 = L::load(cpu, load(&a[450]));
+    let n626 = L::load(cpu, a.read(614));
+    let v3_3 = L::load(cpu, a.read(532));
+    let qdr3 = L::load(cpu, a.read(450));
     let wd3_4 = (-qdr3).madd(v3_3, n626);
-    store(&a[784], wd3_4.store());
+    a.write(784, wd3_4.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[785], f3_1_t6.store());
-    let wd3_2 = L::load(cpu, load(&a[615]));
-    let wd3_1 = L::load(cpu, load(&a[617]));
+    a.write(785, f3_1_t6.store());
+    let wd3_2 = L::load(cpu, a.read(615));
+    let wd3_1 = L::load(cpu, a.read(617));
     let wd4_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd3_4,
             (-L::c(cpu, 0.052499999999645816))
                 .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
         );
-    let wd3_5 = L::load(cpu, load(&a[556]));
+    let wd3_5 = L::load(cpu, a.read(556));
     let wd4_t6 = L::c(cpu, 0.000003673205103346574) * wd3_5;
     let wd4_5 = wd4_t5 - wd4_t6;
-    store(&a[786], wd4_5.store());
-    let v4_4 = L::load(cpu, load(&a[738]));
-    let qdr4 = L::load(cpu, load(&a[498]));
-    let X4_01_unscaled = L::load(cpu, load(&a[480]));
-    let X4_00 = L::load(cpu, load(&a[481]));
-    let wd3_3 = L::load(cpu, load(&a[618]));
-    let wd4_t2 = L::load(cpu, load(&a[624]));
-    let wd4_t1 = L::load(cpu, load(&a[623]));
+    a.write(786, wd4_5.store());
+    let v4_4 = L::load(cpu, a.read(738));
+    let qdr4 = L::load(cpu, a.read(498));
+    let X4_01_unscaled = L::load(cpu, a.read(480));
+    let X4_00 = L::load(cpu, a.read(481));
+    let wd3_3 = L::load(cpu, a.read(618));
+    let wd4_t2 = L::load(cpu, a.read(624));
+    let wd4_t1 = L::load(cpu, a.read(623));
     let wd4_3 = qdr4
         .madd(
             v4_4,
@@ -1439,9 +1440,9 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[787], wd4_3.store());
-    let n1165 = L::load(cpu, load(&a[625]));
-    let v4_3 = L::load(cpu, load(&a[737]));
+    a.write(787, wd4_3.store());
+    let n1165 = L::load(cpu, a.read(625));
+    let v4_3 = L::load(cpu, a.read(737));
     let wd4_4 = (-qdr4)
         .madd(
             v4_3,
@@ -1451,18 +1452,18 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd3_4 * X4_00, n1165),
                 ),
         );
-    store(&a[788], wd4_4.store());
+    a.write(788, wd4_4.store());
     let n1362 = wd4_t6 - wd4_t5;
-    store(&a[789], n1362.store());
-    let X5_00 = L::load(cpu, load(&a[587]));
-    let w4_4 = L::load(cpu, load(&a[741]));
-    let X5_01_unscaled = L::load(cpu, load(&a[586]));
-    let w4_3 = L::load(cpu, load(&a[740]));
-    let X5_42_neg = L::load(cpu, load(&a[759]));
-    let w4_2 = L::load(cpu, load(&a[514]));
-    let w5_t4 = L::load(cpu, load(&a[648]));
-    let n1640 = L::load(cpu, load(&a[595]));
-    let w4_5 = L::load(cpu, load(&a[742]));
+    a.write(789, n1362.store());
+    let X5_00 = L::load(cpu, a.read(587));
+    let w4_4 = L::load(cpu, a.read(741));
+    let X5_01_unscaled = L::load(cpu, a.read(586));
+    let w4_3 = L::load(cpu, a.read(740));
+    let X5_42_neg = L::load(cpu, a.read(759));
+    let w4_2 = L::load(cpu, a.read(514));
+    let w5_t4 = L::load(cpu, a.read(648));
+    let n1640 = L::load(cpu, a.read(595));
+    let w4_5 = L::load(cpu, a.read(742));
     let w5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_5 * X5_00,
@@ -1480,18 +1481,18 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[790], w5_4.store());
+    a.write(790, w5_4.store());
     let n1713 = wd4_4 * X5_01_unscaled;
-    store(&a[791], n1713.store());
+    a.write(791, n1713.store());
     let n1717 = wd4_5 * X5_01_unscaled;
-    store(&a[792], n1717.store());
+    a.write(792, n1717.store());
     let n1730 = wd4_4 * X5_00;
-    store(&a[793], n1730.store());
+    a.write(793, n1730.store());
     let n1734 = wd4_5 * X5_00;
-    store(&a[794], n1734.store());
-    let wd4_2 = L::load(cpu, load(&a[626]));
-    let wd4_1 = L::load(cpu, load(&a[628]));
-    let n1737 = L::load(cpu, load(&a[629]));
+    a.write(794, n1734.store());
+    let wd4_2 = L::load(cpu, a.read(626));
+    let wd4_1 = L::load(cpu, a.read(628));
+    let n1737 = L::load(cpu, a.read(629));
     let wd5_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd4_4,
@@ -1500,28 +1501,28 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         );
     let wd5_t6 = L::c(cpu, 0.000003673205103346574) * wd4_5;
     let wd5_5 = wd5_t5 - wd5_t6;
-    store(&a[795], wd5_5.store());
+    a.write(795, wd5_5.store());
     let n1929 = wd5_t6 - wd5_t5;
-    store(&a[796], n1929.store());
-    let X6_00 = L::load(cpu, load(&a[653]));
-    let w5_3 = L::load(cpu, load(&a[762]));
-    let X6_01_unscaled = L::load(cpu, load(&a[652]));
+    a.write(796, n1929.store());
+    let X6_00 = L::load(cpu, a.read(653));
+    let w5_3 = L::load(cpu, a.read(762));
+    let X6_01_unscaled = L::load(cpu, a.read(652));
     let n2157 = (-L::c(cpu, 0.000003673205103346574))
         .madd(w5_4 * X6_01_unscaled, w5_3 * X6_00);
-    store(&a[797], n2157.store());
+    a.write(797, n2157.store());
     let n2161 = w5_3 * X6_01_unscaled;
-    store(&a[798], n2161.store());
+    a.write(798, n2161.store());
     let n2163 = w5_4 * X6_00;
-    store(&a[799], n2163.store());
+    a.write(799, n2163.store());
     let n2216 = wd5_5 * X6_01_unscaled;
-    store(&a[800], n2216.store());
+    a.write(800, n2216.store());
     let n2226 = wd5_5 * X6_00;
-    store(&a[801], n2226.store());
+    a.write(801, n2226.store());
     let wd6_t1 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    store(&a[802], wd6_t1.store());
+    a.write(802, wd6_t1.store());
 }
 /// Task 13 `f_3^1..9+adot_3^1..10+F_3+…`: 127 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -1530,112 +1531,112 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[533]));
-    let v3_0 = L::load(cpu, load(&a[530]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_0 = L::load(cpu, a.read(533));
+    let v3_0 = L::load(cpu, a.read(530));
     let ebar3_0 = w3_0 - v3_0;
-    let w3_1 = L::load(cpu, load(&a[502]));
-    let v3_1 = L::load(cpu, load(&a[531]));
+    let w3_1 = L::load(cpu, a.read(502));
+    let v3_1 = L::load(cpu, a.read(531));
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[816], ebar3_1.store());
-    let w3_2 = L::load(cpu, load(&a[467]));
-    let f3_1_t2 = L::load(cpu, load(&a[576]));
+    a.write(816, ebar3_1.store());
+    let w3_2 = L::load(cpu, a.read(467));
+    let f3_1_t2 = L::load(cpu, a.read(576));
     let f3_1_t7 = w3_2 * f3_1_t2;
-    let f3_1_t3 = L::load(cpu, load(&a[577]));
+    let f3_1_t3 = L::load(cpu, a.read(577));
     let f3_1_t8 = w3_1 * f3_1_t3;
-    let f3_1_t1 = L::load(cpu, load(&a[619]));
+    let f3_1_t1 = L::load(cpu, a.read(619));
     let f3_1_t11 = w3_1 * f3_1_t1;
     let f3_1_t12 = w3_0 * f3_1_t2;
-    let f3_1_t9 = L::load(cpu, load(&a[620]));
-    let f3_1_t10 = L::load(cpu, load(&a[578]));
+    let f3_1_t9 = L::load(cpu, a.read(620));
+    let f3_1_t10 = L::load(cpu, a.read(578));
     let f3_1_1 = f3_1_t9 + f3_1_t10;
     let f3_2_2 = f3_1_t11 + f3_1_t12;
-    store(&a[817], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[616]));
+    a.write(817, f3_2_2.store());
+    let wd3_0 = L::load(cpu, a.read(616));
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t7);
     let adot3_1_t1 = ebar3_1 * f3_1_1;
     let n711 = ebar3_0.madd(f3_1_0, adot3_1_t1);
-    store(&a[818], n711.store());
+    a.write(818, n711.store());
     let f3_3_0 = f3_1_t7 + f3_1_t8;
     let adot3_2_t1 = ebar3_0 * f3_3_0;
-    let f3_2_1 = L::load(cpu, load(&a[621]));
+    let f3_2_1 = L::load(cpu, a.read(621));
     let n723 = ebar3_1.madd(f3_2_1, -adot3_2_t1);
-    store(&a[819], n723.store());
-    let wd3_2 = L::load(cpu, load(&a[615]));
+    a.write(819, n723.store());
+    let wd3_2 = L::load(cpu, a.read(615));
     let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
-    let p3_3 = L::load(cpu, load(&a[148]));
-    let ebar3_2 = L::load(cpu, load(&a[505]));
+    let p3_3 = L::load(cpu, a.read(148));
+    let ebar3_2 = L::load(cpu, a.read(505));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
-    store(&a[371], adot3_3.store());
+    a.write(371, adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
-    let f3_4_t2 = L::load(cpu, load(&a[622]));
+    let f3_4_t2 = L::load(cpu, a.read(622));
     let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
-    let wd3_1 = L::load(cpu, load(&a[617]));
+    let wd3_1 = L::load(cpu, a.read(617));
     let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    let p3_4 = L::load(cpu, load(&a[149]));
+    let p3_4 = L::load(cpu, a.read(149));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[372], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[579]));
+    a.write(372, adot3_4.store());
+    let f3_5_t1 = L::load(cpu, a.read(579));
     let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[820], f3_5_0.store());
+    a.write(820, f3_5_0.store());
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    store(&a[821], f3_5_2.store());
+    a.write(821, f3_5_2.store());
     let n763 = L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0);
-    store(&a[822], n763.store());
+    a.write(822, n763.store());
     let f3_6_0_unscaled = f3_4_t1 - f3_5_t1;
     let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
-    store(&a[823], f3_6_1.store());
+    a.write(823, f3_6_1.store());
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_1);
-    store(&a[824], f3_6_2.store());
+    a.write(824, f3_6_2.store());
     let n776 = L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled);
-    store(&a[825], n776.store());
+    a.write(825, n776.store());
     let f3_7_3_unscaled = f3_4_t1 + f3_5_t1;
-    store(&a[826], f3_7_3_unscaled.store());
-    let wd3_4 = L::load(cpu, load(&a[784]));
-    let f3_1_t6 = L::load(cpu, load(&a[785]));
-    let f3_1_t4 = L::load(cpu, load(&a[537]));
+    a.write(826, f3_7_3_unscaled.store());
+    let wd3_4 = L::load(cpu, a.read(784));
+    let f3_1_t6 = L::load(cpu, a.read(785));
+    let f3_1_t4 = L::load(cpu, a.read(537));
     let f3_7_2 = wd3_4
         + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
-    store(&a[827], f3_7_2.store());
-    let f3_7_1 = L::load(cpu, load(&a[558]));
+    a.write(827, f3_7_2.store());
+    let f3_7_1 = L::load(cpu, a.read(558));
     let n820 = ebar3_1 * f3_7_1;
-    store(&a[828], n820.store());
-    let ebar2_0 = L::load(cpu, load(&a[720]));
+    a.write(828, n820.store());
+    let ebar2_0 = L::load(cpu, a.read(720));
     let n829 = ebar2_0 * f3_4_0;
-    store(&a[829], n829.store());
+    a.write(829, n829.store());
     let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    store(&a[830], f3_8_4_unscaled.store());
-    let f3_1_t5 = L::load(cpu, load(&a[557]));
-    let wd3_3 = L::load(cpu, load(&a[618]));
+    a.write(830, f3_8_4_unscaled.store());
+    let f3_1_t5 = L::load(cpu, a.read(557));
+    let wd3_3 = L::load(cpu, a.read(618));
     let f3_8_2 = (-L::c(cpu, 2.0))
         .madd(w3_1 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
-    store(&a[831], f3_8_2.store());
+    a.write(831, f3_8_2.store());
     let n870 = (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2);
-    store(&a[832], n870.store());
+    a.write(832, n870.store());
     let n878 = ebar2_0 * f3_4_1;
-    store(&a[833], n878.store());
+    a.write(833, n878.store());
     let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
     let n912 = ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2);
-    store(&a[834], n912.store());
+    a.write(834, n912.store());
     let n919 = ebar2_0 * f3_9_5_unscaled;
-    store(&a[835], n919.store());
+    a.write(835, n919.store());
     let n957 = ebar2_0 * f3_7_1;
-    store(&a[836], n957.store());
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_8 = L::load(cpu, load(&a[263]));
+    a.write(836, n957.store());
+    let a3_6 = L::load(cpu, a.read(261));
+    let a3_5 = L::load(cpu, a.read(260));
+    let a3_4 = L::load(cpu, a.read(259));
+    let a3_3 = L::load(cpu, a.read(258));
+    let a3_2 = L::load(cpu, a.read(257));
+    let a3_1 = L::load(cpu, a.read(256));
+    let a3_8 = L::load(cpu, a.read(263));
     let n3800 = (-a3_8)
         .madd(
             f3_7_1,
@@ -1649,8 +1650,8 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[837], n3800.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
+    a.write(837, n3800.store());
+    let a3_7 = L::load(cpu, a.read(262));
     let n3801 = a3_8
         .madd(
             f3_8_2,
@@ -1672,8 +1673,8 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[838], n3801.store());
-    let a3_9 = L::load(cpu, load(&a[264]));
+    a.write(838, n3801.store());
+    let a3_9 = L::load(cpu, a.read(264));
     let n3818 = (-a3_9)
         .madd(
             f3_8_2,
@@ -1691,13 +1692,13 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[839], n3818.store());
+    a.write(839, n3818.store());
     let n3822 = (-L::c(cpu, 2.0))
         .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1));
-    store(&a[840], n3822.store());
+    a.write(840, n3822.store());
 }
 /// Task 14 `adot_3^1..2,5..10+F_3+…`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -1706,44 +1707,44 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_4 = L::load(cpu, load(&a[736]));
-    let v3_4 = L::load(cpu, load(&a[555]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_4 = L::load(cpu, a.read(736));
+    let v3_4 = L::load(cpu, a.read(555));
     let ebar3_4 = w3_4 - v3_4;
-    let ebar3_2 = L::load(cpu, load(&a[505]));
-    let f3_2_2 = L::load(cpu, load(&a[817]));
+    let ebar3_2 = L::load(cpu, a.read(505));
+    let f3_2_2 = L::load(cpu, a.read(817));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let n711 = L::load(cpu, load(&a[818]));
+    let p3_1 = L::load(cpu, a.read(146));
+    let n711 = L::load(cpu, a.read(818));
     let adot3_1 = p3_1 * (n711 - adot3_1_t2);
-    store(&a[369], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[147]));
-    let n723 = L::load(cpu, load(&a[819]));
+    a.write(369, adot3_1.store());
+    let p3_2 = L::load(cpu, a.read(147));
+    let n723 = L::load(cpu, a.read(819));
     let adot3_2 = p3_2 * (adot3_1_t2 + n723);
-    store(&a[370], adot3_2.store());
-    let p3_5 = L::load(cpu, load(&a[150]));
-    let f3_5_2 = L::load(cpu, load(&a[821]));
-    let n763 = L::load(cpu, load(&a[822]));
+    a.write(370, adot3_2.store());
+    let p3_5 = L::load(cpu, a.read(150));
+    let f3_5_2 = L::load(cpu, a.read(821));
+    let n763 = L::load(cpu, a.read(822));
     let adot3_5 = p3_5 * (ebar3_2.madd(f3_5_2, n763));
-    store(&a[373], adot3_5.store());
-    let p3_6 = L::load(cpu, load(&a[151]));
-    let f3_6_2 = L::load(cpu, load(&a[824]));
-    let f3_6_1 = L::load(cpu, load(&a[823]));
-    let ebar3_1 = L::load(cpu, load(&a[816]));
-    let n776 = L::load(cpu, load(&a[825]));
+    a.write(373, adot3_5.store());
+    let p3_6 = L::load(cpu, a.read(151));
+    let f3_6_2 = L::load(cpu, a.read(824));
+    let f3_6_1 = L::load(cpu, a.read(823));
+    let ebar3_1 = L::load(cpu, a.read(816));
+    let n776 = L::load(cpu, a.read(825));
     let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, ebar3_1.madd(f3_6_1, n776)));
-    store(&a[374], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let n829 = L::load(cpu, load(&a[829]));
-    let f3_5_0 = L::load(cpu, load(&a[820]));
-    let f3_7_3_unscaled = L::load(cpu, load(&a[826]));
-    let ebar3_3 = L::load(cpu, load(&a[536]));
-    let f3_7_2 = L::load(cpu, load(&a[827]));
-    let n820 = L::load(cpu, load(&a[828]));
+    a.write(374, adot3_6.store());
+    let p3_7 = L::load(cpu, a.read(152));
+    let n829 = L::load(cpu, a.read(829));
+    let f3_5_0 = L::load(cpu, a.read(820));
+    let f3_7_3_unscaled = L::load(cpu, a.read(826));
+    let ebar3_3 = L::load(cpu, a.read(536));
+    let f3_7_2 = L::load(cpu, a.read(827));
+    let n820 = L::load(cpu, a.read(828));
     let adot3_7 = p3_7
         * ((-L::c(cpu, 0.000001076249095280546))
             .madd(
@@ -1755,11 +1756,11 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(ebar3_3 * f3_7_3_unscaled, ebar3_2.madd(f3_7_2, n820)),
                     ),
             ));
-    store(&a[375], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[153]));
-    let n878 = L::load(cpu, load(&a[833]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[830]));
-    let n870 = L::load(cpu, load(&a[832]));
+    a.write(375, adot3_7.store());
+    let p3_8 = L::load(cpu, a.read(153));
+    let n878 = L::load(cpu, a.read(833));
+    let f3_8_4_unscaled = L::load(cpu, a.read(830));
+    let n870 = L::load(cpu, a.read(832));
     let adot3_8 = p3_8
         * (L::c(cpu, 0.000001076249095280546)
             .madd(
@@ -1767,28 +1768,28 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 2.0))
                     .madd(ebar3_4 * f3_8_4_unscaled, (-ebar3_3).madd(f3_6_1, n870)),
             ));
-    store(&a[376], adot3_8.store());
-    let p3_9 = L::load(cpu, load(&a[154]));
-    let n919 = L::load(cpu, load(&a[835]));
-    let n912 = L::load(cpu, load(&a[834]));
+    a.write(376, adot3_8.store());
+    let p3_9 = L::load(cpu, a.read(154));
+    let n919 = L::load(cpu, a.read(835));
+    let n912 = L::load(cpu, a.read(834));
     let adot3_9 = p3_9
         * ((-L::c(cpu, 0.000002152498190561092))
             .madd(n919, (-ebar3_4).madd(f3_5_2, ebar3_3.madd(f3_6_2, -n912))));
-    store(&a[377], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[155]));
-    let n957 = L::load(cpu, load(&a[836]));
-    let f3_8_2 = L::load(cpu, load(&a[831]));
+    a.write(377, adot3_9.store());
+    let p3_10 = L::load(cpu, a.read(155));
+    let n957 = L::load(cpu, a.read(836));
+    let f3_8_2 = L::load(cpu, a.read(831));
     let adot3_10 = p3_10
         * ((-L::c(cpu, 0.000001076249095280546))
             .madd(n957, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[378], adot3_10.store());
-    let a3_8 = L::load(cpu, load(&a[263]));
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let a3_9 = L::load(cpu, load(&a[264]));
+    a.write(378, adot3_10.store());
+    let a3_8 = L::load(cpu, a.read(263));
+    let a3_7 = L::load(cpu, a.read(262));
+    let a3_9 = L::load(cpu, a.read(264));
     let n3820 = (-a3_9)
         .madd(f3_5_2, (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0));
-    store(&a[848], n3820.store());
-    let a3_10 = L::load(cpu, load(&a[265]));
+    a.write(848, n3820.store());
+    let a3_10 = L::load(cpu, a.read(265));
     let n3828 = (-a3_10)
         .madd(
             f3_8_2,
@@ -1798,10 +1799,10 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[849], n3828.store());
+    a.write(849, n3828.store());
 }
 /// Task 15 `f_4^1,5^1,4..8,10+v_5..6+w_5+…`: 67 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -1810,32 +1811,32 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_4 = L::load(cpu, load(&a[741]));
-    let v4_4 = L::load(cpu, load(&a[738]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_4 = L::load(cpu, a.read(741));
+    let v4_4 = L::load(cpu, a.read(738));
     let ebar4_4 = w4_4 - v4_4;
-    store(&a[864], ebar4_4.store());
+    a.write(864, ebar4_4.store());
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[865], f4_1_t5.store());
-    let v4_5 = L::load(cpu, load(&a[739]));
+    a.write(865, f4_1_t5.store());
+    let v4_5 = L::load(cpu, a.read(739));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    store(&a[866], f4_1_t6.store());
-    let w4_0 = L::load(cpu, load(&a[583]));
+    a.write(866, f4_1_t6.store());
+    let w4_0 = L::load(cpu, a.read(583));
     let n1239 = w4_0 * f4_1_t6;
-    store(&a[867], n1239.store());
+    a.write(867, n1239.store());
     let n1249 = w4_0 * f4_1_t5;
-    store(&a[868], n1249.store());
-    let X5_00 = L::load(cpu, load(&a[587]));
-    let X5_01_unscaled = L::load(cpu, load(&a[586]));
-    let v4_3 = L::load(cpu, load(&a[737]));
-    let X5_42_neg = L::load(cpu, load(&a[759]));
-    let v4_2 = L::load(cpu, load(&a[582]));
-    let v5_t4 = L::load(cpu, load(&a[644]));
-    let v5_t1 = L::load(cpu, load(&a[642]));
+    a.write(868, n1249.store());
+    let X5_00 = L::load(cpu, a.read(587));
+    let X5_01_unscaled = L::load(cpu, a.read(586));
+    let v4_3 = L::load(cpu, a.read(737));
+    let X5_42_neg = L::load(cpu, a.read(759));
+    let v4_2 = L::load(cpu, a.read(582));
+    let v5_t4 = L::load(cpu, a.read(644));
+    let v5_t1 = L::load(cpu, a.read(642));
     let v5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_5 * X5_00,
@@ -1854,9 +1855,9 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[869], v5_4.store());
-    let w4_2 = L::load(cpu, load(&a[514]));
-    let w4_1 = L::load(cpu, load(&a[584]));
+    a.write(869, v5_4.store());
+    let w4_2 = L::load(cpu, a.read(514));
+    let w4_1 = L::load(cpu, a.read(584));
     let w5_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w4_4,
@@ -1867,86 +1868,86 @@ fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
                 ),
         );
-    let w4_5 = L::load(cpu, load(&a[742]));
+    let w4_5 = L::load(cpu, a.read(742));
     let w5_t6 = L::c(cpu, 0.000003673205103346574) * w4_5;
     let w5_5 = w5_t5 - w5_t6;
-    store(&a[870], w5_5.store());
-    let w5_0 = L::load(cpu, load(&a[647]));
-    let v5_0 = L::load(cpu, load(&a[643]));
+    a.write(870, w5_5.store());
+    let w5_0 = L::load(cpu, a.read(647));
+    let v5_0 = L::load(cpu, a.read(643));
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[871], ebar5_0.store());
-    let w5_1 = L::load(cpu, load(&a[649]));
-    let v5_1 = L::load(cpu, load(&a[645]));
+    a.write(871, ebar5_0.store());
+    let w5_1 = L::load(cpu, a.read(649));
+    let v5_1 = L::load(cpu, a.read(645));
     let ebar5_1 = w5_1 - v5_1;
-    store(&a[872], ebar5_1.store());
-    let v5_5 = L::load(cpu, load(&a[761]));
+    a.write(872, ebar5_1.store());
+    let v5_5 = L::load(cpu, a.read(761));
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[873], ebar5_5.store());
+    a.write(873, ebar5_5.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[874], f5_1_t1.store());
+    a.write(874, f5_1_t1.store());
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[875], f5_1_t2.store());
-    let v5_2 = L::load(cpu, load(&a[646]));
+    a.write(875, f5_1_t2.store());
+    let v5_2 = L::load(cpu, a.read(646));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
     let f5_1_t7 = w5_t6 - w5_t5;
-    store(&a[876], f5_1_t7.store());
-    let w5_2 = L::load(cpu, load(&a[650]));
+    a.write(876, f5_1_t7.store());
+    let w5_2 = L::load(cpu, a.read(650));
     let f5_1_t8 = w5_2 * f5_1_t2;
-    store(&a[877], f5_1_t8.store());
+    a.write(877, f5_1_t8.store());
     let f5_1_t9 = w5_1 * f5_1_t3;
-    store(&a[878], f5_1_t9.store());
+    a.write(878, f5_1_t9.store());
     let n1781 = f5_1_t9 - f5_1_t8;
-    store(&a[879], n1781.store());
+    a.write(879, n1781.store());
     let f5_1_t10 = w5_2 * f5_1_t1;
-    store(&a[880], f5_1_t10.store());
+    a.write(880, f5_1_t10.store());
     let f5_1_t11 = w5_0 * f5_1_t3;
-    store(&a[881], f5_1_t11.store());
+    a.write(881, f5_1_t11.store());
     let n1785 = f5_1_t10 - f5_1_t11;
-    store(&a[882], n1785.store());
+    a.write(882, n1785.store());
     let f5_1_t12 = w5_1 * f5_1_t1;
-    store(&a[883], f5_1_t12.store());
+    a.write(883, f5_1_t12.store());
     let f5_1_t13 = w5_0 * f5_1_t2;
-    store(&a[884], f5_1_t13.store());
+    a.write(884, f5_1_t13.store());
     let n1789 = f5_1_t13 - f5_1_t12;
-    store(&a[885], n1789.store());
+    a.write(885, n1789.store());
     let n1793 = w5_2 * f5_1_t5;
-    store(&a[886], n1793.store());
+    a.write(886, n1793.store());
     let n1798 = w5_5 * f5_1_t1;
-    store(&a[887], n1798.store());
+    a.write(887, n1798.store());
     let n1814 = w5_0 * f5_1_t5;
-    store(&a[888], n1814.store());
+    a.write(888, n1814.store());
     let f5_1_1 = f5_1_t10 + f5_1_t11;
-    store(&a[889], f5_1_1.store());
+    a.write(889, f5_1_1.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[890], f5_4_t1.store());
+    a.write(890, f5_4_t1.store());
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[891], f5_4_t2.store());
+    a.write(891, f5_4_t2.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    store(&a[892], f5_5_1_unscaled.store());
+    a.write(892, f5_5_1_unscaled.store());
     let n1873 = ebar5_1 * f5_5_1_unscaled;
-    store(&a[893], n1873.store());
+    a.write(893, n1873.store());
     let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[894], f5_6_0_unscaled.store());
+    a.write(894, f5_6_0_unscaled.store());
     let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[895], f5_7_3_unscaled.store());
+    a.write(895, f5_7_3_unscaled.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    store(&a[896], f5_8_4_unscaled.store());
+    a.write(896, f5_8_4_unscaled.store());
     let f5_10_0 = f5_1_t5.madd(f5_1_t7, w5_5 * f5_1_t5);
-    store(&a[897], f5_10_0.store());
-    let X6_00 = L::load(cpu, load(&a[653]));
-    let v5_3 = L::load(cpu, load(&a[760]));
-    let X6_01_unscaled = L::load(cpu, load(&a[652]));
+    a.write(897, f5_10_0.store());
+    let X6_00 = L::load(cpu, a.read(653));
+    let v5_3 = L::load(cpu, a.read(760));
+    let X6_01_unscaled = L::load(cpu, a.read(652));
     let n2112 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_4 * X6_01_unscaled, v5_3 * X6_00);
-    store(&a[898], n2112.store());
+    a.write(898, n2112.store());
     let n2121 = L::c(cpu, 0.000003673205103346574)
         .madd(v5_4 * X6_00, v5_3 * X6_01_unscaled);
-    store(&a[899], n2121.store());
+    a.write(899, n2121.store());
 }
 /// Task 16 `f_4^1..9+adot_4^1..5,7..10+F_4+…`: 127 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -1955,88 +1956,88 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_1 = L::load(cpu, load(&a[584]));
-    let v4_1 = L::load(cpu, load(&a[581]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_1 = L::load(cpu, a.read(584));
+    let v4_1 = L::load(cpu, a.read(581));
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[912], ebar4_1.store());
-    let w4_5 = L::load(cpu, load(&a[742]));
-    let v4_5 = L::load(cpu, load(&a[739]));
+    a.write(912, ebar4_1.store());
+    let w4_5 = L::load(cpu, a.read(742));
+    let v4_5 = L::load(cpu, a.read(739));
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[913], ebar4_5.store());
-    let v4_3 = L::load(cpu, load(&a[737]));
+    a.write(913, ebar4_5.store());
+    let v4_3 = L::load(cpu, a.read(737));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let w4_2 = L::load(cpu, load(&a[514]));
-    let f4_1_t1 = L::load(cpu, load(&a[745]));
+    let w4_2 = L::load(cpu, a.read(514));
+    let f4_1_t1 = L::load(cpu, a.read(745));
     let f4_1_t9 = w4_2 * f4_1_t1;
     let f4_1_t11 = w4_1 * f4_1_t1;
-    let f4_1_t10 = L::load(cpu, load(&a[749]));
+    let f4_1_t10 = L::load(cpu, a.read(749));
     let f4_1_1 = f4_1_t9 + f4_1_t10;
-    let f4_1_t12 = L::load(cpu, load(&a[750]));
+    let f4_1_t12 = L::load(cpu, a.read(750));
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    store(&a[914], f4_2_2.store());
-    let wd4_0 = L::load(cpu, load(&a[627]));
-    let n1215 = L::load(cpu, load(&a[748]));
+    a.write(914, f4_2_2.store());
+    let wd4_0 = L::load(cpu, a.read(627));
+    let n1215 = L::load(cpu, a.read(748));
     let f4_1_0 = wd4_0 + n1215;
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_0 = L::load(cpu, load(&a[585]));
+    let ebar4_0 = L::load(cpu, a.read(585));
     let n1258 = ebar4_0.madd(f4_1_0, adot4_1_t1);
-    store(&a[915], n1258.store());
-    let f4_1_t7 = L::load(cpu, load(&a[746]));
-    let f4_1_t8 = L::load(cpu, load(&a[747]));
+    a.write(915, n1258.store());
+    let f4_1_t7 = L::load(cpu, a.read(746));
+    let f4_1_t8 = L::load(cpu, a.read(747));
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[628]));
+    let wd4_1 = L::load(cpu, a.read(628));
     let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
     let n1270 = ebar4_1.madd(f4_2_1, -adot4_2_t1);
-    store(&a[916], n1270.store());
-    let wd4_2 = L::load(cpu, load(&a[626]));
+    a.write(916, n1270.store());
+    let wd4_2 = L::load(cpu, a.read(626));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let p4_3 = L::load(cpu, load(&a[164]));
-    let ebar4_2 = L::load(cpu, load(&a[743]));
+    let p4_3 = L::load(cpu, a.read(164));
+    let ebar4_2 = L::load(cpu, a.read(743));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[387], adot4_3.store());
+    a.write(387, adot4_3.store());
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    store(&a[917], f4_4_1.store());
-    let p4_4 = L::load(cpu, load(&a[165]));
-    let n1294 = L::load(cpu, load(&a[753]));
+    a.write(917, f4_4_1.store());
+    let p4_4 = L::load(cpu, a.read(165));
+    let n1294 = L::load(cpu, a.read(753));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0).madd(n1294, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[388], adot4_4.store());
+    a.write(388, adot4_4.store());
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
-    store(&a[918], f4_5_2.store());
-    let p4_5 = L::load(cpu, load(&a[166]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[754]));
+    a.write(918, f4_5_2.store());
+    let p4_5 = L::load(cpu, a.read(166));
+    let f4_5_1_unscaled = L::load(cpu, a.read(754));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
                 f4_5_2,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[389], adot4_5.store());
+    a.write(389, adot4_5.store());
     let f4_6_t1 = L::c(cpu, 2.0) * f4_1_t11;
-    store(&a[919], f4_6_t1.store());
+    a.write(919, f4_6_t1.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    store(&a[920], f4_6_2.store());
-    let n1249 = L::load(cpu, load(&a[868]));
+    a.write(920, f4_6_2.store());
+    let n1249 = L::load(cpu, a.read(868));
     let f4_7_t1 = (-L::c(cpu, 2.0)).madd(n1249, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
-    let n1362 = L::load(cpu, load(&a[789]));
+    let n1362 = L::load(cpu, a.read(789));
     let f4_7_1 = f4_7_t1 + n1362;
-    store(&a[921], f4_7_1.store());
-    let wd4_4 = L::load(cpu, load(&a[788]));
-    let n1239 = L::load(cpu, load(&a[867]));
+    a.write(921, f4_7_1.store());
+    let wd4_4 = L::load(cpu, a.read(788));
+    let n1239 = L::load(cpu, a.read(867));
     let f4_7_2 = wd4_4
         + ((-L::c(cpu, 2.0)).madd(n1239, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let ebar4_4 = L::load(cpu, load(&a[864]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[756]));
-    let ebar4_3 = L::load(cpu, load(&a[744]));
+    let p4_7 = L::load(cpu, a.read(168));
+    let ebar4_4 = L::load(cpu, a.read(864));
+    let f4_7_3_unscaled = L::load(cpu, a.read(756));
+    let ebar4_3 = L::load(cpu, a.read(744));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -2051,37 +2052,37 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[391], adot4_7.store());
-    let f4_1_t5 = L::load(cpu, load(&a[865]));
-    let f4_1_t6 = L::load(cpu, load(&a[866]));
+    a.write(391, adot4_7.store());
+    let f4_1_t5 = L::load(cpu, a.read(865));
+    let f4_1_t6 = L::load(cpu, a.read(866));
     let n1406 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5));
-    store(&a[922], n1406.store());
-    let wd4_5 = L::load(cpu, load(&a[786]));
+    a.write(922, n1406.store());
+    let wd4_5 = L::load(cpu, a.read(786));
     let f4_8_0 = wd4_5 - f4_7_t1;
-    store(&a[923], f4_8_0.store());
-    let f4_8_4_unscaled = L::load(cpu, load(&a[757]));
+    a.write(923, f4_8_0.store());
+    let f4_8_4_unscaled = L::load(cpu, a.read(757));
     let n1417 = ebar4_4 * f4_8_4_unscaled;
-    store(&a[924], n1417.store());
-    let f4_4_t1 = L::load(cpu, load(&a[751]));
-    let f4_4_t2 = L::load(cpu, load(&a[752]));
+    a.write(924, n1417.store());
+    let f4_4_t1 = L::load(cpu, a.read(751));
+    let f4_4_t2 = L::load(cpu, a.read(752));
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let n1450 = ebar4_0 * f4_7_2;
-    store(&a[925], n1450.store());
+    a.write(925, n1450.store());
     let n1461 = ebar4_5 * f4_9_5_unscaled;
-    store(&a[926], n1461.store());
+    a.write(926, n1461.store());
     let n1492 = ebar4_4 * f4_7_2;
-    store(&a[927], n1492.store());
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_4 = L::load(cpu, load(&a[275]));
+    a.write(927, n1492.store());
+    let a4_3 = L::load(cpu, a.read(274));
+    let a4_1 = L::load(cpu, a.read(272));
+    let a4_2 = L::load(cpu, a.read(273));
+    let a4_4 = L::load(cpu, a.read(275));
     let n3605 = a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1));
-    store(&a[928], n3605.store());
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let n3602 = L::load(cpu, load(&a[764]));
-    let a4_7 = L::load(cpu, load(&a[278]));
+    a.write(928, n3605.store());
+    let a4_6 = L::load(cpu, a.read(277));
+    let a4_5 = L::load(cpu, a.read(276));
+    let n3602 = L::load(cpu, a.read(764));
+    let a4_7 = L::load(cpu, a.read(278));
     let n3629 = a4_7
         .madd(
             f4_7_2,
@@ -2096,10 +2097,10 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[929], n3629.store());
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let n3614 = L::load(cpu, load(&a[765]));
-    let a4_9 = L::load(cpu, load(&a[280]));
+    a.write(929, n3629.store());
+    let a4_8 = L::load(cpu, a.read(279));
+    let n3614 = L::load(cpu, a.read(765));
+    let a4_9 = L::load(cpu, a.read(280));
     let n3652 = (-a4_9)
         .madd(
             f4_7_2,
@@ -2118,8 +2119,8 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[930], n3652.store());
-    let a4_10 = L::load(cpu, load(&a[281]));
+    a.write(930, n3652.store());
+    let a4_10 = L::load(cpu, a.read(281));
     let n3663 = a4_10
         .madd(
             f4_7_2,
@@ -2129,17 +2130,17 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[931], n3663.store());
+    a.write(931, n3663.store());
     let n3664 = a4_10
         .madd(
             f4_8_0,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[932], n3664.store());
+    a.write(932, n3664.store());
 }
 /// Task 17 `adot_4^1..2,6,8..10+F_4+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -2148,47 +2149,47 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar4_2 = L::load(cpu, load(&a[743]));
-    let f4_2_2 = L::load(cpu, load(&a[914]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar4_2 = L::load(cpu, a.read(743));
+    let f4_2_2 = L::load(cpu, a.read(914));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let n1258 = L::load(cpu, load(&a[915]));
+    let p4_1 = L::load(cpu, a.read(162));
+    let n1258 = L::load(cpu, a.read(915));
     let adot4_1 = p4_1 * (n1258 - adot4_1_t2);
-    store(&a[385], adot4_1.store());
-    let p4_2 = L::load(cpu, load(&a[163]));
-    let n1270 = L::load(cpu, load(&a[916]));
+    a.write(385, adot4_1.store());
+    let p4_2 = L::load(cpu, a.read(163));
+    let n1270 = L::load(cpu, a.read(916));
     let adot4_2 = p4_2 * (adot4_1_t2 + n1270);
-    store(&a[386], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[626]));
-    let f4_6_t1 = L::load(cpu, load(&a[919]));
+    a.write(386, adot4_2.store());
+    let wd4_2 = L::load(cpu, a.read(626));
+    let f4_6_t1 = L::load(cpu, a.read(919));
     let f4_6_1 = wd4_2 - f4_6_t1;
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let f4_6_2 = L::load(cpu, load(&a[920]));
-    let ebar4_1 = L::load(cpu, load(&a[912]));
-    let f4_6_0_unscaled = L::load(cpu, load(&a[755]));
-    let ebar4_0 = L::load(cpu, load(&a[585]));
+    let p4_6 = L::load(cpu, a.read(167));
+    let f4_6_2 = L::load(cpu, a.read(920));
+    let ebar4_1 = L::load(cpu, a.read(912));
+    let f4_6_0_unscaled = L::load(cpu, a.read(755));
+    let ebar4_0 = L::load(cpu, a.read(585));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[390], adot4_6.store());
-    let n1406 = L::load(cpu, load(&a[922]));
-    let wd4_3 = L::load(cpu, load(&a[787]));
+    a.write(390, adot4_6.store());
+    let n1406 = L::load(cpu, a.read(922));
+    let wd4_3 = L::load(cpu, a.read(787));
     let f4_8_2 = n1406 - wd4_3;
     let f4_8_3 = f4_6_t1 - wd4_2;
-    let p4_8 = L::load(cpu, load(&a[169]));
-    let f4_4_1 = L::load(cpu, load(&a[917]));
-    let ebar4_5 = L::load(cpu, load(&a[913]));
-    let n1417 = L::load(cpu, load(&a[924]));
-    let ebar4_3 = L::load(cpu, load(&a[744]));
-    let f4_8_0 = L::load(cpu, load(&a[923]));
+    let p4_8 = L::load(cpu, a.read(169));
+    let f4_4_1 = L::load(cpu, a.read(917));
+    let ebar4_5 = L::load(cpu, a.read(913));
+    let n1417 = L::load(cpu, a.read(924));
+    let ebar4_3 = L::load(cpu, a.read(744));
+    let f4_8_0 = L::load(cpu, a.read(923));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -2199,12 +2200,12 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, ebar4_0 * f4_8_0)),
                     ),
             ));
-    store(&a[392], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[170]));
-    let n1461 = L::load(cpu, load(&a[926]));
-    let f4_5_2 = L::load(cpu, load(&a[918]));
-    let ebar4_4 = L::load(cpu, load(&a[864]));
-    let n1450 = L::load(cpu, load(&a[925]));
+    a.write(392, adot4_8.store());
+    let p4_9 = L::load(cpu, a.read(170));
+    let n1461 = L::load(cpu, a.read(926));
+    let f4_5_2 = L::load(cpu, a.read(918));
+    let ebar4_4 = L::load(cpu, a.read(864));
+    let n1450 = L::load(cpu, a.read(925));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2212,22 +2213,22 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-ebar4_4)
                     .madd(f4_5_2, ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, n1450)))),
             ));
-    store(&a[393], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[171]));
-    let n1492 = L::load(cpu, load(&a[927]));
+    a.write(393, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(171));
+    let n1492 = L::load(cpu, a.read(927));
     let adot4_10 = p4_10 * (ebar4_5.madd(f4_8_0, (-ebar4_3).madd(f4_8_2, n1492)));
-    store(&a[394], adot4_10.store());
-    let n3629 = L::load(cpu, load(&a[929]));
-    let a4_8 = L::load(cpu, load(&a[279]));
+    a.write(394, adot4_10.store());
+    let n3629 = L::load(cpu, a.read(929));
+    let a4_8 = L::load(cpu, a.read(279));
     let n3637 = a4_8.madd(f4_8_2, n3629);
-    store(&a[944], n3637.store());
-    let f4_7_1 = L::load(cpu, load(&a[921]));
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let f4_5_1_unscaled = L::load(cpu, load(&a[754]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let n3605 = L::load(cpu, load(&a[928]));
-    let a4_9 = L::load(cpu, load(&a[280]));
+    a.write(944, n3637.store());
+    let f4_7_1 = L::load(cpu, a.read(921));
+    let a4_7 = L::load(cpu, a.read(278));
+    let a4_6 = L::load(cpu, a.read(277));
+    let f4_5_1_unscaled = L::load(cpu, a.read(754));
+    let a4_5 = L::load(cpu, a.read(276));
+    let n3605 = L::load(cpu, a.read(928));
+    let a4_9 = L::load(cpu, a.read(280));
     let n3653 = (-a4_9)
         .madd(
             f4_8_2,
@@ -2237,9 +2238,9 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     a4_6.madd(f4_6_1, L::c(cpu, 2.0).madd(a4_5 * f4_5_1_unscaled, n3605)),
                 ),
         );
-    store(&a[945], n3653.store());
-    let f4_7_3_unscaled = L::load(cpu, load(&a[756]));
-    let a4_10 = L::load(cpu, load(&a[281]));
+    a.write(945, n3653.store());
+    let f4_7_3_unscaled = L::load(cpu, a.read(756));
+    let a4_10 = L::load(cpu, a.read(281));
     let n3662 = (-a4_10)
         .madd(
             f4_8_2,
@@ -2249,10 +2250,10 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_8_3),
                 ),
         );
-    store(&a[946], n3662.store());
+    a.write(946, n3662.store());
 }
 /// Task 18 `wd_5+v_6`: 20 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -2261,18 +2262,18 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_4 = L::load(cpu, load(&a[869]));
-    let qdr5 = L::load(cpu, load(&a[640]));
-    let n1717 = L::load(cpu, load(&a[792]));
-    let n1713 = L::load(cpu, load(&a[791]));
-    let X5_00 = L::load(cpu, load(&a[587]));
-    let wd4_3 = L::load(cpu, load(&a[787]));
-    let n1710 = L::load(cpu, load(&a[768]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_4 = L::load(cpu, a.read(869));
+    let qdr5 = L::load(cpu, a.read(640));
+    let n1717 = L::load(cpu, a.read(792));
+    let n1713 = L::load(cpu, a.read(791));
+    let X5_00 = L::load(cpu, a.read(587));
+    let wd4_3 = L::load(cpu, a.read(787));
+    let n1710 = L::load(cpu, a.read(768));
     let wd5_3 = qdr5
         .madd(
             v5_4,
@@ -2283,12 +2284,12 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(n1713, wd4_3.madd(X5_00, n1710)),
                 ),
         );
-    store(&a[960], wd5_3.store());
-    let n1734 = L::load(cpu, load(&a[794]));
-    let n1730 = L::load(cpu, load(&a[793]));
-    let X5_01_unscaled = L::load(cpu, load(&a[586]));
-    let n1726 = L::load(cpu, load(&a[769]));
-    let v5_3 = L::load(cpu, load(&a[760]));
+    a.write(960, wd5_3.store());
+    let n1734 = L::load(cpu, a.read(794));
+    let n1730 = L::load(cpu, a.read(793));
+    let X5_01_unscaled = L::load(cpu, a.read(586));
+    let n1726 = L::load(cpu, a.read(769));
+    let v5_3 = L::load(cpu, a.read(760));
     let wd5_4 = (-qdr5)
         .madd(
             v5_3,
@@ -2299,18 +2300,18 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(n1730, (-wd4_3).madd(X5_01_unscaled, n1726)),
                 ),
         );
-    store(&a[961], wd5_4.store());
-    let n2112 = L::load(cpu, load(&a[898]));
-    let n2113 = L::load(cpu, load(&a[773]));
+    a.write(961, wd5_4.store());
+    let n2112 = L::load(cpu, a.read(898));
+    let n2113 = L::load(cpu, a.read(773));
     let v6_3 = L::c(cpu, 0.9999999999932537).madd(n2113, n2112);
-    store(&a[962], v6_3.store());
-    let n2123 = L::load(cpu, load(&a[774]));
-    let n2121 = L::load(cpu, load(&a[899]));
+    a.write(962, v6_3.store());
+    let n2123 = L::load(cpu, a.read(774));
+    let n2121 = L::load(cpu, a.read(899));
     let v6_4 = L::c(cpu, 0.9999999999932537).madd(n2123, -n2121);
-    store(&a[963], v6_4.store());
+    a.write(963, v6_4.store());
 }
 /// Task 19 `v_6..7+w_6..7+f_6^1,3,5,7..8,10+…`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -2319,96 +2320,96 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = L::load(cpu, load(&a[790]));
-    let v5_4 = L::load(cpu, load(&a[869]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_4 = L::load(cpu, a.read(790));
+    let v5_4 = L::load(cpu, a.read(869));
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[976], ebar5_4.store());
-    let f5_8_4_unscaled = L::load(cpu, load(&a[896]));
+    a.write(976, ebar5_4.store());
+    let f5_8_4_unscaled = L::load(cpu, a.read(896));
     let n1991 = ebar5_4 * f5_8_4_unscaled;
-    store(&a[977], n1991.store());
-    let v5_5 = L::load(cpu, load(&a[761]));
+    a.write(977, n1991.store());
+    let v5_5 = L::load(cpu, a.read(761));
     let v6_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[978], v6_5.store());
-    let n2157 = L::load(cpu, load(&a[797]));
-    let X6_01_unscaled = L::load(cpu, load(&a[652]));
-    let w5_5 = L::load(cpu, load(&a[870]));
+    a.write(978, v6_5.store());
+    let n2157 = L::load(cpu, a.read(797));
+    let X6_01_unscaled = L::load(cpu, a.read(652));
+    let w5_5 = L::load(cpu, a.read(870));
     let w6_3 = L::c(cpu, 0.9999999999932537).madd(w5_5 * X6_01_unscaled, n2157);
-    store(&a[979], w6_3.store());
+    a.write(979, w6_3.store());
     let w6_t1 = L::c(cpu, 0.000003673205103346574) * w5_5;
     let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t1);
-    store(&a[980], w6_5.store());
+    a.write(980, w6_5.store());
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[981], ebar6_5.store());
-    let v6_3 = L::load(cpu, load(&a[962]));
+    a.write(981, ebar6_5.store());
+    let v6_3 = L::load(cpu, a.read(962));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    store(&a[982], f6_1_t4.store());
+    a.write(982, f6_1_t4.store());
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
     let f6_1_t7 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t1);
-    store(&a[983], f6_1_t7.store());
-    let w6_1 = L::load(cpu, load(&a[658]));
-    let f6_1_t1 = L::load(cpu, load(&a[674]));
+    a.write(983, f6_1_t7.store());
+    let w6_1 = L::load(cpu, a.read(658));
+    let f6_1_t1 = L::load(cpu, a.read(674));
     let f6_1_t12 = w6_1 * f6_1_t1;
-    store(&a[984], f6_1_t12.store());
-    let w6_0 = L::load(cpu, load(&a[657]));
-    let f6_1_t2 = L::load(cpu, load(&a[675]));
+    a.write(984, f6_1_t12.store());
+    let w6_0 = L::load(cpu, a.read(657));
+    let f6_1_t2 = L::load(cpu, a.read(675));
     let f6_1_t13 = w6_0 * f6_1_t2;
     let n2282 = w6_1 * f6_1_t6;
-    store(&a[985], n2282.store());
-    let w6_2 = L::load(cpu, load(&a[659]));
+    a.write(985, n2282.store());
+    let w6_2 = L::load(cpu, a.read(659));
     let f6_1_t14 = w6_2 * f6_1_t4;
     let f6_1_t15 = w6_0 * f6_1_t6;
     let f6_2_2 = f6_1_t12 + f6_1_t13;
-    store(&a[986], f6_2_2.store());
-    let wd6_2 = L::load(cpu, load(&a[775]));
+    a.write(986, f6_2_2.store());
+    let wd6_2 = L::load(cpu, a.read(775));
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    store(&a[987], f6_3_2.store());
+    a.write(987, f6_3_2.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
-    store(&a[988], f6_5_0.store());
+    a.write(988, f6_5_0.store());
     let n2407 = L::c(cpu, 2.0) * (w6_1 * f6_1_t4);
-    store(&a[989], n2407.store());
+    a.write(989, n2407.store());
     let n2414 = f6_1_t1
         .madd(
             f6_1_t7,
             (-L::c(cpu, 2.0))
                 .madd(f6_1_t15, L::c(cpu, 2.0).madd(f6_1_t14, w6_5 * f6_1_t1)),
         );
-    store(&a[990], n2414.store());
-    let f6_1_t3 = L::load(cpu, load(&a[676]));
+    a.write(990, n2414.store());
+    let f6_1_t3 = L::load(cpu, a.read(676));
     let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t7);
-    store(&a[991], f6_8_1.store());
+    a.write(991, f6_8_1.store());
     let n2557 = f6_1_t14 - f6_1_t15;
-    store(&a[992], n2557.store());
-    let X7_00 = L::load(cpu, load(&a[684]));
-    let X7_01_unscaled = L::load(cpu, load(&a[683]));
+    a.write(992, n2557.store());
+    let X7_00 = L::load(cpu, a.read(684));
+    let X7_01_unscaled = L::load(cpu, a.read(683));
     let X7_32_neg = L::c(cpu, 0.0000002791635878543396)
         .madd(X7_01_unscaled, L::c(cpu, 0.097) * X7_00);
-    store(&a[993], X7_32_neg.store());
-    let v7_t3 = L::load(cpu, load(&a[688]));
-    let v7_t2 = L::load(cpu, load(&a[686]));
-    let v6_2 = L::load(cpu, load(&a[673]));
+    a.write(993, X7_32_neg.store());
+    let v7_t3 = L::load(cpu, a.read(688));
+    let v7_t2 = L::load(cpu, a.read(686));
+    let v6_2 = L::load(cpu, a.read(673));
     let n2647 = (-v6_2)
         .madd(
             X7_32_neg,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(v7_t3, L::c(cpu, 0.07599999999948728) * v7_t2),
         );
-    store(&a[994], n2647.store());
+    a.write(994, n2647.store());
     let w7_t6 = L::c(cpu, 0.000003673205103346574) * w6_5;
-    store(&a[995], w7_t6.store());
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
+    a.write(995, w7_t6.store());
+    let a6_3 = L::load(cpu, a.read(306));
+    let a6_2 = L::load(cpu, a.read(305));
+    let a6_1 = L::load(cpu, a.read(304));
     let n3294 = (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2);
-    store(&a[996], n3294.store());
+    a.write(996, n3294.store());
 }
 /// Task 20 `f_5^1..8,10+adot_5^1..3,6..7+F_5`: 96 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -2417,108 +2418,108 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_3 = L::load(cpu, load(&a[760]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_3 = L::load(cpu, a.read(760));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let w5_2 = L::load(cpu, load(&a[650]));
+    let w5_2 = L::load(cpu, a.read(650));
     let f5_1_t14 = w5_2 * f5_1_t4;
-    let w5_0 = L::load(cpu, load(&a[647]));
-    let f5_1_t6 = L::load(cpu, load(&a[763]));
+    let w5_0 = L::load(cpu, a.read(647));
+    let f5_1_t6 = L::load(cpu, a.read(763));
     let f5_1_t15 = w5_0 * f5_1_t6;
-    let f5_1_t12 = L::load(cpu, load(&a[883]));
-    let f5_1_t13 = L::load(cpu, load(&a[884]));
+    let f5_1_t12 = L::load(cpu, a.read(883));
+    let f5_1_t13 = L::load(cpu, a.read(884));
     let f5_2_2 = f5_1_t12 + f5_1_t13;
-    store(&a[1008], f5_2_2.store());
-    let wd5_0 = L::load(cpu, load(&a[771]));
-    let n1781 = L::load(cpu, load(&a[879]));
+    a.write(1008, f5_2_2.store());
+    let wd5_0 = L::load(cpu, a.read(771));
+    let n1781 = L::load(cpu, a.read(879));
     let f5_1_0 = wd5_0 + n1781;
-    let ebar5_1 = L::load(cpu, load(&a[872]));
-    let f5_1_1 = L::load(cpu, load(&a[889]));
+    let ebar5_1 = L::load(cpu, a.read(872));
+    let f5_1_1 = L::load(cpu, a.read(889));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_0 = L::load(cpu, load(&a[871]));
+    let ebar5_0 = L::load(cpu, a.read(871));
     let n1823 = ebar5_0.madd(f5_1_0, adot5_1_t1);
-    store(&a[1009], n1823.store());
-    let f5_1_t8 = L::load(cpu, load(&a[877]));
-    let f5_1_t9 = L::load(cpu, load(&a[878]));
+    a.write(1009, n1823.store());
+    let f5_1_t8 = L::load(cpu, a.read(877));
+    let f5_1_t9 = L::load(cpu, a.read(878));
     let f5_3_0 = f5_1_t8 + f5_1_t9;
-    let wd5_1 = L::load(cpu, load(&a[772]));
-    let n1785 = L::load(cpu, load(&a[882]));
+    let wd5_1 = L::load(cpu, a.read(772));
+    let n1785 = L::load(cpu, a.read(882));
     let f5_2_1 = wd5_1 + n1785;
     let adot5_2_t1 = ebar5_0 * f5_3_0;
     let n1835 = ebar5_1.madd(f5_2_1, -adot5_2_t1);
-    store(&a[1010], n1835.store());
-    let wd5_2 = L::load(cpu, load(&a[770]));
-    let n1789 = L::load(cpu, load(&a[885]));
+    a.write(1010, n1835.store());
+    let wd5_2 = L::load(cpu, a.read(770));
+    let n1789 = L::load(cpu, a.read(885));
     let f5_3_2 = wd5_2 + n1789;
-    store(&a[1011], f5_3_2.store());
+    a.write(1011, f5_3_2.store());
     let n1842 = adot5_2_t1 - adot5_1_t1;
-    store(&a[1012], n1842.store());
-    let f5_1_t11 = L::load(cpu, load(&a[881]));
+    a.write(1012, n1842.store());
+    let f5_1_t11 = L::load(cpu, a.read(881));
     let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_1);
-    store(&a[1013], f5_4_0.store());
+    a.write(1013, f5_4_0.store());
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_0);
-    store(&a[1014], f5_4_1.store());
+    a.write(1014, f5_4_1.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[1015], f5_5_0.store());
+    a.write(1015, f5_5_0.store());
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    store(&a[1016], f5_5_2.store());
+    a.write(1016, f5_5_2.store());
     let f5_6_t1 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_6_1 = wd5_2 - f5_6_t1;
-    let f5_1_t10 = L::load(cpu, load(&a[880]));
+    let f5_1_t10 = L::load(cpu, a.read(880));
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
-    store(&a[1017], f5_6_2.store());
-    let f5_6_0_unscaled = L::load(cpu, load(&a[894]));
+    a.write(1017, f5_6_2.store());
+    let f5_6_0_unscaled = L::load(cpu, a.read(894));
     let n1890 = ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled));
-    store(&a[1018], n1890.store());
-    let w5_1 = L::load(cpu, load(&a[649]));
-    let n1814 = L::load(cpu, load(&a[888]));
+    a.write(1018, n1890.store());
+    let w5_1 = L::load(cpu, a.read(649));
+    let n1814 = L::load(cpu, a.read(888));
     let f5_7_t1 = (-L::c(cpu, 2.0)).madd(n1814, L::c(cpu, 2.0) * (w5_1 * f5_1_t4));
-    let n1929 = L::load(cpu, load(&a[796]));
+    let n1929 = L::load(cpu, a.read(796));
     let f5_7_1 = f5_7_t1 + n1929;
-    let wd5_4 = L::load(cpu, load(&a[961]));
-    let n1798 = L::load(cpu, load(&a[887]));
-    let f5_1_t7 = L::load(cpu, load(&a[876]));
-    let f5_1_t1 = L::load(cpu, load(&a[874]));
+    let wd5_4 = L::load(cpu, a.read(961));
+    let n1798 = L::load(cpu, a.read(887));
+    let f5_1_t7 = L::load(cpu, a.read(876));
+    let f5_1_t1 = L::load(cpu, a.read(874));
     let f5_7_2 = wd5_4
         + (f5_1_t1
             .madd(
                 f5_1_t7,
                 (-L::c(cpu, 2.0)).madd(f5_1_t15, L::c(cpu, 2.0).madd(f5_1_t14, n1798)),
             ));
-    store(&a[1019], f5_7_2.store());
+    a.write(1019, f5_7_2.store());
     let n1934 = ebar5_1 * f5_7_1;
-    store(&a[1020], n1934.store());
-    let wd5_5 = L::load(cpu, load(&a[795]));
+    a.write(1020, n1934.store());
+    let wd5_5 = L::load(cpu, a.read(795));
     let f5_8_0 = wd5_5 - f5_7_t1;
-    store(&a[1021], f5_8_0.store());
-    let f5_1_t2 = L::load(cpu, load(&a[875]));
-    let w5_5 = L::load(cpu, load(&a[870]));
-    let n1793 = L::load(cpu, load(&a[886]));
-    let wd5_3 = L::load(cpu, load(&a[960]));
+    a.write(1021, f5_8_0.store());
+    let f5_1_t2 = L::load(cpu, a.read(875));
+    let w5_5 = L::load(cpu, a.read(870));
+    let n1793 = L::load(cpu, a.read(886));
+    let wd5_3 = L::load(cpu, a.read(960));
     let f5_8_2 = (-w5_5)
         .madd(
             f5_1_t2,
             (-L::c(cpu, 2.0))
                 .madd(w5_1 * f5_1_t6, (-f5_1_t2).madd(f5_1_t7, L::c(cpu, 2.0) * n1793)),
         ) - wd5_3;
-    store(&a[1022], f5_8_2.store());
+    a.write(1022, f5_8_2.store());
     let f5_8_3 = f5_6_t1 - wd5_2;
-    store(&a[1023], f5_8_3.store());
+    a.write(1023, f5_8_3.store());
     let f5_10_4 = L::c(cpu, 2.0).madd(f5_1_t14 - f5_1_t15, wd5_4);
-    store(&a[1024], f5_10_4.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[892]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_9 = L::load(cpu, load(&a[296]));
+    a.write(1024, f5_10_4.store());
+    let a5_7 = L::load(cpu, a.read(294));
+    let a5_6 = L::load(cpu, a.read(293));
+    let f5_5_1_unscaled = L::load(cpu, a.read(892));
+    let a5_5 = L::load(cpu, a.read(292));
+    let a5_4 = L::load(cpu, a.read(291));
+    let a5_3 = L::load(cpu, a.read(290));
+    let a5_1 = L::load(cpu, a.read(288));
+    let a5_2 = L::load(cpu, a.read(289));
+    let a5_9 = L::load(cpu, a.read(296));
     let n3513 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2536,14 +2537,14 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1025], n3513.store());
-    let f5_7_3_unscaled = L::load(cpu, load(&a[895]));
-    let a5_8 = L::load(cpu, load(&a[295]));
+    a.write(1025, n3513.store());
+    let f5_7_3_unscaled = L::load(cpu, a.read(895));
+    let a5_8 = L::load(cpu, a.read(295));
     let n3514 = a5_9
         .madd(f5_6_2, (-L::c(cpu, 2.0)).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_8_3));
-    store(&a[1026], n3514.store());
-    let f5_10_0 = L::load(cpu, load(&a[897]));
-    let a5_10 = L::load(cpu, load(&a[297]));
+    a.write(1026, n3514.store());
+    let f5_10_0 = L::load(cpu, a.read(897));
+    let a5_10 = L::load(cpu, a.read(297));
     let n3523 = a5_10
         .madd(
             f5_10_0,
@@ -2566,10 +2567,10 @@ fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1027], n3523.store());
+    a.write(1027, n3523.store());
 }
 /// Task 21 `adot_5^1..10+F_5+…`: 89 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -2578,60 +2579,60 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_3 = L::load(cpu, load(&a[762]));
-    let v5_3 = L::load(cpu, load(&a[760]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_3 = L::load(cpu, a.read(762));
+    let v5_3 = L::load(cpu, a.read(760));
     let ebar5_3 = w5_3 - v5_3;
-    let ebar5_2 = L::load(cpu, load(&a[651]));
-    let f5_2_2 = L::load(cpu, load(&a[1008]));
+    let ebar5_2 = L::load(cpu, a.read(651));
+    let f5_2_2 = L::load(cpu, a.read(1008));
     let adot5_1_t2 = ebar5_2 * f5_2_2;
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let n1823 = L::load(cpu, load(&a[1009]));
+    let p5_1 = L::load(cpu, a.read(178));
+    let n1823 = L::load(cpu, a.read(1009));
     let adot5_1 = p5_1 * (n1823 - adot5_1_t2);
-    store(&a[401], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[179]));
-    let n1835 = L::load(cpu, load(&a[1010]));
+    a.write(401, adot5_1.store());
+    let p5_2 = L::load(cpu, a.read(179));
+    let n1835 = L::load(cpu, a.read(1010));
     let adot5_2 = p5_2 * (adot5_1_t2 + n1835);
-    store(&a[402], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[180]));
-    let f5_3_2 = L::load(cpu, load(&a[1011]));
-    let n1842 = L::load(cpu, load(&a[1012]));
+    a.write(402, adot5_2.store());
+    let p5_3 = L::load(cpu, a.read(180));
+    let f5_3_2 = L::load(cpu, a.read(1011));
+    let n1842 = L::load(cpu, a.read(1012));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, n1842));
-    store(&a[403], adot5_3.store());
-    let f5_4_t2 = L::load(cpu, load(&a[891]));
-    let f5_4_t1 = L::load(cpu, load(&a[890]));
+    a.write(403, adot5_3.store());
+    let f5_4_t2 = L::load(cpu, a.read(891));
+    let f5_4_t1 = L::load(cpu, a.read(890));
     let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
-    let p5_4 = L::load(cpu, load(&a[181]));
-    let f5_4_1 = L::load(cpu, load(&a[1014]));
-    let ebar5_1 = L::load(cpu, load(&a[872]));
-    let f5_4_0 = L::load(cpu, load(&a[1013]));
-    let ebar5_0 = L::load(cpu, load(&a[871]));
+    let p5_4 = L::load(cpu, a.read(181));
+    let f5_4_1 = L::load(cpu, a.read(1014));
+    let ebar5_1 = L::load(cpu, a.read(872));
+    let f5_4_0 = L::load(cpu, a.read(1013));
+    let ebar5_0 = L::load(cpu, a.read(871));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[404], adot5_4.store());
-    let p5_5 = L::load(cpu, load(&a[182]));
-    let f5_5_2 = L::load(cpu, load(&a[1016]));
-    let n1873 = L::load(cpu, load(&a[893]));
-    let f5_5_0 = L::load(cpu, load(&a[1015]));
+    a.write(404, adot5_4.store());
+    let p5_5 = L::load(cpu, a.read(182));
+    let f5_5_2 = L::load(cpu, a.read(1016));
+    let n1873 = L::load(cpu, a.read(893));
+    let f5_5_0 = L::load(cpu, a.read(1015));
     let adot5_5 = p5_5
         * (ebar5_2.madd(f5_5_2, L::c(cpu, 2.0).madd(n1873, ebar5_0 * f5_5_0)));
-    store(&a[405], adot5_5.store());
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let f5_6_2 = L::load(cpu, load(&a[1017]));
-    let n1890 = L::load(cpu, load(&a[1018]));
+    a.write(405, adot5_5.store());
+    let p5_6 = L::load(cpu, a.read(183));
+    let f5_6_2 = L::load(cpu, a.read(1017));
+    let n1890 = L::load(cpu, a.read(1018));
     let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1890));
-    store(&a[406], adot5_6.store());
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[873]));
-    let ebar5_4 = L::load(cpu, load(&a[976]));
-    let f5_7_3_unscaled = L::load(cpu, load(&a[895]));
-    let f5_7_2 = L::load(cpu, load(&a[1019]));
-    let n1934 = L::load(cpu, load(&a[1020]));
+    a.write(406, adot5_6.store());
+    let p5_7 = L::load(cpu, a.read(184));
+    let ebar5_5 = L::load(cpu, a.read(873));
+    let ebar5_4 = L::load(cpu, a.read(976));
+    let f5_7_3_unscaled = L::load(cpu, a.read(895));
+    let f5_7_2 = L::load(cpu, a.read(1019));
+    let n1934 = L::load(cpu, a.read(1020));
     let adot5_7 = p5_7
         * ((-ebar5_5)
             .madd(
@@ -2643,12 +2644,12 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(ebar5_3 * f5_7_3_unscaled, ebar5_2.madd(f5_7_2, n1934)),
                     ),
             ));
-    store(&a[407], adot5_7.store());
-    let p5_8 = L::load(cpu, load(&a[185]));
-    let n1991 = L::load(cpu, load(&a[977]));
-    let f5_8_3 = L::load(cpu, load(&a[1023]));
-    let f5_8_2 = L::load(cpu, load(&a[1022]));
-    let f5_8_0 = L::load(cpu, load(&a[1021]));
+    a.write(407, adot5_7.store());
+    let p5_8 = L::load(cpu, a.read(185));
+    let n1991 = L::load(cpu, a.read(977));
+    let f5_8_3 = L::load(cpu, a.read(1023));
+    let f5_8_2 = L::load(cpu, a.read(1022));
+    let f5_8_0 = L::load(cpu, a.read(1021));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -2659,9 +2660,9 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
                     ),
             ));
-    store(&a[408], adot5_8.store());
+    a.write(408, adot5_8.store());
     let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
-    let p5_9 = L::load(cpu, load(&a[186]));
+    let p5_9 = L::load(cpu, a.read(186));
     let adot5_9 = p5_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2672,37 +2673,37 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
-    store(&a[409], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[187]));
-    let f5_10_4 = L::load(cpu, load(&a[1024]));
-    let f5_10_0 = L::load(cpu, load(&a[897]));
+    a.write(409, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(187));
+    let f5_10_4 = L::load(cpu, a.read(1024));
+    let f5_10_0 = L::load(cpu, a.read(897));
     let adot5_10 = p5_10
         * (ebar5_5
             .madd(
                 f5_8_0,
                 ebar5_4.madd(f5_10_4, (-ebar5_3).madd(f5_8_2, ebar5_0 * f5_10_0)),
             ));
-    store(&a[410], adot5_10.store());
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_5 = L::load(cpu, load(&a[292]));
+    a.write(410, adot5_10.store());
+    let a5_4 = L::load(cpu, a.read(291));
+    let a5_2 = L::load(cpu, a.read(289));
+    let a5_1 = L::load(cpu, a.read(288));
+    let a5_3 = L::load(cpu, a.read(290));
+    let a5_5 = L::load(cpu, a.read(292));
     let n3473 = a5_5
         .madd(
             f5_5_2,
             L::c(cpu, 2.0)
                 .madd(a5_4 * f5_4_2_unscaled, (-f5_2_2).madd(a5_1 - a5_2, a5_3 * f5_3_2)),
         );
-    store(&a[1040], n3473.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let a5_9 = L::load(cpu, load(&a[296]));
+    a.write(1040, n3473.store());
+    let a5_7 = L::load(cpu, a.read(294));
+    let a5_8 = L::load(cpu, a.read(295));
+    let a5_9 = L::load(cpu, a.read(296));
     let n3517 = (-L::c(cpu, 2.0))
         .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
-    store(&a[1041], n3517.store());
-    let f5_8_4_unscaled = L::load(cpu, load(&a[896]));
-    let a5_10 = L::load(cpu, load(&a[297]));
+    a.write(1041, n3517.store());
+    let f5_8_4_unscaled = L::load(cpu, a.read(896));
+    let a5_10 = L::load(cpu, a.read(297));
     let n3525 = a5_10
         .madd(
             f5_10_4,
@@ -2712,10 +2713,10 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[1042], n3525.store());
+    a.write(1042, n3525.store());
 }
 /// Task 22 `w_6..7+v_7+f_7^1,7..8,10`: 59 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -2724,69 +2725,69 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_00 = L::load(cpu, load(&a[653]));
-    let w5_5 = L::load(cpu, load(&a[870]));
-    let n2163 = L::load(cpu, load(&a[799]));
-    let n2161 = L::load(cpu, load(&a[798]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_00 = L::load(cpu, a.read(653));
+    let w5_5 = L::load(cpu, a.read(870));
+    let n2163 = L::load(cpu, a.read(799));
+    let n2161 = L::load(cpu, a.read(798));
     let w6_4 = L::c(cpu, 0.9999999999932537)
         .madd(w5_5 * X6_00, -(L::c(cpu, 0.000003673205103346574).madd(n2163, n2161)));
-    store(&a[1056], w6_4.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[683]));
-    let v6_4 = L::load(cpu, load(&a[963]));
-    let X7_00 = L::load(cpu, load(&a[684]));
-    let v6_3 = L::load(cpu, load(&a[962]));
-    let n2647 = L::load(cpu, load(&a[994]));
-    let v6_5 = L::load(cpu, load(&a[978]));
+    a.write(1056, w6_4.store());
+    let X7_01_unscaled = L::load(cpu, a.read(683));
+    let v6_4 = L::load(cpu, a.read(963));
+    let X7_00 = L::load(cpu, a.read(684));
+    let v6_3 = L::load(cpu, a.read(962));
+    let n2647 = L::load(cpu, a.read(994));
+    let v6_5 = L::load(cpu, a.read(978));
     let v7_3 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_5 * X7_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(v6_4 * X7_01_unscaled, v6_3.madd(X7_00, n2647)),
         );
-    store(&a[1057], v7_3.store());
-    let n2664 = L::load(cpu, load(&a[690]));
+    a.write(1057, v7_3.store());
+    let n2664 = L::load(cpu, a.read(690));
     let v7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_5 * X7_00,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(v6_4 * X7_00, (-v6_3).madd(X7_01_unscaled, n2664)),
         );
-    store(&a[1058], v7_4.store());
-    let n2681 = L::load(cpu, load(&a[691]));
+    a.write(1058, v7_4.store());
+    let n2681 = L::load(cpu, a.read(691));
     let v7_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v6_5, L::c(cpu, 0.9999999999932537).madd(v6_4, n2681));
-    store(&a[1059], v7_5.store());
-    let n2753 = L::load(cpu, load(&a[697]));
+    a.write(1059, v7_5.store());
+    let n2753 = L::load(cpu, a.read(697));
     let w7_t5 = L::c(cpu, 0.9999999999932537).madd(w6_4, n2753);
-    let w7_t6 = L::load(cpu, load(&a[995]));
+    let w7_t6 = L::load(cpu, a.read(995));
     let w7_5 = w7_t5 - w7_t6;
-    store(&a[1060], w7_5.store());
+    a.write(1060, w7_5.store());
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
     let f7_1_t7 = w7_t6 - w7_t5;
-    let w7_2 = L::load(cpu, load(&a[698]));
+    let w7_2 = L::load(cpu, a.read(698));
     let f7_1_t14 = w7_2 * f7_1_t4;
-    let w7_0 = L::load(cpu, load(&a[693]));
+    let w7_0 = L::load(cpu, a.read(693));
     let f7_1_t15 = w7_0 * f7_1_t6;
-    let w7_1_neg = L::load(cpu, load(&a[695]));
+    let w7_1_neg = L::load(cpu, a.read(695));
     let f7_7_t1 = (-L::c(cpu, 2.0))
         .madd(w7_0 * f7_1_t5, L::c(cpu, -2.0) * (w7_1_neg * f7_1_t4));
-    store(&a[1061], f7_7_t1.store());
-    let f7_1_t1 = L::load(cpu, load(&a[700]));
+    a.write(1061, f7_7_t1.store());
+    let f7_1_t1 = L::load(cpu, a.read(700));
     let n3030 = f7_1_t1
         .madd(
             f7_1_t7,
             (-L::c(cpu, 2.0))
                 .madd(f7_1_t15, L::c(cpu, 2.0).madd(f7_1_t14, w7_5 * f7_1_t1)),
         );
-    store(&a[1062], n3030.store());
-    let f7_1_t2 = L::load(cpu, load(&a[701]));
+    a.write(1062, n3030.store());
+    let f7_1_t2 = L::load(cpu, a.read(701));
     let n3076 = (-w7_5)
         .madd(
             f7_1_t2,
@@ -2796,14 +2797,14 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-f7_1_t2).madd(f7_1_t7, L::c(cpu, 2.0) * (w7_2 * f7_1_t5)),
                 ),
         );
-    store(&a[1063], n3076.store());
+    a.write(1063, n3076.store());
     let n3160 = f7_1_t14 - f7_1_t15;
-    store(&a[1064], n3160.store());
+    a.write(1064, n3160.store());
     let f7_10_0 = f7_1_t5.madd(f7_1_t7, w7_5 * f7_1_t5);
-    store(&a[1065], f7_10_0.store());
+    a.write(1065, f7_10_0.store());
 }
 /// Task 23 `wd_7`: 8 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -2812,31 +2813,31 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_0 = L::load(cpu, load(&a[776]));
-    let X7_00 = L::load(cpu, load(&a[684]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd6_0 = L::load(cpu, a.read(776));
+    let X7_00 = L::load(cpu, a.read(684));
     let wd7_t1 = wd6_0 * X7_00;
-    store(&a[1072], wd7_t1.store());
-    let wd6_1 = L::load(cpu, load(&a[777]));
-    let X7_01_unscaled = L::load(cpu, load(&a[683]));
+    a.write(1072, wd7_t1.store());
+    let wd6_1 = L::load(cpu, a.read(777));
+    let X7_01_unscaled = L::load(cpu, a.read(683));
     let wd7_t2 = wd6_1 * X7_01_unscaled;
-    store(&a[1073], wd7_t2.store());
-    let wd6_2 = L::load(cpu, load(&a[775]));
+    a.write(1073, wd7_t2.store());
+    let wd6_2 = L::load(cpu, a.read(775));
     let n2780 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd6_2 * X7_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t2, wd7_t1),
         );
-    store(&a[1074], n2780.store());
+    a.write(1074, n2780.store());
     let n2788 = wd6_2 * X7_00;
-    store(&a[1075], n2788.store());
+    a.write(1075, n2788.store());
 }
 /// Task 24 `f_7^1..9+F_7+…`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -2845,104 +2846,104 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let qd7 = L::load(cpu, load(&a[97]));
-    let lambda7 = L::load(cpu, load(&a[208]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d7 = L::load(cpu, a.read(100));
+    let qd_d7 = L::load(cpu, a.read(99));
+    let qd7 = L::load(cpu, a.read(97));
+    let lambda7 = L::load(cpu, a.read(208));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let n2796 = L::load(cpu, load(&a[778]));
+    let n2796 = L::load(cpu, a.read(778));
     let wd7_2 = qddr7 + n2796;
-    let n2780 = L::load(cpu, load(&a[1074]));
-    let v7_t5 = L::load(cpu, load(&a[689]));
-    let qdr7 = L::load(cpu, load(&a[672]));
+    let n2780 = L::load(cpu, a.read(1074));
+    let v7_t5 = L::load(cpu, a.read(689));
+    let qdr7 = L::load(cpu, a.read(672));
     let wd7_0 = (-qdr7).madd(v7_t5, n2780);
-    let w7_0 = L::load(cpu, load(&a[693]));
-    let v7_0 = L::load(cpu, load(&a[687]));
+    let w7_0 = L::load(cpu, a.read(693));
+    let v7_0 = L::load(cpu, a.read(687));
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[1088], ebar7_0.store());
-    let w7_1_neg = L::load(cpu, load(&a[695]));
+    a.write(1088, ebar7_0.store());
+    let w7_1_neg = L::load(cpu, a.read(695));
     let ebar7_1 = v7_t5 - w7_1_neg;
-    store(&a[1089], ebar7_1.store());
-    let w7_2 = L::load(cpu, load(&a[698]));
-    let f7_1_t2 = L::load(cpu, load(&a[701]));
+    a.write(1089, ebar7_1.store());
+    let w7_2 = L::load(cpu, a.read(698));
+    let f7_1_t2 = L::load(cpu, a.read(701));
     let f7_1_t8 = w7_2 * f7_1_t2;
-    let f7_1_t3 = L::load(cpu, load(&a[702]));
+    let f7_1_t3 = L::load(cpu, a.read(702));
     let f7_1_t9 = w7_1_neg * f7_1_t3;
-    let f7_1_t1 = L::load(cpu, load(&a[700]));
+    let f7_1_t1 = L::load(cpu, a.read(700));
     let f7_1_t10 = w7_2 * f7_1_t1;
-    store(&a[1090], f7_1_t10.store());
+    a.write(1090, f7_1_t10.store());
     let f7_1_t11 = w7_0 * f7_1_t3;
-    store(&a[1091], f7_1_t11.store());
+    a.write(1091, f7_1_t11.store());
     let f7_1_t12 = w7_1_neg * f7_1_t1;
     let f7_1_t13 = w7_0 * f7_1_t2;
     let f7_1_2 = f7_1_t12 - f7_1_t13;
-    store(&a[1092], f7_1_2.store());
+    a.write(1092, f7_1_2.store());
     let f7_1_0 = wd7_0 - (f7_1_t8 + f7_1_t9);
-    store(&a[1093], f7_1_0.store());
+    a.write(1093, f7_1_0.store());
     let f7_2_0 = f7_1_t9 - f7_1_t8;
     let adot7_2_t1 = ebar7_0 * f7_2_0;
-    store(&a[1094], adot7_2_t1.store());
+    a.write(1094, adot7_2_t1.store());
     let f7_3_2 = wd7_2 + (f7_1_t12 + f7_1_t13);
-    store(&a[1095], f7_3_2.store());
+    a.write(1095, f7_3_2.store());
     let f7_4_t1 = w7_1_neg * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_2_unscaled = f7_4_t1 + f7_4_t2;
-    store(&a[1096], f7_4_2_unscaled.store());
+    a.write(1096, f7_4_2_unscaled.store());
     let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_0);
-    store(&a[1097], f7_4_1.store());
+    a.write(1097, f7_4_1.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
     let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
-    store(&a[1098], f7_5_0.store());
+    a.write(1098, f7_5_0.store());
     let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t8, wd7_0);
-    store(&a[1099], f7_5_2.store());
+    a.write(1099, f7_5_2.store());
     let n2971 = ebar7_1 * f7_5_1_unscaled;
-    store(&a[1100], n2971.store());
+    a.write(1100, n2971.store());
     let f7_6_0_unscaled = f7_4_t1 + f7_5_t1;
-    store(&a[1101], f7_6_0_unscaled.store());
+    a.write(1101, f7_6_0_unscaled.store());
     let f7_6_1 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
-    store(&a[1102], f7_6_1.store());
+    a.write(1102, f7_6_1.store());
     let f7_7_3_unscaled = f7_4_t1 - f7_5_t1;
-    store(&a[1103], f7_7_3_unscaled.store());
+    a.write(1103, f7_7_3_unscaled.store());
     let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    store(&a[1104], f7_8_4_unscaled.store());
+    a.write(1104, f7_8_4_unscaled.store());
     let f7_9_5_unscaled = f7_4_t1 - f7_4_t2;
-    store(&a[1105], f7_9_5_unscaled.store());
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_2 = L::load(cpu, load(&a[321]));
+    a.write(1105, f7_9_5_unscaled.store());
+    let a7_1 = L::load(cpu, a.read(320));
+    let a7_3 = L::load(cpu, a.read(322));
+    let a7_2 = L::load(cpu, a.read(321));
     let n3195 = f7_2_0.madd(a7_2 - a7_3, a7_1 * f7_1_0);
-    store(&a[1106], n3195.store());
-    let a7_5 = L::load(cpu, load(&a[324]));
+    a.write(1106, n3195.store());
+    let a7_5 = L::load(cpu, a.read(324));
     let n3209 = a7_5 * f7_5_1_unscaled;
-    store(&a[1107], n3209.store());
-    let a7_4 = L::load(cpu, load(&a[323]));
+    a.write(1107, n3209.store());
+    let a7_4 = L::load(cpu, a.read(323));
     let n3214 = a7_5
         .madd(
             f7_5_2,
             L::c(cpu, 2.0)
                 .madd(a7_4 * f7_4_2_unscaled, a7_3.madd(f7_3_2, f7_1_2 * (a7_1 - a7_2))),
         );
-    store(&a[1108], n3214.store());
-    let a7_6 = L::load(cpu, load(&a[325]));
+    a.write(1108, n3214.store());
+    let a7_6 = L::load(cpu, a.read(325));
     let n3215 = a7_6 * f7_6_0_unscaled;
-    store(&a[1109], n3215.store());
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_8 = L::load(cpu, load(&a[327]));
+    a.write(1109, n3215.store());
+    let a7_7 = L::load(cpu, a.read(326));
+    let a7_8 = L::load(cpu, a.read(327));
     let n3240 = (-a7_8).madd(f7_6_1, L::c(cpu, 2.0) * (a7_7 * f7_7_3_unscaled));
-    store(&a[1110], n3240.store());
-    let a7_9 = L::load(cpu, load(&a[328]));
+    a.write(1110, n3240.store());
+    let a7_9 = L::load(cpu, a.read(328));
     let n3256 = (-a7_9)
         .madd(f7_5_2, (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0));
-    store(&a[1111], n3256.store());
+    a.write(1111, n3256.store());
 }
 /// Task 25 `wd_6..7+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -2951,21 +2952,21 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd5_4 = L::load(cpu, load(&a[961]));
-    let wd6_t1 = L::load(cpu, load(&a[802]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd5_4 = L::load(cpu, a.read(961));
+    let wd6_t1 = L::load(cpu, a.read(802));
     let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t1);
-    store(&a[1120], wd6_5.store());
-    let v6_4 = L::load(cpu, load(&a[963]));
-    let qdr6 = L::load(cpu, load(&a[641]));
-    let n2216 = L::load(cpu, load(&a[800]));
-    let X6_01_unscaled = L::load(cpu, load(&a[652]));
-    let X6_00 = L::load(cpu, load(&a[653]));
-    let wd5_3 = L::load(cpu, load(&a[960]));
+    a.write(1120, wd6_5.store());
+    let v6_4 = L::load(cpu, a.read(963));
+    let qdr6 = L::load(cpu, a.read(641));
+    let n2216 = L::load(cpu, a.read(800));
+    let X6_01_unscaled = L::load(cpu, a.read(652));
+    let X6_00 = L::load(cpu, a.read(653));
+    let wd5_3 = L::load(cpu, a.read(960));
     let wd6_3 = qdr6
         .madd(
             v6_4,
@@ -2976,9 +2977,9 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd5_4 * X6_01_unscaled, wd5_3 * X6_00),
                 ),
         );
-    store(&a[1121], wd6_3.store());
-    let n2226 = L::load(cpu, load(&a[801]));
-    let v6_3 = L::load(cpu, load(&a[962]));
+    a.write(1121, wd6_3.store());
+    let n2226 = L::load(cpu, a.read(801));
+    let v6_3 = L::load(cpu, a.read(962));
     let wd6_4 = (-qdr6)
         .madd(
             v6_3,
@@ -2989,27 +2990,27 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd5_4 * X6_00, wd5_3 * X6_01_unscaled)),
                 ),
         );
-    store(&a[1122], wd6_4.store());
+    a.write(1122, wd6_4.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1123], f6_1_t5.store());
+    a.write(1123, f6_1_t5.store());
     let n2416 = L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t1);
-    store(&a[1124], n2416.store());
-    let wd6_0 = L::load(cpu, load(&a[776]));
-    let X7_01_unscaled = L::load(cpu, load(&a[683]));
+    a.write(1124, n2416.store());
+    let wd6_0 = L::load(cpu, a.read(776));
+    let X7_01_unscaled = L::load(cpu, a.read(683));
     let wd7_t3 = wd6_0 * X7_01_unscaled;
-    store(&a[1125], wd7_t3.store());
-    let wd6_1 = L::load(cpu, load(&a[777]));
-    let X7_00 = L::load(cpu, load(&a[684]));
+    a.write(1125, wd7_t3.store());
+    let wd6_1 = L::load(cpu, a.read(777));
+    let X7_00 = L::load(cpu, a.read(684));
     let wd7_t4 = wd6_1 * X7_00;
     let n2786 = L::c(cpu, 0.000003673205103346574).madd(wd7_t4, wd7_t3);
-    store(&a[1126], n2786.store());
+    a.write(1126, n2786.store());
     let n2806 = wd6_4 * X7_01_unscaled;
-    store(&a[1127], n2806.store());
+    a.write(1127, n2806.store());
     let n2810 = wd6_5 * X7_01_unscaled;
-    store(&a[1128], n2810.store());
-    let X7_42_neg = L::load(cpu, load(&a[685]));
-    let wd6_2 = L::load(cpu, load(&a[775]));
-    let wd7_t1 = L::load(cpu, load(&a[1072]));
+    a.write(1128, n2810.store());
+    let X7_42_neg = L::load(cpu, a.read(685));
+    let wd6_2 = L::load(cpu, a.read(775));
+    let wd7_t1 = L::load(cpu, a.read(1072));
     let n2831 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd6_5 * X7_00,
@@ -3028,7 +3029,7 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1129], n2831.store());
+    a.write(1129, n2831.store());
     let wd7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd6_4,
@@ -3041,12 +3042,12 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         );
     let wd7_t6 = L::c(cpu, 0.000003673205103346574) * wd6_5;
     let wd7_5 = wd7_t5 - wd7_t6;
-    store(&a[1130], wd7_5.store());
+    a.write(1130, wd7_5.store());
     let n3031 = wd7_t6 - wd7_t5;
-    store(&a[1131], n3031.store());
+    a.write(1131, n3031.store());
 }
 /// Task 26 `f_6^1,6..8+wd_7+F_6`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -3055,36 +3056,36 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_2 = L::load(cpu, load(&a[659]));
-    let f6_1_t1 = L::load(cpu, load(&a[674]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_2 = L::load(cpu, a.read(659));
+    let f6_1_t1 = L::load(cpu, a.read(674));
     let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[1136], f6_1_t10.store());
-    let f6_1_t12 = L::load(cpu, load(&a[984]));
+    a.write(1136, f6_1_t10.store());
+    let f6_1_t12 = L::load(cpu, a.read(984));
     let f6_6_t1 = L::c(cpu, 2.0) * f6_1_t12;
-    let wd6_2 = L::load(cpu, load(&a[775]));
+    let wd6_2 = L::load(cpu, a.read(775));
     let f6_6_1 = wd6_2 - f6_6_t1;
-    store(&a[1137], f6_6_1.store());
-    let wd6_1 = L::load(cpu, load(&a[777]));
+    a.write(1137, f6_6_1.store());
+    let wd6_1 = L::load(cpu, a.read(777));
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
-    store(&a[1138], f6_6_2.store());
-    let f6_4_t1 = L::load(cpu, load(&a[677]));
-    let f6_5_t1 = L::load(cpu, load(&a[680]));
+    a.write(1138, f6_6_2.store());
+    let f6_4_t1 = L::load(cpu, a.read(677));
+    let f6_5_t1 = L::load(cpu, a.read(680));
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[1139], f6_7_3_unscaled.store());
+    a.write(1139, f6_7_3_unscaled.store());
     let f6_8_3 = f6_6_t1 - wd6_2;
-    store(&a[1140], f6_8_3.store());
-    let n2806 = L::load(cpu, load(&a[1127]));
-    let X7_00 = L::load(cpu, load(&a[684]));
-    let wd6_3 = L::load(cpu, load(&a[1121]));
-    let X7_32_neg = L::load(cpu, load(&a[993]));
-    let wd7_t3 = L::load(cpu, load(&a[1125]));
-    let wd7_t2 = L::load(cpu, load(&a[1073]));
-    let n2810 = L::load(cpu, load(&a[1128]));
+    a.write(1140, f6_8_3.store());
+    let n2806 = L::load(cpu, a.read(1127));
+    let X7_00 = L::load(cpu, a.read(684));
+    let wd6_3 = L::load(cpu, a.read(1121));
+    let X7_32_neg = L::load(cpu, a.read(993));
+    let wd7_t3 = L::load(cpu, a.read(1125));
+    let wd7_t2 = L::load(cpu, a.read(1073));
+    let n2810 = L::load(cpu, a.read(1128));
     let n2813 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             n2810,
@@ -3103,16 +3104,16 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1141], n2813.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let a6_9 = L::load(cpu, load(&a[312]));
+    a.write(1141, n2813.store());
+    let a6_7 = L::load(cpu, a.read(310));
+    let a6_8 = L::load(cpu, a.read(311));
+    let a6_9 = L::load(cpu, a.read(312));
     let n3350 = a6_9
         .madd(f6_6_2, (-L::c(cpu, 2.0)).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_8_3));
-    store(&a[1142], n3350.store());
+    a.write(1142, n3350.store());
 }
 /// Task 27 `f_6^1..2,4..5,7..10+F_6`: 100 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -3121,82 +3122,82 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_2 = L::load(cpu, load(&a[659]));
-    let f6_1_t2 = L::load(cpu, load(&a[675]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_2 = L::load(cpu, a.read(659));
+    let f6_1_t2 = L::load(cpu, a.read(675));
     let f6_1_t8 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[658]));
-    let f6_1_t3 = L::load(cpu, load(&a[676]));
+    let w6_1 = L::load(cpu, a.read(658));
+    let f6_1_t3 = L::load(cpu, a.read(676));
     let f6_1_t9 = w6_1 * f6_1_t3;
-    let w6_0 = L::load(cpu, load(&a[657]));
+    let w6_0 = L::load(cpu, a.read(657));
     let f6_1_t11 = w6_0 * f6_1_t3;
-    let f6_1_t10 = L::load(cpu, load(&a[1136]));
+    let f6_1_t10 = L::load(cpu, a.read(1136));
     let f6_1_1 = f6_1_t10 + f6_1_t11;
-    store(&a[1152], f6_1_1.store());
-    let wd6_0 = L::load(cpu, load(&a[776]));
+    a.write(1152, f6_1_1.store());
+    let wd6_0 = L::load(cpu, a.read(776));
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    store(&a[1153], f6_1_0.store());
+    a.write(1153, f6_1_0.store());
     let f6_3_0 = f6_1_t8 + f6_1_t9;
-    store(&a[1154], f6_3_0.store());
-    let wd6_1 = L::load(cpu, load(&a[777]));
+    a.write(1154, f6_3_0.store());
+    let wd6_1 = L::load(cpu, a.read(777));
     let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
-    store(&a[1155], f6_2_1.store());
+    a.write(1155, f6_2_1.store());
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_1);
-    store(&a[1156], f6_4_0.store());
+    a.write(1156, f6_4_0.store());
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[1157], f6_4_1.store());
+    a.write(1157, f6_4_1.store());
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t8, wd6_0);
-    store(&a[1158], f6_5_2.store());
-    let n2407 = L::load(cpu, load(&a[989]));
-    let f6_1_t5 = L::load(cpu, load(&a[1123]));
+    a.write(1158, f6_5_2.store());
+    let n2407 = L::load(cpu, a.read(989));
+    let f6_1_t5 = L::load(cpu, a.read(1123));
     let f6_7_t1 = (-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, n2407);
-    let n2416 = L::load(cpu, load(&a[1124]));
+    let n2416 = L::load(cpu, a.read(1124));
     let f6_7_1 = f6_7_t1 + n2416;
-    store(&a[1159], f6_7_1.store());
-    let wd6_4 = L::load(cpu, load(&a[1122]));
-    let n2414 = L::load(cpu, load(&a[990]));
+    a.write(1159, f6_7_1.store());
+    let wd6_4 = L::load(cpu, a.read(1122));
+    let n2414 = L::load(cpu, a.read(990));
     let f6_7_2 = wd6_4 + n2414;
-    store(&a[1160], f6_7_2.store());
-    let f6_4_t2 = L::load(cpu, load(&a[678]));
-    let f6_5_t1 = L::load(cpu, load(&a[680]));
+    a.write(1160, f6_7_2.store());
+    let f6_4_t2 = L::load(cpu, a.read(678));
+    let f6_5_t1 = L::load(cpu, a.read(680));
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1161], f6_8_4_unscaled.store());
+    a.write(1161, f6_8_4_unscaled.store());
     let f6_8_t1 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    let n2282 = L::load(cpu, load(&a[985]));
+    let n2282 = L::load(cpu, a.read(985));
     let f6_8_t2 = L::c(cpu, 2.0) * n2282;
-    let wd6_5 = L::load(cpu, load(&a[1120]));
+    let wd6_5 = L::load(cpu, a.read(1120));
     let f6_8_0 = wd6_5 - f6_7_t1;
-    store(&a[1162], f6_8_0.store());
-    let w6_5 = L::load(cpu, load(&a[980]));
-    let f6_1_t7 = L::load(cpu, load(&a[983]));
-    let wd6_3 = L::load(cpu, load(&a[1121]));
+    a.write(1162, f6_8_0.store());
+    let w6_5 = L::load(cpu, a.read(980));
+    let f6_1_t7 = L::load(cpu, a.read(983));
+    let wd6_3 = L::load(cpu, a.read(1121));
     let f6_8_2 = (-w6_5).madd(f6_1_t2, (-f6_1_t2).madd(f6_1_t7, f6_8_t1) - f6_8_t2)
         - wd6_3;
-    store(&a[1163], f6_8_2.store());
-    let f6_4_t1 = L::load(cpu, load(&a[677]));
+    a.write(1163, f6_8_2.store());
+    let f6_4_t1 = L::load(cpu, a.read(677));
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[1164], f6_9_5_unscaled.store());
+    a.write(1164, f6_9_5_unscaled.store());
     let f6_9_1 = wd6_3 + (f6_8_t2 - f6_8_t1);
-    store(&a[1165], f6_9_1.store());
+    a.write(1165, f6_9_1.store());
     let f6_10_0 = f6_1_t5.madd(f6_1_t7, w6_5 * f6_1_t5);
-    store(&a[1166], f6_10_0.store());
-    let f6_1_t4 = L::load(cpu, load(&a[982]));
+    a.write(1166, f6_10_0.store());
+    let f6_1_t4 = L::load(cpu, a.read(982));
     let f6_10_1_neg = f6_1_t4.madd(f6_1_t7, w6_5 * f6_1_t4);
-    store(&a[1167], f6_10_1_neg.store());
-    let n2557 = L::load(cpu, load(&a[992]));
+    a.write(1167, f6_10_1_neg.store());
+    let n2557 = L::load(cpu, a.read(992));
     let f6_10_4 = L::c(cpu, 2.0).madd(n2557, wd6_4);
-    store(&a[1168], f6_10_4.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_2 = L::load(cpu, load(&a[1138]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let n3297 = L::load(cpu, load(&a[703]));
-    let n3294 = L::load(cpu, load(&a[996]));
-    let a6_8 = L::load(cpu, load(&a[311]));
+    a.write(1168, f6_10_4.store());
+    let a6_7 = L::load(cpu, a.read(310));
+    let f6_6_2 = L::load(cpu, a.read(1138));
+    let a6_6 = L::load(cpu, a.read(309));
+    let a6_5 = L::load(cpu, a.read(308));
+    let n3297 = L::load(cpu, a.read(703));
+    let n3294 = L::load(cpu, a.read(996));
+    let a6_8 = L::load(cpu, a.read(311));
     let n3334 = a6_8
         .madd(
             f6_8_2,
@@ -3210,18 +3211,18 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1169], n3334.store());
-    let a6_9 = L::load(cpu, load(&a[312]));
+    a.write(1169, n3334.store());
+    let a6_9 = L::load(cpu, a.read(312));
     let n3353 = (-L::c(cpu, 2.0))
         .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1));
-    store(&a[1170], n3353.store());
-    let n3309 = L::load(cpu, load(&a[705]));
-    let f6_5_0 = L::load(cpu, load(&a[988]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_10 = L::load(cpu, load(&a[313]));
+    a.write(1170, n3353.store());
+    let n3309 = L::load(cpu, a.read(705));
+    let f6_5_0 = L::load(cpu, a.read(988));
+    let a6_4 = L::load(cpu, a.read(307));
+    let a6_3 = L::load(cpu, a.read(306));
+    let a6_2 = L::load(cpu, a.read(305));
+    let a6_1 = L::load(cpu, a.read(304));
+    let a6_10 = L::load(cpu, a.read(313));
     let n3361 = a6_10
         .madd(
             f6_10_0,
@@ -3244,10 +3245,10 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1171], n3361.store());
-    let f6_8_1 = L::load(cpu, load(&a[991]));
-    let f6_6_1 = L::load(cpu, load(&a[1137]));
-    let n3303 = L::load(cpu, load(&a[704]));
+    a.write(1171, n3361.store());
+    let f6_8_1 = L::load(cpu, a.read(991));
+    let f6_6_1 = L::load(cpu, a.read(1137));
+    let n3303 = L::load(cpu, a.read(704));
     let n3362 = (-a6_10)
         .madd(
             f6_10_1_neg,
@@ -3273,7 +3274,7 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1172], n3362.store());
+    a.write(1172, n3362.store());
     let n3364 = a6_10
         .madd(
             f6_10_4,
@@ -3283,10 +3284,10 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[1173], n3364.store());
+    a.write(1173, n3364.store());
 }
 /// Task 28 `adot_6^1..10+…`: 86 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -3295,79 +3296,79 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = L::load(cpu, load(&a[657]));
-    let v6_0 = L::load(cpu, load(&a[654]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_0 = L::load(cpu, a.read(657));
+    let v6_0 = L::load(cpu, a.read(654));
     let ebar6_0 = w6_0 - v6_0;
-    let w6_1 = L::load(cpu, load(&a[658]));
-    let v6_1 = L::load(cpu, load(&a[655]));
+    let w6_1 = L::load(cpu, a.read(658));
+    let v6_1 = L::load(cpu, a.read(655));
     let ebar6_1 = w6_1 - v6_1;
-    let w6_2 = L::load(cpu, load(&a[659]));
-    let v6_2 = L::load(cpu, load(&a[673]));
+    let w6_2 = L::load(cpu, a.read(659));
+    let v6_2 = L::load(cpu, a.read(673));
     let ebar6_2 = w6_2 - v6_2;
-    let w6_3 = L::load(cpu, load(&a[979]));
-    let v6_3 = L::load(cpu, load(&a[962]));
+    let w6_3 = L::load(cpu, a.read(979));
+    let v6_3 = L::load(cpu, a.read(962));
     let ebar6_3 = w6_3 - v6_3;
-    let w6_4 = L::load(cpu, load(&a[1056]));
-    let v6_4 = L::load(cpu, load(&a[963]));
+    let w6_4 = L::load(cpu, a.read(1056));
+    let v6_4 = L::load(cpu, a.read(963));
     let ebar6_4 = w6_4 - v6_4;
-    let f6_1_1 = L::load(cpu, load(&a[1152]));
+    let f6_1_1 = L::load(cpu, a.read(1152));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let f6_2_2 = L::load(cpu, load(&a[986]));
+    let f6_2_2 = L::load(cpu, a.read(986));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[194]));
-    let f6_1_0 = L::load(cpu, load(&a[1153]));
+    let p6_1 = L::load(cpu, a.read(194));
+    let f6_1_0 = L::load(cpu, a.read(1153));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[417], adot6_1.store());
-    let f6_3_0 = L::load(cpu, load(&a[1154]));
+    a.write(417, adot6_1.store());
+    let f6_3_0 = L::load(cpu, a.read(1154));
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[195]));
-    let f6_2_1 = L::load(cpu, load(&a[1155]));
+    let p6_2 = L::load(cpu, a.read(195));
+    let f6_2_1 = L::load(cpu, a.read(1155));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[418], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[196]));
-    let f6_3_2 = L::load(cpu, load(&a[987]));
+    a.write(418, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(196));
+    let f6_3_2 = L::load(cpu, a.read(987));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[419], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[197]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[679]));
-    let f6_4_1 = L::load(cpu, load(&a[1157]));
-    let f6_4_0 = L::load(cpu, load(&a[1156]));
+    a.write(419, adot6_3.store());
+    let p6_4 = L::load(cpu, a.read(197));
+    let f6_4_2_unscaled = L::load(cpu, a.read(679));
+    let f6_4_1 = L::load(cpu, a.read(1157));
+    let f6_4_0 = L::load(cpu, a.read(1156));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[420], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[198]));
-    let f6_5_2 = L::load(cpu, load(&a[1158]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[681]));
-    let f6_5_0 = L::load(cpu, load(&a[988]));
+    a.write(420, adot6_4.store());
+    let p6_5 = L::load(cpu, a.read(198));
+    let f6_5_2 = L::load(cpu, a.read(1158));
+    let f6_5_1_unscaled = L::load(cpu, a.read(681));
+    let f6_5_0 = L::load(cpu, a.read(988));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[421], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[199]));
-    let f6_6_2 = L::load(cpu, load(&a[1138]));
-    let f6_6_1 = L::load(cpu, load(&a[1137]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[682]));
+    a.write(421, adot6_5.store());
+    let p6_6 = L::load(cpu, a.read(199));
+    let f6_6_2 = L::load(cpu, a.read(1138));
+    let f6_6_1 = L::load(cpu, a.read(1137));
+    let f6_6_0_unscaled = L::load(cpu, a.read(682));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[422], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let ebar6_5 = L::load(cpu, load(&a[981]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[1139]));
-    let f6_7_2 = L::load(cpu, load(&a[1160]));
-    let f6_7_1 = L::load(cpu, load(&a[1159]));
+    a.write(422, adot6_6.store());
+    let p6_7 = L::load(cpu, a.read(200));
+    let ebar6_5 = L::load(cpu, a.read(981));
+    let f6_7_3_unscaled = L::load(cpu, a.read(1139));
+    let f6_7_2 = L::load(cpu, a.read(1160));
+    let f6_7_1 = L::load(cpu, a.read(1159));
     let adot6_7 = p6_7
         * ((-ebar6_5)
             .madd(
@@ -3382,13 +3383,13 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[423], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[201]));
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1161]));
-    let f6_8_3 = L::load(cpu, load(&a[1140]));
-    let f6_8_2 = L::load(cpu, load(&a[1163]));
-    let f6_8_1 = L::load(cpu, load(&a[991]));
-    let f6_8_0 = L::load(cpu, load(&a[1162]));
+    a.write(423, adot6_7.store());
+    let p6_8 = L::load(cpu, a.read(201));
+    let f6_8_4_unscaled = L::load(cpu, a.read(1161));
+    let f6_8_3 = L::load(cpu, a.read(1140));
+    let f6_8_2 = L::load(cpu, a.read(1163));
+    let f6_8_1 = L::load(cpu, a.read(991));
+    let f6_8_0 = L::load(cpu, a.read(1162));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
@@ -3403,10 +3404,10 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[424], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[202]));
-    let f6_9_5_unscaled = L::load(cpu, load(&a[1164]));
-    let f6_9_1 = L::load(cpu, load(&a[1165]));
+    a.write(424, adot6_8.store());
+    let p6_9 = L::load(cpu, a.read(202));
+    let f6_9_5_unscaled = L::load(cpu, a.read(1164));
+    let f6_9_1 = L::load(cpu, a.read(1165));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -3417,11 +3418,11 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar6_3.madd(f6_6_2, (-ebar6_0).madd(f6_7_2, ebar6_1 * f6_9_1)),
                     ),
             ));
-    store(&a[425], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[203]));
-    let f6_10_4 = L::load(cpu, load(&a[1168]));
-    let f6_10_1_neg = L::load(cpu, load(&a[1167]));
-    let f6_10_0 = L::load(cpu, load(&a[1166]));
+    a.write(425, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(203));
+    let f6_10_4 = L::load(cpu, a.read(1168));
+    let f6_10_1_neg = L::load(cpu, a.read(1167));
+    let f6_10_0 = L::load(cpu, a.read(1166));
     let adot6_10 = p6_10
         * (ebar6_5
             .madd(
@@ -3436,10 +3437,10 @@ fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[426], adot6_10.store());
+    a.write(426, adot6_10.store());
 }
 /// Task 29 `f_7^1..2,4,6+adot_7^1,3..4+F_7+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -3448,69 +3449,69 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_0 = L::load(cpu, load(&a[687]));
-    let qdr7 = L::load(cpu, load(&a[672]));
-    let n2788 = L::load(cpu, load(&a[1075]));
-    let n2786 = L::load(cpu, load(&a[1126]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v7_0 = L::load(cpu, a.read(687));
+    let qdr7 = L::load(cpu, a.read(672));
+    let n2788 = L::load(cpu, a.read(1075));
+    let n2786 = L::load(cpu, a.read(1126));
     let wd7_1_neg = qdr7.madd(v7_0, L::c(cpu, 0.9999999999932537).madd(n2788, n2786));
-    let f7_1_t10 = L::load(cpu, load(&a[1090]));
-    let f7_1_t11 = L::load(cpu, load(&a[1091]));
+    let f7_1_t10 = L::load(cpu, a.read(1090));
+    let f7_1_t11 = L::load(cpu, a.read(1091));
     let f7_1_1 = f7_1_t10 + f7_1_t11;
-    let ebar7_1 = L::load(cpu, load(&a[1089]));
+    let ebar7_1 = L::load(cpu, a.read(1089));
     let adot7_1_t1 = ebar7_1 * f7_1_1;
-    store(&a[1184], adot7_1_t1.store());
+    a.write(1184, adot7_1_t1.store());
     let f7_2_1 = f7_1_t10 - f7_1_t11 - wd7_1_neg;
-    store(&a[1185], f7_2_1.store());
-    let p7_3 = L::load(cpu, load(&a[212]));
-    let adot7_2_t1 = L::load(cpu, load(&a[1094]));
-    let f7_3_2 = L::load(cpu, load(&a[1095]));
-    let ebar7_2 = L::load(cpu, load(&a[699]));
+    a.write(1185, f7_2_1.store());
+    let p7_3 = L::load(cpu, a.read(212));
+    let adot7_2_t1 = L::load(cpu, a.read(1094));
+    let f7_3_2 = L::load(cpu, a.read(1095));
+    let ebar7_2 = L::load(cpu, a.read(699));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, -(adot7_1_t1 + adot7_2_t1)));
-    store(&a[435], adot7_3.store());
+    a.write(435, adot7_3.store());
     let f7_7_5 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_1_neg);
-    store(&a[1186], f7_7_5.store());
-    let p7_4 = L::load(cpu, load(&a[213]));
-    let f7_4_2_unscaled = L::load(cpu, load(&a[1096]));
-    let ebar7_0 = L::load(cpu, load(&a[1088]));
-    let f7_4_1 = L::load(cpu, load(&a[1097]));
+    a.write(1186, f7_7_5.store());
+    let p7_4 = L::load(cpu, a.read(213));
+    let f7_4_2_unscaled = L::load(cpu, a.read(1096));
+    let ebar7_0 = L::load(cpu, a.read(1088));
+    let f7_4_1 = L::load(cpu, a.read(1097));
     let adot7_4 = p7_4
         * (L::c(cpu, 2.0)
             .madd(ebar7_2 * f7_4_2_unscaled, (-ebar7_0).madd(f7_7_5, ebar7_1 * f7_4_1)));
-    store(&a[436], adot7_4.store());
+    a.write(436, adot7_4.store());
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, -wd7_1_neg);
-    store(&a[1187], f7_6_2.store());
-    let n3209 = L::load(cpu, load(&a[1107]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let f7_6_1 = L::load(cpu, load(&a[1102]));
-    let a7_6 = L::load(cpu, load(&a[325]));
+    a.write(1187, f7_6_2.store());
+    let n3209 = L::load(cpu, a.read(1107));
+    let a7_4 = L::load(cpu, a.read(323));
+    let a7_3 = L::load(cpu, a.read(322));
+    let a7_1 = L::load(cpu, a.read(320));
+    let a7_2 = L::load(cpu, a.read(321));
+    let f7_6_1 = L::load(cpu, a.read(1102));
+    let a7_6 = L::load(cpu, a.read(325));
     let n3221 = a7_6
         .madd(
             f7_6_1,
             L::c(cpu, 2.0)
                 .madd(n3209, a7_4.madd(f7_4_1, f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1))),
         );
-    store(&a[1188], n3221.store());
-    let n3214 = L::load(cpu, load(&a[1108]));
+    a.write(1188, n3221.store());
+    let n3214 = L::load(cpu, a.read(1108));
     let n3222 = a7_6.madd(f7_6_2, n3214);
-    store(&a[1189], n3222.store());
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_9_5_unscaled = L::load(cpu, load(&a[1105]));
-    let a7_9 = L::load(cpu, load(&a[328]));
+    a.write(1189, n3222.store());
+    let a7_8 = L::load(cpu, a.read(327));
+    let a7_7 = L::load(cpu, a.read(326));
+    let f7_9_5_unscaled = L::load(cpu, a.read(1105));
+    let a7_9 = L::load(cpu, a.read(328));
     let n3257 = L::c(cpu, 2.0)
         .madd(a7_9 * f7_9_5_unscaled, a7_8.madd(f7_4_1, a7_7 * f7_7_5));
-    store(&a[1190], n3257.store());
+    a.write(1190, n3257.store());
 }
 /// Task 30 `F_6..7+…`: 71 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -3519,52 +3520,52 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd7 = L::load(cpu, load(&a[97]));
-    let qdr7 = L::load(cpu, load(&a[672]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd7 = L::load(cpu, a.read(97));
+    let qdr7 = L::load(cpu, a.read(672));
     let s7 = qd7 - qdr7;
-    let v7_4 = L::load(cpu, load(&a[1058]));
-    let n2813 = L::load(cpu, load(&a[1141]));
+    let v7_4 = L::load(cpu, a.read(1058));
+    let n2813 = L::load(cpu, a.read(1141));
     let wd7_3 = qdr7.madd(v7_4, n2813);
-    let n2831 = L::load(cpu, load(&a[1129]));
-    let v7_3 = L::load(cpu, load(&a[1057]));
+    let n2831 = L::load(cpu, a.read(1129));
+    let v7_3 = L::load(cpu, a.read(1057));
     let wd7_4 = (-qdr7).madd(v7_3, n2831);
-    let f7_7_t1 = L::load(cpu, load(&a[1061]));
-    let n3031 = L::load(cpu, load(&a[1131]));
+    let f7_7_t1 = L::load(cpu, a.read(1061));
+    let n3031 = L::load(cpu, a.read(1131));
     let f7_7_1 = f7_7_t1 + n3031;
-    store(&a[1200], f7_7_1.store());
-    let n3030 = L::load(cpu, load(&a[1062]));
+    a.write(1200, f7_7_1.store());
+    let n3030 = L::load(cpu, a.read(1062));
     let f7_7_2 = wd7_4 + n3030;
-    store(&a[1201], f7_7_2.store());
-    let wd7_5 = L::load(cpu, load(&a[1130]));
+    a.write(1201, f7_7_2.store());
+    let wd7_5 = L::load(cpu, a.read(1130));
     let f7_8_0 = wd7_5 - f7_7_t1;
-    store(&a[1202], f7_8_0.store());
-    let n3076 = L::load(cpu, load(&a[1063]));
+    a.write(1202, f7_8_0.store());
+    let n3076 = L::load(cpu, a.read(1063));
     let f7_8_2 = n3076 - wd7_3;
-    store(&a[1203], f7_8_2.store());
-    let n3160 = L::load(cpu, load(&a[1064]));
+    a.write(1203, f7_8_2.store());
+    let n3160 = L::load(cpu, a.read(1064));
     let f7_10_4 = L::c(cpu, 2.0).madd(n3160, wd7_4);
-    store(&a[1204], f7_10_4.store());
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let n3222 = L::load(cpu, load(&a[1189]));
-    let a7_8 = L::load(cpu, load(&a[327]));
+    a.write(1204, f7_10_4.store());
+    let a7_7 = L::load(cpu, a.read(326));
+    let n3222 = L::load(cpu, a.read(1189));
+    let a7_8 = L::load(cpu, a.read(327));
     let F7_2 = a7_8.madd(f7_8_2, a7_7.madd(f7_7_2, n3222));
-    store(&a[1205], F7_2.store());
-    let n3221 = L::load(cpu, load(&a[1188]));
-    let a7_9 = L::load(cpu, load(&a[328]));
+    a.write(1205, F7_2.store());
+    let n3221 = L::load(cpu, a.read(1188));
+    let a7_9 = L::load(cpu, a.read(328));
     let F7_1 = (-a7_9).madd(f7_8_2, a7_7.madd(f7_7_1, n3221));
-    let n3215 = L::load(cpu, load(&a[1109]));
-    let f7_5_0 = L::load(cpu, load(&a[1098]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let f7_7_5 = L::load(cpu, load(&a[1186]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n3195 = L::load(cpu, load(&a[1106]));
-    let f7_10_0 = L::load(cpu, load(&a[1065]));
-    let a7_10 = L::load(cpu, load(&a[329]));
+    let n3215 = L::load(cpu, a.read(1109));
+    let f7_5_0 = L::load(cpu, a.read(1098));
+    let a7_5 = L::load(cpu, a.read(324));
+    let f7_7_5 = L::load(cpu, a.read(1186));
+    let a7_4 = L::load(cpu, a.read(323));
+    let n3195 = L::load(cpu, a.read(1106));
+    let f7_10_0 = L::load(cpu, a.read(1065));
+    let a7_10 = L::load(cpu, a.read(329));
     let F7_0 = a7_10
         .madd(
             f7_10_0,
@@ -3579,22 +3580,22 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let f7_6_2 = L::load(cpu, load(&a[1187]));
-    let n3240 = L::load(cpu, load(&a[1110]));
+    let f7_6_2 = L::load(cpu, a.read(1187));
+    let n3240 = L::load(cpu, a.read(1110));
     let F7_3 = (-a7_10).madd(f7_8_2, a7_9.madd(f7_6_2, n3240));
-    store(&a[1206], F7_3.store());
-    let n3256 = L::load(cpu, load(&a[1111]));
+    a.write(1206, F7_3.store());
+    let n3256 = L::load(cpu, a.read(1111));
     let F7_4 = a7_10.madd(f7_10_4, n3256);
-    store(&a[1207], F7_4.store());
-    let n3257 = L::load(cpu, load(&a[1190]));
+    a.write(1207, F7_4.store());
+    let n3257 = L::load(cpu, a.read(1190));
     let F7_5 = a7_10.madd(f7_8_0, n3257);
-    store(&a[1208], F7_5.store());
-    let kd7 = L::load(cpu, load(&a[209]));
+    a.write(1208, F7_5.store());
+    let kd7 = L::load(cpu, a.read(209));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[683]));
+    a.write(432, tau7.store());
+    let X7_01_unscaled = L::load(cpu, a.read(683));
     let F6_t1 = X7_01_unscaled * F7_3;
-    let X7_00 = L::load(cpu, load(&a[684]));
+    let X7_00 = L::load(cpu, a.read(684));
     let F6_t2 = X7_00 * F7_4;
     let n3380 = (-L::c(cpu, 0.0000003563008950246177))
         .madd(
@@ -3606,13 +3607,13 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(F6_t1, (-X7_01_unscaled).madd(F7_1, X7_00 * F7_0)),
                 ),
         );
-    store(&a[1209], n3380.store());
+    a.write(1209, n3380.store());
     let F6_t3 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X7_00 * F7_1,
             L::c(cpu, -0.000003673205103346574) * (X7_01_unscaled * F7_0),
         );
-    store(&a[1210], F6_t3.store());
+    a.write(1210, F6_t3.store());
     let n3394 = L::c(cpu, 0.0000002791635878543396)
         .madd(
             F7_5,
@@ -3623,15 +3624,15 @@ fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(F6_t1, L::c(cpu, 0.9999999999932537).madd(F7_2, F6_t3)),
                 ),
         );
-    store(&a[1211], n3394.store());
+    a.write(1211, n3394.store());
     let n3413 = (-X7_01_unscaled).madd(F7_4, X7_00 * F7_3);
-    store(&a[1212], n3413.store());
+    a.write(1212, n3413.store());
     let F6_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1);
-    store(&a[1213], F6_t4.store());
+    a.write(1213, F6_t4.store());
 }
 /// Task 31 `F_4..6+…`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -3640,31 +3641,31 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd5 = L::load(cpu, load(&a[65]));
-    let qdr5 = L::load(cpu, load(&a[640]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd5 = L::load(cpu, a.read(65));
+    let qdr5 = L::load(cpu, a.read(640));
     let s5 = qd5 - qdr5;
-    let qd6 = L::load(cpu, load(&a[81]));
-    let qdr6 = L::load(cpu, load(&a[641]));
+    let qd6 = L::load(cpu, a.read(81));
+    let qdr6 = L::load(cpu, a.read(641));
     let s6 = qd6 - qdr6;
-    let n3361 = L::load(cpu, load(&a[1171]));
-    let n3380 = L::load(cpu, load(&a[1209]));
+    let n3361 = L::load(cpu, a.read(1171));
+    let n3380 = L::load(cpu, a.read(1209));
     let F6_0 = n3361 + n3380;
-    let n3362 = L::load(cpu, load(&a[1172]));
-    let n3394 = L::load(cpu, load(&a[1211]));
+    let n3362 = L::load(cpu, a.read(1172));
+    let n3394 = L::load(cpu, a.read(1211));
     let F6_1 = n3362 + n3394;
-    let n3334 = L::load(cpu, load(&a[1169]));
-    let F7_5 = L::load(cpu, load(&a[1208]));
-    let F7_4 = L::load(cpu, load(&a[1207]));
-    let X7_42_neg = L::load(cpu, load(&a[685]));
-    let F7_3 = L::load(cpu, load(&a[1206]));
-    let X7_32_neg = L::load(cpu, load(&a[993]));
-    let F7_2 = L::load(cpu, load(&a[1205]));
-    let F6_t3 = L::load(cpu, load(&a[1210]));
+    let n3334 = L::load(cpu, a.read(1169));
+    let F7_5 = L::load(cpu, a.read(1208));
+    let F7_4 = L::load(cpu, a.read(1207));
+    let X7_42_neg = L::load(cpu, a.read(685));
+    let F7_3 = L::load(cpu, a.read(1206));
+    let X7_32_neg = L::load(cpu, a.read(993));
+    let F7_2 = L::load(cpu, a.read(1205));
+    let F6_t3 = L::load(cpu, a.read(1210));
     let F6_2 = n3334
         + (L::c(cpu, 0.07599999999948728)
             .madd(
@@ -3680,50 +3681,50 @@ fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    let kd6 = L::load(cpu, load(&a[193]));
+    let kd6 = L::load(cpu, a.read(193));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[652]));
-    let X6_00 = L::load(cpu, load(&a[653]));
+    a.write(416, tau6.store());
+    let X6_01_unscaled = L::load(cpu, a.read(652));
+    let X6_00 = L::load(cpu, a.read(653));
     let F5_t1 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X6_00 * F6_1,
             L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_0),
         );
-    let n3523 = L::load(cpu, load(&a[1027]));
+    let n3523 = L::load(cpu, a.read(1027));
     let F5_0 = n3523 + ((-X6_01_unscaled).madd(F6_1, X6_00 * F6_0));
-    let n3513 = L::load(cpu, load(&a[1025]));
+    let n3513 = L::load(cpu, a.read(1025));
     let F5_1 = n3513 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, F5_t1));
-    let f5_8_2 = L::load(cpu, load(&a[1022]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let f5_7_2 = L::load(cpu, load(&a[1019]));
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_6_2 = L::load(cpu, load(&a[1017]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let n3473 = L::load(cpu, load(&a[1040]));
+    let f5_8_2 = L::load(cpu, a.read(1022));
+    let a5_8 = L::load(cpu, a.read(295));
+    let f5_7_2 = L::load(cpu, a.read(1019));
+    let a5_7 = L::load(cpu, a.read(294));
+    let f5_6_2 = L::load(cpu, a.read(1017));
+    let a5_6 = L::load(cpu, a.read(293));
+    let n3473 = L::load(cpu, a.read(1040));
     let F5_2 = a5_8.madd(f5_8_2, a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, n3473)))
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F6_2, L::c(cpu, -272241.80840927624) * F5_t1));
-    let kd5 = L::load(cpu, load(&a[177]));
+    let kd5 = L::load(cpu, a.read(177));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
-    let X5_00 = L::load(cpu, load(&a[587]));
-    let X5_01_unscaled = L::load(cpu, load(&a[586]));
+    a.write(400, tau5.store());
+    let X5_00 = L::load(cpu, a.read(587));
+    let X5_01_unscaled = L::load(cpu, a.read(586));
     let n3668 = (-X5_01_unscaled).madd(F5_1, X5_00 * F5_0);
-    store(&a[1216], n3668.store());
+    a.write(1216, n3668.store());
     let F4_t3 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X5_00 * F5_1,
             L::c(cpu, -0.000003673205103346574) * (X5_01_unscaled * F5_0),
         );
     let n3687 = (-L::c(cpu, 0.9999999999932537)).madd(F5_2, F4_t3);
-    store(&a[1217], n3687.store());
+    a.write(1217, n3687.store());
     let n3701 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F5_2, L::c(cpu, -272241.80840927624) * F4_t3);
-    store(&a[1218], n3701.store());
+    a.write(1218, n3701.store());
 }
 /// Task 32 `w_7+adot_7^1..2,5..10+…`: 89 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -3732,20 +3733,20 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_01_unscaled = L::load(cpu, load(&a[683]));
-    let w6_4 = L::load(cpu, load(&a[1056]));
-    let X7_00 = L::load(cpu, load(&a[684]));
-    let w6_3 = L::load(cpu, load(&a[979]));
-    let X7_32_neg = L::load(cpu, load(&a[993]));
-    let w6_2 = L::load(cpu, load(&a[659]));
-    let w7_t3 = L::load(cpu, load(&a[694]));
-    let w7_t2 = L::load(cpu, load(&a[692]));
-    let w6_5 = L::load(cpu, load(&a[980]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X7_01_unscaled = L::load(cpu, a.read(683));
+    let w6_4 = L::load(cpu, a.read(1056));
+    let X7_00 = L::load(cpu, a.read(684));
+    let w6_3 = L::load(cpu, a.read(979));
+    let X7_32_neg = L::load(cpu, a.read(993));
+    let w6_2 = L::load(cpu, a.read(659));
+    let w7_t3 = L::load(cpu, a.read(694));
+    let w7_t2 = L::load(cpu, a.read(692));
+    let w6_5 = L::load(cpu, a.read(980));
     let w7_3 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w6_5 * X7_01_unscaled,
@@ -3764,8 +3765,8 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let X7_42_neg = L::load(cpu, load(&a[685]));
-    let n2733 = L::load(cpu, load(&a[696]));
+    let X7_42_neg = L::load(cpu, a.read(685));
+    let n2733 = L::load(cpu, a.read(696));
     let w7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w6_5 * X7_00,
@@ -3775,51 +3776,51 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-w6_3).madd(X7_01_unscaled, (-w6_2).madd(X7_42_neg, n2733)),
                 ),
         );
-    let v7_3 = L::load(cpu, load(&a[1057]));
+    let v7_3 = L::load(cpu, a.read(1057));
     let ebar7_3 = w7_3 - v7_3;
-    let v7_4 = L::load(cpu, load(&a[1058]));
+    let v7_4 = L::load(cpu, a.read(1058));
     let ebar7_4 = w7_4 - v7_4;
-    let w7_5 = L::load(cpu, load(&a[1060]));
-    let v7_5 = L::load(cpu, load(&a[1059]));
+    let w7_5 = L::load(cpu, a.read(1060));
+    let v7_5 = L::load(cpu, a.read(1059));
     let ebar7_5 = w7_5 - v7_5;
-    let ebar7_2 = L::load(cpu, load(&a[699]));
-    let f7_1_2 = L::load(cpu, load(&a[1092]));
+    let ebar7_2 = L::load(cpu, a.read(699));
+    let f7_1_2 = L::load(cpu, a.read(1092));
     let adot7_1_t2 = ebar7_2 * f7_1_2;
-    let p7_1 = L::load(cpu, load(&a[210]));
-    let adot7_1_t1 = L::load(cpu, load(&a[1184]));
-    let f7_1_0 = L::load(cpu, load(&a[1093]));
-    let ebar7_0 = L::load(cpu, load(&a[1088]));
+    let p7_1 = L::load(cpu, a.read(210));
+    let adot7_1_t1 = L::load(cpu, a.read(1184));
+    let f7_1_0 = L::load(cpu, a.read(1093));
+    let ebar7_0 = L::load(cpu, a.read(1088));
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) + adot7_1_t2);
-    store(&a[433], adot7_1.store());
-    let p7_2 = L::load(cpu, load(&a[211]));
-    let f7_2_1 = L::load(cpu, load(&a[1185]));
-    let ebar7_1 = L::load(cpu, load(&a[1089]));
-    let adot7_2_t1 = L::load(cpu, load(&a[1094]));
+    a.write(433, adot7_1.store());
+    let p7_2 = L::load(cpu, a.read(211));
+    let f7_2_1 = L::load(cpu, a.read(1185));
+    let ebar7_1 = L::load(cpu, a.read(1089));
+    let adot7_2_t1 = L::load(cpu, a.read(1094));
     let adot7_2 = p7_2 * (ebar7_1.madd(f7_2_1, adot7_2_t1) - adot7_1_t2);
-    store(&a[434], adot7_2.store());
-    let p7_5 = L::load(cpu, load(&a[214]));
-    let f7_5_2 = L::load(cpu, load(&a[1099]));
-    let n2971 = L::load(cpu, load(&a[1100]));
-    let f7_5_0 = L::load(cpu, load(&a[1098]));
+    a.write(434, adot7_2.store());
+    let p7_5 = L::load(cpu, a.read(214));
+    let f7_5_2 = L::load(cpu, a.read(1099));
+    let n2971 = L::load(cpu, a.read(1100));
+    let f7_5_0 = L::load(cpu, a.read(1098));
     let adot7_5 = p7_5
         * (ebar7_2.madd(f7_5_2, L::c(cpu, 2.0).madd(n2971, ebar7_0 * f7_5_0)));
-    store(&a[437], adot7_5.store());
-    let p7_6 = L::load(cpu, load(&a[215]));
-    let f7_6_2 = L::load(cpu, load(&a[1187]));
-    let f7_6_0_unscaled = L::load(cpu, load(&a[1101]));
-    let f7_6_1 = L::load(cpu, load(&a[1102]));
+    a.write(437, adot7_5.store());
+    let p7_6 = L::load(cpu, a.read(215));
+    let f7_6_2 = L::load(cpu, a.read(1187));
+    let f7_6_0_unscaled = L::load(cpu, a.read(1101));
+    let f7_6_1 = L::load(cpu, a.read(1102));
     let adot7_6 = p7_6
         * (ebar7_2
             .madd(
                 f7_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar7_0 * f7_6_0_unscaled, ebar7_1 * f7_6_1),
             ));
-    store(&a[438], adot7_6.store());
-    let p7_7 = L::load(cpu, load(&a[216]));
-    let f7_7_5 = L::load(cpu, load(&a[1186]));
-    let f7_7_3_unscaled = L::load(cpu, load(&a[1103]));
-    let f7_7_2 = L::load(cpu, load(&a[1201]));
-    let f7_7_1 = L::load(cpu, load(&a[1200]));
+    a.write(438, adot7_6.store());
+    let p7_7 = L::load(cpu, a.read(216));
+    let f7_7_5 = L::load(cpu, a.read(1186));
+    let f7_7_3_unscaled = L::load(cpu, a.read(1103));
+    let f7_7_2 = L::load(cpu, a.read(1201));
+    let f7_7_1 = L::load(cpu, a.read(1200));
     let adot7_7 = p7_7
         * (ebar7_5
             .madd(
@@ -3834,12 +3835,12 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[439], adot7_7.store());
-    let p7_8 = L::load(cpu, load(&a[217]));
-    let f7_4_1 = L::load(cpu, load(&a[1097]));
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1104]));
-    let f7_8_2 = L::load(cpu, load(&a[1203]));
-    let f7_8_0 = L::load(cpu, load(&a[1202]));
+    a.write(439, adot7_7.store());
+    let p7_8 = L::load(cpu, a.read(217));
+    let f7_4_1 = L::load(cpu, a.read(1097));
+    let f7_8_4_unscaled = L::load(cpu, a.read(1104));
+    let f7_8_2 = L::load(cpu, a.read(1203));
+    let f7_8_0 = L::load(cpu, a.read(1202));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
@@ -3850,9 +3851,9 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-ebar7_3).madd(f7_6_1, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
                     ),
             ));
-    store(&a[440], adot7_8.store());
-    let p7_9 = L::load(cpu, load(&a[218]));
-    let f7_9_5_unscaled = L::load(cpu, load(&a[1105]));
+    a.write(440, adot7_8.store());
+    let p7_9 = L::load(cpu, a.read(218));
+    let f7_9_5_unscaled = L::load(cpu, a.read(1105));
     let adot7_9 = p7_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -3863,20 +3864,20 @@ fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
-    store(&a[441], adot7_9.store());
-    let p7_10 = L::load(cpu, load(&a[219]));
-    let f7_10_4 = L::load(cpu, load(&a[1204]));
-    let f7_10_0 = L::load(cpu, load(&a[1065]));
+    a.write(441, adot7_9.store());
+    let p7_10 = L::load(cpu, a.read(219));
+    let f7_10_4 = L::load(cpu, a.read(1204));
+    let f7_10_0 = L::load(cpu, a.read(1065));
     let adot7_10 = p7_10
         * (ebar7_5
             .madd(
                 f7_8_0,
                 ebar7_4.madd(f7_10_4, (-ebar7_3).madd(f7_8_2, ebar7_0 * f7_10_0)),
             ));
-    store(&a[442], adot7_10.store());
+    a.write(442, adot7_10.store());
 }
 /// Task 33 `F_3..6`: 53 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -3885,75 +3886,75 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f6_8_2 = L::load(cpu, load(&a[1163]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3350 = L::load(cpu, load(&a[1142]));
-    let n3413 = L::load(cpu, load(&a[1212]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f6_8_2 = L::load(cpu, a.read(1163));
+    let a6_10 = L::load(cpu, a.read(313));
+    let n3350 = L::load(cpu, a.read(1142));
+    let n3413 = L::load(cpu, a.read(1212));
     let F6_3 = (-a6_10).madd(f6_8_2, n3350) + n3413;
-    let n3364 = L::load(cpu, load(&a[1173]));
-    let F7_5 = L::load(cpu, load(&a[1208]));
-    let F6_t4 = L::load(cpu, load(&a[1213]));
+    let n3364 = L::load(cpu, a.read(1173));
+    let F7_5 = L::load(cpu, a.read(1208));
+    let F6_t4 = L::load(cpu, a.read(1213));
     let F6_4 = n3364 + (L::c(cpu, 0.9999999999932537).madd(F7_5, F6_t4));
-    let f6_8_0 = L::load(cpu, load(&a[1162]));
-    let n3353 = L::load(cpu, load(&a[1170]));
+    let f6_8_0 = L::load(cpu, a.read(1162));
+    let n3353 = L::load(cpu, a.read(1170));
     let F6_5 = a6_10.madd(f6_8_0, n3353)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F7_5, L::c(cpu, 272241.80840927624) * F6_t4));
-    let X6_01_unscaled = L::load(cpu, load(&a[652]));
-    let X6_00 = L::load(cpu, load(&a[653]));
+    let X6_01_unscaled = L::load(cpu, a.read(652));
+    let X6_00 = L::load(cpu, a.read(653));
     let F5_t2 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X6_00 * F6_4,
             L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_3),
         );
-    let f5_8_2 = L::load(cpu, load(&a[1022]));
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3514 = L::load(cpu, load(&a[1026]));
+    let f5_8_2 = L::load(cpu, a.read(1022));
+    let a5_10 = L::load(cpu, a.read(297));
+    let n3514 = L::load(cpu, a.read(1026));
     let F5_3 = (-a5_10).madd(f5_8_2, n3514)
         + ((-X6_01_unscaled).madd(F6_4, X6_00 * F6_3));
-    store(&a[1232], F5_3.store());
-    let n3525 = L::load(cpu, load(&a[1042]));
+    a.write(1232, F5_3.store());
+    let n3525 = L::load(cpu, a.read(1042));
     let F5_4 = n3525 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, F5_t2));
-    store(&a[1233], F5_4.store());
-    let f5_8_0 = L::load(cpu, load(&a[1021]));
-    let n3517 = L::load(cpu, load(&a[1041]));
+    a.write(1233, F5_4.store());
+    let f5_8_0 = L::load(cpu, a.read(1021));
+    let n3517 = L::load(cpu, a.read(1041));
     let F5_5 = a5_10.madd(f5_8_0, n3517)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F6_5, L::c(cpu, -272241.80840927624) * F5_t2));
-    store(&a[1234], F5_5.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[586]));
+    a.write(1234, F5_5.store());
+    let X5_01_unscaled = L::load(cpu, a.read(586));
     let F4_t1 = X5_01_unscaled * F5_3;
-    store(&a[1235], F4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[587]));
+    a.write(1235, F4_t1.store());
+    let X5_00 = L::load(cpu, a.read(587));
     let F4_t2 = X5_00 * F5_4;
-    store(&a[1236], F4_t2.store());
+    a.write(1236, F4_t2.store());
     let F4_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1);
-    let n3662 = L::load(cpu, load(&a[946]));
+    let n3662 = L::load(cpu, a.read(946));
     let F4_3 = n3662 + ((-X5_01_unscaled).madd(F5_4, X5_00 * F5_3));
-    let n3663 = L::load(cpu, load(&a[931]));
+    let n3663 = L::load(cpu, a.read(931));
     let F4_4 = n3663 + ((-L::c(cpu, 0.9999999999932537)).madd(F5_5, F4_t4));
-    let n3664 = L::load(cpu, load(&a[932]));
+    let n3664 = L::load(cpu, a.read(932));
     let F4_5 = n3664
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F5_5, L::c(cpu, -272241.80840927624) * F4_t4));
-    store(&a[1237], F4_5.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[480]));
+    a.write(1237, F4_5.store());
+    let X4_01_unscaled = L::load(cpu, a.read(480));
     let F3_t2 = X4_01_unscaled * F4_3;
-    store(&a[1238], F3_t2.store());
-    let X4_00 = L::load(cpu, load(&a[481]));
+    a.write(1238, F3_t2.store());
+    let X4_00 = L::load(cpu, a.read(481));
     let F3_t3 = X4_00 * F4_4;
-    store(&a[1239], F3_t3.store());
+    a.write(1239, F3_t3.store());
     let n3872 = (-X4_01_unscaled).madd(F4_4, X4_00 * F4_3);
-    store(&a[1240], n3872.store());
+    a.write(1240, n3872.store());
 }
 /// Task 34 `F_4`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -3962,16 +3963,16 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3652 = L::load(cpu, load(&a[930]));
-    let F5_5 = L::load(cpu, load(&a[1234]));
-    let F4_t2 = L::load(cpu, load(&a[1236]));
-    let F4_t1 = L::load(cpu, load(&a[1235]));
-    let n3668 = L::load(cpu, load(&a[1216]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n3652 = L::load(cpu, a.read(930));
+    let F5_5 = L::load(cpu, a.read(1234));
+    let F4_t2 = L::load(cpu, a.read(1236));
+    let F4_t1 = L::load(cpu, a.read(1235));
+    let n3668 = L::load(cpu, a.read(1216));
     let F4_0 = n3652
         + (L::c(cpu, 0.0000012580727478962017)
             .madd(
@@ -3979,9 +3980,9 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.34249999999768943))
                     .madd(F4_t2, (-L::c(cpu, 0.34249999999768943)).madd(F4_t1, n3668)),
             ));
-    store(&a[1248], F4_0.store());
-    let n3653 = L::load(cpu, load(&a[945]));
-    let n3687 = L::load(cpu, load(&a[1217]));
+    a.write(1248, F4_0.store());
+    let n3653 = L::load(cpu, a.read(945));
+    let n3687 = L::load(cpu, a.read(1217));
     let F4_1 = n3653
         + (L::c(cpu, 0.00000028467339550935945)
             .madd(
@@ -3989,10 +3990,10 @@ fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 0.07749999999947717))
                     .madd(F4_t2, (-L::c(cpu, 0.07749999999947717)).madd(F4_t1, n3687)),
             ));
-    store(&a[1249], F4_1.store());
+    a.write(1249, F4_1.store());
 }
 /// Task 35 `F_2..4+tau_3..4+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -4001,41 +4002,41 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd3 = L::load(cpu, load(&a[33]));
-    let qdr3 = L::load(cpu, load(&a[450]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd3 = L::load(cpu, a.read(33));
+    let qdr3 = L::load(cpu, a.read(450));
     let s3 = qd3 - qdr3;
-    let n3637 = L::load(cpu, load(&a[944]));
-    let F5_5 = L::load(cpu, load(&a[1234]));
-    let F5_4 = L::load(cpu, load(&a[1233]));
-    let X5_42_neg = L::load(cpu, load(&a[759]));
-    let F5_3 = L::load(cpu, load(&a[1232]));
-    let X5_32_neg = L::load(cpu, load(&a[758]));
-    let n3701 = L::load(cpu, load(&a[1218]));
+    let n3637 = L::load(cpu, a.read(944));
+    let F5_5 = L::load(cpu, a.read(1234));
+    let F5_4 = L::load(cpu, a.read(1233));
+    let X5_42_neg = L::load(cpu, a.read(759));
+    let F5_3 = L::load(cpu, a.read(1232));
+    let X5_32_neg = L::load(cpu, a.read(758));
+    let n3701 = L::load(cpu, a.read(1218));
     let F4_2 = n3637
         + ((-L::c(cpu, 0.07749999999947717))
             .madd(F5_5, (-X5_42_neg).madd(F5_4, (-X5_32_neg).madd(F5_3, n3701))));
-    let s4 = L::load(cpu, load(&a[499]));
-    let kd4 = L::load(cpu, load(&a[161]));
+    let s4 = L::load(cpu, a.read(499));
+    let kd4 = L::load(cpu, a.read(161));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
-    let F4_0 = L::load(cpu, load(&a[1248]));
-    let X4_01_unscaled = L::load(cpu, load(&a[480]));
-    let F4_1 = L::load(cpu, load(&a[1249]));
-    let X4_00 = L::load(cpu, load(&a[481]));
+    a.write(384, tau4.store());
+    let F4_0 = L::load(cpu, a.read(1248));
+    let X4_01_unscaled = L::load(cpu, a.read(480));
+    let F4_1 = L::load(cpu, a.read(1249));
+    let X4_00 = L::load(cpu, a.read(481));
     let F3_t1 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X4_00 * F4_1,
             L::c(cpu, -0.000003673205103346574) * (X4_01_unscaled * F4_0),
         );
-    let n3818 = L::load(cpu, load(&a[839]));
-    let F4_5 = L::load(cpu, load(&a[1237]));
-    let F3_t3 = L::load(cpu, load(&a[1239]));
-    let F3_t2 = L::load(cpu, load(&a[1238]));
+    let n3818 = L::load(cpu, a.read(839));
+    let F4_5 = L::load(cpu, a.read(1237));
+    let F3_t3 = L::load(cpu, a.read(1239));
+    let F3_t2 = L::load(cpu, a.read(1238));
     let F3_1 = n3818
         + (L::c(cpu, 0.00000019284326792569511)
             .madd(
@@ -4050,8 +4051,8 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1264], F3_1.store());
-    let n3801 = L::load(cpu, load(&a[838]));
+    a.write(1264, F3_1.store());
+    let n3801 = L::load(cpu, a.read(838));
     let F3_2 = n3801
         + ((-L::c(cpu, 0.052499999999645816))
             .madd(
@@ -4067,16 +4068,16 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1265], F3_2.store());
-    let kd3 = L::load(cpu, load(&a[145]));
+    a.write(1265, F3_2.store());
+    let kd3 = L::load(cpu, a.read(145));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
-    let X3_00 = L::load(cpu, load(&a[460]));
+    a.write(368, tau3.store());
+    let X3_00 = L::load(cpu, a.read(460));
     let n4008 = X3_00 * F3_1;
-    store(&a[1266], n4008.store());
+    a.write(1266, n4008.store());
 }
 /// Task 36 `F_2..3`: 28 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -4085,55 +4086,55 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F3_t2 = L::load(cpu, load(&a[1238]));
-    let F3_t3 = L::load(cpu, load(&a[1239]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F3_t2 = L::load(cpu, a.read(1238));
+    let F3_t3 = L::load(cpu, a.read(1239));
     let F3_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F3_t3, L::c(cpu, -0.000003673205103346574) * F3_t2);
-    let f3_7_2 = L::load(cpu, load(&a[827]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let n3800 = L::load(cpu, load(&a[837]));
-    let F4_1 = L::load(cpu, load(&a[1249]));
-    let X4_01_unscaled = L::load(cpu, load(&a[480]));
-    let F4_0 = L::load(cpu, load(&a[1248]));
-    let X4_00 = L::load(cpu, load(&a[481]));
+    let f3_7_2 = L::load(cpu, a.read(827));
+    let a3_9 = L::load(cpu, a.read(264));
+    let n3800 = L::load(cpu, a.read(837));
+    let F4_1 = L::load(cpu, a.read(1249));
+    let X4_01_unscaled = L::load(cpu, a.read(480));
+    let F4_0 = L::load(cpu, a.read(1248));
+    let X4_00 = L::load(cpu, a.read(481));
     let F3_0 = (-a3_9).madd(f3_7_2, n3800)
         + ((-X4_01_unscaled).madd(F4_1, X4_00 * F4_0));
-    let n3828 = L::load(cpu, load(&a[849]));
-    let n3872 = L::load(cpu, load(&a[1240]));
+    let n3828 = L::load(cpu, a.read(849));
+    let n3872 = L::load(cpu, a.read(1240));
     let F3_3 = n3828 + n3872;
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n3820 = L::load(cpu, load(&a[848]));
-    let F4_5 = L::load(cpu, load(&a[1237]));
+    let a3_10 = L::load(cpu, a.read(265));
+    let n3820 = L::load(cpu, a.read(848));
+    let F4_5 = L::load(cpu, a.read(1237));
     let F3_4 = a3_10.madd(f3_7_2, n3820)
         + ((-L::c(cpu, 0.9999999999932537)).madd(F4_5, F3_t4));
-    let f3_7_1 = L::load(cpu, load(&a[558]));
-    let n3822 = L::load(cpu, load(&a[840]));
+    let f3_7_1 = L::load(cpu, a.read(558));
+    let n3822 = L::load(cpu, a.read(840));
     let F3_5 = (-a3_10).madd(f3_7_1, n3822)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F4_5, L::c(cpu, -272241.80840927624) * F3_t4));
-    store(&a[1280], F3_5.store());
-    let X3_00 = L::load(cpu, load(&a[460]));
+    a.write(1280, F3_5.store());
+    let X3_00 = L::load(cpu, a.read(460));
     let n3992 = X3_00 * F3_0;
-    store(&a[1281], n3992.store());
-    let X3_01_unscaled = L::load(cpu, load(&a[459]));
+    a.write(1281, n3992.store());
+    let X3_01_unscaled = L::load(cpu, a.read(459));
     let n3996 = X3_01_unscaled * F3_3;
-    store(&a[1282], n3996.store());
+    a.write(1282, n3996.store());
     let n4000 = X3_00 * F3_4;
-    store(&a[1283], n4000.store());
+    a.write(1283, n4000.store());
     let n4007 = L::c(cpu, -0.000003673205103346574) * (X3_01_unscaled * F3_0);
-    store(&a[1284], n4007.store());
+    a.write(1284, n4007.store());
     let n4021 = X3_00 * F3_3;
-    store(&a[1285], n4021.store());
+    a.write(1285, n4021.store());
     let n4024 = X3_01_unscaled * F3_4;
-    store(&a[1286], n4024.store());
+    a.write(1286, n4024.store());
 }
 /// Task 37 `F_1..2+tau_1..2+…`: 37 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -4142,24 +4143,24 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd2 = L::load(cpu, load(&a[17]));
-    let qdr2 = L::load(cpu, load(&a[449]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd2 = L::load(cpu, a.read(17));
+    let qdr2 = L::load(cpu, a.read(449));
     let s2 = qd2 - qdr2;
-    let n4007 = L::load(cpu, load(&a[1284]));
-    let n4008 = L::load(cpu, load(&a[1266]));
+    let n4007 = L::load(cpu, a.read(1284));
+    let n4008 = L::load(cpu, a.read(1266));
     let F2_t1 = (-L::c(cpu, 0.000003673205103346574)).madd(n4008, n4007);
-    let n3975 = L::load(cpu, load(&a[722]));
-    let F3_5 = L::load(cpu, load(&a[1280]));
-    let n4000 = L::load(cpu, load(&a[1283]));
-    let n3996 = L::load(cpu, load(&a[1282]));
-    let F3_1 = L::load(cpu, load(&a[1264]));
-    let X3_01_unscaled = L::load(cpu, load(&a[459]));
-    let n3992 = L::load(cpu, load(&a[1281]));
+    let n3975 = L::load(cpu, a.read(722));
+    let F3_5 = L::load(cpu, a.read(1280));
+    let n4000 = L::load(cpu, a.read(1283));
+    let n3996 = L::load(cpu, a.read(1282));
+    let F3_1 = L::load(cpu, a.read(1264));
+    let X3_01_unscaled = L::load(cpu, a.read(459));
+    let n3992 = L::load(cpu, a.read(1281));
     let F2_0 = n3975
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
@@ -4171,12 +4172,12 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(n3996, (-X3_01_unscaled).madd(F3_1, n3992)),
                     ),
             ));
-    let n3977 = L::load(cpu, load(&a[723]));
-    let F3_2 = L::load(cpu, load(&a[1265]));
+    let n3977 = L::load(cpu, a.read(723));
+    let F3_2 = L::load(cpu, a.read(1265));
     let F2_1 = n3977 + ((-L::c(cpu, 0.9999999999932537)).madd(F3_2, F2_t1));
-    let n3962 = L::load(cpu, load(&a[721]));
-    let n4024 = L::load(cpu, load(&a[1286]));
-    let n4021 = L::load(cpu, load(&a[1285]));
+    let n3962 = L::load(cpu, a.read(721));
+    let n4024 = L::load(cpu, a.read(1286));
+    let n4021 = L::load(cpu, a.read(1285));
     let F2_2 = n3962
         + ((-L::c(cpu, 0.293))
             .madd(
@@ -4188,13 +4189,13 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F3_2, L::c(cpu, -272241.80840927624) * F2_t1),
                     ),
             ));
-    let kd2 = L::load(cpu, load(&a[129]));
+    let kd2 = L::load(cpu, a.read(129));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[352], tau2.store());
-    let qddr1 = L::load(cpu, load(&a[496]));
-    let a1_3 = L::load(cpu, load(&a[226]));
-    let X2_00 = L::load(cpu, load(&a[452]));
-    let X2_01_unscaled = L::load(cpu, load(&a[451]));
+    a.write(352, tau2.store());
+    let qddr1 = L::load(cpu, a.read(496));
+    let a1_3 = L::load(cpu, a.read(226));
+    let X2_00 = L::load(cpu, a.read(452));
+    let X2_01_unscaled = L::load(cpu, a.read(451));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -4210,10 +4211,10 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             )),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[497]));
-    let kd1 = L::load(cpu, load(&a[113]));
+    let s1 = L::load(cpu, a.read(497));
+    let kd1 = L::load(cpu, a.read(113));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[336], tau1.store());
+    a.write(336, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 35 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -4384,84 +4385,84 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_1..3+X_2..3+w_2..3+…",
             cost: 63,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2..3+v_3..4+w_3..4+…",
             cost: 39,
             preds: &[(0, 10), (1, 2)],
-            run: |a, update| task_2(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_2(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "v_3..4+w_3..4+…",
             cost: 39,
             preds: &[(0, 10), (1, 2)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_2..4+wd_2..3+f_2^1..2,4,3^1,7+…",
             cost: 49,
             preds: &[(0, 7), (1, 2), (2, 4), (3, 7)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_4..5+w_4..5+X_5+…",
             cost: 49,
             preds: &[(0, 1), (2, 7), (3, 6)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_2..5+f_2^1..2,3^1..2,4+…",
             cost: 98,
             preds: &[(0, 10), (1, 2), (2, 4), (3, 3), (4, 3), (5, 3)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_5..6+w_5..6+X_6+…",
             cost: 89,
             preds: &[(2, 1), (5, 11)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_6..7+f_6^1,4..6,7^1+X_7+w_7+…",
             cost: 94,
             preds: &[(7, 6)],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1,3..6+adot_2^1..9+F_2+…",
             cost: 127,
             preds: &[(0, 6), (2, 1), (4, 10), (6, 6)],
-            run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_9(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "w_3..5+v_4..5+f_4^1,4..8,5^1+…",
             cost: 98,
             preds: &[(0, 4), (1, 2), (2, 6), (3, 3), (4, 5), (5, 9)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_5..7+…",
             cost: 65,
             preds: &[(5, 2), (6, 3), (7, 8), (10, 3)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4478,133 +4479,133 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (7, 3),
                 (10, 7),
             ],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_3^1..9+adot_3^1..10+F_3+…",
             cost: 127,
             preds: &[(0, 1), (2, 2), (3, 4), (4, 2), (5, 4), (6, 8), (9, 1), (12, 2)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^1..2,5..10+F_3+…",
             cost: 59,
             preds: &[(2, 1), (3, 1), (4, 1), (10, 1), (13, 21)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1,5^1,4..8,10+v_5..6+w_5+…",
             cost: 67,
             preds: &[(2, 1), (5, 5), (7, 10), (10, 8)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_4^1..9+adot_4^1..5,7..10+F_4+…",
             cost: 127,
             preds: &[(2, 1), (5, 3), (6, 3), (10, 19), (12, 3), (15, 5)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^1..2,6,8..10+F_4+…",
             cost: 58,
             preds: &[(5, 1), (6, 1), (10, 5), (12, 1), (15, 1), (16, 18)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_5+v_6",
             cost: 20,
             preds: &[(5, 2), (7, 1), (10, 1), (11, 4), (12, 5), (15, 3)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_6..7+w_6..7+f_6^1,3,5,7..8,10+…",
             cost: 52,
             preds: &[(7, 4), (8, 8), (10, 1), (11, 1), (12, 2), (15, 3), (18, 1)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1..8,10+adot_5^1..3,6..7+F_5",
             cost: 96,
             preds: &[(7, 3), (10, 2), (11, 3), (12, 2), (15, 23), (18, 2)],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^1..10+F_5+…",
             cost: 89,
             preds: &[(7, 1), (10, 2), (15, 9), (19, 2), (20, 17)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_6..7+v_7+f_7^1,7..8,10",
             cost: 59,
             preds: &[(7, 1), (8, 10), (12, 2), (15, 1), (18, 2), (19, 3)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_7",
             cost: 8,
             preds: &[(8, 2), (11, 3)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_7^1..9+F_7+…",
             cost: 64,
             preds: &[(8, 9), (11, 1), (23, 1)],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6..7+…",
             cost: 50,
             preds: &[(7, 3), (8, 3), (11, 3), (12, 3), (18, 4), (23, 1)],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1,6..8+wd_7+F_6",
             cost: 24,
             preds: &[(7, 1), (8, 4), (11, 2), (19, 2), (23, 1), (25, 4)],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..2,4..5,7..10+F_6",
             cost: 100,
             preds: &[(7, 3), (8, 8), (11, 2), (19, 10), (25, 5), (26, 3)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_6^1..10+…",
             cost: 86,
             preds: &[(7, 5), (8, 4), (18, 2), (19, 6), (22, 1), (26, 4), (27, 17)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_7^1..2,4,6+adot_7^1,3..4+F_7+…",
             cost: 41,
             preds: &[(8, 3), (23, 1), (24, 12), (25, 1)],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6..7+…",
             cost: 71,
             preds: &[(8, 3), (22, 7), (24, 5), (25, 3), (26, 1), (29, 5)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4620,14 +4621,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (27, 3),
                 (30, 7),
             ],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_7+adot_7^1..2,5..10+…",
             cost: 89,
             preds: &[(7, 1), (8, 7), (19, 3), (22, 6), (24, 14), (29, 4), (30, 5)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4645,14 +4646,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (27, 4),
                 (30, 3),
             ],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_4",
             cost: 14,
             preds: &[(16, 1), (17, 1), (31, 2), (33, 3)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -4669,21 +4670,21 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (33, 6),
                 (34, 2),
             ],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2..3",
             cost: 28,
             preds: &[(0, 2), (1, 2), (4, 1), (13, 3), (14, 2), (33, 4), (34, 2)],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1..2+tau_1..2+…",
             cost: 37,
             preds: &[(0, 4), (2, 2), (9, 3), (35, 3), (36, 7)],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -4705,4 +4706,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

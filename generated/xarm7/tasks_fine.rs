@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 1584;
 /// Task 0 `qdr_1..2+s_1..2+v_2+w_2+…`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,42 +20,42 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[112]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(112));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[448], qdr1.store());
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(448, qdr1.store());
+    let qd1 = L::load(cpu, a.read(1));
     let s1 = qd1 - qdr1;
-    store(&a[449], s1.store());
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[128]));
+    a.write(449, s1.store());
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(128));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    store(&a[450], qdr2.store());
-    let qd2 = L::load(cpu, load(&a[17]));
+    a.write(450, qdr2.store());
+    let qd2 = L::load(cpu, a.read(17));
     let s2 = qd2 - qdr2;
-    store(&a[451], s2.store());
+    a.write(451, s2.store());
     let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[452], v2_2.store());
+    a.write(452, v2_2.store());
     let w2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qdr1, qdr2);
-    store(&a[453], w2_2.store());
+    a.write(453, w2_2.store());
     let ebar2_2 = w2_2 - v2_2;
-    store(&a[454], ebar2_2.store());
+    a.write(454, ebar2_2.store());
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    store(&a[455], f2_1_t3.store());
+    a.write(455, f2_1_t3.store());
     let f2_5_t1 = w2_2 * f2_1_t3;
-    store(&a[456], f2_5_t1.store());
+    a.write(456, f2_5_t1.store());
 }
 /// Task 1 `X_2`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -63,20 +64,20 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q2 = L::load(cpu, load(&a[16]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_01_unscaled = sincos_q2.0;
-    store(&a[464], X2_01_unscaled.store());
+    a.write(464, X2_01_unscaled.store());
     let X2_00 = sincos_q2.1;
-    store(&a[465], X2_00.store());
+    a.write(465, X2_00.store());
 }
 /// Task 2 `X_3`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -85,20 +86,20 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q3 = L::load(cpu, load(&a[32]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q3 = L::load(cpu, a.read(32));
     let sincos_q3 = q3.sin_cos();
     let X3_01_unscaled = sincos_q3.0;
-    store(&a[480], X3_01_unscaled.store());
+    a.write(480, X3_01_unscaled.store());
     let X3_00 = sincos_q3.1;
-    store(&a[481], X3_00.store());
+    a.write(481, X3_00.store());
 }
 /// Task 3 `qddr_1..2+adot_1^3+v_2..3+wd_2+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a, update) };
@@ -107,60 +108,60 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let qd1 = L::load(cpu, load(&a[1]));
-    let lambda1 = L::load(cpu, load(&a[112]));
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd_d1 = L::load(cpu, a.read(3));
+    let qd1 = L::load(cpu, a.read(1));
+    let lambda1 = L::load(cpu, a.read(112));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[496], qddr1.store());
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let qd2 = L::load(cpu, load(&a[17]));
-    let lambda2 = L::load(cpu, load(&a[128]));
+    a.write(496, qddr1.store());
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd_d2 = L::load(cpu, a.read(19));
+    let qd2 = L::load(cpu, a.read(17));
+    let lambda2 = L::load(cpu, a.read(128));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    let s1 = L::load(cpu, load(&a[449]));
-    let p1_3 = L::load(cpu, load(&a[116]));
+    let s1 = L::load(cpu, a.read(449));
+    let p1_3 = L::load(cpu, a.read(116));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[339], adot1_3.store());
-    let X2_01_unscaled = L::load(cpu, load(&a[464]));
+    a.write(339, adot1_3.store());
+    let X2_01_unscaled = L::load(cpu, a.read(464));
     let v2_t1 = qd1 * X2_01_unscaled;
-    store(&a[497], v2_t1.store());
+    a.write(497, v2_t1.store());
     let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
-    let X2_00 = L::load(cpu, load(&a[465]));
+    let X2_00 = L::load(cpu, a.read(465));
     let v2_t2 = qd1 * X2_00;
-    store(&a[498], v2_t2.store());
-    let qdr2 = L::load(cpu, load(&a[450]));
+    a.write(498, v2_t2.store());
+    let qdr2 = L::load(cpu, a.read(450));
     let n297 = qdr2 * v2_t2;
-    store(&a[499], n297.store());
+    a.write(499, n297.store());
     let n299 = qdr2 * v2_t1;
-    store(&a[500], n299.store());
+    a.write(500, n299.store());
     let n302 = L::c(cpu, -0.9999999999932537) * (qddr1 * X2_01_unscaled);
-    store(&a[501], n302.store());
+    a.write(501, n302.store());
     let n303 = qddr1 * X2_00;
-    store(&a[502], n303.store());
+    a.write(502, n303.store());
     let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[503], wd2_2.store());
+    a.write(503, wd2_2.store());
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    store(&a[504], f2_1_t1.store());
-    let X3_01_unscaled = L::load(cpu, load(&a[480]));
+    a.write(504, f2_1_t1.store());
+    let X3_01_unscaled = L::load(cpu, a.read(480));
     let n492 = v2_t2 * X3_01_unscaled;
-    store(&a[505], n492.store());
+    a.write(505, n492.store());
     let v3_t3 = v2_t1 * X3_01_unscaled;
-    store(&a[506], v3_t3.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
+    a.write(506, v3_t3.store());
+    let X3_00 = L::load(cpu, a.read(481));
     let n504 = v2_t2 * X3_00;
-    store(&a[507], n504.store());
+    a.write(507, n504.store());
     let n517 = L::c(cpu, 0.2929999999960467) * v3_t3;
-    store(&a[508], n517.store());
+    a.write(508, n517.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -171,7 +172,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 4 `qdr_3+w_2..3+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -180,38 +181,38 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(144));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    store(&a[512], qdr3.store());
-    let qd3 = L::load(cpu, load(&a[33]));
+    a.write(512, qdr3.store());
+    let qd3 = L::load(cpu, a.read(33));
     let s3 = qd3 - qdr3;
-    store(&a[513], s3.store());
-    let qdr1 = L::load(cpu, load(&a[448]));
-    let X2_01_unscaled = L::load(cpu, load(&a[464]));
+    a.write(513, s3.store());
+    let qdr1 = L::load(cpu, a.read(448));
+    let X2_01_unscaled = L::load(cpu, a.read(464));
     let w2_0_unscaled = qdr1 * X2_01_unscaled;
-    store(&a[514], w2_0_unscaled.store());
-    let X2_00 = L::load(cpu, load(&a[465]));
+    a.write(514, w2_0_unscaled.store());
+    let X2_00 = L::load(cpu, a.read(465));
     let w2_1_unscaled = qdr1 * X2_00;
-    store(&a[515], w2_1_unscaled.store());
-    let f2_1_t3 = L::load(cpu, load(&a[455]));
+    a.write(515, w2_1_unscaled.store());
+    let f2_1_t3 = L::load(cpu, a.read(455));
     let f2_1_t8 = w2_0_unscaled * f2_1_t3;
-    store(&a[516], f2_1_t8.store());
-    let v2_2 = L::load(cpu, load(&a[452]));
-    let X3_00 = L::load(cpu, load(&a[481]));
+    a.write(516, f2_1_t8.store());
+    let v2_2 = L::load(cpu, a.read(452));
+    let X3_00 = L::load(cpu, a.read(481));
     let v3_t4 = v2_2 * X3_00;
-    store(&a[517], v3_t4.store());
-    let w2_2 = L::load(cpu, load(&a[453]));
-    let X3_01_unscaled = L::load(cpu, load(&a[480]));
+    a.write(517, v3_t4.store());
+    let w2_2 = L::load(cpu, a.read(453));
+    let X3_01_unscaled = L::load(cpu, a.read(480));
     let w3_t2 = w2_2 * X3_01_unscaled;
-    store(&a[518], w3_t2.store());
+    a.write(518, w3_t2.store());
     let w3_t3 = w2_0_unscaled * X3_01_unscaled;
     let w3_t4 = w2_2 * X3_00;
     let w3_1 = L::c(cpu, 0.9999999999932537)
@@ -220,16 +221,16 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             L::c(cpu, 0.0000036732051033217936)
                 .madd(w2_1_unscaled * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
         );
-    store(&a[519], w3_1.store());
+    a.write(519, w3_1.store());
     let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
-    store(&a[520], w3_3.store());
+    a.write(520, w3_3.store());
     let w3_2 = qdr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_1_unscaled));
-    store(&a[521], w3_2.store());
+    a.write(521, w3_2.store());
 }
 /// Task 5 `X_4`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -238,20 +239,20 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q4 = L::load(cpu, load(&a[48]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_01_unscaled = sincos_q4.0;
-    store(&a[528], X4_01_unscaled.store());
+    a.write(528, X4_01_unscaled.store());
     let X4_00 = sincos_q4.1;
-    store(&a[529], X4_00.store());
+    a.write(529, X4_00.store());
 }
 /// Task 6 `qddr_3+wd_2..4+f_2^1..2`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -260,67 +261,67 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let qd3 = L::load(cpu, load(&a[33]));
-    let lambda3 = L::load(cpu, load(&a[144]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd_d3 = L::load(cpu, a.read(35));
+    let qd3 = L::load(cpu, a.read(33));
+    let lambda3 = L::load(cpu, a.read(144));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let n302 = L::load(cpu, load(&a[501]));
-    let n297 = L::load(cpu, load(&a[499]));
+    let n302 = L::load(cpu, a.read(501));
+    let n297 = L::load(cpu, a.read(499));
     let wd2_0 = (-L::c(cpu, 0.9999999999932537)).madd(n297, n302);
-    store(&a[544], wd2_0.store());
-    let n299 = L::load(cpu, load(&a[500]));
-    let n303 = L::load(cpu, load(&a[502]));
+    a.write(544, wd2_0.store());
+    let n299 = L::load(cpu, a.read(500));
+    let n303 = L::load(cpu, a.read(502));
     let wd2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(n303, L::c(cpu, 0.9999999999932537) * n299);
-    store(&a[545], wd2_1.store());
-    let w2_2 = L::load(cpu, load(&a[453]));
-    let f2_1_t1 = L::load(cpu, load(&a[504]));
+    a.write(545, wd2_1.store());
+    let w2_2 = L::load(cpu, a.read(453));
+    let f2_1_t1 = L::load(cpu, a.read(504));
     let f2_1_t7 = w2_2 * f2_1_t1;
-    store(&a[546], f2_1_t7.store());
-    let f2_1_t8 = L::load(cpu, load(&a[516]));
+    a.write(546, f2_1_t7.store());
+    let f2_1_t8 = L::load(cpu, a.read(516));
     let f2_1_t9 = L::c(cpu, 0.9999999999932537) * f2_1_t8;
     let f2_1_1 = f2_1_t7 - f2_1_t9;
-    store(&a[547], f2_1_1.store());
+    a.write(547, f2_1_1.store());
     let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t9);
-    store(&a[548], f2_2_1.store());
-    let wd2_2 = L::load(cpu, load(&a[503]));
-    let X3_01_unscaled = L::load(cpu, load(&a[480]));
+    a.write(548, f2_2_1.store());
+    let wd2_2 = L::load(cpu, a.read(503));
+    let X3_01_unscaled = L::load(cpu, a.read(480));
     let wd3_t2 = wd2_2 * X3_01_unscaled;
-    store(&a[549], wd3_t2.store());
+    a.write(549, wd3_t2.store());
     let wd3_t3 = wd2_0 * X3_01_unscaled;
-    store(&a[550], wd3_t3.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
+    a.write(550, wd3_t3.store());
+    let X3_00 = L::load(cpu, a.read(481));
     let n583 = wd2_1 * X3_00;
-    store(&a[551], n583.store());
+    a.write(551, n583.store());
     let wd3_t4 = wd2_2 * X3_00;
-    store(&a[552], wd3_t4.store());
-    let X2_00 = L::load(cpu, load(&a[465]));
+    a.write(552, wd3_t4.store());
+    let X2_00 = L::load(cpu, a.read(465));
     let n603 = X2_00 * X3_01_unscaled;
-    store(&a[553], n603.store());
-    let X2_01_unscaled = L::load(cpu, load(&a[464]));
+    a.write(553, n603.store());
+    let X2_01_unscaled = L::load(cpu, a.read(464));
     let n616 = X2_01_unscaled * X3_01_unscaled;
-    store(&a[554], n616.store());
+    a.write(554, n616.store());
     let n620 = X2_00 * X3_00;
-    store(&a[555], n620.store());
+    a.write(555, n620.store());
     let wd3_2 = qddr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
-    store(&a[556], wd3_2.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    a.write(556, wd3_2.store());
+    let X4_01_unscaled = L::load(cpu, a.read(528));
     let wd4_t2 = wd3_2 * X4_01_unscaled;
-    store(&a[557], wd4_t2.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
+    a.write(557, wd4_t2.store());
+    let X4_00 = L::load(cpu, a.read(529));
     let wd4_t4 = wd3_2 * X4_00;
-    store(&a[558], wd4_t4.store());
+    a.write(558, wd4_t4.store());
 }
 /// Task 7 `v_3..4`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a) };
@@ -329,55 +330,55 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[497]));
-    let X3_00 = L::load(cpu, load(&a[481]));
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(497));
+    let X3_00 = L::load(cpu, a.read(481));
     let v3_t1 = v2_t1 * X3_00;
-    let v2_2 = L::load(cpu, load(&a[452]));
-    let X3_01_unscaled = L::load(cpu, load(&a[480]));
+    let v2_2 = L::load(cpu, a.read(452));
+    let X3_01_unscaled = L::load(cpu, a.read(480));
     let v3_t2 = v2_2 * X3_01_unscaled;
-    let n492 = L::load(cpu, load(&a[505]));
+    let n492 = L::load(cpu, a.read(505));
     let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t2,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(v3_t1, L::c(cpu, 0.0000036732051033217936) * n492),
         );
-    store(&a[560], v3_0.store());
-    let n504 = L::load(cpu, load(&a[507]));
-    let v3_t3 = L::load(cpu, load(&a[506]));
-    let v3_t4 = L::load(cpu, load(&a[517]));
+    a.write(560, v3_0.store());
+    let n504 = L::load(cpu, a.read(507));
+    let v3_t3 = L::load(cpu, a.read(506));
+    let v3_t4 = L::load(cpu, a.read(517));
     let v3_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t4,
             L::c(cpu, 0.0000036732051033217936)
                 .madd(n504, L::c(cpu, 0.9999999999932537) * v3_t3),
         );
-    store(&a[561], v3_1.store());
-    let n517 = L::load(cpu, load(&a[508]));
+    a.write(561, v3_1.store());
+    let n517 = L::load(cpu, a.read(508));
     let v3_3 = L::c(cpu, 0.293).madd(v3_t4, n517);
-    store(&a[562], v3_3.store());
+    a.write(562, v3_3.store());
     let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
-    store(&a[563], v3_4.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    a.write(563, v3_4.store());
+    let X4_01_unscaled = L::load(cpu, a.read(528));
     let v4_t1 = v3_1 * X4_01_unscaled;
-    store(&a[564], v4_t1.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
+    a.write(564, v4_t1.store());
+    let X4_00 = L::load(cpu, a.read(529));
     let n987 = (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00);
-    store(&a[565], n987.store());
+    a.write(565, n987.store());
     let v4_t3 = v3_1 * X4_00;
-    store(&a[566], v4_t3.store());
+    a.write(566, v4_t3.store());
     let n996 = L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * X4_01_unscaled);
-    store(&a[567], n996.store());
+    a.write(567, n996.store());
     let n1033 = v2_t1 * X4_00;
-    store(&a[568], n1033.store());
+    a.write(568, n1033.store());
 }
 /// Task 8 `X_5`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a) };
@@ -386,26 +387,26 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q5 = L::load(cpu, load(&a[64]));
+fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_01_unscaled = sincos_q5.0;
-    store(&a[576], X5_01_unscaled.store());
+    a.write(576, X5_01_unscaled.store());
     let X5_00 = sincos_q5.1;
-    store(&a[577], X5_00.store());
+    a.write(577, X5_00.store());
     let X5_32_neg = (-L::c(cpu, 0.3425))
         .madd(X5_00, L::c(cpu, 0.00000028467339550935945) * X5_01_unscaled);
-    store(&a[578], X5_32_neg.store());
+    a.write(578, X5_32_neg.store());
     let X5_42_neg = L::c(cpu, 0.00000028467339550935945)
         .madd(X5_00, L::c(cpu, 0.3425) * X5_01_unscaled);
-    store(&a[579], X5_42_neg.store());
+    a.write(579, X5_42_neg.store());
 }
 /// Task 9 `qdr_4+v_2..4+f_2^1..2+w_4..5+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a) };
@@ -414,67 +415,67 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[160]));
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(160));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    store(&a[592], qdr4.store());
-    let qd4 = L::load(cpu, load(&a[49]));
+    a.write(592, qdr4.store());
+    let qd4 = L::load(cpu, a.read(49));
     let s4 = qd4 - qdr4;
-    store(&a[593], s4.store());
-    let v2_t2 = L::load(cpu, load(&a[498]));
+    a.write(593, s4.store());
+    let v2_t2 = L::load(cpu, a.read(498));
     let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    store(&a[594], f2_1_t2.store());
-    let w2_2 = L::load(cpu, load(&a[453]));
+    a.write(594, f2_1_t2.store());
+    let w2_2 = L::load(cpu, a.read(453));
     let f2_1_t4 = w2_2 * f2_1_t2;
-    store(&a[595], f2_1_t4.store());
-    let w2_1_unscaled = L::load(cpu, load(&a[515]));
-    let f2_1_t3 = L::load(cpu, load(&a[455]));
+    a.write(595, f2_1_t4.store());
+    let w2_1_unscaled = L::load(cpu, a.read(515));
+    let f2_1_t3 = L::load(cpu, a.read(455));
     let f2_1_t5 = w2_1_unscaled * f2_1_t3;
-    store(&a[596], f2_1_t5.store());
+    a.write(596, f2_1_t5.store());
     let f2_1_t6 = L::c(cpu, 0.9999999999932537) * f2_1_t5;
     let n333 = f2_1_t4 + f2_1_t6;
-    store(&a[597], n333.store());
+    a.write(597, n333.store());
     let f2_2_0 = f2_1_t6 - f2_1_t4;
-    store(&a[598], f2_2_0.store());
-    let qd3 = L::load(cpu, load(&a[33]));
-    let v2_2 = L::load(cpu, load(&a[452]));
+    a.write(598, f2_2_0.store());
+    let qd3 = L::load(cpu, a.read(33));
+    let v2_2 = L::load(cpu, a.read(452));
     let v3_2 = qd3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
-    store(&a[599], v3_2.store());
-    let w3_2 = L::load(cpu, load(&a[521]));
+    a.write(599, v3_2.store());
+    let w3_2 = L::load(cpu, a.read(521));
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[600], ebar3_2.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    a.write(600, ebar3_2.store());
+    let X4_01_unscaled = L::load(cpu, a.read(528));
     let v4_t2 = v3_2 * X4_01_unscaled;
-    store(&a[601], v4_t2.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
+    a.write(601, v4_t2.store());
+    let X4_00 = L::load(cpu, a.read(529));
     let v4_t4 = v3_2 * X4_00;
-    store(&a[602], v4_t4.store());
-    let w3_1 = L::load(cpu, load(&a[519]));
+    a.write(602, v4_t4.store());
+    let w3_1 = L::load(cpu, a.read(519));
     let n1102 = L::c(cpu, 0.00000019284326792569511) * w3_1;
-    store(&a[603], n1102.store());
+    a.write(603, n1102.store());
     let w4_2 = qdr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    store(&a[604], w4_2.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
+    a.write(604, w4_2.store());
+    let X5_01_unscaled = L::load(cpu, a.read(576));
     let n1607 = w4_2 * X5_01_unscaled;
-    store(&a[605], n1607.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
+    a.write(605, n1607.store());
+    let X5_00 = L::load(cpu, a.read(577));
     let n1617 = w4_2 * X5_00;
-    store(&a[606], n1617.store());
+    a.write(606, n1617.store());
 }
 /// Task 10 `f_2^1,3..6+adot_2^2,4+F_2+…`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a) };
@@ -483,78 +484,78 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v2_t1 = L::load(cpu, load(&a[497]));
-    let w2_0_unscaled = L::load(cpu, load(&a[514]));
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v2_t1 = L::load(cpu, a.read(497));
+    let w2_0_unscaled = L::load(cpu, a.read(514));
     let ebar2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(w2_0_unscaled, L::c(cpu, 0.9999999999932537) * v2_t1);
-    store(&a[608], ebar2_0.store());
-    let v2_t2 = L::load(cpu, load(&a[498]));
-    let w2_1_unscaled = L::load(cpu, load(&a[515]));
+    a.write(608, ebar2_0.store());
+    let v2_t2 = L::load(cpu, a.read(498));
+    let w2_1_unscaled = L::load(cpu, a.read(515));
     let ebar2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(w2_1_unscaled, L::c(cpu, 0.9999999999932537) * v2_t2);
-    store(&a[609], ebar2_1.store());
-    let f2_1_t1 = L::load(cpu, load(&a[504]));
+    a.write(609, ebar2_1.store());
+    let f2_1_t1 = L::load(cpu, a.read(504));
     let f2_1_t10 = w2_1_unscaled * f2_1_t1;
     let f2_1_t11 = L::c(cpu, 0.9999999999932537) * f2_1_t10;
-    let f2_1_t2 = L::load(cpu, load(&a[594]));
+    let f2_1_t2 = L::load(cpu, a.read(594));
     let f2_1_t12 = w2_0_unscaled * f2_1_t2;
     let f2_1_t13 = L::c(cpu, 0.9999999999932537) * f2_1_t12;
     let f2_1_2 = f2_1_t11 + f2_1_t13;
-    store(&a[610], f2_1_2.store());
-    let wd2_0 = L::load(cpu, load(&a[544]));
-    let n333 = L::load(cpu, load(&a[597]));
+    a.write(610, f2_1_2.store());
+    let wd2_0 = L::load(cpu, a.read(544));
+    let n333 = L::load(cpu, a.read(597));
     let f2_1_0 = wd2_0 - n333;
-    store(&a[611], f2_1_0.store());
-    let f2_2_0 = L::load(cpu, load(&a[598]));
+    a.write(611, f2_1_0.store());
+    let f2_2_0 = L::load(cpu, a.read(598));
     let adot2_2_t1 = ebar2_0 * f2_2_0;
-    store(&a[612], adot2_2_t1.store());
-    let wd2_2 = L::load(cpu, load(&a[503]));
+    a.write(612, adot2_2_t1.store());
+    let wd2_2 = L::load(cpu, a.read(503));
     let f2_3_2 = wd2_2 + (f2_1_t11 - f2_1_t13);
-    store(&a[613], f2_3_2.store());
+    a.write(613, f2_3_2.store());
     let f2_4_t1 = L::c(cpu, 0.9999999999932537) * (w2_1_unscaled * f2_1_t2);
     let f2_4_t2 = L::c(cpu, 0.9999999999932537) * (w2_0_unscaled * f2_1_t1);
-    store(&a[614], f2_4_t2.store());
+    a.write(614, f2_4_t2.store());
     let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
-    let wd2_1 = L::load(cpu, load(&a[545]));
-    let f2_1_t8 = L::load(cpu, load(&a[516]));
+    let wd2_1 = L::load(cpu, a.read(545));
+    let f2_1_t8 = L::load(cpu, a.read(516));
     let f2_4_0 = L::c(cpu, 1.9999999999865075).madd(f2_1_t8, wd2_1);
-    let f2_1_t5 = L::load(cpu, load(&a[596]));
+    let f2_1_t5 = L::load(cpu, a.read(596));
     let f2_4_1 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t5, wd2_0);
-    store(&a[615], f2_4_1.store());
-    let p2_4 = L::load(cpu, load(&a[133]));
-    let ebar2_2 = L::load(cpu, load(&a[454]));
+    a.write(615, f2_4_1.store());
+    let p2_4 = L::load(cpu, a.read(133));
+    let ebar2_2 = L::load(cpu, a.read(454));
     let adot2_4 = p2_4
         * (L::c(cpu, 2.0)
             .madd(ebar2_2 * f2_4_2_unscaled, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
-    store(&a[356], adot2_4.store());
+    a.write(356, adot2_4.store());
     let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t12, wd2_2);
-    store(&a[616], f2_5_0.store());
-    let f2_5_t1 = L::load(cpu, load(&a[456]));
+    a.write(616, f2_5_0.store());
+    let f2_5_t1 = L::load(cpu, a.read(456));
     let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
-    store(&a[617], f2_6_0_unscaled.store());
+    a.write(617, f2_6_0_unscaled.store());
     let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t10, wd2_2);
-    store(&a[618], f2_6_1.store());
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_3 = L::load(cpu, load(&a[242]));
+    a.write(618, f2_6_1.store());
+    let a2_2 = L::load(cpu, a.read(241));
+    let a2_1 = L::load(cpu, a.read(240));
+    let a2_3 = L::load(cpu, a.read(242));
     let n3918 = a2_3.madd(f2_3_2, f2_1_2 * (a2_1 - a2_2));
-    store(&a[619], n3918.store());
-    let a2_4 = L::load(cpu, load(&a[243]));
+    a.write(619, n3918.store());
+    let a2_4 = L::load(cpu, a.read(243));
     let n3921 = a2_4 * f2_4_2_unscaled;
-    store(&a[620], n3921.store());
-    let a2_8 = L::load(cpu, load(&a[247]));
-    let X2_01_unscaled = L::load(cpu, load(&a[464]));
+    a.write(620, n3921.store());
+    let a2_8 = L::load(cpu, a.read(247));
+    let X2_01_unscaled = L::load(cpu, a.read(464));
     let n3953 = a2_8 * X2_01_unscaled;
-    store(&a[621], n3953.store());
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let a2_9 = L::load(cpu, load(&a[248]));
+    a.write(621, n3953.store());
+    let a2_6 = L::load(cpu, a.read(245));
+    let a2_5 = L::load(cpu, a.read(244));
+    let X2_00 = L::load(cpu, a.read(465));
+    let a2_9 = L::load(cpu, a.read(248));
     let n3975 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
@@ -572,10 +573,10 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[622], n3975.store());
+    a.write(622, n3975.store());
 }
 /// Task 11 `adot_2^1..3,5..9+F_2+…`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a) };
@@ -584,87 +585,87 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar2_1 = L::load(cpu, load(&a[609]));
-    let f2_1_1 = L::load(cpu, load(&a[547]));
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar2_1 = L::load(cpu, a.read(609));
+    let f2_1_1 = L::load(cpu, a.read(547));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let ebar2_2 = L::load(cpu, load(&a[454]));
-    let f2_1_2 = L::load(cpu, load(&a[610]));
+    let ebar2_2 = L::load(cpu, a.read(454));
+    let f2_1_2 = L::load(cpu, a.read(610));
     let adot2_1_t2 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[130]));
-    let f2_1_0 = L::load(cpu, load(&a[611]));
-    let ebar2_0 = L::load(cpu, load(&a[608]));
+    let p2_1 = L::load(cpu, a.read(130));
+    let f2_1_0 = L::load(cpu, a.read(611));
+    let ebar2_0 = L::load(cpu, a.read(608));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[353], adot2_1.store());
-    let p2_2 = L::load(cpu, load(&a[131]));
-    let f2_2_1 = L::load(cpu, load(&a[548]));
-    let adot2_2_t1 = L::load(cpu, load(&a[612]));
+    a.write(353, adot2_1.store());
+    let p2_2 = L::load(cpu, a.read(131));
+    let f2_2_1 = L::load(cpu, a.read(548));
+    let adot2_2_t1 = L::load(cpu, a.read(612));
     let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
-    store(&a[354], adot2_2.store());
-    let p2_3 = L::load(cpu, load(&a[132]));
-    let f2_3_2 = L::load(cpu, load(&a[613]));
+    a.write(354, adot2_2.store());
+    let p2_3 = L::load(cpu, a.read(132));
+    let f2_3_2 = L::load(cpu, a.read(613));
     let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, -(adot2_1_t1 + adot2_2_t1)));
-    store(&a[355], adot2_3.store());
-    let f2_4_t2 = L::load(cpu, load(&a[614]));
-    let f2_5_t1 = L::load(cpu, load(&a[456]));
+    a.write(355, adot2_3.store());
+    let f2_4_t2 = L::load(cpu, a.read(614));
+    let f2_5_t1 = L::load(cpu, a.read(456));
     let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
-    let wd2_0 = L::load(cpu, load(&a[544]));
-    let f2_1_t4 = L::load(cpu, load(&a[595]));
+    let wd2_0 = L::load(cpu, a.read(544));
+    let f2_1_t4 = L::load(cpu, a.read(595));
     let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t4, wd2_0);
-    let p2_5 = L::load(cpu, load(&a[134]));
-    let f2_5_0 = L::load(cpu, load(&a[616]));
+    let p2_5 = L::load(cpu, a.read(134));
+    let f2_5_0 = L::load(cpu, a.read(616));
     let adot2_5 = p2_5
         * (ebar2_2
             .madd(
                 f2_5_2,
                 L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0),
             ));
-    store(&a[357], adot2_5.store());
-    let wd2_1 = L::load(cpu, load(&a[545]));
-    let f2_1_t7 = L::load(cpu, load(&a[546]));
+    a.write(357, adot2_5.store());
+    let wd2_1 = L::load(cpu, a.read(545));
+    let f2_1_t7 = L::load(cpu, a.read(546));
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[135]));
-    let f2_6_0_unscaled = L::load(cpu, load(&a[617]));
-    let f2_6_1 = L::load(cpu, load(&a[618]));
+    let p2_6 = L::load(cpu, a.read(135));
+    let f2_6_0_unscaled = L::load(cpu, a.read(617));
+    let f2_6_1 = L::load(cpu, a.read(618));
     let adot2_6 = p2_6
         * (ebar2_2
             .madd(
                 f2_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1),
             ));
-    store(&a[358], adot2_6.store());
-    let p2_7 = L::load(cpu, load(&a[136]));
-    let X2_00 = L::load(cpu, load(&a[465]));
+    a.write(358, adot2_6.store());
+    let p2_7 = L::load(cpu, a.read(136));
+    let X2_00 = L::load(cpu, a.read(465));
     let adot2_7 = p2_7
         * ((-L::c(cpu, 9.809999999933819))
             .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
-    store(&a[359], adot2_7.store());
-    let p2_8 = L::load(cpu, load(&a[137]));
-    let X2_01_unscaled = L::load(cpu, load(&a[464]));
+    a.write(359, adot2_7.store());
+    let p2_8 = L::load(cpu, a.read(137));
+    let X2_01_unscaled = L::load(cpu, a.read(464));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 0.00003603414206382989))
             .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (X2_01_unscaled * ebar2_2)));
-    store(&a[360], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[138]));
+    a.write(360, adot2_8.store());
+    let p2_9 = L::load(cpu, a.read(138));
     let adot2_9 = p2_9
         * ((-L::c(cpu, 9.809999999933819))
             .madd(
                 X2_01_unscaled * ebar2_1,
                 L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0),
             ));
-    store(&a[361], adot2_9.store());
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let f2_4_1 = L::load(cpu, load(&a[615]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_7 = L::load(cpu, load(&a[246]));
+    a.write(361, adot2_9.store());
+    let a2_6 = L::load(cpu, a.read(245));
+    let a2_5 = L::load(cpu, a.read(244));
+    let f2_4_1 = L::load(cpu, a.read(615));
+    let a2_4 = L::load(cpu, a.read(243));
+    let a2_3 = L::load(cpu, a.read(242));
+    let a2_1 = L::load(cpu, a.read(240));
+    let a2_2 = L::load(cpu, a.read(241));
+    let a2_7 = L::load(cpu, a.read(246));
     let n3949 = L::c(cpu, 0.00003603414206382989)
         .madd(
             a2_7,
@@ -678,10 +679,10 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[624], n3949.store());
-    let n3921 = L::load(cpu, load(&a[620]));
-    let n3918 = L::load(cpu, load(&a[619]));
-    let n3953 = L::load(cpu, load(&a[621]));
+    a.write(624, n3949.store());
+    let n3921 = L::load(cpu, a.read(620));
+    let n3918 = L::load(cpu, a.read(619));
+    let n3953 = L::load(cpu, a.read(621));
     let n3962 = L::c(cpu, 9.809999999933819)
         .madd(
             n3953,
@@ -695,13 +696,13 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[625], n3962.store());
-    let a2_9 = L::load(cpu, load(&a[248]));
+    a.write(625, n3962.store());
+    let a2_9 = L::load(cpu, a.read(248));
     let n3968 = a2_9 * X2_01_unscaled;
-    store(&a[626], n3968.store());
+    a.write(626, n3968.store());
 }
 /// Task 12 `w_3..5`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a) };
@@ -710,18 +711,18 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w2_0_unscaled = L::load(cpu, load(&a[514]));
-    let X3_00 = L::load(cpu, load(&a[481]));
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w2_0_unscaled = L::load(cpu, a.read(514));
+    let X3_00 = L::load(cpu, a.read(481));
     let w3_t1 = w2_0_unscaled * X3_00;
-    store(&a[640], w3_t1.store());
-    let X3_01_unscaled = L::load(cpu, load(&a[480]));
-    let w2_1_unscaled = L::load(cpu, load(&a[515]));
-    let w3_t2 = L::load(cpu, load(&a[518]));
+    a.write(640, w3_t1.store());
+    let X3_01_unscaled = L::load(cpu, a.read(480));
+    let w2_1_unscaled = L::load(cpu, a.read(515));
+    let w3_t2 = L::load(cpu, a.read(518));
     let w3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t2,
@@ -732,41 +733,41 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         * (w2_1_unscaled * X3_01_unscaled),
                 ),
         );
-    store(&a[641], w3_0.store());
-    let w3_1 = L::load(cpu, load(&a[519]));
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    a.write(641, w3_0.store());
+    let w3_1 = L::load(cpu, a.read(519));
+    let X4_01_unscaled = L::load(cpu, a.read(528));
     let w4_t1 = w3_1 * X4_01_unscaled;
-    store(&a[642], w4_t1.store());
-    let w3_2 = L::load(cpu, load(&a[521]));
+    a.write(642, w4_t1.store());
+    let w3_2 = L::load(cpu, a.read(521));
     let w4_t2 = w3_2 * X4_01_unscaled;
-    store(&a[643], w4_t2.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
+    a.write(643, w4_t2.store());
+    let X4_00 = L::load(cpu, a.read(529));
     let w4_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, w3_0 * X4_00));
-    store(&a[644], w4_0.store());
+    a.write(644, w4_0.store());
     let w4_t3 = w3_1 * X4_00;
-    store(&a[645], w4_t3.store());
+    a.write(645, w4_t3.store());
     let w4_t4 = w3_2 * X4_00;
-    store(&a[646], w4_t4.store());
+    a.write(646, w4_t4.store());
     let w4_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_t4,
             -(L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * X4_01_unscaled)),
         );
-    store(&a[647], w4_1.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
+    a.write(647, w4_1.store());
+    let X5_00 = L::load(cpu, a.read(577));
     let w5_t1 = w4_0 * X5_00;
-    store(&a[648], w5_t1.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
+    a.write(648, w5_t1.store());
+    let X5_01_unscaled = L::load(cpu, a.read(576));
     let w5_t2 = w4_1 * X5_01_unscaled;
-    store(&a[649], w5_t2.store());
+    a.write(649, w5_t2.store());
     let n1606 = (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1);
-    store(&a[650], n1606.store());
+    a.write(650, n1606.store());
     let w5_t3 = w4_0 * X5_01_unscaled;
-    store(&a[651], w5_t3.store());
+    a.write(651, w5_t3.store());
 }
 /// Task 13 `v_4..5+w_5+…`: 31 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a) };
@@ -775,65 +776,65 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(176));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    store(&a[656], qdr5.store());
-    let qd5 = L::load(cpu, load(&a[65]));
+    a.write(656, qdr5.store());
+    let qd5 = L::load(cpu, a.read(65));
     let s5 = qd5 - qdr5;
-    store(&a[657], s5.store());
-    let n987 = L::load(cpu, load(&a[565]));
-    let v4_t2 = L::load(cpu, load(&a[601]));
+    a.write(657, s5.store());
+    let n987 = L::load(cpu, a.read(565));
+    let v4_t2 = L::load(cpu, a.read(601));
     let v4_0 = L::c(cpu, 0.9999999999932537).madd(v4_t2, n987);
-    store(&a[658], v4_0.store());
-    let v4_t4 = L::load(cpu, load(&a[602]));
-    let n996 = L::load(cpu, load(&a[567]));
+    a.write(658, v4_0.store());
+    let v4_t4 = L::load(cpu, a.read(602));
+    let n996 = L::load(cpu, a.read(567));
     let v4_1 = L::c(cpu, 0.9999999999932537).madd(v4_t4, -n996);
-    store(&a[659], v4_1.store());
-    let qd4 = L::load(cpu, load(&a[49]));
-    let v3_2 = L::load(cpu, load(&a[599]));
-    let v3_1 = L::load(cpu, load(&a[561]));
+    a.write(659, v4_1.store());
+    let qd4 = L::load(cpu, a.read(49));
+    let v3_2 = L::load(cpu, a.read(599));
+    let v3_1 = L::load(cpu, a.read(561));
     let v4_2 = qd4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
-    store(&a[660], v4_2.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
+    a.write(660, v4_2.store());
+    let X5_00 = L::load(cpu, a.read(577));
     let v5_t1 = v4_0 * X5_00;
-    store(&a[661], v5_t1.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
+    a.write(661, v5_t1.store());
+    let X5_01_unscaled = L::load(cpu, a.read(576));
     let v5_t2 = v4_1 * X5_01_unscaled;
-    store(&a[662], v5_t2.store());
+    a.write(662, v5_t2.store());
     let v5_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_2 * X5_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1),
         );
-    store(&a[663], v5_0.store());
+    a.write(663, v5_0.store());
     let v5_t3 = v4_0 * X5_01_unscaled;
-    store(&a[664], v5_t3.store());
+    a.write(664, v5_t3.store());
     let v5_t4 = v4_1 * X5_00;
-    store(&a[665], v5_t4.store());
+    a.write(665, v5_t4.store());
     let v5_1 = L::c(cpu, 0.9999999999932537)
         .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
-    store(&a[666], v5_1.store());
-    let w4_1 = L::load(cpu, load(&a[647]));
+    a.write(666, v5_1.store());
+    let w4_1 = L::load(cpu, a.read(647));
     let w5_t4 = w4_1 * X5_00;
-    store(&a[667], w5_t4.store());
-    let w4_2 = L::load(cpu, load(&a[604]));
+    a.write(667, w5_t4.store());
+    let w4_2 = L::load(cpu, a.read(604));
     let w5_2 = qdr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    store(&a[668], w5_2.store());
+    a.write(668, w5_2.store());
 }
 /// Task 14 `v_5..6+w_5..6+X_6+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -842,77 +843,77 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(192));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    store(&a[672], qdr6.store());
-    let qd6 = L::load(cpu, load(&a[81]));
+    a.write(672, qdr6.store());
+    let qd6 = L::load(cpu, a.read(81));
     let s6 = qd6 - qdr6;
-    store(&a[673], s6.store());
-    let qd5 = L::load(cpu, load(&a[65]));
-    let v4_2 = L::load(cpu, load(&a[660]));
-    let v4_1 = L::load(cpu, load(&a[659]));
+    a.write(673, s6.store());
+    let qd5 = L::load(cpu, a.read(65));
+    let v4_2 = L::load(cpu, a.read(660));
+    let v4_1 = L::load(cpu, a.read(659));
     let v5_2 = qd5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
-    store(&a[674], v5_2.store());
-    let n1606 = L::load(cpu, load(&a[650]));
-    let n1607 = L::load(cpu, load(&a[605]));
+    a.write(674, v5_2.store());
+    let n1606 = L::load(cpu, a.read(650));
+    let n1607 = L::load(cpu, a.read(605));
     let w5_0 = L::c(cpu, 0.9999999999932537).madd(n1607, n1606);
-    store(&a[675], w5_0.store());
-    let n1617 = L::load(cpu, load(&a[606]));
-    let w5_t4 = L::load(cpu, load(&a[667]));
-    let w5_t3 = L::load(cpu, load(&a[651]));
+    a.write(675, w5_0.store());
+    let n1617 = L::load(cpu, a.read(606));
+    let w5_t4 = L::load(cpu, a.read(667));
+    let w5_t3 = L::load(cpu, a.read(651));
     let w5_1 = L::c(cpu, 0.9999999999932537)
         .madd(n1617, -(L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3)));
-    store(&a[676], w5_1.store());
-    let v5_0 = L::load(cpu, load(&a[663]));
+    a.write(676, w5_1.store());
+    let v5_0 = L::load(cpu, a.read(663));
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[677], ebar5_0.store());
-    let w5_2 = L::load(cpu, load(&a[668]));
+    a.write(677, ebar5_0.store());
+    let w5_2 = L::load(cpu, a.read(668));
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[678], ebar5_2.store());
+    a.write(678, ebar5_2.store());
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    store(&a[679], f5_1_t1.store());
+    a.write(679, f5_1_t1.store());
     let sincos_q6 = q6.sin_cos();
     let X6_01_unscaled = sincos_q6.0;
-    store(&a[680], X6_01_unscaled.store());
+    a.write(680, X6_01_unscaled.store());
     let X6_00 = sincos_q6.1;
-    store(&a[681], X6_00.store());
+    a.write(681, X6_00.store());
     let n2091 = v5_2 * X6_01_unscaled;
-    store(&a[682], n2091.store());
+    a.write(682, n2091.store());
     let n2101 = v5_2 * X6_00;
-    store(&a[683], n2101.store());
-    let v5_1 = L::load(cpu, load(&a[666]));
+    a.write(683, n2101.store());
+    let v5_1 = L::load(cpu, a.read(666));
     let v6_2 = qd6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
-    store(&a[684], v6_2.store());
+    a.write(684, v6_2.store());
     let n2135 = (-L::c(cpu, 0.000003673205103346574))
         .madd(w5_1 * X6_01_unscaled, w5_0 * X6_00);
-    store(&a[685], n2135.store());
+    a.write(685, n2135.store());
     let n2136 = w5_2 * X6_01_unscaled;
-    store(&a[686], n2136.store());
+    a.write(686, n2136.store());
     let n2139 = w5_0 * X6_01_unscaled;
-    store(&a[687], n2139.store());
+    a.write(687, n2139.store());
     let n2141 = w5_1 * X6_00;
-    store(&a[688], n2141.store());
+    a.write(688, n2141.store());
     let n2146 = w5_2 * X6_00;
-    store(&a[689], n2146.store());
+    a.write(689, n2146.store());
     let w6_2 = qdr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
-    store(&a[690], w6_2.store());
+    a.write(690, w6_2.store());
 }
 /// Task 15 `w_3..5+wd_3..4+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -921,75 +922,75 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_t1 = L::load(cpu, load(&a[640]));
-    let w3_t2 = L::load(cpu, load(&a[518]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_t1 = L::load(cpu, a.read(640));
+    let w3_t2 = L::load(cpu, a.read(518));
     let w3_4 = (-L::c(cpu, 0.293)).madd(w3_t2, L::c(cpu, 0.2929999999960467) * w3_t1);
-    let n583 = L::load(cpu, load(&a[551]));
-    let wd3_t3 = L::load(cpu, load(&a[550]));
-    let wd3_t4 = L::load(cpu, load(&a[552]));
-    let v3_0 = L::load(cpu, load(&a[560]));
-    let qdr3 = L::load(cpu, load(&a[512]));
+    let n583 = L::load(cpu, a.read(551));
+    let wd3_t3 = L::load(cpu, a.read(550));
+    let wd3_t4 = L::load(cpu, a.read(552));
+    let v3_0 = L::load(cpu, a.read(560));
+    let qdr3 = L::load(cpu, a.read(512));
     let wd3_1 = (-qdr3)
         .madd(
             v3_0,
             L::c(cpu, 0.9999999999932537)
                 .madd(wd3_t4, -(L::c(cpu, 0.000003673205103346574).madd(n583, wd3_t3))),
         );
-    store(&a[704], wd3_1.store());
-    let v3_4 = L::load(cpu, load(&a[563]));
+    a.write(704, wd3_1.store());
+    let v3_4 = L::load(cpu, a.read(563));
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[705], ebar3_4.store());
-    let w4_t2 = L::load(cpu, load(&a[643]));
-    let w4_t1 = L::load(cpu, load(&a[642]));
-    let X4_00 = L::load(cpu, load(&a[529]));
-    let w3_3 = L::load(cpu, load(&a[520]));
+    a.write(705, ebar3_4.store());
+    let w4_t2 = L::load(cpu, a.read(643));
+    let w4_t1 = L::load(cpu, a.read(642));
+    let X4_00 = L::load(cpu, a.read(529));
+    let w3_3 = L::load(cpu, a.read(520));
     let n1076 = w3_3
         .madd(
             X4_00,
             (-L::c(cpu, 0.00000019284326792569511))
                 .madd(w4_t2, L::c(cpu, -0.052499999999645816) * w4_t1),
         );
-    store(&a[706], n1076.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    a.write(706, n1076.store());
+    let X4_01_unscaled = L::load(cpu, a.read(528));
     let n1077 = w3_4 * X4_01_unscaled;
-    store(&a[707], n1077.store());
-    let w4_t4 = L::load(cpu, load(&a[646]));
-    let w4_t3 = L::load(cpu, load(&a[645]));
+    a.write(707, n1077.store());
+    let w4_t4 = L::load(cpu, a.read(646));
+    let w4_t3 = L::load(cpu, a.read(645));
     let n1092 = (-w3_3)
         .madd(
             X4_01_unscaled,
             (-L::c(cpu, 0.00000019284326792569511))
                 .madd(w4_t4, L::c(cpu, -0.052499999999645816) * w4_t3),
         );
-    store(&a[708], n1092.store());
+    a.write(708, n1092.store());
     let n1093 = w3_4 * X4_00;
-    store(&a[709], n1093.store());
-    let w3_2 = L::load(cpu, load(&a[521]));
-    let n1102 = L::load(cpu, load(&a[603]));
-    let w2_0_unscaled = L::load(cpu, load(&a[514]));
+    a.write(709, n1093.store());
+    let w3_2 = L::load(cpu, a.read(521));
+    let n1102 = L::load(cpu, a.read(603));
+    let w2_0_unscaled = L::load(cpu, a.read(514));
     let w4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             w2_0_unscaled,
             (-L::c(cpu, 0.9999999999932537))
                 .madd(w3_4, (-L::c(cpu, 0.052499999999645816)).madd(w3_2, n1102)),
         );
-    store(&a[710], w4_5.store());
+    a.write(710, w4_5.store());
     let wd4_t1 = wd3_1 * X4_01_unscaled;
-    store(&a[711], wd4_t1.store());
+    a.write(711, wd4_t1.store());
     let wd4_t3 = wd3_1 * X4_00;
-    store(&a[712], wd4_t3.store());
+    a.write(712, wd4_t3.store());
     let n1142 = L::c(cpu, -0.9999999999932537) * wd3_1;
-    store(&a[713], n1142.store());
+    a.write(713, n1142.store());
     let w5_t6 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    store(&a[714], w5_t6.store());
+    a.write(714, w5_t6.store());
 }
 /// Task 16 `v_3..5+wd_3..5+f_3^1,7+w_4..5+…`: 51 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -998,41 +999,41 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let qd4 = L::load(cpu, load(&a[49]));
-    let lambda4 = L::load(cpu, load(&a[160]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd_d4 = L::load(cpu, a.read(51));
+    let qd4 = L::load(cpu, a.read(49));
+    let lambda4 = L::load(cpu, a.read(160));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let v2_t1 = L::load(cpu, load(&a[497]));
+    let v2_t1 = L::load(cpu, a.read(497));
     let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let wd2_0 = L::load(cpu, load(&a[544]));
+    let X2_00 = L::load(cpu, a.read(465));
+    let wd2_0 = L::load(cpu, a.read(544));
     let wd3_5 = L::c(cpu, 9.809999999867637)
         .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
         + L::c(cpu, 0.0000000001323607945235754);
-    store(&a[720], wd3_5.store());
-    let v3_3 = L::load(cpu, load(&a[562]));
+    a.write(720, wd3_5.store());
+    let v3_3 = L::load(cpu, a.read(562));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    store(&a[721], f3_1_t4.store());
-    let v3_4 = L::load(cpu, load(&a[563]));
+    a.write(721, f3_1_t4.store());
+    let v3_4 = L::load(cpu, a.read(563));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    store(&a[722], f3_1_t5.store());
+    a.write(722, f3_1_t5.store());
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    store(&a[723], f3_1_t6.store());
-    let w3_0 = L::load(cpu, load(&a[641]));
+    a.write(723, f3_1_t6.store());
+    let w3_0 = L::load(cpu, a.read(641));
     let n692 = w3_0 * f3_1_t6;
-    store(&a[724], n692.store());
-    let w3_1 = L::load(cpu, load(&a[519]));
+    a.write(724, n692.store());
+    let w3_1 = L::load(cpu, a.read(519));
     let f3_7_1 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
-    store(&a[725], f3_7_1.store());
-    let v3_2 = L::load(cpu, load(&a[599]));
-    let v3_1 = L::load(cpu, load(&a[561]));
+    a.write(725, f3_7_1.store());
+    let v3_2 = L::load(cpu, a.read(599));
+    let v3_1 = L::load(cpu, a.read(561));
     let v4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             v2_t1,
@@ -1043,30 +1044,30 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
                 ),
         );
-    store(&a[726], v4_5.store());
-    let n1077 = L::load(cpu, load(&a[707]));
-    let n1076 = L::load(cpu, load(&a[706]));
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
-    let w2_0_unscaled = L::load(cpu, load(&a[514]));
+    a.write(726, v4_5.store());
+    let n1077 = L::load(cpu, a.read(707));
+    let n1076 = L::load(cpu, a.read(706));
+    let X4_01_unscaled = L::load(cpu, a.read(528));
+    let w2_0_unscaled = L::load(cpu, a.read(514));
     let w4_3 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             w2_0_unscaled * X4_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(n1077, n1076),
         );
-    store(&a[727], w4_3.store());
+    a.write(727, w4_3.store());
     let n1156 = wd3_5 * X4_01_unscaled;
-    store(&a[728], n1156.store());
-    let wd3_2 = L::load(cpu, load(&a[556]));
-    let n1142 = L::load(cpu, load(&a[713]));
+    a.write(728, n1156.store());
+    let wd3_2 = L::load(cpu, a.read(556));
+    let n1142 = L::load(cpu, a.read(713));
     let wd4_2 = qddr4 + ((-L::c(cpu, 0.000003673205103346574)).madd(wd3_2, n1142));
-    store(&a[729], wd4_2.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
+    a.write(729, wd4_2.store());
+    let X5_00 = L::load(cpu, a.read(577));
     let n1586 = v4_5 * X5_00;
-    store(&a[730], n1586.store());
-    let X5_32_neg = L::load(cpu, load(&a[578]));
-    let w4_2 = L::load(cpu, load(&a[604]));
-    let w5_t2 = L::load(cpu, load(&a[649]));
-    let w5_t3 = L::load(cpu, load(&a[651]));
+    a.write(730, n1586.store());
+    let X5_32_neg = L::load(cpu, a.read(578));
+    let w4_2 = L::load(cpu, a.read(604));
+    let w5_t2 = L::load(cpu, a.read(649));
+    let w5_t3 = L::load(cpu, a.read(651));
     let n1632 = w4_3
         .madd(
             X5_00,
@@ -1077,11 +1078,11 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(w5_t2, L::c(cpu, -0.34249999999768943) * w5_t3),
                 ),
         );
-    store(&a[731], n1632.store());
-    let X5_42_neg = L::load(cpu, load(&a[579]));
-    let w5_t4 = L::load(cpu, load(&a[667]));
-    let w5_t1 = L::load(cpu, load(&a[648]));
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
+    a.write(731, n1632.store());
+    let X5_42_neg = L::load(cpu, a.read(579));
+    let w5_t4 = L::load(cpu, a.read(667));
+    let w5_t1 = L::load(cpu, a.read(648));
+    let X5_01_unscaled = L::load(cpu, a.read(576));
     let n1649 = (-w4_3)
         .madd(
             X5_01_unscaled,
@@ -1092,14 +1093,14 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(w5_t4, L::c(cpu, -0.34249999999768943) * w5_t1),
                 ),
         );
-    store(&a[732], n1649.store());
+    a.write(732, n1649.store());
     let n1687 = wd4_2 * X5_01_unscaled;
-    store(&a[733], n1687.store());
+    a.write(733, n1687.store());
     let n1697 = wd4_2 * X5_00;
-    store(&a[734], n1697.store());
+    a.write(734, n1697.store());
 }
 /// Task 17 `wd_3+v_4`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -1108,20 +1109,20 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd2_0 = L::load(cpu, load(&a[544]));
-    let X3_00 = L::load(cpu, load(&a[481]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd2_0 = L::load(cpu, a.read(544));
+    let X3_00 = L::load(cpu, a.read(481));
     let wd3_t1 = wd2_0 * X3_00;
-    store(&a[736], wd3_t1.store());
-    let n620 = L::load(cpu, load(&a[555]));
-    let n616 = L::load(cpu, load(&a[554]));
-    let wd3_t2 = L::load(cpu, load(&a[549]));
-    let v3_3 = L::load(cpu, load(&a[562]));
-    let qdr3 = L::load(cpu, load(&a[512]));
+    a.write(736, wd3_t1.store());
+    let n620 = L::load(cpu, a.read(555));
+    let n616 = L::load(cpu, a.read(554));
+    let wd3_t2 = L::load(cpu, a.read(549));
+    let v3_3 = L::load(cpu, a.read(562));
+    let qdr3 = L::load(cpu, a.read(512));
     let wd3_4 = (-qdr3)
         .madd(
             v3_3,
@@ -1140,13 +1141,13 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[737], wd3_4.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
-    let v3_4 = L::load(cpu, load(&a[563]));
-    let X4_00 = L::load(cpu, load(&a[529]));
-    let v4_t2 = L::load(cpu, load(&a[601]));
-    let v4_t1 = L::load(cpu, load(&a[564]));
-    let v2_t1 = L::load(cpu, load(&a[497]));
+    a.write(737, wd3_4.store());
+    let X4_01_unscaled = L::load(cpu, a.read(528));
+    let v3_4 = L::load(cpu, a.read(563));
+    let X4_00 = L::load(cpu, a.read(529));
+    let v4_t2 = L::load(cpu, a.read(601));
+    let v4_t1 = L::load(cpu, a.read(564));
+    let v2_t1 = L::load(cpu, a.read(497));
     let v4_3 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             v2_t1 * X4_01_unscaled,
@@ -1161,10 +1162,10 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[738], v4_3.store());
-    let v4_t4 = L::load(cpu, load(&a[602]));
-    let v4_t3 = L::load(cpu, load(&a[566]));
-    let n1033 = L::load(cpu, load(&a[568]));
+    a.write(738, v4_3.store());
+    let v4_t4 = L::load(cpu, a.read(602));
+    let v4_t3 = L::load(cpu, a.read(566));
+    let n1033 = L::load(cpu, a.read(568));
     let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             n1033,
@@ -1179,10 +1180,10 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[739], v4_4.store());
+    a.write(739, v4_4.store());
 }
 /// Task 18 `wd_3..5`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -1191,17 +1192,17 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v3_1 = L::load(cpu, load(&a[561]));
-    let qdr3 = L::load(cpu, load(&a[512]));
-    let wd3_t2 = L::load(cpu, load(&a[549]));
-    let X3_01_unscaled = L::load(cpu, load(&a[480]));
-    let wd2_1 = L::load(cpu, load(&a[545]));
-    let wd3_t1 = L::load(cpu, load(&a[736]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v3_1 = L::load(cpu, a.read(561));
+    let qdr3 = L::load(cpu, a.read(512));
+    let wd3_t2 = L::load(cpu, a.read(549));
+    let X3_01_unscaled = L::load(cpu, a.read(480));
+    let wd2_1 = L::load(cpu, a.read(545));
+    let wd3_t1 = L::load(cpu, a.read(736));
     let wd3_0 = qdr3
         .madd(
             v3_1,
@@ -1212,13 +1213,13 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd2_1 * X3_01_unscaled, wd3_t1),
                 ),
         );
-    store(&a[752], wd3_0.store());
-    let v3_4 = L::load(cpu, load(&a[563]));
-    let n603 = L::load(cpu, load(&a[553]));
-    let X3_00 = L::load(cpu, load(&a[481]));
-    let X2_01_unscaled = L::load(cpu, load(&a[464]));
-    let wd3_t3 = L::load(cpu, load(&a[550]));
-    let wd3_t4 = L::load(cpu, load(&a[552]));
+    a.write(752, wd3_0.store());
+    let v3_4 = L::load(cpu, a.read(563));
+    let n603 = L::load(cpu, a.read(553));
+    let X3_00 = L::load(cpu, a.read(481));
+    let X2_01_unscaled = L::load(cpu, a.read(464));
+    let wd3_t3 = L::load(cpu, a.read(550));
+    let wd3_t4 = L::load(cpu, a.read(552));
     let wd3_3 = qdr3
         .madd(
             v3_4,
@@ -1237,12 +1238,12 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[753], wd3_3.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
-    let wd4_t2 = L::load(cpu, load(&a[557]));
-    let wd4_t1 = L::load(cpu, load(&a[711]));
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
-    let wd3_4 = L::load(cpu, load(&a[737]));
+    a.write(753, wd3_3.store());
+    let X4_00 = L::load(cpu, a.read(529));
+    let wd4_t2 = L::load(cpu, a.read(557));
+    let wd4_t1 = L::load(cpu, a.read(711));
+    let X4_01_unscaled = L::load(cpu, a.read(528));
+    let wd3_4 = L::load(cpu, a.read(737));
     let n1155 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             wd3_4 * X4_01_unscaled,
@@ -1253,18 +1254,18 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd4_t2, L::c(cpu, -0.052499999999645816) * wd4_t1),
                 ),
         );
-    store(&a[754], n1155.store());
-    let wd4_t4 = L::load(cpu, load(&a[558]));
-    let wd4_t3 = L::load(cpu, load(&a[712]));
+    a.write(754, n1155.store());
+    let wd4_t4 = L::load(cpu, a.read(558));
+    let wd4_t3 = L::load(cpu, a.read(712));
     let n1165 = (-wd3_3)
         .madd(
             X4_01_unscaled,
             (-L::c(cpu, 0.00000019284326792569511))
                 .madd(wd4_t4, L::c(cpu, -0.052499999999645816) * wd4_t3),
         );
-    store(&a[755], n1165.store());
-    let v4_1 = L::load(cpu, load(&a[659]));
-    let qdr4 = L::load(cpu, load(&a[592]));
+    a.write(755, n1165.store());
+    let v4_1 = L::load(cpu, a.read(659));
+    let qdr4 = L::load(cpu, a.read(592));
     let wd4_0 = qdr4
         .madd(
             v4_1,
@@ -1274,8 +1275,8 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t1, wd3_0 * X4_00),
                 ),
         );
-    store(&a[756], wd4_0.store());
-    let v4_0 = L::load(cpu, load(&a[658]));
+    a.write(756, wd4_0.store());
+    let v4_0 = L::load(cpu, a.read(658));
     let wd4_1 = (-qdr4)
         .madd(
             v4_0,
@@ -1286,20 +1287,20 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd4_t3, wd3_0 * X4_01_unscaled)),
                 ),
         );
-    store(&a[757], wd4_1.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
+    a.write(757, wd4_1.store());
+    let X5_00 = L::load(cpu, a.read(577));
     let wd5_t1 = wd4_0 * X5_00;
-    store(&a[758], wd5_t1.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
+    a.write(758, wd5_t1.store());
+    let X5_01_unscaled = L::load(cpu, a.read(576));
     let wd5_t2 = wd4_1 * X5_01_unscaled;
-    store(&a[759], wd5_t2.store());
+    a.write(759, wd5_t2.store());
     let wd5_t3 = wd4_0 * X5_01_unscaled;
-    store(&a[760], wd5_t3.store());
+    a.write(760, wd5_t3.store());
     let wd5_t4 = wd4_1 * X5_00;
-    store(&a[761], wd5_t4.store());
+    a.write(761, wd5_t4.store());
 }
 /// Task 19 `f_3^1..2,4..6,4^1,7..8+wd_4..5+…`: 49 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -1308,62 +1309,62 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_0 = L::load(cpu, load(&a[641]));
-    let v3_0 = L::load(cpu, load(&a[560]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_0 = L::load(cpu, a.read(641));
+    let v3_0 = L::load(cpu, a.read(560));
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[768], ebar3_0.store());
-    let w3_1 = L::load(cpu, load(&a[519]));
-    let v3_1 = L::load(cpu, load(&a[561]));
+    a.write(768, ebar3_0.store());
+    let w3_1 = L::load(cpu, a.read(519));
+    let v3_1 = L::load(cpu, a.read(561));
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[769], ebar3_1.store());
+    a.write(769, ebar3_1.store());
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    store(&a[770], f3_1_t1.store());
+    a.write(770, f3_1_t1.store());
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[599]));
+    let v3_2 = L::load(cpu, a.read(599));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let w3_2 = L::load(cpu, load(&a[521]));
+    let w3_2 = L::load(cpu, a.read(521));
     let f3_1_t7 = w3_2 * f3_1_t2;
-    store(&a[771], f3_1_t7.store());
+    a.write(771, f3_1_t7.store());
     let f3_1_t8 = w3_1 * f3_1_t3;
-    store(&a[772], f3_1_t8.store());
+    a.write(772, f3_1_t8.store());
     let f3_1_t9 = w3_2 * f3_1_t1;
     let f3_1_t10 = w3_0 * f3_1_t3;
-    store(&a[773], f3_1_t10.store());
+    a.write(773, f3_1_t10.store());
     let f3_1_t12 = w3_0 * f3_1_t2;
-    store(&a[774], f3_1_t12.store());
+    a.write(774, f3_1_t12.store());
     let f3_1_1 = f3_1_t9 + f3_1_t10;
-    store(&a[775], f3_1_1.store());
-    let wd3_1 = L::load(cpu, load(&a[704]));
+    a.write(775, f3_1_1.store());
+    let wd3_1 = L::load(cpu, a.read(704));
     let f3_2_1 = wd3_1 + (f3_1_t9 - f3_1_t10);
-    store(&a[776], f3_2_1.store());
+    a.write(776, f3_2_1.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
-    store(&a[777], f3_4_t1.store());
+    a.write(777, f3_4_t1.store());
     let f3_4_t2 = w3_0 * f3_1_t1;
-    store(&a[778], f3_4_t2.store());
+    a.write(778, f3_4_t2.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
-    store(&a[779], f3_5_t1.store());
+    a.write(779, f3_5_t1.store());
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_1);
-    store(&a[780], f3_6_2.store());
-    let wd3_2 = L::load(cpu, load(&a[556]));
-    let wd3_4 = L::load(cpu, load(&a[737]));
+    a.write(780, f3_6_2.store());
+    let wd3_2 = L::load(cpu, a.read(556));
+    let wd3_4 = L::load(cpu, a.read(737));
     let wd4_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd3_4,
             (-L::c(cpu, 0.052499999999645816))
                 .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
         );
-    let wd3_5 = L::load(cpu, load(&a[720]));
+    let wd3_5 = L::load(cpu, a.read(720));
     let wd4_t6 = L::c(cpu, 0.000003673205103346574) * wd3_5;
     let wd4_5 = wd4_t5 - wd4_t6;
-    let X4_00 = L::load(cpu, load(&a[529]));
-    let n1165 = L::load(cpu, load(&a[755]));
-    let v4_3 = L::load(cpu, load(&a[738]));
-    let qdr4 = L::load(cpu, load(&a[592]));
+    let X4_00 = L::load(cpu, a.read(529));
+    let n1165 = L::load(cpu, a.read(755));
+    let v4_3 = L::load(cpu, a.read(738));
+    let qdr4 = L::load(cpu, a.read(592));
     let wd4_4 = (-qdr4)
         .madd(
             v4_3,
@@ -1373,38 +1374,38 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd3_4 * X4_00, n1165),
                 ),
         );
-    store(&a[781], wd4_4.store());
-    let w4_3 = L::load(cpu, load(&a[727]));
+    a.write(781, wd4_4.store());
+    let w4_3 = L::load(cpu, a.read(727));
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[782], ebar4_3.store());
+    a.write(782, ebar4_3.store());
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    store(&a[783], f4_1_t4.store());
-    let v4_4 = L::load(cpu, load(&a[739]));
+    a.write(783, f4_1_t4.store());
+    let v4_4 = L::load(cpu, a.read(739));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    store(&a[784], f4_1_t5.store());
-    let w4_1 = L::load(cpu, load(&a[647]));
-    let w4_0 = L::load(cpu, load(&a[644]));
+    a.write(784, f4_1_t5.store());
+    let w4_1 = L::load(cpu, a.read(647));
+    let w4_0 = L::load(cpu, a.read(644));
     let f4_7_t1 = (-L::c(cpu, 2.0))
         .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
     let f4_7_1 = f4_7_t1 + (wd4_t6 - wd4_t5);
-    store(&a[785], f4_7_1.store());
+    a.write(785, f4_7_1.store());
     let f4_8_0 = wd4_5 - f4_7_t1;
-    store(&a[786], f4_8_0.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
+    a.write(786, f4_8_0.store());
+    let X5_01_unscaled = L::load(cpu, a.read(576));
     let n1713 = wd4_4 * X5_01_unscaled;
-    store(&a[787], n1713.store());
+    a.write(787, n1713.store());
     let n1717 = wd4_5 * X5_01_unscaled;
-    store(&a[788], n1717.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
+    a.write(788, n1717.store());
+    let X5_00 = L::load(cpu, a.read(577));
     let n1730 = wd4_4 * X5_00;
-    store(&a[789], n1730.store());
+    a.write(789, n1730.store());
     let n1734 = wd4_5 * X5_00;
-    store(&a[790], n1734.store());
+    a.write(790, n1734.store());
     let wd5_t6 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    store(&a[791], wd5_t6.store());
+    a.write(791, wd5_t6.store());
 }
 /// Task 20 `f_3^1..9+adot_3^1..5,8..9+F_3`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_20_fma(a) };
@@ -1413,120 +1414,120 @@ pub fn task_20(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_20_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_1 = L::load(cpu, load(&a[519]));
-    let f3_1_t1 = L::load(cpu, load(&a[770]));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_1 = L::load(cpu, a.read(519));
+    let f3_1_t1 = L::load(cpu, a.read(770));
     let f3_1_t11 = w3_1 * f3_1_t1;
-    let f3_1_t12 = L::load(cpu, load(&a[774]));
+    let f3_1_t12 = L::load(cpu, a.read(774));
     let f3_2_2 = f3_1_t11 + f3_1_t12;
-    store(&a[800], f3_2_2.store());
-    let wd3_0 = L::load(cpu, load(&a[752]));
-    let f3_1_t7 = L::load(cpu, load(&a[771]));
-    let f3_1_t8 = L::load(cpu, load(&a[772]));
+    a.write(800, f3_2_2.store());
+    let wd3_0 = L::load(cpu, a.read(752));
+    let f3_1_t7 = L::load(cpu, a.read(771));
+    let f3_1_t8 = L::load(cpu, a.read(772));
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t7);
-    let ebar3_1 = L::load(cpu, load(&a[769]));
-    let f3_1_1 = L::load(cpu, load(&a[775]));
+    let ebar3_1 = L::load(cpu, a.read(769));
+    let f3_1_1 = L::load(cpu, a.read(775));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_0 = L::load(cpu, load(&a[768]));
+    let ebar3_0 = L::load(cpu, a.read(768));
     let n711 = ebar3_0.madd(f3_1_0, adot3_1_t1);
-    store(&a[801], n711.store());
+    a.write(801, n711.store());
     let f3_3_0 = f3_1_t7 + f3_1_t8;
     let adot3_2_t1 = ebar3_0 * f3_3_0;
-    let f3_2_1 = L::load(cpu, load(&a[776]));
+    let f3_2_1 = L::load(cpu, a.read(776));
     let n723 = ebar3_1.madd(f3_2_1, -adot3_2_t1);
-    store(&a[802], n723.store());
-    let wd3_2 = L::load(cpu, load(&a[556]));
+    a.write(802, n723.store());
+    let wd3_2 = L::load(cpu, a.read(556));
     let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
-    let p3_3 = L::load(cpu, load(&a[148]));
-    let ebar3_2 = L::load(cpu, load(&a[600]));
+    let p3_3 = L::load(cpu, a.read(148));
+    let ebar3_2 = L::load(cpu, a.read(600));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
-    store(&a[371], adot3_3.store());
-    let f3_4_t2 = L::load(cpu, load(&a[778]));
-    let f3_4_t1 = L::load(cpu, load(&a[777]));
+    a.write(371, adot3_3.store());
+    let f3_4_t2 = L::load(cpu, a.read(778));
+    let f3_4_t1 = L::load(cpu, a.read(777));
     let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
-    let wd3_1 = L::load(cpu, load(&a[704]));
-    let f3_1_t10 = L::load(cpu, load(&a[773]));
+    let wd3_1 = L::load(cpu, a.read(704));
+    let f3_1_t10 = L::load(cpu, a.read(773));
     let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
-    store(&a[803], f3_4_0.store());
+    a.write(803, f3_4_0.store());
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    store(&a[804], f3_4_1.store());
-    let p3_4 = L::load(cpu, load(&a[149]));
+    a.write(804, f3_4_1.store());
+    let p3_4 = L::load(cpu, a.read(149));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[372], adot3_4.store());
-    let f3_5_t1 = L::load(cpu, load(&a[779]));
+    a.write(372, adot3_4.store());
+    let f3_5_t1 = L::load(cpu, a.read(779));
     let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
-    store(&a[805], f3_5_0.store());
+    a.write(805, f3_5_0.store());
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    store(&a[806], f3_5_2.store());
-    let p3_5 = L::load(cpu, load(&a[150]));
+    a.write(806, f3_5_2.store());
+    let p3_5 = L::load(cpu, a.read(150));
     let adot3_5 = p3_5
         * (ebar3_2
             .madd(
                 f3_5_2,
                 L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
             ));
-    store(&a[373], adot3_5.store());
+    a.write(373, adot3_5.store());
     let f3_6_0_unscaled = f3_4_t1 - f3_5_t1;
-    store(&a[807], f3_6_0_unscaled.store());
+    a.write(807, f3_6_0_unscaled.store());
     let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
-    store(&a[808], f3_6_1.store());
+    a.write(808, f3_6_1.store());
     let f3_7_3_unscaled = f3_4_t1 + f3_5_t1;
-    store(&a[809], f3_7_3_unscaled.store());
-    let wd3_4 = L::load(cpu, load(&a[737]));
-    let n692 = L::load(cpu, load(&a[724]));
-    let f3_1_t4 = L::load(cpu, load(&a[721]));
-    let w3_2 = L::load(cpu, load(&a[521]));
+    a.write(809, f3_7_3_unscaled.store());
+    let wd3_4 = L::load(cpu, a.read(737));
+    let n692 = L::load(cpu, a.read(724));
+    let f3_1_t4 = L::load(cpu, a.read(721));
+    let w3_2 = L::load(cpu, a.read(521));
     let f3_7_2 = wd3_4
         + ((-L::c(cpu, 2.0)).madd(n692, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
-    store(&a[810], f3_7_2.store());
+    a.write(810, f3_7_2.store());
     let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    store(&a[811], f3_8_4_unscaled.store());
-    let f3_1_t6 = L::load(cpu, load(&a[723]));
-    let f3_1_t5 = L::load(cpu, load(&a[722]));
-    let wd3_3 = L::load(cpu, load(&a[753]));
+    a.write(811, f3_8_4_unscaled.store());
+    let f3_1_t6 = L::load(cpu, a.read(723));
+    let f3_1_t5 = L::load(cpu, a.read(722));
+    let wd3_3 = L::load(cpu, a.read(753));
     let f3_8_2 = (-L::c(cpu, 2.0))
         .madd(w3_1 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
-    store(&a[812], f3_8_2.store());
+    a.write(812, f3_8_2.store());
     let n869 = ebar3_2 * f3_8_2;
-    store(&a[813], n869.store());
+    a.write(813, n869.store());
     let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
-    store(&a[814], f3_9_5_unscaled.store());
+    a.write(814, f3_9_5_unscaled.store());
     let n908 = ebar3_0 * f3_7_2;
-    store(&a[815], n908.store());
-    let a3_3 = L::load(cpu, load(&a[258]));
+    a.write(815, n908.store());
+    let a3_3 = L::load(cpu, a.read(258));
     let n3753 = a3_3 * f3_3_2;
-    store(&a[816], n3753.store());
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_2 = L::load(cpu, load(&a[257]));
+    a.write(816, n3753.store());
+    let a3_1 = L::load(cpu, a.read(256));
+    let a3_2 = L::load(cpu, a.read(257));
     let n3757 = (-f3_3_0).madd(a3_2 - a3_3, a3_1 * f3_1_0);
-    store(&a[817], n3757.store());
+    a.write(817, n3757.store());
     let n3760 = f3_1_1.madd(a3_1 - a3_3, a3_2 * f3_2_1);
-    store(&a[818], n3760.store());
-    let a3_4 = L::load(cpu, load(&a[259]));
+    a.write(818, n3760.store());
+    let a3_4 = L::load(cpu, a.read(259));
     let n3764 = a3_4 * f3_4_2_unscaled;
-    store(&a[819], n3764.store());
-    let a3_5 = L::load(cpu, load(&a[260]));
+    a.write(819, n3764.store());
+    let a3_5 = L::load(cpu, a.read(260));
     let n3770 = a3_5 * f3_5_1_unscaled;
-    store(&a[820], n3770.store());
-    let a3_6 = L::load(cpu, load(&a[261]));
+    a.write(820, n3770.store());
+    let a3_6 = L::load(cpu, a.read(261));
     let n3776 = a3_6 * f3_6_0_unscaled;
-    store(&a[821], n3776.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
+    a.write(821, n3776.store());
+    let a3_7 = L::load(cpu, a.read(262));
     let n3787 = a3_7 * f3_5_0;
-    store(&a[822], n3787.store());
-    let a3_8 = L::load(cpu, load(&a[263]));
+    a.write(822, n3787.store());
+    let a3_8 = L::load(cpu, a.read(263));
     let n3799 = a3_8 * f3_4_1;
-    store(&a[823], n3799.store());
+    a.write(823, n3799.store());
 }
 /// Task 21 `adot_3^6..10+F_3+…`: 42 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_21_fma(a) };
@@ -1535,53 +1536,53 @@ pub fn task_21(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_21_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w3_3 = L::load(cpu, load(&a[520]));
-    let v3_3 = L::load(cpu, load(&a[562]));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w3_3 = L::load(cpu, a.read(520));
+    let v3_3 = L::load(cpu, a.read(562));
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[832], ebar3_3.store());
-    let f3_6_0_unscaled = L::load(cpu, load(&a[807]));
-    let ebar3_0 = L::load(cpu, load(&a[768]));
-    let f3_6_1 = L::load(cpu, load(&a[808]));
-    let ebar3_1 = L::load(cpu, load(&a[769]));
+    a.write(832, ebar3_3.store());
+    let f3_6_0_unscaled = L::load(cpu, a.read(807));
+    let ebar3_0 = L::load(cpu, a.read(768));
+    let f3_6_1 = L::load(cpu, a.read(808));
+    let ebar3_1 = L::load(cpu, a.read(769));
     let n778 = ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled));
-    store(&a[833], n778.store());
-    let f3_7_1 = L::load(cpu, load(&a[725]));
+    a.write(833, n778.store());
+    let f3_7_1 = L::load(cpu, a.read(725));
     let n820 = ebar3_1 * f3_7_1;
-    store(&a[834], n820.store());
-    let ebar2_0 = L::load(cpu, load(&a[608]));
-    let f3_4_0 = L::load(cpu, load(&a[803]));
+    a.write(834, n820.store());
+    let ebar2_0 = L::load(cpu, a.read(608));
+    let f3_4_0 = L::load(cpu, a.read(803));
     let n829 = ebar2_0 * f3_4_0;
-    store(&a[835], n829.store());
-    let n869 = L::load(cpu, load(&a[813]));
+    a.write(835, n829.store());
+    let n869 = L::load(cpu, a.read(813));
     let n873 = (-ebar3_3).madd(f3_6_1, (-ebar3_0).madd(f3_7_1, n869));
-    store(&a[836], n873.store());
-    let f3_4_1 = L::load(cpu, load(&a[804]));
+    a.write(836, n873.store());
+    let f3_4_1 = L::load(cpu, a.read(804));
     let n878 = ebar2_0 * f3_4_1;
-    store(&a[837], n878.store());
-    let n908 = L::load(cpu, load(&a[815]));
-    let f3_8_2 = L::load(cpu, load(&a[812]));
+    a.write(837, n878.store());
+    let n908 = L::load(cpu, a.read(815));
+    let f3_8_2 = L::load(cpu, a.read(812));
     let n912 = ebar3_1.madd(f3_8_2, n908);
-    store(&a[838], n912.store());
-    let f3_9_5_unscaled = L::load(cpu, load(&a[814]));
+    a.write(838, n912.store());
+    let f3_9_5_unscaled = L::load(cpu, a.read(814));
     let n919 = ebar2_0 * f3_9_5_unscaled;
-    store(&a[839], n919.store());
+    a.write(839, n919.store());
     let n957 = ebar2_0 * f3_7_1;
-    store(&a[840], n957.store());
-    let a3_8 = L::load(cpu, load(&a[263]));
+    a.write(840, n957.store());
+    let a3_8 = L::load(cpu, a.read(263));
     let n3795 = a3_8 * f3_6_1;
-    store(&a[841], n3795.store());
-    let n3776 = L::load(cpu, load(&a[821]));
-    let f3_5_0 = L::load(cpu, load(&a[805]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let n3757 = L::load(cpu, load(&a[817]));
-    let f3_7_2 = L::load(cpu, load(&a[810]));
-    let a3_9 = L::load(cpu, load(&a[264]));
+    a.write(841, n3795.store());
+    let n3776 = L::load(cpu, a.read(821));
+    let f3_5_0 = L::load(cpu, a.read(805));
+    let a3_5 = L::load(cpu, a.read(260));
+    let a3_4 = L::load(cpu, a.read(259));
+    let n3757 = L::load(cpu, a.read(817));
+    let f3_7_2 = L::load(cpu, a.read(810));
+    let a3_9 = L::load(cpu, a.read(264));
     let n3817 = (-a3_9)
         .madd(
             f3_7_2,
@@ -1592,11 +1593,11 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(n3776, a3_5.madd(f3_5_0, a3_4.madd(f3_4_0, n3757))),
                 ),
         );
-    store(&a[842], n3817.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let n3770 = L::load(cpu, load(&a[820]));
-    let n3760 = L::load(cpu, load(&a[818]));
+    a.write(842, n3817.store());
+    let a3_7 = L::load(cpu, a.read(262));
+    let a3_6 = L::load(cpu, a.read(261));
+    let n3770 = L::load(cpu, a.read(820));
+    let n3760 = L::load(cpu, a.read(818));
     let n3818 = (-a3_9)
         .madd(
             f3_8_2,
@@ -1610,14 +1611,14 @@ fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[843], n3818.store());
-    let n3799 = L::load(cpu, load(&a[823]));
+    a.write(843, n3818.store());
+    let n3799 = L::load(cpu, a.read(823));
     let n3822 = (-L::c(cpu, 2.0))
         .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, n3799));
-    store(&a[844], n3822.store());
+    a.write(844, n3822.store());
 }
 /// Task 22 `adot_3^1..2,6..10+F_3`: 64 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_22_fma(a) };
@@ -1626,35 +1627,35 @@ pub fn task_22(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_22_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar3_2 = L::load(cpu, load(&a[600]));
-    let f3_2_2 = L::load(cpu, load(&a[800]));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar3_2 = L::load(cpu, a.read(600));
+    let f3_2_2 = L::load(cpu, a.read(800));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let n711 = L::load(cpu, load(&a[801]));
+    let p3_1 = L::load(cpu, a.read(146));
+    let n711 = L::load(cpu, a.read(801));
     let adot3_1 = p3_1 * (n711 - adot3_1_t2);
-    store(&a[369], adot3_1.store());
-    let p3_2 = L::load(cpu, load(&a[147]));
-    let n723 = L::load(cpu, load(&a[802]));
+    a.write(369, adot3_1.store());
+    let p3_2 = L::load(cpu, a.read(147));
+    let n723 = L::load(cpu, a.read(802));
     let adot3_2 = p3_2 * (adot3_1_t2 + n723);
-    store(&a[370], adot3_2.store());
-    let p3_6 = L::load(cpu, load(&a[151]));
-    let f3_6_2 = L::load(cpu, load(&a[780]));
-    let n778 = L::load(cpu, load(&a[833]));
+    a.write(370, adot3_2.store());
+    let p3_6 = L::load(cpu, a.read(151));
+    let f3_6_2 = L::load(cpu, a.read(780));
+    let n778 = L::load(cpu, a.read(833));
     let adot3_6 = p3_6 * (ebar3_2.madd(f3_6_2, n778));
-    store(&a[374], adot3_6.store());
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let n829 = L::load(cpu, load(&a[835]));
-    let f3_5_0 = L::load(cpu, load(&a[805]));
-    let ebar3_4 = L::load(cpu, load(&a[705]));
-    let f3_7_3_unscaled = L::load(cpu, load(&a[809]));
-    let ebar3_3 = L::load(cpu, load(&a[832]));
-    let f3_7_2 = L::load(cpu, load(&a[810]));
-    let n820 = L::load(cpu, load(&a[834]));
+    a.write(374, adot3_6.store());
+    let p3_7 = L::load(cpu, a.read(152));
+    let n829 = L::load(cpu, a.read(835));
+    let f3_5_0 = L::load(cpu, a.read(805));
+    let ebar3_4 = L::load(cpu, a.read(705));
+    let f3_7_3_unscaled = L::load(cpu, a.read(809));
+    let ebar3_3 = L::load(cpu, a.read(832));
+    let f3_7_2 = L::load(cpu, a.read(810));
+    let n820 = L::load(cpu, a.read(834));
     let adot3_7 = p3_7
         * ((-L::c(cpu, 0.000001076249095280546))
             .madd(
@@ -1666,38 +1667,38 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(ebar3_3 * f3_7_3_unscaled, ebar3_2.madd(f3_7_2, n820)),
                     ),
             ));
-    store(&a[375], adot3_7.store());
-    let p3_8 = L::load(cpu, load(&a[153]));
-    let n878 = L::load(cpu, load(&a[837]));
-    let f3_8_4_unscaled = L::load(cpu, load(&a[811]));
-    let n873 = L::load(cpu, load(&a[836]));
+    a.write(375, adot3_7.store());
+    let p3_8 = L::load(cpu, a.read(153));
+    let n878 = L::load(cpu, a.read(837));
+    let f3_8_4_unscaled = L::load(cpu, a.read(811));
+    let n873 = L::load(cpu, a.read(836));
     let adot3_8 = p3_8
         * (L::c(cpu, 0.000001076249095280546)
             .madd(n878, (-L::c(cpu, 2.0)).madd(ebar3_4 * f3_8_4_unscaled, n873)));
-    store(&a[376], adot3_8.store());
-    let p3_9 = L::load(cpu, load(&a[154]));
-    let n919 = L::load(cpu, load(&a[839]));
-    let f3_5_2 = L::load(cpu, load(&a[806]));
-    let n912 = L::load(cpu, load(&a[838]));
+    a.write(376, adot3_8.store());
+    let p3_9 = L::load(cpu, a.read(154));
+    let n919 = L::load(cpu, a.read(839));
+    let f3_5_2 = L::load(cpu, a.read(806));
+    let n912 = L::load(cpu, a.read(838));
     let adot3_9 = p3_9
         * ((-L::c(cpu, 0.000002152498190561092))
             .madd(n919, (-ebar3_4).madd(f3_5_2, ebar3_3.madd(f3_6_2, -n912))));
-    store(&a[377], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[155]));
-    let n957 = L::load(cpu, load(&a[840]));
-    let f3_8_2 = L::load(cpu, load(&a[812]));
+    a.write(377, adot3_9.store());
+    let p3_10 = L::load(cpu, a.read(155));
+    let n957 = L::load(cpu, a.read(840));
+    let f3_8_2 = L::load(cpu, a.read(812));
     let adot3_10 = p3_10
         * ((-L::c(cpu, 0.000001076249095280546))
             .madd(n957, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[378], adot3_10.store());
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let n3764 = L::load(cpu, load(&a[819]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let n3753 = L::load(cpu, load(&a[816]));
-    let a3_8 = L::load(cpu, load(&a[263]));
+    a.write(378, adot3_10.store());
+    let a3_7 = L::load(cpu, a.read(262));
+    let a3_6 = L::load(cpu, a.read(261));
+    let a3_5 = L::load(cpu, a.read(260));
+    let n3764 = L::load(cpu, a.read(819));
+    let a3_2 = L::load(cpu, a.read(257));
+    let a3_1 = L::load(cpu, a.read(256));
+    let n3753 = L::load(cpu, a.read(816));
+    let a3_8 = L::load(cpu, a.read(263));
     let n3801 = a3_8
         .madd(
             f3_8_2,
@@ -1716,26 +1717,26 @@ fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[848], n3801.store());
-    let n3795 = L::load(cpu, load(&a[841]));
-    let a3_9 = L::load(cpu, load(&a[264]));
-    let a3_10 = L::load(cpu, load(&a[265]));
+    a.write(848, n3801.store());
+    let n3795 = L::load(cpu, a.read(841));
+    let a3_9 = L::load(cpu, a.read(264));
+    let a3_10 = L::load(cpu, a.read(265));
     let n3828 = (-a3_10)
         .madd(
             f3_8_2,
             a3_9.madd(f3_6_2, -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, n3795))),
         );
-    store(&a[849], n3828.store());
-    let n3787 = L::load(cpu, load(&a[822]));
+    a.write(849, n3828.store());
+    let n3787 = L::load(cpu, a.read(822));
     let n3829 = a3_10
         .madd(
             f3_7_2,
             (-a3_9).madd(f3_5_2, (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, n3787)),
         );
-    store(&a[850], n3829.store());
+    a.write(850, n3829.store());
 }
 /// Task 23 `w_4..6+f_4^1,5+v_5+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_23_fma(a) };
@@ -1744,47 +1745,47 @@ pub fn task_23(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_23_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1093 = L::load(cpu, load(&a[709]));
-    let n1092 = L::load(cpu, load(&a[708]));
-    let X4_00 = L::load(cpu, load(&a[529]));
-    let w2_0_unscaled = L::load(cpu, load(&a[514]));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1093 = L::load(cpu, a.read(709));
+    let n1092 = L::load(cpu, a.read(708));
+    let X4_00 = L::load(cpu, a.read(529));
+    let w2_0_unscaled = L::load(cpu, a.read(514));
     let w4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             w2_0_unscaled * X4_00,
             (-L::c(cpu, 0.000003673205103346574)).madd(n1093, n1092),
         );
-    store(&a[864], w4_4.store());
-    let w4_1 = L::load(cpu, load(&a[647]));
-    let v4_1 = L::load(cpu, load(&a[659]));
+    a.write(864, w4_4.store());
+    let w4_1 = L::load(cpu, a.read(647));
+    let v4_1 = L::load(cpu, a.read(659));
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[865], ebar4_1.store());
-    let v4_4 = L::load(cpu, load(&a[739]));
+    a.write(865, ebar4_1.store());
+    let v4_4 = L::load(cpu, a.read(739));
     let ebar4_4 = w4_4 - v4_4;
-    store(&a[866], ebar4_4.store());
-    let v4_0 = L::load(cpu, load(&a[658]));
+    a.write(866, ebar4_4.store());
+    let v4_0 = L::load(cpu, a.read(658));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    store(&a[867], f4_1_t1.store());
+    a.write(867, f4_1_t1.store());
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    store(&a[868], f4_1_t2.store());
-    let v4_2 = L::load(cpu, load(&a[660]));
+    a.write(868, f4_1_t2.store());
+    let v4_2 = L::load(cpu, a.read(660));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    store(&a[869], f4_1_t3.store());
+    a.write(869, f4_1_t3.store());
     let f4_1_t8 = w4_1 * f4_1_t3;
-    store(&a[870], f4_1_t8.store());
-    let w4_2 = L::load(cpu, load(&a[604]));
+    a.write(870, f4_1_t8.store());
+    let w4_2 = L::load(cpu, a.read(604));
     let f4_5_t1 = w4_2 * f4_1_t3;
-    store(&a[871], f4_5_t1.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
-    let v4_3 = L::load(cpu, load(&a[738]));
-    let X5_32_neg = L::load(cpu, load(&a[578]));
-    let v5_t2 = L::load(cpu, load(&a[662]));
-    let v5_t3 = L::load(cpu, load(&a[664]));
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
+    a.write(871, f4_5_t1.store());
+    let X5_00 = L::load(cpu, a.read(577));
+    let v4_3 = L::load(cpu, a.read(738));
+    let X5_32_neg = L::load(cpu, a.read(578));
+    let v5_t2 = L::load(cpu, a.read(662));
+    let v5_t3 = L::load(cpu, a.read(664));
+    let X5_01_unscaled = L::load(cpu, a.read(576));
     let n1568 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v4_4 * X5_01_unscaled,
@@ -1799,10 +1800,10 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[872], n1568.store());
-    let X5_42_neg = L::load(cpu, load(&a[579]));
-    let v5_t4 = L::load(cpu, load(&a[665]));
-    let v5_t1 = L::load(cpu, load(&a[661]));
+    a.write(872, n1568.store());
+    let X5_42_neg = L::load(cpu, a.read(579));
+    let v5_t4 = L::load(cpu, a.read(665));
+    let v5_t1 = L::load(cpu, a.read(661));
     let n1585 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v4_4 * X5_00,
@@ -1817,7 +1818,7 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[873], n1585.store());
+    a.write(873, n1585.store());
     let n1597 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v4_4,
@@ -1828,13 +1829,13 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(v4_1, L::c(cpu, 0.0000012580727478962017) * v4_0),
                 ),
         );
-    store(&a[874], n1597.store());
+    a.write(874, n1597.store());
     let n1650 = w4_4 * X5_00;
-    store(&a[875], n1650.store());
-    let w4_5 = L::load(cpu, load(&a[710]));
+    a.write(875, n1650.store());
+    let w4_5 = L::load(cpu, a.read(710));
     let n1654 = w4_5 * X5_00;
-    store(&a[876], n1654.store());
-    let w4_0 = L::load(cpu, load(&a[644]));
+    a.write(876, n1654.store());
+    let w4_0 = L::load(cpu, a.read(644));
     let w5_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w4_4,
@@ -1845,15 +1846,15 @@ fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
                 ),
         );
-    store(&a[877], w5_t5.store());
-    let w5_t6 = L::load(cpu, load(&a[714]));
+    a.write(877, w5_t5.store());
+    let w5_t6 = L::load(cpu, a.read(714));
     let w5_5 = w5_t5 - w5_t6;
-    store(&a[878], w5_5.store());
+    a.write(878, w5_5.store());
     let w6_t1 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    store(&a[879], w6_t1.store());
+    a.write(879, w6_t1.store());
 }
 /// Task 24 `f_4^1..2,4..9+wd_5..6+F_4+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_24(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_24_fma(a) };
@@ -1862,99 +1863,99 @@ pub fn task_24(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_24_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_24_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_24_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let qd5 = L::load(cpu, load(&a[65]));
-    let lambda5 = L::load(cpu, load(&a[176]));
+fn task_24_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd_d5 = L::load(cpu, a.read(67));
+    let qd5 = L::load(cpu, a.read(65));
+    let lambda5 = L::load(cpu, a.read(176));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let w4_2 = L::load(cpu, load(&a[604]));
-    let v4_2 = L::load(cpu, load(&a[660]));
+    let w4_2 = L::load(cpu, a.read(604));
+    let v4_2 = L::load(cpu, a.read(660));
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[880], ebar4_2.store());
-    let w4_5 = L::load(cpu, load(&a[710]));
-    let v4_5 = L::load(cpu, load(&a[726]));
+    a.write(880, ebar4_2.store());
+    let w4_5 = L::load(cpu, a.read(710));
+    let v4_5 = L::load(cpu, a.read(726));
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[881], ebar4_5.store());
-    let f4_1_t1 = L::load(cpu, load(&a[867]));
+    a.write(881, ebar4_5.store());
+    let f4_1_t1 = L::load(cpu, a.read(867));
     let f4_1_t9 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[644]));
-    let f4_1_t3 = L::load(cpu, load(&a[869]));
+    let w4_0 = L::load(cpu, a.read(644));
+    let f4_1_t3 = L::load(cpu, a.read(869));
     let f4_1_t10 = w4_0 * f4_1_t3;
-    let f4_1_t2 = L::load(cpu, load(&a[868]));
+    let f4_1_t2 = L::load(cpu, a.read(868));
     let f4_1_t12 = w4_0 * f4_1_t2;
-    store(&a[882], f4_1_t12.store());
+    a.write(882, f4_1_t12.store());
     let f4_1_1 = f4_1_t9 + f4_1_t10;
-    store(&a[883], f4_1_1.store());
-    let wd4_1 = L::load(cpu, load(&a[757]));
+    a.write(883, f4_1_1.store());
+    let wd4_1 = L::load(cpu, a.read(757));
     let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
-    store(&a[884], f4_2_1.store());
-    let w4_1 = L::load(cpu, load(&a[647]));
+    a.write(884, f4_2_1.store());
+    let w4_1 = L::load(cpu, a.read(647));
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
-    store(&a[885], f4_4_0.store());
-    let wd4_0 = L::load(cpu, load(&a[756]));
-    let f4_1_t8 = L::load(cpu, load(&a[870]));
+    a.write(885, f4_4_0.store());
+    let wd4_0 = L::load(cpu, a.read(756));
+    let f4_1_t8 = L::load(cpu, a.read(870));
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    store(&a[886], f4_4_1.store());
+    a.write(886, f4_4_1.store());
     let n1294 = ebar4_2 * f4_4_2_unscaled;
-    store(&a[887], n1294.store());
-    let f4_5_t1 = L::load(cpu, load(&a[871]));
+    a.write(887, n1294.store());
+    let f4_5_t1 = L::load(cpu, a.read(871));
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
-    store(&a[888], f4_5_1_unscaled.store());
+    a.write(888, f4_5_1_unscaled.store());
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
-    store(&a[889], f4_6_0_unscaled.store());
+    a.write(889, f4_6_0_unscaled.store());
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    store(&a[890], f4_6_2.store());
+    a.write(890, f4_6_2.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    store(&a[891], f4_7_3_unscaled.store());
+    a.write(891, f4_7_3_unscaled.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    store(&a[892], f4_8_4_unscaled.store());
+    a.write(892, f4_8_4_unscaled.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
     let n1461 = ebar4_5 * f4_9_5_unscaled;
-    store(&a[893], n1461.store());
-    let wd4_2 = L::load(cpu, load(&a[729]));
+    a.write(893, n1461.store());
+    let wd4_2 = L::load(cpu, a.read(729));
     let wd5_2 = qddr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[894], wd5_2.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[680]));
+    a.write(894, wd5_2.store());
+    let X6_01_unscaled = L::load(cpu, a.read(680));
     let n2194 = wd5_2 * X6_01_unscaled;
-    store(&a[895], n2194.store());
-    let X6_00 = L::load(cpu, load(&a[681]));
+    a.write(895, n2194.store());
+    let X6_00 = L::load(cpu, a.read(681));
     let n2204 = wd5_2 * X6_00;
-    store(&a[896], n2204.store());
-    let a4_4 = L::load(cpu, load(&a[275]));
+    a.write(896, n2204.store());
+    let a4_4 = L::load(cpu, a.read(275));
     let n3602 = a4_4 * f4_4_2_unscaled;
-    store(&a[897], n3602.store());
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_5 = L::load(cpu, load(&a[276]));
+    a.write(897, n3602.store());
+    let a4_3 = L::load(cpu, a.read(274));
+    let a4_1 = L::load(cpu, a.read(272));
+    let a4_2 = L::load(cpu, a.read(273));
+    let a4_5 = L::load(cpu, a.read(276));
     let n3612 = L::c(cpu, 2.0)
         .madd(
             a4_5 * f4_5_1_unscaled,
             a4_4.madd(f4_4_1, f4_1_1.madd(a4_1 - a4_3, a4_2 * f4_2_1)),
         );
-    store(&a[898], n3612.store());
-    let a4_6 = L::load(cpu, load(&a[277]));
+    a.write(898, n3612.store());
+    let a4_6 = L::load(cpu, a.read(277));
     let n3614 = a4_6 * f4_6_0_unscaled;
-    store(&a[899], n3614.store());
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let a4_9 = L::load(cpu, load(&a[280]));
+    a.write(899, n3614.store());
+    let a4_7 = L::load(cpu, a.read(278));
+    let a4_8 = L::load(cpu, a.read(279));
+    let a4_9 = L::load(cpu, a.read(280));
     let n3657 = (-L::c(cpu, 2.0))
         .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1));
-    store(&a[900], n3657.store());
+    a.write(900, n3657.store());
 }
 /// Task 25 `wd_4..6+f_4^1..2,5+…`: 50 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_25(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_25_fma(a) };
@@ -1963,33 +1964,33 @@ pub fn task_25(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_25_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_25_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_25_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v4_4 = L::load(cpu, load(&a[739]));
-    let qdr4 = L::load(cpu, load(&a[592]));
-    let n1156 = L::load(cpu, load(&a[728]));
-    let n1155 = L::load(cpu, load(&a[754]));
+fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v4_4 = L::load(cpu, a.read(739));
+    let qdr4 = L::load(cpu, a.read(592));
+    let n1156 = L::load(cpu, a.read(728));
+    let n1155 = L::load(cpu, a.read(754));
     let wd4_3 = qdr4.madd(v4_4, L::c(cpu, 0.9999999999932537).madd(n1156, n1155));
-    store(&a[912], wd4_3.store());
-    let w4_2 = L::load(cpu, load(&a[604]));
-    let f4_1_t2 = L::load(cpu, load(&a[868]));
+    a.write(912, wd4_3.store());
+    let w4_2 = L::load(cpu, a.read(604));
+    let f4_1_t2 = L::load(cpu, a.read(868));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let wd4_0 = L::load(cpu, load(&a[756]));
-    let f4_1_t8 = L::load(cpu, load(&a[870]));
+    let wd4_0 = L::load(cpu, a.read(756));
+    let f4_1_t8 = L::load(cpu, a.read(870));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    store(&a[913], f4_1_0.store());
+    a.write(913, f4_1_0.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    store(&a[914], f4_3_0.store());
+    a.write(914, f4_3_0.store());
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
-    store(&a[915], f4_5_2.store());
-    let X5_32_neg = L::load(cpu, load(&a[578]));
-    let wd4_2 = L::load(cpu, load(&a[729]));
-    let wd5_t2 = L::load(cpu, load(&a[759]));
-    let wd5_t3 = L::load(cpu, load(&a[760]));
-    let X5_00 = L::load(cpu, load(&a[577]));
+    a.write(915, f4_5_2.store());
+    let X5_32_neg = L::load(cpu, a.read(578));
+    let wd4_2 = L::load(cpu, a.read(729));
+    let wd5_t2 = L::load(cpu, a.read(759));
+    let wd5_t3 = L::load(cpu, a.read(760));
+    let X5_00 = L::load(cpu, a.read(577));
     let n1712 = wd4_3
         .madd(
             X5_00,
@@ -2000,11 +2001,11 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd5_t2, L::c(cpu, -0.34249999999768943) * wd5_t3),
                 ),
         );
-    store(&a[916], n1712.store());
-    let X5_42_neg = L::load(cpu, load(&a[579]));
-    let wd5_t4 = L::load(cpu, load(&a[761]));
-    let wd5_t1 = L::load(cpu, load(&a[758]));
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
+    a.write(916, n1712.store());
+    let X5_42_neg = L::load(cpu, a.read(579));
+    let wd5_t4 = L::load(cpu, a.read(761));
+    let wd5_t1 = L::load(cpu, a.read(758));
+    let X5_01_unscaled = L::load(cpu, a.read(576));
     let n1729 = (-wd4_3)
         .madd(
             X5_01_unscaled,
@@ -2015,48 +2016,48 @@ fn task_25_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd5_t4, L::c(cpu, -0.34249999999768943) * wd5_t1),
                 ),
         );
-    store(&a[917], n1729.store());
-    let wd4_1 = L::load(cpu, load(&a[757]));
+    a.write(917, n1729.store());
+    let wd4_1 = L::load(cpu, a.read(757));
     let n1742 = (-L::c(cpu, 0.07749999999947717))
         .madd(
             wd4_2,
             L::c(cpu, 0.00000028467339550935945)
                 .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
         );
-    store(&a[918], n1742.store());
-    let v5_1 = L::load(cpu, load(&a[666]));
-    let qdr5 = L::load(cpu, load(&a[656]));
-    let n1687 = L::load(cpu, load(&a[733]));
+    a.write(918, n1742.store());
+    let v5_1 = L::load(cpu, a.read(666));
+    let qdr5 = L::load(cpu, a.read(656));
+    let n1687 = L::load(cpu, a.read(733));
     let wd5_0 = qdr5
         .madd(
             v5_1,
             L::c(cpu, 0.9999999999932537)
                 .madd(n1687, (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t2, wd5_t1)),
         );
-    store(&a[919], wd5_0.store());
-    let n1697 = L::load(cpu, load(&a[734]));
-    let v5_0 = L::load(cpu, load(&a[663]));
+    a.write(919, wd5_0.store());
+    let n1697 = L::load(cpu, a.read(734));
+    let v5_0 = L::load(cpu, a.read(663));
     let wd5_1 = (-qdr5)
         .madd(
             v5_0,
             L::c(cpu, 0.9999999999932537)
                 .madd(n1697, -(L::c(cpu, 0.000003673205103346574).madd(wd5_t4, wd5_t3))),
         );
-    store(&a[920], wd5_1.store());
-    let X6_00 = L::load(cpu, load(&a[681]));
-    let X6_01_unscaled = L::load(cpu, load(&a[680]));
+    a.write(920, wd5_1.store());
+    let X6_00 = L::load(cpu, a.read(681));
+    let X6_01_unscaled = L::load(cpu, a.read(680));
     let n2193 = (-L::c(cpu, 0.000003673205103346574))
         .madd(wd5_1 * X6_01_unscaled, wd5_0 * X6_00);
-    store(&a[921], n2193.store());
+    a.write(921, n2193.store());
     let n2202 = L::c(cpu, 0.000003673205103346574)
         .madd(wd5_1 * X6_00, wd5_0 * X6_01_unscaled);
-    store(&a[922], n2202.store());
-    let a4_1 = L::load(cpu, load(&a[272]));
+    a.write(922, n2202.store());
+    let a4_1 = L::load(cpu, a.read(272));
     let n3574 = a4_1 * f4_1_0;
-    store(&a[923], n3574.store());
+    a.write(923, n3574.store());
 }
 /// Task 26 `f_4^1,3,5..8+adot_4^1..9+F_4+…`: 73 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_26(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_26_fma(a) };
@@ -2065,95 +2066,95 @@ pub fn task_26(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_26_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_26_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_26_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w4_0 = L::load(cpu, load(&a[644]));
-    let v4_0 = L::load(cpu, load(&a[658]));
+fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w4_0 = L::load(cpu, a.read(644));
+    let v4_0 = L::load(cpu, a.read(658));
     let ebar4_0 = w4_0 - v4_0;
-    let v4_5 = L::load(cpu, load(&a[726]));
+    let v4_5 = L::load(cpu, a.read(726));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_1 = L::load(cpu, load(&a[647]));
-    let f4_1_t1 = L::load(cpu, load(&a[867]));
+    let w4_1 = L::load(cpu, a.read(647));
+    let f4_1_t1 = L::load(cpu, a.read(867));
     let f4_1_t11 = w4_1 * f4_1_t1;
-    let f4_1_t12 = L::load(cpu, load(&a[882]));
+    let f4_1_t12 = L::load(cpu, a.read(882));
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let ebar4_1 = L::load(cpu, load(&a[865]));
-    let f4_1_1 = L::load(cpu, load(&a[883]));
+    let ebar4_1 = L::load(cpu, a.read(865));
+    let f4_1_1 = L::load(cpu, a.read(883));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[880]));
+    let ebar4_2 = L::load(cpu, a.read(880));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let f4_1_0 = L::load(cpu, load(&a[913]));
+    let p4_1 = L::load(cpu, a.read(162));
+    let f4_1_0 = L::load(cpu, a.read(913));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[385], adot4_1.store());
-    let f4_3_0 = L::load(cpu, load(&a[914]));
+    a.write(385, adot4_1.store());
+    let f4_3_0 = L::load(cpu, a.read(914));
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[163]));
-    let f4_2_1 = L::load(cpu, load(&a[884]));
+    let p4_2 = L::load(cpu, a.read(163));
+    let f4_2_1 = L::load(cpu, a.read(884));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[386], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[729]));
+    a.write(386, adot4_2.store());
+    let wd4_2 = L::load(cpu, a.read(729));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let p4_3 = L::load(cpu, load(&a[164]));
+    let p4_3 = L::load(cpu, a.read(164));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[387], adot4_3.store());
-    let p4_4 = L::load(cpu, load(&a[165]));
-    let n1294 = L::load(cpu, load(&a[887]));
-    let f4_4_1 = L::load(cpu, load(&a[886]));
-    let f4_4_0 = L::load(cpu, load(&a[885]));
+    a.write(387, adot4_3.store());
+    let p4_4 = L::load(cpu, a.read(165));
+    let n1294 = L::load(cpu, a.read(887));
+    let f4_4_1 = L::load(cpu, a.read(886));
+    let f4_4_0 = L::load(cpu, a.read(885));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0).madd(n1294, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[388], adot4_4.store());
+    a.write(388, adot4_4.store());
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
-    store(&a[928], f4_5_0.store());
-    let f4_5_1_unscaled = L::load(cpu, load(&a[888]));
+    a.write(928, f4_5_0.store());
+    let f4_5_1_unscaled = L::load(cpu, a.read(888));
     let n1310 = L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0);
-    store(&a[929], n1310.store());
+    a.write(929, n1310.store());
     let f4_6_t1 = L::c(cpu, 2.0) * f4_1_t11;
     let f4_6_1 = wd4_2 - f4_6_t1;
-    store(&a[930], f4_6_1.store());
-    let f4_6_0_unscaled = L::load(cpu, load(&a[889]));
+    a.write(930, f4_6_1.store());
+    let f4_6_0_unscaled = L::load(cpu, a.read(889));
     let n1323 = L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled);
-    store(&a[931], n1323.store());
-    let wd4_4 = L::load(cpu, load(&a[781]));
-    let f4_1_t4 = L::load(cpu, load(&a[783]));
-    let w4_2 = L::load(cpu, load(&a[604]));
+    a.write(931, n1323.store());
+    let wd4_4 = L::load(cpu, a.read(781));
+    let f4_1_t4 = L::load(cpu, a.read(783));
+    let w4_2 = L::load(cpu, a.read(604));
     let f4_7_2 = wd4_4
         + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
-    store(&a[932], f4_7_2.store());
-    let f4_7_1 = L::load(cpu, load(&a[785]));
+    a.write(932, f4_7_2.store());
+    let f4_7_1 = L::load(cpu, a.read(785));
     let n1367 = ebar4_1 * f4_7_1;
-    store(&a[933], n1367.store());
-    let f4_1_t5 = L::load(cpu, load(&a[784]));
+    a.write(933, n1367.store());
+    let f4_1_t5 = L::load(cpu, a.read(784));
     let n1406 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5));
-    store(&a[934], n1406.store());
+    a.write(934, n1406.store());
     let f4_8_3 = f4_6_t1 - wd4_2;
-    store(&a[935], f4_8_3.store());
-    let f4_8_0 = L::load(cpu, load(&a[786]));
+    a.write(935, f4_8_3.store());
+    let f4_8_0 = L::load(cpu, a.read(786));
     let n1412 = ebar4_0 * f4_8_0;
-    store(&a[936], n1412.store());
+    a.write(936, n1412.store());
     let n1450 = ebar4_0 * f4_7_2;
-    store(&a[937], n1450.store());
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_1 = L::load(cpu, load(&a[272]));
+    a.write(937, n1450.store());
+    let a4_3 = L::load(cpu, a.read(274));
+    let a4_2 = L::load(cpu, a.read(273));
+    let a4_1 = L::load(cpu, a.read(272));
     let n3599 = (-f4_2_2).madd(a4_1 - a4_2, a4_3 * f4_3_2);
-    store(&a[938], n3599.store());
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let n3612 = L::load(cpu, load(&a[898]));
-    let a4_7 = L::load(cpu, load(&a[278]));
+    a.write(938, n3599.store());
+    let a4_6 = L::load(cpu, a.read(277));
+    let n3612 = L::load(cpu, a.read(898));
+    let a4_7 = L::load(cpu, a.read(278));
     let n3628 = a4_7.madd(f4_7_1, a4_6.madd(f4_6_1, n3612));
-    store(&a[939], n3628.store());
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let n3614 = L::load(cpu, load(&a[899]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let n3574 = L::load(cpu, load(&a[923]));
-    let a4_9 = L::load(cpu, load(&a[280]));
+    a.write(939, n3628.store());
+    let a4_8 = L::load(cpu, a.read(279));
+    let n3614 = L::load(cpu, a.read(899));
+    let a4_5 = L::load(cpu, a.read(276));
+    let a4_4 = L::load(cpu, a.read(275));
+    let n3574 = L::load(cpu, a.read(923));
+    let a4_9 = L::load(cpu, a.read(280));
     let n3652 = (-a4_9)
         .madd(
             f4_7_2,
@@ -2171,10 +2172,10 @@ fn task_26_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[940], n3652.store());
+    a.write(940, n3652.store());
 }
 /// Task 27 `adot_4^5..10+F_4+…`: 68 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_27(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_27_fma(a) };
@@ -2183,33 +2184,33 @@ pub fn task_27(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_27_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_27_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_27_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p4_5 = L::load(cpu, load(&a[166]));
-    let f4_5_2 = L::load(cpu, load(&a[915]));
-    let ebar4_2 = L::load(cpu, load(&a[880]));
-    let n1310 = L::load(cpu, load(&a[929]));
+fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p4_5 = L::load(cpu, a.read(166));
+    let f4_5_2 = L::load(cpu, a.read(915));
+    let ebar4_2 = L::load(cpu, a.read(880));
+    let n1310 = L::load(cpu, a.read(929));
     let adot4_5 = p4_5 * (ebar4_2.madd(f4_5_2, n1310));
-    store(&a[389], adot4_5.store());
-    let p4_6 = L::load(cpu, load(&a[167]));
-    let f4_6_2 = L::load(cpu, load(&a[890]));
-    let f4_6_1 = L::load(cpu, load(&a[930]));
-    let ebar4_1 = L::load(cpu, load(&a[865]));
-    let n1323 = L::load(cpu, load(&a[931]));
+    a.write(389, adot4_5.store());
+    let p4_6 = L::load(cpu, a.read(167));
+    let f4_6_2 = L::load(cpu, a.read(890));
+    let f4_6_1 = L::load(cpu, a.read(930));
+    let ebar4_1 = L::load(cpu, a.read(865));
+    let n1323 = L::load(cpu, a.read(931));
     let adot4_6 = p4_6 * (ebar4_2.madd(f4_6_2, ebar4_1.madd(f4_6_1, n1323)));
-    store(&a[390], adot4_6.store());
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let f4_4_0 = L::load(cpu, load(&a[885]));
-    let ebar4_5 = L::load(cpu, load(&a[881]));
-    let f4_5_0 = L::load(cpu, load(&a[928]));
-    let ebar4_4 = L::load(cpu, load(&a[866]));
-    let f4_7_3_unscaled = L::load(cpu, load(&a[891]));
-    let ebar4_3 = L::load(cpu, load(&a[782]));
-    let f4_7_2 = L::load(cpu, load(&a[932]));
-    let n1367 = L::load(cpu, load(&a[933]));
+    a.write(390, adot4_6.store());
+    let p4_7 = L::load(cpu, a.read(168));
+    let f4_4_0 = L::load(cpu, a.read(885));
+    let ebar4_5 = L::load(cpu, a.read(881));
+    let f4_5_0 = L::load(cpu, a.read(928));
+    let ebar4_4 = L::load(cpu, a.read(866));
+    let f4_7_3_unscaled = L::load(cpu, a.read(891));
+    let ebar4_3 = L::load(cpu, a.read(782));
+    let f4_7_2 = L::load(cpu, a.read(932));
+    let n1367 = L::load(cpu, a.read(933));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -2221,16 +2222,16 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(ebar4_3 * f4_7_3_unscaled, ebar4_2.madd(f4_7_2, n1367)),
                     ),
             ));
-    store(&a[391], adot4_7.store());
-    let n1406 = L::load(cpu, load(&a[934]));
-    let wd4_3 = L::load(cpu, load(&a[912]));
+    a.write(391, adot4_7.store());
+    let n1406 = L::load(cpu, a.read(934));
+    let wd4_3 = L::load(cpu, a.read(912));
     let f4_8_2 = n1406 - wd4_3;
-    store(&a[944], f4_8_2.store());
-    let p4_8 = L::load(cpu, load(&a[169]));
-    let f4_4_1 = L::load(cpu, load(&a[886]));
-    let f4_8_4_unscaled = L::load(cpu, load(&a[892]));
-    let f4_8_3 = L::load(cpu, load(&a[935]));
-    let n1412 = L::load(cpu, load(&a[936]));
+    a.write(944, f4_8_2.store());
+    let p4_8 = L::load(cpu, a.read(169));
+    let f4_4_1 = L::load(cpu, a.read(886));
+    let f4_8_4_unscaled = L::load(cpu, a.read(892));
+    let f4_8_3 = L::load(cpu, a.read(935));
+    let n1412 = L::load(cpu, a.read(936));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -2241,10 +2242,10 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, n1412)),
                     ),
             ));
-    store(&a[392], adot4_8.store());
-    let p4_9 = L::load(cpu, load(&a[170]));
-    let n1461 = L::load(cpu, load(&a[893]));
-    let n1450 = L::load(cpu, load(&a[937]));
+    a.write(392, adot4_8.store());
+    let p4_9 = L::load(cpu, a.read(170));
+    let n1461 = L::load(cpu, a.read(893));
+    let n1450 = L::load(cpu, a.read(937));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2252,32 +2253,32 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-ebar4_4)
                     .madd(f4_5_2, ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, n1450)))),
             ));
-    store(&a[393], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[171]));
-    let f4_8_0 = L::load(cpu, load(&a[786]));
+    a.write(393, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(171));
+    let f4_8_0 = L::load(cpu, a.read(786));
     let adot4_10 = p4_10
         * (ebar4_5.madd(f4_8_0, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
-    store(&a[394], adot4_10.store());
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let n3602 = L::load(cpu, load(&a[897]));
-    let n3599 = L::load(cpu, load(&a[938]));
-    let a4_7 = L::load(cpu, load(&a[278]));
+    a.write(394, adot4_10.store());
+    let a4_6 = L::load(cpu, a.read(277));
+    let a4_5 = L::load(cpu, a.read(276));
+    let n3602 = L::load(cpu, a.read(897));
+    let n3599 = L::load(cpu, a.read(938));
+    let a4_7 = L::load(cpu, a.read(278));
     let n3629 = a4_7
         .madd(
             f4_7_2,
             a4_6.madd(f4_6_2, a4_5.madd(f4_5_2, L::c(cpu, 2.0).madd(n3602, n3599))),
         );
-    store(&a[945], n3629.store());
-    let n3628 = L::load(cpu, load(&a[939]));
-    let a4_9 = L::load(cpu, load(&a[280]));
+    a.write(945, n3629.store());
+    let n3628 = L::load(cpu, a.read(939));
+    let a4_9 = L::load(cpu, a.read(280));
     let n3653 = (-a4_9).madd(f4_8_2, n3628);
-    store(&a[946], n3653.store());
-    let a4_8 = L::load(cpu, load(&a[279]));
+    a.write(946, n3653.store());
+    let a4_8 = L::load(cpu, a.read(279));
     let n3655 = (-a4_9)
         .madd(f4_5_2, (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0));
-    store(&a[947], n3655.store());
-    let a4_10 = L::load(cpu, load(&a[281]));
+    a.write(947, n3655.store());
+    let a4_10 = L::load(cpu, a.read(281));
     let n3662 = (-a4_10)
         .madd(
             f4_8_2,
@@ -2287,10 +2288,10 @@ fn task_27_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_8_3),
                 ),
         );
-    store(&a[948], n3662.store());
+    a.write(948, n3662.store());
 }
 /// Task 28 `v_6+w_6`: 18 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_28(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_28_fma(a) };
@@ -2299,44 +2300,44 @@ pub fn task_28(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_28_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_28_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_28_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X6_01_unscaled = L::load(cpu, load(&a[680]));
-    let v5_1 = L::load(cpu, load(&a[666]));
-    let X6_00 = L::load(cpu, load(&a[681]));
-    let v5_0 = L::load(cpu, load(&a[663]));
-    let n2091 = L::load(cpu, load(&a[682]));
+fn task_28_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X6_01_unscaled = L::load(cpu, a.read(680));
+    let v5_1 = L::load(cpu, a.read(666));
+    let X6_00 = L::load(cpu, a.read(681));
+    let v5_0 = L::load(cpu, a.read(663));
+    let n2091 = L::load(cpu, a.read(682));
     let v6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             n2091,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(v5_1 * X6_01_unscaled, v5_0 * X6_00),
         );
-    store(&a[960], v6_0.store());
-    let n2101 = L::load(cpu, load(&a[683]));
+    a.write(960, v6_0.store());
+    let n2101 = L::load(cpu, a.read(683));
     let v6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             n2101,
             -(L::c(cpu, 0.000003673205103346574)
                 .madd(v5_1 * X6_00, v5_0 * X6_01_unscaled)),
         );
-    store(&a[961], v6_1.store());
-    let n2135 = L::load(cpu, load(&a[685]));
-    let n2136 = L::load(cpu, load(&a[686]));
+    a.write(961, v6_1.store());
+    let n2135 = L::load(cpu, a.read(685));
+    let n2136 = L::load(cpu, a.read(686));
     let w6_0 = L::c(cpu, 0.9999999999932537).madd(n2136, n2135);
-    store(&a[962], w6_0.store());
-    let n2146 = L::load(cpu, load(&a[689]));
-    let n2141 = L::load(cpu, load(&a[688]));
-    let n2139 = L::load(cpu, load(&a[687]));
+    a.write(962, w6_0.store());
+    let n2146 = L::load(cpu, a.read(689));
+    let n2141 = L::load(cpu, a.read(688));
+    let n2139 = L::load(cpu, a.read(687));
     let w6_1 = L::c(cpu, 0.9999999999932537)
         .madd(n2146, -(L::c(cpu, 0.000003673205103346574).madd(n2141, n2139)));
-    store(&a[963], w6_1.store());
+    a.write(963, w6_1.store());
 }
 /// Task 29 `X_7`: 22 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_29(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_29_fma(a) };
@@ -2345,26 +2346,26 @@ pub fn task_29(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_29_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_29_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_29_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let q7 = L::load(cpu, load(&a[96]));
+fn task_29_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q7 = L::load(cpu, a.read(96));
     let sincos_q7 = q7.sin_cos();
     let X7_01_unscaled = sincos_q7.0;
-    store(&a[976], X7_01_unscaled.store());
+    a.write(976, X7_01_unscaled.store());
     let X7_00 = sincos_q7.1;
-    store(&a[977], X7_00.store());
+    a.write(977, X7_00.store());
     let X7_32_neg = L::c(cpu, 0.0000002791635878543396)
         .madd(X7_01_unscaled, L::c(cpu, 0.097) * X7_00);
-    store(&a[978], X7_32_neg.store());
+    a.write(978, X7_32_neg.store());
     let X7_42_neg = (-L::c(cpu, 0.097))
         .madd(X7_01_unscaled, L::c(cpu, 0.0000002791635878543396) * X7_00);
-    store(&a[979], X7_42_neg.store());
+    a.write(979, X7_42_neg.store());
 }
 /// Task 30 `w_5..7+f_5^1,6^1`: 15 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_30(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_30_fma(a) };
@@ -2373,47 +2374,47 @@ pub fn task_30(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_30_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_30_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_30_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1650 = L::load(cpu, load(&a[875]));
-    let n1649 = L::load(cpu, load(&a[732]));
-    let n1654 = L::load(cpu, load(&a[876]));
+fn task_30_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1650 = L::load(cpu, a.read(875));
+    let n1649 = L::load(cpu, a.read(732));
+    let n1654 = L::load(cpu, a.read(876));
     let w5_4 = L::c(cpu, 0.9999999999932537)
         .madd(n1654, (-L::c(cpu, 0.000003673205103346574)).madd(n1650, n1649));
-    store(&a[992], w5_4.store());
-    let v5_1 = L::load(cpu, load(&a[666]));
+    a.write(992, w5_4.store());
+    let v5_1 = L::load(cpu, a.read(666));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    store(&a[993], f5_1_t2.store());
-    let v5_2 = L::load(cpu, load(&a[674]));
+    a.write(993, f5_1_t2.store());
+    let v5_2 = L::load(cpu, a.read(674));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    store(&a[994], f5_1_t3.store());
-    let w5_2 = L::load(cpu, load(&a[668]));
-    let f5_1_t1 = L::load(cpu, load(&a[679]));
+    a.write(994, f5_1_t3.store());
+    let w5_2 = L::load(cpu, a.read(668));
+    let f5_1_t1 = L::load(cpu, a.read(679));
     let f5_1_t10 = w5_2 * f5_1_t1;
-    store(&a[995], f5_1_t10.store());
-    let w5_0 = L::load(cpu, load(&a[675]));
+    a.write(995, f5_1_t10.store());
+    let w5_0 = L::load(cpu, a.read(675));
     let f5_1_t11 = w5_0 * f5_1_t3;
-    store(&a[996], f5_1_t11.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[680]));
+    a.write(996, f5_1_t11.store());
+    let X6_01_unscaled = L::load(cpu, a.read(680));
     let n2154 = w5_4 * X6_01_unscaled;
-    store(&a[997], n2154.store());
-    let X6_00 = L::load(cpu, load(&a[681]));
+    a.write(997, n2154.store());
+    let X6_00 = L::load(cpu, a.read(681));
     let n2163 = w5_4 * X6_00;
-    store(&a[998], n2163.store());
-    let w6_t1 = L::load(cpu, load(&a[879]));
+    a.write(998, n2163.store());
+    let w6_t1 = L::load(cpu, a.read(879));
     let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t1);
-    store(&a[999], w6_5.store());
+    a.write(999, w6_5.store());
     let f6_1_t7 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t1);
-    store(&a[1000], f6_1_t7.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
+    a.write(1000, f6_1_t7.store());
+    let X7_01_unscaled = L::load(cpu, a.read(976));
     let n2726 = w6_5 * X7_01_unscaled;
-    store(&a[1001], n2726.store());
+    a.write(1001, n2726.store());
 }
 /// Task 31 `f_5^1..2,4..5+wd_6..7+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_31(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_31_fma(a) };
@@ -2422,82 +2423,82 @@ pub fn task_31(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_31_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_31_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_31_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let qd6 = L::load(cpu, load(&a[81]));
-    let lambda6 = L::load(cpu, load(&a[192]));
+fn task_31_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd_d6 = L::load(cpu, a.read(83));
+    let qd6 = L::load(cpu, a.read(81));
+    let lambda6 = L::load(cpu, a.read(192));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let w5_2 = L::load(cpu, load(&a[668]));
-    let f5_1_t2 = L::load(cpu, load(&a[993]));
+    let w5_2 = L::load(cpu, a.read(668));
+    let f5_1_t2 = L::load(cpu, a.read(993));
     let f5_1_t8 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[676]));
-    let f5_1_t3 = L::load(cpu, load(&a[994]));
+    let w5_1 = L::load(cpu, a.read(676));
+    let f5_1_t3 = L::load(cpu, a.read(994));
     let f5_1_t9 = w5_1 * f5_1_t3;
-    let f5_1_t10 = L::load(cpu, load(&a[995]));
-    let f5_1_t11 = L::load(cpu, load(&a[996]));
+    let f5_1_t10 = L::load(cpu, a.read(995));
+    let f5_1_t11 = L::load(cpu, a.read(996));
     let n1785 = f5_1_t10 - f5_1_t11;
-    store(&a[1008], n1785.store());
+    a.write(1008, n1785.store());
     let f5_1_1 = f5_1_t10 + f5_1_t11;
-    store(&a[1009], f5_1_1.store());
-    let wd5_0 = L::load(cpu, load(&a[919]));
+    a.write(1009, f5_1_1.store());
+    let wd5_0 = L::load(cpu, a.read(919));
     let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t8);
-    store(&a[1010], f5_1_0.store());
+    a.write(1010, f5_1_0.store());
     let f5_3_0 = f5_1_t8 + f5_1_t9;
-    store(&a[1011], f5_3_0.store());
-    let ebar5_0 = L::load(cpu, load(&a[677]));
+    a.write(1011, f5_3_0.store());
+    let ebar5_0 = L::load(cpu, a.read(677));
     let adot5_2_t1 = ebar5_0 * f5_3_0;
-    store(&a[1012], adot5_2_t1.store());
-    let wd5_1 = L::load(cpu, load(&a[920]));
+    a.write(1012, adot5_2_t1.store());
+    let wd5_1 = L::load(cpu, a.read(920));
     let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_1);
-    store(&a[1013], f5_4_0.store());
+    a.write(1013, f5_4_0.store());
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_0);
-    store(&a[1014], f5_4_1.store());
+    a.write(1014, f5_4_1.store());
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    store(&a[1015], f5_5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[894]));
+    a.write(1015, f5_5_2.store());
+    let wd5_2 = L::load(cpu, a.read(894));
     let wd6_2 = qddr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[1016], wd6_2.store());
-    let v6_1 = L::load(cpu, load(&a[961]));
-    let qdr6 = L::load(cpu, load(&a[672]));
-    let n2194 = L::load(cpu, load(&a[895]));
-    let n2193 = L::load(cpu, load(&a[921]));
+    a.write(1016, wd6_2.store());
+    let v6_1 = L::load(cpu, a.read(961));
+    let qdr6 = L::load(cpu, a.read(672));
+    let n2194 = L::load(cpu, a.read(895));
+    let n2193 = L::load(cpu, a.read(921));
     let wd6_0 = qdr6.madd(v6_1, L::c(cpu, 0.9999999999932537).madd(n2194, n2193));
-    store(&a[1017], wd6_0.store());
-    let n2202 = L::load(cpu, load(&a[922]));
-    let n2204 = L::load(cpu, load(&a[896]));
-    let v6_0 = L::load(cpu, load(&a[960]));
+    a.write(1017, wd6_0.store());
+    let n2202 = L::load(cpu, a.read(922));
+    let n2204 = L::load(cpu, a.read(896));
+    let v6_0 = L::load(cpu, a.read(960));
     let wd6_1 = (-qdr6).madd(v6_0, L::c(cpu, 0.9999999999932537).madd(n2204, -n2202));
-    store(&a[1018], wd6_1.store());
-    let X7_00 = L::load(cpu, load(&a[977]));
+    a.write(1018, wd6_1.store());
+    let X7_00 = L::load(cpu, a.read(977));
     let wd7_t1 = wd6_0 * X7_00;
-    store(&a[1019], wd7_t1.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
+    a.write(1019, wd7_t1.store());
+    let X7_01_unscaled = L::load(cpu, a.read(976));
     let wd7_t2 = wd6_1 * X7_01_unscaled;
-    store(&a[1020], wd7_t2.store());
+    a.write(1020, wd7_t2.store());
     let wd7_t3 = wd6_0 * X7_01_unscaled;
-    store(&a[1021], wd7_t3.store());
+    a.write(1021, wd7_t3.store());
     let wd7_t4 = wd6_1 * X7_00;
-    store(&a[1022], wd7_t4.store());
+    a.write(1022, wd7_t4.store());
     let n2798 = L::c(cpu, 0.07599999999948728) * wd7_t2;
-    store(&a[1023], n2798.store());
-    let X7_42_neg = L::load(cpu, load(&a[979]));
+    a.write(1023, n2798.store());
+    let X7_42_neg = L::load(cpu, a.read(979));
     let n2820 = (-wd6_2)
         .madd(
             X7_42_neg,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(wd7_t1, L::c(cpu, 0.07599999999948728) * wd7_t4),
         );
-    store(&a[1024], n2820.store());
+    a.write(1024, n2820.store());
 }
 /// Task 32 `v_5..7+w_5..6`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_32(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_32_fma(a) };
@@ -2506,69 +2507,69 @@ pub fn task_32(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_32_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_32_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_32_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1568 = L::load(cpu, load(&a[872]));
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
-    let v4_5 = L::load(cpu, load(&a[726]));
+fn task_32_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1568 = L::load(cpu, a.read(872));
+    let X5_01_unscaled = L::load(cpu, a.read(576));
+    let v4_5 = L::load(cpu, a.read(726));
     let v5_3 = L::c(cpu, 0.9999999999932537).madd(v4_5 * X5_01_unscaled, n1568);
-    store(&a[1040], v5_3.store());
-    let n1585 = L::load(cpu, load(&a[873]));
-    let n1586 = L::load(cpu, load(&a[730]));
+    a.write(1040, v5_3.store());
+    let n1585 = L::load(cpu, a.read(873));
+    let n1586 = L::load(cpu, a.read(730));
     let v5_4 = L::c(cpu, 0.9999999999932537).madd(n1586, n1585);
-    store(&a[1041], v5_4.store());
-    let n1597 = L::load(cpu, load(&a[874]));
+    a.write(1041, v5_4.store());
+    let n1597 = L::load(cpu, a.read(874));
     let v5_5 = (-L::c(cpu, 0.000003673205103346574)).madd(v4_5, n1597);
-    store(&a[1042], v5_5.store());
-    let w4_4 = L::load(cpu, load(&a[864]));
-    let n1632 = L::load(cpu, load(&a[731]));
-    let w4_5 = L::load(cpu, load(&a[710]));
+    a.write(1042, v5_5.store());
+    let w4_4 = L::load(cpu, a.read(864));
+    let n1632 = L::load(cpu, a.read(731));
+    let w4_5 = L::load(cpu, a.read(710));
     let w5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_5 * X5_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(w4_4 * X5_01_unscaled, n1632),
         );
-    store(&a[1043], w5_3.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[680]));
-    let X6_00 = L::load(cpu, load(&a[681]));
+    a.write(1043, w5_3.store());
+    let X6_01_unscaled = L::load(cpu, a.read(680));
+    let X6_00 = L::load(cpu, a.read(681));
     let v6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_5 * X6_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(v5_4 * X6_01_unscaled, v5_3 * X6_00),
         );
-    store(&a[1044], v6_3.store());
+    a.write(1044, v6_3.store());
     let v6_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_5 * X6_00,
             -(L::c(cpu, 0.000003673205103346574)
                 .madd(v5_4 * X6_00, v5_3 * X6_01_unscaled)),
         );
-    store(&a[1045], v6_4.store());
+    a.write(1045, v6_4.store());
     let v6_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[1046], v6_5.store());
+    a.write(1046, v6_5.store());
     let n2153 = w5_3 * X6_00;
-    store(&a[1047], n2153.store());
-    let w5_5 = L::load(cpu, load(&a[878]));
-    let n2163 = L::load(cpu, load(&a[998]));
+    a.write(1047, n2153.store());
+    let w5_5 = L::load(cpu, a.read(878));
+    let n2163 = L::load(cpu, a.read(998));
     let w6_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_5 * X6_00,
             -(L::c(cpu, 0.000003673205103346574).madd(n2163, w5_3 * X6_01_unscaled)),
         );
-    store(&a[1048], w6_4.store());
-    let X7_00 = L::load(cpu, load(&a[977]));
+    a.write(1048, w6_4.store());
+    let X7_00 = L::load(cpu, a.read(977));
     let n2668 = v6_4 * X7_00;
-    store(&a[1049], n2668.store());
+    a.write(1049, n2668.store());
     let n2672 = v6_5 * X7_00;
-    store(&a[1050], n2672.store());
+    a.write(1050, n2672.store());
 }
 /// Task 33 `wd_5..7+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_33(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_33_fma(a) };
@@ -2577,54 +2578,54 @@ pub fn task_33(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_33_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_33_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_33_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n1742 = L::load(cpu, load(&a[918]));
-    let wd4_4 = L::load(cpu, load(&a[781]));
+fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n1742 = L::load(cpu, a.read(918));
+    let wd4_4 = L::load(cpu, a.read(781));
     let wd5_t5 = (-L::c(cpu, 0.9999999999932537)).madd(wd4_4, n1742);
-    let wd5_t6 = L::load(cpu, load(&a[791]));
+    let wd5_t6 = L::load(cpu, a.read(791));
     let wd5_5 = wd5_t5 - wd5_t6;
-    store(&a[1056], wd5_5.store());
-    let v5_4 = L::load(cpu, load(&a[1041]));
-    let qdr5 = L::load(cpu, load(&a[656]));
-    let n1717 = L::load(cpu, load(&a[788]));
-    let n1713 = L::load(cpu, load(&a[787]));
-    let n1712 = L::load(cpu, load(&a[916]));
+    a.write(1056, wd5_5.store());
+    let v5_4 = L::load(cpu, a.read(1041));
+    let qdr5 = L::load(cpu, a.read(656));
+    let n1717 = L::load(cpu, a.read(788));
+    let n1713 = L::load(cpu, a.read(787));
+    let n1712 = L::load(cpu, a.read(916));
     let wd5_3 = qdr5
         .madd(
             v5_4,
             L::c(cpu, 0.9999999999932537)
                 .madd(n1717, (-L::c(cpu, 0.000003673205103346574)).madd(n1713, n1712)),
         );
-    store(&a[1057], wd5_3.store());
-    let n1734 = L::load(cpu, load(&a[790]));
-    let n1730 = L::load(cpu, load(&a[789]));
-    let n1729 = L::load(cpu, load(&a[917]));
-    let v5_3 = L::load(cpu, load(&a[1040]));
+    a.write(1057, wd5_3.store());
+    let n1734 = L::load(cpu, a.read(790));
+    let n1730 = L::load(cpu, a.read(789));
+    let n1729 = L::load(cpu, a.read(917));
+    let v5_3 = L::load(cpu, a.read(1040));
     let wd5_4 = (-qdr5)
         .madd(
             v5_3,
             L::c(cpu, 0.9999999999932537)
                 .madd(n1734, (-L::c(cpu, 0.000003673205103346574)).madd(n1730, n1729)),
         );
-    store(&a[1058], wd5_4.store());
+    a.write(1058, wd5_4.store());
     let n1929 = wd5_t6 - wd5_t5;
-    store(&a[1059], n1929.store());
-    let X6_00 = L::load(cpu, load(&a[681]));
+    a.write(1059, n1929.store());
+    let X6_00 = L::load(cpu, a.read(681));
     let n2211 = wd5_3 * X6_00;
-    store(&a[1060], n2211.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[680]));
+    a.write(1060, n2211.store());
+    let X6_01_unscaled = L::load(cpu, a.read(680));
     let n2216 = wd5_5 * X6_01_unscaled;
-    store(&a[1061], n2216.store());
+    a.write(1061, n2216.store());
     let wd6_t1 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    store(&a[1062], wd6_t1.store());
+    a.write(1062, wd6_t1.store());
     let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t1);
-    store(&a[1063], wd6_5.store());
-    let v6_3 = L::load(cpu, load(&a[1044]));
-    let qdr6 = L::load(cpu, load(&a[672]));
+    a.write(1063, wd6_5.store());
+    let v6_3 = L::load(cpu, a.read(1044));
+    let qdr6 = L::load(cpu, a.read(672));
     let wd6_4 = (-qdr6)
         .madd(
             v6_3,
@@ -2635,20 +2636,20 @@ fn task_33_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd5_4 * X6_00, wd5_3 * X6_01_unscaled)),
                 ),
         );
-    store(&a[1064], wd6_4.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
+    a.write(1064, wd6_4.store());
+    let X7_01_unscaled = L::load(cpu, a.read(976));
     let n2806 = wd6_4 * X7_01_unscaled;
-    store(&a[1065], n2806.store());
+    a.write(1065, n2806.store());
     let n2810 = wd6_5 * X7_01_unscaled;
-    store(&a[1066], n2810.store());
-    let X7_00 = L::load(cpu, load(&a[977]));
+    a.write(1066, n2810.store());
+    let X7_00 = L::load(cpu, a.read(977));
     let n2824 = wd6_4 * X7_00;
-    store(&a[1067], n2824.store());
+    a.write(1067, n2824.store());
     let n2828 = wd6_5 * X7_00;
-    store(&a[1068], n2828.store());
+    a.write(1068, n2828.store());
 }
 /// Task 34 `f_5^1,3..8+F_5`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_34(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_34_fma(a) };
@@ -2657,79 +2658,79 @@ pub fn task_34(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_34_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_34_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_34_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v5_3 = L::load(cpu, load(&a[1040]));
+fn task_34_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v5_3 = L::load(cpu, a.read(1040));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[1041]));
+    let v5_4 = L::load(cpu, a.read(1041));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    store(&a[1072], f5_1_t5.store());
-    let v5_5 = L::load(cpu, load(&a[1042]));
+    a.write(1072, f5_1_t5.store());
+    let v5_5 = L::load(cpu, a.read(1042));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    store(&a[1073], f5_1_t6.store());
-    let w5_1 = L::load(cpu, load(&a[676]));
-    let f5_1_t1 = L::load(cpu, load(&a[679]));
+    a.write(1073, f5_1_t6.store());
+    let w5_1 = L::load(cpu, a.read(676));
+    let f5_1_t1 = L::load(cpu, a.read(679));
     let f5_1_t12 = w5_1 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[675]));
-    let f5_1_t2 = L::load(cpu, load(&a[993]));
+    let w5_0 = L::load(cpu, a.read(675));
+    let f5_1_t2 = L::load(cpu, a.read(993));
     let f5_1_t13 = w5_0 * f5_1_t2;
-    let w5_2 = L::load(cpu, load(&a[668]));
+    let w5_2 = L::load(cpu, a.read(668));
     let f5_1_t14 = w5_2 * f5_1_t4;
-    store(&a[1074], f5_1_t14.store());
+    a.write(1074, f5_1_t14.store());
     let f5_1_t15 = w5_0 * f5_1_t6;
-    store(&a[1075], f5_1_t15.store());
+    a.write(1075, f5_1_t15.store());
     let f5_2_2 = f5_1_t12 + f5_1_t13;
-    store(&a[1076], f5_2_2.store());
-    let wd5_2 = L::load(cpu, load(&a[894]));
+    a.write(1076, f5_2_2.store());
+    let wd5_2 = L::load(cpu, a.read(894));
     let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
-    store(&a[1077], f5_3_2.store());
+    a.write(1077, f5_3_2.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
-    store(&a[1078], f5_4_t1.store());
+    a.write(1078, f5_4_t1.store());
     let f5_4_t2 = w5_0 * f5_1_t1;
-    store(&a[1079], f5_4_t2.store());
-    let f5_1_t3 = L::load(cpu, load(&a[994]));
+    a.write(1079, f5_4_t2.store());
+    let f5_1_t3 = L::load(cpu, a.read(994));
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
-    store(&a[1080], f5_5_1_unscaled.store());
+    a.write(1080, f5_5_1_unscaled.store());
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
-    store(&a[1081], f5_5_0.store());
+    a.write(1081, f5_5_0.store());
     let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
-    store(&a[1082], f5_6_0_unscaled.store());
+    a.write(1082, f5_6_0_unscaled.store());
     let f5_6_t1 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_6_1 = wd5_2 - f5_6_t1;
-    store(&a[1083], f5_6_1.store());
+    a.write(1083, f5_6_1.store());
     let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
-    store(&a[1084], f5_7_3_unscaled.store());
+    a.write(1084, f5_7_3_unscaled.store());
     let f5_7_t1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4));
-    store(&a[1085], f5_7_t1.store());
+    a.write(1085, f5_7_t1.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    store(&a[1086], f5_8_4_unscaled.store());
+    a.write(1086, f5_8_4_unscaled.store());
     let f5_8_3 = f5_6_t1 - wd5_2;
-    store(&a[1087], f5_8_3.store());
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
+    a.write(1087, f5_8_3.store());
+    let a5_3 = L::load(cpu, a.read(290));
+    let a5_2 = L::load(cpu, a.read(289));
+    let a5_1 = L::load(cpu, a.read(288));
     let n3459 = (-f5_2_2).madd(a5_1 - a5_2, a5_3 * f5_3_2);
-    store(&a[1088], n3459.store());
-    let a5_5 = L::load(cpu, load(&a[292]));
+    a.write(1088, n3459.store());
+    let a5_5 = L::load(cpu, a.read(292));
     let n3468 = a5_5 * f5_5_1_unscaled;
-    store(&a[1089], n3468.store());
-    let a5_6 = L::load(cpu, load(&a[293]));
+    a.write(1089, n3468.store());
+    let a5_6 = L::load(cpu, a.read(293));
     let n3474 = a5_6 * f5_6_0_unscaled;
-    store(&a[1090], n3474.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
+    a.write(1090, n3474.store());
+    let a5_7 = L::load(cpu, a.read(294));
     let n3483 = a5_7 * f5_7_3_unscaled;
-    store(&a[1091], n3483.store());
-    let a5_8 = L::load(cpu, load(&a[295]));
+    a.write(1091, n3483.store());
+    let a5_8 = L::load(cpu, a.read(295));
     let n3492 = a5_8 * f5_8_3;
-    store(&a[1092], n3492.store());
+    a.write(1092, n3492.store());
 }
 /// Task 35 `f_5^2,4,7,9+adot_5^4..7+F_5+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_35(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_35_fma(a) };
@@ -2738,57 +2739,57 @@ pub fn task_35(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_35_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_35_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_35_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_1 = L::load(cpu, load(&a[676]));
-    let v5_1 = L::load(cpu, load(&a[666]));
+fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_1 = L::load(cpu, a.read(676));
+    let v5_1 = L::load(cpu, a.read(666));
     let ebar5_1 = w5_1 - v5_1;
-    store(&a[1104], ebar5_1.store());
-    let wd5_1 = L::load(cpu, load(&a[920]));
-    let n1785 = L::load(cpu, load(&a[1008]));
+    a.write(1104, ebar5_1.store());
+    let wd5_1 = L::load(cpu, a.read(920));
+    let n1785 = L::load(cpu, a.read(1008));
     let f5_2_1 = wd5_1 + n1785;
-    store(&a[1105], f5_2_1.store());
-    let f5_4_t2 = L::load(cpu, load(&a[1079]));
-    let f5_4_t1 = L::load(cpu, load(&a[1078]));
+    a.write(1105, f5_2_1.store());
+    let f5_4_t2 = L::load(cpu, a.read(1079));
+    let f5_4_t1 = L::load(cpu, a.read(1078));
     let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
-    let p5_4 = L::load(cpu, load(&a[181]));
-    let ebar5_2 = L::load(cpu, load(&a[678]));
-    let f5_4_1 = L::load(cpu, load(&a[1014]));
-    let f5_4_0 = L::load(cpu, load(&a[1013]));
-    let ebar5_0 = L::load(cpu, load(&a[677]));
+    let p5_4 = L::load(cpu, a.read(181));
+    let ebar5_2 = L::load(cpu, a.read(678));
+    let f5_4_1 = L::load(cpu, a.read(1014));
+    let f5_4_0 = L::load(cpu, a.read(1013));
+    let ebar5_0 = L::load(cpu, a.read(677));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[404], adot5_4.store());
-    let f5_5_0 = L::load(cpu, load(&a[1081]));
-    let f5_5_1_unscaled = L::load(cpu, load(&a[1080]));
+    a.write(404, adot5_4.store());
+    let f5_5_0 = L::load(cpu, a.read(1081));
+    let f5_5_1_unscaled = L::load(cpu, a.read(1080));
     let n1875 = L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0);
-    store(&a[1106], n1875.store());
-    let f5_6_0_unscaled = L::load(cpu, load(&a[1082]));
-    let f5_6_1 = L::load(cpu, load(&a[1083]));
+    a.write(1106, n1875.store());
+    let f5_6_0_unscaled = L::load(cpu, a.read(1082));
+    let f5_6_1 = L::load(cpu, a.read(1083));
     let n1890 = ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled));
-    store(&a[1107], n1890.store());
-    let f5_7_t1 = L::load(cpu, load(&a[1085]));
-    let n1929 = L::load(cpu, load(&a[1059]));
+    a.write(1107, n1890.store());
+    let f5_7_t1 = L::load(cpu, a.read(1085));
+    let n1929 = L::load(cpu, a.read(1059));
     let f5_7_1 = f5_7_t1 + n1929;
     let n1934 = ebar5_1 * f5_7_1;
-    store(&a[1108], n1934.store());
+    a.write(1108, n1934.store());
     let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
-    store(&a[1109], f5_9_5_unscaled.store());
-    let n3459 = L::load(cpu, load(&a[1088]));
-    let a5_4 = L::load(cpu, load(&a[291]));
+    a.write(1109, f5_9_5_unscaled.store());
+    let n3459 = L::load(cpu, a.read(1088));
+    let a5_4 = L::load(cpu, a.read(291));
     let n3466 = L::c(cpu, 2.0).madd(a5_4 * f5_4_2_unscaled, n3459);
-    store(&a[1110], n3466.store());
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let n3468 = L::load(cpu, load(&a[1089]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let f5_1_1 = L::load(cpu, load(&a[1009]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_7 = L::load(cpu, load(&a[294]));
+    a.write(1110, n3466.store());
+    let a5_6 = L::load(cpu, a.read(293));
+    let n3468 = L::load(cpu, a.read(1089));
+    let a5_3 = L::load(cpu, a.read(290));
+    let a5_1 = L::load(cpu, a.read(288));
+    let f5_1_1 = L::load(cpu, a.read(1009));
+    let a5_2 = L::load(cpu, a.read(289));
+    let a5_7 = L::load(cpu, a.read(294));
     let n3488 = a5_7
         .madd(
             f5_7_1,
@@ -2802,10 +2803,10 @@ fn task_35_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1111], n3488.store());
+    a.write(1111, n3488.store());
 }
 /// Task 36 `f_5^1,7..8,10+adot_5^7..8,10+…`: 36 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_36(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_36_fma(a) };
@@ -2814,23 +2815,23 @@ pub fn task_36(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_36_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_36_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_36_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_3 = L::load(cpu, load(&a[1043]));
-    let v5_3 = L::load(cpu, load(&a[1040]));
+fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_3 = L::load(cpu, a.read(1043));
+    let v5_3 = L::load(cpu, a.read(1040));
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[1120], ebar5_3.store());
-    let w5_t6 = L::load(cpu, load(&a[714]));
-    let w5_t5 = L::load(cpu, load(&a[877]));
+    a.write(1120, ebar5_3.store());
+    let w5_t6 = L::load(cpu, a.read(714));
+    let w5_t5 = L::load(cpu, a.read(877));
     let f5_1_t7 = w5_t6 - w5_t5;
-    let wd5_4 = L::load(cpu, load(&a[1058]));
-    let f5_1_t15 = L::load(cpu, load(&a[1075]));
-    let f5_1_t14 = L::load(cpu, load(&a[1074]));
-    let f5_1_t1 = L::load(cpu, load(&a[679]));
-    let w5_5 = L::load(cpu, load(&a[878]));
+    let wd5_4 = L::load(cpu, a.read(1058));
+    let f5_1_t15 = L::load(cpu, a.read(1075));
+    let f5_1_t14 = L::load(cpu, a.read(1074));
+    let f5_1_t1 = L::load(cpu, a.read(679));
+    let w5_5 = L::load(cpu, a.read(878));
     let f5_7_2 = wd5_4
         + (f5_1_t1
             .madd(
@@ -2838,20 +2839,20 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                 (-L::c(cpu, 2.0))
                     .madd(f5_1_t15, L::c(cpu, 2.0).madd(f5_1_t14, w5_5 * f5_1_t1)),
             ));
-    store(&a[1121], f5_7_2.store());
-    let f5_7_3_unscaled = L::load(cpu, load(&a[1084]));
+    a.write(1121, f5_7_2.store());
+    let f5_7_3_unscaled = L::load(cpu, a.read(1084));
     let n1937 = ebar5_3 * f5_7_3_unscaled;
-    store(&a[1122], n1937.store());
-    let wd5_5 = L::load(cpu, load(&a[1056]));
-    let f5_7_t1 = L::load(cpu, load(&a[1085]));
+    a.write(1122, n1937.store());
+    let wd5_5 = L::load(cpu, a.read(1056));
+    let f5_7_t1 = L::load(cpu, a.read(1085));
     let f5_8_0 = wd5_5 - f5_7_t1;
-    store(&a[1123], f5_8_0.store());
-    let f5_1_t2 = L::load(cpu, load(&a[993]));
-    let f5_1_t6 = L::load(cpu, load(&a[1073]));
-    let w5_1 = L::load(cpu, load(&a[676]));
-    let f5_1_t5 = L::load(cpu, load(&a[1072]));
-    let w5_2 = L::load(cpu, load(&a[668]));
-    let wd5_3 = L::load(cpu, load(&a[1057]));
+    a.write(1123, f5_8_0.store());
+    let f5_1_t2 = L::load(cpu, a.read(993));
+    let f5_1_t6 = L::load(cpu, a.read(1073));
+    let w5_1 = L::load(cpu, a.read(676));
+    let f5_1_t5 = L::load(cpu, a.read(1072));
+    let w5_2 = L::load(cpu, a.read(668));
+    let wd5_3 = L::load(cpu, a.read(1057));
     let f5_8_2 = (-w5_5)
         .madd(
             f5_1_t2,
@@ -2861,21 +2862,21 @@ fn task_36_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-f5_1_t2).madd(f5_1_t7, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)),
                 ),
         ) - wd5_3;
-    store(&a[1124], f5_8_2.store());
-    let ebar5_2 = L::load(cpu, load(&a[678]));
-    let ebar5_0 = L::load(cpu, load(&a[677]));
-    let f5_8_3 = L::load(cpu, load(&a[1087]));
+    a.write(1124, f5_8_2.store());
+    let ebar5_2 = L::load(cpu, a.read(678));
+    let ebar5_0 = L::load(cpu, a.read(677));
+    let f5_8_3 = L::load(cpu, a.read(1087));
     let n1990 = ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0));
-    store(&a[1125], n1990.store());
+    a.write(1125, n1990.store());
     let f5_10_0 = f5_1_t5.madd(f5_1_t7, w5_5 * f5_1_t5);
-    store(&a[1126], f5_10_0.store());
+    a.write(1126, f5_10_0.store());
     let f5_10_4 = L::c(cpu, 2.0).madd(f5_1_t14 - f5_1_t15, wd5_4);
-    store(&a[1127], f5_10_4.store());
+    a.write(1127, f5_10_4.store());
     let n2073 = (-ebar5_3).madd(f5_8_2, ebar5_0 * f5_10_0);
-    store(&a[1128], n2073.store());
+    a.write(1128, n2073.store());
 }
 /// Task 37 `adot_5^7..9+F_5+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_37(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_37_fma(a) };
@@ -2884,26 +2885,26 @@ pub fn task_37(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_37_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_37_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_37_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w5_4 = L::load(cpu, load(&a[992]));
-    let v5_4 = L::load(cpu, load(&a[1041]));
+fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w5_4 = L::load(cpu, a.read(992));
+    let v5_4 = L::load(cpu, a.read(1041));
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[1136], ebar5_4.store());
-    let w5_5 = L::load(cpu, load(&a[878]));
-    let v5_5 = L::load(cpu, load(&a[1042]));
+    a.write(1136, ebar5_4.store());
+    let w5_5 = L::load(cpu, a.read(878));
+    let v5_5 = L::load(cpu, a.read(1042));
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[1137], ebar5_5.store());
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let f5_4_0 = L::load(cpu, load(&a[1013]));
-    let f5_5_0 = L::load(cpu, load(&a[1081]));
-    let n1937 = L::load(cpu, load(&a[1122]));
-    let f5_7_2 = L::load(cpu, load(&a[1121]));
-    let ebar5_2 = L::load(cpu, load(&a[678]));
-    let n1934 = L::load(cpu, load(&a[1108]));
+    a.write(1137, ebar5_5.store());
+    let p5_7 = L::load(cpu, a.read(184));
+    let f5_4_0 = L::load(cpu, a.read(1013));
+    let f5_5_0 = L::load(cpu, a.read(1081));
+    let n1937 = L::load(cpu, a.read(1122));
+    let f5_7_2 = L::load(cpu, a.read(1121));
+    let ebar5_2 = L::load(cpu, a.read(678));
+    let n1934 = L::load(cpu, a.read(1108));
     let adot5_7 = p5_7
         * ((-ebar5_5)
             .madd(
@@ -2914,31 +2915,31 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-L::c(cpu, 2.0)).madd(n1937, ebar5_2.madd(f5_7_2, n1934)),
                     ),
             ));
-    store(&a[407], adot5_7.store());
-    let f5_8_4_unscaled = L::load(cpu, load(&a[1086]));
+    a.write(407, adot5_7.store());
+    let f5_8_4_unscaled = L::load(cpu, a.read(1086));
     let n1991 = ebar5_4 * f5_8_4_unscaled;
-    store(&a[1138], n1991.store());
-    let f5_9_5_unscaled = L::load(cpu, load(&a[1109]));
+    a.write(1138, n1991.store());
+    let f5_9_5_unscaled = L::load(cpu, a.read(1109));
     let n2036 = ebar5_5 * f5_9_5_unscaled;
-    store(&a[1139], n2036.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let f5_4_1 = L::load(cpu, load(&a[1014]));
-    let a5_8 = L::load(cpu, load(&a[295]));
-    let a5_9 = L::load(cpu, load(&a[296]));
+    a.write(1139, n2036.store());
+    let a5_7 = L::load(cpu, a.read(294));
+    let f5_4_1 = L::load(cpu, a.read(1014));
+    let a5_8 = L::load(cpu, a.read(295));
+    let a5_9 = L::load(cpu, a.read(296));
     let n3517 = (-L::c(cpu, 2.0))
         .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1));
-    store(&a[1140], n3517.store());
-    let f5_8_0 = L::load(cpu, load(&a[1123]));
-    let n3474 = L::load(cpu, load(&a[1090]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let f5_3_0 = L::load(cpu, load(&a[1011]));
-    let f5_1_0 = L::load(cpu, load(&a[1010]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let f5_10_0 = L::load(cpu, load(&a[1126]));
-    let a5_10 = L::load(cpu, load(&a[297]));
+    a.write(1140, n3517.store());
+    let f5_8_0 = L::load(cpu, a.read(1123));
+    let n3474 = L::load(cpu, a.read(1090));
+    let a5_5 = L::load(cpu, a.read(292));
+    let a5_4 = L::load(cpu, a.read(291));
+    let a5_3 = L::load(cpu, a.read(290));
+    let a5_2 = L::load(cpu, a.read(289));
+    let f5_3_0 = L::load(cpu, a.read(1011));
+    let f5_1_0 = L::load(cpu, a.read(1010));
+    let a5_1 = L::load(cpu, a.read(288));
+    let f5_10_0 = L::load(cpu, a.read(1126));
+    let a5_10 = L::load(cpu, a.read(297));
     let n3523 = a5_10
         .madd(
             f5_10_0,
@@ -2961,9 +2962,9 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1141], n3523.store());
-    let f5_5_2 = L::load(cpu, load(&a[1015]));
-    let f5_10_4 = L::load(cpu, load(&a[1127]));
+    a.write(1141, n3523.store());
+    let f5_5_2 = L::load(cpu, a.read(1015));
+    let f5_10_4 = L::load(cpu, a.read(1127));
     let n3525 = a5_10
         .madd(
             f5_10_4,
@@ -2973,10 +2974,10 @@ fn task_37_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[1142], n3525.store());
+    a.write(1142, n3525.store());
 }
 /// Task 38 `adot_5^1..3,5..6,9+F_5+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_38(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_38_fma(a) };
@@ -2985,69 +2986,69 @@ pub fn task_38(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_38_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_38_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_38_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let ebar5_1 = L::load(cpu, load(&a[1104]));
-    let f5_1_1 = L::load(cpu, load(&a[1009]));
+fn task_38_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let ebar5_1 = L::load(cpu, a.read(1104));
+    let f5_1_1 = L::load(cpu, a.read(1009));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[678]));
-    let f5_2_2 = L::load(cpu, load(&a[1076]));
+    let ebar5_2 = L::load(cpu, a.read(678));
+    let f5_2_2 = L::load(cpu, a.read(1076));
     let adot5_1_t2 = ebar5_2 * f5_2_2;
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let f5_1_0 = L::load(cpu, load(&a[1010]));
-    let ebar5_0 = L::load(cpu, load(&a[677]));
+    let p5_1 = L::load(cpu, a.read(178));
+    let f5_1_0 = L::load(cpu, a.read(1010));
+    let ebar5_0 = L::load(cpu, a.read(677));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
-    store(&a[401], adot5_1.store());
-    let p5_2 = L::load(cpu, load(&a[179]));
-    let adot5_2_t1 = L::load(cpu, load(&a[1012]));
-    let f5_2_1 = L::load(cpu, load(&a[1105]));
+    a.write(401, adot5_1.store());
+    let p5_2 = L::load(cpu, a.read(179));
+    let adot5_2_t1 = L::load(cpu, a.read(1012));
+    let f5_2_1 = L::load(cpu, a.read(1105));
     let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
-    store(&a[402], adot5_2.store());
-    let p5_3 = L::load(cpu, load(&a[180]));
-    let f5_3_2 = L::load(cpu, load(&a[1077]));
+    a.write(402, adot5_2.store());
+    let p5_3 = L::load(cpu, a.read(180));
+    let f5_3_2 = L::load(cpu, a.read(1077));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[403], adot5_3.store());
-    let p5_5 = L::load(cpu, load(&a[182]));
-    let f5_5_2 = L::load(cpu, load(&a[1015]));
-    let n1875 = L::load(cpu, load(&a[1106]));
+    a.write(403, adot5_3.store());
+    let p5_5 = L::load(cpu, a.read(182));
+    let f5_5_2 = L::load(cpu, a.read(1015));
+    let n1875 = L::load(cpu, a.read(1106));
     let adot5_5 = p5_5 * (ebar5_2.madd(f5_5_2, n1875));
-    store(&a[405], adot5_5.store());
-    let wd5_1 = L::load(cpu, load(&a[920]));
-    let f5_1_t10 = L::load(cpu, load(&a[995]));
+    a.write(405, adot5_5.store());
+    let wd5_1 = L::load(cpu, a.read(920));
+    let f5_1_t10 = L::load(cpu, a.read(995));
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
-    let p5_6 = L::load(cpu, load(&a[183]));
-    let n1890 = L::load(cpu, load(&a[1107]));
+    let p5_6 = L::load(cpu, a.read(183));
+    let n1890 = L::load(cpu, a.read(1107));
     let adot5_6 = p5_6 * (ebar5_2.madd(f5_6_2, n1890));
-    store(&a[406], adot5_6.store());
-    let ebar5_3 = L::load(cpu, load(&a[1120]));
-    let f5_8_2 = L::load(cpu, load(&a[1124]));
-    let f5_7_2 = L::load(cpu, load(&a[1121]));
+    a.write(406, adot5_6.store());
+    let ebar5_3 = L::load(cpu, a.read(1120));
+    let f5_8_2 = L::load(cpu, a.read(1124));
+    let f5_7_2 = L::load(cpu, a.read(1121));
     let n2032 = ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2)));
-    store(&a[1152], n2032.store());
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let n3466 = L::load(cpu, load(&a[1110]));
-    let a5_8 = L::load(cpu, load(&a[295]));
+    a.write(1152, n2032.store());
+    let a5_7 = L::load(cpu, a.read(294));
+    let a5_6 = L::load(cpu, a.read(293));
+    let a5_5 = L::load(cpu, a.read(292));
+    let n3466 = L::load(cpu, a.read(1110));
+    let a5_8 = L::load(cpu, a.read(295));
     let n3497 = a5_8
         .madd(f5_8_2, a5_7.madd(f5_7_2, a5_6.madd(f5_6_2, a5_5.madd(f5_5_2, n3466))));
-    store(&a[1153], n3497.store());
-    let n3488 = L::load(cpu, load(&a[1111]));
-    let a5_9 = L::load(cpu, load(&a[296]));
+    a.write(1153, n3497.store());
+    let n3488 = L::load(cpu, a.read(1111));
+    let a5_9 = L::load(cpu, a.read(296));
     let n3513 = (-a5_9).madd(f5_8_2, n3488);
-    store(&a[1154], n3513.store());
-    let n3483 = L::load(cpu, load(&a[1091]));
-    let n3492 = L::load(cpu, load(&a[1092]));
-    let a5_10 = L::load(cpu, load(&a[297]));
+    a.write(1154, n3513.store());
+    let n3483 = L::load(cpu, a.read(1091));
+    let n3492 = L::load(cpu, a.read(1092));
+    let a5_10 = L::load(cpu, a.read(297));
     let n3524 = (-a5_10)
         .madd(f5_8_2, a5_9.madd(f5_6_2, (-L::c(cpu, 2.0)).madd(n3483, n3492)));
-    store(&a[1155], n3524.store());
+    a.write(1155, n3524.store());
 }
 /// Task 39 `f_6^1..2,4..9+v_7+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_39(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_39_fma(a) };
@@ -3056,90 +3057,90 @@ pub fn task_39(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_39_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_39_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_39_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_0 = L::load(cpu, load(&a[962]));
-    let v6_0 = L::load(cpu, load(&a[960]));
+fn task_39_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_0 = L::load(cpu, a.read(962));
+    let v6_0 = L::load(cpu, a.read(960));
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[1168], ebar6_0.store());
-    let w6_1 = L::load(cpu, load(&a[963]));
-    let v6_1 = L::load(cpu, load(&a[961]));
+    a.write(1168, ebar6_0.store());
+    let w6_1 = L::load(cpu, a.read(963));
+    let v6_1 = L::load(cpu, a.read(961));
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[1169], ebar6_1.store());
-    let w6_2 = L::load(cpu, load(&a[690]));
-    let v6_2 = L::load(cpu, load(&a[684]));
+    a.write(1169, ebar6_1.store());
+    let w6_2 = L::load(cpu, a.read(690));
+    let v6_2 = L::load(cpu, a.read(684));
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[1170], ebar6_2.store());
+    a.write(1170, ebar6_2.store());
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    store(&a[1171], f6_1_t1.store());
+    a.write(1171, f6_1_t1.store());
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    store(&a[1172], f6_1_t2.store());
+    a.write(1172, f6_1_t2.store());
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
     let f6_1_t8 = w6_2 * f6_1_t2;
-    store(&a[1173], f6_1_t8.store());
+    a.write(1173, f6_1_t8.store());
     let f6_1_t9 = w6_1 * f6_1_t3;
-    store(&a[1174], f6_1_t9.store());
+    a.write(1174, f6_1_t9.store());
     let n2267 = f6_1_t9 - f6_1_t8;
-    store(&a[1175], n2267.store());
+    a.write(1175, n2267.store());
     let f6_1_t10 = w6_2 * f6_1_t1;
-    store(&a[1176], f6_1_t10.store());
+    a.write(1176, f6_1_t10.store());
     let f6_1_t11 = w6_0 * f6_1_t3;
-    store(&a[1177], f6_1_t11.store());
+    a.write(1177, f6_1_t11.store());
     let n2271 = f6_1_t10 - f6_1_t11;
-    store(&a[1178], n2271.store());
+    a.write(1178, n2271.store());
     let f6_1_1 = f6_1_t10 + f6_1_t11;
-    store(&a[1179], f6_1_1.store());
+    a.write(1179, f6_1_1.store());
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    store(&a[1180], adot6_1_t1.store());
+    a.write(1180, adot6_1_t1.store());
     let f6_3_0 = f6_1_t8 + f6_1_t9;
-    store(&a[1181], f6_3_0.store());
+    a.write(1181, f6_3_0.store());
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    store(&a[1182], adot6_2_t1.store());
+    a.write(1182, adot6_2_t1.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
-    store(&a[1183], f6_4_t1.store());
+    a.write(1183, f6_4_t1.store());
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
-    store(&a[1184], f6_4_2_unscaled.store());
+    a.write(1184, f6_4_2_unscaled.store());
     let n2345 = ebar6_2 * f6_4_2_unscaled;
-    store(&a[1185], n2345.store());
+    a.write(1185, n2345.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
-    store(&a[1186], f6_5_t1.store());
+    a.write(1186, f6_5_t1.store());
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
-    store(&a[1187], f6_5_1_unscaled.store());
+    a.write(1187, f6_5_1_unscaled.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
-    store(&a[1188], f6_6_0_unscaled.store());
+    a.write(1188, f6_6_0_unscaled.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    store(&a[1189], f6_8_4_unscaled.store());
-    let f6_1_t7 = L::load(cpu, load(&a[1000]));
-    let w6_5 = L::load(cpu, load(&a[999]));
+    a.write(1189, f6_8_4_unscaled.store());
+    let f6_1_t7 = L::load(cpu, a.read(1000));
+    let w6_5 = L::load(cpu, a.read(999));
     let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t7);
-    store(&a[1190], f6_8_1.store());
+    a.write(1190, f6_8_1.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
-    store(&a[1191], f6_9_5_unscaled.store());
+    a.write(1191, f6_9_5_unscaled.store());
     let n2640 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1);
-    store(&a[1192], n2640.store());
+    a.write(1192, n2640.store());
     let n2681 = L::c(cpu, 0.07599999999948728)
         .madd(
             v6_2,
             (-L::c(cpu, 0.0000003563008950246177))
                 .madd(v6_0, L::c(cpu, 0.0000002791635878543396) * v6_1),
         );
-    store(&a[1193], n2681.store());
+    a.write(1193, n2681.store());
     let n2709 = L::c(cpu, 0.9999999999932537) * w6_1;
-    store(&a[1194], n2709.store());
-    let a6_5 = L::load(cpu, load(&a[308]));
+    a.write(1194, n2709.store());
+    let a6_5 = L::load(cpu, a.read(308));
     let n3303 = a6_5 * f6_5_1_unscaled;
-    store(&a[1195], n3303.store());
-    let a6_6 = L::load(cpu, load(&a[309]));
+    a.write(1195, n3303.store());
+    let a6_6 = L::load(cpu, a.read(309));
     let n3309 = a6_6 * f6_6_0_unscaled;
-    store(&a[1196], n3309.store());
+    a.write(1196, n3309.store());
 }
 /// Task 40 `v_7+w_7+…`: 39 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_40(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_40_fma(a) };
@@ -3148,74 +3149,74 @@ pub fn task_40(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_40_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_40_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_40_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_0 = L::load(cpu, load(&a[960]));
-    let X7_00 = L::load(cpu, load(&a[977]));
+fn task_40_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v6_0 = L::load(cpu, a.read(960));
+    let X7_00 = L::load(cpu, a.read(977));
     let v7_t1 = v6_0 * X7_00;
-    let v6_1 = L::load(cpu, load(&a[961]));
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
+    let v6_1 = L::load(cpu, a.read(961));
+    let X7_01_unscaled = L::load(cpu, a.read(976));
     let v7_t2 = v6_1 * X7_01_unscaled;
-    let v6_2 = L::load(cpu, load(&a[684]));
+    let v6_2 = L::load(cpu, a.read(684));
     let v7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_2 * X7_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1),
         );
-    store(&a[1200], v7_0.store());
+    a.write(1200, v7_0.store());
     let v7_t3 = v6_0 * X7_01_unscaled;
-    store(&a[1201], v7_t3.store());
+    a.write(1201, v7_t3.store());
     let v7_t4 = v6_1 * X7_00;
-    store(&a[1202], v7_t4.store());
+    a.write(1202, v7_t4.store());
     let n2644 = (-L::c(cpu, 0.09699999999934561))
         .madd(v7_t3, L::c(cpu, 0.07599999999948728) * v7_t2);
-    store(&a[1203], n2644.store());
-    let X7_42_neg = L::load(cpu, load(&a[979]));
+    a.write(1203, n2644.store());
+    let X7_42_neg = L::load(cpu, a.read(979));
     let n2664 = (-v6_2)
         .madd(
             X7_42_neg,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(v7_t1, L::c(cpu, 0.07599999999948728) * v7_t4),
         );
-    store(&a[1204], n2664.store());
-    let w6_0 = L::load(cpu, load(&a[962]));
+    a.write(1204, n2664.store());
+    let w6_0 = L::load(cpu, a.read(962));
     let w7_t1 = w6_0 * X7_00;
-    let w6_1 = L::load(cpu, load(&a[963]));
+    let w6_1 = L::load(cpu, a.read(963));
     let w7_t2 = w6_1 * X7_01_unscaled;
-    let w6_2 = L::load(cpu, load(&a[690]));
+    let w6_2 = L::load(cpu, a.read(690));
     let w7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w6_2 * X7_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1),
         );
-    store(&a[1205], w7_0.store());
+    a.write(1205, w7_0.store());
     let w7_t3 = w6_0 * X7_01_unscaled;
     let w7_t4 = w6_1 * X7_00;
     let n2702 = L::c(cpu, 0.000003673205103346574).madd(w7_t4, w7_t3);
-    store(&a[1206], n2702.store());
-    let X7_32_neg = L::load(cpu, load(&a[978]));
+    a.write(1206, n2702.store());
+    let X7_32_neg = L::load(cpu, a.read(978));
     let n2719 = (-w6_2)
         .madd(
             X7_32_neg,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(w7_t3, L::c(cpu, 0.07599999999948728) * w7_t2),
         );
-    store(&a[1207], n2719.store());
+    a.write(1207, n2719.store());
     let n2736 = (-w6_2)
         .madd(
             X7_42_neg,
             (-L::c(cpu, 0.09699999999934561))
                 .madd(w7_t1, L::c(cpu, 0.07599999999948728) * w7_t4),
         );
-    store(&a[1208], n2736.store());
+    a.write(1208, n2736.store());
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    store(&a[1209], f7_1_t1.store());
+    a.write(1209, f7_1_t1.store());
 }
 /// Task 41 `v_7+w_7+f_7^1,4..5,8+…`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_41(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_41_fma(a) };
@@ -3224,74 +3225,74 @@ pub fn task_41(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_41_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_41_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_41_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
-    let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
+fn task_41_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d7 = L::load(cpu, a.read(99));
+    let q_d7 = L::load(cpu, a.read(98));
+    let q7 = L::load(cpu, a.read(96));
+    let lambda7 = L::load(cpu, a.read(208));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    store(&a[1216], qdr7.store());
-    let qd7 = L::load(cpu, load(&a[97]));
+    a.write(1216, qdr7.store());
+    let qd7 = L::load(cpu, a.read(97));
     let s7 = qd7 - qdr7;
-    store(&a[1217], s7.store());
-    let v7_t4 = L::load(cpu, load(&a[1202]));
-    let v7_t3 = L::load(cpu, load(&a[1201]));
-    let X7_00 = L::load(cpu, load(&a[977]));
-    let v6_2 = L::load(cpu, load(&a[684]));
+    a.write(1217, s7.store());
+    let v7_t4 = L::load(cpu, a.read(1202));
+    let v7_t3 = L::load(cpu, a.read(1201));
+    let X7_00 = L::load(cpu, a.read(977));
+    let v6_2 = L::load(cpu, a.read(684));
     let v7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t4, v7_t3));
-    store(&a[1218], v7_t5.store());
+    a.write(1218, v7_t5.store());
     let v7_1 = -v7_t5;
-    let n2640 = L::load(cpu, load(&a[1192]));
+    let n2640 = L::load(cpu, a.read(1192));
     let v7_2 = qd7 + n2640;
-    let n2702 = L::load(cpu, load(&a[1206]));
-    let w6_2 = L::load(cpu, load(&a[690]));
+    let n2702 = L::load(cpu, a.read(1206));
+    let w6_2 = L::load(cpu, a.read(690));
     let w7_1_neg = L::c(cpu, 0.9999999999932537).madd(w6_2 * X7_00, n2702);
-    store(&a[1219], w7_1_neg.store());
-    let n2709 = L::load(cpu, load(&a[1194]));
+    a.write(1219, w7_1_neg.store());
+    let n2709 = L::load(cpu, a.read(1194));
     let w7_2 = qdr7 + ((-L::c(cpu, 0.000003673205103346574)).madd(w6_2, n2709));
-    store(&a[1220], w7_2.store());
+    a.write(1220, w7_2.store());
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[1221], ebar7_2.store());
+    a.write(1221, ebar7_2.store());
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    store(&a[1222], f7_1_t2.store());
+    a.write(1222, f7_1_t2.store());
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
     let f7_1_t8 = w7_2 * f7_1_t2;
-    store(&a[1223], f7_1_t8.store());
+    a.write(1223, f7_1_t8.store());
     let f7_1_t9 = w7_1_neg * f7_1_t3;
-    store(&a[1224], f7_1_t9.store());
+    a.write(1224, f7_1_t9.store());
     let n2876 = f7_1_t8 + f7_1_t9;
-    store(&a[1225], n2876.store());
-    let f7_1_t1 = L::load(cpu, load(&a[1209]));
+    a.write(1225, n2876.store());
+    let f7_1_t1 = L::load(cpu, a.read(1209));
     let f7_1_t10 = w7_2 * f7_1_t1;
-    store(&a[1226], f7_1_t10.store());
-    let w7_0 = L::load(cpu, load(&a[1205]));
+    a.write(1226, f7_1_t10.store());
+    let w7_0 = L::load(cpu, a.read(1205));
     let f7_1_t11 = w7_0 * f7_1_t3;
-    store(&a[1227], f7_1_t11.store());
+    a.write(1227, f7_1_t11.store());
     let f7_1_t12 = w7_1_neg * f7_1_t1;
-    store(&a[1228], f7_1_t12.store());
+    a.write(1228, f7_1_t12.store());
     let f7_1_t13 = w7_0 * f7_1_t2;
-    store(&a[1229], f7_1_t13.store());
+    a.write(1229, f7_1_t13.store());
     let f7_1_1 = f7_1_t10 + f7_1_t11;
-    store(&a[1230], f7_1_1.store());
+    a.write(1230, f7_1_1.store());
     let f7_4_t2 = w7_0 * f7_1_t1;
-    store(&a[1231], f7_4_t2.store());
+    a.write(1231, f7_4_t2.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
-    store(&a[1232], f7_5_t1.store());
+    a.write(1232, f7_5_t1.store());
     let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
-    store(&a[1233], f7_5_1_unscaled.store());
+    a.write(1233, f7_5_1_unscaled.store());
     let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    store(&a[1234], f7_8_4_unscaled.store());
-    let a7_5 = L::load(cpu, load(&a[324]));
+    a.write(1234, f7_8_4_unscaled.store());
+    let a7_5 = L::load(cpu, a.read(324));
     let n3209 = a7_5 * f7_5_1_unscaled;
-    store(&a[1235], n3209.store());
+    a.write(1235, n3209.store());
 }
 /// Task 42 `f_6^1..2,4..5,7^1,3,5..6+wd_7+F_6..7+…`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_42(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_42_fma(a) };
@@ -3300,62 +3301,62 @@ pub fn task_42(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_42_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_42_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_42_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let qd7 = L::load(cpu, load(&a[97]));
-    let lambda7 = L::load(cpu, load(&a[208]));
+fn task_42_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qdd_d7 = L::load(cpu, a.read(100));
+    let qd_d7 = L::load(cpu, a.read(99));
+    let qd7 = L::load(cpu, a.read(97));
+    let lambda7 = L::load(cpu, a.read(208));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let wd6_0 = L::load(cpu, load(&a[1017]));
-    let n2267 = L::load(cpu, load(&a[1175]));
+    let wd6_0 = L::load(cpu, a.read(1017));
+    let n2267 = L::load(cpu, a.read(1175));
     let f6_1_0 = wd6_0 + n2267;
-    store(&a[1248], f6_1_0.store());
-    let wd6_1 = L::load(cpu, load(&a[1018]));
-    let n2271 = L::load(cpu, load(&a[1178]));
+    a.write(1248, f6_1_0.store());
+    let wd6_1 = L::load(cpu, a.read(1018));
+    let n2271 = L::load(cpu, a.read(1178));
     let f6_2_1 = wd6_1 + n2271;
-    store(&a[1249], f6_2_1.store());
-    let f6_1_t11 = L::load(cpu, load(&a[1177]));
+    a.write(1249, f6_2_1.store());
+    let f6_1_t11 = L::load(cpu, a.read(1177));
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_1);
-    store(&a[1250], f6_4_0.store());
-    let f6_1_t8 = L::load(cpu, load(&a[1173]));
+    a.write(1250, f6_4_0.store());
+    let f6_1_t8 = L::load(cpu, a.read(1173));
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t8, wd6_0);
-    store(&a[1251], f6_5_2.store());
-    let wd6_2 = L::load(cpu, load(&a[1016]));
+    a.write(1251, f6_5_2.store());
+    let wd6_2 = L::load(cpu, a.read(1016));
     let wd7_2 = qddr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
-    let f7_1_t12 = L::load(cpu, load(&a[1228]));
-    let f7_1_t13 = L::load(cpu, load(&a[1229]));
+    let f7_1_t12 = L::load(cpu, a.read(1228));
+    let f7_1_t13 = L::load(cpu, a.read(1229));
     let f7_1_2 = f7_1_t12 - f7_1_t13;
-    store(&a[1252], f7_1_2.store());
+    a.write(1252, f7_1_2.store());
     let f7_3_2 = wd7_2 + (f7_1_t12 + f7_1_t13);
-    store(&a[1253], f7_3_2.store());
+    a.write(1253, f7_3_2.store());
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
-    store(&a[1254], f7_5_0.store());
+    a.write(1254, f7_5_0.store());
     let f7_6_1 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
-    store(&a[1255], f7_6_1.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_3 = L::load(cpu, load(&a[322]));
+    a.write(1255, f7_6_1.store());
+    let a7_2 = L::load(cpu, a.read(321));
+    let a7_1 = L::load(cpu, a.read(320));
+    let a7_3 = L::load(cpu, a.read(322));
     let n3199 = a7_3.madd(f7_3_2, f7_1_2 * (a7_1 - a7_2));
-    store(&a[1256], n3199.store());
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let f6_1_1 = L::load(cpu, load(&a[1179]));
+    a.write(1256, n3199.store());
+    let a6_2 = L::load(cpu, a.read(305));
+    let a6_3 = L::load(cpu, a.read(306));
+    let a6_1 = L::load(cpu, a.read(304));
+    let f6_1_1 = L::load(cpu, a.read(1179));
     let n3293 = f6_1_1.madd(a6_1 - a6_3, a6_2 * f6_2_1);
-    store(&a[1257], n3293.store());
-    let f6_3_0 = L::load(cpu, load(&a[1181]));
-    let a6_4 = L::load(cpu, load(&a[307]));
+    a.write(1257, n3293.store());
+    let f6_3_0 = L::load(cpu, a.read(1181));
+    let a6_4 = L::load(cpu, a.read(307));
     let n3299 = a6_4.madd(f6_4_0, (-f6_3_0).madd(a6_2 - a6_3, a6_1 * f6_1_0));
-    store(&a[1258], n3299.store());
+    a.write(1258, n3299.store());
 }
 /// Task 43 `w_6..7+v_7`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_43(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_43_fma(a) };
@@ -3364,29 +3365,29 @@ pub fn task_43(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_43_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_43_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_43_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2154 = L::load(cpu, load(&a[997]));
-    let n2153 = L::load(cpu, load(&a[1047]));
-    let X6_01_unscaled = L::load(cpu, load(&a[680]));
-    let w5_5 = L::load(cpu, load(&a[878]));
+fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2154 = L::load(cpu, a.read(997));
+    let n2153 = L::load(cpu, a.read(1047));
+    let X6_01_unscaled = L::load(cpu, a.read(680));
+    let w5_5 = L::load(cpu, a.read(878));
     let w6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_5 * X6_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(n2154, n2153),
         );
-    store(&a[1264], w6_3.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
-    let v6_4 = L::load(cpu, load(&a[1045]));
-    let X7_00 = L::load(cpu, load(&a[977]));
-    let v6_3 = L::load(cpu, load(&a[1044]));
-    let X7_32_neg = L::load(cpu, load(&a[978]));
-    let v6_2 = L::load(cpu, load(&a[684]));
-    let n2644 = L::load(cpu, load(&a[1203]));
-    let v6_5 = L::load(cpu, load(&a[1046]));
+    a.write(1264, w6_3.store());
+    let X7_01_unscaled = L::load(cpu, a.read(976));
+    let v6_4 = L::load(cpu, a.read(1045));
+    let X7_00 = L::load(cpu, a.read(977));
+    let v6_3 = L::load(cpu, a.read(1044));
+    let X7_32_neg = L::load(cpu, a.read(978));
+    let v6_2 = L::load(cpu, a.read(684));
+    let n2644 = L::load(cpu, a.read(1203));
+    let v6_5 = L::load(cpu, a.read(1046));
     let v7_3 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_5 * X7_01_unscaled,
@@ -3396,34 +3397,34 @@ fn task_43_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     v6_3.madd(X7_00, (-v6_2).madd(X7_32_neg, n2644)),
                 ),
         );
-    store(&a[1265], v7_3.store());
-    let n2668 = L::load(cpu, load(&a[1049]));
-    let n2664 = L::load(cpu, load(&a[1204]));
-    let n2672 = L::load(cpu, load(&a[1050]));
+    a.write(1265, v7_3.store());
+    let n2668 = L::load(cpu, a.read(1049));
+    let n2664 = L::load(cpu, a.read(1204));
+    let n2672 = L::load(cpu, a.read(1050));
     let v7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             n2672,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(n2668, (-v6_3).madd(X7_01_unscaled, n2664)),
         );
-    store(&a[1266], v7_4.store());
-    let n2719 = L::load(cpu, load(&a[1207]));
-    let w6_4 = L::load(cpu, load(&a[1048]));
+    a.write(1266, v7_4.store());
+    let n2719 = L::load(cpu, a.read(1207));
+    let w6_4 = L::load(cpu, a.read(1048));
     let n2725 = (-L::c(cpu, 0.000003673205103346574))
         .madd(w6_4 * X7_01_unscaled, w6_3.madd(X7_00, n2719));
-    store(&a[1267], n2725.store());
-    let n2736 = L::load(cpu, load(&a[1208]));
-    let w6_5 = L::load(cpu, load(&a[999]));
+    a.write(1267, n2725.store());
+    let n2736 = L::load(cpu, a.read(1208));
+    let w6_5 = L::load(cpu, a.read(999));
     let w7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w6_5 * X7_00,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(w6_4 * X7_00, (-w6_3).madd(X7_01_unscaled, n2736)),
         );
-    store(&a[1268], w7_4.store());
+    a.write(1268, w7_4.store());
 }
 /// Task 44 `wd_6..7`: 27 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_44(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_44_fma(a) };
@@ -3432,17 +3433,17 @@ pub fn task_44(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_44_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_44_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_44_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_4 = L::load(cpu, load(&a[1045]));
-    let qdr6 = L::load(cpu, load(&a[672]));
-    let n2216 = L::load(cpu, load(&a[1061]));
-    let X6_01_unscaled = L::load(cpu, load(&a[680]));
-    let wd5_4 = L::load(cpu, load(&a[1058]));
-    let n2211 = L::load(cpu, load(&a[1060]));
+fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v6_4 = L::load(cpu, a.read(1045));
+    let qdr6 = L::load(cpu, a.read(672));
+    let n2216 = L::load(cpu, a.read(1061));
+    let X6_01_unscaled = L::load(cpu, a.read(680));
+    let wd5_4 = L::load(cpu, a.read(1058));
+    let n2211 = L::load(cpu, a.read(1060));
     let wd6_3 = qdr6
         .madd(
             v6_4,
@@ -3453,16 +3454,16 @@ fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd5_4 * X6_01_unscaled, n2211),
                 ),
         );
-    store(&a[1280], wd6_3.store());
-    let v7_4 = L::load(cpu, load(&a[1266]));
-    let qdr7 = L::load(cpu, load(&a[1216]));
-    let n2810 = L::load(cpu, load(&a[1066]));
-    let n2806 = L::load(cpu, load(&a[1065]));
-    let X7_00 = L::load(cpu, load(&a[977]));
-    let X7_32_neg = L::load(cpu, load(&a[978]));
-    let wd6_2 = L::load(cpu, load(&a[1016]));
-    let wd7_t3 = L::load(cpu, load(&a[1021]));
-    let n2798 = L::load(cpu, load(&a[1023]));
+    a.write(1280, wd6_3.store());
+    let v7_4 = L::load(cpu, a.read(1266));
+    let qdr7 = L::load(cpu, a.read(1216));
+    let n2810 = L::load(cpu, a.read(1066));
+    let n2806 = L::load(cpu, a.read(1065));
+    let X7_00 = L::load(cpu, a.read(977));
+    let X7_32_neg = L::load(cpu, a.read(978));
+    let wd6_2 = L::load(cpu, a.read(1016));
+    let wd7_t3 = L::load(cpu, a.read(1021));
+    let n2798 = L::load(cpu, a.read(1023));
     let wd7_3 = qdr7
         .madd(
             v7_4,
@@ -3484,12 +3485,12 @@ fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1281], wd7_3.store());
-    let n2828 = L::load(cpu, load(&a[1068]));
-    let n2824 = L::load(cpu, load(&a[1067]));
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
-    let n2820 = L::load(cpu, load(&a[1024]));
-    let v7_3 = L::load(cpu, load(&a[1265]));
+    a.write(1281, wd7_3.store());
+    let n2828 = L::load(cpu, a.read(1068));
+    let n2824 = L::load(cpu, a.read(1067));
+    let X7_01_unscaled = L::load(cpu, a.read(976));
+    let n2820 = L::load(cpu, a.read(1024));
+    let v7_3 = L::load(cpu, a.read(1265));
     let wd7_4 = (-qdr7)
         .madd(
             v7_3,
@@ -3500,10 +3501,10 @@ fn task_44_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(n2824, (-wd6_3).madd(X7_01_unscaled, n2820)),
                 ),
         );
-    store(&a[1282], wd7_4.store());
+    a.write(1282, wd7_4.store());
 }
 /// Task 45 `f_6^1,8,7^1+v_7+w_7+…`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_45(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_45_fma(a) };
@@ -3512,43 +3513,43 @@ pub fn task_45(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_45_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_45_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_45_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_4 = L::load(cpu, load(&a[1048]));
-    let v6_4 = L::load(cpu, load(&a[1045]));
+fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_4 = L::load(cpu, a.read(1048));
+    let v6_4 = L::load(cpu, a.read(1045));
     let ebar6_4 = w6_4 - v6_4;
-    store(&a[1296], ebar6_4.store());
-    let w6_5 = L::load(cpu, load(&a[999]));
-    let v6_5 = L::load(cpu, load(&a[1046]));
+    a.write(1296, ebar6_4.store());
+    let w6_5 = L::load(cpu, a.read(999));
+    let v6_5 = L::load(cpu, a.read(1046));
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[1297], ebar6_5.store());
+    a.write(1297, ebar6_5.store());
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    store(&a[1298], f6_1_t5.store());
+    a.write(1298, f6_1_t5.store());
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let f6_1_t1 = L::load(cpu, load(&a[1171]));
+    let f6_1_t1 = L::load(cpu, a.read(1171));
     let n2284 = w6_5 * f6_1_t1;
-    store(&a[1299], n2284.store());
-    let w6_0 = L::load(cpu, load(&a[962]));
+    a.write(1299, n2284.store());
+    let w6_0 = L::load(cpu, a.read(962));
     let f6_1_t15 = w6_0 * f6_1_t6;
-    store(&a[1300], f6_1_t15.store());
+    a.write(1300, f6_1_t15.store());
     let n2300 = w6_0 * f6_1_t5;
-    store(&a[1301], n2300.store());
-    let w6_2 = L::load(cpu, load(&a[690]));
+    a.write(1301, n2300.store());
+    let w6_2 = L::load(cpu, a.read(690));
     let f6_8_t1 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
-    store(&a[1302], f6_8_t1.store());
-    let w6_1 = L::load(cpu, load(&a[963]));
+    a.write(1302, f6_8_t1.store());
+    let w6_1 = L::load(cpu, a.read(963));
     let f6_8_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
-    store(&a[1303], f6_8_t2.store());
-    let f6_8_4_unscaled = L::load(cpu, load(&a[1189]));
+    a.write(1303, f6_8_t2.store());
+    let f6_8_4_unscaled = L::load(cpu, a.read(1189));
     let n2480 = ebar6_4 * f6_8_4_unscaled;
-    store(&a[1304], n2480.store());
-    let f6_9_5_unscaled = L::load(cpu, load(&a[1191]));
+    a.write(1304, n2480.store());
+    let f6_9_5_unscaled = L::load(cpu, a.read(1191));
     let n2526 = ebar6_5 * f6_9_5_unscaled;
-    store(&a[1305], n2526.store());
-    let n2681 = L::load(cpu, load(&a[1193]));
+    a.write(1305, n2526.store());
+    let n2681 = L::load(cpu, a.read(1193));
     let v7_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v6_5, L::c(cpu, 0.9999999999932537).madd(v6_4, n2681));
     let w7_t5 = L::c(cpu, 0.9999999999932537)
@@ -3563,25 +3564,25 @@ fn task_45_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         );
     let w7_t6 = L::c(cpu, 0.000003673205103346574) * w6_5;
     let w7_5 = w7_t5 - w7_t6;
-    store(&a[1306], w7_5.store());
+    a.write(1306, w7_5.store());
     let ebar7_5 = w7_5 - v7_5;
-    store(&a[1307], ebar7_5.store());
+    a.write(1307, ebar7_5.store());
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    store(&a[1308], f7_1_t6.store());
+    a.write(1308, f7_1_t6.store());
     let f7_1_t7 = w7_t6 - w7_t5;
-    store(&a[1309], f7_1_t7.store());
-    let f7_1_t1 = L::load(cpu, load(&a[1209]));
+    a.write(1309, f7_1_t7.store());
+    let f7_1_t1 = L::load(cpu, a.read(1209));
     let n2894 = w7_5 * f7_1_t1;
-    store(&a[1310], n2894.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
+    a.write(1310, n2894.store());
+    let a6_8 = L::load(cpu, a.read(311));
     let n3329 = a6_8 * f6_8_4_unscaled;
-    store(&a[1311], n3329.store());
-    let a6_9 = L::load(cpu, load(&a[312]));
+    a.write(1311, n3329.store());
+    let a6_9 = L::load(cpu, a.read(312));
     let n3346 = a6_9 * f6_9_5_unscaled;
-    store(&a[1312], n3346.store());
+    a.write(1312, n3346.store());
 }
 /// Task 46 `f_6^1,7..10+…`: 35 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_46(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_46_fma(a) };
@@ -3590,59 +3591,59 @@ pub fn task_46(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_46_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_46_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_46_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v6_3 = L::load(cpu, load(&a[1044]));
+fn task_46_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v6_3 = L::load(cpu, a.read(1044));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let w6_2 = L::load(cpu, load(&a[690]));
+    let w6_2 = L::load(cpu, a.read(690));
     let f6_1_t14 = w6_2 * f6_1_t4;
-    let w6_1 = L::load(cpu, load(&a[963]));
-    let n2300 = L::load(cpu, load(&a[1301]));
+    let w6_1 = L::load(cpu, a.read(963));
+    let n2300 = L::load(cpu, a.read(1301));
     let f6_7_t1 = (-L::c(cpu, 2.0)).madd(n2300, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
-    let wd5_4 = L::load(cpu, load(&a[1058]));
-    let wd6_t1 = L::load(cpu, load(&a[1062]));
+    let wd5_4 = L::load(cpu, a.read(1058));
+    let wd6_t1 = L::load(cpu, a.read(1062));
     let f6_7_1 = f6_7_t1 + (L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t1));
-    store(&a[1328], f6_7_1.store());
-    let wd6_4 = L::load(cpu, load(&a[1064]));
-    let f6_1_t15 = L::load(cpu, load(&a[1300]));
-    let n2284 = L::load(cpu, load(&a[1299]));
-    let f6_1_t7 = L::load(cpu, load(&a[1000]));
-    let f6_1_t1 = L::load(cpu, load(&a[1171]));
+    a.write(1328, f6_7_1.store());
+    let wd6_4 = L::load(cpu, a.read(1064));
+    let f6_1_t15 = L::load(cpu, a.read(1300));
+    let n2284 = L::load(cpu, a.read(1299));
+    let f6_1_t7 = L::load(cpu, a.read(1000));
+    let f6_1_t1 = L::load(cpu, a.read(1171));
     let f6_7_2 = wd6_4
         + (f6_1_t1
             .madd(
                 f6_1_t7,
                 (-L::c(cpu, 2.0)).madd(f6_1_t15, L::c(cpu, 2.0).madd(f6_1_t14, n2284)),
             ));
-    store(&a[1329], f6_7_2.store());
-    let f6_8_t2 = L::load(cpu, load(&a[1303]));
-    let f6_1_t2 = L::load(cpu, load(&a[1172]));
-    let f6_8_t1 = L::load(cpu, load(&a[1302]));
-    let w6_5 = L::load(cpu, load(&a[999]));
+    a.write(1329, f6_7_2.store());
+    let f6_8_t2 = L::load(cpu, a.read(1303));
+    let f6_1_t2 = L::load(cpu, a.read(1172));
+    let f6_8_t1 = L::load(cpu, a.read(1302));
+    let w6_5 = L::load(cpu, a.read(999));
     let n2467 = (-w6_5).madd(f6_1_t2, (-f6_1_t2).madd(f6_1_t7, f6_8_t1) - f6_8_t2);
-    store(&a[1330], n2467.store());
-    let wd6_5 = L::load(cpu, load(&a[1063]));
+    a.write(1330, n2467.store());
+    let wd6_5 = L::load(cpu, a.read(1063));
     let f6_8_0 = wd6_5 - f6_7_t1;
-    store(&a[1331], f6_8_0.store());
+    a.write(1331, f6_8_0.store());
     let n2511 = f6_8_t2 - f6_8_t1;
-    store(&a[1332], n2511.store());
-    let f6_1_t5 = L::load(cpu, load(&a[1298]));
+    a.write(1332, n2511.store());
+    let f6_1_t5 = L::load(cpu, a.read(1298));
     let f6_10_0 = f6_1_t5.madd(f6_1_t7, w6_5 * f6_1_t5);
-    store(&a[1333], f6_10_0.store());
+    a.write(1333, f6_10_0.store());
     let f6_10_1_neg = f6_1_t4.madd(f6_1_t7, w6_5 * f6_1_t4);
-    store(&a[1334], f6_10_1_neg.store());
+    a.write(1334, f6_10_1_neg.store());
     let f6_10_4 = L::c(cpu, 2.0).madd(f6_1_t14 - f6_1_t15, wd6_4);
-    store(&a[1335], f6_10_4.store());
-    let ebar6_0 = L::load(cpu, load(&a[1168]));
-    let ebar6_1 = L::load(cpu, load(&a[1169]));
+    a.write(1335, f6_10_4.store());
+    let ebar6_0 = L::load(cpu, a.read(1168));
+    let ebar6_1 = L::load(cpu, a.read(1169));
     let n2571 = (-ebar6_1).madd(f6_10_1_neg, ebar6_0 * f6_10_0);
-    store(&a[1336], n2571.store());
+    a.write(1336, n2571.store());
 }
 /// Task 47 `f_6^1,3,5..8+F_6`: 29 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_47(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_47_fma(a) };
@@ -3651,57 +3652,57 @@ pub fn task_47(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_47_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_47_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_47_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_1 = L::load(cpu, load(&a[963]));
-    let f6_1_t1 = L::load(cpu, load(&a[1171]));
+fn task_47_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_1 = L::load(cpu, a.read(963));
+    let f6_1_t1 = L::load(cpu, a.read(1171));
     let f6_1_t12 = w6_1 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[962]));
-    let f6_1_t2 = L::load(cpu, load(&a[1172]));
+    let w6_0 = L::load(cpu, a.read(962));
+    let f6_1_t2 = L::load(cpu, a.read(1172));
     let f6_1_t13 = w6_0 * f6_1_t2;
     let f6_2_2 = f6_1_t12 + f6_1_t13;
-    store(&a[1344], f6_2_2.store());
-    let wd6_2 = L::load(cpu, load(&a[1016]));
+    a.write(1344, f6_2_2.store());
+    let wd6_2 = L::load(cpu, a.read(1016));
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    store(&a[1345], f6_3_2.store());
+    a.write(1345, f6_3_2.store());
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
-    store(&a[1346], f6_5_0.store());
+    a.write(1346, f6_5_0.store());
     let f6_6_t1 = L::c(cpu, 2.0) * f6_1_t12;
     let f6_6_1 = wd6_2 - f6_6_t1;
-    store(&a[1347], f6_6_1.store());
-    let wd6_1 = L::load(cpu, load(&a[1018]));
-    let f6_1_t10 = L::load(cpu, load(&a[1176]));
+    a.write(1347, f6_6_1.store());
+    let wd6_1 = L::load(cpu, a.read(1018));
+    let f6_1_t10 = L::load(cpu, a.read(1176));
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
-    store(&a[1348], f6_6_2.store());
-    let f6_4_t1 = L::load(cpu, load(&a[1183]));
-    let f6_5_t1 = L::load(cpu, load(&a[1186]));
+    a.write(1348, f6_6_2.store());
+    let f6_4_t1 = L::load(cpu, a.read(1183));
+    let f6_5_t1 = L::load(cpu, a.read(1186));
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    store(&a[1349], f6_7_3_unscaled.store());
+    a.write(1349, f6_7_3_unscaled.store());
     let f6_8_3 = f6_6_t1 - wd6_2;
-    store(&a[1350], f6_8_3.store());
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let f6_4_2_unscaled = L::load(cpu, load(&a[1184]));
-    let a6_4 = L::load(cpu, load(&a[307]));
+    a.write(1350, f6_8_3.store());
+    let a6_2 = L::load(cpu, a.read(305));
+    let a6_1 = L::load(cpu, a.read(304));
+    let a6_3 = L::load(cpu, a.read(306));
+    let f6_4_2_unscaled = L::load(cpu, a.read(1184));
+    let a6_4 = L::load(cpu, a.read(307));
     let n3301 = L::c(cpu, 2.0)
         .madd(a6_4 * f6_4_2_unscaled, (-f6_2_2).madd(a6_1 - a6_2, a6_3 * f6_3_2));
-    store(&a[1351], n3301.store());
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let n3329 = L::load(cpu, load(&a[1311]));
+    a.write(1351, n3301.store());
+    let a6_7 = L::load(cpu, a.read(310));
+    let n3329 = L::load(cpu, a.read(1311));
     let n3338 = (-L::c(cpu, 2.0)).madd(n3329, a6_7 * f6_5_0);
-    store(&a[1352], n3338.store());
-    let a6_8 = L::load(cpu, load(&a[311]));
-    let a6_9 = L::load(cpu, load(&a[312]));
+    a.write(1352, n3338.store());
+    let a6_8 = L::load(cpu, a.read(311));
+    let a6_9 = L::load(cpu, a.read(312));
     let n3350 = a6_9
         .madd(f6_6_2, (-L::c(cpu, 2.0)).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_8_3));
-    store(&a[1353], n3350.store());
+    a.write(1353, n3350.store());
 }
 /// Task 48 `F_6+…`: 43 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_48(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_48_fma(a) };
@@ -3710,40 +3711,40 @@ pub fn task_48(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_48_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_48_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_48_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_0 = L::load(cpu, load(&a[1017]));
-    let f6_1_t9 = L::load(cpu, load(&a[1174]));
+fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd6_0 = L::load(cpu, a.read(1017));
+    let f6_1_t9 = L::load(cpu, a.read(1174));
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    store(&a[1360], f6_4_1.store());
-    let n2467 = L::load(cpu, load(&a[1330]));
-    let wd6_3 = L::load(cpu, load(&a[1280]));
+    a.write(1360, f6_4_1.store());
+    let n2467 = L::load(cpu, a.read(1330));
+    let wd6_3 = L::load(cpu, a.read(1280));
     let f6_8_2 = n2467 - wd6_3;
-    store(&a[1361], f6_8_2.store());
-    let n2511 = L::load(cpu, load(&a[1332]));
+    a.write(1361, f6_8_2.store());
+    let n2511 = L::load(cpu, a.read(1332));
     let f6_9_1 = wd6_3 + n2511;
-    store(&a[1362], f6_9_1.store());
-    let f6_7_2 = L::load(cpu, load(&a[1329]));
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let f6_6_2 = L::load(cpu, load(&a[1348]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let f6_5_2 = L::load(cpu, load(&a[1251]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let n3301 = L::load(cpu, load(&a[1351]));
-    let a6_8 = L::load(cpu, load(&a[311]));
+    a.write(1362, f6_9_1.store());
+    let f6_7_2 = L::load(cpu, a.read(1329));
+    let a6_7 = L::load(cpu, a.read(310));
+    let f6_6_2 = L::load(cpu, a.read(1348));
+    let a6_6 = L::load(cpu, a.read(309));
+    let f6_5_2 = L::load(cpu, a.read(1251));
+    let a6_5 = L::load(cpu, a.read(308));
+    let n3301 = L::load(cpu, a.read(1351));
+    let a6_8 = L::load(cpu, a.read(311));
     let n3334 = a6_8
         .madd(f6_8_2, a6_7.madd(f6_7_2, a6_6.madd(f6_6_2, a6_5.madd(f6_5_2, n3301))));
-    store(&a[1363], n3334.store());
-    let f6_8_1 = L::load(cpu, load(&a[1190]));
-    let f6_7_1 = L::load(cpu, load(&a[1328]));
-    let f6_6_1 = L::load(cpu, load(&a[1347]));
-    let n3303 = L::load(cpu, load(&a[1195]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let n3293 = L::load(cpu, load(&a[1257]));
-    let a6_9 = L::load(cpu, load(&a[312]));
+    a.write(1363, n3334.store());
+    let f6_8_1 = L::load(cpu, a.read(1190));
+    let f6_7_1 = L::load(cpu, a.read(1328));
+    let f6_6_1 = L::load(cpu, a.read(1347));
+    let n3303 = L::load(cpu, a.read(1195));
+    let a6_4 = L::load(cpu, a.read(307));
+    let n3293 = L::load(cpu, a.read(1257));
+    let a6_9 = L::load(cpu, a.read(312));
     let n3349 = a6_9
         .madd(
             f6_9_1,
@@ -3761,17 +3762,17 @@ fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1364], n3349.store());
-    let f6_4_0 = L::load(cpu, load(&a[1250]));
-    let n3346 = L::load(cpu, load(&a[1312]));
+    a.write(1364, n3349.store());
+    let f6_4_0 = L::load(cpu, a.read(1250));
+    let n3346 = L::load(cpu, a.read(1312));
     let n3353 = (-L::c(cpu, 2.0)).madd(n3346, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1));
-    store(&a[1365], n3353.store());
-    let f6_8_0 = L::load(cpu, load(&a[1331]));
-    let n3309 = L::load(cpu, load(&a[1196]));
-    let f6_5_0 = L::load(cpu, load(&a[1346]));
-    let n3299 = L::load(cpu, load(&a[1258]));
-    let f6_10_0 = L::load(cpu, load(&a[1333]));
-    let a6_10 = L::load(cpu, load(&a[313]));
+    a.write(1365, n3353.store());
+    let f6_8_0 = L::load(cpu, a.read(1331));
+    let n3309 = L::load(cpu, a.read(1196));
+    let f6_5_0 = L::load(cpu, a.read(1346));
+    let n3299 = L::load(cpu, a.read(1258));
+    let f6_10_0 = L::load(cpu, a.read(1333));
+    let a6_10 = L::load(cpu, a.read(313));
     let n3361 = a6_10
         .madd(
             f6_10_0,
@@ -3785,14 +3786,14 @@ fn task_48_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1366], n3361.store());
-    let n3338 = L::load(cpu, load(&a[1352]));
-    let f6_10_4 = L::load(cpu, load(&a[1335]));
+    a.write(1366, n3361.store());
+    let n3338 = L::load(cpu, a.read(1352));
+    let f6_10_4 = L::load(cpu, a.read(1335));
     let n3364 = a6_10.madd(f6_10_4, (-a6_9).madd(f6_5_2, n3338));
-    store(&a[1367], n3364.store());
+    a.write(1367, n3364.store());
 }
 /// Task 49 `adot_6^1..10+…`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_49(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_49_fma(a) };
@@ -3801,68 +3802,68 @@ pub fn task_49(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_49_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_49_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_49_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let w6_3 = L::load(cpu, load(&a[1264]));
-    let v6_3 = L::load(cpu, load(&a[1044]));
+fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let w6_3 = L::load(cpu, a.read(1264));
+    let v6_3 = L::load(cpu, a.read(1044));
     let ebar6_3 = w6_3 - v6_3;
-    let ebar6_2 = L::load(cpu, load(&a[1170]));
-    let f6_2_2 = L::load(cpu, load(&a[1344]));
+    let ebar6_2 = L::load(cpu, a.read(1170));
+    let f6_2_2 = L::load(cpu, a.read(1344));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[194]));
-    let adot6_1_t1 = L::load(cpu, load(&a[1180]));
-    let f6_1_0 = L::load(cpu, load(&a[1248]));
-    let ebar6_0 = L::load(cpu, load(&a[1168]));
+    let p6_1 = L::load(cpu, a.read(194));
+    let adot6_1_t1 = L::load(cpu, a.read(1180));
+    let f6_1_0 = L::load(cpu, a.read(1248));
+    let ebar6_0 = L::load(cpu, a.read(1168));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[417], adot6_1.store());
-    let p6_2 = L::load(cpu, load(&a[195]));
-    let adot6_2_t1 = L::load(cpu, load(&a[1182]));
-    let f6_2_1 = L::load(cpu, load(&a[1249]));
-    let ebar6_1 = L::load(cpu, load(&a[1169]));
+    a.write(417, adot6_1.store());
+    let p6_2 = L::load(cpu, a.read(195));
+    let adot6_2_t1 = L::load(cpu, a.read(1182));
+    let f6_2_1 = L::load(cpu, a.read(1249));
+    let ebar6_1 = L::load(cpu, a.read(1169));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[418], adot6_2.store());
-    let p6_3 = L::load(cpu, load(&a[196]));
-    let f6_3_2 = L::load(cpu, load(&a[1345]));
+    a.write(418, adot6_2.store());
+    let p6_3 = L::load(cpu, a.read(196));
+    let f6_3_2 = L::load(cpu, a.read(1345));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[419], adot6_3.store());
-    let p6_4 = L::load(cpu, load(&a[197]));
-    let n2345 = L::load(cpu, load(&a[1185]));
-    let f6_4_1 = L::load(cpu, load(&a[1360]));
-    let f6_4_0 = L::load(cpu, load(&a[1250]));
+    a.write(419, adot6_3.store());
+    let p6_4 = L::load(cpu, a.read(197));
+    let n2345 = L::load(cpu, a.read(1185));
+    let f6_4_1 = L::load(cpu, a.read(1360));
+    let f6_4_0 = L::load(cpu, a.read(1250));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0).madd(n2345, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[420], adot6_4.store());
-    let p6_5 = L::load(cpu, load(&a[198]));
-    let f6_5_2 = L::load(cpu, load(&a[1251]));
-    let f6_5_1_unscaled = L::load(cpu, load(&a[1187]));
-    let f6_5_0 = L::load(cpu, load(&a[1346]));
+    a.write(420, adot6_4.store());
+    let p6_5 = L::load(cpu, a.read(198));
+    let f6_5_2 = L::load(cpu, a.read(1251));
+    let f6_5_1_unscaled = L::load(cpu, a.read(1187));
+    let f6_5_0 = L::load(cpu, a.read(1346));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[421], adot6_5.store());
-    let p6_6 = L::load(cpu, load(&a[199]));
-    let f6_6_2 = L::load(cpu, load(&a[1348]));
-    let f6_6_1 = L::load(cpu, load(&a[1347]));
-    let f6_6_0_unscaled = L::load(cpu, load(&a[1188]));
+    a.write(421, adot6_5.store());
+    let p6_6 = L::load(cpu, a.read(199));
+    let f6_6_2 = L::load(cpu, a.read(1348));
+    let f6_6_1 = L::load(cpu, a.read(1347));
+    let f6_6_0_unscaled = L::load(cpu, a.read(1188));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[422], adot6_6.store());
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let ebar6_5 = L::load(cpu, load(&a[1297]));
-    let ebar6_4 = L::load(cpu, load(&a[1296]));
-    let f6_7_3_unscaled = L::load(cpu, load(&a[1349]));
-    let f6_7_2 = L::load(cpu, load(&a[1329]));
-    let f6_7_1 = L::load(cpu, load(&a[1328]));
+    a.write(422, adot6_6.store());
+    let p6_7 = L::load(cpu, a.read(200));
+    let ebar6_5 = L::load(cpu, a.read(1297));
+    let ebar6_4 = L::load(cpu, a.read(1296));
+    let f6_7_3_unscaled = L::load(cpu, a.read(1349));
+    let f6_7_2 = L::load(cpu, a.read(1329));
+    let f6_7_1 = L::load(cpu, a.read(1328));
     let adot6_7 = p6_7
         * ((-ebar6_5)
             .madd(
@@ -3877,13 +3878,13 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[423], adot6_7.store());
-    let p6_8 = L::load(cpu, load(&a[201]));
-    let n2480 = L::load(cpu, load(&a[1304]));
-    let f6_8_3 = L::load(cpu, load(&a[1350]));
-    let f6_8_2 = L::load(cpu, load(&a[1361]));
-    let f6_8_1 = L::load(cpu, load(&a[1190]));
-    let f6_8_0 = L::load(cpu, load(&a[1331]));
+    a.write(423, adot6_7.store());
+    let p6_8 = L::load(cpu, a.read(201));
+    let n2480 = L::load(cpu, a.read(1304));
+    let f6_8_3 = L::load(cpu, a.read(1350));
+    let f6_8_2 = L::load(cpu, a.read(1361));
+    let f6_8_1 = L::load(cpu, a.read(1190));
+    let f6_8_0 = L::load(cpu, a.read(1331));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
@@ -3898,10 +3899,10 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[424], adot6_8.store());
-    let p6_9 = L::load(cpu, load(&a[202]));
-    let n2526 = L::load(cpu, load(&a[1305]));
-    let f6_9_1 = L::load(cpu, load(&a[1362]));
+    a.write(424, adot6_8.store());
+    let p6_9 = L::load(cpu, a.read(202));
+    let n2526 = L::load(cpu, a.read(1305));
+    let f6_9_1 = L::load(cpu, a.read(1362));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -3912,16 +3913,16 @@ fn task_49_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar6_3.madd(f6_6_2, (-ebar6_0).madd(f6_7_2, ebar6_1 * f6_9_1)),
                     ),
             ));
-    store(&a[425], adot6_9.store());
-    let p6_10 = L::load(cpu, load(&a[203]));
-    let f6_10_4 = L::load(cpu, load(&a[1335]));
-    let n2571 = L::load(cpu, load(&a[1336]));
+    a.write(425, adot6_9.store());
+    let p6_10 = L::load(cpu, a.read(203));
+    let f6_10_4 = L::load(cpu, a.read(1335));
+    let n2571 = L::load(cpu, a.read(1336));
     let adot6_10 = p6_10
         * (ebar6_5.madd(f6_8_0, ebar6_4.madd(f6_10_4, (-ebar6_3).madd(f6_8_2, n2571))));
-    store(&a[426], adot6_10.store());
+    a.write(426, adot6_10.store());
 }
 /// Task 50 `wd_7+f_7^1..2,4..6+F_7+…`: 41 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_50(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_50_fma(a) };
@@ -3930,17 +3931,17 @@ pub fn task_50(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_50_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_50_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_50_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
-    let wd6_2 = L::load(cpu, load(&a[1016]));
-    let wd7_t2 = L::load(cpu, load(&a[1020]));
-    let wd7_t1 = L::load(cpu, load(&a[1019]));
-    let v7_t5 = L::load(cpu, load(&a[1218]));
-    let qdr7 = L::load(cpu, load(&a[1216]));
+fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X7_01_unscaled = L::load(cpu, a.read(976));
+    let wd6_2 = L::load(cpu, a.read(1016));
+    let wd7_t2 = L::load(cpu, a.read(1020));
+    let wd7_t1 = L::load(cpu, a.read(1019));
+    let v7_t5 = L::load(cpu, a.read(1218));
+    let qdr7 = L::load(cpu, a.read(1216));
     let wd7_0 = (-qdr7)
         .madd(
             v7_t5,
@@ -3950,10 +3951,10 @@ fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t2, wd7_t1),
                 ),
         );
-    let v7_0 = L::load(cpu, load(&a[1200]));
-    let X7_00 = L::load(cpu, load(&a[977]));
-    let wd7_t4 = L::load(cpu, load(&a[1022]));
-    let wd7_t3 = L::load(cpu, load(&a[1021]));
+    let v7_0 = L::load(cpu, a.read(1200));
+    let X7_00 = L::load(cpu, a.read(977));
+    let wd7_t4 = L::load(cpu, a.read(1022));
+    let wd7_t3 = L::load(cpu, a.read(1021));
     let wd7_1_neg = qdr7
         .madd(
             v7_0,
@@ -3963,45 +3964,45 @@ fn task_50_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     L::c(cpu, 0.000003673205103346574).madd(wd7_t4, wd7_t3),
                 ),
         );
-    let w7_0 = L::load(cpu, load(&a[1205]));
+    let w7_0 = L::load(cpu, a.read(1205));
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[1376], ebar7_0.store());
-    let w7_1_neg = L::load(cpu, load(&a[1219]));
+    a.write(1376, ebar7_0.store());
+    let w7_1_neg = L::load(cpu, a.read(1219));
     let ebar7_1 = v7_t5 - w7_1_neg;
-    store(&a[1377], ebar7_1.store());
-    let n2876 = L::load(cpu, load(&a[1225]));
+    a.write(1377, ebar7_1.store());
+    let n2876 = L::load(cpu, a.read(1225));
     let f7_1_0 = wd7_0 - n2876;
-    store(&a[1378], f7_1_0.store());
-    let f7_1_t9 = L::load(cpu, load(&a[1224]));
-    let f7_1_t8 = L::load(cpu, load(&a[1223]));
+    a.write(1378, f7_1_0.store());
+    let f7_1_t9 = L::load(cpu, a.read(1224));
+    let f7_1_t8 = L::load(cpu, a.read(1223));
     let f7_2_0 = f7_1_t9 - f7_1_t8;
-    store(&a[1379], f7_2_0.store());
-    let f7_1_t11 = L::load(cpu, load(&a[1227]));
-    let f7_1_t10 = L::load(cpu, load(&a[1226]));
+    a.write(1379, f7_2_0.store());
+    let f7_1_t11 = L::load(cpu, a.read(1227));
+    let f7_1_t10 = L::load(cpu, a.read(1226));
     let f7_2_1 = f7_1_t10 - f7_1_t11 - wd7_1_neg;
-    store(&a[1380], f7_2_1.store());
+    a.write(1380, f7_2_1.store());
     let f7_7_5 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_1_neg);
-    store(&a[1381], f7_7_5.store());
+    a.write(1381, f7_7_5.store());
     let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_0);
-    store(&a[1382], f7_4_1.store());
+    a.write(1382, f7_4_1.store());
     let n2956 = (-ebar7_0).madd(f7_7_5, ebar7_1 * f7_4_1);
-    store(&a[1383], n2956.store());
+    a.write(1383, n2956.store());
     let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t8, wd7_0);
-    store(&a[1384], f7_5_2.store());
+    a.write(1384, f7_5_2.store());
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, -wd7_1_neg);
-    store(&a[1385], f7_6_2.store());
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let f7_1_1 = L::load(cpu, load(&a[1230]));
+    a.write(1385, f7_6_2.store());
+    let a7_2 = L::load(cpu, a.read(321));
+    let a7_3 = L::load(cpu, a.read(322));
+    let a7_1 = L::load(cpu, a.read(320));
+    let f7_1_1 = L::load(cpu, a.read(1230));
     let n3198 = f7_1_1.madd(a7_1 - a7_3, a7_2 * f7_2_1);
-    store(&a[1386], n3198.store());
-    let a7_4 = L::load(cpu, load(&a[323]));
+    a.write(1386, n3198.store());
+    let a7_4 = L::load(cpu, a.read(323));
     let n3205 = (-a7_4).madd(f7_7_5, f7_2_0.madd(a7_2 - a7_3, a7_1 * f7_1_0));
-    store(&a[1387], n3205.store());
+    a.write(1387, n3205.store());
 }
 /// Task 51 `f_7^1,4,6..7,9..10+F_7+…`: 26 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_51(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_51_fma(a) };
@@ -4010,64 +4011,64 @@ pub fn task_51(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_51_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_51_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_51_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let v7_3 = L::load(cpu, load(&a[1265]));
+fn task_51_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let v7_3 = L::load(cpu, a.read(1265));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_4 = L::load(cpu, load(&a[1266]));
+    let v7_4 = L::load(cpu, a.read(1266));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    let w7_2 = L::load(cpu, load(&a[1220]));
+    let w7_2 = L::load(cpu, a.read(1220));
     let n2888 = w7_2 * f7_1_t5;
-    store(&a[1392], n2888.store());
-    let w7_1_neg = L::load(cpu, load(&a[1219]));
-    let f7_1_t6 = L::load(cpu, load(&a[1308]));
+    a.write(1392, n2888.store());
+    let w7_1_neg = L::load(cpu, a.read(1219));
+    let f7_1_t6 = L::load(cpu, a.read(1308));
     let n2891 = w7_1_neg * f7_1_t6;
-    store(&a[1393], n2891.store());
+    a.write(1393, n2891.store());
     let f7_1_t14 = w7_2 * f7_1_t4;
-    let w7_0 = L::load(cpu, load(&a[1205]));
+    let w7_0 = L::load(cpu, a.read(1205));
     let f7_1_t15 = w7_0 * f7_1_t6;
     let n2909 = w7_0 * f7_1_t5;
-    store(&a[1394], n2909.store());
-    let f7_1_t2 = L::load(cpu, load(&a[1222]));
+    a.write(1394, n2909.store());
+    let f7_1_t2 = L::load(cpu, a.read(1222));
     let f7_4_t1 = w7_1_neg * f7_1_t2;
-    let f7_4_t2 = L::load(cpu, load(&a[1231]));
+    let f7_4_t2 = L::load(cpu, a.read(1231));
     let f7_4_2_unscaled = f7_4_t1 + f7_4_t2;
-    let ebar7_2 = L::load(cpu, load(&a[1221]));
+    let ebar7_2 = L::load(cpu, a.read(1221));
     let n2957 = ebar7_2 * f7_4_2_unscaled;
-    store(&a[1395], n2957.store());
-    let f7_5_t1 = L::load(cpu, load(&a[1232]));
+    a.write(1395, n2957.store());
+    let f7_5_t1 = L::load(cpu, a.read(1232));
     let f7_6_0_unscaled = f7_4_t1 + f7_5_t1;
-    store(&a[1396], f7_6_0_unscaled.store());
+    a.write(1396, f7_6_0_unscaled.store());
     let f7_7_3_unscaled = f7_4_t1 - f7_5_t1;
-    store(&a[1397], f7_7_3_unscaled.store());
+    a.write(1397, f7_7_3_unscaled.store());
     let n3023 = L::c(cpu, -2.0) * (w7_1_neg * f7_1_t4);
-    store(&a[1398], n3023.store());
-    let n2894 = L::load(cpu, load(&a[1310]));
+    a.write(1398, n3023.store());
+    let n2894 = L::load(cpu, a.read(1310));
     let n3029 = (-L::c(cpu, 2.0)).madd(f7_1_t15, L::c(cpu, 2.0).madd(f7_1_t14, n2894));
-    store(&a[1399], n3029.store());
+    a.write(1399, n3029.store());
     let f7_9_5_unscaled = f7_4_t1 - f7_4_t2;
-    store(&a[1400], f7_9_5_unscaled.store());
+    a.write(1400, f7_9_5_unscaled.store());
     let n3160 = f7_1_t14 - f7_1_t15;
-    store(&a[1401], n3160.store());
-    let w7_5 = L::load(cpu, load(&a[1306]));
-    let f7_1_t7 = L::load(cpu, load(&a[1309]));
+    a.write(1401, n3160.store());
+    let w7_5 = L::load(cpu, a.read(1306));
+    let f7_1_t7 = L::load(cpu, a.read(1309));
     let f7_10_0 = f7_1_t5.madd(f7_1_t7, w7_5 * f7_1_t5);
-    store(&a[1402], f7_10_0.store());
-    let a7_4 = L::load(cpu, load(&a[323]));
+    a.write(1402, f7_10_0.store());
+    let a7_4 = L::load(cpu, a.read(323));
     let n3203 = a7_4 * f7_4_2_unscaled;
-    store(&a[1403], n3203.store());
-    let a7_6 = L::load(cpu, load(&a[325]));
+    a.write(1403, n3203.store());
+    let a7_6 = L::load(cpu, a.read(325));
     let n3215 = a7_6 * f7_6_0_unscaled;
-    store(&a[1404], n3215.store());
-    let a7_7 = L::load(cpu, load(&a[326]));
+    a.write(1404, n3215.store());
+    let a7_7 = L::load(cpu, a.read(326));
     let n3225 = a7_7 * f7_7_3_unscaled;
-    store(&a[1405], n3225.store());
+    a.write(1405, n3225.store());
 }
 /// Task 52 `wd_7+f_7^7..8`: 14 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_52(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_52_fma(a) };
@@ -4076,15 +4077,15 @@ pub fn task_52(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_52_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_52_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_52_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd6_2 = L::load(cpu, load(&a[1016]));
-    let wd6_0 = L::load(cpu, load(&a[1017]));
-    let wd6_1 = L::load(cpu, load(&a[1018]));
-    let wd6_4 = L::load(cpu, load(&a[1064]));
+fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd6_2 = L::load(cpu, a.read(1016));
+    let wd6_0 = L::load(cpu, a.read(1017));
+    let wd6_1 = L::load(cpu, a.read(1018));
+    let wd6_4 = L::load(cpu, a.read(1064));
     let wd7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd6_4,
@@ -4095,19 +4096,19 @@ fn task_52_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
                 ),
         );
-    let wd6_5 = L::load(cpu, load(&a[1063]));
+    let wd6_5 = L::load(cpu, a.read(1063));
     let wd7_t6 = L::c(cpu, 0.000003673205103346574) * wd6_5;
     let wd7_5 = wd7_t5 - wd7_t6;
-    let n3023 = L::load(cpu, load(&a[1398]));
-    let n2909 = L::load(cpu, load(&a[1394]));
+    let n3023 = L::load(cpu, a.read(1398));
+    let n2909 = L::load(cpu, a.read(1394));
     let f7_7_t1 = (-L::c(cpu, 2.0)).madd(n2909, n3023);
     let f7_7_1 = f7_7_t1 + (wd7_t6 - wd7_t5);
-    store(&a[1408], f7_7_1.store());
+    a.write(1408, f7_7_1.store());
     let f7_8_0 = wd7_5 - f7_7_t1;
-    store(&a[1409], f7_8_0.store());
+    a.write(1409, f7_8_0.store());
 }
 /// Task 53 `f_7^1,7..8,10`: 13 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_53(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_53_fma(a) };
@@ -4116,34 +4117,34 @@ pub fn task_53(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_53_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_53_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_53_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let wd7_4 = L::load(cpu, load(&a[1282]));
-    let n3029 = L::load(cpu, load(&a[1399]));
-    let f7_1_t7 = L::load(cpu, load(&a[1309]));
-    let f7_1_t1 = L::load(cpu, load(&a[1209]));
+fn task_53_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let wd7_4 = L::load(cpu, a.read(1282));
+    let n3029 = L::load(cpu, a.read(1399));
+    let f7_1_t7 = L::load(cpu, a.read(1309));
+    let f7_1_t1 = L::load(cpu, a.read(1209));
     let f7_7_2 = wd7_4 + (f7_1_t1.madd(f7_1_t7, n3029));
-    store(&a[1424], f7_7_2.store());
-    let f7_1_t2 = L::load(cpu, load(&a[1222]));
-    let w7_5 = L::load(cpu, load(&a[1306]));
-    let n2891 = L::load(cpu, load(&a[1393]));
-    let n2888 = L::load(cpu, load(&a[1392]));
-    let wd7_3 = L::load(cpu, load(&a[1281]));
+    a.write(1424, f7_7_2.store());
+    let f7_1_t2 = L::load(cpu, a.read(1222));
+    let w7_5 = L::load(cpu, a.read(1306));
+    let n2891 = L::load(cpu, a.read(1393));
+    let n2888 = L::load(cpu, a.read(1392));
+    let wd7_3 = L::load(cpu, a.read(1281));
     let f7_8_2 = (-w7_5)
         .madd(
             f7_1_t2,
             L::c(cpu, 2.0).madd(n2891, (-f7_1_t2).madd(f7_1_t7, L::c(cpu, 2.0) * n2888)),
         ) - wd7_3;
-    store(&a[1425], f7_8_2.store());
-    let n3160 = L::load(cpu, load(&a[1401]));
+    a.write(1425, f7_8_2.store());
+    let n3160 = L::load(cpu, a.read(1401));
     let f7_10_4 = L::c(cpu, 2.0).madd(n3160, wd7_4);
-    store(&a[1426], f7_10_4.store());
+    a.write(1426, f7_10_4.store());
 }
 /// Task 54 `adot_7^1..3,5..10+…`: 74 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_54(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_54_fma(a) };
@@ -4152,68 +4153,68 @@ pub fn task_54(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_54_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_54_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_54_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n2725 = L::load(cpu, load(&a[1267]));
-    let n2726 = L::load(cpu, load(&a[1001]));
+fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n2725 = L::load(cpu, a.read(1267));
+    let n2726 = L::load(cpu, a.read(1001));
     let w7_3 = (-L::c(cpu, 0.9999999999932537)).madd(n2726, n2725);
-    let v7_3 = L::load(cpu, load(&a[1265]));
+    let v7_3 = L::load(cpu, a.read(1265));
     let ebar7_3 = w7_3 - v7_3;
-    let w7_4 = L::load(cpu, load(&a[1268]));
-    let v7_4 = L::load(cpu, load(&a[1266]));
+    let w7_4 = L::load(cpu, a.read(1268));
+    let v7_4 = L::load(cpu, a.read(1266));
     let ebar7_4 = w7_4 - v7_4;
-    let ebar7_1 = L::load(cpu, load(&a[1377]));
-    let f7_1_1 = L::load(cpu, load(&a[1230]));
+    let ebar7_1 = L::load(cpu, a.read(1377));
+    let f7_1_1 = L::load(cpu, a.read(1230));
     let adot7_1_t1 = ebar7_1 * f7_1_1;
-    let ebar7_2 = L::load(cpu, load(&a[1221]));
-    let f7_1_2 = L::load(cpu, load(&a[1252]));
+    let ebar7_2 = L::load(cpu, a.read(1221));
+    let f7_1_2 = L::load(cpu, a.read(1252));
     let adot7_1_t2 = ebar7_2 * f7_1_2;
-    let p7_1 = L::load(cpu, load(&a[210]));
-    let f7_1_0 = L::load(cpu, load(&a[1378]));
-    let ebar7_0 = L::load(cpu, load(&a[1376]));
+    let p7_1 = L::load(cpu, a.read(210));
+    let f7_1_0 = L::load(cpu, a.read(1378));
+    let ebar7_0 = L::load(cpu, a.read(1376));
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) + adot7_1_t2);
-    store(&a[433], adot7_1.store());
-    let f7_2_0 = L::load(cpu, load(&a[1379]));
+    a.write(433, adot7_1.store());
+    let f7_2_0 = L::load(cpu, a.read(1379));
     let adot7_2_t1 = ebar7_0 * f7_2_0;
-    let p7_2 = L::load(cpu, load(&a[211]));
-    let f7_2_1 = L::load(cpu, load(&a[1380]));
+    let p7_2 = L::load(cpu, a.read(211));
+    let f7_2_1 = L::load(cpu, a.read(1380));
     let adot7_2 = p7_2 * (ebar7_1.madd(f7_2_1, adot7_2_t1) - adot7_1_t2);
-    store(&a[434], adot7_2.store());
-    let p7_3 = L::load(cpu, load(&a[212]));
-    let f7_3_2 = L::load(cpu, load(&a[1253]));
+    a.write(434, adot7_2.store());
+    let p7_3 = L::load(cpu, a.read(212));
+    let f7_3_2 = L::load(cpu, a.read(1253));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, -(adot7_1_t1 + adot7_2_t1)));
-    store(&a[435], adot7_3.store());
-    let p7_5 = L::load(cpu, load(&a[214]));
-    let f7_5_2 = L::load(cpu, load(&a[1384]));
-    let f7_5_1_unscaled = L::load(cpu, load(&a[1233]));
-    let f7_5_0 = L::load(cpu, load(&a[1254]));
+    a.write(435, adot7_3.store());
+    let p7_5 = L::load(cpu, a.read(214));
+    let f7_5_2 = L::load(cpu, a.read(1384));
+    let f7_5_1_unscaled = L::load(cpu, a.read(1233));
+    let f7_5_0 = L::load(cpu, a.read(1254));
     let adot7_5 = p7_5
         * (ebar7_2
             .madd(
                 f7_5_2,
                 L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
             ));
-    store(&a[437], adot7_5.store());
-    let p7_6 = L::load(cpu, load(&a[215]));
-    let f7_6_2 = L::load(cpu, load(&a[1385]));
-    let f7_6_0_unscaled = L::load(cpu, load(&a[1396]));
-    let f7_6_1 = L::load(cpu, load(&a[1255]));
+    a.write(437, adot7_5.store());
+    let p7_6 = L::load(cpu, a.read(215));
+    let f7_6_2 = L::load(cpu, a.read(1385));
+    let f7_6_0_unscaled = L::load(cpu, a.read(1396));
+    let f7_6_1 = L::load(cpu, a.read(1255));
     let adot7_6 = p7_6
         * (ebar7_2
             .madd(
                 f7_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar7_0 * f7_6_0_unscaled, ebar7_1 * f7_6_1),
             ));
-    store(&a[438], adot7_6.store());
-    let p7_7 = L::load(cpu, load(&a[216]));
-    let f7_7_5 = L::load(cpu, load(&a[1381]));
-    let ebar7_5 = L::load(cpu, load(&a[1307]));
-    let f7_7_3_unscaled = L::load(cpu, load(&a[1397]));
-    let f7_7_2 = L::load(cpu, load(&a[1424]));
-    let f7_7_1 = L::load(cpu, load(&a[1408]));
+    a.write(438, adot7_6.store());
+    let p7_7 = L::load(cpu, a.read(216));
+    let f7_7_5 = L::load(cpu, a.read(1381));
+    let ebar7_5 = L::load(cpu, a.read(1307));
+    let f7_7_3_unscaled = L::load(cpu, a.read(1397));
+    let f7_7_2 = L::load(cpu, a.read(1424));
+    let f7_7_1 = L::load(cpu, a.read(1408));
     let adot7_7 = p7_7
         * (ebar7_5
             .madd(
@@ -4228,12 +4229,12 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[439], adot7_7.store());
-    let p7_8 = L::load(cpu, load(&a[217]));
-    let f7_4_1 = L::load(cpu, load(&a[1382]));
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1234]));
-    let f7_8_2 = L::load(cpu, load(&a[1425]));
-    let f7_8_0 = L::load(cpu, load(&a[1409]));
+    a.write(439, adot7_7.store());
+    let p7_8 = L::load(cpu, a.read(217));
+    let f7_4_1 = L::load(cpu, a.read(1382));
+    let f7_8_4_unscaled = L::load(cpu, a.read(1234));
+    let f7_8_2 = L::load(cpu, a.read(1425));
+    let f7_8_0 = L::load(cpu, a.read(1409));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
@@ -4244,9 +4245,9 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         (-ebar7_3).madd(f7_6_1, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
                     ),
             ));
-    store(&a[440], adot7_8.store());
-    let p7_9 = L::load(cpu, load(&a[218]));
-    let f7_9_5_unscaled = L::load(cpu, load(&a[1400]));
+    a.write(440, adot7_8.store());
+    let p7_9 = L::load(cpu, a.read(218));
+    let f7_9_5_unscaled = L::load(cpu, a.read(1400));
     let adot7_9 = p7_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -4257,20 +4258,20 @@ fn task_54_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
-    store(&a[441], adot7_9.store());
-    let p7_10 = L::load(cpu, load(&a[219]));
-    let f7_10_4 = L::load(cpu, load(&a[1426]));
-    let f7_10_0 = L::load(cpu, load(&a[1402]));
+    a.write(441, adot7_9.store());
+    let p7_10 = L::load(cpu, a.read(219));
+    let f7_10_4 = L::load(cpu, a.read(1426));
+    let f7_10_0 = L::load(cpu, a.read(1402));
     let adot7_10 = p7_10
         * (ebar7_5
             .madd(
                 f7_8_0,
                 ebar7_4.madd(f7_10_4, (-ebar7_3).madd(f7_8_2, ebar7_0 * f7_10_0)),
             ));
-    store(&a[442], adot7_10.store());
+    a.write(442, adot7_10.store());
 }
 /// Task 55 `F_6..7+….1`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_55(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_55_fma(a) };
@@ -4279,26 +4280,26 @@ pub fn task_55(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_55_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_55_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_55_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p7_4 = L::load(cpu, load(&a[213]));
-    let n2957 = L::load(cpu, load(&a[1395]));
-    let n2956 = L::load(cpu, load(&a[1383]));
+fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p7_4 = L::load(cpu, a.read(213));
+    let n2957 = L::load(cpu, a.read(1395));
+    let n2956 = L::load(cpu, a.read(1383));
     let adot7_4 = p7_4 * (L::c(cpu, 2.0).madd(n2957, n2956));
-    store(&a[436], adot7_4.store());
-    let f7_7_2 = L::load(cpu, load(&a[1424]));
-    let a7_9 = L::load(cpu, load(&a[328]));
-    let f7_8_0 = L::load(cpu, load(&a[1409]));
-    let a7_8 = L::load(cpu, load(&a[327]));
-    let n3215 = L::load(cpu, load(&a[1404]));
-    let f7_5_0 = L::load(cpu, load(&a[1254]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let n3205 = L::load(cpu, load(&a[1387]));
-    let f7_10_0 = L::load(cpu, load(&a[1402]));
-    let a7_10 = L::load(cpu, load(&a[329]));
+    a.write(436, adot7_4.store());
+    let f7_7_2 = L::load(cpu, a.read(1424));
+    let a7_9 = L::load(cpu, a.read(328));
+    let f7_8_0 = L::load(cpu, a.read(1409));
+    let a7_8 = L::load(cpu, a.read(327));
+    let n3215 = L::load(cpu, a.read(1404));
+    let f7_5_0 = L::load(cpu, a.read(1254));
+    let a7_5 = L::load(cpu, a.read(324));
+    let n3205 = L::load(cpu, a.read(1387));
+    let f7_10_0 = L::load(cpu, a.read(1402));
+    let a7_10 = L::load(cpu, a.read(329));
     let F7_0 = a7_10
         .madd(
             f7_10_0,
@@ -4312,10 +4313,10 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    let f7_5_2 = L::load(cpu, load(&a[1384]));
-    let f7_8_4_unscaled = L::load(cpu, load(&a[1234]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_10_4 = L::load(cpu, load(&a[1426]));
+    let f7_5_2 = L::load(cpu, a.read(1384));
+    let f7_8_4_unscaled = L::load(cpu, a.read(1234));
+    let a7_7 = L::load(cpu, a.read(326));
+    let f7_10_4 = L::load(cpu, a.read(1426));
     let F7_4 = a7_10
         .madd(
             f7_10_4,
@@ -4325,27 +4326,27 @@ fn task_55_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                     (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    store(&a[1440], F7_4.store());
-    let f7_9_5_unscaled = L::load(cpu, load(&a[1400]));
-    let f7_4_1 = L::load(cpu, load(&a[1382]));
-    let f7_7_5 = L::load(cpu, load(&a[1381]));
+    a.write(1440, F7_4.store());
+    let f7_9_5_unscaled = L::load(cpu, a.read(1400));
+    let f7_4_1 = L::load(cpu, a.read(1382));
+    let f7_7_5 = L::load(cpu, a.read(1381));
     let F7_5 = a7_10
         .madd(
             f7_8_0,
             L::c(cpu, 2.0).madd(a7_9 * f7_9_5_unscaled, a7_8.madd(f7_4_1, a7_7 * f7_7_5)),
         );
-    store(&a[1441], F7_5.store());
-    let X7_00 = L::load(cpu, load(&a[977]));
+    a.write(1441, F7_5.store());
+    let X7_00 = L::load(cpu, a.read(977));
     let n3366 = X7_00 * F7_0;
-    store(&a[1442], n3366.store());
+    a.write(1442, n3366.store());
     let F6_t2 = X7_00 * F7_4;
-    store(&a[1443], F6_t2.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
+    a.write(1443, F6_t2.store());
+    let X7_01_unscaled = L::load(cpu, a.read(976));
     let n3382 = L::c(cpu, -0.000003673205103346574) * (X7_01_unscaled * F7_0);
-    store(&a[1444], n3382.store());
+    a.write(1444, n3382.store());
 }
 /// Task 56 `F_6..7+….2`: 33 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_56(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_56_fma(a) };
@@ -4354,21 +4355,21 @@ pub fn task_56(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_56_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_56_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_56_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let f7_7_2 = L::load(cpu, load(&a[1424]));
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let f7_6_2 = L::load(cpu, load(&a[1385]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let f7_5_2 = L::load(cpu, load(&a[1384]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let n3203 = L::load(cpu, load(&a[1403]));
-    let n3199 = L::load(cpu, load(&a[1256]));
-    let f7_8_2 = L::load(cpu, load(&a[1425]));
-    let a7_8 = L::load(cpu, load(&a[327]));
+fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let f7_7_2 = L::load(cpu, a.read(1424));
+    let a7_7 = L::load(cpu, a.read(326));
+    let f7_6_2 = L::load(cpu, a.read(1385));
+    let a7_6 = L::load(cpu, a.read(325));
+    let f7_5_2 = L::load(cpu, a.read(1384));
+    let a7_5 = L::load(cpu, a.read(324));
+    let n3203 = L::load(cpu, a.read(1403));
+    let n3199 = L::load(cpu, a.read(1256));
+    let f7_8_2 = L::load(cpu, a.read(1425));
+    let a7_8 = L::load(cpu, a.read(327));
     let F7_2 = a7_8
         .madd(
             f7_8_2,
@@ -4382,14 +4383,14 @@ fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1456], F7_2.store());
-    let f7_7_1 = L::load(cpu, load(&a[1408]));
-    let f7_6_1 = L::load(cpu, load(&a[1255]));
-    let n3209 = L::load(cpu, load(&a[1235]));
-    let f7_4_1 = L::load(cpu, load(&a[1382]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let n3198 = L::load(cpu, load(&a[1386]));
-    let a7_9 = L::load(cpu, load(&a[328]));
+    a.write(1456, F7_2.store());
+    let f7_7_1 = L::load(cpu, a.read(1408));
+    let f7_6_1 = L::load(cpu, a.read(1255));
+    let n3209 = L::load(cpu, a.read(1235));
+    let f7_4_1 = L::load(cpu, a.read(1382));
+    let a7_4 = L::load(cpu, a.read(323));
+    let n3198 = L::load(cpu, a.read(1386));
+    let a7_9 = L::load(cpu, a.read(328));
     let F7_1 = (-a7_9)
         .madd(
             f7_8_2,
@@ -4403,29 +4404,29 @@ fn task_56_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                         ),
                 ),
         );
-    store(&a[1457], F7_1.store());
-    let n3225 = L::load(cpu, load(&a[1405]));
-    let a7_10 = L::load(cpu, load(&a[329]));
+    a.write(1457, F7_1.store());
+    let n3225 = L::load(cpu, a.read(1405));
+    let a7_10 = L::load(cpu, a.read(329));
     let F7_3 = (-a7_10)
         .madd(f7_8_2, a7_9.madd(f7_6_2, (-a7_8).madd(f7_6_1, L::c(cpu, 2.0) * n3225)));
-    store(&a[1458], F7_3.store());
-    let s7 = L::load(cpu, load(&a[1217]));
-    let kd7 = L::load(cpu, load(&a[209]));
+    a.write(1458, F7_3.store());
+    let s7 = L::load(cpu, a.read(1217));
+    let kd7 = L::load(cpu, a.read(209));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
+    a.write(432, tau7.store());
+    let X7_01_unscaled = L::load(cpu, a.read(976));
     let F6_t1 = X7_01_unscaled * F7_3;
-    store(&a[1459], F6_t1.store());
-    let X7_00 = L::load(cpu, load(&a[977]));
+    a.write(1459, F6_t1.store());
+    let X7_00 = L::load(cpu, a.read(977));
     let n3383 = X7_00 * F7_1;
-    store(&a[1460], n3383.store());
+    a.write(1460, n3383.store());
     let n3410 = X7_00 * F7_3;
-    store(&a[1461], n3410.store());
+    a.write(1461, n3410.store());
     let n3414 = L::c(cpu, -0.000003673205103346574) * F6_t1;
-    store(&a[1462], n3414.store());
+    a.write(1462, n3414.store());
 }
 /// Task 57 `F_6`: 4 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_57(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_57_fma(a) };
@@ -4434,23 +4435,23 @@ pub fn task_57(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_57_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_57_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_57_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3382 = L::load(cpu, load(&a[1444]));
-    let n3383 = L::load(cpu, load(&a[1460]));
+fn task_57_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n3382 = L::load(cpu, a.read(1444));
+    let n3383 = L::load(cpu, a.read(1460));
     let F6_t3 = (-L::c(cpu, 0.000003673205103346574)).madd(n3383, n3382);
-    store(&a[1472], F6_t3.store());
-    let n3410 = L::load(cpu, load(&a[1461]));
-    let F7_4 = L::load(cpu, load(&a[1440]));
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
+    a.write(1472, F6_t3.store());
+    let n3410 = L::load(cpu, a.read(1461));
+    let F7_4 = L::load(cpu, a.read(1440));
+    let X7_01_unscaled = L::load(cpu, a.read(976));
     let n3413 = (-X7_01_unscaled).madd(F7_4, n3410);
-    store(&a[1473], n3413.store());
+    a.write(1473, n3413.store());
 }
 /// Task 58 `adot_5^8..10+F_4..6`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_58(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_58_fma(a) };
@@ -4459,82 +4460,82 @@ pub fn task_58(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_58_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_58_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_58_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let p5_8 = L::load(cpu, load(&a[185]));
-    let f5_4_1 = L::load(cpu, load(&a[1014]));
-    let ebar5_5 = L::load(cpu, load(&a[1137]));
-    let n1991 = L::load(cpu, load(&a[1138]));
-    let n1990 = L::load(cpu, load(&a[1125]));
+fn task_58_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let p5_8 = L::load(cpu, a.read(185));
+    let f5_4_1 = L::load(cpu, a.read(1014));
+    let ebar5_5 = L::load(cpu, a.read(1137));
+    let n1991 = L::load(cpu, a.read(1138));
+    let n1990 = L::load(cpu, a.read(1125));
     let adot5_8 = p5_8 * (ebar5_5.madd(f5_4_1, (-L::c(cpu, 2.0)).madd(n1991, n1990)));
-    store(&a[408], adot5_8.store());
-    let p5_9 = L::load(cpu, load(&a[186]));
-    let n2036 = L::load(cpu, load(&a[1139]));
-    let f5_5_2 = L::load(cpu, load(&a[1015]));
-    let ebar5_4 = L::load(cpu, load(&a[1136]));
-    let n2032 = L::load(cpu, load(&a[1152]));
+    a.write(408, adot5_8.store());
+    let p5_9 = L::load(cpu, a.read(186));
+    let n2036 = L::load(cpu, a.read(1139));
+    let f5_5_2 = L::load(cpu, a.read(1015));
+    let ebar5_4 = L::load(cpu, a.read(1136));
+    let n2032 = L::load(cpu, a.read(1152));
     let adot5_9 = p5_9 * ((-L::c(cpu, 2.0)).madd(n2036, (-ebar5_4).madd(f5_5_2, n2032)));
-    store(&a[409], adot5_9.store());
-    let p5_10 = L::load(cpu, load(&a[187]));
-    let f5_8_0 = L::load(cpu, load(&a[1123]));
-    let f5_10_4 = L::load(cpu, load(&a[1127]));
-    let n2073 = L::load(cpu, load(&a[1128]));
+    a.write(409, adot5_9.store());
+    let p5_10 = L::load(cpu, a.read(187));
+    let f5_8_0 = L::load(cpu, a.read(1123));
+    let f5_10_4 = L::load(cpu, a.read(1127));
+    let n2073 = L::load(cpu, a.read(1128));
     let adot5_10 = p5_10 * (ebar5_5.madd(f5_8_0, ebar5_4.madd(f5_10_4, n2073)));
-    store(&a[410], adot5_10.store());
-    let n3414 = L::load(cpu, load(&a[1462]));
-    let F6_t2 = L::load(cpu, load(&a[1443]));
+    a.write(410, adot5_10.store());
+    let n3414 = L::load(cpu, a.read(1462));
+    let F6_t2 = L::load(cpu, a.read(1443));
     let F6_t4 = (-L::c(cpu, 0.000003673205103346574)).madd(F6_t2, n3414);
-    let f6_8_2 = L::load(cpu, load(&a[1361]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3350 = L::load(cpu, load(&a[1353]));
-    let n3413 = L::load(cpu, load(&a[1473]));
+    let f6_8_2 = L::load(cpu, a.read(1361));
+    let a6_10 = L::load(cpu, a.read(313));
+    let n3350 = L::load(cpu, a.read(1353));
+    let n3413 = L::load(cpu, a.read(1473));
     let F6_3 = (-a6_10).madd(f6_8_2, n3350) + n3413;
-    let n3364 = L::load(cpu, load(&a[1367]));
-    let F7_5 = L::load(cpu, load(&a[1441]));
+    let n3364 = L::load(cpu, a.read(1367));
+    let F7_5 = L::load(cpu, a.read(1441));
     let F6_4 = n3364 + (L::c(cpu, 0.9999999999932537).madd(F7_5, F6_t4));
-    let f6_8_0 = L::load(cpu, load(&a[1331]));
-    let n3353 = L::load(cpu, load(&a[1365]));
+    let f6_8_0 = L::load(cpu, a.read(1331));
+    let n3353 = L::load(cpu, a.read(1365));
     let F6_5 = a6_10.madd(f6_8_0, n3353)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F7_5, L::c(cpu, 272241.80840927624) * F6_t4));
-    let X6_01_unscaled = L::load(cpu, load(&a[680]));
-    let X6_00 = L::load(cpu, load(&a[681]));
+    let X6_01_unscaled = L::load(cpu, a.read(680));
+    let X6_00 = L::load(cpu, a.read(681));
     let F5_t2 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X6_00 * F6_4,
             L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_3),
         );
-    let n3524 = L::load(cpu, load(&a[1155]));
+    let n3524 = L::load(cpu, a.read(1155));
     let F5_3 = n3524 + ((-X6_01_unscaled).madd(F6_4, X6_00 * F6_3));
-    store(&a[1488], F5_3.store());
-    let n3525 = L::load(cpu, load(&a[1142]));
+    a.write(1488, F5_3.store());
+    let n3525 = L::load(cpu, a.read(1142));
     let F5_4 = n3525 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, F5_t2));
-    store(&a[1489], F5_4.store());
-    let a5_10 = L::load(cpu, load(&a[297]));
-    let n3517 = L::load(cpu, load(&a[1140]));
+    a.write(1489, F5_4.store());
+    let a5_10 = L::load(cpu, a.read(297));
+    let n3517 = L::load(cpu, a.read(1140));
     let F5_5 = a5_10.madd(f5_8_0, n3517)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F6_5, L::c(cpu, -272241.80840927624) * F5_t2));
-    store(&a[1490], F5_5.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
+    a.write(1490, F5_5.store());
+    let X5_01_unscaled = L::load(cpu, a.read(576));
     let F4_t1 = X5_01_unscaled * F5_3;
-    store(&a[1491], F4_t1.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
+    a.write(1491, F4_t1.store());
+    let X5_00 = L::load(cpu, a.read(577));
     let F4_t2 = X5_00 * F5_4;
-    store(&a[1492], F4_t2.store());
+    a.write(1492, F4_t2.store());
     let n3714 = (-X5_01_unscaled).madd(F5_4, X5_00 * F5_3);
-    store(&a[1493], n3714.store());
+    a.write(1493, n3714.store());
     let F4_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1);
-    store(&a[1494], F4_t4.store());
+    a.write(1494, F4_t4.store());
     let n3721 = (-L::c(cpu, 0.9999999999932537)).madd(F5_5, F4_t4);
-    store(&a[1495], n3721.store());
+    a.write(1495, n3721.store());
 }
 /// Task 59 `F_4..6+…`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_59(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_59_fma(a) };
@@ -4543,18 +4544,18 @@ pub fn task_59(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_59_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_59_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_59_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3361 = L::load(cpu, load(&a[1366]));
-    let F7_5 = L::load(cpu, load(&a[1441]));
-    let F6_t2 = L::load(cpu, load(&a[1443]));
-    let F6_t1 = L::load(cpu, load(&a[1459]));
-    let F7_1 = L::load(cpu, load(&a[1457]));
-    let X7_01_unscaled = L::load(cpu, load(&a[976]));
-    let n3366 = L::load(cpu, load(&a[1442]));
+fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n3361 = L::load(cpu, a.read(1366));
+    let F7_5 = L::load(cpu, a.read(1441));
+    let F6_t2 = L::load(cpu, a.read(1443));
+    let F6_t1 = L::load(cpu, a.read(1459));
+    let F7_1 = L::load(cpu, a.read(1457));
+    let X7_01_unscaled = L::load(cpu, a.read(976));
+    let n3366 = L::load(cpu, a.read(1442));
     let F6_0 = n3361
         + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
@@ -4566,11 +4567,11 @@ fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F6_t1, (-X7_01_unscaled).madd(F7_1, n3366)),
                     ),
             ));
-    let f6_10_1_neg = L::load(cpu, load(&a[1334]));
-    let a6_10 = L::load(cpu, load(&a[313]));
-    let n3349 = L::load(cpu, load(&a[1364]));
-    let F7_2 = L::load(cpu, load(&a[1456]));
-    let F6_t3 = L::load(cpu, load(&a[1472]));
+    let f6_10_1_neg = L::load(cpu, a.read(1334));
+    let a6_10 = L::load(cpu, a.read(313));
+    let n3349 = L::load(cpu, a.read(1364));
+    let F7_2 = L::load(cpu, a.read(1456));
+    let F6_t3 = L::load(cpu, a.read(1472));
     let F6_1 = (-a6_10).madd(f6_10_1_neg, n3349)
         + (L::c(cpu, 0.0000002791635878543396)
             .madd(
@@ -4582,11 +4583,11 @@ fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F6_t1, L::c(cpu, 0.9999999999932537).madd(F7_2, F6_t3)),
                     ),
             ));
-    let n3334 = L::load(cpu, load(&a[1363]));
-    let F7_4 = L::load(cpu, load(&a[1440]));
-    let X7_42_neg = L::load(cpu, load(&a[979]));
-    let F7_3 = L::load(cpu, load(&a[1458]));
-    let X7_32_neg = L::load(cpu, load(&a[978]));
+    let n3334 = L::load(cpu, a.read(1363));
+    let F7_4 = L::load(cpu, a.read(1440));
+    let X7_42_neg = L::load(cpu, a.read(979));
+    let F7_3 = L::load(cpu, a.read(1458));
+    let X7_32_neg = L::load(cpu, a.read(978));
     let F6_2 = n3334
         + (L::c(cpu, 0.07599999999948728)
             .madd(
@@ -4602,46 +4603,46 @@ fn task_59_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    let s6 = L::load(cpu, load(&a[673]));
-    let kd6 = L::load(cpu, load(&a[193]));
+    let s6 = L::load(cpu, a.read(673));
+    let kd6 = L::load(cpu, a.read(193));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[680]));
-    let X6_00 = L::load(cpu, load(&a[681]));
+    a.write(416, tau6.store());
+    let X6_01_unscaled = L::load(cpu, a.read(680));
+    let X6_00 = L::load(cpu, a.read(681));
     let F5_t1 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X6_00 * F6_1,
             L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_0),
         );
-    let n3523 = L::load(cpu, load(&a[1141]));
+    let n3523 = L::load(cpu, a.read(1141));
     let F5_0 = n3523 + ((-X6_01_unscaled).madd(F6_1, X6_00 * F6_0));
-    let n3513 = L::load(cpu, load(&a[1154]));
+    let n3513 = L::load(cpu, a.read(1154));
     let F5_1 = n3513 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, F5_t1));
-    store(&a[1504], F5_1.store());
-    let n3497 = L::load(cpu, load(&a[1153]));
+    a.write(1504, F5_1.store());
+    let n3497 = L::load(cpu, a.read(1153));
     let F5_2 = n3497
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F6_2, L::c(cpu, -272241.80840927624) * F5_t1));
-    store(&a[1505], F5_2.store());
-    let s5 = L::load(cpu, load(&a[657]));
-    let kd5 = L::load(cpu, load(&a[177]));
+    a.write(1505, F5_2.store());
+    let s5 = L::load(cpu, a.read(657));
+    let kd5 = L::load(cpu, a.read(177));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
-    let X5_00 = L::load(cpu, load(&a[577]));
+    a.write(400, tau5.store());
+    let X5_00 = L::load(cpu, a.read(577));
     let n3665 = X5_00 * F5_0;
-    store(&a[1506], n3665.store());
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
+    a.write(1506, n3665.store());
+    let X5_01_unscaled = L::load(cpu, a.read(576));
     let F4_t3 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X5_00 * F5_1,
             L::c(cpu, -0.000003673205103346574) * (X5_01_unscaled * F5_0),
         );
-    store(&a[1507], F4_t3.store());
+    a.write(1507, F4_t3.store());
     let n3698 = L::c(cpu, -272241.80840927624) * F4_t3;
-    store(&a[1508], n3698.store());
+    a.write(1508, n3698.store());
 }
 /// Task 60 `F_3..4+…`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_60(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_60_fma(a) };
@@ -4650,18 +4651,18 @@ pub fn task_60(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_60_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_60_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_60_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3652 = L::load(cpu, load(&a[940]));
-    let F5_5 = L::load(cpu, load(&a[1490]));
-    let F4_t2 = L::load(cpu, load(&a[1492]));
-    let F4_t1 = L::load(cpu, load(&a[1491]));
-    let F5_1 = L::load(cpu, load(&a[1504]));
-    let X5_01_unscaled = L::load(cpu, load(&a[576]));
-    let n3665 = L::load(cpu, load(&a[1506]));
+fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n3652 = L::load(cpu, a.read(940));
+    let F5_5 = L::load(cpu, a.read(1490));
+    let F4_t2 = L::load(cpu, a.read(1492));
+    let F4_t1 = L::load(cpu, a.read(1491));
+    let F5_1 = L::load(cpu, a.read(1504));
+    let X5_01_unscaled = L::load(cpu, a.read(576));
+    let n3665 = L::load(cpu, a.read(1506));
     let F4_0 = n3652
         + (L::c(cpu, 0.0000012580727478962017)
             .madd(
@@ -4673,15 +4674,15 @@ fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F4_t1, (-X5_01_unscaled).madd(F5_1, n3665)),
                     ),
             ));
-    let f4_8_2 = L::load(cpu, load(&a[944]));
-    let a4_8 = L::load(cpu, load(&a[279]));
-    let n3629 = L::load(cpu, load(&a[945]));
-    let F5_4 = L::load(cpu, load(&a[1489]));
-    let X5_42_neg = L::load(cpu, load(&a[579]));
-    let F5_3 = L::load(cpu, load(&a[1488]));
-    let X5_32_neg = L::load(cpu, load(&a[578]));
-    let F5_2 = L::load(cpu, load(&a[1505]));
-    let n3698 = L::load(cpu, load(&a[1508]));
+    let f4_8_2 = L::load(cpu, a.read(944));
+    let a4_8 = L::load(cpu, a.read(279));
+    let n3629 = L::load(cpu, a.read(945));
+    let F5_4 = L::load(cpu, a.read(1489));
+    let X5_42_neg = L::load(cpu, a.read(579));
+    let F5_3 = L::load(cpu, a.read(1488));
+    let X5_32_neg = L::load(cpu, a.read(578));
+    let F5_2 = L::load(cpu, a.read(1505));
+    let n3698 = L::load(cpu, a.read(1508));
     let F4_2 = a4_8.madd(f4_8_2, n3629)
         + ((-L::c(cpu, 0.07749999999947717))
             .madd(
@@ -4696,20 +4697,20 @@ fn task_60_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1520], F4_2.store());
-    let s4 = L::load(cpu, load(&a[593]));
-    let kd4 = L::load(cpu, load(&a[161]));
+    a.write(1520, F4_2.store());
+    let s4 = L::load(cpu, a.read(593));
+    let kd4 = L::load(cpu, a.read(161));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
+    a.write(384, tau4.store());
+    let X4_00 = L::load(cpu, a.read(529));
     let n3831 = X4_00 * F4_0;
-    store(&a[1521], n3831.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    a.write(1521, n3831.store());
+    let X4_01_unscaled = L::load(cpu, a.read(528));
     let n3836 = L::c(cpu, -0.000003673205103346574) * (X4_01_unscaled * F4_0);
-    store(&a[1522], n3836.store());
+    a.write(1522, n3836.store());
 }
 /// Task 61 `F_3..4`: 25 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_61(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_61_fma(a) };
@@ -4718,17 +4719,17 @@ pub fn task_61(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_61_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_61_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_61_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3653 = L::load(cpu, load(&a[946]));
-    let F5_5 = L::load(cpu, load(&a[1490]));
-    let F4_t2 = L::load(cpu, load(&a[1492]));
-    let F4_t1 = L::load(cpu, load(&a[1491]));
-    let F5_2 = L::load(cpu, load(&a[1505]));
-    let F4_t3 = L::load(cpu, load(&a[1507]));
+fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n3653 = L::load(cpu, a.read(946));
+    let F5_5 = L::load(cpu, a.read(1490));
+    let F4_t2 = L::load(cpu, a.read(1492));
+    let F4_t1 = L::load(cpu, a.read(1491));
+    let F5_2 = L::load(cpu, a.read(1505));
+    let F4_t3 = L::load(cpu, a.read(1507));
     let F4_1 = n3653
         + (L::c(cpu, 0.00000028467339550935945)
             .madd(
@@ -4743,35 +4744,35 @@ fn task_61_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1536], F4_1.store());
-    let n3662 = L::load(cpu, load(&a[948]));
-    let n3714 = L::load(cpu, load(&a[1493]));
+    a.write(1536, F4_1.store());
+    let n3662 = L::load(cpu, a.read(948));
+    let n3714 = L::load(cpu, a.read(1493));
     let F4_3 = n3662 + n3714;
-    let f4_7_2 = L::load(cpu, load(&a[932]));
-    let a4_10 = L::load(cpu, load(&a[281]));
-    let n3655 = L::load(cpu, load(&a[947]));
-    let n3721 = L::load(cpu, load(&a[1495]));
+    let f4_7_2 = L::load(cpu, a.read(932));
+    let a4_10 = L::load(cpu, a.read(281));
+    let n3655 = L::load(cpu, a.read(947));
+    let n3721 = L::load(cpu, a.read(1495));
     let F4_4 = a4_10.madd(f4_7_2, n3655) + n3721;
-    let f4_8_0 = L::load(cpu, load(&a[786]));
-    let n3657 = L::load(cpu, load(&a[900]));
-    let F4_t4 = L::load(cpu, load(&a[1494]));
+    let f4_8_0 = L::load(cpu, a.read(786));
+    let n3657 = L::load(cpu, a.read(900));
+    let F4_t4 = L::load(cpu, a.read(1494));
     let F4_5 = a4_10.madd(f4_8_0, n3657)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F5_5, L::c(cpu, -272241.80840927624) * F4_t4));
-    store(&a[1537], F4_5.store());
-    let X4_00 = L::load(cpu, load(&a[529]));
+    a.write(1537, F4_5.store());
+    let X4_00 = L::load(cpu, a.read(529));
     let n3837 = X4_00 * F4_1;
-    store(&a[1538], n3837.store());
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
+    a.write(1538, n3837.store());
+    let X4_01_unscaled = L::load(cpu, a.read(528));
     let F3_t2 = X4_01_unscaled * F4_3;
-    store(&a[1539], F3_t2.store());
+    a.write(1539, F3_t2.store());
     let F3_t3 = X4_00 * F4_4;
-    store(&a[1540], F3_t3.store());
+    a.write(1540, F3_t3.store());
     let n3872 = (-X4_01_unscaled).madd(F4_4, X4_00 * F4_3);
-    store(&a[1541], n3872.store());
+    a.write(1541, n3872.store());
 }
 /// Task 62 `F_2..3`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_62(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_62_fma(a) };
@@ -4780,50 +4781,50 @@ pub fn task_62(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_62_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_62_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_62_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F3_t2 = L::load(cpu, load(&a[1539]));
-    let F3_t3 = L::load(cpu, load(&a[1540]));
+fn task_62_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F3_t2 = L::load(cpu, a.read(1539));
+    let F3_t3 = L::load(cpu, a.read(1540));
     let F3_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F3_t3, L::c(cpu, -0.000003673205103346574) * F3_t2);
-    let n3817 = L::load(cpu, load(&a[842]));
-    let F4_1 = L::load(cpu, load(&a[1536]));
-    let X4_01_unscaled = L::load(cpu, load(&a[528]));
-    let n3831 = L::load(cpu, load(&a[1521]));
+    let n3817 = L::load(cpu, a.read(842));
+    let F4_1 = L::load(cpu, a.read(1536));
+    let X4_01_unscaled = L::load(cpu, a.read(528));
+    let n3831 = L::load(cpu, a.read(1521));
     let F3_0 = n3817 + ((-X4_01_unscaled).madd(F4_1, n3831));
-    let n3828 = L::load(cpu, load(&a[849]));
-    let n3872 = L::load(cpu, load(&a[1541]));
+    let n3828 = L::load(cpu, a.read(849));
+    let n3872 = L::load(cpu, a.read(1541));
     let F3_3 = n3828 + n3872;
-    let n3829 = L::load(cpu, load(&a[850]));
-    let F4_5 = L::load(cpu, load(&a[1537]));
+    let n3829 = L::load(cpu, a.read(850));
+    let F4_5 = L::load(cpu, a.read(1537));
     let F3_4 = n3829 + ((-L::c(cpu, 0.9999999999932537)).madd(F4_5, F3_t4));
-    let f3_7_1 = L::load(cpu, load(&a[725]));
-    let a3_10 = L::load(cpu, load(&a[265]));
-    let n3822 = L::load(cpu, load(&a[844]));
+    let f3_7_1 = L::load(cpu, a.read(725));
+    let a3_10 = L::load(cpu, a.read(265));
+    let n3822 = L::load(cpu, a.read(844));
     let F3_5 = (-a3_10).madd(f3_7_1, n3822)
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F4_5, L::c(cpu, -272241.80840927624) * F3_t4));
-    store(&a[1552], F3_5.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
+    a.write(1552, F3_5.store());
+    let X3_00 = L::load(cpu, a.read(481));
     let n3992 = X3_00 * F3_0;
-    store(&a[1553], n3992.store());
-    let X3_01_unscaled = L::load(cpu, load(&a[480]));
+    a.write(1553, n3992.store());
+    let X3_01_unscaled = L::load(cpu, a.read(480));
     let n3996 = X3_01_unscaled * F3_3;
-    store(&a[1554], n3996.store());
+    a.write(1554, n3996.store());
     let n4000 = X3_00 * F3_4;
-    store(&a[1555], n4000.store());
+    a.write(1555, n4000.store());
     let n4007 = L::c(cpu, -0.000003673205103346574) * (X3_01_unscaled * F3_0);
-    store(&a[1556], n4007.store());
+    a.write(1556, n4007.store());
     let n4021 = X3_00 * F3_3;
-    store(&a[1557], n4021.store());
+    a.write(1557, n4021.store());
     let n4024 = X3_01_unscaled * F3_4;
-    store(&a[1558], n4024.store());
+    a.write(1558, n4024.store());
 }
 /// Task 63 `F_2..3+…`: 24 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_63(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_63_fma(a) };
@@ -4832,19 +4833,19 @@ pub fn task_63(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_63_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_63_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_63_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n3836 = L::load(cpu, load(&a[1522]));
-    let n3837 = L::load(cpu, load(&a[1538]));
+fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n3836 = L::load(cpu, a.read(1522));
+    let n3837 = L::load(cpu, a.read(1538));
     let F3_t1 = (-L::c(cpu, 0.000003673205103346574)).madd(n3837, n3836);
-    let n3818 = L::load(cpu, load(&a[843]));
-    let F4_5 = L::load(cpu, load(&a[1537]));
-    let F3_t3 = L::load(cpu, load(&a[1540]));
-    let F3_t2 = L::load(cpu, load(&a[1539]));
-    let F4_2 = L::load(cpu, load(&a[1520]));
+    let n3818 = L::load(cpu, a.read(843));
+    let F4_5 = L::load(cpu, a.read(1537));
+    let F3_t3 = L::load(cpu, a.read(1540));
+    let F3_t2 = L::load(cpu, a.read(1539));
+    let F4_2 = L::load(cpu, a.read(1520));
     let F3_1 = n3818
         + (L::c(cpu, 0.00000019284326792569511)
             .madd(
@@ -4859,8 +4860,8 @@ fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1568], F3_1.store());
-    let n3801 = L::load(cpu, load(&a[848]));
+    a.write(1568, F3_1.store());
+    let n3801 = L::load(cpu, a.read(848));
     let F3_2 = n3801
         + ((-L::c(cpu, 0.052499999999645816))
             .madd(
@@ -4876,17 +4877,17 @@ fn task_63_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[1569], F3_2.store());
-    let s3 = L::load(cpu, load(&a[513]));
-    let kd3 = L::load(cpu, load(&a[145]));
+    a.write(1569, F3_2.store());
+    let s3 = L::load(cpu, a.read(513));
+    let kd3 = L::load(cpu, a.read(145));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
-    let X3_00 = L::load(cpu, load(&a[481]));
+    a.write(368, tau3.store());
+    let X3_00 = L::load(cpu, a.read(481));
     let n4008 = X3_00 * F3_1;
-    store(&a[1570], n4008.store());
+    a.write(1570, n4008.store());
 }
 /// Task 64 `F_1..2+tau_1..2`: 38 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_64(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_64_fma(a) };
@@ -4895,21 +4896,21 @@ pub fn task_64(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_64_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_64_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_64_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let n4007 = L::load(cpu, load(&a[1556]));
-    let n4008 = L::load(cpu, load(&a[1570]));
+fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let n4007 = L::load(cpu, a.read(1556));
+    let n4008 = L::load(cpu, a.read(1570));
     let F2_t1 = (-L::c(cpu, 0.000003673205103346574)).madd(n4008, n4007);
-    let n3975 = L::load(cpu, load(&a[622]));
-    let F3_5 = L::load(cpu, load(&a[1552]));
-    let n4000 = L::load(cpu, load(&a[1555]));
-    let n3996 = L::load(cpu, load(&a[1554]));
-    let F3_1 = L::load(cpu, load(&a[1568]));
-    let X3_01_unscaled = L::load(cpu, load(&a[480]));
-    let n3992 = L::load(cpu, load(&a[1553]));
+    let n3975 = L::load(cpu, a.read(622));
+    let F3_5 = L::load(cpu, a.read(1552));
+    let n4000 = L::load(cpu, a.read(1555));
+    let n3996 = L::load(cpu, a.read(1554));
+    let F3_1 = L::load(cpu, a.read(1568));
+    let X3_01_unscaled = L::load(cpu, a.read(480));
+    let n3992 = L::load(cpu, a.read(1553));
     let F2_0 = n3975
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
@@ -4921,14 +4922,14 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(n3996, (-X3_01_unscaled).madd(F3_1, n3992)),
                     ),
             ));
-    let n3968 = L::load(cpu, load(&a[626]));
-    let n3949 = L::load(cpu, load(&a[624]));
-    let F3_2 = L::load(cpu, load(&a[1569]));
+    let n3968 = L::load(cpu, a.read(626));
+    let n3949 = L::load(cpu, a.read(624));
+    let F3_2 = L::load(cpu, a.read(1569));
     let F2_1 = (-L::c(cpu, 9.809999999933819)).madd(n3968, n3949)
         + ((-L::c(cpu, 0.9999999999932537)).madd(F3_2, F2_t1));
-    let n3962 = L::load(cpu, load(&a[625]));
-    let n4024 = L::load(cpu, load(&a[1558]));
-    let n4021 = L::load(cpu, load(&a[1557]));
+    let n3962 = L::load(cpu, a.read(625));
+    let n4024 = L::load(cpu, a.read(1558));
+    let n4021 = L::load(cpu, a.read(1557));
     let F2_2 = n3962
         + ((-L::c(cpu, 0.293))
             .madd(
@@ -4940,14 +4941,14 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F3_2, L::c(cpu, -272241.80840927624) * F2_t1),
                     ),
             ));
-    let s2 = L::load(cpu, load(&a[451]));
-    let kd2 = L::load(cpu, load(&a[129]));
+    let s2 = L::load(cpu, a.read(451));
+    let kd2 = L::load(cpu, a.read(129));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[352], tau2.store());
-    let qddr1 = L::load(cpu, load(&a[496]));
-    let a1_3 = L::load(cpu, load(&a[226]));
-    let X2_00 = L::load(cpu, load(&a[465]));
-    let X2_01_unscaled = L::load(cpu, load(&a[464]));
+    a.write(352, tau2.store());
+    let qddr1 = L::load(cpu, a.read(496));
+    let a1_3 = L::load(cpu, a.read(226));
+    let X2_00 = L::load(cpu, a.read(465));
+    let X2_01_unscaled = L::load(cpu, a.read(464));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -4963,10 +4964,10 @@ fn task_64_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             )),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[449]));
-    let kd1 = L::load(cpu, load(&a[113]));
+    let s1 = L::load(cpu, a.read(449));
+    let kd1 = L::load(cpu, a.read(113));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[336], tau1.store());
+    a.write(336, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 35 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -5137,112 +5138,112 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "qdr_1..2+s_1..2+v_2+w_2+…",
             cost: 15,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_2",
             cost: 16,
             preds: &[],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_3",
             cost: 16,
             preds: &[],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_1..2+adot_1^3+v_2..3+wd_2+…",
             cost: 24,
             preds: &[(0, 2), (1, 2), (2, 2)],
-            run: |a, update| task_3(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_3(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "qdr_3+w_2..3+…",
             cost: 24,
             preds: &[(0, 4), (1, 2), (2, 2)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_4",
             cost: 16,
             preds: &[],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qddr_3+wd_2..4+f_2^1..2",
             cost: 26,
             preds: &[(0, 1), (1, 2), (2, 2), (3, 6), (4, 1), (5, 2)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_3..4",
             cost: 26,
             preds: &[(0, 1), (2, 2), (3, 5), (4, 1), (5, 2)],
-            run: |a, _| task_7(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_5",
             cost: 22,
             preds: &[],
-            run: |a, _| task_8(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_8(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "qdr_4+v_2..4+f_2^1..2+w_4..5+…",
             cost: 25,
             preds: &[(0, 3), (3, 1), (4, 3), (5, 2), (8, 2)],
-            run: |a, _| task_9(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_2^1,3..6+adot_2^2,4+F_2+…",
             cost: 58,
             preds: &[(0, 2), (1, 2), (3, 4), (4, 3), (6, 2), (9, 4)],
-            run: |a, _| task_10(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_2^1..3,5..9+F_2+…",
             cost: 74,
             preds: &[(0, 2), (1, 2), (6, 5), (9, 1), (10, 14)],
-            run: |a, _| task_11(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_11(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_3..5",
             cost: 26,
             preds: &[(2, 2), (4, 5), (5, 2), (8, 2)],
-            run: |a, _| task_12(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_4..5+w_5+…",
             cost: 31,
             preds: &[(7, 3), (8, 2), (9, 4), (12, 1)],
-            run: |a, _| task_13(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_5..6+w_5..6+X_6+…",
             cost: 51,
             preds: &[(9, 2), (12, 2), (13, 6)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_3..5+wd_3..4+…",
             cost: 32,
             preds: &[(4, 5), (5, 2), (6, 3), (7, 2), (9, 1), (12, 5)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5261,14 +5262,14 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (13, 1),
                 (15, 3),
             ],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_3+v_4",
             cost: 33,
             preds: &[(2, 1), (3, 1), (4, 1), (5, 2), (6, 4), (7, 5), (9, 2)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5287,7 +5288,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (15, 2),
                 (17, 2),
             ],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5306,7 +5307,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (17, 3),
                 (18, 1),
             ],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5322,28 +5323,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (18, 2),
                 (19, 12),
             ],
-            run: |a, _| task_20(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^6..10+F_3+…",
             cost: 42,
             preds: &[(4, 1), (7, 1), (10, 1), (16, 1), (19, 2), (20, 15)],
-            run: |a, _| task_21(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_3^1..2,6..10+F_3",
             cost: 64,
             preds: &[(9, 1), (15, 1), (19, 1), (20, 12), (21, 10)],
-            run: |a, _| task_22(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_4..6+f_4^1,5+v_5+…",
             cost: 50,
             preds: &[(4, 1), (5, 1), (8, 4), (9, 1), (12, 2), (13, 7), (15, 4), (17, 2)],
-            run: |a, _| task_23(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5359,7 +5360,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (18, 2),
                 (23, 5),
             ],
-            run: |a, _| task_24(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_24(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5375,7 +5376,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (18, 7),
                 (23, 2),
             ],
-            run: |a, _| task_25(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_25(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5391,70 +5392,70 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (24, 11),
                 (25, 3),
             ],
-            run: |a, _| task_26(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_26(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_4^5..10+F_4+…",
             cost: 68,
             preds: &[(19, 2), (23, 2), (24, 9), (25, 2), (26, 12)],
-            run: |a, _| task_27(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_27(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_6+w_6",
             cost: 18,
             preds: &[(13, 2), (14, 9)],
-            run: |a, _| task_28(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_28(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "X_7",
             cost: 22,
             preds: &[],
-            run: |a, _| task_29(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_29(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_5..7+f_5^1,6^1",
             cost: 15,
             preds: &[(13, 2), (14, 5), (16, 1), (23, 3), (29, 1)],
-            run: |a, _| task_30(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_30(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1..2,4..5+wd_6..7+…",
             cost: 39,
             preds: &[(13, 1), (14, 3), (24, 3), (25, 4), (28, 2), (29, 3), (30, 4)],
-            run: |a, _| task_31(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_31(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_5..7+w_5..6",
             cost: 39,
             preds: &[(8, 1), (14, 2), (15, 1), (16, 3), (23, 5), (29, 1), (30, 1)],
-            run: |a, _| task_32(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_32(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_5..7+…",
             cost: 34,
             preds: &[(13, 1), (14, 3), (19, 6), (25, 3), (29, 2), (32, 3)],
-            run: |a, _| task_33(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_33(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^1,3..8+F_5",
             cost: 35,
             preds: &[(13, 1), (14, 3), (24, 1), (30, 2), (32, 3)],
-            run: |a, _| task_34(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_34(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_5^2,4,7,9+adot_5^4..7+F_5+…",
             cost: 36,
             preds: &[(13, 1), (14, 3), (25, 1), (31, 4), (33, 1), (34, 9)],
-            run: |a, _| task_35(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_35(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5470,7 +5471,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (33, 3),
                 (34, 7),
             ],
-            run: |a, _| task_36(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_36(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5486,84 +5487,84 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (35, 2),
                 (36, 5),
             ],
-            run: |a, _| task_37(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_37(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "adot_5^1..3,5..6,9+F_5+…",
             cost: 43,
             preds: &[(14, 2), (25, 1), (30, 1), (31, 4), (34, 4), (35, 6), (36, 3)],
-            run: |a, _| task_38(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_38(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..2,4..9+v_7+…",
             cost: 39,
             preds: &[(14, 2), (28, 4), (30, 2)],
-            run: |a, _| task_39(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_39(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_7+w_7+…",
             cost: 39,
             preds: &[(14, 2), (28, 4), (29, 4)],
-            run: |a, _| task_40(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_40(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "v_7+w_7+f_7^1,4..5,8+…",
             cost: 33,
             preds: &[(14, 2), (29, 1), (39, 2), (40, 5)],
-            run: |a, _| task_41(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_41(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1..2,4..5,7^1,3,5..6+wd_7+F_6..7+…",
             cost: 34,
             preds: &[(31, 3), (39, 6), (41, 2)],
-            run: |a, _| task_42(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_42(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "w_6..7+v_7",
             cost: 34,
             preds: &[(14, 2), (23, 1), (29, 3), (30, 2), (32, 7), (40, 4)],
-            run: |a, _| task_43(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_43(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_6..7",
             cost: 27,
             preds: &[(14, 2), (29, 3), (31, 4), (32, 1), (33, 7), (41, 1), (43, 2)],
-            run: |a, _| task_44(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_44(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1,8,7^1+v_7+w_7+…",
             cost: 32,
             preds: &[(14, 1), (28, 2), (30, 1), (32, 3), (39, 4), (40, 1)],
-            run: |a, _| task_45(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_45(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1,7..10+…",
             cost: 35,
             preds: &[(14, 1), (28, 1), (30, 2), (32, 1), (33, 4), (39, 4), (45, 6)],
-            run: |a, _| task_46(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_46(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_6^1,3,5..8+F_6",
             cost: 29,
             preds: &[(28, 2), (31, 2), (39, 6), (45, 1)],
-            run: |a, _| task_47(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_47(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6+…",
             cost: 43,
             preds: &[(31, 1), (39, 4), (42, 4), (44, 1), (45, 1), (46, 7), (47, 5)],
-            run: |a, _| task_48(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_48(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5579,35 +5580,35 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (47, 7),
                 (48, 3),
             ],
-            run: |a, _| task_49(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_49(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_7+f_7^1..2,4..6+F_7+…",
             cost: 41,
             preds: &[(29, 2), (31, 5), (40, 2), (41, 9)],
-            run: |a, _| task_50(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_50(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_7^1,4,6..7,9..10+F_7+…",
             cost: 26,
             preds: &[(40, 1), (41, 6), (43, 2), (45, 4)],
-            run: |a, _| task_51(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_51(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "wd_7+f_7^7..8",
             cost: 14,
             preds: &[(31, 3), (33, 2), (51, 2)],
-            run: |a, _| task_52(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_52(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "f_7^1,7..8,10",
             cost: 13,
             preds: &[(40, 1), (41, 1), (44, 2), (45, 2), (51, 4)],
-            run: |a, _| task_53(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_53(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5624,28 +5625,28 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (52, 2),
                 (53, 3),
             ],
-            run: |a, _| task_54(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_54(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6..7+….1",
             cost: 33,
             preds: &[(29, 2), (41, 1), (42, 1), (50, 5), (51, 4), (52, 1), (53, 2)],
-            run: |a, _| task_55(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_55(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6..7+….2",
             cost: 33,
             preds: &[(29, 2), (41, 2), (42, 2), (50, 4), (51, 2), (52, 1), (53, 2)],
-            run: |a, _| task_56(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_56(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_6",
             cost: 4,
             preds: &[(29, 1), (55, 2), (56, 2)],
-            run: |a, _| task_57(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_57(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5665,7 +5666,7 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (56, 1),
                 (57, 1),
             ],
-            run: |a, _| task_58(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_58(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
@@ -5684,42 +5685,42 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
                 (56, 4),
                 (57, 1),
             ],
-            run: |a, _| task_59(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_59(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_3..4+…",
             cost: 25,
             preds: &[(5, 2), (8, 3), (9, 1), (26, 1), (27, 2), (58, 5), (59, 4)],
-            run: |a, _| task_60(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_60(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_3..4",
             cost: 25,
             preds: &[(5, 2), (19, 1), (24, 1), (26, 1), (27, 3), (58, 6), (59, 2)],
-            run: |a, _| task_61(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_61(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2..3",
             cost: 23,
             preds: &[(2, 2), (5, 1), (16, 1), (21, 2), (22, 2), (60, 1), (61, 5)],
-            run: |a, _| task_62(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_62(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_2..3+…",
             cost: 24,
             preds: &[(2, 1), (4, 1), (21, 1), (22, 1), (60, 2), (61, 4)],
-            run: |a, _| task_63(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_63(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "F_1..2+tau_1..2",
             cost: 38,
             preds: &[(0, 2), (1, 2), (2, 1), (3, 1), (10, 1), (11, 3), (62, 7), (63, 3)],
-            run: |a, _| task_64(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_64(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -5741,4 +5742,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

@@ -4,13 +4,14 @@
 use std::sync::atomic::AtomicU64;
 use arcgen_controller::lane::Lane;
 use arcgen_controller::taskgraph::{
-    GeneratedGraph, IoCode, IoRun, TaskSpec, Update, load, load_run, store, store_run,
+    GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, Update, load_run,
+    store_run,
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
 pub const ARENA_LEN: usize = 832;
 /// Task 0 `up_1`: 23 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_0_fma(a) };
@@ -19,32 +20,32 @@ pub fn task_0(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_0_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_0_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d1 = L::load(cpu, load(&a[3]));
-    let q_d1 = L::load(cpu, load(&a[2]));
-    let q1 = L::load(cpu, load(&a[0]));
-    let lambda1 = L::load(cpu, load(&a[112]));
+fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d1 = L::load(cpu, a.read(3));
+    let q_d1 = L::load(cpu, a.read(2));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(112));
     let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    store(&a[448], qdr1.store());
-    let qdd_d1 = L::load(cpu, load(&a[4]));
-    let qd1 = L::load(cpu, load(&a[1]));
+    a.write(448, qdr1.store());
+    let qdd_d1 = L::load(cpu, a.read(4));
+    let qd1 = L::load(cpu, a.read(1));
     let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    store(&a[449], qddr1.store());
+    a.write(449, qddr1.store());
     let s1 = qd1 - qdr1;
-    store(&a[450], s1.store());
-    let q2 = L::load(cpu, load(&a[16]));
+    a.write(450, s1.store());
+    let q2 = L::load(cpu, a.read(16));
     let sincos_q2 = q2.sin_cos();
     let X2_01_unscaled = sincos_q2.0;
-    store(&a[451], X2_01_unscaled.store());
+    a.write(451, X2_01_unscaled.store());
     let X2_00 = sincos_q2.1;
-    store(&a[452], X2_00.store());
+    a.write(452, X2_00.store());
 }
 /// Task 1 `up_2`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_1_fma(a) };
@@ -53,67 +54,67 @@ pub fn task_1(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_1_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_1_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d2 = L::load(cpu, load(&a[19]));
-    let q_d2 = L::load(cpu, load(&a[18]));
-    let q2 = L::load(cpu, load(&a[16]));
-    let lambda2 = L::load(cpu, load(&a[128]));
+fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d2 = L::load(cpu, a.read(19));
+    let q_d2 = L::load(cpu, a.read(18));
+    let q2 = L::load(cpu, a.read(16));
+    let lambda2 = L::load(cpu, a.read(128));
     let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    let qdd_d2 = L::load(cpu, load(&a[20]));
-    let qd2 = L::load(cpu, load(&a[17]));
+    let qdd_d2 = L::load(cpu, a.read(20));
+    let qd2 = L::load(cpu, a.read(17));
     let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
     let s2 = qd2 - qdr2;
-    store(&a[464], s2.store());
-    let qd1 = L::load(cpu, load(&a[1]));
-    let X2_01_unscaled = L::load(cpu, load(&a[451]));
+    a.write(464, s2.store());
+    let qd1 = L::load(cpu, a.read(1));
+    let X2_01_unscaled = L::load(cpu, a.read(451));
     let v2_t1 = qd1 * X2_01_unscaled;
-    store(&a[465], v2_t1.store());
+    a.write(465, v2_t1.store());
     let v2_0 = L::c(cpu, -0.9999999999932537) * v2_t1;
-    store(&a[466], v2_0.store());
-    let X2_00 = L::load(cpu, load(&a[452]));
+    a.write(466, v2_0.store());
+    let X2_00 = L::load(cpu, a.read(452));
     let v2_t2 = qd1 * X2_00;
-    store(&a[467], v2_t2.store());
+    a.write(467, v2_t2.store());
     let v2_1 = L::c(cpu, -0.9999999999932537) * v2_t2;
-    store(&a[468], v2_1.store());
+    a.write(468, v2_1.store());
     let v2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qd1, qd2);
-    store(&a[469], v2_2.store());
-    let qdr1 = L::load(cpu, load(&a[448]));
+    a.write(469, v2_2.store());
+    let qdr1 = L::load(cpu, a.read(448));
     let w2_0_unscaled = qdr1 * X2_01_unscaled;
-    store(&a[470], w2_0_unscaled.store());
+    a.write(470, w2_0_unscaled.store());
     let w2_1_unscaled = qdr1 * X2_00;
-    store(&a[471], w2_1_unscaled.store());
+    a.write(471, w2_1_unscaled.store());
     let w2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qdr1, qdr2);
-    store(&a[472], w2_2.store());
-    let qddr1 = L::load(cpu, load(&a[449]));
+    a.write(472, w2_2.store());
+    let qddr1 = L::load(cpu, a.read(449));
     let wd2_2 = (-L::c(cpu, 0.000003673205103346574)).madd(qddr1, qddr2);
-    store(&a[473], wd2_2.store());
+    a.write(473, wd2_2.store());
     let wd2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(qdr2 * v2_t2, L::c(cpu, -0.9999999999932537) * (qddr1 * X2_01_unscaled));
-    store(&a[474], wd2_0.store());
+    a.write(474, wd2_0.store());
     let wd2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(qddr1 * X2_00, L::c(cpu, 0.9999999999932537) * (qdr2 * v2_t1));
-    store(&a[475], wd2_1.store());
+    a.write(475, wd2_1.store());
     let ebar2_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(w2_0_unscaled, L::c(cpu, 0.9999999999932537) * v2_t1);
-    store(&a[476], ebar2_0.store());
+    a.write(476, ebar2_0.store());
     let ebar2_1 = (-L::c(cpu, 0.9999999999932537))
         .madd(w2_1_unscaled, L::c(cpu, 0.9999999999932537) * v2_t2);
-    store(&a[477], ebar2_1.store());
+    a.write(477, ebar2_1.store());
     let ebar2_2 = w2_2 - v2_2;
-    store(&a[478], ebar2_2.store());
-    let q3 = L::load(cpu, load(&a[32]));
+    a.write(478, ebar2_2.store());
+    let q3 = L::load(cpu, a.read(32));
     let sincos_q3 = q3.sin_cos();
     let X3_01_unscaled = sincos_q3.0;
-    store(&a[479], X3_01_unscaled.store());
+    a.write(479, X3_01_unscaled.store());
     let X3_00 = sincos_q3.1;
-    store(&a[480], X3_00.store());
+    a.write(480, X3_00.store());
 }
 /// Task 2 `up_3`: 133 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_2_fma(a) };
@@ -122,28 +123,28 @@ pub fn task_2(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_2_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d3 = L::load(cpu, load(&a[35]));
-    let q_d3 = L::load(cpu, load(&a[34]));
-    let q3 = L::load(cpu, load(&a[32]));
-    let lambda3 = L::load(cpu, load(&a[144]));
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d3 = L::load(cpu, a.read(35));
+    let q_d3 = L::load(cpu, a.read(34));
+    let q3 = L::load(cpu, a.read(32));
+    let lambda3 = L::load(cpu, a.read(144));
     let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, load(&a[36]));
-    let qd3 = L::load(cpu, load(&a[33]));
+    let qdd_d3 = L::load(cpu, a.read(36));
+    let qd3 = L::load(cpu, a.read(33));
     let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
     let s3 = qd3 - qdr3;
-    store(&a[496], s3.store());
-    let v2_t1 = L::load(cpu, load(&a[465]));
-    let X3_00 = L::load(cpu, load(&a[480]));
+    a.write(496, s3.store());
+    let v2_t1 = L::load(cpu, a.read(465));
+    let X3_00 = L::load(cpu, a.read(480));
     let v3_t1 = v2_t1 * X3_00;
-    let v2_2 = L::load(cpu, load(&a[469]));
-    let X3_01_unscaled = L::load(cpu, load(&a[479]));
+    let v2_2 = L::load(cpu, a.read(469));
+    let X3_01_unscaled = L::load(cpu, a.read(479));
     let v3_t2 = v2_2 * X3_01_unscaled;
-    let v2_t2 = L::load(cpu, load(&a[467]));
+    let v2_t2 = L::load(cpu, a.read(467));
     let v3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v3_t2,
@@ -153,7 +154,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     L::c(cpu, 0.0000036732051033217936) * (v2_t2 * X3_01_unscaled),
                 ),
         );
-    store(&a[497], v3_0.store());
+    a.write(497, v3_0.store());
     let v3_t3 = v2_t1 * X3_01_unscaled;
     let v3_t4 = v2_2 * X3_00;
     let v3_1 = L::c(cpu, 0.9999999999932537)
@@ -162,22 +163,22 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             L::c(cpu, 0.0000036732051033217936)
                 .madd(v2_t2 * X3_00, L::c(cpu, 0.9999999999932537) * v3_t3),
         );
-    store(&a[498], v3_1.store());
+    a.write(498, v3_1.store());
     let v3_3 = L::c(cpu, 0.293).madd(v3_t4, L::c(cpu, 0.2929999999960467) * v3_t3);
-    store(&a[499], v3_3.store());
+    a.write(499, v3_3.store());
     let v3_4 = (-L::c(cpu, 0.293)).madd(v3_t2, L::c(cpu, 0.2929999999960467) * v3_t1);
-    store(&a[500], v3_4.store());
+    a.write(500, v3_4.store());
     let v3_5 = L::c(cpu, -0.0000010762490952732853) * v2_t1;
-    store(&a[501], v3_5.store());
+    a.write(501, v3_5.store());
     let v3_2 = qd3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v2_2, L::c(cpu, 0.9999999999865075) * v2_t2));
-    store(&a[502], v3_2.store());
-    let w2_0_unscaled = L::load(cpu, load(&a[470]));
+    a.write(502, v3_2.store());
+    let w2_0_unscaled = L::load(cpu, a.read(470));
     let w3_t1 = w2_0_unscaled * X3_00;
-    let w2_2 = L::load(cpu, load(&a[472]));
+    let w2_2 = L::load(cpu, a.read(472));
     let w3_t2 = w2_2 * X3_01_unscaled;
-    let w2_1_unscaled = L::load(cpu, load(&a[471]));
+    let w2_1_unscaled = L::load(cpu, a.read(471));
     let w3_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w3_t2,
@@ -188,7 +189,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         * (w2_1_unscaled * X3_01_unscaled),
                 ),
         );
-    store(&a[503], w3_0.store());
+    a.write(503, w3_0.store());
     let w3_t3 = w2_0_unscaled * X3_01_unscaled;
     let w3_t4 = w2_2 * X3_00;
     let w3_1 = L::c(cpu, 0.9999999999932537)
@@ -197,31 +198,31 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             L::c(cpu, 0.0000036732051033217936)
                 .madd(w2_1_unscaled * X3_00, L::c(cpu, 0.9999999999932537) * w3_t3),
         );
-    store(&a[504], w3_1.store());
+    a.write(504, w3_1.store());
     let w3_3 = L::c(cpu, 0.293).madd(w3_t4, L::c(cpu, 0.2929999999960467) * w3_t3);
-    store(&a[505], w3_3.store());
+    a.write(505, w3_3.store());
     let w3_4 = (-L::c(cpu, 0.293)).madd(w3_t2, L::c(cpu, 0.2929999999960467) * w3_t1);
-    store(&a[506], w3_4.store());
+    a.write(506, w3_4.store());
     let w3_2 = qdr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w2_2, L::c(cpu, 0.9999999999865075) * w2_1_unscaled));
-    store(&a[507], w3_2.store());
-    let wd2_0 = L::load(cpu, load(&a[474]));
+    a.write(507, w3_2.store());
+    let wd2_0 = L::load(cpu, a.read(474));
     let wd3_t1 = wd2_0 * X3_00;
-    let wd2_2 = L::load(cpu, load(&a[473]));
+    let wd2_2 = L::load(cpu, a.read(473));
     let wd3_t2 = wd2_2 * X3_01_unscaled;
     let wd3_t3 = wd2_0 * X3_01_unscaled;
     let wd3_t4 = wd2_2 * X3_00;
-    let X2_00 = L::load(cpu, load(&a[452]));
+    let X2_00 = L::load(cpu, a.read(452));
     let wd3_5 = L::c(cpu, 9.809999999867637)
         .madd(X2_00, L::c(cpu, 0.000001076249095280546) * wd2_0)
         + L::c(cpu, 0.0000000001323607945235754);
-    store(&a[508], wd3_5.store());
-    let wd2_1 = L::load(cpu, load(&a[475]));
+    a.write(508, wd3_5.store());
+    let wd2_1 = L::load(cpu, a.read(475));
     let wd3_2 = qddr3
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd2_2, L::c(cpu, -0.9999999999932537) * wd2_1));
-    store(&a[509], wd3_2.store());
+    a.write(509, wd3_2.store());
     let wd3_0 = qdr3
         .madd(
             v3_1,
@@ -232,7 +233,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd2_1 * X3_01_unscaled, wd3_t1),
                 ),
         );
-    store(&a[510], wd3_0.store());
+    a.write(510, wd3_0.store());
     let wd3_1 = (-qdr3)
         .madd(
             v3_0,
@@ -242,8 +243,8 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     -(L::c(cpu, 0.000003673205103346574).madd(wd2_1 * X3_00, wd3_t3)),
                 ),
         );
-    store(&a[511], wd3_1.store());
-    let X2_01_unscaled = L::load(cpu, load(&a[451]));
+    a.write(511, wd3_1.store());
+    let X2_01_unscaled = L::load(cpu, a.read(451));
     let wd3_3 = qdr3
         .madd(
             v3_4,
@@ -262,7 +263,7 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[512], wd3_3.store());
+    a.write(512, wd3_3.store());
     let wd3_4 = (-qdr3)
         .madd(
             v3_3,
@@ -281,26 +282,26 @@ fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[513], wd3_4.store());
+    a.write(513, wd3_4.store());
     let ebar3_0 = w3_0 - v3_0;
-    store(&a[514], ebar3_0.store());
+    a.write(514, ebar3_0.store());
     let ebar3_1 = w3_1 - v3_1;
-    store(&a[515], ebar3_1.store());
+    a.write(515, ebar3_1.store());
     let ebar3_2 = w3_2 - v3_2;
-    store(&a[516], ebar3_2.store());
+    a.write(516, ebar3_2.store());
     let ebar3_3 = w3_3 - v3_3;
-    store(&a[517], ebar3_3.store());
+    a.write(517, ebar3_3.store());
     let ebar3_4 = w3_4 - v3_4;
-    store(&a[518], ebar3_4.store());
-    let q4 = L::load(cpu, load(&a[48]));
+    a.write(518, ebar3_4.store());
+    let q4 = L::load(cpu, a.read(48));
     let sincos_q4 = q4.sin_cos();
     let X4_01_unscaled = sincos_q4.0;
-    store(&a[519], X4_01_unscaled.store());
+    a.write(519, X4_01_unscaled.store());
     let X4_00 = sincos_q4.1;
-    store(&a[520], X4_00.store());
+    a.write(520, X4_00.store());
 }
 /// Task 3 `up_4`: 184 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_3_fma(a) };
@@ -309,31 +310,31 @@ pub fn task_3(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d4 = L::load(cpu, load(&a[51]));
-    let q_d4 = L::load(cpu, load(&a[50]));
-    let q4 = L::load(cpu, load(&a[48]));
-    let lambda4 = L::load(cpu, load(&a[160]));
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d4 = L::load(cpu, a.read(51));
+    let q_d4 = L::load(cpu, a.read(50));
+    let q4 = L::load(cpu, a.read(48));
+    let lambda4 = L::load(cpu, a.read(160));
     let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(cpu, load(&a[52]));
-    let qd4 = L::load(cpu, load(&a[49]));
+    let qdd_d4 = L::load(cpu, a.read(52));
+    let qd4 = L::load(cpu, a.read(49));
     let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
     let s4 = qd4 - qdr4;
-    store(&a[528], s4.store());
-    let v3_1 = L::load(cpu, load(&a[498]));
-    let X4_01_unscaled = L::load(cpu, load(&a[519]));
+    a.write(528, s4.store());
+    let v3_1 = L::load(cpu, a.read(498));
+    let X4_01_unscaled = L::load(cpu, a.read(519));
     let v4_t1 = v3_1 * X4_01_unscaled;
-    let v3_2 = L::load(cpu, load(&a[502]));
+    let v3_2 = L::load(cpu, a.read(502));
     let v4_t2 = v3_2 * X4_01_unscaled;
-    let X4_00 = L::load(cpu, load(&a[520]));
-    let v3_0 = L::load(cpu, load(&a[497]));
+    let X4_00 = L::load(cpu, a.read(520));
+    let v3_0 = L::load(cpu, a.read(497));
     let v4_0 = L::c(cpu, 0.9999999999932537)
         .madd(v4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(v4_t1, v3_0 * X4_00));
-    store(&a[529], v4_0.store());
+    a.write(529, v4_0.store());
     let v4_t3 = v3_1 * X4_00;
     let v4_t4 = v3_2 * X4_00;
     let v4_1 = L::c(cpu, 0.9999999999932537)
@@ -341,10 +342,10 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             v4_t4,
             -(L::c(cpu, 0.000003673205103346574).madd(v4_t3, v3_0 * X4_01_unscaled)),
         );
-    store(&a[530], v4_1.store());
-    let v3_4 = L::load(cpu, load(&a[500]));
-    let v3_3 = L::load(cpu, load(&a[499]));
-    let v2_t1 = L::load(cpu, load(&a[465]));
+    a.write(530, v4_1.store());
+    let v3_4 = L::load(cpu, a.read(500));
+    let v3_3 = L::load(cpu, a.read(499));
+    let v2_t1 = L::load(cpu, a.read(465));
     let v4_3 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             v2_t1 * X4_01_unscaled,
@@ -359,7 +360,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[531], v4_3.store());
+    a.write(531, v4_3.store());
     let v4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             v2_t1 * X4_00,
@@ -374,7 +375,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[532], v4_4.store());
+    a.write(532, v4_4.store());
     let v4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             v2_t1,
@@ -385,19 +386,19 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(v3_2, L::c(cpu, 0.00000019284326792569511) * v3_1),
                 ),
         );
-    store(&a[533], v4_5.store());
+    a.write(533, v4_5.store());
     let v4_2 = qd4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v3_2, L::c(cpu, -0.9999999999932537) * v3_1));
-    store(&a[534], v4_2.store());
-    let w3_1 = L::load(cpu, load(&a[504]));
+    a.write(534, v4_2.store());
+    let w3_1 = L::load(cpu, a.read(504));
     let w4_t1 = w3_1 * X4_01_unscaled;
-    let w3_2 = L::load(cpu, load(&a[507]));
+    let w3_2 = L::load(cpu, a.read(507));
     let w4_t2 = w3_2 * X4_01_unscaled;
-    let w3_0 = L::load(cpu, load(&a[503]));
+    let w3_0 = L::load(cpu, a.read(503));
     let w4_0 = L::c(cpu, 0.9999999999932537)
         .madd(w4_t2, (-L::c(cpu, 0.000003673205103346574)).madd(w4_t1, w3_0 * X4_00));
-    store(&a[535], w4_0.store());
+    a.write(535, w4_0.store());
     let w4_t3 = w3_1 * X4_00;
     let w4_t4 = w3_2 * X4_00;
     let w4_1 = L::c(cpu, 0.9999999999932537)
@@ -405,10 +406,10 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
             w4_t4,
             -(L::c(cpu, 0.000003673205103346574).madd(w4_t3, w3_0 * X4_01_unscaled)),
         );
-    store(&a[536], w4_1.store());
-    let w3_4 = L::load(cpu, load(&a[506]));
-    let w3_3 = L::load(cpu, load(&a[505]));
-    let w2_0_unscaled = L::load(cpu, load(&a[470]));
+    a.write(536, w4_1.store());
+    let w3_4 = L::load(cpu, a.read(506));
+    let w3_3 = L::load(cpu, a.read(505));
+    let w2_0_unscaled = L::load(cpu, a.read(470));
     let w4_3 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             w2_0_unscaled * X4_01_unscaled,
@@ -423,7 +424,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[537], w4_3.store());
+    a.write(537, w4_3.store());
     let w4_4 = (-L::c(cpu, 0.0000010762490952660245))
         .madd(
             w2_0_unscaled * X4_00,
@@ -438,7 +439,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[538], w4_4.store());
+    a.write(538, w4_4.store());
     let w4_5 = L::c(cpu, 0.000000000003953283669229965)
         .madd(
             w2_0_unscaled,
@@ -449,35 +450,35 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w3_2, L::c(cpu, 0.00000019284326792569511) * w3_1),
                 ),
         );
-    store(&a[539], w4_5.store());
+    a.write(539, w4_5.store());
     let w4_2 = qdr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w3_2, L::c(cpu, -0.9999999999932537) * w3_1));
-    store(&a[540], w4_2.store());
-    let wd3_1 = L::load(cpu, load(&a[511]));
+    a.write(540, w4_2.store());
+    let wd3_1 = L::load(cpu, a.read(511));
     let wd4_t1 = wd3_1 * X4_01_unscaled;
-    let wd3_2 = L::load(cpu, load(&a[509]));
+    let wd3_2 = L::load(cpu, a.read(509));
     let wd4_t2 = wd3_2 * X4_01_unscaled;
     let wd4_t3 = wd3_1 * X4_00;
     let wd4_t4 = wd3_2 * X4_00;
-    let wd3_4 = L::load(cpu, load(&a[513]));
+    let wd3_4 = L::load(cpu, a.read(513));
     let wd4_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd3_4,
             (-L::c(cpu, 0.052499999999645816))
                 .madd(wd3_2, L::c(cpu, 0.00000019284326792569511) * wd3_1),
         );
-    store(&a[541], wd4_t5.store());
-    let wd3_5 = L::load(cpu, load(&a[508]));
+    a.write(541, wd4_t5.store());
+    let wd3_5 = L::load(cpu, a.read(508));
     let wd4_t6 = L::c(cpu, 0.000003673205103346574) * wd3_5;
-    store(&a[542], wd4_t6.store());
+    a.write(542, wd4_t6.store());
     let wd4_5 = wd4_t5 - wd4_t6;
-    store(&a[543], wd4_5.store());
+    a.write(543, wd4_5.store());
     let wd4_2 = qddr4
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd3_2, L::c(cpu, -0.9999999999932537) * wd3_1));
-    store(&a[544], wd4_2.store());
-    let wd3_0 = L::load(cpu, load(&a[510]));
+    a.write(544, wd4_2.store());
+    let wd3_0 = L::load(cpu, a.read(510));
     let wd4_0 = qdr4
         .madd(
             v4_1,
@@ -487,7 +488,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd4_t1, wd3_0 * X4_00),
                 ),
         );
-    store(&a[545], wd4_0.store());
+    a.write(545, wd4_0.store());
     let wd4_1 = (-qdr4)
         .madd(
             v4_0,
@@ -498,8 +499,8 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd4_t3, wd3_0 * X4_01_unscaled)),
                 ),
         );
-    store(&a[546], wd4_1.store());
-    let wd3_3 = L::load(cpu, load(&a[512]));
+    a.write(546, wd4_1.store());
+    let wd3_3 = L::load(cpu, a.read(512));
     let wd4_3 = qdr4
         .madd(
             v4_4,
@@ -518,7 +519,7 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[547], wd4_3.store());
+    a.write(547, wd4_3.store());
     let wd4_4 = (-qdr4)
         .madd(
             v4_3,
@@ -537,34 +538,34 @@ fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[548], wd4_4.store());
+    a.write(548, wd4_4.store());
     let ebar4_0 = w4_0 - v4_0;
-    store(&a[549], ebar4_0.store());
+    a.write(549, ebar4_0.store());
     let ebar4_1 = w4_1 - v4_1;
-    store(&a[550], ebar4_1.store());
+    a.write(550, ebar4_1.store());
     let ebar4_2 = w4_2 - v4_2;
-    store(&a[551], ebar4_2.store());
+    a.write(551, ebar4_2.store());
     let ebar4_3 = w4_3 - v4_3;
-    store(&a[552], ebar4_3.store());
+    a.write(552, ebar4_3.store());
     let ebar4_4 = w4_4 - v4_4;
-    store(&a[553], ebar4_4.store());
+    a.write(553, ebar4_4.store());
     let ebar4_5 = w4_5 - v4_5;
-    store(&a[554], ebar4_5.store());
-    let q5 = L::load(cpu, load(&a[64]));
+    a.write(554, ebar4_5.store());
+    let q5 = L::load(cpu, a.read(64));
     let sincos_q5 = q5.sin_cos();
     let X5_01_unscaled = sincos_q5.0;
-    store(&a[555], X5_01_unscaled.store());
+    a.write(555, X5_01_unscaled.store());
     let X5_00 = sincos_q5.1;
-    store(&a[556], X5_00.store());
+    a.write(556, X5_00.store());
     let X5_32_neg = (-L::c(cpu, 0.3425))
         .madd(X5_00, L::c(cpu, 0.00000028467339550935945) * X5_01_unscaled);
-    store(&a[557], X5_32_neg.store());
+    a.write(557, X5_32_neg.store());
     let X5_42_neg = L::c(cpu, 0.00000028467339550935945)
         .madd(X5_00, L::c(cpu, 0.3425) * X5_01_unscaled);
-    store(&a[558], X5_42_neg.store());
+    a.write(558, X5_42_neg.store());
 }
 /// Task 4 `up_5`: 196 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_4_fma(a) };
@@ -573,43 +574,43 @@ pub fn task_4(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_4_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d5 = L::load(cpu, load(&a[67]));
-    let q_d5 = L::load(cpu, load(&a[66]));
-    let q5 = L::load(cpu, load(&a[64]));
-    let lambda5 = L::load(cpu, load(&a[176]));
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(67));
+    let q_d5 = L::load(cpu, a.read(66));
+    let q5 = L::load(cpu, a.read(64));
+    let lambda5 = L::load(cpu, a.read(176));
     let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, load(&a[68]));
-    let qd5 = L::load(cpu, load(&a[65]));
+    let qdd_d5 = L::load(cpu, a.read(68));
+    let qd5 = L::load(cpu, a.read(65));
     let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
     let s5 = qd5 - qdr5;
-    store(&a[560], s5.store());
-    let v4_0 = L::load(cpu, load(&a[529]));
-    let X5_00 = L::load(cpu, load(&a[556]));
+    a.write(560, s5.store());
+    let v4_0 = L::load(cpu, a.read(529));
+    let X5_00 = L::load(cpu, a.read(556));
     let v5_t1 = v4_0 * X5_00;
-    let v4_1 = L::load(cpu, load(&a[530]));
-    let X5_01_unscaled = L::load(cpu, load(&a[555]));
+    let v4_1 = L::load(cpu, a.read(530));
+    let X5_01_unscaled = L::load(cpu, a.read(555));
     let v5_t2 = v4_1 * X5_01_unscaled;
-    let v4_2 = L::load(cpu, load(&a[534]));
+    let v4_2 = L::load(cpu, a.read(534));
     let v5_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_2 * X5_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(v5_t2, v5_t1),
         );
-    store(&a[561], v5_0.store());
+    a.write(561, v5_0.store());
     let v5_t3 = v4_0 * X5_01_unscaled;
     let v5_t4 = v4_1 * X5_00;
     let v5_1 = L::c(cpu, 0.9999999999932537)
         .madd(v4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(v5_t4, v5_t3)));
-    store(&a[562], v5_1.store());
-    let v4_4 = L::load(cpu, load(&a[532]));
-    let v4_3 = L::load(cpu, load(&a[531]));
-    let X5_32_neg = L::load(cpu, load(&a[557]));
-    let v4_5 = L::load(cpu, load(&a[533]));
+    a.write(562, v5_1.store());
+    let v4_4 = L::load(cpu, a.read(532));
+    let v4_3 = L::load(cpu, a.read(531));
+    let X5_32_neg = L::load(cpu, a.read(557));
+    let v4_5 = L::load(cpu, a.read(533));
     let v5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_5 * X5_01_unscaled,
@@ -628,8 +629,8 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[563], v5_3.store());
-    let X5_42_neg = L::load(cpu, load(&a[558]));
+    a.write(563, v5_3.store());
+    let X5_42_neg = L::load(cpu, a.read(558));
     let v5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v4_5 * X5_00,
@@ -648,7 +649,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[564], v5_4.store());
+    a.write(564, v5_4.store());
     let v5_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v4_5,
@@ -663,30 +664,30 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[565], v5_5.store());
+    a.write(565, v5_5.store());
     let v5_2 = qd5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v4_2, L::c(cpu, -0.9999999999932537) * v4_1));
-    store(&a[566], v5_2.store());
-    let w4_0 = L::load(cpu, load(&a[535]));
+    a.write(566, v5_2.store());
+    let w4_0 = L::load(cpu, a.read(535));
     let w5_t1 = w4_0 * X5_00;
-    let w4_1 = L::load(cpu, load(&a[536]));
+    let w4_1 = L::load(cpu, a.read(536));
     let w5_t2 = w4_1 * X5_01_unscaled;
-    let w4_2 = L::load(cpu, load(&a[540]));
+    let w4_2 = L::load(cpu, a.read(540));
     let w5_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_2 * X5_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(w5_t2, w5_t1),
         );
-    store(&a[567], w5_0.store());
+    a.write(567, w5_0.store());
     let w5_t3 = w4_0 * X5_01_unscaled;
     let w5_t4 = w4_1 * X5_00;
     let w5_1 = L::c(cpu, 0.9999999999932537)
         .madd(w4_2 * X5_00, -(L::c(cpu, 0.000003673205103346574).madd(w5_t4, w5_t3)));
-    store(&a[568], w5_1.store());
-    let w4_4 = L::load(cpu, load(&a[538]));
-    let w4_3 = L::load(cpu, load(&a[537]));
-    let w4_5 = L::load(cpu, load(&a[539]));
+    a.write(568, w5_1.store());
+    let w4_4 = L::load(cpu, a.read(538));
+    let w4_3 = L::load(cpu, a.read(537));
+    let w4_5 = L::load(cpu, a.read(539));
     let w5_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_5 * X5_01_unscaled,
@@ -705,7 +706,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[569], w5_3.store());
+    a.write(569, w5_3.store());
     let w5_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             w4_5 * X5_00,
@@ -724,7 +725,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[570], w5_4.store());
+    a.write(570, w5_4.store());
     let w5_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w4_4,
@@ -735,23 +736,23 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w4_1, L::c(cpu, 0.0000012580727478962017) * w4_0),
                 ),
         );
-    store(&a[571], w5_t5.store());
+    a.write(571, w5_t5.store());
     let w5_t6 = L::c(cpu, 0.000003673205103346574) * w4_5;
-    store(&a[572], w5_t6.store());
+    a.write(572, w5_t6.store());
     let w5_5 = w5_t5 - w5_t6;
-    store(&a[573], w5_5.store());
+    a.write(573, w5_5.store());
     let w5_2 = qdr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w4_2, L::c(cpu, -0.9999999999932537) * w4_1));
-    store(&a[574], w5_2.store());
-    let wd4_0 = L::load(cpu, load(&a[545]));
+    a.write(574, w5_2.store());
+    let wd4_0 = L::load(cpu, a.read(545));
     let wd5_t1 = wd4_0 * X5_00;
-    let wd4_1 = L::load(cpu, load(&a[546]));
+    let wd4_1 = L::load(cpu, a.read(546));
     let wd5_t2 = wd4_1 * X5_01_unscaled;
     let wd5_t3 = wd4_0 * X5_01_unscaled;
     let wd5_t4 = wd4_1 * X5_00;
-    let wd4_2 = L::load(cpu, load(&a[544]));
-    let wd4_4 = L::load(cpu, load(&a[548]));
+    let wd4_2 = L::load(cpu, a.read(544));
+    let wd4_4 = L::load(cpu, a.read(548));
     let wd5_t5 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             wd4_4,
@@ -762,16 +763,16 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd4_1, L::c(cpu, 0.0000012580727478962017) * wd4_0),
                 ),
         );
-    store(&a[575], wd5_t5.store());
-    let wd4_5 = L::load(cpu, load(&a[543]));
+    a.write(575, wd5_t5.store());
+    let wd4_5 = L::load(cpu, a.read(543));
     let wd5_t6 = L::c(cpu, 0.000003673205103346574) * wd4_5;
-    store(&a[576], wd5_t6.store());
+    a.write(576, wd5_t6.store());
     let wd5_5 = wd5_t5 - wd5_t6;
-    store(&a[577], wd5_5.store());
+    a.write(577, wd5_5.store());
     let wd5_2 = qddr5
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd4_2, L::c(cpu, -0.9999999999932537) * wd4_1));
-    store(&a[578], wd5_2.store());
+    a.write(578, wd5_2.store());
     let wd5_0 = qdr5
         .madd(
             v5_1,
@@ -781,7 +782,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd5_t2, wd5_t1),
                 ),
         );
-    store(&a[579], wd5_0.store());
+    a.write(579, wd5_0.store());
     let wd5_1 = (-qdr5)
         .madd(
             v5_0,
@@ -791,8 +792,8 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     -(L::c(cpu, 0.000003673205103346574).madd(wd5_t4, wd5_t3)),
                 ),
         );
-    store(&a[580], wd5_1.store());
-    let wd4_3 = L::load(cpu, load(&a[547]));
+    a.write(580, wd5_1.store());
+    let wd4_3 = L::load(cpu, a.read(547));
     let wd5_3 = qdr5
         .madd(
             v5_4,
@@ -815,7 +816,7 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[581], wd5_3.store());
+    a.write(581, wd5_3.store());
     let wd5_4 = (-qdr5)
         .madd(
             v5_3,
@@ -838,28 +839,28 @@ fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[582], wd5_4.store());
+    a.write(582, wd5_4.store());
     let ebar5_0 = w5_0 - v5_0;
-    store(&a[583], ebar5_0.store());
+    a.write(583, ebar5_0.store());
     let ebar5_1 = w5_1 - v5_1;
-    store(&a[584], ebar5_1.store());
+    a.write(584, ebar5_1.store());
     let ebar5_2 = w5_2 - v5_2;
-    store(&a[585], ebar5_2.store());
+    a.write(585, ebar5_2.store());
     let ebar5_3 = w5_3 - v5_3;
-    store(&a[586], ebar5_3.store());
+    a.write(586, ebar5_3.store());
     let ebar5_4 = w5_4 - v5_4;
-    store(&a[587], ebar5_4.store());
+    a.write(587, ebar5_4.store());
     let ebar5_5 = w5_5 - v5_5;
-    store(&a[588], ebar5_5.store());
-    let q6 = L::load(cpu, load(&a[80]));
+    a.write(588, ebar5_5.store());
+    let q6 = L::load(cpu, a.read(80));
     let sincos_q6 = q6.sin_cos();
     let X6_01_unscaled = sincos_q6.0;
-    store(&a[589], X6_01_unscaled.store());
+    a.write(589, X6_01_unscaled.store());
     let X6_00 = sincos_q6.1;
-    store(&a[590], X6_00.store());
+    a.write(590, X6_00.store());
 }
 /// Task 5 `up_6`: 148 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_5_fma(a) };
@@ -868,119 +869,119 @@ pub fn task_5(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_5_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d6 = L::load(cpu, load(&a[83]));
-    let q_d6 = L::load(cpu, load(&a[82]));
-    let q6 = L::load(cpu, load(&a[80]));
-    let lambda6 = L::load(cpu, load(&a[192]));
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d6 = L::load(cpu, a.read(83));
+    let q_d6 = L::load(cpu, a.read(82));
+    let q6 = L::load(cpu, a.read(80));
+    let lambda6 = L::load(cpu, a.read(192));
     let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, load(&a[84]));
-    let qd6 = L::load(cpu, load(&a[81]));
+    let qdd_d6 = L::load(cpu, a.read(84));
+    let qd6 = L::load(cpu, a.read(81));
     let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
     let s6 = qd6 - qdr6;
-    store(&a[592], s6.store());
-    let X6_01_unscaled = L::load(cpu, load(&a[589]));
-    let v5_1 = L::load(cpu, load(&a[562]));
-    let X6_00 = L::load(cpu, load(&a[590]));
-    let v5_0 = L::load(cpu, load(&a[561]));
-    let v5_2 = L::load(cpu, load(&a[566]));
+    a.write(592, s6.store());
+    let X6_01_unscaled = L::load(cpu, a.read(589));
+    let v5_1 = L::load(cpu, a.read(562));
+    let X6_00 = L::load(cpu, a.read(590));
+    let v5_0 = L::load(cpu, a.read(561));
+    let v5_2 = L::load(cpu, a.read(566));
     let v6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * X6_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(v5_1 * X6_01_unscaled, v5_0 * X6_00),
         );
-    store(&a[593], v6_0.store());
+    a.write(593, v6_0.store());
     let v6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_2 * X6_00,
             -(L::c(cpu, 0.000003673205103346574)
                 .madd(v5_1 * X6_00, v5_0 * X6_01_unscaled)),
         );
-    store(&a[594], v6_1.store());
-    let v5_4 = L::load(cpu, load(&a[564]));
-    let v5_3 = L::load(cpu, load(&a[563]));
-    let v5_5 = L::load(cpu, load(&a[565]));
+    a.write(594, v6_1.store());
+    let v5_4 = L::load(cpu, a.read(564));
+    let v5_3 = L::load(cpu, a.read(563));
+    let v5_5 = L::load(cpu, a.read(565));
     let v6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_5 * X6_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(v5_4 * X6_01_unscaled, v5_3 * X6_00),
         );
-    store(&a[595], v6_3.store());
+    a.write(595, v6_3.store());
     let v6_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             v5_5 * X6_00,
             -(L::c(cpu, 0.000003673205103346574)
                 .madd(v5_4 * X6_00, v5_3 * X6_01_unscaled)),
         );
-    store(&a[596], v6_4.store());
+    a.write(596, v6_4.store());
     let v6_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(v5_5, L::c(cpu, -0.9999999999932537) * v5_4);
-    store(&a[597], v6_5.store());
+    a.write(597, v6_5.store());
     let v6_2 = qd6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v5_2, L::c(cpu, -0.9999999999932537) * v5_1));
-    store(&a[598], v6_2.store());
-    let w5_1 = L::load(cpu, load(&a[568]));
-    let w5_0 = L::load(cpu, load(&a[567]));
-    let w5_2 = L::load(cpu, load(&a[574]));
+    a.write(598, v6_2.store());
+    let w5_1 = L::load(cpu, a.read(568));
+    let w5_0 = L::load(cpu, a.read(567));
+    let w5_2 = L::load(cpu, a.read(574));
     let w6_0 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_2 * X6_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(w5_1 * X6_01_unscaled, w5_0 * X6_00),
         );
-    store(&a[599], w6_0.store());
+    a.write(599, w6_0.store());
     let w6_1 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_2 * X6_00,
             -(L::c(cpu, 0.000003673205103346574)
                 .madd(w5_1 * X6_00, w5_0 * X6_01_unscaled)),
         );
-    store(&a[600], w6_1.store());
-    let w5_4 = L::load(cpu, load(&a[570]));
-    let w5_3 = L::load(cpu, load(&a[569]));
-    let w5_5 = L::load(cpu, load(&a[573]));
+    a.write(600, w6_1.store());
+    let w5_4 = L::load(cpu, a.read(570));
+    let w5_3 = L::load(cpu, a.read(569));
+    let w5_5 = L::load(cpu, a.read(573));
     let w6_3 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_5 * X6_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574))
                 .madd(w5_4 * X6_01_unscaled, w5_3 * X6_00),
         );
-    store(&a[601], w6_3.store());
+    a.write(601, w6_3.store());
     let w6_4 = L::c(cpu, 0.9999999999932537)
         .madd(
             w5_5 * X6_00,
             -(L::c(cpu, 0.000003673205103346574)
                 .madd(w5_4 * X6_00, w5_3 * X6_01_unscaled)),
         );
-    store(&a[602], w6_4.store());
+    a.write(602, w6_4.store());
     let w6_t1 = L::c(cpu, 0.000003673205103346574) * w5_5;
-    store(&a[603], w6_t1.store());
+    a.write(603, w6_t1.store());
     let w6_5 = L::c(cpu, -0.9999999999932537).madd(w5_4, -w6_t1);
-    store(&a[604], w6_5.store());
+    a.write(604, w6_5.store());
     let w6_2 = qdr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w5_2, L::c(cpu, -0.9999999999932537) * w5_1));
-    store(&a[605], w6_2.store());
-    let wd5_5 = L::load(cpu, load(&a[577]));
+    a.write(605, w6_2.store());
+    let wd5_5 = L::load(cpu, a.read(577));
     let wd6_t1 = L::c(cpu, 0.000003673205103346574) * wd5_5;
-    store(&a[606], wd6_t1.store());
-    let wd5_4 = L::load(cpu, load(&a[582]));
+    a.write(606, wd6_t1.store());
+    let wd5_4 = L::load(cpu, a.read(582));
     let wd6_5 = L::c(cpu, -0.9999999999932537).madd(wd5_4, -wd6_t1);
-    store(&a[607], wd6_5.store());
-    let wd5_2 = L::load(cpu, load(&a[578]));
-    let wd5_1 = L::load(cpu, load(&a[580]));
+    a.write(607, wd6_5.store());
+    let wd5_2 = L::load(cpu, a.read(578));
+    let wd5_1 = L::load(cpu, a.read(580));
     let wd6_2 = qddr6
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd5_2, L::c(cpu, -0.9999999999932537) * wd5_1));
-    store(&a[608], wd6_2.store());
-    let wd5_0 = L::load(cpu, load(&a[579]));
+    a.write(608, wd6_2.store());
+    let wd5_0 = L::load(cpu, a.read(579));
     let wd6_0 = qdr6
         .madd(
             v6_1,
@@ -991,7 +992,7 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd5_1 * X6_01_unscaled, wd5_0 * X6_00),
                 ),
         );
-    store(&a[609], wd6_0.store());
+    a.write(609, wd6_0.store());
     let wd6_1 = (-qdr6)
         .madd(
             v6_0,
@@ -1002,8 +1003,8 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd5_1 * X6_00, wd5_0 * X6_01_unscaled)),
                 ),
         );
-    store(&a[610], wd6_1.store());
-    let wd5_3 = L::load(cpu, load(&a[581]));
+    a.write(610, wd6_1.store());
+    let wd5_3 = L::load(cpu, a.read(581));
     let wd6_3 = qdr6
         .madd(
             v6_4,
@@ -1014,7 +1015,7 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd5_4 * X6_01_unscaled, wd5_3 * X6_00),
                 ),
         );
-    store(&a[611], wd6_3.store());
+    a.write(611, wd6_3.store());
     let wd6_4 = (-qdr6)
         .madd(
             v6_3,
@@ -1025,34 +1026,34 @@ fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd5_4 * X6_00, wd5_3 * X6_01_unscaled)),
                 ),
         );
-    store(&a[612], wd6_4.store());
+    a.write(612, wd6_4.store());
     let ebar6_0 = w6_0 - v6_0;
-    store(&a[613], ebar6_0.store());
+    a.write(613, ebar6_0.store());
     let ebar6_1 = w6_1 - v6_1;
-    store(&a[614], ebar6_1.store());
+    a.write(614, ebar6_1.store());
     let ebar6_2 = w6_2 - v6_2;
-    store(&a[615], ebar6_2.store());
+    a.write(615, ebar6_2.store());
     let ebar6_3 = w6_3 - v6_3;
-    store(&a[616], ebar6_3.store());
+    a.write(616, ebar6_3.store());
     let ebar6_4 = w6_4 - v6_4;
-    store(&a[617], ebar6_4.store());
+    a.write(617, ebar6_4.store());
     let ebar6_5 = w6_5 - v6_5;
-    store(&a[618], ebar6_5.store());
-    let q7 = L::load(cpu, load(&a[96]));
+    a.write(618, ebar6_5.store());
+    let q7 = L::load(cpu, a.read(96));
     let sincos_q7 = q7.sin_cos();
     let X7_01_unscaled = sincos_q7.0;
-    store(&a[619], X7_01_unscaled.store());
+    a.write(619, X7_01_unscaled.store());
     let X7_00 = sincos_q7.1;
-    store(&a[620], X7_00.store());
+    a.write(620, X7_00.store());
     let X7_32_neg = L::c(cpu, 0.0000002791635878543396)
         .madd(X7_01_unscaled, L::c(cpu, 0.097) * X7_00);
-    store(&a[621], X7_32_neg.store());
+    a.write(621, X7_32_neg.store());
     let X7_42_neg = (-L::c(cpu, 0.097))
         .madd(X7_01_unscaled, L::c(cpu, 0.0000002791635878543396) * X7_00);
-    store(&a[622], X7_42_neg.store());
+    a.write(622, X7_42_neg.store());
 }
 /// Task 6 `up_7`: 181 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_6_fma(a) };
@@ -1061,44 +1062,44 @@ pub fn task_6(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_6_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qd_d7 = L::load(cpu, load(&a[99]));
-    let q_d7 = L::load(cpu, load(&a[98]));
-    let q7 = L::load(cpu, load(&a[96]));
-    let lambda7 = L::load(cpu, load(&a[208]));
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d7 = L::load(cpu, a.read(99));
+    let q_d7 = L::load(cpu, a.read(98));
+    let q7 = L::load(cpu, a.read(96));
+    let lambda7 = L::load(cpu, a.read(208));
     let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    let qdd_d7 = L::load(cpu, load(&a[100]));
-    let qd7 = L::load(cpu, load(&a[97]));
+    let qdd_d7 = L::load(cpu, a.read(100));
+    let qd7 = L::load(cpu, a.read(97));
     let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
     let s7 = qd7 - qdr7;
-    store(&a[624], s7.store());
-    let v6_0 = L::load(cpu, load(&a[593]));
-    let X7_00 = L::load(cpu, load(&a[620]));
+    a.write(624, s7.store());
+    let v6_0 = L::load(cpu, a.read(593));
+    let X7_00 = L::load(cpu, a.read(620));
     let v7_t1 = v6_0 * X7_00;
-    let v6_1 = L::load(cpu, load(&a[594]));
-    let X7_01_unscaled = L::load(cpu, load(&a[619]));
+    let v6_1 = L::load(cpu, a.read(594));
+    let X7_01_unscaled = L::load(cpu, a.read(619));
     let v7_t2 = v6_1 * X7_01_unscaled;
-    let v6_2 = L::load(cpu, load(&a[598]));
+    let v6_2 = L::load(cpu, a.read(598));
     let v7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_2 * X7_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(v7_t2, v7_t1),
         );
-    store(&a[625], v7_0.store());
+    a.write(625, v7_0.store());
     let v7_t3 = v6_0 * X7_01_unscaled;
     let v7_t4 = v6_1 * X7_00;
     let v7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(v6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(v7_t4, v7_t3));
     let v7_1 = -v7_t5;
-    store(&a[626], v7_1.store());
-    let v6_4 = L::load(cpu, load(&a[596]));
-    let v6_3 = L::load(cpu, load(&a[595]));
-    let X7_32_neg = L::load(cpu, load(&a[621]));
-    let v6_5 = L::load(cpu, load(&a[597]));
+    a.write(626, v7_1.store());
+    let v6_4 = L::load(cpu, a.read(596));
+    let v6_3 = L::load(cpu, a.read(595));
+    let X7_32_neg = L::load(cpu, a.read(621));
+    let v6_5 = L::load(cpu, a.read(597));
     let v7_3 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_5 * X7_01_unscaled,
@@ -1117,8 +1118,8 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[627], v7_3.store());
-    let X7_42_neg = L::load(cpu, load(&a[622]));
+    a.write(627, v7_3.store());
+    let X7_42_neg = L::load(cpu, a.read(622));
     let v7_4 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             v6_5 * X7_00,
@@ -1137,7 +1138,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[628], v7_4.store());
+    a.write(628, v7_4.store());
     let v7_5 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             v6_5,
@@ -1152,30 +1153,30 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[629], v7_5.store());
+    a.write(629, v7_5.store());
     let v7_2 = qd7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(v6_2, L::c(cpu, 0.9999999999932537) * v6_1));
-    store(&a[630], v7_2.store());
-    let w6_0 = L::load(cpu, load(&a[599]));
+    a.write(630, v7_2.store());
+    let w6_0 = L::load(cpu, a.read(599));
     let w7_t1 = w6_0 * X7_00;
-    let w6_1 = L::load(cpu, load(&a[600]));
+    let w6_1 = L::load(cpu, a.read(600));
     let w7_t2 = w6_1 * X7_01_unscaled;
-    let w6_2 = L::load(cpu, load(&a[605]));
+    let w6_2 = L::load(cpu, a.read(605));
     let w7_0 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w6_2 * X7_01_unscaled,
             (-L::c(cpu, 0.000003673205103346574)).madd(w7_t2, w7_t1),
         );
-    store(&a[631], w7_0.store());
+    a.write(631, w7_0.store());
     let w7_t3 = w6_0 * X7_01_unscaled;
     let w7_t4 = w6_1 * X7_00;
     let w7_1_neg = L::c(cpu, 0.9999999999932537)
         .madd(w6_2 * X7_00, L::c(cpu, 0.000003673205103346574).madd(w7_t4, w7_t3));
-    store(&a[632], w7_1_neg.store());
-    let w6_4 = L::load(cpu, load(&a[602]));
-    let w6_3 = L::load(cpu, load(&a[601]));
-    let w6_5 = L::load(cpu, load(&a[604]));
+    a.write(632, w7_1_neg.store());
+    let w6_4 = L::load(cpu, a.read(602));
+    let w6_3 = L::load(cpu, a.read(601));
+    let w6_5 = L::load(cpu, a.read(604));
     let w7_3 = (-L::c(cpu, 0.9999999999932537))
         .madd(
             w6_5 * X7_01_unscaled,
@@ -1222,23 +1223,23 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(w6_0, L::c(cpu, 0.0000002791635878543396) * w6_1),
                 ),
         );
-    store(&a[633], w7_t5.store());
+    a.write(633, w7_t5.store());
     let w7_t6 = L::c(cpu, 0.000003673205103346574) * w6_5;
-    store(&a[634], w7_t6.store());
+    a.write(634, w7_t6.store());
     let w7_5 = w7_t5 - w7_t6;
-    store(&a[635], w7_5.store());
+    a.write(635, w7_5.store());
     let w7_2 = qdr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(w6_2, L::c(cpu, 0.9999999999932537) * w6_1));
-    store(&a[636], w7_2.store());
-    let wd6_0 = L::load(cpu, load(&a[609]));
+    a.write(636, w7_2.store());
+    let wd6_0 = L::load(cpu, a.read(609));
     let wd7_t1 = wd6_0 * X7_00;
-    let wd6_1 = L::load(cpu, load(&a[610]));
+    let wd6_1 = L::load(cpu, a.read(610));
     let wd7_t2 = wd6_1 * X7_01_unscaled;
     let wd7_t3 = wd6_0 * X7_01_unscaled;
     let wd7_t4 = wd6_1 * X7_00;
-    let wd6_2 = L::load(cpu, load(&a[608]));
-    let wd6_4 = L::load(cpu, load(&a[612]));
+    let wd6_2 = L::load(cpu, a.read(608));
+    let wd6_4 = L::load(cpu, a.read(612));
     let wd7_t5 = L::c(cpu, 0.9999999999932537)
         .madd(
             wd6_4,
@@ -1249,16 +1250,16 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         .madd(wd6_0, L::c(cpu, 0.0000002791635878543396) * wd6_1),
                 ),
         );
-    store(&a[637], wd7_t5.store());
-    let wd6_5 = L::load(cpu, load(&a[607]));
+    a.write(637, wd7_t5.store());
+    let wd6_5 = L::load(cpu, a.read(607));
     let wd7_t6 = L::c(cpu, 0.000003673205103346574) * wd6_5;
-    store(&a[638], wd7_t6.store());
+    a.write(638, wd7_t6.store());
     let wd7_5 = wd7_t5 - wd7_t6;
-    store(&a[639], wd7_5.store());
+    a.write(639, wd7_5.store());
     let wd7_2 = qddr7
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(wd6_2, L::c(cpu, 0.9999999999932537) * wd6_1));
-    store(&a[640], wd7_2.store());
+    a.write(640, wd7_2.store());
     let wd7_0 = (-qdr7)
         .madd(
             v7_t5,
@@ -1268,7 +1269,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     (-L::c(cpu, 0.000003673205103346574)).madd(wd7_t2, wd7_t1),
                 ),
         );
-    store(&a[641], wd7_0.store());
+    a.write(641, wd7_0.store());
     let wd7_1_neg = qdr7
         .madd(
             v7_0,
@@ -1278,8 +1279,8 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                     L::c(cpu, 0.000003673205103346574).madd(wd7_t4, wd7_t3),
                 ),
         );
-    store(&a[642], wd7_1_neg.store());
-    let wd6_3 = L::load(cpu, load(&a[611]));
+    a.write(642, wd7_1_neg.store());
+    let wd6_3 = L::load(cpu, a.read(611));
     let wd7_3 = qdr7
         .madd(
             v7_4,
@@ -1302,7 +1303,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[643], wd7_3.store());
+    a.write(643, wd7_3.store());
     let wd7_4 = (-qdr7)
         .madd(
             v7_3,
@@ -1325,22 +1326,22 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN
                         ),
                 ),
         );
-    store(&a[644], wd7_4.store());
+    a.write(644, wd7_4.store());
     let ebar7_0 = w7_0 - v7_0;
-    store(&a[645], ebar7_0.store());
+    a.write(645, ebar7_0.store());
     let ebar7_1 = v7_t5 - w7_1_neg;
-    store(&a[646], ebar7_1.store());
+    a.write(646, ebar7_1.store());
     let ebar7_2 = w7_2 - v7_2;
-    store(&a[647], ebar7_2.store());
+    a.write(647, ebar7_2.store());
     let ebar7_3 = w7_3 - v7_3;
-    store(&a[648], ebar7_3.store());
+    a.write(648, ebar7_3.store());
     let ebar7_4 = w7_4 - v7_4;
-    store(&a[649], ebar7_4.store());
+    a.write(649, ebar7_4.store());
     let ebar7_5 = w7_5 - v7_5;
-    store(&a[650], ebar7_5.store());
+    a.write(650, ebar7_5.store());
 }
 /// Task 7 `cols_1`: 3 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 1's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_7_fma(a, update) };
@@ -1349,20 +1350,20 @@ pub fn task_7(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_7_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, load(&a[450]));
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let p1_3 = L::load(cpu, load(&a[116]));
+    let s1 = L::load(cpu, a.read(450));
+    let qddr1 = L::load(cpu, a.read(449));
+    let p1_3 = L::load(cpu, a.read(116));
     let adot1_3 = -(p1_3 * (qddr1 * s1));
-    store(&a[339], adot1_3.store());
+    a.write(339, adot1_3.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1373,7 +1374,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     }
 }
 /// Task 8 `cols_2`: 143 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 2's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_8(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_8_fma(a, update) };
@@ -1382,28 +1383,28 @@ pub fn task_8(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_8_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_8_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_8_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v2_0 = L::load(cpu, load(&a[466]));
+    let v2_0 = L::load(cpu, a.read(466));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, load(&a[468]));
+    let v2_1 = L::load(cpu, a.read(468));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
-    let v2_2 = L::load(cpu, load(&a[469]));
+    let v2_2 = L::load(cpu, a.read(469));
     let f2_1_t3 = L::c(cpu, 0.5) * v2_2;
-    let w2_2 = L::load(cpu, load(&a[472]));
+    let w2_2 = L::load(cpu, a.read(472));
     let f2_1_t4 = w2_2 * f2_1_t2;
-    let w2_1_unscaled = L::load(cpu, load(&a[471]));
+    let w2_1_unscaled = L::load(cpu, a.read(471));
     let f2_1_t5 = w2_1_unscaled * f2_1_t3;
     let f2_1_t6 = L::c(cpu, 0.9999999999932537) * f2_1_t5;
     let f2_1_t7 = w2_2 * f2_1_t1;
-    let w2_0_unscaled = L::load(cpu, load(&a[470]));
+    let w2_0_unscaled = L::load(cpu, a.read(470));
     let f2_1_t8 = w2_0_unscaled * f2_1_t3;
     let f2_1_t9 = L::c(cpu, 0.9999999999932537) * f2_1_t8;
     let f2_1_t10 = w2_1_unscaled * f2_1_t1;
@@ -1412,81 +1413,81 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t13 = L::c(cpu, 0.9999999999932537) * f2_1_t12;
     let f2_1_1 = f2_1_t7 - f2_1_t9;
     let f2_1_2 = f2_1_t11 + f2_1_t13;
-    let wd2_0 = L::load(cpu, load(&a[474]));
+    let wd2_0 = L::load(cpu, a.read(474));
     let f2_1_0 = wd2_0 - (f2_1_t4 + f2_1_t6);
-    let ebar2_1 = L::load(cpu, load(&a[477]));
+    let ebar2_1 = L::load(cpu, a.read(477));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let ebar2_2 = L::load(cpu, load(&a[478]));
+    let ebar2_2 = L::load(cpu, a.read(478));
     let adot2_1_t2 = ebar2_2 * f2_1_2;
-    let p2_1 = L::load(cpu, load(&a[130]));
-    let ebar2_0 = L::load(cpu, load(&a[476]));
+    let p2_1 = L::load(cpu, a.read(130));
+    let ebar2_0 = L::load(cpu, a.read(476));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
-    store(&a[353], adot2_1.store());
+    a.write(353, adot2_1.store());
     let f2_2_0 = f2_1_t6 - f2_1_t4;
-    let wd2_1 = L::load(cpu, load(&a[475]));
+    let wd2_1 = L::load(cpu, a.read(475));
     let f2_2_1 = wd2_1 + (f2_1_t7 + f2_1_t9);
     let adot2_2_t1 = ebar2_0 * f2_2_0;
-    let p2_2 = L::load(cpu, load(&a[131]));
+    let p2_2 = L::load(cpu, a.read(131));
     let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, adot2_2_t1) - adot2_1_t2);
-    store(&a[354], adot2_2.store());
-    let wd2_2 = L::load(cpu, load(&a[473]));
+    a.write(354, adot2_2.store());
+    let wd2_2 = L::load(cpu, a.read(473));
     let f2_3_2 = wd2_2 + (f2_1_t11 - f2_1_t13);
-    let p2_3 = L::load(cpu, load(&a[132]));
+    let p2_3 = L::load(cpu, a.read(132));
     let adot2_3 = p2_3 * (ebar2_2.madd(f2_3_2, -(adot2_1_t1 + adot2_2_t1)));
-    store(&a[355], adot2_3.store());
+    a.write(355, adot2_3.store());
     let f2_4_t1 = L::c(cpu, 0.9999999999932537) * (w2_1_unscaled * f2_1_t2);
     let f2_4_t2 = L::c(cpu, 0.9999999999932537) * (w2_0_unscaled * f2_1_t1);
     let f2_4_2_unscaled = f2_4_t1 - f2_4_t2;
     let f2_4_0 = L::c(cpu, 1.9999999999865075).madd(f2_1_t8, wd2_1);
     let f2_4_1 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t5, wd2_0);
-    let p2_4 = L::load(cpu, load(&a[133]));
+    let p2_4 = L::load(cpu, a.read(133));
     let adot2_4 = p2_4
         * (L::c(cpu, 2.0)
             .madd(ebar2_2 * f2_4_2_unscaled, ebar2_1.madd(f2_4_1, ebar2_0 * f2_4_0)));
-    store(&a[356], adot2_4.store());
+    a.write(356, adot2_4.store());
     let f2_5_t1 = w2_2 * f2_1_t3;
     let f2_5_1_unscaled = f2_4_t2 + f2_5_t1;
     let f2_5_0 = (-L::c(cpu, 1.9999999999865075)).madd(f2_1_t12, wd2_2);
     let f2_5_2 = (-L::c(cpu, 2.0)).madd(f2_1_t4, wd2_0);
-    let p2_5 = L::load(cpu, load(&a[134]));
+    let p2_5 = L::load(cpu, a.read(134));
     let adot2_5 = p2_5
         * (ebar2_2
             .madd(
                 f2_5_2,
                 L::c(cpu, 2.0).madd(ebar2_1 * f2_5_1_unscaled, ebar2_0 * f2_5_0),
             ));
-    store(&a[357], adot2_5.store());
+    a.write(357, adot2_5.store());
     let f2_6_0_unscaled = f2_4_t1 + f2_5_t1;
     let f2_6_1 = L::c(cpu, 1.9999999999865075).madd(f2_1_t10, wd2_2);
     let f2_6_2 = L::c(cpu, 2.0).madd(f2_1_t7, wd2_1);
-    let p2_6 = L::load(cpu, load(&a[135]));
+    let p2_6 = L::load(cpu, a.read(135));
     let adot2_6 = p2_6
         * (ebar2_2
             .madd(
                 f2_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar2_0 * f2_6_0_unscaled, ebar2_1 * f2_6_1),
             ));
-    store(&a[358], adot2_6.store());
-    let p2_7 = L::load(cpu, load(&a[136]));
-    let X2_00 = L::load(cpu, load(&a[452]));
+    a.write(358, adot2_6.store());
+    let p2_7 = L::load(cpu, a.read(136));
+    let X2_00 = L::load(cpu, a.read(452));
     let adot2_7 = p2_7
         * ((-L::c(cpu, 9.809999999933819))
             .madd(X2_00 * ebar2_2, L::c(cpu, 0.00003603414206382989) * ebar2_1));
-    store(&a[359], adot2_7.store());
-    let p2_8 = L::load(cpu, load(&a[137]));
-    let X2_01_unscaled = L::load(cpu, load(&a[451]));
+    a.write(359, adot2_7.store());
+    let p2_8 = L::load(cpu, a.read(137));
+    let X2_01_unscaled = L::load(cpu, a.read(451));
     let adot2_8 = p2_8
         * ((-L::c(cpu, 0.00003603414206382989))
             .madd(ebar2_0, L::c(cpu, 9.809999999933819) * (X2_01_unscaled * ebar2_2)));
-    store(&a[360], adot2_8.store());
-    let p2_9 = L::load(cpu, load(&a[138]));
+    a.write(360, adot2_8.store());
+    let p2_9 = L::load(cpu, a.read(138));
     let adot2_9 = p2_9
         * ((-L::c(cpu, 9.809999999933819))
             .madd(
                 X2_01_unscaled * ebar2_1,
                 L::c(cpu, 9.809999999933819) * (X2_00 * ebar2_0),
             ));
-    store(&a[361], adot2_9.store());
+    a.write(361, adot2_9.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1506,14 +1507,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a2_7 = L::load(cpu, load(&a[246]));
-    let a2_6 = L::load(cpu, load(&a[245]));
-    let a2_5 = L::load(cpu, load(&a[244]));
-    let a2_4 = L::load(cpu, load(&a[243]));
-    let a2_3 = L::load(cpu, load(&a[242]));
-    let a2_2 = L::load(cpu, load(&a[241]));
-    let a2_1 = L::load(cpu, load(&a[240]));
-    let a2_8 = L::load(cpu, load(&a[247]));
+    let a2_7 = L::load(cpu, a.read(246));
+    let a2_6 = L::load(cpu, a.read(245));
+    let a2_5 = L::load(cpu, a.read(244));
+    let a2_4 = L::load(cpu, a.read(243));
+    let a2_3 = L::load(cpu, a.read(242));
+    let a2_2 = L::load(cpu, a.read(241));
+    let a2_1 = L::load(cpu, a.read(240));
+    let a2_8 = L::load(cpu, a.read(247));
     let n3962 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_8 * X2_01_unscaled,
@@ -1535,8 +1536,8 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[656], n3962.store());
-    let a2_9 = L::load(cpu, load(&a[248]));
+    a.write(656, n3962.store());
+    let a2_9 = L::load(cpu, a.read(248));
     let n3975 = L::c(cpu, 9.809999999933819)
         .madd(
             a2_9 * X2_00,
@@ -1554,7 +1555,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[657], n3975.store());
+    a.write(657, n3975.store());
     let n3977 = (-L::c(cpu, 9.809999999933819))
         .madd(
             a2_9 * X2_01_unscaled,
@@ -1572,10 +1573,10 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[658], n3977.store());
+    a.write(658, n3977.store());
 }
 /// Task 9 `cols_3`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 3's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_9_fma(a, update) };
@@ -1584,104 +1585,104 @@ pub fn task_9(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_9_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, load(&a[497]));
+    let v3_0 = L::load(cpu, a.read(497));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, load(&a[498]));
+    let v3_1 = L::load(cpu, a.read(498));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, load(&a[502]));
+    let v3_2 = L::load(cpu, a.read(502));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, load(&a[499]));
+    let v3_3 = L::load(cpu, a.read(499));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, load(&a[500]));
+    let v3_4 = L::load(cpu, a.read(500));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let v3_5 = L::load(cpu, load(&a[501]));
+    let v3_5 = L::load(cpu, a.read(501));
     let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    let w3_2 = L::load(cpu, load(&a[507]));
+    let w3_2 = L::load(cpu, a.read(507));
     let f3_1_t7 = w3_2 * f3_1_t2;
-    let w3_1 = L::load(cpu, load(&a[504]));
+    let w3_1 = L::load(cpu, a.read(504));
     let f3_1_t8 = w3_1 * f3_1_t3;
     let f3_1_t9 = w3_2 * f3_1_t1;
-    let w3_0 = L::load(cpu, load(&a[503]));
+    let w3_0 = L::load(cpu, a.read(503));
     let f3_1_t10 = w3_0 * f3_1_t3;
     let f3_1_t11 = w3_1 * f3_1_t1;
     let f3_1_t12 = w3_0 * f3_1_t2;
     let f3_1_1 = f3_1_t9 + f3_1_t10;
     let f3_2_2 = f3_1_t11 + f3_1_t12;
-    let wd3_0 = L::load(cpu, load(&a[510]));
+    let wd3_0 = L::load(cpu, a.read(510));
     let f3_1_0 = wd3_0 + (f3_1_t8 - f3_1_t7);
-    let ebar3_1 = L::load(cpu, load(&a[515]));
+    let ebar3_1 = L::load(cpu, a.read(515));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_2 = L::load(cpu, load(&a[516]));
+    let ebar3_2 = L::load(cpu, a.read(516));
     let adot3_1_t2 = ebar3_2 * f3_2_2;
-    let p3_1 = L::load(cpu, load(&a[146]));
-    let ebar3_0 = L::load(cpu, load(&a[514]));
+    let p3_1 = L::load(cpu, a.read(146));
+    let ebar3_0 = L::load(cpu, a.read(514));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) - adot3_1_t2);
-    store(&a[369], adot3_1.store());
+    a.write(369, adot3_1.store());
     let f3_3_0 = f3_1_t7 + f3_1_t8;
-    let wd3_1 = L::load(cpu, load(&a[511]));
+    let wd3_1 = L::load(cpu, a.read(511));
     let f3_2_1 = wd3_1 + (f3_1_t9 - f3_1_t10);
     let adot3_2_t1 = ebar3_0 * f3_3_0;
-    let p3_2 = L::load(cpu, load(&a[147]));
+    let p3_2 = L::load(cpu, a.read(147));
     let adot3_2 = p3_2 * (adot3_1_t2 + (ebar3_1.madd(f3_2_1, -adot3_2_t1)));
-    store(&a[370], adot3_2.store());
-    let wd3_2 = L::load(cpu, load(&a[509]));
+    a.write(370, adot3_2.store());
+    let wd3_2 = L::load(cpu, a.read(509));
     let f3_3_2 = wd3_2 + (f3_1_t12 - f3_1_t11);
-    let p3_3 = L::load(cpu, load(&a[148]));
+    let p3_3 = L::load(cpu, a.read(148));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, adot3_2_t1 - adot3_1_t1));
-    store(&a[371], adot3_3.store());
+    a.write(371, adot3_3.store());
     let f3_4_t1 = w3_1 * f3_1_t2;
     let f3_4_t2 = w3_0 * f3_1_t1;
     let f3_4_2_unscaled = f3_4_t2 - f3_4_t1;
     let f3_4_0 = (-L::c(cpu, 2.0)).madd(f3_1_t10, wd3_1);
     let f3_4_1 = L::c(cpu, 2.0).madd(f3_1_t8, wd3_0);
-    let p3_4 = L::load(cpu, load(&a[149]));
+    let p3_4 = L::load(cpu, a.read(149));
     let adot3_4 = p3_4
         * (L::c(cpu, 2.0)
             .madd(ebar3_2 * f3_4_2_unscaled, ebar3_1.madd(f3_4_1, ebar3_0 * f3_4_0)));
-    store(&a[372], adot3_4.store());
+    a.write(372, adot3_4.store());
     let f3_5_t1 = w3_2 * f3_1_t3;
     let f3_5_1_unscaled = f3_5_t1 - f3_4_t2;
     let f3_5_0 = L::c(cpu, 2.0).madd(f3_1_t12, wd3_2);
     let f3_5_2 = (-L::c(cpu, 2.0)).madd(f3_1_t7, wd3_0);
-    let p3_5 = L::load(cpu, load(&a[150]));
+    let p3_5 = L::load(cpu, a.read(150));
     let adot3_5 = p3_5
         * (ebar3_2
             .madd(
                 f3_5_2,
                 L::c(cpu, 2.0).madd(ebar3_1 * f3_5_1_unscaled, ebar3_0 * f3_5_0),
             ));
-    store(&a[373], adot3_5.store());
+    a.write(373, adot3_5.store());
     let f3_6_0_unscaled = f3_4_t1 - f3_5_t1;
     let f3_6_1 = (-L::c(cpu, 2.0)).madd(f3_1_t11, wd3_2);
     let f3_6_2 = L::c(cpu, 2.0).madd(f3_1_t9, wd3_1);
-    let p3_6 = L::load(cpu, load(&a[151]));
+    let p3_6 = L::load(cpu, a.read(151));
     let adot3_6 = p3_6
         * (ebar3_2
             .madd(
                 f3_6_2,
                 ebar3_1.madd(f3_6_1, L::c(cpu, 2.0) * (ebar3_0 * f3_6_0_unscaled)),
             ));
-    store(&a[374], adot3_6.store());
+    a.write(374, adot3_6.store());
     let f3_7_3_unscaled = f3_4_t1 + f3_5_t1;
-    let wd3_5 = L::load(cpu, load(&a[508]));
+    let wd3_5 = L::load(cpu, a.read(508));
     let f3_7_1 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, 2.0) * (w3_1 * f3_1_t4)) - wd3_5;
-    let wd3_4 = L::load(cpu, load(&a[513]));
+    let wd3_4 = L::load(cpu, a.read(513));
     let f3_7_2 = wd3_4
         + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
-    let p3_7 = L::load(cpu, load(&a[152]));
-    let ebar2_0 = L::load(cpu, load(&a[476]));
-    let ebar3_4 = L::load(cpu, load(&a[518]));
-    let ebar3_3 = L::load(cpu, load(&a[517]));
+    let p3_7 = L::load(cpu, a.read(152));
+    let ebar2_0 = L::load(cpu, a.read(476));
+    let ebar3_4 = L::load(cpu, a.read(518));
+    let ebar3_3 = L::load(cpu, a.read(517));
     let adot3_7 = p3_7
         * ((-L::c(cpu, 0.000001076249095280546))
             .madd(
@@ -1696,12 +1697,12 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[375], adot3_7.store());
+    a.write(375, adot3_7.store());
     let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    let wd3_3 = L::load(cpu, load(&a[512]));
+    let wd3_3 = L::load(cpu, a.read(512));
     let f3_8_2 = (-L::c(cpu, 2.0))
         .madd(w3_1 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
-    let p3_8 = L::load(cpu, load(&a[153]));
+    let p3_8 = L::load(cpu, a.read(153));
     let adot3_8 = p3_8
         * (L::c(cpu, 0.000001076249095280546)
             .madd(
@@ -1713,9 +1714,9 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                             .madd(f3_6_1, (-ebar3_0).madd(f3_7_1, ebar3_2 * f3_8_2)),
                     ),
             ));
-    store(&a[376], adot3_8.store());
+    a.write(376, adot3_8.store());
     let f3_9_5_unscaled = f3_4_t1 + f3_4_t2;
-    let p3_9 = L::load(cpu, load(&a[154]));
+    let p3_9 = L::load(cpu, a.read(154));
     let adot3_9 = p3_9
         * ((-L::c(cpu, 0.000002152498190561092))
             .madd(
@@ -1726,12 +1727,12 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar3_3.madd(f3_6_2, -(ebar3_1.madd(f3_8_2, ebar3_0 * f3_7_2))),
                     ),
             ));
-    store(&a[377], adot3_9.store());
-    let p3_10 = L::load(cpu, load(&a[155]));
+    a.write(377, adot3_9.store());
+    let p3_10 = L::load(cpu, a.read(155));
     let adot3_10 = p3_10
         * ((-L::c(cpu, 0.000001076249095280546))
             .madd(ebar2_0 * f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
-    store(&a[378], adot3_10.store());
+    a.write(378, adot3_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -1751,14 +1752,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a3_7 = L::load(cpu, load(&a[262]));
-    let a3_6 = L::load(cpu, load(&a[261]));
-    let a3_5 = L::load(cpu, load(&a[260]));
-    let a3_4 = L::load(cpu, load(&a[259]));
-    let a3_2 = L::load(cpu, load(&a[257]));
-    let a3_1 = L::load(cpu, load(&a[256]));
-    let a3_3 = L::load(cpu, load(&a[258]));
-    let a3_8 = L::load(cpu, load(&a[263]));
+    let a3_7 = L::load(cpu, a.read(262));
+    let a3_6 = L::load(cpu, a.read(261));
+    let a3_5 = L::load(cpu, a.read(260));
+    let a3_4 = L::load(cpu, a.read(259));
+    let a3_2 = L::load(cpu, a.read(257));
+    let a3_1 = L::load(cpu, a.read(256));
+    let a3_3 = L::load(cpu, a.read(258));
+    let a3_8 = L::load(cpu, a.read(263));
     let n3801 = a3_8
         .madd(
             f3_8_2,
@@ -1780,8 +1781,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[672], n3801.store());
-    let a3_9 = L::load(cpu, load(&a[264]));
+    a.write(672, n3801.store());
+    let a3_9 = L::load(cpu, a.read(264));
     let n3817 = (-a3_9)
         .madd(
             f3_7_2,
@@ -1800,7 +1801,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[673], n3817.store());
+    a.write(673, n3817.store());
     let n3818 = (-a3_9)
         .madd(
             f3_8_2,
@@ -1818,8 +1819,8 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[674], n3818.store());
-    let a3_10 = L::load(cpu, load(&a[265]));
+    a.write(674, n3818.store());
+    let a3_10 = L::load(cpu, a.read(265));
     let n3828 = (-a3_10)
         .madd(
             f3_8_2,
@@ -1829,7 +1830,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a3_7 * f3_7_3_unscaled, a3_8 * f3_6_1)),
                 ),
         );
-    store(&a[675], n3828.store());
+    a.write(675, n3828.store());
     let n3829 = a3_10
         .madd(
             f3_7_2,
@@ -1839,17 +1840,17 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
                 ),
         );
-    store(&a[676], n3829.store());
+    a.write(676, n3829.store());
     let n3830 = (-a3_10)
         .madd(
             f3_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a3_9 * f3_9_5_unscaled, (-a3_7).madd(f3_4_0, a3_8 * f3_4_1)),
         );
-    store(&a[677], n3830.store());
+    a.write(677, n3830.store());
 }
 /// Task 10 `cols_4`: 207 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 4's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_10_fma(a, update) };
@@ -1858,107 +1859,107 @@ pub fn task_10(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_10_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v4_0 = L::load(cpu, load(&a[529]));
+    let v4_0 = L::load(cpu, a.read(529));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, load(&a[530]));
+    let v4_1 = L::load(cpu, a.read(530));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, load(&a[534]));
+    let v4_2 = L::load(cpu, a.read(534));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, load(&a[531]));
+    let v4_3 = L::load(cpu, a.read(531));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_4 = L::load(cpu, load(&a[532]));
+    let v4_4 = L::load(cpu, a.read(532));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_4;
-    let v4_5 = L::load(cpu, load(&a[533]));
+    let v4_5 = L::load(cpu, a.read(533));
     let f4_1_t6 = L::c(cpu, 0.5) * v4_5;
-    let w4_2 = L::load(cpu, load(&a[540]));
+    let w4_2 = L::load(cpu, a.read(540));
     let f4_1_t7 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, load(&a[536]));
+    let w4_1 = L::load(cpu, a.read(536));
     let f4_1_t8 = w4_1 * f4_1_t3;
     let f4_1_t9 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, load(&a[535]));
+    let w4_0 = L::load(cpu, a.read(535));
     let f4_1_t10 = w4_0 * f4_1_t3;
     let f4_1_t11 = w4_1 * f4_1_t1;
     let f4_1_t12 = w4_0 * f4_1_t2;
     let f4_1_1 = f4_1_t9 + f4_1_t10;
     let f4_2_2 = f4_1_t11 + f4_1_t12;
-    let wd4_0 = L::load(cpu, load(&a[545]));
+    let wd4_0 = L::load(cpu, a.read(545));
     let f4_1_0 = wd4_0 + (f4_1_t8 - f4_1_t7);
-    let ebar4_1 = L::load(cpu, load(&a[550]));
+    let ebar4_1 = L::load(cpu, a.read(550));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, load(&a[551]));
+    let ebar4_2 = L::load(cpu, a.read(551));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
-    let p4_1 = L::load(cpu, load(&a[162]));
-    let ebar4_0 = L::load(cpu, load(&a[549]));
+    let p4_1 = L::load(cpu, a.read(162));
+    let ebar4_0 = L::load(cpu, a.read(549));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
-    store(&a[385], adot4_1.store());
+    a.write(385, adot4_1.store());
     let f4_3_0 = f4_1_t7 + f4_1_t8;
-    let wd4_1 = L::load(cpu, load(&a[546]));
+    let wd4_1 = L::load(cpu, a.read(546));
     let f4_2_1 = wd4_1 + (f4_1_t9 - f4_1_t10);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
-    let p4_2 = L::load(cpu, load(&a[163]));
+    let p4_2 = L::load(cpu, a.read(163));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
-    store(&a[386], adot4_2.store());
-    let wd4_2 = L::load(cpu, load(&a[544]));
+    a.write(386, adot4_2.store());
+    let wd4_2 = L::load(cpu, a.read(544));
     let f4_3_2 = wd4_2 + (f4_1_t12 - f4_1_t11);
-    let p4_3 = L::load(cpu, load(&a[164]));
+    let p4_3 = L::load(cpu, a.read(164));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
-    store(&a[387], adot4_3.store());
+    a.write(387, adot4_3.store());
     let f4_4_t1 = w4_1 * f4_1_t2;
     let f4_4_t2 = w4_0 * f4_1_t1;
     let f4_4_2_unscaled = f4_4_t2 - f4_4_t1;
     let f4_4_0 = (-L::c(cpu, 2.0)).madd(f4_1_t10, wd4_1);
     let f4_4_1 = L::c(cpu, 2.0).madd(f4_1_t8, wd4_0);
-    let p4_4 = L::load(cpu, load(&a[165]));
+    let p4_4 = L::load(cpu, a.read(165));
     let adot4_4 = p4_4
         * (L::c(cpu, 2.0)
             .madd(ebar4_2 * f4_4_2_unscaled, ebar4_1.madd(f4_4_1, ebar4_0 * f4_4_0)));
-    store(&a[388], adot4_4.store());
+    a.write(388, adot4_4.store());
     let f4_5_t1 = w4_2 * f4_1_t3;
     let f4_5_1_unscaled = f4_5_t1 - f4_4_t2;
     let f4_5_0 = L::c(cpu, 2.0).madd(f4_1_t12, wd4_2);
     let f4_5_2 = (-L::c(cpu, 2.0)).madd(f4_1_t7, wd4_0);
-    let p4_5 = L::load(cpu, load(&a[166]));
+    let p4_5 = L::load(cpu, a.read(166));
     let adot4_5 = p4_5
         * (ebar4_2
             .madd(
                 f4_5_2,
                 L::c(cpu, 2.0).madd(ebar4_1 * f4_5_1_unscaled, ebar4_0 * f4_5_0),
             ));
-    store(&a[389], adot4_5.store());
+    a.write(389, adot4_5.store());
     let f4_6_0_unscaled = f4_4_t1 - f4_5_t1;
     let f4_6_t1 = L::c(cpu, 2.0) * f4_1_t11;
     let f4_6_1 = wd4_2 - f4_6_t1;
     let f4_6_2 = L::c(cpu, 2.0).madd(f4_1_t9, wd4_1);
-    let p4_6 = L::load(cpu, load(&a[167]));
+    let p4_6 = L::load(cpu, a.read(167));
     let adot4_6 = p4_6
         * (ebar4_2
             .madd(
                 f4_6_2,
                 ebar4_1.madd(f4_6_1, L::c(cpu, 2.0) * (ebar4_0 * f4_6_0_unscaled)),
             ));
-    store(&a[390], adot4_6.store());
+    a.write(390, adot4_6.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
     let f4_7_t1 = (-L::c(cpu, 2.0))
         .madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_1 * f4_1_t4));
-    let wd4_t5 = L::load(cpu, load(&a[541]));
-    let wd4_t6 = L::load(cpu, load(&a[542]));
+    let wd4_t5 = L::load(cpu, a.read(541));
+    let wd4_t6 = L::load(cpu, a.read(542));
     let f4_7_1 = f4_7_t1 + (wd4_t6 - wd4_t5);
-    let wd4_4 = L::load(cpu, load(&a[548]));
+    let wd4_4 = L::load(cpu, a.read(548));
     let f4_7_2 = wd4_4
         + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
-    let p4_7 = L::load(cpu, load(&a[168]));
-    let ebar4_5 = L::load(cpu, load(&a[554]));
-    let ebar4_4 = L::load(cpu, load(&a[553]));
-    let ebar4_3 = L::load(cpu, load(&a[552]));
+    let p4_7 = L::load(cpu, a.read(168));
+    let ebar4_5 = L::load(cpu, a.read(554));
+    let ebar4_4 = L::load(cpu, a.read(553));
+    let ebar4_3 = L::load(cpu, a.read(552));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1973,15 +1974,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[391], adot4_7.store());
+    a.write(391, adot4_7.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    let wd4_5 = L::load(cpu, load(&a[543]));
+    let wd4_5 = L::load(cpu, a.read(543));
     let f4_8_0 = wd4_5 - f4_7_t1;
-    let wd4_3 = L::load(cpu, load(&a[547]));
+    let wd4_3 = L::load(cpu, a.read(547));
     let f4_8_2 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t6, L::c(cpu, 2.0) * (w4_2 * f4_1_t5)) - wd4_3;
     let f4_8_3 = f4_6_t1 - wd4_2;
-    let p4_8 = L::load(cpu, load(&a[169]));
+    let p4_8 = L::load(cpu, a.read(169));
     let adot4_8 = p4_8
         * (ebar4_5
             .madd(
@@ -1992,9 +1993,9 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar4_3.madd(f4_8_3, ebar4_2.madd(f4_8_2, ebar4_0 * f4_8_0)),
                     ),
             ));
-    store(&a[392], adot4_8.store());
+    a.write(392, adot4_8.store());
     let f4_9_5_unscaled = f4_4_t1 + f4_4_t2;
-    let p4_9 = L::load(cpu, load(&a[170]));
+    let p4_9 = L::load(cpu, a.read(170));
     let adot4_9 = p4_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2005,11 +2006,11 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar4_3.madd(f4_6_2, -(ebar4_1.madd(f4_8_2, ebar4_0 * f4_7_2))),
                     ),
             ));
-    store(&a[393], adot4_9.store());
-    let p4_10 = L::load(cpu, load(&a[171]));
+    a.write(393, adot4_9.store());
+    let p4_10 = L::load(cpu, a.read(171));
     let adot4_10 = p4_10
         * (ebar4_5.madd(f4_8_0, (-ebar4_3).madd(f4_8_2, ebar4_4 * f4_7_2)));
-    store(&a[394], adot4_10.store());
+    a.write(394, adot4_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -2029,14 +2030,14 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a4_7 = L::load(cpu, load(&a[278]));
-    let a4_6 = L::load(cpu, load(&a[277]));
-    let a4_5 = L::load(cpu, load(&a[276]));
-    let a4_4 = L::load(cpu, load(&a[275]));
-    let a4_2 = L::load(cpu, load(&a[273]));
-    let a4_1 = L::load(cpu, load(&a[272]));
-    let a4_3 = L::load(cpu, load(&a[274]));
-    let a4_8 = L::load(cpu, load(&a[279]));
+    let a4_7 = L::load(cpu, a.read(278));
+    let a4_6 = L::load(cpu, a.read(277));
+    let a4_5 = L::load(cpu, a.read(276));
+    let a4_4 = L::load(cpu, a.read(275));
+    let a4_2 = L::load(cpu, a.read(273));
+    let a4_1 = L::load(cpu, a.read(272));
+    let a4_3 = L::load(cpu, a.read(274));
+    let a4_8 = L::load(cpu, a.read(279));
     let n3637 = a4_8
         .madd(
             f4_8_2,
@@ -2058,8 +2059,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[688], n3637.store());
-    let a4_9 = L::load(cpu, load(&a[280]));
+    a.write(688, n3637.store());
+    let a4_9 = L::load(cpu, a.read(280));
     let n3652 = (-a4_9)
         .madd(
             f4_7_2,
@@ -2078,7 +2079,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[689], n3652.store());
+    a.write(689, n3652.store());
     let n3653 = (-a4_9)
         .madd(
             f4_8_2,
@@ -2096,8 +2097,8 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[690], n3653.store());
-    let a4_10 = L::load(cpu, load(&a[281]));
+    a.write(690, n3653.store());
+    let a4_10 = L::load(cpu, a.read(281));
     let n3662 = (-a4_10)
         .madd(
             f4_8_2,
@@ -2107,7 +2108,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_8_3),
                 ),
         );
-    store(&a[691], n3662.store());
+    a.write(691, n3662.store());
     let n3663 = a4_10
         .madd(
             f4_7_2,
@@ -2117,17 +2118,17 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    store(&a[692], n3663.store());
+    a.write(692, n3663.store());
     let n3664 = a4_10
         .madd(
             f4_8_0,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    store(&a[693], n3664.store());
+    a.write(693, n3664.store());
 }
 /// Task 11 `cols_5`: 226 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 5's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_11_fma(a, update) };
@@ -2136,36 +2137,36 @@ pub fn task_11(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_11_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, load(&a[561]));
+    let v5_0 = L::load(cpu, a.read(561));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, load(&a[562]));
+    let v5_1 = L::load(cpu, a.read(562));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, load(&a[566]));
+    let v5_2 = L::load(cpu, a.read(566));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, load(&a[563]));
+    let v5_3 = L::load(cpu, a.read(563));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, load(&a[564]));
+    let v5_4 = L::load(cpu, a.read(564));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let v5_5 = L::load(cpu, load(&a[565]));
+    let v5_5 = L::load(cpu, a.read(565));
     let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    let w5_t6 = L::load(cpu, load(&a[572]));
-    let w5_t5 = L::load(cpu, load(&a[571]));
+    let w5_t6 = L::load(cpu, a.read(572));
+    let w5_t5 = L::load(cpu, a.read(571));
     let f5_1_t7 = w5_t6 - w5_t5;
-    let w5_2 = L::load(cpu, load(&a[574]));
+    let w5_2 = L::load(cpu, a.read(574));
     let f5_1_t8 = w5_2 * f5_1_t2;
-    let w5_1 = L::load(cpu, load(&a[568]));
+    let w5_1 = L::load(cpu, a.read(568));
     let f5_1_t9 = w5_1 * f5_1_t3;
     let f5_1_t10 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, load(&a[567]));
+    let w5_0 = L::load(cpu, a.read(567));
     let f5_1_t11 = w5_0 * f5_1_t3;
     let f5_1_t12 = w5_1 * f5_1_t1;
     let f5_1_t13 = w5_0 * f5_1_t2;
@@ -2173,70 +2174,70 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f5_1_t15 = w5_0 * f5_1_t6;
     let f5_1_1 = f5_1_t10 + f5_1_t11;
     let f5_2_2 = f5_1_t12 + f5_1_t13;
-    let wd5_0 = L::load(cpu, load(&a[579]));
+    let wd5_0 = L::load(cpu, a.read(579));
     let f5_1_0 = wd5_0 + (f5_1_t9 - f5_1_t8);
-    let ebar5_1 = L::load(cpu, load(&a[584]));
+    let ebar5_1 = L::load(cpu, a.read(584));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, load(&a[585]));
+    let ebar5_2 = L::load(cpu, a.read(585));
     let adot5_1_t2 = ebar5_2 * f5_2_2;
-    let p5_1 = L::load(cpu, load(&a[178]));
-    let ebar5_0 = L::load(cpu, load(&a[583]));
+    let p5_1 = L::load(cpu, a.read(178));
+    let ebar5_0 = L::load(cpu, a.read(583));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) - adot5_1_t2);
-    store(&a[401], adot5_1.store());
+    a.write(401, adot5_1.store());
     let f5_3_0 = f5_1_t8 + f5_1_t9;
-    let wd5_1 = L::load(cpu, load(&a[580]));
+    let wd5_1 = L::load(cpu, a.read(580));
     let f5_2_1 = wd5_1 + (f5_1_t10 - f5_1_t11);
     let adot5_2_t1 = ebar5_0 * f5_3_0;
-    let p5_2 = L::load(cpu, load(&a[179]));
+    let p5_2 = L::load(cpu, a.read(179));
     let adot5_2 = p5_2 * (adot5_1_t2 + (ebar5_1.madd(f5_2_1, -adot5_2_t1)));
-    store(&a[402], adot5_2.store());
-    let wd5_2 = L::load(cpu, load(&a[578]));
+    a.write(402, adot5_2.store());
+    let wd5_2 = L::load(cpu, a.read(578));
     let f5_3_2 = wd5_2 + (f5_1_t13 - f5_1_t12);
-    let p5_3 = L::load(cpu, load(&a[180]));
+    let p5_3 = L::load(cpu, a.read(180));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, adot5_2_t1 - adot5_1_t1));
-    store(&a[403], adot5_3.store());
+    a.write(403, adot5_3.store());
     let f5_4_t1 = w5_1 * f5_1_t2;
     let f5_4_t2 = w5_0 * f5_1_t1;
     let f5_4_2_unscaled = f5_4_t2 - f5_4_t1;
     let f5_4_0 = (-L::c(cpu, 2.0)).madd(f5_1_t11, wd5_1);
     let f5_4_1 = L::c(cpu, 2.0).madd(f5_1_t9, wd5_0);
-    let p5_4 = L::load(cpu, load(&a[181]));
+    let p5_4 = L::load(cpu, a.read(181));
     let adot5_4 = p5_4
         * (L::c(cpu, 2.0)
             .madd(ebar5_2 * f5_4_2_unscaled, ebar5_1.madd(f5_4_1, ebar5_0 * f5_4_0)));
-    store(&a[404], adot5_4.store());
+    a.write(404, adot5_4.store());
     let f5_5_t1 = w5_2 * f5_1_t3;
     let f5_5_1_unscaled = f5_5_t1 - f5_4_t2;
     let f5_5_0 = L::c(cpu, 2.0).madd(f5_1_t13, wd5_2);
     let f5_5_2 = (-L::c(cpu, 2.0)).madd(f5_1_t8, wd5_0);
-    let p5_5 = L::load(cpu, load(&a[182]));
+    let p5_5 = L::load(cpu, a.read(182));
     let adot5_5 = p5_5
         * (ebar5_2
             .madd(
                 f5_5_2,
                 L::c(cpu, 2.0).madd(ebar5_1 * f5_5_1_unscaled, ebar5_0 * f5_5_0),
             ));
-    store(&a[405], adot5_5.store());
+    a.write(405, adot5_5.store());
     let f5_6_0_unscaled = f5_4_t1 - f5_5_t1;
     let f5_6_t1 = L::c(cpu, 2.0) * f5_1_t12;
     let f5_6_1 = wd5_2 - f5_6_t1;
     let f5_6_2 = L::c(cpu, 2.0).madd(f5_1_t10, wd5_1);
-    let p5_6 = L::load(cpu, load(&a[183]));
+    let p5_6 = L::load(cpu, a.read(183));
     let adot5_6 = p5_6
         * (ebar5_2
             .madd(
                 f5_6_2,
                 ebar5_1.madd(f5_6_1, L::c(cpu, 2.0) * (ebar5_0 * f5_6_0_unscaled)),
             ));
-    store(&a[406], adot5_6.store());
+    a.write(406, adot5_6.store());
     let f5_7_3_unscaled = f5_4_t1 + f5_5_t1;
     let f5_7_t1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, 2.0) * (w5_1 * f5_1_t4));
-    let wd5_t5 = L::load(cpu, load(&a[575]));
-    let wd5_t6 = L::load(cpu, load(&a[576]));
+    let wd5_t5 = L::load(cpu, a.read(575));
+    let wd5_t6 = L::load(cpu, a.read(576));
     let f5_7_1 = f5_7_t1 + (wd5_t6 - wd5_t5);
-    let wd5_4 = L::load(cpu, load(&a[582]));
-    let w5_5 = L::load(cpu, load(&a[573]));
+    let wd5_4 = L::load(cpu, a.read(582));
+    let w5_5 = L::load(cpu, a.read(573));
     let f5_7_2 = wd5_4
         + (f5_1_t1
             .madd(
@@ -2244,10 +2245,10 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                 (-L::c(cpu, 2.0))
                     .madd(f5_1_t15, L::c(cpu, 2.0).madd(f5_1_t14, w5_5 * f5_1_t1)),
             ));
-    let p5_7 = L::load(cpu, load(&a[184]));
-    let ebar5_5 = L::load(cpu, load(&a[588]));
-    let ebar5_4 = L::load(cpu, load(&a[587]));
-    let ebar5_3 = L::load(cpu, load(&a[586]));
+    let p5_7 = L::load(cpu, a.read(184));
+    let ebar5_5 = L::load(cpu, a.read(588));
+    let ebar5_4 = L::load(cpu, a.read(587));
+    let ebar5_3 = L::load(cpu, a.read(586));
     let adot5_7 = p5_7
         * ((-ebar5_5)
             .madd(
@@ -2262,11 +2263,11 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[407], adot5_7.store());
+    a.write(407, adot5_7.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let wd5_5 = L::load(cpu, load(&a[577]));
+    let wd5_5 = L::load(cpu, a.read(577));
     let f5_8_0 = wd5_5 - f5_7_t1;
-    let wd5_3 = L::load(cpu, load(&a[581]));
+    let wd5_3 = L::load(cpu, a.read(581));
     let f5_8_2 = (-w5_5)
         .madd(
             f5_1_t2,
@@ -2277,7 +2278,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                 ),
         ) - wd5_3;
     let f5_8_3 = f5_6_t1 - wd5_2;
-    let p5_8 = L::load(cpu, load(&a[185]));
+    let p5_8 = L::load(cpu, a.read(185));
     let adot5_8 = p5_8
         * (ebar5_5
             .madd(
@@ -2288,9 +2289,9 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar5_3.madd(f5_8_3, ebar5_2.madd(f5_8_2, ebar5_0 * f5_8_0)),
                     ),
             ));
-    store(&a[408], adot5_8.store());
+    a.write(408, adot5_8.store());
     let f5_9_5_unscaled = f5_4_t1 + f5_4_t2;
-    let p5_9 = L::load(cpu, load(&a[186]));
+    let p5_9 = L::load(cpu, a.read(186));
     let adot5_9 = p5_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2301,17 +2302,17 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar5_3.madd(f5_6_2, -(ebar5_1.madd(f5_8_2, ebar5_0 * f5_7_2))),
                     ),
             ));
-    store(&a[409], adot5_9.store());
+    a.write(409, adot5_9.store());
     let f5_10_0 = f5_1_t5.madd(f5_1_t7, w5_5 * f5_1_t5);
     let f5_10_4 = L::c(cpu, 2.0).madd(f5_1_t14 - f5_1_t15, wd5_4);
-    let p5_10 = L::load(cpu, load(&a[187]));
+    let p5_10 = L::load(cpu, a.read(187));
     let adot5_10 = p5_10
         * (ebar5_5
             .madd(
                 f5_8_0,
                 ebar5_4.madd(f5_10_4, (-ebar5_3).madd(f5_8_2, ebar5_0 * f5_10_0)),
             ));
-    store(&a[410], adot5_10.store());
+    a.write(410, adot5_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -2331,14 +2332,14 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a5_7 = L::load(cpu, load(&a[294]));
-    let a5_6 = L::load(cpu, load(&a[293]));
-    let a5_5 = L::load(cpu, load(&a[292]));
-    let a5_4 = L::load(cpu, load(&a[291]));
-    let a5_2 = L::load(cpu, load(&a[289]));
-    let a5_1 = L::load(cpu, load(&a[288]));
-    let a5_3 = L::load(cpu, load(&a[290]));
-    let a5_8 = L::load(cpu, load(&a[295]));
+    let a5_7 = L::load(cpu, a.read(294));
+    let a5_6 = L::load(cpu, a.read(293));
+    let a5_5 = L::load(cpu, a.read(292));
+    let a5_4 = L::load(cpu, a.read(291));
+    let a5_2 = L::load(cpu, a.read(289));
+    let a5_1 = L::load(cpu, a.read(288));
+    let a5_3 = L::load(cpu, a.read(290));
+    let a5_8 = L::load(cpu, a.read(295));
     let n3497 = a5_8
         .madd(
             f5_8_2,
@@ -2360,8 +2361,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[704], n3497.store());
-    let a5_9 = L::load(cpu, load(&a[296]));
+    a.write(704, n3497.store());
+    let a5_9 = L::load(cpu, a.read(296));
     let n3513 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2379,8 +2380,8 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[705], n3513.store());
-    let a5_10 = L::load(cpu, load(&a[297]));
+    a.write(705, n3513.store());
+    let a5_10 = L::load(cpu, a.read(297));
     let n3523 = a5_10
         .madd(
             f5_10_0,
@@ -2403,7 +2404,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[706], n3523.store());
+    a.write(706, n3523.store());
     let n3524 = (-a5_10)
         .madd(
             f5_8_2,
@@ -2413,7 +2414,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_7 * f5_7_3_unscaled, a5_8 * f5_8_3),
                 ),
         );
-    store(&a[707], n3524.store());
+    a.write(707, n3524.store());
     let n3525 = a5_10
         .madd(
             f5_10_4,
@@ -2423,17 +2424,17 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    store(&a[708], n3525.store());
+    a.write(708, n3525.store());
     let n3526 = a5_10
         .madd(
             f5_8_0,
             (-L::c(cpu, 2.0))
                 .madd(a5_9 * f5_9_5_unscaled, (-a5_7).madd(f5_4_0, a5_8 * f5_4_1)),
         );
-    store(&a[709], n3526.store());
+    a.write(709, n3526.store());
 }
 /// Task 12 `cols_6`: 244 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 6's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_12_fma(a, update) };
@@ -2442,36 +2443,36 @@ pub fn task_12(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_12_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v6_0 = L::load(cpu, load(&a[593]));
+    let v6_0 = L::load(cpu, a.read(593));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, load(&a[594]));
+    let v6_1 = L::load(cpu, a.read(594));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, load(&a[598]));
+    let v6_2 = L::load(cpu, a.read(598));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, load(&a[595]));
+    let v6_3 = L::load(cpu, a.read(595));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let v6_4 = L::load(cpu, load(&a[596]));
+    let v6_4 = L::load(cpu, a.read(596));
     let f6_1_t5 = L::c(cpu, 0.5) * v6_4;
-    let v6_5 = L::load(cpu, load(&a[597]));
+    let v6_5 = L::load(cpu, a.read(597));
     let f6_1_t6 = L::c(cpu, 0.5) * v6_5;
-    let w6_t1 = L::load(cpu, load(&a[603]));
-    let w5_4 = L::load(cpu, load(&a[570]));
+    let w6_t1 = L::load(cpu, a.read(603));
+    let w5_4 = L::load(cpu, a.read(570));
     let f6_1_t7 = L::c(cpu, 0.9999999999932537).madd(w5_4, w6_t1);
-    let w6_2 = L::load(cpu, load(&a[605]));
+    let w6_2 = L::load(cpu, a.read(605));
     let f6_1_t8 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, load(&a[600]));
+    let w6_1 = L::load(cpu, a.read(600));
     let f6_1_t9 = w6_1 * f6_1_t3;
     let f6_1_t10 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, load(&a[599]));
+    let w6_0 = L::load(cpu, a.read(599));
     let f6_1_t11 = w6_0 * f6_1_t3;
     let f6_1_t12 = w6_1 * f6_1_t1;
     let f6_1_t13 = w6_0 * f6_1_t2;
@@ -2479,70 +2480,70 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f6_1_t15 = w6_0 * f6_1_t6;
     let f6_1_1 = f6_1_t10 + f6_1_t11;
     let f6_2_2 = f6_1_t12 + f6_1_t13;
-    let wd6_0 = L::load(cpu, load(&a[609]));
+    let wd6_0 = L::load(cpu, a.read(609));
     let f6_1_0 = wd6_0 + (f6_1_t9 - f6_1_t8);
-    let ebar6_1 = L::load(cpu, load(&a[614]));
+    let ebar6_1 = L::load(cpu, a.read(614));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let ebar6_2 = L::load(cpu, load(&a[615]));
+    let ebar6_2 = L::load(cpu, a.read(615));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
-    let p6_1 = L::load(cpu, load(&a[194]));
-    let ebar6_0 = L::load(cpu, load(&a[613]));
+    let p6_1 = L::load(cpu, a.read(194));
+    let ebar6_0 = L::load(cpu, a.read(613));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
-    store(&a[417], adot6_1.store());
+    a.write(417, adot6_1.store());
     let f6_3_0 = f6_1_t8 + f6_1_t9;
-    let wd6_1 = L::load(cpu, load(&a[610]));
+    let wd6_1 = L::load(cpu, a.read(610));
     let f6_2_1 = wd6_1 + (f6_1_t10 - f6_1_t11);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
-    let p6_2 = L::load(cpu, load(&a[195]));
+    let p6_2 = L::load(cpu, a.read(195));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
-    store(&a[418], adot6_2.store());
-    let wd6_2 = L::load(cpu, load(&a[608]));
+    a.write(418, adot6_2.store());
+    let wd6_2 = L::load(cpu, a.read(608));
     let f6_3_2 = wd6_2 + (f6_1_t13 - f6_1_t12);
-    let p6_3 = L::load(cpu, load(&a[196]));
+    let p6_3 = L::load(cpu, a.read(196));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
-    store(&a[419], adot6_3.store());
+    a.write(419, adot6_3.store());
     let f6_4_t1 = w6_1 * f6_1_t2;
     let f6_4_t2 = w6_0 * f6_1_t1;
     let f6_4_2_unscaled = f6_4_t2 - f6_4_t1;
     let f6_4_0 = (-L::c(cpu, 2.0)).madd(f6_1_t11, wd6_1);
     let f6_4_1 = L::c(cpu, 2.0).madd(f6_1_t9, wd6_0);
-    let p6_4 = L::load(cpu, load(&a[197]));
+    let p6_4 = L::load(cpu, a.read(197));
     let adot6_4 = p6_4
         * (L::c(cpu, 2.0)
             .madd(ebar6_2 * f6_4_2_unscaled, ebar6_1.madd(f6_4_1, ebar6_0 * f6_4_0)));
-    store(&a[420], adot6_4.store());
+    a.write(420, adot6_4.store());
     let f6_5_t1 = w6_2 * f6_1_t3;
     let f6_5_1_unscaled = f6_5_t1 - f6_4_t2;
     let f6_5_0 = L::c(cpu, 2.0).madd(f6_1_t13, wd6_2);
     let f6_5_2 = (-L::c(cpu, 2.0)).madd(f6_1_t8, wd6_0);
-    let p6_5 = L::load(cpu, load(&a[198]));
+    let p6_5 = L::load(cpu, a.read(198));
     let adot6_5 = p6_5
         * (ebar6_2
             .madd(
                 f6_5_2,
                 L::c(cpu, 2.0).madd(ebar6_1 * f6_5_1_unscaled, ebar6_0 * f6_5_0),
             ));
-    store(&a[421], adot6_5.store());
+    a.write(421, adot6_5.store());
     let f6_6_0_unscaled = f6_4_t1 - f6_5_t1;
     let f6_6_t1 = L::c(cpu, 2.0) * f6_1_t12;
     let f6_6_1 = wd6_2 - f6_6_t1;
     let f6_6_2 = L::c(cpu, 2.0).madd(f6_1_t10, wd6_1);
-    let p6_6 = L::load(cpu, load(&a[199]));
+    let p6_6 = L::load(cpu, a.read(199));
     let adot6_6 = p6_6
         * (ebar6_2
             .madd(
                 f6_6_2,
                 ebar6_1.madd(f6_6_1, L::c(cpu, 2.0) * (ebar6_0 * f6_6_0_unscaled)),
             ));
-    store(&a[422], adot6_6.store());
+    a.write(422, adot6_6.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
     let f6_7_t1 = (-L::c(cpu, 2.0))
         .madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_1 * f6_1_t4));
-    let wd5_4 = L::load(cpu, load(&a[582]));
-    let wd6_t1 = L::load(cpu, load(&a[606]));
+    let wd5_4 = L::load(cpu, a.read(582));
+    let wd6_t1 = L::load(cpu, a.read(606));
     let f6_7_1 = f6_7_t1 + (L::c(cpu, 0.9999999999932537).madd(wd5_4, wd6_t1));
-    let wd6_4 = L::load(cpu, load(&a[612]));
-    let w6_5 = L::load(cpu, load(&a[604]));
+    let wd6_4 = L::load(cpu, a.read(612));
+    let w6_5 = L::load(cpu, a.read(604));
     let f6_7_2 = wd6_4
         + (f6_1_t1
             .madd(
@@ -2550,10 +2551,10 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                 (-L::c(cpu, 2.0))
                     .madd(f6_1_t15, L::c(cpu, 2.0).madd(f6_1_t14, w6_5 * f6_1_t1)),
             ));
-    let p6_7 = L::load(cpu, load(&a[200]));
-    let ebar6_5 = L::load(cpu, load(&a[618]));
-    let ebar6_4 = L::load(cpu, load(&a[617]));
-    let ebar6_3 = L::load(cpu, load(&a[616]));
+    let p6_7 = L::load(cpu, a.read(200));
+    let ebar6_5 = L::load(cpu, a.read(618));
+    let ebar6_4 = L::load(cpu, a.read(617));
+    let ebar6_3 = L::load(cpu, a.read(616));
     let adot6_7 = p6_7
         * ((-ebar6_5)
             .madd(
@@ -2568,18 +2569,18 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[423], adot6_7.store());
+    a.write(423, adot6_7.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
     let f6_8_1 = w6_5.madd(f6_1_t3, f6_1_t3 * f6_1_t7);
     let f6_8_t1 = L::c(cpu, 2.0) * (w6_2 * f6_1_t5);
     let f6_8_t2 = L::c(cpu, 2.0) * (w6_1 * f6_1_t6);
-    let wd6_5 = L::load(cpu, load(&a[607]));
+    let wd6_5 = L::load(cpu, a.read(607));
     let f6_8_0 = wd6_5 - f6_7_t1;
-    let wd6_3 = L::load(cpu, load(&a[611]));
+    let wd6_3 = L::load(cpu, a.read(611));
     let f6_8_2 = (-w6_5).madd(f6_1_t2, (-f6_1_t2).madd(f6_1_t7, f6_8_t1) - f6_8_t2)
         - wd6_3;
     let f6_8_3 = f6_6_t1 - wd6_2;
-    let p6_8 = L::load(cpu, load(&a[201]));
+    let p6_8 = L::load(cpu, a.read(201));
     let adot6_8 = p6_8
         * (ebar6_5
             .madd(
@@ -2594,10 +2595,10 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[424], adot6_8.store());
+    a.write(424, adot6_8.store());
     let f6_9_5_unscaled = f6_4_t1 + f6_4_t2;
     let f6_9_1 = wd6_3 + (f6_8_t2 - f6_8_t1);
-    let p6_9 = L::load(cpu, load(&a[202]));
+    let p6_9 = L::load(cpu, a.read(202));
     let adot6_9 = p6_9
         * ((-L::c(cpu, 2.0))
             .madd(
@@ -2608,11 +2609,11 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar6_3.madd(f6_6_2, (-ebar6_0).madd(f6_7_2, ebar6_1 * f6_9_1)),
                     ),
             ));
-    store(&a[425], adot6_9.store());
+    a.write(425, adot6_9.store());
     let f6_10_0 = f6_1_t5.madd(f6_1_t7, w6_5 * f6_1_t5);
     let f6_10_1_neg = f6_1_t4.madd(f6_1_t7, w6_5 * f6_1_t4);
     let f6_10_4 = L::c(cpu, 2.0).madd(f6_1_t14 - f6_1_t15, wd6_4);
-    let p6_10 = L::load(cpu, load(&a[203]));
+    let p6_10 = L::load(cpu, a.read(203));
     let adot6_10 = p6_10
         * (ebar6_5
             .madd(
@@ -2627,7 +2628,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[426], adot6_10.store());
+    a.write(426, adot6_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -2647,14 +2648,14 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a6_7 = L::load(cpu, load(&a[310]));
-    let a6_6 = L::load(cpu, load(&a[309]));
-    let a6_5 = L::load(cpu, load(&a[308]));
-    let a6_4 = L::load(cpu, load(&a[307]));
-    let a6_2 = L::load(cpu, load(&a[305]));
-    let a6_1 = L::load(cpu, load(&a[304]));
-    let a6_3 = L::load(cpu, load(&a[306]));
-    let a6_8 = L::load(cpu, load(&a[311]));
+    let a6_7 = L::load(cpu, a.read(310));
+    let a6_6 = L::load(cpu, a.read(309));
+    let a6_5 = L::load(cpu, a.read(308));
+    let a6_4 = L::load(cpu, a.read(307));
+    let a6_2 = L::load(cpu, a.read(305));
+    let a6_1 = L::load(cpu, a.read(304));
+    let a6_3 = L::load(cpu, a.read(306));
+    let a6_8 = L::load(cpu, a.read(311));
     let n3334 = a6_8
         .madd(
             f6_8_2,
@@ -2676,9 +2677,9 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[720], n3334.store());
-    let a6_9 = L::load(cpu, load(&a[312]));
-    let a6_10 = L::load(cpu, load(&a[313]));
+    a.write(720, n3334.store());
+    let a6_9 = L::load(cpu, a.read(312));
+    let a6_10 = L::load(cpu, a.read(313));
     let n3361 = a6_10
         .madd(
             f6_10_0,
@@ -2701,7 +2702,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[721], n3361.store());
+    a.write(721, n3361.store());
     let n3362 = (-a6_10)
         .madd(
             f6_10_1_neg,
@@ -2727,7 +2728,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[722], n3362.store());
+    a.write(722, n3362.store());
     let n3363 = (-a6_10)
         .madd(
             f6_8_2,
@@ -2737,7 +2738,7 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_8_3),
                 ),
         );
-    store(&a[723], n3363.store());
+    a.write(723, n3363.store());
     let n3364 = a6_10
         .madd(
             f6_10_4,
@@ -2747,17 +2748,17 @@ fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    store(&a[724], n3364.store());
+    a.write(724, n3364.store());
     let n3365 = a6_10
         .madd(
             f6_8_0,
             (-L::c(cpu, 2.0))
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    store(&a[725], n3365.store());
+    a.write(725, n3365.store());
 }
 /// Task 13 `cols_7`: 227 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts link 7's estimate update: runs `update` once its `ȧ` is stored.
-pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_13_fma(a, update) };
@@ -2766,36 +2767,36 @@ pub fn task_13(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: &[AtomicU64; ARENA_LEN], update: Update<'_, '_>) {
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     task_13_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
 fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
-    a: &[AtomicU64; ARENA_LEN],
+    a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v7_0 = L::load(cpu, load(&a[625]));
+    let v7_0 = L::load(cpu, a.read(625));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, load(&a[626]));
+    let v7_1 = L::load(cpu, a.read(626));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, load(&a[630]));
+    let v7_2 = L::load(cpu, a.read(630));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let v7_3 = L::load(cpu, load(&a[627]));
+    let v7_3 = L::load(cpu, a.read(627));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_4 = L::load(cpu, load(&a[628]));
+    let v7_4 = L::load(cpu, a.read(628));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_4;
-    let v7_5 = L::load(cpu, load(&a[629]));
+    let v7_5 = L::load(cpu, a.read(629));
     let f7_1_t6 = L::c(cpu, 0.5) * v7_5;
-    let w7_t6 = L::load(cpu, load(&a[634]));
-    let w7_t5 = L::load(cpu, load(&a[633]));
+    let w7_t6 = L::load(cpu, a.read(634));
+    let w7_t5 = L::load(cpu, a.read(633));
     let f7_1_t7 = w7_t6 - w7_t5;
-    let w7_2 = L::load(cpu, load(&a[636]));
+    let w7_2 = L::load(cpu, a.read(636));
     let f7_1_t8 = w7_2 * f7_1_t2;
-    let w7_1_neg = L::load(cpu, load(&a[632]));
+    let w7_1_neg = L::load(cpu, a.read(632));
     let f7_1_t9 = w7_1_neg * f7_1_t3;
     let f7_1_t10 = w7_2 * f7_1_t1;
-    let w7_0 = L::load(cpu, load(&a[631]));
+    let w7_0 = L::load(cpu, a.read(631));
     let f7_1_t11 = w7_0 * f7_1_t3;
     let f7_1_t12 = w7_1_neg * f7_1_t1;
     let f7_1_t13 = w7_0 * f7_1_t2;
@@ -2803,69 +2804,69 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f7_1_t15 = w7_0 * f7_1_t6;
     let f7_1_1 = f7_1_t10 + f7_1_t11;
     let f7_1_2 = f7_1_t12 - f7_1_t13;
-    let wd7_0 = L::load(cpu, load(&a[641]));
+    let wd7_0 = L::load(cpu, a.read(641));
     let f7_1_0 = wd7_0 - (f7_1_t8 + f7_1_t9);
-    let ebar7_1 = L::load(cpu, load(&a[646]));
+    let ebar7_1 = L::load(cpu, a.read(646));
     let adot7_1_t1 = ebar7_1 * f7_1_1;
-    let ebar7_2 = L::load(cpu, load(&a[647]));
+    let ebar7_2 = L::load(cpu, a.read(647));
     let adot7_1_t2 = ebar7_2 * f7_1_2;
-    let p7_1 = L::load(cpu, load(&a[210]));
-    let ebar7_0 = L::load(cpu, load(&a[645]));
+    let p7_1 = L::load(cpu, a.read(210));
+    let ebar7_0 = L::load(cpu, a.read(645));
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) + adot7_1_t2);
-    store(&a[433], adot7_1.store());
+    a.write(433, adot7_1.store());
     let f7_2_0 = f7_1_t9 - f7_1_t8;
-    let wd7_1_neg = L::load(cpu, load(&a[642]));
+    let wd7_1_neg = L::load(cpu, a.read(642));
     let f7_2_1 = f7_1_t10 - f7_1_t11 - wd7_1_neg;
     let adot7_2_t1 = ebar7_0 * f7_2_0;
-    let p7_2 = L::load(cpu, load(&a[211]));
+    let p7_2 = L::load(cpu, a.read(211));
     let adot7_2 = p7_2 * (ebar7_1.madd(f7_2_1, adot7_2_t1) - adot7_1_t2);
-    store(&a[434], adot7_2.store());
-    let wd7_2 = L::load(cpu, load(&a[640]));
+    a.write(434, adot7_2.store());
+    let wd7_2 = L::load(cpu, a.read(640));
     let f7_3_2 = wd7_2 + (f7_1_t12 + f7_1_t13);
-    let p7_3 = L::load(cpu, load(&a[212]));
+    let p7_3 = L::load(cpu, a.read(212));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, -(adot7_1_t1 + adot7_2_t1)));
-    store(&a[435], adot7_3.store());
+    a.write(435, adot7_3.store());
     let f7_4_t1 = w7_1_neg * f7_1_t2;
     let f7_4_t2 = w7_0 * f7_1_t1;
     let f7_4_2_unscaled = f7_4_t1 + f7_4_t2;
     let f7_7_5 = L::c(cpu, 2.0).madd(f7_1_t11, wd7_1_neg);
     let f7_4_1 = (-L::c(cpu, 2.0)).madd(f7_1_t9, wd7_0);
-    let p7_4 = L::load(cpu, load(&a[213]));
+    let p7_4 = L::load(cpu, a.read(213));
     let adot7_4 = p7_4
         * (L::c(cpu, 2.0)
             .madd(ebar7_2 * f7_4_2_unscaled, (-ebar7_0).madd(f7_7_5, ebar7_1 * f7_4_1)));
-    store(&a[436], adot7_4.store());
+    a.write(436, adot7_4.store());
     let f7_5_t1 = w7_2 * f7_1_t3;
     let f7_5_1_unscaled = f7_5_t1 - f7_4_t2;
     let f7_5_0 = L::c(cpu, 2.0).madd(f7_1_t13, wd7_2);
     let f7_5_2 = (-L::c(cpu, 2.0)).madd(f7_1_t8, wd7_0);
-    let p7_5 = L::load(cpu, load(&a[214]));
+    let p7_5 = L::load(cpu, a.read(214));
     let adot7_5 = p7_5
         * (ebar7_2
             .madd(
                 f7_5_2,
                 L::c(cpu, 2.0).madd(ebar7_1 * f7_5_1_unscaled, ebar7_0 * f7_5_0),
             ));
-    store(&a[437], adot7_5.store());
+    a.write(437, adot7_5.store());
     let f7_6_0_unscaled = f7_4_t1 + f7_5_t1;
     let f7_6_1 = L::c(cpu, 2.0).madd(f7_1_t12, wd7_2);
     let f7_6_2 = L::c(cpu, 2.0).madd(f7_1_t10, -wd7_1_neg);
-    let p7_6 = L::load(cpu, load(&a[215]));
+    let p7_6 = L::load(cpu, a.read(215));
     let adot7_6 = p7_6
         * (ebar7_2
             .madd(
                 f7_6_2,
                 (-L::c(cpu, 2.0)).madd(ebar7_0 * f7_6_0_unscaled, ebar7_1 * f7_6_1),
             ));
-    store(&a[438], adot7_6.store());
+    a.write(438, adot7_6.store());
     let f7_7_3_unscaled = f7_4_t1 - f7_5_t1;
     let f7_7_t1 = (-L::c(cpu, 2.0))
         .madd(w7_0 * f7_1_t5, L::c(cpu, -2.0) * (w7_1_neg * f7_1_t4));
-    let wd7_t5 = L::load(cpu, load(&a[637]));
-    let wd7_t6 = L::load(cpu, load(&a[638]));
+    let wd7_t5 = L::load(cpu, a.read(637));
+    let wd7_t6 = L::load(cpu, a.read(638));
     let f7_7_1 = f7_7_t1 + (wd7_t6 - wd7_t5);
-    let wd7_4 = L::load(cpu, load(&a[644]));
-    let w7_5 = L::load(cpu, load(&a[635]));
+    let wd7_4 = L::load(cpu, a.read(644));
+    let w7_5 = L::load(cpu, a.read(635));
     let f7_7_2 = wd7_4
         + (f7_1_t1
             .madd(
@@ -2873,10 +2874,10 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                 (-L::c(cpu, 2.0))
                     .madd(f7_1_t15, L::c(cpu, 2.0).madd(f7_1_t14, w7_5 * f7_1_t1)),
             ));
-    let p7_7 = L::load(cpu, load(&a[216]));
-    let ebar7_5 = L::load(cpu, load(&a[650]));
-    let ebar7_4 = L::load(cpu, load(&a[649]));
-    let ebar7_3 = L::load(cpu, load(&a[648]));
+    let p7_7 = L::load(cpu, a.read(216));
+    let ebar7_5 = L::load(cpu, a.read(650));
+    let ebar7_4 = L::load(cpu, a.read(649));
+    let ebar7_3 = L::load(cpu, a.read(648));
     let adot7_7 = p7_7
         * (ebar7_5
             .madd(
@@ -2891,11 +2892,11 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                             ),
                     ),
             ));
-    store(&a[439], adot7_7.store());
+    a.write(439, adot7_7.store());
     let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    let wd7_5 = L::load(cpu, load(&a[639]));
+    let wd7_5 = L::load(cpu, a.read(639));
     let f7_8_0 = wd7_5 - f7_7_t1;
-    let wd7_3 = L::load(cpu, load(&a[643]));
+    let wd7_3 = L::load(cpu, a.read(643));
     let f7_8_2 = (-w7_5)
         .madd(
             f7_1_t2,
@@ -2905,7 +2906,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-f7_1_t2).madd(f7_1_t7, L::c(cpu, 2.0) * (w7_2 * f7_1_t5)),
                 ),
         ) - wd7_3;
-    let p7_8 = L::load(cpu, load(&a[217]));
+    let p7_8 = L::load(cpu, a.read(217));
     let adot7_8 = p7_8
         * (ebar7_5
             .madd(
@@ -2916,9 +2917,9 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         (-ebar7_3).madd(f7_6_1, ebar7_2.madd(f7_8_2, ebar7_0 * f7_8_0)),
                     ),
             ));
-    store(&a[440], adot7_8.store());
+    a.write(440, adot7_8.store());
     let f7_9_5_unscaled = f7_4_t1 - f7_4_t2;
-    let p7_9 = L::load(cpu, load(&a[218]));
+    let p7_9 = L::load(cpu, a.read(218));
     let adot7_9 = p7_9
         * (L::c(cpu, 2.0)
             .madd(
@@ -2929,17 +2930,17 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ebar7_3.madd(f7_6_2, -(ebar7_1.madd(f7_8_2, ebar7_0 * f7_7_2))),
                     ),
             ));
-    store(&a[441], adot7_9.store());
+    a.write(441, adot7_9.store());
     let f7_10_0 = f7_1_t5.madd(f7_1_t7, w7_5 * f7_1_t5);
     let f7_10_4 = L::c(cpu, 2.0).madd(f7_1_t14 - f7_1_t15, wd7_4);
-    let p7_10 = L::load(cpu, load(&a[219]));
+    let p7_10 = L::load(cpu, a.read(219));
     let adot7_10 = p7_10
         * (ebar7_5
             .madd(
                 f7_8_0,
                 ebar7_4.madd(f7_10_4, (-ebar7_3).madd(f7_8_2, ebar7_0 * f7_10_0)),
             ));
-    store(&a[442], adot7_10.store());
+    a.write(442, adot7_10.store());
     if let Some(u) = update {
         u.update(
             a,
@@ -2959,14 +2960,14 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
             ],
         );
     }
-    let a7_7 = L::load(cpu, load(&a[326]));
-    let a7_6 = L::load(cpu, load(&a[325]));
-    let a7_5 = L::load(cpu, load(&a[324]));
-    let a7_4 = L::load(cpu, load(&a[323]));
-    let a7_3 = L::load(cpu, load(&a[322]));
-    let a7_2 = L::load(cpu, load(&a[321]));
-    let a7_1 = L::load(cpu, load(&a[320]));
-    let a7_8 = L::load(cpu, load(&a[327]));
+    let a7_7 = L::load(cpu, a.read(326));
+    let a7_6 = L::load(cpu, a.read(325));
+    let a7_5 = L::load(cpu, a.read(324));
+    let a7_4 = L::load(cpu, a.read(323));
+    let a7_3 = L::load(cpu, a.read(322));
+    let a7_2 = L::load(cpu, a.read(321));
+    let a7_1 = L::load(cpu, a.read(320));
+    let a7_8 = L::load(cpu, a.read(327));
     let F7_2 = a7_8
         .madd(
             f7_8_2,
@@ -2988,8 +2989,8 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[736], F7_2.store());
-    let a7_9 = L::load(cpu, load(&a[328]));
+    a.write(736, F7_2.store());
+    let a7_9 = L::load(cpu, a.read(328));
     let F7_1 = (-a7_9)
         .madd(
             f7_8_2,
@@ -3007,8 +3008,8 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[737], F7_1.store());
-    let a7_10 = L::load(cpu, load(&a[329]));
+    a.write(737, F7_1.store());
+    let a7_10 = L::load(cpu, a.read(329));
     let F7_0 = a7_10
         .madd(
             f7_10_0,
@@ -3031,7 +3032,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    store(&a[738], F7_0.store());
+    a.write(738, F7_0.store());
     let F7_3 = (-a7_10)
         .madd(
             f7_8_2,
@@ -3041,7 +3042,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a7_8).madd(f7_6_1, L::c(cpu, 2.0) * (a7_7 * f7_7_3_unscaled)),
                 ),
         );
-    store(&a[739], F7_3.store());
+    a.write(739, F7_3.store());
     let F7_4 = a7_10
         .madd(
             f7_10_4,
@@ -3051,20 +3052,20 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    store(&a[740], F7_4.store());
+    a.write(740, F7_4.store());
     let F7_5 = a7_10
         .madd(
             f7_8_0,
             L::c(cpu, 2.0).madd(a7_9 * f7_9_5_unscaled, a7_8.madd(f7_4_1, a7_7 * f7_7_5)),
         );
-    store(&a[741], F7_5.store());
-    let s7 = L::load(cpu, load(&a[624]));
-    let kd7 = L::load(cpu, load(&a[209]));
+    a.write(741, F7_5.store());
+    let s7 = L::load(cpu, a.read(624));
+    let kd7 = L::load(cpu, a.read(209));
     let tau7 = (-kd7).madd(s7, F7_2);
-    store(&a[432], tau7.store());
+    a.write(432, tau7.store());
 }
 /// Task 14 `down_6`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_14_fma(a) };
@@ -3073,19 +3074,19 @@ pub fn task_14(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_14_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X7_01_unscaled = L::load(cpu, load(&a[619]));
-    let F7_3 = L::load(cpu, load(&a[739]));
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X7_01_unscaled = L::load(cpu, a.read(619));
+    let F7_3 = L::load(cpu, a.read(739));
     let F6_t1 = X7_01_unscaled * F7_3;
-    let X7_00 = L::load(cpu, load(&a[620]));
-    let F7_4 = L::load(cpu, load(&a[740]));
+    let X7_00 = L::load(cpu, a.read(620));
+    let F7_4 = L::load(cpu, a.read(740));
     let F6_t2 = X7_00 * F7_4;
-    let F7_0 = L::load(cpu, load(&a[738]));
-    let F7_1 = L::load(cpu, load(&a[737]));
+    let F7_0 = L::load(cpu, a.read(738));
+    let F7_1 = L::load(cpu, a.read(737));
     let F6_t3 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X7_00 * F7_1,
@@ -3093,8 +3094,8 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         );
     let F6_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F6_t2, L::c(cpu, -0.000003673205103346574) * F6_t1);
-    let n3361 = L::load(cpu, load(&a[721]));
-    let F7_5 = L::load(cpu, load(&a[741]));
+    let n3361 = L::load(cpu, a.read(721));
+    let F7_5 = L::load(cpu, a.read(741));
     let F6_0 = n3361
         + ((-L::c(cpu, 0.0000003563008950246177))
             .madd(
@@ -3106,9 +3107,9 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F6_t1, (-X7_01_unscaled).madd(F7_1, X7_00 * F7_0)),
                     ),
             ));
-    store(&a[752], F6_0.store());
-    let n3362 = L::load(cpu, load(&a[722]));
-    let F7_2 = L::load(cpu, load(&a[736]));
+    a.write(752, F6_0.store());
+    let n3362 = L::load(cpu, a.read(722));
+    let F7_2 = L::load(cpu, a.read(736));
     let F6_1 = n3362
         + (L::c(cpu, 0.0000002791635878543396)
             .madd(
@@ -3120,10 +3121,10 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F6_t1, L::c(cpu, 0.9999999999932537).madd(F7_2, F6_t3)),
                     ),
             ));
-    store(&a[753], F6_1.store());
-    let n3334 = L::load(cpu, load(&a[720]));
-    let X7_42_neg = L::load(cpu, load(&a[622]));
-    let X7_32_neg = L::load(cpu, load(&a[621]));
+    a.write(753, F6_1.store());
+    let n3334 = L::load(cpu, a.read(720));
+    let X7_42_neg = L::load(cpu, a.read(622));
+    let X7_32_neg = L::load(cpu, a.read(621));
     let F6_2 = n3334
         + (L::c(cpu, 0.07599999999948728)
             .madd(
@@ -3139,25 +3140,25 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[754], F6_2.store());
-    let n3363 = L::load(cpu, load(&a[723]));
+    a.write(754, F6_2.store());
+    let n3363 = L::load(cpu, a.read(723));
     let F6_3 = n3363 + ((-X7_01_unscaled).madd(F7_4, X7_00 * F7_3));
-    store(&a[755], F6_3.store());
-    let n3364 = L::load(cpu, load(&a[724]));
+    a.write(755, F6_3.store());
+    let n3364 = L::load(cpu, a.read(724));
     let F6_4 = n3364 + (L::c(cpu, 0.9999999999932537).madd(F7_5, F6_t4));
-    store(&a[756], F6_4.store());
-    let n3365 = L::load(cpu, load(&a[725]));
+    a.write(756, F6_4.store());
+    let n3365 = L::load(cpu, a.read(725));
     let F6_5 = n3365
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F7_5, L::c(cpu, 272241.80840927624) * F6_t4));
-    store(&a[757], F6_5.store());
-    let s6 = L::load(cpu, load(&a[592]));
-    let kd6 = L::load(cpu, load(&a[193]));
+    a.write(757, F6_5.store());
+    let s6 = L::load(cpu, a.read(592));
+    let kd6 = L::load(cpu, a.read(193));
     let tau6 = (-kd6).madd(s6, F6_2);
-    store(&a[416], tau6.store());
+    a.write(416, tau6.store());
 }
 /// Task 15 `down_5`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_15_fma(a) };
@@ -3166,58 +3167,58 @@ pub fn task_15(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F6_0 = L::load(cpu, load(&a[752]));
-    let X6_01_unscaled = L::load(cpu, load(&a[589]));
-    let F6_1 = L::load(cpu, load(&a[753]));
-    let X6_00 = L::load(cpu, load(&a[590]));
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F6_0 = L::load(cpu, a.read(752));
+    let X6_01_unscaled = L::load(cpu, a.read(589));
+    let F6_1 = L::load(cpu, a.read(753));
+    let X6_00 = L::load(cpu, a.read(590));
     let F5_t1 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X6_00 * F6_1,
             L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_0),
         );
-    let F6_3 = L::load(cpu, load(&a[755]));
-    let F6_4 = L::load(cpu, load(&a[756]));
+    let F6_3 = L::load(cpu, a.read(755));
+    let F6_4 = L::load(cpu, a.read(756));
     let F5_t2 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X6_00 * F6_4,
             L::c(cpu, -0.000003673205103346574) * (X6_01_unscaled * F6_3),
         );
-    let n3523 = L::load(cpu, load(&a[706]));
+    let n3523 = L::load(cpu, a.read(706));
     let F5_0 = n3523 + ((-X6_01_unscaled).madd(F6_1, X6_00 * F6_0));
-    store(&a[768], F5_0.store());
-    let n3513 = L::load(cpu, load(&a[705]));
-    let F6_2 = L::load(cpu, load(&a[754]));
+    a.write(768, F5_0.store());
+    let n3513 = L::load(cpu, a.read(705));
+    let F6_2 = L::load(cpu, a.read(754));
     let F5_1 = n3513 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_2, F5_t1));
-    store(&a[769], F5_1.store());
-    let n3497 = L::load(cpu, load(&a[704]));
+    a.write(769, F5_1.store());
+    let n3497 = L::load(cpu, a.read(704));
     let F5_2 = n3497
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F6_2, L::c(cpu, -272241.80840927624) * F5_t1));
-    store(&a[770], F5_2.store());
-    let n3524 = L::load(cpu, load(&a[707]));
+    a.write(770, F5_2.store());
+    let n3524 = L::load(cpu, a.read(707));
     let F5_3 = n3524 + ((-X6_01_unscaled).madd(F6_4, X6_00 * F6_3));
-    store(&a[771], F5_3.store());
-    let n3525 = L::load(cpu, load(&a[708]));
-    let F6_5 = L::load(cpu, load(&a[757]));
+    a.write(771, F5_3.store());
+    let n3525 = L::load(cpu, a.read(708));
+    let F6_5 = L::load(cpu, a.read(757));
     let F5_4 = n3525 + ((-L::c(cpu, 0.9999999999932537)).madd(F6_5, F5_t2));
-    store(&a[772], F5_4.store());
-    let n3526 = L::load(cpu, load(&a[709]));
+    a.write(772, F5_4.store());
+    let n3526 = L::load(cpu, a.read(709));
     let F5_5 = n3526
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F6_5, L::c(cpu, -272241.80840927624) * F5_t2));
-    store(&a[773], F5_5.store());
-    let s5 = L::load(cpu, load(&a[560]));
-    let kd5 = L::load(cpu, load(&a[177]));
+    a.write(773, F5_5.store());
+    let s5 = L::load(cpu, a.read(560));
+    let kd5 = L::load(cpu, a.read(177));
     let tau5 = (-kd5).madd(s5, F5_2);
-    store(&a[400], tau5.store());
+    a.write(400, tau5.store());
 }
 /// Task 16 `down_4`: 52 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_16_fma(a) };
@@ -3226,19 +3227,19 @@ pub fn task_16(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_16_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let X5_01_unscaled = L::load(cpu, load(&a[555]));
-    let F5_3 = L::load(cpu, load(&a[771]));
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_01_unscaled = L::load(cpu, a.read(555));
+    let F5_3 = L::load(cpu, a.read(771));
     let F4_t1 = X5_01_unscaled * F5_3;
-    let X5_00 = L::load(cpu, load(&a[556]));
-    let F5_4 = L::load(cpu, load(&a[772]));
+    let X5_00 = L::load(cpu, a.read(556));
+    let F5_4 = L::load(cpu, a.read(772));
     let F4_t2 = X5_00 * F5_4;
-    let F5_0 = L::load(cpu, load(&a[768]));
-    let F5_1 = L::load(cpu, load(&a[769]));
+    let F5_0 = L::load(cpu, a.read(768));
+    let F5_1 = L::load(cpu, a.read(769));
     let F4_t3 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X5_00 * F5_1,
@@ -3246,8 +3247,8 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
         );
     let F4_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F4_t2, L::c(cpu, -0.000003673205103346574) * F4_t1);
-    let n3652 = L::load(cpu, load(&a[689]));
-    let F5_5 = L::load(cpu, load(&a[773]));
+    let n3652 = L::load(cpu, a.read(689));
+    let F5_5 = L::load(cpu, a.read(773));
     let F4_0 = n3652
         + (L::c(cpu, 0.0000012580727478962017)
             .madd(
@@ -3259,9 +3260,9 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F4_t1, (-X5_01_unscaled).madd(F5_1, X5_00 * F5_0)),
                     ),
             ));
-    store(&a[784], F4_0.store());
-    let n3653 = L::load(cpu, load(&a[690]));
-    let F5_2 = L::load(cpu, load(&a[770]));
+    a.write(784, F4_0.store());
+    let n3653 = L::load(cpu, a.read(690));
+    let F5_2 = L::load(cpu, a.read(770));
     let F4_1 = n3653
         + (L::c(cpu, 0.00000028467339550935945)
             .madd(
@@ -3276,10 +3277,10 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[785], F4_1.store());
-    let n3637 = L::load(cpu, load(&a[688]));
-    let X5_42_neg = L::load(cpu, load(&a[558]));
-    let X5_32_neg = L::load(cpu, load(&a[557]));
+    a.write(785, F4_1.store());
+    let n3637 = L::load(cpu, a.read(688));
+    let X5_42_neg = L::load(cpu, a.read(558));
+    let X5_32_neg = L::load(cpu, a.read(557));
     let F4_2 = n3637
         + ((-L::c(cpu, 0.07749999999947717))
             .madd(
@@ -3295,25 +3296,25 @@ fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[786], F4_2.store());
-    let n3662 = L::load(cpu, load(&a[691]));
+    a.write(786, F4_2.store());
+    let n3662 = L::load(cpu, a.read(691));
     let F4_3 = n3662 + ((-X5_01_unscaled).madd(F5_4, X5_00 * F5_3));
-    store(&a[787], F4_3.store());
-    let n3663 = L::load(cpu, load(&a[692]));
+    a.write(787, F4_3.store());
+    let n3663 = L::load(cpu, a.read(692));
     let F4_4 = n3663 + ((-L::c(cpu, 0.9999999999932537)).madd(F5_5, F4_t4));
-    store(&a[788], F4_4.store());
-    let n3664 = L::load(cpu, load(&a[693]));
+    a.write(788, F4_4.store());
+    let n3664 = L::load(cpu, a.read(693));
     let F4_5 = n3664
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F5_5, L::c(cpu, -272241.80840927624) * F4_t4));
-    store(&a[789], F4_5.store());
-    let s4 = L::load(cpu, load(&a[528]));
-    let kd4 = L::load(cpu, load(&a[161]));
+    a.write(789, F4_5.store());
+    let s4 = L::load(cpu, a.read(528));
+    let kd4 = L::load(cpu, a.read(161));
     let tau4 = (-kd4).madd(s4, F4_2);
-    store(&a[384], tau4.store());
+    a.write(384, tau4.store());
 }
 /// Task 17 `down_3`: 46 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_17_fma(a) };
@@ -3322,32 +3323,32 @@ pub fn task_17(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_17_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F4_0 = L::load(cpu, load(&a[784]));
-    let X4_01_unscaled = L::load(cpu, load(&a[519]));
-    let F4_1 = L::load(cpu, load(&a[785]));
-    let X4_00 = L::load(cpu, load(&a[520]));
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F4_0 = L::load(cpu, a.read(784));
+    let X4_01_unscaled = L::load(cpu, a.read(519));
+    let F4_1 = L::load(cpu, a.read(785));
+    let X4_00 = L::load(cpu, a.read(520));
     let F3_t1 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X4_00 * F4_1,
             L::c(cpu, -0.000003673205103346574) * (X4_01_unscaled * F4_0),
         );
-    let F4_3 = L::load(cpu, load(&a[787]));
+    let F4_3 = L::load(cpu, a.read(787));
     let F3_t2 = X4_01_unscaled * F4_3;
-    let F4_4 = L::load(cpu, load(&a[788]));
+    let F4_4 = L::load(cpu, a.read(788));
     let F3_t3 = X4_00 * F4_4;
     let F3_t4 = (-L::c(cpu, 0.000003673205103346574))
         .madd(F3_t3, L::c(cpu, -0.000003673205103346574) * F3_t2);
-    let n3817 = L::load(cpu, load(&a[673]));
+    let n3817 = L::load(cpu, a.read(673));
     let F3_0 = n3817 + ((-X4_01_unscaled).madd(F4_1, X4_00 * F4_0));
-    store(&a[800], F3_0.store());
-    let n3818 = L::load(cpu, load(&a[674]));
-    let F4_5 = L::load(cpu, load(&a[789]));
-    let F4_2 = L::load(cpu, load(&a[786]));
+    a.write(800, F3_0.store());
+    let n3818 = L::load(cpu, a.read(674));
+    let F4_5 = L::load(cpu, a.read(789));
+    let F4_2 = L::load(cpu, a.read(786));
     let F3_1 = n3818
         + (L::c(cpu, 0.00000019284326792569511)
             .madd(
@@ -3362,8 +3363,8 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[801], F3_1.store());
-    let n3801 = L::load(cpu, load(&a[672]));
+    a.write(801, F3_1.store());
+    let n3801 = L::load(cpu, a.read(672));
     let F3_2 = n3801
         + ((-L::c(cpu, 0.052499999999645816))
             .madd(
@@ -3379,25 +3380,25 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[802], F3_2.store());
-    let n3828 = L::load(cpu, load(&a[675]));
+    a.write(802, F3_2.store());
+    let n3828 = L::load(cpu, a.read(675));
     let F3_3 = n3828 + ((-X4_01_unscaled).madd(F4_4, X4_00 * F4_3));
-    store(&a[803], F3_3.store());
-    let n3829 = L::load(cpu, load(&a[676]));
+    a.write(803, F3_3.store());
+    let n3829 = L::load(cpu, a.read(676));
     let F3_4 = n3829 + ((-L::c(cpu, 0.9999999999932537)).madd(F4_5, F3_t4));
-    store(&a[804], F3_4.store());
-    let n3830 = L::load(cpu, load(&a[677]));
+    a.write(804, F3_4.store());
+    let n3830 = L::load(cpu, a.read(677));
     let F3_5 = n3830
         + ((-L::c(cpu, 0.000003673205103346574))
             .madd(F4_5, L::c(cpu, -272241.80840927624) * F3_t4));
-    store(&a[805], F3_5.store());
-    let s3 = L::load(cpu, load(&a[496]));
-    let kd3 = L::load(cpu, load(&a[145]));
+    a.write(805, F3_5.store());
+    let s3 = L::load(cpu, a.read(496));
+    let kd3 = L::load(cpu, a.read(145));
     let tau3 = (-kd3).madd(s3, F3_2);
-    store(&a[368], tau3.store());
+    a.write(368, tau3.store());
 }
 /// Task 18 `down_2`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_18_fma(a) };
@@ -3406,24 +3407,24 @@ pub fn task_18(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_18_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let F3_0 = L::load(cpu, load(&a[800]));
-    let X3_01_unscaled = L::load(cpu, load(&a[479]));
-    let F3_1 = L::load(cpu, load(&a[801]));
-    let X3_00 = L::load(cpu, load(&a[480]));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F3_0 = L::load(cpu, a.read(800));
+    let X3_01_unscaled = L::load(cpu, a.read(479));
+    let F3_1 = L::load(cpu, a.read(801));
+    let X3_00 = L::load(cpu, a.read(480));
     let F2_t1 = (-L::c(cpu, 0.000003673205103346574))
         .madd(
             X3_00 * F3_1,
             L::c(cpu, -0.000003673205103346574) * (X3_01_unscaled * F3_0),
         );
-    let n3975 = L::load(cpu, load(&a[657]));
-    let F3_5 = L::load(cpu, load(&a[805]));
-    let F3_4 = L::load(cpu, load(&a[804]));
-    let F3_3 = L::load(cpu, load(&a[803]));
+    let n3975 = L::load(cpu, a.read(657));
+    let F3_5 = L::load(cpu, a.read(805));
+    let F3_4 = L::load(cpu, a.read(804));
+    let F3_3 = L::load(cpu, a.read(803));
     let F2_0 = n3975
         + (L::c(cpu, 0.000001076249095280546)
             .madd(
@@ -3438,12 +3439,12 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             ),
                     ),
             ));
-    store(&a[816], F2_0.store());
-    let n3977 = L::load(cpu, load(&a[658]));
-    let F3_2 = L::load(cpu, load(&a[802]));
+    a.write(816, F2_0.store());
+    let n3977 = L::load(cpu, a.read(658));
+    let F3_2 = L::load(cpu, a.read(802));
     let F2_1 = n3977 + ((-L::c(cpu, 0.9999999999932537)).madd(F3_2, F2_t1));
-    store(&a[817], F2_1.store());
-    let n3962 = L::load(cpu, load(&a[656]));
+    a.write(817, F2_1.store());
+    let n3962 = L::load(cpu, a.read(656));
     let F2_2 = n3962
         + ((-L::c(cpu, 0.293))
             .madd(
@@ -3455,14 +3456,14 @@ fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             .madd(F3_2, L::c(cpu, -272241.80840927624) * F2_t1),
                     ),
             ));
-    store(&a[818], F2_2.store());
-    let s2 = L::load(cpu, load(&a[464]));
-    let kd2 = L::load(cpu, load(&a[129]));
+    a.write(818, F2_2.store());
+    let s2 = L::load(cpu, a.read(464));
+    let kd2 = L::load(cpu, a.read(129));
     let tau2 = (-kd2).madd(s2, F2_2);
-    store(&a[352], tau2.store());
+    a.write(352, tau2.store());
 }
 /// Task 19 `down_1`: 12 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
         return unsafe { task_19_fma(a) };
@@ -3471,18 +3472,18 @@ pub fn task_19(a: &[AtomicU64; ARENA_LEN]) {
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_19_fma(a: &[AtomicU64; ARENA_LEN]) {
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
     task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LEN]) {
-    let qddr1 = L::load(cpu, load(&a[449]));
-    let a1_3 = L::load(cpu, load(&a[226]));
-    let F2_2 = L::load(cpu, load(&a[818]));
-    let F2_1 = L::load(cpu, load(&a[817]));
-    let X2_00 = L::load(cpu, load(&a[452]));
-    let F2_0 = L::load(cpu, load(&a[816]));
-    let X2_01_unscaled = L::load(cpu, load(&a[451]));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qddr1 = L::load(cpu, a.read(449));
+    let a1_3 = L::load(cpu, a.read(226));
+    let F2_2 = L::load(cpu, a.read(818));
+    let F2_1 = L::load(cpu, a.read(817));
+    let X2_00 = L::load(cpu, a.read(452));
+    let F2_0 = L::load(cpu, a.read(816));
+    let X2_01_unscaled = L::load(cpu, a.read(451));
     let F1_2 = a1_3
         .madd(
             qddr1,
@@ -3498,10 +3499,10 @@ fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: &[AtomicU64; ARENA_LE
                             )),
                 ),
         );
-    let s1 = L::load(cpu, load(&a[450]));
-    let kd1 = L::load(cpu, load(&a[113]));
+    let s1 = L::load(cpu, a.read(450));
+    let kd1 = L::load(cpu, a.read(113));
     let tau1 = (-kd1).madd(s1, F1_2);
-    store(&a[336], tau1.store());
+    a.write(336, tau1.store());
 }
 /// Stores the state and desired motion (the law's first 35 inputs) into their slots.
 fn scatter_state(input: &[f64], a: &[AtomicU64]) {
@@ -3672,152 +3673,140 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
             name: "up_1",
             cost: 23,
             preds: &[],
-            run: |a, _| task_0(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_2",
             cost: 52,
             preds: &[(0, 4)],
-            run: |a, _| task_1(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_3",
             cost: 133,
             preds: &[(0, 2), (1, 11)],
-            run: |a, _| task_2(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_4",
             cost: 184,
             preds: &[(1, 2), (2, 18)],
-            run: |a, _| task_3(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_5",
             cost: 196,
             preds: &[(3, 22)],
-            run: |a, _| task_4(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_6",
             cost: 148,
             preds: &[(4, 20)],
-            run: |a, _| task_5(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "up_7",
             cost: 181,
             preds: &[(5, 22)],
-            run: |a, _| task_6(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "cols_1",
             cost: 3,
             preds: &[(0, 2)],
-            run: |a, update| task_7(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_7(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0],
         },
         TaskSpec {
             name: "cols_2",
             cost: 143,
             preds: &[(0, 2), (1, 12)],
-            run: |a, update| task_8(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_8(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[1],
         },
         TaskSpec {
             name: "cols_3",
             cost: 207,
             preds: &[(1, 1), (2, 20)],
-            run: |a, update| task_9(a.try_into().expect("arena sized by GRAPH"), update),
+            run: |a, update| task_9(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[2],
         },
         TaskSpec {
             name: "cols_4",
             cost: 207,
             preds: &[(3, 23)],
-            run: |a, update| task_10(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_10(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[3],
         },
         TaskSpec {
             name: "cols_5",
             cost: 226,
             preds: &[(4, 26)],
-            run: |a, update| task_11(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_11(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[4],
         },
         TaskSpec {
             name: "cols_6",
             cost: 244,
             preds: &[(4, 2), (5, 24)],
-            run: |a, update| task_12(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_12(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[5],
         },
         TaskSpec {
             name: "cols_7",
             cost: 227,
             preds: &[(6, 27)],
-            run: |a, update| task_13(
-                a.try_into().expect("arena sized by GRAPH"),
-                update,
-            ),
+            run: |a, update| task_13(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[6],
         },
         TaskSpec {
             name: "down_6",
             cost: 52,
             preds: &[(5, 5), (12, 6), (13, 6)],
-            run: |a, _| task_14(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_5",
             cost: 34,
             preds: &[(4, 3), (11, 6), (14, 6)],
-            run: |a, _| task_15(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_4",
             cost: 52,
             preds: &[(3, 5), (10, 6), (15, 6)],
-            run: |a, _| task_16(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3",
             cost: 46,
             preds: &[(2, 3), (9, 6), (16, 6)],
-            run: |a, _| task_17(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_2",
             cost: 32,
             preds: &[(1, 3), (8, 3), (17, 6)],
-            run: |a, _| task_18(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1",
             cost: 12,
             preds: &[(0, 4), (7, 0), (18, 3)],
-            run: |a, _| task_19(a.try_into().expect("arena sized by GRAPH")),
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],
@@ -3839,4 +3828,5 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
         gather_tau,
         gather_a_dot,
     }),
+    straight_line: unsafe { StraightLine::new() },
 };

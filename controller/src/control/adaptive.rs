@@ -122,18 +122,13 @@ impl Adaptation {
         }
     }
 
-    /// Updates parameters `first .. first + a.len()`: `a` holds their estimates (a slice, or
-    /// the executor's arena slots), `rate` the `ȧ` the previous cycle recorded (replaced by
-    /// this cycle's, gated), `a_dot` this cycle's: `â ← â + T/2 (ȧ_prev + ȧ)`, with the remedy.
+    /// Updates parameters `first .. first + a.len()`: `a` holds their estimates (a slice of
+    /// the serial controller's `â`, or a link's arena slots, see
+    /// [`Updater`](crate::taskgraph::Updater)), `rate` the `ȧ` the previous cycle recorded
+    /// (replaced by this cycle's, gated), `a_dot` this cycle's: `â ← â + T/2 (ȧ_prev + ȧ)`,
+    /// with the remedy.
     #[inline(always)]
-    pub fn update<A: EstimateRun + ?Sized>(
-        &self,
-        tick: Tick,
-        first: usize,
-        a: &mut A,
-        rate: &mut [f64],
-        a_dot: &[f64],
-    ) {
+    pub fn update(&self, tick: Tick, first: usize, a: &mut [f64], rate: &mut [f64], a_dot: &[f64]) {
         let n = a.len();
         let (rate, a_dot) = (&mut rate[..n], &a_dot[..n]);
         // The gate is one branch per call, not one per parameter.
@@ -165,23 +160,15 @@ impl Adaptation {
     }
 
     /// [`Adaptation::update`] with the gate applied: `gated(j)` is parameter `j`'s `ȧ` or 0.
-    /// Each remedy's loop reads its estimates itself, after the one dispatch.
     #[inline(always)]
-    fn apply<A: EstimateRun + ?Sized>(
-        &self,
-        tick: Tick,
-        first: usize,
-        a: &mut A,
-        rate: &mut [f64],
-        gated: impl Fn(usize) -> f64,
-    ) {
+    fn apply(&self, tick: Tick, first: usize, a: &mut [f64], rate: &mut [f64], gated: impl Fn(usize) -> f64) {
         let (period, half) = (tick.dt, 0.5 * tick.dt);
         let n = a.len();
         if tick.integrate {
             match &self.remedy {
                 Remedy::None | Remedy::DeadZone { .. } => {
                     for (j, &r) in rate.iter().enumerate() {
-                        a.set(j, a.get(j) + half * (r + gated(j)));
+                        a[j] += half * (r + gated(j));
                     }
                 }
                 Remedy::Projection { lower, upper } => {
@@ -189,24 +176,21 @@ impl Adaptation {
                     for j in 0..n {
                         // `f64::clamp` without its per-call check of the bounds (checked once,
                         // in `new`): the same value, NaN included.
-                        let x = a.get(j) + half * (rate[j] + gated(j));
-                        a.set(
-                            j,
-                            if x < lower[j] {
-                                lower[j]
-                            } else if x > upper[j] {
-                                upper[j]
-                            } else {
-                                x
-                            },
-                        );
+                        let x = a[j] + half * (rate[j] + gated(j));
+                        a[j] = if x < lower[j] {
+                            lower[j]
+                        } else if x > upper[j] {
+                            upper[j]
+                        } else {
+                            x
+                        };
                     }
                 }
                 Remedy::Sigma { rate: sigma, anchor } => {
                     let anchor = &anchor[first..first + n];
                     for j in 0..n {
-                        let x = a.get(j);
-                        a.set(j, x + (half * (rate[j] + gated(j)) - period * sigma * (x - anchor[j])));
+                        let x = a[j];
+                        a[j] = x + (half * (rate[j] + gated(j)) - period * sigma * (x - anchor[j]));
                     }
                 }
             }
@@ -214,36 +198,6 @@ impl Adaptation {
         for (j, r) in rate.iter_mut().enumerate() {
             *r = gated(j);
         }
-    }
-}
-
-/// A run of estimates that [`Adaptation::update`] reads and writes in place: a slice, or the
-/// slots of an executor's arena ([`crate::taskgraph::Updater`]).
-pub trait EstimateRun {
-    /// How many estimates.
-    fn len(&self) -> usize;
-    /// Whether there are none.
-    fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-    /// Estimate `j`.
-    fn get(&self, j: usize) -> f64;
-    /// Sets estimate `j`.
-    fn set(&mut self, j: usize, value: f64);
-}
-
-impl EstimateRun for [f64] {
-    #[inline(always)]
-    fn len(&self) -> usize {
-        <[f64]>::len(self)
-    }
-    #[inline(always)]
-    fn get(&self, j: usize) -> f64 {
-        self[j]
-    }
-    #[inline(always)]
-    fn set(&mut self, j: usize, value: f64) {
-        self[j] = value;
     }
 }
 
@@ -376,7 +330,7 @@ mod tests {
     use super::{Adaptation, Remedy, Tick};
     use crate::inertia::PARAMS_PER_LINK;
     use crate::sample;
-    use crate::taskgraph::{Updater, load};
+    use crate::taskgraph::{TaskArena, Updater, load};
 
     /// The rule as its documentation writes it, one parameter at a time.
     fn by_hand(remedy: &Remedy, tick: Tick, j: usize, a: f64, rate: f64, a_dot: f64) -> (f64, f64) {
@@ -419,12 +373,13 @@ mod tests {
                 a_dot[4] = f64::NAN;
                 let want: Vec<(f64, f64)> =
                     (0..params).map(|j| by_hand(remedy, tick, j, a[j], rate[j], a_dot[j])).collect();
-                let arena: Vec<AtomicU64> = a.iter().map(|x| AtomicU64::new(x.to_bits())).collect();
+                let mut arena: Vec<AtomicU64> = a.iter().map(|x| AtomicU64::new(x.to_bits())).collect();
                 let mut arena_rate = rate.clone();
                 let mut updater = Updater::new(&rule, tick, &mut arena_rate);
+                let slots = TaskArena::exclusive(&mut arena).sized::<{ 3 * PARAMS_PER_LINK }>().unwrap();
                 for k in 0..links {
                     let link = &a_dot[PARAMS_PER_LINK * k..PARAMS_PER_LINK * (k + 1)];
-                    updater.update(&arena, PARAMS_PER_LINK * k, k, link.try_into().unwrap());
+                    updater.update(slots, PARAMS_PER_LINK * k, k, link.try_into().unwrap());
                 }
                 let (mut a_avx, mut rate_avx) = (a.clone(), rate.clone());
                 rule.update_slices(tick, 0, &mut a_avx, &mut rate_avx, &a_dot);

@@ -15,7 +15,7 @@ pub mod adaptive;
 pub mod baselines;
 pub mod parallel;
 
-pub use adaptive::{Adaptation, AdaptiveController, EstimateRun, Remedy, Tick};
+pub use adaptive::{Adaptation, AdaptiveController, Remedy, Tick};
 pub use baselines::{ComputedTorque, PdGravity};
 pub use parallel::ParallelAdaptiveController;
 

@@ -18,7 +18,7 @@ use super::wait::{Backoff, Wait};
 use crate::control::{Adaptation, Remedy, Tick};
 use crate::inertia::PARAMS_PER_LINK;
 use crate::law::{LawInput, LawOutput};
-use crate::taskgraph::{GeneratedGraph, Updater};
+use crate::taskgraph::{GeneratedGraph, TaskArena, Updater};
 
 /// Batches per median.
 const BATCHES: usize = 51;
@@ -51,8 +51,8 @@ fn median_ns(mut f: impl FnMut()) -> f64 {
 /// that holds the values of a real cycle for `input`, so it computes what it would in a cycle
 /// (with warm caches; [`serial_cycle_ns`] is the in-context total to compare with).
 pub fn task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<f64> {
-    let arena = cycled_arena(graph, input);
-    graph.tasks.iter().map(|task| median_ns(|| task.call(black_box(&arena)))).collect()
+    let mut arena = cycled_arena(graph, input);
+    graph.tasks.iter().map(|task| median_ns(|| task.call(black_box(&mut arena)))).collect()
 }
 
 /// Median time of each task that hosts estimate updates
@@ -60,7 +60,7 @@ pub fn task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<f64> {
 /// trapezoid's update as a resident executor runs it; `None` for the other tasks (they run the
 /// same either way). In table order, on an arena as [`task_times_ns`]'s.
 pub fn resident_task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<Option<f64>> {
-    let arena = cycled_arena(graph, input);
+    let mut arena = cycled_arena(graph, input);
     let layout = graph.layout();
     let rule = Adaptation::new(Remedy::None, PARAMS_PER_LINK * layout.n).expect("the plain rule has no vectors");
     let mut rates = vec![0.0; PARAMS_PER_LINK * layout.n];
@@ -72,7 +72,7 @@ pub fn resident_task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<O
             (!task.updates.is_empty()).then(|| {
                 median_ns(|| {
                     let mut updater = Updater::new(&rule, tick, &mut rates);
-                    (task.run)(black_box(&arena), Some(&mut updater));
+                    (task.run)(TaskArena::exclusive(black_box(&mut arena)), Some(&mut updater));
                 })
             })
         })
@@ -81,17 +81,17 @@ pub fn resident_task_times_ns(graph: &GeneratedGraph, input: &LawInput) -> Vec<O
 
 /// An arena that holds the values of one serial cycle of `graph` on `input`.
 fn cycled_arena(graph: &GeneratedGraph, input: &LawInput) -> Box<[AtomicU64]> {
-    let arena = graph.new_arena();
-    graph.run_serial(&arena, input, &mut LawOutput::zeros(graph.dof));
+    let mut arena = graph.new_arena();
+    graph.run_serial(&mut arena, input, &mut LawOutput::zeros(graph.dof));
     arena
 }
 
 /// Median time of one serial cycle of the task graph (scatter, every task in table order,
 /// gather) in nanoseconds.
 pub fn serial_cycle_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
-    let arena = graph.new_arena();
+    let mut arena = graph.new_arena();
     let mut out = LawOutput::zeros(graph.dof);
-    median_ns(|| graph.run_serial(&arena, black_box(input), &mut out))
+    median_ns(|| graph.run_serial(&mut arena, black_box(input), &mut out))
 }
 
 /// Median time of one call of a robot's fused `kernel` (`dof` joints) on `input`, in nanoseconds.

@@ -17,11 +17,18 @@
 //!   list. Completion counters hold the cycle a task last completed (Release after the task,
 //!   Acquire before use), so they only grow and are never reset. The hot path neither locks,
 //!   allocates nor makes syscalls (see [`Wait`] for the bounded spin and its back-off).
-//! - **Safety.** There is no `unsafe` here (`forbid(unsafe_code)`): the arena is a slice of
-//!   `AtomicU64`, so even a wrong graph could give wrong numbers, never undefined behaviour.
-//!   Wrong numbers are ruled out at construction: every slot is proven to have one writer and
-//!   every task to read only what its ancestors write (module `proof`), and the schedule to
-//!   place every task once in orders that cannot deadlock (module `plan`). Given that, each cycle's result
+//! - **Safety.** The arena is a slice of `AtomicU64`; the caller's copies in and out are
+//!   atomic, the tasks read and write their slots as plain memory (a
+//!   [`TaskArena`](crate::taskgraph::TaskArena): 10 % fewer instructions, see
+//!   [`taskgraph`](crate::taskgraph)). That is sound because no two threads race on a slot,
+//!   which is proven at construction: every slot has one writer and every task reads only
+//!   what its ancestors write (module `proof`, which runs each task on poisoned arenas; the
+//!   graph's [`StraightLine`](crate::taskgraph::StraightLine) promise makes that cover every
+//!   access), the estimates' readers come after their host (module `resident`), and the
+//!   schedule places every task once in orders that cannot deadlock (module `plan`). The one
+//!   `unsafe` is `Shared::task_arena` (`deny(unsafe_code)` elsewhere), whose comment gives the
+//!   argument. Once a task has panicked, nothing reads or writes the arena until the executor
+//!   is dropped (a helper may still be inside a task). Given that, each cycle's result
 //!   is bit for bit the fused kernel's: every task computes the same expression DAG in the same
 //!   order whichever worker runs it.
 //! - **Failure.** Each worker catches a panicking task; the first one is recorded, the other
@@ -36,7 +43,7 @@
 //!   [`Executor::set_profiling`] measures the same parts on the running executor
 //!   ([`CycleProfile`]), so the two can be compared part by part.
 
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 
 mod ancestry;
 mod calibration;
@@ -170,7 +177,7 @@ impl Executor {
     ) -> Result<Executor, ExecutorError> {
         let proof = proof::prove(graph)?;
         let resident = rule.map(|rule| Resident::new(graph, rule, &proof.writes, &proof.ancestry)).transpose()?;
-        let input_lines = proof::input_lines(graph, &proof.writes)?;
+        let input_lines = proof::input_lines(graph, &proof.writes, resident.is_some())?;
         let mut plans = plan::plans(graph, &proof.ancestry, schedule, &input_lines)?;
         let procs = plans.len();
         let per_worker = |n: usize| -> Box<[Padded<AtomicU64>]> { (0..n).map(|_| Padded::default()).collect() };
@@ -324,7 +331,7 @@ impl Executor {
             // Links whose estimates no task reads: nothing waits for them, so the caller updates them last.
             let mut updater = resident.updater(tick, &mut self.rates0);
             for &k in &resident.orphans {
-                updater.update_from_outputs(self.graph, shared.arena(), k);
+                updater.update_from_outputs(self.graph, shared.task_arena(), k);
             }
         }
         self.cycle = cycle;
@@ -363,11 +370,15 @@ impl Executor {
         CycleProfile::new(self.totals, &self.shared.clocks, &self.lists)
     }
 
-    /// The resident estimates, ten per link (an error for an executor without them). They
-    /// cross from the workers that own them only now.
+    /// The resident estimates, ten per link (an error for an executor without them, or once
+    /// a task has panicked). They cross from the workers that own them only now.
     pub fn estimates(&self) -> Result<Vec<f64>, ExecutorError> {
         if !self.resident() {
             return Err(ExecutorError::NotResident);
+        }
+        if self.shared.failure.get().is_some() {
+            // A helper may still be inside its task: the arena is its until the executor drops.
+            return Err(self.failure());
         }
         let arena = self.shared.arena();
         Ok((0..self.graph.dof).flat_map(|k| arena[self.graph.link_estimate_slots(k)].iter().map(load)).collect())
@@ -378,10 +389,14 @@ impl Executor {
     ///
     /// # Errors
     /// [`ExecutorError::NotResident`]; [`ExecutorError::Estimates`] for a wrong length or a
-    /// non-finite entry (nothing is changed then).
+    /// non-finite entry (nothing is changed then); [`ExecutorError::WorkerPanicked`] once a
+    /// task has panicked.
     pub fn set_estimates(&mut self, estimates: &[f64]) -> Result<(), ExecutorError> {
         if !self.resident() {
             return Err(ExecutorError::NotResident);
+        }
+        if self.shared.failure.get().is_some() {
+            return Err(self.failure());
         }
         let expected = PARAMS_PER_LINK * self.graph.dof;
         let bad = |reason: String| ExecutorError::Estimates { expected, reason };

@@ -132,13 +132,13 @@ pub(crate) fn input_reads(
     graph: &GeneratedGraph,
     writes: &[Vec<usize>],
 ) -> Result<Vec<(u32, u32, u32)>, ExecutorError> {
-    let arena = filled_arena(graph);
+    let mut arena = filled_arena(graph);
     let layout = graph.layout();
     let (estimates, gains) = (layout.block(InputBlock::AHat), layout.gains());
     let mut reads = vec![(0u32, 0u32, 0u32); graph.tasks.len()];
     for i in 0..layout.input_len() {
         let s = graph.io_slot(i).expect("checked: the io runs cover the inputs");
-        for t in readers(graph, writes, &arena, s..s + 1)? {
+        for t in readers(graph, writes, &mut arena, s..s + 1)? {
             reads[t].0 += 1;
             reads[t].1 += u32::from(estimates.contains(&i));
             reads[t].2 += u32::from(gains.contains(&i));
@@ -148,16 +148,28 @@ pub(crate) fn input_reads(
 }
 
 /// For each task, the 64-byte lines of input slots it reads, as the first slot of each line,
-/// ascending (a line counts if poisoning it reaches the task's writes).
-pub(crate) fn input_lines(graph: &GeneratedGraph, writes: &[Vec<usize>]) -> Result<Vec<Vec<u32>>, ExecutorError> {
+/// ascending (a line counts if poisoning it reaches the task's writes). Without the estimates'
+/// lines when they are `resident`: their hosts write them during the cycle, so nobody else
+/// may load them then (the lines are for a helper's prefetch at the start of its cycle).
+pub(crate) fn input_lines(
+    graph: &GeneratedGraph,
+    writes: &[Vec<usize>],
+    resident: bool,
+) -> Result<Vec<Vec<u32>>, ExecutorError> {
     const LINE: usize = 8;
-    let arena = filled_arena(graph);
-    let mut lines: Vec<usize> = input_slots(graph).map(|s| s / LINE * LINE).collect();
+    let mut arena = filled_arena(graph);
+    let estimates: Vec<usize> = match resident {
+        true => graph.io_slots(graph.layout().block(InputBlock::AHat)).collect(),
+        false => Vec::new(),
+    };
+    let lines: Vec<usize> = input_slots(graph).map(|s| s / LINE * LINE).collect();
+    let mut lines: Vec<usize> =
+        lines.into_iter().filter(|&l| !estimates.iter().any(|&s| (l..l + LINE).contains(&s))).collect();
     lines.sort_unstable();
     lines.dedup();
     let mut read = vec![Vec::new(); graph.tasks.len()];
     for first in lines {
-        for t in readers(graph, writes, &arena, first..(first + LINE).min(graph.arena_len))? {
+        for t in readers(graph, writes, &mut arena, first..(first + LINE).min(graph.arena_len))? {
             read[t].push(first as u32);
         }
     }
@@ -178,7 +190,7 @@ pub(crate) fn filled_arena(graph: &GeneratedGraph) -> Box<[AtomicU64]> {
 pub(crate) fn readers(
     graph: &GeneratedGraph,
     writes: &[Vec<usize>],
-    arena: &[AtomicU64],
+    arena: &mut [AtomicU64],
     slots: Range<usize>,
 ) -> Result<Vec<usize>, ExecutorError> {
     for s in slots.clone() {
@@ -201,7 +213,7 @@ pub(crate) fn readers(
 }
 
 /// Runs one task, turning a panic into an error.
-fn run(graph: &GeneratedGraph, t: usize, arena: &[AtomicU64]) -> Result<(), ExecutorError> {
+fn run(graph: &GeneratedGraph, t: usize, arena: &mut [AtomicU64]) -> Result<(), ExecutorError> {
     let task = &graph.tasks[t];
     catch_unwind(AssertUnwindSafe(|| task.call(arena))).map_err(|payload| ExecutorError::CheckPanicked {
         task: t,
@@ -220,12 +232,12 @@ fn writes(graph: &GeneratedGraph) -> Result<Vec<Vec<usize>>, ExecutorError> {
     let mut writer: Vec<Option<usize>> = vec![None; graph.arena_len];
     let mut writes = vec![Vec::new(); graph.tasks.len()];
     for pass in 0..2 {
-        let arena = graph.new_arena();
+        let mut arena = graph.new_arena();
         for (s, slot) in arena.iter().enumerate() {
             store(slot, fill(s, pass));
         }
         for (t, own) in writes.iter_mut().enumerate() {
-            run(graph, t, &arena)?;
+            run(graph, t, &mut arena)?;
             for (s, slot) in arena.iter().enumerate() {
                 if load(slot).to_bits() == fill(s, pass).to_bits() {
                     continue;
@@ -262,7 +274,7 @@ fn reads_from_ancestors(
     ancestry: &Ancestry,
     writes: &[Vec<usize>],
 ) -> Result<(), ExecutorError> {
-    let arena = graph.new_arena();
+    let mut arena = graph.new_arena();
     for slot in arena.iter() {
         store(slot, f64::from_bits(POISON));
     }
@@ -274,9 +286,9 @@ fn reads_from_ancestors(
     }
     for t in 0..graph.tasks.len() {
         for a in ancestry.ancestors(t) {
-            run(graph, a, &arena)?;
+            run(graph, a, &mut arena)?;
         }
-        run(graph, t, &arena)?;
+        run(graph, t, &mut arena)?;
         if writes[t].iter().any(|&s| load(&arena[s]).is_nan()) {
             return Err(ExecutorError::ReadsUnordered { task: t, name: graph.tasks[t].name });
         }
@@ -291,27 +303,33 @@ fn reads_from_ancestors(
 
 #[cfg(test)]
 mod tests {
-    use std::sync::atomic::AtomicU64;
-
     use super::*;
-    use crate::taskgraph::{IoRun, TaskSpec, Update};
+    use crate::taskgraph::{IoRun, StraightLine, TaskArena, TaskSpec, Update};
 
     // A one-joint law in law order (one run per block; inputs 0..27, τ at 27, ȧ at 28..38),
     // a hand-over at 40, and `Λ` (slot 5) and `â` (17..27) read across two lines.
-    fn handover(a: &[AtomicU64], _: Update<'_, '_>) {
+    fn handover(a: TaskArena<'_>, _: Update<'_, '_>) {
+        let a = a.slots();
         store(&a[40], 2.0 * load(&a[0]) + load(&a[5]));
     }
-    fn tau(a: &[AtomicU64], _: Update<'_, '_>) {
+    fn tau(a: TaskArena<'_>, _: Update<'_, '_>) {
+        let a = a.slots();
         store(&a[27], load(&a[40]) + load(&a[17]) * load(&a[26]));
     }
-    fn a_dot(a: &[AtomicU64], _: Update<'_, '_>) {
+    fn a_dot(a: TaskArena<'_>, _: Update<'_, '_>) {
+        let a = a.slots();
         for i in 0..10 {
             store(&a[28 + i], load(&a[40]) + i as f64);
         }
     }
-    const fn spec(name: &'static str, preds: &'static [(u32, u32)], run: fn(&[AtomicU64], Update<'_, '_>)) -> TaskSpec {
+    const fn spec(
+        name: &'static str,
+        preds: &'static [(u32, u32)],
+        run: fn(TaskArena<'_>, Update<'_, '_>),
+    ) -> TaskSpec {
         TaskSpec { name, cost: 1, preds, run, updates: &[] }
     }
+    #[allow(unsafe_code)]
     static GRAPH: GeneratedGraph = GeneratedGraph {
         robot: "toy",
         preset: "test",
@@ -335,6 +353,9 @@ mod tests {
         tasks: &[spec("handover", &[], handover), spec("tau", &[(0, 1)], tau), spec("a_dot", &[(0, 1)], a_dot)],
         constant_outputs: &[],
         io_code: None,
+        // SAFETY: each task reads and writes the same slots on every run (one that panics
+        // stops early), atomically.
+        straight_line: unsafe { StraightLine::new() },
     };
 
     #[test]
@@ -342,6 +363,9 @@ mod tests {
         let proof = prove(&GRAPH).unwrap();
         // `handover` reads q (line 0) and Λ (line 0); `tau` reads â at 17 (line 16) and 26
         // (line 24), and the hand-over, which is no input; `a_dot` reads no input.
-        assert_eq!(input_lines(&GRAPH, &proof.writes).unwrap(), [vec![0], vec![16, 24], vec![]]);
+        assert_eq!(input_lines(&GRAPH, &proof.writes, false).unwrap(), [vec![0], vec![16, 24], vec![]]);
+        // With the estimates resident, their hosts write them mid-cycle: no prefetch of their
+        // lines (16 and 24 hold `â`; line 0 does not).
+        assert_eq!(input_lines(&GRAPH, &proof.writes, true).unwrap(), [vec![0], vec![], vec![]]);
     }
 }

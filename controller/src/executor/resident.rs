@@ -70,10 +70,10 @@ impl Resident {
                 host[k] = Some(t);
             }
         }
-        let arena = proof::filled_arena(graph);
+        let mut arena = proof::filled_arena(graph);
         for (k, &h) in host.iter().enumerate() {
             // Every reader must see the update: the host itself, or a task after it.
-            let readers = proof::readers(graph, writes, &arena, graph.link_estimate_slots(k))?;
+            let readers = proof::readers(graph, writes, &mut arena, graph.link_estimate_slots(k))?;
             if let Some(&reader) = readers.iter().find(|&&t| h.is_none_or(|h| t != h && !ancestry.is_ancestor(h, t))) {
                 return Err(ExecutorError::EstimatesShared {
                     robot: graph.robot,

@@ -29,7 +29,7 @@ use super::profile::{Clock, Clocks};
 use super::resident::{Rates, Resident};
 use super::wait::{Backoff, Wait};
 use crate::law::Layout;
-use crate::taskgraph::{ARENA_ALIGN_SLOTS, TaskSpec, Update};
+use crate::taskgraph::{ARENA_ALIGN_SLOTS, TaskArena, TaskSpec, Update};
 
 /// The cycle number that tells helpers to exit.
 pub(crate) const SHUTDOWN: u64 = u64::MAX;
@@ -110,6 +110,29 @@ impl Shared {
         &self.storage[self.offset..self.offset + self.arena_len]
     }
 
+    /// The arena as the tasks see it: their slots as plain memory. The executor's one use
+    /// of `unsafe`, and why it is sound: every worker runs its tasks on this view during a
+    /// cycle, and the caller updates the orphan links' estimates on it after the cycle.
+    #[allow(unsafe_code)]
+    pub(crate) fn task_arena(&self) -> TaskArena<'_> {
+        // SAFETY: no two threads race on a slot. The schedule check at construction proved
+        // that every slot has one writer task and that every task that reads it descends
+        // from that writer; a worker runs a task only after the Acquire load of the
+        // completion flags of its predecessors on other workers, which their workers store
+        // (Release) after running them, so a write happens before every read of it, and the
+        // reads of a cycle happen before the next cycle's write (the caller's Acquire of
+        // every helper's `finished` and its Release of the next cycle number order them).
+        // The caller writes inputs and estimates, and reads outputs, only between cycles
+        // (after those Acquires, before that Release); a link's estimates are written during
+        // a cycle by their host alone and read only by its descendants (checked by
+        // `Resident::new`; a helper's prefetch then skips their lines), and the orphans'
+        // (which no task reads) by the caller after it. The checks ran every task on poisoned
+        // arenas, which sees every access it will make because the graph is `StraightLine`.
+        // Once a task panics, the executor reads and writes no slot until its helpers are
+        // joined (a helper may still be inside a task).
+        unsafe { TaskArena::new(self.arena()) }
+    }
+
     /// Whether a worker failed or the executor is shutting down.
     fn stopping(&self) -> bool {
         self.failure.get().is_some() || self.cycle.load(Ordering::Relaxed) == SHUTDOWN
@@ -155,7 +178,7 @@ impl Shared {
         mut update: Update<'_, '_>,
         clock: Option<&Clock>,
     ) -> Result<(), Abort> {
-        let arena = self.arena();
+        let arena = self.task_arena();
         let listed = clock.map(|_| Instant::now());
         let mut start = 0;
         for step in plan.steps.iter() {

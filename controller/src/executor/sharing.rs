@@ -104,13 +104,13 @@ pub fn false_sharing(
 /// The slots each task reads (an input, or another task's value, whose poisoning reaches its
 /// writes), ascending.
 fn task_reads(graph: &GeneratedGraph, writes: &[Vec<usize>]) -> Result<Vec<BTreeSet<usize>>, ExecutorError> {
-    let arena = filled_arena(graph);
+    let mut arena = filled_arena(graph);
     let mut candidates: BTreeSet<usize> = input_slots(graph).collect();
     candidates.extend(writes.iter().flatten().copied());
     candidates.extend(graph.constant_outputs.iter().map(|&(s, _)| s as usize));
     let mut reads = vec![BTreeSet::new(); graph.tasks.len()];
     for s in candidates {
-        for t in readers(graph, writes, &arena, s..s + 1)? {
+        for t in readers(graph, writes, &mut arena, s..s + 1)? {
             reads[t].insert(s);
         }
     }
