@@ -132,7 +132,10 @@ pub fn sin_cos_lanes<L: Lane<Elem = [f64; 4]>>(cpu: L::Cpu, x: L) -> (L, L) {
 }
 
 /// The lanes of `x` the branch-free path does not cover, from libm (as [`sin_cos`] takes them).
-#[inline(always)]
+/// Out of line and cold: no joint angle takes it, and inlined into each of a batched kernel's
+/// angles it made the kernel's code about 10 % longer.
+#[cold]
+#[inline(never)]
 fn from_libm_outside_medium_range(x: [f64; 4], sin: &mut [f64; 4], cos: &mut [f64; 4]) {
     for (j, &xj) in x.iter().enumerate().filter(|&(_, &xj)| !in_medium_range(xj)) {
         (sin[j], cos[j]) = libm::sincos(xj);
