@@ -195,13 +195,11 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
         // As in the fused kernel: each value read from the arena is loaded right before its
         // first use, and each value handed over or output is stored as soon as it is computed,
         // so that neither stays live (spilled) across the task.
-        let output_slot: HashMap<NodeId, usize> = law
-            .outputs
-            .iter()
-            .enumerate()
-            .filter(|(_, o)| own.contains(o))
-            .map(|(i, &o)| (o, slots.io(nin + i)))
-            .collect();
+        // (Every output slot a node fills: two outputs may be one node of the DAG.)
+        let mut output_slots: HashMap<NodeId, Vec<usize>> = HashMap::new();
+        for (i, &o) in law.outputs.iter().enumerate().filter(|(_, o)| own.contains(o)) {
+            output_slots.entry(o).or_default().push(slots.io(nin + i));
+        }
         let mut body = TokenStream::new();
         let mut loaded = HashSet::new();
         let mut paired = HashSet::new();
@@ -244,7 +242,12 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
             body.extend(printer.prelude(id, &mut paired));
             let (n, v) = (ident(name), printer.definition(id));
             body.extend(quote!(let #n = #v;));
-            for s in shared.contains(&id).then(|| slots.of[&id]).into_iter().chain(output_slot.get(&id).copied()) {
+            for s in shared
+                .contains(&id)
+                .then(|| slots.of[&id])
+                .into_iter()
+                .chain(output_slots.get(&id).into_iter().flatten().copied())
+            {
                 let s = Literal::usize_unsuffixed(s);
                 body.extend(quote!(a.write(#s, #n.store());));
             }

@@ -245,3 +245,39 @@ fn a_host_task_updates_its_links_between_storing_their_rates_and_loading_their_e
         }
     }
 }
+
+/// Every output slot of the tasks holds its value after a cycle: each output that is not a
+/// constant is stored by exactly one task, also when two outputs are one node of the DAG (a
+/// node's every slot is stored, not one of them).
+#[test]
+fn every_output_that_is_not_a_constant_is_stored_by_one_task() {
+    for name in ROBOTS.into_iter().chain(["arm12", "ur5"]) {
+        let law = law(name);
+        let (n, nin) = (law.robot.dof(), law.layout().input_len());
+        for grain in PRESETS {
+            let part = Partition::new(&law, grain);
+            let text = tasks_file(&law, &part, "robots/test.toml");
+            let io: Vec<[usize; 3]> = text
+                .split("IoRun::new(")
+                .skip(1)
+                .map(|r| {
+                    let mut nums = r[..r.find(')').unwrap()].split(',').map(|f| f.trim().parse().unwrap());
+                    std::array::from_fn(|_| nums.next().unwrap())
+                })
+                .collect();
+            let slot_of =
+                |law: usize| io.iter().find(|r| (r[0]..r[0] + r[2]).contains(&law)).map(|r| r[1] + law - r[0]);
+            for (i, &o) in law.outputs.iter().enumerate() {
+                let stores = text.matches(&format!("a.write({}, ", slot_of(nin + i).unwrap())).count();
+                let constant = law.graph.constant_value(o).is_some();
+                assert_eq!(
+                    stores,
+                    usize::from(!constant),
+                    "{name} {}: output {i} of {} (constant: {constant})",
+                    grain.name,
+                    11 * n
+                );
+            }
+        }
+    }
+}
