@@ -18,6 +18,22 @@ fn law(name: &str) -> SymbolicLaw {
     SymbolicLaw::trace(&robot)
 }
 
+/// A tasks file's map of the law's entries to slots, its `IoRun::new(law, slot, len)` runs.
+fn io_map(text: &str) -> Vec<[usize; 3]> {
+    text.split("IoRun::new(")
+        .skip(1)
+        .map(|r| {
+            let mut nums = r[..r.find(')').unwrap()].split(',').map(|f| f.trim().parse().unwrap());
+            std::array::from_fn(|_| nums.next().unwrap())
+        })
+        .collect()
+}
+
+/// The slot of the law's entry `law` (inputs ‖ outputs) in `io_map`'s runs.
+fn slot_of(io: &[[usize; 3]], law: usize) -> Option<usize> {
+    io.iter().find(|r| (r[0]..r[0] + r[2]).contains(&law)).map(|r| r[1] + law - r[0])
+}
+
 /// The statements of the function body that starts at `signature` (up to its closing brace),
 /// each flattened onto one line, comments dropped.
 fn statements(text: &str, signature: &str) -> Vec<String> {
@@ -164,18 +180,9 @@ fn a_host_task_updates_its_links_between_storing_their_rates_and_loading_their_e
         for grain in PRESETS {
             let part = Partition::new(&law, grain);
             let text = tasks_file(&law, &part, "robots/test.toml");
-            // The graph's map of the law's entries to slots: `IoRun::new(law, slot, len)`.
-            let io: Vec<[usize; 3]> = text
-                .split("IoRun::new(")
-                .skip(1)
-                .map(|r| {
-                    let mut nums = r[..r.find(')').unwrap()].split(',').map(|f| f.trim().parse().unwrap());
-                    std::array::from_fn(|_| nums.next().unwrap())
-                })
-                .collect();
+            let io = io_map(&text);
             assert_eq!(io.iter().map(|r| r[2]).sum::<usize>(), nin + 11 * n, "{name}: the map covers the law");
-            let slot_of =
-                |law: usize| io.iter().find(|r| (r[0]..r[0] + r[2]).contains(&law)).map(|r| r[1] + law - r[0]);
+            let slot_of = |law: usize| slot_of(&io, law);
             let ten = |law: usize| slot_of(law).unwrap()..slot_of(law).unwrap() + 10;
             let mut hosted = Vec::new();
             for t in 0..part.tasks.len() {
@@ -257,18 +264,9 @@ fn every_output_that_is_not_a_constant_is_stored_by_one_task() {
         for grain in PRESETS {
             let part = Partition::new(&law, grain);
             let text = tasks_file(&law, &part, "robots/test.toml");
-            let io: Vec<[usize; 3]> = text
-                .split("IoRun::new(")
-                .skip(1)
-                .map(|r| {
-                    let mut nums = r[..r.find(')').unwrap()].split(',').map(|f| f.trim().parse().unwrap());
-                    std::array::from_fn(|_| nums.next().unwrap())
-                })
-                .collect();
-            let slot_of =
-                |law: usize| io.iter().find(|r| (r[0]..r[0] + r[2]).contains(&law)).map(|r| r[1] + law - r[0]);
+            let io = io_map(&text);
             for (i, &o) in law.outputs.iter().enumerate() {
-                let stores = text.matches(&format!("a.write({}, ", slot_of(nin + i).unwrap())).count();
+                let stores = text.matches(&format!("a.write({}, ", slot_of(&io, nin + i).unwrap())).count();
                 let constant = law.graph.constant_value(o).is_some();
                 assert_eq!(
                     stores,
