@@ -139,8 +139,8 @@ impl Adaptation {
         }
     }
 
-    /// [`Adaptation::update`] on a run of parameters held in slices (the serial controller's
-    /// whole `â`), compiled for AVX2 where the CPU has it: four parameters an instruction
+    /// [`Adaptation::update`] compiled for AVX2 where the CPU has it, for a caller not itself
+    /// compiled so (the serial controller, on its whole `â`): four parameters an instruction
     /// instead of two. The same bits: the rule has no multiply-add to fuse, and Rust fuses none
     /// unasked.
     pub fn update_slices(&self, tick: Tick, first: usize, a: &mut [f64], rate: &mut [f64], a_dot: &[f64]) {

@@ -289,10 +289,8 @@ impl Executor {
         out: &LawOutput,
         tick: Option<Tick>,
     ) -> Result<Option<[u64; 2]>, ExecutorError> {
+        self.healthy()?;
         let shared = &*self.shared;
-        if shared.failure.get().is_some() {
-            return Err(self.failure());
-        }
         let dof = self.graph.dof;
         let mismatch = |what, got| ExecutorError::DofMismatch { robot: self.graph.robot, dof, what, got };
         if input.layout().n != dof {
@@ -376,10 +374,7 @@ impl Executor {
         if !self.resident() {
             return Err(ExecutorError::NotResident);
         }
-        if self.shared.failure.get().is_some() {
-            // A helper may still be inside its task: the arena is its until the executor drops.
-            return Err(self.failure());
-        }
+        self.healthy()?;
         let arena = self.shared.arena();
         Ok((0..self.graph.dof).flat_map(|k| arena[self.graph.link_estimate_slots(k)].iter().map(load)).collect())
     }
@@ -395,9 +390,7 @@ impl Executor {
         if !self.resident() {
             return Err(ExecutorError::NotResident);
         }
-        if self.shared.failure.get().is_some() {
-            return Err(self.failure());
-        }
+        self.healthy()?;
         let expected = PARAMS_PER_LINK * self.graph.dof;
         let bad = |reason: String| ExecutorError::Estimates { expected, reason };
         if estimates.len() != expected {
@@ -421,6 +414,15 @@ impl Executor {
     }
 
     /// The error for the recorded task panic.
+    /// `Ok` until a task panics, then [`ExecutorError::WorkerPanicked`]: after that nothing
+    /// touches the arena (a helper may still be inside a task until the drop joins it).
+    fn healthy(&self) -> Result<(), ExecutorError> {
+        match self.shared.failure.get() {
+            Some(_) => Err(self.failure()),
+            None => Ok(()),
+        }
+    }
+
     fn failure(&self) -> ExecutorError {
         // A wait aborts only on a failure or on shutdown, and shutdown happens only in `drop`.
         let f = self.shared.failure.get().expect("a worker stopped, so a failure was recorded");

@@ -158,13 +158,12 @@ pub(crate) fn input_lines(
 ) -> Result<Vec<Vec<u32>>, ExecutorError> {
     const LINE: usize = 8;
     let mut arena = filled_arena(graph);
-    let estimates: Vec<usize> = match resident {
-        true => graph.io_slots(graph.layout().block(InputBlock::AHat)).collect(),
+    let estimate_lines: Vec<usize> = match resident {
+        true => graph.io_slots(graph.layout().block(InputBlock::AHat)).map(|s| s / LINE * LINE).collect(),
         false => Vec::new(),
     };
-    let lines: Vec<usize> = input_slots(graph).map(|s| s / LINE * LINE).collect();
     let mut lines: Vec<usize> =
-        lines.into_iter().filter(|&l| !estimates.iter().any(|&s| (l..l + LINE).contains(&s))).collect();
+        input_slots(graph).map(|s| s / LINE * LINE).filter(|l| !estimate_lines.contains(l)).collect();
     lines.sort_unstable();
     lines.dedup();
     let mut read = vec![Vec::new(); graph.tasks.len()];
