@@ -122,6 +122,12 @@ fn link_splits_hand_over_only_the_two_chains() {
         let tg = graph.task_graph();
         for &j in &splits {
             let lists = graph.link_lists(&[j]).unwrap();
+            // Each worker computes its links' angles first: a helper's while the upward
+            // chain is still coming.
+            for list in &lists {
+                let trig: Vec<bool> = list.iter().map(|&t| graph.tasks[t].name.starts_with("trig_")).collect();
+                assert!(trig.windows(2).all(|w| w[0] || !w[1]), "{} split after link {j}: {list:?}", built.name);
+            }
             let s = from_lists(&tg, &lists, &CommModel::none()).unwrap();
             let config = Config { wait: Wait::Spin, pin: Pin::None, deadline: None };
             let ex = Executor::new(graph, &s, config).unwrap();

@@ -40,9 +40,10 @@ fn cover(law: &SymbolicLaw, part: &Partition, what: &str) {
         }
         for &(p, v) in &task.preds {
             assert!(p < t, "{what}: task {t} reads task {p}, which comes later: not topological");
-            // The whole-link cut orders a segment's `down` after its `cols` even where no
-            // scalar crosses.
-            let order = task.name.strip_prefix("down_").is_some_and(|k| part.tasks[p].name == format!("cols_{k}"));
+            // The whole-link cut orders a segment's `down` after its `cols`, and its `up`
+            // after its `trig`, even where no scalar crosses.
+            let order = task.name.strip_prefix("down_").is_some_and(|k| part.tasks[p].name == format!("cols_{k}"))
+                || task.name.strip_prefix("up_").is_some_and(|k| part.tasks[p].name == format!("trig_{k}"));
             assert!(v > 0 || order, "{what}: an edge without scalars");
         }
         let cost: u64 = task.nodes.iter().map(|&id| node_cost(law.graph.node(id))).sum();
@@ -157,11 +158,12 @@ fn segments_cover_the_chain() {
     }
 }
 
-/// The whole-link cut: `up`, `cols`, `down` per segment (`up_k`, or `up_a-b` for links
-/// `a..=b`), every computed node once, and edges only along the chains: into a segment's
-/// upward step or columns from upward steps of segments below it (or from its own upward
-/// step or columns), into a segment's downward step from anything of its own segment or of
-/// segments above it. So a split of the chain at any segment boundary moves only the upward
+/// The whole-link cut: `trig` (on segments of two links or more), `up`, `cols`, `down` per
+/// segment (`up_k`, or `up_a-b` for links `a..=b`), every computed node once, every sine and
+/// cosine in a `trig` task that reads no other task where there are `trig` tasks, and edges only along the chains: into a segment's upward step or columns
+/// from upward steps or angles of segments below it (or from its own upward step, angles or
+/// columns), into a segment's downward step from anything of its own segment or of segments
+/// above it. So a split of the chain at any segment boundary moves only the upward
 /// chain one way and the downward chain the other.
 #[test]
 fn links_cut_crosses_links_only_along_the_chains() {
@@ -174,11 +176,13 @@ fn links_cut_crosses_links_only_along_the_chains() {
         let part = Partition::new(&law, grain);
         let tasks = part.tasks.len();
         assert!(
-            tasks <= 3 * segs.len() && tasks >= 2 * segs.len(),
+            tasks <= 4 * segs.len() && tasks >= 2 * segs.len(),
             "{name}: {tasks} tasks for {} segments",
             segs.len()
         );
         cover(&law, &part, &format!("{name} links"));
+        let trig = part.tasks.iter().any(|t| t.name.starts_with("trig_"));
+        assert_eq!(trig, segs[0].1 - segs[0].0 >= links::TRIG_MIN_LINKS, "{name}: trig tasks {trig}");
         // (pass, segment index) of a task, from its name.
         let of = |t: usize| -> (&str, usize) {
             let (pass, range) = part.tasks[t].name.split_once('_').unwrap();
@@ -190,13 +194,24 @@ fn links_cut_crosses_links_only_along_the_chains() {
         };
         for (t, task) in part.tasks.iter().enumerate() {
             let (pass, k) = of(t);
-            assert!(["up", "cols", "down"].contains(&pass), "{name}: task {}", task.name);
+            assert!(["trig", "up", "cols", "down"].contains(&pass), "{name}: task {}", task.name);
+            // The angles' sines and cosines read inputs only, so that a worker can compute
+            // its links' before the upward chain reaches them.
+            assert!(pass != "trig" || task.preds.is_empty(), "{name}: {} reads another task", task.name);
+            for &id in &task.nodes {
+                let angle = matches!(law.graph.node(id), Node::Sin(_) | Node::Cos(_));
+                assert!(!angle || pass == "trig" || !trig, "{name}: {} computes a sine or cosine", task.name);
+            }
             for &(p, _) in &task.preds {
                 let (from, kp) = of(p);
                 let along = match pass {
-                    "up" => from == "up" && kp <= k,
-                    "cols" => (from == "up" && kp <= k) || (from == "cols" && kp == k),
-                    _ => (from == "down" && kp > k) || (from != "down" && kp >= k) || (from == "up" && kp < k),
+                    "up" => ["trig", "up"].contains(&from) && kp <= k,
+                    "cols" => (["trig", "up"].contains(&from) && kp <= k) || (from == "cols" && kp == k),
+                    _ => {
+                        (from == "down" && kp > k)
+                            || (from != "down" && kp >= k)
+                            || (["trig", "up"].contains(&from) && kp < k)
+                    }
                 };
                 assert!(along, "{name}: {} reads {}", task.name, part.tasks[p].name);
             }

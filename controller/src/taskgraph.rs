@@ -497,11 +497,12 @@ impl GeneratedGraph {
         TaskGraph::new(tasks)
     }
 
-    /// For the whole-link cut (preset `links`: tasks `up`, `cols`, `down` per segment of the
-    /// chain, named `up_k` or `up_a-b`), each worker's task list when worker `w` owns links
-    /// `starts[w−1] + 1 ..= starts[w]` (1-based; worker 0 from link 1, the last to the tip):
-    /// its upward steps from the base out, its columns, then its downward steps from the tip
-    /// in. `starts` must rise strictly and be among [`GeneratedGraph::link_splits`]. `None`
+    /// For the whole-link cut (preset `links`: tasks `trig` on segments of several links, `up`,
+    /// `cols`, `down` per segment of the chain, named `up_k` or `up_a-b`), each worker's task
+    /// list when worker `w` owns links `starts[w−1] + 1 ..= starts[w]` (1-based; worker 0 from
+    /// link 1, the last to the tip): its angles (which read inputs only, so a helper computes
+    /// them while it waits for the upward chain), its upward steps from the base out, its
+    /// columns, then its downward steps from the tip in. `starts` must rise strictly and be among [`GeneratedGraph::link_splits`]. `None`
     /// for another cut or bad `starts`.
     pub fn link_lists(&self, starts: &[usize]) -> Option<Vec<Vec<usize>>> {
         let splits = self.link_splits();
@@ -516,9 +517,10 @@ impl GeneratedGraph {
             }
             let worker = starts.iter().take_while(|&&s| s < a).count();
             let key = match pass {
-                "up" => (0, a as isize),
-                "cols" => (1, a as isize),
-                "down" => (2, -(a as isize)),
+                "trig" => (0, a as isize),
+                "up" => (1, a as isize),
+                "cols" => (2, a as isize),
+                "down" => (3, -(a as isize)),
                 _ => return None,
             };
             keyed[worker].push((key.0, key.1, t));

@@ -9,8 +9,8 @@ use arcgen_controller::taskgraph::{
 };
 /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
 /// handed between tasks.
-pub const ARENA_LEN: usize = 1152;
-/// Task 0 `up_1-2`: 66 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub const ARENA_LEN: usize = 1216;
+/// Task 0 `trig_1-2`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_0(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -25,69 +25,20 @@ fn task_0_fma(a: TaskSlots<'_, ARENA_LEN>) {
 }
 #[inline(always)]
 fn task_0_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let qd_d1 = L::load(cpu, a.read(6));
-    let q_d1 = L::load(cpu, a.read(4));
-    let q1 = L::load(cpu, a.read(0));
-    let lambda1 = L::load(cpu, a.read(96));
-    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
-    let qdd_d1 = L::load(cpu, a.read(8));
-    let qd1 = L::load(cpu, a.read(2));
-    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
-    a.write(672, qddr1.store());
-    let s1 = qd1 - qdr1;
-    a.write(673, s1.store());
-    let qd_d2 = L::load(cpu, a.read(7));
-    let q_d2 = L::load(cpu, a.read(5));
     let q2 = L::load(cpu, a.read(1));
-    let lambda2 = L::load(cpu, a.read(97));
-    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
-    a.write(674, qdr2.store());
-    let qdd_d2 = L::load(cpu, a.read(9));
-    let qd2 = L::load(cpu, a.read(3));
-    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
-    a.write(675, qddr2.store());
-    let s2 = qd2 - qdr2;
-    a.write(676, s2.store());
     let sincos_q2 = q2.sin_cos();
     let X2_01 = sincos_q2.0;
-    a.write(677, X2_01.store());
+    a.write(672, X2_01.store());
     let X2_00 = sincos_q2.1;
-    a.write(678, X2_00.store());
-    let v2_0 = qd1 * X2_01;
-    a.write(679, v2_0.store());
-    let v2_1 = qd1 * X2_00;
-    a.write(680, v2_1.store());
-    let v2_4 = L::c(cpu, 0.4318) * qd2;
-    a.write(681, v2_4.store());
-    let v2_5 = L::c(cpu, -0.4318) * v2_1;
-    a.write(682, v2_5.store());
-    let w2_0 = qdr1 * X2_01;
-    a.write(683, w2_0.store());
-    let w2_1 = qdr1 * X2_00;
-    a.write(684, w2_1.store());
-    let wd2_t1 = qd1 * qdr2;
-    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
-    a.write(685, wd2_0.store());
-    let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
-    a.write(686, wd2_1.store());
-    let wd2_3 = L::c(cpu, 9.81) * X2_01;
-    a.write(687, wd2_3.store());
-    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
-    a.write(688, wd2_4.store());
-    let ebar2_0 = w2_0 - v2_0;
-    a.write(689, ebar2_0.store());
-    let ebar2_1 = w2_1 - v2_1;
-    a.write(690, ebar2_1.store());
-    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
-    a.write(691, f2_7_t1.store());
+    a.write(673, X2_00.store());
     let q3 = L::load(cpu, a.read(16));
     let sincos_q3 = q3.sin_cos();
     let X3_01 = sincos_q3.0;
-    a.write(692, X3_01.store());
+    a.write(674, X3_01.store());
     let X3_00 = sincos_q3.1;
-    a.write(693, X3_00.store());
+    a.write(675, X3_00.store());
 }
-/// Task 1 `up_3-4`: 186 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+/// Task 1 `up_1-2`: 34 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
 pub fn task_1(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
@@ -102,861 +53,99 @@ fn task_1_fma(a: TaskSlots<'_, ARENA_LEN>) {
 }
 #[inline(always)]
 fn task_1_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let qd_d3 = L::load(cpu, a.read(22));
-    let q_d3 = L::load(cpu, a.read(20));
-    let q3 = L::load(cpu, a.read(16));
-    let lambda3 = L::load(cpu, a.read(128));
-    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
-    let qdd_d3 = L::load(cpu, a.read(24));
-    let qd3 = L::load(cpu, a.read(18));
-    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
-    let s3 = qd3 - qdr3;
-    a.write(704, s3.store());
-    let qd_d4 = L::load(cpu, a.read(23));
-    let q_d4 = L::load(cpu, a.read(21));
-    let q4 = L::load(cpu, a.read(17));
-    let lambda4 = L::load(cpu, a.read(129));
-    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
-    let qdd_d4 = L::load(cpu, a.read(25));
-    let qd4 = L::load(cpu, a.read(19));
-    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
-    let s4 = qd4 - qdr4;
-    a.write(705, s4.store());
+    let qd_d1 = L::load(cpu, a.read(6));
+    let q_d1 = L::load(cpu, a.read(4));
+    let q1 = L::load(cpu, a.read(0));
+    let lambda1 = L::load(cpu, a.read(96));
+    let qdr1 = (-lambda1).madd(q1 - q_d1, qd_d1);
+    let qdd_d1 = L::load(cpu, a.read(8));
+    let qd1 = L::load(cpu, a.read(2));
+    let qddr1 = (-lambda1).madd(qd1 - qd_d1, qdd_d1);
+    a.write(688, qddr1.store());
+    let s1 = qd1 - qdr1;
+    a.write(689, s1.store());
+    let qd_d2 = L::load(cpu, a.read(7));
+    let q_d2 = L::load(cpu, a.read(5));
+    let q2 = L::load(cpu, a.read(1));
+    let lambda2 = L::load(cpu, a.read(97));
+    let qdr2 = (-lambda2).madd(q2 - q_d2, qd_d2);
+    a.write(690, qdr2.store());
+    let qdd_d2 = L::load(cpu, a.read(9));
     let qd2 = L::load(cpu, a.read(3));
-    let v3_t1 = qd2 + qd3;
-    let X3_00 = L::load(cpu, a.read(693));
-    let v2_0 = L::load(cpu, a.read(679));
-    let X3_01 = L::load(cpu, a.read(692));
-    let v2_1 = L::load(cpu, a.read(680));
-    let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
-    a.write(706, v3_0.store());
-    let v3_1 = -v3_t1;
-    a.write(707, v3_1.store());
-    let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
-    a.write(708, v3_2.store());
-    let v3_3 = L::c(cpu, 0.4318).madd(qd2 * X3_01, L::c(cpu, 0.15005) * v3_2);
-    a.write(709, v3_3.store());
-    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
-    a.write(710, v3_4.store());
-    let v3_5 = L::c(cpu, 0.4318)
-        .madd(qd2 * X3_00, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
-    a.write(711, v3_5.store());
-    let qdr2 = L::load(cpu, a.read(674));
-    let w3_1_neg = qdr2 + qdr3;
-    a.write(712, w3_1_neg.store());
-    let w2_0 = L::load(cpu, a.read(683));
-    let w2_1 = L::load(cpu, a.read(684));
-    let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
-    a.write(713, w3_0.store());
-    let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
-    a.write(714, w3_2.store());
-    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
-    let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
-    let w3_5 = L::c(cpu, 0.4318)
-        .madd(
-            qdr2 * X3_00,
-            (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
-        );
-    a.write(715, w3_5.store());
-    let qddr2 = L::load(cpu, a.read(675));
-    let wd3_1_neg = qddr2 + qddr3;
-    a.write(716, wd3_1_neg.store());
-    let wd2_0 = L::load(cpu, a.read(685));
-    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
-    let wd2_1 = L::load(cpu, a.read(686));
-    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
-    let wd2_3 = L::load(cpu, a.read(687));
-    let wd3_t3 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
-    let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
-    a.write(717, wd3_0.store());
-    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
-    a.write(718, wd3_2.store());
-    let wd2_4 = L::load(cpu, a.read(688));
-    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
-    a.write(719, wd3_3.store());
-    let f2_7_t1 = L::load(cpu, a.read(691));
-    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
-    a.write(720, wd3_4.store());
-    let wd3_5 = wd2_4
-        .madd(
-            X3_00,
-            (-X3_01)
-                .madd(
-                    wd3_t3,
-                    (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
-                ),
-        );
-    a.write(721, wd3_5.store());
-    let ebar3_0 = w3_0 - v3_0;
-    a.write(722, ebar3_0.store());
-    let ebar3_1 = v3_t1 - w3_1_neg;
-    a.write(723, ebar3_1.store());
-    let ebar3_2 = w3_2 - v3_2;
-    a.write(724, ebar3_2.store());
-    let ebar3_3 = w3_3 - v3_3;
-    a.write(725, ebar3_3.store());
-    let ebar3_4 = w3_4 - v3_4;
-    a.write(726, ebar3_4.store());
-    let ebar3_5 = w3_5 - v3_5;
-    a.write(727, ebar3_5.store());
-    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
-    a.write(728, f3_1_t6.store());
-    let sincos_q4 = q4.sin_cos();
-    let X4_01 = sincos_q4.0;
-    a.write(729, X4_01.store());
-    let X4_00 = sincos_q4.1;
-    a.write(730, X4_00.store());
-    let v4_1 = qd4 + v3_2;
-    a.write(731, v4_1.store());
-    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
-    a.write(732, v4_0.store());
-    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
-    a.write(733, v4_2.store());
-    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
-    a.write(734, v4_3.store());
-    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
-    a.write(735, v4_5.store());
-    let w4_1 = qdr4 + w3_2;
-    a.write(736, w4_1.store());
-    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
-    a.write(737, w4_0.store());
-    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
-    a.write(738, w4_2.store());
-    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
-    a.write(739, w4_3.store());
-    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
-    a.write(740, w4_5.store());
-    let wd4_1 = qddr4 + wd3_2;
-    a.write(741, wd4_1.store());
-    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
-    let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
-    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
-    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
-    let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
-    a.write(742, wd4_0.store());
-    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
-    a.write(743, wd4_2.store());
-    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
-    a.write(744, wd4_3.store());
-    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
-    a.write(745, wd4_5.store());
-    let ebar4_0 = w4_0 - v4_0;
-    a.write(746, ebar4_0.store());
-    let ebar4_1 = w4_1 - v4_1;
-    a.write(747, ebar4_1.store());
-    let ebar4_2 = w4_2 - v4_2;
-    a.write(748, ebar4_2.store());
-    let ebar4_3 = w4_3 - v4_3;
-    a.write(749, ebar4_3.store());
-    let ebar4_5 = w4_5 - v4_5;
-    a.write(750, ebar4_5.store());
-    let q5 = L::load(cpu, a.read(32));
-    let sincos_q5 = q5.sin_cos();
-    let X5_01 = sincos_q5.0;
-    a.write(751, X5_01.store());
-    let X5_00 = sincos_q5.1;
-    a.write(752, X5_00.store());
+    let qddr2 = (-lambda2).madd(qd2 - qd_d2, qdd_d2);
+    a.write(691, qddr2.store());
+    let s2 = qd2 - qdr2;
+    a.write(692, s2.store());
+    let X2_01 = L::load(cpu, a.read(672));
+    let v2_0 = qd1 * X2_01;
+    a.write(693, v2_0.store());
+    let X2_00 = L::load(cpu, a.read(673));
+    let v2_1 = qd1 * X2_00;
+    a.write(694, v2_1.store());
+    let v2_4 = L::c(cpu, 0.4318) * qd2;
+    a.write(695, v2_4.store());
+    let v2_5 = L::c(cpu, -0.4318) * v2_1;
+    a.write(696, v2_5.store());
+    let w2_0 = qdr1 * X2_01;
+    a.write(697, w2_0.store());
+    let w2_1 = qdr1 * X2_00;
+    a.write(698, w2_1.store());
+    let wd2_t1 = qd1 * qdr2;
+    let wd2_0 = qddr1.madd(X2_01, X2_00 * wd2_t1);
+    a.write(699, wd2_0.store());
+    let wd2_1 = (-X2_01).madd(wd2_t1, qddr1 * X2_00);
+    a.write(700, wd2_1.store());
+    let wd2_3 = L::c(cpu, 9.81) * X2_01;
+    a.write(701, wd2_3.store());
+    let wd2_4 = L::c(cpu, 9.81).madd(X2_00, L::c(cpu, 0.4318) * qddr2);
+    a.write(702, wd2_4.store());
+    let ebar2_0 = w2_0 - v2_0;
+    a.write(703, ebar2_0.store());
+    let ebar2_1 = w2_1 - v2_1;
+    a.write(704, ebar2_1.store());
+    let f2_7_t1 = L::c(cpu, 0.4318) * wd2_1;
+    a.write(705, f2_7_t1.store());
 }
-/// Task 2 `up_5-6`: 178 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_2(a: TaskSlots<'_, ARENA_LEN>) {
+/// Task 2 `cols_1-2`: 182 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
+pub fn task_2(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_2_fma(a) };
+        return unsafe { task_2_fma(a, update) };
     }
-    task_2_body::<f64>((), a)
+    task_2_body::<f64>((), a, update)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>) {
-    task_2_body::<arcgen_controller::lane::Fused>((), a)
+fn task_2_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+    task_2_body::<arcgen_controller::lane::Fused>((), a, update)
 }
 #[inline(always)]
-fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let qd_d5 = L::load(cpu, a.read(38));
-    let q_d5 = L::load(cpu, a.read(36));
-    let q5 = L::load(cpu, a.read(32));
-    let lambda5 = L::load(cpu, a.read(160));
-    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
-    let qdd_d5 = L::load(cpu, a.read(40));
-    let qd5 = L::load(cpu, a.read(34));
-    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
-    let s5 = qd5 - qdr5;
-    a.write(768, s5.store());
-    let qd_d6 = L::load(cpu, a.read(39));
-    let q_d6 = L::load(cpu, a.read(37));
-    let q6 = L::load(cpu, a.read(33));
-    let lambda6 = L::load(cpu, a.read(161));
-    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
-    let qdd_d6 = L::load(cpu, a.read(41));
-    let qd6 = L::load(cpu, a.read(35));
-    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
-    let s6 = qd6 - qdr6;
-    a.write(769, s6.store());
-    let v4_2 = L::load(cpu, a.read(733));
-    let v5_t1 = qd5 + v4_2;
-    let X5_00 = L::load(cpu, a.read(752));
-    let v4_0 = L::load(cpu, a.read(732));
-    let X5_01 = L::load(cpu, a.read(751));
-    let v4_1 = L::load(cpu, a.read(731));
-    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
-    a.write(770, v5_0.store());
-    let v5_1 = -v5_t1;
-    a.write(771, v5_1.store());
-    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
-    a.write(772, v5_2.store());
-    let v4_3 = L::load(cpu, a.read(734));
-    let v3_5 = L::load(cpu, a.read(711));
-    let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, L::c(cpu, 0.1) * v5_2));
-    a.write(773, v5_3.store());
-    let v4_5 = L::load(cpu, a.read(735));
-    let v5_4 = -v4_5;
-    a.write(774, v5_4.store());
-    let v5_5 = v3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(v5_0, v4_3 * X5_01)));
-    a.write(775, v5_5.store());
-    let w4_2 = L::load(cpu, a.read(738));
-    let w5_1_neg = qdr5 + w4_2;
-    a.write(776, w5_1_neg.store());
-    let w4_0 = L::load(cpu, a.read(737));
-    let w4_1 = L::load(cpu, a.read(736));
-    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
-    a.write(777, w5_0.store());
-    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
-    a.write(778, w5_2.store());
-    let w4_3 = L::load(cpu, a.read(739));
-    let w3_5 = L::load(cpu, a.read(715));
-    let w5_3 = w3_5.madd(X5_01, w4_3.madd(X5_00, L::c(cpu, 0.1) * w5_2));
-    let w5_5 = w3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(w5_0, w4_3 * X5_01)));
-    a.write(779, w5_5.store());
-    let wd4_2 = L::load(cpu, a.read(743));
-    let wd5_1_neg = qddr5 + wd4_2;
-    a.write(780, wd5_1_neg.store());
-    let wd4_0 = L::load(cpu, a.read(742));
-    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
-    let wd4_1 = L::load(cpu, a.read(741));
-    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
-    let wd4_3 = L::load(cpu, a.read(744));
-    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
-    let wd3_5 = L::load(cpu, a.read(721));
-    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
-    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
-    a.write(781, wd5_0.store());
-    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
-    a.write(782, wd5_2.store());
-    let wd5_3 = X5_01.madd(wd5_t4, X5_00.madd(wd5_t3, L::c(cpu, 0.1) * wd5_2));
-    a.write(783, wd5_3.store());
-    let wd5_5 = X5_00.madd(wd5_t4, -(L::c(cpu, 0.1).madd(wd5_0, X5_01 * wd5_t3)));
-    a.write(784, wd5_5.store());
-    let ebar5_0 = w5_0 - v5_0;
-    a.write(785, ebar5_0.store());
-    let ebar5_1 = v5_t1 - w5_1_neg;
-    a.write(786, ebar5_1.store());
-    let ebar5_2 = w5_2 - v5_2;
-    a.write(787, ebar5_2.store());
-    let ebar5_3 = w5_3 - v5_3;
-    a.write(788, ebar5_3.store());
-    let ebar5_5 = w5_5 - v5_5;
-    a.write(789, ebar5_5.store());
-    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
-    a.write(790, f5_1_t6.store());
-    let sincos_q6 = q6.sin_cos();
-    let X6_01 = sincos_q6.0;
-    a.write(791, X6_01.store());
-    let X6_00 = sincos_q6.1;
-    a.write(792, X6_00.store());
-    let v6_1 = qd6 + v5_2;
-    a.write(793, v6_1.store());
-    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
-    a.write(794, v6_0.store());
-    let v6_2 = v5_t1.madd(X6_00, v5_0 * X6_01);
-    a.write(795, v6_2.store());
-    let v6_3 = (-v4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_2, v5_3 * X6_00));
-    a.write(796, v6_3.store());
-    let v6_5 = v4_5.madd(X6_00, v5_3.madd(X6_01, L::c(cpu, 0.1) * v6_0));
-    a.write(797, v6_5.store());
-    let w6_1 = qdr6 + w5_2;
-    a.write(798, w6_1.store());
-    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
-    a.write(799, w6_0.store());
-    let w6_2 = w5_1_neg.madd(X6_00, w5_0 * X6_01);
-    a.write(800, w6_2.store());
-    let w4_5 = L::load(cpu, a.read(740));
-    let w6_3 = (-w4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_2, w5_3 * X6_00));
-    a.write(801, w6_3.store());
-    let w6_5 = w4_5.madd(X6_00, w5_3.madd(X6_01, L::c(cpu, 0.1) * w6_0));
-    a.write(802, w6_5.store());
-    let wd6_1 = qddr6 + wd5_2;
-    a.write(803, wd6_1.store());
-    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
-    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
-    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
-    let wd4_5 = L::load(cpu, a.read(745));
-    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
-    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
-    a.write(804, wd6_0.store());
-    let wd6_2 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
-    a.write(805, wd6_2.store());
-    let wd6_3 = (-X6_01).madd(wd6_t4, (-L::c(cpu, 0.1)).madd(wd6_2, X6_00 * wd6_t3));
-    a.write(806, wd6_3.store());
-    let wd6_5 = X6_00.madd(wd6_t4, X6_01.madd(wd6_t3, L::c(cpu, 0.1) * wd6_0));
-    a.write(807, wd6_5.store());
-    let ebar6_0 = w6_0 - v6_0;
-    a.write(808, ebar6_0.store());
-    let ebar6_1 = w6_1 - v6_1;
-    a.write(809, ebar6_1.store());
-    let ebar6_2 = w6_2 - v6_2;
-    a.write(810, ebar6_2.store());
-    let ebar6_3 = w6_3 - v6_3;
-    a.write(811, ebar6_3.store());
-    let ebar6_5 = w6_5 - v6_5;
-    a.write(812, ebar6_5.store());
-    let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
-    a.write(813, f6_1_t5.store());
-    let q7 = L::load(cpu, a.read(48));
-    let sincos_q7 = q7.sin_cos();
-    let X7_01 = sincos_q7.0;
-    a.write(814, X7_01.store());
-    let X7_00 = sincos_q7.1;
-    a.write(815, X7_00.store());
-}
-/// Task 3 `up_7-8`: 175 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_3_fma(a) };
-    }
-    task_3_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
-    task_3_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let qd_d7 = L::load(cpu, a.read(54));
-    let q_d7 = L::load(cpu, a.read(52));
-    let q7 = L::load(cpu, a.read(48));
-    let lambda7 = L::load(cpu, a.read(192));
-    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
-    let qdd_d7 = L::load(cpu, a.read(56));
-    let qd7 = L::load(cpu, a.read(50));
-    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
-    let s7 = qd7 - qdr7;
-    a.write(816, s7.store());
-    let qd_d8 = L::load(cpu, a.read(55));
-    let q_d8 = L::load(cpu, a.read(53));
-    let q8 = L::load(cpu, a.read(49));
-    let lambda8 = L::load(cpu, a.read(193));
-    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
-    let qdd_d8 = L::load(cpu, a.read(57));
-    let qd8 = L::load(cpu, a.read(51));
-    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
-    let s8 = qd8 - qdr8;
-    a.write(817, s8.store());
-    let v6_2 = L::load(cpu, a.read(795));
-    let v7_1 = qd7 + v6_2;
-    a.write(818, v7_1.store());
-    let X7_00 = L::load(cpu, a.read(815));
-    let v6_0 = L::load(cpu, a.read(794));
-    let X7_01 = L::load(cpu, a.read(814));
-    let v6_1 = L::load(cpu, a.read(793));
-    let v7_0 = v6_1.madd(X7_01, v6_0 * X7_00);
-    a.write(819, v7_0.store());
-    let v7_2 = (-v6_1).madd(X7_00, v6_0 * X7_01);
-    a.write(820, v7_2.store());
-    let v6_3 = L::load(cpu, a.read(796));
-    let v5_5 = L::load(cpu, a.read(775));
-    let v7_3 = v5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(v7_2, v6_3 * X7_00));
-    a.write(821, v7_3.store());
-    let v7_5 = (-v5_5).madd(X7_00, v6_3.madd(X7_01, L::c(cpu, 0.2) * v7_0));
-    a.write(822, v7_5.store());
-    let w6_2 = L::load(cpu, a.read(800));
-    let w7_1 = qdr7 + w6_2;
-    a.write(823, w7_1.store());
-    let w6_0 = L::load(cpu, a.read(799));
-    let w6_1 = L::load(cpu, a.read(798));
-    let w7_0 = w6_1.madd(X7_01, w6_0 * X7_00);
-    a.write(824, w7_0.store());
-    let w7_2 = (-w6_1).madd(X7_00, w6_0 * X7_01);
-    a.write(825, w7_2.store());
-    let w6_3 = L::load(cpu, a.read(801));
-    let w5_5 = L::load(cpu, a.read(779));
-    let w7_3 = w5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(w7_2, w6_3 * X7_00));
-    let w7_5 = (-w5_5).madd(X7_00, w6_3.madd(X7_01, L::c(cpu, 0.2) * w7_0));
-    let wd6_2 = L::load(cpu, a.read(805));
-    let wd7_1 = qddr7 + wd6_2;
-    a.write(826, wd7_1.store());
-    let wd6_0 = L::load(cpu, a.read(804));
-    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
-    let wd6_1 = L::load(cpu, a.read(803));
-    let wd7_t2 = (-qdr7).madd(v6_0, wd6_1);
-    let wd6_3 = L::load(cpu, a.read(806));
-    let wd7_t3 = qdr7.madd(v5_5, wd6_3);
-    let wd5_5 = L::load(cpu, a.read(784));
-    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
-    let wd7_0 = X7_01.madd(wd7_t2, X7_00 * wd7_t1);
-    a.write(827, wd7_0.store());
-    let wd7_2 = (-X7_00).madd(wd7_t2, X7_01 * wd7_t1);
-    a.write(828, wd7_2.store());
-    let wd7_3 = X7_01.madd(wd7_t4, (-L::c(cpu, 0.2)).madd(wd7_2, X7_00 * wd7_t3));
-    a.write(829, wd7_3.store());
-    let wd7_5 = (-X7_00).madd(wd7_t4, X7_01.madd(wd7_t3, L::c(cpu, 0.2) * wd7_0));
-    a.write(830, wd7_5.store());
-    let ebar7_0 = w7_0 - v7_0;
-    a.write(831, ebar7_0.store());
-    let ebar7_1 = w7_1 - v7_1;
-    a.write(832, ebar7_1.store());
-    let ebar7_2 = w7_2 - v7_2;
-    a.write(833, ebar7_2.store());
-    let ebar7_3 = w7_3 - v7_3;
-    a.write(834, ebar7_3.store());
-    let ebar7_5 = w7_5 - v7_5;
-    a.write(835, ebar7_5.store());
-    let sincos_q8 = q8.sin_cos();
-    let X8_01 = sincos_q8.0;
-    a.write(836, X8_01.store());
-    let X8_00 = sincos_q8.1;
-    a.write(837, X8_00.store());
-    let v8_2 = qd8 + v7_2;
-    a.write(838, v8_2.store());
-    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
-    a.write(839, v8_0.store());
-    let v8_1 = (-v7_0).madd(X8_01, v7_1 * X8_00);
-    a.write(840, v8_1.store());
-    let v6_5 = L::load(cpu, a.read(797));
-    let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
-    a.write(841, v8_3.store());
-    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
-    a.write(842, v8_4.store());
-    let v8_5 = (-L::c(cpu, 0.4318)).madd(v8_1, v7_5);
-    a.write(843, v8_5.store());
-    let w8_2 = qdr8 + w7_2;
-    a.write(844, w8_2.store());
-    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
-    a.write(845, w8_0.store());
-    let w8_1 = (-w7_0).madd(X8_01, w7_1 * X8_00);
-    a.write(846, w8_1.store());
-    let w6_5 = L::load(cpu, a.read(802));
-    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
-    a.write(847, w8_3.store());
-    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
-    a.write(848, w8_4.store());
-    let w8_5 = (-L::c(cpu, 0.4318)).madd(w8_1, w7_5);
-    a.write(849, w8_5.store());
-    let wd8_2 = qddr8 + wd7_2;
-    a.write(850, wd8_2.store());
-    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
-    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
-    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
-    let wd6_5 = L::load(cpu, a.read(807));
-    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
-    let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
-    a.write(851, wd8_0.store());
-    let wd8_1 = (-X8_01).madd(wd8_t1, X8_00 * wd8_t2);
-    a.write(852, wd8_1.store());
-    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
-    a.write(853, wd8_3.store());
-    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
-    a.write(854, wd8_4.store());
-    let wd8_5 = (-L::c(cpu, 0.4318)).madd(wd8_1, wd7_5);
-    a.write(855, wd8_5.store());
-    let ebar8_0 = w8_0 - v8_0;
-    a.write(856, ebar8_0.store());
-    let ebar8_1 = w8_1 - v8_1;
-    a.write(857, ebar8_1.store());
-    let ebar8_2 = w8_2 - v8_2;
-    a.write(858, ebar8_2.store());
-    let ebar8_3 = w8_3 - v8_3;
-    a.write(859, ebar8_3.store());
-    let ebar8_4 = w8_4 - v8_4;
-    a.write(860, ebar8_4.store());
-    let ebar8_5 = w8_5 - v8_5;
-    a.write(861, ebar8_5.store());
-    let q9 = L::load(cpu, a.read(64));
-    let sincos_q9 = q9.sin_cos();
-    let X9_01 = sincos_q9.0;
-    a.write(862, X9_01.store());
-    let X9_00 = sincos_q9.1;
-    a.write(863, X9_00.store());
-}
-/// Task 4 `up_9-10`: 189 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_4_fma(a) };
-    }
-    task_4_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
-    task_4_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let qd_d9 = L::load(cpu, a.read(70));
-    let q_d9 = L::load(cpu, a.read(68));
-    let q9 = L::load(cpu, a.read(64));
-    let lambda9 = L::load(cpu, a.read(224));
-    let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
-    let qdd_d9 = L::load(cpu, a.read(72));
-    let qd9 = L::load(cpu, a.read(66));
-    let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
-    let s9 = qd9 - qdr9;
-    a.write(864, s9.store());
-    let qd_d10 = L::load(cpu, a.read(71));
-    let q_d10 = L::load(cpu, a.read(69));
-    let q10 = L::load(cpu, a.read(65));
-    let lambda10 = L::load(cpu, a.read(225));
-    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
-    let qdd_d10 = L::load(cpu, a.read(73));
-    let qd10 = L::load(cpu, a.read(67));
-    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
-    let s10 = qd10 - qdr10;
-    a.write(865, s10.store());
-    let v8_2 = L::load(cpu, a.read(838));
-    let v9_t1 = qd9 + v8_2;
-    let X9_00 = L::load(cpu, a.read(863));
-    let v8_0 = L::load(cpu, a.read(839));
-    let X9_01 = L::load(cpu, a.read(862));
-    let v8_1 = L::load(cpu, a.read(840));
-    let v9_0 = v8_1.madd(X9_01, v8_0 * X9_00);
-    a.write(866, v9_0.store());
-    let v9_1 = -v9_t1;
-    a.write(867, v9_1.store());
-    let v9_2 = (-v8_0).madd(X9_01, v8_1 * X9_00);
-    a.write(868, v9_2.store());
-    let v8_3 = L::load(cpu, a.read(841));
-    let v8_4 = L::load(cpu, a.read(842));
-    let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, L::c(cpu, 0.15005) * v9_2));
-    a.write(869, v9_3.store());
-    let v8_5 = L::load(cpu, a.read(843));
-    let v9_4 = L::c(cpu, 0.0203).madd(v9_2, -v8_5);
-    a.write(870, v9_4.store());
-    let v9_5 = v8_4
-        .madd(
-            X9_00,
-            (-v8_3)
-                .madd(X9_01, (-L::c(cpu, 0.15005)).madd(v9_0, L::c(cpu, 0.0203) * v9_t1)),
-        );
-    a.write(871, v9_5.store());
-    let w8_2 = L::load(cpu, a.read(844));
-    let w9_1_neg = qdr9 + w8_2;
-    a.write(872, w9_1_neg.store());
-    let w8_0 = L::load(cpu, a.read(845));
-    let w8_1 = L::load(cpu, a.read(846));
-    let w9_0 = w8_1.madd(X9_01, w8_0 * X9_00);
-    a.write(873, w9_0.store());
-    let w9_2 = (-w8_0).madd(X9_01, w8_1 * X9_00);
-    a.write(874, w9_2.store());
-    let w8_3 = L::load(cpu, a.read(847));
-    let w8_4 = L::load(cpu, a.read(848));
-    let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, L::c(cpu, 0.15005) * w9_2));
-    let w8_5 = L::load(cpu, a.read(849));
-    let w9_4 = L::c(cpu, 0.0203).madd(w9_2, -w8_5);
-    let w9_5 = w8_4
-        .madd(
-            X9_00,
-            (-w8_3)
-                .madd(
-                    X9_01,
-                    (-L::c(cpu, 0.15005)).madd(w9_0, L::c(cpu, 0.0203) * w9_1_neg),
-                ),
-        );
-    a.write(875, w9_5.store());
-    let wd8_2 = L::load(cpu, a.read(850));
-    let wd9_1_neg = qddr9 + wd8_2;
-    a.write(876, wd9_1_neg.store());
-    let wd8_0 = L::load(cpu, a.read(851));
-    let wd9_t1 = qdr9.madd(v8_1, wd8_0);
-    let wd8_1 = L::load(cpu, a.read(852));
-    let wd9_t2 = (-qdr9).madd(v8_0, wd8_1);
-    let wd8_3 = L::load(cpu, a.read(853));
-    let wd9_t3 = qdr9.madd(v8_4, wd8_3);
-    let wd8_4 = L::load(cpu, a.read(854));
-    let wd9_t4 = (-qdr9).madd(v8_3, wd8_4);
-    let wd9_0 = X9_01.madd(wd9_t2, X9_00 * wd9_t1);
-    a.write(877, wd9_0.store());
-    let wd9_2 = (-X9_01).madd(wd9_t1, X9_00 * wd9_t2);
-    a.write(878, wd9_2.store());
-    let wd9_3 = X9_01.madd(wd9_t4, X9_00.madd(wd9_t3, L::c(cpu, 0.15005) * wd9_2));
-    a.write(879, wd9_3.store());
-    let wd8_5 = L::load(cpu, a.read(855));
-    let wd9_4 = L::c(cpu, 0.0203).madd(wd9_2, -wd8_5);
-    a.write(880, wd9_4.store());
-    let wd9_5 = X9_00
-        .madd(
-            wd9_t4,
-            (-X9_01)
-                .madd(
-                    wd9_t3,
-                    (-L::c(cpu, 0.15005)).madd(wd9_0, L::c(cpu, 0.0203) * wd9_1_neg),
-                ),
-        );
-    a.write(881, wd9_5.store());
-    let ebar9_0 = w9_0 - v9_0;
-    a.write(882, ebar9_0.store());
-    let ebar9_1 = v9_t1 - w9_1_neg;
-    a.write(883, ebar9_1.store());
-    let ebar9_2 = w9_2 - v9_2;
-    a.write(884, ebar9_2.store());
-    let ebar9_3 = w9_3 - v9_3;
-    a.write(885, ebar9_3.store());
-    let ebar9_4 = w9_4 - v9_4;
-    a.write(886, ebar9_4.store());
-    let ebar9_5 = w9_5 - v9_5;
-    a.write(887, ebar9_5.store());
-    let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
-    a.write(888, f9_1_t6.store());
-    let sincos_q10 = q10.sin_cos();
-    let X10_01 = sincos_q10.0;
-    a.write(889, X10_01.store());
-    let X10_00 = sincos_q10.1;
-    a.write(890, X10_00.store());
-    let v10_1 = qd10 + v9_2;
-    a.write(891, v10_1.store());
-    let v10_0 = (-v9_t1).madd(X10_01, v9_0 * X10_00);
-    a.write(892, v10_0.store());
-    let v10_2 = v9_t1.madd(X10_00, v9_0 * X10_01);
-    a.write(893, v10_2.store());
-    let v10_3 = v9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_2, v9_3 * X10_00));
-    a.write(894, v10_3.store());
-    let v10_5 = (-v9_4).madd(X10_00, v9_3.madd(X10_01, L::c(cpu, 0.4318) * v10_0));
-    a.write(895, v10_5.store());
-    let w10_1 = qdr10 + w9_2;
-    a.write(896, w10_1.store());
-    let w10_0 = (-w9_1_neg).madd(X10_01, w9_0 * X10_00);
-    a.write(897, w10_0.store());
-    let w10_2 = w9_1_neg.madd(X10_00, w9_0 * X10_01);
-    a.write(898, w10_2.store());
-    let w10_3 = w9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_2, w9_3 * X10_00));
-    a.write(899, w10_3.store());
-    let w10_5 = (-w9_4).madd(X10_00, w9_3.madd(X10_01, L::c(cpu, 0.4318) * w10_0));
-    a.write(900, w10_5.store());
-    let wd10_1 = qddr10 + wd9_2;
-    a.write(901, wd10_1.store());
-    let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
-    let wd10_t2 = qdr10.madd(v9_0, wd9_1_neg);
-    let wd10_t3 = qdr10.madd(v9_4, wd9_3);
-    let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
-    let wd10_0 = (-X10_01).madd(wd10_t2, X10_00 * wd10_t1);
-    a.write(902, wd10_0.store());
-    let wd10_2 = X10_00.madd(wd10_t2, X10_01 * wd10_t1);
-    a.write(903, wd10_2.store());
-    let wd10_3 = X10_01
-        .madd(wd10_t4, (-L::c(cpu, 0.4318)).madd(wd10_2, X10_00 * wd10_t3));
-    a.write(904, wd10_3.store());
-    let wd10_5 = (-X10_00)
-        .madd(wd10_t4, X10_01.madd(wd10_t3, L::c(cpu, 0.4318) * wd10_0));
-    a.write(905, wd10_5.store());
-    let ebar10_0 = w10_0 - v10_0;
-    a.write(906, ebar10_0.store());
-    let ebar10_1 = w10_1 - v10_1;
-    a.write(907, ebar10_1.store());
-    let ebar10_2 = w10_2 - v10_2;
-    a.write(908, ebar10_2.store());
-    let ebar10_3 = w10_3 - v10_3;
-    a.write(909, ebar10_3.store());
-    let ebar10_5 = w10_5 - v10_5;
-    a.write(910, ebar10_5.store());
-    let q11 = L::load(cpu, a.read(80));
-    let sincos_q11 = q11.sin_cos();
-    let X11_01 = sincos_q11.0;
-    a.write(911, X11_01.store());
-    let X11_00 = sincos_q11.1;
-    a.write(912, X11_00.store());
-}
-/// Task 5 `up_11-12`: 151 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_5(a: TaskSlots<'_, ARENA_LEN>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_5_fma(a) };
-    }
-    task_5_body::<f64>((), a)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>) {
-    task_5_body::<arcgen_controller::lane::Fused>((), a)
-}
-#[inline(always)]
-fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let qd_d11 = L::load(cpu, a.read(86));
-    let q_d11 = L::load(cpu, a.read(84));
-    let q11 = L::load(cpu, a.read(80));
-    let lambda11 = L::load(cpu, a.read(256));
-    let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
-    let qdd_d11 = L::load(cpu, a.read(88));
-    let qd11 = L::load(cpu, a.read(82));
-    let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
-    let s11 = qd11 - qdr11;
-    a.write(928, s11.store());
-    let qd_d12 = L::load(cpu, a.read(87));
-    let q_d12 = L::load(cpu, a.read(85));
-    let q12 = L::load(cpu, a.read(81));
-    let lambda12 = L::load(cpu, a.read(257));
-    let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
-    let qdd_d12 = L::load(cpu, a.read(89));
-    let qd12 = L::load(cpu, a.read(83));
-    let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
-    let s12 = qd12 - qdr12;
-    a.write(929, s12.store());
-    let v10_2 = L::load(cpu, a.read(893));
-    let v11_t1 = qd11 + v10_2;
-    let X11_00 = L::load(cpu, a.read(912));
-    let v10_0 = L::load(cpu, a.read(892));
-    let X11_01 = L::load(cpu, a.read(911));
-    let v10_1 = L::load(cpu, a.read(891));
-    let v11_0 = v10_1.madd(X11_01, v10_0 * X11_00);
-    a.write(930, v11_0.store());
-    let v11_1 = -v11_t1;
-    a.write(931, v11_1.store());
-    let v11_2 = (-v10_0).madd(X11_01, v10_1 * X11_00);
-    a.write(932, v11_2.store());
-    let v10_3 = L::load(cpu, a.read(894));
-    let v9_5 = L::load(cpu, a.read(871));
-    let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, L::c(cpu, 0.1) * v11_2));
-    a.write(933, v11_3.store());
-    let v10_5 = L::load(cpu, a.read(895));
-    let v11_4 = -v10_5;
-    a.write(934, v11_4.store());
-    let v11_5 = v9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(v11_0, v10_3 * X11_01)));
-    let w10_2 = L::load(cpu, a.read(898));
-    let w11_1_neg = qdr11 + w10_2;
-    a.write(935, w11_1_neg.store());
-    let w10_0 = L::load(cpu, a.read(897));
-    let w10_1 = L::load(cpu, a.read(896));
-    let w11_0 = w10_1.madd(X11_01, w10_0 * X11_00);
-    a.write(936, w11_0.store());
-    let w11_2 = (-w10_0).madd(X11_01, w10_1 * X11_00);
-    a.write(937, w11_2.store());
-    let w10_3 = L::load(cpu, a.read(899));
-    let w9_5 = L::load(cpu, a.read(875));
-    let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, L::c(cpu, 0.1) * w11_2));
-    let w11_5 = w9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(w11_0, w10_3 * X11_01)));
-    let wd10_2 = L::load(cpu, a.read(903));
-    let wd11_1_neg = qddr11 + wd10_2;
-    a.write(938, wd11_1_neg.store());
-    let wd10_0 = L::load(cpu, a.read(902));
-    let wd11_t1 = qdr11.madd(v10_1, wd10_0);
-    let wd10_1 = L::load(cpu, a.read(901));
-    let wd11_t2 = (-qdr11).madd(v10_0, wd10_1);
-    let wd10_3 = L::load(cpu, a.read(904));
-    let wd11_t3 = qdr11.madd(v9_5, wd10_3);
-    let wd9_5 = L::load(cpu, a.read(881));
-    let wd11_t4 = (-qdr11).madd(v10_3, wd9_5);
-    let wd11_0 = X11_01.madd(wd11_t2, X11_00 * wd11_t1);
-    a.write(939, wd11_0.store());
-    let wd11_2 = (-X11_01).madd(wd11_t1, X11_00 * wd11_t2);
-    a.write(940, wd11_2.store());
-    let wd11_3 = X11_01.madd(wd11_t4, X11_00.madd(wd11_t3, L::c(cpu, 0.1) * wd11_2));
-    a.write(941, wd11_3.store());
-    let wd11_5 = X11_00.madd(wd11_t4, -(L::c(cpu, 0.1).madd(wd11_0, X11_01 * wd11_t3)));
-    a.write(942, wd11_5.store());
-    let ebar11_0 = w11_0 - v11_0;
-    a.write(943, ebar11_0.store());
-    let ebar11_1 = v11_t1 - w11_1_neg;
-    a.write(944, ebar11_1.store());
-    let ebar11_2 = w11_2 - v11_2;
-    a.write(945, ebar11_2.store());
-    let ebar11_3 = w11_3 - v11_3;
-    a.write(946, ebar11_3.store());
-    let ebar11_5 = w11_5 - v11_5;
-    a.write(947, ebar11_5.store());
-    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
-    a.write(948, f11_1_t6.store());
-    let sincos_q12 = q12.sin_cos();
-    let X12_01 = sincos_q12.0;
-    a.write(949, X12_01.store());
-    let X12_00 = sincos_q12.1;
-    a.write(950, X12_00.store());
-    let v12_2 = qd12 + v11_2;
-    a.write(951, v12_2.store());
-    let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
-    a.write(952, v12_0.store());
-    let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
-    let v12_1 = -v12_t1;
-    a.write(953, v12_1.store());
-    let v12_3 = (-v10_5).madd(X12_01, v11_3 * X12_00);
-    a.write(954, v12_3.store());
-    let v12_t2 = v10_5.madd(X12_00, v11_3 * X12_01);
-    let v12_4 = -v12_t2;
-    a.write(955, v12_4.store());
-    let w12_2 = qdr12 + w11_2;
-    a.write(956, w12_2.store());
-    let w12_0 = (-w11_1_neg).madd(X12_01, w11_0 * X12_00);
-    a.write(957, w12_0.store());
-    let w12_1_neg = w11_1_neg.madd(X12_00, w11_0 * X12_01);
-    a.write(958, w12_1_neg.store());
-    let w10_5 = L::load(cpu, a.read(900));
-    let w12_3 = (-w10_5).madd(X12_01, w11_3 * X12_00);
-    let w12_4_neg = w10_5.madd(X12_00, w11_3 * X12_01);
-    let wd12_2 = qddr12 + wd11_2;
-    a.write(959, wd12_2.store());
-    let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
-    let wd12_t2 = qdr12.madd(v11_0, wd11_1_neg);
-    let wd12_t3 = (-qdr12).madd(v10_5, wd11_3);
-    let wd10_5 = L::load(cpu, a.read(905));
-    let wd12_t4 = qdr12.madd(v11_3, wd10_5);
-    let wd12_0 = (-X12_01).madd(wd12_t2, X12_00 * wd12_t1);
-    a.write(960, wd12_0.store());
-    let wd12_1_neg = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
-    a.write(961, wd12_1_neg.store());
-    let wd12_3 = (-X12_01).madd(wd12_t4, X12_00 * wd12_t3);
-    a.write(962, wd12_3.store());
-    let wd12_4_neg = X12_00.madd(wd12_t4, X12_01 * wd12_t3);
-    a.write(963, wd12_4_neg.store());
-    let ebar12_0 = w12_0 - v12_0;
-    a.write(964, ebar12_0.store());
-    let ebar12_1 = v12_t1 - w12_1_neg;
-    a.write(965, ebar12_1.store());
-    let ebar12_2 = w12_2 - v12_2;
-    a.write(966, ebar12_2.store());
-    let ebar12_3 = w12_3 - v12_3;
-    a.write(967, ebar12_3.store());
-    let ebar12_4 = v12_t2 - w12_4_neg;
-    a.write(968, ebar12_4.store());
-}
-/// Task 6 `cols_1-2`: 182 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 1 to 2: runs `update` once their `ȧ` are stored.
-pub fn task_6(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
-    #[cfg(target_arch = "x86_64")]
-    if arcgen_controller::lane::has_fma() {
-        return unsafe { task_6_fma(a, update) };
-    }
-    task_6_body::<f64>((), a, update)
-}
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
-    task_6_body::<arcgen_controller::lane::Fused>((), a, update)
-}
-#[inline(always)]
-fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_2_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let s1 = L::load(cpu, a.read(673));
-    let qddr1 = L::load(cpu, a.read(672));
+    let s1 = L::load(cpu, a.read(689));
+    let qddr1 = L::load(cpu, a.read(688));
     let p1_2 = L::load(cpu, a.read(101));
     let adot1_2 = -(p1_2 * (qddr1 * s1));
     a.write(483, adot1_2.store());
-    let v2_0 = L::load(cpu, a.read(679));
+    let v2_0 = L::load(cpu, a.read(693));
     let f2_1_t1 = L::c(cpu, 0.5) * v2_0;
-    let v2_1 = L::load(cpu, a.read(680));
+    let v2_1 = L::load(cpu, a.read(694));
     let f2_1_t2 = L::c(cpu, 0.5) * v2_1;
     let qd2 = L::load(cpu, a.read(3));
     let f2_1_t3 = L::c(cpu, 0.5) * qd2;
-    let v2_4 = L::load(cpu, a.read(681));
+    let v2_4 = L::load(cpu, a.read(695));
     let f2_1_t4 = L::c(cpu, 0.5) * v2_4;
-    let v2_5 = L::load(cpu, a.read(682));
+    let v2_5 = L::load(cpu, a.read(696));
     let f2_1_t5 = L::c(cpu, 0.5) * v2_5;
-    let qdr2 = L::load(cpu, a.read(674));
+    let qdr2 = L::load(cpu, a.read(690));
     let f2_1_t6 = qdr2 * f2_1_t2;
-    let w2_1 = L::load(cpu, a.read(684));
+    let w2_1 = L::load(cpu, a.read(698));
     let f2_1_t7 = w2_1 * f2_1_t3;
     let f2_1_t8 = qdr2 * f2_1_t1;
-    let w2_0 = L::load(cpu, a.read(683));
+    let w2_0 = L::load(cpu, a.read(697));
     let f2_1_t9 = w2_0 * f2_1_t3;
     let f2_1_t10 = w2_1 * f2_1_t1;
     let f2_1_t11 = w2_0 * f2_1_t2;
@@ -964,24 +153,24 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f2_1_t13 = qdr2 * f2_1_t3;
     let f2_1_1 = f2_1_t8 + f2_1_t9;
     let f2_2_2 = f2_1_t10 + f2_1_t11;
-    let wd2_0 = L::load(cpu, a.read(685));
+    let wd2_0 = L::load(cpu, a.read(699));
     let f2_1_0 = wd2_0 + (f2_1_t7 - f2_1_t6);
-    let ebar2_1 = L::load(cpu, a.read(690));
+    let ebar2_1 = L::load(cpu, a.read(704));
     let adot2_1_t1 = ebar2_1 * f2_1_1;
-    let s2 = L::load(cpu, a.read(676));
+    let s2 = L::load(cpu, a.read(692));
     let adot2_1_t2 = s2 * f2_2_2;
     let p2_1 = L::load(cpu, a.read(110));
-    let ebar2_0 = L::load(cpu, a.read(689));
+    let ebar2_0 = L::load(cpu, a.read(703));
     let adot2_1 = p2_1 * (ebar2_0.madd(f2_1_0, adot2_1_t1) + adot2_1_t2);
     a.write(492, adot2_1.store());
     let f2_3_0 = f2_1_t6 + f2_1_t7;
-    let wd2_1 = L::load(cpu, a.read(686));
+    let wd2_1 = L::load(cpu, a.read(700));
     let f2_2_1 = wd2_1 + (f2_1_t8 - f2_1_t9);
     let adot2_2_t1 = ebar2_0 * f2_3_0;
     let p2_2 = L::load(cpu, a.read(111));
     let adot2_2 = p2_2 * (ebar2_1.madd(f2_2_1, -adot2_2_t1) - adot2_1_t2);
     a.write(493, adot2_2.store());
-    let qddr2 = L::load(cpu, a.read(675));
+    let qddr2 = L::load(cpu, a.read(691));
     let f2_3_2 = qddr2 + (f2_1_t11 - f2_1_t10);
     let p2_3 = L::load(cpu, a.read(112));
     let adot2_3 = p2_3 * ((-s2).madd(f2_3_2, adot2_2_t1 - adot2_1_t1));
@@ -1016,9 +205,9 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                 ebar2_1.madd(f2_6_1, L::c(cpu, 2.0) * (ebar2_0 * f2_6_0_unscaled)),
             ));
     a.write(497, adot2_6.store());
-    let f2_7_t1 = L::load(cpu, a.read(691));
+    let f2_7_t1 = L::load(cpu, a.read(705));
     let f2_7_1 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t4, f2_7_t1);
-    let wd2_4 = L::load(cpu, a.read(688));
+    let wd2_4 = L::load(cpu, a.read(702));
     let f2_7_2 = (-L::c(cpu, 2.0)).madd(w2_0 * f2_1_t5, wd2_4);
     let adot2_7_t1 = (-s2).madd(f2_7_2, ebar2_1 * f2_7_1);
     let p2_7 = L::load(cpu, a.read(116));
@@ -1027,7 +216,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
             .madd(ebar2_1 * f2_4_0, (-L::c(cpu, 0.4318)).madd(s2 * f2_5_0, adot2_7_t1)));
     a.write(498, adot2_7.store());
     let f2_8_4_unscaled = f2_1_t13 + f2_4_t1;
-    let wd2_3 = L::load(cpu, a.read(687));
+    let wd2_3 = L::load(cpu, a.read(701));
     let f2_8_2 = (-L::c(cpu, 2.0))
         .madd(w2_1 * f2_1_t5, L::c(cpu, 2.0) * (qdr2 * f2_1_t4)) - wd2_3;
     let p2_8 = L::load(cpu, a.read(117));
@@ -1106,7 +295,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(976, n6205.store());
+    a.write(720, n6205.store());
     let a2_9 = L::load(cpu, a.read(306));
     let n6222 = (-a2_9)
         .madd(
@@ -1126,7 +315,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(977, n6222.store());
+    a.write(721, n6222.store());
     let n6223 = (-a2_9)
         .madd(
             f2_8_2,
@@ -1144,7 +333,7 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(978, n6223.store());
+    a.write(722, n6223.store());
     let a2_10 = L::load(cpu, a.read(307));
     let n6234 = a2_10
         .madd(
@@ -1155,73 +344,262 @@ fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a2_8 * f2_8_4_unscaled, a2_7 * f2_5_0),
                 ),
         );
-    a.write(979, n6234.store());
+    a.write(723, n6234.store());
     let n6235 = (-a2_10)
         .madd(
             f2_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a2_9 * f2_9_5_unscaled, (-a2_7).madd(f2_4_0, a2_8 * f2_4_1)),
         );
-    a.write(980, n6235.store());
+    a.write(724, n6235.store());
 }
-/// Task 7 `cols_3-4`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
-pub fn task_7(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+/// Task 3 `trig_3-4`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_3(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_7_fma(a, update) };
+        return unsafe { task_3_fma(a) };
     }
-    task_7_body::<f64>((), a, update)
+    task_3_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
-    task_7_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_3_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_3_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_3_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q4 = L::load(cpu, a.read(17));
+    let sincos_q4 = q4.sin_cos();
+    let X4_01 = sincos_q4.0;
+    a.write(736, X4_01.store());
+    let X4_00 = sincos_q4.1;
+    a.write(737, X4_00.store());
+    let q5 = L::load(cpu, a.read(32));
+    let sincos_q5 = q5.sin_cos();
+    let X5_01 = sincos_q5.0;
+    a.write(738, X5_01.store());
+    let X5_00 = sincos_q5.1;
+    a.write(739, X5_00.store());
+}
+/// Task 4 `up_3-4`: 154 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_4(a: TaskSlots<'_, ARENA_LEN>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_4_fma(a) };
+    }
+    task_4_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_4_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_4_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_4_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d3 = L::load(cpu, a.read(22));
+    let q_d3 = L::load(cpu, a.read(20));
+    let q3 = L::load(cpu, a.read(16));
+    let lambda3 = L::load(cpu, a.read(128));
+    let qdr3 = (-lambda3).madd(q3 - q_d3, qd_d3);
+    let qdd_d3 = L::load(cpu, a.read(24));
+    let qd3 = L::load(cpu, a.read(18));
+    let qddr3 = (-lambda3).madd(qd3 - qd_d3, qdd_d3);
+    let s3 = qd3 - qdr3;
+    a.write(752, s3.store());
+    let qd_d4 = L::load(cpu, a.read(23));
+    let q_d4 = L::load(cpu, a.read(21));
+    let q4 = L::load(cpu, a.read(17));
+    let lambda4 = L::load(cpu, a.read(129));
+    let qdr4 = (-lambda4).madd(q4 - q_d4, qd_d4);
+    let qdd_d4 = L::load(cpu, a.read(25));
+    let qd4 = L::load(cpu, a.read(19));
+    let qddr4 = (-lambda4).madd(qd4 - qd_d4, qdd_d4);
+    let s4 = qd4 - qdr4;
+    a.write(753, s4.store());
+    let qd2 = L::load(cpu, a.read(3));
+    let v3_t1 = qd2 + qd3;
+    let X3_00 = L::load(cpu, a.read(675));
+    let v2_0 = L::load(cpu, a.read(693));
+    let X3_01 = L::load(cpu, a.read(674));
+    let v2_1 = L::load(cpu, a.read(694));
+    let v3_0 = v2_1.madd(X3_01, v2_0 * X3_00);
+    a.write(754, v3_0.store());
+    let v3_1 = -v3_t1;
+    a.write(755, v3_1.store());
+    let v3_2 = (-v2_0).madd(X3_01, v2_1 * X3_00);
+    a.write(756, v3_2.store());
+    let v3_3 = L::c(cpu, 0.4318).madd(qd2 * X3_01, L::c(cpu, 0.15005) * v3_2);
+    a.write(757, v3_3.store());
+    let v3_4 = L::c(cpu, 0.4318).madd(v2_1, L::c(cpu, 0.0203) * v3_2);
+    a.write(758, v3_4.store());
+    let v3_5 = L::c(cpu, 0.4318)
+        .madd(qd2 * X3_00, (-L::c(cpu, 0.15005)).madd(v3_0, L::c(cpu, 0.0203) * v3_t1));
+    a.write(759, v3_5.store());
+    let qdr2 = L::load(cpu, a.read(690));
+    let w3_1_neg = qdr2 + qdr3;
+    a.write(760, w3_1_neg.store());
+    let w2_0 = L::load(cpu, a.read(697));
+    let w2_1 = L::load(cpu, a.read(698));
+    let w3_0 = w2_1.madd(X3_01, w2_0 * X3_00);
+    a.write(761, w3_0.store());
+    let w3_2 = (-w2_0).madd(X3_01, w2_1 * X3_00);
+    a.write(762, w3_2.store());
+    let w3_3 = L::c(cpu, 0.4318).madd(qdr2 * X3_01, L::c(cpu, 0.15005) * w3_2);
+    let w3_4 = L::c(cpu, 0.0203).madd(w3_2, L::c(cpu, 0.4318) * w2_1);
+    let w3_5 = L::c(cpu, 0.4318)
+        .madd(
+            qdr2 * X3_00,
+            (-L::c(cpu, 0.15005)).madd(w3_0, L::c(cpu, 0.0203) * w3_1_neg),
+        );
+    a.write(763, w3_5.store());
+    let qddr2 = L::load(cpu, a.read(691));
+    let wd3_1_neg = qddr2 + qddr3;
+    a.write(764, wd3_1_neg.store());
+    let wd2_0 = L::load(cpu, a.read(699));
+    let wd3_t1 = qdr3.madd(v2_1, wd2_0);
+    let wd2_1 = L::load(cpu, a.read(700));
+    let wd3_t2 = (-qdr3).madd(v2_0, wd2_1);
+    let wd2_3 = L::load(cpu, a.read(701));
+    let wd3_t3 = L::c(cpu, 0.4318).madd(qd2 * qdr3, wd2_3);
+    let wd3_0 = X3_01.madd(wd3_t2, X3_00 * wd3_t1);
+    a.write(765, wd3_0.store());
+    let wd3_2 = (-X3_01).madd(wd3_t1, X3_00 * wd3_t2);
+    a.write(766, wd3_2.store());
+    let wd2_4 = L::load(cpu, a.read(702));
+    let wd3_3 = wd2_4.madd(X3_01, X3_00.madd(wd3_t3, L::c(cpu, 0.15005) * wd3_2));
+    a.write(767, wd3_3.store());
+    let f2_7_t1 = L::load(cpu, a.read(705));
+    let wd3_4 = L::c(cpu, 0.0203).madd(wd3_2, f2_7_t1);
+    a.write(768, wd3_4.store());
+    let wd3_5 = wd2_4
+        .madd(
+            X3_00,
+            (-X3_01)
+                .madd(
+                    wd3_t3,
+                    (-L::c(cpu, 0.15005)).madd(wd3_0, L::c(cpu, 0.0203) * wd3_1_neg),
+                ),
+        );
+    a.write(769, wd3_5.store());
+    let ebar3_0 = w3_0 - v3_0;
+    a.write(770, ebar3_0.store());
+    let ebar3_1 = v3_t1 - w3_1_neg;
+    a.write(771, ebar3_1.store());
+    let ebar3_2 = w3_2 - v3_2;
+    a.write(772, ebar3_2.store());
+    let ebar3_3 = w3_3 - v3_3;
+    a.write(773, ebar3_3.store());
+    let ebar3_4 = w3_4 - v3_4;
+    a.write(774, ebar3_4.store());
+    let ebar3_5 = w3_5 - v3_5;
+    a.write(775, ebar3_5.store());
+    let f3_1_t6 = L::c(cpu, 0.5) * v3_5;
+    a.write(776, f3_1_t6.store());
+    let v4_1 = qd4 + v3_2;
+    a.write(777, v4_1.store());
+    let X4_00 = L::load(cpu, a.read(737));
+    let X4_01 = L::load(cpu, a.read(736));
+    let v4_0 = (-v3_t1).madd(X4_01, v3_0 * X4_00);
+    a.write(778, v4_0.store());
+    let v4_2 = v3_t1.madd(X4_00, v3_0 * X4_01);
+    a.write(779, v4_2.store());
+    let v4_3 = v3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(v4_2, v3_3 * X4_00));
+    a.write(780, v4_3.store());
+    let v4_5 = (-v3_4).madd(X4_00, v3_3.madd(X4_01, L::c(cpu, 0.4318) * v4_0));
+    a.write(781, v4_5.store());
+    let w4_1 = qdr4 + w3_2;
+    a.write(782, w4_1.store());
+    let w4_0 = (-w3_1_neg).madd(X4_01, w3_0 * X4_00);
+    a.write(783, w4_0.store());
+    let w4_2 = w3_1_neg.madd(X4_00, w3_0 * X4_01);
+    a.write(784, w4_2.store());
+    let w4_3 = w3_4.madd(X4_01, (-L::c(cpu, 0.4318)).madd(w4_2, w3_3 * X4_00));
+    a.write(785, w4_3.store());
+    let w4_5 = (-w3_4).madd(X4_00, w3_3.madd(X4_01, L::c(cpu, 0.4318) * w4_0));
+    a.write(786, w4_5.store());
+    let wd4_1 = qddr4 + wd3_2;
+    a.write(787, wd4_1.store());
+    let wd4_t1 = (-qdr4).madd(v3_t1, wd3_0);
+    let wd4_t2 = qdr4.madd(v3_0, wd3_1_neg);
+    let wd4_t3 = qdr4.madd(v3_4, wd3_3);
+    let wd4_t4 = (-qdr4).madd(v3_3, wd3_4);
+    let wd4_0 = (-X4_01).madd(wd4_t2, X4_00 * wd4_t1);
+    a.write(788, wd4_0.store());
+    let wd4_2 = X4_00.madd(wd4_t2, X4_01 * wd4_t1);
+    a.write(789, wd4_2.store());
+    let wd4_3 = X4_01.madd(wd4_t4, (-L::c(cpu, 0.4318)).madd(wd4_2, X4_00 * wd4_t3));
+    a.write(790, wd4_3.store());
+    let wd4_5 = (-X4_00).madd(wd4_t4, X4_01.madd(wd4_t3, L::c(cpu, 0.4318) * wd4_0));
+    a.write(791, wd4_5.store());
+    let ebar4_0 = w4_0 - v4_0;
+    a.write(792, ebar4_0.store());
+    let ebar4_1 = w4_1 - v4_1;
+    a.write(793, ebar4_1.store());
+    let ebar4_2 = w4_2 - v4_2;
+    a.write(794, ebar4_2.store());
+    let ebar4_3 = w4_3 - v4_3;
+    a.write(795, ebar4_3.store());
+    let ebar4_5 = w4_5 - v4_5;
+    a.write(796, ebar4_5.store());
+}
+/// Task 5 `cols_3-4`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 3 to 4: runs `update` once their `ȧ` are stored.
+pub fn task_5(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_5_fma(a, update) };
+    }
+    task_5_body::<f64>((), a, update)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_5_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+    task_5_body::<arcgen_controller::lane::Fused>((), a, update)
+}
+#[inline(always)]
+fn task_5_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v3_0 = L::load(cpu, a.read(706));
+    let v3_0 = L::load(cpu, a.read(754));
     let f3_1_t1 = L::c(cpu, 0.5) * v3_0;
-    let v3_1 = L::load(cpu, a.read(707));
+    let v3_1 = L::load(cpu, a.read(755));
     let f3_1_t2 = L::c(cpu, 0.5) * v3_1;
-    let v3_2 = L::load(cpu, a.read(708));
+    let v3_2 = L::load(cpu, a.read(756));
     let f3_1_t3 = L::c(cpu, 0.5) * v3_2;
-    let v3_3 = L::load(cpu, a.read(709));
+    let v3_3 = L::load(cpu, a.read(757));
     let f3_1_t4 = L::c(cpu, 0.5) * v3_3;
-    let v3_4 = L::load(cpu, a.read(710));
+    let v3_4 = L::load(cpu, a.read(758));
     let f3_1_t5 = L::c(cpu, 0.5) * v3_4;
-    let w3_2 = L::load(cpu, a.read(714));
+    let w3_2 = L::load(cpu, a.read(762));
     let f3_1_t7 = w3_2 * f3_1_t2;
-    let w3_1_neg = L::load(cpu, a.read(712));
+    let w3_1_neg = L::load(cpu, a.read(760));
     let f3_1_t8 = w3_1_neg * f3_1_t3;
     let f3_1_t9 = w3_2 * f3_1_t1;
-    let w3_0 = L::load(cpu, a.read(713));
+    let w3_0 = L::load(cpu, a.read(761));
     let f3_1_t10 = w3_0 * f3_1_t3;
     let f3_1_t11 = w3_1_neg * f3_1_t1;
     let f3_1_t12 = w3_0 * f3_1_t2;
     let f3_1_1 = f3_1_t9 + f3_1_t10;
     let f3_1_2 = f3_1_t11 - f3_1_t12;
-    let wd3_0 = L::load(cpu, a.read(717));
+    let wd3_0 = L::load(cpu, a.read(765));
     let f3_1_0 = wd3_0 - (f3_1_t7 + f3_1_t8);
-    let ebar3_1 = L::load(cpu, a.read(723));
+    let ebar3_1 = L::load(cpu, a.read(771));
     let adot3_1_t1 = ebar3_1 * f3_1_1;
-    let ebar3_2 = L::load(cpu, a.read(724));
+    let ebar3_2 = L::load(cpu, a.read(772));
     let adot3_1_t2 = ebar3_2 * f3_1_2;
     let p3_1 = L::load(cpu, a.read(132));
-    let ebar3_0 = L::load(cpu, a.read(722));
+    let ebar3_0 = L::load(cpu, a.read(770));
     let adot3_1 = p3_1 * (ebar3_0.madd(f3_1_0, adot3_1_t1) + adot3_1_t2);
     a.write(514, adot3_1.store());
     let f3_2_0 = f3_1_t8 - f3_1_t7;
-    let wd3_1_neg = L::load(cpu, a.read(716));
+    let wd3_1_neg = L::load(cpu, a.read(764));
     let f3_2_1 = f3_1_t9 - f3_1_t10 - wd3_1_neg;
     let adot3_2_t1 = ebar3_0 * f3_2_0;
     let p3_2 = L::load(cpu, a.read(133));
     let adot3_2 = p3_2 * (ebar3_1.madd(f3_2_1, adot3_2_t1) - adot3_1_t2);
     a.write(515, adot3_2.store());
-    let wd3_2 = L::load(cpu, a.read(718));
+    let wd3_2 = L::load(cpu, a.read(766));
     let f3_3_2 = wd3_2 + (f3_1_t11 + f3_1_t12);
     let p3_3 = L::load(cpu, a.read(134));
     let adot3_3 = p3_3 * (ebar3_2.madd(f3_3_2, -(adot3_1_t1 + adot3_2_t1)));
@@ -1260,17 +638,17 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(519, adot3_6.store());
     let f3_7_3_unscaled = f3_4_t1 - f3_5_t1;
-    let wd3_5 = L::load(cpu, a.read(721));
+    let wd3_5 = L::load(cpu, a.read(769));
     let f3_7_1 = (-L::c(cpu, 2.0))
         .madd(w3_0 * f3_1_t5, L::c(cpu, -2.0) * (w3_1_neg * f3_1_t4)) - wd3_5;
-    let wd3_4 = L::load(cpu, a.read(720));
-    let f3_1_t6 = L::load(cpu, a.read(728));
+    let wd3_4 = L::load(cpu, a.read(768));
+    let f3_1_t6 = L::load(cpu, a.read(776));
     let f3_7_2 = wd3_4
         + ((-L::c(cpu, 2.0)).madd(w3_0 * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t4)));
     let p3_7 = L::load(cpu, a.read(138));
-    let ebar3_5 = L::load(cpu, a.read(727));
-    let ebar3_4 = L::load(cpu, a.read(726));
-    let ebar3_3 = L::load(cpu, a.read(725));
+    let ebar3_5 = L::load(cpu, a.read(775));
+    let ebar3_4 = L::load(cpu, a.read(774));
+    let ebar3_3 = L::load(cpu, a.read(773));
     let adot3_7 = p3_7
         * (ebar3_5
             .madd(
@@ -1287,7 +665,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(520, adot3_7.store());
     let f3_8_4_unscaled = f3_4_t2 + f3_5_t1;
-    let wd3_3 = L::load(cpu, a.read(719));
+    let wd3_3 = L::load(cpu, a.read(767));
     let f3_8_2 = L::c(cpu, 2.0)
         .madd(w3_1_neg * f3_1_t6, L::c(cpu, 2.0) * (w3_2 * f3_1_t5)) - wd3_3;
     let p3_8 = L::load(cpu, a.read(139));
@@ -1320,45 +698,45 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot3_10 = p3_10
         * ((-ebar3_5).madd(f3_7_1, (-ebar3_3).madd(f3_8_2, ebar3_4 * f3_7_2)));
     a.write(523, adot3_10.store());
-    let v4_0 = L::load(cpu, a.read(732));
+    let v4_0 = L::load(cpu, a.read(778));
     let f4_1_t1 = L::c(cpu, 0.5) * v4_0;
-    let v4_1 = L::load(cpu, a.read(731));
+    let v4_1 = L::load(cpu, a.read(777));
     let f4_1_t2 = L::c(cpu, 0.5) * v4_1;
-    let v4_2 = L::load(cpu, a.read(733));
+    let v4_2 = L::load(cpu, a.read(779));
     let f4_1_t3 = L::c(cpu, 0.5) * v4_2;
-    let v4_3 = L::load(cpu, a.read(734));
+    let v4_3 = L::load(cpu, a.read(780));
     let f4_1_t4 = L::c(cpu, 0.5) * v4_3;
-    let v4_5 = L::load(cpu, a.read(735));
+    let v4_5 = L::load(cpu, a.read(781));
     let f4_1_t5 = L::c(cpu, 0.5) * v4_5;
-    let w4_2 = L::load(cpu, a.read(738));
+    let w4_2 = L::load(cpu, a.read(784));
     let f4_1_t6 = w4_2 * f4_1_t2;
-    let w4_1 = L::load(cpu, a.read(736));
+    let w4_1 = L::load(cpu, a.read(782));
     let f4_1_t7 = w4_1 * f4_1_t3;
     let f4_1_t8 = w4_2 * f4_1_t1;
-    let w4_0 = L::load(cpu, a.read(737));
+    let w4_0 = L::load(cpu, a.read(783));
     let f4_1_t9 = w4_0 * f4_1_t3;
     let f4_1_t10 = w4_1 * f4_1_t1;
     let f4_1_t11 = w4_0 * f4_1_t2;
     let f4_1_1 = f4_1_t8 + f4_1_t9;
     let f4_2_2 = f4_1_t10 + f4_1_t11;
-    let wd4_0 = L::load(cpu, a.read(742));
+    let wd4_0 = L::load(cpu, a.read(788));
     let f4_1_0 = wd4_0 + (f4_1_t7 - f4_1_t6);
-    let ebar4_1 = L::load(cpu, a.read(747));
+    let ebar4_1 = L::load(cpu, a.read(793));
     let adot4_1_t1 = ebar4_1 * f4_1_1;
-    let ebar4_2 = L::load(cpu, a.read(748));
+    let ebar4_2 = L::load(cpu, a.read(794));
     let adot4_1_t2 = ebar4_2 * f4_2_2;
     let p4_1 = L::load(cpu, a.read(142));
-    let ebar4_0 = L::load(cpu, a.read(746));
+    let ebar4_0 = L::load(cpu, a.read(792));
     let adot4_1 = p4_1 * (ebar4_0.madd(f4_1_0, adot4_1_t1) - adot4_1_t2);
     a.write(524, adot4_1.store());
     let f4_3_0 = f4_1_t6 + f4_1_t7;
-    let wd4_1 = L::load(cpu, a.read(741));
+    let wd4_1 = L::load(cpu, a.read(787));
     let f4_2_1 = wd4_1 + (f4_1_t8 - f4_1_t9);
     let adot4_2_t1 = ebar4_0 * f4_3_0;
     let p4_2 = L::load(cpu, a.read(143));
     let adot4_2 = p4_2 * (adot4_1_t2 + (ebar4_1.madd(f4_2_1, -adot4_2_t1)));
     a.write(525, adot4_2.store());
-    let wd4_2 = L::load(cpu, a.read(743));
+    let wd4_2 = L::load(cpu, a.read(789));
     let f4_3_2 = wd4_2 + (f4_1_t11 - f4_1_t10);
     let p4_3 = L::load(cpu, a.read(144));
     let adot4_3 = p4_3 * (ebar4_2.madd(f4_3_2, adot4_2_t1 - adot4_1_t1));
@@ -1397,14 +775,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(529, adot4_6.store());
     let f4_7_3_unscaled = f4_4_t1 + f4_5_t1;
-    let wd4_5 = L::load(cpu, a.read(745));
+    let wd4_5 = L::load(cpu, a.read(791));
     let f4_7_1 = (-L::c(cpu, 2.0))
         .madd(f3_1_t6 * w4_0, L::c(cpu, 2.0) * (w4_1 * f4_1_t4)) - wd4_5;
     let f4_7_2 = wd3_5
         + ((-L::c(cpu, 2.0)).madd(w4_0 * f4_1_t5, L::c(cpu, 2.0) * (w4_2 * f4_1_t4)));
     let p4_7 = L::load(cpu, a.read(148));
-    let ebar4_5 = L::load(cpu, a.read(750));
-    let ebar4_3 = L::load(cpu, a.read(749));
+    let ebar4_5 = L::load(cpu, a.read(796));
+    let ebar4_3 = L::load(cpu, a.read(795));
     let adot4_7 = p4_7
         * ((-ebar4_5)
             .madd(
@@ -1421,7 +799,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(530, adot4_7.store());
     let f4_8_4_unscaled = f4_4_t2 + f4_5_t1;
-    let wd4_3 = L::load(cpu, a.read(744));
+    let wd4_3 = L::load(cpu, a.read(790));
     let f4_8_2 = (-L::c(cpu, 2.0))
         .madd(w4_1 * f4_1_t5, L::c(cpu, 2.0) * (f3_1_t6 * w4_2)) - wd4_3;
     let p4_8 = L::load(cpu, a.read(149));
@@ -1519,7 +897,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(992, n5943.store());
+    a.write(800, n5943.store());
     let a4_9 = L::load(cpu, a.read(338));
     let n5959 = (-a4_9)
         .madd(
@@ -1539,7 +917,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(993, n5959.store());
+    a.write(801, n5959.store());
     let n5960 = (-a4_9)
         .madd(
             f4_8_2,
@@ -1557,7 +935,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(994, n5960.store());
+    a.write(802, n5960.store());
     let a4_10 = L::load(cpu, a.read(339));
     let n5970 = (-a4_10)
         .madd(
@@ -1568,7 +946,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a4_7 * f4_7_3_unscaled, a4_8 * f4_6_1)),
                 ),
         );
-    a.write(995, n5970.store());
+    a.write(803, n5970.store());
     let n5971 = a4_10
         .madd(
             f4_7_2,
@@ -1578,14 +956,14 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a4_8 * f4_8_4_unscaled, a4_7 * f4_5_0),
                 ),
         );
-    a.write(996, n5971.store());
+    a.write(804, n5971.store());
     let n5972 = (-a4_10)
         .madd(
             f4_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a4_9 * f4_9_5_unscaled, (-a4_7).madd(f4_4_0, a4_8 * f4_4_1)),
         );
-    a.write(997, n5972.store());
+    a.write(805, n5972.store());
     let a3_7 = L::load(cpu, a.read(326));
     let a3_6 = L::load(cpu, a.read(325));
     let a3_5 = L::load(cpu, a.read(324));
@@ -1615,7 +993,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(998, n6069.store());
+    a.write(806, n6069.store());
     let a3_9 = L::load(cpu, a.read(328));
     let n6083 = (-a3_9)
         .madd(
@@ -1635,7 +1013,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(999, n6083.store());
+    a.write(807, n6083.store());
     let n6084 = (-a3_9)
         .madd(
             f3_8_2,
@@ -1653,7 +1031,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1000, n6084.store());
+    a.write(808, n6084.store());
     let a3_10 = L::load(cpu, a.read(329));
     let n6093 = (-a3_10)
         .madd(
@@ -1664,7 +1042,7 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a3_8).madd(f3_6_1, L::c(cpu, 2.0) * (a3_7 * f3_7_3_unscaled)),
                 ),
         );
-    a.write(1001, n6093.store());
+    a.write(809, n6093.store());
     let n6094 = a3_10
         .madd(
             f3_7_2,
@@ -1674,13 +1052,193 @@ fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a3_8 * f3_8_4_unscaled, a3_7 * f3_5_0),
                 ),
         );
-    a.write(1002, n6094.store());
+    a.write(810, n6094.store());
     let n6095 = (-a3_10)
         .madd(
             f3_7_1,
             L::c(cpu, 2.0).madd(a3_9 * f3_9_5_unscaled, a3_8.madd(f3_4_1, a3_7 * f3_7_5)),
         );
-    a.write(1003, n6095.store());
+    a.write(811, n6095.store());
+}
+/// Task 6 `trig_5-6`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_6(a: TaskSlots<'_, ARENA_LEN>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_6_fma(a) };
+    }
+    task_6_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_6_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_6_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_6_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q6 = L::load(cpu, a.read(33));
+    let sincos_q6 = q6.sin_cos();
+    let X6_01 = sincos_q6.0;
+    a.write(816, X6_01.store());
+    let X6_00 = sincos_q6.1;
+    a.write(817, X6_00.store());
+    let q7 = L::load(cpu, a.read(48));
+    let sincos_q7 = q7.sin_cos();
+    let X7_01 = sincos_q7.0;
+    a.write(818, X7_01.store());
+    let X7_00 = sincos_q7.1;
+    a.write(819, X7_00.store());
+}
+/// Task 7 `up_5-6`: 146 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_7(a: TaskSlots<'_, ARENA_LEN>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_7_fma(a) };
+    }
+    task_7_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_7_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_7_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_7_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d5 = L::load(cpu, a.read(38));
+    let q_d5 = L::load(cpu, a.read(36));
+    let q5 = L::load(cpu, a.read(32));
+    let lambda5 = L::load(cpu, a.read(160));
+    let qdr5 = (-lambda5).madd(q5 - q_d5, qd_d5);
+    let qdd_d5 = L::load(cpu, a.read(40));
+    let qd5 = L::load(cpu, a.read(34));
+    let qddr5 = (-lambda5).madd(qd5 - qd_d5, qdd_d5);
+    let s5 = qd5 - qdr5;
+    a.write(832, s5.store());
+    let qd_d6 = L::load(cpu, a.read(39));
+    let q_d6 = L::load(cpu, a.read(37));
+    let q6 = L::load(cpu, a.read(33));
+    let lambda6 = L::load(cpu, a.read(161));
+    let qdr6 = (-lambda6).madd(q6 - q_d6, qd_d6);
+    let qdd_d6 = L::load(cpu, a.read(41));
+    let qd6 = L::load(cpu, a.read(35));
+    let qddr6 = (-lambda6).madd(qd6 - qd_d6, qdd_d6);
+    let s6 = qd6 - qdr6;
+    a.write(833, s6.store());
+    let v4_2 = L::load(cpu, a.read(779));
+    let v5_t1 = qd5 + v4_2;
+    let X5_00 = L::load(cpu, a.read(739));
+    let v4_0 = L::load(cpu, a.read(778));
+    let X5_01 = L::load(cpu, a.read(738));
+    let v4_1 = L::load(cpu, a.read(777));
+    let v5_0 = v4_1.madd(X5_01, v4_0 * X5_00);
+    a.write(834, v5_0.store());
+    let v5_1 = -v5_t1;
+    a.write(835, v5_1.store());
+    let v5_2 = (-v4_0).madd(X5_01, v4_1 * X5_00);
+    a.write(836, v5_2.store());
+    let v4_3 = L::load(cpu, a.read(780));
+    let v3_5 = L::load(cpu, a.read(759));
+    let v5_3 = v3_5.madd(X5_01, v4_3.madd(X5_00, L::c(cpu, 0.1) * v5_2));
+    a.write(837, v5_3.store());
+    let v4_5 = L::load(cpu, a.read(781));
+    let v5_4 = -v4_5;
+    a.write(838, v5_4.store());
+    let v5_5 = v3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(v5_0, v4_3 * X5_01)));
+    a.write(839, v5_5.store());
+    let w4_2 = L::load(cpu, a.read(784));
+    let w5_1_neg = qdr5 + w4_2;
+    a.write(840, w5_1_neg.store());
+    let w4_0 = L::load(cpu, a.read(783));
+    let w4_1 = L::load(cpu, a.read(782));
+    let w5_0 = w4_1.madd(X5_01, w4_0 * X5_00);
+    a.write(841, w5_0.store());
+    let w5_2 = (-w4_0).madd(X5_01, w4_1 * X5_00);
+    a.write(842, w5_2.store());
+    let w4_3 = L::load(cpu, a.read(785));
+    let w3_5 = L::load(cpu, a.read(763));
+    let w5_3 = w3_5.madd(X5_01, w4_3.madd(X5_00, L::c(cpu, 0.1) * w5_2));
+    let w5_5 = w3_5.madd(X5_00, -(L::c(cpu, 0.1).madd(w5_0, w4_3 * X5_01)));
+    a.write(843, w5_5.store());
+    let wd4_2 = L::load(cpu, a.read(789));
+    let wd5_1_neg = qddr5 + wd4_2;
+    a.write(844, wd5_1_neg.store());
+    let wd4_0 = L::load(cpu, a.read(788));
+    let wd5_t1 = qdr5.madd(v4_1, wd4_0);
+    let wd4_1 = L::load(cpu, a.read(787));
+    let wd5_t2 = (-qdr5).madd(v4_0, wd4_1);
+    let wd4_3 = L::load(cpu, a.read(790));
+    let wd5_t3 = qdr5.madd(v3_5, wd4_3);
+    let wd3_5 = L::load(cpu, a.read(769));
+    let wd5_t4 = (-qdr5).madd(v4_3, wd3_5);
+    let wd5_0 = X5_01.madd(wd5_t2, X5_00 * wd5_t1);
+    a.write(845, wd5_0.store());
+    let wd5_2 = (-X5_01).madd(wd5_t1, X5_00 * wd5_t2);
+    a.write(846, wd5_2.store());
+    let wd5_3 = X5_01.madd(wd5_t4, X5_00.madd(wd5_t3, L::c(cpu, 0.1) * wd5_2));
+    a.write(847, wd5_3.store());
+    let wd5_5 = X5_00.madd(wd5_t4, -(L::c(cpu, 0.1).madd(wd5_0, X5_01 * wd5_t3)));
+    a.write(848, wd5_5.store());
+    let ebar5_0 = w5_0 - v5_0;
+    a.write(849, ebar5_0.store());
+    let ebar5_1 = v5_t1 - w5_1_neg;
+    a.write(850, ebar5_1.store());
+    let ebar5_2 = w5_2 - v5_2;
+    a.write(851, ebar5_2.store());
+    let ebar5_3 = w5_3 - v5_3;
+    a.write(852, ebar5_3.store());
+    let ebar5_5 = w5_5 - v5_5;
+    a.write(853, ebar5_5.store());
+    let f5_1_t6 = L::c(cpu, 0.5) * v5_5;
+    a.write(854, f5_1_t6.store());
+    let v6_1 = qd6 + v5_2;
+    a.write(855, v6_1.store());
+    let X6_00 = L::load(cpu, a.read(817));
+    let X6_01 = L::load(cpu, a.read(816));
+    let v6_0 = (-v5_t1).madd(X6_01, v5_0 * X6_00);
+    a.write(856, v6_0.store());
+    let v6_2 = v5_t1.madd(X6_00, v5_0 * X6_01);
+    a.write(857, v6_2.store());
+    let v6_3 = (-v4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(v6_2, v5_3 * X6_00));
+    a.write(858, v6_3.store());
+    let v6_5 = v4_5.madd(X6_00, v5_3.madd(X6_01, L::c(cpu, 0.1) * v6_0));
+    a.write(859, v6_5.store());
+    let w6_1 = qdr6 + w5_2;
+    a.write(860, w6_1.store());
+    let w6_0 = (-w5_1_neg).madd(X6_01, w5_0 * X6_00);
+    a.write(861, w6_0.store());
+    let w6_2 = w5_1_neg.madd(X6_00, w5_0 * X6_01);
+    a.write(862, w6_2.store());
+    let w4_5 = L::load(cpu, a.read(786));
+    let w6_3 = (-w4_5).madd(X6_01, (-L::c(cpu, 0.1)).madd(w6_2, w5_3 * X6_00));
+    a.write(863, w6_3.store());
+    let w6_5 = w4_5.madd(X6_00, w5_3.madd(X6_01, L::c(cpu, 0.1) * w6_0));
+    a.write(864, w6_5.store());
+    let wd6_1 = qddr6 + wd5_2;
+    a.write(865, wd6_1.store());
+    let wd6_t1 = (-qdr6).madd(v5_t1, wd5_0);
+    let wd6_t2 = qdr6.madd(v5_0, wd5_1_neg);
+    let wd6_t3 = (-qdr6).madd(v4_5, wd5_3);
+    let wd4_5 = L::load(cpu, a.read(791));
+    let wd6_t4 = qdr6.madd(v5_3, wd4_5);
+    let wd6_0 = (-X6_01).madd(wd6_t2, X6_00 * wd6_t1);
+    a.write(866, wd6_0.store());
+    let wd6_2 = X6_00.madd(wd6_t2, X6_01 * wd6_t1);
+    a.write(867, wd6_2.store());
+    let wd6_3 = (-X6_01).madd(wd6_t4, (-L::c(cpu, 0.1)).madd(wd6_2, X6_00 * wd6_t3));
+    a.write(868, wd6_3.store());
+    let wd6_5 = X6_00.madd(wd6_t4, X6_01.madd(wd6_t3, L::c(cpu, 0.1) * wd6_0));
+    a.write(869, wd6_5.store());
+    let ebar6_0 = w6_0 - v6_0;
+    a.write(870, ebar6_0.store());
+    let ebar6_1 = w6_1 - v6_1;
+    a.write(871, ebar6_1.store());
+    let ebar6_2 = w6_2 - v6_2;
+    a.write(872, ebar6_2.store());
+    let ebar6_3 = w6_3 - v6_3;
+    a.write(873, ebar6_3.store());
+    let ebar6_5 = w6_5 - v6_5;
+    a.write(874, ebar6_5.store());
+    let f6_1_t5 = L::c(cpu, 0.5) * v6_5;
+    a.write(875, f6_1_t5.store());
 }
 /// Task 8 `cols_5-6`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 5 to 6: runs `update` once their `ȧ` are stored.
 pub fn task_8(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
@@ -1701,45 +1259,45 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v5_0 = L::load(cpu, a.read(770));
+    let v5_0 = L::load(cpu, a.read(834));
     let f5_1_t1 = L::c(cpu, 0.5) * v5_0;
-    let v5_1 = L::load(cpu, a.read(771));
+    let v5_1 = L::load(cpu, a.read(835));
     let f5_1_t2 = L::c(cpu, 0.5) * v5_1;
-    let v5_2 = L::load(cpu, a.read(772));
+    let v5_2 = L::load(cpu, a.read(836));
     let f5_1_t3 = L::c(cpu, 0.5) * v5_2;
-    let v5_3 = L::load(cpu, a.read(773));
+    let v5_3 = L::load(cpu, a.read(837));
     let f5_1_t4 = L::c(cpu, 0.5) * v5_3;
-    let v5_4 = L::load(cpu, a.read(774));
+    let v5_4 = L::load(cpu, a.read(838));
     let f5_1_t5 = L::c(cpu, 0.5) * v5_4;
-    let w5_2 = L::load(cpu, a.read(778));
+    let w5_2 = L::load(cpu, a.read(842));
     let f5_1_t7 = w5_2 * f5_1_t2;
-    let w5_1_neg = L::load(cpu, a.read(776));
+    let w5_1_neg = L::load(cpu, a.read(840));
     let f5_1_t8 = w5_1_neg * f5_1_t3;
     let f5_1_t9 = w5_2 * f5_1_t1;
-    let w5_0 = L::load(cpu, a.read(777));
+    let w5_0 = L::load(cpu, a.read(841));
     let f5_1_t10 = w5_0 * f5_1_t3;
     let f5_1_t11 = w5_1_neg * f5_1_t1;
     let f5_1_t12 = w5_0 * f5_1_t2;
     let f5_1_1 = f5_1_t9 + f5_1_t10;
     let f5_1_2 = f5_1_t11 - f5_1_t12;
-    let wd5_0 = L::load(cpu, a.read(781));
+    let wd5_0 = L::load(cpu, a.read(845));
     let f5_1_0 = wd5_0 - (f5_1_t7 + f5_1_t8);
-    let ebar5_1 = L::load(cpu, a.read(786));
+    let ebar5_1 = L::load(cpu, a.read(850));
     let adot5_1_t1 = ebar5_1 * f5_1_1;
-    let ebar5_2 = L::load(cpu, a.read(787));
+    let ebar5_2 = L::load(cpu, a.read(851));
     let adot5_1_t2 = ebar5_2 * f5_1_2;
     let p5_1 = L::load(cpu, a.read(164));
-    let ebar5_0 = L::load(cpu, a.read(785));
+    let ebar5_0 = L::load(cpu, a.read(849));
     let adot5_1 = p5_1 * (ebar5_0.madd(f5_1_0, adot5_1_t1) + adot5_1_t2);
     a.write(546, adot5_1.store());
     let f5_2_0 = f5_1_t8 - f5_1_t7;
-    let wd5_1_neg = L::load(cpu, a.read(780));
+    let wd5_1_neg = L::load(cpu, a.read(844));
     let f5_2_1 = f5_1_t9 - f5_1_t10 - wd5_1_neg;
     let adot5_2_t1 = ebar5_0 * f5_2_0;
     let p5_2 = L::load(cpu, a.read(165));
     let adot5_2 = p5_2 * (ebar5_1.madd(f5_2_1, adot5_2_t1) - adot5_1_t2);
     a.write(547, adot5_2.store());
-    let wd5_2 = L::load(cpu, a.read(782));
+    let wd5_2 = L::load(cpu, a.read(846));
     let f5_3_2 = wd5_2 + (f5_1_t11 + f5_1_t12);
     let p5_3 = L::load(cpu, a.read(166));
     let adot5_3 = p5_3 * (ebar5_2.madd(f5_3_2, -(adot5_1_t1 + adot5_2_t1)));
@@ -1778,17 +1336,17 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(551, adot5_6.store());
     let f5_7_3_unscaled = f5_4_t1 - f5_5_t1;
-    let wd5_5 = L::load(cpu, a.read(784));
+    let wd5_5 = L::load(cpu, a.read(848));
     let f5_7_1 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t5, L::c(cpu, -2.0) * (w5_1_neg * f5_1_t4)) - wd5_5;
-    let f5_1_t6 = L::load(cpu, a.read(790));
-    let wd4_5 = L::load(cpu, a.read(745));
+    let f5_1_t6 = L::load(cpu, a.read(854));
+    let wd4_5 = L::load(cpu, a.read(791));
     let f5_7_2 = (-L::c(cpu, 2.0))
         .madd(w5_0 * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t4)) - wd4_5;
     let p5_7 = L::load(cpu, a.read(170));
-    let ebar5_5 = L::load(cpu, a.read(789));
-    let ebar4_5 = L::load(cpu, a.read(750));
-    let ebar5_3 = L::load(cpu, a.read(788));
+    let ebar5_5 = L::load(cpu, a.read(853));
+    let ebar4_5 = L::load(cpu, a.read(796));
+    let ebar5_3 = L::load(cpu, a.read(852));
     let adot5_7 = p5_7
         * (ebar5_5
             .madd(
@@ -1805,7 +1363,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(552, adot5_7.store());
     let f5_8_4_unscaled = f5_4_t2 + f5_5_t1;
-    let wd5_3 = L::load(cpu, a.read(783));
+    let wd5_3 = L::load(cpu, a.read(847));
     let f5_8_2 = L::c(cpu, 2.0)
         .madd(w5_1_neg * f5_1_t6, L::c(cpu, 2.0) * (w5_2 * f5_1_t5)) - wd5_3;
     let p5_8 = L::load(cpu, a.read(171));
@@ -1838,43 +1396,43 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot5_10 = -(p5_10
         * (ebar5_5.madd(f5_7_1, ebar4_5.madd(f5_7_2, ebar5_3 * f5_8_2))));
     a.write(555, adot5_10.store());
-    let v6_0 = L::load(cpu, a.read(794));
+    let v6_0 = L::load(cpu, a.read(856));
     let f6_1_t1 = L::c(cpu, 0.5) * v6_0;
-    let v6_1 = L::load(cpu, a.read(793));
+    let v6_1 = L::load(cpu, a.read(855));
     let f6_1_t2 = L::c(cpu, 0.5) * v6_1;
-    let v6_2 = L::load(cpu, a.read(795));
+    let v6_2 = L::load(cpu, a.read(857));
     let f6_1_t3 = L::c(cpu, 0.5) * v6_2;
-    let v6_3 = L::load(cpu, a.read(796));
+    let v6_3 = L::load(cpu, a.read(858));
     let f6_1_t4 = L::c(cpu, 0.5) * v6_3;
-    let w6_2 = L::load(cpu, a.read(800));
+    let w6_2 = L::load(cpu, a.read(862));
     let f6_1_t6 = w6_2 * f6_1_t2;
-    let w6_1 = L::load(cpu, a.read(798));
+    let w6_1 = L::load(cpu, a.read(860));
     let f6_1_t7 = w6_1 * f6_1_t3;
     let f6_1_t8 = w6_2 * f6_1_t1;
-    let w6_0 = L::load(cpu, a.read(799));
+    let w6_0 = L::load(cpu, a.read(861));
     let f6_1_t9 = w6_0 * f6_1_t3;
     let f6_1_t10 = w6_1 * f6_1_t1;
     let f6_1_t11 = w6_0 * f6_1_t2;
     let f6_1_1 = f6_1_t8 + f6_1_t9;
     let f6_2_2 = f6_1_t10 + f6_1_t11;
-    let wd6_0 = L::load(cpu, a.read(804));
+    let wd6_0 = L::load(cpu, a.read(866));
     let f6_1_0 = wd6_0 + (f6_1_t7 - f6_1_t6);
-    let ebar6_1 = L::load(cpu, a.read(809));
+    let ebar6_1 = L::load(cpu, a.read(871));
     let adot6_1_t1 = ebar6_1 * f6_1_1;
-    let ebar6_2 = L::load(cpu, a.read(810));
+    let ebar6_2 = L::load(cpu, a.read(872));
     let adot6_1_t2 = ebar6_2 * f6_2_2;
     let p6_1 = L::load(cpu, a.read(174));
-    let ebar6_0 = L::load(cpu, a.read(808));
+    let ebar6_0 = L::load(cpu, a.read(870));
     let adot6_1 = p6_1 * (ebar6_0.madd(f6_1_0, adot6_1_t1) - adot6_1_t2);
     a.write(556, adot6_1.store());
     let f6_3_0 = f6_1_t6 + f6_1_t7;
-    let wd6_1 = L::load(cpu, a.read(803));
+    let wd6_1 = L::load(cpu, a.read(865));
     let f6_2_1 = wd6_1 + (f6_1_t8 - f6_1_t9);
     let adot6_2_t1 = ebar6_0 * f6_3_0;
     let p6_2 = L::load(cpu, a.read(175));
     let adot6_2 = p6_2 * (adot6_1_t2 + (ebar6_1.madd(f6_2_1, -adot6_2_t1)));
     a.write(557, adot6_2.store());
-    let wd6_2 = L::load(cpu, a.read(805));
+    let wd6_2 = L::load(cpu, a.read(867));
     let f6_3_2 = wd6_2 + (f6_1_t11 - f6_1_t10);
     let p6_3 = L::load(cpu, a.read(176));
     let adot6_3 = p6_3 * (ebar6_2.madd(f6_3_2, adot6_2_t1 - adot6_1_t1));
@@ -1913,15 +1471,15 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(561, adot6_6.store());
     let f6_7_3_unscaled = f6_4_t1 + f6_5_t1;
-    let wd6_5 = L::load(cpu, a.read(807));
+    let wd6_5 = L::load(cpu, a.read(869));
     let f6_7_1 = (-L::c(cpu, 2.0))
         .madd(f5_1_t6 * w6_0, L::c(cpu, 2.0) * (w6_1 * f6_1_t4)) - wd6_5;
-    let f6_1_t5 = L::load(cpu, a.read(813));
+    let f6_1_t5 = L::load(cpu, a.read(875));
     let f6_7_2 = wd5_5
         + ((-L::c(cpu, 2.0)).madd(w6_0 * f6_1_t5, L::c(cpu, 2.0) * (w6_2 * f6_1_t4)));
     let p6_7 = L::load(cpu, a.read(180));
-    let ebar6_5 = L::load(cpu, a.read(812));
-    let ebar6_3 = L::load(cpu, a.read(811));
+    let ebar6_5 = L::load(cpu, a.read(874));
+    let ebar6_3 = L::load(cpu, a.read(873));
     let adot6_7 = p6_7
         * ((-ebar6_5)
             .madd(
@@ -1938,7 +1496,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(562, adot6_7.store());
     let f6_8_4_unscaled = f6_4_t2 + f6_5_t1;
-    let wd6_3 = L::load(cpu, a.read(806));
+    let wd6_3 = L::load(cpu, a.read(868));
     let f6_8_2 = (-L::c(cpu, 2.0))
         .madd(w6_1 * f6_1_t5, L::c(cpu, 2.0) * (f5_1_t6 * w6_2)) - wd6_3;
     let p6_8 = L::load(cpu, a.read(181));
@@ -2036,7 +1594,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1008, n5689.store());
+    a.write(880, n5689.store());
     let a6_9 = L::load(cpu, a.read(370));
     let n5705 = (-a6_9)
         .madd(
@@ -2056,7 +1614,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1009, n5705.store());
+    a.write(881, n5705.store());
     let n5706 = (-a6_9)
         .madd(
             f6_8_2,
@@ -2074,7 +1632,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1010, n5706.store());
+    a.write(882, n5706.store());
     let a6_10 = L::load(cpu, a.read(371));
     let n5716 = (-a6_10)
         .madd(
@@ -2085,7 +1643,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a6_7 * f6_7_3_unscaled, a6_8 * f6_6_1)),
                 ),
         );
-    a.write(1011, n5716.store());
+    a.write(883, n5716.store());
     let n5717 = a6_10
         .madd(
             f6_7_2,
@@ -2095,14 +1653,14 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a6_8 * f6_8_4_unscaled, a6_7 * f6_5_0),
                 ),
         );
-    a.write(1012, n5717.store());
+    a.write(884, n5717.store());
     let n5718 = (-a6_10)
         .madd(
             f6_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a6_9 * f6_9_5_unscaled, (-a6_7).madd(f6_4_0, a6_8 * f6_4_1)),
         );
-    a.write(1013, n5718.store());
+    a.write(885, n5718.store());
     let a5_7 = L::load(cpu, a.read(358));
     let a5_6 = L::load(cpu, a.read(357));
     let a5_5 = L::load(cpu, a.read(356));
@@ -2132,7 +1690,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1014, n5815.store());
+    a.write(886, n5815.store());
     let a5_9 = L::load(cpu, a.read(360));
     let n5829 = (-a5_9)
         .madd(
@@ -2152,7 +1710,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1015, n5829.store());
+    a.write(887, n5829.store());
     let n5830 = (-a5_9)
         .madd(
             f5_8_2,
@@ -2170,7 +1728,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1016, n5830.store());
+    a.write(888, n5830.store());
     let a5_10 = L::load(cpu, a.read(361));
     let n5839 = (-a5_10)
         .madd(
@@ -2181,7 +1739,7 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a5_8).madd(f5_6_1, L::c(cpu, 2.0) * (a5_7 * f5_7_3_unscaled)),
                 ),
         );
-    a.write(1017, n5839.store());
+    a.write(889, n5839.store());
     let n5840 = a5_10
         .madd(
             f5_7_2,
@@ -2191,72 +1749,252 @@ fn task_8_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a5_8 * f5_8_4_unscaled, a5_7 * f5_5_0),
                 ),
         );
-    a.write(1018, n5840.store());
+    a.write(890, n5840.store());
     let n5841 = (-a5_10)
         .madd(
             f5_7_1,
             L::c(cpu, 2.0).madd(a5_9 * f5_9_5_unscaled, a5_8.madd(f5_4_1, a5_7 * f5_7_5)),
         );
-    a.write(1019, n5841.store());
+    a.write(891, n5841.store());
 }
-/// Task 9 `cols_7-8`: 407 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
-pub fn task_9(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+/// Task 9 `trig_7-8`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_9(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_9_fma(a, update) };
+        return unsafe { task_9_fma(a) };
     }
-    task_9_body::<f64>((), a, update)
+    task_9_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
-    task_9_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_9_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_9_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q8 = L::load(cpu, a.read(49));
+    let sincos_q8 = q8.sin_cos();
+    let X8_01 = sincos_q8.0;
+    a.write(896, X8_01.store());
+    let X8_00 = sincos_q8.1;
+    a.write(897, X8_00.store());
+    let q9 = L::load(cpu, a.read(64));
+    let sincos_q9 = q9.sin_cos();
+    let X9_01 = sincos_q9.0;
+    a.write(898, X9_01.store());
+    let X9_00 = sincos_q9.1;
+    a.write(899, X9_00.store());
+}
+/// Task 10 `up_7-8`: 143 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_10(a: TaskSlots<'_, ARENA_LEN>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_10_fma(a) };
+    }
+    task_10_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_10_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d7 = L::load(cpu, a.read(54));
+    let q_d7 = L::load(cpu, a.read(52));
+    let q7 = L::load(cpu, a.read(48));
+    let lambda7 = L::load(cpu, a.read(192));
+    let qdr7 = (-lambda7).madd(q7 - q_d7, qd_d7);
+    let qdd_d7 = L::load(cpu, a.read(56));
+    let qd7 = L::load(cpu, a.read(50));
+    let qddr7 = (-lambda7).madd(qd7 - qd_d7, qdd_d7);
+    let s7 = qd7 - qdr7;
+    a.write(912, s7.store());
+    let qd_d8 = L::load(cpu, a.read(55));
+    let q_d8 = L::load(cpu, a.read(53));
+    let q8 = L::load(cpu, a.read(49));
+    let lambda8 = L::load(cpu, a.read(193));
+    let qdr8 = (-lambda8).madd(q8 - q_d8, qd_d8);
+    let qdd_d8 = L::load(cpu, a.read(57));
+    let qd8 = L::load(cpu, a.read(51));
+    let qddr8 = (-lambda8).madd(qd8 - qd_d8, qdd_d8);
+    let s8 = qd8 - qdr8;
+    a.write(913, s8.store());
+    let v6_2 = L::load(cpu, a.read(857));
+    let v7_1 = qd7 + v6_2;
+    a.write(914, v7_1.store());
+    let X7_00 = L::load(cpu, a.read(819));
+    let v6_0 = L::load(cpu, a.read(856));
+    let X7_01 = L::load(cpu, a.read(818));
+    let v6_1 = L::load(cpu, a.read(855));
+    let v7_0 = v6_1.madd(X7_01, v6_0 * X7_00);
+    a.write(915, v7_0.store());
+    let v7_2 = (-v6_1).madd(X7_00, v6_0 * X7_01);
+    a.write(916, v7_2.store());
+    let v6_3 = L::load(cpu, a.read(858));
+    let v5_5 = L::load(cpu, a.read(839));
+    let v7_3 = v5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(v7_2, v6_3 * X7_00));
+    a.write(917, v7_3.store());
+    let v7_5 = (-v5_5).madd(X7_00, v6_3.madd(X7_01, L::c(cpu, 0.2) * v7_0));
+    a.write(918, v7_5.store());
+    let w6_2 = L::load(cpu, a.read(862));
+    let w7_1 = qdr7 + w6_2;
+    a.write(919, w7_1.store());
+    let w6_0 = L::load(cpu, a.read(861));
+    let w6_1 = L::load(cpu, a.read(860));
+    let w7_0 = w6_1.madd(X7_01, w6_0 * X7_00);
+    a.write(920, w7_0.store());
+    let w7_2 = (-w6_1).madd(X7_00, w6_0 * X7_01);
+    a.write(921, w7_2.store());
+    let w6_3 = L::load(cpu, a.read(863));
+    let w5_5 = L::load(cpu, a.read(843));
+    let w7_3 = w5_5.madd(X7_01, (-L::c(cpu, 0.2)).madd(w7_2, w6_3 * X7_00));
+    let w7_5 = (-w5_5).madd(X7_00, w6_3.madd(X7_01, L::c(cpu, 0.2) * w7_0));
+    let wd6_2 = L::load(cpu, a.read(867));
+    let wd7_1 = qddr7 + wd6_2;
+    a.write(922, wd7_1.store());
+    let wd6_0 = L::load(cpu, a.read(866));
+    let wd7_t1 = qdr7.madd(v6_1, wd6_0);
+    let wd6_1 = L::load(cpu, a.read(865));
+    let wd7_t2 = (-qdr7).madd(v6_0, wd6_1);
+    let wd6_3 = L::load(cpu, a.read(868));
+    let wd7_t3 = qdr7.madd(v5_5, wd6_3);
+    let wd5_5 = L::load(cpu, a.read(848));
+    let wd7_t4 = (-qdr7).madd(v6_3, wd5_5);
+    let wd7_0 = X7_01.madd(wd7_t2, X7_00 * wd7_t1);
+    a.write(923, wd7_0.store());
+    let wd7_2 = (-X7_00).madd(wd7_t2, X7_01 * wd7_t1);
+    a.write(924, wd7_2.store());
+    let wd7_3 = X7_01.madd(wd7_t4, (-L::c(cpu, 0.2)).madd(wd7_2, X7_00 * wd7_t3));
+    a.write(925, wd7_3.store());
+    let wd7_5 = (-X7_00).madd(wd7_t4, X7_01.madd(wd7_t3, L::c(cpu, 0.2) * wd7_0));
+    a.write(926, wd7_5.store());
+    let ebar7_0 = w7_0 - v7_0;
+    a.write(927, ebar7_0.store());
+    let ebar7_1 = w7_1 - v7_1;
+    a.write(928, ebar7_1.store());
+    let ebar7_2 = w7_2 - v7_2;
+    a.write(929, ebar7_2.store());
+    let ebar7_3 = w7_3 - v7_3;
+    a.write(930, ebar7_3.store());
+    let ebar7_5 = w7_5 - v7_5;
+    a.write(931, ebar7_5.store());
+    let v8_2 = qd8 + v7_2;
+    a.write(932, v8_2.store());
+    let X8_00 = L::load(cpu, a.read(897));
+    let X8_01 = L::load(cpu, a.read(896));
+    let v8_0 = v7_1.madd(X8_01, v7_0 * X8_00);
+    a.write(933, v8_0.store());
+    let v8_1 = (-v7_0).madd(X8_01, v7_1 * X8_00);
+    a.write(934, v8_1.store());
+    let v6_5 = L::load(cpu, a.read(859));
+    let v8_3 = v6_5.madd(X8_01, v7_3 * X8_00);
+    a.write(935, v8_3.store());
+    let v8_4 = v6_5.madd(X8_00, (-v7_3).madd(X8_01, L::c(cpu, 0.4318) * v8_2));
+    a.write(936, v8_4.store());
+    let v8_5 = (-L::c(cpu, 0.4318)).madd(v8_1, v7_5);
+    a.write(937, v8_5.store());
+    let w8_2 = qdr8 + w7_2;
+    a.write(938, w8_2.store());
+    let w8_0 = w7_1.madd(X8_01, w7_0 * X8_00);
+    a.write(939, w8_0.store());
+    let w8_1 = (-w7_0).madd(X8_01, w7_1 * X8_00);
+    a.write(940, w8_1.store());
+    let w6_5 = L::load(cpu, a.read(864));
+    let w8_3 = w6_5.madd(X8_01, w7_3 * X8_00);
+    a.write(941, w8_3.store());
+    let w8_4 = w6_5.madd(X8_00, (-w7_3).madd(X8_01, L::c(cpu, 0.4318) * w8_2));
+    a.write(942, w8_4.store());
+    let w8_5 = (-L::c(cpu, 0.4318)).madd(w8_1, w7_5);
+    a.write(943, w8_5.store());
+    let wd8_2 = qddr8 + wd7_2;
+    a.write(944, wd8_2.store());
+    let wd8_t1 = qdr8.madd(v7_1, wd7_0);
+    let wd8_t2 = (-qdr8).madd(v7_0, wd7_1);
+    let wd8_t3 = qdr8.madd(v6_5, wd7_3);
+    let wd6_5 = L::load(cpu, a.read(869));
+    let wd8_t4 = (-qdr8).madd(v7_3, wd6_5);
+    let wd8_0 = X8_01.madd(wd8_t2, X8_00 * wd8_t1);
+    a.write(945, wd8_0.store());
+    let wd8_1 = (-X8_01).madd(wd8_t1, X8_00 * wd8_t2);
+    a.write(946, wd8_1.store());
+    let wd8_3 = X8_01.madd(wd8_t4, X8_00 * wd8_t3);
+    a.write(947, wd8_3.store());
+    let wd8_4 = X8_00.madd(wd8_t4, (-X8_01).madd(wd8_t3, L::c(cpu, 0.4318) * wd8_2));
+    a.write(948, wd8_4.store());
+    let wd8_5 = (-L::c(cpu, 0.4318)).madd(wd8_1, wd7_5);
+    a.write(949, wd8_5.store());
+    let ebar8_0 = w8_0 - v8_0;
+    a.write(950, ebar8_0.store());
+    let ebar8_1 = w8_1 - v8_1;
+    a.write(951, ebar8_1.store());
+    let ebar8_2 = w8_2 - v8_2;
+    a.write(952, ebar8_2.store());
+    let ebar8_3 = w8_3 - v8_3;
+    a.write(953, ebar8_3.store());
+    let ebar8_4 = w8_4 - v8_4;
+    a.write(954, ebar8_4.store());
+    let ebar8_5 = w8_5 - v8_5;
+    a.write(955, ebar8_5.store());
+}
+/// Task 11 `cols_7-8`: 407 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 7 to 8: runs `update` once their `ȧ` are stored.
+pub fn task_11(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_11_fma(a, update) };
+    }
+    task_11_body::<f64>((), a, update)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+    task_11_body::<arcgen_controller::lane::Fused>((), a, update)
+}
+#[inline(always)]
+fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v7_0 = L::load(cpu, a.read(819));
+    let v7_0 = L::load(cpu, a.read(915));
     let f7_1_t1 = L::c(cpu, 0.5) * v7_0;
-    let v7_1 = L::load(cpu, a.read(818));
+    let v7_1 = L::load(cpu, a.read(914));
     let f7_1_t2 = L::c(cpu, 0.5) * v7_1;
-    let v7_2 = L::load(cpu, a.read(820));
+    let v7_2 = L::load(cpu, a.read(916));
     let f7_1_t3 = L::c(cpu, 0.5) * v7_2;
-    let v7_3 = L::load(cpu, a.read(821));
+    let v7_3 = L::load(cpu, a.read(917));
     let f7_1_t4 = L::c(cpu, 0.5) * v7_3;
-    let v7_5 = L::load(cpu, a.read(822));
+    let v7_5 = L::load(cpu, a.read(918));
     let f7_1_t5 = L::c(cpu, 0.5) * v7_5;
-    let w7_2 = L::load(cpu, a.read(825));
+    let w7_2 = L::load(cpu, a.read(921));
     let f7_1_t6 = w7_2 * f7_1_t2;
-    let w7_1 = L::load(cpu, a.read(823));
+    let w7_1 = L::load(cpu, a.read(919));
     let f7_1_t7 = w7_1 * f7_1_t3;
     let f7_1_t8 = w7_2 * f7_1_t1;
-    let w7_0 = L::load(cpu, a.read(824));
+    let w7_0 = L::load(cpu, a.read(920));
     let f7_1_t9 = w7_0 * f7_1_t3;
     let f7_1_t10 = w7_1 * f7_1_t1;
     let f7_1_t11 = w7_0 * f7_1_t2;
     let f7_1_1 = f7_1_t8 + f7_1_t9;
     let f7_2_2 = f7_1_t10 + f7_1_t11;
-    let wd7_0 = L::load(cpu, a.read(827));
+    let wd7_0 = L::load(cpu, a.read(923));
     let f7_1_0 = wd7_0 + (f7_1_t7 - f7_1_t6);
-    let ebar7_1 = L::load(cpu, a.read(832));
+    let ebar7_1 = L::load(cpu, a.read(928));
     let adot7_1_t1 = ebar7_1 * f7_1_1;
-    let ebar7_2 = L::load(cpu, a.read(833));
+    let ebar7_2 = L::load(cpu, a.read(929));
     let adot7_1_t2 = ebar7_2 * f7_2_2;
     let p7_1 = L::load(cpu, a.read(196));
-    let ebar7_0 = L::load(cpu, a.read(831));
+    let ebar7_0 = L::load(cpu, a.read(927));
     let adot7_1 = p7_1 * (ebar7_0.madd(f7_1_0, adot7_1_t1) - adot7_1_t2);
     a.write(578, adot7_1.store());
     let f7_3_0 = f7_1_t6 + f7_1_t7;
-    let wd7_1 = L::load(cpu, a.read(826));
+    let wd7_1 = L::load(cpu, a.read(922));
     let f7_2_1 = wd7_1 + (f7_1_t8 - f7_1_t9);
     let adot7_2_t1 = ebar7_0 * f7_3_0;
     let p7_2 = L::load(cpu, a.read(197));
     let adot7_2 = p7_2 * (adot7_1_t2 + (ebar7_1.madd(f7_2_1, -adot7_2_t1)));
     a.write(579, adot7_2.store());
-    let wd7_2 = L::load(cpu, a.read(828));
+    let wd7_2 = L::load(cpu, a.read(924));
     let f7_3_2 = wd7_2 + (f7_1_t11 - f7_1_t10);
     let p7_3 = L::load(cpu, a.read(198));
     let adot7_3 = p7_3 * (ebar7_2.madd(f7_3_2, adot7_2_t1 - adot7_1_t1));
@@ -2295,17 +2033,17 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(583, adot7_6.store());
     let f7_7_3_unscaled = f7_4_t1 + f7_5_t1;
-    let f6_1_t5 = L::load(cpu, a.read(813));
-    let wd7_5 = L::load(cpu, a.read(830));
+    let f6_1_t5 = L::load(cpu, a.read(875));
+    let wd7_5 = L::load(cpu, a.read(926));
     let f7_7_1 = (-L::c(cpu, 2.0))
         .madd(f6_1_t5 * w7_0, L::c(cpu, 2.0) * (w7_1 * f7_1_t4)) - wd7_5;
-    let wd6_5 = L::load(cpu, a.read(807));
+    let wd6_5 = L::load(cpu, a.read(869));
     let f7_7_2 = wd6_5
         + ((-L::c(cpu, 2.0)).madd(w7_0 * f7_1_t5, L::c(cpu, 2.0) * (w7_2 * f7_1_t4)));
     let p7_7 = L::load(cpu, a.read(202));
-    let ebar7_5 = L::load(cpu, a.read(835));
-    let ebar6_5 = L::load(cpu, a.read(812));
-    let ebar7_3 = L::load(cpu, a.read(834));
+    let ebar7_5 = L::load(cpu, a.read(931));
+    let ebar6_5 = L::load(cpu, a.read(874));
+    let ebar7_3 = L::load(cpu, a.read(930));
     let adot7_7 = p7_7
         * ((-ebar7_5)
             .madd(
@@ -2322,7 +2060,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(584, adot7_7.store());
     let f7_8_4_unscaled = f7_4_t2 + f7_5_t1;
-    let wd7_3 = L::load(cpu, a.read(829));
+    let wd7_3 = L::load(cpu, a.read(925));
     let f7_8_2 = (-L::c(cpu, 2.0))
         .madd(w7_1 * f7_1_t5, L::c(cpu, 2.0) * (f6_1_t5 * w7_2)) - wd7_3;
     let p7_8 = L::load(cpu, a.read(203));
@@ -2355,47 +2093,47 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot7_10 = p7_10
         * ((-ebar7_5).madd(f7_7_1, (-ebar7_3).madd(f7_8_2, ebar6_5 * f7_7_2)));
     a.write(587, adot7_10.store());
-    let v8_0 = L::load(cpu, a.read(839));
+    let v8_0 = L::load(cpu, a.read(933));
     let f8_1_t1 = L::c(cpu, 0.5) * v8_0;
-    let v8_1 = L::load(cpu, a.read(840));
+    let v8_1 = L::load(cpu, a.read(934));
     let f8_1_t2 = L::c(cpu, 0.5) * v8_1;
-    let v8_2 = L::load(cpu, a.read(838));
+    let v8_2 = L::load(cpu, a.read(932));
     let f8_1_t3 = L::c(cpu, 0.5) * v8_2;
-    let v8_3 = L::load(cpu, a.read(841));
+    let v8_3 = L::load(cpu, a.read(935));
     let f8_1_t4 = L::c(cpu, 0.5) * v8_3;
-    let v8_4 = L::load(cpu, a.read(842));
+    let v8_4 = L::load(cpu, a.read(936));
     let f8_1_t5 = L::c(cpu, 0.5) * v8_4;
-    let v8_5 = L::load(cpu, a.read(843));
+    let v8_5 = L::load(cpu, a.read(937));
     let f8_1_t6 = L::c(cpu, 0.5) * v8_5;
-    let w8_2 = L::load(cpu, a.read(844));
+    let w8_2 = L::load(cpu, a.read(938));
     let f8_1_t7 = w8_2 * f8_1_t2;
-    let w8_1 = L::load(cpu, a.read(846));
+    let w8_1 = L::load(cpu, a.read(940));
     let f8_1_t8 = w8_1 * f8_1_t3;
     let f8_1_t9 = w8_2 * f8_1_t1;
-    let w8_0 = L::load(cpu, a.read(845));
+    let w8_0 = L::load(cpu, a.read(939));
     let f8_1_t10 = w8_0 * f8_1_t3;
     let f8_1_t11 = w8_1 * f8_1_t1;
     let f8_1_t12 = w8_0 * f8_1_t2;
     let f8_1_1 = f8_1_t9 + f8_1_t10;
     let f8_2_2 = f8_1_t11 + f8_1_t12;
-    let wd8_0 = L::load(cpu, a.read(851));
+    let wd8_0 = L::load(cpu, a.read(945));
     let f8_1_0 = wd8_0 + (f8_1_t8 - f8_1_t7);
-    let ebar8_1 = L::load(cpu, a.read(857));
+    let ebar8_1 = L::load(cpu, a.read(951));
     let adot8_1_t1 = ebar8_1 * f8_1_1;
-    let ebar8_2 = L::load(cpu, a.read(858));
+    let ebar8_2 = L::load(cpu, a.read(952));
     let adot8_1_t2 = ebar8_2 * f8_2_2;
     let p8_1 = L::load(cpu, a.read(206));
-    let ebar8_0 = L::load(cpu, a.read(856));
+    let ebar8_0 = L::load(cpu, a.read(950));
     let adot8_1 = p8_1 * (ebar8_0.madd(f8_1_0, adot8_1_t1) - adot8_1_t2);
     a.write(588, adot8_1.store());
     let f8_3_0 = f8_1_t7 + f8_1_t8;
-    let wd8_1 = L::load(cpu, a.read(852));
+    let wd8_1 = L::load(cpu, a.read(946));
     let f8_2_1 = wd8_1 + (f8_1_t9 - f8_1_t10);
     let adot8_2_t1 = ebar8_0 * f8_3_0;
     let p8_2 = L::load(cpu, a.read(207));
     let adot8_2 = p8_2 * (adot8_1_t2 + (ebar8_1.madd(f8_2_1, -adot8_2_t1)));
     a.write(589, adot8_2.store());
-    let wd8_2 = L::load(cpu, a.read(850));
+    let wd8_2 = L::load(cpu, a.read(944));
     let f8_3_2 = wd8_2 + (f8_1_t12 - f8_1_t11);
     let p8_3 = L::load(cpu, a.read(208));
     let adot8_3 = p8_3 * (ebar8_2.madd(f8_3_2, adot8_2_t1 - adot8_1_t1));
@@ -2434,16 +2172,16 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(593, adot8_6.store());
     let f8_7_3_unscaled = f8_4_t1 + f8_5_t1;
-    let wd8_5 = L::load(cpu, a.read(855));
+    let wd8_5 = L::load(cpu, a.read(949));
     let f8_7_1 = (-L::c(cpu, 2.0))
         .madd(w8_0 * f8_1_t5, L::c(cpu, 2.0) * (w8_1 * f8_1_t4)) - wd8_5;
-    let wd8_4 = L::load(cpu, a.read(854));
+    let wd8_4 = L::load(cpu, a.read(948));
     let f8_7_2 = wd8_4
         + ((-L::c(cpu, 2.0)).madd(w8_0 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t4)));
     let p8_7 = L::load(cpu, a.read(212));
-    let ebar8_5 = L::load(cpu, a.read(861));
-    let ebar8_4 = L::load(cpu, a.read(860));
-    let ebar8_3 = L::load(cpu, a.read(859));
+    let ebar8_5 = L::load(cpu, a.read(955));
+    let ebar8_4 = L::load(cpu, a.read(954));
+    let ebar8_3 = L::load(cpu, a.read(953));
     let adot8_7 = p8_7
         * ((-ebar8_5)
             .madd(
@@ -2460,7 +2198,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(594, adot8_7.store());
     let f8_8_4_unscaled = f8_4_t2 + f8_5_t1;
-    let wd8_3 = L::load(cpu, a.read(853));
+    let wd8_3 = L::load(cpu, a.read(947));
     let f8_8_2 = (-L::c(cpu, 2.0))
         .madd(w8_1 * f8_1_t6, L::c(cpu, 2.0) * (w8_2 * f8_1_t5)) - wd8_3;
     let p8_8 = L::load(cpu, a.read(213));
@@ -2558,7 +2296,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1024, n5437.store());
+    a.write(960, n5437.store());
     let a8_9 = L::load(cpu, a.read(402));
     let n5453 = (-a8_9)
         .madd(
@@ -2578,7 +2316,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1025, n5453.store());
+    a.write(961, n5453.store());
     let n5454 = (-a8_9)
         .madd(
             f8_8_2,
@@ -2596,7 +2334,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1026, n5454.store());
+    a.write(962, n5454.store());
     let a8_10 = L::load(cpu, a.read(403));
     let n5464 = (-a8_10)
         .madd(
@@ -2607,7 +2345,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a8_7 * f8_7_3_unscaled, a8_8 * f8_6_1)),
                 ),
         );
-    a.write(1027, n5464.store());
+    a.write(963, n5464.store());
     let n5465 = a8_10
         .madd(
             f8_7_2,
@@ -2617,14 +2355,14 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a8_8 * f8_8_4_unscaled, a8_7 * f8_5_0),
                 ),
         );
-    a.write(1028, n5465.store());
+    a.write(964, n5465.store());
     let n5466 = (-a8_10)
         .madd(
             f8_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a8_9 * f8_9_5_unscaled, (-a8_7).madd(f8_4_0, a8_8 * f8_4_1)),
         );
-    a.write(1029, n5466.store());
+    a.write(965, n5466.store());
     let a7_7 = L::load(cpu, a.read(390));
     let a7_6 = L::load(cpu, a.read(389));
     let a7_5 = L::load(cpu, a.read(388));
@@ -2654,7 +2392,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1030, n5563.store());
+    a.write(966, n5563.store());
     let a7_9 = L::load(cpu, a.read(392));
     let n5579 = (-a7_9)
         .madd(
@@ -2674,7 +2412,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1031, n5579.store());
+    a.write(967, n5579.store());
     let n5580 = (-a7_9)
         .madd(
             f7_8_2,
@@ -2692,7 +2430,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1032, n5580.store());
+    a.write(968, n5580.store());
     let a7_10 = L::load(cpu, a.read(393));
     let n5590 = (-a7_10)
         .madd(
@@ -2703,7 +2441,7 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     -(L::c(cpu, 2.0).madd(a7_7 * f7_7_3_unscaled, a7_8 * f7_6_1)),
                 ),
         );
-    a.write(1033, n5590.store());
+    a.write(969, n5590.store());
     let n5591 = a7_10
         .madd(
             f7_7_2,
@@ -2713,73 +2451,279 @@ fn task_9_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a7_8 * f7_8_4_unscaled, a7_7 * f7_5_0),
                 ),
         );
-    a.write(1034, n5591.store());
+    a.write(970, n5591.store());
     let n5592 = (-a7_10)
         .madd(
             f7_7_1,
             (-L::c(cpu, 2.0))
                 .madd(a7_9 * f7_9_5_unscaled, (-a7_7).madd(f7_4_0, a7_8 * f7_4_1)),
         );
-    a.write(1035, n5592.store());
+    a.write(971, n5592.store());
 }
-/// Task 10 `cols_9-10`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
-pub fn task_10(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+/// Task 12 `trig_9-10`: 32 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_10_fma(a, update) };
+        return unsafe { task_12_fma(a) };
     }
-    task_10_body::<f64>((), a, update)
+    task_12_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_10_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
-    task_10_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_12_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q10 = L::load(cpu, a.read(65));
+    let sincos_q10 = q10.sin_cos();
+    let X10_01 = sincos_q10.0;
+    a.write(976, X10_01.store());
+    let X10_00 = sincos_q10.1;
+    a.write(977, X10_00.store());
+    let q11 = L::load(cpu, a.read(80));
+    let sincos_q11 = q11.sin_cos();
+    let X11_01 = sincos_q11.0;
+    a.write(978, X11_01.store());
+    let X11_00 = sincos_q11.1;
+    a.write(979, X11_00.store());
+}
+/// Task 13 `up_9-10`: 157 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_13_fma(a) };
+    }
+    task_13_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_13_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d9 = L::load(cpu, a.read(70));
+    let q_d9 = L::load(cpu, a.read(68));
+    let q9 = L::load(cpu, a.read(64));
+    let lambda9 = L::load(cpu, a.read(224));
+    let qdr9 = (-lambda9).madd(q9 - q_d9, qd_d9);
+    let qdd_d9 = L::load(cpu, a.read(72));
+    let qd9 = L::load(cpu, a.read(66));
+    let qddr9 = (-lambda9).madd(qd9 - qd_d9, qdd_d9);
+    let s9 = qd9 - qdr9;
+    a.write(992, s9.store());
+    let qd_d10 = L::load(cpu, a.read(71));
+    let q_d10 = L::load(cpu, a.read(69));
+    let q10 = L::load(cpu, a.read(65));
+    let lambda10 = L::load(cpu, a.read(225));
+    let qdr10 = (-lambda10).madd(q10 - q_d10, qd_d10);
+    let qdd_d10 = L::load(cpu, a.read(73));
+    let qd10 = L::load(cpu, a.read(67));
+    let qddr10 = (-lambda10).madd(qd10 - qd_d10, qdd_d10);
+    let s10 = qd10 - qdr10;
+    a.write(993, s10.store());
+    let v8_2 = L::load(cpu, a.read(932));
+    let v9_t1 = qd9 + v8_2;
+    let X9_00 = L::load(cpu, a.read(899));
+    let v8_0 = L::load(cpu, a.read(933));
+    let X9_01 = L::load(cpu, a.read(898));
+    let v8_1 = L::load(cpu, a.read(934));
+    let v9_0 = v8_1.madd(X9_01, v8_0 * X9_00);
+    a.write(994, v9_0.store());
+    let v9_1 = -v9_t1;
+    a.write(995, v9_1.store());
+    let v9_2 = (-v8_0).madd(X9_01, v8_1 * X9_00);
+    a.write(996, v9_2.store());
+    let v8_3 = L::load(cpu, a.read(935));
+    let v8_4 = L::load(cpu, a.read(936));
+    let v9_3 = v8_4.madd(X9_01, v8_3.madd(X9_00, L::c(cpu, 0.15005) * v9_2));
+    a.write(997, v9_3.store());
+    let v8_5 = L::load(cpu, a.read(937));
+    let v9_4 = L::c(cpu, 0.0203).madd(v9_2, -v8_5);
+    a.write(998, v9_4.store());
+    let v9_5 = v8_4
+        .madd(
+            X9_00,
+            (-v8_3)
+                .madd(X9_01, (-L::c(cpu, 0.15005)).madd(v9_0, L::c(cpu, 0.0203) * v9_t1)),
+        );
+    a.write(999, v9_5.store());
+    let w8_2 = L::load(cpu, a.read(938));
+    let w9_1_neg = qdr9 + w8_2;
+    a.write(1000, w9_1_neg.store());
+    let w8_0 = L::load(cpu, a.read(939));
+    let w8_1 = L::load(cpu, a.read(940));
+    let w9_0 = w8_1.madd(X9_01, w8_0 * X9_00);
+    a.write(1001, w9_0.store());
+    let w9_2 = (-w8_0).madd(X9_01, w8_1 * X9_00);
+    a.write(1002, w9_2.store());
+    let w8_3 = L::load(cpu, a.read(941));
+    let w8_4 = L::load(cpu, a.read(942));
+    let w9_3 = w8_4.madd(X9_01, w8_3.madd(X9_00, L::c(cpu, 0.15005) * w9_2));
+    let w8_5 = L::load(cpu, a.read(943));
+    let w9_4 = L::c(cpu, 0.0203).madd(w9_2, -w8_5);
+    let w9_5 = w8_4
+        .madd(
+            X9_00,
+            (-w8_3)
+                .madd(
+                    X9_01,
+                    (-L::c(cpu, 0.15005)).madd(w9_0, L::c(cpu, 0.0203) * w9_1_neg),
+                ),
+        );
+    a.write(1003, w9_5.store());
+    let wd8_2 = L::load(cpu, a.read(944));
+    let wd9_1_neg = qddr9 + wd8_2;
+    a.write(1004, wd9_1_neg.store());
+    let wd8_0 = L::load(cpu, a.read(945));
+    let wd9_t1 = qdr9.madd(v8_1, wd8_0);
+    let wd8_1 = L::load(cpu, a.read(946));
+    let wd9_t2 = (-qdr9).madd(v8_0, wd8_1);
+    let wd8_3 = L::load(cpu, a.read(947));
+    let wd9_t3 = qdr9.madd(v8_4, wd8_3);
+    let wd8_4 = L::load(cpu, a.read(948));
+    let wd9_t4 = (-qdr9).madd(v8_3, wd8_4);
+    let wd9_0 = X9_01.madd(wd9_t2, X9_00 * wd9_t1);
+    a.write(1005, wd9_0.store());
+    let wd9_2 = (-X9_01).madd(wd9_t1, X9_00 * wd9_t2);
+    a.write(1006, wd9_2.store());
+    let wd9_3 = X9_01.madd(wd9_t4, X9_00.madd(wd9_t3, L::c(cpu, 0.15005) * wd9_2));
+    a.write(1007, wd9_3.store());
+    let wd8_5 = L::load(cpu, a.read(949));
+    let wd9_4 = L::c(cpu, 0.0203).madd(wd9_2, -wd8_5);
+    a.write(1008, wd9_4.store());
+    let wd9_5 = X9_00
+        .madd(
+            wd9_t4,
+            (-X9_01)
+                .madd(
+                    wd9_t3,
+                    (-L::c(cpu, 0.15005)).madd(wd9_0, L::c(cpu, 0.0203) * wd9_1_neg),
+                ),
+        );
+    a.write(1009, wd9_5.store());
+    let ebar9_0 = w9_0 - v9_0;
+    a.write(1010, ebar9_0.store());
+    let ebar9_1 = v9_t1 - w9_1_neg;
+    a.write(1011, ebar9_1.store());
+    let ebar9_2 = w9_2 - v9_2;
+    a.write(1012, ebar9_2.store());
+    let ebar9_3 = w9_3 - v9_3;
+    a.write(1013, ebar9_3.store());
+    let ebar9_4 = w9_4 - v9_4;
+    a.write(1014, ebar9_4.store());
+    let ebar9_5 = w9_5 - v9_5;
+    a.write(1015, ebar9_5.store());
+    let f9_1_t6 = L::c(cpu, 0.5) * v9_5;
+    a.write(1016, f9_1_t6.store());
+    let v10_1 = qd10 + v9_2;
+    a.write(1017, v10_1.store());
+    let X10_00 = L::load(cpu, a.read(977));
+    let X10_01 = L::load(cpu, a.read(976));
+    let v10_0 = (-v9_t1).madd(X10_01, v9_0 * X10_00);
+    a.write(1018, v10_0.store());
+    let v10_2 = v9_t1.madd(X10_00, v9_0 * X10_01);
+    a.write(1019, v10_2.store());
+    let v10_3 = v9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(v10_2, v9_3 * X10_00));
+    a.write(1020, v10_3.store());
+    let v10_5 = (-v9_4).madd(X10_00, v9_3.madd(X10_01, L::c(cpu, 0.4318) * v10_0));
+    a.write(1021, v10_5.store());
+    let w10_1 = qdr10 + w9_2;
+    a.write(1022, w10_1.store());
+    let w10_0 = (-w9_1_neg).madd(X10_01, w9_0 * X10_00);
+    a.write(1023, w10_0.store());
+    let w10_2 = w9_1_neg.madd(X10_00, w9_0 * X10_01);
+    a.write(1024, w10_2.store());
+    let w10_3 = w9_4.madd(X10_01, (-L::c(cpu, 0.4318)).madd(w10_2, w9_3 * X10_00));
+    a.write(1025, w10_3.store());
+    let w10_5 = (-w9_4).madd(X10_00, w9_3.madd(X10_01, L::c(cpu, 0.4318) * w10_0));
+    a.write(1026, w10_5.store());
+    let wd10_1 = qddr10 + wd9_2;
+    a.write(1027, wd10_1.store());
+    let wd10_t1 = (-qdr10).madd(v9_t1, wd9_0);
+    let wd10_t2 = qdr10.madd(v9_0, wd9_1_neg);
+    let wd10_t3 = qdr10.madd(v9_4, wd9_3);
+    let wd10_t4 = (-qdr10).madd(v9_3, wd9_4);
+    let wd10_0 = (-X10_01).madd(wd10_t2, X10_00 * wd10_t1);
+    a.write(1028, wd10_0.store());
+    let wd10_2 = X10_00.madd(wd10_t2, X10_01 * wd10_t1);
+    a.write(1029, wd10_2.store());
+    let wd10_3 = X10_01
+        .madd(wd10_t4, (-L::c(cpu, 0.4318)).madd(wd10_2, X10_00 * wd10_t3));
+    a.write(1030, wd10_3.store());
+    let wd10_5 = (-X10_00)
+        .madd(wd10_t4, X10_01.madd(wd10_t3, L::c(cpu, 0.4318) * wd10_0));
+    a.write(1031, wd10_5.store());
+    let ebar10_0 = w10_0 - v10_0;
+    a.write(1032, ebar10_0.store());
+    let ebar10_1 = w10_1 - v10_1;
+    a.write(1033, ebar10_1.store());
+    let ebar10_2 = w10_2 - v10_2;
+    a.write(1034, ebar10_2.store());
+    let ebar10_3 = w10_3 - v10_3;
+    a.write(1035, ebar10_3.store());
+    let ebar10_5 = w10_5 - v10_5;
+    a.write(1036, ebar10_5.store());
+}
+/// Task 14 `cols_9-10`: 406 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 9 to 10: runs `update` once their `ȧ` are stored.
+pub fn task_14(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_14_fma(a, update) };
+    }
+    task_14_body::<f64>((), a, update)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+    task_14_body::<arcgen_controller::lane::Fused>((), a, update)
+}
+#[inline(always)]
+fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v9_0 = L::load(cpu, a.read(866));
+    let v9_0 = L::load(cpu, a.read(994));
     let f9_1_t1 = L::c(cpu, 0.5) * v9_0;
-    let v9_1 = L::load(cpu, a.read(867));
+    let v9_1 = L::load(cpu, a.read(995));
     let f9_1_t2 = L::c(cpu, 0.5) * v9_1;
-    let v9_2 = L::load(cpu, a.read(868));
+    let v9_2 = L::load(cpu, a.read(996));
     let f9_1_t3 = L::c(cpu, 0.5) * v9_2;
-    let v9_3 = L::load(cpu, a.read(869));
+    let v9_3 = L::load(cpu, a.read(997));
     let f9_1_t4 = L::c(cpu, 0.5) * v9_3;
-    let v9_4 = L::load(cpu, a.read(870));
+    let v9_4 = L::load(cpu, a.read(998));
     let f9_1_t5 = L::c(cpu, 0.5) * v9_4;
-    let w9_2 = L::load(cpu, a.read(874));
+    let w9_2 = L::load(cpu, a.read(1002));
     let f9_1_t7 = w9_2 * f9_1_t2;
-    let w9_1_neg = L::load(cpu, a.read(872));
+    let w9_1_neg = L::load(cpu, a.read(1000));
     let f9_1_t8 = w9_1_neg * f9_1_t3;
     let f9_1_t9 = w9_2 * f9_1_t1;
-    let w9_0 = L::load(cpu, a.read(873));
+    let w9_0 = L::load(cpu, a.read(1001));
     let f9_1_t10 = w9_0 * f9_1_t3;
     let f9_1_t11 = w9_1_neg * f9_1_t1;
     let f9_1_t12 = w9_0 * f9_1_t2;
     let f9_1_1 = f9_1_t9 + f9_1_t10;
     let f9_1_2 = f9_1_t11 - f9_1_t12;
-    let wd9_0 = L::load(cpu, a.read(877));
+    let wd9_0 = L::load(cpu, a.read(1005));
     let f9_1_0 = wd9_0 - (f9_1_t7 + f9_1_t8);
-    let ebar9_1 = L::load(cpu, a.read(883));
+    let ebar9_1 = L::load(cpu, a.read(1011));
     let adot9_1_t1 = ebar9_1 * f9_1_1;
-    let ebar9_2 = L::load(cpu, a.read(884));
+    let ebar9_2 = L::load(cpu, a.read(1012));
     let adot9_1_t2 = ebar9_2 * f9_1_2;
     let p9_1 = L::load(cpu, a.read(228));
-    let ebar9_0 = L::load(cpu, a.read(882));
+    let ebar9_0 = L::load(cpu, a.read(1010));
     let adot9_1 = p9_1 * (ebar9_0.madd(f9_1_0, adot9_1_t1) + adot9_1_t2);
     a.write(610, adot9_1.store());
     let f9_2_0 = f9_1_t8 - f9_1_t7;
-    let wd9_1_neg = L::load(cpu, a.read(876));
+    let wd9_1_neg = L::load(cpu, a.read(1004));
     let f9_2_1 = f9_1_t9 - f9_1_t10 - wd9_1_neg;
     let adot9_2_t1 = ebar9_0 * f9_2_0;
     let p9_2 = L::load(cpu, a.read(229));
     let adot9_2 = p9_2 * (ebar9_1.madd(f9_2_1, adot9_2_t1) - adot9_1_t2);
     a.write(611, adot9_2.store());
-    let wd9_2 = L::load(cpu, a.read(878));
+    let wd9_2 = L::load(cpu, a.read(1006));
     let f9_3_2 = wd9_2 + (f9_1_t11 + f9_1_t12);
     let p9_3 = L::load(cpu, a.read(230));
     let adot9_3 = p9_3 * (ebar9_2.madd(f9_3_2, -(adot9_1_t1 + adot9_2_t1)));
@@ -2818,17 +2762,17 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(615, adot9_6.store());
     let f9_7_3_unscaled = f9_4_t1 - f9_5_t1;
-    let wd9_5 = L::load(cpu, a.read(881));
+    let wd9_5 = L::load(cpu, a.read(1009));
     let f9_7_1 = (-L::c(cpu, 2.0))
         .madd(w9_0 * f9_1_t5, L::c(cpu, -2.0) * (w9_1_neg * f9_1_t4)) - wd9_5;
-    let wd9_4 = L::load(cpu, a.read(880));
-    let f9_1_t6 = L::load(cpu, a.read(888));
+    let wd9_4 = L::load(cpu, a.read(1008));
+    let f9_1_t6 = L::load(cpu, a.read(1016));
     let f9_7_2 = wd9_4
         + ((-L::c(cpu, 2.0)).madd(w9_0 * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t4)));
     let p9_7 = L::load(cpu, a.read(234));
-    let ebar9_5 = L::load(cpu, a.read(887));
-    let ebar9_4 = L::load(cpu, a.read(886));
-    let ebar9_3 = L::load(cpu, a.read(885));
+    let ebar9_5 = L::load(cpu, a.read(1015));
+    let ebar9_4 = L::load(cpu, a.read(1014));
+    let ebar9_3 = L::load(cpu, a.read(1013));
     let adot9_7 = p9_7
         * (ebar9_5
             .madd(
@@ -2845,7 +2789,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(616, adot9_7.store());
     let f9_8_4_unscaled = f9_4_t2 + f9_5_t1;
-    let wd9_3 = L::load(cpu, a.read(879));
+    let wd9_3 = L::load(cpu, a.read(1007));
     let f9_8_2 = L::c(cpu, 2.0)
         .madd(w9_1_neg * f9_1_t6, L::c(cpu, 2.0) * (w9_2 * f9_1_t5)) - wd9_3;
     let p9_8 = L::load(cpu, a.read(235));
@@ -2878,45 +2822,45 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot9_10 = p9_10
         * ((-ebar9_5).madd(f9_7_1, (-ebar9_3).madd(f9_8_2, ebar9_4 * f9_7_2)));
     a.write(619, adot9_10.store());
-    let v10_0 = L::load(cpu, a.read(892));
+    let v10_0 = L::load(cpu, a.read(1018));
     let f10_1_t1 = L::c(cpu, 0.5) * v10_0;
-    let v10_1 = L::load(cpu, a.read(891));
+    let v10_1 = L::load(cpu, a.read(1017));
     let f10_1_t2 = L::c(cpu, 0.5) * v10_1;
-    let v10_2 = L::load(cpu, a.read(893));
+    let v10_2 = L::load(cpu, a.read(1019));
     let f10_1_t3 = L::c(cpu, 0.5) * v10_2;
-    let v10_3 = L::load(cpu, a.read(894));
+    let v10_3 = L::load(cpu, a.read(1020));
     let f10_1_t4 = L::c(cpu, 0.5) * v10_3;
-    let v10_5 = L::load(cpu, a.read(895));
+    let v10_5 = L::load(cpu, a.read(1021));
     let f10_1_t5 = L::c(cpu, 0.5) * v10_5;
-    let w10_2 = L::load(cpu, a.read(898));
+    let w10_2 = L::load(cpu, a.read(1024));
     let f10_1_t6 = w10_2 * f10_1_t2;
-    let w10_1 = L::load(cpu, a.read(896));
+    let w10_1 = L::load(cpu, a.read(1022));
     let f10_1_t7 = w10_1 * f10_1_t3;
     let f10_1_t8 = w10_2 * f10_1_t1;
-    let w10_0 = L::load(cpu, a.read(897));
+    let w10_0 = L::load(cpu, a.read(1023));
     let f10_1_t9 = w10_0 * f10_1_t3;
     let f10_1_t10 = w10_1 * f10_1_t1;
     let f10_1_t11 = w10_0 * f10_1_t2;
     let f10_1_1 = f10_1_t8 + f10_1_t9;
     let f10_2_2 = f10_1_t10 + f10_1_t11;
-    let wd10_0 = L::load(cpu, a.read(902));
+    let wd10_0 = L::load(cpu, a.read(1028));
     let f10_1_0 = wd10_0 + (f10_1_t7 - f10_1_t6);
-    let ebar10_1 = L::load(cpu, a.read(907));
+    let ebar10_1 = L::load(cpu, a.read(1033));
     let adot10_1_t1 = ebar10_1 * f10_1_1;
-    let ebar10_2 = L::load(cpu, a.read(908));
+    let ebar10_2 = L::load(cpu, a.read(1034));
     let adot10_1_t2 = ebar10_2 * f10_2_2;
     let p10_1 = L::load(cpu, a.read(238));
-    let ebar10_0 = L::load(cpu, a.read(906));
+    let ebar10_0 = L::load(cpu, a.read(1032));
     let adot10_1 = p10_1 * (ebar10_0.madd(f10_1_0, adot10_1_t1) - adot10_1_t2);
     a.write(620, adot10_1.store());
     let f10_3_0 = f10_1_t6 + f10_1_t7;
-    let wd10_1 = L::load(cpu, a.read(901));
+    let wd10_1 = L::load(cpu, a.read(1027));
     let f10_2_1 = wd10_1 + (f10_1_t8 - f10_1_t9);
     let adot10_2_t1 = ebar10_0 * f10_3_0;
     let p10_2 = L::load(cpu, a.read(239));
     let adot10_2 = p10_2 * (adot10_1_t2 + (ebar10_1.madd(f10_2_1, -adot10_2_t1)));
     a.write(621, adot10_2.store());
-    let wd10_2 = L::load(cpu, a.read(903));
+    let wd10_2 = L::load(cpu, a.read(1029));
     let f10_3_2 = wd10_2 + (f10_1_t11 - f10_1_t10);
     let p10_3 = L::load(cpu, a.read(240));
     let adot10_3 = p10_3 * (ebar10_2.madd(f10_3_2, adot10_2_t1 - adot10_1_t1));
@@ -2958,15 +2902,15 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(625, adot10_6.store());
     let f10_7_3_unscaled = f10_4_t1 + f10_5_t1;
-    let wd10_5 = L::load(cpu, a.read(905));
+    let wd10_5 = L::load(cpu, a.read(1031));
     let f10_7_1 = (-L::c(cpu, 2.0))
         .madd(f9_1_t6 * w10_0, L::c(cpu, 2.0) * (w10_1 * f10_1_t4)) - wd10_5;
     let f10_7_2 = wd9_5
         + ((-L::c(cpu, 2.0))
             .madd(w10_0 * f10_1_t5, L::c(cpu, 2.0) * (w10_2 * f10_1_t4)));
     let p10_7 = L::load(cpu, a.read(244));
-    let ebar10_5 = L::load(cpu, a.read(910));
-    let ebar10_3 = L::load(cpu, a.read(909));
+    let ebar10_5 = L::load(cpu, a.read(1036));
+    let ebar10_3 = L::load(cpu, a.read(1035));
     let adot10_7 = p10_7
         * ((-ebar10_5)
             .madd(
@@ -2983,7 +2927,7 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(626, adot10_7.store());
     let f10_8_4_unscaled = f10_4_t2 + f10_5_t1;
-    let wd10_3 = L::load(cpu, a.read(904));
+    let wd10_3 = L::load(cpu, a.read(1030));
     let f10_8_2 = (-L::c(cpu, 2.0))
         .madd(w10_1 * f10_1_t5, L::c(cpu, 2.0) * (f9_1_t6 * w10_2)) - wd10_3;
     let p10_8 = L::load(cpu, a.read(245));
@@ -3249,64 +3193,234 @@ fn task_10_body<L: Lane<Elem = f64, Cpu = ()>>(
         );
     a.write(1051, n5327.store());
 }
-/// Task 11 `cols_11-12`: 409 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
-pub fn task_11(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+/// Task 15 `trig_11-12`: 16 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_11_fma(a, update) };
+        return unsafe { task_15_fma(a) };
     }
-    task_11_body::<f64>((), a, update)
+    task_15_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_11_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
-    task_11_body::<arcgen_controller::lane::Fused>((), a, update)
+fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_15_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
+fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let q12 = L::load(cpu, a.read(81));
+    let sincos_q12 = q12.sin_cos();
+    let X12_01 = sincos_q12.0;
+    a.write(1056, X12_01.store());
+    let X12_00 = sincos_q12.1;
+    a.write(1057, X12_00.store());
+}
+/// Task 16 `up_11-12`: 135 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_16_fma(a) };
+    }
+    task_16_body::<f64>((), a)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_16_body::<arcgen_controller::lane::Fused>((), a)
+}
+#[inline(always)]
+fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let qd_d11 = L::load(cpu, a.read(86));
+    let q_d11 = L::load(cpu, a.read(84));
+    let q11 = L::load(cpu, a.read(80));
+    let lambda11 = L::load(cpu, a.read(256));
+    let qdr11 = (-lambda11).madd(q11 - q_d11, qd_d11);
+    let qdd_d11 = L::load(cpu, a.read(88));
+    let qd11 = L::load(cpu, a.read(82));
+    let qddr11 = (-lambda11).madd(qd11 - qd_d11, qdd_d11);
+    let s11 = qd11 - qdr11;
+    a.write(1072, s11.store());
+    let qd_d12 = L::load(cpu, a.read(87));
+    let q_d12 = L::load(cpu, a.read(85));
+    let q12 = L::load(cpu, a.read(81));
+    let lambda12 = L::load(cpu, a.read(257));
+    let qdr12 = (-lambda12).madd(q12 - q_d12, qd_d12);
+    let qdd_d12 = L::load(cpu, a.read(89));
+    let qd12 = L::load(cpu, a.read(83));
+    let qddr12 = (-lambda12).madd(qd12 - qd_d12, qdd_d12);
+    let s12 = qd12 - qdr12;
+    a.write(1073, s12.store());
+    let v10_2 = L::load(cpu, a.read(1019));
+    let v11_t1 = qd11 + v10_2;
+    let X11_00 = L::load(cpu, a.read(979));
+    let v10_0 = L::load(cpu, a.read(1018));
+    let X11_01 = L::load(cpu, a.read(978));
+    let v10_1 = L::load(cpu, a.read(1017));
+    let v11_0 = v10_1.madd(X11_01, v10_0 * X11_00);
+    a.write(1074, v11_0.store());
+    let v11_1 = -v11_t1;
+    a.write(1075, v11_1.store());
+    let v11_2 = (-v10_0).madd(X11_01, v10_1 * X11_00);
+    a.write(1076, v11_2.store());
+    let v10_3 = L::load(cpu, a.read(1020));
+    let v9_5 = L::load(cpu, a.read(999));
+    let v11_3 = v9_5.madd(X11_01, v10_3.madd(X11_00, L::c(cpu, 0.1) * v11_2));
+    a.write(1077, v11_3.store());
+    let v10_5 = L::load(cpu, a.read(1021));
+    let v11_4 = -v10_5;
+    a.write(1078, v11_4.store());
+    let v11_5 = v9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(v11_0, v10_3 * X11_01)));
+    let w10_2 = L::load(cpu, a.read(1024));
+    let w11_1_neg = qdr11 + w10_2;
+    a.write(1079, w11_1_neg.store());
+    let w10_0 = L::load(cpu, a.read(1023));
+    let w10_1 = L::load(cpu, a.read(1022));
+    let w11_0 = w10_1.madd(X11_01, w10_0 * X11_00);
+    a.write(1080, w11_0.store());
+    let w11_2 = (-w10_0).madd(X11_01, w10_1 * X11_00);
+    a.write(1081, w11_2.store());
+    let w10_3 = L::load(cpu, a.read(1025));
+    let w9_5 = L::load(cpu, a.read(1003));
+    let w11_3 = w9_5.madd(X11_01, w10_3.madd(X11_00, L::c(cpu, 0.1) * w11_2));
+    let w11_5 = w9_5.madd(X11_00, -(L::c(cpu, 0.1).madd(w11_0, w10_3 * X11_01)));
+    let wd10_2 = L::load(cpu, a.read(1029));
+    let wd11_1_neg = qddr11 + wd10_2;
+    a.write(1082, wd11_1_neg.store());
+    let wd10_0 = L::load(cpu, a.read(1028));
+    let wd11_t1 = qdr11.madd(v10_1, wd10_0);
+    let wd10_1 = L::load(cpu, a.read(1027));
+    let wd11_t2 = (-qdr11).madd(v10_0, wd10_1);
+    let wd10_3 = L::load(cpu, a.read(1030));
+    let wd11_t3 = qdr11.madd(v9_5, wd10_3);
+    let wd9_5 = L::load(cpu, a.read(1009));
+    let wd11_t4 = (-qdr11).madd(v10_3, wd9_5);
+    let wd11_0 = X11_01.madd(wd11_t2, X11_00 * wd11_t1);
+    a.write(1083, wd11_0.store());
+    let wd11_2 = (-X11_01).madd(wd11_t1, X11_00 * wd11_t2);
+    a.write(1084, wd11_2.store());
+    let wd11_3 = X11_01.madd(wd11_t4, X11_00.madd(wd11_t3, L::c(cpu, 0.1) * wd11_2));
+    a.write(1085, wd11_3.store());
+    let wd11_5 = X11_00.madd(wd11_t4, -(L::c(cpu, 0.1).madd(wd11_0, X11_01 * wd11_t3)));
+    a.write(1086, wd11_5.store());
+    let ebar11_0 = w11_0 - v11_0;
+    a.write(1087, ebar11_0.store());
+    let ebar11_1 = v11_t1 - w11_1_neg;
+    a.write(1088, ebar11_1.store());
+    let ebar11_2 = w11_2 - v11_2;
+    a.write(1089, ebar11_2.store());
+    let ebar11_3 = w11_3 - v11_3;
+    a.write(1090, ebar11_3.store());
+    let ebar11_5 = w11_5 - v11_5;
+    a.write(1091, ebar11_5.store());
+    let f11_1_t6 = L::c(cpu, 0.5) * v11_5;
+    a.write(1092, f11_1_t6.store());
+    let v12_2 = qd12 + v11_2;
+    a.write(1093, v12_2.store());
+    let X12_00 = L::load(cpu, a.read(1057));
+    let X12_01 = L::load(cpu, a.read(1056));
+    let v12_0 = (-v11_t1).madd(X12_01, v11_0 * X12_00);
+    a.write(1094, v12_0.store());
+    let v12_t1 = v11_t1.madd(X12_00, v11_0 * X12_01);
+    let v12_1 = -v12_t1;
+    a.write(1095, v12_1.store());
+    let v12_3 = (-v10_5).madd(X12_01, v11_3 * X12_00);
+    a.write(1096, v12_3.store());
+    let v12_t2 = v10_5.madd(X12_00, v11_3 * X12_01);
+    let v12_4 = -v12_t2;
+    a.write(1097, v12_4.store());
+    let w12_2 = qdr12 + w11_2;
+    a.write(1098, w12_2.store());
+    let w12_0 = (-w11_1_neg).madd(X12_01, w11_0 * X12_00);
+    a.write(1099, w12_0.store());
+    let w12_1_neg = w11_1_neg.madd(X12_00, w11_0 * X12_01);
+    a.write(1100, w12_1_neg.store());
+    let w10_5 = L::load(cpu, a.read(1026));
+    let w12_3 = (-w10_5).madd(X12_01, w11_3 * X12_00);
+    let w12_4_neg = w10_5.madd(X12_00, w11_3 * X12_01);
+    let wd12_2 = qddr12 + wd11_2;
+    a.write(1101, wd12_2.store());
+    let wd12_t1 = (-qdr12).madd(v11_t1, wd11_0);
+    let wd12_t2 = qdr12.madd(v11_0, wd11_1_neg);
+    let wd12_t3 = (-qdr12).madd(v10_5, wd11_3);
+    let wd10_5 = L::load(cpu, a.read(1031));
+    let wd12_t4 = qdr12.madd(v11_3, wd10_5);
+    let wd12_0 = (-X12_01).madd(wd12_t2, X12_00 * wd12_t1);
+    a.write(1102, wd12_0.store());
+    let wd12_1_neg = X12_00.madd(wd12_t2, X12_01 * wd12_t1);
+    a.write(1103, wd12_1_neg.store());
+    let wd12_3 = (-X12_01).madd(wd12_t4, X12_00 * wd12_t3);
+    a.write(1104, wd12_3.store());
+    let wd12_4_neg = X12_00.madd(wd12_t4, X12_01 * wd12_t3);
+    a.write(1105, wd12_4_neg.store());
+    let ebar12_0 = w12_0 - v12_0;
+    a.write(1106, ebar12_0.store());
+    let ebar12_1 = v12_t1 - w12_1_neg;
+    a.write(1107, ebar12_1.store());
+    let ebar12_2 = w12_2 - v12_2;
+    a.write(1108, ebar12_2.store());
+    let ebar12_3 = w12_3 - v12_3;
+    a.write(1109, ebar12_3.store());
+    let ebar12_4 = v12_t2 - w12_4_neg;
+    a.write(1110, ebar12_4.store());
+}
+/// Task 17 `cols_11-12`: 409 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`. Hosts the estimate updates of links 11 to 12: runs `update` once their `ȧ` are stored.
+pub fn task_17(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+    #[cfg(target_arch = "x86_64")]
+    if arcgen_controller::lane::has_fma() {
+        return unsafe { task_17_fma(a, update) };
+    }
+    task_17_body::<f64>((), a, update)
+}
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>, update: Update<'_, '_>) {
+    task_17_body::<arcgen_controller::lane::Fused>((), a, update)
+}
+#[inline(always)]
+fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(
     cpu: (),
     a: TaskSlots<'_, ARENA_LEN>,
     update: Update<'_, '_>,
 ) {
-    let v11_0 = L::load(cpu, a.read(930));
+    let v11_0 = L::load(cpu, a.read(1074));
     let f11_1_t1 = L::c(cpu, 0.5) * v11_0;
-    let v11_1 = L::load(cpu, a.read(931));
+    let v11_1 = L::load(cpu, a.read(1075));
     let f11_1_t2 = L::c(cpu, 0.5) * v11_1;
-    let v11_2 = L::load(cpu, a.read(932));
+    let v11_2 = L::load(cpu, a.read(1076));
     let f11_1_t3 = L::c(cpu, 0.5) * v11_2;
-    let v11_3 = L::load(cpu, a.read(933));
+    let v11_3 = L::load(cpu, a.read(1077));
     let f11_1_t4 = L::c(cpu, 0.5) * v11_3;
-    let v11_4 = L::load(cpu, a.read(934));
+    let v11_4 = L::load(cpu, a.read(1078));
     let f11_1_t5 = L::c(cpu, 0.5) * v11_4;
-    let w11_2 = L::load(cpu, a.read(937));
+    let w11_2 = L::load(cpu, a.read(1081));
     let f11_1_t7 = w11_2 * f11_1_t2;
-    let w11_1_neg = L::load(cpu, a.read(935));
+    let w11_1_neg = L::load(cpu, a.read(1079));
     let f11_1_t8 = w11_1_neg * f11_1_t3;
     let f11_1_t9 = w11_2 * f11_1_t1;
-    let w11_0 = L::load(cpu, a.read(936));
+    let w11_0 = L::load(cpu, a.read(1080));
     let f11_1_t10 = w11_0 * f11_1_t3;
     let f11_1_t11 = w11_1_neg * f11_1_t1;
     let f11_1_t12 = w11_0 * f11_1_t2;
     let f11_1_1 = f11_1_t9 + f11_1_t10;
     let f11_1_2 = f11_1_t11 - f11_1_t12;
-    let wd11_0 = L::load(cpu, a.read(939));
+    let wd11_0 = L::load(cpu, a.read(1083));
     let f11_1_0 = wd11_0 - (f11_1_t7 + f11_1_t8);
-    let ebar11_1 = L::load(cpu, a.read(944));
+    let ebar11_1 = L::load(cpu, a.read(1088));
     let adot11_1_t1 = ebar11_1 * f11_1_1;
-    let ebar11_2 = L::load(cpu, a.read(945));
+    let ebar11_2 = L::load(cpu, a.read(1089));
     let adot11_1_t2 = ebar11_2 * f11_1_2;
     let p11_1 = L::load(cpu, a.read(260));
-    let ebar11_0 = L::load(cpu, a.read(943));
+    let ebar11_0 = L::load(cpu, a.read(1087));
     let adot11_1 = p11_1 * (ebar11_0.madd(f11_1_0, adot11_1_t1) + adot11_1_t2);
     a.write(642, adot11_1.store());
     let f11_2_0 = f11_1_t8 - f11_1_t7;
-    let wd11_1_neg = L::load(cpu, a.read(938));
+    let wd11_1_neg = L::load(cpu, a.read(1082));
     let f11_2_1 = f11_1_t9 - f11_1_t10 - wd11_1_neg;
     let adot11_2_t1 = ebar11_0 * f11_2_0;
     let p11_2 = L::load(cpu, a.read(261));
     let adot11_2 = p11_2 * (ebar11_1.madd(f11_2_1, adot11_2_t1) - adot11_1_t2);
     a.write(643, adot11_2.store());
-    let wd11_2 = L::load(cpu, a.read(940));
+    let wd11_2 = L::load(cpu, a.read(1084));
     let f11_3_2 = wd11_2 + (f11_1_t11 + f11_1_t12);
     let p11_3 = L::load(cpu, a.read(262));
     let adot11_3 = p11_3 * (ebar11_2.madd(f11_3_2, -(adot11_1_t1 + adot11_2_t1)));
@@ -3348,17 +3462,17 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(647, adot11_6.store());
     let f11_7_3_unscaled = f11_4_t1 - f11_5_t1;
-    let wd11_5 = L::load(cpu, a.read(942));
+    let wd11_5 = L::load(cpu, a.read(1086));
     let f11_7_1 = (-L::c(cpu, 2.0))
         .madd(w11_0 * f11_1_t5, L::c(cpu, -2.0) * (w11_1_neg * f11_1_t4)) - wd11_5;
-    let f11_1_t6 = L::load(cpu, a.read(948));
-    let wd10_5 = L::load(cpu, a.read(905));
+    let f11_1_t6 = L::load(cpu, a.read(1092));
+    let wd10_5 = L::load(cpu, a.read(1031));
     let f11_7_2 = (-L::c(cpu, 2.0))
         .madd(w11_0 * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t4)) - wd10_5;
     let p11_7 = L::load(cpu, a.read(266));
-    let ebar11_5 = L::load(cpu, a.read(947));
-    let ebar10_5 = L::load(cpu, a.read(910));
-    let ebar11_3 = L::load(cpu, a.read(946));
+    let ebar11_5 = L::load(cpu, a.read(1091));
+    let ebar10_5 = L::load(cpu, a.read(1036));
+    let ebar11_3 = L::load(cpu, a.read(1090));
     let adot11_7 = p11_7
         * (ebar11_5
             .madd(
@@ -3375,7 +3489,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(648, adot11_7.store());
     let f11_8_4_unscaled = f11_4_t2 + f11_5_t1;
-    let wd11_3 = L::load(cpu, a.read(941));
+    let wd11_3 = L::load(cpu, a.read(1085));
     let f11_8_2 = L::c(cpu, 2.0)
         .madd(w11_1_neg * f11_1_t6, L::c(cpu, 2.0) * (w11_2 * f11_1_t5)) - wd11_3;
     let p11_8 = L::load(cpu, a.read(267));
@@ -3409,45 +3523,45 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let adot11_10 = -(p11_10
         * (ebar11_5.madd(f11_7_1, ebar10_5.madd(f11_7_2, ebar11_3 * f11_8_2))));
     a.write(651, adot11_10.store());
-    let v12_0 = L::load(cpu, a.read(952));
+    let v12_0 = L::load(cpu, a.read(1094));
     let f12_1_t1 = L::c(cpu, 0.5) * v12_0;
-    let v12_1 = L::load(cpu, a.read(953));
+    let v12_1 = L::load(cpu, a.read(1095));
     let f12_1_t2 = L::c(cpu, 0.5) * v12_1;
-    let v12_2 = L::load(cpu, a.read(951));
+    let v12_2 = L::load(cpu, a.read(1093));
     let f12_1_t3 = L::c(cpu, 0.5) * v12_2;
-    let v12_3 = L::load(cpu, a.read(954));
+    let v12_3 = L::load(cpu, a.read(1096));
     let f12_1_t4 = L::c(cpu, 0.5) * v12_3;
-    let v12_4 = L::load(cpu, a.read(955));
+    let v12_4 = L::load(cpu, a.read(1097));
     let f12_1_t5 = L::c(cpu, 0.5) * v12_4;
-    let w12_2 = L::load(cpu, a.read(956));
+    let w12_2 = L::load(cpu, a.read(1098));
     let f12_1_t6 = w12_2 * f12_1_t2;
-    let w12_1_neg = L::load(cpu, a.read(958));
+    let w12_1_neg = L::load(cpu, a.read(1100));
     let f12_1_t7 = w12_1_neg * f12_1_t3;
     let f12_1_t8 = w12_2 * f12_1_t1;
-    let w12_0 = L::load(cpu, a.read(957));
+    let w12_0 = L::load(cpu, a.read(1099));
     let f12_1_t9 = w12_0 * f12_1_t3;
     let f12_1_t10 = w12_1_neg * f12_1_t1;
     let f12_1_t11 = w12_0 * f12_1_t2;
     let f12_1_1 = f12_1_t8 + f12_1_t9;
     let f12_1_2 = f12_1_t10 - f12_1_t11;
-    let wd12_0 = L::load(cpu, a.read(960));
+    let wd12_0 = L::load(cpu, a.read(1102));
     let f12_1_0 = wd12_0 - (f12_1_t6 + f12_1_t7);
-    let ebar12_1 = L::load(cpu, a.read(965));
+    let ebar12_1 = L::load(cpu, a.read(1107));
     let adot12_1_t1 = ebar12_1 * f12_1_1;
-    let ebar12_2 = L::load(cpu, a.read(966));
+    let ebar12_2 = L::load(cpu, a.read(1108));
     let adot12_1_t2 = ebar12_2 * f12_1_2;
     let p12_1 = L::load(cpu, a.read(270));
-    let ebar12_0 = L::load(cpu, a.read(964));
+    let ebar12_0 = L::load(cpu, a.read(1106));
     let adot12_1 = p12_1 * (ebar12_0.madd(f12_1_0, adot12_1_t1) + adot12_1_t2);
     a.write(652, adot12_1.store());
     let f12_2_0 = f12_1_t7 - f12_1_t6;
-    let wd12_1_neg = L::load(cpu, a.read(961));
+    let wd12_1_neg = L::load(cpu, a.read(1103));
     let f12_2_1 = f12_1_t8 - f12_1_t9 - wd12_1_neg;
     let adot12_2_t1 = ebar12_0 * f12_2_0;
     let p12_2 = L::load(cpu, a.read(271));
     let adot12_2 = p12_2 * (ebar12_1.madd(f12_2_1, adot12_2_t1) - adot12_1_t2);
     a.write(653, adot12_2.store());
-    let wd12_2 = L::load(cpu, a.read(959));
+    let wd12_2 = L::load(cpu, a.read(1101));
     let f12_3_2 = wd12_2 + (f12_1_t10 + f12_1_t11);
     let p12_3 = L::load(cpu, a.read(272));
     let adot12_3 = p12_3 * (ebar12_2.madd(f12_3_2, -(adot12_1_t1 + adot12_2_t1)));
@@ -3491,12 +3605,12 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
     let f12_7_3_unscaled = f12_4_t1 - f12_5_t1;
     let f12_7_1 = (-L::c(cpu, 2.0))
         .madd(w12_0 * f12_1_t5, L::c(cpu, -2.0) * (w12_1_neg * f12_1_t4)) - wd11_5;
-    let wd12_4_neg = L::load(cpu, a.read(963));
+    let wd12_4_neg = L::load(cpu, a.read(1105));
     let f12_7_2 = (-L::c(cpu, 2.0))
         .madd(f11_1_t6 * w12_0, L::c(cpu, 2.0) * (w12_2 * f12_1_t4)) - wd12_4_neg;
     let p12_7 = L::load(cpu, a.read(276));
-    let ebar12_4 = L::load(cpu, a.read(968));
-    let ebar12_3 = L::load(cpu, a.read(967));
+    let ebar12_4 = L::load(cpu, a.read(1110));
+    let ebar12_3 = L::load(cpu, a.read(1109));
     let adot12_7 = p12_7
         * (ebar11_5
             .madd(
@@ -3513,7 +3627,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
             ));
     a.write(658, adot12_7.store());
     let f12_8_4_unscaled = f12_4_t2 + f12_5_t1;
-    let wd12_3 = L::load(cpu, a.read(962));
+    let wd12_3 = L::load(cpu, a.read(1104));
     let f12_8_2 = L::c(cpu, 2.0)
         .madd(f11_1_t6 * w12_1_neg, L::c(cpu, 2.0) * (w12_2 * f12_1_t5)) - wd12_3;
     let p12_8 = L::load(cpu, a.read(277));
@@ -3612,7 +3726,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1056, F12_2.store());
+    a.write(1120, F12_2.store());
     let a12_9 = L::load(cpu, a.read(466));
     let F12_0 = (-a12_9)
         .madd(
@@ -3632,7 +3746,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1057, F12_0.store());
+    a.write(1121, F12_0.store());
     let F12_1 = (-a12_9)
         .madd(
             f12_8_2,
@@ -3651,7 +3765,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1058, F12_1.store());
+    a.write(1122, F12_1.store());
     let a12_10 = L::load(cpu, a.read(467));
     let F12_3 = (-a12_10)
         .madd(
@@ -3662,7 +3776,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a12_8).madd(f12_6_1, L::c(cpu, 2.0) * (a12_7 * f12_7_3_unscaled)),
                 ),
         );
-    a.write(1059, F12_3.store());
+    a.write(1123, F12_3.store());
     let F12_4 = a12_10
         .madd(
             f12_7_2,
@@ -3672,15 +3786,15 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a12_8 * f12_8_4_unscaled, a12_7 * f12_5_0),
                 ),
         );
-    a.write(1060, F12_4.store());
+    a.write(1124, F12_4.store());
     let F12_5 = (-a12_10)
         .madd(
             f12_7_1,
             L::c(cpu, 2.0)
                 .madd(a12_9 * f12_9_5_unscaled, a12_8.madd(f12_4_1, a12_7 * f12_7_5)),
         );
-    a.write(1061, F12_5.store());
-    let s12 = L::load(cpu, a.read(929));
+    a.write(1125, F12_5.store());
+    let s12 = L::load(cpu, a.read(1073));
     let kd12 = L::load(cpu, a.read(259));
     let tau12 = (-kd12).madd(s12, F12_2);
     a.write(641, tau12.store());
@@ -3713,7 +3827,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1062, n5047.store());
+    a.write(1126, n5047.store());
     let a11_9 = L::load(cpu, a.read(456));
     let n5061 = (-a11_9)
         .madd(
@@ -3733,7 +3847,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1063, n5061.store());
+    a.write(1127, n5061.store());
     let n5062 = (-a11_9)
         .madd(
             f11_8_2,
@@ -3752,7 +3866,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                         ),
                 ),
         );
-    a.write(1064, n5062.store());
+    a.write(1128, n5062.store());
     let a11_10 = L::load(cpu, a.read(457));
     let n5071 = (-a11_10)
         .madd(
@@ -3763,7 +3877,7 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-a11_8).madd(f11_6_1, L::c(cpu, 2.0) * (a11_7 * f11_7_3_unscaled)),
                 ),
         );
-    a.write(1065, n5071.store());
+    a.write(1129, n5071.store());
     let n5072 = a11_10
         .madd(
             f11_7_2,
@@ -3773,86 +3887,86 @@ fn task_11_body<L: Lane<Elem = f64, Cpu = ()>>(
                     (-L::c(cpu, 2.0)).madd(a11_8 * f11_8_4_unscaled, a11_7 * f11_5_0),
                 ),
         );
-    a.write(1066, n5072.store());
+    a.write(1130, n5072.store());
     let n5073 = (-a11_10)
         .madd(
             f11_7_1,
             L::c(cpu, 2.0)
                 .madd(a11_9 * f11_9_5_unscaled, a11_8.madd(f11_4_1, a11_7 * f11_7_5)),
         );
-    a.write(1067, n5073.store());
+    a.write(1131, n5073.store());
 }
-/// Task 12 `down_11-12`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_12(a: TaskSlots<'_, ARENA_LEN>) {
+/// Task 18 `down_11-12`: 21 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_18(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_12_fma(a) };
+        return unsafe { task_18_fma(a) };
     }
-    task_12_body::<f64>((), a)
+    task_18_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_12_fma(a: TaskSlots<'_, ARENA_LEN>) {
-    task_12_body::<arcgen_controller::lane::Fused>((), a)
+fn task_18_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_18_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_12_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let F12_1 = L::load(cpu, a.read(1058));
-    let X12_01 = L::load(cpu, a.read(949));
-    let F12_0 = L::load(cpu, a.read(1057));
-    let X12_00 = L::load(cpu, a.read(950));
-    let n5061 = L::load(cpu, a.read(1063));
+fn task_18_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let F12_1 = L::load(cpu, a.read(1122));
+    let X12_01 = L::load(cpu, a.read(1056));
+    let F12_0 = L::load(cpu, a.read(1121));
+    let X12_00 = L::load(cpu, a.read(1057));
+    let n5061 = L::load(cpu, a.read(1127));
     let F11_0 = (-X12_01).madd(F12_1, X12_00 * F12_0) + n5061;
-    a.write(1072, F11_0.store());
-    let n5062 = L::load(cpu, a.read(1064));
+    a.write(1136, F11_0.store());
+    let n5062 = L::load(cpu, a.read(1128));
     let F11_1 = X12_00.madd(F12_1, X12_01 * F12_0) + n5062;
-    a.write(1073, F11_1.store());
-    let F12_2 = L::load(cpu, a.read(1056));
-    let n5047 = L::load(cpu, a.read(1062));
+    a.write(1137, F11_1.store());
+    let F12_2 = L::load(cpu, a.read(1120));
+    let n5047 = L::load(cpu, a.read(1126));
     let F11_2 = F12_2 + n5047;
-    a.write(1074, F11_2.store());
-    let F12_4 = L::load(cpu, a.read(1060));
-    let F12_3 = L::load(cpu, a.read(1059));
-    let n5071 = L::load(cpu, a.read(1065));
+    a.write(1138, F11_2.store());
+    let F12_4 = L::load(cpu, a.read(1124));
+    let F12_3 = L::load(cpu, a.read(1123));
+    let n5071 = L::load(cpu, a.read(1129));
     let F11_3 = (-X12_01).madd(F12_4, X12_00 * F12_3) + n5071;
-    a.write(1075, F11_3.store());
-    let n5072 = L::load(cpu, a.read(1066));
+    a.write(1139, F11_3.store());
+    let n5072 = L::load(cpu, a.read(1130));
     let F11_4 = X12_00.madd(F12_4, X12_01 * F12_3) + n5072;
-    a.write(1076, F11_4.store());
-    let F12_5 = L::load(cpu, a.read(1061));
-    let n5073 = L::load(cpu, a.read(1067));
+    a.write(1140, F11_4.store());
+    let F12_5 = L::load(cpu, a.read(1125));
+    let n5073 = L::load(cpu, a.read(1131));
     let F11_5 = F12_5 + n5073;
-    a.write(1077, F11_5.store());
-    let s11 = L::load(cpu, a.read(928));
+    a.write(1141, F11_5.store());
+    let s11 = L::load(cpu, a.read(1072));
     let kd11 = L::load(cpu, a.read(258));
     let tau11 = -(kd11.madd(s11, F11_1));
     a.write(640, tau11.store());
 }
-/// Task 13 `down_9-10`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_13(a: TaskSlots<'_, ARENA_LEN>) {
+/// Task 19 `down_9-10`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_19(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_13_fma(a) };
+        return unsafe { task_19_fma(a) };
     }
-    task_13_body::<f64>((), a)
+    task_19_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_13_fma(a: TaskSlots<'_, ARENA_LEN>) {
-    task_13_body::<arcgen_controller::lane::Fused>((), a)
+fn task_19_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_19_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let X11_01 = L::load(cpu, a.read(911));
-    let F11_3 = L::load(cpu, a.read(1075));
+fn task_19_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X11_01 = L::load(cpu, a.read(978));
+    let F11_3 = L::load(cpu, a.read(1139));
     let tau11_t1 = X11_01 * F11_3;
-    let X11_00 = L::load(cpu, a.read(912));
-    let F11_5 = L::load(cpu, a.read(1077));
+    let X11_00 = L::load(cpu, a.read(979));
+    let F11_5 = L::load(cpu, a.read(1141));
     let tau11_t2 = X11_00 * F11_5;
     let tau11_t3 = X11_00 * F11_3;
     let tau11_t4 = X11_01 * F11_5;
-    let F11_2 = L::load(cpu, a.read(1074));
-    let F11_0 = L::load(cpu, a.read(1072));
+    let F11_2 = L::load(cpu, a.read(1138));
+    let F11_0 = L::load(cpu, a.read(1136));
     let n5191 = L::load(cpu, a.read(1041));
     let F10_0 = (-L::c(cpu, 0.1))
         .madd(
@@ -3866,22 +3980,22 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_L
             L::c(cpu, 0.1).madd(tau11_t3, X11_00.madd(F11_2, X11_01 * F11_0)),
         ) + n5192;
     let n5175 = L::load(cpu, a.read(1040));
-    let F11_1 = L::load(cpu, a.read(1073));
+    let F11_1 = L::load(cpu, a.read(1137));
     let F10_2 = n5175 - F11_1;
     let n5202 = L::load(cpu, a.read(1043));
     let F10_3 = tau11_t3 - tau11_t4 + n5202;
     let n5203 = L::load(cpu, a.read(1044));
     let F10_4 = tau11_t1 + tau11_t2 + n5203;
     let n5204 = L::load(cpu, a.read(1045));
-    let F11_4 = L::load(cpu, a.read(1076));
+    let F11_4 = L::load(cpu, a.read(1140));
     let F10_5 = n5204 - F11_4;
-    let X10_01 = L::load(cpu, a.read(889));
+    let X10_01 = L::load(cpu, a.read(976));
     let tau10_t1 = X10_01 * F10_3;
-    let X10_00 = L::load(cpu, a.read(890));
+    let X10_00 = L::load(cpu, a.read(977));
     let tau10_t2 = X10_00 * F10_5;
     let tau10_t3 = X10_00 * F10_3;
     let tau10_t4 = X10_01 * F10_5;
-    let s10 = L::load(cpu, a.read(865));
+    let s10 = L::load(cpu, a.read(993));
     let kd10 = L::load(cpu, a.read(227));
     let tau10 = (-kd10).madd(s10, F10_1);
     a.write(609, tau10.store());
@@ -3891,7 +4005,7 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_L
             tau10_t2,
             (-L::c(cpu, 0.4318)).madd(tau10_t1, X10_01.madd(F10_2, X10_00 * F10_0)),
         ) + n5315;
-    a.write(1088, F9_0.store());
+    a.write(1152, F9_0.store());
     let n5316 = L::load(cpu, a.read(1048));
     let F9_1 = L::c(cpu, 0.4318)
         .madd(
@@ -3900,50 +4014,50 @@ fn task_13_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_L
         ) + n5316;
     let n5301 = L::load(cpu, a.read(1046));
     let F9_2 = F10_1 + n5301;
-    a.write(1089, F9_2.store());
+    a.write(1153, F9_2.store());
     let n5325 = L::load(cpu, a.read(1049));
     let F9_3 = tau10_t3 + tau10_t4 + n5325;
-    a.write(1090, F9_3.store());
+    a.write(1154, F9_3.store());
     let n5326 = L::load(cpu, a.read(1050));
     let F9_4 = tau10_t1 - tau10_t2 + n5326;
-    a.write(1091, F9_4.store());
+    a.write(1155, F9_4.store());
     let n5327 = L::load(cpu, a.read(1051));
     let F9_5 = F10_4 + n5327;
-    a.write(1092, F9_5.store());
+    a.write(1156, F9_5.store());
     let tau9_t5 = L::c(cpu, 0.0203).madd(F9_5, -F9_1);
-    a.write(1093, tau9_t5.store());
-    let s9 = L::load(cpu, a.read(864));
+    a.write(1157, tau9_t5.store());
+    let s9 = L::load(cpu, a.read(992));
     let kd9 = L::load(cpu, a.read(226));
     let tau9 = (-kd9).madd(s9, tau9_t5);
     a.write(608, tau9.store());
 }
-/// Task 14 `down_7-8`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_14(a: TaskSlots<'_, ARENA_LEN>) {
+/// Task 20 `down_7-8`: 62 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_20(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_14_fma(a) };
+        return unsafe { task_20_fma(a) };
     }
-    task_14_body::<f64>((), a)
+    task_20_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_14_fma(a: TaskSlots<'_, ARENA_LEN>) {
-    task_14_body::<arcgen_controller::lane::Fused>((), a)
+fn task_20_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_20_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let X9_01 = L::load(cpu, a.read(862));
-    let F9_3 = L::load(cpu, a.read(1090));
+fn task_20_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X9_01 = L::load(cpu, a.read(898));
+    let F9_3 = L::load(cpu, a.read(1154));
     let tau9_t1 = X9_01 * F9_3;
-    let X9_00 = L::load(cpu, a.read(863));
-    let F9_5 = L::load(cpu, a.read(1092));
+    let X9_00 = L::load(cpu, a.read(899));
+    let F9_5 = L::load(cpu, a.read(1156));
     let tau9_t2 = X9_00 * F9_5;
     let tau9_t3 = X9_00 * F9_3;
     let tau9_t4 = X9_01 * F9_5;
-    let F9_4 = L::load(cpu, a.read(1091));
-    let F9_2 = L::load(cpu, a.read(1089));
-    let F9_0 = L::load(cpu, a.read(1088));
-    let n5453 = L::load(cpu, a.read(1025));
+    let F9_4 = L::load(cpu, a.read(1155));
+    let F9_2 = L::load(cpu, a.read(1153));
+    let F9_0 = L::load(cpu, a.read(1152));
+    let n5453 = L::load(cpu, a.read(961));
     let F8_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t2,
@@ -3954,7 +4068,7 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_L
                         .madd(tau9_t1, (-X9_01).madd(F9_2, X9_00 * F9_0)),
                 ),
         ) + n5453;
-    let n5454 = L::load(cpu, a.read(1026));
+    let n5454 = L::load(cpu, a.read(962));
     let F8_1 = (-L::c(cpu, 0.15005))
         .madd(
             tau9_t4,
@@ -3964,239 +4078,239 @@ fn task_14_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_L
                     L::c(cpu, 0.15005).madd(tau9_t3, X9_00.madd(F9_2, X9_01 * F9_0)),
                 ),
         ) + n5454;
-    let tau9_t5 = L::load(cpu, a.read(1093));
-    let n5437 = L::load(cpu, a.read(1024));
+    let tau9_t5 = L::load(cpu, a.read(1157));
+    let n5437 = L::load(cpu, a.read(960));
     let F8_2 = tau9_t5 + n5437;
-    let n5464 = L::load(cpu, a.read(1027));
+    let n5464 = L::load(cpu, a.read(963));
     let F8_3 = tau9_t3 - tau9_t4 + n5464;
-    let n5465 = L::load(cpu, a.read(1028));
+    let n5465 = L::load(cpu, a.read(964));
     let F8_4 = tau9_t1 + tau9_t2 + n5465;
-    let n5466 = L::load(cpu, a.read(1029));
+    let n5466 = L::load(cpu, a.read(965));
     let F8_5 = n5466 - F9_4;
     let tau8_t1 = L::c(cpu, 0.4318).madd(F8_4, F8_2);
-    let s8 = L::load(cpu, a.read(817));
+    let s8 = L::load(cpu, a.read(913));
     let kd8 = L::load(cpu, a.read(195));
     let tau8 = (-kd8).madd(s8, tau8_t1);
     a.write(577, tau8.store());
-    let X8_01 = L::load(cpu, a.read(836));
-    let X8_00 = L::load(cpu, a.read(837));
-    let n5579 = L::load(cpu, a.read(1031));
+    let X8_01 = L::load(cpu, a.read(896));
+    let X8_00 = L::load(cpu, a.read(897));
+    let n5579 = L::load(cpu, a.read(967));
     let F7_0 = L::c(cpu, 0.4318).madd(X8_01 * F8_5, (-X8_01).madd(F8_1, X8_00 * F8_0))
         + n5579;
-    a.write(1104, F7_0.store());
-    let n5580 = L::load(cpu, a.read(1032));
+    a.write(1168, F7_0.store());
+    let n5580 = L::load(cpu, a.read(968));
     let F7_1 = (-L::c(cpu, 0.4318)).madd(X8_00 * F8_5, X8_00.madd(F8_1, X8_01 * F8_0))
         + n5580;
-    a.write(1105, F7_1.store());
-    let n5563 = L::load(cpu, a.read(1030));
+    a.write(1169, F7_1.store());
+    let n5563 = L::load(cpu, a.read(966));
     let F7_2 = tau8_t1 + n5563;
-    a.write(1106, F7_2.store());
-    let n5590 = L::load(cpu, a.read(1033));
+    a.write(1170, F7_2.store());
+    let n5590 = L::load(cpu, a.read(969));
     let F7_3 = (-X8_01).madd(F8_4, X8_00 * F8_3) + n5590;
-    a.write(1107, F7_3.store());
-    let n5591 = L::load(cpu, a.read(1034));
+    a.write(1171, F7_3.store());
+    let n5591 = L::load(cpu, a.read(970));
     let F7_4 = X8_00.madd(F8_4, X8_01 * F8_3) + n5591;
-    a.write(1108, F7_4.store());
-    let n5592 = L::load(cpu, a.read(1035));
+    a.write(1172, F7_4.store());
+    let n5592 = L::load(cpu, a.read(971));
     let F7_5 = F8_5 + n5592;
-    a.write(1109, F7_5.store());
-    let s7 = L::load(cpu, a.read(816));
+    a.write(1173, F7_5.store());
+    let s7 = L::load(cpu, a.read(912));
     let kd7 = L::load(cpu, a.read(194));
     let tau7 = (-kd7).madd(s7, F7_1);
     a.write(576, tau7.store());
 }
-/// Task 15 `down_5-6`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_15(a: TaskSlots<'_, ARENA_LEN>) {
+/// Task 21 `down_5-6`: 57 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_21(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_15_fma(a) };
+        return unsafe { task_21_fma(a) };
     }
-    task_15_body::<f64>((), a)
+    task_21_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_15_fma(a: TaskSlots<'_, ARENA_LEN>) {
-    task_15_body::<arcgen_controller::lane::Fused>((), a)
+fn task_21_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_21_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_15_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let X7_01 = L::load(cpu, a.read(814));
-    let F7_3 = L::load(cpu, a.read(1107));
+fn task_21_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X7_01 = L::load(cpu, a.read(818));
+    let F7_3 = L::load(cpu, a.read(1171));
     let tau7_t1 = X7_01 * F7_3;
-    let X7_00 = L::load(cpu, a.read(815));
-    let F7_5 = L::load(cpu, a.read(1109));
+    let X7_00 = L::load(cpu, a.read(819));
+    let F7_5 = L::load(cpu, a.read(1173));
     let tau7_t2 = X7_00 * F7_5;
     let tau7_t3 = X7_00 * F7_3;
     let tau7_t4 = X7_01 * F7_5;
-    let F7_2 = L::load(cpu, a.read(1106));
-    let F7_0 = L::load(cpu, a.read(1104));
-    let n5705 = L::load(cpu, a.read(1009));
+    let F7_2 = L::load(cpu, a.read(1170));
+    let F7_0 = L::load(cpu, a.read(1168));
+    let n5705 = L::load(cpu, a.read(881));
     let F6_0 = L::c(cpu, 0.2)
         .madd(tau7_t2, (-L::c(cpu, 0.2)).madd(tau7_t1, X7_01.madd(F7_2, X7_00 * F7_0)))
         + n5705;
-    let n5706 = L::load(cpu, a.read(1010));
+    let n5706 = L::load(cpu, a.read(882));
     let F6_1 = L::c(cpu, 0.2)
         .madd(tau7_t4, L::c(cpu, 0.2).madd(tau7_t3, (-X7_00).madd(F7_2, X7_01 * F7_0)))
         + n5706;
-    let F7_1 = L::load(cpu, a.read(1105));
-    let n5689 = L::load(cpu, a.read(1008));
+    let F7_1 = L::load(cpu, a.read(1169));
+    let n5689 = L::load(cpu, a.read(880));
     let F6_2 = F7_1 + n5689;
-    let n5716 = L::load(cpu, a.read(1011));
+    let n5716 = L::load(cpu, a.read(883));
     let F6_3 = tau7_t3 + tau7_t4 + n5716;
-    let n5717 = L::load(cpu, a.read(1012));
+    let n5717 = L::load(cpu, a.read(884));
     let F6_4 = tau7_t1 - tau7_t2 + n5717;
-    let F7_4 = L::load(cpu, a.read(1108));
-    let n5718 = L::load(cpu, a.read(1013));
+    let F7_4 = L::load(cpu, a.read(1172));
+    let n5718 = L::load(cpu, a.read(885));
     let F6_5 = F7_4 + n5718;
-    let X6_01 = L::load(cpu, a.read(791));
+    let X6_01 = L::load(cpu, a.read(816));
     let tau6_t1 = X6_01 * F6_3;
-    let X6_00 = L::load(cpu, a.read(792));
+    let X6_00 = L::load(cpu, a.read(817));
     let tau6_t2 = X6_00 * F6_5;
     let tau6_t3 = X6_00 * F6_3;
     let tau6_t4 = X6_01 * F6_5;
-    let s6 = L::load(cpu, a.read(769));
+    let s6 = L::load(cpu, a.read(833));
     let kd6 = L::load(cpu, a.read(163));
     let tau6 = (-kd6).madd(s6, F6_1);
     a.write(545, tau6.store());
-    let n5829 = L::load(cpu, a.read(1015));
+    let n5829 = L::load(cpu, a.read(887));
     let F5_0 = L::c(cpu, 0.1)
         .madd(tau6_t2, (-L::c(cpu, 0.1)).madd(tau6_t1, X6_01.madd(F6_2, X6_00 * F6_0)))
         + n5829;
-    a.write(1120, F5_0.store());
-    let n5830 = L::load(cpu, a.read(1016));
+    a.write(1184, F5_0.store());
+    let n5830 = L::load(cpu, a.read(888));
     let F5_1 = L::c(cpu, 0.1)
         .madd(tau6_t4, L::c(cpu, 0.1).madd(tau6_t3, (-X6_00).madd(F6_2, X6_01 * F6_0)))
         + n5830;
-    a.write(1121, F5_1.store());
-    let n5815 = L::load(cpu, a.read(1014));
+    a.write(1185, F5_1.store());
+    let n5815 = L::load(cpu, a.read(886));
     let F5_2 = F6_1 + n5815;
-    a.write(1122, F5_2.store());
-    let n5839 = L::load(cpu, a.read(1017));
+    a.write(1186, F5_2.store());
+    let n5839 = L::load(cpu, a.read(889));
     let F5_3 = tau6_t3 + tau6_t4 + n5839;
-    a.write(1123, F5_3.store());
-    let n5840 = L::load(cpu, a.read(1018));
+    a.write(1187, F5_3.store());
+    let n5840 = L::load(cpu, a.read(890));
     let F5_4 = tau6_t1 - tau6_t2 + n5840;
-    a.write(1124, F5_4.store());
-    let n5841 = L::load(cpu, a.read(1019));
+    a.write(1188, F5_4.store());
+    let n5841 = L::load(cpu, a.read(891));
     let F5_5 = F6_4 + n5841;
-    a.write(1125, F5_5.store());
-    let s5 = L::load(cpu, a.read(768));
+    a.write(1189, F5_5.store());
+    let s5 = L::load(cpu, a.read(832));
     let kd5 = L::load(cpu, a.read(162));
     let tau5 = -(kd5.madd(s5, F5_1));
     a.write(544, tau5.store());
 }
-/// Task 16 `down_3-4`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_16(a: TaskSlots<'_, ARENA_LEN>) {
+/// Task 22 `down_3-4`: 58 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_22(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_16_fma(a) };
+        return unsafe { task_22_fma(a) };
     }
-    task_16_body::<f64>((), a)
+    task_22_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_16_fma(a: TaskSlots<'_, ARENA_LEN>) {
-    task_16_body::<arcgen_controller::lane::Fused>((), a)
+fn task_22_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_22_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_16_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let X5_01 = L::load(cpu, a.read(751));
-    let F5_3 = L::load(cpu, a.read(1123));
+fn task_22_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X5_01 = L::load(cpu, a.read(738));
+    let F5_3 = L::load(cpu, a.read(1187));
     let tau5_t1 = X5_01 * F5_3;
-    let X5_00 = L::load(cpu, a.read(752));
-    let F5_5 = L::load(cpu, a.read(1125));
+    let X5_00 = L::load(cpu, a.read(739));
+    let F5_5 = L::load(cpu, a.read(1189));
     let tau5_t2 = X5_00 * F5_5;
     let tau5_t3 = X5_00 * F5_3;
     let tau5_t4 = X5_01 * F5_5;
-    let F5_2 = L::load(cpu, a.read(1122));
-    let F5_0 = L::load(cpu, a.read(1120));
-    let n5959 = L::load(cpu, a.read(993));
+    let F5_2 = L::load(cpu, a.read(1186));
+    let F5_0 = L::load(cpu, a.read(1184));
+    let n5959 = L::load(cpu, a.read(801));
     let F4_0 = (-L::c(cpu, 0.1))
         .madd(
             tau5_t2,
             (-L::c(cpu, 0.1)).madd(tau5_t1, (-X5_01).madd(F5_2, X5_00 * F5_0)),
         ) + n5959;
-    let n5960 = L::load(cpu, a.read(994));
+    let n5960 = L::load(cpu, a.read(802));
     let F4_1 = (-L::c(cpu, 0.1))
         .madd(tau5_t4, L::c(cpu, 0.1).madd(tau5_t3, X5_00.madd(F5_2, X5_01 * F5_0)))
         + n5960;
-    let n5943 = L::load(cpu, a.read(992));
-    let F5_1 = L::load(cpu, a.read(1121));
+    let n5943 = L::load(cpu, a.read(800));
+    let F5_1 = L::load(cpu, a.read(1185));
     let F4_2 = n5943 - F5_1;
-    let n5970 = L::load(cpu, a.read(995));
+    let n5970 = L::load(cpu, a.read(803));
     let F4_3 = tau5_t3 - tau5_t4 + n5970;
-    let n5971 = L::load(cpu, a.read(996));
+    let n5971 = L::load(cpu, a.read(804));
     let F4_4 = tau5_t1 + tau5_t2 + n5971;
-    let n5972 = L::load(cpu, a.read(997));
-    let F5_4 = L::load(cpu, a.read(1124));
+    let n5972 = L::load(cpu, a.read(805));
+    let F5_4 = L::load(cpu, a.read(1188));
     let F4_5 = n5972 - F5_4;
-    let X4_01 = L::load(cpu, a.read(729));
+    let X4_01 = L::load(cpu, a.read(736));
     let tau4_t1 = X4_01 * F4_3;
-    let X4_00 = L::load(cpu, a.read(730));
+    let X4_00 = L::load(cpu, a.read(737));
     let tau4_t2 = X4_00 * F4_5;
     let tau4_t3 = X4_00 * F4_3;
     let tau4_t4 = X4_01 * F4_5;
-    let s4 = L::load(cpu, a.read(705));
+    let s4 = L::load(cpu, a.read(753));
     let kd4 = L::load(cpu, a.read(131));
     let tau4 = (-kd4).madd(s4, F4_1);
     a.write(513, tau4.store());
-    let n6083 = L::load(cpu, a.read(999));
+    let n6083 = L::load(cpu, a.read(807));
     let F3_0 = L::c(cpu, 0.4318)
         .madd(
             tau4_t2,
             (-L::c(cpu, 0.4318)).madd(tau4_t1, X4_01.madd(F4_2, X4_00 * F4_0)),
         ) + n6083;
-    a.write(1136, F3_0.store());
-    let n6084 = L::load(cpu, a.read(1000));
+    a.write(1200, F3_0.store());
+    let n6084 = L::load(cpu, a.read(808));
     let F3_1 = L::c(cpu, 0.4318)
         .madd(
             tau4_t4,
             L::c(cpu, 0.4318).madd(tau4_t3, (-X4_00).madd(F4_2, X4_01 * F4_0)),
         ) + n6084;
-    let n6069 = L::load(cpu, a.read(998));
+    let n6069 = L::load(cpu, a.read(806));
     let F3_2 = F4_1 + n6069;
-    a.write(1137, F3_2.store());
-    let n6093 = L::load(cpu, a.read(1001));
+    a.write(1201, F3_2.store());
+    let n6093 = L::load(cpu, a.read(809));
     let F3_3 = tau4_t3 + tau4_t4 + n6093;
-    a.write(1138, F3_3.store());
-    let n6094 = L::load(cpu, a.read(1002));
+    a.write(1202, F3_3.store());
+    let n6094 = L::load(cpu, a.read(810));
     let F3_4 = tau4_t1 - tau4_t2 + n6094;
-    a.write(1139, F3_4.store());
-    let n6095 = L::load(cpu, a.read(1003));
+    a.write(1203, F3_4.store());
+    let n6095 = L::load(cpu, a.read(811));
     let F3_5 = F4_4 + n6095;
-    a.write(1140, F3_5.store());
+    a.write(1204, F3_5.store());
     let tau3_t3 = L::c(cpu, 0.0203).madd(F3_5, -F3_1);
-    a.write(1141, tau3_t3.store());
-    let s3 = L::load(cpu, a.read(704));
+    a.write(1205, tau3_t3.store());
+    let s3 = L::load(cpu, a.read(752));
     let kd3 = L::load(cpu, a.read(130));
     let tau3 = (-kd3).madd(s3, tau3_t3);
     a.write(512, tau3.store());
 }
-/// Task 17 `down_1-2`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
-pub fn task_17(a: TaskSlots<'_, ARENA_LEN>) {
+/// Task 23 `down_1-2`: 44 operations (estimate). Fused multiply-adds where the CPU has AVX2 and FMA, plain arithmetic elsewhere: the same choice, and so the same bits, as the kernel's `step`.
+pub fn task_23(a: TaskSlots<'_, ARENA_LEN>) {
     #[cfg(target_arch = "x86_64")]
     if arcgen_controller::lane::has_fma() {
-        return unsafe { task_17_fma(a) };
+        return unsafe { task_23_fma(a) };
     }
-    task_17_body::<f64>((), a)
+    task_23_body::<f64>((), a)
 }
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
-fn task_17_fma(a: TaskSlots<'_, ARENA_LEN>) {
-    task_17_body::<arcgen_controller::lane::Fused>((), a)
+fn task_23_fma(a: TaskSlots<'_, ARENA_LEN>) {
+    task_23_body::<arcgen_controller::lane::Fused>((), a)
 }
 #[inline(always)]
-fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
-    let X3_01 = L::load(cpu, a.read(692));
-    let F3_3 = L::load(cpu, a.read(1138));
+fn task_23_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_LEN>) {
+    let X3_01 = L::load(cpu, a.read(674));
+    let F3_3 = L::load(cpu, a.read(1202));
     let tau3_t1 = X3_01 * F3_3;
-    let X3_00 = L::load(cpu, a.read(693));
-    let F3_5 = L::load(cpu, a.read(1140));
+    let X3_00 = L::load(cpu, a.read(675));
+    let F3_5 = L::load(cpu, a.read(1204));
     let tau3_t2 = X3_00 * F3_5;
-    let F3_4 = L::load(cpu, a.read(1139));
-    let F3_2 = L::load(cpu, a.read(1137));
-    let F3_0 = L::load(cpu, a.read(1136));
-    let n6222 = L::load(cpu, a.read(977));
+    let F3_4 = L::load(cpu, a.read(1203));
+    let F3_2 = L::load(cpu, a.read(1201));
+    let F3_0 = L::load(cpu, a.read(1200));
+    let n6222 = L::load(cpu, a.read(721));
     let F2_0 = (-L::c(cpu, 0.15005))
         .madd(
             tau3_t2,
@@ -4207,7 +4321,7 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_L
                         .madd(tau3_t1, (-X3_01).madd(F3_2, X3_00 * F3_0)),
                 ),
         ) + n6222;
-    let n6223 = L::load(cpu, a.read(978));
+    let n6223 = L::load(cpu, a.read(722));
     let F2_1 = (-L::c(cpu, 0.15005))
         .madd(
             X3_01 * F3_5,
@@ -4217,27 +4331,27 @@ fn task_17_body<L: Lane<Elem = f64, Cpu = ()>>(cpu: (), a: TaskSlots<'_, ARENA_L
                     L::c(cpu, 0.15005).madd(X3_00 * F3_3, X3_00.madd(F3_2, X3_01 * F3_0)),
                 ),
         ) + n6223;
-    let tau3_t3 = L::load(cpu, a.read(1141));
-    let n6205 = L::load(cpu, a.read(976));
+    let tau3_t3 = L::load(cpu, a.read(1205));
+    let n6205 = L::load(cpu, a.read(720));
     let F2_2 = tau3_t3 + n6205;
-    let n6234 = L::load(cpu, a.read(979));
+    let n6234 = L::load(cpu, a.read(723));
     let F2_4 = tau3_t1 + tau3_t2 + n6234;
-    let n6235 = L::load(cpu, a.read(980));
+    let n6235 = L::load(cpu, a.read(724));
     let F2_5 = n6235 - F3_4;
-    let s2 = L::load(cpu, a.read(676));
+    let s2 = L::load(cpu, a.read(692));
     let kd2 = L::load(cpu, a.read(99));
     let tau2 = (-kd2).madd(s2, L::c(cpu, 0.4318).madd(F2_4, F2_2));
     a.write(481, tau2.store());
-    let X2_00 = L::load(cpu, a.read(678));
-    let X2_01 = L::load(cpu, a.read(677));
-    let qddr1 = L::load(cpu, a.read(672));
+    let X2_00 = L::load(cpu, a.read(673));
+    let X2_01 = L::load(cpu, a.read(672));
+    let qddr1 = L::load(cpu, a.read(688));
     let a1_2 = L::load(cpu, a.read(289));
     let F1_1 = a1_2
         .madd(
             qddr1,
             (-L::c(cpu, 0.4318)).madd(X2_00 * F2_5, X2_00.madd(F2_1, X2_01 * F2_0)),
         );
-    let s1 = L::load(cpu, a.read(673));
+    let s1 = L::load(cpu, a.read(689));
     let kd1 = L::load(cpu, a.read(98));
     let tau1 = (-kd1).madd(s1, F1_1);
     a.write(480, tau1.store());
@@ -4317,7 +4431,7 @@ fn gather_a_dot(a: &[AtomicU64], out: &mut [f64]) {
 pub static GRAPH: GeneratedGraph = GeneratedGraph {
     robot: "arm12",
     preset: "links",
-    grain_tasks: 18,
+    grain_tasks: 24,
     op_critical_path: 175,
     dof: 12,
     arena_len: ARENA_LEN,
@@ -4391,129 +4505,171 @@ pub static GRAPH: GeneratedGraph = GeneratedGraph {
     ],
     tasks: &[
         TaskSpec {
-            name: "up_1-2",
-            cost: 66,
+            name: "trig_1-2",
+            cost: 32,
             preds: &[],
             run: |a, _| task_0(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
-            name: "up_3-4",
-            cost: 186,
-            preds: &[(0, 13)],
+            name: "up_1-2",
+            cost: 34,
+            preds: &[(0, 2)],
             run: |a, _| task_1(a.sized().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "up_5-6",
-            cost: 178,
-            preds: &[(1, 20)],
-            run: |a, _| task_2(a.sized().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "up_7-8",
-            cost: 175,
-            preds: &[(2, 20)],
-            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "up_9-10",
-            cost: 189,
-            preds: &[(3, 20)],
-            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
-            updates: &[],
-        },
-        TaskSpec {
-            name: "up_11-12",
-            cost: 151,
-            preds: &[(4, 20)],
-            run: |a, _| task_5(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "cols_1-2",
             cost: 182,
-            preds: &[(0, 18)],
-            run: |a, update| task_6(a.sized().expect("arena sized by GRAPH"), update),
+            preds: &[(1, 18)],
+            run: |a, update| task_2(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[0, 1],
+        },
+        TaskSpec {
+            name: "trig_3-4",
+            cost: 32,
+            preds: &[],
+            run: |a, _| task_3(a.sized().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "up_3-4",
+            cost: 154,
+            preds: &[(0, 2), (1, 11), (3, 2)],
+            run: |a, _| task_4(a.sized().expect("arena sized by GRAPH")),
+            updates: &[],
         },
         TaskSpec {
             name: "cols_3-4",
             cost: 406,
-            preds: &[(1, 39)],
-            run: |a, update| task_7(a.sized().expect("arena sized by GRAPH"), update),
+            preds: &[(4, 39)],
+            run: |a, update| task_5(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[2, 3],
+        },
+        TaskSpec {
+            name: "trig_5-6",
+            cost: 32,
+            preds: &[],
+            run: |a, _| task_6(a.sized().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "up_5-6",
+            cost: 146,
+            preds: &[(3, 2), (4, 18), (6, 2)],
+            run: |a, _| task_7(a.sized().expect("arena sized by GRAPH")),
+            updates: &[],
         },
         TaskSpec {
             name: "cols_5-6",
             cost: 406,
-            preds: &[(1, 2), (2, 37)],
+            preds: &[(4, 2), (7, 37)],
             run: |a, update| task_8(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[4, 5],
         },
         TaskSpec {
+            name: "trig_7-8",
+            cost: 32,
+            preds: &[],
+            run: |a, _| task_9(a.sized().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "up_7-8",
+            cost: 143,
+            preds: &[(6, 2), (7, 18), (9, 2)],
+            run: |a, _| task_10(a.sized().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
             name: "cols_7-8",
             cost: 407,
-            preds: &[(2, 3), (3, 39)],
-            run: |a, update| task_9(a.sized().expect("arena sized by GRAPH"), update),
+            preds: &[(7, 3), (10, 39)],
+            run: |a, update| task_11(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[6, 7],
+        },
+        TaskSpec {
+            name: "trig_9-10",
+            cost: 32,
+            preds: &[],
+            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "up_9-10",
+            cost: 157,
+            preds: &[(9, 2), (10, 18), (12, 2)],
+            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
+            updates: &[],
         },
         TaskSpec {
             name: "cols_9-10",
             cost: 406,
-            preds: &[(4, 39)],
-            run: |a, update| task_10(a.sized().expect("arena sized by GRAPH"), update),
+            preds: &[(13, 39)],
+            run: |a, update| task_14(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[8, 9],
+        },
+        TaskSpec {
+            name: "trig_11-12",
+            cost: 16,
+            preds: &[],
+            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
+            updates: &[],
+        },
+        TaskSpec {
+            name: "up_11-12",
+            cost: 135,
+            preds: &[(12, 2), (13, 18), (15, 2)],
+            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
+            updates: &[],
         },
         TaskSpec {
             name: "cols_11-12",
             cost: 409,
-            preds: &[(4, 2), (5, 38)],
-            run: |a, update| task_11(a.sized().expect("arena sized by GRAPH"), update),
+            preds: &[(13, 2), (16, 38)],
+            run: |a, update| task_17(a.sized().expect("arena sized by GRAPH"), update),
             updates: &[10, 11],
         },
         TaskSpec {
             name: "down_11-12",
             cost: 21,
-            preds: &[(5, 3), (11, 12)],
-            run: |a, _| task_12(a.sized().expect("arena sized by GRAPH")),
+            preds: &[(15, 2), (16, 1), (17, 12)],
+            run: |a, _| task_18(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_9-10",
             cost: 58,
-            preds: &[(4, 6), (10, 12), (12, 6)],
-            run: |a, _| task_13(a.sized().expect("arena sized by GRAPH")),
+            preds: &[(12, 4), (13, 2), (14, 12), (18, 6)],
+            run: |a, _| task_19(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_7-8",
             cost: 62,
-            preds: &[(3, 6), (9, 12), (13, 6)],
-            run: |a, _| task_14(a.sized().expect("arena sized by GRAPH")),
+            preds: &[(9, 4), (10, 2), (11, 12), (19, 6)],
+            run: |a, _| task_20(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_5-6",
             cost: 57,
-            preds: &[(2, 6), (8, 12), (14, 6)],
-            run: |a, _| task_15(a.sized().expect("arena sized by GRAPH")),
+            preds: &[(6, 4), (7, 2), (8, 12), (20, 6)],
+            run: |a, _| task_21(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_3-4",
             cost: 58,
-            preds: &[(1, 6), (7, 12), (15, 6)],
-            run: |a, _| task_16(a.sized().expect("arena sized by GRAPH")),
+            preds: &[(3, 4), (4, 2), (5, 12), (21, 6)],
+            run: |a, _| task_22(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
         TaskSpec {
             name: "down_1-2",
             cost: 44,
-            preds: &[(0, 7), (6, 5), (16, 6)],
-            run: |a, _| task_17(a.sized().expect("arena sized by GRAPH")),
+            preds: &[(0, 4), (1, 3), (2, 5), (22, 6)],
+            run: |a, _| task_23(a.sized().expect("arena sized by GRAPH")),
             updates: &[],
         },
     ],

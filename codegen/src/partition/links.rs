@@ -1,5 +1,6 @@
-//! The whole-link cut: three tasks per segment of the chain, so that a schedule can give each
-//! worker a contiguous range of it and nothing but the two chains crosses between workers.
+//! The whole-link cut: three or four tasks per segment of the chain, so that a schedule can
+//! give each worker a contiguous range of it and nothing but the two chains crosses between
+//! workers.
 //!
 //! A segment is one link, or for chains longer than [`MAX_SEGMENTS`] links a run of
 //! `⌈n / MAX_SEGMENTS⌉` consecutive links ([`segments`]): each task is then straight-line code
@@ -11,12 +12,16 @@
 //! `w'_k`, `ē_k`), `cols_k` (the regressor columns `f_k^i`, the updates `ȧ_k^i` and every part
 //! of `F_k` and `τ_k` that does not depend on the force coming down from link `k + 1`: the local
 //! sum `Σ_i f_k^i â_k^i` and `K_d,k s_k`) and `down_k` (the rest: `F_k = X_{k+1}ᵀ F_{k+1} + …`
-//! and `τ_k`). Link `k`'s upward step and columns read only inputs and upward steps of links at
-//! or below `k`; its downward step reads its own link's tasks and those of the links above. A
-//! segment's task holds these parts of each of its links. So on a split after a segment
-//! ending at link `j` the helper waits once for the `up` task that ends at `j` (which implies
-//! every upward step below it) and the caller once for the `down` task that starts at `j + 1`;
-//! `codegen/tests/partition.rs` checks the edges.
+//! and `τ_k`). On segments of [`TRIG_MIN_LINKS`] links or more, `trig_k` takes the sines and
+//! cosines of the joint angles out of `up_k`: they read inputs only, so a helper computes its
+//! links' before it waits for the upward chain, and what it does after the wait (on the
+//! cycle's critical path) is shorter by them. Link `k`'s upward step and columns read only
+//! inputs, angles and upward steps of links at or below `k`; its downward step reads its own
+//! link's tasks and those of the links above. A segment's task holds these parts of each of
+//! its links, and its `up` comes after its `trig`. So on a split after a segment ending at
+//! link `j` the helper waits once for the `up` task that ends at `j` (which implies every
+//! upward step and angle below it) and the caller once for the `down` task that starts at
+//! `j + 1`; `codegen/tests/partition.rs` checks the edges.
 
 use super::{Grain, Partition};
 use crate::expr::{Node, NodeId};
@@ -31,8 +36,8 @@ enum Pass {
     Down,
 }
 
-/// Cuts `law` into `up_k`, `cols_k` and `down_k` for every link, then joins each pass's tasks
-/// of a segment into one (see the module documentation).
+/// Cuts `law` into `trig_k`, `up_k`, `cols_k` and `down_k` for every link, then joins each
+/// pass's tasks of a segment into one (see the module documentation).
 ///
 /// A value of `F_k` or `τ_k` that reads a higher link's estimates (the forces coming down)
 /// goes to the highest link whose `F_k` or `τ_k` needs it (the downward chain runs from the
@@ -40,8 +45,9 @@ enum Pass {
 /// it, is link `k`'s local term, in `cols_k`. Reading estimates, not the nodes of `F_{k+1}`,
 /// decides: the DAG may spell `τ_2` from link 2's own terms, with no node of `F_2` left in it,
 /// and so may a sum of `F_1` that reads it. Any other value goes to the lowest link
-/// that needs it: to `cols_k` if only link `k`'s columns, updates or local force terms need it,
-/// else to `up_k`. Robots with twists of 0 or ±90° share values across links (a component of
+/// that needs it: to `trig_k` if it is a sine or cosine (or computes the angle of one), to
+/// `cols_k` if only link `k`'s columns, updates or local force terms need it, else to `up_k`
+/// (so `X_3`'s sine is `trig_2`'s when link 2's tasks read it first). Robots with twists of 0 or ±90° share values across links (a component of
 /// `w_5` can be one of `w_4`'s), and a value link 4's columns share with link 5's upward chain
 /// is then computed by `up_4`, which link 5 waits for anyway, never by a task of link 5.
 pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
@@ -124,19 +130,36 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
             2 * k + 1,
         );
     }
-    let mut up: Vec<Vec<NodeId>> = vec![Vec::new(); n];
-    let (mut cols, mut down) = (up.clone(), up.clone());
-    for id in (0..len as NodeId).filter(|&id| computed(id)) {
-        let i = id as usize;
-        if down_of[i] != NONE {
-            down[down_of[i]].push(id);
-        } else if up_min[i] == NONE && cols_min[i] != NONE && cols_min[i] == cols_max[i] {
-            cols[cols_min[i]].push(id);
-        } else if up_min[i].min(cols_min[i]) != NONE {
-            up[up_min[i].min(cols_min[i])].push(id);
+    // The joint angles' sines and cosines (and what computes their arguments): they read
+    // inputs only, so a worker can compute them before the upward chain reaches its links
+    // (in `trig` tasks where segments are long enough to pay for them, see [`TRIG_MIN_LINKS`]).
+    let segments = segments(n);
+    let separate = segments[0].1 - segments[0].0 >= TRIG_MIN_LINKS;
+    let mut angle = vec![false; len];
+    for id in (0..len as NodeId).rev() {
+        if separate && computed(id) && (angle[id as usize] || matches!(law.graph.node(id), Node::Sin(_) | Node::Cos(_)))
+        {
+            angle[id as usize] = true;
+            for c in law.graph.children(id) {
+                angle[c as usize] = true;
+            }
         }
     }
-    let segments = segments(n);
+    let mut up: Vec<Vec<NodeId>> = vec![Vec::new(); n];
+    let (mut trig, mut cols, mut down) = (up.clone(), up.clone(), up.clone());
+    for id in (0..len as NodeId).filter(|&id| computed(id)) {
+        let i = id as usize;
+        let lowest = up_min[i].min(cols_min[i]);
+        if down_of[i] != NONE {
+            down[down_of[i]].push(id);
+        } else if angle[i] && lowest != NONE {
+            trig[lowest].push(id);
+        } else if up_min[i] == NONE && cols_min[i] != NONE && cols_min[i] == cols_max[i] {
+            cols[cols_min[i]].push(id);
+        } else if lowest != NONE {
+            up[lowest].push(id);
+        }
+    }
     let name = |pass: &str, &(a, b): &(usize, usize)| match b - a {
         1 => format!("{pass}_{b}"),
         _ => format!("{pass}_{}-{b}", a + 1),
@@ -144,16 +167,30 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
     let take = |tasks: &mut Vec<Vec<NodeId>>, &(a, b): &(usize, usize)| -> Vec<NodeId> {
         tasks[a..b].iter_mut().flat_map(std::mem::take).collect()
     };
-    let mut units: Vec<(String, Vec<NodeId>)> = Vec::with_capacity(3 * segments.len());
+    let mut units: Vec<(String, Vec<NodeId>)> = Vec::with_capacity(4 * segments.len());
+    units.extend(segments.iter().map(|s| (name("trig", s), take(&mut trig, s))));
     units.extend(segments.iter().map(|s| (name("up", s), take(&mut up, s))));
     units.extend(segments.iter().map(|s| (name("cols", s), take(&mut cols, s))));
     units.extend(segments.iter().rev().map(|s| (name("down", s), take(&mut down, s))));
     // A segment's `down` comes after its `cols` even where it reads nothing from it (a fused
     // product can take the last value it did read, see `keep_fused_products`): so every task
     // that reads link k's estimates comes after the one that updates them, its `cols`.
-    let order: Vec<(String, String)> = segments.iter().map(|s| (name("cols", s), name("down", s))).collect();
+    // A segment's `up` comes after its `trig` even where it reads nothing from it, so that the
+    // one `up` task a helper waits for implies every angle below it (link 1 may need the next
+    // joint's angle, and link 2's worker then only its `up`).
+    let order: Vec<(String, String)> =
+        segments.iter().flat_map(|s| [(name("trig", s), name("up", s)), (name("cols", s), name("down", s))]).collect();
     Partition::from_tasks_ordered(law, grain, units, &order)
 }
+
+/// Segments of at least this many links get `trig` tasks; one-link segments keep their angles
+/// in `up`. A task costs its dispatch on every worker, and takes off the chain only what a
+/// helper computes while it waits. Measured (`arcgen bench --max-workers 2`): with a `trig`
+/// task per link, the PUMA 560's one-worker resident cycle 1.14× longer and its splits
+/// slower; at two links a segment (arm12) that cycle 1.05× longer and the resident split
+/// the same within the noise; at three and six (24 and 48 links) the resident split
+/// 1.01–1.03× → 1.11× and 1.08–1.11× → 1.26–1.28× the fused kernel.
+pub const TRIG_MIN_LINKS: usize = 2;
 
 /// At most this many segments per chain: enough for two or more per worker on up to four
 /// workers, few enough that a task's fixed cost (the call and its dispatch, about 50

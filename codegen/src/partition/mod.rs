@@ -4,7 +4,7 @@
 //! the asked number of tasks with [`cluster::cut`], which keeps the task graph acyclic, the
 //! tasks within twice the average cost, and its critical path short (then the scalars handed
 //! between tasks few); [`units::structural`] is the previous cut along the law's chains, kept
-//! as the baseline; [`links::cut`] gives three tasks per link for whole-link schedules. Tasks are named after the law quantities their operations were traced for
+//! as the baseline; [`links::cut`] gives three or four tasks per link or segment for whole-link schedules. Tasks are named after the law quantities their operations were traced for
 //! ([`task_names`]): `v_2..3+w_2..3`, `f_2^4..6`, `F_3`.
 //!
 //! A task's cost is its operation count, with each sin/cos weighted as [`TRIG_COST`]
@@ -40,8 +40,8 @@ pub enum Cut {
     /// This many tasks with a short critical path ([`cluster::cut`]; a law with fewer
     /// operations gets one task per operation).
     Tasks(usize),
-    /// Three tasks per link, `up_k`, `cols_k`, `down_k` ([`links::cut`]), for schedules that
-    /// give each worker whole links.
+    /// Three tasks per link or segment, `up_k`, `cols_k`, `down_k`, and `trig_k` on segments of
+    /// several links ([`links::cut`]), for schedules that give each worker whole links.
     Links,
 }
 
