@@ -61,7 +61,7 @@ impl Lane for f64 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (f64, f64) {
-        crate::spatial::sin_cos(self)
+        crate::trig::sin_cos_table(self)
     }
     #[inline(always)]
     fn madd(self, b: f64, c: f64) -> f64 {
@@ -218,8 +218,7 @@ impl Lane for Fused {
     }
     #[inline(always)]
     fn sin_cos(self) -> (Fused, Fused) {
-        let (s, c) = crate::spatial::sin_cos(self.0);
-        (Fused(s), Fused(c))
+        crate::trig::sin_cos_table(self)
     }
     #[inline(always)]
     fn madd(self, b: Fused, c: Fused) -> Fused {
@@ -442,7 +441,7 @@ mod tests {
         }
         let (s, co) = X4([0.0, 1.0, -2.0, 100.0]).sin_cos();
         for (i, v) in [0.0, 1.0, -2.0, 100.0_f64].iter().enumerate() {
-            assert_eq!((s.0[i], co.0[i]), crate::spatial::sin_cos(*v));
+            assert_eq!((s.0[i], co.0[i]), crate::trig::sin_cos(*v));
         }
     }
 

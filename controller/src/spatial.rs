@@ -46,11 +46,12 @@ pub fn plucker(r: &Matrix3<f64>, p: &Vector3<f64>) -> SMat {
     x
 }
 
-/// `(sin x, cos x)` of a joint angle with one shared range reduction (libm's `sincos`, under
-/// 1 ulp): what the one-state kernels and the tasks call, about half the cost of `sin` then `cos`.
+/// `(sin x, cos x)` of a joint angle with one shared range reduction, in plain arithmetic: the
+/// bits of the one-state kernels' plain build and its tasks ([`crate::trig::sin_cos_table`],
+/// within an ulp), which the equations listing and the generator's checks use too.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    libm::sincos(x)
+    crate::trig::sin_cos_table(x)
 }
 
 /// `(sin x, cos x)` for a constant angle, exact (0, ±1) at multiples of π/2, so that DH

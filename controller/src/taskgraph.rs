@@ -502,8 +502,8 @@ impl GeneratedGraph {
     /// list when worker `w` owns links `starts[w−1] + 1 ..= starts[w]` (1-based; worker 0 from
     /// link 1, the last to the tip): its angles (which read inputs only, so a helper computes
     /// them while it waits for the upward chain), its upward steps from the base out, its
-    /// columns, then its downward steps from the tip in. `starts` must rise strictly and be among [`GeneratedGraph::link_splits`]. `None`
-    /// for another cut or bad `starts`.
+    /// columns, then its downward steps from the tip in. `starts` must rise strictly and be
+    /// among [`GeneratedGraph::link_splits`]. `None` for another cut or bad `starts`.
     pub fn link_lists(&self, starts: &[usize]) -> Option<Vec<Vec<usize>>> {
         let splits = self.link_splits();
         if starts.windows(2).any(|w| w[0] >= w[1]) || !starts.iter().all(|s| splits.contains(s)) {

@@ -1,8 +1,14 @@
-//! `(sin x, cos x)` of joint angles, one at a time or four at once with the very same bits.
+//! `(sin x, cos x)` of joint angles: inlined and table-driven for the one-state kernels, or
+//! four at once in SIMD lanes for the batched ones.
 //!
-//! The one-state kernels call libm's `sincos` per joint angle: about 6 ns an angle on this
-//! machine, and independent calls overlap, so the PUMA 560's five angles cost some 31 ns of a
-//! 200 ns cycle. The batched kernels need four angles at once. For them this module has musl's
+//! The one-state kernels and the tasks (which must give their bits) take each angle through
+//! [`sin_cos_table`], since stop 31: a 64-entry table of `sin, cos (jπ/32)` and two short
+//! polynomials, inlined, about 30 instructions. They called libm's `sincos` before (about 85
+//! instructions with its `rem_pio2`, 6 ns an angle here), and every call made LLVM spill the
+//! kernel's live floating-point values around it (all of them are caller-saved): `step` is
+//! 1.06× faster for the PUMA 560 and UR5, 1.02–1.12× for the xArm7 and 1.21–1.22× for the
+//! Panda (`bash benches/kernel_ab/run.sh HEAD`, three robot orders), its code 1.2–1.6 KB
+//! longer. The batched kernels need four angles at once. For them this module has musl's
 //! algorithm (FreeBSD's `__rem_pio2` medium path with all three Cody–Waite rounds, then
 //! `__kernel_sin` / `__kernel_cos` on the double-double remainder, under 1 ulp) written without
 //! branches for `|x| < 2²⁰·π/2`, so that four angles run in SIMD lanes; larger or non-finite
@@ -10,7 +16,8 @@
 //! function's IEEE operations, so [`sin_cos`], [`sin_cos4`] and the AVX form [`sin_cos_avx`]
 //! agree bit for bit.
 //!
-//! Measured and dropped: the one-state kernels taking all their angles through [`sin_cos4`]
+//! Measured and dropped (against libm's calls, before [`sin_cos_table`]): the one-state
+//! kernels taking all their angles through [`sin_cos4`]
 //! (two calls for five angles). Five angles then took 92 ns instead of libm's 31 ns, because the
 //! branch-free reduction and polynomials are one long dependency chain per group. Tried again
 //! with [`sin_cos_avx`] (stop 27), four angles to a call, inlined or out of line: no faster
@@ -159,6 +166,97 @@ pub fn sin_cos_avx(cpu: AvxFma, x: X4Avx) -> (X4Avx, X4Avx) {
     (X4Avx::load(cpu, sin), X4Avx::load(cpu, cos))
 }
 
+/// Below this magnitude [`sin_cos_table`] reduces exactly (`j·π/32` in three parts of 33
+/// bits, each product exact for `|j| < 2²⁰`); larger or non-finite angles go to libm.
+const TABLE_RANGE: f64 = 65_536.0;
+const INV_PIO32: f64 = f64::from_bits(0x40245F30_6DC9C883);
+const PIO32_1: f64 = f64::from_bits(0x3FB921FB_54400000);
+const PIO32_2: f64 = f64::from_bits(0x3D90B461_1A600000);
+const PIO32_3: f64 = f64::from_bits(0x3B63198A_2E037073);
+/// `sin(jπ/32)` for `j = 0..=16`, correctly rounded (mpmath at 200 bits).
+const SIN_PIO32: [u64; 17] = [
+    0x00000000_00000000,
+    0x3FB917A6_BC29B42C,
+    0x3FC8F8B8_3C69A60B,
+    0x3FD29406_2ED59F06,
+    0x3FD87DE2_A6AEA963,
+    0x3FDE2B5D_3806F63B,
+    0x3FE1C73B_39AE68C8,
+    0x3FE44CF3_25091DD6,
+    0x3FE6A09E_667F3BCD,
+    0x3FE8BC80_6B151741,
+    0x3FEA9B66_290EA1A3,
+    0x3FEC38B2_F180BDB1,
+    0x3FED906B_CF328D46,
+    0x3FEE9F41_56C62DDA,
+    0x3FEF6297_CFF75CB0,
+    0x3FEFD88D_A3D12526,
+    0x3FF00000_00000000,
+];
+
+/// `sin(jπ/32)` for any `j`, from [`SIN_PIO32`] by symmetry.
+const fn sin_pio32(j: usize) -> f64 {
+    let j = j % 64;
+    let m = j % 32;
+    let v = f64::from_bits(SIN_PIO32[if m <= 16 { m } else { 32 - m }]);
+    if j < 32 { v } else { -v }
+}
+
+/// `[sin(jπ/32), cos(jπ/32)]` for `j = 0..64`.
+static SIN_COS_PIO32: [[f64; 2]; 64] = {
+    let mut table = [[0.0; 2]; 64];
+    let mut j = 0;
+    while j < 64 {
+        table[j] = [sin_pio32(j), sin_pio32(j + 16)];
+        j += 1;
+    }
+    table
+};
+
+/// `(sin x, cos x)` for the one-state kernels and the tasks (they must give the same bits), in
+/// the lane's own arithmetic (fused multiply-adds for [`crate::lane::Fused`]), inlined: about 30
+/// instructions without a branch or a call where libm's `sincos` takes some 85 and a call,
+/// around which every live floating-point register is spilled. `x = jπ/32 + r` with `|r| ≤
+/// π/64` (three-part Cody–Waite, exact below [`TABLE_RANGE`]), then `sin x = S_j cos r + C_j
+/// sin r` and `cos x = C_j cos r − S_j sin r` from a 64-entry table, with Taylor polynomials to
+/// `r⁹` and `r⁸` (truncation below 10⁻¹⁹ of the result) and the table's term added last:
+/// within about an ulp (tested against libm on random angles). Larger or non-finite angles
+/// (never a joint angle) go to libm, out of line.
+#[inline(always)]
+pub fn sin_cos_table<L: Lane<Elem = f64, Cpu = ()>>(x: L) -> (L, L) {
+    let xs = x.store();
+    // NaN compares false, so it goes to libm too.
+    let in_range = xs.abs() < TABLE_RANGE;
+    if !in_range {
+        return libm_sin_cos(xs);
+    }
+    let c = |v: f64| L::c((), v);
+    let n = x.madd(c(INV_PIO32), c(TO_INT));
+    let [s_j, c_j] = SIN_COS_PIO32[(n.store().to_bits() & 63) as usize];
+    let (s_j, c_j) = (c(s_j), c(c_j));
+    let j = n - c(TO_INT);
+    let r = (-j).madd(c(PIO32_1), x);
+    let r = (-j).madd(c(PIO32_2), r);
+    let r = (-j).madd(c(PIO32_3), r);
+    let r2 = r * r;
+    let sin_poly = r2.madd(r2.madd(r2.madd(c(1.0 / 362_880.0), c(-1.0 / 5040.0)), c(1.0 / 120.0)), c(-1.0 / 6.0));
+    let cos_poly = r2.madd(r2.madd(r2.madd(c(1.0 / 40_320.0), c(-1.0 / 720.0)), c(1.0 / 24.0)), c(-0.5));
+    // sin r and cos r − 1.
+    let sin_r = (r * r2).madd(sin_poly, r);
+    let cos_r1 = r2 * cos_poly;
+    let sin = s_j.madd(cos_r1, c_j * sin_r) + s_j;
+    let cos = c_j.madd(cos_r1, -(s_j * sin_r)) + c_j;
+    (sin, cos)
+}
+
+/// [`sin_cos_table`]'s angles outside its range: libm's, out of line and cold.
+#[cold]
+#[inline(never)]
+fn libm_sin_cos<L: Lane<Elem = f64, Cpu = ()>>(x: f64) -> (L, L) {
+    let (s, c) = libm::sincos(x);
+    (L::load((), s), L::load((), c))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -194,6 +292,50 @@ mod tests {
                 .max(ulps(c, lc).min((c - lc).abs() / f64::EPSILON));
         }
         assert!(worst <= 2.0, "{worst} ulps from libm");
+    }
+
+    /// The one-state path, plain and fused: within an ulp or so of libm (itself within one of
+    /// the true values) on random angles at every scale of its range, `sin² + cos² = 1` to a few
+    /// ulps, exact at zero, and libm's own bits outside the range.
+    #[test]
+    fn the_table_path_is_within_an_ulp_and_hands_large_angles_to_libm() {
+        fn check<L: Lane<Elem = f64, Cpu = ()>>() -> f64 {
+            let run = |x: f64| {
+                let (s, c) = sin_cos_table(L::load((), x));
+                (s.store(), c.store())
+            };
+            assert_eq!(run(0.0), (0.0, 1.0));
+            for x in [1e5, -7e6, 1e300, f64::INFINITY, f64::NAN] {
+                let (s, c) = run(x);
+                let (ls, lc) = libm::sincos(x);
+                assert_eq!((s.to_bits(), c.to_bits()), (ls.to_bits(), lc.to_bits()), "{x}");
+            }
+            let mut state = 0x2545_f491_4f6c_dd1d_u64;
+            let mut worst = 0.0_f64;
+            for i in 0..400_000 {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                let unit = (state >> 11) as f64 / (1u64 << 53) as f64;
+                let x = match i % 5 {
+                    0 => (unit - 0.5) * 8.0,
+                    1 => (unit - 0.5) * 200.0,
+                    2 => (unit - 0.5) * 2.0 * TABLE_RANGE * 0.999,
+                    3 => (unit - 0.5) * 1e-6,
+                    // Next to the table's points, where `r` is near zero or near ±π/64.
+                    _ => ((i / 5) % 4096) as f64 * (std::f64::consts::PI / 64.0) * (1.0 + (unit - 0.5) * 1e-9),
+                };
+                let (s, c) = run(x);
+                let (ls, lc) = libm::sincos(x);
+                worst = worst
+                    .max(ulps(s, ls).min((s - ls).abs() / f64::EPSILON))
+                    .max(ulps(c, lc).min((c - lc).abs() / f64::EPSILON));
+                assert!((s * s + c * c - 1.0).abs() <= 4.0 * f64::EPSILON, "{x}: sin² + cos² = {}", s * s + c * c);
+            }
+            worst
+        }
+        let (plain, fused) = (check::<f64>(), check::<crate::lane::Fused>());
+        assert!(plain <= 1.0 && fused <= 1.0, "{plain} and {fused} ulps from libm");
     }
 
     #[test]
