@@ -217,7 +217,7 @@ static SIN_COS_PIO32: [[f64; 2]; 64] = {
 /// the lane's own arithmetic (fused multiply-adds for [`crate::lane::Fused`]), inlined: about 30
 /// instructions without a branch or a call where libm's `sincos` takes some 85 and a call,
 /// around which every live floating-point register is spilled. `x = jπ/32 + r` with `|r| ≤
-/// π/64` (three-part Cody–Waite, exact below [`TABLE_RANGE`]), then `sin x = S_j cos r + C_j
+/// π/64` (three-part Cody–Waite, exact for `|x| < 65 536`), then `sin x = S_j cos r + C_j
 /// sin r` and `cos x = C_j cos r − S_j sin r` from a 64-entry table, with Taylor polynomials to
 /// `r⁹` and `r⁸` (truncation below 10⁻¹⁹ of the result) and the table's term added last:
 /// within about an ulp (tested against libm on random angles). Larger or non-finite angles
