@@ -34,8 +34,9 @@ fn generated_kernel_equals_reference_law() {
     }
 }
 
-/// The fused build (FMA on this CPU, if it has one), the plain one and every lane of the batched
-/// kernel differ only in rounding; each equals the reference law to 1e-12.
+/// The fused build (FMA on this CPU, if it has one) and the plain one differ only in rounding,
+/// every lane of the batched kernel is the one-state kernel's bits, and each equals the
+/// reference law to 1e-12.
 #[test]
 fn kernel_variants_agree() {
     for built in BUILT {
@@ -54,6 +55,11 @@ fn kernel_variants_agree() {
                 built.step(input, &mut fused).unwrap();
                 built.step_plain(input, &mut plain).unwrap();
                 let lane: Vec<f64> = out4.iter().map(|o| o[j]).collect();
+                // The same operations in lanes, the same sines and cosines: the lane is the
+                // one-state kernel of this CPU (fused or plain) bit for bit.
+                let one = if arcgen_controller::lane::has_fma() { &fused } else { &plain };
+                let same = lane.iter().zip(one.as_slice()).all(|(a, b)| a.to_bits() == b.to_bits());
+                assert!(same, "{}: lane {j} of step4 is not the one-state kernel's bits", built.name);
                 let oracle = slotine_li(&robot, input);
                 let e = rel_err(&lane[..robot.dof()], oracle.tau()).max(rel_err(&lane[robot.dof()..], oracle.a_dot()));
                 assert!(e < 1e-12, "{}: lane {j} of step4 differs from the reference by {e:e}", built.name);

@@ -253,9 +253,9 @@ pub unsafe extern "C" fn arcgen_law(robot: *const c_char, input: *const f64, out
 /// Four evaluations of the raw generated law at once, one per SIMD lane (the batched kernel,
 /// for users who evaluate many states: sampling-based MPC, fleets, Monte Carlo). The arrays
 /// are arcgen_law's with every entry replaced by four, one per state: entry i of state j is
-/// input[4·i + j] (27·n·4 doubles), likewise output (11·n·4). Each state's output is within
-/// 1e-14 (relative) of arcgen_law's for that state, not bit for bit (the four-lane sine and
-/// cosine may differ from libm's in the last bit). About three times arcgen_law's throughput
+/// input[4·i + j] (27·n·4 doubles), likewise output (11·n·4). Each state's output is
+/// arcgen_law's for that state bit for bit (each lane runs the same operations, sines and
+/// cosines included, as arcgen_law on the same CPU). About three times arcgen_law's throughput
 /// on a CPU with AVX2 and FMA. The checks and return codes are arcgen_law's.
 ///
 /// # Safety

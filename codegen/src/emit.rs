@@ -295,8 +295,9 @@ pub fn kernel_file(law: &SymbolicLaw, source: &str) -> String {
          computes on a CPU without FMA.";
     let step4_doc = " Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input \
          scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on \
-         x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines \
-         ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.";
+         x86-64 with AVX2 and FMA, like [`step`], with the same sines and cosines in lanes \
+         ([`arcgen_controller::trig::sin_cos_table_avx`]): each lane gives `step`'s bits for its \
+         state.";
     let law_doc = format!(
         " `{name}`'s generated law as an `arcgen_controller::law::LawKernel` (running [`step`]): what \
          `arcgen_controller::control::AdaptiveController` runs."

@@ -14,11 +14,11 @@
 //!   on a CPU without those instructions.
 //!
 //! Each type's arithmetic is IEEE double precision lane by lane; only where the rounding happens
-//! differs (fused or not). The one-state types take sines and cosines from libm's `sincos` (as
-//! the task functions do, so the kernel and the tasks agree bit for bit); the four-lane
-//! types from [`crate::trig`], a branch-free vector version of the same algorithm (within an
-//! ulp of it): [`X4`] through [`crate::trig::sin_cos_lanes`] (what [`crate::trig::sin_cos4`]
-//! runs), [`X4Avx`] through [`crate::trig::sin_cos_avx`], the same bits.
+//! differs (fused or not). Every type takes its sines and cosines from [`crate::trig`]'s one
+//! table-driven algorithm in its own arithmetic, inlined (the task functions too, so the kernel
+//! and the tasks agree bit for bit): `f64` and `Fused` through
+//! [`crate::trig::sin_cos_table`], [`X4`] through [`crate::trig::sin_cos_table4`] (each lane
+//! `f64`'s bits), [`X4Avx`] through [`crate::trig::sin_cos_table_avx`] (each lane `Fused`'s).
 //!
 //! [`section_boundary`] is here too: the one other thing a generated body calls, a compiler-only
 //! fence between its sections.
@@ -243,7 +243,7 @@ impl Lane for X4 {
     }
     #[inline(always)]
     fn sin_cos(self) -> (X4, X4) {
-        crate::trig::sin_cos_lanes((), self)
+        crate::trig::sin_cos_table4((), self)
     }
     #[inline(always)]
     fn madd(self, b: X4, c: X4) -> X4 {
@@ -259,10 +259,9 @@ pub use avx::{AvxFma, X4Avx};
 mod avx {
     use super::Lane;
     use std::arch::x86_64::{
-        __m256d, _CMP_LT_OQ, _mm256_add_epi64, _mm256_add_pd, _mm256_and_si256, _mm256_andnot_pd, _mm256_blendv_pd,
-        _mm256_castpd_si256, _mm256_castsi256_pd, _mm256_cmp_pd, _mm256_fmadd_pd, _mm256_movemask_pd, _mm256_mul_pd,
-        _mm256_set1_epi64x, _mm256_set1_pd, _mm256_setzero_si256, _mm256_slli_epi64, _mm256_sub_epi64, _mm256_sub_pd,
-        _mm256_xor_pd,
+        __m256d, _CMP_LT_OQ, _mm256_add_pd, _mm256_and_si256, _mm256_andnot_pd, _mm256_castpd_si256, _mm256_cmp_pd,
+        _mm256_fmadd_pd, _mm256_i64gather_pd, _mm256_movemask_pd, _mm256_mul_pd, _mm256_set1_epi64x, _mm256_set1_pd,
+        _mm256_slli_epi64, _mm256_sub_pd, _mm256_xor_pd,
     };
     use std::ops::{Add, Mul, Neg, Sub};
 
@@ -292,35 +291,24 @@ mod avx {
             AvxFma(())
         }
 
-        /// `crate::trig`'s quadrant table in four lanes, with the same bit operations: `n` is
-        /// the low bits of each lane of `t`; odd quadrants swap `s` and `c`, the sine's sign
-        /// flips in quadrants 2 and 3, the cosine's in 1 and 2.
+        /// Each lane's `(sin, cos)(jπ/32)` from `table`, `j` the low six bits of the lane's bits
+        /// (two gathers).
         #[inline(always)]
-        pub(crate) fn quadrant(t: X4Avx, s: X4Avx, c: X4Avx) -> (X4Avx, X4Avx) {
-            // SAFETY: `X4Avx` operands exist, so the CPU has AVX2 (see `avx!`).
+        pub(crate) fn gather_table(self, table: &[[f64; 2]; 64]) -> (X4Avx, X4Avx) {
+            // SAFETY: an `X4Avx` operand exists, so the CPU has AVX2 (see `avx!`); every index
+            // is below 128, inside the table's 128 values.
             unsafe {
-                let n = _mm256_castpd_si256(t.0);
-                let odd = _mm256_castsi256_pd(_mm256_sub_epi64(
-                    _mm256_setzero_si256(),
-                    _mm256_and_si256(n, _mm256_set1_epi64x(1)),
-                ));
-                let sin = _mm256_blendv_pd(s.0, c.0, odd);
-                let cos = _mm256_blendv_pd(c.0, s.0, odd);
-                let two = _mm256_set1_epi64x(2);
-                let sin_flip = _mm256_slli_epi64::<62>(_mm256_and_si256(n, two));
-                let cos_flip =
-                    _mm256_slli_epi64::<62>(_mm256_and_si256(_mm256_add_epi64(n, _mm256_set1_epi64x(1)), two));
-                (
-                    X4Avx(_mm256_xor_pd(sin, _mm256_castsi256_pd(sin_flip))),
-                    X4Avx(_mm256_xor_pd(cos, _mm256_castsi256_pd(cos_flip))),
-                )
+                let pairs =
+                    _mm256_slli_epi64::<1>(_mm256_and_si256(_mm256_castpd_si256(self.0), _mm256_set1_epi64x(63)));
+                let base = table.as_ptr().cast::<f64>();
+                (X4Avx(_mm256_i64gather_pd::<8>(base, pairs)), X4Avx(_mm256_i64gather_pd::<8>(base.add(1), pairs)))
             }
         }
 
         /// Whether every lane's magnitude is below `bound` (false for a NaN lane).
         #[inline(always)]
         pub(crate) fn all_below(self, bound: f64) -> bool {
-            // SAFETY: as in `quadrant`.
+            // SAFETY: as in `gather_table`.
             unsafe {
                 let magnitude = _mm256_andnot_pd(_mm256_set1_pd(-0.0), self.0);
                 _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(magnitude, _mm256_set1_pd(bound))) == 0b1111
@@ -366,7 +354,7 @@ mod avx {
         }
         #[inline(always)]
         fn sin_cos(self) -> (X4Avx, X4Avx) {
-            crate::trig::sin_cos_avx(self.cpu(), self)
+            crate::trig::sin_cos_table_avx(self.cpu(), self)
         }
         #[inline(always)]
         fn madd(self, b: X4Avx, c: X4Avx) -> X4Avx {
@@ -441,7 +429,10 @@ mod tests {
         }
         let (s, co) = X4([0.0, 1.0, -2.0, 100.0]).sin_cos();
         for (i, v) in [0.0, 1.0, -2.0, 100.0_f64].iter().enumerate() {
-            assert_eq!((s.0[i], co.0[i]), crate::trig::sin_cos(*v));
+            assert_eq!((s.0[i], co.0[i]), {
+                let (s, c) = crate::trig::sin_cos_table(*v);
+                (s, c)
+            });
         }
     }
 

@@ -51,7 +51,7 @@ pub fn step_updating(
     }
     law::<f64, _>((), head, updating, out)
 }
-/// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`], with vectorised sines and cosines ([`arcgen_controller::trig::sin_cos4`]): each lane is within 1e-14 of `step` for its state.
+/// Four cycles of the law at once, one per SIMD lane: element `i` of the input holds input scalar `i` of the four states (`input[i][j]`, state `j`), likewise the output. Fused on x86-64 with AVX2 and FMA, like [`step`], with the same sines and cosines in lanes ([`arcgen_controller::trig::sin_cos_table_avx`]): each lane gives `step`'s bits for its state.
 pub fn step4(input: &[[f64; 4]; INPUT_LEN], out: &mut [[f64; 4]; OUTPUT_LEN]) {
     #[cfg(target_arch = "x86_64")]
     if let Some(cpu) = arcgen_controller::lane::AvxFma::detect() {
