@@ -160,10 +160,10 @@ fn segments_cover_the_chain() {
 
 /// The whole-link cut: `trig` (on segments of two links or more), `up`, `cols`, `down` per
 /// segment (`up_k`, or `up_a-b` for links `a..=b`), every computed node once, every sine and
-/// cosine in a `trig` task that reads no other task where there are `trig` tasks, and edges only along the chains: into a segment's upward step or columns
-/// from upward steps or angles of segments below it (or from its own upward step, angles or
-/// columns), into a segment's downward step from anything of its own segment or of segments
-/// above it. So a split of the chain at any segment boundary moves only the upward
+/// cosine in a `trig` task that reads no other task where there are `trig` tasks, and edges
+/// only along the chains: into a segment's upward step or columns from upward steps or angles
+/// of segments below it (or from its own upward step, angles or columns), into a segment's
+/// downward step from anything of its own segment or of segments above it. So a split of the chain at any segment boundary moves only the upward
 /// chain one way and the downward chain the other.
 #[test]
 fn links_cut_crosses_links_only_along_the_chains() {
@@ -204,14 +204,12 @@ fn links_cut_crosses_links_only_along_the_chains() {
             }
             for &(p, _) in &task.preds {
                 let (from, kp) = of(p);
+                // Angles and upward steps: what every later link may read.
+                let upward = ["trig", "up"].contains(&from);
                 let along = match pass {
-                    "up" => ["trig", "up"].contains(&from) && kp <= k,
-                    "cols" => (["trig", "up"].contains(&from) && kp <= k) || (from == "cols" && kp == k),
-                    _ => {
-                        (from == "down" && kp > k)
-                            || (from != "down" && kp >= k)
-                            || (["trig", "up"].contains(&from) && kp < k)
-                    }
+                    "up" => upward && kp <= k,
+                    "cols" => (upward && kp <= k) || (from == "cols" && kp == k),
+                    _ => (from == "down" && kp > k) || (from != "down" && kp >= k) || (upward && kp < k),
                 };
                 assert!(along, "{name}: {} reads {}", task.name, part.tasks[p].name);
             }

@@ -429,10 +429,7 @@ mod tests {
         }
         let (s, co) = X4([0.0, 1.0, -2.0, 100.0]).sin_cos();
         for (i, v) in [0.0, 1.0, -2.0, 100.0_f64].iter().enumerate() {
-            assert_eq!((s.0[i], co.0[i]), {
-                let (s, c) = crate::trig::sin_cos_table(*v);
-                (s, c)
-            });
+            assert_eq!((s.0[i], co.0[i]), crate::trig::sin_cos_table(*v));
         }
     }
 

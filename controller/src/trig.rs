@@ -34,6 +34,13 @@ const TO_INT: f64 = 1.5 / f64::EPSILON;
 /// Below this magnitude [`sin_cos_table`] reduces exactly (`j·π/32` in three parts of 33
 /// bits, each product exact for `|j| < 2²⁰`); larger or non-finite angles go to libm.
 const TABLE_RANGE: f64 = 65_536.0;
+
+/// Whether [`sin_cos_table`]'s own path covers `x`; NaN is not in the range, so it goes to libm
+/// too (which returns NaN).
+#[inline(always)]
+fn in_table_range(x: f64) -> bool {
+    x.abs() < TABLE_RANGE
+}
 const INV_PIO32: f64 = f64::from_bits(0x40245F30_6DC9C883);
 const PIO32_1: f64 = f64::from_bits(0x3FB921FB_54400000);
 const PIO32_2: f64 = f64::from_bits(0x3D90B461_1A600000);
@@ -90,9 +97,7 @@ static SIN_COS_PIO32: [[f64; 2]; 64] = {
 #[inline(always)]
 pub fn sin_cos_table<L: Lane<Elem = f64, Cpu = ()>>(x: L) -> (L, L) {
     let xs = x.store();
-    // NaN compares false, so it goes to libm too.
-    let in_range = xs.abs() < TABLE_RANGE;
-    if !in_range {
+    if !in_table_range(xs) {
         return libm_sin_cos(xs);
     }
     from_table((), x, |n| {
@@ -127,7 +132,7 @@ pub fn sin_cos_table4<L: Lane<Elem = [f64; 4]>>(cpu: L::Cpu, x: L) -> (L, L) {
         (L::load(cpu, pairs.map(|p| p[0])), L::load(cpu, pairs.map(|p| p[1])))
     });
     let xs = x.store();
-    if xs.iter().all(|x| x.abs() < TABLE_RANGE) {
+    if xs.into_iter().all(in_table_range) {
         return (sin, cos);
     }
     let (mut sin, mut cos) = (sin.store(), cos.store());
@@ -170,17 +175,36 @@ fn libm_sin_cos<L: Lane<Elem = f64, Cpu = ()>>(x: f64) -> (L, L) {
 #[cold]
 #[inline(never)]
 fn libm_lanes_outside_range(x: [f64; 4], sin: &mut [f64; 4], cos: &mut [f64; 4]) {
-    for (j, &xj) in x.iter().enumerate() {
-        let inside = xj.abs() < TABLE_RANGE;
-        if !inside {
-            (sin[j], cos[j]) = libm::sincos(xj);
-        }
+    for (j, &xj) in x.iter().enumerate().filter(|&(_, &xj)| !in_table_range(xj)) {
+        (sin[j], cos[j]) = libm::sincos(xj);
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Uniform numbers in [0, 1) from a xorshift generator seeded with `state`.
+    fn units(mut state: u64) -> impl FnMut() -> f64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// `count` groups of four angles in ±20, every 97th with one lane outside the table's range.
+    fn quads(seed: u64, count: usize) -> impl Iterator<Item = [f64; 4]> {
+        let mut unit = units(seed);
+        (0..count).map(move |i| {
+            let mut x: [f64; 4] = std::array::from_fn(|_| (unit() - 0.5) * 40.0);
+            if i % 97 == 0 {
+                x[i % 4] = [1e5, f64::NAN, -f64::INFINITY, 7e300][i % 4];
+            }
+            x
+        })
+    }
 
     /// Distance in units in the last place (of the larger magnitude, at least the smallest normal).
     fn ulps(a: f64, b: f64) -> f64 {
@@ -204,13 +228,10 @@ mod tests {
                 let (ls, lc) = libm::sincos(x);
                 assert_eq!((s.to_bits(), c.to_bits()), (ls.to_bits(), lc.to_bits()), "{x}");
             }
-            let mut state = 0x2545_f491_4f6c_dd1d_u64;
+            let mut next = units(0x2545_f491_4f6c_dd1d);
             let mut worst = 0.0_f64;
             for i in 0..400_000 {
-                state ^= state << 13;
-                state ^= state >> 7;
-                state ^= state << 17;
-                let unit = (state >> 11) as f64 / (1u64 << 53) as f64;
+                let unit = next();
                 let x = match i % 5 {
                     0 => (unit - 0.5) * 8.0,
                     1 => (unit - 0.5) * 200.0,
@@ -236,18 +257,7 @@ mod tests {
     /// libm's for the lanes outside the range.
     #[test]
     fn portable_four_lanes_give_the_plain_one_angle_bits() {
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut unit = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
-        for i in 0..20_000 {
-            let mut x: [f64; 4] = std::array::from_fn(|_| (unit() - 0.5) * 40.0);
-            if i % 97 == 0 {
-                x[i % 4] = [1e5, f64::NAN, -f64::INFINITY, 7e300][i % 4];
-            }
+        for x in quads(0x2545_f491_4f6c_dd1d, 20_000) {
             let (s, c) = sin_cos_table4((), crate::lane::X4(x));
             for (j, &xj) in x.iter().enumerate() {
                 let (sj, cj) = sin_cos_table(xj);
@@ -263,19 +273,8 @@ mod tests {
     fn avx_table_lanes_give_the_fused_one_angle_bits() {
         use crate::lane::{AvxFma, Fused, X4Avx};
         let Some(cpu) = AvxFma::detect() else { return };
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut unit = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
         let mut entries = [false; 64];
-        for i in 0..50_000 {
-            let mut x: [f64; 4] = std::array::from_fn(|_| (unit() - 0.5) * 40.0);
-            if i % 97 == 0 {
-                x[i % 4] = [1e5, f64::NAN, -f64::INFINITY, 7e300][i % 4];
-            }
+        for x in quads(0x9e37_79b9_7f4a_7c15, 50_000) {
             let (s, c) = sin_cos_table_avx(cpu, X4Avx::load(cpu, x));
             let (s, c) = (s.store(), c.store());
             for (j, &xj) in x.iter().enumerate() {

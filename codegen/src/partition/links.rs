@@ -47,9 +47,10 @@ enum Pass {
 /// and so may a sum of `F_1` that reads it. Any other value goes to the lowest link
 /// that needs it: to `trig_k` if it is a sine or cosine (or computes the angle of one), to
 /// `cols_k` if only link `k`'s columns, updates or local force terms need it, else to `up_k`
-/// (so `X_3`'s sine is `trig_2`'s when link 2's tasks read it first). Robots with twists of 0 or ±90° share values across links (a component of
-/// `w_5` can be one of `w_4`'s), and a value link 4's columns share with link 5's upward chain
-/// is then computed by `up_4`, which link 5 waits for anyway, never by a task of link 5.
+/// (so `X_3`'s sine is `trig_2`'s when link 2's tasks read it first). Robots with twists of 0
+/// or ±90° share values across links (a component of `w_5` can be one of `w_4`'s), and a value
+/// link 4's columns share with link 5's upward chain is then computed by `up_4`, which link 5
+/// waits for anyway, never by a task of link 5.
 pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
     let n = law.robot.dof();
     let len = law.graph.len();
@@ -134,14 +135,14 @@ pub fn cut(law: &SymbolicLaw, grain: Grain) -> Partition {
     // inputs only, so a worker can compute them before the upward chain reaches its links
     // (in `trig` tasks where segments are long enough to pay for them, see [`TRIG_MIN_LINKS`]).
     let segments = segments(n);
-    let separate = segments[0].1 - segments[0].0 >= TRIG_MIN_LINKS;
     let mut angle = vec![false; len];
-    for id in (0..len as NodeId).rev() {
-        if separate && computed(id) && (angle[id as usize] || matches!(law.graph.node(id), Node::Sin(_) | Node::Cos(_)))
-        {
-            angle[id as usize] = true;
-            for c in law.graph.children(id) {
-                angle[c as usize] = true;
+    if segments[0].1 - segments[0].0 >= TRIG_MIN_LINKS {
+        for id in (0..len as NodeId).rev() {
+            if computed(id) && (angle[id as usize] || matches!(law.graph.node(id), Node::Sin(_) | Node::Cos(_))) {
+                angle[id as usize] = true;
+                for c in law.graph.children(id) {
+                    angle[c as usize] = true;
+                }
             }
         }
     }
