@@ -206,14 +206,18 @@ pub(crate) unsafe fn robot(name: *const c_char) -> Result<&'static BuiltRobot, F
     }
     // SAFETY: non-NULL, and the caller guarantees a NUL-terminated string.
     let name = unsafe { CStr::from_ptr(name) };
+    // The names are ASCII: their bytes are compared as they are, and UTF-8 is checked only to
+    // word the error (this lookup runs on every `arcgen_law` call).
+    if let Some(robot) = robots::BUILT.iter().find(|r| r.name.as_bytes() == name.to_bytes()) {
+        return Ok(robot);
+    }
     let Ok(text) = name.to_str() else {
         return Err(Failure::unknown_robot(format!(
             "robot name {name:?} is not valid UTF-8 (built-in robots: {})",
             robot_names()
         )));
     };
-    robots::by_name(text)
-        .ok_or_else(|| Failure::unknown_robot(format!("no built-in robot `{text}` (built-in: {})", robot_names())))
+    Err(Failure::unknown_robot(format!("no built-in robot `{text}` (built-in: {})", robot_names())))
 }
 
 /// A shared reference to the object behind a handle.
