@@ -65,7 +65,7 @@ impl BuiltRobot {
 
     /// Calibrates `graphs` (this robot's presets, or some of them) on this machine, this
     /// robot's fused kernel timed with them (see [`Calibration::measure`]).
-    pub fn calibrate(&self, graphs: &[&GeneratedGraph], input: &LawInput) -> Calibration {
+    pub fn calibrate(&self, graphs: &[&'static GeneratedGraph], input: &LawInput) -> Calibration {
         Calibration::measure(graphs, input, |i, o| self.step(i, o).expect("buffers sized for the robot"))
     }
 

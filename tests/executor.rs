@@ -256,7 +256,8 @@ fn bench_reports_every_configuration_and_an_auto_choice_in_json() {
         }
         cycles.sort_by(f64::total_cmp);
         let tasks = built.graph(preset).unwrap().tasks.len() as f64;
-        let predicted = c["predicted_ns"].as_f64().unwrap();
+        // The predictions stand next to samples, which include the clock reads.
+        let predicted = c["predicted_ns"].as_f64().unwrap() - v["executor"]["clock_ns"].as_f64().unwrap();
         assert!(
             (predicted - cycles[2]).abs() <= 1e-3 * tasks + 1e-9 * cycles[2],
             "{predicted} against {cycles:?} (scatter and gather {io:?}): {c}"

@@ -476,23 +476,38 @@ fn the_cost_model_replays_the_orders_with_fork_join_and_hand_offs() {
     // Where it goes: c's processor starts one hand-off in, waits 10 more for a's flag, and
     // runs 5 + 30; the caller runs 30 and then waits 215 to see c's end.
     let worker = |start, run, wait| WorkerPrediction { start, run, wait };
-    let want = Prediction { cycle: 245, workers: vec![worker(0, 30, 0), worker(100, 35, 10)], join: 215, outputs: 0 };
+    let want = Prediction {
+        cycle: 245,
+        workers: vec![worker(0, 30, 0), worker(100, 35, 10)],
+        join: 215,
+        inputs: 0,
+        outputs: 0,
+    };
     assert_eq!(predicted_breakdown(&g, &s, &comm, &[]), Some(want));
     assert_eq!(predicted_cycle(&g, &s, &CommModel::none(), &[]), Some(30));
     assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1, 2]]), &comm, &[]), Some(35));
     assert_eq!(predicted_cycle(&g, &schedule(&[&[1, 0, 2]]), &comm, &[]), None, "deadlock");
     assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1]]), &comm, &[]), None, "task 2 missing");
-    // With the caller's inputs and outputs: c reads 4 inputs (40 more) and writes 2 outputs,
-    // which the caller pulls (20) after seeing c's end at 285.
+    // With the caller's inputs and outputs: c reads 4 inputs, which the caller first writes
+    // into lines c's processor holds (40: a runs 40 to 50, b to 70, the helper starts at 140);
+    // c waits for a's flag until 150, pulls them (40 more) and ends at 225; it writes 2
+    // outputs, which the caller pulls (20) after seeing c's end at 325.
     let io = [(1, 0), (0, 1), (4, 2)].map(|(inputs, outputs)| TaskIo { inputs, outputs, ..TaskIo::default() });
-    assert_eq!(predicted_cycle(&g, &s, &comm, &io), Some(305));
-    let want = Prediction { cycle: 305, workers: vec![worker(0, 30, 0), worker(100, 75, 10)], join: 255, outputs: 20 };
+    assert_eq!(predicted_cycle(&g, &s, &comm, &io), Some(345));
+    let want = Prediction {
+        cycle: 345,
+        workers: vec![worker(40, 30, 0), worker(140, 75, 10)],
+        join: 255,
+        inputs: 40,
+        outputs: 20,
+    };
     assert_eq!(predicted_breakdown(&g, &s, &comm, &io), Some(want));
     // On the caller alone, inputs and outputs cost nothing extra.
     assert_eq!(predicted_cycle(&g, &schedule(&[&[0, 1, 2]]), &comm, &io), Some(35));
-    // Gains that hold still stay in the helper's cache: of c's 4 inputs, 3 gains cost nothing.
+    // Gains that hold still stay in the helper's cache: of c's 4 inputs, 3 gains cost nothing,
+    // to the caller that would write them or to c (a ends at 20, c at 20 + 100 + 40 + 5).
     let held = [io[0], io[1], TaskIo { gains: 3, ..io[2] }];
-    assert_eq!(predicted_cycle(&g, &s, &comm, &held), Some(275));
+    assert_eq!(predicted_cycle(&g, &s, &comm, &held), Some(285));
     // A helper core that runs at a third of the speed: c's 5 take 15 (its pulls stay), so c
     // ends at 155 and the caller sees it at 255; a slowdown for the caller scales b and a.
     let slow = predicted_breakdown_at(&g, &s, &comm, &[], &[1.0, 3.0]).unwrap();

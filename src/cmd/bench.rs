@@ -353,7 +353,8 @@ struct ProfileRow {
 /// the profiled passes.
 #[derive(Serialize)]
 struct PredictedProfile {
-    /// Scatter and gather together: the calibration's time for them.
+    /// Scatter and gather together: the calibration's time for them, and the caller's writes
+    /// of the inputs helpers read ([`Prediction::inputs`]).
     io_ns: f64,
     join_ns: f64,
     /// The caller's pull of the helpers' outputs.
@@ -373,7 +374,7 @@ impl PredictedProfile {
     fn new(p: &Prediction, io_ns: f64) -> PredictedProfile {
         let ns = |ps: u64| ps as f64 / 1000.0;
         PredictedProfile {
-            io_ns,
+            io_ns: io_ns + ns(p.inputs),
             join_ns: ns(p.join),
             outputs_ns: ns(p.outputs),
             workers: p
@@ -436,6 +437,9 @@ struct Bench<'a> {
     period: Duration,
     /// Whether every configuration gets a profiled pass after the timed rounds.
     profile: bool,
+    /// The median cost of the two clock reads every timed sample includes, ns: added to the
+    /// model's predictions, which are of the cycle alone, where they stand next to samples.
+    clock_ns: f64,
 }
 
 /// An executor's shape, as measured.
@@ -485,7 +489,7 @@ impl Bench<'_> {
             let cal = self.built.calibrate(self.built.graphs, &self.inputs[0]);
             for setup in setups {
                 let (_, prediction) = setup.model(&cal)?;
-                let predicted = PredictedProfile::new(&prediction, cal.preset(setup.graph)?.io_ns);
+                let predicted = PredictedProfile::new(&prediction, preset_costs(&cal, setup.graph, setup.resident)?.1);
                 profiles.push(Some(ProfileRow { measured: self.profiled(setup)?, predicted }));
             }
         } else {
@@ -523,7 +527,7 @@ impl Bench<'_> {
                 handoffs: shape.handoffs,
                 pinned: shape.pinned,
                 schedule_ns: Some(setup.schedule_ns),
-                predicted_ns: Some(median(&mut predicted)),
+                predicted_ns: Some(median(&mut predicted) + self.clock_ns),
                 speedup: k.median_ns / latency.median_ns,
                 speedup_range: pool.speedup_range(&kernel),
                 latency,
@@ -614,7 +618,7 @@ impl Bench<'_> {
                 .map(|(&i, best_round_ns)| Candidate {
                     name: setups[i].name.clone(),
                     best_round_ns,
-                    predicted_ns: setups[i].predicted_ns(),
+                    predicted_ns: setups[i].predicted_ns() + self.clock_ns,
                 })
                 .collect();
             let chosen = (0..candidates.len())
@@ -990,7 +994,7 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
                     let (costs, io_ns) = preset_costs(cal, graph, resident)?;
                     let tg = graph.task_graph_with(|i| costs[i])?;
                     if let Some(ps) = best_link_split_ps(graph, &tg, &bare, io) {
-                        let ns = io_ns + ps as f64 / 1000.0;
+                        let ns = io_ns + ps as f64 / 1000.0 + bench.clock_ns;
                         best = Some(best.map_or(ns, |b| b.min(ns)));
                     }
                 }
@@ -1065,7 +1069,7 @@ fn print_profiles(out: &mut impl Write, rows: &[Measured]) -> std::io::Result<()
     writeln!(out)?;
     writeln!(
         out,
-        "where each cycle goes (--profile: one more pass per configuration, each worker's list and waits timed:\n  two clock reads a worker and two a wait, which the pass's cycle includes and its parts do not); mean ns per cycle,\n  the model's account in brackets (on task times measured just before the passes): io: the caller's scatter +\n  gather; join: the caller waiting, after its list, for the helpers (model: + their outputs' pull); start: a helper\n  learning of the cycle; run: its list, waits excepted; wait: for other workers, between tasks"
+        "where each cycle goes (--profile: one more pass per configuration, each worker's list and waits timed:\n  two clock reads a worker and two a wait, which the pass's cycle includes and its parts do not); mean ns per cycle,\n  the model's account in brackets (on task times measured just before the passes): io: the caller's scatter +\n  gather (model: + its writes of the helpers' inputs); join: the caller waiting, after its list, for the helpers (model: + their outputs' pull); start: a helper\n  learning of the cycle; run: its list, waits excepted; wait: for other workers, between tasks"
     )?;
     writeln!(
         out,
@@ -1182,8 +1186,9 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
         WaitArg::Park => Wait::SpinThenPark { spins },
     };
     let period = Duration::from_micros(args.period_us);
-    let bench = Bench { built, inputs: &inputs, cycles, wait, period, profile: args.profile };
     let clock = LatencyStats::measure(1000, 10_000, None, |_| Ok::<(), std::convert::Infallible>(()))?;
+    let bench =
+        Bench { built, inputs: &inputs, cycles, wait, period, profile: args.profile, clock_ns: clock.median_ns };
     let (setups, sweeps) = bench.sweep(setups(built, &cal, &workers, args.budget)?)?;
     let Rounds { rows: measured, controller, calibrations } = bench.measure(&setups)?;
     let chosen = if args.auto { Some(auto(&measured, cal.handoff.latency_ns)?) } else { None };
@@ -1238,7 +1243,7 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let (lo, hi) = kernels.iter().fold((f64::MAX, f64::MIN), |(lo, hi), &k| (lo.min(k), hi.max(k)));
     writeln!(
         stdout,
-        "  predictions: the model on task times and hand-off cost measured again at the start of each round, median over\n  the rounds (the kernel alone then: {lo:.0}-{hi:.0} ns; in the rounds: {:.0} ns)",
+        "  predictions: the model on task times and hand-off cost measured again at the start of each round, median over\n  the rounds, plus the clock reads (the kernel alone then: {lo:.0}-{hi:.0} ns in batches; in the rounds: {:.0} ns)",
         measured[0].latency.median_ns
     )?;
     let helper_speeds: Vec<String> = calibrations

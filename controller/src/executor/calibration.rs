@@ -119,7 +119,9 @@ pub struct TaskTime {
 pub struct PresetTimes {
     /// Preset name.
     pub preset: String,
-    /// Median serial cycle of the task graph (scatter, all tasks, gather), nanoseconds.
+    /// Median latency of one cycle of a one-worker executor on the task graph (its scatter,
+    /// every task in table order, its gather), each cycle timed alone, nanoseconds (before
+    /// stop 32: the tasks called in a bare loop, in batches).
     pub serial_cycle_ns: f64,
     /// Median of scatter plus gather alone, nanoseconds.
     pub io_ns: f64,
@@ -255,7 +257,7 @@ pub const MAX_TIME_NS: f64 = 1e9;
 /// [`CONSISTENT_ATTEMPTS`] times) while the copies measure at least the whole cycle that
 /// contains them: a VM core whose speed changed between the two timings, which would leave
 /// [`PresetTimes::context_factor`] nothing to scale by. The last pair if none is consistent.
-fn serial_and_io_ns(g: &GeneratedGraph, input: &LawInput) -> (f64, f64) {
+fn serial_and_io_ns(g: &'static GeneratedGraph, input: &LawInput) -> (f64, f64) {
     let mut pair = (serial_cycle_ns(g, input), io_time_ns(g, input));
     for _ in 1..CONSISTENT_ATTEMPTS {
         if pair.1 < pair.0 {
@@ -275,7 +277,7 @@ impl Calibration {
     /// serial cycle, scatter/gather, the robot's fused `kernel` on `input` (writing its output),
     /// and the hand-off between two pinned threads.
     pub fn measure(
-        graphs: &[&GeneratedGraph],
+        graphs: &[&'static GeneratedGraph],
         input: &LawInput,
         kernel: impl Fn(&LawInput, &mut LawOutput) + Sync,
     ) -> Calibration {

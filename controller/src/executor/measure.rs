@@ -10,14 +10,16 @@ use std::hint::black_box;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
 
+use super::Executor;
 use super::calibration::{Handoff, RoundTrip};
-use super::config;
+use super::config::{self, Config, Pin};
 use super::runtime::Padded;
 use super::stats::median;
 use super::wait::{Backoff, Wait};
 use crate::control::{Adaptation, Remedy, Tick};
 use crate::inertia::PARAMS_PER_LINK;
 use crate::law::{LawInput, LawOutput};
+use crate::schedule::{CommModel, from_lists};
 use crate::taskgraph::{GeneratedGraph, TaskArena, Updater};
 
 /// Batches per median.
@@ -86,12 +88,51 @@ fn cycled_arena(graph: &GeneratedGraph, input: &LawInput) -> Box<[AtomicU64]> {
     arena
 }
 
-/// Median time of one serial cycle of the task graph (scatter, every task in table order,
-/// gather) in nanoseconds.
-pub fn serial_cycle_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
-    let mut arena = graph.new_arena();
+/// Untimed calls before `latency_ns`'s samples, and the samples it takes.
+const LATENCY_WARMUP: usize = 200;
+const LATENCY_SAMPLES: usize = 2001;
+
+/// Median latency of one call of `f` in nanoseconds, each call timed alone (as a control loop
+/// runs a cycle, once a period, and as `arcgen bench` times its cycles), the clock reads' own
+/// median taken off. Unlike [`median_ns`]'s batches, no call overlaps the next one in the
+/// pipeline: on this 2-vCPU VM the PUMA 560's kernel takes 185–196 ns a call in batches,
+/// 240–250 ns timed alone (270–280 with the clock reads).
+fn latency_ns(f: impl FnMut()) -> f64 {
+    fn sampled(mut f: impl FnMut()) -> f64 {
+        for _ in 0..LATENCY_WARMUP {
+            f();
+        }
+        let mut samples: Vec<f64> = (0..LATENCY_SAMPLES)
+            .map(|_| {
+                let t = Instant::now();
+                f();
+                t.elapsed().as_nanos() as f64
+            })
+            .collect();
+        median(&mut samples)
+    }
+    let clock = sampled(|| black_box(()));
+    (sampled(f) - clock).max(0.0)
+}
+
+/// Median latency of one cycle of a one-worker [`Executor`] running the task graph in table
+/// order (its scatter, every task, its gather), each cycle timed alone (`latency_ns`), in
+/// nanoseconds: what [`PresetTimes::context_factor`](super::calibration::PresetTimes::context_factor)
+/// scales the isolated task times to. The executor's own steps are in it, and so is what no
+/// isolated task sees: the code of the whole list going through the instruction cache (UR5's
+/// 65 fine tasks: one worker's cycle 1.7× the same tasks called in a bare loop).
+pub fn serial_cycle_ns(graph: &'static GeneratedGraph, input: &LawInput) -> f64 {
+    let tg = graph.task_graph_with(|_| 1).expect("a generated graph is a valid task graph");
+    let table_order = from_lists(&tg, &[(0..graph.tasks.len()).collect()], &CommModel::default())
+        .expect("table order is a topological order");
+    let config = Config { wait: Wait::Spin, pin: Pin::None, deadline: None };
+    let mut executor =
+        Executor::new(graph, &table_order, config).expect("a generated graph passes the executor's checks");
     let mut out = LawOutput::zeros(graph.dof);
-    median_ns(|| graph.run_serial(&mut arena, black_box(input), &mut out))
+    latency_ns(|| {
+        executor.step(black_box(input), &mut out).expect("a one-worker executor of a checked graph runs");
+        black_box(&out);
+    })
 }
 
 /// Median time of one call of a robot's fused `kernel` (`dof` joints) on `input`, in nanoseconds.
@@ -139,8 +180,9 @@ pub fn core_kernel_times_ns(
 pub fn io_time_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
     let arena = graph.new_arena();
     let mut out = LawOutput::zeros(graph.dof);
+    let mut gains = vec![u64::MAX; graph.layout().gains().len()];
     median_ns(|| {
-        graph.scatter(black_box(input), &arena);
+        graph.scatter_cycle(black_box(input), &arena, &mut gains, false);
         graph.gather(&arena, &mut out);
         black_box(&out);
     })

@@ -11,7 +11,10 @@
 //! every scalar from the other core's cache, and that `per_scalar` time is spent by the
 //! consumer whenever it reads (slack hides none of it). The caller's inputs and outputs are
 //! hand-offs too: a helper reads its tasks' inputs from the caller's core, and the caller
-//! reads the helpers' outputs back. Gains (`Λ`, `K_d`, `P`) are the exception: the caller
+//! reads the helpers' outputs back. Before that, the caller writes those inputs into lines the
+//! helper read last cycle, so each write waits for its line to come back (read for
+//! ownership): the same cost per scalar, paid by the caller before it can publish the cycle.
+//! Gains (`Λ`, `K_d`, `P`) are the exception: the caller
 //! writes them only when their bits change, which a control loop's do not, so they stay in
 //! the helper's cache and are not charged.
 
@@ -86,6 +89,9 @@ pub struct Prediction {
     pub workers: Vec<WorkerPrediction>,
     /// The caller's wait, after its own list, until it has seen every helper's end.
     pub join: u64,
+    /// The caller's writes, before it publishes the cycle, of the inputs the helpers read
+    /// (their lines in the helpers' caches since the last cycle).
+    pub inputs: u64,
     /// The caller's pull of the helpers' outputs, at the end of the cycle.
     pub outputs: u64,
 }
@@ -93,8 +99,9 @@ pub struct Prediction {
 /// One processor's share of a [`Prediction`]: where its time goes from the cycle's start.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub struct WorkerPrediction {
-    /// Before its first task can start: one hand-off for a helper (it learns of the cycle
-    /// from the caller), nothing for the caller.
+    /// Before its first task can start: for the caller, its writes of the helpers' inputs
+    /// ([`Prediction::inputs`]); for a helper, those and one hand-off (it learns of the
+    /// cycle from the caller).
     pub start: u64,
     /// In its tasks, the scalars it pulls from other processors included.
     pub run: u64,
@@ -128,7 +135,9 @@ pub fn predicted_breakdown(
 /// each predecessor, its finish has been seen: at once on the same processor, one
 /// `comm.latency` later from another one; helpers start one `comm.latency` into the cycle.
 /// A task then takes its cost plus `comm.per_scalar` for each scalar it pulls from another
-/// processor (edge volumes, and its inputs but the gains if it runs on a helper). The caller sees each
+/// processor (edge volumes, and its inputs but the gains if it runs on a helper); the caller
+/// first pays `comm.per_scalar` for each such input it writes, and the helpers start one
+/// `comm.latency` after that. The caller sees each
 /// helper's end one `comm.latency` later, and then pulls all helpers' outputs. Scattering and
 /// gathering on the caller's side are not included. `None` if the schedule does not place
 /// every task of `graph` exactly once on its processors, or if its orders deadlock.
@@ -152,9 +161,12 @@ pub fn predicted_breakdown_at(
     }
     let io_of = |t: usize| io.get(t).copied().unwrap_or_default();
     let pull = |scalars: u64| scalars.saturating_mul(comm.per_scalar);
+    let helpers_read = (0..n).filter(|&t| proc_of[t] != 0).map(|t| u64::from(io_of(t).inputs - io_of(t).gains)).sum();
+    let inputs = pull(helpers_read);
     let lists = schedule.assignment();
     let mut finish: Vec<Option<u64>> = vec![None; n];
-    let mut free: Vec<u64> = (0..lists.len()).map(|p| if p == 0 { 0 } else { comm.latency }).collect();
+    let mut free: Vec<u64> =
+        (0..lists.len()).map(|p| if p == 0 { inputs } else { inputs.saturating_add(comm.latency) }).collect();
     let mut workers: Vec<WorkerPrediction> =
         free.iter().map(|&start| WorkerPrediction { start, ..WorkerPrediction::default() }).collect();
     let mut outputs = vec![0u64; lists.len()];
@@ -201,5 +213,5 @@ pub fn predicted_breakdown_at(
     let seen = (1..lists.len()).filter(|&p| !lists[p].is_empty()).map(|p| free[p].saturating_add(comm.latency));
     let end = seen.fold(free[0], u64::max);
     let pulled = pull(outputs.iter().sum());
-    Some(Prediction { cycle: end.saturating_add(pulled), workers, join: end - free[0], outputs: pulled })
+    Some(Prediction { cycle: end.saturating_add(pulled), workers, join: end - free[0], inputs, outputs: pulled })
 }
