@@ -380,7 +380,13 @@ impl PredictedProfile {
             workers: p
                 .workers
                 .iter()
-                .map(|w| PredictedWorker { start_ns: ns(w.start), run_ns: ns(w.run), wait_ns: ns(w.wait) })
+                // A helper's start from the cycle's publication, as the profile times it: the
+                // model's cycle starts with the caller's writes of the helpers' inputs.
+                .map(|w| PredictedWorker {
+                    start_ns: ns(w.start.saturating_sub(p.inputs)),
+                    run_ns: ns(w.run),
+                    wait_ns: ns(w.wait),
+                })
                 .collect(),
         }
     }
