@@ -7,6 +7,7 @@
 
 mod verify;
 
+use std::cell::{Ref, RefCell};
 use std::error::Error;
 use std::hint::black_box;
 use std::io::Write;
@@ -434,6 +435,32 @@ impl Pool {
     }
 }
 
+/// The control loop's input buffer. Before each timed cycle, untimed, the next input of the
+/// stream is written into it, and the cycle reads it there, as a control loop writes its
+/// measurements into the one buffer its controller reads. (Cycles that each read their own
+/// element of the stream, 64 inputs of 27 doubles a joint, found a 48-joint arm's 660 KB of
+/// inputs outside the L2 cache: every cycle fetched its input from L3.)
+struct Stream<'a> {
+    inputs: &'a [LawInput],
+    buffer: RefCell<LawInput>,
+}
+
+impl<'a> Stream<'a> {
+    fn new(inputs: &'a [LawInput]) -> Stream<'a> {
+        Stream { inputs, buffer: RefCell::new(inputs[0].clone()) }
+    }
+
+    /// Writes input `i` of the stream (cyclically) into the buffer.
+    fn load(&self, i: usize) {
+        self.buffer.borrow_mut().as_mut_slice().copy_from_slice(self.inputs[i % self.inputs.len()].as_slice());
+    }
+
+    /// The buffer, as the cycle reads it.
+    fn input(&self) -> Ref<'_, LawInput> {
+        self.buffer.borrow()
+    }
+}
+
 /// What the executor part of the benchmark shares between configurations.
 struct Bench<'a> {
     built: &'static BuiltRobot,
@@ -547,10 +574,10 @@ impl Bench<'_> {
     /// One round of the fused kernel.
     fn kernel(&self, samples: &mut Vec<u64>, monitor: &mut DeadlineMonitor) -> Result<(), Box<dyn Error>> {
         let mut out = LawOutput::zeros(self.built.dof);
-        let n = self.inputs.len();
-        Ok(LatencyStats::sample(self.warmup(), self.round_cycles(), Some(monitor), samples, |i| {
-            self.built.step(black_box(&self.inputs[i % n]), &mut out)
-        })?)
+        let stream = Stream::new(self.inputs);
+        let cycle = |_| self.built.step(black_box(&stream.input()), &mut out);
+        let (warmup, cycles) = (self.warmup(), self.round_cycles());
+        Ok(LatencyStats::sample_prepared(warmup, cycles, Some(monitor), samples, |i| stream.load(i), cycle)?)
     }
 
     /// One round of [`AdaptiveController`] on the fused kernel (what the CLI, C and Python run
@@ -566,16 +593,26 @@ impl Bench<'_> {
             ..Gains::default()
         };
         let mut c = AdaptiveController::new(GeneratedKernel(self.built), &gains, first.get(AHat), Remedy::None)?;
-        let desired: Vec<Desired> = self
-            .inputs
-            .iter()
-            .map(|i| Desired { q: i.get(QDes).to_vec(), qd: i.get(QdDes).to_vec(), qdd: i.get(QddDes).to_vec() })
-            .collect();
-        let n = self.inputs.len();
-        Ok(LatencyStats::sample(self.warmup(), self.round_cycles(), None, samples, |i| {
-            let input = black_box(&self.inputs[i % n]);
-            c.step(input.get(Q), input.get(Qd), &desired[i % n], 1e-3).map(|_| ())
-        })?)
+        // The desired motion too is written into one buffer the controller reads.
+        let stream = Stream::new(self.inputs);
+        let desired = RefCell::new(Desired {
+            q: first.get(QDes).to_vec(),
+            qd: first.get(QdDes).to_vec(),
+            qdd: first.get(QddDes).to_vec(),
+        });
+        let prepare = |i| {
+            stream.load(i);
+            let (input, mut d) = (stream.input(), desired.borrow_mut());
+            d.q.copy_from_slice(input.get(QDes));
+            d.qd.copy_from_slice(input.get(QdDes));
+            d.qdd.copy_from_slice(input.get(QddDes));
+        };
+        let cycle = |_| {
+            let input = stream.input();
+            let input = black_box(&*input);
+            c.step(input.get(Q), input.get(Qd), &desired.borrow(), 1e-3).map(|_| ())
+        };
+        Ok(LatencyStats::sample_prepared(self.warmup(), self.round_cycles(), None, samples, prepare, cycle)?)
     }
 
     /// One round of an executor configuration, on an executor built for the round (and
@@ -589,9 +626,9 @@ impl Bench<'_> {
     ) -> Result<Shape, Box<dyn Error>> {
         let mut ex = self.build(setup)?;
         let mut out = LawOutput::zeros(self.built.dof);
-        LatencyStats::sample(self.warmup(), cycles, Some(monitor), samples, |i| {
-            self.cycle(&mut ex, setup, i, &mut out)
-        })?;
+        let stream = Stream::new(self.inputs);
+        let cycle = |_| self.cycle(&mut ex, setup, &stream.input(), &mut out);
+        LatencyStats::sample_prepared(self.warmup(), cycles, Some(monitor), samples, |i| stream.load(i), cycle)?;
         Ok(Shape { threads: ex.threads(), handoffs: ex.handoffs(), pinned: ex.pinned().to_vec() })
     }
 
@@ -652,12 +689,15 @@ impl Bench<'_> {
     fn profiled(&self, setup: &Setup) -> Result<CycleProfile, Box<dyn Error>> {
         let mut ex = self.build(setup)?;
         let mut out = LawOutput::zeros(self.built.dof);
+        let stream = Stream::new(self.inputs);
         for i in 0..self.warmup() {
-            self.cycle(&mut ex, setup, i, &mut out)?;
+            stream.load(i);
+            self.cycle(&mut ex, setup, &stream.input(), &mut out)?;
         }
         ex.set_profiling(true);
         for i in 0..self.round_cycles() {
-            self.cycle(&mut ex, setup, i, &mut out)?;
+            stream.load(i);
+            self.cycle(&mut ex, setup, &stream.input(), &mut out)?;
         }
         Ok(ex.profile().ok_or("a profiled pass ran no cycle")?)
     }
@@ -674,9 +714,15 @@ impl Bench<'_> {
         })
     }
 
-    /// Cycle `i` of a configuration: `step`, or `step_adapting` when resident.
-    fn cycle(&self, ex: &mut Executor, setup: &Setup, i: usize, out: &mut LawOutput) -> Result<(), ExecutorError> {
-        let input = black_box(&self.inputs[i % self.inputs.len()]);
+    /// A cycle of a configuration on `input`: `step`, or `step_adapting` when resident.
+    fn cycle(
+        &self,
+        ex: &mut Executor,
+        setup: &Setup,
+        input: &LawInput,
+        out: &mut LawOutput,
+    ) -> Result<(), ExecutorError> {
+        let input = black_box(input);
         if setup.resident {
             ex.step_adapting(input, Tick { dt: 1e-3, integrate: true, adapt: true }, out)
         } else {

@@ -79,15 +79,34 @@ impl LatencyStats {
     pub fn sample<E>(
         warmup: usize,
         cycles: usize,
+        monitor: Option<&mut DeadlineMonitor>,
+        samples: &mut Vec<u64>,
+        cycle: impl FnMut(usize) -> Result<(), E>,
+    ) -> Result<(), E> {
+        LatencyStats::sample_prepared(warmup, cycles, monitor, samples, |_| (), cycle)
+    }
+
+    /// As [`LatencyStats::sample`], with `prepare(i)` run untimed before each cycle `i`
+    /// (warm-up cycles too): what a control loop does between its cycles, such as writing the
+    /// next measurement into the buffer its controller reads.
+    ///
+    /// # Errors
+    /// The first error `cycle` returns.
+    pub fn sample_prepared<E>(
+        warmup: usize,
+        cycles: usize,
         mut monitor: Option<&mut DeadlineMonitor>,
         samples: &mut Vec<u64>,
+        mut prepare: impl FnMut(usize),
         mut cycle: impl FnMut(usize) -> Result<(), E>,
     ) -> Result<(), E> {
         for i in 0..warmup {
+            prepare(i);
             cycle(i)?;
         }
         samples.reserve(cycles.max(1));
         for i in 0..cycles.max(1) {
+            prepare(warmup + i);
             let start = Instant::now();
             cycle(warmup + i)?;
             let latency = start.elapsed();
