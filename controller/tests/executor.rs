@@ -457,6 +457,24 @@ fn latency_stats_use_nearest_rank_percentiles() {
     .unwrap();
     assert_eq!((calls, s.cycles, monitor.cycles()), (15, 10, 10));
     assert_eq!(LatencyStats::measure(0, 10, None, |i| if i == 3 { Err(i) } else { Ok(()) }), Err(3));
+    // A prepared sample runs `prepare(i)` right before every cycle `i`, the warm-up's too, and
+    // keeps one sample per timed cycle.
+    let events = std::cell::RefCell::new(Vec::new());
+    let mut samples = Vec::new();
+    LatencyStats::sample_prepared(
+        2,
+        3,
+        None,
+        &mut samples,
+        |i| events.borrow_mut().push(("prepare", i)),
+        |i| {
+            events.borrow_mut().push(("cycle", i));
+            Ok::<(), ()>(())
+        },
+    )
+    .unwrap();
+    let want: Vec<_> = (0..5).flat_map(|i| [("prepare", i), ("cycle", i)]).collect();
+    assert_eq!((events.into_inner(), samples.len()), (want, 3));
 }
 
 #[test]
