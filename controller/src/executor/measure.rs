@@ -120,7 +120,7 @@ fn latency_ns(f: impl FnMut()) -> f64 {
 /// nanoseconds: what [`PresetTimes::context_factor`](super::calibration::PresetTimes::context_factor)
 /// scales the isolated task times to. The executor's own steps are in it, and so is what no
 /// isolated task sees: the code of the whole list going through the instruction cache (UR5's
-/// 65 fine tasks: one worker's cycle 1.7× the same tasks called in a bare loop).
+/// 65 fine tasks: one worker's cycle 1.5–1.7× the same tasks called in a bare loop).
 pub fn serial_cycle_ns(graph: &'static GeneratedGraph, input: &LawInput) -> f64 {
     let tg = graph.task_graph_with(|_| 1).expect("a generated graph is a valid task graph");
     let table_order = from_lists(&tg, &[(0..graph.tasks.len()).collect()], &CommModel::default())
