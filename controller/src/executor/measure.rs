@@ -88,8 +88,9 @@ fn cycled_arena(graph: &GeneratedGraph, input: &LawInput) -> Box<[AtomicU64]> {
     arena
 }
 
-/// Untimed calls before `latency_ns`'s samples, and the samples it takes.
+/// Untimed calls before `latency_ns`'s samples.
 const LATENCY_WARMUP: usize = 200;
+/// Calls `latency_ns` times, one by one.
 const LATENCY_SAMPLES: usize = 2001;
 
 /// Median latency of one call of `f` in nanoseconds, each call timed alone (as a control loop
@@ -178,25 +179,29 @@ pub fn core_kernel_times_ns(
 /// Median time of writing the inputs into the arena and reading the outputs back, the part
 /// of a cycle that no task accounts for, in nanoseconds.
 pub fn io_time_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
-    let arena = graph.new_arena();
-    let mut out = LawOutput::zeros(graph.dof);
-    let mut gains = vec![u64::MAX; graph.layout().gains().len()];
-    median_ns(|| {
-        graph.scatter_cycle(black_box(input), &arena, &mut gains, false);
-        graph.gather(&arena, &mut out);
-        black_box(&out);
-    })
+    copies_ns(graph, input, false, GeneratedGraph::gather)
 }
 
 /// As [`io_time_ns`] for an executor that keeps the estimates resident: the cycle's inputs
 /// but `â` written (the gains compared, as every cycle does), and only `τ` read back.
 pub fn resident_io_time_ns(graph: &GeneratedGraph, input: &LawInput) -> f64 {
+    copies_ns(graph, input, true, GeneratedGraph::gather_tau)
+}
+
+/// Median time of an executor's scatter ([`GeneratedGraph::scatter_cycle`], `resident` or
+/// not) and `gather`, in nanoseconds.
+fn copies_ns(
+    graph: &GeneratedGraph,
+    input: &LawInput,
+    resident: bool,
+    gather: fn(&GeneratedGraph, &[AtomicU64], &mut LawOutput),
+) -> f64 {
     let arena = graph.new_arena();
     let mut out = LawOutput::zeros(graph.dof);
     let mut gains = vec![u64::MAX; graph.layout().gains().len()];
     median_ns(|| {
-        graph.scatter_cycle(black_box(input), &arena, &mut gains, true);
-        graph.gather_tau(&arena, &mut out);
+        graph.scatter_cycle(black_box(input), &arena, &mut gains, resident);
+        gather(graph, &arena, &mut out);
         black_box(&out);
     })
 }
