@@ -4,6 +4,7 @@
 use arcgen::robots::BUILT;
 use arcgen_controller::law::LawOutput;
 use arcgen_controller::sample::{law_input, rng};
+use arcgen_controller::taskgraph::TaskArena;
 use rand::RngExt;
 
 /// A random topological order of the task table (Kahn's algorithm with random choices).
@@ -46,11 +47,11 @@ fn tasks_in_any_topological_order_equal_the_fused_kernel_bit_for_bit() {
                 let input = law_input(&mut r, &robot);
                 built.step(&input, &mut fused).unwrap();
                 let order = if case == 0 { (0..preds.len()).collect() } else { random_order(&preds, &mut r) };
-                graph.scatter(&input, &arena);
+                graph.scatter(&input, TaskArena::exclusive(&mut arena));
                 for &t in &order {
                     graph.tasks[t].call(&mut arena);
                 }
-                graph.gather(&arena, &mut tasked);
+                graph.gather(TaskArena::exclusive(&mut arena), &mut tasked);
                 let same = fused.as_slice().iter().zip(tasked.as_slice()).all(|(a, b)| a.to_bits() == b.to_bits());
                 assert!(same, "{} {} case {case}: tasks differ from the fused kernel", built.name, graph.preset);
             }
@@ -132,9 +133,9 @@ fn generated_io_code_moves_exactly_the_entries_the_io_map_places() {
                 ("scatter_estimates", code.scatter_estimates, gains.end..nin),
             ];
             for (name, copy, law) in scatters {
-                let arena = graph.new_arena();
+                let mut arena = graph.new_arena();
                 arena.iter().for_each(|s| store(s, poison));
-                copy(&input, &arena);
+                copy(&input, TaskArena::exclusive(&mut arena));
                 let placed: Vec<usize> = graph.io_slots(law.clone()).collect();
                 assert_eq!(placed.len(), law.len());
                 for (i, slot) in arena.iter().enumerate() {
@@ -150,12 +151,12 @@ fn generated_io_code_moves_exactly_the_entries_the_io_map_places() {
             }
             let gathers = [("gather_tau", code.gather_tau, 0..n), ("gather_a_dot", code.gather_a_dot, n..nout)];
             for (name, copy, law) in gathers {
-                let arena = graph.new_arena();
+                let mut arena = graph.new_arena();
                 for (j, s) in graph.io_slots(nin..nin + nout).enumerate() {
                     store(&arena[s], -1.0 - j as f64);
                 }
                 let mut out = vec![poison; nout];
-                copy(&arena, &mut out);
+                copy(TaskArena::exclusive(&mut arena), &mut out);
                 for (j, v) in out.iter().enumerate() {
                     let want = if law.contains(&j) { -1.0 - j as f64 } else { poison };
                     assert_eq!(v.to_bits(), want.to_bits(), "{} {} {name}: output {j}", built.name, graph.preset);

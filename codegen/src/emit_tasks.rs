@@ -331,11 +331,9 @@ pub fn tasks_file(law: &SymbolicLaw, part: &Partition, source: &str) -> String {
     let update_import = if hosts.iter().any(|h| !h.is_empty()) { quote!(Update,) } else { TokenStream::new() };
     let io_code = io_code(layout, &slots.io);
     let tokens = quote! {
-        use std::sync::atomic::AtomicU64;
-
         use arcgen_controller::lane::Lane;
         use arcgen_controller::taskgraph::{
-            GeneratedGraph, IoCode, IoRun, StraightLine, TaskSlots, TaskSpec, #update_import load_run, store_run,
+            GeneratedGraph, IoCode, IoRun, StraightLine, TaskArena, TaskSlots, TaskSpec, #update_import
         };
 
         /// Slots of the arena: inputs and outputs (in blocks by writer and segment), then values
@@ -377,14 +375,14 @@ fn io_code(layout: Layout, io: &[IoRun]) -> TokenStream {
     let scatter = |name: &str, doc: String, law: std::ops::Range<usize>| {
         let stores = within(law.clone()).map(|r| {
             let [law, slot, len] = [r.law, r.slot, r.len].map(|v| Literal::usize_unsuffixed(v as usize));
-            quote!(store_run::<#len>(a, #slot, input, #law);)
+            quote!(a.write_run::<#len>(#slot, input, #law);)
         });
         let (f, end) = (ident(name), Literal::usize_unsuffixed(law.end));
         quote! {
             #[doc = #doc]
-            fn #f(input: &[f64], a: &[AtomicU64]) {
+            fn #f(input: &[f64], a: TaskArena<'_>) {
                 let input: &[f64; #end] = input.first_chunk().expect("a law input of this robot");
-                let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+                let a = a.sized::<ARENA_LEN>().expect("arena sized by GRAPH");
                 #(#stores)*
             }
         }
@@ -393,14 +391,14 @@ fn io_code(layout: Layout, io: &[IoRun]) -> TokenStream {
         let loads = within(nin + law.start..nin + law.end).map(|r| {
             let at = Literal::usize_unsuffixed(r.law as usize - nin);
             let [slot, len] = [r.slot, r.len].map(|v| Literal::usize_unsuffixed(v as usize));
-            quote!(load_run::<#len>(a, #slot, out, #at);)
+            quote!(a.read_run::<#len>(#slot, out, #at);)
         });
         let (f, end) = (ident(name), Literal::usize_unsuffixed(law.end));
         quote! {
             #[doc = #doc]
-            fn #f(a: &[AtomicU64], out: &mut [f64]) {
+            fn #f(a: TaskArena<'_>, out: &mut [f64]) {
                 let out: &mut [f64; #end] = out.first_chunk_mut().expect("a law output of this robot");
-                let a: &[AtomicU64; ARENA_LEN] = a.try_into().expect("arena sized by GRAPH");
+                let a = a.sized::<ARENA_LEN>().expect("arena sized by GRAPH");
                 #(#loads)*
             }
         }

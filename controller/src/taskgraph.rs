@@ -4,12 +4,14 @@
 //! A generated `tasks_<preset>.rs` defines one function per task and a [`GeneratedGraph`].
 //! Tasks communicate only through the arena, a slice of `AtomicU64` holding `f64` bits; a
 //! task reads slots written by its predecessors and writes its own, each slot by exactly one
-//! task. The caller's copies in and out are Relaxed atomic loads and stores. The tasks
-//! themselves read and write their slots as plain `f64` memory, through a [`TaskArena`]:
+//! task. The tasks, and the caller's generated copies in and out ([`IoCode`]), read and
+//! write their slots as plain `f64` memory, through a [`TaskArena`]:
 //! LLVM folds a plain load into the arithmetic that uses it and reloads it where it would
 //! otherwise spill, neither of which it does with an atomic load (arm12's one-worker resident
 //! cycle ran 8260 instructions so, 7421 now, and took 1.34× the fused kernel's time, 1.22×
-//! now). That is sound as long as no two threads race on a slot, which is what a
+//! now), and a copy of a run of slots becomes vector moves (the caller's scatter and gather
+//! of a one-worker cycle at 48 joints took ~200 ns as atomic stores, ~145 so). That is sound
+//! as long as no two threads race on a slot, which is what a
 //! [`TaskArena`] promises: built from a `&mut` borrow, or by the executor, whose schedule
 //! check proves it (one writer per slot, every reader after its writer through a
 //! Release/Acquire completion flag, the caller's copies only between cycles).
@@ -106,6 +108,27 @@ impl<'a, const N: usize> TaskSlots<'a, N> {
         // SAFETY: as in `read`; the cell allows writes through a shared reference, and no
         // other thread reads or writes the slot meanwhile (the contract of `TaskArena`).
         unsafe { self.0[slot].as_ptr().cast::<f64>().write(value) }
+    }
+
+    /// Stores entries `law..law + M` of `values` into slots `slot..slot + M`: one run of a
+    /// generated graph's per-cycle inputs ([`IoCode`]), a copy of constant length (vector
+    /// moves, where atomic stores would be one scalar store each).
+    #[inline(always)]
+    pub fn write_run<const M: usize>(self, slot: usize, values: &[f64], law: usize) {
+        let from: &[f64; M] = values[law..][..M].try_into().expect("M entries");
+        let to: &[AtomicU64; M] = self.0[slot..][..M].try_into().expect("M slots");
+        // SAFETY: as in `write`, for `M` slots; `from` is a plain slice, so the two do not overlap.
+        unsafe { std::ptr::copy_nonoverlapping(from.as_ptr(), to.as_ptr().cast::<f64>().cast_mut(), M) }
+    }
+
+    /// Loads slots `slot..slot + M` into entries `at..at + M` of `out`: one run of a generated
+    /// graph's `τ` or `ȧ` ([`IoCode`]), a copy of constant length.
+    #[inline(always)]
+    pub fn read_run<const M: usize>(self, slot: usize, out: &mut [f64], at: usize) {
+        let to: &mut [f64; M] = (&mut out[at..][..M]).try_into().expect("M entries");
+        let from: &[AtomicU64; M] = self.0[slot..][..M].try_into().expect("M slots");
+        // SAFETY: as in `read`, for `M` slots; `out` is a plain slice of its own.
+        unsafe { std::ptr::copy_nonoverlapping(from.as_ptr().cast::<f64>(), to.as_mut_ptr(), M) }
     }
 }
 
@@ -210,29 +233,11 @@ impl IoRun {
     }
 }
 
-/// Stores entries `law..law + N` of `values` into slots `slot..slot + N`: one run of a
-/// generated graph's per-cycle inputs ([`IoCode`]), unrolled with constant bounds.
-#[inline(always)]
-pub fn store_run<const N: usize>(arena: &[AtomicU64], slot: usize, values: &[f64], law: usize) {
-    for i in 0..N {
-        store(&arena[slot + i], values[law + i]);
-    }
-}
-
-/// Loads slots `slot..slot + N` into entries `at..at + N` of `out`: one run of a generated
-/// graph's `τ` ([`IoCode`]), unrolled with constant bounds.
-#[inline(always)]
-pub fn load_run<const N: usize>(arena: &[AtomicU64], slot: usize, out: &mut [f64], at: usize) {
-    for i in 0..N {
-        out[at + i] = load(&arena[slot + i]);
-    }
-}
-
 /// A generated copy of some of the law's inputs into their slots (see [`IoCode`]).
-pub type InputCopy = fn(&[f64], &[AtomicU64]);
+pub type InputCopy = fn(&[f64], TaskArena<'_>);
 
 /// A generated copy of some of the law's outputs out of their slots (see [`IoCode`]).
-pub type OutputCopy = fn(&[AtomicU64], &mut [f64]);
+pub type OutputCopy = fn(TaskArena<'_>, &mut [f64]);
 
 /// A generated graph's copies of what moves every cycle, as straight-line code over its
 /// [`GeneratedGraph::io`] runs: the runs are one segment of the chain long (the state's and
@@ -397,20 +402,20 @@ impl GeneratedGraph {
 
     /// Copies the input into the arena (and the constant outputs), writing only the slots that
     /// change.
-    pub fn scatter(&self, input: &LawInput, arena: &[AtomicU64]) {
+    pub fn scatter(&self, input: &LawInput, arena: TaskArena<'_>) {
         let input = input.as_slice();
         let state = self.layout().gains().start;
         self.store_inputs(0..state, self.io_code.map(|c| c.scatter_state), input, arena);
-        copy_in(self.io_runs(state..input.len()), input, arena, store_if_changed);
-        self.write_constants(arena);
+        copy_in(self.io_runs(state..input.len()), input, arena.slots(), store_if_changed);
+        self.write_constants(arena.slots());
     }
 
     /// Stores the inputs `law` (a block of the law, or blocks) into their slots with the graph's
     /// generated copy of them, or by the runs where it has none.
-    fn store_inputs(&self, law: Range<usize>, generated: Option<InputCopy>, input: &[f64], arena: &[AtomicU64]) {
+    fn store_inputs(&self, law: Range<usize>, generated: Option<InputCopy>, input: &[f64], arena: TaskArena<'_>) {
         match generated {
             Some(copy) => copy(input, arena),
-            None => copy_in(self.io_runs(law), input, arena, store),
+            None => copy_in(self.io_runs(law), input, arena.slots(), store),
         }
     }
 
@@ -420,14 +425,15 @@ impl GeneratedGraph {
         &self,
         outputs: Range<usize>,
         generated: Option<OutputCopy>,
-        arena: &[AtomicU64],
+        arena: TaskArena<'_>,
         out: &mut LawOutput,
     ) {
         match generated {
             Some(copy) => copy(arena, out.as_mut_slice()),
             None => {
                 let nin = self.layout().input_len();
-                copy_out(self.io_runs(nin + outputs.start..nin + outputs.end), nin, arena, out.as_mut_slice());
+                let runs = self.io_runs(nin + outputs.start..nin + outputs.end);
+                copy_out(runs, nin, arena.slots(), out.as_mut_slice());
             }
         }
     }
@@ -446,14 +452,14 @@ impl GeneratedGraph {
     /// start it with bits no finite gain has, e.g. NaN's). The gains' slots then stay in the
     /// other cores' caches, and the caller compares one block of bits (a `memcmp`) instead of
     /// loading every slot.
-    pub fn scatter_cycle(&self, input: &LawInput, arena: &[AtomicU64], gains: &mut [u64], resident: bool) {
+    pub fn scatter_cycle(&self, input: &LawInput, arena: TaskArena<'_>, gains: &mut [u64], resident: bool) {
         let layout = self.layout();
         let input = input.as_slice();
         let Range { start: state, end: estimates } = layout.gains();
         self.store_inputs(0..state, self.io_code.map(|c| c.scatter_state), input, arena);
         let given: &[u64] = bytemuck::cast_slice(&input[state..estimates]);
         if given != &*gains {
-            copy_in(self.io_runs(state..estimates), input, arena, store_if_changed);
+            copy_in(self.io_runs(state..estimates), input, arena.slots(), store_if_changed);
             gains.copy_from_slice(given);
         }
         if !resident {
@@ -462,24 +468,24 @@ impl GeneratedGraph {
     }
 
     /// Copies the outputs out of the arena.
-    pub fn gather(&self, arena: &[AtomicU64], out: &mut LawOutput) {
+    pub fn gather(&self, arena: TaskArena<'_>, out: &mut LawOutput) {
         self.gather_tau(arena, out);
         let rates = self.dof..self.layout().output_len();
         self.load_outputs(rates, self.io_code.map(|c| c.gather_a_dot), arena, out);
     }
 
     /// Copies only `τ` out of the arena (the rest of `out` is left as it was).
-    pub fn gather_tau(&self, arena: &[AtomicU64], out: &mut LawOutput) {
+    pub fn gather_tau(&self, arena: TaskArena<'_>, out: &mut LawOutput) {
         self.load_outputs(0..self.dof, self.io_code.map(|c| c.gather_tau), arena, out);
     }
 
     /// Runs every task in table order on one thread: one control cycle.
     pub fn run_serial(&self, arena: &mut [AtomicU64], input: &LawInput, out: &mut LawOutput) {
-        self.scatter(input, arena);
+        self.scatter(input, TaskArena::exclusive(arena));
         for task in self.tasks {
             task.call(arena);
         }
-        self.gather(arena, out);
+        self.gather(TaskArena::exclusive(arena), out);
     }
 
     /// The graph for the scheduler, with each task weighted by `cost(task index)`.

@@ -194,14 +194,14 @@ fn copies_ns(
     graph: &GeneratedGraph,
     input: &LawInput,
     resident: bool,
-    gather: fn(&GeneratedGraph, &[AtomicU64], &mut LawOutput),
+    gather: fn(&GeneratedGraph, TaskArena<'_>, &mut LawOutput),
 ) -> f64 {
-    let arena = graph.new_arena();
+    let mut arena = graph.new_arena();
     let mut out = LawOutput::zeros(graph.dof);
     let mut gains = vec![u64::MAX; graph.layout().gains().len()];
     median_ns(|| {
-        graph.scatter_cycle(black_box(input), &arena, &mut gains, resident);
-        gather(graph, &arena, &mut out);
+        graph.scatter_cycle(black_box(input), TaskArena::exclusive(&mut arena), &mut gains, resident);
+        gather(graph, TaskArena::exclusive(&mut arena), &mut out);
         black_box(&out);
     })
 }

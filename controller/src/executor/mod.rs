@@ -17,15 +17,16 @@
 //!   list. Completion counters hold the cycle a task last completed (Release after the task,
 //!   Acquire before use), so they only grow and are never reset. The hot path neither locks,
 //!   allocates nor makes syscalls (see [`Wait`] for the bounded spin and its back-off).
-//! - **Safety.** The arena is a slice of `AtomicU64`; the caller's copies in and out are
-//!   atomic, the tasks read and write their slots as plain memory (a
-//!   [`TaskArena`](crate::taskgraph::TaskArena): 10 % fewer instructions, see
-//!   [`taskgraph`](crate::taskgraph)). That is sound because no two threads race on a slot,
-//!   which is proven at construction: every slot has one writer and every task reads only
-//!   what its ancestors write (module `proof`, which runs each task on poisoned arenas; the
-//!   graph's [`StraightLine`](crate::taskgraph::StraightLine) promise makes that cover every
-//!   access), the estimates' readers come after their host (module `resident`), and the
-//!   schedule places every task once in orders that cannot deadlock (module `plan`). The one
+//! - **Safety.** The arena is a slice of `AtomicU64`; the tasks, and the caller's generated
+//!   copies in and out between cycles, read and write their slots as plain memory (a
+//!   [`TaskArena`](crate::taskgraph::TaskArena): 10 % fewer instructions in the tasks, vector
+//!   moves in the copies, see [`taskgraph`](crate::taskgraph)). That is sound because no two
+//!   threads race on a slot, which is proven at construction: every slot has one writer and
+//!   every task reads only what its ancestors write (module `proof`, which runs each task on
+//!   poisoned arenas; the graph's [`StraightLine`](crate::taskgraph::StraightLine) promise
+//!   makes that cover every access), the estimates' readers come after their host (module
+//!   `resident`), and the schedule places every task once in orders that cannot deadlock
+//!   (module `plan`). The one
 //!   `unsafe` is `Shared::task_arena` (`deny(unsafe_code)` elsewhere), whose comment gives the
 //!   argument. Once a task has panicked, nothing reads or writes the arena until the executor
 //!   is dropped (a helper may still be inside a task). Given that, each cycle's result
@@ -256,7 +257,7 @@ impl Executor {
     /// [`ExecutorError::WorkerPanicked`] if a task panicked, in this cycle or an earlier one.
     pub fn step(&mut self, input: &LawInput, out: &mut LawOutput) -> Result<(), ExecutorError> {
         let stamps = self.cycle(input, out, None)?;
-        self.graph.gather(self.shared.arena(), out);
+        self.graph.gather(self.shared.task_arena(), out);
         self.account(stamps);
         Ok(())
     }
@@ -275,7 +276,7 @@ impl Executor {
             return Err(ExecutorError::NotResident);
         }
         let stamps = self.cycle(input, out, Some(tick))?;
-        self.graph.gather_tau(self.shared.arena(), out);
+        self.graph.gather_tau(self.shared.task_arena(), out);
         self.account(stamps);
         Ok(())
     }
@@ -302,7 +303,7 @@ impl Executor {
         let started = self.monitor.is_some().then(Instant::now);
         let begin = self.profiling.then(|| shared.clocks.now_ns());
         let cycle = self.cycle + 1;
-        self.graph.scatter_cycle(input, shared.arena(), &mut self.gains, shared.resident.is_some());
+        self.graph.scatter_cycle(input, shared.task_arena(), &mut self.gains, shared.resident.is_some());
         if let Some(resident) = &shared.resident {
             resident.publish(tick);
         }
