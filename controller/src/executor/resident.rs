@@ -90,12 +90,16 @@ impl Resident {
     }
 
     /// Publishes the tick of the next cycle, `None` for one that leaves the estimates alone
-    /// (before the cycle's Release).
+    /// (before the cycle's Release). A control loop's tick is the same every cycle: its line
+    /// is then not written, and stays in the helpers' caches.
     pub(crate) fn publish(&self, tick: Option<Tick>) {
         let t = tick.unwrap_or(Tick { dt: 0.0, integrate: false, adapt: false });
         let flags = u64::from(t.integrate) | u64::from(t.adapt) << 1 | u64::from(tick.is_some()) << 2;
-        self.tick[0].store(t.dt.to_bits(), Ordering::Relaxed);
-        self.tick[1].store(flags, Ordering::Relaxed);
+        for (word, bits) in self.tick.iter().zip([t.dt.to_bits(), flags]) {
+            if word.load(Ordering::Relaxed) != bits {
+                word.store(bits, Ordering::Relaxed);
+            }
+        }
     }
 
     /// The tick of the current cycle (after the cycle's Acquire).
