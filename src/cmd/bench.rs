@@ -901,14 +901,29 @@ struct Auto {
 
 /// Picks the fastest configuration by median (all timed in the same interleaved rounds); an
 /// executor configuration only if it beats the kernel's median by 2 %, its p99, and its
-/// median in every round.
+/// median in every round ([`beats_kernel`]). The fastest that does is chosen, not only the
+/// fastest by median: a faster median with one slow round must not hide a configuration that
+/// wins every round.
 fn auto(measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> {
     let kernel = &measured[0];
-    let best = measured[1..]
-        .iter()
-        .min_by(|a, b| a.latency.median_ns.total_cmp(&b.latency.median_ns))
-        .ok_or("no executor configuration was measured")?;
-    let k = kernel.latency.median_ns;
+    let by_median = |a: &&Measured, b: &&Measured| a.latency.median_ns.total_cmp(&b.latency.median_ns);
+    let best = measured[1..].iter().min_by(by_median).ok_or("no executor configuration was measured")?;
+    let (k, kp) = (kernel.latency.median_ns, kernel.latency.p99_ns);
+    if let Some(win) = measured[1..].iter().filter(|m| beats_kernel(m, kernel)).min_by(by_median) {
+        let (cm, cp) = (win.latency.median_ns, win.latency.p99_ns);
+        let mut reason = format!(
+            "{} is {:.2}x faster than the fused kernel: {cm:.0} ns against {k:.0} ns median, p99 {cp:.0} against {kp:.0} ns, faster in each of {ROUNDS} interleaved rounds",
+            win.name,
+            k / cm
+        );
+        if win.name != best.name {
+            reason += &format!(
+                " ({} had the lower median, {:.0} ns, but not in every round or not at the p99)",
+                best.name, best.latency.median_ns
+            );
+        }
+        return Ok(Auto { choice: win.name.clone(), reason });
+    }
     if best.latency.median_ns >= k {
         let serial =
             measured[1..].iter().filter(|m| m.threads == 1).map(|m| m.latency.median_ns).fold(f64::MAX, f64::min);
@@ -916,10 +931,7 @@ fn auto(measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> 
             "the fused serial kernel ({k:.0} ns median) is the fastest configuration on this machine: running the law as separate tasks through the arena costs {:.2}x the fused code on one core",
             serial / k
         );
-        let parallel = measured[1..]
-            .iter()
-            .filter(|m| m.threads > 1)
-            .min_by(|a, b| a.latency.median_ns.total_cmp(&b.latency.median_ns));
+        let parallel = measured[1..].iter().filter(|m| m.threads > 1).min_by(by_median);
         if let Some(p) = parallel {
             reason += &format!(
                 ", and the best parallel one, {} ({:.0} ns, {:.2}x the kernel's time, the model predicted {:.0} ns), waits {} times per cycle for another core at {handoff_ns:.0} ns a hand-off, and pulls every scalar it shares across cores: the communication costs more than splitting the work saves",
@@ -933,25 +945,22 @@ fn auto(measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> 
         return Ok(Auto { choice: "kernel".into(), reason });
     }
     let [lo, _] = best.speedup_range;
-    let (cm, cp, kp) = (best.latency.median_ns, best.latency.p99_ns, kernel.latency.p99_ns);
-    if cm < 0.98 * k && cp <= kp && lo > 1.0 {
-        Ok(Auto {
-            choice: best.name.clone(),
-            reason: format!(
-                "{} is {:.2}x faster than the fused kernel: {cm:.0} ns against {k:.0} ns median, p99 {cp:.0} against {kp:.0} ns, faster in each of {ROUNDS} interleaved rounds",
-                best.name,
-                k / cm
-            ),
-        })
-    } else {
-        Ok(Auto {
-            choice: "kernel".into(),
-            reason: format!(
-                "{} is the fastest executor configuration ({cm:.0} ns against {k:.0} ns median, p99 {cp:.0} against {kp:.0} ns, {lo:.2}x in its worst of {ROUNDS} interleaved rounds) but not faster in every round, or by 2 %, or at the p99: the gain is within the noise, so the fused serial kernel",
-                best.name
-            ),
-        })
-    }
+    let (cm, cp) = (best.latency.median_ns, best.latency.p99_ns);
+    Ok(Auto {
+        choice: "kernel".into(),
+        reason: format!(
+            "{} is the fastest executor configuration ({cm:.0} ns against {k:.0} ns median, p99 {cp:.0} against {kp:.0} ns, {lo:.2}x in its worst of {ROUNDS} interleaved rounds) but not faster in every round, or by 2 %, or at the p99, and no other configuration is: the gain is within the noise, so the fused serial kernel",
+            best.name
+        ),
+    })
+}
+
+/// Whether `m` beats the fused kernel as `--auto` asks: its median 2 % below the kernel's, its
+/// p99 no higher, and faster in every interleaved round.
+fn beats_kernel(m: &Measured, kernel: &Measured) -> bool {
+    m.latency.median_ns < 0.98 * kernel.latency.median_ns
+        && m.latency.p99_ns <= kernel.latency.p99_ns
+        && m.speedup_range[0] > 1.0
 }
 
 /// One robot of the scale-up.
@@ -1421,7 +1430,55 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
 mod tests {
     use std::time::Duration;
 
-    use super::{Pool, data_bound, sync_bound};
+    use arcgen_controller::executor::LatencyStats;
+
+    use super::{Measured, Pool, auto, data_bound, sync_bound};
+
+    /// A timed configuration with the figures `--auto` reads.
+    fn measured(name: &str, threads: usize, median_ns: f64, p99_ns: f64, worst_round: f64) -> Measured {
+        let latency =
+            LatencyStats { cycles: 1000, median_ns, p99_ns, p999_ns: p99_ns, max_ns: p99_ns, mean_ns: median_ns };
+        Measured {
+            name: name.into(),
+            kind: "executor",
+            preset: None,
+            workers: threads,
+            comm: None,
+            threads,
+            handoffs: 2,
+            pinned: Vec::new(),
+            schedule_ns: None,
+            predicted_ns: None,
+            latency,
+            deadline_misses: 0,
+            speedup: 1000.0 / median_ns,
+            speedup_range: [worst_round, 1.5],
+            profile: None,
+        }
+    }
+
+    /// `--auto` takes the fastest configuration that wins every round and the p99, not only
+    /// the fastest median; with none, the kernel.
+    #[test]
+    fn auto_picks_the_fastest_configuration_that_beats_the_kernel_everywhere() {
+        let kernel = || measured("kernel", 1, 1000.0, 1500.0, 1.0);
+        let one_slow_round = || measured("split a", 2, 800.0, 1400.0, 0.7);
+        let steady = || measured("split b", 2, 850.0, 1300.0, 1.1);
+        let tail = || measured("split c", 2, 820.0, 1600.0, 1.2);
+        let within_noise = || measured("split d", 2, 990.0, 1400.0, 1.01);
+        let chosen = auto(&[kernel(), one_slow_round(), steady(), tail()], 100.0).unwrap();
+        assert_eq!(chosen.choice, "split b");
+        assert!(chosen.reason.contains("split a had the lower median"), "{}", chosen.reason);
+        let alone = auto(&[kernel(), steady()], 100.0).unwrap();
+        assert_eq!(alone.choice, "split b");
+        assert!(!alone.reason.contains("lower median"), "{}", alone.reason);
+        let none = auto(&[kernel(), one_slow_round(), tail(), within_noise()], 100.0).unwrap();
+        assert_eq!(none.choice, "kernel");
+        assert!(none.reason.contains("no other configuration is"), "{}", none.reason);
+        let slower = auto(&[kernel(), measured("M=1", 1, 1100.0, 1600.0, 0.9)], 100.0).unwrap();
+        assert_eq!(slower.choice, "kernel");
+        assert!(slower.reason.contains("is the fastest configuration on this machine"), "{}", slower.reason);
+    }
 
     #[test]
     fn bounds_have_their_limits() {
