@@ -946,11 +946,22 @@ fn auto(measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> 
     }
     let [lo, _] = best.speedup_range;
     let (cm, cp) = (best.latency.median_ns, best.latency.p99_ns);
+    let mut short = Vec::new();
+    if cm >= 0.98 * k {
+        short.push("its median is within 2 % of the kernel's".to_string());
+    }
+    if lo <= 1.0 {
+        short.push(format!("it was {lo:.2}x the kernel's speed in its worst of {ROUNDS} interleaved rounds"));
+    }
+    if cp > kp {
+        short.push(format!("its p99 is {:.2}x the kernel's", cp / kp));
+    }
     Ok(Auto {
         choice: "kernel".into(),
         reason: format!(
-            "{} is the fastest executor configuration ({cm:.0} ns against {k:.0} ns median, p99 {cp:.0} against {kp:.0} ns, {lo:.2}x in its worst of {ROUNDS} interleaved rounds) but not faster in every round, or by 2 %, or at the p99, and no other configuration is: the gain is within the noise, so the fused serial kernel",
-            best.name
+            "{} is the fastest executor configuration ({cm:.0} ns against {k:.0} ns median, p99 {cp:.0} against {kp:.0} ns), but {}, and no other configuration beats the kernel in every round, by 2 % and at the p99: so the fused serial kernel",
+            best.name,
+            short.join(" and ")
         ),
     })
 }
@@ -1474,7 +1485,11 @@ mod tests {
         assert!(!alone.reason.contains("lower median"), "{}", alone.reason);
         let none = auto(&[kernel(), one_slow_round(), tail(), within_noise()], 100.0).unwrap();
         assert_eq!(none.choice, "kernel");
-        assert!(none.reason.contains("no other configuration is"), "{}", none.reason);
+        assert!(none.reason.contains("split a is the fastest"), "{}", none.reason);
+        assert!(none.reason.contains("0.70x the kernel's speed in its worst"), "{}", none.reason);
+        let tail_only = auto(&[kernel(), tail()], 100.0).unwrap();
+        assert_eq!(tail_only.choice, "kernel");
+        assert!(tail_only.reason.ends_with("but its p99 is 1.07x the kernel's, and no other configuration beats the kernel in every round, by 2 % and at the p99: so the fused serial kernel"), "{}", tail_only.reason);
         let slower = auto(&[kernel(), measured("M=1", 1, 1100.0, 1600.0, 0.9)], 100.0).unwrap();
         assert_eq!(slower.choice, "kernel");
         assert!(slower.reason.contains("is the fastest configuration on this machine"), "{}", slower.reason);
