@@ -7,9 +7,9 @@
 use std::time::Duration;
 
 use arcgen_controller::executor::{
-    CALIBRATION_FORMAT, Calibration, CalibrationError, Config, DeadlineMonitor, Executor, ExecutorError, FalseSharing,
-    LatencyStats, MAX_TIME_NS, MAX_TIMED_CORES, Pin, Prediction, TaskIo, Wait, WorkerPrediction, false_sharing,
-    predicted_breakdown, predicted_breakdown_at, predicted_cycle, task_io,
+    CALIBRATION_FORMAT, Calibration, CalibrationError, Config, CopyCosts, DeadlineMonitor, Executor, ExecutorError,
+    FalseSharing, LatencyStats, MAX_TIME_NS, MAX_TIMED_CORES, Pin, Prediction, TaskIo, Wait, WorkerPrediction,
+    false_sharing, predicted_breakdown, predicted_breakdown_at, predicted_breakdown_with, predicted_cycle, task_io,
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput};
 use arcgen_controller::schedule::{CommModel, Edge, Schedule, Slot, Task, TaskGraph};
@@ -533,6 +533,15 @@ fn the_cost_model_replays_the_orders_with_fork_join_and_hand_offs() {
     let caller_slow = predicted_breakdown_at(&g, &s, &comm, &[], &[2.0]).unwrap();
     assert_eq!((caller_slow.cycle, caller_slow.workers[0].run, caller_slow.workers[1].wait), (255, 60, 20));
     assert_eq!(predicted_breakdown_at(&g, &s, &comm, &[], &[]), predicted_breakdown(&g, &s, &comm, &[]));
+    // The caller's copies at their own cost: writing c's 4 inputs at 2 a scalar (8: the caller
+    // starts at 8, the helper at 108, a's flag seen at 118; c pulls its inputs and a's 3
+    // scalars at the hand-off's 10 each and ends at 193), reading its 2 outputs at 3 (6,
+    // after seeing c's end at 293).
+    let copies = CopyCosts { scatter: 2, gather: 3 };
+    let cheap = predicted_breakdown_with(&g, &s, &comm, copies, &io, &[]).unwrap();
+    assert_eq!((cheap.cycle, cheap.inputs, cheap.outputs, cheap.workers[1].start), (299, 8, 6, 108));
+    let same = predicted_breakdown_with(&g, &s, &comm, CopyCosts::same_as(&comm), &io, &[]);
+    assert_eq!(same, predicted_breakdown(&g, &s, &comm, &io));
 }
 
 #[test]
@@ -598,6 +607,14 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
     assert_eq!(costs.len(), 4);
     let comm = cal.comm_model_ps();
     assert_eq!(comm.latency, (cal.handoff.latency_ns * 1000.0).round() as u64);
+    // The caller's copies are measured apart; a file without them charges the hand-off's cost.
+    let (copy_in, copy_out) = (cal.handoff.copy_in_ns.unwrap(), cal.handoff.copy_out_ns.unwrap());
+    assert!(copy_in.is_finite() && copy_in >= 0.0 && copy_out.is_finite() && copy_out >= 0.0, "{:?}", cal.handoff);
+    let ps = |ns: f64| (ns * 1000.0).round() as u64;
+    assert_eq!(cal.copy_costs_ps(), CopyCosts { scatter: ps(copy_in), gather: ps(copy_out) });
+    let mut old = cal.clone();
+    (old.handoff.copy_in_ns, old.handoff.copy_out_ns) = (None, None);
+    assert_eq!(old.copy_costs_ps(), CopyCosts::same_as(&comm));
     // No task of the toy hosts an update: its resident costs are the plain ones, until one
     // task has a time with the update, which then counts for it alone (scaled alike).
     assert!(cal.presets[0].tasks.iter().all(|t| t.resident_ns.is_none()), "{:?}", cal.presets[0]);
@@ -662,6 +679,11 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
     negative.write(&path).unwrap();
     let e = Calibration::read(&path).unwrap_err().to_string();
     assert!(e.contains(&format!("test: task `{}` resident_ns is -2 ns", good.presets[0].tasks[3].name)), "{e}");
+    let mut copies = good.clone();
+    copies.handoff.copy_out_ns = Some(-0.5);
+    copies.write(&path).unwrap();
+    let e = Calibration::read(&path).unwrap_err().to_string();
+    assert!(e.contains("handoff.copy_out_ns is -0.5 ns, not a measured time"), "{e}");
     let mut zero = good.clone();
     zero.presets[0].tasks.iter_mut().for_each(|t| t.median_ns = 0.0);
     zero.write(&path).unwrap();

@@ -20,8 +20,8 @@ use arcgen::robots::GeneratedKernel;
 use arcgen::robots::{BUILT, BuiltRobot};
 use arcgen_controller::control::{Adaptation, AdaptiveController, Controller, Desired, Remedy, Tick};
 use arcgen_controller::executor::{
-    Calibration, Config, CycleProfile, DeadlineMonitor, Executor, ExecutorError, LatencyStats, Machine, Pin,
-    Prediction, TaskIo, Wait, median, pin_current_thread, predicted_breakdown_at, task_io,
+    Calibration, Config, CopyCosts, CycleProfile, DeadlineMonitor, Executor, ExecutorError, LatencyStats, Machine, Pin,
+    Prediction, TaskIo, Wait, median, pin_current_thread, predicted_breakdown_with, task_io,
 };
 use arcgen_controller::law::{InputBlock, LawInput, LawOutput, slotine_li};
 use arcgen_controller::sample::{control_stream, rng};
@@ -232,7 +232,8 @@ impl Setup {
         let (costs, io_ns) = preset_costs(cal, self.graph, self.resident)?;
         let tg = self.graph.task_graph_with(|i| costs[i])?;
         let slowdown = cal.worker_slowdowns(self.workers);
-        let prediction = predicted_breakdown_at(&tg, &self.schedule, &cal.comm_model_ps(), &self.io, &slowdown)
+        let (comm, copies) = (cal.comm_model_ps(), cal.copy_costs_ps());
+        let prediction = predicted_breakdown_with(&tg, &self.schedule, &comm, copies, &self.io, &slowdown)
             .ok_or("the schedule deadlocks")?;
         Ok((io_ns + prediction.cycle as f64 / 1000.0, prediction))
     }
@@ -266,6 +267,9 @@ struct RoundCalibration {
     core_kernel_ns: Vec<f64>,
     handoff_ns: f64,
     per_scalar_ns: f64,
+    /// The caller's copies into and out of a helper's lines, per scalar (`Handoff::copy_in_ns`).
+    copy_in_ns: Option<f64>,
+    copy_out_ns: Option<f64>,
     presets: Vec<RoundPreset>,
 }
 
@@ -283,6 +287,8 @@ impl RoundCalibration {
             core_kernel_ns: cal.core_kernel_ns.clone(),
             handoff_ns: cal.handoff.latency_ns,
             per_scalar_ns: cal.handoff.per_scalar_ns,
+            copy_in_ns: cal.handoff.copy_in_ns,
+            copy_out_ns: cal.handoff.copy_out_ns,
             presets: cal
                 .presets
                 .iter()
@@ -734,7 +740,7 @@ impl Bench<'_> {
 /// The configurations of `built` on 1 and `workers` processors: M = 1 per preset, and per
 /// preset and M ≥ 2 a DF/IHS schedule without and with the measured communication cost.
 fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64) -> Result<Vec<Setup>, Box<dyn Error>> {
-    let aware = cal.comm_model_ps();
+    let (aware, copies) = (cal.comm_model_ps(), cal.copy_costs_ps());
     let mut graphs = Vec::new();
     for &graph in built.graphs {
         let (costs, io_ns) = preset_costs(cal, graph, false)?;
@@ -757,7 +763,7 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                 let mut schedule =
                     if m == 1 { cp_misf(tg, 1, &model) } else { df_ihs(tg, m, &model, Budget::nodes(budget)).schedule };
                 schedule.validate(tg, &model)?;
-                let mut prediction = predicted_breakdown_at(tg, &schedule, &aware, io, &slowdown)
+                let mut prediction = predicted_breakdown_with(tg, &schedule, &aware, copies, io, &slowdown)
                     .ok_or("the scheduler's schedule deadlocks")?;
                 if comm == "aware" {
                     // DF/IHS charges communication as an arrival delay only, which is optimistic
@@ -765,7 +771,8 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
                     // hand-offs that the executor pays for on the consumer's side. Keep the
                     // split only if the executor's own model says it beats one worker.
                     let one = serial(tg, m);
-                    let alone = predicted_breakdown_at(tg, &one, &aware, io, &[]).ok_or("one worker deadlocks")?;
+                    let alone =
+                        predicted_breakdown_with(tg, &one, &aware, copies, io, &[]).ok_or("one worker deadlocks")?;
                     if alone.cycle < prediction.cycle {
                         (schedule, prediction) = (one, alone);
                     }
@@ -792,18 +799,20 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
             let resident_io: Vec<TaskIo> = io.iter().map(|t| t.resident()).collect();
             let mut whole = Vec::new();
             if m == 2 {
-                for (split, schedule, predicted) in link_splits(graph, tg, &aware, io, &slowdown) {
+                for (split, schedule, predicted) in link_splits(graph, tg, &aware, copies, io, &slowdown) {
                     let name = format!("M=2 links 1-{split} | {}-{}", split + 1, graph.dof);
                     whole.push((name, schedule, predicted, false));
                 }
-                for (split, schedule, predicted) in link_splits(graph, resident_tg, &aware, &resident_io, &slowdown) {
+                for (split, schedule, predicted) in
+                    link_splits(graph, resident_tg, &aware, copies, &resident_io, &slowdown)
+                {
                     let name = format!("M=2 links resident 1-{split} | {}-{}", split + 1, graph.dof);
                     whole.push((name, schedule, predicted, true));
                 }
             }
             if graph.preset == "links" && m == 1 {
                 let one = serial(resident_tg, 1);
-                if let Some(p) = predicted_breakdown_at(resident_tg, &one, &aware, &resident_io, &[]) {
+                if let Some(p) = predicted_breakdown_with(resident_tg, &one, &aware, copies, &resident_io, &[]) {
                     whole.push(("M=1 links resident".to_string(), one, p, true));
                 }
             }
@@ -829,11 +838,12 @@ fn setups(built: &BuiltRobot, cal: &Calibration, workers: &[usize], budget: u64)
 
 /// For the whole-link cut, every split of the chain between two workers (the caller owns
 /// links `1..=split`), ascending, with its schedule and the executor's model of it under
-/// `comm`, worker `p`'s task costs times `slowdown[p]`; empty for other cuts.
+/// `comm` and `copies`, worker `p`'s task costs times `slowdown[p]`; empty for other cuts.
 fn link_splits(
     graph: &GeneratedGraph,
     tg: &TaskGraph,
     comm: &CommModel,
+    copies: CopyCosts,
     io: &[TaskIo],
     slowdown: &[f64],
 ) -> Vec<(usize, Schedule, Prediction)> {
@@ -842,7 +852,7 @@ fn link_splits(
         .into_iter()
         .filter_map(|split| {
             let schedule = from_lists(tg, &graph.link_lists(&[split])?, comm)?;
-            let prediction = predicted_breakdown_at(tg, &schedule, comm, io, slowdown)?;
+            let prediction = predicted_breakdown_with(tg, &schedule, comm, copies, io, slowdown)?;
             Some((split, schedule, prediction))
         })
         .collect()
@@ -850,8 +860,14 @@ fn link_splits(
 
 /// The model's shortest cycle over every split of [`link_splits`] with cores of one speed, ps;
 /// `None` without splits.
-fn best_link_split_ps(graph: &GeneratedGraph, tg: &TaskGraph, comm: &CommModel, io: &[TaskIo]) -> Option<u64> {
-    link_splits(graph, tg, comm, io, &[]).iter().map(|(_, _, p)| p.cycle).min()
+fn best_link_split_ps(
+    graph: &GeneratedGraph,
+    tg: &TaskGraph,
+    comm: &CommModel,
+    copies: CopyCosts,
+    io: &[TaskIo],
+) -> Option<u64> {
+    link_splits(graph, tg, comm, copies, io, &[]).iter().map(|(_, _, p)| p.cycle).min()
 }
 
 /// `setups` with each group of splits cut down to the one the model predicts fastest (the
@@ -890,6 +906,14 @@ fn model_pick(setups: &[Setup], members: &[usize]) -> usize {
 fn inputs(built: &BuiltRobot) -> Result<Vec<LawInput>, Box<dyn Error>> {
     let robot = built.robot()?;
     Ok(control_stream(&mut rng(1), &robot, 64))
+}
+
+/// The caller's copy costs of a hand-off measurement, as `bench` and `calibrate` print them.
+pub fn copy_costs(h: &arcgen_controller::executor::Handoff) -> String {
+    match (h.copy_in_ns, h.copy_out_ns) {
+        (Some(i), Some(o)) => format!("{i:.2} ns per scalar in, {o:.2} out"),
+        _ => "not measured (the per-scalar cost stands in)".to_string(),
+    }
 }
 
 /// The figures of `--auto`.
@@ -1065,7 +1089,7 @@ fn scale_up(bench: &Bench, budget: u64) -> Result<Vec<ScalePoint>, Box<dyn Error
                 for (resident, io) in [(false, io), (true, resident_io)] {
                     let (costs, io_ns) = preset_costs(cal, graph, resident)?;
                     let tg = graph.task_graph_with(|i| costs[i])?;
-                    if let Some(ps) = best_link_split_ps(graph, &tg, &bare, io) {
+                    if let Some(ps) = best_link_split_ps(graph, &tg, &bare, cal.copy_costs_ps(), io) {
                         let ns = io_ns + ps as f64 / 1000.0 + bench.clock_ns;
                         best = Some(best.map_or(ns, |b| b.min(ns)));
                     }
@@ -1305,10 +1329,11 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     )?;
     writeln!(
         stdout,
-        "  hand-off ({source}): {:.0} ns one way, {:.2} ns per scalar{}; each sample includes ~{:.0} ns of clock reads",
+        "  hand-off ({source}): {:.0} ns one way, {:.2} ns per scalar{}; the caller's copies of helpers' scalars {}; each sample includes ~{:.0} ns of clock reads",
         cal.handoff.latency_ns,
         cal.handoff.per_scalar_ns,
         if cal.handoff.pinned { "" } else { " (threads not pinned)" },
+        copy_costs(&cal.handoff),
         clock.median_ns
     )?;
     let kernels: Vec<f64> = calibrations.iter().filter_map(|c| c.kernel_ns).collect();

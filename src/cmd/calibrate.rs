@@ -96,12 +96,13 @@ pub fn run(args: Args) -> Result<ExitCode, Box<dyn Error>> {
     let points: Vec<String> = h.round_trips.iter().map(|r| format!("{}: {:.0}", r.scalars, r.ns)).collect();
     writeln!(
         stdout,
-        "  hand-off between cores {}{}: {:.0} ns one way, {:.2} ns per extra scalar (round trips by scalars, ns: {})",
+        "  hand-off between cores {}{}: {:.0} ns one way, {:.2} ns per extra scalar (round trips by scalars, ns: {}); the caller's copies of a helper's scalars {}",
         h.cores.iter().map(usize::to_string).collect::<Vec<_>>().join(" and "),
         if h.pinned { "" } else { " (not pinned)" },
         h.latency_ns,
         h.per_scalar_ns,
-        points.join(", ")
+        points.join(", "),
+        super::bench::copy_costs(h)
     )?;
     if !cal.core_kernel_ns.is_empty() {
         let times: Vec<String> = cal.core_kernel_ns.iter().map(|t| format!("{t:.0}")).collect();

@@ -18,6 +18,7 @@ use super::measure::{
     core_kernel_times_ns, io_time_ns, kernel_time_ns, measure_handoff, resident_io_time_ns, resident_task_times_ns,
     serial_cycle_ns, task_times_ns,
 };
+use super::predict::CopyCosts;
 use crate::law::{LawInput, LawOutput};
 use crate::schedule::CommModel;
 use crate::taskgraph::GeneratedGraph;
@@ -98,6 +99,16 @@ pub struct Handoff {
     pub per_scalar_ns: f64,
     /// The measured points.
     pub round_trips: Vec<RoundTrip>,
+    /// The caller's copy into lines the other core read last (as the executor's scatter writes a
+    /// helper's inputs, in vector moves), until the stores are visible: nanoseconds per scalar
+    /// ([`measure_handoff`]). Absent in files written before stop 33 (the model then charges
+    /// `per_scalar_ns`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub copy_in_ns: Option<f64>,
+    /// The caller's copy out of lines the other core wrote last (as the executor's gather
+    /// reads a helper's outputs), nanoseconds per scalar; absent before stop 33.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub copy_out_ns: Option<f64>,
 }
 
 /// One task's measured time.
@@ -335,6 +346,8 @@ impl Calibration {
             ("handoff.latency_ns".to_string(), c.handoff.latency_ns),
             ("handoff.per_scalar_ns".to_string(), c.handoff.per_scalar_ns),
         ];
+        times.extend(c.handoff.copy_in_ns.map(|t| ("handoff.copy_in_ns".to_string(), t)));
+        times.extend(c.handoff.copy_out_ns.map(|t| ("handoff.copy_out_ns".to_string(), t)));
         times.extend(c.kernel_ns.map(|k| ("kernel_ns".to_string(), k)));
         times.extend(c.core_kernel_ns.iter().enumerate().map(|(w, &k)| (format!("core_kernel_ns[{w}]"), k)));
         for p in &c.presets {
@@ -351,9 +364,10 @@ impl Calibration {
         if let Some((what, value)) = times.iter().find(|(_, v)| !v.is_finite() || *v < 0.0 || *v > MAX_TIME_NS) {
             return Err(CalibrationError::BadTime { path: shown, what: what.clone(), value: *value });
         }
-        // A measured median is never zero: a task, a cycle or a hand-off takes some time.
-        let zero =
-            times.iter().find(|(what, v)| *v == 0.0 && !what.ends_with("per_scalar_ns") && !what.ends_with("io_ns"));
+        // A measured median is never zero: a task, a cycle or a hand-off takes some time (a
+        // per-scalar slope can be).
+        let per_scalar = |what: &str| what.ends_with("per_scalar_ns") || what.starts_with("handoff.copy_");
+        let zero = times.iter().find(|(what, v)| *v == 0.0 && !per_scalar(what) && !what.ends_with("io_ns"));
         if let Some((what, value)) = zero {
             return Err(CalibrationError::BadTime { path: shown, what: what.clone(), value: *value });
         }
@@ -448,5 +462,13 @@ impl Calibration {
             latency: (self.handoff.latency_ns * 1000.0).round() as u64,
             per_scalar: (self.handoff.per_scalar_ns * 1000.0).round() as u64,
         }
+    }
+
+    /// The caller's copy costs, picoseconds per scalar, for the executor's model
+    /// ([`predicted_breakdown_with`](super::predicted_breakdown_with)): the measured ones, or
+    /// the hand-off's per-scalar cost in files that lack them.
+    pub fn copy_costs_ps(&self) -> CopyCosts {
+        let ps = |ns: Option<f64>| (ns.unwrap_or(self.handoff.per_scalar_ns) * 1000.0).round() as u64;
+        CopyCosts { scatter: ps(self.handoff.copy_in_ns), gather: ps(self.handoff.copy_out_ns) }
     }
 }

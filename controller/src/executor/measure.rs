@@ -293,13 +293,86 @@ pub fn measure_handoff(volumes: &[u32]) -> Handoff {
         (trips, pinned && other)
     });
     let smallest = round_trips.iter().min_by_key(|r| r.scalars).map_or(0.0, |r| r.ns);
+    let (copy_in, copy_out) = measure_copies(&volumes, pair);
     Handoff {
         pinned,
         cores: pair.map(|p| vec![p[0].id, p[1].id]).unwrap_or_default(),
         latency_ns: smallest / 2.0,
         per_scalar_ns: slope(&round_trips).max(0.0),
         round_trips,
+        copy_in_ns: Some(slope(&copy_in).max(0.0)),
+        copy_out_ns: Some(slope(&copy_out).max(0.0)),
     }
+}
+
+/// The caller's side of the executor's copies, timed on the caller (`pair[0]`) while another
+/// thread (`pair[1]`) plays the helper: for each volume `v`, the median time of copying `v`
+/// scalars into lines the helper read in the round before, until the stores are visible (a
+/// `SeqCst` fence: what the cycle's publication waits behind), and of copying `v` scalars out
+/// of lines the helper wrote in that round. Bulk copies, as the generated scatter and gather
+/// make them. Each buffer is behind a mutex that the two threads take in turn (never
+/// contended: the flags order them), which keeps this safe code; the lock is outside the timing.
+fn measure_copies(volumes: &[u32], pair: Option<[core_affinity::CoreId; 2]>) -> (Vec<RoundTrip>, Vec<RoundTrip>) {
+    use std::sync::Mutex;
+    use std::sync::atomic::fence;
+    let largest = volumes.iter().copied().max().unwrap_or(1).max(1) as usize;
+    let (inputs, outputs) = (Mutex::new(vec![0.0f64; largest]), Mutex::new(vec![0.0f64; largest]));
+    let (ping, pong) = (Padded(AtomicU64::new(0)), Padded(AtomicU64::new(0)));
+    let rounds = WARMUP + BATCHES as u64 * ROUNDS;
+    std::thread::scope(|s| {
+        s.spawn(|| {
+            pair.map(|p| core_affinity::set_for_current(p[1]));
+            let mut round = 0;
+            for &v in volumes {
+                for _ in 0..rounds {
+                    round += 1;
+                    PingPong::wait(&ping, round);
+                    if let (Ok(read), Ok(mut written)) = (inputs.lock(), outputs.lock()) {
+                        black_box(read[..v as usize].iter().sum::<f64>());
+                        written[..v as usize].fill(round as f64);
+                    }
+                    pong.store(round, Ordering::Release);
+                }
+            }
+        });
+        let timer = s.spawn(|| {
+            pair.map(|p| core_affinity::set_for_current(p[0]));
+            let (source, mut sink) = (vec![1.0f64; largest], vec![0.0f64; largest]);
+            let (mut copy_in, mut copy_out) = (Vec::new(), Vec::new());
+            let mut round = 0;
+            for &v in volumes {
+                let v_ = v as usize;
+                let (mut ins, mut outs) = (Vec::new(), Vec::new());
+                for r in 0..rounds {
+                    round += 1;
+                    if let Ok(mut to) = inputs.lock() {
+                        let t = Instant::now();
+                        to[..v_].copy_from_slice(&source[..v_]);
+                        fence(Ordering::SeqCst);
+                        ins.push(t.elapsed().as_nanos() as f64);
+                    }
+                    ping.store(round, Ordering::Release);
+                    PingPong::wait(&pong, round);
+                    if let Ok(from) = outputs.lock() {
+                        let t = Instant::now();
+                        sink[..v_].copy_from_slice(&from[..v_]);
+                        fence(Ordering::SeqCst);
+                        outs.push(t.elapsed().as_nanos() as f64);
+                    }
+                    black_box(&sink);
+                    if r < WARMUP {
+                        ins.clear();
+                        outs.clear();
+                    }
+                }
+                copy_in.push(RoundTrip { scalars: v, ns: median(&mut ins) });
+                copy_out.push(RoundTrip { scalars: v, ns: median(&mut outs) });
+            }
+            (copy_in, copy_out)
+        });
+        // Neither side panics: both copy, load, store and spin.
+        timer.join().unwrap_or_default()
+    })
 }
 
 /// Least-squares slope of round-trip time against scalars (0 for fewer than two volumes).

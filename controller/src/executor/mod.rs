@@ -79,7 +79,8 @@ pub use measure::{
     resident_task_times_ns, serial_cycle_ns, task_times_ns,
 };
 pub use predict::{
-    Prediction, TaskIo, WorkerPrediction, predicted_breakdown, predicted_breakdown_at, predicted_cycle, task_io,
+    CopyCosts, Prediction, TaskIo, WorkerPrediction, predicted_breakdown, predicted_breakdown_at,
+    predicted_breakdown_with, predicted_cycle, task_io,
 };
 pub use profile::{CycleProfile, WorkerProfile};
 pub use sharing::{FalseSharing, false_sharing};

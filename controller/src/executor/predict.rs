@@ -13,7 +13,10 @@
 //! hand-offs too: a helper reads its tasks' inputs from the caller's core, and the caller
 //! reads the helpers' outputs back. Before that, the caller writes those inputs into lines the
 //! helper read last cycle, so each write waits for its line to come back (read for
-//! ownership): the same cost per scalar, paid by the caller before it can publish the cycle.
+//! ownership), paid by the caller before it can publish the cycle. The caller's copies are
+//! runs of scalars in vector moves, whose misses overlap, so they have their own per-scalar
+//! costs, measured with such copies ([`CopyCosts`]; at stop 33 on this VM 0.2–0.3 ns a scalar
+//! in the quiet state, where a task's pull costs 1.2–1.8).
 //! Gains (`Λ`, `K_d`, `P`) are the exception: the caller
 //! writes them only when their bits change, which a control loop's do not, so they stay in
 //! the helper's cache and are not charged.
@@ -80,6 +83,26 @@ pub fn task_io(graph: &GeneratedGraph) -> Result<Vec<TaskIo>, ExecutorError> {
         .collect())
 }
 
+/// What the caller's copies of a helper's scalars cost, per scalar, in the graph's cost unit:
+/// writing an input into a line the helper read last cycle (`scatter`, until the write is
+/// visible) and reading an output the helper wrote (`gather`). Measured apart from the
+/// hand-off ([`Calibration::copy_costs_ps`](super::Calibration::copy_costs_ps)), since the
+/// caller copies runs of scalars with vector moves, where a task pulls its scalars one by one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct CopyCosts {
+    /// Per input scalar a helper reads, written by the caller before it publishes the cycle.
+    pub scatter: u64,
+    /// Per output scalar a helper writes, read by the caller at the end of the cycle.
+    pub gather: u64,
+}
+
+impl CopyCosts {
+    /// Both at `comm`'s per-scalar cost, the model's rule before stop 33.
+    pub const fn same_as(comm: &CommModel) -> CopyCosts {
+        CopyCosts { scatter: comm.per_scalar, gather: comm.per_scalar }
+    }
+}
+
 /// The model's account of one cycle ([`predicted_breakdown`]), in the graph's cost unit.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Prediction {
@@ -138,13 +161,29 @@ pub fn predicted_breakdown(
 /// processor (edge volumes, and its inputs but the gains if it runs on a helper); the caller
 /// first pays `comm.per_scalar` for each such input it writes, and the helpers start one
 /// `comm.latency` after that. The caller sees each
-/// helper's end one `comm.latency` later, and then pulls all helpers' outputs. Scattering and
+/// helper's end one `comm.latency` later, and then pulls all helpers' outputs at
+/// `comm.per_scalar` each ([`predicted_breakdown_with`] charges the caller's copies their own
+/// measured costs instead). Scattering and
 /// gathering on the caller's side are not included. `None` if the schedule does not place
 /// every task of `graph` exactly once on its processors, or if its orders deadlock.
 pub fn predicted_breakdown_at(
     graph: &TaskGraph,
     schedule: &Schedule,
     comm: &CommModel,
+    io: &[TaskIo],
+    slowdown: &[f64],
+) -> Option<Prediction> {
+    predicted_breakdown_with(graph, schedule, comm, CopyCosts::same_as(comm), io, slowdown)
+}
+
+/// As [`predicted_breakdown_at`], with the caller's writes of the helpers' inputs and its
+/// reads of their outputs at `copies` per scalar instead of `comm.per_scalar` (the helpers'
+/// own reads of their inputs stay at `comm.per_scalar`).
+pub fn predicted_breakdown_with(
+    graph: &TaskGraph,
+    schedule: &Schedule,
+    comm: &CommModel,
+    copies: CopyCosts,
     io: &[TaskIo],
     slowdown: &[f64],
 ) -> Option<Prediction> {
@@ -161,8 +200,9 @@ pub fn predicted_breakdown_at(
     }
     let io_of = |t: usize| io.get(t).copied().unwrap_or_default();
     let pull = |scalars: u64| scalars.saturating_mul(comm.per_scalar);
-    let helpers_read = (0..n).filter(|&t| proc_of[t] != 0).map(|t| u64::from(io_of(t).inputs - io_of(t).gains)).sum();
-    let inputs = pull(helpers_read);
+    let helpers_read: u64 =
+        (0..n).filter(|&t| proc_of[t] != 0).map(|t| u64::from(io_of(t).inputs - io_of(t).gains)).sum();
+    let inputs = helpers_read.saturating_mul(copies.scatter);
     let lists = schedule.assignment();
     let mut finish: Vec<Option<u64>> = vec![None; n];
     let mut free: Vec<u64> =
@@ -212,6 +252,6 @@ pub fn predicted_breakdown_at(
     }
     let seen = (1..lists.len()).filter(|&p| !lists[p].is_empty()).map(|p| free[p].saturating_add(comm.latency));
     let end = seen.fold(free[0], u64::max);
-    let pulled = pull(outputs.iter().sum());
+    let pulled = outputs.iter().sum::<u64>().saturating_mul(copies.gather);
     Some(Prediction { cycle: end.saturating_add(pulled), workers, join: end - free[0], inputs, outputs: pulled })
 }
