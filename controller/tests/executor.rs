@@ -537,9 +537,17 @@ fn the_cost_model_replays_the_orders_with_fork_join_and_hand_offs() {
     // starts at 8, the helper at 108, a's flag seen at 118; c pulls its inputs and a's 3
     // scalars at the hand-off's 10 each and ends at 193), reading its 2 outputs at 3 (6,
     // after seeing c's end at 293).
-    let copies = CopyCosts { scatter: 2, gather: 3 };
+    let copies = CopyCosts { scatter: 2, gather: 3, scatter_first: 2, gather_first: 3 };
     let cheap = predicted_breakdown_with(&g, &s, &comm, copies, &io, &[]).unwrap();
     assert_eq!((cheap.cycle, cheap.inputs, cheap.outputs, cheap.workers[1].start), (299, 8, 6, 108));
+    // Each helper's first scalar a whole line: 20 + 3 · 2 in (the helper starts at 126, sees
+    // a's flag at 136 and ends at 211), 30 + 3 out after seeing c's end at 311.
+    let lines = CopyCosts { scatter_first: 20, gather_first: 30, ..copies };
+    let lined = predicted_breakdown_with(&g, &s, &comm, lines, &io, &[]).unwrap();
+    assert_eq!((lined.cycle, lined.inputs, lined.outputs, lined.workers[1].start), (344, 26, 33, 126));
+    // Nothing crosses: no copy is charged, not even a first scalar.
+    let alone = predicted_breakdown_with(&g, &schedule(&[&[0, 1, 2]]), &comm, lines, &io, &[]).unwrap();
+    assert_eq!((alone.cycle, alone.inputs, alone.outputs), (35, 0, 0));
     let same = predicted_breakdown_with(&g, &s, &comm, CopyCosts::same_as(&comm), &io, &[]);
     assert_eq!(same, predicted_breakdown(&g, &s, &comm, &io));
 }
@@ -608,12 +616,14 @@ fn calibrations_round_trip_and_are_checked_against_the_graph() {
     let comm = cal.comm_model_ps();
     assert_eq!(comm.latency, (cal.handoff.latency_ns * 1000.0).round() as u64);
     // The caller's copies are measured apart; a file without them charges the hand-off's cost.
-    let (copy_in, copy_out) = (cal.handoff.copy_in_ns.unwrap(), cal.handoff.copy_out_ns.unwrap());
-    assert!(copy_in.is_finite() && copy_in >= 0.0 && copy_out.is_finite() && copy_out >= 0.0, "{:?}", cal.handoff);
-    let ps = |ns: f64| (ns * 1000.0).round() as u64;
-    assert_eq!(cal.copy_costs_ps(), CopyCosts { scatter: ps(copy_in), gather: ps(copy_out) });
+    let h = &cal.handoff;
+    let copies = [h.copy_in_ns, h.copy_out_ns, h.copy_in_first_ns, h.copy_out_first_ns].map(Option::unwrap);
+    assert!(copies.iter().all(|c| c.is_finite() && *c >= 0.0), "{h:?}");
+    let [scatter, gather, scatter_first, gather_first] = copies.map(|ns| (ns * 1000.0).round() as u64);
+    assert_eq!(cal.copy_costs_ps(), CopyCosts { scatter, gather, scatter_first, gather_first });
     let mut old = cal.clone();
     (old.handoff.copy_in_ns, old.handoff.copy_out_ns) = (None, None);
+    (old.handoff.copy_in_first_ns, old.handoff.copy_out_first_ns) = (None, None);
     assert_eq!(old.copy_costs_ps(), CopyCosts::same_as(&comm));
     // No task of the toy hosts an update: its resident costs are the plain ones, until one
     // task has a time with the update, which then counts for it alone (scaled alike).

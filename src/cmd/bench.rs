@@ -911,7 +911,11 @@ fn inputs(built: &BuiltRobot) -> Result<Vec<LawInput>, Box<dyn Error>> {
 /// The caller's copy costs of a hand-off measurement, as `bench` and `calibrate` print them.
 pub fn copy_costs(h: &arcgen_controller::executor::Handoff) -> String {
     match (h.copy_in_ns, h.copy_out_ns) {
-        (Some(i), Some(o)) => format!("{i:.2} ns per scalar in, {o:.2} out"),
+        (Some(i), Some(o)) => format!(
+            "{i:.2} ns per scalar in, {o:.2} out, the first of each {:.0} and {:.0}",
+            h.copy_in_first_ns.unwrap_or(i),
+            h.copy_out_first_ns.unwrap_or(o)
+        ),
         _ => "not measured (the per-scalar cost stands in)".to_string(),
     }
 }

@@ -109,6 +109,13 @@ pub struct Handoff {
     /// reads a helper's outputs), nanoseconds per scalar; absent before stop 33.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub copy_out_ns: Option<f64>,
+    /// The first scalar of such a copy in: one line's whole transfer, nanoseconds (the copy of
+    /// one scalar less an empty one); absent before stop 33 (then `copy_in_ns`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub copy_in_first_ns: Option<f64>,
+    /// The first scalar of a copy out, nanoseconds; absent before stop 33.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub copy_out_first_ns: Option<f64>,
 }
 
 /// One task's measured time.
@@ -348,6 +355,8 @@ impl Calibration {
         ];
         times.extend(c.handoff.copy_in_ns.map(|t| ("handoff.copy_in_ns".to_string(), t)));
         times.extend(c.handoff.copy_out_ns.map(|t| ("handoff.copy_out_ns".to_string(), t)));
+        times.extend(c.handoff.copy_in_first_ns.map(|t| ("handoff.copy_in_first_ns".to_string(), t)));
+        times.extend(c.handoff.copy_out_first_ns.map(|t| ("handoff.copy_out_first_ns".to_string(), t)));
         times.extend(c.kernel_ns.map(|k| ("kernel_ns".to_string(), k)));
         times.extend(c.core_kernel_ns.iter().enumerate().map(|(w, &k)| (format!("core_kernel_ns[{w}]"), k)));
         for p in &c.presets {
@@ -468,7 +477,13 @@ impl Calibration {
     /// ([`predicted_breakdown_with`](super::predicted_breakdown_with)): the measured ones, or
     /// the hand-off's per-scalar cost in files that lack them.
     pub fn copy_costs_ps(&self) -> CopyCosts {
-        let ps = |ns: Option<f64>| (ns.unwrap_or(self.handoff.per_scalar_ns) * 1000.0).round() as u64;
-        CopyCosts { scatter: ps(self.handoff.copy_in_ns), gather: ps(self.handoff.copy_out_ns) }
+        let h = &self.handoff;
+        let ps = |ns: Option<f64>| (ns.unwrap_or(h.per_scalar_ns) * 1000.0).round() as u64;
+        CopyCosts {
+            scatter: ps(h.copy_in_ns),
+            gather: ps(h.copy_out_ns),
+            scatter_first: ps(h.copy_in_first_ns.or(h.copy_in_ns)),
+            gather_first: ps(h.copy_out_first_ns.or(h.copy_out_ns)),
+        }
     }
 }

@@ -293,15 +293,23 @@ pub fn measure_handoff(volumes: &[u32]) -> Handoff {
         (trips, pinned && other)
     });
     let smallest = round_trips.iter().min_by_key(|r| r.scalars).map_or(0.0, |r| r.ns);
-    let (copy_in, copy_out) = measure_copies(&volumes, pair);
+    // The copies' points with an empty copy first: the clock reads and the fence alone.
+    let copy_volumes: Vec<u32> = std::iter::once(0).chain(volumes.iter().copied().filter(|&v| v > 0)).collect();
+    let (copy_in, copy_out) = measure_copies(&copy_volumes, pair);
+    let first = |points: &[RoundTrip]| match points {
+        [empty, one, ..] if one.scalars == 1 => Some((one.ns - empty.ns).max(0.0)),
+        _ => None,
+    };
     Handoff {
         pinned,
         cores: pair.map(|p| vec![p[0].id, p[1].id]).unwrap_or_default(),
         latency_ns: smallest / 2.0,
         per_scalar_ns: slope(&round_trips).max(0.0),
         round_trips,
-        copy_in_ns: Some(slope(&copy_in).max(0.0)),
-        copy_out_ns: Some(slope(&copy_out).max(0.0)),
+        copy_in_ns: Some(slope(&copy_in[1..]).max(0.0)),
+        copy_out_ns: Some(slope(&copy_out[1..]).max(0.0)),
+        copy_in_first_ns: first(&copy_in),
+        copy_out_first_ns: first(&copy_out),
     }
 }
 

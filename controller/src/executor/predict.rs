@@ -16,7 +16,8 @@
 //! ownership), paid by the caller before it can publish the cycle. The caller's copies are
 //! runs of scalars in vector moves, whose misses overlap, so they have their own per-scalar
 //! costs, measured with such copies ([`CopyCosts`]; at stop 33 on this VM 0.2–0.3 ns a scalar
-//! in the quiet state, where a task's pull costs 1.2–1.8).
+//! in the quiet state, where a task's pull costs 1.2–1.8), but each helper's first scalar in
+//! and out is a whole line's transfer that no other miss overlaps (about 30 ns).
 //! Gains (`Λ`, `K_d`, `P`) are the exception: the caller
 //! writes them only when their bits change, which a control loop's do not, so they stay in
 //! the helper's cache and are not charged.
@@ -94,12 +95,35 @@ pub struct CopyCosts {
     pub scatter: u64,
     /// Per output scalar a helper writes, read by the caller at the end of the cycle.
     pub gather: u64,
+    /// The first input scalar of each helper instead of `scatter`: a whole line's transfer,
+    /// which no other miss overlaps.
+    pub scatter_first: u64,
+    /// The first output scalar of each helper instead of `gather`.
+    pub gather_first: u64,
 }
 
 impl CopyCosts {
-    /// Both at `comm`'s per-scalar cost, the model's rule before stop 33.
+    /// Every scalar at `comm`'s per-scalar cost, the model's rule before stop 33.
     pub const fn same_as(comm: &CommModel) -> CopyCosts {
-        CopyCosts { scatter: comm.per_scalar, gather: comm.per_scalar }
+        let s = comm.per_scalar;
+        CopyCosts { scatter: s, gather: s, scatter_first: s, gather_first: s }
+    }
+
+    /// The caller's writes of `scalars` inputs of one helper.
+    fn scatter_of(&self, scalars: u64) -> u64 {
+        Self::run(scalars, self.scatter_first, self.scatter)
+    }
+
+    /// The caller's reads of `scalars` outputs of one helper.
+    fn gather_of(&self, scalars: u64) -> u64 {
+        Self::run(scalars, self.gather_first, self.gather)
+    }
+
+    fn run(scalars: u64, first: u64, rest: u64) -> u64 {
+        match scalars {
+            0 => 0,
+            n => first.saturating_add((n - 1).saturating_mul(rest)),
+        }
     }
 }
 
@@ -200,9 +224,11 @@ pub fn predicted_breakdown_with(
     }
     let io_of = |t: usize| io.get(t).copied().unwrap_or_default();
     let pull = |scalars: u64| scalars.saturating_mul(comm.per_scalar);
-    let helpers_read: u64 =
-        (0..n).filter(|&t| proc_of[t] != 0).map(|t| u64::from(io_of(t).inputs - io_of(t).gains)).sum();
-    let inputs = helpers_read.saturating_mul(copies.scatter);
+    let mut helpers_read = vec![0u64; schedule.procs];
+    for t in (0..n).filter(|&t| proc_of[t] != 0) {
+        helpers_read[proc_of[t]] += u64::from(io_of(t).inputs - io_of(t).gains);
+    }
+    let inputs = helpers_read.iter().map(|&r| copies.scatter_of(r)).fold(0, u64::saturating_add);
     let lists = schedule.assignment();
     let mut finish: Vec<Option<u64>> = vec![None; n];
     let mut free: Vec<u64> =
@@ -252,6 +278,6 @@ pub fn predicted_breakdown_with(
     }
     let seen = (1..lists.len()).filter(|&p| !lists[p].is_empty()).map(|p| free[p].saturating_add(comm.latency));
     let end = seen.fold(free[0], u64::max);
-    let pulled = outputs.iter().sum::<u64>().saturating_mul(copies.gather);
+    let pulled = outputs.iter().map(|&w| copies.gather_of(w)).fold(0, u64::saturating_add);
     Some(Prediction { cycle: end.saturating_add(pulled), workers, join: end - free[0], inputs, outputs: pulled })
 }
