@@ -267,9 +267,12 @@ struct RoundCalibration {
     core_kernel_ns: Vec<f64>,
     handoff_ns: f64,
     per_scalar_ns: f64,
-    /// The caller's copies into and out of a helper's lines, per scalar (`Handoff::copy_in_ns`).
+    /// The caller's copies into and out of a helper's lines, per scalar (`Handoff::copy_in_ns`),
+    /// and each helper's first scalar (`Handoff::copy_in_first_ns`).
     copy_in_ns: Option<f64>,
     copy_out_ns: Option<f64>,
+    copy_in_first_ns: Option<f64>,
+    copy_out_first_ns: Option<f64>,
     presets: Vec<RoundPreset>,
 }
 
@@ -289,6 +292,8 @@ impl RoundCalibration {
             per_scalar_ns: cal.handoff.per_scalar_ns,
             copy_in_ns: cal.handoff.copy_in_ns,
             copy_out_ns: cal.handoff.copy_out_ns,
+            copy_in_first_ns: cal.handoff.copy_in_first_ns,
+            copy_out_first_ns: cal.handoff.copy_out_first_ns,
             presets: cal
                 .presets
                 .iter()
