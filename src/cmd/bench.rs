@@ -934,7 +934,7 @@ struct Auto {
 
 /// Picks the fastest configuration by median (all timed in the same interleaved rounds); an
 /// executor configuration only if it beats the kernel's median by 2 %, its p99, and its
-/// median in every round ([`beats_kernel`]). The fastest that does is chosen, not only the
+/// median in every round ([`shortfalls`]). The fastest that does is chosen, not only the
 /// fastest by median: a faster median with one slow round must not hide a configuration that
 /// wins every round.
 fn auto(measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> {
@@ -942,7 +942,7 @@ fn auto(measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> 
     let by_median = |a: &&Measured, b: &&Measured| a.latency.median_ns.total_cmp(&b.latency.median_ns);
     let best = measured[1..].iter().min_by(by_median).ok_or("no executor configuration was measured")?;
     let (k, kp) = (kernel.latency.median_ns, kernel.latency.p99_ns);
-    if let Some(win) = measured[1..].iter().filter(|m| beats_kernel(m, kernel)).min_by(by_median) {
+    if let Some(win) = measured[1..].iter().filter(|m| shortfalls(m, kernel).is_empty()).min_by(by_median) {
         let (cm, cp) = (win.latency.median_ns, win.latency.p99_ns);
         let mut reason = format!(
             "{} is {:.2}x faster than the fused kernel: {cm:.0} ns against {k:.0} ns median, p99 {cp:.0} against {kp:.0} ns, faster in each of {ROUNDS} interleaved rounds",
@@ -977,18 +977,8 @@ fn auto(measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> 
         }
         return Ok(Auto { choice: "kernel".into(), reason });
     }
-    let [lo, _] = best.speedup_range;
     let (cm, cp) = (best.latency.median_ns, best.latency.p99_ns);
-    let mut short = Vec::new();
-    if cm >= 0.98 * k {
-        short.push("its median is within 2 % of the kernel's".to_string());
-    }
-    if lo <= 1.0 {
-        short.push(format!("it was {lo:.2}x the kernel's speed in its worst of {ROUNDS} interleaved rounds"));
-    }
-    if cp > kp {
-        short.push(format!("its p99 is {:.2}x the kernel's", cp / kp));
-    }
+    let short = shortfalls(best, kernel);
     Ok(Auto {
         choice: "kernel".into(),
         reason: format!(
@@ -999,12 +989,22 @@ fn auto(measured: &[Measured], handoff_ns: f64) -> Result<Auto, Box<dyn Error>> 
     })
 }
 
-/// Whether `m` beats the fused kernel as `--auto` asks: its median 2 % below the kernel's, its
-/// p99 no higher, and faster in every interleaved round.
-fn beats_kernel(m: &Measured, kernel: &Measured) -> bool {
-    m.latency.median_ns < 0.98 * kernel.latency.median_ns
-        && m.latency.p99_ns <= kernel.latency.p99_ns
-        && m.speedup_range[0] > 1.0
+/// How `m` falls short of beating the fused kernel as `--auto` asks (its median 2 % below the
+/// kernel's, faster in every interleaved round, its p99 no higher), each as `--auto` words it;
+/// empty if it beats it.
+fn shortfalls(m: &Measured, kernel: &Measured) -> Vec<String> {
+    let [lo, _] = m.speedup_range;
+    let mut short = Vec::new();
+    if m.latency.median_ns >= 0.98 * kernel.latency.median_ns {
+        short.push("its median is within 2 % of the kernel's".to_string());
+    }
+    if lo <= 1.0 {
+        short.push(format!("it was {lo:.2}x the kernel's speed in its worst of {ROUNDS} interleaved rounds"));
+    }
+    if m.latency.p99_ns > kernel.latency.p99_ns {
+        short.push(format!("its p99 is {:.2}x the kernel's", m.latency.p99_ns / kernel.latency.p99_ns));
+    }
+    short
 }
 
 /// One robot of the scale-up.

@@ -353,10 +353,14 @@ impl Calibration {
             ("handoff.latency_ns".to_string(), c.handoff.latency_ns),
             ("handoff.per_scalar_ns".to_string(), c.handoff.per_scalar_ns),
         ];
-        times.extend(c.handoff.copy_in_ns.map(|t| ("handoff.copy_in_ns".to_string(), t)));
-        times.extend(c.handoff.copy_out_ns.map(|t| ("handoff.copy_out_ns".to_string(), t)));
-        times.extend(c.handoff.copy_in_first_ns.map(|t| ("handoff.copy_in_first_ns".to_string(), t)));
-        times.extend(c.handoff.copy_out_first_ns.map(|t| ("handoff.copy_out_first_ns".to_string(), t)));
+        let h = &c.handoff;
+        let copies = [
+            ("copy_in_ns", h.copy_in_ns),
+            ("copy_out_ns", h.copy_out_ns),
+            ("copy_in_first_ns", h.copy_in_first_ns),
+            ("copy_out_first_ns", h.copy_out_first_ns),
+        ];
+        times.extend(copies.iter().filter_map(|&(what, t)| Some((format!("handoff.{what}"), t?))));
         times.extend(c.kernel_ns.map(|k| ("kernel_ns".to_string(), k)));
         times.extend(c.core_kernel_ns.iter().enumerate().map(|(w, &k)| (format!("core_kernel_ns[{w}]"), k)));
         for p in &c.presets {
@@ -374,9 +378,9 @@ impl Calibration {
             return Err(CalibrationError::BadTime { path: shown, what: what.clone(), value: *value });
         }
         // A measured median is never zero: a task, a cycle or a hand-off takes some time (a
-        // per-scalar slope can be).
-        let per_scalar = |what: &str| what.ends_with("per_scalar_ns") || what.starts_with("handoff.copy_");
-        let zero = times.iter().find(|(what, v)| *v == 0.0 && !per_scalar(what) && !what.ends_with("io_ns"));
+        // per-scalar slope can be, and so can the copies' figures, which are differences).
+        let may_be_zero = |what: &str| what.ends_with("per_scalar_ns") || what.starts_with("handoff.copy_");
+        let zero = times.iter().find(|(what, v)| *v == 0.0 && !may_be_zero(what) && !what.ends_with("io_ns"));
         if let Some((what, value)) = zero {
             return Err(CalibrationError::BadTime { path: shown, what: what.clone(), value: *value });
         }

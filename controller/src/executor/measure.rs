@@ -348,33 +348,35 @@ fn measure_copies(volumes: &[u32], pair: Option<[core_affinity::CoreId; 2]>) -> 
             let (source, mut sink) = (vec![1.0f64; largest], vec![0.0f64; largest]);
             let (mut copy_in, mut copy_out) = (Vec::new(), Vec::new());
             let mut round = 0;
-            for &v in volumes {
-                let v_ = v as usize;
+            for &scalars in volumes {
+                let v = scalars as usize;
                 let (mut ins, mut outs) = (Vec::new(), Vec::new());
                 for r in 0..rounds {
                     round += 1;
+                    // Untimed warm-up rounds are kept out of the medians.
+                    let keep = |samples: &mut Vec<f64>, t: Instant| {
+                        if r >= WARMUP {
+                            samples.push(t.elapsed().as_nanos() as f64);
+                        }
+                    };
                     if let Ok(mut to) = inputs.lock() {
                         let t = Instant::now();
-                        to[..v_].copy_from_slice(&source[..v_]);
+                        to[..v].copy_from_slice(&source[..v]);
                         fence(Ordering::SeqCst);
-                        ins.push(t.elapsed().as_nanos() as f64);
+                        keep(&mut ins, t);
                     }
                     ping.store(round, Ordering::Release);
                     PingPong::wait(&pong, round);
                     if let Ok(from) = outputs.lock() {
                         let t = Instant::now();
-                        sink[..v_].copy_from_slice(&from[..v_]);
+                        sink[..v].copy_from_slice(&from[..v]);
                         fence(Ordering::SeqCst);
-                        outs.push(t.elapsed().as_nanos() as f64);
+                        keep(&mut outs, t);
                     }
                     black_box(&sink);
-                    if r < WARMUP {
-                        ins.clear();
-                        outs.clear();
-                    }
                 }
-                copy_in.push(RoundTrip { scalars: v, ns: median(&mut ins) });
-                copy_out.push(RoundTrip { scalars: v, ns: median(&mut outs) });
+                copy_in.push(RoundTrip { scalars, ns: median(&mut ins) });
+                copy_out.push(RoundTrip { scalars, ns: median(&mut outs) });
             }
             (copy_in, copy_out)
         });
